@@ -1,0 +1,36 @@
+# relume: precomputed global illumination for moving small lights.
+# One library per top-level folder (relume::scene, relume::tools, ...); every
+# executable is a thin main over its library and lands in build/bin/.
+cmake_minimum_required(VERSION 3.25)
+project(relume VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+option(RELUME_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(RELUME_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(RELUME_WERROR "Treat warnings as errors" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(RelumeWarnings)
+include(RelumeDependencies)
+
+if(RELUME_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(scene)
+add_subdirectory(tools)
+
+if(RELUME_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

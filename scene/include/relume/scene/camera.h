@@ -1,0 +1,36 @@
+// A pinhole camera: the scene camera (glTF perspective) or one given on the
+// command line. Image coordinates: x to the right, y down, pixel (0,0) at the
+// top left; a pixel covers [x, x+1) × [y, y+1).
+#pragma once
+
+#include <string>
+
+#include <glm/glm.hpp>
+
+namespace relume {
+
+struct Camera {
+    std::string name;
+    glm::vec3 eyeWorld{0.0f};
+    // Columns: the camera's right (+X), up (+Y) and backward (+Z) axes in world
+    // space; the camera looks along −Z, as in glTF.
+    glm::mat3 worldFromCamera{1.0f};
+    float yfovRad = 0.7f;  // vertical field of view, radians
+
+    // Unit direction through image position (x, y) in pixels, for an image of
+    // width × height (aspect = width / height).
+    glm::vec3 rayDirection(float x, float y, int width, int height) const;
+};
+
+// Parses "eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG" (fov: vertical, degrees;
+// up defaults to +Y). Throws UsageError naming `option` and the bad field.
+Camera parseCameraSpec(const std::string& spec, const std::string& option = "--camera");
+
+// Parses "WxH" (each 1..65536). Throws UsageError.
+void parseResolution(const std::string& text, int& width, int& height,
+                     const std::string& option = "--resolution");
+
+// Parses "a,b,c" into a vector of finite floats. Throws UsageError.
+glm::vec3 parseVec3(const std::string& text, const std::string& option);
+
+}  // namespace relume

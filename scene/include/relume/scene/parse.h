@@ -1,0 +1,23 @@
+// Strict parsing of command-line values: numbers must be complete and finite,
+// lists must have the expected length. Every failure is a UsageError naming
+// the option and the offending text.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace relume::parse {
+
+double number(const std::string& text, const std::string& option);
+long integer(const std::string& text, const std::string& option, long min, long max);
+std::vector<double> numberList(const std::string& text, size_t expectedCount,
+                               const std::string& option);
+
+// Splits "k1=v1 k2=v2" into a map; rejects keys outside `allowedKeys`, repeated
+// keys and tokens without '='.
+std::map<std::string, std::string> keyValues(const std::string& text,
+                                             const std::vector<std::string>& allowedKeys,
+                                             const std::string& option);
+
+}  // namespace relume::parse

@@ -1,0 +1,96 @@
+// A static scene of Lambertian triangles, its cameras and its (possibly
+// animated) punctual lights, loaded from glTF 2.0.
+//
+// Material model: every surface is Lambertian with albedo = baseColorFactor ×
+// baseColorTexture (sRGB decoded, TEXCOORD_0), whatever the metallic and
+// roughness factors say, and both sides of every triangle reflect. Albedo is
+// clamped to at most kMaxAlbedo per channel. Shading uses geometric (flat)
+// normals; vertex normals are ignored. Emissive materials are ignored: only
+// punctual lights light a scene.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "relume/scene/animation.h"
+#include "relume/scene/camera.h"
+#include "relume/scene/light.h"
+#include "relume/scene/texture.h"
+
+namespace relume {
+
+// The glTF default base colour is 1, and a closed room of albedo 1 has no
+// finite solution (and no terminating random walk); relume clamps to this.
+inline constexpr float kMaxAlbedo = 0.95f;
+
+struct Material {
+    std::string name;
+    glm::vec3 baseColorFactor{1.0f};  // linear RGB
+    int baseColorTexture = -1;        // index into Scene::textures, −1 for none
+};
+
+// A light of the scene with the animation of its node (identity when static).
+struct SceneLight {
+    PunctualLight atRest;         // type, colour, intensity, cones; pose at t = 0
+    NodeChainAnimation animation; // the light node's world transform over time
+    // The light posed at time t (seconds): position = world origin of the
+    // node, spot direction = world −Z of the node.
+    PunctualLight at(double tSeconds) const;
+    // Frame times: every key time of the node's animation when fps == 0,
+    // otherwise the first key time + i / fps up to the last key time.
+    // A static light has one frame at t = 0.
+    std::vector<double> frameTimes(double fps = 0.0) const;
+};
+
+struct Bounds {
+    glm::vec3 min{1e30f};
+    glm::vec3 max{-1e30f};
+    void extend(const glm::vec3& p) {
+        min = glm::min(min, p);
+        max = glm::max(max, p);
+    }
+    glm::vec3 extent() const { return max - min; }
+    float diagonal() const { return glm::length(extent()); }
+};
+
+class Scene {
+public:
+    std::string sourcePath;
+
+    // Triangle soup in world space: triangle i has vertices 3i, 3i+1, 3i+2.
+    std::vector<glm::vec3> positionsWorld;
+    std::vector<glm::vec2> texcoords;          // TEXCOORD_0 per vertex, (0,0) when absent
+    std::vector<uint32_t> materialOfTriangle;  // index into materials
+    std::vector<Material> materials;
+    std::vector<Texture> textures;
+    std::vector<Camera> cameras;
+    std::vector<SceneLight> lights;
+    Bounds bounds;
+
+    size_t triangleCount() const { return materialOfTriangle.size(); }
+
+    // Lambertian albedo of triangle `tri` at barycentrics (b1, b2) (vertex 0
+    // weight 1 − b1 − b2, Embree's u, v), clamped to kMaxAlbedo.
+    glm::vec3 albedo(uint32_t tri, float b1, float b2) const;
+
+    // The camera named `name` or, when empty, the first. Throws SceneError.
+    const Camera& camera(const std::string& name = "") const;
+    // The light named `name` or, when empty, the only one. Throws SceneError
+    // when absent or ambiguous (the message lists the names).
+    const SceneLight& light(const std::string& name = "") const;
+};
+
+struct LoadOptions {
+    // Replaces the albedo of every surface (textures included, with a warning).
+    std::optional<glm::vec3> albedoOverride;
+};
+
+// Loads a .gltf or .glb file. Throws SceneError naming the file and the
+// element for anything relume cannot use; warnings go to relume::log.
+Scene loadGltf(const std::string& path, const LoadOptions& options = {});
+
+}  // namespace relume

@@ -1,0 +1,57 @@
+#include "relume/scene/camera.h"
+
+#include <cmath>
+
+#include "relume/scene/error.h"
+#include "relume/scene/parse.h"
+
+namespace relume {
+
+glm::vec3 Camera::rayDirection(float x, float y, int width, int height) const {
+    float tanHalf = std::tan(0.5f * yfovRad);
+    float aspect = static_cast<float>(width) / static_cast<float>(height);
+    // Normalised device coordinates in [−1, 1], y up.
+    float ndcX = 2.0f * x / static_cast<float>(width) - 1.0f;
+    float ndcY = 1.0f - 2.0f * y / static_cast<float>(height);
+    glm::vec3 dirCamera(ndcX * tanHalf * aspect, ndcY * tanHalf, -1.0f);
+    return glm::normalize(worldFromCamera * dirCamera);
+}
+
+glm::vec3 parseVec3(const std::string& text, const std::string& option) {
+    auto v = parse::numberList(text, 3, option);
+    return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
+}
+
+Camera parseCameraSpec(const std::string& spec, const std::string& option) {
+    auto kv = parse::keyValues(spec, {"eye", "target", "up", "fov"}, option);
+    for (const char* key : {"eye", "target", "fov"})
+        if (!kv.count(key))
+            throw UsageError(option, std::string("missing ") + key + "= in '" + spec + "'");
+    Camera camera;
+    camera.name = "command-line camera";
+    camera.eyeWorld = parseVec3(kv["eye"], option + " eye");
+    glm::vec3 target = parseVec3(kv["target"], option + " target");
+    glm::vec3 up = kv.count("up") ? parseVec3(kv["up"], option + " up") : glm::vec3(0, 1, 0);
+    double fov = parse::number(kv["fov"], option + " fov");
+    if (!(fov > 0 && fov < 180))
+        throw UsageError(option + " fov", "vertical field of view must be in (0, 180) degrees, got " + kv["fov"]);
+    glm::vec3 forward = target - camera.eyeWorld;
+    if (glm::length(forward) <= 0.0f) throw UsageError(option, "eye and target coincide");
+    forward = glm::normalize(forward);
+    glm::vec3 right = glm::cross(forward, up);
+    if (glm::length(right) < 1e-6f) throw UsageError(option + " up", "up is parallel to the view direction");
+    right = glm::normalize(right);
+    glm::vec3 trueUp = glm::cross(right, forward);
+    camera.worldFromCamera = glm::mat3(right, trueUp, -forward);
+    camera.yfovRad = static_cast<float>(fov * 3.14159265358979323846 / 180.0);
+    return camera;
+}
+
+void parseResolution(const std::string& text, int& width, int& height, const std::string& option) {
+    size_t x = text.find('x');
+    if (x == std::string::npos) throw UsageError(option, "expected WxH, got '" + text + "'");
+    width = static_cast<int>(parse::integer(text.substr(0, x), option, 1, 65536));
+    height = static_cast<int>(parse::integer(text.substr(x + 1), option, 1, 65536));
+}
+
+}  // namespace relume

@@ -1,0 +1,750 @@
+// glTF 2.0 loading with tinygltf: geometry under the node hierarchy, Lambertian
+// materials with baseColor textures (decoded by OpenImageIO), cameras, and
+// KHR_lights_punctual lights with their node animation.
+//
+// Every size and index in the file is checked before it is used; a violation is
+// a SceneError naming the file and the element.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <tiny_gltf.h>
+
+#include "relume/scene/error.h"
+#include "relume/scene/log.h"
+#include "relume/scene/scene.h"
+
+namespace relume {
+namespace {
+
+std::string quoted(const std::string& name) { return name.empty() ? "" : " '" + name + "'"; }
+
+// Raw bytes of every image, kept by the tinygltf callback and decoded later,
+// only for the images that a material actually uses as base colour.
+struct ImageBytes {
+    std::vector<std::vector<unsigned char>> byImage;
+};
+
+bool keepImageBytes(tinygltf::Image*, const int imageIndex, std::string*, std::string*, int, int,
+                    const unsigned char* bytes, int size, void* user) {
+    auto* store = static_cast<ImageBytes*>(user);
+    if (imageIndex < 0) return false;
+    if (store->byImage.size() <= static_cast<size_t>(imageIndex))
+        store->byImage.resize(static_cast<size_t>(imageIndex) + 1);
+    store->byImage[static_cast<size_t>(imageIndex)].assign(bytes, bytes + std::max(size, 0));
+    return true;
+}
+
+class GltfLoader {
+public:
+    GltfLoader(const std::string& path, const LoadOptions& options) : path_(path), options_(options) {}
+
+    Scene load();
+
+private:
+    [[noreturn]] void fail(const std::string& element, const std::string& message) const {
+        throw SceneError(path_, element, message);
+    }
+
+    void parseFile();
+    void checkExtensions();
+    std::vector<int> rootNodes();
+    void traverse(int nodeIndex, const glm::mat4& parentWorld, std::vector<int>& path);
+    void addMesh(int meshIndex, const glm::mat4& worldFromMesh);
+    void addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex, const glm::mat4& world);
+    void addCamera(int nodeIndex, const glm::mat4& world);
+    void addLight(int nodeIndex, int lightIndex, const std::vector<int>& path);
+    void loadMaterials();
+    int textureFor(int gltfTextureIndex, const std::string& element);
+    Texture decodeImage(int imageIndex, const std::string& element);
+    int trackFor(NodeChainAnimation& chain, int nodeIndex, const std::string& targetPath);
+
+    // Accessor reading, fully bounds-checked.
+    struct AccessorView {
+        const unsigned char* data = nullptr;  // null when the accessor has no bufferView (zeros)
+        size_t count = 0;
+        size_t stride = 0;
+        int components = 0;
+        int componentType = 0;
+        bool normalized = false;
+    };
+    AccessorView view(int accessorIndex, const std::string& element,
+                      std::initializer_list<int> allowedTypes) const;
+    double component(const AccessorView& v, size_t element, int c) const;
+    std::vector<glm::vec4> readVectors(int accessorIndex, const std::string& element,
+                                       std::initializer_list<int> allowedTypes) const;
+    std::vector<uint32_t> readIndices(int accessorIndex, const std::string& element) const;
+
+    glm::mat4 nodeLocal(const tinygltf::Node& node, int nodeIndex) const;
+    AnimatedNode animatedNode(int nodeIndex, NodeChainAnimation& chain);
+
+    std::string path_;
+    LoadOptions options_;
+    tinygltf::Model model_;
+    ImageBytes imageBytes_;
+    Scene scene_;
+    std::vector<int> materialMap_;       // glTF material → Scene material (index = gltf index)
+    int defaultMaterial_ = -1;
+    std::map<int, int> textureMap_;      // glTF texture → Scene texture
+    std::vector<int> texCoordOfMaterial_;
+    std::set<int> camerasSeen_;
+    bool warnedEmissive_ = false;
+    size_t degenerateTriangles_ = 0;
+};
+
+void GltfLoader::parseFile() {
+    tinygltf::TinyGLTF gltf;
+    gltf.SetImageLoader(keepImageBytes, &imageBytes_);
+    std::string err, warn;
+    bool ok = false;
+    std::string lower = path_;
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+    FILE* probe = std::fopen(path_.c_str(), "rb");
+    if (!probe) fail("file", std::string("cannot open: ") + std::strerror(errno));
+    unsigned char magic[4] = {0, 0, 0, 0};
+    size_t got = std::fread(magic, 1, 4, probe);
+    std::fclose(probe);
+    bool binary = got == 4 && std::memcmp(magic, "glTF", 4) == 0;
+    if (binary)
+        ok = gltf.LoadBinaryFromFile(&model_, &err, &warn, path_);
+    else
+        ok = gltf.LoadASCIIFromFile(&model_, &err, &warn, path_);
+    if (!warn.empty()) {
+        std::string w = warn;
+        std::replace(w.begin(), w.end(), '\n', ' ');
+        log::warn(path_ + ": " + w);
+    }
+    if (!ok) {
+        std::string e = err.empty() ? "tinygltf could not parse the file" : err;
+        while (!e.empty() && (e.back() == '\n' || e.back() == ' ')) e.pop_back();
+        std::replace(e.begin(), e.end(), '\n', ' ');
+        fail(binary ? "GLB" : "JSON", e);
+    }
+}
+
+void GltfLoader::checkExtensions() {
+    for (const auto& ext : model_.extensionsRequired) {
+        bool understood = ext == "KHR_lights_punctual";
+        // Material extensions only refine a BRDF that relume replaces by
+        // Lambertian anyway: accepted, and ignored.
+        bool ignorable = ext.rfind("KHR_materials_", 0) == 0;
+        if (ignorable) log::warn(path_ + ": required extension '" + ext + "' is ignored (relume is Lambertian)");
+        if (!understood && !ignorable)
+            fail("extensionsRequired", "the file requires extension '" + ext + "', which relume does not support");
+    }
+}
+
+glm::mat4 GltfLoader::nodeLocal(const tinygltf::Node& node, int nodeIndex) const {
+    std::string element = "node " + std::to_string(nodeIndex) + quoted(node.name);
+    auto finite = [&](const std::vector<double>& v, const char* what) {
+        for (double x : v)
+            if (!std::isfinite(x)) fail(element, std::string(what) + " is not finite");
+    };
+    if (!node.matrix.empty()) {
+        if (node.matrix.size() != 16) fail(element, "matrix must have 16 numbers");
+        finite(node.matrix, "matrix");
+        glm::mat4 m;
+        for (int i = 0; i < 16; ++i) glm::value_ptr(m)[i] = static_cast<float>(node.matrix[i]);  // column-major, as glTF
+        return m;
+    }
+    AnimatedNode a;
+    if (!node.translation.empty()) {
+        if (node.translation.size() != 3) fail(element, "translation must have 3 numbers");
+        finite(node.translation, "translation");
+        a.translation = glm::vec3(node.translation[0], node.translation[1], node.translation[2]);
+    }
+    if (!node.rotation.empty()) {
+        if (node.rotation.size() != 4) fail(element, "rotation must have 4 numbers");
+        finite(node.rotation, "rotation");
+        glm::quat q(static_cast<float>(node.rotation[3]), static_cast<float>(node.rotation[0]),
+                    static_cast<float>(node.rotation[1]), static_cast<float>(node.rotation[2]));
+        if (glm::length(q) < 1e-6f) fail(element, "rotation quaternion is zero");
+        a.rotation = glm::normalize(q);
+    }
+    if (!node.scale.empty()) {
+        if (node.scale.size() != 3) fail(element, "scale must have 3 numbers");
+        finite(node.scale, "scale");
+        a.scale = glm::vec3(node.scale[0], node.scale[1], node.scale[2]);
+    }
+    return a.localAt(0.0, {});
+}
+
+GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& element,
+                                          std::initializer_list<int> allowedTypes) const {
+    std::string name = "accessor " + std::to_string(accessorIndex) + " (" + element + ")";
+    if (accessorIndex < 0 || static_cast<size_t>(accessorIndex) >= model_.accessors.size())
+        fail(element, "accessor index " + std::to_string(accessorIndex) + " out of range (the file has " +
+                          std::to_string(model_.accessors.size()) + " accessors)");
+    const auto& acc = model_.accessors[static_cast<size_t>(accessorIndex)];
+    if (acc.sparse.isSparse) fail(name, "sparse accessors are not supported");
+    if (std::find(allowedTypes.begin(), allowedTypes.end(), acc.type) == allowedTypes.end())
+        fail(name, "unexpected accessor type " + std::to_string(acc.type));
+    AccessorView v;
+    v.components = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(acc.type));
+    int componentSize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(acc.componentType));
+    if (v.components <= 0 || componentSize <= 0)
+        fail(name, "invalid componentType " + std::to_string(acc.componentType));
+    v.componentType = acc.componentType;
+    v.normalized = acc.normalized;
+    v.count = acc.count;
+    if (acc.bufferView < 0) return v;  // glTF: no bufferView means all zeros
+    if (static_cast<size_t>(acc.bufferView) >= model_.bufferViews.size())
+        fail(name, "bufferView " + std::to_string(acc.bufferView) + " out of range (the file has " +
+                       std::to_string(model_.bufferViews.size()) + ")");
+    const auto& bv = model_.bufferViews[static_cast<size_t>(acc.bufferView)];
+    std::string bvName = "bufferView " + std::to_string(acc.bufferView) + " of " + name;
+    if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= model_.buffers.size())
+        fail(bvName, "buffer " + std::to_string(bv.buffer) + " out of range");
+    const auto& buffer = model_.buffers[static_cast<size_t>(bv.buffer)];
+    // All sizes in 64-bit with explicit overflow checks: a hostile file may
+    // give counts near 2^64.
+    const uint64_t elementSize = static_cast<uint64_t>(v.components) * static_cast<uint64_t>(componentSize);
+    const uint64_t stride = bv.byteStride ? bv.byteStride : elementSize;
+    if (stride < elementSize) fail(bvName, "byteStride " + std::to_string(stride) + " is smaller than the element size " + std::to_string(elementSize));
+    if (bv.byteOffset > buffer.data.size() || bv.byteLength > buffer.data.size() - bv.byteOffset)
+        fail(bvName, "byteOffset " + std::to_string(bv.byteOffset) + " + byteLength " + std::to_string(bv.byteLength) +
+                         " exceeds buffer " + std::to_string(bv.buffer) + " of " + std::to_string(buffer.data.size()) + " bytes");
+    if (v.count > 0) {
+        const uint64_t maxCount = std::numeric_limits<uint64_t>::max() / stride;
+        if (v.count - 1 > maxCount) fail(name, "count " + std::to_string(v.count) + " overflows");
+        uint64_t last = (v.count - 1) * stride;
+        uint64_t end = acc.byteOffset + last + elementSize;
+        if (end < last || end > bv.byteLength)
+            fail(name, "byteOffset " + std::to_string(acc.byteOffset) + " + " + std::to_string(v.count) +
+                           " elements of stride " + std::to_string(stride) + " needs " + std::to_string(end) +
+                           " bytes, but bufferView " + std::to_string(acc.bufferView) + " has " +
+                           std::to_string(bv.byteLength));
+    }
+    v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
+    v.stride = stride;
+    return v;
+}
+
+double GltfLoader::component(const AccessorView& v, size_t element, int c) const {
+    if (!v.data) return 0.0;
+    const unsigned char* p = v.data + element * v.stride;
+    auto load = [&](auto tag) {
+        decltype(tag) x;
+        std::memcpy(&x, p + static_cast<size_t>(c) * sizeof(x), sizeof(x));
+        return x;
+    };
+    switch (v.componentType) {
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: return static_cast<double>(load(float{}));
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
+            double x = load(uint8_t{});
+            return v.normalized ? x / 255.0 : x;
+        }
+        case TINYGLTF_COMPONENT_TYPE_BYTE: {
+            double x = load(int8_t{});
+            return v.normalized ? std::max(x / 127.0, -1.0) : x;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+            double x = load(uint16_t{});
+            return v.normalized ? x / 65535.0 : x;
+        }
+        case TINYGLTF_COMPONENT_TYPE_SHORT: {
+            double x = load(int16_t{});
+            return v.normalized ? std::max(x / 32767.0, -1.0) : x;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return static_cast<double>(load(uint32_t{}));
+        default: return 0.0;
+    }
+}
+
+std::vector<glm::vec4> GltfLoader::readVectors(int accessorIndex, const std::string& element,
+                                               std::initializer_list<int> allowedTypes) const {
+    AccessorView v = view(accessorIndex, element, allowedTypes);
+    std::vector<glm::vec4> out(v.count, glm::vec4(0.0f));
+    for (size_t i = 0; i < v.count; ++i)
+        for (int c = 0; c < std::min(v.components, 4); ++c) {
+            double x = component(v, i, c);
+            if (!std::isfinite(x))
+                fail("accessor " + std::to_string(accessorIndex) + " (" + element + ")",
+                     "element " + std::to_string(i) + " component " + std::to_string(c) + " is not finite (" +
+                         std::to_string(x) + ")");
+            out[i][c] = static_cast<float>(x);
+        }
+    return out;
+}
+
+std::vector<uint32_t> GltfLoader::readIndices(int accessorIndex, const std::string& element) const {
+    AccessorView v = view(accessorIndex, element, {TINYGLTF_TYPE_SCALAR});
+    if (v.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+        v.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+        v.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+        fail("accessor " + std::to_string(accessorIndex) + " (" + element + ")",
+             "indices must be unsigned byte, short or int");
+    std::vector<uint32_t> out(v.count);
+    for (size_t i = 0; i < v.count; ++i) out[i] = static_cast<uint32_t>(component(v, i, 0));
+    return out;
+}
+
+void GltfLoader::loadMaterials() {
+    materialMap_.assign(model_.materials.size(), -1);
+    texCoordOfMaterial_.assign(model_.materials.size(), 0);
+    bool clampWarned = false;
+    auto noteAlbedo = [&](const glm::vec3& c, const std::string& what) {
+        if (!clampWarned && (c.x > kMaxAlbedo || c.y > kMaxAlbedo || c.z > kMaxAlbedo)) {
+            clampWarned = true;
+            log::warn(path_ + ": " + what + " has albedo above " + std::to_string(kMaxAlbedo).substr(0, 4) +
+                      "; every albedo is clamped to at most 0.95 (a closed room of albedo 1 has no finite solution)");
+        }
+    };
+    for (size_t i = 0; i < model_.materials.size(); ++i) {
+        const auto& m = model_.materials[i];
+        std::string element = "material " + std::to_string(i) + quoted(m.name);
+        Material mat;
+        mat.name = m.name;
+        const auto& f = m.pbrMetallicRoughness.baseColorFactor;
+        if (f.size() >= 3) {
+            for (int c = 0; c < 3; ++c)
+                if (!std::isfinite(f[static_cast<size_t>(c)]) || f[static_cast<size_t>(c)] < 0)
+                    fail(element, "baseColorFactor must be finite and non-negative");
+            mat.baseColorFactor = glm::vec3(f[0], f[1], f[2]);
+        }
+        const auto& tex = m.pbrMetallicRoughness.baseColorTexture;
+        if (tex.index >= 0 && !options_.albedoOverride) {
+            mat.baseColorTexture = textureFor(tex.index, element + " baseColorTexture");
+            texCoordOfMaterial_[i] = tex.texCoord;
+            if (tex.extensions.count("KHR_texture_transform"))
+                log::warn(path_ + ": " + element + ": KHR_texture_transform is ignored");
+        }
+        bool emissive = m.emissiveTexture.index >= 0 ||
+                        std::any_of(m.emissiveFactor.begin(), m.emissiveFactor.end(), [](double e) { return e > 0; });
+        if (emissive && !warnedEmissive_) {
+            warnedEmissive_ = true;
+            log::warn(path_ + ": " + element + " is emissive; emissive materials are ignored (only punctual lights light a scene)");
+        }
+        if (options_.albedoOverride) mat.baseColorFactor = *options_.albedoOverride;
+        noteAlbedo(mat.baseColorFactor, element);
+        materialMap_[i] = static_cast<int>(scene_.materials.size());
+        scene_.materials.push_back(mat);
+    }
+    if (options_.albedoOverride) {
+        bool textured = std::any_of(model_.materials.begin(), model_.materials.end(), [](const tinygltf::Material& m) {
+            return m.pbrMetallicRoughness.baseColorTexture.index >= 0;
+        });
+        if (textured) log::warn(path_ + ": --albedo replaces the scene's base colour textures");
+    }
+    // The glTF default material (base colour 1), for primitives without one.
+    Material def;
+    def.name = "glTF default material";
+    if (options_.albedoOverride) def.baseColorFactor = *options_.albedoOverride;
+    defaultMaterial_ = static_cast<int>(scene_.materials.size());
+    scene_.materials.push_back(def);
+    // Textures are checked for their brightest texel once decoded.
+    for (size_t t = 0; t < scene_.textures.size(); ++t) {
+        glm::vec3 brightest(0.0f);
+        for (const auto& c : scene_.textures[t].texelsLinear) brightest = glm::max(brightest, c);
+        for (const auto& mat : scene_.materials)
+            if (mat.baseColorTexture == static_cast<int>(t)) noteAlbedo(brightest * mat.baseColorFactor, "texture" + quoted(scene_.textures[t].name));
+    }
+}
+
+int GltfLoader::textureFor(int gltfTextureIndex, const std::string& element) {
+    auto it = textureMap_.find(gltfTextureIndex);
+    if (it != textureMap_.end()) return it->second;
+    if (static_cast<size_t>(gltfTextureIndex) >= model_.textures.size())
+        fail(element, "texture " + std::to_string(gltfTextureIndex) + " out of range (the file has " +
+                          std::to_string(model_.textures.size()) + ")");
+    const auto& t = model_.textures[static_cast<size_t>(gltfTextureIndex)];
+    std::string texElement = "texture " + std::to_string(gltfTextureIndex) + quoted(t.name);
+    if (t.source < 0 || static_cast<size_t>(t.source) >= model_.images.size())
+        fail(texElement, "image source " + std::to_string(t.source) + " out of range (KTX/WebP extensions are not supported)");
+    Texture texture = decodeImage(t.source, texElement);
+    if (t.sampler >= 0) {
+        if (static_cast<size_t>(t.sampler) >= model_.samplers.size())
+            fail(texElement, "sampler " + std::to_string(t.sampler) + " out of range");
+        const auto& s = model_.samplers[static_cast<size_t>(t.sampler)];
+        auto wrap = [](int w) {
+            return w == TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE     ? Wrap::ClampToEdge
+                   : w == TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT ? Wrap::MirroredRepeat
+                                                                : Wrap::Repeat;
+        };
+        texture.wrapS = wrap(s.wrapS);
+        texture.wrapT = wrap(s.wrapT);
+        texture.nearest = s.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST;
+    }
+    int index = static_cast<int>(scene_.textures.size());
+    scene_.textures.push_back(std::move(texture));
+    textureMap_[gltfTextureIndex] = index;
+    return index;
+}
+
+Texture GltfLoader::decodeImage(int imageIndex, const std::string& element) {
+    const auto& img = model_.images[static_cast<size_t>(imageIndex)];
+    std::string imgElement = "image " + std::to_string(imageIndex) + quoted(img.name.empty() ? img.uri : img.name) + " of " + element;
+    if (static_cast<size_t>(imageIndex) >= imageBytes_.byImage.size() || imageBytes_.byImage[static_cast<size_t>(imageIndex)].empty())
+        fail(imgElement, "no image data");
+    auto& bytes = imageBytes_.byImage[static_cast<size_t>(imageIndex)];
+    const char* format = nullptr;
+    if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG", 4) == 0) format = "image.png";
+    if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) format = "image.jpg";
+    if (!format) fail(imgElement, "not a PNG or JPEG image (the formats of core glTF)");
+    OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+    auto input = OIIO::ImageInput::open(format, nullptr, &reader);
+    if (!input) fail(imgElement, "cannot decode: " + OIIO::geterror());
+    const OIIO::ImageSpec& spec = input->spec();
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 || spec.height > 65536)
+        fail(imgElement, "bad image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
+    std::vector<float> pixels(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
+    if (!input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
+        fail(imgElement, "cannot decode: " + input->geterror());
+    input->close();
+    Texture t;
+    t.name = img.name.empty() ? img.uri : img.name;
+    t.width = spec.width;
+    t.height = spec.height;
+    t.texelsLinear.resize(static_cast<size_t>(t.width) * t.height);
+    const int nc = spec.nchannels;
+    for (size_t i = 0; i < t.texelsLinear.size(); ++i) {
+        const float* p = &pixels[i * static_cast<size_t>(nc)];
+        glm::vec3 srgb = nc >= 3 ? glm::vec3(p[0], p[1], p[2]) : glm::vec3(p[0]);
+        t.texelsLinear[i] = glm::vec3(srgbToLinear(srgb.x), srgbToLinear(srgb.y), srgbToLinear(srgb.z));
+    }
+    std::vector<unsigned char>().swap(bytes);  // decoded: release the encoded copy
+    return t;
+}
+
+std::vector<int> GltfLoader::rootNodes() {
+    if (!model_.scenes.empty()) {
+        int sceneIndex = model_.defaultScene >= 0 ? model_.defaultScene : 0;
+        if (static_cast<size_t>(sceneIndex) >= model_.scenes.size())
+            fail("scene", "default scene " + std::to_string(sceneIndex) + " out of range");
+        return model_.scenes[static_cast<size_t>(sceneIndex)].nodes;
+    }
+    // No scenes: every node that is nobody's child is a root.
+    std::vector<bool> isChild(model_.nodes.size(), false);
+    for (const auto& n : model_.nodes)
+        for (int c : n.children)
+            if (c >= 0 && static_cast<size_t>(c) < isChild.size()) isChild[static_cast<size_t>(c)] = true;
+    std::vector<int> roots;
+    for (size_t i = 0; i < isChild.size(); ++i)
+        if (!isChild[i]) roots.push_back(static_cast<int>(i));
+    return roots;
+}
+
+void GltfLoader::traverse(int nodeIndex, const glm::mat4& parentWorld, std::vector<int>& path) {
+    if (nodeIndex < 0 || static_cast<size_t>(nodeIndex) >= model_.nodes.size())
+        fail(path.empty() ? "scene" : "node " + std::to_string(path.back()),
+             "child node " + std::to_string(nodeIndex) + " out of range (the file has " +
+                 std::to_string(model_.nodes.size()) + " nodes)");
+    if (std::find(path.begin(), path.end(), nodeIndex) != path.end())
+        fail("node " + std::to_string(nodeIndex), "the node hierarchy has a cycle");
+    const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
+    glm::mat4 world = parentWorld * nodeLocal(node, nodeIndex);
+    path.push_back(nodeIndex);
+    if (node.mesh >= 0) addMesh(node.mesh, world);
+    if (node.camera >= 0) addCamera(nodeIndex, world);
+    auto ext = node.extensions.find("KHR_lights_punctual");
+    if (ext != node.extensions.end() && ext->second.Has("light"))
+        addLight(nodeIndex, ext->second.Get("light").GetNumberAsInt(), path);
+    for (int child : node.children) traverse(child, world, path);
+    path.pop_back();
+}
+
+void GltfLoader::addMesh(int meshIndex, const glm::mat4& worldFromMesh) {
+    if (static_cast<size_t>(meshIndex) >= model_.meshes.size())
+        fail("mesh " + std::to_string(meshIndex), "out of range (the file has " + std::to_string(model_.meshes.size()) + " meshes)");
+    const auto& mesh = model_.meshes[static_cast<size_t>(meshIndex)];
+    for (size_t p = 0; p < mesh.primitives.size(); ++p)
+        addPrimitive(mesh, meshIndex, static_cast<int>(p), worldFromMesh);
+}
+
+void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex, const glm::mat4& world) {
+    const auto& prim = mesh.primitives[static_cast<size_t>(primIndex)];
+    std::string element = "mesh " + std::to_string(meshIndex) + quoted(mesh.name) + " primitive " + std::to_string(primIndex);
+    int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+        static const char* names[] = {"POINTS", "LINES", "LINE_LOOP", "LINE_STRIP"};
+        fail(element, std::string("mode ") + (mode >= 0 && mode < 4 ? names[mode] : std::to_string(mode).c_str()) +
+                          " has no surface; relume renders TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN only");
+    }
+    if (prim.extensions.count("KHR_draco_mesh_compression"))
+        fail(element, "Draco-compressed primitives are not supported (decode the file first)");
+    auto pos = prim.attributes.find("POSITION");
+    if (pos == prim.attributes.end()) fail(element, "has no POSITION attribute");
+    std::vector<glm::vec4> positions = readVectors(pos->second, "POSITION of " + element, {TINYGLTF_TYPE_VEC3});
+
+    int material = defaultMaterial_;
+    int texCoordSet = 0;
+    if (prim.material >= 0) {
+        if (static_cast<size_t>(prim.material) >= materialMap_.size())
+            fail(element, "material " + std::to_string(prim.material) + " out of range (the file has " +
+                              std::to_string(materialMap_.size()) + " materials)");
+        material = materialMap_[static_cast<size_t>(prim.material)];
+        texCoordSet = texCoordOfMaterial_[static_cast<size_t>(prim.material)];
+    }
+    std::vector<glm::vec4> uvs;
+    if (scene_.materials[static_cast<size_t>(material)].baseColorTexture >= 0) {
+        auto uv = prim.attributes.find("TEXCOORD_" + std::to_string(texCoordSet));
+        if (uv == prim.attributes.end())
+            log::warn(path_ + ": " + element + ": textured material but no TEXCOORD_" + std::to_string(texCoordSet) + "; using (0,0)");
+        else {
+            uvs = readVectors(uv->second, "TEXCOORD_" + std::to_string(texCoordSet) + " of " + element, {TINYGLTF_TYPE_VEC2});
+            if (uvs.size() != positions.size())
+                fail(element, "TEXCOORD count " + std::to_string(uvs.size()) + " differs from POSITION count " +
+                                  std::to_string(positions.size()));
+        }
+    }
+
+    std::vector<uint32_t> indices;
+    if (prim.indices >= 0) {
+        indices = readIndices(prim.indices, "indices of " + element);
+        for (size_t i = 0; i < indices.size(); ++i)
+            if (indices[i] >= positions.size())
+                fail("accessor " + std::to_string(prim.indices) + " (indices of " + element + ")",
+                     "index " + std::to_string(i) + " is " + std::to_string(indices[i]) + ", but there are only " +
+                         std::to_string(positions.size()) + " vertices");
+    } else {
+        indices.resize(positions.size());
+        for (size_t i = 0; i < indices.size(); ++i) indices[i] = static_cast<uint32_t>(i);
+    }
+
+    // Triangle list from the mode (strip: alternate winding; fan: around vertex 0).
+    std::vector<uint32_t> tri;
+    if (mode == TINYGLTF_MODE_TRIANGLES) {
+        if (indices.size() % 3 != 0)
+            log::warn(path_ + ": " + element + ": " + std::to_string(indices.size()) + " indices is not a multiple of 3; the rest is ignored");
+        tri.assign(indices.begin(), indices.begin() + static_cast<std::ptrdiff_t>(indices.size() / 3 * 3));
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+        for (size_t i = 2; i < indices.size(); ++i) {
+            bool even = (i % 2) == 0;
+            tri.insert(tri.end(), {indices[i - 2], even ? indices[i - 1] : indices[i], even ? indices[i] : indices[i - 1]});
+        }
+    } else {
+        for (size_t i = 2; i < indices.size(); ++i) tri.insert(tri.end(), {indices[0], indices[i - 1], indices[i]});
+    }
+
+    for (size_t t = 0; t + 2 < tri.size(); t += 3) {
+        glm::vec3 p[3];
+        for (int k = 0; k < 3; ++k) {
+            glm::vec4 w = world * glm::vec4(glm::vec3(positions[tri[t + static_cast<size_t>(k)]]), 1.0f);
+            p[k] = glm::vec3(w);
+            if (!std::isfinite(p[k].x) || !std::isfinite(p[k].y) || !std::isfinite(p[k].z))
+                fail(element, "a transformed position is not finite (check the node transforms)");
+        }
+        if (glm::length(glm::cross(p[1] - p[0], p[2] - p[0])) <= 0.0f) {
+            ++degenerateTriangles_;
+            continue;
+        }
+        for (int k = 0; k < 3; ++k) {
+            scene_.positionsWorld.push_back(p[k]);
+            scene_.texcoords.push_back(uvs.empty() ? glm::vec2(0.0f) : glm::vec2(uvs[tri[t + static_cast<size_t>(k)]]));
+            scene_.bounds.extend(p[k]);
+        }
+        scene_.materialOfTriangle.push_back(static_cast<uint32_t>(material));
+    }
+}
+
+void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
+    const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
+    if (static_cast<size_t>(node.camera) >= model_.cameras.size())
+        fail("node " + std::to_string(nodeIndex) + quoted(node.name), "camera " + std::to_string(node.camera) + " out of range");
+    const auto& cam = model_.cameras[static_cast<size_t>(node.camera)];
+    std::string element = "camera " + std::to_string(node.camera) + quoted(cam.name);
+    if (cam.type != "perspective") {
+        log::warn(path_ + ": " + element + " is " + cam.type + "; only perspective cameras are used");
+        return;
+    }
+    if (!camerasSeen_.insert(node.camera).second) return;  // instanced twice: the first wins
+    if (!(cam.perspective.yfov > 0 && cam.perspective.yfov < 3.14159))
+        fail(element, "yfov " + std::to_string(cam.perspective.yfov) + " must be in (0, π)");
+    Camera c;
+    c.name = cam.name.empty() ? node.name : cam.name;
+    c.eyeWorld = glm::vec3(world[3]);
+    glm::mat3 axes(world);
+    for (int i = 0; i < 3; ++i) {
+        if (glm::length(axes[i]) <= 0.0f) fail(element, "its node transform is singular");
+        axes[i] = glm::normalize(axes[i]);
+    }
+    c.worldFromCamera = axes;
+    c.yfovRad = static_cast<float>(cam.perspective.yfov);
+    scene_.cameras.push_back(c);
+}
+
+int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::string& targetPath) {
+    // The first animation with a channel for (node, path) drives it.
+    for (size_t a = 0; a < model_.animations.size(); ++a) {
+        const auto& anim = model_.animations[a];
+        for (size_t c = 0; c < anim.channels.size(); ++c) {
+            const auto& ch = anim.channels[c];
+            if (ch.target_node != nodeIndex || ch.target_path != targetPath) continue;
+            std::string element = "animation " + std::to_string(a) + quoted(anim.name) + " channel " + std::to_string(c);
+            if (ch.sampler < 0 || static_cast<size_t>(ch.sampler) >= anim.samplers.size())
+                fail(element, "sampler " + std::to_string(ch.sampler) + " out of range");
+            const auto& s = anim.samplers[static_cast<size_t>(ch.sampler)];
+            KeyframeTrack track;
+            track.isRotation = targetPath == "rotation";
+            if (s.interpolation == "LINEAR") track.interpolation = Interpolation::Linear;
+            else if (s.interpolation == "STEP") track.interpolation = Interpolation::Step;
+            else if (s.interpolation == "CUBICSPLINE") track.interpolation = Interpolation::CubicSpline;
+            else fail(element, "unknown interpolation '" + s.interpolation + "'");
+            auto input = readVectors(s.input, "input of " + element, {TINYGLTF_TYPE_SCALAR});
+            if (input.empty()) fail(element, "has no keyframes");
+            for (size_t k = 0; k < input.size(); ++k) {
+                if (k > 0 && !(input[k].x > input[k - 1].x))
+                    fail("accessor " + std::to_string(s.input) + " (input of " + element + ")",
+                         "key times must increase strictly, but key " + std::to_string(k) + " is " +
+                             std::to_string(input[k].x) + " after " + std::to_string(input[k - 1].x));
+                track.timesSeconds.push_back(input[k].x);
+            }
+            auto output = readVectors(s.output, "output of " + element,
+                                      {track.isRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3});
+            size_t expected = input.size() * (track.interpolation == Interpolation::CubicSpline ? 3 : 1);
+            if (output.size() != expected)
+                fail("accessor " + std::to_string(s.output) + " (output of " + element + ")",
+                     "has " + std::to_string(output.size()) + " values, expected " + std::to_string(expected) +
+                         " for " + std::to_string(input.size()) + " keys");
+            track.values = std::move(output);
+            chain.tracks.push_back(std::move(track));
+            return static_cast<int>(chain.tracks.size()) - 1;
+        }
+    }
+    return -1;
+}
+
+AnimatedNode GltfLoader::animatedNode(int nodeIndex, NodeChainAnimation& chain) {
+    const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
+    AnimatedNode a;
+    a.staticLocal = nodeLocal(node, nodeIndex);
+    a.usesTrs = node.matrix.empty();
+    if (!a.usesTrs) return a;  // glTF: animated nodes must use TRS, so a matrix is static
+    if (node.translation.size() == 3) a.translation = glm::vec3(node.translation[0], node.translation[1], node.translation[2]);
+    if (node.rotation.size() == 4)
+        a.rotation = glm::normalize(glm::quat(static_cast<float>(node.rotation[3]), static_cast<float>(node.rotation[0]),
+                                              static_cast<float>(node.rotation[1]), static_cast<float>(node.rotation[2])));
+    if (node.scale.size() == 3) a.scale = glm::vec3(node.scale[0], node.scale[1], node.scale[2]);
+    a.translationTrack = trackFor(chain, nodeIndex, "translation");
+    a.rotationTrack = trackFor(chain, nodeIndex, "rotation");
+    a.scaleTrack = trackFor(chain, nodeIndex, "scale");
+    return a;
+}
+
+void GltfLoader::addLight(int nodeIndex, int lightIndex, const std::vector<int>& path) {
+    const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
+    if (lightIndex < 0 || static_cast<size_t>(lightIndex) >= model_.lights.size())
+        fail("node " + std::to_string(nodeIndex) + quoted(node.name),
+             "KHR_lights_punctual light " + std::to_string(lightIndex) + " out of range (the file has " +
+                 std::to_string(model_.lights.size()) + ")");
+    const auto& l = model_.lights[static_cast<size_t>(lightIndex)];
+    std::string element = "KHR_lights_punctual light " + std::to_string(lightIndex) + quoted(l.name);
+    SceneLight sl;
+    PunctualLight& p = sl.atRest;
+    p.name = !l.name.empty() ? l.name : !node.name.empty() ? node.name : "light " + std::to_string(lightIndex);
+    if (l.type == "point") p.type = PunctualLight::Type::Point;
+    else if (l.type == "spot") p.type = PunctualLight::Type::Spot;
+    else {
+        log::warn(path_ + ": " + element + " is a " + l.type + " light; relume supports point and spot lights only, it is skipped");
+        return;
+    }
+    glm::vec3 color(1.0f);
+    if (l.color.size() >= 3) color = glm::vec3(l.color[0], l.color[1], l.color[2]);
+    if (!std::isfinite(l.intensity) || l.intensity < 0 || !std::isfinite(color.x) || !std::isfinite(color.y) ||
+        !std::isfinite(color.z) || color.x < 0 || color.y < 0 || color.z < 0)
+        fail(element, "colour and intensity must be finite and non-negative");
+    // glTF intensity is in candela; W/sr = cd / 683 (Blender's exporter convention).
+    p.intensityWattsPerSr = color * static_cast<float>(l.intensity / static_cast<double>(kLumensPerWatt));
+    if (p.type == PunctualLight::Type::Spot) {
+        if (!(l.spot.innerConeAngle >= 0 && l.spot.innerConeAngle < l.spot.outerConeAngle &&
+              l.spot.outerConeAngle <= 3.14159265358979323846 / 2 + 1e-6))
+            fail(element, "spot cone angles must satisfy 0 <= inner < outer <= π/2");
+        p.innerConeRad = static_cast<float>(l.spot.innerConeAngle);
+        p.outerConeRad = static_cast<float>(l.spot.outerConeAngle);
+    }
+    if (l.range > 0) log::warn(path_ + ": " + element + ": range is ignored (relume uses the physical inverse-square falloff)");
+    for (int n : path) sl.animation.chainRootFirst.push_back(animatedNode(n, sl.animation));
+    PunctualLight posed = sl.at(0.0);
+    p.positionWorld = posed.positionWorld;
+    p.directionWorld = posed.directionWorld;
+    scene_.lights.push_back(std::move(sl));
+}
+
+Scene GltfLoader::load() {
+    parseFile();
+    checkExtensions();
+    scene_.sourcePath = path_;
+    loadMaterials();
+    std::vector<int> path;
+    for (int root : rootNodes()) traverse(root, glm::mat4(1.0f), path);
+    if (degenerateTriangles_ > 0)
+        log::warn(path_ + ": skipped " + std::to_string(degenerateTriangles_) + " zero-area triangles");
+    if (scene_.triangleCount() == 0) fail("meshes", "the scene has no triangles to render");
+    return std::move(scene_);
+}
+
+}  // namespace
+
+PunctualLight SceneLight::at(double tSeconds) const {
+    PunctualLight p = atRest;
+    glm::mat4 world = animation.worldFromLocalAt(tSeconds);
+    p.positionWorld = glm::vec3(world[3]);
+    glm::vec3 minusZ = -glm::vec3(world[2]);
+    if (glm::length(minusZ) > 0.0f) p.directionWorld = glm::normalize(minusZ);
+    return p;
+}
+
+std::vector<double> SceneLight::frameTimes(double fps) const {
+    std::vector<double> keys = animation.keyTimesSeconds();
+    if (keys.empty()) return {0.0};
+    if (fps <= 0.0) return keys;
+    std::vector<double> times;
+    double t0 = keys.front(), t1 = keys.back();
+    auto count = static_cast<size_t>(std::floor((t1 - t0) * fps + 1e-6)) + 1;
+    for (size_t i = 0; i < count; ++i) times.push_back(t0 + static_cast<double>(i) / fps);
+    return times;
+}
+
+glm::vec3 Scene::albedo(uint32_t tri, float b1, float b2) const {
+    const Material& m = materials[materialOfTriangle[tri]];
+    glm::vec3 a = m.baseColorFactor;
+    if (m.baseColorTexture >= 0) {
+        const glm::vec2* uv = &texcoords[3 * static_cast<size_t>(tri)];
+        glm::vec2 st = (1.0f - b1 - b2) * uv[0] + b1 * uv[1] + b2 * uv[2];
+        a *= textures[static_cast<size_t>(m.baseColorTexture)].sample(st);
+    }
+    return glm::min(a, glm::vec3(kMaxAlbedo));
+}
+
+const Camera& Scene::camera(const std::string& name) const {
+    if (cameras.empty())
+        throw SceneError(sourcePath, "cameras",
+                         "the scene has no perspective camera; give one with --camera \"eye=x,y,z target=x,y,z fov=DEG\"");
+    if (name.empty()) return cameras.front();
+    for (const auto& c : cameras)
+        if (c.name == name) return c;
+    std::string names;
+    for (const auto& c : cameras) names += (names.empty() ? "'" : ", '") + c.name + "'";
+    throw SceneError(sourcePath, "cameras", "no camera named '" + name + "' (the scene has " + names + ")");
+}
+
+const SceneLight& Scene::light(const std::string& name) const {
+    if (lights.empty())
+        throw SceneError(sourcePath, "KHR_lights_punctual",
+                         "the scene has no point or spot light; give one with --light \"pos=x,y,z [intensity=W/sr]\"");
+    std::string names;
+    for (const auto& l : lights) names += (names.empty() ? "'" : ", '") + l.atRest.name + "'";
+    if (name.empty()) {
+        if (lights.size() == 1) return lights.front();
+        throw SceneError(sourcePath, "KHR_lights_punctual",
+                         "the scene has " + std::to_string(lights.size()) + " lights (" + names + "); choose one by name with --light NAME");
+    }
+    for (const auto& l : lights)
+        if (l.atRest.name == name) return l;
+    throw SceneError(sourcePath, "KHR_lights_punctual", "no light named '" + name + "' (the scene has " + names + ")");
+}
+
+Scene loadGltf(const std::string& path, const LoadOptions& options) {
+    return GltfLoader(path, options).load();
+}
+
+}  // namespace relume

@@ -1,0 +1,148 @@
+#include "relume/scene/image.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <regex>
+#include <set>
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfStringAttribute.h>
+#include <OpenImageIO/imageio.h>
+
+#include "relume/scene/error.h"
+#include "relume/scene/texture.h"
+
+namespace relume {
+
+namespace {
+
+std::string channelName(const std::string& layer, char c) {
+    return layer.empty() ? std::string(1, c) : layer + "." + c;
+}
+
+void renameOver(const std::string& tmp, const std::string& path) {
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) {
+        std::filesystem::remove(tmp, ec);
+        throw IoError(path, "cannot rename the temporary file into place: " + ec.message());
+    }
+}
+
+}  // namespace
+
+void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
+              const std::map<std::string, std::string>& attributes) {
+    if (layers.empty()) throw IoError(path, "no layers to write");
+    const int w = layers.front().image->width, h = layers.front().image->height;
+    Imf::Header header(w, h);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    for (const auto& [key, value] : attributes) header.insert(key, Imf::StringAttribute(value));
+    Imf::FrameBuffer fb;
+    for (const auto& layer : layers) {
+        if (layer.image->width != w || layer.image->height != h)
+            throw IoError(path, "layer '" + layer.name + "' has a different size");
+        for (int c = 0; c < 3; ++c) {
+            std::string name = channelName(layer.name, "RGB"[c]);
+            header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+            char* base = reinterpret_cast<char*>(const_cast<glm::vec3*>(layer.image->pixels.data())) + c * sizeof(float);
+            fb.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3), sizeof(glm::vec3) * static_cast<size_t>(w)));
+        }
+    }
+    const std::string tmp = path + ".tmp";
+    try {
+        Imf::OutputFile file(tmp.c_str(), header);
+        file.setFrameBuffer(fb);
+        file.writePixels(h);
+    } catch (const std::exception& e) {
+        std::error_code ec;
+        std::filesystem::remove(tmp, ec);
+        throw IoError(path, std::string("cannot write EXR: ") + e.what());
+    }
+    renameOver(tmp, path);
+}
+
+std::map<std::string, ImageRGB> readExr(const std::string& path, std::map<std::string, std::string>* attributes) {
+    std::map<std::string, ImageRGB> result;
+    try {
+        Imf::InputFile file(path.c_str());
+        const Imf::Header& header = file.header();
+        Imath::Box2i dw = header.dataWindow();
+        int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+        if (attributes)
+            for (auto it = header.begin(); it != header.end(); ++it)
+                if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
+                    (*attributes)[it.name()] = s->value();
+        std::set<std::string> layerNames;
+        for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
+            std::string n = it.name();
+            size_t dot = n.rfind('.');
+            layerNames.insert(dot == std::string::npos ? "" : n.substr(0, dot));
+        }
+        Imf::FrameBuffer fb;
+        for (const auto& layer : layerNames) {
+            ImageRGB& img = result[layer] = ImageRGB(w, h);
+            for (int c = 0; c < 3; ++c) {
+                char* base = reinterpret_cast<char*>(img.pixels.data()) + c * sizeof(float) -
+                             (static_cast<ptrdiff_t>(dw.min.x) + static_cast<ptrdiff_t>(dw.min.y) * w) * static_cast<ptrdiff_t>(sizeof(glm::vec3));
+                fb.insert(channelName(layer, "RGB"[c]),
+                          Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3), sizeof(glm::vec3) * static_cast<size_t>(w)));
+            }
+        }
+        file.setFrameBuffer(fb);
+        file.readPixels(dw.min.y, dw.max.y);
+    } catch (const std::exception& e) {
+        throw IoError(path, std::string("cannot read EXR: ") + e.what());
+    }
+    return result;
+}
+
+void writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops) {
+    const float scale = std::exp2(exposureStops);
+    std::vector<unsigned char> bytes(image.pixels.size() * 3);
+    for (size_t i = 0; i < image.pixels.size(); ++i)
+        for (int c = 0; c < 3; ++c) {
+            float v = linearToSrgb(image.pixels[i][c] * scale);
+            bytes[3 * i + static_cast<size_t>(c)] = static_cast<unsigned char>(std::lround(v * 255.0f));
+        }
+    const std::string tmp = path + ".tmp.png";
+    auto out = OIIO::ImageOutput::create(tmp);
+    if (!out) throw IoError(path, "cannot create a PNG writer: " + OIIO::geterror());
+    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+    if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !out->close()) {
+        std::string err = out->geterror();
+        std::error_code ec;
+        std::filesystem::remove(tmp, ec);
+        throw IoError(path, "cannot write PNG: " + err);
+    }
+    renameOver(tmp, path);
+}
+
+bool hasFrameField(const std::string& pattern) {
+    static const std::regex field("%0?[0-9]*d");
+    auto begin = std::sregex_iterator(pattern.begin(), pattern.end(), field);
+    return std::distance(begin, std::sregex_iterator()) == 1;
+}
+
+std::string formatFramePath(const std::string& pattern, int frame) {
+    if (!hasFrameField(pattern))
+        throw UsageError("-o", "'" + pattern + "' needs exactly one frame number field such as %04d");
+    static const std::regex field("%(0?)([0-9]*)d");
+    std::smatch m;
+    std::regex_search(pattern, m, field);
+    std::string digits = std::to_string(frame);
+    size_t width = m[2].length() ? std::stoul(m[2].str()) : 0;
+    if (digits.size() < width) digits.insert(0, width - digits.size(), m[1].length() ? '0' : ' ');
+    return m.prefix().str() + digits + m.suffix().str();
+}
+
+std::string withExtension(const std::string& path, const std::string& extension) {
+    return std::filesystem::path(path).replace_extension(extension).string();
+}
+
+}  // namespace relume

@@ -1,0 +1,75 @@
+#include "relume/scene/light.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "relume/scene/camera.h"
+#include "relume/scene/error.h"
+#include "relume/scene/parse.h"
+#include "relume/scene/sampling.h"
+
+namespace relume {
+
+float PunctualLight::spotAttenuation(float cosTheta) const {
+    float cosOuter = std::cos(outerConeRad);
+    float cosInner = std::cos(innerConeRad);
+    // KHR_lights_punctual: scale = 1 / max(0.001, cos inner − cos outer).
+    float scale = 1.0f / std::max(0.001f, cosInner - cosOuter);
+    float t = std::clamp((cosTheta - cosOuter) * scale, 0.0f, 1.0f);
+    return t * t;
+}
+
+glm::vec3 PunctualLight::totalPowerWatts() const {
+    if (type == Type::Point) return 4.0f * kPi * intensityWattsPerSr;
+    // ∫ t² dω over the sphere, t linear in cosθ between the cones:
+    // 2π [(1 − cos inner) + (cos inner − cos outer) / 3].
+    double cosOuter = std::cos(static_cast<double>(outerConeRad));
+    double cosInner = std::cos(static_cast<double>(innerConeRad));
+    double width = std::max(0.001, cosInner - cosOuter);
+    // With the 0.001 floor the ramp runs from cos outer to cos outer + width.
+    double full = 1.0 - std::min(1.0, cosOuter + width);
+    double ramp = std::min(width, 1.0 - cosOuter);
+    // ∫_0^ramp (c/width)² dc = ramp³ / (3 width²)
+    double solid = 2.0 * 3.14159265358979323846 * (full + ramp * ramp * ramp / (3.0 * width * width));
+    return intensityWattsPerSr * static_cast<float>(solid);
+}
+
+bool isLightSpec(const std::string& value) { return value.find('=') != std::string::npos; }
+
+PunctualLight parseLightSpec(const std::string& spec, const std::string& option) {
+    auto kv = parse::keyValues(spec, {"pos", "color", "intensity", "spot", "name"}, option);
+    if (!kv.count("pos")) throw UsageError(option, "missing pos=x,y,z in '" + spec + "'");
+    PunctualLight light;
+    light.name = kv.count("name") ? kv["name"] : "command-line light";
+    light.positionWorld = parseVec3(kv["pos"], option + " pos");
+    glm::vec3 color(1.0f);
+    if (kv.count("color")) {
+        color = parseVec3(kv["color"], option + " color");
+        if (color.x < 0 || color.y < 0 || color.z < 0)
+            throw UsageError(option + " color", "must not be negative, got '" + kv["color"] + "'");
+    }
+    float intensity = 1.0f;
+    if (kv.count("intensity")) {
+        intensity = static_cast<float>(parse::number(kv["intensity"], option + " intensity"));
+        if (intensity < 0)
+            throw UsageError(option + " intensity", "must not be negative (W/sr), got " + kv["intensity"]);
+    }
+    light.intensityWattsPerSr = color * intensity;
+    if (kv.count("spot")) {
+        auto v = parse::numberList(kv["spot"], 5, option + " spot");
+        glm::vec3 dir(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
+        if (glm::length(dir) <= 0.0f)
+            throw UsageError(option + " spot", "direction must not be zero");
+        double inner = v[3], outer = v[4];
+        if (!(inner >= 0 && inner < outer && outer <= 90))
+            throw UsageError(option + " spot", "cone angles must satisfy 0 <= inner < outer <= 90 degrees, got inner " +
+                                                   std::to_string(inner) + ", outer " + std::to_string(outer));
+        light.type = PunctualLight::Type::Spot;
+        light.directionWorld = glm::normalize(dir);
+        light.innerConeRad = static_cast<float>(inner * 3.14159265358979323846 / 180.0);
+        light.outerConeRad = static_cast<float>(outer * 3.14159265358979323846 / 180.0);
+    }
+    return light;
+}
+
+}  // namespace relume

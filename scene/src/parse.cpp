@@ -1,0 +1,76 @@
+#include "relume/scene/parse.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+#include "relume/scene/error.h"
+
+namespace relume::parse {
+
+double number(const std::string& text, const std::string& option) {
+    if (text.empty()) throw UsageError(option, "expected a number, got an empty value");
+    const char* begin = text.c_str();
+    char* end = nullptr;
+    errno = 0;
+    double value = std::strtod(begin, &end);
+    if (end != begin + text.size() || errno == ERANGE || !std::isfinite(value))
+        throw UsageError(option, "expected a finite number, got '" + text + "'");
+    return value;
+}
+
+long integer(const std::string& text, const std::string& option, long min, long max) {
+    const char* begin = text.c_str();
+    char* end = nullptr;
+    errno = 0;
+    long value = std::strtol(begin, &end, 10);
+    if (text.empty() || end != begin + text.size() || errno == ERANGE)
+        throw UsageError(option, "expected an integer, got '" + text + "'");
+    if (value < min || value > max)
+        throw UsageError(option, "expected an integer in [" + std::to_string(min) + ", " +
+                                     std::to_string(max) + "], got " + text);
+    return value;
+}
+
+std::vector<double> numberList(const std::string& text, size_t expectedCount,
+                               const std::string& option) {
+    std::vector<double> values;
+    size_t start = 0;
+    while (true) {
+        size_t comma = text.find(',', start);
+        values.push_back(number(text.substr(start, comma - start), option));
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    if (values.size() != expectedCount)
+        throw UsageError(option, "expected " + std::to_string(expectedCount) +
+                                     " comma-separated numbers, got '" + text + "'");
+    return values;
+}
+
+std::map<std::string, std::string> keyValues(const std::string& text,
+                                             const std::vector<std::string>& allowedKeys,
+                                             const std::string& option) {
+    std::map<std::string, std::string> result;
+    std::istringstream tokens(text);
+    std::string token;
+    while (tokens >> token) {
+        size_t eq = token.find('=');
+        if (eq == std::string::npos || eq == 0)
+            throw UsageError(option, "expected key=value, got '" + token + "'");
+        std::string key = token.substr(0, eq);
+        bool allowed = false;
+        for (const auto& k : allowedKeys) allowed = allowed || k == key;
+        if (!allowed) {
+            std::string list;
+            for (const auto& k : allowedKeys) list += (list.empty() ? "" : ", ") + k;
+            throw UsageError(option, "unknown key '" + key + "' (expected one of: " + list + ")");
+        }
+        if (!result.emplace(key, token.substr(eq + 1)).second)
+            throw UsageError(option, "key '" + key + "' given twice");
+    }
+    return result;
+}
+
+}  // namespace relume::parse

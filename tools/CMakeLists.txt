@@ -1,0 +1,26 @@
+# relume::tools — the reference path tracer and the programs around the
+# product (scene generation; later inspection, comparison, benchmarks, fuzzing).
+add_library(relume_tools
+  src/make_scene_main.cpp
+  src/reference.cpp
+  src/reference_main.cpp
+  src/scene_setup.cpp)
+add_library(relume::tools ALIAS relume_tools)
+target_include_directories(relume_tools PUBLIC include)
+target_link_libraries(relume_tools PUBLIC relume::scene PRIVATE TBB::tbb)
+relume_set_warnings(relume_tools)
+
+foreach(program relume-reference relume-make-scene)
+  add_executable(${program} cmd/${program}.cpp)
+  target_link_libraries(${program} PRIVATE relume::tools)
+  relume_set_warnings(${program})
+endforeach()
+
+# The bundled default scene, generated at build time (nothing binary is committed).
+set(RELUME_DEFAULT_SCENE ${PROJECT_BINARY_DIR}/scenes/cornell-box.gltf CACHE INTERNAL "")
+add_custom_command(OUTPUT ${RELUME_DEFAULT_SCENE}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/scenes
+  COMMAND relume-make-scene ${RELUME_DEFAULT_SCENE}
+  DEPENDS relume-make-scene
+  COMMENT "Writing the default scene ${RELUME_DEFAULT_SCENE}")
+add_custom_target(default_scene ALL DEPENDS ${RELUME_DEFAULT_SCENE})

@@ -1,0 +1,3 @@
+#include "relume/tools/make_scene.h"
+
+int main(int argc, char** argv) { return relume::makeSceneMain(argc, argv); }

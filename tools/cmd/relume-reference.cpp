@@ -1,0 +1,3 @@
+#include "relume/tools/reference.h"
+
+int main(int argc, char** argv) { return relume::referenceMain(argc, argv); }

@@ -28,6 +28,10 @@ if(RELUME_SANITIZE)
 endif()
 
 add_subdirectory(scene)
+# cache_format depends on nothing else of ours.
+if(EXISTS ${PROJECT_SOURCE_DIR}/cache_format/CMakeLists.txt)
+  add_subdirectory(cache_format)
+endif()
 add_subdirectory(tools)
 
 if(RELUME_BUILD_TESTS)

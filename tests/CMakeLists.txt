@@ -1,1 +1,21 @@
+# One GoogleTest binary per library; every case is visible to ctest.
+include(GoogleTest)
 
+# relume_add_test_binary(NAME SOURCES... LIBS ...)
+function(relume_add_test_binary name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    RELUME_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    RELUME_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  relume_set_warnings(${name})
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS ${name})
+endfunction()
+
+add_subdirectory(scene)
+add_subdirectory(tools)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cache_format/CMakeLists.txt)
+  add_subdirectory(cache_format)
+endif()

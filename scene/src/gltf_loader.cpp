@@ -21,6 +21,7 @@
 
 #include "relume/scene/error.h"
 #include "relume/scene/log.h"
+#include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 
 namespace relume {
@@ -98,6 +99,8 @@ private:
     std::vector<int> texCoordOfMaterial_;
     std::set<int> camerasSeen_;
     bool warnedEmissive_ = false;
+    bool warnedClamp_ = false;
+    std::vector<float> materialMaxAlbedo_;  // per Scene material
     size_t degenerateTriangles_ = 0;
 };
 
@@ -291,14 +294,6 @@ std::vector<uint32_t> GltfLoader::readIndices(int accessorIndex, const std::stri
 void GltfLoader::loadMaterials() {
     materialMap_.assign(model_.materials.size(), -1);
     texCoordOfMaterial_.assign(model_.materials.size(), 0);
-    bool clampWarned = false;
-    auto noteAlbedo = [&](const glm::vec3& c, const std::string& what) {
-        if (!clampWarned && (c.x > kMaxAlbedo || c.y > kMaxAlbedo || c.z > kMaxAlbedo)) {
-            clampWarned = true;
-            log::warn(path_ + ": " + what + " has albedo above " + std::to_string(kMaxAlbedo).substr(0, 4) +
-                      "; every albedo is clamped to at most 0.95 (a closed room of albedo 1 has no finite solution)");
-        }
-    };
     for (size_t i = 0; i < model_.materials.size(); ++i) {
         const auto& m = model_.materials[i];
         std::string element = "material " + std::to_string(i) + quoted(m.name);
@@ -325,7 +320,6 @@ void GltfLoader::loadMaterials() {
             log::warn(path_ + ": " + element + " is emissive; emissive materials are ignored (only punctual lights light a scene)");
         }
         if (options_.albedoOverride) mat.baseColorFactor = *options_.albedoOverride;
-        noteAlbedo(mat.baseColorFactor, element);
         materialMap_[i] = static_cast<int>(scene_.materials.size());
         scene_.materials.push_back(mat);
     }
@@ -341,12 +335,16 @@ void GltfLoader::loadMaterials() {
     if (options_.albedoOverride) def.baseColorFactor = *options_.albedoOverride;
     defaultMaterial_ = static_cast<int>(scene_.materials.size());
     scene_.materials.push_back(def);
-    // Textures are checked for their brightest texel once decoded.
-    for (size_t t = 0; t < scene_.textures.size(); ++t) {
-        glm::vec3 brightest(0.0f);
-        for (const auto& c : scene_.textures[t].texelsLinear) brightest = glm::max(brightest, c);
-        for (const auto& mat : scene_.materials)
-            if (mat.baseColorTexture == static_cast<int>(t)) noteAlbedo(brightest * mat.baseColorFactor, "texture" + quoted(scene_.textures[t].name));
+    // The brightest albedo each material can produce, for the clamp warning.
+    for (const auto& mat : scene_.materials) {
+        glm::vec3 brightest = mat.baseColorFactor;
+        if (mat.baseColorTexture >= 0) {
+            glm::vec3 texel(0.0f);
+            for (const auto& t : scene_.textures[static_cast<size_t>(mat.baseColorTexture)].texelsLinear)
+                texel = glm::max(texel, t);
+            brightest *= texel;
+        }
+        materialMaxAlbedo_.push_back(maxComponent(brightest));
     }
 }
 
@@ -544,6 +542,13 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         }
         scene_.materialOfTriangle.push_back(static_cast<uint32_t>(material));
     }
+    if (!warnedClamp_ && materialMaxAlbedo_[static_cast<size_t>(material)] > kMaxAlbedo) {
+        warnedClamp_ = true;
+        const Material& m = scene_.materials[static_cast<size_t>(material)];
+        log::warn(path_ + ": " + element + ": material '" + m.name + "' has albedo up to " +
+                  std::to_string(materialMaxAlbedo_[static_cast<size_t>(material)]) +
+                  "; every albedo is clamped to at most 0.95 (a closed room of albedo 1 has no finite solution)");
+    }
 }
 
 void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
@@ -699,7 +704,8 @@ std::vector<double> SceneLight::frameTimes(double fps) const {
     if (fps <= 0.0) return keys;
     std::vector<double> times;
     double t0 = keys.front(), t1 = keys.back();
-    auto count = static_cast<size_t>(std::floor((t1 - t0) * fps + 1e-6)) + 1;
+    // Key times are float in glTF: allow a thousandth of a frame of rounding.
+    auto count = static_cast<size_t>(std::floor((t1 - t0) * fps + 1e-3)) + 1;
     for (size_t i = 0; i < count; ++i) times.push_back(t0 + static_cast<double>(i) / fps);
     return times;
 }

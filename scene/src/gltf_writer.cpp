@@ -233,7 +233,7 @@ GltfBuilder defaultCornellScene(int keys, float watts) {
     // The light: `watts` W isotropic, i.e. watts / 4π W/sr = that × 683 cd.
     auto position = [&](int k) {
         float theta = 2.0f * kPi * static_cast<float>(k) / static_cast<float>(keys);
-        return glm::vec3(1.0f + 0.55f * std::cos(theta), 1.62f, 1.0f + 0.55f * std::sin(theta));
+        return glm::vec3(1.0f + 0.55f * std::cos(theta), 1.45f, 1.0f + 0.55f * std::sin(theta));
     };
     int light = b.addNode("PointLight", -1, position(0));
     b.addPointLight(light, "PointLight", {1.0f, 0.93f, 0.85f}, watts / (4.0f * kPi) * kLumensPerWatt);

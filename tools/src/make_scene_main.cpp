@@ -15,10 +15,10 @@ int makeSceneMain(int argc, const char* const* argv) {
                        "point light on a LINEAR translation animation, as one self-contained .gltf file.");
         args.positional("OUT.gltf", "the file to write");
         args.value("--keys", "K", "keyframes of the light animation, at 24 frames/s (default 24)");
-        args.value("--watts", "W", "power of the point light in watts (default 60)");
+        args.value("--watts", "W", "power of the point light in watts (default 15)");
         if (!args.parse(argc, argv)) return 0;
         int keys = static_cast<int>(args.integer("--keys", 24, 1, 100000));
-        double watts = args.number("--watts", 60.0);
+        double watts = args.number("--watts", 15.0);
         if (!(watts > 0)) throw UsageError("--watts", "must be positive");
         defaultCornellScene(keys, static_cast<float>(watts)).write(args.positionals()[0]);
         log::info("wrote " + args.positionals()[0]);

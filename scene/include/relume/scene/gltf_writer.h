@@ -55,7 +55,7 @@ private:
 // A Cornell box with an animated point light: relume's bundled default scene.
 // Room [0,2]³ (metres, Y up), open at z = 0 towards the camera; red wall at
 // x = 2 (image left), green at x = 0; two blocks; a point light of `watts` W
-// circling below the ceiling through `keys` LINEAR keys at 24 frames/s.
-GltfBuilder defaultCornellScene(int keys = 24, float watts = 60.0f);
+// circling 0.55 m below the ceiling through `keys` LINEAR keys at 24 frames/s.
+GltfBuilder defaultCornellScene(int keys = 24, float watts = 15.0f);
 
 }  // namespace relume

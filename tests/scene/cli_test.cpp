@@ -1,0 +1,123 @@
+// Command-line values: light and camera specs, resolutions, options.
+#include <gtest/gtest.h>
+
+#include "relume/scene/camera.h"
+#include "relume/scene/cli.h"
+#include "relume/scene/error.h"
+#include "relume/scene/light.h"
+
+using namespace relume;
+
+TEST(LightSpec, FullSpecParses) {
+    PunctualLight l = parseLightSpec("pos=1,2,3 color=1,0.5,0 intensity=4 spot=0,-1,0,10,20");
+    EXPECT_EQ(l.positionWorld, glm::vec3(1, 2, 3));
+    EXPECT_EQ(l.intensityWattsPerSr, glm::vec3(4, 2, 0));
+    EXPECT_EQ(l.type, PunctualLight::Type::Spot);
+    EXPECT_EQ(l.directionWorld, glm::vec3(0, -1, 0));
+    EXPECT_NEAR(l.innerConeRad, 10.0 * 3.14159265 / 180.0, 1e-6);
+    EXPECT_NEAR(l.outerConeRad, 20.0 * 3.14159265 / 180.0, 1e-6);
+}
+
+TEST(LightSpec, DefaultsToAOneWattPerSteradianWhitePoint) {
+    PunctualLight l = parseLightSpec("pos=0,0,0");
+    EXPECT_EQ(l.type, PunctualLight::Type::Point);
+    EXPECT_EQ(l.intensityWattsPerSr, glm::vec3(1.0f));
+    EXPECT_TRUE(isLightSpec("pos=0,0,0"));
+    EXPECT_FALSE(isLightSpec("KeyLight"));
+}
+
+TEST(LightSpec, BadValuesNameTheField) {
+    auto message = [](const std::string& spec) {
+        try {
+            parseLightSpec(spec);
+        } catch (const UsageError& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    EXPECT_NE(message("color=1,1,1").find("missing pos"), std::string::npos);
+    EXPECT_NE(message("pos=1,2").find("--light pos"), std::string::npos);
+    EXPECT_NE(message("pos=1,2,nan").find("finite"), std::string::npos);
+    EXPECT_NE(message("pos=1,2,3 intensity=-1").find("negative"), std::string::npos);
+    EXPECT_NE(message("pos=1,2,3 spot=0,0,0,10,20").find("zero"), std::string::npos);
+    EXPECT_NE(message("pos=1,2,3 spot=0,-1,0,30,20").find("inner < outer"), std::string::npos);
+    EXPECT_NE(message("pos=1,2,3 size=4").find("unknown key 'size'"), std::string::npos);
+    EXPECT_NE(message("pos=1,2,3 pos=1,2,3").find("twice"), std::string::npos);
+}
+
+TEST(CameraSpec, LooksAtTheTarget) {
+    Camera c = parseCameraSpec("eye=0,1,3.5 target=0,1,0 fov=45");
+    EXPECT_NEAR(c.yfovRad, 0.785398f, 1e-6f);
+    glm::vec3 d = c.rayDirection(50, 50, 100, 100);
+    EXPECT_NEAR(d.z, -1.0f, 1e-6f);
+    // The top edge of the image is fov/2 above the axis.
+    glm::vec3 top = c.rayDirection(50, 0, 100, 100);
+    EXPECT_NEAR(std::atan2(top.y, -top.z), 0.392699f, 1e-5f);
+    // Aspect from the resolution: the right edge of a 2:1 image.
+    glm::vec3 right = c.rayDirection(200, 50, 200, 100);
+    EXPECT_NEAR(right.x / -right.z, 2.0f * std::tan(0.392699f), 1e-5f);
+}
+
+TEST(CameraSpec, BadValuesAreUsageErrors) {
+    EXPECT_THROW(parseCameraSpec("eye=0,0,0 target=0,0,0 fov=40"), UsageError);
+    EXPECT_THROW(parseCameraSpec("eye=0,0,0 target=0,1,0 fov=40"), UsageError);  // up ∥ view
+    EXPECT_THROW(parseCameraSpec("eye=0,0,0 target=0,0,1 fov=180"), UsageError);
+    EXPECT_THROW(parseCameraSpec("eye=0,0,0 target=0,0,1"), UsageError);
+}
+
+TEST(Resolution, ParsesAndRejects) {
+    int w = 0, h = 0;
+    parseResolution("300x200", w, h);
+    EXPECT_EQ(w, 300);
+    EXPECT_EQ(h, 200);
+    EXPECT_THROW(parseResolution("300", w, h), UsageError);
+    EXPECT_THROW(parseResolution("0x10", w, h), UsageError);
+    EXPECT_THROW(parseResolution("10x-1", w, h), UsageError);
+    EXPECT_THROW(parseResolution("99999999x1", w, h), UsageError);
+    EXPECT_THROW(parseResolution("12ax3", w, h), UsageError);
+}
+
+TEST(Args, UnknownRepeatedAndMissingValuesAreErrors) {
+    auto make = [] {
+        cli::Args a("prog", "test");
+        a.positional("IN", "input");
+        a.value("--spp", "N", "samples");
+        a.value("--light", "SPEC", "light", true);
+        a.flag("--png", "png");
+        return a;
+    };
+    {
+        cli::Args a = make();
+        const char* argv[] = {"prog", "in.gltf", "--spp", "4", "--light", "pos=0,0,0", "--light=pos=1,1,1", "--png"};
+        ASSERT_TRUE(a.parse(8, argv));
+        EXPECT_EQ(a.integer("--spp", 1, 1, 100), 4);
+        EXPECT_EQ(a.all("--light").size(), 2u);
+        EXPECT_TRUE(a.has("--png"));
+    }
+    {
+        cli::Args a = make();
+        const char* argv[] = {"prog", "in.gltf", "--sp", "4"};
+        EXPECT_THROW(a.parse(4, argv), UsageError);
+    }
+    {
+        cli::Args a = make();
+        const char* argv[] = {"prog", "in.gltf", "--spp", "4", "--spp", "5"};
+        EXPECT_THROW(a.parse(6, argv), UsageError);
+    }
+    {
+        cli::Args a = make();
+        const char* argv[] = {"prog", "in.gltf", "--spp"};
+        EXPECT_THROW(a.parse(3, argv), UsageError);
+    }
+    {
+        cli::Args a = make();
+        const char* argv[] = {"prog"};
+        EXPECT_THROW(a.parse(1, argv), UsageError);
+    }
+    {
+        cli::Args a = make();
+        const char* argv[] = {"prog", "in.gltf", "--spp", "0"};
+        ASSERT_TRUE(a.parse(4, argv));
+        EXPECT_THROW(a.integer("--spp", 1, 1, 100), UsageError);
+    }
+}

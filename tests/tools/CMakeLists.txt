@@ -47,7 +47,7 @@ relume_cli_error(flag.bad_light "--light pos: expected 3 comma-separated numbers
 relume_cli_error(flag.bad_camera "--camera fov" ${ref} ${valid} -o ${out}/x.exr --camera "eye=0,0,3 target=0,0,0 fov=200")
 relume_cli_error(flag.albedo_range "--albedo: each channel must be in \\[0, 1\\]" ${ref} ${valid} -o ${out}/x.exr --albedo 2,0,0)
 relume_cli_error(flag.unknown_light_name "no light named 'Sun'" ${ref} ${valid} -o ${out}/x.exr --light Sun)
-relume_cli_error(output.no_directory "output directory does not exist" ${ref} ${valid} -o ${out}/nowhere/x.exr)
+relume_cli_error(output.unwritable_directory "cannot create the output directory" ${ref} ${valid} -o /proc/relume/x.exr)
 relume_cli_error(output.frames_need_pattern "-o: several frames need a pattern"
   ${ref} ${RELUME_DEFAULT_SCENE} -o ${out}/x.exr --frames 1:2)
 

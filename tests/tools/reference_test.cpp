@@ -191,3 +191,43 @@ TEST(ReferenceLayers, CombinedIsDirectPlusIndirect) {
     EXPECT_GT(indirect, 0.1 * direct);
     EXPECT_LT(indirect, 2.0 * direct);
 }
+
+// The cornell-moving-light scene (../shared) at frame 1: the ceiling pixel
+// straight above the light shows ρ/π · I · cosθ / d², I = 13587.853/683 W/sr
+// (its README checked the same quantity in Cycles' DiffDir pass to 0.4 %).
+TEST(ReferenceOnSharedScene, CeilingAboveTheLightMatchesTheAnalyticRadiance) {
+    std::string path = test::sharedScene("cornell-moving-light/cornell-moving-light.gltf");
+    if (path.empty()) GTEST_SKIP() << "../shared/scenes is not present";
+    Scene scene = loadGltf(path);
+    RayTracer tracer(scene);
+    const Camera& camera = scene.camera();
+    PunctualLight light = scene.light().at(scene.light().frameTimes()[0]);
+    const double ceilingY = 5.488, albedoX = 0.725;
+    // Project the ceiling point above the light into the 300×300 image.
+    glm::vec3 above(light.positionWorld.x, static_cast<float>(ceilingY), light.positionWorld.z);
+    glm::vec3 local = glm::transpose(camera.worldFromCamera) * (above - camera.eyeWorld);
+    float tanHalf = std::tan(0.5f * camera.yfovRad);
+    int px = static_cast<int>((local.x / -local.z / tanHalf + 1.0f) * 150.0f);
+    int py = static_cast<int>((1.0f - local.y / -local.z / tanHalf) * 150.0f);
+    ReferenceSettings s;
+    s.width = s.height = 300;
+    s.samplesPerPixel = 16;
+    s.quiet = true;
+    ReferenceImage img = renderReference(scene, tracer, camera, light, s);
+    double sum = 0.0;
+    const int g = 16;
+    for (int j = 0; j < g; ++j)
+        for (int i = 0; i < g; ++i) {
+            glm::dvec3 d(camera.rayDirection(px + (i + 0.5f) / g, py + (j + 0.5f) / g, 300, 300));
+            glm::dvec3 eye(camera.eyeWorld);
+            glm::dvec3 x = eye + d * ((ceilingY - eye.y) / d.y);
+            glm::dvec3 toLight = glm::dvec3(light.positionWorld) - x;
+            double d2 = glm::dot(toLight, toLight);
+            double cosTheta = -toLight.y / std::sqrt(d2);  // ceiling normal faces −y
+            sum += albedoX / 3.141592653589793 * 19.8944 * cosTheta / d2;
+        }
+    double expected = sum / (g * g);
+    double got = static_cast<double>(img.direct.at(px, py).x);
+    EXPECT_NEAR(got, expected, 0.01 * expected);
+    RecordProperty("relative_error", std::to_string(std::abs(got - expected) / expected));
+}

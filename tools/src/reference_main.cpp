@@ -54,9 +54,13 @@ int referenceMain(int argc, const char* const* argv) {
         const std::string output = args.get("-o");
         if (frames.size() > 1 && !hasFrameField(output))
             throw UsageError("-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
-        std::filesystem::path dir = std::filesystem::path(formatFramePath(hasFrameField(output) ? output : output + "%d", 0)).parent_path();
-        if (!dir.empty() && !std::filesystem::is_directory(dir))
-            throw IoError(dir.string(), "output directory does not exist");
+        std::filesystem::path dir = std::filesystem::path(hasFrameField(output) ? formatFramePath(output, 0) : output).parent_path();
+        if (!dir.empty()) {
+            std::error_code ec;
+            std::filesystem::create_directories(dir, ec);
+            if (ec || !std::filesystem::is_directory(dir))
+                throw IoError(dir.string(), "cannot create the output directory" + (ec ? ": " + ec.message() : std::string()));
+        }
 
         RayTracer tracer(scene);
         log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) + " triangles, " +
@@ -89,6 +93,10 @@ int referenceMain(int argc, const char* const* argv) {
             log::info("frame " + std::to_string(frame) + " -> " + path + (args.has("--png") ? " (+ .png)" : "") +
                       ", " + std::to_string(image.seconds).substr(0, 5) + " s");
         }
+        std::string first = hasFrameField(output) ? formatFramePath(output, frames.front()) : output;
+        std::string last = hasFrameField(output) ? formatFramePath(output, frames.back()) : output;
+        log::info("wrote " + std::to_string(frames.size()) + " frame(s): " + first +
+                  (frames.size() > 1 ? " ... " + last : "") + (args.has("--png") ? " (and .png previews)" : ""));
         char summary[256];
         std::snprintf(summary, sizeof summary,
                       "done: %zu frame(s) in %.2f s; %.1f M rays, %.2f Mrays/s, %.1f ns per sample per pixel",

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The whole test suite, as CI runs it (.ci/run calls the README's test command,
+# which is `./scripts/install-deps.sh && ./scripts/check.sh`):
+#   1. Release build in build/ (warnings as errors) and every ctest case;
+#   2. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
+#      (bad-input parsing above all);
+#   3. the libFuzzer targets for a bounded time, when clang is available.
+# Runs from any directory; stops at the first failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=${RELUME_JOBS:-$(nproc)}
+start=$(date +%s)
+stamp() { echo "== check: $1 ($(( $(date +%s) - start )) s)"; }
+
+stamp "release build"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DRELUME_WERROR=ON > /dev/null
+cmake --build build -j "$jobs"
+stamp "release tests"
+ctest --test-dir build --output-on-failure -j "$jobs"
+
+stamp "sanitizer build (ASan + UBSan)"
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON > /dev/null
+cmake --build build-asan -j "$jobs"
+stamp "sanitizer tests"
+# Embree and TBB keep allocations alive until exit on purpose; leak checking
+# would only report those, so it is off. Everything else is an error.
+ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-asan --output-on-failure -j "$jobs"
+
+if [ -x scripts/fuzz.sh ]; then
+  stamp "fuzzing"
+  scripts/fuzz.sh
+fi
+stamp "all checks passed"

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <regex>
 #include <set>
 
 #include <ImfChannelList.h>
@@ -123,22 +122,34 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
     renameOver(tmp, path);
 }
 
-bool hasFrameField(const std::string& pattern) {
-    static const std::regex field("%0?[0-9]*d");
-    auto begin = std::sregex_iterator(pattern.begin(), pattern.end(), field);
-    return std::distance(begin, std::sregex_iterator()) == 1;
+namespace {
+
+// Finds printf-style "%d", "%4d" or "%04d" fields: [begin, end) of each.
+std::vector<std::pair<size_t, size_t>> frameFields(const std::string& pattern) {
+    std::vector<std::pair<size_t, size_t>> fields;
+    for (size_t i = 0; i < pattern.size(); ++i) {
+        if (pattern[i] != '%') continue;
+        size_t j = i + 1;
+        while (j < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[j]))) ++j;
+        if (j < pattern.size() && pattern[j] == 'd') fields.emplace_back(i, j + 1);
+    }
+    return fields;
 }
 
+}  // namespace
+
+bool hasFrameField(const std::string& pattern) { return frameFields(pattern).size() == 1; }
+
 std::string formatFramePath(const std::string& pattern, int frame) {
-    if (!hasFrameField(pattern))
+    auto fields = frameFields(pattern);
+    if (fields.size() != 1)
         throw UsageError("-o", "'" + pattern + "' needs exactly one frame number field such as %04d");
-    static const std::regex field("%(0?)([0-9]*)d");
-    std::smatch m;
-    std::regex_search(pattern, m, field);
+    auto [begin, end] = fields.front();
+    std::string spec = pattern.substr(begin + 1, end - begin - 2);  // "04", "4" or ""
     std::string digits = std::to_string(frame);
-    size_t width = m[2].length() ? std::stoul(m[2].str()) : 0;
-    if (digits.size() < width) digits.insert(0, width - digits.size(), m[1].length() ? '0' : ' ');
-    return m.prefix().str() + digits + m.suffix().str();
+    size_t width = spec.empty() ? 0 : std::stoul(spec);
+    if (digits.size() < width) digits.insert(0, width - digits.size(), spec[0] == '0' ? '0' : ' ');
+    return pattern.substr(0, begin) + digits + pattern.substr(end);
 }
 
 std::string withExtension(const std::string& path, const std::string& extension) {

@@ -1,0 +1,245 @@
+// The relume cache format, version 1: every constant and on-disk record of
+// docs/cache-format.md, mirrored here. The spec wins over this header: when
+// the two disagree, this header is the bug.
+//
+// All multi-byte fields are little-endian. The records below are the on-disk
+// layout byte for byte (static_asserts pin every size and offset), so a reader
+// on a little-endian host can use them in place in a memory-mapped file.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace relume::cache {
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "the cache is little-endian and records are used in place");
+
+// ---- Files of a cache directory ------------------------------------------
+
+inline constexpr const char* kManifestFileName = "manifest.rlm";
+// Segment n is "segment-%06u.rlb" (n = its index in the SEGMENTS table).
+inline constexpr const char* kSegmentFilePrefix = "segment-";
+inline constexpr const char* kSegmentFileSuffix = ".rlb";
+// Suffix of files being written; a reader never opens them, a writer removes them.
+inline constexpr const char* kTemporarySuffix = ".tmp";
+
+// ---- Magic, version, features --------------------------------------------
+
+// PNG-style: a non-ASCII first byte, the name, CR LF, ^Z, LF, so that text-mode
+// transfers and truncation to 7 bits are detected by the magic alone.
+inline constexpr unsigned char kManifestMagic[8] = {0x89, 'R', 'L', 'M', 0x0D, 0x0A, 0x1A, 0x0A};
+inline constexpr unsigned char kSegmentMagic[8] = {0x89, 'R', 'L', 'B', 0x0D, 0x0A, 0x1A, 0x0A};
+
+inline constexpr uint32_t kFormatVersion = 1;
+
+// Feature bits. A reader rejects a file whose requiredFeatures has a bit it
+// does not know, and ignores unknown optionalFeatures bits. Version 1 defines
+// no feature bits: every bit is reserved.
+inline constexpr uint64_t kKnownRequiredFeatures = 0;
+
+// ---- Checksums ------------------------------------------------------------
+
+// Every checksum is XXH64 (xxHash 64-bit, seed 0) of the bytes it covers.
+inline constexpr uint64_t kChecksumSeed = 0;
+
+// ---- Tiles and chunks -----------------------------------------------------
+
+inline constexpr uint32_t kTileSize = 32;                                // pixels per tile side
+inline constexpr uint32_t kPixelsPerTile = kTileSize * kTileSize;        // 1024
+inline constexpr uint32_t kBytesPerRgbe = 4;                             // R, G, B mantissas, E
+inline constexpr uint32_t kChunkBytes = kPixelsPerTile * kBytesPerRgbe;  // 4096, one page
+inline constexpr uint32_t kSegmentHeaderBytes = 4096;  // the data area starts here
+
+// Alignment of every manifest section and of the arrays in a segment index.
+inline constexpr uint32_t kRecordAlignment = 8;
+
+// ---- Manifest -------------------------------------------------------------
+
+struct ManifestHeader {
+    unsigned char magic[8];         // kManifestMagic
+    uint32_t formatVersion;         // kFormatVersion
+    uint32_t headerSize;            // sizeof(ManifestHeader); the section table starts here
+    uint64_t requiredFeatures;      // bits a reader must understand
+    uint64_t optionalFeatures;      // bits a reader may ignore
+    uint64_t fileSize;              // bytes in manifest.rlm
+    uint32_t sectionCount;          // entries in the section table
+    uint32_t generation;            // 1 for the first commit, +1 for each later one
+    uint64_t sectionTableChecksum;  // XXH64 of the section table
+    uint64_t headerChecksum;        // XXH64 of bytes [0, 56) of this header
+};
+static_assert(sizeof(ManifestHeader) == 64);
+static_assert(offsetof(ManifestHeader, headerChecksum) == 56);
+
+// Section types: four ASCII letters read as a little-endian u32, so they show
+// up in a hex dump.
+constexpr uint32_t fourCC(char a, char b, char c, char d) {
+    return static_cast<uint32_t>(static_cast<unsigned char>(a)) |
+           static_cast<uint32_t>(static_cast<unsigned char>(b)) << 8 |
+           static_cast<uint32_t>(static_cast<unsigned char>(c)) << 16 |
+           static_cast<uint32_t>(static_cast<unsigned char>(d)) << 24;
+}
+inline constexpr uint32_t kSectionInfo = fourCC('I', 'N', 'F', 'O');
+inline constexpr uint32_t kSectionCamera = fourCC('C', 'A', 'M', 'R');
+inline constexpr uint32_t kSectionKeys = fourCC('K', 'E', 'Y', 'S');
+inline constexpr uint32_t kSectionTrees = fourCC('T', 'R', 'E', 'E');
+inline constexpr uint32_t kSectionLayers = fourCC('L', 'A', 'Y', 'R');
+inline constexpr uint32_t kSectionSegments = fourCC('S', 'E', 'G', 'S');
+inline constexpr uint32_t kSectionGBuffer = fourCC('G', 'B', 'U', 'F');
+inline constexpr uint32_t kSectionSettings = fourCC('S', 'E', 'T', 'T');
+
+struct SectionEntry {
+    uint32_t type;         // kSection*; unknown types are skipped
+    uint32_t recordSize;   // bytes per record (1 for SETTINGS)
+    uint64_t recordCount;  // records in the section
+    uint64_t offset;       // from the start of the file, a multiple of 8
+    uint64_t checksum;     // XXH64 of the recordSize × recordCount bytes at offset
+};
+static_assert(sizeof(SectionEntry) == 32);
+
+// INFO: exactly one record.
+struct InfoRecord {
+    uint64_t cacheId;          // identifies the cache; every segment repeats it
+    uint64_t sceneHash;        // the writer's 64-bit hash of scene geometry and camera
+    uint32_t width;            // image width, pixels
+    uint32_t height;           // image height, pixels
+    uint32_t samplesPerPixel;  // G-buffer samples per pixel
+    uint32_t tileSize;         // kTileSize
+    uint32_t tilesX;           // ceil(width / tileSize)
+    uint32_t tilesY;           // ceil(height / tileSize)
+};
+static_assert(sizeof(InfoRecord) == 40);
+
+// CAMERA: exactly one record. A pinhole camera looking along its −Z.
+struct CameraRecord {
+    float eyeWorld[3];         // metres
+    float worldFromCamera[9];  // column-major 3×3: columns right (+X), up (+Y), backward (+Z)
+    float yfovRad;             // vertical field of view, radians
+    uint32_t reserved;         // 0
+};
+static_assert(sizeof(CameraRecord) == 56);
+
+enum class EmissionProfile : uint32_t { Point = 0, Spot = 1 };
+
+// KEYS: one record per key (light placement the cache was built from).
+struct KeyRecord {
+    float positionWorld[3];   // z_k, metres
+    float directionWorld[3];  // unit spot axis (ignored for Point)
+    uint32_t profile;         // EmissionProfile
+    uint32_t treesShot;       // n_k: shots from this key, hits and misses
+    float innerConeRad;       // spot half-angles, 0 ≤ inner < outer ≤ π/2 (0 for Point)
+    float outerConeRad;
+    // Sampling density parameter: pl_k along the axis in 1/sr, so that
+    // pl_k(ω) = densityPeakPerSr · attenuation(ω) (1/(4π) for Point).
+    float densityPeakPerSr;
+    float powerWatts[3];  // radiant power per RGB channel, W
+    uint32_t flags;       // reserved, 0
+    uint32_t reserved;    // 0
+};
+static_assert(sizeof(KeyRecord) == 64);
+
+inline constexpr uint32_t kTreeFlagMissed = 1u << 0;  // the shot hit nothing: no x1, no image
+
+// TREES: one record per tree. Tree i is "tree i" in every error message.
+struct TreeRecord {
+    uint32_t keyIndex;   // the key it was shot from, < key count
+    uint32_t flags;      // kTreeFlag*; unknown bits are ignored
+    float x1World[3];    // first hit point, metres
+    float n1World[3];    // unit normal at x1, oriented towards the light's side
+    float rho1[3];       // albedo at x1, RGB in [0, 1]
+    uint32_t reserved;   // 0
+    double denominator;  // D(s) = Σ_k n_k · pl_k · g_k, in 1/(sr·m²); finite, ≥ 0
+    uint64_t reserved2;  // 0
+};
+static_assert(sizeof(TreeRecord) == 64);
+static_assert(offsetof(TreeRecord, denominator) == 48);
+
+// LAYERS: one record per build (the first precompute, then each append).
+// Layer l owns trees [firstTree, firstTree + treeCount) and added keys
+// [firstKey, firstKey + keyCount); layers tile both tables in order.
+struct LayerRecord {
+    uint64_t seed;  // the random seed of this build
+    uint32_t firstKey;
+    uint32_t keyCount;
+    uint32_t firstTree;
+    uint32_t treeCount;
+    uint64_t settingsOffset;  // this build's settings: bytes of the SETTINGS section
+    uint64_t settingsSize;
+};
+static_assert(sizeof(LayerRecord) == 40);
+
+// SEGMENTS: one record per segment file, in index order.
+struct SegmentRecord {
+    uint32_t segmentIndex;   // its position in this table; names the file
+    uint32_t layerIndex;     // the layer whose tiles it holds
+    uint64_t fileSize;       // bytes of the segment file
+    uint64_t chunkCount;     // chunks in its data area
+    uint32_t runCount;       // tile runs in its index
+    uint32_t reserved;       // 0
+    uint64_t indexChecksum;  // equal to the segment header's indexChecksum
+};
+static_assert(sizeof(SegmentRecord) == 40);
+
+inline constexpr uint32_t kGBufferFlagHit = 1u << 0;  // the camera ray hit the scene
+
+// GBUFFER: width × height × samplesPerPixel records; pixel-major, row 0 at the
+// top, the samples of one pixel consecutive.
+struct GBufferSample {
+    float positionWorld[3];  // metres
+    float normalWorld[3];    // unit shading normal, facing the camera
+    float albedo[3];         // diffuse albedo, RGB in [0, 1]
+    uint32_t flags;          // kGBufferFlag*
+};
+static_assert(sizeof(GBufferSample) == 40);
+
+// ---- Segment --------------------------------------------------------------
+
+struct SegmentHeader {
+    unsigned char magic[8];     // kSegmentMagic
+    uint32_t formatVersion;     // kFormatVersion
+    uint32_t headerSize;        // kSegmentHeaderBytes
+    uint64_t requiredFeatures;  // as in the manifest
+    uint64_t cacheId;           // InfoRecord::cacheId of its cache
+    uint32_t segmentIndex;
+    uint32_t layerIndex;
+    uint64_t chunkCount;  // chunks in the data area [4096, indexOffset)
+    uint32_t runCount;
+    uint32_t reserved;       // 0
+    uint64_t indexOffset;    // 4096 + chunkCount × 4096
+    uint64_t indexSize;      // runCount × 16 + align8(chunkCount × 4) + chunkCount × 8
+    uint64_t indexChecksum;  // XXH64 of the index, [indexOffset, indexOffset + indexSize)
+};
+static_assert(sizeof(SegmentHeader) == 80);
+// Bytes [80, 4088) of the header page are zero; the page ends with
+// XXH64 of bytes [0, 4088).
+inline constexpr uint32_t kSegmentHeaderChecksumOffset = kSegmentHeaderBytes - 8;
+
+// A tile run: the chunks of one tile, one per present tree, in ascending tree
+// order, contiguous in the data area. Runs follow each other in the data area
+// in index order without gaps; a run may have no chunks (the tile is done and
+// black for every tree of the layer).
+struct RunEntry {
+    uint32_t tileIndex;   // tileY × tilesX + tileX
+    uint32_t chunkCount;  // present trees
+    uint64_t firstChunk;  // chunk index in the data area; byte offset 4096 + 4096 × firstChunk
+};
+static_assert(sizeof(RunEntry) == 16);
+
+// ---- Helpers ----------------------------------------------------------------
+
+constexpr uint64_t alignUp8(uint64_t n) {
+    return (n + 7) & ~uint64_t{7};
+}
+
+// Index bytes of a segment with `runCount` runs and `chunkCount` chunks, or 0
+// when that overflows (callers reject it).
+constexpr uint64_t segmentIndexSize(uint64_t runCount, uint64_t chunkCount) {
+    if (runCount > (uint64_t{1} << 40) || chunkCount > (uint64_t{1} << 48)) return 0;
+    return runCount * sizeof(RunEntry) + alignUp8(chunkCount * 4) + chunkCount * 8;
+}
+
+constexpr uint32_t tilesAlong(uint32_t pixels) {
+    return (pixels + kTileSize - 1) / kTileSize;
+}
+
+}  // namespace relume::cache

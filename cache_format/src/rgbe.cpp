@@ -1,0 +1,200 @@
+#include "relume/cache_format/rgbe.h"
+
+#include <cmath>
+#include <cstring>
+
+#include <immintrin.h>
+
+namespace relume::cache {
+
+namespace {
+
+uint32_t floatBits(float f) {
+    uint32_t bits;
+    std::memcpy(&bits, &f, sizeof bits);
+    return bits;
+}
+
+float bitsFloat(uint32_t bits) {
+    float f;
+    std::memcpy(&f, &bits, sizeof f);
+    return f;
+}
+
+// 2^(E − 136) for E = 1..255 (denormal below E = 10), 0 for E = 0: decoding
+// is (m + 0.5) × this, exact in float.
+struct DecodeScaleTable {
+    float scale[256];
+    DecodeScaleTable() {
+        scale[0] = 0.0f;
+        for (int e = 1; e < 256; ++e) scale[e] = std::ldexp(1.0f, e - 136);
+    }
+};
+const DecodeScaleTable kDecodeScale;
+
+float sanitize(float c, RgbeEncodeCounts* counts) {
+    if (std::isnan(c)) {
+        if (counts) ++counts->notANumber;
+        return 0.0f;
+    }
+    if (c < 0.0f) {
+        if (counts) ++counts->negative;
+        return 0.0f;
+    }
+    return c;
+}
+
+uint8_t mantissa(float c, float scale) {
+    const float m = c * scale;                                    // exact: scale is a power of two
+    return m >= 255.0f ? uint8_t{255} : static_cast<uint8_t>(m);  // truncation, as Ward
+}
+
+bool cpuHasAvx2() {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2");
+}
+
+void decodeScalar(const uint8_t* chunk, float* planar) {
+    for (uint32_t p = 0; p < kPixelsPerTile; ++p) {
+        const uint8_t* px = chunk + 4 * p;
+        const float scale = kDecodeScale.scale[px[3]];
+        planar[p] = (static_cast<float>(px[0]) + 0.5f) * scale;
+        planar[kPixelsPerTile + p] = (static_cast<float>(px[1]) + 0.5f) * scale;
+        planar[2 * kPixelsPerTile + p] = (static_cast<float>(px[2]) + 0.5f) * scale;
+    }
+}
+
+void accumulateScalar(const uint8_t* chunk, const float w[3], float* acc) {
+    for (uint32_t p = 0; p < kPixelsPerTile; ++p) {
+        const uint8_t* px = chunk + 4 * p;
+        const float scale = kDecodeScale.scale[px[3]];
+        for (uint32_t c = 0; c < 3; ++c) {
+            const float decoded = (static_cast<float>(px[c]) + 0.5f) * scale;
+            const float weighted = decoded * w[c];
+            acc[c * kPixelsPerTile + p] = acc[c * kPixelsPerTile + p] + weighted;
+        }
+    }
+}
+
+// 2^(E − 136) from the exponent bytes of 8 pixels, built from bits rather than
+// a table gather: E ≥ 10 is a normal float with biased exponent E − 9; E in
+// 1..9 is the denormal 2^(E−136) = bit (E + 13); E = 0 is 0.
+__attribute__((target("avx2"))) inline __m256 decodeScaleAvx2(__m256i e) {
+    const __m256i normalBits = _mm256_slli_epi32(_mm256_sub_epi32(e, _mm256_set1_epi32(9)), 23);
+    const __m256i denormalBits =
+        _mm256_sllv_epi32(_mm256_set1_epi32(1), _mm256_add_epi32(e, _mm256_set1_epi32(13)));
+    const __m256i isNormal = _mm256_cmpgt_epi32(e, _mm256_set1_epi32(9));
+    const __m256i isBlack = _mm256_cmpeq_epi32(e, _mm256_setzero_si256());
+    const __m256i bits = _mm256_blendv_epi8(denormalBits, normalBits, isNormal);
+    return _mm256_castsi256_ps(_mm256_andnot_si256(isBlack, bits));
+}
+
+struct Decoded8 {
+    __m256 c[3];
+};
+
+__attribute__((target("avx2"))) inline Decoded8 decode8Avx2(const uint8_t* pixels) {
+    const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(pixels));
+    const __m256i byteMask = _mm256_set1_epi32(0xff);
+    const __m256 half = _mm256_set1_ps(0.5f);
+    const __m256 scale = decodeScaleAvx2(_mm256_srli_epi32(x, 24));
+    Decoded8 d;
+    for (int c = 0; c < 3; ++c) {
+        const __m256i m = _mm256_and_si256(_mm256_srli_epi32(x, 8 * c), byteMask);
+        d.c[c] = _mm256_mul_ps(_mm256_add_ps(_mm256_cvtepi32_ps(m), half), scale);
+    }
+    return d;
+}
+
+__attribute__((target("avx2"))) void decodeAvx2(const uint8_t* chunk, float* planar) {
+    for (uint32_t p = 0; p < kPixelsPerTile; p += 8) {
+        const Decoded8 d = decode8Avx2(chunk + 4 * p);
+        for (uint32_t c = 0; c < 3; ++c) _mm256_storeu_ps(planar + c * kPixelsPerTile + p, d.c[c]);
+    }
+}
+
+__attribute__((target("avx2"))) void accumulateAvx2(const uint8_t* chunk, const float w[3],
+                                                    float* acc) {
+    const __m256 weight[3] = {_mm256_set1_ps(w[0]), _mm256_set1_ps(w[1]), _mm256_set1_ps(w[2])};
+    for (uint32_t p = 0; p < kPixelsPerTile; p += 8) {
+        const Decoded8 d = decode8Avx2(chunk + 4 * p);
+        for (uint32_t c = 0; c < 3; ++c) {
+            float* a = acc + c * kPixelsPerTile + p;
+            _mm256_storeu_ps(a,
+                             _mm256_add_ps(_mm256_loadu_ps(a), _mm256_mul_ps(d.c[c], weight[c])));
+        }
+    }
+}
+
+}  // namespace
+
+Rgbe encodeRgbe(float r, float g, float b, RgbeEncodeCounts* counts) noexcept {
+    r = sanitize(r, counts);
+    g = sanitize(g, counts);
+    b = sanitize(b, counts);
+    float v = r > g ? r : g;
+    v = v > b ? v : b;
+    if (!(v >= kRgbeBlackThreshold)) return Rgbe{};
+    // v is a normal float here; with biased exponent B, frexp's e is B − 126.
+    const int biased = static_cast<int>((floatBits(v) >> 23) & 0xff);
+    if (biased >= 254) {  // v ≥ 2^127 or +∞: e would exceed 127
+        if (counts) {
+            counts->overflow += (r >= 0x1p127f) + (g >= 0x1p127f) + (b >= 0x1p127f);
+        }
+        const float scale = 0x1p-119f;  // 256 / 2^127
+        return Rgbe{mantissa(r, scale), mantissa(g, scale), mantissa(b, scale), 255};
+    }
+    const int e = biased - 126;
+    const float scale = bitsFloat(static_cast<uint32_t>(8 - e + 127) << 23);  // 2^(8 − e)
+    return Rgbe{mantissa(r, scale), mantissa(g, scale), mantissa(b, scale),
+                static_cast<uint8_t>(e + 128)};
+}
+
+void decodeRgbe(Rgbe value, float rgb[3]) noexcept {
+    const float scale = kDecodeScale.scale[value.e];
+    rgb[0] = (static_cast<float>(value.r) + 0.5f) * scale;
+    rgb[1] = (static_cast<float>(value.g) + 0.5f) * scale;
+    rgb[2] = (static_cast<float>(value.b) + 0.5f) * scale;
+}
+
+void encodeRgbeChunk(const float* rgb, uint8_t* chunk, RgbeEncodeCounts* counts) noexcept {
+    for (uint32_t p = 0; p < kPixelsPerTile; ++p) {
+        const Rgbe v = encodeRgbe(rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2], counts);
+        chunk[4 * p] = v.r;
+        chunk[4 * p + 1] = v.g;
+        chunk[4 * p + 2] = v.b;
+        chunk[4 * p + 3] = v.e;
+    }
+}
+
+bool simdPathSupported(SimdPath path) noexcept {
+    static const bool avx2 = cpuHasAvx2();
+    return path == SimdPath::Scalar || avx2;
+}
+
+SimdPath bestSimdPath() noexcept {
+    return simdPathSupported(SimdPath::Avx2) ? SimdPath::Avx2 : SimdPath::Scalar;
+}
+
+const char* simdPathName(SimdPath path) noexcept {
+    return path == SimdPath::Avx2 ? "avx2" : "scalar";
+}
+
+void decodeRgbeChunk(const uint8_t* chunk, float* planar, SimdPath path) noexcept {
+    if (path == SimdPath::Avx2 && simdPathSupported(path)) {
+        decodeAvx2(chunk, planar);
+    } else {
+        decodeScalar(chunk, planar);
+    }
+}
+
+void accumulateRgbeChunk(const uint8_t* chunk, const float weightRgb[3], float* accumulator,
+                         SimdPath path) noexcept {
+    if (path == SimdPath::Avx2 && simdPathSupported(path)) {
+        accumulateAvx2(chunk, weightRgb, accumulator);
+    } else {
+        accumulateScalar(chunk, weightRgb, accumulator);
+    }
+}
+
+}  // namespace relume::cache

@@ -1,0 +1,471 @@
+#include "relume/cache_format/writer.h"
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+
+#include <xxhash.h>
+
+#include "io.h"
+#include "relume/cache_format/errors.h"
+#include "relume/cache_format/reader.h"
+
+namespace relume::cache {
+
+using detail::FileDescriptor;
+
+namespace {
+
+constexpr uint64_t kWriteBufferBytes = uint64_t{1} << 20;
+
+template <class T>
+void appendRecords(std::vector<T>& to, const std::vector<T>& from) {
+    to.insert(to.end(), from.begin(), from.end());
+}
+
+template <class T>
+std::vector<T> copyOf(Span<T> span) {
+    return std::vector<T>(span.begin(), span.end());
+}
+
+bool chunkIsBlack(const uint8_t* chunk) {
+    for (uint32_t p = 0; p < kPixelsPerTile; ++p) {
+        if (chunk[4 * p + 3] != 0) return false;
+    }
+    return true;
+}
+
+void invalid(const std::string& message) {
+    throw std::invalid_argument("CacheWriter: " + message);
+}
+
+void checkTrees(const std::vector<TreeRecord>& trees, uint64_t keyCount) {
+    for (size_t t = 0; t < trees.size(); ++t) {
+        if (trees[t].keyIndex >= keyCount) {
+            invalid("tree " + std::to_string(t) + " of the layer names key " +
+                    std::to_string(trees[t].keyIndex) + " of " + std::to_string(keyCount));
+        }
+        if (!std::isfinite(trees[t].denominator) || trees[t].denominator < 0.0) {
+            invalid("tree " + std::to_string(t) + " of the layer has a D that is not finite ≥ 0");
+        }
+    }
+}
+
+// A segment being written: chunks stream to SEGMENT.tmp through a buffer,
+// the index grows in memory (12 bytes per chunk).
+struct PendingSegment {
+    uint32_t segmentIndex = 0;
+    uint32_t layerIndex = 0;
+    std::string temporaryPath;
+    std::string finalPath;
+    FileDescriptor file;
+    std::vector<uint8_t> buffer;
+    std::vector<RunEntry> runs;
+    std::vector<uint32_t> treeIndices;
+    std::vector<uint64_t> checksums;
+
+    uint64_t chunkCount() const { return treeIndices.size(); }
+    uint64_t bytesSoFar() const {
+        return kSegmentHeaderBytes + chunkCount() * kChunkBytes +
+               segmentIndexSize(runs.size(), chunkCount());
+    }
+    void flush() {
+        writeAll(file, buffer.data(), buffer.size());
+        buffer.clear();
+    }
+    void append(const void* data, uint64_t size) {
+        const auto* p = static_cast<const uint8_t*>(data);
+        buffer.insert(buffer.end(), p, p + size);
+        if (buffer.size() >= kWriteBufferBytes) flush();
+    }
+};
+
+}  // namespace
+
+struct CacheWriter::Impl {
+    std::string directory;
+    WriterOptions options;
+    InfoRecord info{};
+    CameraRecord camera{};
+    std::vector<KeyRecord> keys;
+    std::vector<TreeRecord> trees;
+    std::vector<LayerRecord> layers;
+    std::vector<SegmentRecord> segments;
+    std::vector<GBufferSample> gbuffer;
+    std::string settings;
+    uint32_t generation = 0;
+
+    std::vector<uint8_t> tileDone;  // current layer
+    std::optional<PendingSegment> pending;
+    bool inTile = false;
+    RunEntry currentRun{};
+    int64_t previousTree = -1;
+
+    ~Impl() { discardPending(); }
+
+    uint32_t tileCount() const { return info.tilesX * info.tilesY; }
+    void crashPoint(const char* stage) const {
+        if (options.crashPointForTests) options.crashPointForTests(stage);
+    }
+    void discardPending() noexcept {
+        if (!pending) return;
+        pending->file = FileDescriptor();
+        std::error_code ignored;
+        std::filesystem::remove(pending->temporaryPath, ignored);
+        pending.reset();
+    }
+    void startSegment();
+    void finishSegment();
+    void writeManifest();
+};
+
+void CacheWriter::Impl::startSegment() {
+    PendingSegment segment;
+    segment.segmentIndex = static_cast<uint32_t>(segments.size());
+    segment.layerIndex = static_cast<uint32_t>(layers.size() - 1);
+    segment.finalPath = detail::joinPath(directory, detail::segmentFileName(segment.segmentIndex));
+    segment.temporaryPath = segment.finalPath + kTemporarySuffix;
+    segment.file = detail::createForWriting(segment.temporaryPath);
+    segment.buffer.reserve(kWriteBufferBytes + kChunkBytes);
+    // The header page is written last, once the index is known.
+    segment.buffer.assign(kSegmentHeaderBytes, 0);
+    pending = std::move(segment);
+}
+
+void CacheWriter::Impl::finishSegment() {
+    PendingSegment& s = *pending;
+    SegmentHeader h{};
+    std::memcpy(h.magic, kSegmentMagic, sizeof h.magic);
+    h.formatVersion = kFormatVersion;
+    h.headerSize = kSegmentHeaderBytes;
+    h.requiredFeatures = 0;
+    h.cacheId = info.cacheId;
+    h.segmentIndex = s.segmentIndex;
+    h.layerIndex = s.layerIndex;
+    h.chunkCount = s.chunkCount();
+    h.runCount = static_cast<uint32_t>(s.runs.size());
+    h.indexOffset = kSegmentHeaderBytes + h.chunkCount * kChunkBytes;
+    h.indexSize = segmentIndexSize(h.runCount, h.chunkCount);
+
+    XXH64_state_t* state = XXH64_createState();
+    if (!state) throw std::bad_alloc();
+    XXH64_reset(state, kChecksumSeed);
+    auto indexPart = [&](const void* data, uint64_t size) {
+        XXH64_update(state, data, size);
+        s.append(data, size);
+    };
+    indexPart(s.runs.data(), s.runs.size() * sizeof(RunEntry));
+    indexPart(s.treeIndices.data(), s.treeIndices.size() * sizeof(uint32_t));
+    const uint64_t zero = 0;
+    indexPart(&zero, alignUp8(4 * h.chunkCount) - 4 * h.chunkCount);
+    indexPart(s.checksums.data(), s.checksums.size() * sizeof(uint64_t));
+    h.indexChecksum = XXH64_digest(state);
+    XXH64_freeState(state);
+    s.flush();
+
+    std::vector<uint8_t> page(kSegmentHeaderBytes, 0);
+    std::memcpy(page.data(), &h, sizeof h);
+    const uint64_t headerChecksum = XXH64(page.data(), kSegmentHeaderChecksumOffset, kChecksumSeed);
+    std::memcpy(page.data() + kSegmentHeaderChecksumOffset, &headerChecksum, 8);
+    writeAt(s.file, 0, page.data(), page.size());
+    if (options.syncToDisk) syncFile(s.file);
+    s.file.close();
+    crashPoint("segment-written");
+    detail::renameFile(s.temporaryPath, s.finalPath);
+    crashPoint("segment-renamed");
+
+    SegmentRecord record{};
+    record.segmentIndex = h.segmentIndex;
+    record.layerIndex = h.layerIndex;
+    record.fileSize = h.indexOffset + h.indexSize;
+    record.chunkCount = h.chunkCount;
+    record.runCount = h.runCount;
+    record.indexChecksum = h.indexChecksum;
+    segments.push_back(record);
+    pending.reset();
+}
+
+void CacheWriter::Impl::writeManifest() {
+    struct Section {
+        uint32_t type;
+        uint32_t recordSize;
+        uint64_t recordCount;
+        const void* data;
+    };
+    const Section sections[] = {
+        {kSectionInfo, sizeof(InfoRecord), 1, &info},
+        {kSectionCamera, sizeof(CameraRecord), 1, &camera},
+        {kSectionLayers, sizeof(LayerRecord), layers.size(), layers.data()},
+        {kSectionSegments, sizeof(SegmentRecord), segments.size(), segments.data()},
+        {kSectionKeys, sizeof(KeyRecord), keys.size(), keys.data()},
+        {kSectionTrees, sizeof(TreeRecord), trees.size(), trees.data()},
+        {kSectionSettings, 1, settings.size(), settings.data()},
+        {kSectionGBuffer, sizeof(GBufferSample), gbuffer.size(), gbuffer.data()},
+    };
+    constexpr uint32_t count = sizeof sections / sizeof sections[0];
+    std::vector<SectionEntry> table(count);
+    uint64_t offset = sizeof(ManifestHeader) + count * sizeof(SectionEntry);
+    for (uint32_t i = 0; i < count; ++i) {
+        offset = alignUp8(offset);
+        const uint64_t size = uint64_t{sections[i].recordSize} * sections[i].recordCount;
+        table[i] = SectionEntry{sections[i].type, sections[i].recordSize, sections[i].recordCount,
+                                offset, XXH64(sections[i].data, size, kChecksumSeed)};
+        offset += size;
+    }
+    ManifestHeader h{};
+    std::memcpy(h.magic, kManifestMagic, sizeof h.magic);
+    h.formatVersion = kFormatVersion;
+    h.headerSize = sizeof(ManifestHeader);
+    h.fileSize = offset;
+    h.sectionCount = count;
+    h.generation = generation + 1;
+    h.sectionTableChecksum = XXH64(table.data(), count * sizeof(SectionEntry), kChecksumSeed);
+    h.headerChecksum = XXH64(&h, offsetof(ManifestHeader, headerChecksum), kChecksumSeed);
+
+    const std::string finalPath = detail::joinPath(directory, kManifestFileName);
+    const std::string temporaryPath = finalPath + kTemporarySuffix;
+    FileDescriptor file = detail::createForWriting(temporaryPath);
+    writeAll(file, &h, sizeof h);
+    writeAll(file, table.data(), count * sizeof(SectionEntry));
+    uint64_t written = sizeof h + count * sizeof(SectionEntry);
+    const uint8_t zeros[kRecordAlignment] = {};
+    for (uint32_t i = 0; i < count; ++i) {
+        writeAll(file, zeros, table[i].offset - written);
+        const uint64_t size = uint64_t{sections[i].recordSize} * sections[i].recordCount;
+        writeAll(file, sections[i].data, size);
+        written = table[i].offset + size;
+    }
+    if (options.syncToDisk) syncFile(file);
+    file.close();
+    crashPoint("manifest-written");
+    detail::renameFile(temporaryPath, finalPath);
+    if (options.syncToDisk) detail::syncDirectory(directory);
+    ++generation;
+    crashPoint("manifest-renamed");
+}
+
+CacheWriter::CacheWriter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+CacheWriter::~CacheWriter() = default;
+CacheWriter::CacheWriter(CacheWriter&&) noexcept = default;
+CacheWriter& CacheWriter::operator=(CacheWriter&&) noexcept = default;
+
+CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& setup,
+                                std::vector<GBufferSample> gbuffer, LayerSetup firstLayer,
+                                const WriterOptions& options) {
+    if (setup.width == 0 || setup.height == 0 || setup.samplesPerPixel == 0) {
+        invalid("width, height and samplesPerPixel must be positive");
+    }
+    const uint64_t samples = uint64_t{setup.width} * setup.height * setup.samplesPerPixel;
+    if (gbuffer.size() != samples) {
+        invalid("G-buffer has " + std::to_string(gbuffer.size()) + " samples, expected " +
+                std::to_string(samples));
+    }
+    checkTrees(firstLayer.trees, firstLayer.keys.size());
+    std::error_code error;
+    if (detail::pathExists(directory) && !std::filesystem::is_empty(directory, error)) {
+        throw CacheIoError(directory, "", kNoOffset,
+                           "exists and is not empty; a new cache needs a new directory");
+    }
+    detail::makeDirectory(directory);
+
+    auto impl = std::make_unique<Impl>();
+    Impl& m = *impl;
+    m.directory = directory;
+    m.options = options;
+    m.info.sceneHash = setup.sceneHash;
+    m.info.width = setup.width;
+    m.info.height = setup.height;
+    m.info.samplesPerPixel = setup.samplesPerPixel;
+    m.info.tileSize = kTileSize;
+    m.info.tilesX = tilesAlong(setup.width);
+    m.info.tilesY = tilesAlong(setup.height);
+    m.camera = setup.camera;
+    // Deterministic: the same setup and seed give the same cache, byte for byte.
+    const uint64_t idParts[6] = {
+        setup.sceneHash, setup.width,
+        setup.height,    setup.samplesPerPixel,
+        firstLayer.seed, XXH64(&setup.camera, sizeof setup.camera, kChecksumSeed)};
+    m.info.cacheId = XXH64(idParts, sizeof idParts, kChecksumSeed);
+    m.gbuffer = std::move(gbuffer);
+    LayerRecord layer{};
+    layer.seed = firstLayer.seed;
+    layer.keyCount = static_cast<uint32_t>(firstLayer.keys.size());
+    layer.treeCount = static_cast<uint32_t>(firstLayer.trees.size());
+    layer.settingsSize = firstLayer.settings.size();
+    m.layers.push_back(layer);
+    m.keys = std::move(firstLayer.keys);
+    m.trees = std::move(firstLayer.trees);
+    m.settings = std::move(firstLayer.settings);
+    m.tileDone.assign(m.tileCount(), 0);
+    m.writeManifest();
+    return CacheWriter(std::move(impl));
+}
+
+CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions& options) {
+    // Leftovers of a crashed writer: temporary files, and segments the
+    // manifest does not list (renamed, but the manifest never replaced).
+    ReaderOptions readerOptions;
+    readerOptions.verifyChecksums = false;
+    readerOptions.adviseSequential = false;
+    CacheReader reader(directory, readerOptions);
+    auto impl = std::make_unique<Impl>();
+    Impl& m = *impl;
+    m.directory = reader.directory();
+    m.options = options;
+    const ManifestView& view = reader.manifest();
+    m.info = *view.info;
+    m.camera = *view.camera;
+    m.keys = copyOf(view.keys);
+    m.trees = copyOf(view.trees);
+    m.layers = copyOf(view.layers);
+    m.segments = copyOf(view.segments);
+    m.gbuffer = copyOf(view.gbuffer);
+    m.settings.assign(view.settings.data(), view.settings.size());
+    m.generation = view.header.generation;
+    const uint32_t last = static_cast<uint32_t>(m.layers.size() - 1);
+    m.tileDone.assign(m.tileCount(), 0);
+    for (uint32_t t = 0; t < m.tileCount(); ++t) m.tileDone[t] = reader.tileDone(last, t);
+
+    for (const auto& entry : std::filesystem::directory_iterator(m.directory)) {
+        const std::string name = entry.path().filename().string();
+        const bool temporary = name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0;
+        bool orphan = false;
+        unsigned index = 0;
+        char tail = 0;
+        if (std::sscanf(name.c_str(), "segment-%6u.rl%c", &index, &tail) == 2 && tail == 'b' &&
+            name == detail::segmentFileName(index)) {
+            orphan = index >= m.segments.size();
+        }
+        if (temporary || orphan) detail::removeFileIfExists(entry.path().string());
+    }
+    return CacheWriter(std::move(impl));
+}
+
+const InfoRecord& CacheWriter::info() const {
+    return impl_->info;
+}
+uint32_t CacheWriter::tileCount() const {
+    return impl_->tileCount();
+}
+uint32_t CacheWriter::layerIndex() const {
+    return static_cast<uint32_t>(impl_->layers.size() - 1);
+}
+const LayerRecord& CacheWriter::layer() const {
+    return impl_->layers.back();
+}
+Span<KeyRecord> CacheWriter::keys() const {
+    return {impl_->keys.data(), impl_->keys.size()};
+}
+Span<TreeRecord> CacheWriter::trees() const {
+    return {impl_->trees.data(), impl_->trees.size()};
+}
+
+bool CacheWriter::tileDone(uint32_t tileIndex) const {
+    return impl_->tileDone.at(tileIndex) != 0;
+}
+
+std::vector<uint32_t> CacheWriter::tilesToDo() const {
+    std::vector<uint32_t> tiles;
+    for (uint32_t t = 0; t < tileCount(); ++t) {
+        if (!impl_->tileDone[t]) tiles.push_back(t);
+    }
+    return tiles;
+}
+
+bool CacheWriter::layerComplete() const {
+    return tilesToDo().empty();
+}
+
+void CacheWriter::beginLayer(LayerSetup setup, const std::vector<double>& denominators) {
+    Impl& m = *impl_;
+    if (m.inTile) throw std::logic_error("CacheWriter::beginLayer: a tile is open");
+    if (!layerComplete()) {
+        throw std::logic_error("CacheWriter::beginLayer: layer " + std::to_string(layerIndex()) +
+                               " still has " + std::to_string(tilesToDo().size()) +
+                               " tiles to do; resume it first");
+    }
+    if (!denominators.empty() && denominators.size() != m.trees.size()) {
+        invalid("beginLayer: " + std::to_string(denominators.size()) + " denominators for " +
+                std::to_string(m.trees.size()) + " existing trees");
+    }
+    for (double d : denominators) {
+        if (!std::isfinite(d) || d < 0.0) invalid("beginLayer: a D is not finite ≥ 0");
+    }
+    checkTrees(setup.trees, m.keys.size() + setup.keys.size());
+    if (m.pending) m.finishSegment();
+    for (size_t t = 0; t < denominators.size(); ++t) m.trees[t].denominator = denominators[t];
+    LayerRecord layer{};
+    layer.seed = setup.seed;
+    layer.firstKey = static_cast<uint32_t>(m.keys.size());
+    layer.keyCount = static_cast<uint32_t>(setup.keys.size());
+    layer.firstTree = static_cast<uint32_t>(m.trees.size());
+    layer.treeCount = static_cast<uint32_t>(setup.trees.size());
+    layer.settingsOffset = m.settings.size();
+    layer.settingsSize = setup.settings.size();
+    m.layers.push_back(layer);
+    appendRecords(m.keys, setup.keys);
+    appendRecords(m.trees, setup.trees);
+    m.settings += setup.settings;
+    m.tileDone.assign(m.tileCount(), 0);
+}
+
+void CacheWriter::beginTile(uint32_t tileIndex) {
+    Impl& m = *impl_;
+    if (m.inTile) throw std::logic_error("CacheWriter::beginTile: tile already open");
+    if (tileIndex >= m.tileCount()) {
+        invalid("tile " + std::to_string(tileIndex) + " is not below " +
+                std::to_string(m.tileCount()));
+    }
+    if (m.tileDone[tileIndex]) {
+        invalid("tile " + std::to_string(tileIndex) + " of layer " + std::to_string(layerIndex()) +
+                " is already stored");
+    }
+    if (m.pending && m.pending->bytesSoFar() >= m.options.maxSegmentBytes) commit();
+    if (!m.pending) m.startSegment();
+    m.inTile = true;
+    m.currentRun = RunEntry{tileIndex, 0, m.pending->chunkCount()};
+    m.previousTree = -1;
+}
+
+void CacheWriter::addChunk(uint32_t treeIndex, const uint8_t* chunk) {
+    Impl& m = *impl_;
+    if (!m.inTile) throw std::logic_error("CacheWriter::addChunk: no tile open");
+    const LayerRecord& layer = m.layers.back();
+    if (treeIndex < layer.firstTree || treeIndex - layer.firstTree >= layer.treeCount ||
+        static_cast<int64_t>(treeIndex) <= m.previousTree) {
+        invalid("addChunk: tree " + std::to_string(treeIndex) +
+                " is not a tree of the current layer above the previous one");
+    }
+    m.previousTree = treeIndex;
+    if (chunkIsBlack(chunk)) return;
+    m.pending->append(chunk, kChunkBytes);
+    m.pending->treeIndices.push_back(treeIndex);
+    m.pending->checksums.push_back(XXH64(chunk, kChunkBytes, kChecksumSeed));
+    ++m.currentRun.chunkCount;
+}
+
+void CacheWriter::endTile() {
+    Impl& m = *impl_;
+    if (!m.inTile) throw std::logic_error("CacheWriter::endTile: no tile open");
+    m.pending->runs.push_back(m.currentRun);
+    m.tileDone[m.currentRun.tileIndex] = 1;
+    m.inTile = false;
+}
+
+void CacheWriter::writeTile(uint32_t tileIndex, const uint32_t* treeIndices, const uint8_t* chunks,
+                            size_t count) {
+    beginTile(tileIndex);
+    for (size_t i = 0; i < count; ++i) addChunk(treeIndices[i], chunks + i * kChunkBytes);
+    endTile();
+}
+
+void CacheWriter::commit() {
+    Impl& m = *impl_;
+    if (m.inTile) throw std::logic_error("CacheWriter::commit: a tile is open");
+    if (m.pending) m.finishSegment();
+    m.writeManifest();
+}
+
+}  // namespace relume::cache

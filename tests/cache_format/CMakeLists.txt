@@ -1,0 +1,8 @@
+relume_add_test_binary(relume_cache_format_tests
+  SOURCES
+    bad_cache_test.cpp
+    cache_test_support.cpp
+    golden_test.cpp
+    rgbe_test.cpp
+    roundtrip_test.cpp
+  LIBS relume::cache_format xxHash::xxhash)

@@ -1,0 +1,298 @@
+// Writer → reader round trips: random trees × tiles across several segments,
+// appending a layer, resuming after a crash, and determinism.
+#include <cstring>
+#include <filesystem>
+#include <set>
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "cache_test_support.h"
+#include "relume/cache_format/reader.h"
+#include "relume/cache_format/writer.h"
+
+namespace relume::cache {
+namespace {
+
+using test::Synthetic;
+using test::TempDir;
+
+WriterOptions smallSegments() {
+    WriterOptions options;
+    options.maxSegmentBytes = 64 * 1024;  // a few tiles per segment
+    options.syncToDisk = false;
+    return options;
+}
+
+// Every tile of the layer that starts at `firstTree` reads back exactly what
+// Synthetic wrote: the present trees, in order, with identical bytes.
+void expectLayerReadsBack(const CacheReader& reader, const Synthetic& synthetic,
+                          uint32_t layerIndex) {
+    const uint32_t firstTree = reader.layers()[layerIndex].firstTree;
+    for (uint32_t tile = 0; tile < reader.tileCount(); ++tile) {
+        const TileView view = reader.tile(tile);
+        const TileRun* run = nullptr;
+        for (const TileRun& r : view) {
+            if (r.layerIndex == layerIndex) run = &r;
+        }
+        ASSERT_NE(run, nullptr) << "tile " << tile;
+        std::vector<uint32_t> expected;
+        for (uint32_t t = firstTree; t < firstTree + synthetic.treeCount; ++t) {
+            if (synthetic.present(t, tile)) expected.push_back(t);
+        }
+        ASSERT_EQ(std::vector<uint32_t>(run->treeIndices, run->treeIndices + run->chunkCount),
+                  expected)
+            << "tile " << tile;
+        for (uint32_t i = 0; i < run->chunkCount; ++i) {
+            const auto chunk = synthetic.chunk(expected[i], tile);
+            ASSERT_EQ(std::memcmp(run->chunk(i), chunk.data(), kChunkBytes), 0)
+                << "tile " << tile << " tree " << expected[i];
+            ASSERT_EQ(reinterpret_cast<uintptr_t>(run->chunk(i)) % 4096, 0u);
+        }
+    }
+}
+
+void buildSynthetic(const std::string& dir, const Synthetic& s, const WriterOptions& options) {
+    CacheWriter writer =
+        CacheWriter::create(dir, s.setup(), s.gbuffer(), s.layer(0, 0, 0), options);
+    for (uint32_t tile = 0; tile < writer.tileCount(); ++tile) s.writeTile(writer, tile, 0);
+    writer.commit();
+}
+
+std::vector<std::string> segmentFiles(const std::string& dir) {
+    std::set<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+        const std::string name = e.path().filename().string();
+        if (name.rfind(kSegmentFilePrefix, 0) == 0) names.insert(name);
+    }
+    return {names.begin(), names.end()};
+}
+
+TEST(RoundTrip, RandomTreesAndTilesAcrossSegmentsReadBackBitIdentical) {
+    TempDir dir;
+    const Synthetic s;
+    buildSynthetic(dir / "c", s, smallSegments());
+    const CacheReader reader(dir / "c");
+    EXPECT_GE(reader.manifest().segments.size(), 3u);
+    EXPECT_EQ(reader.tileCount(), 4u * 3u);
+    EXPECT_TRUE(reader.isComplete());
+    expectLayerReadsBack(reader, s, 0);
+
+    // Metadata comes back as written.
+    const LayerSetup layer = s.layer(0, 0, 0);
+    ASSERT_EQ(reader.keys().size(), layer.keys.size());
+    EXPECT_EQ(
+        std::memcmp(reader.keys().data(), layer.keys.data(), layer.keys.size() * sizeof(KeyRecord)),
+        0);
+    ASSERT_EQ(reader.trees().size(), layer.trees.size());
+    EXPECT_EQ(std::memcmp(reader.trees().data(), layer.trees.data(),
+                          layer.trees.size() * sizeof(TreeRecord)),
+              0);
+    const auto gbuffer = s.gbuffer();
+    ASSERT_EQ(reader.gbuffer().size(), gbuffer.size());
+    EXPECT_EQ(std::memcmp(reader.gbuffer().data(), gbuffer.data(),
+                          gbuffer.size() * sizeof(GBufferSample)),
+              0);
+    EXPECT_EQ(reader.manifest().layerSettings(0), layer.settings);
+    EXPECT_EQ(reader.info().width, 100u);
+    EXPECT_EQ(reader.info().samplesPerPixel, 2u);
+    EXPECT_EQ(reader.camera().yfovRad, 0.7f);
+    EXPECT_EQ(reader.tileRect(3).width, 4u);  // 100 = 3 × 32 + 4
+    EXPECT_EQ(reader.tileRect(11).height, 6u);
+    EXPECT_NO_THROW(reader.verifyAll());
+}
+
+TEST(RoundTrip, BlackChunksAreNotStored) {
+    TempDir dir;
+    Synthetic s;
+    s.width = 32;
+    s.height = 32;
+    s.treeCount = 3;
+    s.keyCount = 1;
+    CacheWriter writer =
+        CacheWriter::create(dir / "c", s.setup(), s.gbuffer(), s.layer(0, 0, 0), smallSegments());
+    std::vector<uint8_t> chunks(3 * kChunkBytes, 0);
+    chunks[kChunkBytes + 7] = 130;  // tree 1: one exponent byte set
+    const uint32_t trees[3] = {0, 1, 2};
+    writer.writeTile(0, trees, chunks.data(), 3);
+    writer.commit();
+    const CacheReader reader(dir / "c");
+    const TileView view = reader.tile(0);
+    ASSERT_EQ(view.runCount, 1u);
+    ASSERT_EQ(view.runs[0].chunkCount, 1u);
+    EXPECT_EQ(view.runs[0].treeIndices[0], 1u);
+}
+
+TEST(RoundTrip, SameInputsGiveIdenticalBytes) {
+    TempDir dir;
+    const Synthetic s;
+    buildSynthetic(dir / "a", s, smallSegments());
+    buildSynthetic(dir / "b", s, smallSegments());
+    const auto names = segmentFiles(dir / "a");
+    ASSERT_EQ(names, segmentFiles(dir / "b"));
+    for (const std::string& name : names) {
+        EXPECT_EQ(test::readBytes(dir / ("a/" + name)), test::readBytes(dir / ("b/" + name)))
+            << name;
+    }
+    EXPECT_EQ(test::readBytes(dir / "a/manifest.rlm"), test::readBytes(dir / "b/manifest.rlm"));
+}
+
+TEST(RoundTrip, AppendingALayerLeavesEarlierSegmentsUntouched) {
+    TempDir dir;
+    const std::string c = dir / "c";
+    const Synthetic first;
+    buildSynthetic(c, first, smallSegments());
+    const auto before = segmentFiles(c);
+    std::vector<uint64_t> checksums;
+    for (const auto& name : before) checksums.push_back(test::fileChecksum(c + "/" + name));
+
+    Synthetic second;
+    second.seed = 2;
+    second.treeCount = 25;
+    second.keyCount = 2;
+    {
+        CacheWriter writer = CacheWriter::open(c, smallSegments());
+        EXPECT_TRUE(writer.layerComplete());
+        std::vector<double> updated(first.treeCount);
+        for (uint32_t t = 0; t < first.treeCount; ++t) updated[t] = 10.0 + t;
+        writer.beginLayer(second.layer(first.keyCount, first.treeCount, first.keyCount), updated);
+        EXPECT_EQ(writer.layerIndex(), 1u);
+        EXPECT_FALSE(writer.layerComplete());
+        for (uint32_t tile = 0; tile < writer.tileCount(); ++tile) {
+            second.writeTile(writer, tile, first.treeCount);
+        }
+        writer.commit();
+    }
+    const auto after = segmentFiles(c);
+    ASSERT_GT(after.size(), before.size());
+    for (size_t i = 0; i < before.size(); ++i) {
+        EXPECT_EQ(after[i], before[i]);
+        EXPECT_EQ(test::fileChecksum(c + "/" + before[i]), checksums[i]) << before[i];
+    }
+    const CacheReader reader(c);
+    ASSERT_EQ(reader.layers().size(), 2u);
+    EXPECT_TRUE(reader.isComplete());
+    EXPECT_EQ(reader.keys().size(), first.keyCount + second.keyCount);
+    ASSERT_EQ(reader.trees().size(), first.treeCount + second.treeCount);
+    EXPECT_EQ(reader.trees()[3].denominator, 13.0);
+    EXPECT_EQ(reader.trees()[first.treeCount].denominator, 0.25 + first.treeCount);
+    EXPECT_EQ(reader.manifest().layerSettings(1), second.layer(0, 0, 0).settings);
+    expectLayerReadsBack(reader, first, 0);
+    expectLayerReadsBack(reader, second, 1);
+    EXPECT_EQ(reader.tile(0).runCount, 2u);
+}
+
+// Runs `body` in a child process that "crashes" (exits without unwinding or
+// flushing anything) when the writer reaches `stage` for the `nth` time.
+void runUntilCrash(const std::function<void(WriterOptions&)>& body) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        WriterOptions options = smallSegments();
+        try {
+            body(options);
+        } catch (...) {
+            ::_exit(3);
+        }
+        ::_exit(0);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status));
+    ASSERT_EQ(WEXITSTATUS(status), 0);
+}
+
+TEST(RoundTrip, ResumeAfterACrashCompletesTheSameCache) {
+    TempDir dir;
+    const std::string c = dir / "c";
+    const Synthetic s;
+    // The child commits 5 tiles, writes 3 more into a temporary segment, and dies.
+    runUntilCrash([&](WriterOptions& options) {
+        options.maxSegmentBytes = uint64_t{1} << 40;
+        CacheWriter writer =
+            CacheWriter::create(c, s.setup(), s.gbuffer(), s.layer(0, 0, 0), options);
+        for (uint32_t tile = 0; tile < 5; ++tile) s.writeTile(writer, tile, 0);
+        writer.commit();
+        for (uint32_t tile = 5; tile < 8; ++tile) s.writeTile(writer, tile, 0);
+        ::_exit(0);
+    });
+    EXPECT_TRUE(std::filesystem::exists(c + "/segment-000001.rlb.tmp"));
+    {
+        const CacheReader reader(c);
+        EXPECT_FALSE(reader.isComplete());
+        EXPECT_EQ(reader.tilesDone(0), 5u);
+        EXPECT_TRUE(reader.tileDone(0, 4));
+        EXPECT_FALSE(reader.tileDone(0, 5));
+        EXPECT_EQ(reader.tile(5).runCount, 0u);
+    }
+    {
+        CacheWriter writer = CacheWriter::open(c, smallSegments());
+        EXPECT_FALSE(std::filesystem::exists(c + "/segment-000001.rlb.tmp"));
+        const auto todo = writer.tilesToDo();
+        ASSERT_EQ(todo.size(), 7u);
+        EXPECT_EQ(todo.front(), 5u);
+        for (uint32_t tile : todo) s.writeTile(writer, tile, 0);
+        writer.commit();
+    }
+    const CacheReader reader(c);
+    EXPECT_TRUE(reader.isComplete());
+    expectLayerReadsBack(reader, s, 0);
+}
+
+TEST(RoundTrip, ACrashAtAnyCommitStageLeavesAConsistentCache) {
+    const Synthetic s;
+    for (const char* stage :
+         {"segment-written", "segment-renamed", "manifest-written", "manifest-renamed"}) {
+        TempDir dir;
+        const std::string c = dir / "c";
+        runUntilCrash([&](WriterOptions& options) {
+            options.maxSegmentBytes = uint64_t{1} << 40;
+            CacheWriter writer =
+                CacheWriter::create(c, s.setup(), s.gbuffer(), s.layer(0, 0, 0), options);
+            for (uint32_t tile = 0; tile < 4; ++tile) s.writeTile(writer, tile, 0);
+            writer.commit();  // the state a crash must fall back to, at worst
+            options.crashPointForTests = [stage](const char* at) {
+                if (std::strcmp(at, stage) == 0) ::_exit(0);
+            };
+            CacheWriter resumed = CacheWriter::open(c, options);
+            for (uint32_t tile = 4; tile < 9; ++tile) s.writeTile(resumed, tile, 0);
+            resumed.commit();
+            ::_exit(4);  // not reached
+        });
+        SCOPED_TRACE(stage);
+        const CacheReader reader(c);
+        const bool committed = std::string(stage) == "manifest-renamed";
+        EXPECT_EQ(reader.tilesDone(0), committed ? 9u : 4u);
+        CacheWriter writer = CacheWriter::open(c, smallSegments());
+        for (uint32_t tile : writer.tilesToDo()) s.writeTile(writer, tile, 0);
+        writer.commit();
+        const CacheReader done(c);
+        EXPECT_TRUE(done.isComplete());
+        expectLayerReadsBack(done, s, 0);
+    }
+}
+
+TEST(RoundTrip, WriterRejectsMisuse) {
+    TempDir dir;
+    Synthetic s;
+    CacheWriter writer =
+        CacheWriter::create(dir / "c", s.setup(), s.gbuffer(), s.layer(0, 0, 0), smallSegments());
+    EXPECT_THROW(writer.beginTile(writer.tileCount()), std::invalid_argument);
+    writer.beginTile(0);
+    const auto chunk = s.chunk(3, 0);
+    writer.addChunk(3, chunk.data());
+    EXPECT_THROW(writer.addChunk(3, chunk.data()), std::invalid_argument);  // not ascending
+    EXPECT_THROW(writer.addChunk(s.treeCount, chunk.data()), std::invalid_argument);
+    EXPECT_THROW(writer.commit(), std::logic_error);  // tile open
+    writer.endTile();
+    EXPECT_THROW(writer.beginTile(0), std::invalid_argument);                 // already stored
+    EXPECT_THROW(writer.beginLayer(s.layer(0, 0, 0), {}), std::logic_error);  // incomplete
+    EXPECT_THROW(CacheWriter::create(dir / "c", s.setup(), s.gbuffer(), s.layer(0, 0, 0)),
+                 CacheIoError);  // not empty
+    EXPECT_THROW(CacheWriter::create(dir / "d", s.setup(), {}, s.layer(0, 0, 0)),
+                 std::invalid_argument);  // G-buffer size
+}
+
+}  // namespace
+}  // namespace relume::cache

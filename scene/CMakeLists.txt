@@ -3,6 +3,7 @@
 add_library(relume_scene
   src/animation.cpp
   src/camera.cpp
+  src/emission.cpp
   src/cli.cpp
   src/gltf_loader.cpp
   src/gltf_writer.cpp

@@ -16,6 +16,7 @@ endfunction()
 
 add_subdirectory(scene)
 add_subdirectory(tools)
+add_subdirectory(precompute)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cache_format/CMakeLists.txt)
   add_subdirectory(cache_format)
 endif()

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "relume/scene/camera.h"
+#include "relume/scene/emission.h"
 #include "relume/scene/error.h"
 #include "relume/scene/parse.h"
 #include "relume/scene/sampling.h"
@@ -20,18 +21,7 @@ float PunctualLight::spotAttenuation(float cosTheta) const {
 }
 
 glm::vec3 PunctualLight::totalPowerWatts() const {
-    if (type == Type::Point) return 4.0f * kPi * intensityWattsPerSr;
-    // ∫ t² dω over the sphere, t linear in cosθ between the cones:
-    // 2π [(1 − cos inner) + (cos inner − cos outer) / 3].
-    double cosOuter = std::cos(static_cast<double>(outerConeRad));
-    double cosInner = std::cos(static_cast<double>(innerConeRad));
-    double width = std::max(0.001, cosInner - cosOuter);
-    // With the 0.001 floor the ramp runs from cos outer to cos outer + width.
-    double full = 1.0 - std::min(1.0, cosOuter + width);
-    double ramp = std::min(width, 1.0 - cosOuter);
-    // ∫_0^ramp (c/width)² dc = ramp³ / (3 width²)
-    double solid = 2.0 * 3.14159265358979323846 * (full + ramp * ramp * ramp / (3.0 * width * width));
-    return intensityWattsPerSr * static_cast<float>(solid);
+    return intensityWattsPerSr * static_cast<float>(emissionSolidAngle(*this));
 }
 
 bool isLightSpec(const std::string& value) { return value.find('=') != std::string::npos; }

@@ -1,6 +1,7 @@
 #include "relume/scene/ray_tracer.h"
 
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -121,7 +122,11 @@ void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent) c
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    rtcOccluded16(valid, impl_->scene, &context, reinterpret_cast<RTCRay16*>(&rays));
+    // Embree requires the mask aligned like the packet (64 bytes); callers
+    // need not know that.
+    alignas(64) int mask[16];
+    std::memcpy(mask, valid, sizeof mask);
+    rtcOccluded16(mask, impl_->scene, &context, reinterpret_cast<RTCRay16*>(&rays));
 }
 
 void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent) const {

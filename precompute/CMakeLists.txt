@@ -1,0 +1,11 @@
+# relume::precompute — shooting light-path trees from every key, their mixture
+# denominators, tile-major gathering through Embree, and writing the cache.
+add_library(relume_precompute
+  src/gather.cpp
+  src/gbuffer.cpp
+  src/keys.cpp
+  src/trees.cpp)
+add_library(relume::precompute ALIAS relume_precompute)
+target_include_directories(relume_precompute PUBLIC include)
+target_link_libraries(relume_precompute PUBLIC relume::scene PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+relume_set_warnings(relume_precompute)

@@ -1,0 +1,41 @@
+// Gathering: the image I_s(x) of every tree s at the G-buffer samples of one
+// tile (DESIGN.md):
+//   I_s(x) = Σ_v Φ_v · (ρ_v/π) · min(G, G_max) · V(v, x) · (ρ_x/π),
+//   G = cosθ_v · cosθ_x / |x − v|²,
+// averaged over the pixel's samples. The clamp G_max bounds the geometry
+// term near corners (biased, by a measured amount; docs/precompute.md).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace relume {
+
+class RayTracer;
+struct Forest;
+struct GBuffer;
+
+inline constexpr int kTileSize = 32;  // pixels per tile side; one tile of RGBE is 4 KiB
+
+struct GatherSettings {
+    float maxGeometryTerm = 1e30f;  // G_max in 1/m²
+};
+
+// Per-tree images of one tile: tree t's pixel (px, py) of the tile is
+// rgb[(t · kTileSize² + py · kTileSize + px)] in W/(sr·m²) per unit of the
+// tree's weight. Pixels outside the image are zero.
+struct TileImages {
+    int tileX = 0, tileY = 0;
+    std::vector<glm::vec3> rgb;
+    std::vector<uint8_t> nonBlack;  // per tree: any pixel non-zero
+    uint64_t occlusionRays = 0;
+};
+
+// Thread-safe: call concurrently for different tiles. `out` is reused between
+// calls to avoid allocation.
+void gatherTile(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer, const GatherSettings& settings,
+                int tileX, int tileY, TileImages& out);
+
+}  // namespace relume

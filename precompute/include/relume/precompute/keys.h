@@ -1,0 +1,41 @@
+// Keys: the light placements a cache is built from (DESIGN.md, "The
+// estimator"). Key k has position z_k, an emission profile that is also its
+// direction-sampling density pl_k (isotropic, or a spot's cone), a peak
+// radiant intensity, and the number n_k of trees shot from it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "relume/scene/light.h"
+
+namespace relume {
+
+class SceneLight;
+
+struct Key {
+    PunctualLight light;   // position, spot axis and cones (pl_k), intensity (W/sr)
+    uint32_t trees = 1;    // n_k: shots from this key (a miss is still a shot)
+    double timeSeconds = 0.0;
+};
+
+// One key per frame time of the light's animation.
+std::vector<Key> keysFromAnimation(const SceneLight& light, const std::vector<double>& frameTimes,
+                                   uint32_t treesPerKey);
+
+// `count` isotropic keys stratified over the box [lo, hi]: a jittered grid of
+// nx·ny·nz ≥ count cells with cell counts in proportion to the box's extents,
+// the first `count` cells in a seeded random order. Such keys need no scene
+// light: the player supplies the lights.
+std::vector<Key> keysFromBox(const glm::vec3& lo, const glm::vec3& hi, uint32_t count, uint64_t seed,
+                             uint32_t treesPerKey);
+
+// Keys from a JSON file: {"keys": [{"pos": [x,y,z], "intensity": I (W/sr,
+// default 1), "color": [r,g,b], "spot": [dx,dy,dz,innerDeg,outerDeg]}, ...]}.
+// Throws SceneError naming the file and the key.
+std::vector<Key> keysFromJson(const std::string& path, uint32_t treesPerKey);
+
+}  // namespace relume

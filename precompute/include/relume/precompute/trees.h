@@ -1,0 +1,73 @@
+// Light-path trees (DESIGN.md, "A tree") and their mixture denominators.
+//
+// A tree from key k: ω0 ~ pl_k, first hit x1 (normal n1 oriented towards the
+// light's side, albedo ρ1). At x1 the path splits into S children; each child
+// samples a cosine-weighted direction about n1 and continues a random walk with
+// Russian roulette (continue with p = min(1, max ρ), flux × ρ/p). VPLs store
+// the flux arriving at their vertex: 1 at x1, ρ1/S at a child's x2, and
+// (ρ1/S)·Π_{j=2..i−1} ρ_j/p_j at x_i. A shot that misses is still a tree (of
+// no VPLs): n_k counts shots.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "relume/precompute/keys.h"
+
+namespace relume {
+
+class Scene;
+class RayTracer;
+
+// A virtual point light: it reflects `fluxArriving` off a Lambertian surface.
+struct Vpl {
+    glm::vec3 position;
+    glm::vec3 normal;        // unit, oriented towards the side the light arrived from
+    glm::vec3 albedo;        // ρ_v
+    glm::vec3 fluxArriving;  // Φ_v (RGB), relative to a unit flux at x1
+};
+
+struct Tree {
+    uint32_t key = 0;
+    uint32_t indexInKey = 0;
+    bool hit = false;
+    glm::vec3 x1{0.0f}, n1{0.0f}, rho1{0.0f};
+    glm::vec3 omega0{0.0f};      // the first direction, leaving the key
+    uint32_t firstVpl = 0, vplCount = 0;
+    double denominator = 0.0;    // D(s) = Σ_k n_k pl_k(ω_{z_k→x1}) g_{z_k}(s), 1/(sr·m²)
+};
+
+struct Forest {
+    std::vector<Tree> trees;  // key-major: all trees of key 0, then key 1, ...
+    std::vector<Vpl> vpls;
+    uint64_t raysTraced = 0;
+};
+
+struct ShootSettings {
+    uint32_t split = 10;     // S, children at the first hit
+    uint32_t maxDepth = 0;   // most vertices per child path; 0 = no limit (unbiased)
+    uint64_t seed = 1;
+    bool dependent = false;  // every key reuses the same random numbers
+    int threads = 0;
+};
+
+// The random stream of tree `indexInKey` of key `key`: independent sampling
+// gives every (key, tree) its own stream; dependent sampling gives tree j of
+// every key the same stream (the paper's dependent sampling).
+uint64_t treeStream(uint32_t key, uint32_t indexInKey, bool dependent);
+
+// Shoots every tree of every key; the result does not depend on the thread count.
+Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vector<Key>& keys,
+                   const ShootSettings& settings);
+
+// g_z(s) without visibility: max(0, n1·ω_{x1→z}) / |x1 − z|², in 1/m².
+double firstSegmentGeometry(const glm::vec3& x1, const glm::vec3& n1, const glm::vec3& z);
+
+// Fills Tree::denominator for every tree: one visibility ray per (tree, key),
+// traced in streams, accumulated in double.
+void computeDenominators(Forest& forest, const std::vector<Key>& keys, const RayTracer& tracer,
+                         int threads = 0);
+
+}  // namespace relume

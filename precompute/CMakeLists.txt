@@ -4,8 +4,14 @@ add_library(relume_precompute
   src/gather.cpp
   src/gbuffer.cpp
   src/keys.cpp
+  src/precompute.cpp
+  src/precompute_main.cpp
   src/trees.cpp)
 add_library(relume::precompute ALIAS relume_precompute)
 target_include_directories(relume_precompute PUBLIC include)
-target_link_libraries(relume_precompute PUBLIC relume::scene PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+target_link_libraries(relume_precompute PUBLIC relume::scene relume::cache_format PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
 relume_set_warnings(relume_precompute)
+
+add_executable(relume-precompute cmd/relume-precompute.cpp)
+target_link_libraries(relume-precompute PRIVATE relume::precompute)
+relume_set_warnings(relume-precompute)

@@ -13,10 +13,11 @@ add_library(relume_scene
   src/parse.cpp
   src/progress.cpp
   src/ray_tracer.cpp
+  src/scene_hash.cpp
   src/texture.cpp)
 add_library(relume::scene ALIAS relume_scene)
 target_include_directories(relume_scene PUBLIC include)
 target_link_libraries(relume_scene
   PUBLIC glm::glm
-  PRIVATE embree TinyGLTF::TinyGLTF PkgConfig::OIIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF PkgConfig::OIIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json Threads::Threads)
 relume_set_warnings(relume_scene)

@@ -94,3 +94,14 @@ struct LoadOptions {
 Scene loadGltf(const std::string& path, const LoadOptions& options = {});
 
 }  // namespace relume
+
+namespace relume {
+
+// A 64-bit hash (XXH64) of what a cache depends on: every triangle's world
+// positions and material, every material's factor and texels, and the camera
+// (eye, axes, field of view) — not the file's bytes, so re-exporting the same
+// scene keeps the hash. Images at `width`×`height` with the same camera and
+// geometry can reuse a cache; anything else must not.
+uint64_t sceneHash(const Scene& scene, const Camera& camera);
+
+}  // namespace relume

@@ -6,6 +6,7 @@ add_library(relume_cache_format
   src/io.cpp
   src/parse.cpp
   src/reader.cpp
+  src/reseal.cpp
   src/rgbe.cpp
   src/writer.cpp)
 add_library(relume::cache_format ALIAS relume_cache_format)

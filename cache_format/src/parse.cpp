@@ -130,6 +130,10 @@ void checkInfo(const InfoRecord& info, const ReaderLimits& limits, const std::st
     expectEqual(kTileSize, info.tileSize, file, element, offset + 28, "tileSize");
     expectEqual(tilesAlong(info.width), info.tilesX, file, element, offset + 32, "tilesX");
     expectEqual(tilesAlong(info.height), info.tilesY, file, element, offset + 36, "tilesY");
+    // Tile indices are u32 (limits larger than the defaults could exceed that).
+    if (uint64_t{info.tilesX} * info.tilesY > UINT32_MAX) {
+        corrupt(file, element, offset + 32, "tilesX × tilesY exceeds 2^32 - 1");
+    }
 }
 
 }  // namespace
@@ -310,9 +314,10 @@ ManifestView parseManifest(const uint8_t* bytes, uint64_t size, const std::strin
     view.gbuffer = Span<GBufferSample>(reinterpret_cast<const GBufferSample*>(at(6)), records(6));
     view.settings = Span<char>(reinterpret_cast<const char*>(at(7)), records(7));
 
-    // Sizes fit in memory: limits keep width × height × spp far below 2^64.
-    const uint64_t samples = uint64_t{info.width} * info.height * info.samplesPerPixel;
-    expectEqual(samples, view.gbuffer.size(), file, "section GBUF", known[6]->entry.offset,
+    const auto pixels = checkedMul(info.width, info.height);
+    const auto samples = pixels ? checkedMul(*pixels, info.samplesPerPixel) : std::nullopt;
+    if (!samples) corrupt(file, "section INFO", known[0]->entry.offset, "sample count overflows");
+    expectEqual(*samples, view.gbuffer.size(), file, "section GBUF", known[6]->entry.offset,
                 "recordCount (width × height × samplesPerPixel)");
 
     // Layers tile the key and tree tables in order.
@@ -458,7 +463,8 @@ void checkSegmentMatchesManifest(const SegmentHeader& h, const SegmentRecord& re
 }
 
 std::vector<RunEntry> parseSegmentIndex(const SegmentHeader& h, const uint8_t* index,
-                                        const SegmentRules& rules, std::vector<uint8_t>* tileSeen,
+                                        const SegmentRules& rules,
+                                        std::vector<uint32_t>* tileLayerMarks,
                                         const std::string& file,
                                         const std::function<void(uint64_t, uint64_t)>& release) {
     if (reinterpret_cast<uintptr_t>(index) % alignof(uint64_t) != 0) {
@@ -508,13 +514,14 @@ std::vector<RunEntry> parseSegmentIndex(const SegmentHeader& h, const uint8_t* i
                         ") run past the data area's " + num(h.chunkCount) + " chunks");
         }
         nextChunk += run.chunkCount;
-        if (tileSeen) {
-            if ((*tileSeen)[run.tileIndex]) {
+        if (tileLayerMarks) {
+            uint32_t& mark = (*tileLayerMarks)[run.tileIndex];
+            if (mark == h.layerIndex + 1) {
                 corrupt(file, element, offset,
                         "tile " + num(run.tileIndex) + " is stored twice in layer " +
                             num(h.layerIndex));
             }
-            (*tileSeen)[run.tileIndex] = 1;
+            mark = h.layerIndex + 1;
         }
     }
     expectEqual(h.chunkCount, nextChunk, file, "segment index", h.indexOffset,

@@ -60,7 +60,7 @@ struct CacheReader::Impl {
     std::vector<Segment> segments;
     std::vector<TileRun> runs;           // grouped by tile, in layer order within a tile
     std::vector<uint32_t> tileRunBegin;  // runs of tile t: [tileRunBegin[t], tileRunBegin[t+1])
-    std::vector<std::vector<uint8_t>> tileDone;        // [layer][tile]
+    std::vector<uint32_t> tilesDonePerLayer;
     std::unique_ptr<std::atomic<uint8_t>[]> verified;  // per entry of `runs`
 
     uint32_t tileCount() const { return manifest.info->tilesX * manifest.info->tilesY; }
@@ -72,7 +72,8 @@ struct CacheReader::Impl {
 
 void CacheReader::Impl::openSegments() {
     const uint32_t tiles = tileCount();
-    tileDone.assign(manifest.layers.size(), std::vector<uint8_t>(tiles, 0));
+    // Memory here is per tile, never per tile × layer: both counts come from the file.
+    std::vector<uint32_t> tileLayerMarks(tiles, 0);
     std::vector<std::vector<RunEntry>> segmentRuns;
     segments.reserve(manifest.segments.size());
     for (const SegmentRecord& record : manifest.segments) {
@@ -94,11 +95,11 @@ void CacheReader::Impl::openSegments() {
         const SegmentRules rules{tiles, layer.firstTree, layer.treeCount};
         const MappedFile& map = segment.map;
         const uint64_t indexOffset = segment.header.indexOffset;
-        segmentRuns.push_back(parseSegmentIndex(
-            segment.header, map.data() + indexOffset, rules, &tileDone[record.layerIndex],
-            segment.path, [&map, indexOffset](uint64_t offset, uint64_t bytes) {
-                map.adviseDontNeed(indexOffset + offset, bytes);
-            }));
+        segmentRuns.push_back(
+            parseSegmentIndex(segment.header, map.data() + indexOffset, rules, &tileLayerMarks,
+                              segment.path, [&map, indexOffset](uint64_t offset, uint64_t bytes) {
+                                  map.adviseDontNeed(indexOffset + offset, bytes);
+                              }));
         map.adviseDontNeed(0, kSegmentHeaderBytes);
         segments.push_back(std::move(segment));
     }
@@ -134,6 +135,8 @@ void CacheReader::Impl::buildTileTable(const std::vector<std::vector<RunEntry>>&
             run.tileIndex = entry.tileIndex;
         }
     }
+    tilesDonePerLayer.assign(manifest.layers.size(), 0);
+    for (const TileRun& run : runs) ++tilesDonePerLayer[run.layerIndex];
     verified.reset(new std::atomic<uint8_t>[runs.size()]);
     for (size_t i = 0; i < runs.size(); ++i) verified[i].store(0, std::memory_order_relaxed);
 }
@@ -195,18 +198,21 @@ TileRect CacheReader::tileRect(uint32_t tileIndex) const {
 }
 
 bool CacheReader::tileDone(uint32_t layerIndex, uint32_t tileIndex) const {
-    return impl_->tileDone.at(layerIndex).at(tileIndex) != 0;
+    const Impl& m = *impl_;
+    if (tileIndex >= m.tileCount()) throw std::out_of_range("tileDone: tile index out of range");
+    for (uint32_t r = m.tileRunBegin[tileIndex]; r < m.tileRunBegin[tileIndex + 1]; ++r) {
+        if (m.runs[r].layerIndex == layerIndex) return true;
+    }
+    return false;
 }
 
 uint32_t CacheReader::tilesDone(uint32_t layerIndex) const {
-    uint32_t n = 0;
-    for (uint8_t done : impl_->tileDone.at(layerIndex)) n += done;
-    return n;
+    return impl_->tilesDonePerLayer.at(layerIndex);
 }
 
 bool CacheReader::isComplete() const {
-    for (uint32_t l = 0; l < impl_->tileDone.size(); ++l) {
-        if (tilesDone(l) != tileCount()) return false;
+    for (uint32_t done : impl_->tilesDonePerLayer) {
+        if (done != tileCount()) return false;
     }
     return true;
 }
@@ -248,8 +254,12 @@ void CacheReader::Impl::adviseTile(uint32_t tileIndex, bool willNeed) const {
     }
 }
 
-void CacheReader::prefetchTile(uint32_t tileIndex) const { impl_->adviseTile(tileIndex, true); }
-void CacheReader::releaseTile(uint32_t tileIndex) const { impl_->adviseTile(tileIndex, false); }
+void CacheReader::prefetchTile(uint32_t tileIndex) const {
+    impl_->adviseTile(tileIndex, true);
+}
+void CacheReader::releaseTile(uint32_t tileIndex) const {
+    impl_->adviseTile(tileIndex, false);
+}
 
 uint64_t CacheReader::segmentFileBytes() const {
     uint64_t n = 0;

@@ -11,6 +11,8 @@
 
 #include <xxhash.h>
 
+#include "relume/cache_format/reseal.h"
+
 namespace relume::cache::test {
 
 namespace fs = std::filesystem;
@@ -35,6 +37,10 @@ std::vector<uint8_t> readBytes(const std::string& path) {
 }
 
 void writeBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
+    // Unlink rather than truncate: ext4 flushes a file truncated and rewritten
+    // at close (auto_da_alloc), which made the many small rewrites of the
+    // bad-cache tests wait on the disk.
+    ::unlink(path.c_str());
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(bytes.data()),
               static_cast<std::streamsize>(bytes.size()));
@@ -71,28 +77,6 @@ template void storeAt<uint32_t>(std::vector<uint8_t>&, uint64_t, const uint32_t&
 template void storeAt<uint64_t>(std::vector<uint8_t>&, uint64_t, const uint64_t&);
 template void storeAt<double>(std::vector<uint8_t>&, uint64_t, const double&);
 
-void resealManifest(std::vector<uint8_t>& m) {
-    const uint32_t count = loadAt<uint32_t>(m, offsetof(ManifestHeader, sectionCount));
-    for (uint32_t i = 0; i < count; ++i) {
-        const uint64_t at = sizeof(ManifestHeader) + uint64_t{i} * sizeof(SectionEntry);
-        if (at + sizeof(SectionEntry) > m.size()) break;
-        auto entry = loadAt<SectionEntry>(m, at);
-        const uint64_t size = uint64_t{entry.recordSize} * entry.recordCount;
-        if (entry.offset <= m.size() && size <= m.size() - entry.offset &&
-            (entry.recordSize == 0 || size / entry.recordSize == entry.recordCount)) {
-            entry.checksum = XXH64(m.data() + entry.offset, size, 0);
-            storeAt(m, at, entry);
-        }
-    }
-    const uint64_t tableSize = uint64_t{count} * sizeof(SectionEntry);
-    if (sizeof(ManifestHeader) + tableSize <= m.size()) {
-        storeAt<uint64_t>(m, offsetof(ManifestHeader, sectionTableChecksum),
-                          XXH64(m.data() + sizeof(ManifestHeader), tableSize, 0));
-    }
-    storeAt<uint64_t>(m, offsetof(ManifestHeader, headerChecksum),
-                      XXH64(m.data(), offsetof(ManifestHeader, headerChecksum), 0));
-}
-
 SectionEntry sectionOf(const std::vector<uint8_t>& m, uint32_t type) {
     return loadAt<SectionEntry>(m, sectionEntryOffset(m, type));
 }
@@ -107,18 +91,13 @@ uint64_t sectionEntryOffset(const std::vector<uint8_t>& m, uint32_t type) {
 }
 
 void resealSegment(std::vector<uint8_t>& s, std::vector<uint8_t>& manifest, uint32_t segmentIndex) {
-    const uint64_t indexOffset = loadAt<uint64_t>(s, offsetof(SegmentHeader, indexOffset));
-    const uint64_t indexChecksum =
-        indexOffset <= s.size() ? XXH64(s.data() + indexOffset, s.size() - indexOffset, 0) : 0;
-    storeAt(s, offsetof(SegmentHeader, indexChecksum), indexChecksum);
-    storeAt<uint64_t>(s, kSegmentHeaderChecksumOffset,
-                      XXH64(s.data(), kSegmentHeaderChecksumOffset, 0));
+    const uint64_t indexChecksum = cache::resealSegment(s);
     const SectionEntry segs = sectionOf(manifest, kSectionSegments);
     storeAt(manifest,
             segs.offset + uint64_t{segmentIndex} * sizeof(SegmentRecord) +
                 offsetof(SegmentRecord, indexChecksum),
             indexChecksum);
-    resealManifest(manifest);
+    cache::resealManifest(manifest);
 }
 
 namespace {

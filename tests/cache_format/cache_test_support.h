@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "relume/cache_format/format.h"
+#include "relume/cache_format/reseal.h"
 #include "relume/cache_format/writer.h"
 
 namespace relume::cache::test {
@@ -36,9 +37,10 @@ T loadAt(const std::vector<uint8_t>& bytes, uint64_t offset);
 template <class T>
 void storeAt(std::vector<uint8_t>& bytes, uint64_t offset, const T& value);
 
-// Recomputes every section checksum that lies within the file, the section
-// table checksum and the header checksum of a manifest.
-void resealManifest(std::vector<uint8_t>& manifest);
+// cache::resealManifest (reseal.h), for the tests' unqualified calls.
+inline void resealManifest(std::vector<uint8_t>& manifest) {
+    cache::resealManifest(manifest);
+}
 // Recomputes a segment's index checksum and header checksum, and copies the
 // new index checksum into the manifest's record of segment `segmentIndex`
 // (then reseals the manifest).

@@ -74,14 +74,15 @@ struct SegmentRules {
 // aligned) and returns its run table. Verifies the index checksum first, then
 // that runs are contiguous and in order (no overlap, no gap), name tiles
 // below tileCount, hold at most treeCount chunks, list strictly ascending
-// trees of the layer, and that no tile appears twice: `tileSeen` (tileCount
-// flags, shared by all segments of one layer, may be null) is set for every
-// tile found. `releaseWindow(offsetInIndex, size)`, when given, is called
-// after each window of at most 1 MiB has been read, so a mapped index need
-// not stay resident.
+// trees of the layer, and that no tile appears twice in one layer:
+// `tileLayerMarks` (tileCount entries, shared by all the segments of a cache,
+// which come in non-decreasing layer order; may be null) holds for each tile
+// 1 + the last layer found to store it, and is updated. `releaseWindow(offsetInIndex, size)`, when
+// given, is called after each window of at most 1 MiB has been read, so a mapped index need not
+// stay resident.
 std::vector<RunEntry> parseSegmentIndex(
     const SegmentHeader& header, const uint8_t* index, const SegmentRules& rules,
-    std::vector<uint8_t>* tileSeen, const std::string& fileName,
+    std::vector<uint32_t>* tileLayerMarks, const std::string& fileName,
     const std::function<void(uint64_t, uint64_t)>& releaseWindow = {});
 
 // The name of a section type ("TREES" style fourCC text, or hex when unprintable).

@@ -1,0 +1,22 @@
+# libFuzzer targets. They need clang (Debian's clang-14 with libclang-rt-14-dev):
+#   CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -G Ninja -DRELUME_FUZZ=ON \
+#     -DRELUME_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+#   cmake --build build-fuzz --target relume-fuzz-cache-metadata -j2
+option(RELUME_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+if(NOT RELUME_FUZZ)
+  return()
+endif()
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "RELUME_FUZZ=ON needs clang: configure with CC=clang-14 CXX=clang++-14")
+endif()
+
+# The library under test gets coverage instrumentation and the sanitizers;
+# the target itself links libFuzzer's main.
+set(RELUME_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+target_compile_options(relume_cache_format PRIVATE -fsanitize=fuzzer-no-link ${RELUME_FUZZ_SANITIZERS})
+
+add_executable(relume-fuzz-cache-metadata fuzz_cache_metadata.cpp)
+target_link_libraries(relume-fuzz-cache-metadata PRIVATE relume::cache_format xxHash::xxhash)
+target_compile_options(relume-fuzz-cache-metadata PRIVATE -fsanitize=fuzzer ${RELUME_FUZZ_SANITIZERS})
+target_link_options(relume-fuzz-cache-metadata PRIVATE -fsanitize=fuzzer ${RELUME_FUZZ_SANITIZERS})
+relume_set_warnings(relume-fuzz-cache-metadata)

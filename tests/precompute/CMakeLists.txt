@@ -1,3 +1,37 @@
 relume_add_test_binary(relume_precompute_tests
   SOURCES estimator_test.cpp ../scene/test_support.cpp
   LIBS relume::precompute relume::tools relume::scene)
+
+set(pre $<TARGET_FILE:relume-precompute>)
+set(expect ${PROJECT_SOURCE_DIR}/tests/tools/expect_error.sh)
+set(valid ${PROJECT_SOURCE_DIR}/tests/data/valid-triangle.gltf)
+set(work ${CMAKE_CURRENT_BINARY_DIR}/cli-work)
+file(MAKE_DIRECTORY ${work})
+
+add_test(NAME precompute.resume_after_kill_is_bit_identical
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh ${pre} ${RELUME_DEFAULT_SCENE} ${work}/resume)
+set_tests_properties(precompute.resume_after_kill_is_bit_identical PROPERTIES LABELS cli TIMEOUT 300)
+
+function(relume_precompute_error name pattern)
+  add_test(NAME cli.precompute.${name} COMMAND ${expect} "${pattern}" ${pre} ${ARGN})
+  set_tests_properties(cli.precompute.${name} PROPERTIES LABELS cli)
+endfunction()
+relume_precompute_error(split_zero "--split: expected an integer in \\[1," ${valid} -o ${work}/x --split 0)
+relume_precompute_error(spp_huge "--spp: expected an integer in \\[1, 4096\\]" ${valid} -o ${work}/x --spp 100000)
+relume_precompute_error(resolution "--resolution: expected WxH" ${valid} -o ${work}/x --resolution 300)
+relume_precompute_error(clamp_negative "--clamp: must be >= 0" ${valid} -o ${work}/x --clamp -1)
+relume_precompute_error(discontinuity "--discontinuity: N must divide" ${valid} -o ${work}/x --discontinuity 3)
+relume_precompute_error(keys_without_box "--keys: only applies with --keys-box" ${valid} -o ${work}/x --keys 5)
+relume_precompute_error(box_without_keys "--keys: --keys-box needs --keys N" ${valid} -o ${work}/x --keys-box 0,0,0,1,1,1)
+relume_precompute_error(box_inverted "--keys-box: expected x0,y0,z0,x1,y1,z1 with x0 <= x1" ${valid} -o ${work}/x --keys-box 1,0,0,0,1,1 --keys 4)
+relume_precompute_error(missing_scene "missing\\.gltf: file: cannot open" ${work}/missing.gltf -o ${work}/x)
+relume_precompute_error(no_output "-o: a cache directory is required" ${valid})
+relume_precompute_error(resume_nothing "--resume: there is no cache to resume" ${valid} -o ${work}/never-built --resume)
+relume_precompute_error(not_a_cache "exists and is not a relume cache" ${valid} -o ${CMAKE_CURRENT_SOURCE_DIR} --resolution 8x8)
+# A complete cache is never overwritten without --force.
+add_test(NAME cli.precompute.build_small
+  COMMAND ${pre} ${valid} -o ${work}/complete --resolution 40x30 --trees-per-key 4 --quiet --force)
+relume_precompute_error(refuses_overwrite "a complete cache already exists; use --force" ${valid} -o ${work}/complete --resolution 40x30 --trees-per-key 4 --quiet)
+set_tests_properties(cli.precompute.refuses_overwrite PROPERTIES DEPENDS cli.precompute.build_small)
+relume_precompute_error(other_settings_cannot_resume "use --force" ${valid} -o ${work}/complete --resolution 40x30 --trees-per-key 5 --quiet)
+set_tests_properties(cli.precompute.other_settings_cannot_resume PROPERTIES DEPENDS cli.precompute.build_small)

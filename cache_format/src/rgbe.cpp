@@ -197,4 +197,33 @@ void accumulateRgbeChunk(const uint8_t* chunk, const float weightRgb[3], float* 
     }
 }
 
+uint32_t accumulateRgbeRun(const uint8_t* chunks, const uint32_t* treeIndices, uint32_t count,
+                           const float* weightsRgb, float* accumulator, SimdPath path) noexcept {
+    if (!(path == SimdPath::Avx2 && simdPathSupported(path))) path = SimdPath::Scalar;
+    auto weightOf = [&](uint32_t i) { return weightsRgb + 3 * uint64_t{treeIndices[i]}; };
+    auto isZero = [](const float* w) { return w[0] == 0.0f && w[1] == 0.0f && w[2] == 0.0f; };
+    uint32_t accumulated = 0;
+    uint32_t next = 0;
+    while (next < count && isZero(weightOf(next))) ++next;
+    while (next < count) {
+        const uint32_t current = next;
+        for (++next; next < count && isZero(weightOf(next)); ++next) {
+        }
+        if (next < count) {
+            const uint8_t* ahead = chunks + uint64_t{next} * kChunkBytes;
+            for (uint32_t line = 0; line < kChunkBytes; line += 64) {
+                __builtin_prefetch(ahead + line, 0, 3);
+            }
+        }
+        const uint8_t* chunk = chunks + uint64_t{current} * kChunkBytes;
+        if (path == SimdPath::Avx2) {
+            accumulateAvx2(chunk, weightOf(current), accumulator);
+        } else {
+            accumulateScalar(chunk, weightOf(current), accumulator);
+        }
+        ++accumulated;
+    }
+    return accumulated;
+}
+
 }  // namespace relume::cache

@@ -213,5 +213,31 @@ TEST(Rgbe, ScalarAndAvx2AccumulateIdentically) {
     for (size_t i = 0; i < a.size(); ++i) ASSERT_EQ(bitsOf(a[i]), bitsOf(b[i])) << i;
 }
 
+TEST(Rgbe, RunKernelEqualsChunkByChunkAndSkipsZeroWeights) {
+    std::mt19937 rng(11);
+    const uint32_t count = 9;
+    std::vector<uint8_t> chunks;
+    for (uint32_t i = 0; i < count; ++i) {
+        const auto c = randomChunk(rng);
+        chunks.insert(chunks.end(), c.begin(), c.end());
+    }
+    const uint32_t trees[count] = {0, 2, 3, 5, 8, 9, 10, 12, 13};
+    std::vector<float> weights(3 * 14);
+    for (size_t i = 0; i < weights.size(); ++i) weights[i] = static_cast<float>(i % 5) * 0.25f;
+    weights[3 * 5] = weights[3 * 5 + 1] = weights[3 * 5 + 2] = 0.0f;  // tree 5 has no weight
+    for (SimdPath path : {SimdPath::Scalar, SimdPath::Avx2}) {
+        if (!simdPathSupported(path)) continue;
+        std::vector<float> expected(3 * kPixelsPerTile, 1.0f), run(expected);
+        for (uint32_t i = 0; i < count; ++i) {
+            if (trees[i] == 5) continue;
+            accumulateRgbeChunk(chunks.data() + i * kChunkBytes, &weights[3 * trees[i]],
+                                expected.data(), path);
+        }
+        EXPECT_EQ(accumulateRgbeRun(chunks.data(), trees, count, weights.data(), run.data(), path),
+                  count - 1);
+        for (size_t i = 0; i < run.size(); ++i) ASSERT_EQ(bitsOf(run[i]), bitsOf(expected[i]));
+    }
+}
+
 }  // namespace
 }  // namespace relume::cache

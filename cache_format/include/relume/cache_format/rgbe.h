@@ -68,4 +68,14 @@ void decodeRgbeChunk(const uint8_t* chunk, float* planar, SimdPath path = bestSi
 void accumulateRgbeChunk(const uint8_t* chunk, const float weightRgb[3], float* accumulator,
                          SimdPath path = bestSimdPath()) noexcept;
 
+// The combine of one tile run (reader.h TileRun): for each chunk i,
+// accumulator += decode(chunks + 4096 i) × weightsRgb[3 × treeIndices[i] ..],
+// exactly as accumulateRgbeChunk, skipping chunks whose three weights are 0.
+// It prefetches the next chunk while decoding one: chunks are separate pages
+// of the page cache, and hardware prefetchers stop at page boundaries.
+// Returns the number of chunks accumulated.
+uint32_t accumulateRgbeRun(const uint8_t* chunks, const uint32_t* treeIndices, uint32_t count,
+                           const float* weightsRgb, float* accumulator,
+                           SimdPath path = bestSimdPath()) noexcept;
+
 }  // namespace relume::cache

@@ -1,0 +1,317 @@
+// relume-bench-cache: measurements of the cache library that print tables.
+//
+//   make --out DIR --gib N [--width W --height H --density D]
+//       writes a synthetic cache of about N GiB (random RGBE chunks, D of the
+//       trees present in each tile), streaming, in several segments.
+//   open-one-tile --cache DIR [--tile T]
+//       opens the cache, combines one tile (checksums verified) and prints the
+//       process's resident memory (VmRSS, VmHWM from /proc/self/status).
+//   combine --cache DIR [--threads N] [--repeat R]
+//       full sequential combine of every tile (decode + weighted accumulate,
+//       AVX2 when present), next to `cat SEGMENTS > /dev/null` on the same
+//       files in the same run, and a streaming read of RAM for scale.
+//
+// Absolute numbers drift on shared machines; compare rows of one run.
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "relume/cache_format/reader.h"
+#include "relume/cache_format/rgbe.h"
+#include "relume/cache_format/writer.h"
+
+using namespace relume::cache;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+    return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::string statusField(const char* field) {
+    std::ifstream in("/proc/self/status");
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.rfind(field, 0) == 0) return line.substr(std::strlen(field) + 1);
+    }
+    return "?";
+}
+
+uint64_t splitmix(uint64_t& state) {
+    uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+struct Args {
+    std::vector<std::string> items;
+    std::string get(const std::string& name, const std::string& fallback) const {
+        for (size_t i = 0; i + 1 < items.size(); ++i) {
+            if (items[i] == name) return items[i + 1];
+        }
+        if (fallback.empty()) throw std::runtime_error("missing " + name);
+        return fallback;
+    }
+};
+
+// A deterministic weight per tree, as the player would compute from x1, n1, D.
+std::vector<float> treeWeights(size_t trees) {
+    std::vector<float> w(3 * trees);
+    uint64_t state = 7;
+    for (auto& v : w) v = static_cast<float>(splitmix(state) % 1000) * 1e-3f;
+    return w;
+}
+
+int make(const Args& args) {
+    const std::string out = args.get("--out", "");
+    const double gib = std::stod(args.get("--gib", "1"));
+    const uint32_t width = static_cast<uint32_t>(std::stoul(args.get("--width", "512")));
+    const uint32_t height = static_cast<uint32_t>(std::stoul(args.get("--height", "512")));
+    const double density = std::stod(args.get("--density", "0.5"));
+    const uint32_t tiles = tilesAlong(width) * tilesAlong(height);
+    const double chunks = gib * double(uint64_t{1} << 30) / kChunkBytes;
+    const uint32_t trees = static_cast<uint32_t>(chunks / tiles / density + 0.5);
+
+    CacheSetup setup;
+    setup.width = width;
+    setup.height = height;
+    setup.sceneHash = 0xbe7c4;
+    setup.camera.worldFromCamera[0] = setup.camera.worldFromCamera[4] =
+        setup.camera.worldFromCamera[8] = 1.0f;
+    setup.camera.yfovRad = 0.7f;
+    LayerSetup layer;
+    layer.seed = 1;
+    layer.settings = "{\"synthetic\": true}";
+    layer.keys.push_back(
+        KeyRecord{{0, 1, 0}, {0, -1, 0}, 0, trees, 0, 0, 0.0796f, {1, 1, 1}, 0, 0});
+    layer.trees.resize(trees,
+                       TreeRecord{0, 0, {0, 0, 0}, {0, 1, 0}, {0.5f, 0.5f, 0.5f}, 0, 1.0, 0});
+    std::vector<GBufferSample> gbuffer(uint64_t{width} * height);
+    WriterOptions options;  // default 4 GiB segments, fsync on commit
+    const auto start = Clock::now();
+    CacheWriter writer =
+        CacheWriter::create(out, setup, std::move(gbuffer), std::move(layer), options);
+    std::vector<uint8_t> chunk(kChunkBytes);
+    uint64_t state = 1, written = 0;
+    const uint64_t threshold = static_cast<uint64_t>(density * double(UINT32_MAX));
+    for (uint32_t tile = 0; tile < tiles; ++tile) {
+        writer.beginTile(tile);
+        for (uint32_t tree = 0; tree < trees; ++tree) {
+            if ((splitmix(state) & 0xffffffffu) > threshold) continue;
+            // Random mantissas; exponents of realistic radiance (E in 116..131,
+            // values ~2^-20..2^-5): random exponent bytes would make denormals and
+            // infinities, whose slow arithmetic no real cache has.
+            for (uint32_t i = 0; i < kChunkBytes; i += 8) {
+                uint64_t v = splitmix(state) & 0x00ffffff00ffffffull;
+                v |= (116ull + (v & 15)) << 24 | (116ull + ((v >> 32) & 15)) << 56;
+                std::memcpy(chunk.data() + i, &v, 8);
+            }
+            writer.addChunk(tree, chunk.data());
+            ++written;
+        }
+        writer.endTile();
+    }
+    writer.commit();
+    const double seconds = secondsSince(start);
+    std::printf("| cache | tiles | trees | chunks | GiB | seconds | MB/s written |\n");
+    std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    std::printf("| %s | %u | %u | %llu | %.2f | %.1f | %.0f |\n", out.c_str(), tiles, trees,
+                static_cast<unsigned long long>(written),
+                double(written) * kChunkBytes / double(uint64_t{1} << 30), seconds,
+                double(written) * kChunkBytes / seconds / 1e6);
+    return 0;
+}
+
+// Combines tiles taken from `nextTile` (shared by the threads, so each thread
+// reads forward through the segments) into a per-thread accumulator.
+double combineTiles(const CacheReader& reader, const std::vector<float>& weights,
+                    std::atomic<uint32_t>& nextTile, uint64_t* chunksDone) {
+    std::vector<float> acc(3 * kPixelsPerTile);
+    double checksum = 0.0;
+    uint64_t chunks = 0;
+    for (uint32_t tile = nextTile++; tile < reader.tileCount(); tile = nextTile++) {
+        std::fill(acc.begin(), acc.end(), 0.0f);
+        for (const TileRun& run : reader.tile(tile)) {
+            chunks += accumulateRgbeRun(run.chunks, run.treeIndices, run.chunkCount,
+                                        weights.data(), acc.data());
+        }
+        checksum += static_cast<double>(acc[tile % acc.size()]);
+    }
+    *chunksDone = chunks;
+    return checksum;
+}
+
+struct Timed {
+    double seconds;
+    uint64_t chunks;
+};
+
+// One full combine of every tile with `threads` threads.
+Timed combinePass(const CacheReader& reader, const std::vector<float>& weights, unsigned threads) {
+    const auto start = Clock::now();
+    std::atomic<uint32_t> nextTile{0};
+    std::vector<uint64_t> chunks(threads, 0);
+    std::vector<double> sums(threads, 0.0);
+    std::vector<std::thread> pool;
+    for (unsigned t = 0; t < threads; ++t) {
+        pool.emplace_back(
+            [&, t] { sums[t] = combineTiles(reader, weights, nextTile, &chunks[t]); });
+    }
+    for (auto& th : pool) th.join();
+    Timed result{secondsSince(start), 0};
+    for (uint64_t c : chunks) result.chunks += c;
+    if (sums[0] == -1.0) std::printf("(impossible)\n");
+    return result;
+}
+
+double catFiles(const std::vector<std::string>& files) {
+    const auto start = Clock::now();
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+        const int devnull = ::open("/dev/null", O_WRONLY);
+        ::dup2(devnull, 1);
+        std::vector<char*> argv{const_cast<char*>("cat")};
+        for (const auto& f : files) argv.push_back(const_cast<char*>(f.c_str()));
+        argv.push_back(nullptr);
+        ::execv("/bin/cat", argv.data());
+        ::_exit(127);
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) throw std::runtime_error("cat failed");
+    return secondsSince(start);
+}
+
+double memoryRead(uint64_t bytes) {
+    std::vector<uint64_t> buffer(bytes / 8, 1);
+    uint64_t sum = 0;
+    const auto start = Clock::now();
+    for (uint64_t v : buffer) sum += v;
+    const double seconds = secondsSince(start);
+    if (sum == 42) std::printf("(impossible)\n");
+    return seconds;
+}
+
+int combine(const Args& args) {
+    const std::string cache = args.get("--cache", "");
+    const unsigned threads = static_cast<unsigned>(std::stoul(args.get("--threads", "1")));
+    const int repeat = std::stoi(args.get("--repeat", "2"));
+    std::vector<std::string> files;
+    uint64_t bytes = 0;
+    {
+        const CacheReader reader(cache);
+        files = reader.segmentPaths();
+        bytes = reader.segmentFileBytes();
+    }
+    std::printf("cache %s: %zu segment files, %.2f GiB; SIMD path %s\n\n", cache.c_str(),
+                files.size(), double(bytes) / double(uint64_t{1} << 30),
+                simdPathName(bestSimdPath()));
+    catFiles(files);  // warm the page cache
+    const double gb = double(bytes) / 1e9;
+    std::printf("| what | seconds | GB/s | vs cat |\n| --- | ---: | ---: | ---: |\n");
+    auto row = [&](const std::string& what, double seconds, double cat) {
+        std::printf("| %s | %.3f | %.2f | %.2f |\n", what.c_str(), seconds, gb / seconds,
+                    cat / seconds);
+    };
+    for (int r = 0; r < repeat; ++r) {
+        const double cat = catFiles(files);
+        row("cat SEGMENTS > /dev/null", cat, cat);
+        for (unsigned t : {1u, threads}) {
+            for (bool verify : {false, true}) {
+                // A fresh reader: the first pass maps every page (what one
+                // frame costs a new process); the second is a player's next frame.
+                ReaderOptions options;
+                options.verifyChecksums = verify;
+                const auto start = Clock::now();
+                const CacheReader reader(cache, options);
+                const double openSeconds = secondsSince(start);
+                const std::vector<float> weights = treeWeights(reader.trees().size());
+                const Timed first = combinePass(reader, weights, t);
+                const Timed second = combinePass(reader, weights, t);
+                const std::string label = "combine, " + std::to_string(t) + " thread" +
+                                          (t > 1 ? "s" : "") + ", checksums " +
+                                          (verify ? "verified on first use" : "skipped");
+                row(label + ", open + first pass", openSeconds + first.seconds, cat);
+                row(label + ", second pass", second.seconds, cat);
+            }
+            if (threads == 1) break;
+        }
+    }
+    const uint64_t ram = uint64_t{1} << 30;
+    const double mem = memoryRead(ram);
+    std::printf("| streaming read of 1 GiB of RAM (one thread) | %.3f | %.2f | |\n", mem,
+                double(ram) / 1e9 / mem);
+    return 0;
+}
+
+int openOneTile(const Args& args) {
+    const std::string cache = args.get("--cache", "");
+    const uint32_t tile = static_cast<uint32_t>(std::stoul(args.get("--tile", "0")));
+    const std::string before = statusField("VmRSS:");
+    const auto start = Clock::now();
+    const CacheReader reader(cache);
+    const double openSeconds = secondsSince(start);
+    const std::string afterOpen = statusField("VmRSS:");
+    const std::vector<float> weights = treeWeights(reader.trees().size());
+    std::vector<float> acc(3 * kPixelsPerTile, 0.0f);
+    const auto combineStart = Clock::now();
+    uint64_t chunks = 0;
+    for (const TileRun& run : reader.tile(tile)) {
+        for (uint32_t i = 0; i < run.chunkCount; ++i) {
+            accumulateRgbeChunk(run.chunk(i), &weights[3 * size_t{run.treeIndices[i]}], acc.data());
+        }
+        chunks += run.chunkCount;
+    }
+    const double combineSeconds = secondsSince(combineStart);
+    std::printf(
+        "| cache | on disk GiB | tiles | trees | tile %u chunks | open s | combine s | VmRSS start "
+        "| VmRSS after open | VmRSS after combine | VmHWM |\n",
+        tile);
+    std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    std::printf("| %s | %.2f | %u | %zu | %llu | %.3f | %.3f | %s | %s | %s | %s |\n",
+                cache.c_str(), double(reader.segmentFileBytes()) / double(uint64_t{1} << 30),
+                reader.tileCount(), reader.trees().size(), static_cast<unsigned long long>(chunks),
+                openSeconds, combineSeconds, before.c_str(), afterOpen.c_str(),
+                statusField("VmRSS:").c_str(), statusField("VmHWM:").c_str());
+    std::printf("(tile checksum %g)\n", static_cast<double>(acc[0] + acc[1024] + acc[2048]));
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        std::fprintf(stderr,
+                     "usage: relume-bench-cache make --out DIR --gib N [--width W --height H "
+                     "--density D]\n"
+                     "       relume-bench-cache open-one-tile --cache DIR [--tile T]\n"
+                     "       relume-bench-cache combine --cache DIR [--threads N --repeat R]\n");
+        return 2;
+    }
+    const std::string command = argv[1];
+    const Args args{std::vector<std::string>(argv + 2, argv + argc)};
+    try {
+        if (command == "make") return make(args);
+        if (command == "open-one-tile") return openOneTile(args);
+        if (command == "combine") return combine(args);
+        std::fprintf(stderr, "relume-bench-cache: unknown command '%s'\n", command.c_str());
+        return 2;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "relume-bench-cache: %s\n", e.what());
+        return 1;
+    }
+}

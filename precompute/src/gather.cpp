@@ -13,97 +13,177 @@ namespace {
 
 constexpr int kTilePixels = kTileSize * kTileSize;
 
-// The tile's valid G-buffer samples in SoA form, with their pixel.
+// The tile's valid G-buffer samples in SoA form, grouped by discontinuity
+// class (all samples are class 0 without the discontinuity buffer).
 struct TileSamples {
     std::vector<float> px, py, pz, nx, ny, nz;
     std::vector<glm::vec3> albedoOverPi;  // ρ_x / π / spp: the pixel average folded in
     std::vector<uint16_t> pixel;          // index within the tile
-    void clear() {
-        px.clear(), py.clear(), pz.clear(), nx.clear(), ny.clear(), nz.clear();
-        albedoOverPi.clear(), pixel.clear();
-    }
+    std::vector<uint16_t> sampleInPixel;
+    std::vector<uint32_t> classBegin;     // samples of class c: [classBegin[c], classBegin[c+1])
+    size_t size() const { return pixel.size(); }
 };
+
+int classOf(int tx, int ty, int n) { return n > 1 ? (ty % n) * n + (tx % n) : 0; }
+
+void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int tileY, int n, TileSamples& s) {
+    const int classes = n > 1 ? n * n : 1;
+    s = TileSamples();
+    s.classBegin.assign(static_cast<size_t>(classes) + 1, 0);
+    const float invSpp = 1.0f / static_cast<float>(g.samplesPerPixel);
+    for (int c = 0; c < classes; ++c) {
+        s.classBegin[static_cast<size_t>(c)] = static_cast<uint32_t>(s.size());
+        for (int ty = 0; ty < kTileSize; ++ty)
+            for (int tx = 0; tx < kTileSize; ++tx) {
+                if (classOf(tx, ty, n) != c) continue;
+                int x = tileX * kTileSize + tx, y = tileY * kTileSize + ty;
+                if (x >= g.width || y >= g.height) continue;
+                const GBufferSample* gs = g.pixel(x, y);
+                for (int k = 0; k < g.samplesPerPixel; ++k) {
+                    if (!gs[k].valid()) continue;
+                    // Offset the receiver towards its visible side once, here.
+                    glm::vec3 p = gs[k].position + tracer.epsilon() * gs[k].normal;
+                    s.px.push_back(p.x), s.py.push_back(p.y), s.pz.push_back(p.z);
+                    s.nx.push_back(gs[k].normal.x), s.ny.push_back(gs[k].normal.y), s.nz.push_back(gs[k].normal.z);
+                    s.albedoOverPi.push_back(gs[k].albedo * (kInvPi * invSpp));
+                    s.pixel.push_back(static_cast<uint16_t>(ty * kTileSize + tx));
+                    s.sampleInPixel.push_back(static_cast<uint16_t>(k));
+                }
+            }
+    }
+    s.classBegin[static_cast<size_t>(classes)] = static_cast<uint32_t>(s.size());
+}
+
+uint32_t treeClassOffset(size_t tree) { return static_cast<uint32_t>(mix64(tree) & 0xffffffffu); }
+
+// Walks every candidate (VPL, sample) pair of one tree, in packets of 16
+// occlusion rays from the VPL (coherent: one origin). `onPacket(packet,
+// lanes, laneSample, laneG, vpl)` is called for each filled packet.
+template <class OnPacket>
+void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& samples, const RayTracer& tracer,
+                   const GatherSettings& settings, OnPacket&& onPacket) {
+    const Tree& tree = forest.trees[treeIndex];
+    const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
+    const uint32_t classes = static_cast<uint32_t>(n * n);
+    const uint32_t offset = treeClassOffset(treeIndex);
+    RayPacket16 packet;
+    uint32_t laneSample[16];
+    float laneG[16];
+    for (uint32_t vi = 0; vi < tree.vplCount; ++vi) {
+        const Vpl& v = forest.vpls[tree.firstVpl + vi];
+        const glm::vec3 origin = v.position + tracer.epsilon() * v.normal;
+        const uint32_t c = classes > 1 ? (vi + offset) % classes : 0;
+        int lanes = 0;
+        for (uint32_t i = samples.classBegin[c]; i < samples.classBegin[c + 1]; ++i) {
+            float dx = samples.px[i] - origin.x, dy = samples.py[i] - origin.y, dz = samples.pz[i] - origin.z;
+            float d2 = dx * dx + dy * dy + dz * dz;
+            float cosV = v.normal.x * dx + v.normal.y * dy + v.normal.z * dz;
+            float cosX = -(samples.nx[i] * dx + samples.ny[i] * dy + samples.nz[i] * dz);
+            if (cosV <= 0.0f || cosX <= 0.0f || !(d2 > 0.0f)) continue;
+            float dist = std::sqrt(d2);
+            float inv = 1.0f / dist;
+            packet.orgX[lanes] = origin.x, packet.orgY[lanes] = origin.y, packet.orgZ[lanes] = origin.z;
+            packet.tnear[lanes] = 0.0f;
+            packet.dirX[lanes] = dx * inv, packet.dirY[lanes] = dy * inv, packet.dirZ[lanes] = dz * inv;
+            packet.time[lanes] = 0.0f;
+            packet.tfar[lanes] = dist - tracer.epsilon();
+            packet.mask[lanes] = ~0u, packet.id[lanes] = 0, packet.flags[lanes] = 0;
+            laneSample[lanes] = i;
+            // G = cosθ_v cosθ_x / d² (the dots carry a factor d each), clamped.
+            laneG[lanes] = std::fmin(cosV * cosX / (d2 * d2), settings.maxGeometryTerm);
+            if (++lanes == 16) {
+                onPacket(packet, lanes, laneSample, laneG, v);
+                lanes = 0;
+            }
+        }
+        if (lanes > 0) onPacket(packet, lanes, laneSample, laneG, v);
+    }
+}
+
+// Geometry-aware similarity of two samples of the same block (see gather.h).
+bool similar(const TileSamples& s, uint32_t i, uint32_t j) {
+    float dot = s.nx[i] * s.nx[j] + s.ny[i] * s.ny[j] + s.nz[i] * s.nz[j];
+    if (dot < 0.9f) return false;
+    float dx = s.px[j] - s.px[i], dy = s.py[j] - s.py[i], dz = s.pz[j] - s.pz[i];
+    float plane = std::fabs(dx * s.nx[i] + dy * s.ny[i] + dz * s.nz[i]);
+    return plane <= 0.05f * std::sqrt(dx * dx + dy * dy + dz * dz) + 1e-12f;
+}
 
 }  // namespace
 
 void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer, const GatherSettings& settings,
                 int tileX, int tileY, TileImages& out) {
     thread_local TileSamples samples;
-    samples.clear();
-    const float invSpp = 1.0f / static_cast<float>(g.samplesPerPixel);
-    for (int ty = 0; ty < kTileSize; ++ty)
-        for (int tx = 0; tx < kTileSize; ++tx) {
-            int x = tileX * kTileSize + tx, y = tileY * kTileSize + ty;
-            if (x >= g.width || y >= g.height) continue;
-            const GBufferSample* s = g.pixel(x, y);
-            for (int k = 0; k < g.samplesPerPixel; ++k) {
-                if (!s[k].valid()) continue;
-                // Offset the receiver towards its visible side once, here.
-                glm::vec3 p = s[k].position + tracer.epsilon() * s[k].normal;
-                samples.px.push_back(p.x), samples.py.push_back(p.y), samples.pz.push_back(p.z);
-                samples.nx.push_back(s[k].normal.x), samples.ny.push_back(s[k].normal.y), samples.nz.push_back(s[k].normal.z);
-                samples.albedoOverPi.push_back(s[k].albedo * (kInvPi * invSpp));
-                samples.pixel.push_back(static_cast<uint16_t>(ty * kTileSize + tx));
-            }
-        }
+    thread_local std::vector<glm::vec3> partial;  // per sample: Σ over its VPLs of Φ ρ_v/π G V (no ρ_x)
+    thread_local std::vector<std::vector<uint32_t>> blockMates;
+    const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
+    collectSamples(g, tracer, tileX, tileY, n, samples);
     out.tileX = tileX;
     out.tileY = tileY;
     out.rgb.assign(forest.trees.size() * kTilePixels, glm::vec3(0.0f));
     out.nonBlack.assign(forest.trees.size(), 0);
     out.occlusionRays = 0;
-    const size_t n = samples.pixel.size();
-    if (n == 0) return;
+    const size_t count = samples.size();
+    if (count == 0) return;
 
-    const float gMax = settings.maxGeometryTerm;
-    RayPacket16 packet;
-    int valid[16];
-    uint32_t laneSample[16];
-    float laneG[16];
+    if (n > 1) {
+        // For every sample, the similar samples of its block (same sample index
+        // within the pixel), itself included.
+        blockMates.assign(count, {});
+        std::vector<std::vector<uint32_t>> byBlock(static_cast<size_t>((kTileSize / n) * (kTileSize / n)) *
+                                                   static_cast<size_t>(g.samplesPerPixel));
+        for (uint32_t i = 0; i < count; ++i) {
+            int tx = samples.pixel[i] % kTileSize, ty = samples.pixel[i] / kTileSize;
+            size_t block = static_cast<size_t>((ty / n) * (kTileSize / n) + tx / n);
+            byBlock[block * static_cast<size_t>(g.samplesPerPixel) + samples.sampleInPixel[i]].push_back(i);
+        }
+        for (const auto& members : byBlock)
+            for (uint32_t i : members)
+                for (uint32_t j : members)
+                    if (similar(samples, i, j)) blockMates[i].push_back(j);
+        partial.assign(count, glm::vec3(0.0f));
+    }
+    alignas(64) int valid[16];
     for (size_t t = 0; t < forest.trees.size(); ++t) {
-        const Tree& tree = forest.trees[t];
         glm::vec3* image = &out.rgb[t * kTilePixels];
         bool any = false;
-        for (uint32_t vi = 0; vi < tree.vplCount; ++vi) {
-            const Vpl& v = forest.vpls[tree.firstVpl + vi];
-            const glm::vec3 emitted = v.fluxArriving * v.albedo * kInvPi;  // Φ_v ρ_v / π
-            const glm::vec3 origin = v.position + tracer.epsilon() * v.normal;
-            int lanes = 0;
-            auto flush = [&] {
-                for (int l = lanes; l < 16; ++l) valid[l] = 0;
-                tracer.occluded16(valid, packet, true);
-                out.occlusionRays += static_cast<uint64_t>(lanes);
-                for (int l = 0; l < lanes; ++l) {
-                    if (packet.tfar[l] < 0.0f) continue;
-                    uint32_t i = laneSample[l];
-                    image[samples.pixel[i]] += (laneG[l] * emitted) * samples.albedoOverPi[i];
-                    any = true;
-                }
-                lanes = 0;
-            };
-            for (size_t i = 0; i < n; ++i) {
-                float dx = samples.px[i] - origin.x, dy = samples.py[i] - origin.y, dz = samples.pz[i] - origin.z;
-                float d2 = dx * dx + dy * dy + dz * dz;
-                float cosV = v.normal.x * dx + v.normal.y * dy + v.normal.z * dz;
-                float cosX = -(samples.nx[i] * dx + samples.ny[i] * dy + samples.nz[i] * dz);
-                if (cosV <= 0.0f || cosX <= 0.0f || !(d2 > 0.0f)) continue;
-                float dist = std::sqrt(d2);
-                float geometry = std::fmin(cosV * cosX / (d2 * d2), gMax);
-                float inv = 1.0f / dist;
-                packet.orgX[lanes] = origin.x, packet.orgY[lanes] = origin.y, packet.orgZ[lanes] = origin.z;
-                packet.tnear[lanes] = 0.0f;
-                packet.dirX[lanes] = dx * inv, packet.dirY[lanes] = dy * inv, packet.dirZ[lanes] = dz * inv;
-                packet.time[lanes] = 0.0f;
-                packet.tfar[lanes] = dist - tracer.epsilon();
-                packet.mask[lanes] = ~0u, packet.id[lanes] = 0, packet.flags[lanes] = 0;
-                valid[lanes] = -1;
-                laneSample[lanes] = static_cast<uint32_t>(i);
-                laneG[lanes] = geometry;
-                if (++lanes == 16) flush();
+        forEachPacket(forest, t, samples, tracer, settings,
+                      [&](RayPacket16& packet, int lanes, const uint32_t* laneSample, const float* laneG, const Vpl& v) {
+                          for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
+                          tracer.occluded16(valid, packet, true);
+                          out.occlusionRays += static_cast<uint64_t>(lanes);
+                          const glm::vec3 emitted = v.fluxArriving * v.albedo * kInvPi;  // Φ_v ρ_v / π
+                          for (int l = 0; l < lanes; ++l) {
+                              if (packet.tfar[l] < 0.0f) continue;
+                              uint32_t i = laneSample[l];
+                              if (n > 1) partial[i] += laneG[l] * emitted;
+                              else image[samples.pixel[i]] += (laneG[l] * emitted) * samples.albedoOverPi[i];
+                              any = true;
+                          }
+                      });
+        if (n > 1 && any) {
+            const float classes = static_cast<float>(n * n);
+            for (uint32_t i = 0; i < count; ++i) {
+                glm::vec3 sum(0.0f);
+                for (uint32_t j : blockMates[i]) sum += partial[j];
+                image[samples.pixel[i]] += sum * (classes / static_cast<float>(blockMates[i].size())) * samples.albedoOverPi[i];
             }
-            if (lanes > 0) flush();
+            std::fill(partial.begin(), partial.end(), glm::vec3(0.0f));
         }
         out.nonBlack[t] = any ? 1 : 0;
     }
+}
+
+void collectGatherPackets(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
+                          const GatherSettings& settings, int tileX, int tileY, std::vector<RayPacket16>& packets) {
+    TileSamples samples;
+    collectSamples(g, tracer, tileX, tileY, settings.discontinuity > 1 ? settings.discontinuity : 1, samples);
+    for (size_t t = 0; t < forest.trees.size(); ++t)
+        forEachPacket(forest, t, samples, tracer, settings,
+                      [&](RayPacket16& packet, int lanes, const uint32_t*, const float*, const Vpl&) {
+                          for (int l = lanes; l < 16; ++l) packet.tnear[l] = 1.0f, packet.tfar[l] = 0.0f;
+                          packets.push_back(packet);
+                      });
 }
 
 }  // namespace relume

@@ -167,6 +167,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera, const s
 
     GatherSettings gather;
     gather.maxGeometryTerm = 1.0f / (s.clampDistance * s.clampDistance);
+    gather.discontinuity = s.discontinuity;
     const uint32_t tilesX = (static_cast<uint32_t>(s.width) + cache::kTileSize - 1) / cache::kTileSize;
     t = Clock::now();
     Progress progress("gather", todo.size(), "tiles", s.quiet);

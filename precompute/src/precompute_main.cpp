@@ -104,6 +104,7 @@ int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& key
     TileImages tile;
     GatherSettings gather;
     gather.maxGeometryTerm = 1.0f / (s.clampDistance * s.clampDistance);
+    gather.discontinuity = s.discontinuity;
     auto start = std::chrono::steady_clock::now();
     gatherTile(forest, g, tracer, gather, tilesX / 2, tilesY / 2, tile);
     double tileSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -276,3 +276,27 @@ TEST(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
     RecordProperty("clean_pixels", std::to_string(cleanPixels));
     RecordProperty("blocks", std::to_string(blocks));
 }
+
+// The 4×4 discontinuity buffer traces 1/16 of the shadow rays and, after the
+// geometry-aware filter, keeps the image's energy: it redistributes each
+// block's VPL subsets, it does not drop any on smooth surfaces.
+TEST_F(CornellBox, DiscontinuityBufferTracesAFractionOfTheRaysAndKeepsTheEnergy) {
+    std::vector<Key> keys = keysFromAnimation(scene_.light(), {scene_.light().frameTimes()[0]}, 64);
+    ShootSettings s;
+    Forest forest = shootForest(scene_, *tracer_, keys, s);
+    GBuffer g = renderGBuffer(scene_, *tracer_, scene_.camera(), 32, 32, 1, 1);
+    GatherSettings full, interleaved;
+    full.maxGeometryTerm = interleaved.maxGeometryTerm = 400.0f;
+    interleaved.discontinuity = 4;
+    TileImages a, b;
+    gatherTile(forest, g, *tracer_, full, 0, 0, a);
+    gatherTile(forest, g, *tracer_, interleaved, 0, 0, b);
+    double ratio = static_cast<double>(b.occlusionRays) / static_cast<double>(a.occlusionRays);
+    EXPECT_GT(ratio, 1.0 / 24.0);
+    EXPECT_LT(ratio, 1.0 / 10.0);
+    double ea = 0, eb = 0;
+    for (size_t i = 0; i < a.rgb.size(); ++i) ea += static_cast<double>(a.rgb[i].x), eb += static_cast<double>(b.rgb[i].x);
+    EXPECT_NEAR(eb / ea, 1.0, 0.05);
+    RecordProperty("ray_ratio", std::to_string(ratio));
+    RecordProperty("energy_ratio", std::to_string(eb / ea));
+}

@@ -11,6 +11,8 @@
 
 #include <glm/glm.hpp>
 
+#include "relume/scene/ray_tracer.h"
+
 namespace relume {
 
 class RayTracer;
@@ -21,6 +23,13 @@ inline constexpr int kTileSize = 32;  // pixels per tile side; one tile of RGBE 
 
 struct GatherSettings {
     float maxGeometryTerm = 1e30f;  // G_max in 1/m²
+    // Discontinuity buffer (paper §2.4): with n > 1, the pixels of each n×n
+    // block share out a tree's VPLs (VPL v goes to block class (v + h_s) mod n²,
+    // h_s a per-tree offset), so each pixel traces 1/n² of the shadow rays;
+    // then every pixel sums the partial irradiances of the block's pixels
+    // whose geometry is similar (normals within ~25°, each other's point within
+    // ~3° of the tangent plane), scaled by n² / (number similar). 0 or 1: off.
+    int discontinuity = 0;
 };
 
 // Per-tree images of one tile: tree t's pixel (px, py) of the tile is
@@ -37,5 +46,11 @@ struct TileImages {
 // calls to avoid allocation.
 void gatherTile(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer, const GatherSettings& settings,
                 int tileX, int tileY, TileImages& out);
+
+// The occlusion packets gatherTile traces for one tile, in the same order,
+// without shading: for benchmarking the gather loop against bare Embree.
+// Inactive lanes have tnear > tfar. Appends to `packets`.
+void collectGatherPackets(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer,
+                          const GatherSettings& settings, int tileX, int tileY, std::vector<RayPacket16>& packets);
 
 }  // namespace relume

@@ -3,13 +3,15 @@
 //   make --out DIR --gib N [--width W --height H --density D]
 //       writes a synthetic cache of about N GiB (random RGBE chunks, D of the
 //       trees present in each tile), streaming, in several segments.
-//   open-one-tile --cache DIR [--tile T]
+//   open-one-tile --cache DIR [--tile T] [--cold yes]
 //       opens the cache, combines one tile (checksums verified) and prints the
 //       process's resident memory (VmRSS, VmHWM from /proc/self/status).
-//   combine --cache DIR [--threads N] [--repeat R]
+//   combine --cache DIR [--threads N] [--repeat R] [--cold yes]
 //       full sequential combine of every tile (decode + weighted accumulate,
 //       AVX2 when present), next to `cat SEGMENTS > /dev/null` on the same
 //       files in the same run, and a streaming read of RAM for scale.
+//   --cold yes first drops the cache's own files from the page cache
+//   (posix_fadvise DONTNEED), to measure reads from the disk.
 //
 // Absolute numbers drift on shared machines; compare rows of one run.
 #include <atomic>
@@ -139,17 +141,18 @@ int make(const Args& args) {
 // Combines tiles taken from `nextTile` (shared by the threads, so each thread
 // reads forward through the segments) into a per-thread accumulator.
 double combineTiles(const CacheReader& reader, const std::vector<float>& weights,
-                    std::atomic<uint32_t>& nextTile, uint64_t* chunksDone) {
+                    std::atomic<uint32_t>& nextTile, bool release, uint64_t* chunksDone) {
     std::vector<float> acc(3 * kPixelsPerTile);
     double checksum = 0.0;
     uint64_t chunks = 0;
     for (uint32_t tile = nextTile++; tile < reader.tileCount(); tile = nextTile++) {
         std::fill(acc.begin(), acc.end(), 0.0f);
         for (const TileRun& run : reader.tile(tile)) {
-            chunks += accumulateRgbeRun(run.chunks, run.treeIndices, run.chunkCount,
-                                        weights.data(), acc.data());
+            chunks += accumulateRgbeRun(run.chunks, run.treeIndices, run.chunkCount, weights.data(),
+                                        acc.data());
         }
         checksum += static_cast<double>(acc[tile % acc.size()]);
+        if (release) reader.releaseTile(tile);  // keeps the resident set to the tiles in flight
     }
     *chunksDone = chunks;
     return checksum;
@@ -161,7 +164,8 @@ struct Timed {
 };
 
 // One full combine of every tile with `threads` threads.
-Timed combinePass(const CacheReader& reader, const std::vector<float>& weights, unsigned threads) {
+Timed combinePass(const CacheReader& reader, const std::vector<float>& weights, unsigned threads,
+                  bool release = false) {
     const auto start = Clock::now();
     std::atomic<uint32_t> nextTile{0};
     std::vector<uint64_t> chunks(threads, 0);
@@ -169,13 +173,25 @@ Timed combinePass(const CacheReader& reader, const std::vector<float>& weights, 
     std::vector<std::thread> pool;
     for (unsigned t = 0; t < threads; ++t) {
         pool.emplace_back(
-            [&, t] { sums[t] = combineTiles(reader, weights, nextTile, &chunks[t]); });
+            [&, t] { sums[t] = combineTiles(reader, weights, nextTile, release, &chunks[t]); });
     }
     for (auto& th : pool) th.join();
     Timed result{secondsSince(start), 0};
     for (uint64_t c : chunks) result.chunks += c;
     if (sums[0] == -1.0) std::printf("(impossible)\n");
     return result;
+}
+
+// Drops these files (only these) from the page cache, so the next read comes
+// from the disk: the out-of-core case, without touching anyone else's cache.
+void evictFromPageCache(const std::vector<std::string>& files) {
+    for (const auto& f : files) {
+        const int fd = ::open(f.c_str(), O_RDONLY);
+        if (fd < 0) throw std::runtime_error("cannot open " + f);
+        ::fdatasync(fd);
+        ::posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED);
+        ::close(fd);
+    }
 }
 
 double catFiles(const std::vector<std::string>& files) {
@@ -251,6 +267,45 @@ int combine(const Args& args) {
             if (threads == 1) break;
         }
     }
+    {
+        // Releasing each tile once combined bounds the resident set, as a
+        // player must for a cache larger than RAM; measured in a child so that
+        // VmHWM is this pass's alone.
+        std::fflush(stdout);
+        const pid_t pid = ::fork();
+        if (pid == 0) {
+            ReaderOptions options;
+            options.verifyChecksums = false;
+            const auto start = Clock::now();
+            const CacheReader reader(cache, options);
+            combinePass(reader, treeWeights(reader.trees().size()), threads, true);
+            const double seconds = secondsSince(start);
+            row("combine, " + std::to_string(threads) +
+                    " thread(s), open + pass, releaseTile "
+                    "after each (VmHWM " +
+                    statusField("VmHWM:") + ")",
+                seconds, catFiles(files));
+            std::fflush(stdout);
+            ::_exit(0);
+        }
+        int status = 0;
+        ::waitpid(pid, &status, 0);
+    }
+    if (args.get("--cold", "no") == "yes") {
+        // Out of core: each row starts with the files evicted from the page cache.
+        evictFromPageCache(files);
+        const double cat = catFiles(files);
+        row("cold: cat SEGMENTS > /dev/null (from disk)", cat, cat);
+        evictFromPageCache(files);
+        ReaderOptions options;
+        options.verifyChecksums = false;
+        const auto start = Clock::now();
+        const CacheReader reader(cache, options);
+        const Timed first = combinePass(reader, treeWeights(reader.trees().size()), threads);
+        row("cold: combine, " + std::to_string(threads) + " thread(s), open + pass (from disk)",
+            secondsSince(start), cat);
+        (void)first;
+    }
     const uint64_t ram = uint64_t{1} << 30;
     const double mem = memoryRead(ram);
     std::printf("| streaming read of 1 GiB of RAM (one thread) | %.3f | %.2f | |\n", mem,
@@ -261,6 +316,12 @@ int combine(const Args& args) {
 int openOneTile(const Args& args) {
     const std::string cache = args.get("--cache", "");
     const uint32_t tile = static_cast<uint32_t>(std::stoul(args.get("--tile", "0")));
+    if (args.get("--cold", "no") == "yes") {
+        const CacheReader probe(cache);
+        std::vector<std::string> files = probe.segmentPaths();
+        files.push_back(probe.directory() + "/" + kManifestFileName);
+        evictFromPageCache(files);
+    }
     const std::string before = statusField("VmRSS:");
     const auto start = Clock::now();
     const CacheReader reader(cache);
@@ -295,11 +356,12 @@ int openOneTile(const Args& args) {
 
 int main(int argc, char** argv) {
     if (argc < 2) {
-        std::fprintf(stderr,
-                     "usage: relume-bench-cache make --out DIR --gib N [--width W --height H "
-                     "--density D]\n"
-                     "       relume-bench-cache open-one-tile --cache DIR [--tile T]\n"
-                     "       relume-bench-cache combine --cache DIR [--threads N --repeat R]\n");
+        std::fprintf(
+            stderr,
+            "usage: relume-bench-cache make --out DIR --gib N [--width W --height H "
+            "--density D]\n"
+            "       relume-bench-cache open-one-tile --cache DIR [--tile T] [--cold yes]\n"
+            "       relume-bench-cache combine --cache DIR [--threads N --repeat R --cold yes]\n");
         return 2;
     }
     const std::string command = argv[1];

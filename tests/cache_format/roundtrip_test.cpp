@@ -101,6 +101,14 @@ TEST(RoundTrip, RandomTreesAndTilesAcrossSegmentsReadBackBitIdentical) {
     EXPECT_EQ(reader.tileRect(3).width, 4u);  // 100 = 3 × 32 + 4
     EXPECT_EQ(reader.tileRect(11).height, 6u);
     EXPECT_NO_THROW(reader.verifyAll());
+    // Kernel hints change nothing that is read; a released tile reads back the same.
+    for (uint32_t tile = 0; tile < reader.tileCount(); ++tile) {
+        reader.prefetchTile(tile);
+        reader.releaseTile(tile);
+    }
+    expectLayerReadsBack(reader, s, 0);
+    EXPECT_THROW(reader.tile(reader.tileCount()), std::out_of_range);
+    EXPECT_EQ(reader.segmentPaths().size(), reader.manifest().segments.size());
 }
 
 TEST(RoundTrip, BlackChunksAreNotStored) {

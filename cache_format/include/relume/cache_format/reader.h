@@ -7,6 +7,12 @@
 // so the resident memory after opening is the manifest plus a small table per
 // tile run. Chunk checksums are verified lazily, the first time a tile is
 // asked for (ReaderOptions::verifyChecksums turns that off for benchmarks).
+//
+// Files must not be modified in place while a reader has them mapped (the
+// writer never does: it writes new files and renames them in, which leaves an
+// open mapping on the old file intact). Mapped pages of a tile count in the
+// process's resident set until releaseTile(); they are clean file pages the
+// kernel can reclaim, so a cache larger than RAM still plays, at disk speed.
 #pragma once
 
 #include <cstdint>

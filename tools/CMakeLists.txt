@@ -24,3 +24,5 @@ add_custom_command(OUTPUT ${RELUME_DEFAULT_SCENE}
   DEPENDS relume-make-scene
   COMMENT "Writing the default scene ${RELUME_DEFAULT_SCENE}")
 add_custom_target(default_scene ALL DEPENDS ${RELUME_DEFAULT_SCENE})
+
+add_subdirectory(bench_precompute)

@@ -56,41 +56,67 @@ void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int ti
 
 uint32_t treeClassOffset(size_t tree) { return static_cast<uint32_t>(mix64(tree) & 0xffffffffu); }
 
+// Pass 1 of the candidate search, for samples [begin, end) and one VPL at
+// `origin` with normal `n`: the clamped geometry term G (0 where either cosine
+// is not positive) and 1/distance. Branch-free, so the compiler vectorises it;
+// built for AVX2 and for the baseline, picked at load time.
+__attribute__((target_clones("avx2", "default"))) void geometryTerms(
+    const float* __restrict px, const float* __restrict py, const float* __restrict pz, const float* __restrict nx,
+    const float* __restrict ny, const float* __restrict nz, uint32_t begin, uint32_t end, float ox, float oy, float oz,
+    float vx, float vy, float vz, float gMax, float* __restrict g, float* __restrict invDist) {
+    for (uint32_t i = begin; i < end; ++i) {
+        float dx = px[i] - ox, dy = py[i] - oy, dz = pz[i] - oz;
+        float d2 = dx * dx + dy * dy + dz * dz;
+        float cosV = vx * dx + vy * dy + vz * dz;           // |d| cosθ_v
+        float cosX = -(nx[i] * dx + ny[i] * dy + nz[i] * dz);  // |d| cosθ_x
+        float inv = 1.0f / std::sqrt(d2);
+        float inv2 = inv * inv;
+        float geometry = std::fmin(cosV * cosX * inv2 * inv2, gMax);  // cosθ_v cosθ_x / d²
+        bool ok = cosV > 0.0f && cosX > 0.0f && d2 > 0.0f;
+        g[i - begin] = ok ? geometry : 0.0f;
+        invDist[i - begin] = inv;
+    }
+}
+
 // Walks every candidate (VPL, sample) pair of one tree, in packets of 16
 // occlusion rays from the VPL (coherent: one origin). `onPacket(packet,
 // lanes, laneSample, laneG, vpl)` is called for each filled packet.
 template <class OnPacket>
 void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& samples, const RayTracer& tracer,
                    const GatherSettings& settings, OnPacket&& onPacket) {
+    thread_local std::vector<float> gTerm, invDist;
     const Tree& tree = forest.trees[treeIndex];
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
     const uint32_t classes = static_cast<uint32_t>(n * n);
     const uint32_t offset = treeClassOffset(treeIndex);
+    if (gTerm.size() < samples.size()) gTerm.resize(samples.size()), invDist.resize(samples.size());
+    const float eps = tracer.epsilon();
     RayPacket16 packet;
     uint32_t laneSample[16];
     float laneG[16];
     for (uint32_t vi = 0; vi < tree.vplCount; ++vi) {
         const Vpl& v = forest.vpls[tree.firstVpl + vi];
-        const glm::vec3 origin = v.position + tracer.epsilon() * v.normal;
+        const glm::vec3 origin = v.position + eps * v.normal;
         const uint32_t c = classes > 1 ? (vi + offset) % classes : 0;
+        const uint32_t begin = samples.classBegin[c], end = samples.classBegin[c + 1];
+        geometryTerms(samples.px.data(), samples.py.data(), samples.pz.data(), samples.nx.data(), samples.ny.data(),
+                      samples.nz.data(), begin, end, origin.x, origin.y, origin.z, v.normal.x, v.normal.y, v.normal.z,
+                      settings.maxGeometryTerm, gTerm.data(), invDist.data());
         int lanes = 0;
-        for (uint32_t i = samples.classBegin[c]; i < samples.classBegin[c + 1]; ++i) {
-            float dx = samples.px[i] - origin.x, dy = samples.py[i] - origin.y, dz = samples.pz[i] - origin.z;
-            float d2 = dx * dx + dy * dy + dz * dz;
-            float cosV = v.normal.x * dx + v.normal.y * dy + v.normal.z * dz;
-            float cosX = -(samples.nx[i] * dx + samples.ny[i] * dy + samples.nz[i] * dz);
-            if (cosV <= 0.0f || cosX <= 0.0f || !(d2 > 0.0f)) continue;
-            float dist = std::sqrt(d2);
-            float inv = 1.0f / dist;
+        for (uint32_t i = begin; i < end; ++i) {
+            const float geometry = gTerm[i - begin];
+            if (!(geometry > 0.0f)) continue;
+            const float inv = invDist[i - begin];
             packet.orgX[lanes] = origin.x, packet.orgY[lanes] = origin.y, packet.orgZ[lanes] = origin.z;
             packet.tnear[lanes] = 0.0f;
-            packet.dirX[lanes] = dx * inv, packet.dirY[lanes] = dy * inv, packet.dirZ[lanes] = dz * inv;
+            packet.dirX[lanes] = (samples.px[i] - origin.x) * inv;
+            packet.dirY[lanes] = (samples.py[i] - origin.y) * inv;
+            packet.dirZ[lanes] = (samples.pz[i] - origin.z) * inv;
             packet.time[lanes] = 0.0f;
-            packet.tfar[lanes] = dist - tracer.epsilon();
+            packet.tfar[lanes] = 1.0f / inv - eps;
             packet.mask[lanes] = ~0u, packet.id[lanes] = 0, packet.flags[lanes] = 0;
             laneSample[lanes] = i;
-            // G = cosθ_v cosθ_x / d² (the dots carry a factor d each), clamped.
-            laneG[lanes] = std::fmin(cosV * cosX / (d2 * d2), settings.maxGeometryTerm);
+            laneG[lanes] = geometry;
             if (++lanes == 16) {
                 onPacket(packet, lanes, laneSample, laneG, v);
                 lanes = 0;

@@ -1,0 +1,3 @@
+add_executable(relume-bench-precompute bench_precompute_main.cpp)
+target_link_libraries(relume-bench-precompute PRIVATE relume::precompute relume::scene TBB::tbb)
+relume_set_warnings(relume-bench-precompute)

@@ -58,23 +58,36 @@ uint32_t treeClassOffset(size_t tree) { return static_cast<uint32_t>(mix64(tree)
 
 // Pass 1 of the candidate search, for samples [begin, end) and one VPL at
 // `origin` with normal `n`: the clamped geometry term G (0 where either cosine
-// is not positive) and 1/distance. Branch-free, so the compiler vectorises it;
-// built for AVX2 and for the baseline, picked at load time.
+// is not positive), the unit direction and the shadow ray's length.
+// Branch-free, so the compiler vectorises it; built for AVX2 and for the
+// baseline, picked at load time.
+struct Candidates {
+    std::vector<float> g, dirX, dirY, dirZ, tfar;
+    void reserve(size_t n) {
+        if (g.size() >= n) return;
+        g.resize(n), dirX.resize(n), dirY.resize(n), dirZ.resize(n), tfar.resize(n);
+    }
+};
+
 __attribute__((target_clones("avx2", "default"))) void geometryTerms(
     const float* __restrict px, const float* __restrict py, const float* __restrict pz, const float* __restrict nx,
-    const float* __restrict ny, const float* __restrict nz, uint32_t begin, uint32_t end, float ox, float oy, float oz,
-    float vx, float vy, float vz, float gMax, float* __restrict g, float* __restrict invDist) {
-    for (uint32_t i = begin; i < end; ++i) {
+    const float* __restrict ny, const float* __restrict nz, uint32_t count, float ox, float oy, float oz, float vx,
+    float vy, float vz, float gMax, float eps, float* __restrict g, float* __restrict dirX, float* __restrict dirY,
+    float* __restrict dirZ, float* __restrict tfar) {
+    for (uint32_t i = 0; i < count; ++i) {
         float dx = px[i] - ox, dy = py[i] - oy, dz = pz[i] - oz;
         float d2 = dx * dx + dy * dy + dz * dz;
-        float cosV = vx * dx + vy * dy + vz * dz;           // |d| cosθ_v
+        float cosV = vx * dx + vy * dy + vz * dz;              // |d| cosθ_v
         float cosX = -(nx[i] * dx + ny[i] * dy + nz[i] * dz);  // |d| cosθ_x
-        float inv = 1.0f / std::sqrt(d2);
+        float dist = std::sqrt(d2);
+        float inv = 1.0f / dist;
         float inv2 = inv * inv;
-        float geometry = std::fmin(cosV * cosX * inv2 * inv2, gMax);  // cosθ_v cosθ_x / d²
+        float geometry = cosV * cosX * inv2 * inv2;  // cosθ_v cosθ_x / d²
+        geometry = geometry < gMax ? geometry : gMax;
         bool ok = cosV > 0.0f && cosX > 0.0f && d2 > 0.0f;
-        g[i - begin] = ok ? geometry : 0.0f;
-        invDist[i - begin] = inv;
+        g[i] = ok ? geometry : 0.0f;
+        dirX[i] = dx * inv, dirY[i] = dy * inv, dirZ[i] = dz * inv;
+        tfar[i] = dist - eps;
     }
 }
 
@@ -84,38 +97,36 @@ __attribute__((target_clones("avx2", "default"))) void geometryTerms(
 template <class OnPacket>
 void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& samples, const RayTracer& tracer,
                    const GatherSettings& settings, OnPacket&& onPacket) {
-    thread_local std::vector<float> gTerm, invDist;
+    thread_local Candidates cand;
     const Tree& tree = forest.trees[treeIndex];
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
     const uint32_t classes = static_cast<uint32_t>(n * n);
     const uint32_t offset = treeClassOffset(treeIndex);
-    if (gTerm.size() < samples.size()) gTerm.resize(samples.size()), invDist.resize(samples.size());
+    cand.reserve(samples.size());
     const float eps = tracer.epsilon();
     RayPacket16 packet;
+    for (int l = 0; l < 16; ++l) packet.tnear[l] = 0.0f, packet.time[l] = 0.0f, packet.mask[l] = ~0u, packet.id[l] = 0, packet.flags[l] = 0;
     uint32_t laneSample[16];
     float laneG[16];
     for (uint32_t vi = 0; vi < tree.vplCount; ++vi) {
         const Vpl& v = forest.vpls[tree.firstVpl + vi];
         const glm::vec3 origin = v.position + eps * v.normal;
+        for (int l = 0; l < 16; ++l) packet.orgX[l] = origin.x, packet.orgY[l] = origin.y, packet.orgZ[l] = origin.z;
         const uint32_t c = classes > 1 ? (vi + offset) % classes : 0;
         const uint32_t begin = samples.classBegin[c], end = samples.classBegin[c + 1];
-        geometryTerms(samples.px.data(), samples.py.data(), samples.pz.data(), samples.nx.data(), samples.ny.data(),
-                      samples.nz.data(), begin, end, origin.x, origin.y, origin.z, v.normal.x, v.normal.y, v.normal.z,
-                      settings.maxGeometryTerm, gTerm.data(), invDist.data());
+        geometryTerms(samples.px.data() + begin, samples.py.data() + begin, samples.pz.data() + begin,
+                      samples.nx.data() + begin, samples.ny.data() + begin, samples.nz.data() + begin, end - begin,
+                      origin.x, origin.y, origin.z, v.normal.x, v.normal.y, v.normal.z, settings.maxGeometryTerm, eps,
+                      cand.g.data(), cand.dirX.data(), cand.dirY.data(), cand.dirZ.data(), cand.tfar.data());
         int lanes = 0;
-        for (uint32_t i = begin; i < end; ++i) {
-            const float geometry = gTerm[i - begin];
+        for (uint32_t k = 0; k < end - begin; ++k) {
+            const float geometry = cand.g[k];
             if (!(geometry > 0.0f)) continue;
-            const float inv = invDist[i - begin];
-            packet.orgX[lanes] = origin.x, packet.orgY[lanes] = origin.y, packet.orgZ[lanes] = origin.z;
-            packet.tnear[lanes] = 0.0f;
-            packet.dirX[lanes] = (samples.px[i] - origin.x) * inv;
-            packet.dirY[lanes] = (samples.py[i] - origin.y) * inv;
-            packet.dirZ[lanes] = (samples.pz[i] - origin.z) * inv;
-            packet.time[lanes] = 0.0f;
-            packet.tfar[lanes] = 1.0f / inv - eps;
-            packet.mask[lanes] = ~0u, packet.id[lanes] = 0, packet.flags[lanes] = 0;
-            laneSample[lanes] = i;
+            packet.dirX[lanes] = cand.dirX[k];
+            packet.dirY[lanes] = cand.dirY[k];
+            packet.dirZ[lanes] = cand.dirZ[k];
+            packet.tfar[lanes] = cand.tfar[k];
+            laneSample[lanes] = begin + k;
             laneG[lanes] = geometry;
             if (++lanes == 16) {
                 onPacket(packet, lanes, laneSample, laneG, v);
@@ -207,8 +218,9 @@ void collectGatherPackets(const Forest& forest, const GBuffer& g, const RayTrace
     for (size_t t = 0; t < forest.trees.size(); ++t)
         forEachPacket(forest, t, samples, tracer, settings,
                       [&](RayPacket16& packet, int lanes, const uint32_t*, const float*, const Vpl&) {
-                          for (int l = lanes; l < 16; ++l) packet.tnear[l] = 1.0f, packet.tfar[l] = 0.0f;
-                          packets.push_back(packet);
+                          RayPacket16 copy = packet;
+                          for (int l = lanes; l < 16; ++l) copy.tnear[l] = 1.0f, copy.tfar[l] = 0.0f;
+                          packets.push_back(copy);
                       });
 }
 

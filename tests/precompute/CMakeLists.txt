@@ -35,3 +35,13 @@ relume_precompute_error(refuses_overwrite "a complete cache already exists; use 
 set_tests_properties(cli.precompute.refuses_overwrite PROPERTIES DEPENDS cli.precompute.build_small)
 relume_precompute_error(other_settings_cannot_resume "use --force" ${valid} -o ${work}/complete --resolution 40x30 --trees-per-key 5 --quiet)
 set_tests_properties(cli.precompute.other_settings_cannot_resume PROPERTIES DEPENDS cli.precompute.build_small)
+
+# Keys from a JSON list, and a dry run that writes nothing.
+file(WRITE ${work}/keys.json "{\"keys\": [{\"pos\": [0.3, 0.3, 1]}, {\"pos\": [0.2, 0.2, 0.8], \"intensity\": 2, \"spot\": [0, 0, -1, 10, 30]}]}")
+add_test(NAME cli.precompute.keys_json
+  COMMAND ${pre} ${valid} -o ${work}/json-keys --keys-json ${work}/keys.json --resolution 32x32 --quiet --force)
+set_tests_properties(cli.precompute.keys_json PROPERTIES LABELS cli)
+add_test(NAME cli.precompute.dry_run COMMAND ${pre} ${valid} --dry-run --resolution 64x48)
+set_tests_properties(cli.precompute.dry_run PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "dry run \\(nothing written\\).*rays: shooting.*cache: .*time: gathering")
+file(WRITE ${work}/bad-keys.json "{\"keys\": [{\"pos\": [0, 0]}]}")
+relume_precompute_error(bad_keys_json "bad-keys\\.json: keys\\[0\\]\\.pos: expected \\[x, y, z\\]" ${valid} -o ${work}/x --keys-json ${work}/bad-keys.json)

@@ -103,6 +103,7 @@ class CacheReader {
     // verifies its chunks and throws CorruptCacheError naming the segment,
     // tile, tree and both checksums on a mismatch (later calls do not
     // re-check). Thread-safe: any number of threads may read tiles at once.
+    // tileIndex must be below tileCount() (std::out_of_range otherwise).
     TileView tile(uint32_t tileIndex) const;
 
     // Verifies every chunk of the cache (what `relume-inspect verify` does).

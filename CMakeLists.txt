@@ -33,6 +33,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/cache_format/CMakeLists.txt)
   add_subdirectory(cache_format)
 endif()
 add_subdirectory(precompute)
+add_subdirectory(player)
 add_subdirectory(tools)
 
 if(RELUME_BUILD_TESTS)

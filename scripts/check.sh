@@ -22,10 +22,14 @@ stamp "sanitizer build (ASan + UBSan)"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON > /dev/null
 cmake --build build-asan -j "$jobs"
 stamp "sanitizer tests"
-# Embree and TBB keep allocations alive until exit on purpose; leak checking
-# would only report those, so it is off. Everything else is an error.
-ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs"
+# The cache format (bad-cache parsing above all) also runs with leak checking;
+# Embree and TBB keep allocations alive until exit on purpose, so for the
+# binaries that use them leak checking is off. Everything else is an error.
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+  ctest --test-dir build-asan -L relume_cache_format_tests --output-on-failure -j "$jobs"
+ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
+  ctest --test-dir build-asan -LE relume_cache_format_tests --output-on-failure -j "$jobs"
 
 if [ -x scripts/fuzz.sh ]; then
   stamp "fuzzing"

@@ -26,3 +26,5 @@ add_custom_command(OUTPUT ${RELUME_DEFAULT_SCENE}
 add_custom_target(default_scene ALL DEPENDS ${RELUME_DEFAULT_SCENE})
 
 add_subdirectory(bench_precompute)
+add_subdirectory(bench_cache)
+add_subdirectory(fuzz)

@@ -1,0 +1,3 @@
+#include "relume/player/player.h"
+
+int main(int argc, char** argv) { return relume::playerMain(argc, argv); }

@@ -1,0 +1,127 @@
+#include "relume/player/trajectory.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "relume/scene/error.h"
+#include "relume/scene/parse.h"
+#include "relume/scene/scene.h"
+
+namespace relume {
+namespace {
+
+bool endsWith(std::string s, const std::string& suffix) {
+    for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+std::vector<PunctualLight> fromCsv(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw SceneError(path, "file", "cannot open");
+    std::vector<PunctualLight> frames;
+    std::string line;
+    for (int lineNumber = 1; std::getline(in, line); ++lineNumber) {
+        if (auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+        std::vector<double> v;
+        std::stringstream fields(line);
+        std::string field;
+        bool numeric = true;
+        while (std::getline(fields, field, ',')) {
+            size_t a = field.find_first_not_of(" \t\r"), b = field.find_last_not_of(" \t\r");
+            field = a == std::string::npos ? "" : field.substr(a, b - a + 1);
+            char* end = nullptr;
+            double x = std::strtod(field.c_str(), &end);
+            if (field.empty() || *end != '\0' || !std::isfinite(x)) numeric = false;
+            v.push_back(x);
+        }
+        std::string element = "line " + std::to_string(lineNumber);
+        if (!numeric) {
+            if (frames.empty() && lineNumber == 1) continue;  // a header
+            throw SceneError(path, element, "expected numbers: x,y,z[,r,g,b][,intensity]");
+        }
+        if (v.size() != 3 && v.size() != 4 && v.size() != 6 && v.size() != 7)
+            throw SceneError(path, element, "expected 3 (x,y,z), 4 (+intensity), 6 (+r,g,b) or 7 numbers, got " +
+                                                std::to_string(v.size()));
+        PunctualLight l;
+        l.name = "trajectory frame " + std::to_string(frames.size() + 1);
+        l.positionWorld = glm::vec3(v[0], v[1], v[2]);
+        glm::vec3 color(1.0f);
+        float intensity = 1.0f;
+        if (v.size() >= 6) color = glm::vec3(v[3], v[4], v[5]);
+        if (v.size() == 4) intensity = static_cast<float>(v[3]);
+        if (v.size() == 7) intensity = static_cast<float>(v[6]);
+        if (intensity < 0 || color.x < 0 || color.y < 0 || color.z < 0)
+            throw SceneError(path, element, "colour and intensity must not be negative");
+        l.intensityWattsPerSr = color * intensity;
+        frames.push_back(l);
+    }
+    if (frames.empty()) throw SceneError(path, "file", "no frames");
+    return frames;
+}
+
+std::vector<PunctualLight> fromJson(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw SceneError(path, "file", "cannot open");
+    nlohmann::json j;
+    try {
+        in >> j;
+    } catch (const std::exception& e) {
+        throw SceneError(path, "JSON", e.what());
+    }
+    if (!j.is_object() || !j.contains("frames") || !j["frames"].is_array() || j["frames"].empty())
+        throw SceneError(path, "frames", "expected {\"frames\": [{\"pos\": [x,y,z]}, ...]} with at least one frame");
+    std::vector<PunctualLight> frames;
+    for (size_t i = 0; i < j["frames"].size(); ++i) {
+        const auto& f = j["frames"][i];
+        std::string element = "frames[" + std::to_string(i) + "]";
+        // Reuse the command-line syntax for one validation path.
+        std::ostringstream spec;
+        auto list = [&](const char* key, size_t n) {
+            if (!f.contains(key)) return;
+            const auto& a = f[key];
+            if (!a.is_array() || a.size() != n) throw SceneError(path, element + "." + key, "expected " + std::to_string(n) + " numbers");
+            spec << " " << key << "=";
+            for (size_t k = 0; k < n; ++k) {
+                if (!a[k].is_number()) throw SceneError(path, element + "." + key, "expected numbers");
+                spec << (k ? "," : "") << a[k].get<double>();
+            }
+        };
+        if (!f.is_object() || !f.contains("pos")) throw SceneError(path, element, "needs \"pos\": [x, y, z]");
+        list("pos", 3);
+        list("color", 3);
+        list("spot", 5);
+        if (f.contains("intensity")) {
+            if (!f["intensity"].is_number()) throw SceneError(path, element + ".intensity", "expected a number");
+            spec << " intensity=" << f["intensity"].get<double>();
+        }
+        try {
+            PunctualLight l = parseLightSpec(spec.str(), element);
+            l.name = "trajectory frame " + std::to_string(i + 1);
+            frames.push_back(l);
+        } catch (const UsageError& e) {
+            throw SceneError(path, element, e.what());
+        }
+    }
+    return frames;
+}
+
+}  // namespace
+
+std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::string& lightName) {
+    if (endsWith(path, ".csv")) return fromCsv(path);
+    if (endsWith(path, ".json")) return fromJson(path);
+    if (endsWith(path, ".gltf") || endsWith(path, ".glb")) {
+        Scene s = loadGltf(path);
+        const SceneLight& l = s.light(lightName);
+        std::vector<PunctualLight> frames;
+        for (double t : l.frameTimes()) frames.push_back(l.at(t));
+        return frames;
+    }
+    throw SceneError(path, "file", "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
+}
+
+}  // namespace relume

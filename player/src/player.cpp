@@ -156,7 +156,7 @@ ImageRGB CachePlayer::combine(const std::vector<float>& weightsRgb, FrameTiming*
     ImageRGB image(w, h);
     const uint32_t tiles = reader_->tileCount();
     std::atomic<uint64_t> chunks{0};
-    const cache::SimdPath path = cache::bestSimdPath();
+    const cache::SimdPath path = options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
     auto start = Clock::now();
     pool_->arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {

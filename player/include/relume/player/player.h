@@ -33,6 +33,7 @@ struct PlayerOptions {
     int threads = 0;           // 0: all cores
     bool verifyChecksums = true;
     int coverageProbes = 256;  // probe rays per light for the coverage estimate
+    bool forceScalarCombine = false;  // the scalar RGBE kernel even where AVX2 is available (tests)
 };
 
 struct FrameTiming {

@@ -1,0 +1,34 @@
+relume_add_test_binary(relume_player_tests
+  SOURCES player_test.cpp ../scene/test_support.cpp
+  LIBS relume::player relume::precompute relume::scene relume::cache_format)
+
+# Command-line behaviour: a light outside the keys' region warns; a bad cache
+# or scene gives one line and a non-zero exit.
+set(pl $<TARGET_FILE:relume-player>)
+set(pre $<TARGET_FILE:relume-precompute>)
+set(expect ${PROJECT_SOURCE_DIR}/tests/tools/expect_error.sh)
+set(work ${CMAKE_CURRENT_BINARY_DIR}/cli-work)
+file(MAKE_DIRECTORY ${work})
+add_test(NAME cli.player.build_cache
+  COMMAND ${pre} ${RELUME_DEFAULT_SCENE} -o ${work}/cache --resolution 64x64 --quiet --force --no-sync)
+add_test(NAME cli.player.plays_the_keys
+  COMMAND ${pl} ${work}/cache -o ${work}/frames/f_%04d.exr --png --quiet)
+add_test(NAME cli.player.uncovered_light_warns
+  COMMAND ${pl} ${work}/cache -o ${work}/hidden.exr --light "pos=1.32,1.1,1.35")
+set_tests_properties(cli.player.uncovered_light_warns PROPERTIES PASS_REGULAR_EXPRESSION "% coverage: part of its light falls where no key")
+file(WRITE ${work}/path.csv "x,y,z,r,g,b,intensity\n1,1.5,1,1,1,1,1\n1.2,1.5,1,1,0.5,0.5,2\n")
+add_test(NAME cli.player.trajectory_csv
+  COMMAND ${pl} ${work}/cache -o ${work}/traj/f_%04d.exr --trajectory ${work}/path.csv --quiet)
+function(relume_player_error name pattern)
+  add_test(NAME cli.player.${name} COMMAND ${expect} "${pattern}" ${pl} ${ARGN})
+  set_tests_properties(cli.player.${name} PROPERTIES LABELS cli DEPENDS cli.player.build_cache)
+endfunction()
+relume_player_error(not_a_cache "not a relume cache|manifest" ${PROJECT_SOURCE_DIR}/tests -o ${work}/x.exr)
+relume_player_error(other_scene "built for another scene" ${work}/cache --scene ${PROJECT_SOURCE_DIR}/tests/data/valid-triangle.gltf -o ${work}/x.exr)
+relume_player_error(no_reuse_with_light "--no-reuse: only applies" ${work}/cache -o ${work}/x.exr --no-reuse --light "pos=1,1,1")
+relume_player_error(bad_layers "--layers: unknown layer 'ambient'" ${work}/cache -o ${work}/x.exr --layers direct,ambient)
+relume_player_error(frames_pattern "-o: several frames need a pattern" ${work}/cache -o ${work}/x.exr)
+file(WRITE ${work}/bad.csv "1,2\n")
+relume_player_error(bad_trajectory "bad\\.csv: line 1: expected 3" ${work}/cache -o ${work}/x.exr --trajectory ${work}/bad.csv)
+set_tests_properties(cli.player.plays_the_keys cli.player.uncovered_light_warns cli.player.trajectory_csv PROPERTIES
+  DEPENDS cli.player.build_cache LABELS cli)

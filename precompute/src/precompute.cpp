@@ -4,6 +4,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
@@ -136,7 +137,13 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera, const s
             cache::CacheReader existing(cacheDir, {});
             if (existing.info().sceneHash != hash)
                 throw SceneError(cacheDir, "cache", "was built for another scene or camera (scene hash differs); use --force to rebuild");
-            if (existing.layers().size() != 1 || existing.manifest().layerSettings(0) != settingsJson)
+            // The scene's path may differ (run from elsewhere): its hash was checked above.
+            auto withoutScene = [](const std::string& text) {
+                nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+                if (j.is_object()) j.erase("scene");
+                return j.dump();
+            };
+            if (existing.layers().size() != 1 || withoutScene(existing.manifest().layerSettings(0)) != withoutScene(settingsJson))
                 throw SceneError(cacheDir, "cache",
                                  "was built with other settings, so it cannot be resumed; use --force to rebuild. Its settings: " +
                                      existing.manifest().layerSettings(existing.layers().size() - 1));

@@ -219,7 +219,13 @@ int precomputeMain(int argc, const char* const* argv) {
                                    {"discontinuity", s.discontinuity},
                                    {"seed", s.seed},
                                    {"dependent", s.dependent},
-                                   {"keys", keys.description}};
+                                   {"keys", keys.description},
+                                   // Where the player finds the geometry by default (its hash is checked).
+                                   {"scene", std::filesystem::absolute(args.positionals()[0]).lexically_normal().string()}};
+        if (options.albedoOverride) {
+            const glm::vec3& a = *options.albedoOverride;
+            settings["albedo"] = {a.x, a.y, a.z};
+        }
         const std::string cacheDir = args.get("-o");
         bool resume = false;
         namespace fs = std::filesystem;
@@ -243,6 +249,10 @@ int precomputeMain(int argc, const char* const* argv) {
             throw IoError(cacheDir, "--resume: there is no cache to resume");
         }
 
+        if (auto parent = fs::path(cacheDir).parent_path(); !parent.empty()) {
+            fs::create_directories(parent, ec);
+            if (ec) throw IoError(parent.string(), "cannot create the directory for the cache: " + ec.message());
+        }
         std::signal(SIGINT, onInterrupt);
         std::signal(SIGTERM, onInterrupt);
         log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) + " triangles; " +

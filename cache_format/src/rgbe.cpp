@@ -32,6 +32,22 @@ struct DecodeScaleTable {
 };
 const DecodeScaleTable kDecodeScale;
 
+// The combine's scale: 2^(E − 128) for E ≥ 2 and 0 for E ≤ 1, applied with the
+// weight pre-multiplied by 2^−8, so that (m + 0.5)·2^(E−128)·(w·2^−8) is the
+// same real number as (m + 0.5)·2^(E−136)·w, rounded once: identical results,
+// but the scale is a plain normal float whose bits are (E − 1) << 23. E = 1
+// (values near 1e-40, which the encoder never writes: anything under 1e-32 is
+// black) combines as black.
+struct CombineScaleTable {
+    float scale[256];
+    CombineScaleTable() {
+        scale[0] = scale[1] = 0.0f;
+        for (int e = 2; e < 256; ++e) scale[e] = std::ldexp(1.0f, e - 128);
+    }
+};
+const CombineScaleTable kCombineScale;
+constexpr float kCombineWeightScale = 0x1p-8f;
+
 float sanitize(float c, RgbeEncodeCounts* counts) {
     if (std::isnan(c)) {
         if (counts) ++counts->notANumber;
@@ -65,12 +81,13 @@ void decodeScalar(const uint8_t* chunk, float* planar) {
 }
 
 void accumulateScalar(const uint8_t* chunk, const float w[3], float* acc) {
+    const float weight[3] = {w[0] * kCombineWeightScale, w[1] * kCombineWeightScale, w[2] * kCombineWeightScale};
     for (uint32_t p = 0; p < kPixelsPerTile; ++p) {
         const uint8_t* px = chunk + 4 * p;
-        const float scale = kDecodeScale.scale[px[3]];
+        const float scale = kCombineScale.scale[px[3]];
         for (uint32_t c = 0; c < 3; ++c) {
-            const float decoded = (static_cast<float>(px[c]) + 0.5f) * scale;
-            const float weighted = decoded * w[c];
+            const float decoded = (static_cast<float>(px[c]) + 0.5f) * scale;  // exact
+            const float weighted = decoded * weight[c];
             acc[c * kPixelsPerTile + p] = acc[c * kPixelsPerTile + p] + weighted;
         }
     }
@@ -113,15 +130,42 @@ __attribute__((target("avx2"))) void decodeAvx2(const uint8_t* chunk, float* pla
     }
 }
 
+// The combine kernel, arranged for the ports it runs on: bytes are moved into
+// lanes by shuffles (port 5) rather than shifts and masks, m + 0.5 is formed
+// exactly as float(0x4B000000 | m) − (2^23 − 0.5) instead of a conversion and
+// an add, and the scale's bits are max(E − 1, 0) << 23 (kCombineScale). Per 8
+// pixels that leaves 14 operations for the two FP ports instead of 22.
 __attribute__((target("avx2"))) void accumulateAvx2(const uint8_t* chunk, const float w[3],
                                                     float* acc) {
-    const __m256 weight[3] = {_mm256_set1_ps(w[0]), _mm256_set1_ps(w[1]), _mm256_set1_ps(w[2])};
+    const __m256 weight[3] = {_mm256_set1_ps(w[0] * kCombineWeightScale),
+                              _mm256_set1_ps(w[1] * kCombineWeightScale),
+                              _mm256_set1_ps(w[2] * kCombineWeightScale)};
+    // Byte c of every 4-byte pixel into the low byte of its lane, zeros above
+    // (0x80 makes vpshufb write zero).
+    alignas(32) static const uint8_t kLaneBytes[4][32] = {
+#define RELUME_LANE(b)                                                                             \
+    {b, 0x80, 0x80, 0x80, b + 4, 0x80, 0x80, 0x80, b + 8, 0x80, 0x80, 0x80, b + 12, 0x80, 0x80, 0x80, \
+     b, 0x80, 0x80, 0x80, b + 4, 0x80, 0x80, 0x80, b + 8, 0x80, 0x80, 0x80, b + 12, 0x80, 0x80, 0x80}
+        RELUME_LANE(0), RELUME_LANE(1), RELUME_LANE(2), RELUME_LANE(3)
+#undef RELUME_LANE
+    };
+    __m256i shuffle[4];
+    for (int b = 0; b < 4; ++b) shuffle[b] = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneBytes[b]));
+    const __m256i magic = _mm256_set1_epi32(0x4B000000);     // 2^23 as float bits
+    const __m256 magicMinusHalf = _mm256_set1_ps(8388607.5f);  // 2^23 − 0.5
+    const __m256i one = _mm256_set1_epi32(1);
+    const __m256i zero = _mm256_setzero_si256();
     for (uint32_t p = 0; p < kPixelsPerTile; p += 8) {
-        const Decoded8 d = decode8Avx2(chunk + 4 * p);
+        const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(chunk + 4 * p));
+        const __m256i e = _mm256_shuffle_epi8(x, shuffle[3]);
+        const __m256 scale = _mm256_castsi256_ps(
+            _mm256_slli_epi32(_mm256_max_epi32(_mm256_sub_epi32(e, one), zero), 23));
         for (uint32_t c = 0; c < 3; ++c) {
+            const __m256i m = _mm256_or_si256(_mm256_shuffle_epi8(x, shuffle[c]), magic);
+            const __m256 half = _mm256_sub_ps(_mm256_castsi256_ps(m), magicMinusHalf);  // m + 0.5, exact
+            const __m256 decoded = _mm256_mul_ps(half, scale);                            // exact
             float* a = acc + c * kPixelsPerTile + p;
-            _mm256_storeu_ps(a,
-                             _mm256_add_ps(_mm256_loadu_ps(a), _mm256_mul_ps(d.c[c], weight[c])));
+            _mm256_storeu_ps(a, _mm256_add_ps(_mm256_loadu_ps(a), _mm256_mul_ps(decoded, weight[c])));
         }
     }
 }

@@ -64,7 +64,11 @@ void decodeRgbeChunk(const uint8_t* chunk, float* planar, SimdPath path = bestSi
 
 // The player's combine kernel: accumulator (planar, as above) +=
 // decode(chunk) × weightRgb, computed per channel as acc + (decoded × w), two
-// roundings, no fused multiply-add, on every path.
+// roundings, no fused multiply-add, on every path (bit-identical between
+// them). The product is formed as ((m + 0.5)·2^(E−128))·(w·2^−8), the same
+// real number rounded once, except that E = 1 (never written: the encoder
+// makes everything under 1e-32 black) counts as black, and weights under
+// 2^−118 lose precision. See rgbe.cpp for why.
 void accumulateRgbeChunk(const uint8_t* chunk, const float weightRgb[3], float* accumulator,
                          SimdPath path = bestSimdPath()) noexcept;
 

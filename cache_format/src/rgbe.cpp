@@ -136,7 +136,7 @@ __attribute__((target("avx2"))) void decodeAvx2(const uint8_t* chunk, float* pla
 // an add, and the scale's bits are max(E − 1, 0) << 23 (kCombineScale). Per 8
 // pixels that leaves 14 operations for the two FP ports instead of 22.
 __attribute__((target("avx2"))) void accumulateAvx2(const uint8_t* chunk, const float w[3],
-                                                    float* acc) {
+                                                    float* acc, const uint8_t* prefetch = nullptr) {
     const __m256 weight[3] = {_mm256_set1_ps(w[0] * kCombineWeightScale),
                               _mm256_set1_ps(w[1] * kCombineWeightScale),
                               _mm256_set1_ps(w[2] * kCombineWeightScale)};
@@ -156,6 +156,9 @@ __attribute__((target("avx2"))) void accumulateAvx2(const uint8_t* chunk, const 
     const __m256i one = _mm256_set1_epi32(1);
     const __m256i zero = _mm256_setzero_si256();
     for (uint32_t p = 0; p < kPixelsPerTile; p += 8) {
+        // One cache line of a chunk further down the run every 16 pixels:
+        // spread out, the prefetches never queue up behind each other.
+        if (prefetch && (p & 15) == 0) _mm_prefetch(reinterpret_cast<const char*>(prefetch + 4 * p), _MM_HINT_T0);
         const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(chunk + 4 * p));
         const __m256i e = _mm256_shuffle_epi8(x, shuffle[3]);
         const __m256 scale = _mm256_castsi256_ps(
@@ -246,24 +249,23 @@ uint32_t accumulateRgbeRun(const uint8_t* chunks, const uint32_t* treeIndices, u
     if (!(path == SimdPath::Avx2 && simdPathSupported(path))) path = SimdPath::Scalar;
     auto weightOf = [&](uint32_t i) { return weightsRgb + 3 * uint64_t{treeIndices[i]}; };
     auto isZero = [](const float* w) { return w[0] == 0.0f && w[1] == 0.0f && w[2] == 0.0f; };
+    // Chunks are separate pages, and hardware prefetchers stop at page
+    // boundaries: the kernel prefetches the chunk kPrefetchChunks further on
+    // (whatever its weight: skipping is rare when trees are reused), spread
+    // over its loop.
+    constexpr uint32_t kPrefetchChunks = 2;
     uint32_t accumulated = 0;
-    uint32_t next = 0;
-    while (next < count && isZero(weightOf(next))) ++next;
-    while (next < count) {
-        const uint32_t current = next;
-        for (++next; next < count && isZero(weightOf(next)); ++next) {
-        }
-        if (next < count) {
-            const uint8_t* ahead = chunks + uint64_t{next} * kChunkBytes;
-            for (uint32_t line = 0; line < kChunkBytes; line += 64) {
-                __builtin_prefetch(ahead + line, 0, 3);
-            }
-        }
-        const uint8_t* chunk = chunks + uint64_t{current} * kChunkBytes;
+    for (uint32_t i = 0; i < count; ++i) {
+        const float* w = weightOf(i);
+        if (isZero(w)) continue;
+        const uint8_t* chunk = chunks + uint64_t{i} * kChunkBytes;
+        const uint8_t* ahead = i + kPrefetchChunks < count ? chunk + uint64_t{kPrefetchChunks} * kChunkBytes : nullptr;
         if (path == SimdPath::Avx2) {
-            accumulateAvx2(chunk, weightOf(current), accumulator);
+            accumulateAvx2(chunk, w, accumulator, ahead);
         } else {
-            accumulateScalar(chunk, weightOf(current), accumulator);
+            if (ahead)
+                for (uint32_t line = 0; line < kChunkBytes; line += 64) __builtin_prefetch(ahead + line, 0, 3);
+            accumulateScalar(chunk, w, accumulator);
         }
         ++accumulated;
     }

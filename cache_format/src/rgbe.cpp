@@ -248,26 +248,36 @@ uint32_t accumulateRgbeRun(const uint8_t* chunks, const uint32_t* treeIndices, u
                            const float* weightsRgb, float* accumulator, SimdPath path) noexcept {
     if (!(path == SimdPath::Avx2 && simdPathSupported(path))) path = SimdPath::Scalar;
     auto weightOf = [&](uint32_t i) { return weightsRgb + 3 * uint64_t{treeIndices[i]}; };
-    auto isZero = [](const float* w) { return w[0] == 0.0f && w[1] == 0.0f && w[2] == 0.0f; };
+    auto nextWeighted = [&](uint32_t i) {  // the first chunk at or after i with a non-zero weight
+        while (i < count) {
+            const float* w = weightOf(i);
+            if (w[0] != 0.0f || w[1] != 0.0f || w[2] != 0.0f) break;
+            ++i;
+        }
+        return i;
+    };
     // Chunks are separate pages, and hardware prefetchers stop at page
-    // boundaries: the kernel prefetches the chunk kPrefetchChunks further on
-    // (whatever its weight: skipping is rare when trees are reused), spread
-    // over its loop.
-    constexpr uint32_t kPrefetchChunks = 2;
+    // boundaries: the kernel prefetches the second weighted chunk ahead,
+    // spread over its loop. Chunks of zero-weight trees are never touched,
+    // not even by a prefetch.
     uint32_t accumulated = 0;
-    for (uint32_t i = 0; i < count; ++i) {
-        const float* w = weightOf(i);
-        if (isZero(w)) continue;
-        const uint8_t* chunk = chunks + uint64_t{i} * kChunkBytes;
-        const uint8_t* ahead = i + kPrefetchChunks < count ? chunk + uint64_t{kPrefetchChunks} * kChunkBytes : nullptr;
+    uint32_t current = nextWeighted(0);
+    uint32_t second = current < count ? nextWeighted(current + 1) : count;
+    uint32_t third = second < count ? nextWeighted(second + 1) : count;
+    while (current < count) {
+        const uint8_t* chunk = chunks + uint64_t{current} * kChunkBytes;
+        const uint8_t* ahead = third < count ? chunks + uint64_t{third} * kChunkBytes : nullptr;
         if (path == SimdPath::Avx2) {
-            accumulateAvx2(chunk, w, accumulator, ahead);
+            accumulateAvx2(chunk, weightOf(current), accumulator, ahead);
         } else {
             if (ahead)
                 for (uint32_t line = 0; line < kChunkBytes; line += 64) __builtin_prefetch(ahead + line, 0, 3);
-            accumulateScalar(chunk, w, accumulator);
+            accumulateScalar(chunk, weightOf(current), accumulator);
         }
         ++accumulated;
+        current = second;
+        second = third;
+        third = third < count ? nextWeighted(third + 1) : count;
     }
     return accumulated;
 }

@@ -5,4 +5,5 @@ relume_add_test_binary(relume_cache_format_tests
     golden_test.cpp
     rgbe_test.cpp
     roundtrip_test.cpp
+    run_kernel_test.cpp
   LIBS relume::cache_format xxHash::xxhash)

@@ -160,6 +160,10 @@ int playerMain(int argc, const char* const* argv) {
             log::info(line);
         }
         size_t n = last - first + 1;
+        std::string firstPath = pattern ? formatFramePath(output, static_cast<int>(first)) : output;
+        std::string lastPath = pattern ? formatFramePath(output, static_cast<int>(last)) : output;
+        std::fprintf(stderr, "relume-player: wrote %zu frame(s): %s%s%s\n", n, firstPath.c_str(),
+                     n > 1 ? (" ... " + lastPath).c_str() : "", args.has("--png") ? " (and .png previews)" : "");
         double compute = total[0] + total[1] + total[2] + total[3];
         std::fprintf(stderr,
                      "relume-player: %zu frame(s): %.2f ms per frame (visibility %.2f, direct %.2f, combine %.2f, coverage %.2f), "

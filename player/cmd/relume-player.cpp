@@ -1,3 +1,5 @@
 #include "relume/player/player.h"
 
-int main(int argc, char** argv) { return relume::playerMain(argc, argv); }
+int main(int argc, char** argv) {
+    return relume::playerMain(argc, argv);
+}

@@ -5,11 +5,11 @@
 #include <cmath>
 #include <filesystem>
 
-#include <nlohmann/json.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
+#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
@@ -23,23 +23,29 @@
 namespace relume {
 
 struct CachePlayer::Pool {
-    explicit Pool(int threads) : arena(threads > 0 ? threads : tbb::this_task_arena::max_concurrency()) {}
+    explicit Pool(int threads)
+        : arena(threads > 0 ? threads : tbb::this_task_arena::max_concurrency()) {}
     tbb::task_arena arena;
 };
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
-glm::vec3 vec3(const float* v) { return {v[0], v[1], v[2]}; }
+glm::vec3 vec3(const float* v) {
+    return {v[0], v[1], v[2]};
+}
 
 Camera cameraFromRecord(const cache::CameraRecord& r) {
     Camera c;
     c.name = "cache camera";
     c.eyeWorld = vec3(r.eyeWorld);
     for (int col = 0; col < 3; ++col)
-        for (int row = 0; row < 3; ++row) c.worldFromCamera[col][row] = r.worldFromCamera[col * 3 + row];
+        for (int row = 0; row < 3; ++row)
+            c.worldFromCamera[col][row] = r.worldFromCamera[col * 3 + row];
     c.yfovRad = r.yfovRad;
     return c;
 }
@@ -61,36 +67,46 @@ PunctualLight lightFromKey(const cache::KeyRecord& k, uint32_t index) {
 
 }  // namespace
 
-CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& options) : options_(options) {
+CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& options)
+    : options_(options) {
     cache::ReaderOptions ro;
     ro.verifyChecksums = options.verifyChecksums;
     reader_ = std::make_unique<cache::CacheReader>(cacheDir, ro);
     if (!reader_->isComplete())
-        log::warn(cacheDir + ": the cache is incomplete (" + std::to_string(reader_->tilesDone(reader_->layers().size() - 1)) +
-                  " of " + std::to_string(reader_->tileCount()) +
-                  " tiles of its last build); missing tiles play black. Rerun relume-precompute to finish it");
-    nlohmann::json settings = nlohmann::json::parse(reader_->manifest().layerSettings(0), nullptr, false);
+        log::warn(cacheDir + ": the cache is incomplete (" +
+                  std::to_string(reader_->tilesDone(reader_->layers().size() - 1)) + " of " +
+                  std::to_string(reader_->tileCount()) +
+                  " tiles of its last build); missing tiles play black. Rerun relume-precompute to "
+                  "finish it");
+    nlohmann::json settings =
+        nlohmann::json::parse(reader_->manifest().layerSettings(0), nullptr, false);
     std::string scenePath = options.scenePath;
     if (scenePath.empty()) {
         if (!settings.is_object() || !settings.contains("scene") || !settings["scene"].is_string())
-            throw SceneError(cacheDir, "settings", "the cache does not name its scene; give it with --scene");
+            throw SceneError(cacheDir, "settings",
+                             "the cache does not name its scene; give it with --scene");
         scenePath = settings["scene"].get<std::string>();
         if (!std::filesystem::exists(scenePath))
-            throw SceneError(cacheDir, "settings", "its scene '" + scenePath + "' is not there; give it with --scene");
+            throw SceneError(cacheDir, "settings",
+                             "its scene '" + scenePath + "' is not there; give it with --scene");
     }
     LoadOptions lo;
-    if (settings.is_object() && settings.contains("albedo") && settings["albedo"].is_array() && settings["albedo"].size() == 3)
-        lo.albedoOverride = glm::vec3(settings["albedo"][0].get<float>(), settings["albedo"][1].get<float>(),
-                                      settings["albedo"][2].get<float>());
+    if (settings.is_object() && settings.contains("albedo") && settings["albedo"].is_array() &&
+        settings["albedo"].size() == 3)
+        lo.albedoOverride =
+            glm::vec3(settings["albedo"][0].get<float>(), settings["albedo"][1].get<float>(),
+                      settings["albedo"][2].get<float>());
     scene_ = std::make_unique<Scene>(loadGltf(scenePath, lo));
     camera_ = cameraFromRecord(reader_->camera());
     uint64_t hash = sceneHash(*scene_, camera_);
     if (hash != reader_->info().sceneHash) {
         char buf[160];
         std::snprintf(buf, sizeof buf, "scene hash %016llx differs from the cache's %016llx",
-                      static_cast<unsigned long long>(hash), static_cast<unsigned long long>(reader_->info().sceneHash));
+                      static_cast<unsigned long long>(hash),
+                      static_cast<unsigned long long>(reader_->info().sceneHash));
         throw SceneError(scenePath, "scene",
-                         std::string(buf) + ": the cache " + cacheDir + " was built for another scene (or camera)");
+                         std::string(buf) + ": the cache " + cacheDir +
+                             " was built for another scene (or camera)");
     }
     tracer_ = std::make_unique<RayTracer>(*scene_);
     pool_ = std::make_unique<Pool>(options.threads);
@@ -98,8 +114,12 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
 
 CachePlayer::~CachePlayer() = default;
 
-int CachePlayer::width() const { return static_cast<int>(reader_->info().width); }
-int CachePlayer::height() const { return static_cast<int>(reader_->info().height); }
+int CachePlayer::width() const {
+    return static_cast<int>(reader_->info().width);
+}
+int CachePlayer::height() const {
+    return static_cast<int>(reader_->info().height);
+}
 
 std::vector<PunctualLight> CachePlayer::keyLights() const {
     std::vector<PunctualLight> lights;
@@ -113,40 +133,47 @@ std::vector<float> CachePlayer::weights(const std::vector<PunctualLight>& lights
     std::vector<float> w(trees.size() * 3, 0.0f);
     const RayTracer& tracer = *tracer_;
     pool_->arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, trees.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-            std::vector<Ray> rays;
-            std::vector<std::pair<uint32_t, glm::vec3>> pending;  // (tree, I·g/D) awaiting visibility
-            for (const PunctualLight& light : lights) {
-                rays.clear();
-                pending.clear();
-                for (size_t i = r.begin(); i < r.end(); ++i) {
-                    const cache::TreeRecord& t = trees[i];
-                    if ((t.flags & cache::kTreeFlagMissed) || !(t.denominator > 0.0)) continue;
-                    glm::vec3 x1 = vec3(t.x1World), n1 = vec3(t.n1World);
-                    glm::vec3 toLight = light.positionWorld - x1;
-                    float d2 = glm::dot(toLight, toLight);
-                    float dist = std::sqrt(d2);
-                    float cosTheta = glm::dot(n1, toLight) / dist;
-                    if (!(cosTheta > 0.0f)) continue;
-                    glm::vec3 intensity = light.radiantIntensity(-toLight / dist);
-                    if (maxComponent(intensity) <= 0.0f) continue;
-                    double g = static_cast<double>(cosTheta) / static_cast<double>(d2);
-                    glm::vec3 value = intensity * static_cast<float>(g / t.denominator);
-                    glm::vec3 origin = x1 + tracer.epsilon() * n1;
-                    glm::vec3 dir = (light.positionWorld - origin) / glm::length(light.positionWorld - origin);
-                    rays.push_back(Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
-                                       glm::length(light.positionWorld - origin) - tracer.epsilon(), ~0u, 0, 0});
-                    pending.emplace_back(static_cast<uint32_t>(i), value);
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, trees.size(), 256),
+            [&](const tbb::blocked_range<size_t>& r) {
+                std::vector<Ray> rays;
+                std::vector<std::pair<uint32_t, glm::vec3>>
+                    pending;  // (tree, I·g/D) awaiting visibility
+                for (const PunctualLight& light : lights) {
+                    rays.clear();
+                    pending.clear();
+                    for (size_t i = r.begin(); i < r.end(); ++i) {
+                        const cache::TreeRecord& t = trees[i];
+                        if ((t.flags & cache::kTreeFlagMissed) || !(t.denominator > 0.0)) continue;
+                        glm::vec3 x1 = vec3(t.x1World), n1 = vec3(t.n1World);
+                        glm::vec3 toLight = light.positionWorld - x1;
+                        float d2 = glm::dot(toLight, toLight);
+                        float dist = std::sqrt(d2);
+                        float cosTheta = glm::dot(n1, toLight) / dist;
+                        if (!(cosTheta > 0.0f)) continue;
+                        glm::vec3 intensity = light.radiantIntensity(-toLight / dist);
+                        if (maxComponent(intensity) <= 0.0f) continue;
+                        double g = static_cast<double>(cosTheta) / static_cast<double>(d2);
+                        glm::vec3 value = intensity * static_cast<float>(g / t.denominator);
+                        glm::vec3 origin = x1 + tracer.epsilon() * n1;
+                        glm::vec3 dir = (light.positionWorld - origin) /
+                                        glm::length(light.positionWorld - origin);
+                        rays.push_back(
+                            Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
+                                glm::length(light.positionWorld - origin) - tracer.epsilon(), ~0u,
+                                0, 0});
+                        pending.emplace_back(static_cast<uint32_t>(i), value);
+                    }
+                    if (rays.empty()) continue;
+                    tracer.occludedStream(rays.data(), rays.size(), false);
+                    for (size_t k = 0; k < rays.size(); ++k) {
+                        if (rays[k].tfar < 0.0f) continue;
+                        float* out = &w[3 * static_cast<size_t>(pending[k].first)];
+                        out[0] += pending[k].second.x, out[1] += pending[k].second.y,
+                            out[2] += pending[k].second.z;
+                    }
                 }
-                if (rays.empty()) continue;
-                tracer.occludedStream(rays.data(), rays.size(), false);
-                for (size_t k = 0; k < rays.size(); ++k) {
-                    if (rays[k].tfar < 0.0f) continue;
-                    float* out = &w[3 * static_cast<size_t>(pending[k].first)];
-                    out[0] += pending[k].second.x, out[1] += pending[k].second.y, out[2] += pending[k].second.z;
-                }
-            }
-        });
+            });
     });
     return w;
 }
@@ -156,27 +183,32 @@ ImageRGB CachePlayer::combine(const std::vector<float>& weightsRgb, FrameTiming*
     ImageRGB image(w, h);
     const uint32_t tiles = reader_->tileCount();
     std::atomic<uint64_t> chunks{0};
-    const cache::SimdPath path = options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
+    const cache::SimdPath path =
+        options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
     auto start = Clock::now();
     pool_->arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
-            alignas(64) float acc[3 * cache::kPixelsPerTile];
-            uint64_t local = 0;
-            for (uint32_t t = r.begin(); t < r.end(); ++t) {
-                std::fill(std::begin(acc), std::end(acc), 0.0f);
-                cache::TileView view = reader_->tile(t);
-                for (const cache::TileRun& run : view)
-                    local += cache::accumulateRgbeRun(run.chunks, run.treeIndices, run.chunkCount, weightsRgb.data(), acc, path);
-                cache::TileRect rect = reader_->tileRect(t);
-                for (uint32_t y = 0; y < rect.height; ++y)
-                    for (uint32_t x = 0; x < rect.width; ++x) {
-                        uint32_t p = y * cache::kTileSize + x;
-                        image.at(static_cast<int>(rect.x0 + x), static_cast<int>(rect.y0 + y)) =
-                            glm::vec3(acc[p], acc[cache::kPixelsPerTile + p], acc[2 * cache::kPixelsPerTile + p]);
-                    }
-            }
-            chunks += local;
-        });
+        tbb::parallel_for(
+            tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+                alignas(64) float acc[3 * cache::kPixelsPerTile];
+                uint64_t local = 0;
+                for (uint32_t t = r.begin(); t < r.end(); ++t) {
+                    std::fill(std::begin(acc), std::end(acc), 0.0f);
+                    cache::TileView view = reader_->tile(t);
+                    for (const cache::TileRun& run : view)
+                        local +=
+                            cache::accumulateRgbeRun(run.chunks, run.treeIndices, run.chunkCount,
+                                                     weightsRgb.data(), acc, path);
+                    cache::TileRect rect = reader_->tileRect(t);
+                    for (uint32_t y = 0; y < rect.height; ++y)
+                        for (uint32_t x = 0; x < rect.width; ++x) {
+                            uint32_t p = y * cache::kTileSize + x;
+                            image.at(static_cast<int>(rect.x0 + x), static_cast<int>(rect.y0 + y)) =
+                                glm::vec3(acc[p], acc[cache::kPixelsPerTile + p],
+                                          acc[2 * cache::kPixelsPerTile + p]);
+                        }
+                }
+                chunks += local;
+            });
     });
     if (timing) {
         timing->combine = since(start);
@@ -194,52 +226,58 @@ ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
     const RayTracer& tracer = *tracer_;
     const float eps = tracer.epsilon();
     pool_->arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<int>(0, h, 2), [&](const tbb::blocked_range<int>& rows) {
-            // Shadow rays towards each light in packets of 16 (coherent: they
-            // converge on the light); contributions wait for their lane.
-            RayPacket16 packet;
-            for (int l = 0; l < 16; ++l)
-                packet.tnear[l] = 0.0f, packet.time[l] = 0.0f, packet.mask[l] = ~0u, packet.id[l] = 0, packet.flags[l] = 0;
-            int valid[16];
-            size_t lanePixel[16];
-            glm::vec3 laneValue[16];
-            int lanes = 0;
-            auto flush = [&] {
-                for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
-                tracer.occluded16(valid, packet, true);
-                for (int l = 0; l < lanes; ++l)
-                    if (packet.tfar[l] >= 0.0f) image.pixels[lanePixel[l]] += laneValue[l];
-                lanes = 0;
-            };
-            for (const PunctualLight& light : lights)
-                for (int y = rows.begin(); y < rows.end(); ++y)
-                    for (int x = 0; x < w; ++x) {
-                        const size_t pixel = static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x);
-                        for (uint32_t k = 0; k < spp; ++k) {
-                            const cache::GBufferSample& s = gbuffer[pixel * spp + k];
-                            if (!(s.flags & cache::kGBufferFlagHit)) continue;
-                            glm::vec3 p = vec3(s.positionWorld), n = vec3(s.normalWorld);
-                            glm::vec3 toLight = light.positionWorld - p;
-                            float d2 = glm::dot(toLight, toLight);
-                            float dist = std::sqrt(d2);
-                            float cosTheta = glm::dot(n, toLight) / dist;
-                            if (!(cosTheta > 0.0f)) continue;
-                            glm::vec3 intensity = light.radiantIntensity(-toLight / dist);
-                            if (maxComponent(intensity) <= 0.0f) continue;
-                            // The sample faces the light: leave its surface on the n side.
-                            glm::vec3 origin = p + eps * n;
-                            glm::vec3 seg = light.positionWorld - origin;
-                            float len = glm::length(seg);
-                            packet.orgX[lanes] = origin.x, packet.orgY[lanes] = origin.y, packet.orgZ[lanes] = origin.z;
-                            packet.dirX[lanes] = seg.x / len, packet.dirY[lanes] = seg.y / len, packet.dirZ[lanes] = seg.z / len;
-                            packet.tfar[lanes] = len - eps;
-                            lanePixel[lanes] = pixel;
-                            laneValue[lanes] = intensity * (cosTheta / d2 * kInvPi * invSpp) * vec3(s.albedo);
-                            if (++lanes == 16) flush();
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, h, 2), [&](const tbb::blocked_range<int>& rows) {
+                // Shadow rays towards each light in packets of 16 (coherent: they
+                // converge on the light); contributions wait for their lane.
+                RayPacket16 packet;
+                for (int l = 0; l < 16; ++l)
+                    packet.tnear[l] = 0.0f, packet.time[l] = 0.0f, packet.mask[l] = ~0u,
+                    packet.id[l] = 0, packet.flags[l] = 0;
+                int valid[16];
+                size_t lanePixel[16];
+                glm::vec3 laneValue[16];
+                int lanes = 0;
+                auto flush = [&] {
+                    for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
+                    tracer.occluded16(valid, packet, true);
+                    for (int l = 0; l < lanes; ++l)
+                        if (packet.tfar[l] >= 0.0f) image.pixels[lanePixel[l]] += laneValue[l];
+                    lanes = 0;
+                };
+                for (const PunctualLight& light : lights)
+                    for (int y = rows.begin(); y < rows.end(); ++y)
+                        for (int x = 0; x < w; ++x) {
+                            const size_t pixel = static_cast<size_t>(y) * static_cast<size_t>(w) +
+                                                 static_cast<size_t>(x);
+                            for (uint32_t k = 0; k < spp; ++k) {
+                                const cache::GBufferSample& s = gbuffer[pixel * spp + k];
+                                if (!(s.flags & cache::kGBufferFlagHit)) continue;
+                                glm::vec3 p = vec3(s.positionWorld), n = vec3(s.normalWorld);
+                                glm::vec3 toLight = light.positionWorld - p;
+                                float d2 = glm::dot(toLight, toLight);
+                                float dist = std::sqrt(d2);
+                                float cosTheta = glm::dot(n, toLight) / dist;
+                                if (!(cosTheta > 0.0f)) continue;
+                                glm::vec3 intensity = light.radiantIntensity(-toLight / dist);
+                                if (maxComponent(intensity) <= 0.0f) continue;
+                                // The sample faces the light: leave its surface on the n side.
+                                glm::vec3 origin = p + eps * n;
+                                glm::vec3 seg = light.positionWorld - origin;
+                                float len = glm::length(seg);
+                                packet.orgX[lanes] = origin.x, packet.orgY[lanes] = origin.y,
+                                packet.orgZ[lanes] = origin.z;
+                                packet.dirX[lanes] = seg.x / len, packet.dirY[lanes] = seg.y / len,
+                                packet.dirZ[lanes] = seg.z / len;
+                                packet.tfar[lanes] = len - eps;
+                                lanePixel[lanes] = pixel;
+                                laneValue[lanes] =
+                                    intensity * (cosTheta / d2 * kInvPi * invSpp) * vec3(s.albedo);
+                                if (++lanes == 16) flush();
+                            }
                         }
-                    }
-            if (lanes > 0) flush();
-        });
+                if (lanes > 0) flush();
+            });
     });
     return image;
 }
@@ -256,8 +294,10 @@ double CachePlayer::coverage(const PunctualLight& light, uint64_t seed) const {
         if (!h.found) continue;  // leaves the scene: lit nothing, so nothing to miss
         ++hits;
         glm::vec3 x = light.positionWorld + h.t * dir;
-        glm::vec3 n = glm::dot(h.geometricNormal, dir) < 0.0f ? h.geometricNormal : -h.geometricNormal;
-        // D(x) > 0 when some key shoots towards x with positive density and sees it from the n side.
+        glm::vec3 n =
+            glm::dot(h.geometricNormal, dir) < 0.0f ? h.geometricNormal : -h.geometricNormal;
+        // D(x) > 0 when some key shoots towards x with positive density and sees it from the n
+        // side.
         for (uint32_t k = 0; k < keys.size(); ++k) {
             const PunctualLight& key = keyLight[k];
             glm::vec3 toKey = key.positionWorld - x;
@@ -278,7 +318,8 @@ Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     auto t = Clock::now();
     std::vector<float> w = weights(lights);
     f.timing.visibility = since(t);
-    for (size_t i = 0; i < w.size(); i += 3) f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
+    for (size_t i = 0; i < w.size(); i += 3)
+        f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
     t = Clock::now();
     f.direct = direct(lights);
     f.timing.direct = since(t);
@@ -292,7 +333,8 @@ Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
 Frame CachePlayer::renderNoReuse(uint32_t key) {
     auto keys = reader_->keys();
     auto trees = reader_->trees();
-    if (key >= keys.size()) throw std::out_of_range("key " + std::to_string(key) + " is not in the cache");
+    if (key >= keys.size())
+        throw std::out_of_range("key " + std::to_string(key) + " is not in the cache");
     const PunctualLight light = lightFromKey(keys[key], key);
     Frame f;
     auto t = Clock::now();
@@ -304,7 +346,8 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
         glm::vec3 omega = glm::normalize(vec3(tr.x1World) - light.positionWorld);
         float pl = emissionDensity(light, omega);
         if (!(pl > 0.0f)) continue;
-        glm::vec3 v = light.radiantIntensity(omega) / (static_cast<float>(keys[key].treesShot) * pl);
+        glm::vec3 v =
+            light.radiantIntensity(omega) / (static_cast<float>(keys[key].treesShot) * pl);
         w[3 * i] = v.x, w[3 * i + 1] = v.y, w[3 * i + 2] = v.z;
         ++f.timing.treesWeighted;
     }

@@ -21,15 +21,19 @@ namespace {
 
 std::string describe(const PunctualLight& l) {
     char buf[256];
-    std::snprintf(buf, sizeof buf, "pos=%.6g,%.6g,%.6g intensity=%.6g,%.6g,%.6g", static_cast<double>(l.positionWorld.x),
-                  static_cast<double>(l.positionWorld.y), static_cast<double>(l.positionWorld.z),
-                  static_cast<double>(l.intensityWattsPerSr.x), static_cast<double>(l.intensityWattsPerSr.y),
-                  static_cast<double>(l.intensityWattsPerSr.z));
+    std::snprintf(
+        buf, sizeof buf, "pos=%.6g,%.6g,%.6g intensity=%.6g,%.6g,%.6g",
+        static_cast<double>(l.positionWorld.x), static_cast<double>(l.positionWorld.y),
+        static_cast<double>(l.positionWorld.z), static_cast<double>(l.intensityWattsPerSr.x),
+        static_cast<double>(l.intensityWattsPerSr.y), static_cast<double>(l.intensityWattsPerSr.z));
     std::string s = buf;
     if (l.type == PunctualLight::Type::Spot) {
-        std::snprintf(buf, sizeof buf, " spot=%.4g,%.4g,%.4g,%.4g,%.4g", static_cast<double>(l.directionWorld.x),
-                      static_cast<double>(l.directionWorld.y), static_cast<double>(l.directionWorld.z),
-                      static_cast<double>(l.innerConeRad) * 57.29577951308232, static_cast<double>(l.outerConeRad) * 57.29577951308232);
+        std::snprintf(buf, sizeof buf, " spot=%.4g,%.4g,%.4g,%.4g,%.4g",
+                      static_cast<double>(l.directionWorld.x),
+                      static_cast<double>(l.directionWorld.y),
+                      static_cast<double>(l.directionWorld.z),
+                      static_cast<double>(l.innerConeRad) * 57.29577951308232,
+                      static_cast<double>(l.outerConeRad) * 57.29577951308232);
         s += buf;
     }
     return s;
@@ -39,21 +43,33 @@ std::string describe(const PunctualLight& l) {
 
 int playerMain(int argc, const char* const* argv) {
     return cli::guardedMain("relume-player", [&]() -> int {
-        cli::Args args("relume-player",
-                       "Plays a relume cache: the keys' own animation (default), another trajectory, or one frame lit by\n"
-                       "any set of lights, combining the cached tree images with balance-heuristic weights.");
+        cli::Args args(
+            "relume-player",
+            "Plays a relume cache: the keys' own animation (default), another trajectory, or one "
+            "frame lit by\n"
+            "any set of lights, combining the cached tree images with balance-heuristic weights.");
         args.positional("CACHE", "a cache directory written by relume-precompute");
-        args.value("-o", "OUT", "output EXR, a pattern such as out/frame_%04d.exr for several frames");
-        args.value("--scene", "FILE", "the scene the cache was built from (default: the path the cache records)");
-        args.value("--trajectory", "FILE", "play another path: CSV (x,y,z[,r,g,b][,I]), JSON {\"frames\": [...]} or a glTF's light animation");
-        args.value("--light", "SPEC", "one frame lit by this light \"pos=x,y,z [color=r,g,b] [intensity=W/sr] [spot=dx,dy,dz,inner,outer]\"", true);
+        args.value("-o", "OUT",
+                   "output EXR, a pattern such as out/frame_%04d.exr for several frames");
+        args.value("--scene", "FILE",
+                   "the scene the cache was built from (default: the path the cache records)");
+        args.value("--trajectory", "FILE",
+                   "play another path: CSV (x,y,z[,r,g,b][,I]), JSON {\"frames\": [...]} or a "
+                   "glTF's light animation");
+        args.value("--light", "SPEC",
+                   "one frame lit by this light \"pos=x,y,z [color=r,g,b] [intensity=W/sr] "
+                   "[spot=dx,dy,dz,inner,outer]\"",
+                   true);
         args.value("--frames", "A:B", "only frames A..B (1-based, inclusive)");
         args.flag("--png", "also write tone-mapped sRGB PNG previews");
         args.value("--exposure", "STOPS", "PNG exposure in stops (default 0)");
-        args.value("--layers", "LIST", "layers summed into the combined image: direct,indirect (default both)");
-        args.flag("--no-reuse", "the paper's baseline at key frames: each frame uses only its own key's trees");
+        args.value("--layers", "LIST",
+                   "layers summed into the combined image: direct,indirect (default both)");
+        args.flag("--no-reuse",
+                  "the paper's baseline at key frames: each frame uses only its own key's trees");
         args.value("--threads", "T", "worker threads (default: all cores)");
-        args.value("--coverage-probes", "N", "probe rays per light for the coverage estimate (default 256)");
+        args.value("--coverage-probes", "N",
+                   "probe rays per light for the coverage estimate (default 256)");
         args.flag("--no-verify", "skip chunk checksum verification (benchmarks)");
         args.flag("--quiet", "no per-frame lines");
         if (!args.parse(argc, argv)) return 0;
@@ -68,16 +84,21 @@ int playerMain(int argc, const char* const* argv) {
             std::stringstream list(args.get("--layers"));
             std::string item;
             while (std::getline(list, item, ',')) {
-                if (item == "direct") useDirect = true;
-                else if (item == "indirect") useIndirect = true;
-                else throw UsageError("--layers", "unknown layer '" + item + "' (expected direct, indirect)");
+                if (item == "direct")
+                    useDirect = true;
+                else if (item == "indirect")
+                    useIndirect = true;
+                else
+                    throw UsageError("--layers",
+                                     "unknown layer '" + item + "' (expected direct, indirect)");
             }
         }
         PlayerOptions options;
         options.scenePath = args.get("--scene");
         options.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         options.verifyChecksums = !args.has("--no-verify");
-        options.coverageProbes = static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
+        options.coverageProbes =
+            static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
         float exposure = static_cast<float>(args.number("--exposure", 0.0));
         if (args.has("--quiet")) log::setVerbose(false);
 
@@ -87,39 +108,50 @@ int playerMain(int argc, const char* const* argv) {
         std::vector<std::vector<PunctualLight>> frames;
         if (args.has("--light")) {
             std::vector<PunctualLight> lights;
-            for (const auto& spec : args.all("--light")) lights.push_back(parseLightSpec(spec, "--light"));
+            for (const auto& spec : args.all("--light"))
+                lights.push_back(parseLightSpec(spec, "--light"));
             frames.push_back(lights);
         } else {
-            std::vector<PunctualLight> path = args.has("--trajectory") ? loadTrajectory(args.get("--trajectory")) : player.keyLights();
+            std::vector<PunctualLight> path = args.has("--trajectory")
+                                                  ? loadTrajectory(args.get("--trajectory"))
+                                                  : player.keyLights();
             for (const auto& l : path) frames.push_back({l});
         }
         size_t first = 1, last = frames.size();
         if (args.has("--frames")) {
             std::string v = args.get("--frames");
             size_t colon = v.find(':');
-            if (colon == std::string::npos) throw UsageError("--frames", "expected A:B, got '" + v + "'");
-            first = static_cast<size_t>(parse::integer(v.substr(0, colon), "--frames", 1, static_cast<long>(frames.size())));
-            last = static_cast<size_t>(parse::integer(v.substr(colon + 1), "--frames", 1, static_cast<long>(frames.size())));
+            if (colon == std::string::npos)
+                throw UsageError("--frames", "expected A:B, got '" + v + "'");
+            first = static_cast<size_t>(parse::integer(v.substr(0, colon), "--frames", 1,
+                                                       static_cast<long>(frames.size())));
+            last = static_cast<size_t>(parse::integer(v.substr(colon + 1), "--frames", 1,
+                                                      static_cast<long>(frames.size())));
             if (last < first) throw UsageError("--frames", "end is before start");
         }
         const std::string output = args.get("-o");
         const bool pattern = hasFrameField(output);
         if (last > first && !pattern)
-            throw UsageError("-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
-        std::filesystem::path dir = std::filesystem::path(pattern ? formatFramePath(output, 0) : output).parent_path();
+            throw UsageError(
+                "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
+        std::filesystem::path dir =
+            std::filesystem::path(pattern ? formatFramePath(output, 0) : output).parent_path();
         if (!dir.empty()) {
             std::error_code ec;
             std::filesystem::create_directories(dir, ec);
-            if (ec) throw IoError(dir.string(), "cannot create the output directory: " + ec.message());
+            if (ec)
+                throw IoError(dir.string(), "cannot create the output directory: " + ec.message());
         }
 
         double total[4] = {0, 0, 0, 0}, writeSeconds = 0;
         uint64_t chunks = 0;
         double worstCoverage = 1.0;
         for (size_t f = first; f <= last; ++f) {
-            Frame frame = args.has("--no-reuse") ? player.renderNoReuse(static_cast<uint32_t>(f - 1)) : player.render(frames[f - 1]);
-            total[0] += frame.timing.visibility, total[1] += frame.timing.direct, total[2] += frame.timing.combine,
-                total[3] += frame.timing.coverage;
+            Frame frame = args.has("--no-reuse")
+                              ? player.renderNoReuse(static_cast<uint32_t>(f - 1))
+                              : player.render(frames[f - 1]);
+            total[0] += frame.timing.visibility, total[1] += frame.timing.direct,
+                total[2] += frame.timing.combine, total[3] += frame.timing.coverage;
             chunks += frame.timing.chunksRead;
             std::string coverage;
             for (size_t l = 0; l < frame.coverage.size(); ++l) {
@@ -128,9 +160,11 @@ int playerMain(int argc, const char* const* argv) {
                 std::snprintf(buf, sizeof buf, "%s%.1f%%", l ? "," : "", 100.0 * frame.coverage[l]);
                 coverage += buf;
                 if (frame.coverage[l] < 0.99)
-                    log::warn("frame " + std::to_string(f) + ": light " + std::to_string(l + 1) + " (" + describe(frames[f - 1][l]) +
-                              ") has only " + std::to_string(100.0 * frame.coverage[l]).substr(0, 5) +
-                              " % coverage: part of its light falls where no key could have shot it, and is missing");
+                    log::warn("frame " + std::to_string(f) + ": light " + std::to_string(l + 1) +
+                              " (" + describe(frames[f - 1][l]) + ") has only " +
+                              std::to_string(100.0 * frame.coverage[l]).substr(0, 5) +
+                              " % coverage: part of its light falls where no key could have shot "
+                              "it, and is missing");
             }
             ImageRGB combined(player.width(), player.height());
             for (size_t i = 0; i < combined.pixels.size(); ++i)
@@ -139,41 +173,52 @@ int playerMain(int argc, const char* const* argv) {
             auto t = std::chrono::steady_clock::now();
             std::string path = pattern ? formatFramePath(output, static_cast<int>(f)) : output;
             std::string lights;
-            for (const auto& l : frames[f - 1]) lights += (lights.empty() ? "" : "; ") + describe(l);
+            for (const auto& l : frames[f - 1])
+                lights += (lights.empty() ? "" : "; ") + describe(l);
             std::vector<ExrLayer> layers = {{"", &combined}};
             if (useDirect) layers.push_back({"direct", &frame.direct});
             if (useIndirect) layers.push_back({"indirect", &frame.indirect});
             writeExr(path, layers,
-                     {{"relume:renderer", args.has("--no-reuse") ? "relume-player (no reuse)" : "relume-player"},
+                     {{"relume:renderer",
+                       args.has("--no-reuse") ? "relume-player (no reuse)" : "relume-player"},
                       {"relume:cache", cacheDir},
                       {"relume:frame", std::to_string(f)},
                       {"relume:lights", lights},
                       {"relume:coverage", coverage}});
             if (args.has("--png")) writePngPreview(withExtension(path, ".png"), combined, exposure);
-            writeSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+            writeSeconds +=
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
             char line[256];
-            std::snprintf(line, sizeof line, "frame %zu -> %s: %.2f ms (visibility %.2f, direct %.2f, combine %.2f, coverage %.2f), coverage %s",
+            std::snprintf(line, sizeof line,
+                          "frame %zu -> %s: %.2f ms (visibility %.2f, direct %.2f, combine %.2f, "
+                          "coverage %.2f), coverage %s",
                           f, path.c_str(),
-                          1e3 * (frame.timing.visibility + frame.timing.direct + frame.timing.combine + frame.timing.coverage),
-                          1e3 * frame.timing.visibility, 1e3 * frame.timing.direct, 1e3 * frame.timing.combine,
-                          1e3 * frame.timing.coverage, coverage.c_str());
+                          1e3 * (frame.timing.visibility + frame.timing.direct +
+                                 frame.timing.combine + frame.timing.coverage),
+                          1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
+                          1e3 * frame.timing.combine, 1e3 * frame.timing.coverage,
+                          coverage.c_str());
             log::info(line);
         }
         size_t n = last - first + 1;
         std::string firstPath = pattern ? formatFramePath(output, static_cast<int>(first)) : output;
         std::string lastPath = pattern ? formatFramePath(output, static_cast<int>(last)) : output;
         std::fprintf(stderr, "relume-player: wrote %zu frame(s): %s%s%s\n", n, firstPath.c_str(),
-                     n > 1 ? (" ... " + lastPath).c_str() : "", args.has("--png") ? " (and .png previews)" : "");
+                     n > 1 ? (" ... " + lastPath).c_str() : "",
+                     args.has("--png") ? " (and .png previews)" : "");
         double compute = total[0] + total[1] + total[2] + total[3];
-        std::fprintf(stderr,
-                     "relume-player: %zu frame(s): %.2f ms per frame (visibility %.2f, direct %.2f, combine %.2f, coverage %.2f), "
-                     "%.0f frames/s before writing; combine read %.2f GB/s; writing files %.2f s; worst coverage %.1f %%\n",
-                     n, 1e3 * compute / static_cast<double>(n), 1e3 * total[0] / static_cast<double>(n),
-                     1e3 * total[1] / static_cast<double>(n), 1e3 * total[2] / static_cast<double>(n),
-                     1e3 * total[3] / static_cast<double>(n),
-                     compute > 0 ? static_cast<double>(n) / compute : 0.0,
-                     total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes / total[2] * 1e-9 : 0.0, writeSeconds,
-                     100.0 * worstCoverage);
+        std::fprintf(
+            stderr,
+            "relume-player: %zu frame(s): %.2f ms per frame (visibility %.2f, direct %.2f, combine "
+            "%.2f, coverage %.2f), "
+            "%.0f frames/s before writing; combine read %.2f GB/s; writing files %.2f s; worst "
+            "coverage %.1f %%\n",
+            n, 1e3 * compute / static_cast<double>(n), 1e3 * total[0] / static_cast<double>(n),
+            1e3 * total[1] / static_cast<double>(n), 1e3 * total[2] / static_cast<double>(n),
+            1e3 * total[3] / static_cast<double>(n),
+            compute > 0 ? static_cast<double>(n) / compute : 0.0,
+            total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes / total[2] * 1e-9 : 0.0,
+            writeSeconds, 100.0 * worstCoverage);
         return 0;
     });
 }

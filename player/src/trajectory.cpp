@@ -15,7 +15,8 @@ namespace {
 
 bool endsWith(std::string s, const std::string& suffix) {
     for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+    return s.size() >= suffix.size() &&
+           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 std::vector<PunctualLight> fromCsv(const std::string& path) {
@@ -44,8 +45,9 @@ std::vector<PunctualLight> fromCsv(const std::string& path) {
             throw SceneError(path, element, "expected numbers: x,y,z[,r,g,b][,intensity]");
         }
         if (v.size() != 3 && v.size() != 4 && v.size() != 6 && v.size() != 7)
-            throw SceneError(path, element, "expected 3 (x,y,z), 4 (+intensity), 6 (+r,g,b) or 7 numbers, got " +
-                                                std::to_string(v.size()));
+            throw SceneError(path, element,
+                             "expected 3 (x,y,z), 4 (+intensity), 6 (+r,g,b) or 7 numbers, got " +
+                                 std::to_string(v.size()));
         PunctualLight l;
         l.name = "trajectory frame " + std::to_string(frames.size() + 1);
         l.positionWorld = glm::vec3(v[0], v[1], v[2]);
@@ -73,7 +75,9 @@ std::vector<PunctualLight> fromJson(const std::string& path) {
         throw SceneError(path, "JSON", e.what());
     }
     if (!j.is_object() || !j.contains("frames") || !j["frames"].is_array() || j["frames"].empty())
-        throw SceneError(path, "frames", "expected {\"frames\": [{\"pos\": [x,y,z]}, ...]} with at least one frame");
+        throw SceneError(
+            path, "frames",
+            "expected {\"frames\": [{\"pos\": [x,y,z]}, ...]} with at least one frame");
     std::vector<PunctualLight> frames;
     for (size_t i = 0; i < j["frames"].size(); ++i) {
         const auto& f = j["frames"][i];
@@ -83,19 +87,24 @@ std::vector<PunctualLight> fromJson(const std::string& path) {
         auto list = [&](const char* key, size_t n) {
             if (!f.contains(key)) return;
             const auto& a = f[key];
-            if (!a.is_array() || a.size() != n) throw SceneError(path, element + "." + key, "expected " + std::to_string(n) + " numbers");
+            if (!a.is_array() || a.size() != n)
+                throw SceneError(path, element + "." + key,
+                                 "expected " + std::to_string(n) + " numbers");
             spec << " " << key << "=";
             for (size_t k = 0; k < n; ++k) {
-                if (!a[k].is_number()) throw SceneError(path, element + "." + key, "expected numbers");
+                if (!a[k].is_number())
+                    throw SceneError(path, element + "." + key, "expected numbers");
                 spec << (k ? "," : "") << a[k].get<double>();
             }
         };
-        if (!f.is_object() || !f.contains("pos")) throw SceneError(path, element, "needs \"pos\": [x, y, z]");
+        if (!f.is_object() || !f.contains("pos"))
+            throw SceneError(path, element, "needs \"pos\": [x, y, z]");
         list("pos", 3);
         list("color", 3);
         list("spot", 5);
         if (f.contains("intensity")) {
-            if (!f["intensity"].is_number()) throw SceneError(path, element + ".intensity", "expected a number");
+            if (!f["intensity"].is_number())
+                throw SceneError(path, element + ".intensity", "expected a number");
             spec << " intensity=" << f["intensity"].get<double>();
         }
         try {
@@ -121,7 +130,8 @@ std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::st
         for (double t : l.frameTimes()) frames.push_back(l.at(t));
         return frames;
     }
-    throw SceneError(path, "file", "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
+    throw SceneError(path, "file",
+                     "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
 }
 
 }  // namespace relume

@@ -1,3 +1,5 @@
 #include "relume/precompute/precompute.h"
 
-int main(int argc, char** argv) { return relume::precomputeMain(argc, argv); }
+int main(int argc, char** argv) {
+    return relume::precomputeMain(argc, argv);
+}

@@ -20,13 +20,16 @@ struct TileSamples {
     std::vector<glm::vec3> albedoOverPi;  // ρ_x / π / spp: the pixel average folded in
     std::vector<uint16_t> pixel;          // index within the tile
     std::vector<uint16_t> sampleInPixel;
-    std::vector<uint32_t> classBegin;     // samples of class c: [classBegin[c], classBegin[c+1])
+    std::vector<uint32_t> classBegin;  // samples of class c: [classBegin[c], classBegin[c+1])
     size_t size() const { return pixel.size(); }
 };
 
-int classOf(int tx, int ty, int n) { return n > 1 ? (ty % n) * n + (tx % n) : 0; }
+int classOf(int tx, int ty, int n) {
+    return n > 1 ? (ty % n) * n + (tx % n) : 0;
+}
 
-void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int tileY, int n, TileSamples& s) {
+void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int tileY, int n,
+                    TileSamples& s) {
     const int classes = n > 1 ? n * n : 1;
     s = TileSamples();
     s.classBegin.assign(static_cast<size_t>(classes) + 1, 0);
@@ -44,7 +47,8 @@ void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int ti
                     // Offset the receiver towards its visible side once, here.
                     glm::vec3 p = gs[k].position + tracer.epsilon() * gs[k].normal;
                     s.px.push_back(p.x), s.py.push_back(p.y), s.pz.push_back(p.z);
-                    s.nx.push_back(gs[k].normal.x), s.ny.push_back(gs[k].normal.y), s.nz.push_back(gs[k].normal.z);
+                    s.nx.push_back(gs[k].normal.x), s.ny.push_back(gs[k].normal.y),
+                        s.nz.push_back(gs[k].normal.z);
                     s.albedoOverPi.push_back(gs[k].albedo * (kInvPi * invSpp));
                     s.pixel.push_back(static_cast<uint16_t>(ty * kTileSize + tx));
                     s.sampleInPixel.push_back(static_cast<uint16_t>(k));
@@ -54,7 +58,9 @@ void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int ti
     s.classBegin[static_cast<size_t>(classes)] = static_cast<uint32_t>(s.size());
 }
 
-uint32_t treeClassOffset(size_t tree) { return static_cast<uint32_t>(mix64(tree) & 0xffffffffu); }
+uint32_t treeClassOffset(size_t tree) {
+    return static_cast<uint32_t>(mix64(tree) & 0xffffffffu);
+}
 
 // Pass 1 of the candidate search, for samples [begin, end) and one VPL at
 // `origin` with normal `n`: the clamped geometry term G (0 where either cosine
@@ -70,9 +76,10 @@ struct Candidates {
 };
 
 __attribute__((target_clones("avx2", "default"))) void geometryTerms(
-    const float* __restrict px, const float* __restrict py, const float* __restrict pz, const float* __restrict nx,
-    const float* __restrict ny, const float* __restrict nz, uint32_t count, float ox, float oy, float oz, float vx,
-    float vy, float vz, float gMax, float eps, float* __restrict g, float* __restrict dirX, float* __restrict dirY,
+    const float* __restrict px, const float* __restrict py, const float* __restrict pz,
+    const float* __restrict nx, const float* __restrict ny, const float* __restrict nz,
+    uint32_t count, float ox, float oy, float oz, float vx, float vy, float vz, float gMax,
+    float eps, float* __restrict g, float* __restrict dirX, float* __restrict dirY,
     float* __restrict dirZ, float* __restrict tfar) {
     for (uint32_t i = 0; i < count; ++i) {
         float dx = px[i] - ox, dy = py[i] - oy, dz = pz[i] - oz;
@@ -95,8 +102,8 @@ __attribute__((target_clones("avx2", "default"))) void geometryTerms(
 // occlusion rays from the VPL (coherent: one origin). `onPacket(packet,
 // lanes, laneSample, laneG, vpl)` is called for each filled packet.
 template <class OnPacket>
-void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& samples, const RayTracer& tracer,
-                   const GatherSettings& settings, OnPacket&& onPacket) {
+void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& samples,
+                   const RayTracer& tracer, const GatherSettings& settings, OnPacket&& onPacket) {
     thread_local Candidates cand;
     const Tree& tree = forest.trees[treeIndex];
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
@@ -105,19 +112,24 @@ void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& sa
     cand.reserve(samples.size());
     const float eps = tracer.epsilon();
     RayPacket16 packet;
-    for (int l = 0; l < 16; ++l) packet.tnear[l] = 0.0f, packet.time[l] = 0.0f, packet.mask[l] = ~0u, packet.id[l] = 0, packet.flags[l] = 0;
+    for (int l = 0; l < 16; ++l)
+        packet.tnear[l] = 0.0f, packet.time[l] = 0.0f, packet.mask[l] = ~0u, packet.id[l] = 0,
+        packet.flags[l] = 0;
     uint32_t laneSample[16];
     float laneG[16];
     for (uint32_t vi = 0; vi < tree.vplCount; ++vi) {
         const Vpl& v = forest.vpls[tree.firstVpl + vi];
         const glm::vec3 origin = v.position + eps * v.normal;
-        for (int l = 0; l < 16; ++l) packet.orgX[l] = origin.x, packet.orgY[l] = origin.y, packet.orgZ[l] = origin.z;
+        for (int l = 0; l < 16; ++l)
+            packet.orgX[l] = origin.x, packet.orgY[l] = origin.y, packet.orgZ[l] = origin.z;
         const uint32_t c = classes > 1 ? (vi + offset) % classes : 0;
         const uint32_t begin = samples.classBegin[c], end = samples.classBegin[c + 1];
-        geometryTerms(samples.px.data() + begin, samples.py.data() + begin, samples.pz.data() + begin,
-                      samples.nx.data() + begin, samples.ny.data() + begin, samples.nz.data() + begin, end - begin,
-                      origin.x, origin.y, origin.z, v.normal.x, v.normal.y, v.normal.z, settings.maxGeometryTerm, eps,
-                      cand.g.data(), cand.dirX.data(), cand.dirY.data(), cand.dirZ.data(), cand.tfar.data());
+        geometryTerms(samples.px.data() + begin, samples.py.data() + begin,
+                      samples.pz.data() + begin, samples.nx.data() + begin,
+                      samples.ny.data() + begin, samples.nz.data() + begin, end - begin, origin.x,
+                      origin.y, origin.z, v.normal.x, v.normal.y, v.normal.z,
+                      settings.maxGeometryTerm, eps, cand.g.data(), cand.dirX.data(),
+                      cand.dirY.data(), cand.dirZ.data(), cand.tfar.data());
         int lanes = 0;
         for (uint32_t k = 0; k < end - begin; ++k) {
             const float geometry = cand.g[k];
@@ -148,10 +160,11 @@ bool similar(const TileSamples& s, uint32_t i, uint32_t j) {
 
 }  // namespace
 
-void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer, const GatherSettings& settings,
-                int tileX, int tileY, TileImages& out) {
+void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
+                const GatherSettings& settings, int tileX, int tileY, TileImages& out) {
     thread_local TileSamples samples;
-    thread_local std::vector<glm::vec3> partial;  // per sample: Σ over its VPLs of Φ ρ_v/π G V (no ρ_x)
+    thread_local std::vector<glm::vec3>
+        partial;  // per sample: Σ over its VPLs of Φ ρ_v/π G V (no ρ_x)
     thread_local std::vector<std::vector<uint32_t>> blockMates;
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
     collectSamples(g, tracer, tileX, tileY, n, samples);
@@ -167,12 +180,14 @@ void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
         // For every sample, the similar samples of its block (same sample index
         // within the pixel), itself included.
         blockMates.assign(count, {});
-        std::vector<std::vector<uint32_t>> byBlock(static_cast<size_t>((kTileSize / n) * (kTileSize / n)) *
-                                                   static_cast<size_t>(g.samplesPerPixel));
+        std::vector<std::vector<uint32_t>> byBlock(
+            static_cast<size_t>((kTileSize / n) * (kTileSize / n)) *
+            static_cast<size_t>(g.samplesPerPixel));
         for (uint32_t i = 0; i < count; ++i) {
             int tx = samples.pixel[i] % kTileSize, ty = samples.pixel[i] / kTileSize;
             size_t block = static_cast<size_t>((ty / n) * (kTileSize / n) + tx / n);
-            byBlock[block * static_cast<size_t>(g.samplesPerPixel) + samples.sampleInPixel[i]].push_back(i);
+            byBlock[block * static_cast<size_t>(g.samplesPerPixel) + samples.sampleInPixel[i]]
+                .push_back(i);
         }
         for (const auto& members : byBlock)
             for (uint32_t i : members)
@@ -184,26 +199,32 @@ void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
     for (size_t t = 0; t < forest.trees.size(); ++t) {
         glm::vec3* image = &out.rgb[t * kTilePixels];
         bool any = false;
-        forEachPacket(forest, t, samples, tracer, settings,
-                      [&](RayPacket16& packet, int lanes, const uint32_t* laneSample, const float* laneG, const Vpl& v) {
-                          for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
-                          tracer.occluded16(valid, packet, true);
-                          out.occlusionRays += static_cast<uint64_t>(lanes);
-                          const glm::vec3 emitted = v.fluxArriving * v.albedo * kInvPi;  // Φ_v ρ_v / π
-                          for (int l = 0; l < lanes; ++l) {
-                              if (packet.tfar[l] < 0.0f) continue;
-                              uint32_t i = laneSample[l];
-                              if (n > 1) partial[i] += laneG[l] * emitted;
-                              else image[samples.pixel[i]] += (laneG[l] * emitted) * samples.albedoOverPi[i];
-                              any = true;
-                          }
-                      });
+        forEachPacket(
+            forest, t, samples, tracer, settings,
+            [&](RayPacket16& packet, int lanes, const uint32_t* laneSample, const float* laneG,
+                const Vpl& v) {
+                for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
+                tracer.occluded16(valid, packet, true);
+                out.occlusionRays += static_cast<uint64_t>(lanes);
+                const glm::vec3 emitted = v.fluxArriving * v.albedo * kInvPi;  // Φ_v ρ_v / π
+                for (int l = 0; l < lanes; ++l) {
+                    if (packet.tfar[l] < 0.0f) continue;
+                    uint32_t i = laneSample[l];
+                    if (n > 1)
+                        partial[i] += laneG[l] * emitted;
+                    else
+                        image[samples.pixel[i]] += (laneG[l] * emitted) * samples.albedoOverPi[i];
+                    any = true;
+                }
+            });
         if (n > 1 && any) {
             const float classes = static_cast<float>(n * n);
             for (uint32_t i = 0; i < count; ++i) {
                 glm::vec3 sum(0.0f);
                 for (uint32_t j : blockMates[i]) sum += partial[j];
-                image[samples.pixel[i]] += sum * (classes / static_cast<float>(blockMates[i].size())) * samples.albedoOverPi[i];
+                image[samples.pixel[i]] += sum *
+                                           (classes / static_cast<float>(blockMates[i].size())) *
+                                           samples.albedoOverPi[i];
             }
             std::fill(partial.begin(), partial.end(), glm::vec3(0.0f));
         }
@@ -212,16 +233,19 @@ void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
 }
 
 void collectGatherPackets(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
-                          const GatherSettings& settings, int tileX, int tileY, std::vector<RayPacket16>& packets) {
+                          const GatherSettings& settings, int tileX, int tileY,
+                          std::vector<RayPacket16>& packets) {
     TileSamples samples;
-    collectSamples(g, tracer, tileX, tileY, settings.discontinuity > 1 ? settings.discontinuity : 1, samples);
+    collectSamples(g, tracer, tileX, tileY, settings.discontinuity > 1 ? settings.discontinuity : 1,
+                   samples);
     for (size_t t = 0; t < forest.trees.size(); ++t)
-        forEachPacket(forest, t, samples, tracer, settings,
-                      [&](RayPacket16& packet, int lanes, const uint32_t*, const float*, const Vpl&) {
-                          RayPacket16 copy = packet;
-                          for (int l = lanes; l < 16; ++l) copy.tnear[l] = 1.0f, copy.tfar[l] = 0.0f;
-                          packets.push_back(copy);
-                      });
+        forEachPacket(
+            forest, t, samples, tracer, settings,
+            [&](RayPacket16& packet, int lanes, const uint32_t*, const float*, const Vpl&) {
+                RayPacket16 copy = packet;
+                for (int l = lanes; l < 16; ++l) copy.tnear[l] = 1.0f, copy.tfar[l] = 0.0f;
+                packets.push_back(copy);
+            });
 }
 
 }  // namespace relume

@@ -3,8 +3,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include <nlohmann/json.hpp>
 #include <tbb/task_arena.h>
+#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
@@ -45,17 +45,22 @@ struct KeyChoice {
 KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
     KeyChoice c;
     int sources = args.has("--keys-box") + args.has("--keys-json");
-    if (sources > 1) throw UsageError("--keys-box", "give at most one of --keys-box and --keys-json");
-    if (args.has("--keys") && !args.has("--keys-box")) throw UsageError("--keys", "only applies with --keys-box");
+    if (sources > 1)
+        throw UsageError("--keys-box", "give at most one of --keys-box and --keys-json");
+    if (args.has("--keys") && !args.has("--keys-box"))
+        throw UsageError("--keys", "only applies with --keys-box");
     if (args.has("--keys-box")) {
         auto v = parse::numberList(args.get("--keys-box"), 6, "--keys-box");
         glm::vec3 lo(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
         glm::vec3 hi(static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5]));
         if (!(lo.x <= hi.x && lo.y <= hi.y && lo.z <= hi.z))
-            throw UsageError("--keys-box", "expected x0,y0,z0,x1,y1,z1 with x0 <= x1, y0 <= y1, z0 <= z1");
+            throw UsageError("--keys-box",
+                             "expected x0,y0,z0,x1,y1,z1 with x0 <= x1, y0 <= y1, z0 <= z1");
         if (!args.has("--keys")) throw UsageError("--keys", "--keys-box needs --keys N");
         auto count = static_cast<uint32_t>(args.integer("--keys", 0, 1, 1000000));
-        c.keys = keysFromBox(lo, hi, count, static_cast<uint64_t>(args.integer("--seed", 1, 0, LONG_MAX)), treesPerKey);
+        c.keys =
+            keysFromBox(lo, hi, count,
+                        static_cast<uint64_t>(args.integer("--seed", 1, 0, LONG_MAX)), treesPerKey);
         c.description = {{"box", v}, {"count", count}};
         return c;
     }
@@ -77,7 +82,9 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
         double t0 = times.front(), t1 = times.back();
         times.clear();
         for (size_t i = 0; i < frames; ++i)
-            times.push_back(frames == 1 ? t0 : t0 + (t1 - t0) * static_cast<double>(i) / static_cast<double>(frames - 1));
+            times.push_back(frames == 1 ? t0
+                                        : t0 + (t1 - t0) * static_cast<double>(i) /
+                                                   static_cast<double>(frames - 1));
     }
     c.keys = keysFromAnimation(sl, times, treesPerKey);
     c.description = {{"animation", sl.atRest.name}, {"frames", times.size()}};
@@ -86,7 +93,8 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
 
 // --dry-run: shoots the trees and renders the G-buffer (both cheap), measures
 // the gather rate on one tile, and predicts the rest.
-int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& keys, const PrecomputeSettings& s) {
+int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
+           const PrecomputeSettings& s) {
     RayTracer tracer(scene);
     ShootSettings shoot;
     shoot.split = s.split;
@@ -100,43 +108,55 @@ int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& key
     uint64_t hits = 0;
     for (const Tree& t : forest.trees) hits += t.hit;
     // Time one tile near the centre; scale by candidate (VPL, sample) pairs.
-    int tilesX = (s.width + kTileSize - 1) / kTileSize, tilesY = (s.height + kTileSize - 1) / kTileSize;
+    int tilesX = (s.width + kTileSize - 1) / kTileSize,
+        tilesY = (s.height + kTileSize - 1) / kTileSize;
     TileImages tile;
     GatherSettings gather;
     gather.maxGeometryTerm = 1.0f / (s.clampDistance * s.clampDistance);
     gather.discontinuity = s.discontinuity;
     auto start = std::chrono::steady_clock::now();
     gatherTile(forest, g, tracer, gather, tilesX / 2, tilesY / 2, tile);
-    double tileSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    double tileSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     uint64_t tileSamples = 0;
     for (int y = tilesY / 2 * kTileSize; y < std::min(s.height, (tilesY / 2 + 1) * kTileSize); ++y)
-        for (int x = tilesX / 2 * kTileSize; x < std::min(s.width, (tilesX / 2 + 1) * kTileSize); ++x)
+        for (int x = tilesX / 2 * kTileSize; x < std::min(s.width, (tilesX / 2 + 1) * kTileSize);
+             ++x)
             for (int k = 0; k < s.samplesPerPixel; ++k) tileSamples += g.pixel(x, y)[k].valid();
-    double scale = tileSamples ? static_cast<double>(valid) / static_cast<double>(tileSamples) : 0.0;
+    double scale =
+        tileSamples ? static_cast<double>(valid) / static_cast<double>(tileSamples) : 0.0;
     uint64_t nonBlack = 0;
     for (uint8_t b : tile.nonBlack) nonBlack += b;
     const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
     double gatherRays = static_cast<double>(tile.occlusionRays) * scale;
     double gatherSeconds = tileSeconds * scale / threads;
     uint64_t tiles = static_cast<uint64_t>(tilesX) * static_cast<uint64_t>(tilesY);
-    double bulk = static_cast<double>(tiles) * static_cast<double>(forest.trees.size()) * cache::kChunkBytes;
-    double occupancy = forest.trees.empty() ? 0.0 : static_cast<double>(nonBlack) / static_cast<double>(forest.trees.size());
+    double bulk =
+        static_cast<double>(tiles) * static_cast<double>(forest.trees.size()) * cache::kChunkBytes;
+    double occupancy = forest.trees.empty() ? 0.0
+                                            : static_cast<double>(nonBlack) /
+                                                  static_cast<double>(forest.trees.size());
     std::printf("dry run (nothing written):\n");
-    std::printf("  keys %zu, trees %zu (%llu hit), VPLs %zu, G-buffer samples %llu (%llu hit)\n", keys.size(),
-                forest.trees.size(), static_cast<unsigned long long>(hits), forest.vpls.size(),
-                static_cast<unsigned long long>(g.samples.size()), static_cast<unsigned long long>(valid));
+    std::printf("  keys %zu, trees %zu (%llu hit), VPLs %zu, G-buffer samples %llu (%llu hit)\n",
+                keys.size(), forest.trees.size(), static_cast<unsigned long long>(hits),
+                forest.vpls.size(), static_cast<unsigned long long>(g.samples.size()),
+                static_cast<unsigned long long>(valid));
     std::printf("  rays: shooting %llu, D(s) %llu, G-buffer %llu, gathering ~%.3g\n",
-                static_cast<unsigned long long>(forest.raysTraced), static_cast<unsigned long long>(hits * keys.size()),
+                static_cast<unsigned long long>(forest.raysTraced),
+                static_cast<unsigned long long>(hits * keys.size()),
                 static_cast<unsigned long long>(g.samples.size()), gatherRays);
-    std::printf("  cache: %llu tiles x %zu trees; bulk at most %s, ~%s at the centre tile's occupancy (%.0f %%), "
-                "plus %s of metadata\n",
-                static_cast<unsigned long long>(tiles), forest.trees.size(), humanBytes(bulk).c_str(),
-                humanBytes(bulk * occupancy).c_str(), 100.0 * occupancy,
-                humanBytes(static_cast<double>(g.samples.size()) * sizeof(cache::GBufferSample) +
-                           static_cast<double>(forest.trees.size()) * sizeof(cache::TreeRecord))
-                    .c_str());
-    std::printf("  time: gathering ~%.1f s on %d threads (from one tile: %.3f s for %llu rays)\n", gatherSeconds,
-                threads, tileSeconds, static_cast<unsigned long long>(tile.occlusionRays));
+    std::printf(
+        "  cache: %llu tiles x %zu trees; bulk at most %s, ~%s at the centre tile's occupancy "
+        "(%.0f %%), "
+        "plus %s of metadata\n",
+        static_cast<unsigned long long>(tiles), forest.trees.size(), humanBytes(bulk).c_str(),
+        humanBytes(bulk * occupancy).c_str(), 100.0 * occupancy,
+        humanBytes(static_cast<double>(g.samples.size()) * sizeof(cache::GBufferSample) +
+                   static_cast<double>(forest.trees.size()) * sizeof(cache::TreeRecord))
+            .c_str());
+    std::printf("  time: gathering ~%.1f s on %d threads (from one tile: %.3f s for %llu rays)\n",
+                gatherSeconds, threads, tileSeconds,
+                static_cast<unsigned long long>(tile.occlusionRays));
     return 0;
 }
 
@@ -145,7 +165,8 @@ int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& key
 int precomputeMain(int argc, const char* const* argv) {
     return cli::guardedMain("relume-precompute", [&]() -> int {
         cli::Args args("relume-precompute",
-                       "Shoots light-path trees from every key of a glTF scene, gathers each tree's indirect image\n"
+                       "Shoots light-path trees from every key of a glTF scene, gathers each "
+                       "tree's indirect image\n"
                        "with Embree and writes a resumable cache for relume-player.");
         args.positional("SCENE", "a .gltf or .glb file");
         args.value("-o", "CACHE", "the cache directory to write");
@@ -153,28 +174,40 @@ int precomputeMain(int argc, const char* const* argv) {
         args.value("--spp", "N", "G-buffer samples per pixel, stratified (default 1)");
         args.value("--trees-per-key", "N", "trees shot from every key (default 1)");
         args.value("--split", "S", "children per tree at the first hit (default 10)");
-        args.value("--max-depth", "D", "most vertices per child path (default 0: unlimited, unbiased)");
-        args.value("--clamp", "DIST", "bound the geometry term at 1/DIST^2 (DIST in scene units; default 1 % of the "
-                                      "scene diagonal; 0 turns the clamp off)");
-        args.value("--discontinuity", "N", "interleaved NxN gathering with a geometry-aware filter (0 = off)");
+        args.value("--max-depth", "D",
+                   "most vertices per child path (default 0: unlimited, unbiased)");
+        args.value("--clamp", "DIST",
+                   "bound the geometry term at 1/DIST^2 (DIST in scene units; default 1 % of the "
+                   "scene diagonal; 0 turns the clamp off)");
+        args.value("--discontinuity", "N",
+                   "interleaved NxN gathering with a geometry-aware filter (0 = off)");
         args.value("--seed", "S", "random seed (default 1)");
         args.value("--threads", "T", "worker threads (default: all cores)");
-        args.value("--frames", "F", "resample the light animation to F keys (default: every keyframe)");
-        args.value("--keys-box", "x0,y0,z0,x1,y1,z1", "isotropic keys stratified over a box (needs --keys)");
+        args.value("--frames", "F",
+                   "resample the light animation to F keys (default: every keyframe)");
+        args.value("--keys-box", "x0,y0,z0,x1,y1,z1",
+                   "isotropic keys stratified over a box (needs --keys)");
         args.value("--keys", "N", "number of keys in --keys-box");
-        args.value("--keys-json", "FILE", "keys from a JSON list {\"keys\": [{\"pos\": [x,y,z]}, ...]}");
+        args.value("--keys-json", "FILE",
+                   "keys from a JSON list {\"keys\": [{\"pos\": [x,y,z]}, ...]}");
         args.flag("--dependent", "dependent sampling: every key reuses the same random numbers");
         args.flag("--dry-run", "print the predicted ray counts, cache size and time, and exit");
         args.flag("--force", "overwrite an existing cache");
-        args.flag("--resume", "continue an interrupted build (also automatic when CACHE is an incomplete build)");
+        args.flag(
+            "--resume",
+            "continue an interrupted build (also automatic when CACHE is an incomplete build)");
         args.value("--segment-mb", "M", "commit a segment file every M MiB of tiles (default 64)");
         args.flag("--no-sync", "skip fsync (faster; a crash may then lose committed work)");
         args.flag("--quiet", "no progress output");
-        args.value("--camera", "SPEC|NAME", "camera \"eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG\" or a scene camera's name");
-        args.value("--light", "NAME|SPEC", "the scene light whose animation gives the keys, or one light spec as the only key");
+        args.value("--camera", "SPEC|NAME",
+                   "camera \"eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG\" or a scene camera's name");
+        args.value(
+            "--light", "NAME|SPEC",
+            "the scene light whose animation gives the keys, or one light spec as the only key");
         args.value("--albedo", "R,G,B", "replace every surface's albedo");
         if (!args.parse(argc, argv)) return 0;
-        if (!args.has("-o") && !args.has("--dry-run")) throw UsageError("-o", "a cache directory is required");
+        if (!args.has("-o") && !args.has("--dry-run"))
+            throw UsageError("-o", "a cache directory is required");
 
         PrecomputeSettings s;
         if (args.has("--resolution")) parseResolution(args.get("--resolution"), s.width, s.height);
@@ -195,7 +228,8 @@ int precomputeMain(int argc, const char* const* argv) {
         if (s.quiet) log::setVerbose(false);
 
         LoadOptions options;
-        if (args.has("--albedo")) options.albedoOverride = parseVec3(args.get("--albedo"), "--albedo");
+        if (args.has("--albedo"))
+            options.albedoOverride = parseVec3(args.get("--albedo"), "--albedo");
         Scene scene = loadGltf(args.positionals()[0], options);
         Camera camera = args.has("--camera") && isLightSpec(args.get("--camera"))
                             ? parseCameraSpec(args.get("--camera"))
@@ -208,20 +242,22 @@ int precomputeMain(int argc, const char* const* argv) {
 
         if (args.has("--dry-run")) return dryRun(scene, camera, keys.keys, s);
 
-        nlohmann::json settings = {{"program", "relume-precompute"},
-                                   {"formatVersion", cache::kFormatVersion},
-                                   {"resolution", {s.width, s.height}},
-                                   {"spp", s.samplesPerPixel},
-                                   {"treesPerKey", treesPerKey},
-                                   {"split", s.split},
-                                   {"maxDepth", s.maxDepth},
-                                   {"clampDistance", clamp},
-                                   {"discontinuity", s.discontinuity},
-                                   {"seed", s.seed},
-                                   {"dependent", s.dependent},
-                                   {"keys", keys.description},
-                                   // Where the player finds the geometry by default (its hash is checked).
-                                   {"scene", std::filesystem::absolute(args.positionals()[0]).lexically_normal().string()}};
+        nlohmann::json settings = {
+            {"program", "relume-precompute"},
+            {"formatVersion", cache::kFormatVersion},
+            {"resolution", {s.width, s.height}},
+            {"spp", s.samplesPerPixel},
+            {"treesPerKey", treesPerKey},
+            {"split", s.split},
+            {"maxDepth", s.maxDepth},
+            {"clampDistance", clamp},
+            {"discontinuity", s.discontinuity},
+            {"seed", s.seed},
+            {"dependent", s.dependent},
+            {"keys", keys.description},
+            // Where the player finds the geometry by default (its hash is checked).
+            {"scene",
+             std::filesystem::absolute(args.positionals()[0]).lexically_normal().string()}};
         if (options.albedoOverride) {
             const glm::vec3& a = *options.albedoOverride;
             settings["albedo"] = {a.x, a.y, a.z};
@@ -234,13 +270,16 @@ int precomputeMain(int argc, const char* const* argv) {
             bool isCache = fs::exists(fs::path(cacheDir) / cache::kManifestFileName, ec);
             if (args.has("--force")) {
                 if (!isCache && fs::is_directory(cacheDir) && !fs::is_empty(cacheDir))
-                    throw IoError(cacheDir, "exists and is not a relume cache; refusing to delete it even with --force");
+                    throw IoError(cacheDir,
+                                  "exists and is not a relume cache; refusing to delete it even "
+                                  "with --force");
                 fs::remove_all(cacheDir, ec);
                 if (ec) throw IoError(cacheDir, "cannot remove: " + ec.message());
             } else if (isCache) {
                 cache::CacheReader existing(cacheDir);
                 if (existing.isComplete())
-                    throw IoError(cacheDir, "a complete cache already exists; use --force to rebuild it");
+                    throw IoError(cacheDir,
+                                  "a complete cache already exists; use --force to rebuild it");
                 resume = true;
             } else if (!fs::is_directory(cacheDir) || !fs::is_empty(cacheDir)) {
                 throw IoError(cacheDir, "exists and is not a relume cache; refusing to overwrite");
@@ -251,38 +290,49 @@ int precomputeMain(int argc, const char* const* argv) {
 
         if (auto parent = fs::path(cacheDir).parent_path(); !parent.empty()) {
             fs::create_directories(parent, ec);
-            if (ec) throw IoError(parent.string(), "cannot create the directory for the cache: " + ec.message());
+            if (ec)
+                throw IoError(parent.string(),
+                              "cannot create the directory for the cache: " + ec.message());
         }
         std::signal(SIGINT, onInterrupt);
         std::signal(SIGTERM, onInterrupt);
-        log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) + " triangles; " +
-                  std::to_string(keys.keys.size()) + " keys x " + std::to_string(treesPerKey) + " trees, split " +
-                  std::to_string(s.split) + ", " + std::to_string(s.width) + "x" + std::to_string(s.height) + " at " +
+        log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) +
+                  " triangles; " + std::to_string(keys.keys.size()) + " keys x " +
+                  std::to_string(treesPerKey) + " trees, split " + std::to_string(s.split) + ", " +
+                  std::to_string(s.width) + "x" + std::to_string(s.height) + " at " +
                   std::to_string(s.samplesPerPixel) + " spp" + (resume ? " (resuming)" : ""));
-        PrecomputeReport r = runPrecompute(scene, camera, keys.keys, s, cacheDir, settings.dump(), resume);
+        PrecomputeReport r =
+            runPrecompute(scene, camera, keys.keys, s, cacheDir, settings.dump(), resume);
         if (r.interrupted) {
             std::fprintf(stderr,
-                         "relume-precompute: interrupted; the tiles committed so far are kept in %s. Run the same "
+                         "relume-precompute: interrupted; the tiles committed so far are kept in "
+                         "%s. Run the same "
                          "command again to resume.\n",
                          cacheDir.c_str());
             return 130;
         }
         if (r.rgbeClamped > 0)
-            log::warn(std::to_string(r.rgbeClamped) + " pixel values were negative, NaN or too large for RGBE and were clamped");
+            log::warn(std::to_string(r.rgbeClamped) +
+                      " pixel values were negative, NaN or too large for RGBE and were clamped");
         uint64_t rays = r.shootRays + r.denominatorRays + r.gbufferRays + r.gatherRays;
-        double raySeconds = r.seconds.shoot + r.seconds.denominators + r.seconds.gbuffer + r.seconds.gather;
-        std::fprintf(stderr,
-                     "relume-precompute: wrote %s (%s, %llu tiles%s)\n"
-                     "  rays: %.1f M (shoot %.2f M, D %.2f M, G-buffer %.2f M, gather %.1f M), %.1f Mrays/s\n"
-                     "  time: load %.2f s, shoot %.2f s, D %.2f s, G-buffer %.2f s, gather %.2f s, total %.2f s\n",
-                     cacheDir.c_str(), humanBytes(static_cast<double>(r.cacheBytes)).c_str(),
-                     static_cast<unsigned long long>(r.tilesTotal),
-                     r.tilesResumed ? (", " + std::to_string(r.tilesResumed) + " resumed").c_str() : "",
-                     static_cast<double>(rays) * 1e-6, static_cast<double>(r.shootRays) * 1e-6,
-                     static_cast<double>(r.denominatorRays) * 1e-6, static_cast<double>(r.gbufferRays) * 1e-6,
-                     static_cast<double>(r.gatherRays) * 1e-6, raySeconds > 0 ? static_cast<double>(rays) * 1e-6 / raySeconds : 0.0,
-                     r.seconds.load, r.seconds.shoot, r.seconds.denominators, r.seconds.gbuffer, r.seconds.gather,
-                     r.seconds.total);
+        double raySeconds =
+            r.seconds.shoot + r.seconds.denominators + r.seconds.gbuffer + r.seconds.gather;
+        std::fprintf(
+            stderr,
+            "relume-precompute: wrote %s (%s, %llu tiles%s)\n"
+            "  rays: %.1f M (shoot %.2f M, D %.2f M, G-buffer %.2f M, gather %.1f M), %.1f "
+            "Mrays/s\n"
+            "  time: load %.2f s, shoot %.2f s, D %.2f s, G-buffer %.2f s, gather %.2f s, total "
+            "%.2f s\n",
+            cacheDir.c_str(), humanBytes(static_cast<double>(r.cacheBytes)).c_str(),
+            static_cast<unsigned long long>(r.tilesTotal),
+            r.tilesResumed ? (", " + std::to_string(r.tilesResumed) + " resumed").c_str() : "",
+            static_cast<double>(rays) * 1e-6, static_cast<double>(r.shootRays) * 1e-6,
+            static_cast<double>(r.denominatorRays) * 1e-6,
+            static_cast<double>(r.gbufferRays) * 1e-6, static_cast<double>(r.gatherRays) * 1e-6,
+            raySeconds > 0 ? static_cast<double>(rays) * 1e-6 / raySeconds : 0.0, r.seconds.load,
+            r.seconds.shoot, r.seconds.denominators, r.seconds.gbuffer, r.seconds.gather,
+            r.seconds.total);
         return 0;
     });
 }

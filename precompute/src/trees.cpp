@@ -15,7 +15,8 @@
 namespace relume {
 
 uint64_t treeStream(uint32_t key, uint32_t indexInKey, bool dependent) {
-    return dependent ? static_cast<uint64_t>(indexInKey) : (static_cast<uint64_t>(key) << 32) | indexInKey;
+    return dependent ? static_cast<uint64_t>(indexInKey)
+                     : (static_cast<uint64_t>(key) << 32) | indexInKey;
 }
 
 namespace {
@@ -24,20 +25,21 @@ struct SurfacePoint {
     glm::vec3 position, geometricNormal, orientedNormal, albedo;
 };
 
-bool traceToSurface(const Scene& scene, const RayTracer& tracer, const glm::vec3& origin, const glm::vec3& dir,
-                    SurfacePoint& out) {
+bool traceToSurface(const Scene& scene, const RayTracer& tracer, const glm::vec3& origin,
+                    const glm::vec3& dir, SurfacePoint& out) {
     Hit h = tracer.intersect(origin, dir);
     if (!h.found) return false;
     out.position = origin + h.t * dir;
     out.geometricNormal = h.geometricNormal;
-    out.orientedNormal = glm::dot(h.geometricNormal, dir) < 0.0f ? h.geometricNormal : -h.geometricNormal;
+    out.orientedNormal =
+        glm::dot(h.geometricNormal, dir) < 0.0f ? h.geometricNormal : -h.geometricNormal;
     out.albedo = scene.albedo(h.triangle, h.b1, h.b2);
     return true;
 }
 
 // Shoots one tree into `vpls`; returns rays traced.
-uint64_t shootTree(const Scene& scene, const RayTracer& tracer, const Key& key, const ShootSettings& s, Rng& rng,
-                   Tree& tree, std::vector<Vpl>& vpls) {
+uint64_t shootTree(const Scene& scene, const RayTracer& tracer, const Key& key,
+                   const ShootSettings& s, Rng& rng, Tree& tree, std::vector<Vpl>& vpls) {
     uint64_t rays = 1;
     float u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
     tree.omega0 = sampleEmission(key.light, u0, u1, u2);
@@ -56,7 +58,10 @@ uint64_t shootTree(const Scene& scene, const RayTracer& tracer, const Key& key, 
             glm::vec3 dir = sampleCosineHemisphere(at.orientedNormal, rng.uniform(), rng.uniform());
             ++rays;
             SurfacePoint next;
-            if (!traceToSurface(scene, tracer, tracer.offsetAlong(at.position, at.geometricNormal, dir), dir, next)) break;
+            if (!traceToSurface(scene, tracer,
+                                tracer.offsetAlong(at.position, at.geometricNormal, dir), dir,
+                                next))
+                break;
             vpls.push_back({next.position, next.orientedNormal, next.albedo, flux});
             float p = std::fmin(1.0f, maxComponent(next.albedo));
             if (!(p > 0.0f) || rng.uniform() >= p) break;
@@ -69,7 +74,8 @@ uint64_t shootTree(const Scene& scene, const RayTracer& tracer, const Key& key, 
 
 }  // namespace
 
-Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vector<Key>& keys, const ShootSettings& s) {
+Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vector<Key>& keys,
+                   const ShootSettings& s) {
     Forest forest;
     for (uint32_t k = 0; k < keys.size(); ++k)
         for (uint32_t j = 0; j < keys[k].trees; ++j) {
@@ -84,15 +90,17 @@ Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vecto
     std::atomic<uint64_t> rays{0};
     tbb::task_arena arena(s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency());
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, forest.trees.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
-            uint64_t local = 0;
-            for (size_t i = r.begin(); i < r.end(); ++i) {
-                Tree& t = forest.trees[i];
-                Rng rng(s.seed, treeStream(t.key, t.indexInKey, s.dependent));
-                local += shootTree(scene, tracer, keys[t.key], s, rng, t, perTree[i]);
-            }
-            rays += local;
-        });
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, forest.trees.size(), 16),
+                          [&](const tbb::blocked_range<size_t>& r) {
+                              uint64_t local = 0;
+                              for (size_t i = r.begin(); i < r.end(); ++i) {
+                                  Tree& t = forest.trees[i];
+                                  Rng rng(s.seed, treeStream(t.key, t.indexInKey, s.dependent));
+                                  local +=
+                                      shootTree(scene, tracer, keys[t.key], s, rng, t, perTree[i]);
+                              }
+                              rays += local;
+                          });
     });
     for (size_t i = 0; i < forest.trees.size(); ++i) {
         forest.trees[i].firstVpl = static_cast<uint32_t>(forest.vpls.size());
@@ -111,40 +119,45 @@ double firstSegmentGeometry(const glm::vec3& x1, const glm::vec3& n1, const glm:
     return cosTheta > 0.0 ? cosTheta / d2 : 0.0;
 }
 
-void computeDenominators(Forest& forest, const std::vector<Key>& keys, const RayTracer& tracer, int threads) {
+void computeDenominators(Forest& forest, const std::vector<Key>& keys, const RayTracer& tracer,
+                         int threads) {
     tbb::task_arena arena(threads > 0 ? threads : tbb::this_task_arena::max_concurrency());
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, forest.trees.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
-            std::vector<Ray> rays;
-            std::vector<double> terms;
-            for (size_t i = r.begin(); i < r.end(); ++i) {
-                Tree& t = forest.trees[i];
-                t.denominator = 0.0;
-                if (!t.hit) continue;
-                rays.clear();
-                terms.clear();
-                // The light arrives on the n1 side, so visibility rays leave x1 on that side.
-                glm::vec3 origin = t.x1 + tracer.epsilon() * t.n1;
-                for (const Key& key : keys) {
-                    double g = firstSegmentGeometry(t.x1, t.n1, key.light.positionWorld);
-                    glm::vec3 toKey = key.light.positionWorld - origin;
-                    float dist = glm::length(toKey);
-                    double pl = g > 0.0 ? static_cast<double>(emissionDensity(key.light, -toKey / dist)) : 0.0;
-                    double term = static_cast<double>(key.trees) * pl * g;
-                    if (!(term > 0.0)) continue;
-                    glm::vec3 dir = toKey / dist;
-                    rays.push_back(Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
-                                       dist - tracer.epsilon(), ~0u, 0, 0});
-                    terms.push_back(term);
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, forest.trees.size(), 4),
+            [&](const tbb::blocked_range<size_t>& r) {
+                std::vector<Ray> rays;
+                std::vector<double> terms;
+                for (size_t i = r.begin(); i < r.end(); ++i) {
+                    Tree& t = forest.trees[i];
+                    t.denominator = 0.0;
+                    if (!t.hit) continue;
+                    rays.clear();
+                    terms.clear();
+                    // The light arrives on the n1 side, so visibility rays leave x1 on that side.
+                    glm::vec3 origin = t.x1 + tracer.epsilon() * t.n1;
+                    for (const Key& key : keys) {
+                        double g = firstSegmentGeometry(t.x1, t.n1, key.light.positionWorld);
+                        glm::vec3 toKey = key.light.positionWorld - origin;
+                        float dist = glm::length(toKey);
+                        double pl =
+                            g > 0.0 ? static_cast<double>(emissionDensity(key.light, -toKey / dist))
+                                    : 0.0;
+                        double term = static_cast<double>(key.trees) * pl * g;
+                        if (!(term > 0.0)) continue;
+                        glm::vec3 dir = toKey / dist;
+                        rays.push_back(Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z,
+                                           0.0f, dist - tracer.epsilon(), ~0u, 0, 0});
+                        terms.push_back(term);
+                    }
+                    if (rays.empty()) continue;
+                    tracer.occludedStream(rays.data(), rays.size(), true);
+                    double sum = 0.0;
+                    for (size_t k = 0; k < rays.size(); ++k)
+                        if (rays[k].tfar >= 0.0f) sum += terms[k];
+                    t.denominator = sum;
                 }
-                if (rays.empty()) continue;
-                tracer.occludedStream(rays.data(), rays.size(), true);
-                double sum = 0.0;
-                for (size_t k = 0; k < rays.size(); ++k)
-                    if (rays[k].tfar >= 0.0f) sum += terms[k];
-                t.denominator = sum;
-            }
-        });
+            });
     });
 }
 

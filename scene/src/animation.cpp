@@ -29,11 +29,14 @@ glm::vec4 KeyframeTrack::evaluate(double t) const {
     const bool cubic = interpolation == Interpolation::CubicSpline;
     auto value = [&](size_t k) { return cubic ? values[3 * k + 1] : values[k]; };
     if (n == 0) return glm::vec4(0.0f);
-    if (t <= static_cast<double>(timesSeconds.front())) return normalizedIfRotation(value(0), isRotation);
-    if (t >= static_cast<double>(timesSeconds.back())) return normalizedIfRotation(value(n - 1), isRotation);
+    if (t <= static_cast<double>(timesSeconds.front()))
+        return normalizedIfRotation(value(0), isRotation);
+    if (t >= static_cast<double>(timesSeconds.back()))
+        return normalizedIfRotation(value(n - 1), isRotation);
     // Key interval [k, k+1] containing t.
     size_t k = static_cast<size_t>(std::upper_bound(timesSeconds.begin(), timesSeconds.end(), t) -
-                                   timesSeconds.begin()) - 1;
+                                   timesSeconds.begin()) -
+               1;
     double t0 = static_cast<double>(timesSeconds[k]), t1 = static_cast<double>(timesSeconds[k + 1]);
     double dt = t1 - t0;
     auto u = static_cast<float>((t - t0) / dt);
@@ -61,7 +64,8 @@ glm::vec4 KeyframeTrack::evaluate(double t) const {
 
 glm::mat4 AnimatedNode::localAt(double t, const std::vector<KeyframeTrack>& tracks) const {
     if (!usesTrs) return staticLocal;
-    glm::vec3 tr = translationTrack >= 0 ? glm::vec3(tracks[translationTrack].evaluate(t)) : translation;
+    glm::vec3 tr =
+        translationTrack >= 0 ? glm::vec3(tracks[translationTrack].evaluate(t)) : translation;
     glm::quat r = rotation;
     if (rotationTrack >= 0) {
         glm::vec4 q = tracks[rotationTrack].evaluate(t);

@@ -34,12 +34,14 @@ Camera parseCameraSpec(const std::string& spec, const std::string& option) {
     glm::vec3 up = kv.count("up") ? parseVec3(kv["up"], option + " up") : glm::vec3(0, 1, 0);
     double fov = parse::number(kv["fov"], option + " fov");
     if (!(fov > 0 && fov < 180))
-        throw UsageError(option + " fov", "vertical field of view must be in (0, 180) degrees, got " + kv["fov"]);
+        throw UsageError(option + " fov",
+                         "vertical field of view must be in (0, 180) degrees, got " + kv["fov"]);
     glm::vec3 forward = target - camera.eyeWorld;
     if (glm::length(forward) <= 0.0f) throw UsageError(option, "eye and target coincide");
     forward = glm::normalize(forward);
     glm::vec3 right = glm::cross(forward, up);
-    if (glm::length(right) < 1e-6f) throw UsageError(option + " up", "up is parallel to the view direction");
+    if (glm::length(right) < 1e-6f)
+        throw UsageError(option + " up", "up is parallel to the view direction");
     right = glm::normalize(right);
     glm::vec3 trueUp = glm::cross(right, forward);
     camera.worldFromCamera = glm::mat3(right, trueUp, -forward);

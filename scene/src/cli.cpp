@@ -11,22 +11,30 @@
 
 namespace relume::cli {
 
-Args::Args(std::string program, std::string synopsis) : program_(std::move(program)), synopsis_(std::move(synopsis)) {
+Args::Args(std::string program, std::string synopsis)
+    : program_(std::move(program)), synopsis_(std::move(synopsis)) {
     flag("--help", "print this help and exit");
 }
 
-void Args::value(const std::string& name, const std::string& metavar, const std::string& help, bool repeatable) {
+void Args::value(const std::string& name, const std::string& metavar, const std::string& help,
+                 bool repeatable) {
     options_.push_back({name, metavar, help, true, repeatable});
 }
 
-void Args::flag(const std::string& name, const std::string& help) { options_.push_back({name, "", help, false, false}); }
+void Args::flag(const std::string& name, const std::string& help) {
+    options_.push_back({name, "", help, false, false});
+}
 
-void Args::positional(const std::string& name, const std::string& help) { positionalHelp_.emplace_back(name, help); }
+void Args::positional(const std::string& name, const std::string& help) {
+    positionalHelp_.emplace_back(name, help);
+}
 
 bool Args::parse(int argc, const char* const* argv) {
     for (int i = 1; i < argc; ++i) {
         std::string arg = argv[i];
-        if (arg.size() > 1 && arg[0] == '-' && !(arg.size() > 1 && (std::isdigit(static_cast<unsigned char>(arg[1])) || arg[1] == '.'))) {
+        if (arg.size() > 1 && arg[0] == '-' &&
+            !(arg.size() > 1 &&
+              (std::isdigit(static_cast<unsigned char>(arg[1])) || arg[1] == '.'))) {
             std::string name = arg, inlineValue;
             bool hasInline = false;
             size_t eq = arg.find('=');
@@ -43,11 +51,15 @@ bool Args::parse(int argc, const char* const* argv) {
                 std::cout << usage();
                 return false;
             }
-            if (values_.count(name) && !opt->repeatable) throw UsageError(name, "given more than once");
+            if (values_.count(name) && !opt->repeatable)
+                throw UsageError(name, "given more than once");
             if (opt->takesValue) {
-                if (hasInline) values_[name].push_back(inlineValue);
-                else if (i + 1 < argc) values_[name].push_back(argv[++i]);
-                else throw UsageError(name, "needs a value " + opt->metavar);
+                if (hasInline)
+                    values_[name].push_back(inlineValue);
+                else if (i + 1 < argc)
+                    values_[name].push_back(argv[++i]);
+                else
+                    throw UsageError(name, "needs a value " + opt->metavar);
             } else {
                 if (hasInline) throw UsageError(name, "takes no value");
                 values_[name].push_back("");
@@ -59,13 +71,16 @@ bool Args::parse(int argc, const char* const* argv) {
     if (positionals_.size() != positionalHelp_.size()) {
         std::string names;
         for (const auto& p : positionalHelp_) names += (names.empty() ? "" : " ") + p.first;
-        throw UsageError(program_, "expected " + std::to_string(positionalHelp_.size()) + " argument(s) (" + names +
-                                       "), got " + std::to_string(positionals_.size()) + " (see --help)");
+        throw UsageError(program_, "expected " + std::to_string(positionalHelp_.size()) +
+                                       " argument(s) (" + names + "), got " +
+                                       std::to_string(positionals_.size()) + " (see --help)");
     }
     return true;
 }
 
-bool Args::has(const std::string& name) const { return values_.count(name) > 0; }
+bool Args::has(const std::string& name) const {
+    return values_.count(name) > 0;
+}
 
 std::string Args::get(const std::string& name, const std::string& fallback) const {
     auto it = values_.find(name);
@@ -112,6 +127,8 @@ int guardedMain(const std::string& program, const std::function<int()>& body) {
     }
 }
 
-bool stderrIsTerminal() { return isatty(STDERR_FILENO) == 1; }
+bool stderrIsTerminal() {
+    return isatty(STDERR_FILENO) == 1;
+}
 
 }  // namespace relume::cli

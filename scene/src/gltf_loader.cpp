@@ -14,10 +14,10 @@
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <tiny_gltf.h>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
-#include <tiny_gltf.h>
 
 #include "relume/scene/error.h"
 #include "relume/scene/log.h"
@@ -27,7 +27,9 @@
 namespace relume {
 namespace {
 
-std::string quoted(const std::string& name) { return name.empty() ? "" : " '" + name + "'"; }
+std::string quoted(const std::string& name) {
+    return name.empty() ? "" : " '" + name + "'";
+}
 
 // Raw bytes of every image, kept by the tinygltf callback and decoded later,
 // only for the images that a material actually uses as base colour.
@@ -46,12 +48,13 @@ bool keepImageBytes(tinygltf::Image*, const int imageIndex, std::string*, std::s
 }
 
 class GltfLoader {
-public:
-    GltfLoader(const std::string& path, const LoadOptions& options) : path_(path), options_(options) {}
+  public:
+    GltfLoader(const std::string& path, const LoadOptions& options)
+        : path_(path), options_(options) {}
 
     Scene load();
 
-private:
+  private:
     [[noreturn]] void fail(const std::string& element, const std::string& message) const {
         throw SceneError(path_, element, message);
     }
@@ -61,7 +64,8 @@ private:
     std::vector<int> rootNodes();
     void traverse(int nodeIndex, const glm::mat4& parentWorld, std::vector<int>& path);
     void addMesh(int meshIndex, const glm::mat4& worldFromMesh);
-    void addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex, const glm::mat4& world);
+    void addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex,
+                      const glm::mat4& world);
     void addCamera(int nodeIndex, const glm::mat4& world);
     void addLight(int nodeIndex, int lightIndex, const std::vector<int>& path);
     void loadMaterials();
@@ -93,9 +97,9 @@ private:
     tinygltf::Model model_;
     ImageBytes imageBytes_;
     Scene scene_;
-    std::vector<int> materialMap_;       // glTF material → Scene material (index = gltf index)
+    std::vector<int> materialMap_;  // glTF material → Scene material (index = gltf index)
     int defaultMaterial_ = -1;
-    std::map<int, int> textureMap_;      // glTF texture → Scene texture
+    std::map<int, int> textureMap_;  // glTF texture → Scene texture
     std::vector<int> texCoordOfMaterial_;
     std::set<int> camerasSeen_;
     bool warnedEmissive_ = false;
@@ -110,7 +114,8 @@ void GltfLoader::parseFile() {
     std::string err, warn;
     bool ok = false;
     std::string lower = path_;
-    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
+    std::transform(lower.begin(), lower.end(), lower.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
     FILE* probe = std::fopen(path_.c_str(), "rb");
     if (!probe) fail("file", std::string("cannot open: ") + std::strerror(errno));
     unsigned char magic[4] = {0, 0, 0, 0};
@@ -140,9 +145,12 @@ void GltfLoader::checkExtensions() {
         // Material extensions only refine a BRDF that relume replaces by
         // Lambertian anyway: accepted, and ignored.
         bool ignorable = ext.rfind("KHR_materials_", 0) == 0;
-        if (ignorable) log::warn(path_ + ": required extension '" + ext + "' is ignored (relume is Lambertian)");
+        if (ignorable)
+            log::warn(path_ + ": required extension '" + ext +
+                      "' is ignored (relume is Lambertian)");
         if (!understood && !ignorable)
-            fail("extensionsRequired", "the file requires extension '" + ext + "', which relume does not support");
+            fail("extensionsRequired",
+                 "the file requires extension '" + ext + "', which relume does not support");
     }
 }
 
@@ -156,7 +164,8 @@ glm::mat4 GltfLoader::nodeLocal(const tinygltf::Node& node, int nodeIndex) const
         if (node.matrix.size() != 16) fail(element, "matrix must have 16 numbers");
         finite(node.matrix, "matrix");
         glm::mat4 m;
-        for (int i = 0; i < 16; ++i) glm::value_ptr(m)[i] = static_cast<float>(node.matrix[i]);  // column-major, as glTF
+        for (int i = 0; i < 16; ++i)
+            glm::value_ptr(m)[i] = static_cast<float>(node.matrix[i]);  // column-major, as glTF
         return m;
     }
     AnimatedNode a;
@@ -185,8 +194,9 @@ GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& 
                                           std::initializer_list<int> allowedTypes) const {
     std::string name = "accessor " + std::to_string(accessorIndex) + " (" + element + ")";
     if (accessorIndex < 0 || static_cast<size_t>(accessorIndex) >= model_.accessors.size())
-        fail(element, "accessor index " + std::to_string(accessorIndex) + " out of range (the file has " +
-                          std::to_string(model_.accessors.size()) + " accessors)");
+        fail(element, "accessor index " + std::to_string(accessorIndex) +
+                          " out of range (the file has " + std::to_string(model_.accessors.size()) +
+                          " accessors)");
     const auto& acc = model_.accessors[static_cast<size_t>(accessorIndex)];
     if (acc.sparse.isSparse) fail(name, "sparse accessors are not supported");
     if (std::find(allowedTypes.begin(), allowedTypes.end(), acc.type) == allowedTypes.end())
@@ -210,20 +220,26 @@ GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& 
     const auto& buffer = model_.buffers[static_cast<size_t>(bv.buffer)];
     // All sizes in 64-bit with explicit overflow checks: a hostile file may
     // give counts near 2^64.
-    const uint64_t elementSize = static_cast<uint64_t>(v.components) * static_cast<uint64_t>(componentSize);
+    const uint64_t elementSize =
+        static_cast<uint64_t>(v.components) * static_cast<uint64_t>(componentSize);
     const uint64_t stride = bv.byteStride ? bv.byteStride : elementSize;
-    if (stride < elementSize) fail(bvName, "byteStride " + std::to_string(stride) + " is smaller than the element size " + std::to_string(elementSize));
+    if (stride < elementSize)
+        fail(bvName, "byteStride " + std::to_string(stride) + " is smaller than the element size " +
+                         std::to_string(elementSize));
     if (bv.byteOffset > buffer.data.size() || bv.byteLength > buffer.data.size() - bv.byteOffset)
-        fail(bvName, "byteOffset " + std::to_string(bv.byteOffset) + " + byteLength " + std::to_string(bv.byteLength) +
-                         " exceeds buffer " + std::to_string(bv.buffer) + " of " + std::to_string(buffer.data.size()) + " bytes");
+        fail(bvName, "byteOffset " + std::to_string(bv.byteOffset) + " + byteLength " +
+                         std::to_string(bv.byteLength) + " exceeds buffer " +
+                         std::to_string(bv.buffer) + " of " + std::to_string(buffer.data.size()) +
+                         " bytes");
     if (v.count > 0) {
         const uint64_t maxCount = std::numeric_limits<uint64_t>::max() / stride;
         if (v.count - 1 > maxCount) fail(name, "count " + std::to_string(v.count) + " overflows");
         uint64_t last = (v.count - 1) * stride;
         uint64_t end = acc.byteOffset + last + elementSize;
         if (end < last || end > bv.byteLength)
-            fail(name, "byteOffset " + std::to_string(acc.byteOffset) + " + " + std::to_string(v.count) +
-                           " elements of stride " + std::to_string(stride) + " needs " + std::to_string(end) +
+            fail(name, "byteOffset " + std::to_string(acc.byteOffset) + " + " +
+                           std::to_string(v.count) + " elements of stride " +
+                           std::to_string(stride) + " needs " + std::to_string(end) +
                            " bytes, but bufferView " + std::to_string(acc.bufferView) + " has " +
                            std::to_string(bv.byteLength));
     }
@@ -241,7 +257,8 @@ double GltfLoader::component(const AccessorView& v, size_t element, int c) const
         return x;
     };
     switch (v.componentType) {
-        case TINYGLTF_COMPONENT_TYPE_FLOAT: return static_cast<double>(load(float{}));
+        case TINYGLTF_COMPONENT_TYPE_FLOAT:
+            return static_cast<double>(load(float{}));
         case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
             double x = load(uint8_t{});
             return v.normalized ? x / 255.0 : x;
@@ -258,8 +275,10 @@ double GltfLoader::component(const AccessorView& v, size_t element, int c) const
             double x = load(int16_t{});
             return v.normalized ? std::max(x / 32767.0, -1.0) : x;
         }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return static_cast<double>(load(uint32_t{}));
-        default: return 0.0;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+            return static_cast<double>(load(uint32_t{}));
+        default:
+            return 0.0;
     }
 }
 
@@ -272,8 +291,8 @@ std::vector<glm::vec4> GltfLoader::readVectors(int accessorIndex, const std::str
             double x = component(v, i, c);
             if (!std::isfinite(x))
                 fail("accessor " + std::to_string(accessorIndex) + " (" + element + ")",
-                     "element " + std::to_string(i) + " component " + std::to_string(c) + " is not finite (" +
-                         std::to_string(x) + ")");
+                     "element " + std::to_string(i) + " component " + std::to_string(c) +
+                         " is not finite (" + std::to_string(x) + ")");
             out[i][c] = static_cast<float>(x);
         }
     return out;
@@ -314,19 +333,23 @@ void GltfLoader::loadMaterials() {
                 log::warn(path_ + ": " + element + ": KHR_texture_transform is ignored");
         }
         bool emissive = m.emissiveTexture.index >= 0 ||
-                        std::any_of(m.emissiveFactor.begin(), m.emissiveFactor.end(), [](double e) { return e > 0; });
+                        std::any_of(m.emissiveFactor.begin(), m.emissiveFactor.end(),
+                                    [](double e) { return e > 0; });
         if (emissive && !warnedEmissive_) {
             warnedEmissive_ = true;
-            log::warn(path_ + ": " + element + " is emissive; emissive materials are ignored (only punctual lights light a scene)");
+            log::warn(path_ + ": " + element +
+                      " is emissive; emissive materials are ignored (only punctual lights light a "
+                      "scene)");
         }
         if (options_.albedoOverride) mat.baseColorFactor = *options_.albedoOverride;
         materialMap_[i] = static_cast<int>(scene_.materials.size());
         scene_.materials.push_back(mat);
     }
     if (options_.albedoOverride) {
-        bool textured = std::any_of(model_.materials.begin(), model_.materials.end(), [](const tinygltf::Material& m) {
-            return m.pbrMetallicRoughness.baseColorTexture.index >= 0;
-        });
+        bool textured = std::any_of(model_.materials.begin(), model_.materials.end(),
+                                    [](const tinygltf::Material& m) {
+                                        return m.pbrMetallicRoughness.baseColorTexture.index >= 0;
+                                    });
         if (textured) log::warn(path_ + ": --albedo replaces the scene's base colour textures");
     }
     // The glTF default material (base colour 1), for primitives without one.
@@ -340,7 +363,8 @@ void GltfLoader::loadMaterials() {
         glm::vec3 brightest = mat.baseColorFactor;
         if (mat.baseColorTexture >= 0) {
             glm::vec3 texel(0.0f);
-            for (const auto& t : scene_.textures[static_cast<size_t>(mat.baseColorTexture)].texelsLinear)
+            for (const auto& t :
+                 scene_.textures[static_cast<size_t>(mat.baseColorTexture)].texelsLinear)
                 texel = glm::max(texel, t);
             brightest *= texel;
         }
@@ -352,12 +376,14 @@ int GltfLoader::textureFor(int gltfTextureIndex, const std::string& element) {
     auto it = textureMap_.find(gltfTextureIndex);
     if (it != textureMap_.end()) return it->second;
     if (static_cast<size_t>(gltfTextureIndex) >= model_.textures.size())
-        fail(element, "texture " + std::to_string(gltfTextureIndex) + " out of range (the file has " +
-                          std::to_string(model_.textures.size()) + ")");
+        fail(element, "texture " + std::to_string(gltfTextureIndex) +
+                          " out of range (the file has " + std::to_string(model_.textures.size()) +
+                          ")");
     const auto& t = model_.textures[static_cast<size_t>(gltfTextureIndex)];
     std::string texElement = "texture " + std::to_string(gltfTextureIndex) + quoted(t.name);
     if (t.source < 0 || static_cast<size_t>(t.source) >= model_.images.size())
-        fail(texElement, "image source " + std::to_string(t.source) + " out of range (KTX/WebP extensions are not supported)");
+        fail(texElement, "image source " + std::to_string(t.source) +
+                             " out of range (KTX/WebP extensions are not supported)");
     Texture texture = decodeImage(t.source, texElement);
     if (t.sampler >= 0) {
         if (static_cast<size_t>(t.sampler) >= model_.samplers.size())
@@ -380,20 +406,25 @@ int GltfLoader::textureFor(int gltfTextureIndex, const std::string& element) {
 
 Texture GltfLoader::decodeImage(int imageIndex, const std::string& element) {
     const auto& img = model_.images[static_cast<size_t>(imageIndex)];
-    std::string imgElement = "image " + std::to_string(imageIndex) + quoted(img.name.empty() ? img.uri : img.name) + " of " + element;
-    if (static_cast<size_t>(imageIndex) >= imageBytes_.byImage.size() || imageBytes_.byImage[static_cast<size_t>(imageIndex)].empty())
+    std::string imgElement = "image " + std::to_string(imageIndex) +
+                             quoted(img.name.empty() ? img.uri : img.name) + " of " + element;
+    if (static_cast<size_t>(imageIndex) >= imageBytes_.byImage.size() ||
+        imageBytes_.byImage[static_cast<size_t>(imageIndex)].empty())
         fail(imgElement, "no image data");
     auto& bytes = imageBytes_.byImage[static_cast<size_t>(imageIndex)];
     const char* format = nullptr;
     if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG", 4) == 0) format = "image.png";
-    if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) format = "image.jpg";
+    if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF)
+        format = "image.jpg";
     if (!format) fail(imgElement, "not a PNG or JPEG image (the formats of core glTF)");
     OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
     auto input = OIIO::ImageInput::open(format, nullptr, &reader);
     if (!input) fail(imgElement, "cannot decode: " + OIIO::geterror());
     const OIIO::ImageSpec& spec = input->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 || spec.height > 65536)
-        fail(imgElement, "bad image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 ||
+        spec.height > 65536)
+        fail(imgElement,
+             "bad image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
     std::vector<float> pixels(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
     if (!input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
         fail(imgElement, "cannot decode: " + input->geterror());
@@ -407,7 +438,8 @@ Texture GltfLoader::decodeImage(int imageIndex, const std::string& element) {
     for (size_t i = 0; i < t.texelsLinear.size(); ++i) {
         const float* p = &pixels[i * static_cast<size_t>(nc)];
         glm::vec3 srgb = nc >= 3 ? glm::vec3(p[0], p[1], p[2]) : glm::vec3(p[0]);
-        t.texelsLinear[i] = glm::vec3(srgbToLinear(srgb.x), srgbToLinear(srgb.y), srgbToLinear(srgb.z));
+        t.texelsLinear[i] =
+            glm::vec3(srgbToLinear(srgb.x), srgbToLinear(srgb.y), srgbToLinear(srgb.z));
     }
     std::vector<unsigned char>().swap(bytes);  // decoded: release the encoded copy
     return t;
@@ -424,7 +456,8 @@ std::vector<int> GltfLoader::rootNodes() {
     std::vector<bool> isChild(model_.nodes.size(), false);
     for (const auto& n : model_.nodes)
         for (int c : n.children)
-            if (c >= 0 && static_cast<size_t>(c) < isChild.size()) isChild[static_cast<size_t>(c)] = true;
+            if (c >= 0 && static_cast<size_t>(c) < isChild.size())
+                isChild[static_cast<size_t>(c)] = true;
     std::vector<int> roots;
     for (size_t i = 0; i < isChild.size(); ++i)
         if (!isChild[i]) roots.push_back(static_cast<int>(i));
@@ -452,33 +485,41 @@ void GltfLoader::traverse(int nodeIndex, const glm::mat4& parentWorld, std::vect
 
 void GltfLoader::addMesh(int meshIndex, const glm::mat4& worldFromMesh) {
     if (static_cast<size_t>(meshIndex) >= model_.meshes.size())
-        fail("mesh " + std::to_string(meshIndex), "out of range (the file has " + std::to_string(model_.meshes.size()) + " meshes)");
+        fail("mesh " + std::to_string(meshIndex),
+             "out of range (the file has " + std::to_string(model_.meshes.size()) + " meshes)");
     const auto& mesh = model_.meshes[static_cast<size_t>(meshIndex)];
     for (size_t p = 0; p < mesh.primitives.size(); ++p)
         addPrimitive(mesh, meshIndex, static_cast<int>(p), worldFromMesh);
 }
 
-void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex, const glm::mat4& world) {
+void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex,
+                              const glm::mat4& world) {
     const auto& prim = mesh.primitives[static_cast<size_t>(primIndex)];
-    std::string element = "mesh " + std::to_string(meshIndex) + quoted(mesh.name) + " primitive " + std::to_string(primIndex);
+    std::string element = "mesh " + std::to_string(meshIndex) + quoted(mesh.name) + " primitive " +
+                          std::to_string(primIndex);
     int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+        mode != TINYGLTF_MODE_TRIANGLE_FAN) {
         static const char* names[] = {"POINTS", "LINES", "LINE_LOOP", "LINE_STRIP"};
-        fail(element, std::string("mode ") + (mode >= 0 && mode < 4 ? names[mode] : std::to_string(mode).c_str()) +
-                          " has no surface; relume renders TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN only");
+        fail(element,
+             std::string("mode ") +
+                 (mode >= 0 && mode < 4 ? names[mode] : std::to_string(mode).c_str()) +
+                 " has no surface; relume renders TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN only");
     }
     if (prim.extensions.count("KHR_draco_mesh_compression"))
         fail(element, "Draco-compressed primitives are not supported (decode the file first)");
     auto pos = prim.attributes.find("POSITION");
     if (pos == prim.attributes.end()) fail(element, "has no POSITION attribute");
-    std::vector<glm::vec4> positions = readVectors(pos->second, "POSITION of " + element, {TINYGLTF_TYPE_VEC3});
+    std::vector<glm::vec4> positions =
+        readVectors(pos->second, "POSITION of " + element, {TINYGLTF_TYPE_VEC3});
 
     int material = defaultMaterial_;
     int texCoordSet = 0;
     if (prim.material >= 0) {
         if (static_cast<size_t>(prim.material) >= materialMap_.size())
-            fail(element, "material " + std::to_string(prim.material) + " out of range (the file has " +
-                              std::to_string(materialMap_.size()) + " materials)");
+            fail(element, "material " + std::to_string(prim.material) +
+                              " out of range (the file has " + std::to_string(materialMap_.size()) +
+                              " materials)");
         material = materialMap_[static_cast<size_t>(prim.material)];
         texCoordSet = texCoordOfMaterial_[static_cast<size_t>(prim.material)];
     }
@@ -486,11 +527,15 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
     if (scene_.materials[static_cast<size_t>(material)].baseColorTexture >= 0) {
         auto uv = prim.attributes.find("TEXCOORD_" + std::to_string(texCoordSet));
         if (uv == prim.attributes.end())
-            log::warn(path_ + ": " + element + ": textured material but no TEXCOORD_" + std::to_string(texCoordSet) + "; using (0,0)");
+            log::warn(path_ + ": " + element + ": textured material but no TEXCOORD_" +
+                      std::to_string(texCoordSet) + "; using (0,0)");
         else {
-            uvs = readVectors(uv->second, "TEXCOORD_" + std::to_string(texCoordSet) + " of " + element, {TINYGLTF_TYPE_VEC2});
+            uvs = readVectors(uv->second,
+                              "TEXCOORD_" + std::to_string(texCoordSet) + " of " + element,
+                              {TINYGLTF_TYPE_VEC2});
             if (uvs.size() != positions.size())
-                fail(element, "TEXCOORD count " + std::to_string(uvs.size()) + " differs from POSITION count " +
+                fail(element, "TEXCOORD count " + std::to_string(uvs.size()) +
+                                  " differs from POSITION count " +
                                   std::to_string(positions.size()));
         }
     }
@@ -501,8 +546,8 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         for (size_t i = 0; i < indices.size(); ++i)
             if (indices[i] >= positions.size())
                 fail("accessor " + std::to_string(prim.indices) + " (indices of " + element + ")",
-                     "index " + std::to_string(i) + " is " + std::to_string(indices[i]) + ", but there are only " +
-                         std::to_string(positions.size()) + " vertices");
+                     "index " + std::to_string(i) + " is " + std::to_string(indices[i]) +
+                         ", but there are only " + std::to_string(positions.size()) + " vertices");
     } else {
         indices.resize(positions.size());
         for (size_t i = 0; i < indices.size(); ++i) indices[i] = static_cast<uint32_t>(i);
@@ -512,21 +557,26 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
     std::vector<uint32_t> tri;
     if (mode == TINYGLTF_MODE_TRIANGLES) {
         if (indices.size() % 3 != 0)
-            log::warn(path_ + ": " + element + ": " + std::to_string(indices.size()) + " indices is not a multiple of 3; the rest is ignored");
-        tri.assign(indices.begin(), indices.begin() + static_cast<std::ptrdiff_t>(indices.size() / 3 * 3));
+            log::warn(path_ + ": " + element + ": " + std::to_string(indices.size()) +
+                      " indices is not a multiple of 3; the rest is ignored");
+        tri.assign(indices.begin(),
+                   indices.begin() + static_cast<std::ptrdiff_t>(indices.size() / 3 * 3));
     } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
         for (size_t i = 2; i < indices.size(); ++i) {
             bool even = (i % 2) == 0;
-            tri.insert(tri.end(), {indices[i - 2], even ? indices[i - 1] : indices[i], even ? indices[i] : indices[i - 1]});
+            tri.insert(tri.end(), {indices[i - 2], even ? indices[i - 1] : indices[i],
+                                   even ? indices[i] : indices[i - 1]});
         }
     } else {
-        for (size_t i = 2; i < indices.size(); ++i) tri.insert(tri.end(), {indices[0], indices[i - 1], indices[i]});
+        for (size_t i = 2; i < indices.size(); ++i)
+            tri.insert(tri.end(), {indices[0], indices[i - 1], indices[i]});
     }
 
     for (size_t t = 0; t + 2 < tri.size(); t += 3) {
         glm::vec3 p[3];
         for (int k = 0; k < 3; ++k) {
-            glm::vec4 w = world * glm::vec4(glm::vec3(positions[tri[t + static_cast<size_t>(k)]]), 1.0f);
+            glm::vec4 w =
+                world * glm::vec4(glm::vec3(positions[tri[t + static_cast<size_t>(k)]]), 1.0f);
             p[k] = glm::vec3(w);
             if (!std::isfinite(p[k].x) || !std::isfinite(p[k].y) || !std::isfinite(p[k].z))
                 fail(element, "a transformed position is not finite (check the node transforms)");
@@ -537,7 +587,8 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         }
         for (int k = 0; k < 3; ++k) {
             scene_.positionsWorld.push_back(p[k]);
-            scene_.texcoords.push_back(uvs.empty() ? glm::vec2(0.0f) : glm::vec2(uvs[tri[t + static_cast<size_t>(k)]]));
+            scene_.texcoords.push_back(
+                uvs.empty() ? glm::vec2(0.0f) : glm::vec2(uvs[tri[t + static_cast<size_t>(k)]]));
             scene_.bounds.extend(p[k]);
         }
         scene_.materialOfTriangle.push_back(static_cast<uint32_t>(material));
@@ -547,18 +598,21 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         const Material& m = scene_.materials[static_cast<size_t>(material)];
         log::warn(path_ + ": " + element + ": material '" + m.name + "' has albedo up to " +
                   std::to_string(materialMaxAlbedo_[static_cast<size_t>(material)]) +
-                  "; every albedo is clamped to at most 0.95 (a closed room of albedo 1 has no finite solution)");
+                  "; every albedo is clamped to at most 0.95 (a closed room of albedo 1 has no "
+                  "finite solution)");
     }
 }
 
 void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
     const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
     if (static_cast<size_t>(node.camera) >= model_.cameras.size())
-        fail("node " + std::to_string(nodeIndex) + quoted(node.name), "camera " + std::to_string(node.camera) + " out of range");
+        fail("node " + std::to_string(nodeIndex) + quoted(node.name),
+             "camera " + std::to_string(node.camera) + " out of range");
     const auto& cam = model_.cameras[static_cast<size_t>(node.camera)];
     std::string element = "camera " + std::to_string(node.camera) + quoted(cam.name);
     if (cam.type != "perspective") {
-        log::warn(path_ + ": " + element + " is " + cam.type + "; only perspective cameras are used");
+        log::warn(path_ + ": " + element + " is " + cam.type +
+                  "; only perspective cameras are used");
         return;
     }
     if (!camerasSeen_.insert(node.camera).second) return;  // instanced twice: the first wins
@@ -584,32 +638,40 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
         for (size_t c = 0; c < anim.channels.size(); ++c) {
             const auto& ch = anim.channels[c];
             if (ch.target_node != nodeIndex || ch.target_path != targetPath) continue;
-            std::string element = "animation " + std::to_string(a) + quoted(anim.name) + " channel " + std::to_string(c);
+            std::string element = "animation " + std::to_string(a) + quoted(anim.name) +
+                                  " channel " + std::to_string(c);
             if (ch.sampler < 0 || static_cast<size_t>(ch.sampler) >= anim.samplers.size())
                 fail(element, "sampler " + std::to_string(ch.sampler) + " out of range");
             const auto& s = anim.samplers[static_cast<size_t>(ch.sampler)];
             KeyframeTrack track;
             track.isRotation = targetPath == "rotation";
-            if (s.interpolation == "LINEAR") track.interpolation = Interpolation::Linear;
-            else if (s.interpolation == "STEP") track.interpolation = Interpolation::Step;
-            else if (s.interpolation == "CUBICSPLINE") track.interpolation = Interpolation::CubicSpline;
-            else fail(element, "unknown interpolation '" + s.interpolation + "'");
+            if (s.interpolation == "LINEAR")
+                track.interpolation = Interpolation::Linear;
+            else if (s.interpolation == "STEP")
+                track.interpolation = Interpolation::Step;
+            else if (s.interpolation == "CUBICSPLINE")
+                track.interpolation = Interpolation::CubicSpline;
+            else
+                fail(element, "unknown interpolation '" + s.interpolation + "'");
             auto input = readVectors(s.input, "input of " + element, {TINYGLTF_TYPE_SCALAR});
             if (input.empty()) fail(element, "has no keyframes");
             for (size_t k = 0; k < input.size(); ++k) {
                 if (k > 0 && !(input[k].x > input[k - 1].x))
                     fail("accessor " + std::to_string(s.input) + " (input of " + element + ")",
                          "key times must increase strictly, but key " + std::to_string(k) + " is " +
-                             std::to_string(input[k].x) + " after " + std::to_string(input[k - 1].x));
+                             std::to_string(input[k].x) + " after " +
+                             std::to_string(input[k - 1].x));
                 track.timesSeconds.push_back(input[k].x);
             }
             auto output = readVectors(s.output, "output of " + element,
                                       {track.isRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3});
-            size_t expected = input.size() * (track.interpolation == Interpolation::CubicSpline ? 3 : 1);
+            size_t expected =
+                input.size() * (track.interpolation == Interpolation::CubicSpline ? 3 : 1);
             if (output.size() != expected)
                 fail("accessor " + std::to_string(s.output) + " (output of " + element + ")",
-                     "has " + std::to_string(output.size()) + " values, expected " + std::to_string(expected) +
-                         " for " + std::to_string(input.size()) + " keys");
+                     "has " + std::to_string(output.size()) + " values, expected " +
+                         std::to_string(expected) + " for " + std::to_string(input.size()) +
+                         " keys");
             track.values = std::move(output);
             chain.tracks.push_back(std::move(track));
             return static_cast<int>(chain.tracks.size()) - 1;
@@ -624,10 +686,12 @@ AnimatedNode GltfLoader::animatedNode(int nodeIndex, NodeChainAnimation& chain) 
     a.staticLocal = nodeLocal(node, nodeIndex);
     a.usesTrs = node.matrix.empty();
     if (!a.usesTrs) return a;  // glTF: animated nodes must use TRS, so a matrix is static
-    if (node.translation.size() == 3) a.translation = glm::vec3(node.translation[0], node.translation[1], node.translation[2]);
+    if (node.translation.size() == 3)
+        a.translation = glm::vec3(node.translation[0], node.translation[1], node.translation[2]);
     if (node.rotation.size() == 4)
-        a.rotation = glm::normalize(glm::quat(static_cast<float>(node.rotation[3]), static_cast<float>(node.rotation[0]),
-                                              static_cast<float>(node.rotation[1]), static_cast<float>(node.rotation[2])));
+        a.rotation = glm::normalize(
+            glm::quat(static_cast<float>(node.rotation[3]), static_cast<float>(node.rotation[0]),
+                      static_cast<float>(node.rotation[1]), static_cast<float>(node.rotation[2])));
     if (node.scale.size() == 3) a.scale = glm::vec3(node.scale[0], node.scale[1], node.scale[2]);
     a.translationTrack = trackFor(chain, nodeIndex, "translation");
     a.rotationTrack = trackFor(chain, nodeIndex, "rotation");
@@ -639,26 +703,34 @@ void GltfLoader::addLight(int nodeIndex, int lightIndex, const std::vector<int>&
     const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
     if (lightIndex < 0 || static_cast<size_t>(lightIndex) >= model_.lights.size())
         fail("node " + std::to_string(nodeIndex) + quoted(node.name),
-             "KHR_lights_punctual light " + std::to_string(lightIndex) + " out of range (the file has " +
-                 std::to_string(model_.lights.size()) + ")");
+             "KHR_lights_punctual light " + std::to_string(lightIndex) +
+                 " out of range (the file has " + std::to_string(model_.lights.size()) + ")");
     const auto& l = model_.lights[static_cast<size_t>(lightIndex)];
-    std::string element = "KHR_lights_punctual light " + std::to_string(lightIndex) + quoted(l.name);
+    std::string element =
+        "KHR_lights_punctual light " + std::to_string(lightIndex) + quoted(l.name);
     SceneLight sl;
     PunctualLight& p = sl.atRest;
-    p.name = !l.name.empty() ? l.name : !node.name.empty() ? node.name : "light " + std::to_string(lightIndex);
-    if (l.type == "point") p.type = PunctualLight::Type::Point;
-    else if (l.type == "spot") p.type = PunctualLight::Type::Spot;
+    p.name = !l.name.empty()      ? l.name
+             : !node.name.empty() ? node.name
+                                  : "light " + std::to_string(lightIndex);
+    if (l.type == "point")
+        p.type = PunctualLight::Type::Point;
+    else if (l.type == "spot")
+        p.type = PunctualLight::Type::Spot;
     else {
-        log::warn(path_ + ": " + element + " is a " + l.type + " light; relume supports point and spot lights only, it is skipped");
+        log::warn(path_ + ": " + element + " is a " + l.type +
+                  " light; relume supports point and spot lights only, it is skipped");
         return;
     }
     glm::vec3 color(1.0f);
     if (l.color.size() >= 3) color = glm::vec3(l.color[0], l.color[1], l.color[2]);
-    if (!std::isfinite(l.intensity) || l.intensity < 0 || !std::isfinite(color.x) || !std::isfinite(color.y) ||
-        !std::isfinite(color.z) || color.x < 0 || color.y < 0 || color.z < 0)
+    if (!std::isfinite(l.intensity) || l.intensity < 0 || !std::isfinite(color.x) ||
+        !std::isfinite(color.y) || !std::isfinite(color.z) || color.x < 0 || color.y < 0 ||
+        color.z < 0)
         fail(element, "colour and intensity must be finite and non-negative");
     // glTF intensity is in candela; W/sr = cd / 683 (Blender's exporter convention).
-    p.intensityWattsPerSr = color * static_cast<float>(l.intensity / static_cast<double>(kLumensPerWatt));
+    p.intensityWattsPerSr =
+        color * static_cast<float>(l.intensity / static_cast<double>(kLumensPerWatt));
     if (p.type == PunctualLight::Type::Spot) {
         if (!(l.spot.innerConeAngle >= 0 && l.spot.innerConeAngle < l.spot.outerConeAngle &&
               l.spot.outerConeAngle <= 3.14159265358979323846 / 2 + 1e-6))
@@ -666,7 +738,9 @@ void GltfLoader::addLight(int nodeIndex, int lightIndex, const std::vector<int>&
         p.innerConeRad = static_cast<float>(l.spot.innerConeAngle);
         p.outerConeRad = static_cast<float>(l.spot.outerConeAngle);
     }
-    if (l.range > 0) log::warn(path_ + ": " + element + ": range is ignored (relume uses the physical inverse-square falloff)");
+    if (l.range > 0)
+        log::warn(path_ + ": " + element +
+                  ": range is ignored (relume uses the physical inverse-square falloff)");
     for (int n : path) sl.animation.chainRootFirst.push_back(animatedNode(n, sl.animation));
     PunctualLight posed = sl.at(0.0);
     p.positionWorld = posed.positionWorld;
@@ -682,7 +756,8 @@ Scene GltfLoader::load() {
     std::vector<int> path;
     for (int root : rootNodes()) traverse(root, glm::mat4(1.0f), path);
     if (degenerateTriangles_ > 0)
-        log::warn(path_ + ": skipped " + std::to_string(degenerateTriangles_) + " zero-area triangles");
+        log::warn(path_ + ": skipped " + std::to_string(degenerateTriangles_) +
+                  " zero-area triangles");
     if (scene_.triangleCount() == 0) fail("meshes", "the scene has no triangles to render");
     return std::move(scene_);
 }
@@ -724,29 +799,34 @@ glm::vec3 Scene::albedo(uint32_t tri, float b1, float b2) const {
 const Camera& Scene::camera(const std::string& name) const {
     if (cameras.empty())
         throw SceneError(sourcePath, "cameras",
-                         "the scene has no perspective camera; give one with --camera \"eye=x,y,z target=x,y,z fov=DEG\"");
+                         "the scene has no perspective camera; give one with --camera \"eye=x,y,z "
+                         "target=x,y,z fov=DEG\"");
     if (name.empty()) return cameras.front();
     for (const auto& c : cameras)
         if (c.name == name) return c;
     std::string names;
     for (const auto& c : cameras) names += (names.empty() ? "'" : ", '") + c.name + "'";
-    throw SceneError(sourcePath, "cameras", "no camera named '" + name + "' (the scene has " + names + ")");
+    throw SceneError(sourcePath, "cameras",
+                     "no camera named '" + name + "' (the scene has " + names + ")");
 }
 
 const SceneLight& Scene::light(const std::string& name) const {
     if (lights.empty())
         throw SceneError(sourcePath, "KHR_lights_punctual",
-                         "the scene has no point or spot light; give one with --light \"pos=x,y,z [intensity=W/sr]\"");
+                         "the scene has no point or spot light; give one with --light \"pos=x,y,z "
+                         "[intensity=W/sr]\"");
     std::string names;
     for (const auto& l : lights) names += (names.empty() ? "'" : ", '") + l.atRest.name + "'";
     if (name.empty()) {
         if (lights.size() == 1) return lights.front();
         throw SceneError(sourcePath, "KHR_lights_punctual",
-                         "the scene has " + std::to_string(lights.size()) + " lights (" + names + "); choose one by name with --light NAME");
+                         "the scene has " + std::to_string(lights.size()) + " lights (" + names +
+                             "); choose one by name with --light NAME");
     }
     for (const auto& l : lights)
         if (l.atRest.name == name) return l;
-    throw SceneError(sourcePath, "KHR_lights_punctual", "no light named '" + name + "' (the scene has " + names + ")");
+    throw SceneError(sourcePath, "KHR_lights_punctual",
+                     "no light named '" + name + "' (the scene has " + names + ")");
 }
 
 Scene loadGltf(const std::string& path, const LoadOptions& options) {

@@ -28,7 +28,9 @@ std::string base64(const std::vector<unsigned char>& data) {
     return out;
 }
 
-nlohmann::json vec(const glm::vec3& v) { return {v.x, v.y, v.z}; }
+nlohmann::json vec(const glm::vec3& v) {
+    return {v.x, v.y, v.z};
+}
 
 }  // namespace
 
@@ -43,7 +45,8 @@ GltfBuilder::GltfBuilder() {
              {"bufferViews", nlohmann::json::array()}};
 }
 
-int GltfBuilder::addAccessor(const void* data, size_t bytes, size_t count, int componentType, const std::string& type) {
+int GltfBuilder::addAccessor(const void* data, size_t bytes, size_t count, int componentType,
+                             const std::string& type) {
     while (buffer_.size() % 4) buffer_.push_back(0);
     size_t offset = buffer_.size();
     buffer_.resize(offset + bytes);
@@ -58,9 +61,11 @@ int GltfBuilder::addAccessor(const void* data, size_t bytes, size_t count, int c
 }
 
 int GltfBuilder::addMaterial(const std::string& name, const glm::vec3& c) {
-    json_["materials"].push_back({{"name", name},
-                                  {"pbrMetallicRoughness", {{"baseColorFactor", {c.x, c.y, c.z, 1.0}}, {"metallicFactor", 0.0}}},
-                                  {"doubleSided", true}});
+    json_["materials"].push_back(
+        {{"name", name},
+         {"pbrMetallicRoughness",
+          {{"baseColorFactor", {c.x, c.y, c.z, 1.0}}, {"metallicFactor", 0.0}}},
+         {"doubleSided", true}});
     return static_cast<int>(json_["materials"].size()) - 1;
 }
 
@@ -78,17 +83,21 @@ int GltfBuilder::addMesh(const std::string& name, const std::vector<glm::vec3>& 
     int pos = addAccessor(p.data(), p.size() * sizeof(glm::vec3), p.size(), kFloat, "VEC3");
     json_["accessors"][static_cast<size_t>(pos)]["min"] = vec(lo);
     json_["accessors"][static_cast<size_t>(pos)]["max"] = vec(hi);
-    int nrm = addAccessor(normals.data(), normals.size() * sizeof(glm::vec3), normals.size(), kFloat, "VEC3");
+    int nrm = addAccessor(normals.data(), normals.size() * sizeof(glm::vec3), normals.size(),
+                          kFloat, "VEC3");
     nlohmann::json attributes = {{"POSITION", pos}, {"NORMAL", nrm}};
     if (!texcoords.empty())
-        attributes["TEXCOORD_0"] = addAccessor(texcoords.data(), texcoords.size() * sizeof(glm::vec2), texcoords.size(), kFloat, "VEC2");
+        attributes["TEXCOORD_0"] =
+            addAccessor(texcoords.data(), texcoords.size() * sizeof(glm::vec2), texcoords.size(),
+                        kFloat, "VEC2");
     nlohmann::json prim = {{"attributes", attributes}, {"mode", 4}};
     if (material >= 0) prim["material"] = material;
     json_["meshes"].push_back({{"name", name}, {"primitives", {prim}}});
     return static_cast<int>(json_["meshes"].size()) - 1;
 }
 
-int GltfBuilder::addNode(const std::string& name, int mesh, const glm::vec3& t, const glm::quat& r, const glm::vec3& s) {
+int GltfBuilder::addNode(const std::string& name, int mesh, const glm::vec3& t, const glm::quat& r,
+                         const glm::vec3& s) {
     nlohmann::json node = {{"name", name}};
     if (mesh >= 0) node["mesh"] = mesh;
     if (t != glm::vec3(0.0f)) node["translation"] = vec(t);
@@ -113,39 +122,53 @@ void GltfBuilder::setNodeMatrix(int node, const glm::mat4& m) {
     n["matrix"] = values;
 }
 
-void GltfBuilder::addRootNode(int node) { json_["scenes"][0]["nodes"].push_back(node); }
+void GltfBuilder::addRootNode(int node) {
+    json_["scenes"][0]["nodes"].push_back(node);
+}
 
 void GltfBuilder::addCamera(int node, const std::string& name, float yfovRad, float aspect) {
-    json_["cameras"].push_back({{"name", name},
-                                {"type", "perspective"},
-                                {"perspective", {{"yfov", yfovRad}, {"aspectRatio", aspect}, {"znear", 0.05}, {"zfar", 100.0}}}});
+    json_["cameras"].push_back(
+        {{"name", name},
+         {"type", "perspective"},
+         {"perspective",
+          {{"yfov", yfovRad}, {"aspectRatio", aspect}, {"znear", 0.05}, {"zfar", 100.0}}}});
     json_["nodes"][static_cast<size_t>(node)]["camera"] = json_["cameras"].size() - 1;
 }
 
-void GltfBuilder::addPointLight(int node, const std::string& name, const glm::vec3& color, float intensityCandela) {
+void GltfBuilder::addPointLight(int node, const std::string& name, const glm::vec3& color,
+                                float intensityCandela) {
     auto& lights = json_["extensions"]["KHR_lights_punctual"]["lights"];
-    lights.push_back({{"name", name}, {"type", "point"}, {"color", vec(color)}, {"intensity", intensityCandela}});
-    json_["nodes"][static_cast<size_t>(node)]["extensions"]["KHR_lights_punctual"]["light"] = lights.size() - 1;
+    lights.push_back({{"name", name},
+                      {"type", "point"},
+                      {"color", vec(color)},
+                      {"intensity", intensityCandela}});
+    json_["nodes"][static_cast<size_t>(node)]["extensions"]["KHR_lights_punctual"]["light"] =
+        lights.size() - 1;
     auto& used = json_["extensionsUsed"];
-    if (std::find(used.begin(), used.end(), "KHR_lights_punctual") == used.end()) used.push_back("KHR_lights_punctual");
+    if (std::find(used.begin(), used.end(), "KHR_lights_punctual") == used.end())
+        used.push_back("KHR_lights_punctual");
 }
 
-void GltfBuilder::addSpotLight(int node, const std::string& name, const glm::vec3& color, float intensityCandela,
-                               float innerConeRad, float outerConeRad) {
+void GltfBuilder::addSpotLight(int node, const std::string& name, const glm::vec3& color,
+                               float intensityCandela, float innerConeRad, float outerConeRad) {
     addPointLight(node, name, color, intensityCandela);
     auto& light = json_["extensions"]["KHR_lights_punctual"]["lights"].back();
     light["type"] = "spot";
     light["spot"] = {{"innerConeAngle", innerConeRad}, {"outerConeAngle", outerConeRad}};
 }
 
-void GltfBuilder::addAnimation(const std::string& name, int node, const std::string& path, const std::vector<float>& times,
-                               const std::vector<glm::vec4>& values, const std::string& interpolation) {
-    int input = addAccessor(times.data(), times.size() * sizeof(float), times.size(), kFloat, "SCALAR");
+void GltfBuilder::addAnimation(const std::string& name, int node, const std::string& path,
+                               const std::vector<float>& times,
+                               const std::vector<glm::vec4>& values,
+                               const std::string& interpolation) {
+    int input =
+        addAccessor(times.data(), times.size() * sizeof(float), times.size(), kFloat, "SCALAR");
     json_["accessors"][static_cast<size_t>(input)]["min"] = {times.front()};
     json_["accessors"][static_cast<size_t>(input)]["max"] = {times.back()};
     int output;
     if (path == "rotation") {
-        output = addAccessor(values.data(), values.size() * sizeof(glm::vec4), values.size(), kFloat, "VEC4");
+        output = addAccessor(values.data(), values.size() * sizeof(glm::vec4), values.size(),
+                             kFloat, "VEC4");
     } else {
         std::vector<glm::vec3> v3;
         for (const auto& v : values) v3.emplace_back(v);
@@ -188,11 +211,16 @@ std::vector<glm::vec3> block(glm::vec2 centerXZ, glm::vec2 halfSize, float heigh
         return glm::vec3(p.x, y, p.y);
     };
     std::vector<glm::vec3> t;
-    quad(t, corner(-1, 1, height), corner(1, 1, height), corner(1, -1, height), corner(-1, -1, height));  // top, +Y
-    quad(t, corner(-1, 1, 0), corner(1, 1, 0), corner(1, 1, height), corner(-1, 1, height));              // +z side
-    quad(t, corner(1, -1, 0), corner(-1, -1, 0), corner(-1, -1, height), corner(1, -1, height));          // −z side
-    quad(t, corner(1, 1, 0), corner(1, -1, 0), corner(1, -1, height), corner(1, 1, height));              // +x side
-    quad(t, corner(-1, -1, 0), corner(-1, 1, 0), corner(-1, 1, height), corner(-1, -1, height));          // −x side
+    quad(t, corner(-1, 1, height), corner(1, 1, height), corner(1, -1, height),
+         corner(-1, -1, height));  // top, +Y
+    quad(t, corner(-1, 1, 0), corner(1, 1, 0), corner(1, 1, height),
+         corner(-1, 1, height));  // +z side
+    quad(t, corner(1, -1, 0), corner(-1, -1, 0), corner(-1, -1, height),
+         corner(1, -1, height));  // −z side
+    quad(t, corner(1, 1, 0), corner(1, -1, 0), corner(1, -1, height),
+         corner(1, 1, height));  // +x side
+    quad(t, corner(-1, -1, 0), corner(-1, 1, 0), corner(-1, 1, height),
+         corner(-1, -1, height));  // −x side
     return t;
 }
 
@@ -226,7 +254,8 @@ GltfBuilder defaultCornellScene(int keys, float watts) {
     addPart("TallBlock", block({1.32f, 1.35f}, {0.3f, 0.3f}, 1.2f, 0.29f), white);
 
     // Camera at z < 0 looking along +z: 180° about Y turns its −Z into +Z.
-    int cam = b.addNode("Camera", -1, {1.0f, 1.0f, -2.85f}, glm::angleAxis(kPi, glm::vec3(0, 1, 0)));
+    int cam =
+        b.addNode("Camera", -1, {1.0f, 1.0f, -2.85f}, glm::angleAxis(kPi, glm::vec3(0, 1, 0)));
     b.addCamera(cam, "Camera", 0.686f, 1.0f);
     b.addRootNode(cam);
 
@@ -236,7 +265,8 @@ GltfBuilder defaultCornellScene(int keys, float watts) {
         return glm::vec3(1.0f + 0.55f * std::cos(theta), 1.45f, 1.0f + 0.55f * std::sin(theta));
     };
     int light = b.addNode("PointLight", -1, position(0));
-    b.addPointLight(light, "PointLight", {1.0f, 0.93f, 0.85f}, watts / (4.0f * kPi) * kLumensPerWatt);
+    b.addPointLight(light, "PointLight", {1.0f, 0.93f, 0.85f},
+                    watts / (4.0f * kPi) * kLumensPerWatt);
     b.addRootNode(light);
     std::vector<float> times;
     std::vector<glm::vec4> values;

@@ -49,8 +49,11 @@ void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
         for (int c = 0; c < 3; ++c) {
             std::string name = channelName(layer.name, "RGB"[c]);
             header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-            char* base = reinterpret_cast<char*>(const_cast<glm::vec3*>(layer.image->pixels.data())) + c * sizeof(float);
-            fb.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3), sizeof(glm::vec3) * static_cast<size_t>(w)));
+            char* base =
+                reinterpret_cast<char*>(const_cast<glm::vec3*>(layer.image->pixels.data())) +
+                c * sizeof(float);
+            fb.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3),
+                                       sizeof(glm::vec3) * static_cast<size_t>(w)));
         }
     }
     const std::string tmp = path + ".tmp";
@@ -66,7 +69,8 @@ void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
     renameOver(tmp, path);
 }
 
-std::map<std::string, ImageRGB> readExr(const std::string& path, std::map<std::string, std::string>* attributes) {
+std::map<std::string, ImageRGB> readExr(const std::string& path,
+                                        std::map<std::string, std::string>* attributes) {
     std::map<std::string, ImageRGB> result;
     try {
         Imf::InputFile file(path.c_str());
@@ -87,10 +91,13 @@ std::map<std::string, ImageRGB> readExr(const std::string& path, std::map<std::s
         for (const auto& layer : layerNames) {
             ImageRGB& img = result[layer] = ImageRGB(w, h);
             for (int c = 0; c < 3; ++c) {
-                char* base = reinterpret_cast<char*>(img.pixels.data()) + c * sizeof(float) -
-                             (static_cast<ptrdiff_t>(dw.min.x) + static_cast<ptrdiff_t>(dw.min.y) * w) * static_cast<ptrdiff_t>(sizeof(glm::vec3));
+                char* base =
+                    reinterpret_cast<char*>(img.pixels.data()) + c * sizeof(float) -
+                    (static_cast<ptrdiff_t>(dw.min.x) + static_cast<ptrdiff_t>(dw.min.y) * w) *
+                        static_cast<ptrdiff_t>(sizeof(glm::vec3));
                 fb.insert(channelName(layer, "RGB"[c]),
-                          Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3), sizeof(glm::vec3) * static_cast<size_t>(w)));
+                          Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3),
+                                     sizeof(glm::vec3) * static_cast<size_t>(w)));
             }
         }
         file.setFrameBuffer(fb);
@@ -107,13 +114,15 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
     for (size_t i = 0; i < image.pixels.size(); ++i)
         for (int c = 0; c < 3; ++c) {
             float v = linearToSrgb(image.pixels[i][c] * scale);
-            bytes[3 * i + static_cast<size_t>(c)] = static_cast<unsigned char>(std::lround(v * 255.0f));
+            bytes[3 * i + static_cast<size_t>(c)] =
+                static_cast<unsigned char>(std::lround(v * 255.0f));
         }
     const std::string tmp = path + ".tmp.png";
     auto out = OIIO::ImageOutput::create(tmp);
     if (!out) throw IoError(path, "cannot create a PNG writer: " + OIIO::geterror());
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-    if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !out->close()) {
+    if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) ||
+        !out->close()) {
         std::string err = out->geterror();
         std::error_code ec;
         std::filesystem::remove(tmp, ec);
@@ -138,12 +147,15 @@ std::vector<std::pair<size_t, size_t>> frameFields(const std::string& pattern) {
 
 }  // namespace
 
-bool hasFrameField(const std::string& pattern) { return frameFields(pattern).size() == 1; }
+bool hasFrameField(const std::string& pattern) {
+    return frameFields(pattern).size() == 1;
+}
 
 std::string formatFramePath(const std::string& pattern, int frame) {
     auto fields = frameFields(pattern);
     if (fields.size() != 1)
-        throw UsageError("-o", "'" + pattern + "' needs exactly one frame number field such as %04d");
+        throw UsageError("-o",
+                         "'" + pattern + "' needs exactly one frame number field such as %04d");
     auto [begin, end] = fields.front();
     std::string spec = pattern.substr(begin + 1, end - begin - 2);  // "04", "4" or ""
     std::string digits = std::to_string(frame);

@@ -24,7 +24,9 @@ glm::vec3 PunctualLight::totalPowerWatts() const {
     return intensityWattsPerSr * static_cast<float>(emissionSolidAngle(*this));
 }
 
-bool isLightSpec(const std::string& value) { return value.find('=') != std::string::npos; }
+bool isLightSpec(const std::string& value) {
+    return value.find('=') != std::string::npos;
+}
 
 PunctualLight parseLightSpec(const std::string& spec, const std::string& option) {
     auto kv = parse::keyValues(spec, {"pos", "color", "intensity", "spot", "name"}, option);
@@ -42,7 +44,8 @@ PunctualLight parseLightSpec(const std::string& spec, const std::string& option)
     if (kv.count("intensity")) {
         intensity = static_cast<float>(parse::number(kv["intensity"], option + " intensity"));
         if (intensity < 0)
-            throw UsageError(option + " intensity", "must not be negative (W/sr), got " + kv["intensity"]);
+            throw UsageError(option + " intensity",
+                             "must not be negative (W/sr), got " + kv["intensity"]);
     }
     light.intensityWattsPerSr = color * intensity;
     if (kv.count("spot")) {
@@ -52,8 +55,10 @@ PunctualLight parseLightSpec(const std::string& spec, const std::string& option)
             throw UsageError(option + " spot", "direction must not be zero");
         double inner = v[3], outer = v[4];
         if (!(inner >= 0 && inner < outer && outer <= 90))
-            throw UsageError(option + " spot", "cone angles must satisfy 0 <= inner < outer <= 90 degrees, got inner " +
-                                                   std::to_string(inner) + ", outer " + std::to_string(outer));
+            throw UsageError(
+                option + " spot",
+                "cone angles must satisfy 0 <= inner < outer <= 90 degrees, got inner " +
+                    std::to_string(inner) + ", outer " + std::to_string(outer));
         light.type = PunctualLight::Type::Spot;
         light.directionWorld = glm::normalize(dir);
         light.innerConeRad = static_cast<float>(inner * 3.14159265358979323846 / 180.0);

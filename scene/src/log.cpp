@@ -12,7 +12,9 @@ std::mutex& sinkMutex() {
 }
 
 void stderrSink(Level level, const std::string& message) {
-    const char* prefix = level == Level::Warning ? "warning: " : level == Level::Error ? "error: " : "";
+    const char* prefix = level == Level::Warning ? "warning: "
+                         : level == Level::Error ? "error: "
+                                                 : "";
     std::fprintf(stderr, "relume: %s%s\n", prefix, message.c_str());
 }
 
@@ -43,8 +45,14 @@ void setVerbose(bool verbose) {
     gVerbose = verbose;
 }
 
-void info(const std::string& message) { emit(Level::Info, message); }
-void warn(const std::string& message) { emit(Level::Warning, message); }
-void error(const std::string& message) { emit(Level::Error, message); }
+void info(const std::string& message) {
+    emit(Level::Info, message);
+}
+void warn(const std::string& message) {
+    emit(Level::Warning, message);
+}
+void error(const std::string& message) {
+    emit(Level::Error, message);
+}
 
 }  // namespace relume::log

@@ -7,10 +7,17 @@
 namespace relume {
 
 Progress::Progress(std::string label, uint64_t total, std::string unit, bool quiet)
-    : label_(std::move(label)), unit_(std::move(unit)), total_(total), quiet_(quiet),
-      terminal_(cli::stderrIsTerminal()), start_(std::chrono::steady_clock::now()), lastDraw_(start_) {}
+    : label_(std::move(label)),
+      unit_(std::move(unit)),
+      total_(total),
+      quiet_(quiet),
+      terminal_(cli::stderrIsTerminal()),
+      start_(std::chrono::steady_clock::now()),
+      lastDraw_(start_) {}
 
-Progress::~Progress() { finish(); }
+Progress::~Progress() {
+    finish();
+}
 
 double Progress::elapsedSeconds() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -50,14 +57,17 @@ void Progress::draw(bool final) {
         int filled = static_cast<int>(fraction * width);
         std::string bar(static_cast<size_t>(filled), '#');
         bar.resize(width, '.');
-        std::fprintf(stderr, "\r%s [%s] %3.0f%% %llu/%llu %s, %.1f %s/s, %s %.0f s ", label_.c_str(), bar.c_str(),
-                     100.0 * fraction, static_cast<unsigned long long>(done), static_cast<unsigned long long>(total_),
-                     unit_.c_str(), rate, unit_.c_str(), final ? "took" : "ETA", final ? elapsed : eta);
+        std::fprintf(stderr, "\r%s [%s] %3.0f%% %llu/%llu %s, %.1f %s/s, %s %.0f s ",
+                     label_.c_str(), bar.c_str(), 100.0 * fraction,
+                     static_cast<unsigned long long>(done), static_cast<unsigned long long>(total_),
+                     unit_.c_str(), rate, unit_.c_str(), final ? "took" : "ETA",
+                     final ? elapsed : eta);
         if (final) std::fprintf(stderr, "\n");
     } else {
-        std::fprintf(stderr, "%s: %3.0f%% (%llu/%llu %s, %.1f %s/s, %s %.0f s)\n", label_.c_str(), 100.0 * fraction,
-                     static_cast<unsigned long long>(done), static_cast<unsigned long long>(total_), unit_.c_str(), rate,
-                     unit_.c_str(), final ? "took" : "ETA", final ? elapsed : eta);
+        std::fprintf(stderr, "%s: %3.0f%% (%llu/%llu %s, %.1f %s/s, %s %.0f s)\n", label_.c_str(),
+                     100.0 * fraction, static_cast<unsigned long long>(done),
+                     static_cast<unsigned long long>(total_), unit_.c_str(), rate, unit_.c_str(),
+                     final ? "took" : "ETA", final ? elapsed : eta);
     }
     std::fflush(stderr);
 }

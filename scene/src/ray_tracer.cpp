@@ -18,7 +18,8 @@ static_assert(sizeof(RayPacket16) == sizeof(RTCRay16), "RayPacket16 must mirror 
 namespace {
 
 void embreeError(void*, RTCError code, const char* message) {
-    log::error("Embree error " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : ""));
+    log::error("Embree error " + std::to_string(static_cast<int>(code)) + ": " +
+               (message ? message : ""));
 }
 
 }  // namespace
@@ -36,7 +37,8 @@ RayTracer::RayTracer(const Scene& scene) : impl_(std::make_unique<Impl>()) {
     impl_->device = rtcNewDevice("verbose=0");
     if (!impl_->device)
         throw std::runtime_error("cannot create an Embree device (error " +
-                                 std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) + ")");
+                                 std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) +
+                                 ")");
     rtcSetDeviceErrorFunction(impl_->device, embreeError, nullptr);
     impl_->scene = rtcNewScene(impl_->device);
     rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
@@ -68,7 +70,8 @@ RayTracer::RayTracer(const Scene& scene) : impl_(std::make_unique<Impl>()) {
 
 RayTracer::~RayTracer() = default;
 
-Hit RayTracer::intersect(const glm::vec3& origin, const glm::vec3& dir, float tfar, float tnear) const {
+Hit RayTracer::intersect(const glm::vec3& origin, const glm::vec3& dir, float tfar,
+                         float tnear) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRayHit rh;
@@ -98,7 +101,8 @@ Hit RayTracer::intersect(const glm::vec3& origin, const glm::vec3& dir, float tf
     return hit;
 }
 
-bool RayTracer::occluded(const glm::vec3& origin, const glm::vec3& dir, float tfar, float tnear) const {
+bool RayTracer::occluded(const glm::vec3& origin, const glm::vec3& dir, float tfar,
+                         float tnear) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRay ray;
@@ -133,10 +137,12 @@ void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    rtcOccluded1M(impl_->scene, &context, reinterpret_cast<RTCRay*>(rays), static_cast<unsigned>(n), sizeof(Ray));
+    rtcOccluded1M(impl_->scene, &context, reinterpret_cast<RTCRay*>(rays), static_cast<unsigned>(n),
+                  sizeof(Ray));
 }
 
-bool RayTracer::visible(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b, const glm::vec3& nb) const {
+bool RayTracer::visible(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b,
+                        const glm::vec3& nb) const {
     glm::vec3 d = b - a;
     glm::vec3 from = offsetAlong(a, na, d);
     glm::vec3 to = glm::dot(nb, nb) > 0.0f ? offsetAlong(b, nb, -d) : b;

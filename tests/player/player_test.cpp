@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../scene/test_support.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
@@ -18,7 +19,6 @@
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
-#include "../scene/test_support.h"
 
 using namespace relume;
 
@@ -34,8 +34,8 @@ std::string settingsFor(const std::string& scenePath) {
     return "{\"scene\": \"" + scenePath + "\"}";
 }
 
-void build(const std::string& scenePath, const std::string& cacheDir, const std::vector<Key>& keys, uint64_t seed,
-           int width = 40, int height = 36) {
+void build(const std::string& scenePath, const std::string& cacheDir, const std::vector<Key>& keys,
+           uint64_t seed, int width = 40, int height = 36) {
     Scene scene = loadGltf(scenePath);
     PrecomputeSettings s;
     s.width = width;
@@ -48,7 +48,7 @@ void build(const std::string& scenePath, const std::string& cacheDir, const std:
 }
 
 class PlayerTest : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         scenePath_ = dir_.file("box.gltf");
         defaultCornellScene(6).write(scenePath_);
@@ -63,8 +63,10 @@ protected:
 };
 
 // Σ_s w_s · decode(I_s) in double, chunk by chunk, from the reader.
-std::vector<glm::dvec3> referenceCombine(const cache::CacheReader& reader, const std::vector<float>& w) {
-    std::vector<glm::dvec3> image(static_cast<size_t>(reader.info().width) * reader.info().height, glm::dvec3(0.0));
+std::vector<glm::dvec3> referenceCombine(const cache::CacheReader& reader,
+                                         const std::vector<float>& w) {
+    std::vector<glm::dvec3> image(static_cast<size_t>(reader.info().width) * reader.info().height,
+                                  glm::dvec3(0.0));
     for (uint32_t t = 0; t < reader.tileCount(); ++t) {
         cache::TileRect rect = reader.tileRect(t);
         for (const cache::TileRun& run : reader.tile(t))
@@ -75,7 +77,8 @@ std::vector<glm::dvec3> referenceCombine(const cache::CacheReader& reader, const
                     for (uint32_t x = 0; x < rect.width; ++x) {
                         const uint8_t* px = chunk + 4 * (y * cache::kTileSize + x);
                         double scale = px[3] ? std::ldexp(1.0, px[3] - 136) : 0.0;
-                        glm::dvec3 v((px[0] + 0.5) * scale, (px[1] + 0.5) * scale, (px[2] + 0.5) * scale);
+                        glm::dvec3 v((px[0] + 0.5) * scale, (px[1] + 0.5) * scale,
+                                     (px[2] + 0.5) * scale);
                         image[(rect.y0 + y) * reader.info().width + rect.x0 + x] +=
                             v * glm::dvec3(w[3 * tree], w[3 * tree + 1], w[3 * tree + 2]);
                     }
@@ -88,7 +91,9 @@ double maxRelativeError(const ImageRGB& got, const std::vector<glm::dvec3>& expe
     double peak = 0, worst = 0;
     for (const auto& e : expected) peak = std::max(peak, std::max(e.x, std::max(e.y, e.z)));
     for (size_t i = 0; i < expected.size(); ++i)
-        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(static_cast<double>(got.pixels[i][c]) - expected[i][c]));
+        for (int c = 0; c < 3; ++c)
+            worst =
+                std::max(worst, std::abs(static_cast<double>(got.pixels[i][c]) - expected[i][c]));
     return worst / peak;
 }
 
@@ -101,7 +106,8 @@ TEST_F(PlayerTest, CombineEqualsADoublePrecisionReferenceForRandomWeights) {
     std::vector<float> w(player.reader().trees().size() * 3);
     for (size_t i = 0; i < w.size(); i += 3) {
         bool zero = rng.uniform() < 0.3f;  // some trees weigh nothing and are skipped
-        for (int c = 0; c < 3; ++c) w[i + static_cast<size_t>(c)] = zero ? 0.0f : 10.0f * rng.uniform();
+        for (int c = 0; c < 3; ++c)
+            w[i + static_cast<size_t>(c)] = zero ? 0.0f : 10.0f * rng.uniform();
     }
     FrameTiming timing;
     ImageRGB got = player.combine(w, &timing);
@@ -117,7 +123,8 @@ TEST_F(PlayerTest, ScalarAndAvx2CombinesGiveTheSameImage) {
     std::vector<PunctualLight> lights = {a.keyLights()[2]};
     std::vector<float> w = a.weights(lights);
     EXPECT_EQ(a.combine(w).pixels, b.combine(w).pixels);
-    if (!cache::simdPathSupported(cache::SimdPath::Avx2)) GTEST_SKIP() << "no AVX2 on this CPU: both paths were scalar";
+    if (!cache::simdPathSupported(cache::SimdPath::Avx2))
+        GTEST_SKIP() << "no AVX2 on this CPU: both paths were scalar";
 }
 
 // At a key frame the player's image equals the naive combination: W(s)
@@ -134,16 +141,20 @@ TEST_F(PlayerTest, KeyFrameEqualsTheNaiveCombination) {
         for (size_t i = 0; i < trees.size(); ++i) {
             const auto& t = trees[i];
             if ((t.flags & cache::kTreeFlagMissed) || !(t.denominator > 0)) continue;
-            glm::dvec3 x1(t.x1World[0], t.x1World[1], t.x1World[2]), n1(t.n1World[0], t.n1World[1], t.n1World[2]);
+            glm::dvec3 x1(t.x1World[0], t.x1World[1], t.x1World[2]),
+                n1(t.n1World[0], t.n1World[1], t.n1World[2]);
             glm::dvec3 d = glm::dvec3(light.positionWorld) - x1;
             double d2 = glm::dot(d, d), cosTheta = glm::dot(n1, d) / std::sqrt(d2);
-            if (cosTheta <= 0 || !tracer.visible(glm::vec3(x1), glm::vec3(n1), light.positionWorld)) continue;
+            if (cosTheta <= 0 || !tracer.visible(glm::vec3(x1), glm::vec3(n1), light.positionWorld))
+                continue;
             for (int c = 0; c < 3; ++c)
                 w[3 * i + static_cast<size_t>(c)] =
-                    static_cast<float>(static_cast<double>(light.intensityWattsPerSr[c]) * cosTheta / d2 / t.denominator);
+                    static_cast<float>(static_cast<double>(light.intensityWattsPerSr[c]) *
+                                       cosTheta / d2 / t.denominator);
         }
         Frame f = player.render({light});
-        EXPECT_LT(maxRelativeError(f.indirect, referenceCombine(player.reader(), w)), 1e-5) << "key " << key;
+        EXPECT_LT(maxRelativeError(f.indirect, referenceCombine(player.reader(), w)), 1e-5)
+            << "key " << key;
     }
 }
 
@@ -155,11 +166,15 @@ TEST_F(PlayerTest, SeveralLightsGiveTheSumOfSingleLightRenders) {
     double peak = 0, worst = 0;
     for (size_t i = 0; i < both.indirect.pixels.size(); ++i)
         for (int c = 0; c < 3; ++c) {
-            double sumIndirect = static_cast<double>(fa.indirect.pixels[i][c]) + static_cast<double>(fb.indirect.pixels[i][c]);
-            double sumDirect = static_cast<double>(fa.direct.pixels[i][c]) + static_cast<double>(fb.direct.pixels[i][c]);
+            double sumIndirect = static_cast<double>(fa.indirect.pixels[i][c]) +
+                                 static_cast<double>(fb.indirect.pixels[i][c]);
+            double sumDirect = static_cast<double>(fa.direct.pixels[i][c]) +
+                               static_cast<double>(fb.direct.pixels[i][c]);
             peak = std::max(peak, sumIndirect + sumDirect);
-            worst = std::max(worst, std::abs(static_cast<double>(both.indirect.pixels[i][c]) - sumIndirect));
-            worst = std::max(worst, std::abs(static_cast<double>(both.direct.pixels[i][c]) - sumDirect));
+            worst = std::max(
+                worst, std::abs(static_cast<double>(both.indirect.pixels[i][c]) - sumIndirect));
+            worst = std::max(worst,
+                             std::abs(static_cast<double>(both.direct.pixels[i][c]) - sumDirect));
         }
     EXPECT_LT(worst / peak, 1e-5);  // float rounding only
     EXPECT_EQ(both.coverage.size(), 2u);
@@ -186,7 +201,8 @@ TEST(PlayerStatistics, ReuseOffTheKeysIsUnbiased) {
         for (int y = 0; y < img.height; ++y)
             for (int x = 0; x < img.width; ++x) {
                 const glm::vec3& v = img.at(x, y);
-                e[static_cast<size_t>((y * 4 / img.height) * 4 + x * 4 / img.width)] += static_cast<double>(v.x + v.y + v.z);
+                e[static_cast<size_t>((y * 4 / img.height) * 4 + x * 4 / img.width)] +=
+                    static_cast<double>(v.x + v.y + v.z);
             }
         return e;
     };
@@ -194,7 +210,8 @@ TEST(PlayerStatistics, ReuseOffTheKeysIsUnbiased) {
     double total = 0, total2 = 0, refTotal = 0, refTotal2 = 0;  // whole-image energy per seed
     for (int s = 0; s < seeds; ++s) {
         std::string cacheDir = dir.file("ab-" + std::to_string(s));
-        build(scenePath, cacheDir, {Key{a, 100, 0.0}, Key{b, 100, 0.0}}, static_cast<uint64_t>(100 + s));
+        build(scenePath, cacheDir, {Key{a, 100, 0.0}, Key{b, 100, 0.0}},
+              static_cast<uint64_t>(100 + s));
         CachePlayer player(cacheDir, PlayerOptions{});
         auto e = blockEnergy(player.render({mid}).indirect);
         for (int k = 0; k < blocks; ++k) sum[k] += e[k], sum2[k] += e[k] * e[k];
@@ -283,6 +300,7 @@ TEST_F(PlayerTest, ACacheBuiltForAnotherSceneIsRefused) {
         CachePlayer(cacheDir_, PlayerOptions{moved, 0, true, 16, false});
         FAIL() << "a cache of another scene was accepted";
     } catch (const SceneError& e) {
-        EXPECT_NE(std::string(e.what()).find("built for another scene"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("built for another scene"), std::string::npos)
+            << e.what();
     }
 }

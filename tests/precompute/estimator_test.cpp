@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../scene/test_support.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/keys.h"
@@ -14,14 +15,13 @@
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/reference.h"
-#include "../scene/test_support.h"
 
 using namespace relume;
 
 namespace {
 
 class CornellBox : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         defaultCornellScene(8).write(dir_.file("box.gltf"));
         scene_ = loadGltf(dir_.file("box.gltf"));
@@ -88,7 +88,8 @@ TEST_F(CornellBox, DenominatorEqualsBruteForceInDoublePrecision) {
             if (cosTheta <= 0 || !tracer_->visible(t.x1, t.n1, k.light.positionWorld)) continue;
             expected += k.trees * (1.0 / (4.0 * 3.141592653589793)) * cosTheta / d2;
         }
-        EXPECT_NEAR(t.denominator, expected, 1e-6 * expected) << "tree " << t.key << "/" << t.indexInKey;
+        EXPECT_NEAR(t.denominator, expected, 1e-6 * expected)
+            << "tree " << t.key << "/" << t.indexInKey;
         positive += t.denominator > 0;
     }
     int hits = 0;
@@ -128,7 +129,8 @@ TEST_F(CornellBox, ShootingIsIndependentOfTheThreadCount) {
     s.threads = 2;
     Forest two = shootForest(scene_, *tracer_, keys_, s);
     ASSERT_EQ(one.vpls.size(), two.vpls.size());
-    for (size_t i = 0; i < one.vpls.size(); ++i) EXPECT_EQ(one.vpls[i].position, two.vpls[i].position);
+    for (size_t i = 0; i < one.vpls.size(); ++i)
+        EXPECT_EQ(one.vpls[i].position, two.vpls[i].position);
 }
 
 TEST(SpotEmission, DensityIntegratesToOneAndSamplingFollowsIt) {
@@ -139,7 +141,8 @@ TEST(SpotEmission, DensityIntegratesToOneAndSamplingFollowsIt) {
     for (int i = 0; i < n; ++i) {
         double c = -1.0 + (i + 0.5) * 2.0 / n;
         double s = std::sqrt(1 - c * c);
-        double p = static_cast<double>(emissionDensity(l, glm::vec3(static_cast<float>(s), 0.0f, static_cast<float>(c))));
+        double p = static_cast<double>(
+            emissionDensity(l, glm::vec3(static_cast<float>(s), 0.0f, static_cast<float>(c))));
         integral += 2 * 3.141592653589793 * p * 2.0 / n;
         meanCos += 2 * 3.141592653589793 * p * c * 2.0 / n;
     }
@@ -162,7 +165,8 @@ namespace {
 // side (64 short probe rays, fixed seed). The clamp G ≤ G_max can only bind
 // where a VPL is closer than 1/√G_max, so pixels without such a neighbour are
 // free of clamp bias.
-bool nearAnotherSurface(const RayTracer& tracer, const glm::vec3& x, const glm::vec3& n, float radius, Rng& rng) {
+bool nearAnotherSurface(const RayTracer& tracer, const glm::vec3& x, const glm::vec3& n,
+                        float radius, Rng& rng) {
     for (int i = 0; i < 64; ++i) {
         glm::vec3 d = sampleCosineHemisphere(n, rng.uniform(), rng.uniform());
         if (tracer.occluded(x + tracer.epsilon() * n, d, radius)) return true;
@@ -212,7 +216,8 @@ TEST(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
     ImageRGB estimate(res, res);
     for (size_t t = 0; t < forest.trees.size(); ++t)
         for (int y = 0; y < res; ++y)
-            for (int x = 0; x < res; ++x) estimate.at(x, y) += w * tile.rgb[t * kTileSize * kTileSize + y * kTileSize + x];
+            for (int x = 0; x < res; ++x)
+                estimate.at(x, y) += w * tile.rgb[t * kTileSize * kTileSize + y * kTileSize + x];
 
     ReferenceSettings rs;
     rs.width = rs.height = res;
@@ -228,7 +233,8 @@ TEST(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
         for (int x = 0; x < res; ++x)
             for (int k = 0; k < spp; ++k) {
                 const GBufferSample& s = gbuffer.pixel(x, y)[k];
-                if (s.valid() && nearAnotherSurface(tracer, s.position, s.normal, 2.0f * clampDistance, probe))
+                if (s.valid() &&
+                    nearAnotherSurface(tracer, s.position, s.normal, 2.0f * clampDistance, probe))
                     clean[static_cast<size_t>(y * res + x)] = false;
             }
     // Per 6×6 block: the estimate E = Σ_t b_t is a sum over iid trees, so its
@@ -245,7 +251,8 @@ TEST(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
                 for (int x = bx; x < bx + 6; ++x) {
                     if (!clean[static_cast<size_t>(y * res + x)]) continue;
                     for (size_t t = 0; t < forest.trees.size(); ++t) {
-                        glm::vec3 v = w * tile.rgb[t * kTileSize * kTileSize + static_cast<size_t>(y * kTileSize + x)];
+                        glm::vec3 v = w * tile.rgb[t * kTileSize * kTileSize +
+                                                   static_cast<size_t>(y * kTileSize + x)];
                         perTree[t] += static_cast<double>(v.x + v.y + v.z);
                     }
                     const glm::vec3& rv = reference.indirect.at(x, y);
@@ -256,7 +263,8 @@ TEST(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
             for (double b : perTree) e += b;
             mean = e / static_cast<double>(perTree.size());
             for (double b : perTree) var += (b - mean) * (b - mean);
-            double standardError = std::sqrt(var * static_cast<double>(perTree.size()) / static_cast<double>(perTree.size() - 1));
+            double standardError = std::sqrt(var * static_cast<double>(perTree.size()) /
+                                             static_cast<double>(perTree.size() - 1));
             sumEst += e, sumRef += r, cleanPixels += count;
             if (count >= 18 && r > 0) {
                 // 1 % of the reference stands for its own (smaller) noise.
@@ -295,7 +303,8 @@ TEST_F(CornellBox, DiscontinuityBufferTracesAFractionOfTheRaysAndKeepsTheEnergy)
     EXPECT_GT(ratio, 1.0 / 24.0);
     EXPECT_LT(ratio, 1.0 / 10.0);
     double ea = 0, eb = 0;
-    for (size_t i = 0; i < a.rgb.size(); ++i) ea += static_cast<double>(a.rgb[i].x), eb += static_cast<double>(b.rgb[i].x);
+    for (size_t i = 0; i < a.rgb.size(); ++i)
+        ea += static_cast<double>(a.rgb[i].x), eb += static_cast<double>(b.rgb[i].x);
     EXPECT_NEAR(eb / ea, 1.0, 0.05);
     RecordProperty("ray_ratio", std::to_string(ratio));
     RecordProperty("energy_ratio", std::to_string(eb / ea));

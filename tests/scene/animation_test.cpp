@@ -32,8 +32,9 @@ TEST(Keyframes, StepHoldsTheEarlierKey) {
 TEST(Keyframes, CubicSplineIsTheGltfHermite) {
     // Keys at t = 0 and 2, values 0 and 1, out-tangent of key 0 = 1, in-tangent of key 1 = 0.
     // p(u) = (2u³−3u²+1)·0 + (u³−2u²+u)·dt·1 + (−2u³+3u²)·1 + (u³−u²)·dt·0 with dt = 2.
-    auto t = track(Interpolation::CubicSpline, {0, 2},
-                   {{9, 9, 9, 9}, {0, 0, 0, 0}, {1, 0, 0, 0}, {0, 0, 0, 0}, {1, 0, 0, 0}, {9, 9, 9, 9}});
+    auto t =
+        track(Interpolation::CubicSpline, {0, 2},
+              {{9, 9, 9, 9}, {0, 0, 0, 0}, {1, 0, 0, 0}, {0, 0, 0, 0}, {1, 0, 0, 0}, {9, 9, 9, 9}});
     for (double time : {0.5, 1.0, 1.5}) {
         double u = time / 2.0;
         double expected = (u * u * u - 2 * u * u + u) * 2.0 + (-2 * u * u * u + 3 * u * u);
@@ -43,7 +44,8 @@ TEST(Keyframes, CubicSplineIsTheGltfHermite) {
 }
 
 TEST(Keyframes, RotationsSlerpTheShortWay) {
-    auto t = track(Interpolation::Linear, {0, 1}, {{0, 0, 0, 1}, {0, -1, 0, 0}});  // 0° and 180° about Y (−q)
+    auto t = track(Interpolation::Linear, {0, 1},
+                   {{0, 0, 0, 1}, {0, -1, 0, 0}});  // 0° and 180° about Y (−q)
     t.isRotation = true;
     glm::vec4 q = t.evaluate(0.5);
     EXPECT_NEAR(glm::length(q), 1.0f, 1e-6f);

@@ -88,7 +88,8 @@ TEST(Args, UnknownRepeatedAndMissingValuesAreErrors) {
     };
     {
         cli::Args a = make();
-        const char* argv[] = {"prog", "in.gltf", "--spp", "4", "--light", "pos=0,0,0", "--light=pos=1,1,1", "--png"};
+        const char* argv[] = {"prog",      "in.gltf",           "--spp", "4", "--light",
+                              "pos=0,0,0", "--light=pos=1,1,1", "--png"};
         ASSERT_TRUE(a.parse(8, argv));
         EXPECT_EQ(a.integer("--spp", 1, 1, 100), 4);
         EXPECT_EQ(a.all("--light").size(), 2u);

@@ -45,7 +45,7 @@ Scene loadBuilt(const GltfBuilder& b, const TempDir& dir, const std::string& nam
 // --- cornell-moving-light (../shared): the facts its README documents ---------
 
 class CornellMovingLight : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         path_ = test::sharedScene("cornell-moving-light/cornell-moving-light.gltf");
         if (path_.empty()) GTEST_SKIP() << "../shared/scenes is not present";
@@ -175,7 +175,8 @@ TEST(NodeTransforms, TrsAndMatrixNodesCompose) {
     GltfBuilder b;
     int mesh = b.addMesh("Tri", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, -1);
     // parent: translate (10,0,0), rotate 90° about Z, scale 2; child: matrix translate (0,0,5).
-    int parent = b.addNode("Parent", -1, {10, 0, 0}, glm::angleAxis(1.5707963f, glm::vec3(0, 0, 1)), glm::vec3(2.0f));
+    int parent = b.addNode("Parent", -1, {10, 0, 0}, glm::angleAxis(1.5707963f, glm::vec3(0, 0, 1)),
+                           glm::vec3(2.0f));
     int child = b.addNode("Child", mesh);
     glm::mat4 m(1.0f);
     m[3] = glm::vec4(0, 0, 5, 1);
@@ -225,7 +226,8 @@ TEST(Primitives, GlbLoadsLikeGltf) {
     Scene a = loadGltf(dir.file("a.gltf")), g = loadGltf(dir.file("a.glb"));
     EXPECT_EQ(a.triangleCount(), g.triangleCount());
     EXPECT_EQ(g.light().frameTimes().size(), 4u);
-    for (size_t i = 0; i < a.positionsWorld.size(); ++i) EXPECT_EQ(a.positionsWorld[i], g.positionsWorld[i]);
+    for (size_t i = 0; i < a.positionsWorld.size(); ++i)
+        EXPECT_EQ(a.positionsWorld[i], g.positionsWorld[i]);
 }
 
 // --- materials -------------------------------------------------------------------------
@@ -272,7 +274,8 @@ TEST(Materials, BaseColorTextureIsDecodedFromSrgbAndSampledWithWrapModes) {
     b.addRootNode(b.addNode("Tri", b.addMesh("Tri", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, mat, uv)));
     auto& j = b.json();
     j["images"] = {{{"uri", "tex.png"}}};
-    j["samplers"] = {{{"wrapS", 10497}, {"wrapT", 33071}, {"magFilter", 9728}}};  // REPEAT, CLAMP, NEAREST
+    j["samplers"] = {
+        {{"wrapS", 10497}, {"wrapT", 33071}, {"magFilter", 9728}}};  // REPEAT, CLAMP, NEAREST
     j["textures"] = {{{"source", 0}, {"sampler", 0}}};
     j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
     Scene s = loadBuilt(b, dir);
@@ -335,7 +338,8 @@ TEST(Lights, AnimatedParentMovesTheLight) {
     b.addRootNode(parent);
     // The rig turns 90° about Y between t = 0 and t = 1 (LINEAR slerp).
     glm::quat q0(1, 0, 0, 0), q1 = glm::angleAxis(1.5707963f, glm::vec3(0, 1, 0));
-    b.addAnimation("Turn", parent, "rotation", {0.0f, 1.0f}, {{q0.x, q0.y, q0.z, q0.w}, {q1.x, q1.y, q1.z, q1.w}});
+    b.addAnimation("Turn", parent, "rotation", {0.0f, 1.0f},
+                   {{q0.x, q0.y, q0.z, q0.w}, {q1.x, q1.y, q1.z, q1.w}});
     TempDir dir;
     Scene s = loadBuilt(b, dir);
     const SceneLight& l = s.light();
@@ -377,15 +381,15 @@ TEST_P(BadScene, ThrowsSceneErrorNamingFileAndElement) {
 INSTANTIATE_TEST_SUITE_P(
     Files, BadScene,
     ::testing::Values(BadCase{"malformed-json.gltf", "JSON"},
-                      BadCase{"accessor-out-of-range.gltf", "accessor 0 (POSITION of mesh 0 'Triangle' primitive 0)"},
+                      BadCase{"accessor-out-of-range.gltf",
+                              "accessor 0 (POSITION of mesh 0 'Triangle' primitive 0)"},
                       BadCase{"bufferview-out-of-range.gltf", "bufferView 0"},
                       BadCase{"index-out-of-range.gltf", "accessor 1 (indices"},
                       BadCase{"unsupported-required-extension.gltf", "KHR_draco_mesh_compression"},
                       BadCase{"no-triangles.gltf", "no triangles"},
                       BadCase{"nan-position.gltf", "not finite (nan)"},
                       BadCase{"infinite-position.gltf", "not finite (inf)"},
-                      BadCase{"lines-mode.gltf", "mode LINES"},
-                      BadCase{"node-cycle.gltf", "cycle"},
+                      BadCase{"lines-mode.gltf", "mode LINES"}, BadCase{"node-cycle.gltf", "cycle"},
                       BadCase{"no-light.gltf", "KHR_lights_punctual"},
                       BadCase{"no-camera.gltf", "cameras"}),
     [](const ::testing::TestParamInfo<BadCase>& p) {
@@ -408,7 +412,8 @@ TEST(BadSceneFile, MissingFileIsNamed) {
 
 TEST(BadSceneFile, TruncatedGlbIsAnError) {
     TempDir dir;
-    std::ofstream(dir.file("t.glb"), std::ios::binary) << std::string("glTF\x02\0\0\0\xff\xff\0\0", 12);
+    std::ofstream(dir.file("t.glb"), std::ios::binary)
+        << std::string("glTF\x02\0\0\0\xff\xff\0\0", 12);
     EXPECT_THROW(loadGltf(dir.file("t.glb")), SceneError);
 }
 

@@ -36,7 +36,7 @@ TEST(Png, PreviewIsSrgbEncoded) {
     test::TempDir dir;
     ImageRGB a(2, 1);
     a.at(0, 0) = glm::vec3(0.5f);
-    a.at(1, 0) = glm::vec3(4.0f);  // clamps to white
+    a.at(1, 0) = glm::vec3(4.0f);                  // clamps to white
     writePngPreview(dir.file("p.png"), a, -1.0f);  // exposure −1: 0.5 → 0.25, 4 → 2
     auto in = OIIO::ImageInput::open(dir.file("p.png"));
     ASSERT_TRUE(in);

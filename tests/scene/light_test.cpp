@@ -20,7 +20,10 @@ TEST(Spot, FalloffFollowsKhrLightsPunctual) {
 }
 
 TEST(Power, PointAndSpotPowerMatchNumericalIntegration) {
-    for (auto cones : {std::pair<float, float>{0.0f, 0.785398f}, {0.3f, 0.6f}, {0.5f, 0.5005f}, {1.2f, 1.5707963f}}) {
+    for (auto cones : {std::pair<float, float>{0.0f, 0.785398f},
+                       {0.3f, 0.6f},
+                       {0.5f, 0.5005f},
+                       {1.2f, 1.5707963f}}) {
         PunctualLight l;
         l.type = PunctualLight::Type::Spot;
         l.innerConeRad = cones.first;
@@ -33,7 +36,8 @@ TEST(Power, PointAndSpotPowerMatchNumericalIntegration) {
             sum += static_cast<double>(l.spotAttenuation(static_cast<float>(c)));
         }
         double numeric = 2.0 * 3.141592653589793 * sum * 2.0 / n;
-        EXPECT_NEAR(l.totalPowerWatts().x, numeric, 1e-4 * numeric + 1e-6) << cones.first << " " << cones.second;
+        EXPECT_NEAR(l.totalPowerWatts().x, numeric, 1e-4 * numeric + 1e-6)
+            << cones.first << " " << cones.second;
     }
     PunctualLight point;
     point.intensityWattsPerSr = glm::vec3(2.0f);

@@ -13,7 +13,7 @@ using namespace relume;
 namespace {
 
 class CornellTracer : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         defaultCornellScene(4).write(dir_.file("box.gltf"));
         scene_ = loadGltf(dir_.file("box.gltf"));
@@ -53,23 +53,31 @@ TEST_F(CornellTracer, PacketsAndStreamsAgreeWithSingleRays) {
     int valid[16];
     int mismatches = 0;
     for (int i = 0; i < n; ++i) {
-        glm::vec3 o(0.1f + 1.8f * rng.uniform(), 0.1f + 1.8f * rng.uniform(), 0.1f + 1.8f * rng.uniform());
+        glm::vec3 o(0.1f + 1.8f * rng.uniform(), 0.1f + 1.8f * rng.uniform(),
+                    0.1f + 1.8f * rng.uniform());
         glm::vec3 d = sampleUniformSphere(rng.uniform(), rng.uniform());
         float tfar = 0.05f + 2.0f * rng.uniform();
         expected[static_cast<size_t>(i)] = tracer_->occluded(o, d, tfar);
-        stream[static_cast<size_t>(i)] = Ray{o.x, o.y, o.z, 0.0f, d.x, d.y, d.z, 0.0f, tfar, ~0u, 0, 0};
+        stream[static_cast<size_t>(i)] =
+            Ray{o.x, o.y, o.z, 0.0f, d.x, d.y, d.z, 0.0f, tfar, ~0u, 0, 0};
         int lane = i % 16;
-        packet.orgX[lane] = o.x, packet.orgY[lane] = o.y, packet.orgZ[lane] = o.z, packet.tnear[lane] = 0;
-        packet.dirX[lane] = d.x, packet.dirY[lane] = d.y, packet.dirZ[lane] = d.z, packet.time[lane] = 0;
-        packet.tfar[lane] = tfar, packet.mask[lane] = ~0u, packet.id[lane] = 0, packet.flags[lane] = 0;
+        packet.orgX[lane] = o.x, packet.orgY[lane] = o.y, packet.orgZ[lane] = o.z,
+        packet.tnear[lane] = 0;
+        packet.dirX[lane] = d.x, packet.dirY[lane] = d.y, packet.dirZ[lane] = d.z,
+        packet.time[lane] = 0;
+        packet.tfar[lane] = tfar, packet.mask[lane] = ~0u, packet.id[lane] = 0,
+        packet.flags[lane] = 0;
         valid[lane] = -1;
         if (lane == 15) {
             tracer_->occluded16(valid, packet, false);
-            for (int k = 0; k < 16; ++k) mismatches += (packet.tfar[k] < 0.0f) != expected[static_cast<size_t>(i - 15 + k)];
+            for (int k = 0; k < 16; ++k)
+                mismatches += (packet.tfar[k] < 0.0f) != expected[static_cast<size_t>(i - 15 + k)];
         }
     }
     tracer_->occludedStream(stream.data(), stream.size(), false);
-    for (int i = 0; i < n; ++i) mismatches += (stream[static_cast<size_t>(i)].tfar < 0.0f) != expected[static_cast<size_t>(i)];
+    for (int i = 0; i < n; ++i)
+        mismatches +=
+            (stream[static_cast<size_t>(i)].tfar < 0.0f) != expected[static_cast<size_t>(i)];
     EXPECT_EQ(mismatches, 0);
     int blocked = 0;
     for (bool b : expected) blocked += b;

@@ -58,7 +58,8 @@ TEST(Sampling, UniformSphereIsCentred) {
     Rng r(4, 0);
     glm::dvec3 sum(0.0);
     const int count = 200000;
-    for (int i = 0; i < count; ++i) sum += glm::dvec3(sampleUniformSphere(r.uniform(), r.uniform()));
+    for (int i = 0; i < count; ++i)
+        sum += glm::dvec3(sampleUniformSphere(r.uniform(), r.uniform()));
     // Each coordinate has variance 1/3 → s.e. 1.3e-3.
     EXPECT_NEAR(sum.x / count, 0.0, 0.008);
     EXPECT_NEAR(sum.y / count, 0.0, 0.008);

@@ -24,7 +24,9 @@ CapturedLog::CapturedLog() {
     });
 }
 
-CapturedLog::~CapturedLog() { log::setSink(previous_); }
+CapturedLog::~CapturedLog() {
+    log::setSink(previous_);
+}
 
 bool CapturedLog::contains(const std::string& text) const {
     for (const auto& w : warnings_)
@@ -32,12 +34,17 @@ bool CapturedLog::contains(const std::string& text) const {
     return false;
 }
 
-std::string sourceDir() { return RELUME_SOURCE_DIR; }
+std::string sourceDir() {
+    return RELUME_SOURCE_DIR;
+}
 
-std::string badScene(const std::string& name) { return sourceDir() + "/tests/data/bad-scenes/" + name; }
+std::string badScene(const std::string& name) {
+    return sourceDir() + "/tests/data/bad-scenes/" + name;
+}
 
 std::string sharedScene(const std::string& relative) {
-    std::filesystem::path p = std::filesystem::path(sourceDir()) / ".." / "shared" / "scenes" / relative;
+    std::filesystem::path p =
+        std::filesystem::path(sourceDir()) / ".." / "shared" / "scenes" / relative;
     return std::filesystem::exists(p) ? p.string() : std::string();
 }
 

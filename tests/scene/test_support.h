@@ -12,24 +12,24 @@ namespace relume::test {
 
 // A fresh directory under the system temp dir, removed on destruction.
 class TempDir {
-public:
+  public:
     TempDir();
     ~TempDir();
     std::string file(const std::string& name) const { return (path_ / name).string(); }
 
-private:
+  private:
     std::filesystem::path path_;
 };
 
 // Captures relume::log warnings for its lifetime.
 class CapturedLog {
-public:
+  public:
     CapturedLog();
     ~CapturedLog();
     const std::vector<std::string>& warnings() const { return warnings_; }
     bool contains(const std::string& text) const;
 
-private:
+  private:
     std::vector<std::string> warnings_;
     log::Sink previous_;
 };

@@ -3,12 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include "../scene/test_support.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/reference.h"
-#include "../scene/test_support.h"
 
 using namespace relume;
 
@@ -19,13 +19,17 @@ Scene floorScene(const test::TempDir& dir, float albedo) {
     GltfBuilder b;
     int mat = b.addMaterial("Floor", glm::vec3(albedo));
     const float h = 20.0f;
-    b.addRootNode(b.addNode("Floor", b.addMesh("Floor", {{-h, 0, -h}, {-h, 0, h}, {h, 0, h}, {-h, 0, -h}, {h, 0, h}, {h, 0, -h}}, mat)));
+    b.addRootNode(b.addNode(
+        "Floor",
+        b.addMesh("Floor", {{-h, 0, -h}, {-h, 0, h}, {h, 0, h}, {-h, 0, -h}, {h, 0, h}, {h, 0, -h}},
+                  mat)));
     b.write(dir.file("floor.gltf"));
     return loadGltf(dir.file("floor.gltf"));
 }
 
 // Exact radiance of the floor point seen along `dir` from `eye`: L = ρ/π · I(ω) · cosθ / d².
-double analyticRadiance(const glm::dvec3& eye, const glm::dvec3& dir, const PunctualLight& light, double albedo) {
+double analyticRadiance(const glm::dvec3& eye, const glm::dvec3& dir, const PunctualLight& light,
+                        double albedo) {
     if (dir.y >= 0.0) return 0.0;
     double t = -eye.y / dir.y;
     glm::dvec3 x = eye + t * dir;
@@ -72,8 +76,10 @@ TEST_P(AnalyticDirect, DirectLayerMatchesTheIrradianceOfAPointLightOnAPlane) {
             const int g = 16;
             for (int j = 0; j < g; ++j)
                 for (int i = 0; i < g; ++i) {
-                    glm::vec3 d = camera.rayDirection(x + (i + 0.5f) / g, y + (j + 0.5f) / g, s.width, s.height);
-                    double l = analyticRadiance(glm::dvec3(camera.eyeWorld), glm::dvec3(d), light, albedo);
+                    glm::vec3 d = camera.rayDirection(x + (i + 0.5f) / g, y + (j + 0.5f) / g,
+                                                      s.width, s.height);
+                    double l =
+                        analyticRadiance(glm::dvec3(camera.eyeWorld), glm::dvec3(d), light, albedo);
                     sum += l;
                     lowest = std::min(lowest, l);
                 }
@@ -95,10 +101,11 @@ TEST_P(AnalyticDirect, DirectLayerMatchesTheIrradianceOfAPointLightOnAPlane) {
     RecordProperty("worst_relative_error", std::to_string(worst));
 }
 
-INSTANTIATE_TEST_SUITE_P(Lights, AnalyticDirect,
-                         ::testing::Values(DirectCase{"Point", "pos=0.2,1.2,-0.1 intensity=3 color=1,0.5,0.25"},
-                                           DirectCase{"Spot", "pos=0,1.5,0 intensity=5 spot=0.3,-1,0,20,40"}),
-                         [](const ::testing::TestParamInfo<DirectCase>& p) { return std::string(p.param.name); });
+INSTANTIATE_TEST_SUITE_P(
+    Lights, AnalyticDirect,
+    ::testing::Values(DirectCase{"Point", "pos=0.2,1.2,-0.1 intensity=3 color=1,0.5,0.25"},
+                      DirectCase{"Spot", "pos=0,1.5,0 intensity=5 spot=0.3,-1,0,20,40"}),
+    [](const ::testing::TestParamInfo<DirectCase>& p) { return std::string(p.param.name); });
 
 namespace {
 
@@ -136,7 +143,8 @@ TEST(ReferenceConvergence, IndirectErrorShrinksLikeOneOverSqrtSpp) {
     for (int spp : {4, 16, 64}) {
         s.samplesPerPixel = spp;
         s.seed = static_cast<uint64_t>(spp);
-        errors.push_back(rmse(renderReference(scene, tracer, camera, light, s).indirect, reference.indirect));
+        errors.push_back(
+            rmse(renderReference(scene, tracer, camera, light, s).indirect, reference.indirect));
     }
     double slope = std::log(errors[2] / errors[0]) / std::log(16.0);
     EXPECT_GT(slope, -0.6) << errors[0] << " " << errors[1] << " " << errors[2];

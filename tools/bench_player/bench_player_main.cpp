@@ -31,15 +31,19 @@ namespace relume {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
-void build(const std::string& scenePath, const std::string& dir, const std::vector<Key>& keys, int w, int h, int threads) {
+void build(const std::string& scenePath, const std::string& dir, const std::vector<Key>& keys,
+           int w, int h, int threads) {
     Scene scene = loadGltf(scenePath);
     PrecomputeSettings s;
     s.width = w, s.height = h, s.threads = threads, s.quiet = true, s.syncToDisk = false;
     s.clampDistance = defaultClampDistance(scene);
     std::filesystem::remove_all(dir);
-    runPrecompute(scene, scene.camera(), keys, s, dir, "{\"scene\": \"" + std::filesystem::absolute(scenePath).string() + "\"}", false);
+    runPrecompute(scene, scene.camera(), keys, s, dir,
+                  "{\"scene\": \"" + std::filesystem::absolute(scenePath).string() + "\"}", false);
 }
 
 template <class F>
@@ -64,9 +68,11 @@ uint64_t streamRead(const cache::CacheReader& reader, tbb::task_arena& arena) {
                 for (uint32_t t = r.begin(); t < r.end(); ++t)
                     for (const cache::TileRun& run : reader.tile(t)) {
                         const auto* words = reinterpret_cast<const uint64_t*>(run.chunks);
-                        const size_t n = static_cast<size_t>(run.chunkCount) * cache::kChunkBytes / 8;
+                        const size_t n =
+                            static_cast<size_t>(run.chunkCount) * cache::kChunkBytes / 8;
                         uint64_t a = 0, b = 0, c = 0, d = 0;
-                        for (size_t i = 0; i + 3 < n; i += 4) a += words[i], b += words[i + 1], c += words[i + 2], d += words[i + 3];
+                        for (size_t i = 0; i + 3 < n; i += 4)
+                            a += words[i], b += words[i + 1], c += words[i + 2], d += words[i + 3];
                         acc += a + b + c + d;
                     }
                 return acc;
@@ -87,7 +93,8 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
     tbb::task_arena arena(threads);
     uint64_t bytes = 0;
     for (uint32_t t = 0; t < reader.tileCount(); ++t)
-        for (const cache::TileRun& run : reader.tile(t)) bytes += static_cast<uint64_t>(run.chunkCount) * cache::kChunkBytes;
+        for (const cache::TileRun& run : reader.tile(t))
+            bytes += static_cast<uint64_t>(run.chunkCount) * cache::kChunkBytes;
     std::vector<float> w(player.reader().trees().size() * 3, 1.0f);
     volatile uint64_t sink = 0;
     streamRead(reader, arena);  // warm the page cache and the mappings
@@ -108,8 +115,9 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
         std::sort(v.begin(), v.end());
         return v[v.size() / 2];
     };
-    std::printf("| %s | %zu | %.1f MiB | %.2f GB/s | %.2f GB/s | **%.0f %%** |\n", name.c_str(), player.reader().trees().size(),
-                static_cast<double>(bytes) / (1 << 20), static_cast<double>(bytes) / med(reads) * 1e-9,
+    std::printf("| %s | %zu | %.1f MiB | %.2f GB/s | %.2f GB/s | **%.0f %%** |\n", name.c_str(),
+                player.reader().trees().size(), static_cast<double>(bytes) / (1 << 20),
+                static_cast<double>(bytes) / med(reads) * 1e-9,
                 static_cast<double>(bytes) / med(combines) * 1e-9, 100.0 * med(ratios));
 }
 
@@ -119,16 +127,22 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
 int main(int argc, char** argv) {
     using namespace relume;
     return cli::guardedMain("relume-bench-player", [&] {
-        cli::Args args("relume-bench-player", "Player benchmarks: combine vs streaming read, one-frame latency, playback rate.");
+        cli::Args args(
+            "relume-bench-player",
+            "Player benchmarks: combine vs streaming read, one-frame latency, playback rate.");
         args.value("--shared", "DIR", "the shared scenes folder (default ../shared/scenes)");
-        args.value("--bundled", "FILE", "the bundled scene (default build/scenes/cornell-box.gltf)");
+        args.value("--bundled", "FILE",
+                   "the bundled scene (default build/scenes/cornell-box.gltf)");
         args.value("--threads", "T", "threads (default: all cores)");
-        args.value("--scratch", "DIR", "where caches are built and deleted (default /tmp/relume-bench-player)");
-        args.value("--large-trees-per-key", "N", "trees per key of the large cache (default 48: ~1.1 GiB, more than this "
-                                                 "machine's 480 MiB last-level cache)");
+        args.value("--scratch", "DIR",
+                   "where caches are built and deleted (default /tmp/relume-bench-player)");
+        args.value("--large-trees-per-key", "N",
+                   "trees per key of the large cache (default 48: ~1.1 GiB, more than this "
+                   "machine's 480 MiB last-level cache)");
         if (!args.parse(argc, argv)) return 0;
         log::setVerbose(false);
-        const int threads = static_cast<int>(args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
+        const int threads = static_cast<int>(
+            args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
         const std::string shared = args.get("--shared", "../shared/scenes");
         const std::string bundled = args.get("--bundled", "build/scenes/cornell-box.gltf");
         const std::string scratch = args.get("--scratch", "/tmp/relume-bench-player");
@@ -137,38 +151,60 @@ int main(int argc, char** argv) {
 
         // 2. One new arbitrary-light frame at 256×256 from 256 trees (32 box keys × 8 trees).
         const std::string interactive = scratch + "/interactive";
-        build(bundled, interactive, keysFromBox({0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f}, 32, 1, 8), 256, 256, threads);
+        build(bundled, interactive, keysFromBox({0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f}, 32, 1, 8),
+              256, 256, threads);
         // 1. Combine throughput on that cache and on a larger one.
         const std::string large = scratch + "/large";
-        const auto largeTrees = static_cast<uint32_t>(args.integer("--large-trees-per-key", 48, 1, 100000));
-        build(bundled, large, keysFromAnimation(scene.light(), scene.light().frameTimes(), largeTrees), 512, 512, threads);
-        std::printf("## Combine vs streaming read of the same mapped bytes (%d threads, page cache warm)\n\n", threads);
-        std::printf("| cache | trees | RGBE bytes | streaming read | combine | combine / read (median of 9 alternating pairs) |\n| --- | --- | --- | --- | --- | --- |\n");
+        const auto largeTrees =
+            static_cast<uint32_t>(args.integer("--large-trees-per-key", 48, 1, 100000));
+        build(bundled, large,
+              keysFromAnimation(scene.light(), scene.light().frameTimes(), largeTrees), 512, 512,
+              threads);
+        std::printf(
+            "## Combine vs streaming read of the same mapped bytes (%d threads, page cache "
+            "warm)\n\n",
+            threads);
+        std::printf(
+            "| cache | trees | RGBE bytes | streaming read | combine | combine / read (median of 9 "
+            "alternating pairs) |\n| --- | --- | --- | --- | --- | --- |\n");
         combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
-        combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large, threads);
+        combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large,
+                   threads);
         std::filesystem::remove_all(large);
 
         {
             PlayerOptions o;
             o.threads = threads;
             CachePlayer player(interactive, o);
-            player.render({parseLightSpec("pos=1,1.5,1")});  // first use: checksums verified, pages mapped
+            player.render(
+                {parseLightSpec("pos=1,1.5,1")});  // first use: checksums verified, pages mapped
             Rng rng(5, 0);
             std::vector<FrameTiming> timings;
             for (int i = 0; i < 21; ++i) {
                 // A light anywhere in the keys' box, of any colour.
                 PunctualLight l;
-                l.positionWorld = glm::vec3(0.4f + 1.2f * rng.uniform(), 1.2f + 0.6f * rng.uniform(), 0.4f + 1.2f * rng.uniform());
-                l.intensityWattsPerSr = glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
+                l.positionWorld =
+                    glm::vec3(0.4f + 1.2f * rng.uniform(), 1.2f + 0.6f * rng.uniform(),
+                              0.4f + 1.2f * rng.uniform());
+                l.intensityWattsPerSr =
+                    glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
                 timings.push_back(player.render({l}).timing);
             }
-            std::sort(timings.begin(), timings.end(), [](const FrameTiming& a, const FrameTiming& b) {
-                return a.visibility + a.direct + a.combine + a.coverage < b.visibility + b.direct + b.combine + b.coverage;
-            });
+            std::sort(timings.begin(), timings.end(),
+                      [](const FrameTiming& a, const FrameTiming& b) {
+                          return a.visibility + a.direct + a.combine + a.coverage <
+                                 b.visibility + b.direct + b.combine + b.coverage;
+                      });
             const FrameTiming& m = timings[timings.size() / 2];
-            std::printf("\n## One new arbitrary-light frame, 256×256 from 256 trees (median of 21 random lights, %d threads), ms\n\n", threads);
-            std::printf("| visibility | direct | combine | coverage | total |\n| --- | --- | --- | --- | --- |\n");
-            std::printf("| %.2f | %.2f | %.2f | %.2f | **%.2f** |\n", 1e3 * m.visibility, 1e3 * m.direct, 1e3 * m.combine, 1e3 * m.coverage,
+            std::printf(
+                "\n## One new arbitrary-light frame, 256×256 from 256 trees (median of 21 random "
+                "lights, %d threads), ms\n\n",
+                threads);
+            std::printf(
+                "| visibility | direct | combine | coverage | total |\n| --- | --- | --- | --- | "
+                "--- |\n");
+            std::printf("| %.2f | %.2f | %.2f | %.2f | **%.2f** |\n", 1e3 * m.visibility,
+                        1e3 * m.direct, 1e3 * m.combine, 1e3 * m.coverage,
                         1e3 * (m.visibility + m.direct + m.combine + m.coverage));
         }
         std::filesystem::remove_all(interactive);
@@ -178,7 +214,8 @@ int main(int argc, char** argv) {
         if (std::filesystem::exists(cornell)) {
             Scene c = loadGltf(cornell);
             const std::string dir = scratch + "/cornell";
-            build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300, threads);
+            build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
+                  threads);
             PlayerOptions o;
             o.threads = threads;
             CachePlayer player(dir, o);
@@ -191,16 +228,23 @@ int main(int argc, char** argv) {
                 auto start = Clock::now();
                 for (const auto& k : keys) {
                     FrameTiming t = player.render({k}).timing;
-                    s.visibility += t.visibility, s.direct += t.direct, s.combine += t.combine, s.coverage += t.coverage;
+                    s.visibility += t.visibility, s.direct += t.direct, s.combine += t.combine,
+                        s.coverage += t.coverage;
                 }
                 double seconds = since(start);
                 if (seconds < best) best = seconds, sum = s;
             }
             double n = static_cast<double>(keys.size());
-            std::printf("\n## Playback of the 100-key cornell-moving-light cache, 300×300 (%d threads, best of 3 passes)\n\n", threads);
-            std::printf("| frames | visibility | direct | combine | coverage ms/frame | frames/s (no file writing) |\n| --- | --- | --- | --- | --- | --- |\n");
-            std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | **%.0f** |\n", keys.size(), 1e3 * sum.visibility / n, 1e3 * sum.direct / n,
-                        1e3 * sum.combine / n, 1e3 * sum.coverage / n, n / best);
+            std::printf(
+                "\n## Playback of the 100-key cornell-moving-light cache, 300×300 (%d threads, "
+                "best of 3 passes)\n\n",
+                threads);
+            std::printf(
+                "| frames | visibility | direct | combine | coverage ms/frame | frames/s (no file "
+                "writing) |\n| --- | --- | --- | --- | --- | --- |\n");
+            std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | **%.0f** |\n", keys.size(),
+                        1e3 * sum.visibility / n, 1e3 * sum.direct / n, 1e3 * sum.combine / n,
+                        1e3 * sum.coverage / n, n / best);
             std::filesystem::remove_all(dir);
         }
         return 0;

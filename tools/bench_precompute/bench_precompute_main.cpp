@@ -34,7 +34,9 @@ namespace relume {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 struct Setup {
     std::string name;
@@ -63,7 +65,8 @@ void gatherTable(const Setup& s, int threads) {
     GBuffer g = renderGBuffer(s.scene, tracer, s.camera, s.width, s.height, 1, 1);
     GatherSettings gather;
     gather.maxGeometryTerm = 1.0f / std::pow(defaultClampDistance(s.scene), 2.0f);
-    const int tilesX = (s.width + kTileSize - 1) / kTileSize, tilesY = (s.height + kTileSize - 1) / kTileSize;
+    const int tilesX = (s.width + kTileSize - 1) / kTileSize,
+              tilesY = (s.height + kTileSize - 1) / kTileSize;
     std::vector<std::pair<int, int>> tiles;
     for (int y = 0; y < tilesY; ++y)
         for (int x = 0; x < tilesX; ++x) tiles.emplace_back(x, y);
@@ -95,7 +98,8 @@ void gatherTable(const Setup& s, int threads) {
                 [&](const tbb::blocked_range<size_t>& r, uint64_t acc) {
                     TileImages out;
                     for (size_t i = r.begin(); i < r.end(); ++i) {
-                        gatherTile(forest, g, tracer, gather, chosen[i].first, chosen[i].second, out);
+                        gatherTile(forest, g, tracer, gather, chosen[i].first, chosen[i].second,
+                                   out);
                         acc += out.occlusionRays;
                     }
                     return acc;
@@ -104,47 +108,57 @@ void gatherTable(const Setup& s, int threads) {
         });
         auto packetLoop = [&](bool isCoherent) {
             return bestOf(3, [&] {
-                tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-                    alignas(64) int valid[16];
-                    for (int l = 0; l < 16; ++l) valid[l] = -1;
-                    for (size_t i = r.begin(); i < r.end(); ++i) {
-                        RayPacket16 p = packets[i];
-                        tracer.occluded16(valid, p, isCoherent);
-                    }
-                });
+                tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 256),
+                                  [&](const tbb::blocked_range<size_t>& r) {
+                                      alignas(64) int valid[16];
+                                      for (int l = 0; l < 16; ++l) valid[l] = -1;
+                                      for (size_t i = r.begin(); i < r.end(); ++i) {
+                                          RayPacket16 p = packets[i];
+                                          tracer.occluded16(valid, p, isCoherent);
+                                      }
+                                  });
             });
         };
         coherent = packetLoop(true);
         incoherent = packetLoop(false);
         stream = bestOf(3, [&] {
-            tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
-                std::vector<Ray> batch;
-                for (size_t i = r.begin(); i < r.end(); ++i)
-                    for (int l = 0; l < 16; ++l) {
-                        const RayPacket16& p = packets[i];
-                        if (p.tnear[l] > p.tfar[l]) continue;
-                        batch.push_back(Ray{p.orgX[l], p.orgY[l], p.orgZ[l], p.tnear[l], p.dirX[l], p.dirY[l], p.dirZ[l], 0.0f,
-                                            p.tfar[l], ~0u, 0, 0});
-                    }
-                tracer.occludedStream(batch.data(), batch.size(), true);
-            });
+            tbb::parallel_for(
+                tbb::blocked_range<size_t>(0, packets.size(), 64),
+                [&](const tbb::blocked_range<size_t>& r) {
+                    std::vector<Ray> batch;
+                    for (size_t i = r.begin(); i < r.end(); ++i)
+                        for (int l = 0; l < 16; ++l) {
+                            const RayPacket16& p = packets[i];
+                            if (p.tnear[l] > p.tfar[l]) continue;
+                            batch.push_back(Ray{p.orgX[l], p.orgY[l], p.orgZ[l], p.tnear[l],
+                                                p.dirX[l], p.dirY[l], p.dirZ[l], 0.0f, p.tfar[l],
+                                                ~0u, 0, 0});
+                        }
+                    tracer.occludedStream(batch.data(), batch.size(), true);
+                });
         });
         single = bestOf(1, [&] {
-            tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-                for (size_t i = r.begin(); i < r.end(); ++i)
-                    for (int l = 0; l < 16; ++l) {
-                        const RayPacket16& p = packets[i];
-                        if (p.tnear[l] > p.tfar[l]) continue;
-                        tracer.occluded({p.orgX[l], p.orgY[l], p.orgZ[l]}, {p.dirX[l], p.dirY[l], p.dirZ[l]}, p.tfar[l]);
-                    }
-            });
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 256),
+                              [&](const tbb::blocked_range<size_t>& r) {
+                                  for (size_t i = r.begin(); i < r.end(); ++i)
+                                      for (int l = 0; l < 16; ++l) {
+                                          const RayPacket16& p = packets[i];
+                                          if (p.tnear[l] > p.tfar[l]) continue;
+                                          tracer.occluded({p.orgX[l], p.orgY[l], p.orgZ[l]},
+                                                          {p.dirX[l], p.dirY[l], p.dirZ[l]},
+                                                          p.tfar[l]);
+                                      }
+                              });
         });
     });
     auto mrays = [&](double seconds) { return static_cast<double>(rays) * 1e-6 / seconds; };
-    std::printf("| %s | %zu | %zu of %zu | %.2f M | %.1f | %.1f | %.1f | %.1f | %.1f | **%.0f %%** |\n", s.name.c_str(),
-                s.scene.triangleCount(), chosen.size(), tiles.size(), static_cast<double>(rays) * 1e-6,
-                static_cast<double>(gatherRays) * 1e-6 / gatherSeconds, mrays(coherent), mrays(incoherent), mrays(stream),
-                mrays(single), 100.0 * (static_cast<double>(gatherRays) / gatherSeconds) / (static_cast<double>(rays) / coherent));
+    std::printf(
+        "| %s | %zu | %zu of %zu | %.2f M | %.1f | %.1f | %.1f | %.1f | %.1f | **%.0f %%** |\n",
+        s.name.c_str(), s.scene.triangleCount(), chosen.size(), tiles.size(),
+        static_cast<double>(rays) * 1e-6, static_cast<double>(gatherRays) * 1e-6 / gatherSeconds,
+        mrays(coherent), mrays(incoherent), mrays(stream), mrays(single),
+        100.0 * (static_cast<double>(gatherRays) / gatherSeconds) /
+            (static_cast<double>(rays) / coherent));
 }
 
 void paperTable(const Setup& s, int threads, const std::string& scratch) {
@@ -158,11 +172,13 @@ void paperTable(const Setup& s, int threads, const std::string& scratch) {
         p.quiet = true;
         std::string dir = scratch + "/paper-" + std::to_string(disc);
         std::filesystem::remove_all(dir);
-        PrecomputeReport r = runPrecompute(s.scene, s.camera, s.keys, p, dir, "{\"bench\":true}", false);
+        PrecomputeReport r =
+            runPrecompute(s.scene, s.camera, s.keys, p, dir, "{\"bench\":true}", false);
         std::filesystem::remove_all(dir);
-        std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.3f | **%.2f** | %.1f M | %.1f |\n", s.name.c_str(),
-                    disc ? "4×4" : "off", r.seconds.load, r.seconds.shoot, r.seconds.denominators, r.seconds.gbuffer,
-                    r.seconds.gather, r.seconds.total, static_cast<double>(r.gatherRays) * 1e-6,
+        std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.3f | **%.2f** | %.1f M | %.1f |\n",
+                    s.name.c_str(), disc ? "4×4" : "off", r.seconds.load, r.seconds.shoot,
+                    r.seconds.denominators, r.seconds.gbuffer, r.seconds.gather, r.seconds.total,
+                    static_cast<double>(r.gatherRays) * 1e-6,
                     static_cast<double>(r.cacheBytes) / (1 << 20));
     }
 }
@@ -196,8 +212,8 @@ void clampTable(const Setup& s, int threads) {
                 std::plus<double>());
         });
     }
-    std::printf("| %s | %.3g m (1 %% of the diagonal) | %.1f %% |\n", s.name.c_str(), static_cast<double>(d),
-                100.0 * (1.0 - energy[0] / energy[1]));
+    std::printf("| %s | %.3g m (1 %% of the diagonal) | %.1f %% |\n", s.name.c_str(),
+                static_cast<double>(d), 100.0 * (1.0 - energy[0] / energy[1]));
 }
 
 }  // namespace
@@ -206,14 +222,19 @@ void clampTable(const Setup& s, int threads) {
 int main(int argc, char** argv) {
     using namespace relume;
     return cli::guardedMain("relume-bench-precompute", [&] {
-        cli::Args args("relume-bench-precompute", "Precompute benchmarks: gather vs bare Embree, the paper's setting, clamp bias.");
+        cli::Args args(
+            "relume-bench-precompute",
+            "Precompute benchmarks: gather vs bare Embree, the paper's setting, clamp bias.");
         args.value("--shared", "DIR", "the shared scenes folder (default ../shared/scenes)");
-        args.value("--bundled", "FILE", "the bundled scene (default build/scenes/cornell-box.gltf)");
+        args.value("--bundled", "FILE",
+                   "the bundled scene (default build/scenes/cornell-box.gltf)");
         args.value("--threads", "T", "threads (default: all cores)");
-        args.value("--scratch", "DIR", "where the paper-setting caches are written and deleted (default /tmp)");
+        args.value("--scratch", "DIR",
+                   "where the paper-setting caches are written and deleted (default /tmp)");
         if (!args.parse(argc, argv)) return 0;
         log::setVerbose(false);
-        int threads = static_cast<int>(args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
+        int threads = static_cast<int>(
+            args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
         std::string shared = args.get("--shared", "../shared/scenes");
         std::string bundled = args.get("--bundled", "build/scenes/cornell-box.gltf");
 
@@ -238,8 +259,10 @@ int main(int argc, char** argv) {
             gatherScenes.push_back(std::move(p));
         }
         std::printf("## Gather throughput vs bare Embree (%d threads)\n\n", threads);
-        std::printf("| scene | triangles | tiles timed | rays | gather Mrays/s | bare occluded16 coherent | incoherent | "
-                    "rtcOccluded1M | rtcOccluded1 | gather / bare (coherent 16) |\n");
+        std::printf(
+            "| scene | triangles | tiles timed | rays | gather Mrays/s | bare occluded16 coherent "
+            "| incoherent | "
+            "rtcOccluded1M | rtcOccluded1 | gather / bare (coherent 16) |\n");
         std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
         for (const auto& s : gatherScenes) gatherTable(s, threads);
 
@@ -251,15 +274,23 @@ int main(int argc, char** argv) {
             c.camera = c.scene.camera();
             c.keys = keysFromAnimation(c.scene.light(), c.scene.light().frameTimes(), 1);
             c.width = c.height = 300;
-            std::printf("\n## The paper's setting: 100 keys, 300×300, 1 tree per key, split 10 (%d threads), seconds\n\n", threads);
-            std::printf("| scene | discontinuity | load | shoot | D(s) | G-buffer | gather | total | gather rays | cache MiB |\n");
+            std::printf(
+                "\n## The paper's setting: 100 keys, 300×300, 1 tree per key, split 10 (%d "
+                "threads), seconds\n\n",
+                threads);
+            std::printf(
+                "| scene | discontinuity | load | shoot | D(s) | G-buffer | gather | total | "
+                "gather rays | cache MiB |\n");
             std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
             paperTable(c, threads, args.get("--scratch", "/tmp"));
             std::printf("\n## Bias of the default clamp (key 1, 2000 trees, 96×96, no reuse)\n\n");
-            std::printf("| scene | clamp distance | indirect energy lost to the clamp |\n| --- | --- | --- |\n");
+            std::printf(
+                "| scene | clamp distance | indirect energy lost to the clamp |\n| --- | --- | --- "
+                "|\n");
             clampTable(c, threads);
         } else {
-            std::printf("\n(%s not found: the paper-setting and clamp tables are skipped)\n", cornell.c_str());
+            std::printf("\n(%s not found: the paper-setting and clamp tables are skipped)\n",
+                        cornell.c_str());
         }
         return 0;
     });

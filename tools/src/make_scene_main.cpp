@@ -10,9 +10,10 @@ namespace relume {
 
 int makeSceneMain(int argc, const char* const* argv) {
     return cli::guardedMain("relume-make-scene", [&] {
-        cli::Args args("relume-make-scene",
-                       "Writes the bundled default scene: a 2 m Cornell box (open towards the camera) with a\n"
-                       "point light on a LINEAR translation animation, as one self-contained .gltf file.");
+        cli::Args args(
+            "relume-make-scene",
+            "Writes the bundled default scene: a 2 m Cornell box (open towards the camera) with a\n"
+            "point light on a LINEAR translation animation, as one self-contained .gltf file.");
         args.positional("OUT.gltf", "the file to write");
         args.value("--keys", "K", "keyframes of the light animation, at 24 frames/s (default 24)");
         args.value("--watts", "W", "power of the point light in watts (default 15)");

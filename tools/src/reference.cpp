@@ -21,8 +21,8 @@ namespace {
 // Next-event estimate from surface point x (oriented normal n, albedo ρ) to the
 // light: I · V · cosθ / d² · ρ/π.
 glm::vec3 lightContribution(const RayTracer& tracer, const PunctualLight& light, const glm::vec3& x,
-                            const glm::vec3& nOriented, const glm::vec3& geometricNormal, const glm::vec3& albedo,
-                            uint64_t& rays) {
+                            const glm::vec3& nOriented, const glm::vec3& geometricNormal,
+                            const glm::vec3& albedo, uint64_t& rays) {
     glm::vec3 toLight = light.positionWorld - x;
     float dist2 = glm::dot(toLight, toLight);
     if (!(dist2 > 0.0f)) return glm::vec3(0.0f);
@@ -40,8 +40,8 @@ struct PathResult {
     glm::vec3 direct{0.0f}, indirect{0.0f};
 };
 
-PathResult tracePath(const Scene& scene, const RayTracer& tracer, const PunctualLight& light, glm::vec3 origin,
-                     glm::vec3 dir, Rng& rng, uint64_t& rays) {
+PathResult tracePath(const Scene& scene, const RayTracer& tracer, const PunctualLight& light,
+                     glm::vec3 origin, glm::vec3 dir, Rng& rng, uint64_t& rays) {
     PathResult result;
     glm::vec3 beta(1.0f);
     for (int depth = 0;; ++depth) {
@@ -82,33 +82,40 @@ ReferenceImage renderReference(const Scene& scene, const RayTracer& tracer, cons
     int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
     tbb::task_arena arena(threads);
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<int>(0, s.height, 1), [&](const tbb::blocked_range<int>& rows) {
-            uint64_t rays = 0;
-            std::vector<uint32_t> permutation(spp);
-            for (int y = rows.begin(); y < rows.end(); ++y) {
-                for (int x = 0; x < s.width; ++x) {
-                    const uint64_t pixel = static_cast<uint64_t>(y) * static_cast<uint64_t>(s.width) + static_cast<uint64_t>(x);
-                    Rng rng(s.seed, pixel);
-                    // Random permutation for the N-rooks strata (Fisher–Yates).
-                    std::iota(permutation.begin(), permutation.end(), 0u);
-                    for (uint32_t i = spp; i > 1; --i) std::swap(permutation[i - 1], permutation[rng.below(i)]);
-                    glm::vec3 direct(0.0f), indirect(0.0f);
-                    for (uint32_t k = 0; k < spp; ++k) {
-                        glm::vec2 offset = stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
-                        glm::vec3 dir = camera.rayDirection(static_cast<float>(x) + offset.x,
-                                                            static_cast<float>(y) + offset.y, s.width, s.height);
-                        PathResult r = tracePath(scene, tracer, light, camera.eyeWorld, dir, rng, rays);
-                        direct += r.direct;
-                        indirect += r.indirect;
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, s.height, 1), [&](const tbb::blocked_range<int>& rows) {
+                uint64_t rays = 0;
+                std::vector<uint32_t> permutation(spp);
+                for (int y = rows.begin(); y < rows.end(); ++y) {
+                    for (int x = 0; x < s.width; ++x) {
+                        const uint64_t pixel =
+                            static_cast<uint64_t>(y) * static_cast<uint64_t>(s.width) +
+                            static_cast<uint64_t>(x);
+                        Rng rng(s.seed, pixel);
+                        // Random permutation for the N-rooks strata (Fisher–Yates).
+                        std::iota(permutation.begin(), permutation.end(), 0u);
+                        for (uint32_t i = spp; i > 1; --i)
+                            std::swap(permutation[i - 1], permutation[rng.below(i)]);
+                        glm::vec3 direct(0.0f), indirect(0.0f);
+                        for (uint32_t k = 0; k < spp; ++k) {
+                            glm::vec2 offset = stratifiedSample2D(k, permutation[k], spp,
+                                                                  rng.uniform(), rng.uniform());
+                            glm::vec3 dir = camera.rayDirection(static_cast<float>(x) + offset.x,
+                                                                static_cast<float>(y) + offset.y,
+                                                                s.width, s.height);
+                            PathResult r =
+                                tracePath(scene, tracer, light, camera.eyeWorld, dir, rng, rays);
+                            direct += r.direct;
+                            indirect += r.indirect;
+                        }
+                        out.direct.at(x, y) = direct * invSpp;
+                        out.indirect.at(x, y) = indirect * invSpp;
+                        out.combined.at(x, y) = (direct + indirect) * invSpp;
                     }
-                    out.direct.at(x, y) = direct * invSpp;
-                    out.indirect.at(x, y) = indirect * invSpp;
-                    out.combined.at(x, y) = (direct + indirect) * invSpp;
+                    progress.advance();
                 }
-                progress.advance();
-            }
-            totalRays += rays;
-        });
+                totalRays += rays;
+            });
     });
     progress.finish();
     out.cameraRays = static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height) * spp;

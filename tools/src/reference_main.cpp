@@ -16,15 +16,18 @@ namespace relume {
 
 int referenceMain(int argc, const char* const* argv) {
     return cli::guardedMain("relume-reference", [&] {
-        cli::Args args("relume-reference",
-                       "Renders frames of the light animation of a glTF scene with an unbiased path tracer\n"
-                       "(the ground truth for relume's transport). Writes linear EXR with layers direct,\n"
-                       "indirect and the combined RGB.");
+        cli::Args args(
+            "relume-reference",
+            "Renders frames of the light animation of a glTF scene with an unbiased path tracer\n"
+            "(the ground truth for relume's transport). Writes linear EXR with layers direct,\n"
+            "indirect and the combined RGB.");
         args.positional("SCENE", "a .gltf or .glb file");
-        args.value("-o", "OUT.exr", "output EXR; with several frames a pattern such as out/frame_%04d.exr");
+        args.value("-o", "OUT.exr",
+                   "output EXR; with several frames a pattern such as out/frame_%04d.exr");
         args.value("--frame", "K", "frame to render, 1-based (default 1)");
         args.value("--frames", "A:B|all", "a range of frames (1-based, inclusive)");
-        args.value("--fps", "F", "resample the light animation at F frames/s (default: its keyframes)");
+        args.value("--fps", "F",
+                   "resample the light animation at F frames/s (default: its keyframes)");
         args.value("--spp", "N", "samples per pixel, stratified (default 64)");
         args.value("--resolution", "WxH", "image size in pixels (default 300x300)");
         args.value("--seed", "S", "random seed (default 1)");
@@ -37,13 +40,16 @@ int referenceMain(int argc, const char* const* argv) {
         if (!args.has("-o")) throw UsageError("-o", "an output file is required");
 
         ReferenceSettings settings;
-        if (args.has("--resolution")) parseResolution(args.get("--resolution"), settings.width, settings.height);
+        if (args.has("--resolution"))
+            parseResolution(args.get("--resolution"), settings.width, settings.height);
         settings.samplesPerPixel = static_cast<int>(args.integer("--spp", 64, 1, 1 << 20));
-        settings.seed = static_cast<uint64_t>(args.integer("--seed", 1, 0, std::numeric_limits<long>::max()));
+        settings.seed =
+            static_cast<uint64_t>(args.integer("--seed", 1, 0, std::numeric_limits<long>::max()));
         settings.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         settings.quiet = args.has("--quiet");
         double fps = args.number("--fps", 0.0);
-        if (args.has("--fps") && !(fps > 0 && fps <= 10000)) throw UsageError("--fps", "must be in (0, 10000]");
+        if (args.has("--fps") && !(fps > 0 && fps <= 10000))
+            throw UsageError("--fps", "must be in (0, 10000]");
         float exposure = static_cast<float>(args.number("--exposure", 0.0));
         if (settings.quiet) log::setVerbose(false);
 
@@ -53,21 +59,27 @@ int referenceMain(int argc, const char* const* argv) {
         std::vector<int> frames = framesFromArgs(args, lights.frameTimes.size());
         const std::string output = args.get("-o");
         if (frames.size() > 1 && !hasFrameField(output))
-            throw UsageError("-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
-        std::filesystem::path dir = std::filesystem::path(hasFrameField(output) ? formatFramePath(output, 0) : output).parent_path();
+            throw UsageError(
+                "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
+        std::filesystem::path dir =
+            std::filesystem::path(hasFrameField(output) ? formatFramePath(output, 0) : output)
+                .parent_path();
         if (!dir.empty()) {
             std::error_code ec;
             std::filesystem::create_directories(dir, ec);
             if (ec || !std::filesystem::is_directory(dir))
-                throw IoError(dir.string(), "cannot create the output directory" + (ec ? ": " + ec.message() : std::string()));
+                throw IoError(dir.string(), "cannot create the output directory" +
+                                                (ec ? ": " + ec.message() : std::string()));
         }
 
         RayTracer tracer(scene);
-        log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) + " triangles, " +
-                  std::to_string(lights.frameTimes.size()) + " frames; rendering " + std::to_string(frames.size()) +
-                  " at " + std::to_string(settings.width) + "x" + std::to_string(settings.height) + ", " +
+        log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) +
+                  " triangles, " + std::to_string(lights.frameTimes.size()) +
+                  " frames; rendering " + std::to_string(frames.size()) + " at " +
+                  std::to_string(settings.width) + "x" + std::to_string(settings.height) + ", " +
                   std::to_string(settings.samplesPerPixel) + " spp, " +
-                  std::to_string(settings.threads > 0 ? settings.threads : tbb::this_task_arena::max_concurrency()) +
+                  std::to_string(settings.threads > 0 ? settings.threads
+                                                      : tbb::this_task_arena::max_concurrency()) +
                   " threads");
         double seconds = 0.0;
         uint64_t rays = 0, samples = 0;
@@ -79,30 +91,39 @@ int referenceMain(int argc, const char* const* argv) {
             samples += image.cameraRays;
             std::string path = hasFrameField(output) ? formatFramePath(output, frame) : output;
             char pos[128];
-            std::snprintf(pos, sizeof pos, "%.6g,%.6g,%.6g", static_cast<double>(light.positionWorld.x),
-                          static_cast<double>(light.positionWorld.y), static_cast<double>(light.positionWorld.z));
-            writeExr(path, {{"", &image.combined}, {"direct", &image.direct}, {"indirect", &image.indirect}},
-                     {{"relume:renderer", "relume-reference (path tracer)"},
-                      {"relume:scene", scene.sourcePath},
-                      {"relume:frame", std::to_string(frame)},
-                      {"relume:time", std::to_string(lights.frameTimes[static_cast<size_t>(frame - 1)])},
-                      {"relume:light", light.name + " pos=" + pos},
-                      {"relume:spp", std::to_string(settings.samplesPerPixel)},
-                      {"relume:seed", std::to_string(settings.seed)}});
-            if (args.has("--png")) writePngPreview(withExtension(path, ".png"), image.combined, exposure);
-            log::info("frame " + std::to_string(frame) + " -> " + path + (args.has("--png") ? " (+ .png)" : "") +
-                      ", " + std::to_string(image.seconds).substr(0, 5) + " s");
+            std::snprintf(pos, sizeof pos, "%.6g,%.6g,%.6g",
+                          static_cast<double>(light.positionWorld.x),
+                          static_cast<double>(light.positionWorld.y),
+                          static_cast<double>(light.positionWorld.z));
+            writeExr(
+                path,
+                {{"", &image.combined}, {"direct", &image.direct}, {"indirect", &image.indirect}},
+                {{"relume:renderer", "relume-reference (path tracer)"},
+                 {"relume:scene", scene.sourcePath},
+                 {"relume:frame", std::to_string(frame)},
+                 {"relume:time", std::to_string(lights.frameTimes[static_cast<size_t>(frame - 1)])},
+                 {"relume:light", light.name + " pos=" + pos},
+                 {"relume:spp", std::to_string(settings.samplesPerPixel)},
+                 {"relume:seed", std::to_string(settings.seed)}});
+            if (args.has("--png"))
+                writePngPreview(withExtension(path, ".png"), image.combined, exposure);
+            log::info("frame " + std::to_string(frame) + " -> " + path +
+                      (args.has("--png") ? " (+ .png)" : "") + ", " +
+                      std::to_string(image.seconds).substr(0, 5) + " s");
         }
-        std::string first = hasFrameField(output) ? formatFramePath(output, frames.front()) : output;
+        std::string first =
+            hasFrameField(output) ? formatFramePath(output, frames.front()) : output;
         std::string last = hasFrameField(output) ? formatFramePath(output, frames.back()) : output;
         log::info("wrote " + std::to_string(frames.size()) + " frame(s): " + first +
-                  (frames.size() > 1 ? " ... " + last : "") + (args.has("--png") ? " (and .png previews)" : ""));
+                  (frames.size() > 1 ? " ... " + last : "") +
+                  (args.has("--png") ? " (and .png previews)" : ""));
         char summary[256];
-        std::snprintf(summary, sizeof summary,
-                      "done: %zu frame(s) in %.2f s; %.1f M rays, %.2f Mrays/s, %.1f ns per sample per pixel",
-                      frames.size(), seconds, static_cast<double>(rays) * 1e-6,
-                      seconds > 0 ? static_cast<double>(rays) * 1e-6 / seconds : 0.0,
-                      samples ? seconds * 1e9 / static_cast<double>(samples) : 0.0);
+        std::snprintf(
+            summary, sizeof summary,
+            "done: %zu frame(s) in %.2f s; %.1f M rays, %.2f Mrays/s, %.1f ns per sample per pixel",
+            frames.size(), seconds, static_cast<double>(rays) * 1e-6,
+            seconds > 0 ? static_cast<double>(rays) * 1e-6 / seconds : 0.0,
+            samples ? seconds * 1e9 / static_cast<double>(samples) : 0.0);
         log::info(summary);
         return 0;
     });

@@ -7,12 +7,15 @@ namespace relume {
 
 void declareSceneOptions(cli::Args& args) {
     args.value("--camera", "SPEC|NAME",
-               "camera \"eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG\" (vertical fov), overriding the scene's; "
+               "camera \"eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG\" (vertical fov), overriding "
+               "the scene's; "
                "or the name of a scene camera");
-    args.value("--light", "SPEC|NAME",
-               "light \"pos=x,y,z [color=r,g,b] [intensity=W/sr] [spot=dx,dy,dz,innerDeg,outerDeg]\", "
-               "or the name of a scene light");
-    args.value("--albedo", "R,G,B", "replace every surface's albedo (linear RGB, for untextured scenes)");
+    args.value(
+        "--light", "SPEC|NAME",
+        "light \"pos=x,y,z [color=r,g,b] [intensity=W/sr] [spot=dx,dy,dz,innerDeg,outerDeg]\", "
+        "or the name of a scene light");
+    args.value("--albedo", "R,G,B",
+               "replace every surface's albedo (linear RGB, for untextured scenes)");
 }
 
 Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
@@ -20,7 +23,8 @@ Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
     if (args.has("--albedo")) {
         glm::vec3 a = parseVec3(args.get("--albedo"), "--albedo");
         if (a.x < 0 || a.y < 0 || a.z < 0 || a.x > 1 || a.y > 1 || a.z > 1)
-            throw UsageError("--albedo", "each channel must be in [0, 1], got '" + args.get("--albedo") + "'");
+            throw UsageError("--albedo",
+                             "each channel must be in [0, 1], got '" + args.get("--albedo") + "'");
         options.albedoOverride = a;
     }
     return loadGltf(path, options);
@@ -28,7 +32,8 @@ Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
 
 Camera cameraFromArgs(const Scene& scene, const cli::Args& args) {
     std::string value = args.get("--camera");
-    if (!value.empty() && value.find('=') != std::string::npos) return parseCameraSpec(value, "--camera");
+    if (!value.empty() && value.find('=') != std::string::npos)
+        return parseCameraSpec(value, "--camera");
     return scene.camera(value);
 }
 
@@ -60,10 +65,13 @@ std::vector<int> framesFromArgs(const cli::Args& args, size_t frameCount) {
         long a = 1, b = count;
         if (v != "all") {
             size_t colon = v.find(':');
-            if (colon == std::string::npos) throw UsageError("--frames", "expected A:B or all, got '" + v + "'");
+            if (colon == std::string::npos)
+                throw UsageError("--frames", "expected A:B or all, got '" + v + "'");
             a = parse::integer(v.substr(0, colon), "--frames", 1, count);
             b = parse::integer(v.substr(colon + 1), "--frames", 1, count);
-            if (b < a) throw UsageError("--frames", "end " + std::to_string(b) + " is before start " + std::to_string(a));
+            if (b < a)
+                throw UsageError("--frames", "end " + std::to_string(b) + " is before start " +
+                                                 std::to_string(a));
         }
         for (long f = a; f <= b; ++f) frames.push_back(static_cast<int>(f));
     } else {

@@ -29,17 +29,17 @@ class Scene;
 class RayTracer;
 
 struct PlayerOptions {
-    std::string scenePath;     // empty: the scene recorded in the cache's settings
-    int threads = 0;           // 0: all cores
+    std::string scenePath;  // empty: the scene recorded in the cache's settings
+    int threads = 0;        // 0: all cores
     bool verifyChecksums = true;
-    int coverageProbes = 256;  // probe rays per light for the coverage estimate
+    int coverageProbes = 256;         // probe rays per light for the coverage estimate
     bool forceScalarCombine = false;  // the scalar RGBE kernel even where AVX2 is available (tests)
 };
 
 struct FrameTiming {
     double visibility = 0, direct = 0, combine = 0, coverage = 0;  // seconds
-    uint64_t chunksRead = 0;                          // RGBE chunks accumulated (4 KiB each)
-    uint64_t treesWeighted = 0;                       // trees with a non-zero weight
+    uint64_t chunksRead = 0;     // RGBE chunks accumulated (4 KiB each)
+    uint64_t treesWeighted = 0;  // trees with a non-zero weight
 };
 
 struct Frame {
@@ -49,7 +49,7 @@ struct Frame {
 };
 
 class CachePlayer {
-public:
+  public:
     // Opens the cache and its scene; checks the scene's hash against the
     // cache's. Throws cache errors, SceneError, or std::runtime_error.
     CachePlayer(const std::string& cacheDir, const PlayerOptions& options);
@@ -81,7 +81,7 @@ public:
     ImageRGB combine(const std::vector<float>& weightsRgb, FrameTiming* timing = nullptr) const;
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
 
-private:
+  private:
     std::unique_ptr<cache::CacheReader> reader_;
     std::unique_ptr<Scene> scene_;
     std::unique_ptr<RayTracer> tracer_;

@@ -15,6 +15,7 @@ namespace relume {
 // "intensity": I, "spot": [dx,dy,dz,innerDeg,outerDeg]}, ...]}. glTF/GLB: the
 // (only, or `lightName`) light's animation at its keyframes. Throws SceneError
 // naming the file and the line or frame.
-std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::string& lightName = "");
+std::vector<PunctualLight> loadTrajectory(const std::string& path,
+                                          const std::string& lightName = "");
 
 }  // namespace relume

@@ -44,13 +44,14 @@ struct TileImages {
 
 // Thread-safe: call concurrently for different tiles. `out` is reused between
 // calls to avoid allocation.
-void gatherTile(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer, const GatherSettings& settings,
-                int tileX, int tileY, TileImages& out);
+void gatherTile(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer,
+                const GatherSettings& settings, int tileX, int tileY, TileImages& out);
 
 // The occlusion packets gatherTile traces for one tile, in the same order,
 // without shading: for benchmarking the gather loop against bare Embree.
 // Inactive lanes have tnear > tfar. Appends to `packets`.
 void collectGatherPackets(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer,
-                          const GatherSettings& settings, int tileX, int tileY, std::vector<RayPacket16>& packets);
+                          const GatherSettings& settings, int tileX, int tileY,
+                          std::vector<RayPacket16>& packets);
 
 }  // namespace relume

@@ -17,7 +17,7 @@ struct Camera;
 
 struct GBufferSample {
     glm::vec3 position{0.0f};
-    glm::vec3 normal{0.0f};   // unit, facing the camera; zero when the sample missed
+    glm::vec3 normal{0.0f};  // unit, facing the camera; zero when the sample missed
     glm::vec3 geometricNormal{0.0f};
     glm::vec3 albedo{0.0f};
     bool valid() const { return normal != glm::vec3(0.0f); }
@@ -27,12 +27,13 @@ struct GBuffer {
     int width = 0, height = 0, samplesPerPixel = 1;
     std::vector<GBufferSample> samples;  // pixel-major: pixel (x, y) owns [(y·w + x)·spp, +spp)
     const GBufferSample* pixel(int x, int y) const {
-        return &samples[(static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)) *
+        return &samples[(static_cast<size_t>(y) * static_cast<size_t>(width) +
+                         static_cast<size_t>(x)) *
                         static_cast<size_t>(samplesPerPixel)];
     }
 };
 
-GBuffer renderGBuffer(const Scene& scene, const RayTracer& tracer, const Camera& camera, int width, int height,
-                      int samplesPerPixel, uint64_t seed);
+GBuffer renderGBuffer(const Scene& scene, const RayTracer& tracer, const Camera& camera, int width,
+                      int height, int samplesPerPixel, uint64_t seed);
 
 }  // namespace relume

@@ -17,8 +17,8 @@ namespace relume {
 class SceneLight;
 
 struct Key {
-    PunctualLight light;   // position, spot axis and cones (pl_k), intensity (W/sr)
-    uint32_t trees = 1;    // n_k: shots from this key (a miss is still a shot)
+    PunctualLight light;  // position, spot axis and cones (pl_k), intensity (W/sr)
+    uint32_t trees = 1;   // n_k: shots from this key (a miss is still a shot)
     double timeSeconds = 0.0;
 };
 
@@ -30,8 +30,8 @@ std::vector<Key> keysFromAnimation(const SceneLight& light, const std::vector<do
 // nx·ny·nz ≥ count cells with cell counts in proportion to the box's extents,
 // the first `count` cells in a seeded random order. Such keys need no scene
 // light: the player supplies the lights.
-std::vector<Key> keysFromBox(const glm::vec3& lo, const glm::vec3& hi, uint32_t count, uint64_t seed,
-                             uint32_t treesPerKey);
+std::vector<Key> keysFromBox(const glm::vec3& lo, const glm::vec3& hi, uint32_t count,
+                             uint64_t seed, uint32_t treesPerKey);
 
 // Keys from a JSON file: {"keys": [{"pos": [x,y,z], "intensity": I (W/sr,
 // default 1), "color": [r,g,b], "spot": [dx,dy,dz,innerDeg,outerDeg]}, ...]}.

@@ -18,11 +18,11 @@ struct Camera;
 
 struct PrecomputeSettings {
     int width = 300, height = 300;
-    int samplesPerPixel = 1;          // G-buffer samples per pixel, stratified
-    uint32_t split = 10;              // S
-    uint32_t maxDepth = 0;            // 0 = unlimited
-    float clampDistance = 0.0f;       // G_max = 1 / clampDistance²; 0 = the default (see docs)
-    int discontinuity = 0;            // n×n interleaved gathering; 0 = off
+    int samplesPerPixel = 1;     // G-buffer samples per pixel, stratified
+    uint32_t split = 10;         // S
+    uint32_t maxDepth = 0;       // 0 = unlimited
+    float clampDistance = 0.0f;  // G_max = 1 / clampDistance²; 0 = the default (see docs)
+    int discontinuity = 0;       // n×n interleaved gathering; 0 = off
     uint64_t seed = 1;
     bool dependent = false;
     int threads = 0;
@@ -53,9 +53,10 @@ extern std::atomic<bool> gPrecomputeInterrupt;
 
 // Builds (or resumes) the cache at `cacheDir`. `settingsJson` describes the
 // command that built it; a resume must match it. Throws on any error.
-PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
-                               const PrecomputeSettings& settings, const std::string& cacheDir,
-                               const std::string& settingsJson, bool resume);
+PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
+                               const std::vector<Key>& keys, const PrecomputeSettings& settings,
+                               const std::string& cacheDir, const std::string& settingsJson,
+                               bool resume);
 
 // The command-line program relume-precompute; returns the exit code.
 int precomputeMain(int argc, const char* const* argv);

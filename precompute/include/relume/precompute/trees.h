@@ -34,9 +34,9 @@ struct Tree {
     uint32_t indexInKey = 0;
     bool hit = false;
     glm::vec3 x1{0.0f}, n1{0.0f}, rho1{0.0f};
-    glm::vec3 omega0{0.0f};      // the first direction, leaving the key
+    glm::vec3 omega0{0.0f};  // the first direction, leaving the key
     uint32_t firstVpl = 0, vplCount = 0;
-    double denominator = 0.0;    // D(s) = Σ_k n_k pl_k(ω_{z_k→x1}) g_{z_k}(s), 1/(sr·m²)
+    double denominator = 0.0;  // D(s) = Σ_k n_k pl_k(ω_{z_k→x1}) g_{z_k}(s), 1/(sr·m²)
 };
 
 struct Forest {
@@ -46,8 +46,8 @@ struct Forest {
 };
 
 struct ShootSettings {
-    uint32_t split = 10;     // S, children at the first hit
-    uint32_t maxDepth = 0;   // most vertices per child path; 0 = no limit (unbiased)
+    uint32_t split = 10;    // S, children at the first hit
+    uint32_t maxDepth = 0;  // most vertices per child path; 0 = no limit (unbiased)
     uint64_t seed = 1;
     bool dependent = false;  // every key reuses the same random numbers
     int threads = 0;

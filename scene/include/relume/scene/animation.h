@@ -29,7 +29,7 @@ struct KeyframeTrack {
 // A node's local transform, static or animated.
 struct AnimatedNode {
     glm::mat4 staticLocal{1.0f};  // used when the node has a matrix, or no channel
-    bool usesTrs = true;           // false when the node was given as a matrix
+    bool usesTrs = true;          // false when the node was given as a matrix
     glm::vec3 translation{0.0f};
     glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};
     glm::vec3 scale{1.0f};
@@ -44,7 +44,7 @@ struct AnimatedNode {
 
 // The chain root → ... → node whose world transform is wanted. Owns the tracks.
 class NodeChainAnimation {
-public:
+  public:
     std::vector<AnimatedNode> chainRootFirst;
     std::vector<KeyframeTrack> tracks;  // indexed by AnimatedNode::*Track
 

@@ -12,7 +12,7 @@
 namespace relume::cli {
 
 class Args {
-public:
+  public:
     Args(std::string program, std::string synopsis);
 
     // An option that takes a value ("--spp N"). `repeatable` allows it more than once.
@@ -38,7 +38,7 @@ public:
 
     std::string usage() const;
 
-private:
+  private:
     struct Option {
         std::string name, metavar, help;
         bool takesValue = false, repeatable = false;

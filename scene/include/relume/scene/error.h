@@ -14,7 +14,7 @@ namespace relume {
 // relume does not support. `file` is the path as given; `element` names the
 // glTF element ("accessor 3", "mesh 'Floor' primitive 0", "JSON").
 class SceneError : public std::runtime_error {
-public:
+  public:
     SceneError(const std::string& file, const std::string& element, const std::string& message)
         : std::runtime_error(file + ": " + element + ": " + message),
           file_(file),
@@ -22,30 +22,30 @@ public:
     const std::string& file() const { return file_; }
     const std::string& element() const { return element_; }
 
-private:
+  private:
     std::string file_;
     std::string element_;
 };
 
 // A command-line value that cannot be used: `option` names the flag.
 class UsageError : public std::runtime_error {
-public:
+  public:
     UsageError(const std::string& option, const std::string& message)
         : std::runtime_error(option + ": " + message), option_(option) {}
     const std::string& option() const { return option_; }
 
-private:
+  private:
     std::string option_;
 };
 
 // An output that cannot be written (directory missing, disk full).
 class IoError : public std::runtime_error {
-public:
+  public:
     IoError(const std::string& file, const std::string& message)
         : std::runtime_error(file + ": " + message), file_(file) {}
     const std::string& file() const { return file_; }
 
-private:
+  private:
     std::string file_;
 };
 

@@ -17,7 +17,8 @@ struct ImageRGB {
     std::vector<glm::vec3> pixels;  // row-major, row 0 at the top; linear radiance W/(sr·m²)
 
     ImageRGB() = default;
-    ImageRGB(int w, int h) : width(w), height(h), pixels(static_cast<size_t>(w) * h, glm::vec3(0.0f)) {}
+    ImageRGB(int w, int h)
+        : width(w), height(h), pixels(static_cast<size_t>(w) * h, glm::vec3(0.0f)) {}
     glm::vec3& at(int x, int y) { return pixels[static_cast<size_t>(y) * width + x]; }
     const glm::vec3& at(int x, int y) const { return pixels[static_cast<size_t>(y) * width + x]; }
 };

@@ -12,7 +12,7 @@
 namespace relume {
 
 class Progress {
-public:
+  public:
     // `total` units of work called `unit` ("tiles", "rows"); `quiet` prints nothing.
     Progress(std::string label, uint64_t total, std::string unit, bool quiet = false);
     ~Progress();
@@ -21,7 +21,7 @@ public:
     void finish();
     double elapsedSeconds() const;
 
-private:
+  private:
     void draw(bool final);
     std::string label_, unit_;
     uint64_t total_;

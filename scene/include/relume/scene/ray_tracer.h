@@ -31,10 +31,10 @@ inline constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
 struct Hit {
     bool found = false;
-    float t = kInfinity;          // distance along the (unit) direction
-    uint32_t triangle = 0;        // index into Scene::materialOfTriangle
-    float b1 = 0.0f, b2 = 0.0f;   // barycentrics of vertices 1 and 2
-    glm::vec3 geometricNormal{0}; // unit, as wound (not oriented to the ray)
+    float t = kInfinity;           // distance along the (unit) direction
+    uint32_t triangle = 0;         // index into Scene::materialOfTriangle
+    float b1 = 0.0f, b2 = 0.0f;    // barycentrics of vertices 1 and 2
+    glm::vec3 geometricNormal{0};  // unit, as wound (not oriented to the ray)
 };
 
 // One ray, laid out exactly like Embree's RTCRay so streams need no copy.
@@ -55,7 +55,7 @@ struct alignas(64) RayPacket16 {
 };
 
 class RayTracer {
-public:
+  public:
     // Builds the BVH over scene.positionsWorld. The scene must outlive the
     // tracer (Embree reads the vertex array in place). Throws std::runtime_error
     // if Embree cannot be initialised.
@@ -68,7 +68,8 @@ public:
     Hit intersect(const glm::vec3& origin, const glm::vec3& dir, float tfar = kInfinity,
                   float tnear = 0.0f) const;
     // True when anything blocks the open segment (tnear, tfar).
-    bool occluded(const glm::vec3& origin, const glm::vec3& dir, float tfar, float tnear = 0.0f) const;
+    bool occluded(const glm::vec3& origin, const glm::vec3& dir, float tfar,
+                  float tnear = 0.0f) const;
 
     // Packet of 16 occlusion rays; valid[i] = −1 for active lanes, 0 for
     // inactive ones. Blocked lanes get tfar = −∞. `coherent` hints Embree that
@@ -92,7 +93,7 @@ public:
 
     size_t triangleCount() const { return triangleCount_; }
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
     float epsilon_ = 0.0f;

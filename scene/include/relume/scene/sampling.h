@@ -24,7 +24,7 @@ inline uint64_t mix64(uint64_t x) {
 
 // PCG32 (O'Neill, XSH-RR): small state, good statistics, fast.
 class Rng {
-public:
+  public:
     // `seed` is the user's seed; `stream` separates independent sequences
     // (one per pixel, per tree, ...). Equal (seed, stream) give equal numbers.
     Rng(uint64_t seed, uint64_t stream) {
@@ -51,7 +51,7 @@ public:
         return static_cast<uint32_t>((static_cast<uint64_t>(next()) * n) >> 32);
     }
 
-private:
+  private:
     uint64_t state_;
     uint64_t inc_;
 };
@@ -101,6 +101,8 @@ inline glm::vec2 stratifiedSample2D(uint32_t index, uint32_t permutedIndex, uint
             (static_cast<float>(permutedIndex) + u2) / static_cast<float>(count)};
 }
 
-inline float maxComponent(const glm::vec3& v) { return std::fmax(v.x, std::fmax(v.y, v.z)); }
+inline float maxComponent(const glm::vec3& v) {
+    return std::fmax(v.x, std::fmax(v.y, v.z));
+}
 
 }  // namespace relume

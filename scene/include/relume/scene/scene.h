@@ -35,8 +35,8 @@ struct Material {
 
 // A light of the scene with the animation of its node (identity when static).
 struct SceneLight {
-    PunctualLight atRest;         // type, colour, intensity, cones; pose at t = 0
-    NodeChainAnimation animation; // the light node's world transform over time
+    PunctualLight atRest;          // type, colour, intensity, cones; pose at t = 0
+    NodeChainAnimation animation;  // the light node's world transform over time
     // The light posed at time t (seconds): position = world origin of the
     // node, spot direction = world −Z of the node.
     PunctualLight at(double tSeconds) const;
@@ -58,7 +58,7 @@ struct Bounds {
 };
 
 class Scene {
-public:
+  public:
     std::string sourcePath;
 
     // Triangle soup in world space: triangle i has vertices 3i, 3i+1, 3i+2.

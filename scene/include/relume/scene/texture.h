@@ -24,7 +24,9 @@ struct Texture {
     // a pixel sample is a point sample of the texture (pixel supersampling
     // does the filtering).
     glm::vec3 sample(const glm::vec2& uv) const;
-    const glm::vec3& texel(int x, int y) const { return texelsLinear[static_cast<size_t>(y) * width + x]; }
+    const glm::vec3& texel(int x, int y) const {
+        return texelsLinear[static_cast<size_t>(y) * width + x];
+    }
 };
 
 // Maps integer texel coordinate i (any int) into [0, size) under `wrap`.

@@ -25,9 +25,9 @@ Camera cameraFromArgs(const Scene& scene, const cli::Args& args);
 // The light animation to render: --light SPEC gives a static light, --light
 // NAME selects a scene light, otherwise the scene's only light.
 struct LightTrack {
-    std::optional<PunctualLight> fixed;   // from the command line
-    const SceneLight* scene = nullptr;    // from the file
-    std::vector<double> frameTimes;       // seconds, one per frame
+    std::optional<PunctualLight> fixed;  // from the command line
+    const SceneLight* scene = nullptr;   // from the file
+    std::vector<double> frameTimes;      // seconds, one per frame
     PunctualLight at(size_t frameIndex) const;
 };
 LightTrack lightTrackFromArgs(const Scene& scene, const cli::Args& args, double fps);

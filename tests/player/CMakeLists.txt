@@ -32,3 +32,11 @@ file(WRITE ${work}/bad.csv "1,2\n")
 relume_player_error(bad_trajectory "bad\\.csv: line 1: expected 3" ${work}/cache -o ${work}/x.exr --trajectory ${work}/bad.csv)
 set_tests_properties(cli.player.plays_the_keys cli.player.uncovered_light_warns cli.player.trajectory_csv PROPERTIES
   DEPENDS cli.player.build_cache LABELS cli)
+# Another trajectory: the light animation of a glTF file (the bundled scene's own).
+add_test(NAME cli.player.trajectory_gltf
+  COMMAND ${pl} ${work}/cache -o ${work}/traj-gltf/f_%04d.exr --trajectory ${RELUME_DEFAULT_SCENE} --frames 1:3 --quiet)
+set_tests_properties(cli.player.trajectory_gltf PROPERTIES DEPENDS cli.player.build_cache LABELS cli)
+file(WRITE ${work}/path.json "{\"frames\": [{\"pos\": [1, 1.5, 1], \"spot\": [0, -1, 0, 20, 40]}, {\"pos\": [1.1, 1.5, 1], \"intensity\": 3}]}")
+add_test(NAME cli.player.trajectory_json
+  COMMAND ${pl} ${work}/cache -o ${work}/traj-json/f_%04d.exr --trajectory ${work}/path.json --quiet)
+set_tests_properties(cli.player.trajectory_json PROPERTIES DEPENDS cli.player.build_cache LABELS cli)

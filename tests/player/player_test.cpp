@@ -304,3 +304,26 @@ TEST_F(PlayerTest, ACacheBuiltForAnotherSceneIsRefused) {
             << e.what();
     }
 }
+
+// The command line end to end, in-process: a frame lit by two lights through
+// relume-player's main, with the lights and their coverage in the EXR header.
+TEST_F(PlayerTest, CommandLineWritesLayersAndCoverageIntoTheExrHeader) {
+    std::string out = dir_.file("cli/frame.exr");
+    std::string cacheArg = cacheDir_, sceneArg = scenePath_;
+    const char* argv[] = {"relume-player", cacheArg.c_str(), "-o", out.c_str(), "--scene", sceneArg.c_str(),
+                          "--light", "pos=0.8,1.5,1 color=1,0.8,0.6 intensity=2", "--light", "pos=1.2,1.5,1.2",
+                          "--png", "--quiet"};
+    ASSERT_EQ(playerMain(12, argv), 0);
+    std::map<std::string, std::string> attributes;
+    auto layers = readExr(out, &attributes);
+    EXPECT_EQ(layers.count(""), 1u);
+    EXPECT_EQ(layers.count("direct"), 1u);
+    EXPECT_EQ(layers.count("indirect"), 1u);
+    EXPECT_NE(attributes["relume:lights"].find("pos=0.8,1.5,1"), std::string::npos) << attributes["relume:lights"];
+    EXPECT_NE(attributes["relume:coverage"].find("%,"), std::string::npos) << attributes["relume:coverage"];
+    EXPECT_TRUE(std::filesystem::exists(dir_.file("cli/frame.png")));
+    // Combined = direct + indirect.
+    const ImageRGB& c = layers[""];
+    for (size_t i = 0; i < c.pixels.size(); i += 97)
+        EXPECT_NEAR(c.pixels[i].x, layers["direct"].pixels[i].x + layers["indirect"].pixels[i].x, 1e-5f * (1 + c.pixels[i].x));
+}

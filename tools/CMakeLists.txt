@@ -1,16 +1,23 @@
 # relume::tools — the reference path tracer and the programs around the
-# product (scene generation; later inspection, comparison, benchmarks, fuzzing).
+# product (scene generation, cache inspection, image comparison, benchmarks,
+# fuzzing). vdb_io.cpp is the only file with OpenVDB headers.
 add_library(relume_tools
+  src/compare.cpp
+  src/font5x7.cpp
+  src/inspect.cpp
   src/make_scene_main.cpp
   src/reference.cpp
   src/reference_main.cpp
-  src/scene_setup.cpp)
+  src/scene_setup.cpp
+  src/vdb_io.cpp)
 add_library(relume::tools ALIAS relume_tools)
 target_include_directories(relume_tools PUBLIC include)
-target_link_libraries(relume_tools PUBLIC relume::scene PRIVATE TBB::tbb)
+target_link_libraries(relume_tools PUBLIC relume::scene
+  PRIVATE relume::player relume::cache_format OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
+  xxHash::xxhash)
 relume_set_warnings(relume_tools)
 
-foreach(program relume-reference relume-make-scene)
+foreach(program relume-reference relume-make-scene relume-inspect relume-compare)
   add_executable(${program} cmd/${program}.cpp)
   target_link_libraries(${program} PRIVATE relume::tools)
   relume_set_warnings(${program})
@@ -29,3 +36,4 @@ add_subdirectory(bench_precompute)
 add_subdirectory(bench_cache)
 add_subdirectory(fuzz)
 add_subdirectory(bench_player)
+add_subdirectory(evaluate)

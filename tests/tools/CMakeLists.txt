@@ -1,6 +1,6 @@
 relume_add_test_binary(relume_tools_tests
-  SOURCES reference_test.cpp ../scene/test_support.cpp
-  LIBS relume::tools relume::scene)
+  SOURCES reference_test.cpp inspect_test.cpp compare_test.cpp ../scene/test_support.cpp
+  LIBS relume::tools relume::scene relume::precompute relume::cache_format nlohmann_json::nlohmann_json)
 
 # Command-line behaviour of the programs: bad scenes and absurd flags give one
 # line naming the file (or flag) and the element, and a non-zero exit.
@@ -59,3 +59,58 @@ add_test(NAME cli.reference_default_scene_frames_exist
 set_tests_properties(cli.reference_default_scene_frames_exist PROPERTIES
   DEPENDS cli.reference_default_scene_frames LABELS cli)
 set_tests_properties(cli.reference_default_scene_frames PROPERTIES LABELS cli)
+
+# relume-inspect and relume-compare on a cache built by relume-precompute.
+set(inspect $<TARGET_FILE:relume-inspect>)
+set(compare $<TARGET_FILE:relume-compare>)
+set(icache ${out}/inspect-cache)
+add_test(NAME cli.inspect.build_cache
+  COMMAND $<TARGET_FILE:relume-precompute> ${RELUME_DEFAULT_SCENE} -o ${icache} --resolution 48x48
+    --trees-per-key 2 --quiet --force --no-sync)
+function(relume_inspect_test name)
+  add_test(NAME cli.inspect.${name} COMMAND ${ARGN})
+  set_tests_properties(cli.inspect.${name} PROPERTIES LABELS cli DEPENDS cli.inspect.build_cache)
+endfunction()
+relume_inspect_test(info ${inspect} ${icache} info)
+set_tests_properties(cli.inspect.info PROPERTIES PASS_REGULAR_EXPRESSION "trees +48 .*complete")
+relume_inspect_test(verify_intact ${inspect} ${icache} verify)
+set_tests_properties(cli.inspect.verify_intact PROPERTIES PASS_REGULAR_EXPRESSION "intact: every checksum")
+relume_inspect_test(trees ${inspect} ${icache} trees --sort energy --limit 4)
+relume_inspect_test(thumbs ${inspect} ${icache} thumbs -o ${out}/inspect/sheet.png --size 32)
+relume_inspect_test(coverage_grid ${inspect} ${icache} coverage --grid -o ${out}/inspect/coverage.vdb
+  --voxels 8 --probes 32)
+relume_inspect_test(export_vdb ${inspect} ${icache} export-vdb -o ${out}/inspect/firsthits.vdb)
+# A flipped byte inside the second chunk: verify fails with one line naming
+# the segment, the tile and the tree.
+relume_inspect_test(corrupt ${CMAKE_CURRENT_SOURCE_DIR}/corrupt_copy.sh ${icache} ${out}/inspect-broken
+  segment-000000.rlb 8292)
+relume_inspect_test(verify_corrupt ${expect}
+  "^relume-inspect: error: .*segment-000000\\.rlb: tile [0-9]+ tree [0-9]+ .*chunk checksum mismatch"
+  ${inspect} ${out}/inspect-broken verify)
+set_tests_properties(cli.inspect.verify_corrupt PROPERTIES DEPENDS cli.inspect.corrupt)
+relume_inspect_test(not_a_cache ${expect} "not a relume cache|manifest" ${inspect} ${PROJECT_SOURCE_DIR}/tests verify)
+relume_inspect_test(unknown_command ${expect} "frobnicate: unknown command" ${inspect} ${icache} frobnicate)
+relume_inspect_test(coverage_needs_mode ${expect} "coverage: give --at" ${inspect} ${icache} coverage)
+# The OpenVDB tools read both files (vdb_print comes with libopenvdb-tools).
+find_program(RELUME_VDB_PRINT vdb_print)
+if(RELUME_VDB_PRINT)
+  relume_inspect_test(vdb_print_coverage ${RELUME_VDB_PRINT} -l ${out}/inspect/coverage.vdb)
+  set_tests_properties(cli.inspect.vdb_print_coverage PROPERTIES DEPENDS cli.inspect.coverage_grid
+    PASS_REGULAR_EXPRESSION "Name: coverage")
+  relume_inspect_test(vdb_print_firsthits ${RELUME_VDB_PRINT} -l ${out}/inspect/firsthits.vdb)
+  set_tests_properties(cli.inspect.vdb_print_firsthits PROPERTIES DEPENDS cli.inspect.export_vdb
+    PASS_REGULAR_EXPRESSION "Name: firsthits")
+endif()
+
+# relume-compare on the reference frames rendered above: a sequence against
+# itself has no error and no flicker; bad inputs give one line.
+add_test(NAME cli.compare.sequence_with_itself
+  COMMAND ${compare} ${out}/frame_%04d.exr ${out}/frame_%04d.exr)
+set_tests_properties(cli.compare.sequence_with_itself PROPERTIES LABELS cli
+  DEPENDS cli.reference_default_scene_frames
+  PASS_REGULAR_EXPRESSION "\\| combined \\| 0\\.000000e\\+00 \\| 0\\.000000e\\+00 \\| 0\\.000000e\\+00 \\| 0\\.000000e\\+00 \\|")
+relume_cli_error(compare.missing_file "missing\\.exr: file: cannot open" ${compare} ${out}/frame_0001.exr ${out}/missing.exr)
+relume_cli_error(compare.no_frames "nothing_%04d\\.exr: no frames" ${compare} ${out}/nothing_%04d.exr ${out}/frame_%04d.exr)
+relume_cli_error(compare.mixed "give two frame patterns or two images" ${compare} ${out}/frame_%04d.exr ${out}/frame_0001.exr)
+set_tests_properties(cli.compare.missing_file cli.compare.no_frames cli.compare.mixed PROPERTIES
+  DEPENDS cli.reference_default_scene_frames)

@@ -1,0 +1,46 @@
+// relume-compare: error metrics between two EXR images or two frame sequences.
+//
+// For images A (the one measured) and B (the reference), per layer, over every
+// pixel p and channel c of N pixels:
+//   RMSE          = sqrt( Σ_p Σ_c (A − B)² / (3N) )
+//   relative MSE  = Σ_p Σ_c (A − B)² / (B² + ε) / (3N)       (ε = 1e-4 by default)
+//   max error     = max_p,c |A − B|, with the pixel where it occurs
+// For sequences A_f, B_f (frames f = 1..F present in both), the same per frame,
+// their means, and the temporal flicker of A against B:
+//   flicker = Σ_{f≥2} Σ_p Σ_c |e_f − e_{f−1}| / (3N (F − 1)),   e_f = A_f − B_f,
+// the mean absolute frame-to-frame change of the error (0 for a constant
+// error, however large). Sums are accumulated in double. Pure functions,
+// thread-safe.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "relume/scene/image.h"
+
+namespace relume {
+
+struct ImageMetrics {
+    double rmse = 0, relativeMse = 0, maxError = 0;
+    int maxX = 0, maxY = 0;  // pixel of the maximum error
+};
+
+inline constexpr double kRelativeMseEpsilon = 1e-4;
+
+// Throws std::invalid_argument when the sizes differ (callers name the files).
+ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b, double epsilon = kRelativeMseEpsilon);
+
+// Flicker of the error sequence a[f] − b[f] (equal sizes, at least 2 frames;
+// 0 for fewer). Throws std::invalid_argument on a size or count mismatch.
+double temporalFlicker(const std::vector<const ImageRGB*>& a, const std::vector<const ImageRGB*>& b);
+
+// The frames of a printf-style pattern that exist on disk ("out/f_%04d.exr"),
+// ascending, found by listing its directory. Throws UsageError when the
+// pattern has no frame field, IoError when no file matches.
+std::vector<int> framesOnDisk(const std::string& pattern);
+
+// The command-line program relume-compare; returns the exit code.
+int compareMain(int argc, const char* const* argv);
+
+}  // namespace relume

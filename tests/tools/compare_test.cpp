@@ -5,10 +5,10 @@
 #include <nlohmann/json.hpp>
 
 #include "../scene/test_support.h"
-#include "run_main.h"
 #include "relume/scene/error.h"
 #include "relume/scene/image.h"
 #include "relume/tools/compare.h"
+#include "run_main.h"
 
 using namespace relume;
 
@@ -65,7 +65,7 @@ TEST(CompareMetrics, FlickerOfKnownErrorSequences) {
     std::vector<ImageRGB> constantError, alternating, ramp;
     for (int f = 0; f < frames; ++f) {
         constantError.push_back(constant(w, h, glm::vec3(1.0f + d)));  // biased, steady: no flicker
-        alternating.push_back(constant(w, h, glm::vec3(1.0f + (f % 2 ? d : -d))));  // |Δe| = 2d
+        alternating.push_back(constant(w, h, glm::vec3(1.0f + (f % 2 ? d : -d))));    // |Δe| = 2d
         ramp.push_back(constant(w, h, glm::vec3(1.0f + d * static_cast<float>(f))));  // |Δe| = d
     }
     auto pointers = [](const std::vector<ImageRGB>& v) {
@@ -106,7 +106,8 @@ TEST(CompareCli, SequencesPerLayerWithMeansAndFlicker) {
     for (int f = 1; f <= 3; ++f) {
         ImageRGB a = constant(4, 4, glm::vec3(0.5f + (f % 2 ? d : -d)));
         writeExr(formatFramePath(dir.file("a_%04d.exr"), f), {{"", &a}, {"direct", &direct}});
-        writeExr(formatFramePath(dir.file("b_%04d.exr"), f), {{"", &ref}, {"direct", &direct}, {"indirect", &ref}});
+        writeExr(formatFramePath(dir.file("b_%04d.exr"), f),
+                 {{"", &ref}, {"direct", &direct}, {"indirect", &ref}});
     }
     auto [rc, out] = runCompare({dir.file("a_%04d.exr"), dir.file("b_%04d.exr"), "--json"});
     ASSERT_EQ(rc, 0) << out;
@@ -118,8 +119,9 @@ TEST(CompareCli, SequencesPerLayerWithMeansAndFlicker) {
     EXPECT_EQ(j["summary"]["direct"]["flicker"].get<double>(), 0.0);
     EXPECT_FALSE(j["summary"].contains("indirect"));  // not in A
 
-    auto [rc2, table] = runCompare({formatFramePath(dir.file("a_%04d.exr"), 1),
-                                    formatFramePath(dir.file("b_%04d.exr"), 1), "--layers", "combined"});
+    auto [rc2, table] =
+        runCompare({formatFramePath(dir.file("a_%04d.exr"), 1),
+                    formatFramePath(dir.file("b_%04d.exr"), 1), "--layers", "combined"});
     ASSERT_EQ(rc2, 0) << table;
     EXPECT_NE(table.find("| combined | 1.250000e-01 |"), std::string::npos) << table;
     EXPECT_EQ(table.find("direct"), std::string::npos) << table;

@@ -12,7 +12,6 @@
 #include <nlohmann/json.hpp>
 
 #include "../scene/test_support.h"
-#include "run_main.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/precompute/precompute.h"
@@ -20,6 +19,7 @@
 #include "relume/scene/scene.h"
 #include "relume/tools/inspect.h"
 #include "relume/tools/vdb_io.h"
+#include "run_main.h"
 
 using namespace relume;
 namespace fs = std::filesystem;
@@ -43,7 +43,7 @@ void flipByte(const std::string& file, uint64_t offset) {
 
 // A cache of the bundled Cornell box with 4 keys, shared by the tests of this file.
 class InspectTest : public ::testing::Test {
-protected:
+  protected:
     static void SetUpTestSuite() {
         dir_ = new test::TempDir;
         scenePath_ = dir_->file("box.gltf");
@@ -57,7 +57,8 @@ protected:
         s.quiet = true;
         s.syncToDisk = false;
         s.clampDistance = defaultClampDistance(scene);
-        runPrecompute(scene, scene.camera(), keys, s, cacheDir_, "{\"scene\": \"" + scenePath_ + "\"}", false);
+        runPrecompute(scene, scene.camera(), keys, s, cacheDir_,
+                      "{\"scene\": \"" + scenePath_ + "\"}", false);
     }
     static void TearDownTestSuite() {
         delete dir_;
@@ -104,7 +105,8 @@ TEST_F(InspectTest, VerifyFailsOnACorruptedChunkAndNamesIt) {
     EXPECT_NE(p.find("8192"), std::string::npos) << p;  // the chunk's byte offset
     testing::internal::CaptureStderr();
     EXPECT_EQ(inspect({broken, "verify"}).first, 1);
-    EXPECT_NE(testing::internal::GetCapturedStderr().find("chunk checksum mismatch"), std::string::npos);
+    EXPECT_NE(testing::internal::GetCapturedStderr().find("chunk checksum mismatch"),
+              std::string::npos);
 }
 
 TEST_F(InspectTest, VerifyFailsOnACorruptedManifestAndNamesTheSection) {
@@ -153,12 +155,14 @@ TEST_F(InspectTest, TreeStatsCountChunksAndEnergy) {
                 for (uint32_t p = 0; p < cache::kPixelsPerTile; ++p) {
                     const uint8_t* px = run.chunk(c) + 4 * p;
                     const double scale = px[3] ? std::ldexp(1.0, px[3] - 136) : 0.0;
-                    expected[run.treeIndices[c]].energy += (px[0] + px[1] + px[2] + 1.5) * scale / 3.0;
+                    expected[run.treeIndices[c]].energy +=
+                        (px[0] + px[1] + px[2] + 1.5) * scale / 3.0;
                 }
             }
     for (size_t i = 0; i < stats.size(); ++i) {
         EXPECT_EQ(stats[i].chunks, expected[i].chunks) << "tree " << i;
-        EXPECT_NEAR(stats[i].energy, expected[i].energy, 1e-9 * (1.0 + expected[i].energy)) << "tree " << i;
+        EXPECT_NEAR(stats[i].energy, expected[i].energy, 1e-9 * (1.0 + expected[i].energy))
+            << "tree " << i;
         if (reader.trees()[i].flags & cache::kTreeFlagMissed) {
             EXPECT_EQ(stats[i].chunks, 0u);
         }
@@ -176,7 +180,8 @@ TEST_F(InspectTest, InfoJsonDescribesTheCache) {
     EXPECT_EQ(j["tiles"]["total"].get<uint32_t>(), reader.tileCount());
     EXPECT_TRUE(j["complete"].get<bool>());
     char hash[20];
-    std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(reader.info().sceneHash));
+    std::snprintf(hash, sizeof hash, "%016llx",
+                  static_cast<unsigned long long>(reader.info().sceneHash));
     EXPECT_EQ(j["sceneHash"].get<std::string>(), hash);
     EXPECT_EQ(j["layers"][0]["settings"]["scene"].get<std::string>(), scenePath_);
     EXPECT_EQ(j["bytesOnDisk"].get<uint64_t>(),
@@ -208,7 +213,8 @@ TEST_F(InspectTest, TreesSortByDAndEnergy) {
 
 TEST_F(InspectTest, CoverageGridReadsBackThroughOpenVdb) {
     const std::string vdbPath = dir_->file("coverage.vdb");
-    auto [rc, out] = inspect({cacheDir_, "coverage", "--grid", "-o", vdbPath, "--voxels", "8", "--probes", "64"});
+    auto [rc, out] = inspect(
+        {cacheDir_, "coverage", "--grid", "-o", vdbPath, "--voxels", "8", "--probes", "64"});
     ASSERT_EQ(rc, 0) << out;
     std::vector<vdb::GridSummary> grids = vdb::readSummary(vdbPath);
     ASSERT_EQ(grids.size(), 1u);
@@ -224,7 +230,8 @@ TEST_F(InspectTest, CoverageGridReadsBackThroughOpenVdb) {
         const glm::dvec3 z(k.positionWorld[0], k.positionWorld[1], k.positionWorld[2]);
         EXPECT_GT(vdb::sampleFloatGrid(vdbPath, "coverage", z), 0.9f);
     }
-    auto [rcAt, at] = inspect({cacheDir_, "coverage", "--at", "1,1.4,1", "--json", "--probes", "64"});
+    auto [rcAt, at] =
+        inspect({cacheDir_, "coverage", "--at", "1,1.4,1", "--json", "--probes", "64"});
     ASSERT_EQ(rcAt, 0);
     EXPECT_GT(nlohmann::json::parse(at)["coverage"].get<double>(), 0.9);
 }
@@ -236,11 +243,15 @@ TEST_F(InspectTest, FirstHitsReadBackThroughOpenVdb) {
     uint64_t hit = 0;
     for (const auto& t : reader.trees()) hit += !(t.flags & cache::kTreeFlagMissed);
     std::vector<vdb::GridSummary> grids = vdb::readSummary(vdbPath);
-    ASSERT_EQ(grids.size(), 1u);
+    ASSERT_EQ(grids.size(), 2u);
     EXPECT_EQ(grids[0].name, "firsthits");
     EXPECT_EQ(grids[0].pointCount, hit);
+    EXPECT_EQ(grids[1].name, "firsthits_count");
+    EXPECT_EQ(grids[1].valueType, "float");
+    EXPECT_GE(grids[1].minValue, 1.0f);
     for (const char* attr : {"P", "key", "D"})
-        EXPECT_NE(std::find(grids[0].attributes.begin(), grids[0].attributes.end(), attr), grids[0].attributes.end())
+        EXPECT_NE(std::find(grids[0].attributes.begin(), grids[0].attributes.end(), attr),
+                  grids[0].attributes.end())
             << attr;
     vdb::PointSet points = vdb::readPoints(vdbPath, "firsthits");
     ASSERT_EQ(points.positionsWorld.size(), hit);
@@ -248,8 +259,9 @@ TEST_F(InspectTest, FirstHitsReadBackThroughOpenVdb) {
         const cache::TreeRecord& t = reader.trees()[static_cast<size_t>(points.tree[i])];
         EXPECT_EQ(points.key[i], static_cast<int32_t>(t.keyIndex));
         EXPECT_FLOAT_EQ(points.denominator[i], static_cast<float>(t.denominator));
-        EXPECT_NEAR(glm::length(points.positionsWorld[i] - glm::vec3(t.x1World[0], t.x1World[1], t.x1World[2])), 0.0f,
-                    1e-4f);
+        EXPECT_NEAR(glm::length(points.positionsWorld[i] -
+                                glm::vec3(t.x1World[0], t.x1World[1], t.x1World[2])),
+                    0.0f, 1e-4f);
     }
 }
 

@@ -12,7 +12,8 @@ namespace relume::test {
 
 // `args` without the program name; returns (exit code, stdout).
 template <typename Main>
-std::pair<int, std::string> runMain(Main&& main, const char* program, std::vector<std::string> args) {
+std::pair<int, std::string> runMain(Main&& main, const char* program,
+                                    std::vector<std::string> args) {
     args.insert(args.begin(), program);
     std::vector<const char*> argv;
     for (const auto& a : args) argv.push_back(a.c_str());

@@ -12,11 +12,11 @@
 #include <numeric>
 #include <set>
 
-#include <nlohmann/json.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <xxhash.h>
+#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
@@ -55,12 +55,14 @@ std::string fmtG(double v) {
 
 std::string vecText(const float* v) {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "%.4g,%.4g,%.4g", static_cast<double>(v[0]), static_cast<double>(v[1]),
-                  static_cast<double>(v[2]));
+    std::snprintf(buf, sizeof buf, "%.4g,%.4g,%.4g", static_cast<double>(v[0]),
+                  static_cast<double>(v[1]), static_cast<double>(v[2]));
     return buf;
 }
 
-json vecJson(const float* v) { return {v[0], v[1], v[2]}; }
+json vecJson(const float* v) {
+    return {v[0], v[1], v[2]};
+}
 
 cache::CacheReader openUnverified(const std::string& dir) {
     cache::ReaderOptions options;
@@ -109,7 +111,8 @@ Summary summarise(const cache::CacheReader& reader) {
     }
     bool first = true;
     for (const cache::KeyRecord& k : reader.keys()) {
-        (k.profile == static_cast<uint32_t>(cache::EmissionProfile::Spot) ? s.spotKeys : s.pointKeys)++;
+        (k.profile == static_cast<uint32_t>(cache::EmissionProfile::Spot) ? s.spotKeys
+                                                                          : s.pointKeys)++;
         for (int a = 0; a < 3; ++a) {
             s.keyMin[a] = first ? k.positionWorld[a] : std::min(s.keyMin[a], k.positionWorld[a]);
             s.keyMax[a] = first ? k.positionWorld[a] : std::max(s.keyMax[a], k.positionWorld[a]);
@@ -133,27 +136,40 @@ int runInfo(const cache::CacheReader& reader, bool asJson) {
     const cache::InfoRecord& info = reader.info();
     const Summary s = summarise(reader);
     const uint64_t tiles = reader.tileCount();
-    const double density = s.hitTrees && tiles ? static_cast<double>(s.chunks) / (double(s.hitTrees) * double(tiles)) : 0;
+    const double density =
+        s.hitTrees && tiles ? static_cast<double>(s.chunks) / (double(s.hitTrees) * double(tiles))
+                            : 0;
     if (asJson) {
-        json j = {{"cache", reader.directory()},
-                  {"formatVersion", reader.manifest().header.formatVersion},
-                  {"generation", reader.generation()},
-                  {"cacheId", hex64(info.cacheId)},
-                  {"sceneHash", hex64(info.sceneHash)},
-                  {"resolution", {info.width, info.height}},
-                  {"samplesPerPixel", info.samplesPerPixel},
-                  {"tiles", {{"x", info.tilesX}, {"y", info.tilesY}, {"total", tiles}}},
-                  {"keys", {{"count", reader.keys().size()}, {"point", s.pointKeys}, {"spot", s.spotKeys},
-                            {"min", vecJson(s.keyMin)}, {"max", vecJson(s.keyMax)}}},
-                  {"trees", {{"count", reader.trees().size()}, {"hit", s.hitTrees}, {"missed", s.missedTrees},
-                             {"zeroD", s.zeroDTrees}, {"dMin", s.dMin}, {"dMedian", s.dMedian}, {"dMax", s.dMax}}},
-                  {"chunks", s.chunks},
-                  {"chunkDensity", density},
-                  {"segments", {{"count", reader.manifest().segments.size()}, {"bytes", s.segmentBytes}}},
-                  {"manifestBytes", s.manifestBytes},
-                  {"bytesOnDisk", s.manifestBytes + s.segmentBytes},
-                  {"complete", reader.isComplete()},
-                  {"layers", json::array()}};
+        json j = {
+            {"cache", reader.directory()},
+            {"formatVersion", reader.manifest().header.formatVersion},
+            {"generation", reader.generation()},
+            {"cacheId", hex64(info.cacheId)},
+            {"sceneHash", hex64(info.sceneHash)},
+            {"resolution", {info.width, info.height}},
+            {"samplesPerPixel", info.samplesPerPixel},
+            {"tiles", {{"x", info.tilesX}, {"y", info.tilesY}, {"total", tiles}}},
+            {"keys",
+             {{"count", reader.keys().size()},
+              {"point", s.pointKeys},
+              {"spot", s.spotKeys},
+              {"min", vecJson(s.keyMin)},
+              {"max", vecJson(s.keyMax)}}},
+            {"trees",
+             {{"count", reader.trees().size()},
+              {"hit", s.hitTrees},
+              {"missed", s.missedTrees},
+              {"zeroD", s.zeroDTrees},
+              {"dMin", s.dMin},
+              {"dMedian", s.dMedian},
+              {"dMax", s.dMax}}},
+            {"chunks", s.chunks},
+            {"chunkDensity", density},
+            {"segments", {{"count", reader.manifest().segments.size()}, {"bytes", s.segmentBytes}}},
+            {"manifestBytes", s.manifestBytes},
+            {"bytesOnDisk", s.manifestBytes + s.segmentBytes},
+            {"complete", reader.isComplete()},
+            {"layers", json::array()}};
         for (uint32_t l = 0; l < reader.layers().size(); ++l) {
             const cache::LayerRecord& layer = reader.layers()[l];
             j["layers"].push_back({{"seed", layer.seed},
@@ -168,30 +184,40 @@ int runInfo(const cache::CacheReader& reader, bool asJson) {
         return 0;
     }
     std::printf("cache        %s\n", reader.directory().c_str());
-    std::printf("format       version %u, generation %u, cache id %s\n", reader.manifest().header.formatVersion,
-                reader.generation(), hex64(info.cacheId).c_str());
+    std::printf("format       version %u, generation %u, cache id %s\n",
+                reader.manifest().header.formatVersion, reader.generation(),
+                hex64(info.cacheId).c_str());
     std::printf("scene hash   %s (geometry and camera)\n", hex64(info.sceneHash).c_str());
-    std::printf("resolution   %ux%u, %u G-buffer samples per pixel, %ux%u tiles of %ux%u\n", info.width, info.height,
-                info.samplesPerPixel, info.tilesX, info.tilesY, info.tileSize, info.tileSize);
-    std::printf("keys         %zu (%u point, %u spot), positions within (%s)..(%s)\n", reader.keys().size(),
-                s.pointKeys, s.spotKeys, vecText(s.keyMin).c_str(), vecText(s.keyMax).c_str());
-    std::printf("trees        %zu (%" PRIu64 " hit, %" PRIu64 " missed); D min %.4g, median %.4g, max %.4g 1/(sr m^2)%s\n",
+    std::printf("resolution   %ux%u, %u G-buffer samples per pixel, %ux%u tiles of %ux%u\n",
+                info.width, info.height, info.samplesPerPixel, info.tilesX, info.tilesY,
+                info.tileSize, info.tileSize);
+    std::printf("keys         %zu (%u point, %u spot), positions within (%s)..(%s)\n",
+                reader.keys().size(), s.pointKeys, s.spotKeys, vecText(s.keyMin).c_str(),
+                vecText(s.keyMax).c_str());
+    std::printf("trees        %zu (%" PRIu64 " hit, %" PRIu64
+                " missed); D min %.4g, median %.4g, max %.4g 1/(sr m^2)%s\n",
                 reader.trees().size(), s.hitTrees, s.missedTrees, s.dMin, s.dMedian, s.dMax,
-                s.zeroDTrees ? (", " + std::to_string(s.zeroDTrees) + " hit trees with D = 0").c_str() : "");
-    std::printf("tiles        %s\n", reader.isComplete() ? (std::to_string(tiles) + " of " + std::to_string(tiles) +
-                                                            " stored by every layer: complete").c_str()
-                                                         : "incomplete (see layers)");
-    std::printf("chunks       %" PRIu64 " stored (%.1f %% of hit trees x tiles), %s of RGBE\n", s.chunks,
-                100.0 * density, mib(s.chunks * cache::kChunkBytes).c_str());
-    std::printf("segments     %zu, %s\n", reader.manifest().segments.size(), mib(s.segmentBytes).c_str());
-    std::printf("on disk      %s (manifest %s + segments)\n", mib(s.manifestBytes + s.segmentBytes).c_str(),
-                mib(s.manifestBytes).c_str());
+                s.zeroDTrees
+                    ? (", " + std::to_string(s.zeroDTrees) + " hit trees with D = 0").c_str()
+                    : "");
+    std::printf("tiles        %s\n", reader.isComplete()
+                                         ? (std::to_string(tiles) + " of " + std::to_string(tiles) +
+                                            " stored by every layer: complete")
+                                               .c_str()
+                                         : "incomplete (see layers)");
+    std::printf("chunks       %" PRIu64 " stored (%.1f %% of hit trees x tiles), %s of RGBE\n",
+                s.chunks, 100.0 * density, mib(s.chunks * cache::kChunkBytes).c_str());
+    std::printf("segments     %zu, %s\n", reader.manifest().segments.size(),
+                mib(s.segmentBytes).c_str());
+    std::printf("on disk      %s (manifest %s + segments)\n",
+                mib(s.manifestBytes + s.segmentBytes).c_str(), mib(s.manifestBytes).c_str());
     for (uint32_t l = 0; l < reader.layers().size(); ++l) {
         const cache::LayerRecord& layer = reader.layers()[l];
-        std::printf("layer %-6u seed %" PRIu64 ", keys %u..%u, trees %u..%u, tiles %u of %" PRIu64 "\n", l,
-                    layer.seed, layer.firstKey, layer.firstKey + layer.keyCount - (layer.keyCount ? 1 : 0),
-                    layer.firstTree, layer.firstTree + layer.treeCount - (layer.treeCount ? 1 : 0),
-                    reader.tilesDone(l), tiles);
+        std::printf(
+            "layer %-6u seed %" PRIu64 ", keys %u..%u, trees %u..%u, tiles %u of %" PRIu64 "\n", l,
+            layer.seed, layer.firstKey, layer.firstKey + layer.keyCount - (layer.keyCount ? 1 : 0),
+            layer.firstTree, layer.firstTree + layer.treeCount - (layer.treeCount ? 1 : 0),
+            reader.tilesDone(l), tiles);
         std::printf("  settings   %s\n", reader.manifest().layerSettings(l).c_str());
     }
     return 0;
@@ -203,7 +229,8 @@ std::vector<TreeStats> treeStats(const cache::CacheReader& reader) {
     std::vector<TreeStats> stats(reader.trees().size());
     forEachChunk(reader, [&](uint32_t tree, uint32_t, const float* planar) {
         double sum = 0;
-        for (uint32_t i = 0; i < 3 * cache::kPixelsPerTile; ++i) sum += static_cast<double>(planar[i]);
+        for (uint32_t i = 0; i < 3 * cache::kPixelsPerTile; ++i)
+            sum += static_cast<double>(planar[i]);
         stats[tree].chunks++;
         stats[tree].energy += sum / 3.0;
     });
@@ -217,6 +244,8 @@ VerifyResult verifyCache(const std::string& cacheDir) {
         reader = std::make_unique<cache::CacheReader>(openUnverified(cacheDir));
     } catch (const cache::NotACacheError&) {
         throw;  // not a cache at all: an error, not a verdict
+    } catch (const cache::CacheIoError&) {
+        throw;  // the system refused (permissions): says nothing about the cache
     } catch (const cache::CacheError& e) {
         result.problems.push_back(e.what());
         return result;
@@ -229,17 +258,20 @@ VerifyResult verifyCache(const std::string& cacheDir) {
     for (uint32_t t = 0; t < r.tileCount(); ++t) {
         for (const cache::TileRun& run : r.tile(t))
             for (uint32_t i = 0; i < run.chunkCount; ++i) {
-                const uint64_t found = XXH64(run.chunk(i), cache::kChunkBytes, cache::kChecksumSeed);
+                const uint64_t found =
+                    XXH64(run.chunk(i), cache::kChunkBytes, cache::kChecksumSeed);
                 ++result.chunksChecked;
                 result.bytesChecked += cache::kChunkBytes;
                 chunksOfTree[run.treeIndices[i]]++;
                 if (found != run.chunkChecksums[i])
                     result.problems.push_back(
-                        cache::CorruptCacheError(paths[run.segmentIndex],
-                                                 "tile " + std::to_string(t) + " tree " + std::to_string(run.treeIndices[i]),
-                                                 run.firstChunkOffset + uint64_t{i} * cache::kChunkBytes,
-                                                 "chunk checksum mismatch: expected " + hex64(run.chunkChecksums[i]) +
-                                                     ", found " + hex64(found))
+                        cache::CorruptCacheError(
+                            paths[run.segmentIndex],
+                            "tile " + std::to_string(t) + " tree " +
+                                std::to_string(run.treeIndices[i]),
+                            run.firstChunkOffset + uint64_t{i} * cache::kChunkBytes,
+                            "chunk checksum mismatch: expected " + hex64(run.chunkChecksums[i]) +
+                                ", found " + hex64(found))
                             .what());
             }
         r.releaseTile(t);
@@ -251,33 +283,40 @@ VerifyResult verifyCache(const std::string& cacheDir) {
         treesOfKey[trees[t].keyIndex]++;
         const bool missed = trees[t].flags & cache::kTreeFlagMissed;
         if (missed && chunksOfTree[t] > 0)
-            result.problems.push_back(manifest + ": tree " + std::to_string(t) + ": the shot missed the scene, yet " +
-                                      std::to_string(chunksOfTree[t]) + " tile(s) store an image of it");
+            result.problems.push_back(
+                manifest + ": tree " + std::to_string(t) + ": the shot missed the scene, yet " +
+                std::to_string(chunksOfTree[t]) + " tile(s) store an image of it");
         if (!missed && !(trees[t].denominator > 0)) ++zeroD;
     }
     for (size_t k = 0; k < treesOfKey.size(); ++k)
         if (treesOfKey[k] != r.keys()[k].treesShot)
             result.problems.push_back(manifest + ": key " + std::to_string(k) + ": treesShot is " +
-                                      std::to_string(r.keys()[k].treesShot) + " but " + std::to_string(treesOfKey[k]) +
+                                      std::to_string(r.keys()[k].treesShot) + " but " +
+                                      std::to_string(treesOfKey[k]) +
                                       " trees name it (the weights would be biased)");
     if (zeroD)
         result.notes.push_back(std::to_string(zeroD) +
-                               " hit tree(s) have D = 0 (no key sees their first hit): the player gives them weight 0");
+                               " hit tree(s) have D = 0 (no key sees their first hit): the player "
+                               "gives them weight 0");
     if (!result.complete)
-        result.notes.push_back("incomplete: the last build stored " +
-                               std::to_string(r.tilesDone(static_cast<uint32_t>(r.layers().size() - 1))) + " of " +
-                               std::to_string(r.tileCount()) +
-                               " tiles (an interrupted precompute; rerun it to finish)");
+        result.notes.push_back(
+            "incomplete: the last build stored " +
+            std::to_string(r.tilesDone(static_cast<uint32_t>(r.layers().size() - 1))) + " of " +
+            std::to_string(r.tileCount()) +
+            " tiles (an interrupted precompute; rerun it to finish)");
     std::set<std::string> listed;
     for (const auto& p : paths) listed.insert(fs::path(p).filename().string());
     std::error_code ec;
     for (const auto& entry : fs::directory_iterator(r.directory(), ec)) {
         const std::string name = entry.path().filename().string();
         const bool segmentLike = name.rfind(cache::kSegmentFilePrefix, 0) == 0;
-        const bool temporary = name.size() > 4 && name.compare(name.size() - 4, 4, cache::kTemporarySuffix) == 0;
+        const bool temporary =
+            name.size() > 4 && name.compare(name.size() - 4, 4, cache::kTemporarySuffix) == 0;
         if ((segmentLike && !listed.count(name)) || temporary)
-            result.notes.push_back(name + " is not part of the cache (left by an interrupted writer; the next "
-                                          "precompute deletes it)");
+            result.notes.push_back(
+                name +
+                " is not part of the cache (left by an interrupted writer; the next "
+                "precompute deletes it)");
     }
     return result;
 }
@@ -287,17 +326,25 @@ namespace {
 int runVerify(const std::string& dir, bool asJson) {
     const auto start = std::chrono::steady_clock::now();
     VerifyResult v = verifyCache(dir);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (asJson) {
-        json j = {{"cache", dir},           {"intact", v.intact()},      {"complete", v.complete},
-                  {"problems", v.problems}, {"notes", v.notes},          {"chunksChecked", v.chunksChecked},
-                  {"bytesChecked", v.bytesChecked}, {"seconds", seconds}};
+        json j = {{"cache", dir},
+                  {"intact", v.intact()},
+                  {"complete", v.complete},
+                  {"problems", v.problems},
+                  {"notes", v.notes},
+                  {"chunksChecked", v.chunksChecked},
+                  {"bytesChecked", v.bytesChecked},
+                  {"seconds", seconds}};
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         for (const auto& n : v.notes) std::printf("note: %s\n", n.c_str());
-        for (const auto& p : v.problems) std::fprintf(stderr, "relume-inspect: error: %s\n", p.c_str());
+        for (const auto& p : v.problems)
+            std::fprintf(stderr, "relume-inspect: error: %s\n", p.c_str());
         if (v.intact())
-            std::printf("%s: intact: every checksum and invariant holds (%" PRIu64 " chunks, %s, %.2f s)\n",
+            std::printf("%s: intact: every checksum and invariant holds (%" PRIu64
+                        " chunks, %s, %.2f s)\n",
                         dir.c_str(), v.chunksChecked, mib(v.bytesChecked).c_str(), seconds);
         else
             std::printf("%s: DAMAGED: %zu problem(s)\n", dir.c_str(), v.problems.size());
@@ -313,7 +360,8 @@ int runTrees(const cache::CacheReader& reader, const std::string& sort, long lim
     if (sort == "D") {
         // Smallest D first: the trees with the largest weights (where fireflies come from).
         std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
-            const bool ma = trees[a].flags & cache::kTreeFlagMissed, mb = trees[b].flags & cache::kTreeFlagMissed;
+            const bool ma = trees[a].flags & cache::kTreeFlagMissed,
+                       mb = trees[b].flags & cache::kTreeFlagMissed;
             if (ma != mb) return mb;
             return trees[a].denominator < trees[b].denominator;
         });
@@ -323,7 +371,8 @@ int runTrees(const cache::CacheReader& reader, const std::string& sort, long lim
     } else if (sort != "index") {
         throw UsageError("--sort", "expected index, D or energy, got '" + sort + "'");
     }
-    if (limit > 0 && static_cast<size_t>(limit) < order.size()) order.resize(static_cast<size_t>(limit));
+    if (limit > 0 && static_cast<size_t>(limit) < order.size())
+        order.resize(static_cast<size_t>(limit));
     json rows = json::array();
     if (!asJson) {
         std::printf("| tree | key | hit | x1 | n1 | rho1 | D | tiles | energy |\n");
@@ -333,20 +382,29 @@ int runTrees(const cache::CacheReader& reader, const std::string& sort, long lim
         const cache::TreeRecord& t = trees[i];
         const bool hit = !(t.flags & cache::kTreeFlagMissed);
         if (asJson) {
-            rows.push_back({{"tree", i}, {"key", t.keyIndex}, {"hit", hit}, {"x1", vecJson(t.x1World)},
-                            {"n1", vecJson(t.n1World)}, {"rho1", vecJson(t.rho1)}, {"D", t.denominator},
-                            {"tiles", stats[i].chunks}, {"energy", stats[i].energy}});
+            rows.push_back({{"tree", i},
+                            {"key", t.keyIndex},
+                            {"hit", hit},
+                            {"x1", vecJson(t.x1World)},
+                            {"n1", vecJson(t.n1World)},
+                            {"rho1", vecJson(t.rho1)},
+                            {"D", t.denominator},
+                            {"tiles", stats[i].chunks},
+                            {"energy", stats[i].energy}});
         } else {
-            std::printf("| %u | %u | %s | %s | %s | %s | %.6g | %u | %.6g |\n", i, t.keyIndex, hit ? "yes" : "missed",
-                        hit ? vecText(t.x1World).c_str() : "-", hit ? vecText(t.n1World).c_str() : "-",
-                        hit ? vecText(t.rho1).c_str() : "-", t.denominator, stats[i].chunks, stats[i].energy);
+            std::printf("| %u | %u | %s | %s | %s | %s | %.6g | %u | %.6g |\n", i, t.keyIndex,
+                        hit ? "yes" : "missed", hit ? vecText(t.x1World).c_str() : "-",
+                        hit ? vecText(t.n1World).c_str() : "-", hit ? vecText(t.rho1).c_str() : "-",
+                        t.denominator, stats[i].chunks, stats[i].energy);
         }
     }
-    if (asJson) std::printf("%s\n", json({{"cache", reader.directory()}, {"trees", rows}}).dump(2).c_str());
+    if (asJson)
+        std::printf("%s\n", json({{"cache", reader.directory()}, {"trees", rows}}).dump(2).c_str());
     return 0;
 }
 
-std::pair<uint32_t, uint32_t> parseRange(const std::string& text, const std::string& option, uint32_t count) {
+std::pair<uint32_t, uint32_t> parseRange(const std::string& text, const std::string& option,
+                                         uint32_t count) {
     const size_t colon = text.find(':');
     if (colon == std::string::npos) throw UsageError(option, "expected A:B, got '" + text + "'");
     const long hi = std::max<long>(0, static_cast<long>(count) - 1);
@@ -365,12 +423,15 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
     const int size = static_cast<int>(args.integer("--size", 96, 8, 1024));
     const bool perTree = args.has("--per-tree");
     const float exposure = static_cast<float>(args.number("--exposure", 0.0));
-    const int width = static_cast<int>(reader.info().width), height = static_cast<int>(reader.info().height);
-    const int step = std::max(1, (std::max(width, height) + size - 1) / size);  // source pixels per thumbnail pixel
+    const int width = static_cast<int>(reader.info().width),
+              height = static_cast<int>(reader.info().height);
+    const int step = std::max(
+        1, (std::max(width, height) + size - 1) / size);  // source pixels per thumbnail pixel
     const int tw = (width + step - 1) / step, th = (height + step - 1) / step;
     const uint32_t n = last - first + 1;
     std::vector<ImageRGB> thumbs(n, ImageRGB(tw, th));
-    // Box filter: sum the decoded pixels of each step × step block, then divide by the pixels it covers.
+    // Box filter: sum the decoded pixels of each step × step block, then divide by the pixels it
+    // covers.
     forEachChunk(reader, [&](uint32_t tree, uint32_t tile, const float* planar) {
         if (tree < first || tree > last) return;
         ImageRGB& thumb = thumbs[tree - first];
@@ -378,21 +439,25 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         for (uint32_t y = 0; y < rect.height; ++y)
             for (uint32_t x = 0; x < rect.width; ++x) {
                 const uint32_t i = y * cache::kTileSize + x;
-                glm::vec3& p = thumb.at(static_cast<int>(rect.x0 + x) / step, static_cast<int>(rect.y0 + y) / step);
-                p += glm::vec3(planar[i], planar[i + cache::kPixelsPerTile], planar[i + 2 * cache::kPixelsPerTile]);
+                glm::vec3& p = thumb.at(static_cast<int>(rect.x0 + x) / step,
+                                        static_cast<int>(rect.y0 + y) / step);
+                p += glm::vec3(planar[i], planar[i + cache::kPixelsPerTile],
+                               planar[i + 2 * cache::kPixelsPerTile]);
             }
     });
     for (ImageRGB& thumb : thumbs)
         for (int y = 0; y < th; ++y)
             for (int x = 0; x < tw; ++x) {
-                const int cw = std::min(step, width - x * step), ch = std::min(step, height - y * step);
+                const int cw = std::min(step, width - x * step),
+                          ch = std::min(step, height - y * step);
                 thumb.at(x, y) /= static_cast<float>(cw * ch);
             }
     // Exposure: the 99th percentile of the non-black pixel values (mean of RGB) maps to 1,
     // over all thumbnails (one scale, so trees compare) or per tree with --per-tree.
     auto percentile99 = [](std::vector<float>& v) {
         if (v.empty()) return 0.0f;
-        const size_t k = std::min(v.size() - 1, static_cast<size_t>(0.99 * static_cast<double>(v.size())));
+        const size_t k =
+            std::min(v.size() - 1, static_cast<size_t>(0.99 * static_cast<double>(v.size())));
         std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
         return v[k];
     };
@@ -419,9 +484,10 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
     const float gain = std::exp2(exposure);
     // Layout: cells of the thumbnail plus two label lines (9 px each), a 4 px gutter.
     const int gutter = 4, labelHeight = 20;
-    const int columns = static_cast<int>(
-        args.integer("--columns", std::max(1L, static_cast<long>(std::ceil(std::sqrt(double(n))))), 1, 4096));
-    const int rows = static_cast<int>((n + static_cast<uint32_t>(columns) - 1) / static_cast<uint32_t>(columns));
+    const int columns = static_cast<int>(args.integer(
+        "--columns", std::max(1L, static_cast<long>(std::ceil(std::sqrt(double(n))))), 1, 4096));
+    const int rows =
+        static_cast<int>((n + static_cast<uint32_t>(columns) - 1) / static_cast<uint32_t>(columns));
     const int cellW = std::max(tw, 66) + gutter, cellH = th + labelHeight + gutter;
     ImageRGB sheet(columns * cellW + gutter, rows * cellH + gutter);
     for (glm::vec3& p : sheet.pixels) p = glm::vec3(0.02f);
@@ -430,13 +496,16 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         const int cx = gutter + static_cast<int>(i % static_cast<uint32_t>(columns)) * cellW;
         const int cy = gutter + static_cast<int>(i / static_cast<uint32_t>(columns)) * cellH;
         for (int y = 0; y < th; ++y)
-            for (int x = 0; x < tw; ++x) sheet.at(cx + x, cy + y) = thumbs[i].at(x, y) * (scales[i] * gain);
+            for (int x = 0; x < tw; ++x)
+                sheet.at(cx + x, cy + y) = thumbs[i].at(x, y) * (scales[i] * gain);
         const uint32_t tree = first + i;
         const cache::TreeRecord& t = trees[tree];
         char line1[48], line2[48];
         std::snprintf(line1, sizeof line1, "T%u K%u", tree, t.keyIndex);
-        if (t.flags & cache::kTreeFlagMissed) std::snprintf(line2, sizeof line2, "MISSED");
-        else std::snprintf(line2, sizeof line2, "D=%.3G", t.denominator);
+        if (t.flags & cache::kTreeFlagMissed)
+            std::snprintf(line2, sizeof line2, "MISSED");
+        else
+            std::snprintf(line2, sizeof line2, "D=%.3G", t.denominator);
         drawText(sheet, cx, cy + th + 3, line1, glm::vec3(1.0f));
         drawText(sheet, cx, cy + th + 12, line2, glm::vec3(0.7f, 0.85f, 1.0f));
     }
@@ -448,10 +517,11 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         if (ec) throw IoError(dir.string(), "cannot create the output directory: " + ec.message());
     }
     writePngPreview(out, sheet, 0.0f);
-    std::printf("%s: %u trees (%u..%u), %dx%d thumbnails (1 pixel = %dx%d), %s exposure%s, sheet %dx%d\n", out.c_str(),
-                n, first, last, tw, th, step, step, perTree ? "per-tree" : "common",
-                perTree ? "" : (": x" + fmtG(static_cast<double>(scales[0] * gain))).c_str(), sheet.width,
-                sheet.height);
+    std::printf(
+        "%s: %u trees (%u..%u), %dx%d thumbnails (1 pixel = %dx%d), %s exposure%s, sheet %dx%d\n",
+        out.c_str(), n, first, last, tw, th, step, step, perTree ? "per-tree" : "common",
+        perTree ? "" : (": x" + fmtG(static_cast<double>(scales[0] * gain))).c_str(), sheet.width,
+        sheet.height);
     return 0;
 }
 
@@ -473,24 +543,30 @@ PunctualLight probeLight(const glm::vec3& at) {
 }
 
 int runCoverage(const std::string& dir, const cli::Args& args) {
-    if (args.has("--at") == args.has("--grid")) throw UsageError("coverage", "give --at x,y,z or --grid -o FILE.vdb");
+    if (args.has("--at") == args.has("--grid"))
+        throw UsageError("coverage", "give --at x,y,z or --grid -o FILE.vdb");
     const PlayerOptions options = playerOptions(args);
     if (args.has("--at")) {
         const std::vector<double> p = parse::numberList(args.get("--at"), 3, "--at");
         CachePlayer player(dir, options);
-        const glm::vec3 at(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+        const glm::vec3 at(static_cast<float>(p[0]), static_cast<float>(p[1]),
+                           static_cast<float>(p[2]));
         const double c = player.coverage(probeLight(at));
         const double se = std::sqrt(c * (1 - c) / options.coverageProbes);
         if (args.has("--json"))
-            std::printf("%s\n", json({{"at", p}, {"coverage", c}, {"standardError", se}, {"probes", options.coverageProbes}})
+            std::printf("%s\n", json({{"at", p},
+                                      {"coverage", c},
+                                      {"standardError", se},
+                                      {"probes", options.coverageProbes}})
                                     .dump(2)
                                     .c_str());
         else
-            std::printf("coverage at (%.4g, %.4g, %.4g): %.1f %% (+-%.1f %%, %d probe rays)\n", p[0], p[1], p[2],
-                        100.0 * c, 100.0 * se, options.coverageProbes);
+            std::printf("coverage at (%.4g, %.4g, %.4g): %.1f %% (+-%.1f %%, %d probe rays)\n",
+                        p[0], p[1], p[2], 100.0 * c, 100.0 * se, options.coverageProbes);
         return 0;
     }
-    if (!args.has("-o")) throw UsageError("-o", "coverage --grid needs an output file (-o coverage.vdb)");
+    if (!args.has("-o"))
+        throw UsageError("-o", "coverage --grid needs an output file (-o coverage.vdb)");
     const int voxels = static_cast<int>(args.integer("--voxels", 24, 1, 512));
     CachePlayer player(dir, options);
     auto keys = player.reader().keys();
@@ -504,7 +580,8 @@ int runCoverage(const std::string& dir, const cli::Args& args) {
     if (keys.empty()) throw UsageError("coverage", dir + " has no keys");
     const glm::dvec3 extent = hi - lo;
     double longest = std::max({extent.x, extent.y, extent.z});
-    const double pad = longest > 0 ? 0.1 * longest : 0.05 * static_cast<double>(player.scene().bounds.diagonal());
+    const double pad =
+        longest > 0 ? 0.1 * longest : 0.05 * static_cast<double>(player.scene().bounds.diagonal());
     longest += 2 * pad;
     const double voxel = longest / voxels;
     int n[3];
@@ -522,37 +599,49 @@ int runCoverage(const std::string& dir, const cli::Args& args) {
     grid.nx = n[0], grid.ny = n[1], grid.nz = n[2];
     grid.values.assign(static_cast<size_t>(n[0]) * n[1] * n[2], 0.0f);
     const auto start = std::chrono::steady_clock::now();
-    tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::this_task_arena::max_concurrency());
+    tbb::task_arena arena(options.threads > 0 ? options.threads
+                                              : tbb::this_task_arena::max_concurrency());
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, grid.values.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t i = r.begin(); i < r.end(); ++i) {
-                const size_t x = i % static_cast<size_t>(n[0]), y = (i / static_cast<size_t>(n[0])) % static_cast<size_t>(n[1]),
-                             z = i / (static_cast<size_t>(n[0]) * static_cast<size_t>(n[1]));
-                const glm::dvec3 p = origin + voxel * glm::dvec3(double(x), double(y), double(z));
-                // Its own probe stream per voxel: the grid does not depend on the thread count.
-                grid.values[i] = static_cast<float>(player.coverage(probeLight(glm::vec3(p)), i + 1));
-            }
-        });
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, grid.values.size(), 16),
+            [&](const tbb::blocked_range<size_t>& r) {
+                for (size_t i = r.begin(); i < r.end(); ++i) {
+                    const size_t x = i % static_cast<size_t>(n[0]),
+                                 y = (i / static_cast<size_t>(n[0])) % static_cast<size_t>(n[1]),
+                                 z = i / (static_cast<size_t>(n[0]) * static_cast<size_t>(n[1]));
+                    const glm::dvec3 p =
+                        origin + voxel * glm::dvec3(double(x), double(y), double(z));
+                    // Its own probe stream per voxel: the grid does not depend on the thread count.
+                    grid.values[i] =
+                        static_cast<float>(player.coverage(probeLight(glm::vec3(p)), i + 1));
+                }
+            });
     });
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     grid.metadata = {{"relume:cache", dir},
                      {"relume:quantity",
-                      "coverage: fraction of the power of an isotropic point light at the voxel centre whose first "
+                      "coverage: fraction of the power of an isotropic point light at the voxel "
+                      "centre whose first "
                       "hit has D > 0"},
                      {"relume:probes", std::to_string(options.coverageProbes)}};
     vdb::writeFloatGrid(args.get("-o"), grid);
     double sum = 0;
     float minimum = 1;
     for (float v : grid.values) sum += static_cast<double>(v), minimum = std::min(minimum, v);
-    std::printf("%s: grid 'coverage', %dx%dx%d voxels of %.4g m from (%.4g, %.4g, %.4g), %d probes each, %.1f s; "
-                "mean %.1f %%, min %.1f %%\n",
-                args.get("-o").c_str(), n[0], n[1], n[2], voxel, origin.x, origin.y, origin.z, options.coverageProbes,
-                seconds, 100.0 * sum / static_cast<double>(grid.values.size()), 100.0 * static_cast<double>(minimum));
+    std::printf(
+        "%s: grid 'coverage', %dx%dx%d voxels of %.4g m from (%.4g, %.4g, %.4g), %d probes each, "
+        "%.1f s; "
+        "mean %.1f %%, min %.1f %%\n",
+        args.get("-o").c_str(), n[0], n[1], n[2], voxel, origin.x, origin.y, origin.z,
+        options.coverageProbes, seconds, 100.0 * sum / static_cast<double>(grid.values.size()),
+        100.0 * static_cast<double>(minimum));
     return 0;
 }
 
 int runExportVdb(const cache::CacheReader& reader, const cli::Args& args) {
-    if (!args.has("-o")) throw UsageError("-o", "export-vdb needs an output file (-o firsthits.vdb)");
+    if (!args.has("-o"))
+        throw UsageError("-o", "export-vdb needs an output file (-o firsthits.vdb)");
     vdb::PointSet points;
     points.name = "firsthits";
     auto trees = reader.trees();
@@ -564,24 +653,29 @@ int runExportVdb(const cache::CacheReader& reader, const cli::Args& args) {
         points.tree.push_back(static_cast<int32_t>(i));
         points.denominator.push_back(static_cast<float>(t.denominator));
     }
-    points.metadata = {{"relume:cache", reader.directory()},
-                       {"relume:attributes",
-                        "key: index of the key the tree was shot from (0-based, KEYS table); tree: tree index; D: "
-                        "mixture denominator, 1/(sr m^2)"}};
+    points.metadata = {
+        {"relume:cache", reader.directory()},
+        {"relume:attributes",
+         "key: index of the key the tree was shot from (0-based, KEYS table); tree: tree index; D: "
+         "mixture denominator, 1/(sr m^2)"}};
     vdb::writePoints(args.get("-o"), points);
-    std::printf("%s: points grid 'firsthits', %zu first hits (of %zu trees) with attributes key, tree, D\n",
-                args.get("-o").c_str(), points.positionsWorld.size(), trees.size());
+    std::printf(
+        "%s: points grid 'firsthits', %zu first hits (of %zu trees) with attributes key, tree, D; "
+        "float grid 'firsthits_count' (hits per voxel)\n",
+        args.get("-o").c_str(), points.positionsWorld.size(), trees.size());
     return 0;
 }
 
 const char* kOverview =
     "usage: relume-inspect CACHE COMMAND [options]\n\n"
     "What is in a relume cache, is it intact, where is it trustworthy. Commands:\n"
-    "  info        keys, trees, resolution, segments, bytes on disk, tiles present, build settings, seeds, scene hash\n"
+    "  info        keys, trees, resolution, segments, bytes on disk, tiles present, build "
+    "settings, seeds, scene hash\n"
     "  verify      every checksum and invariant; exit status 0 when intact, 1 when damaged\n"
     "  trees       per-tree records (--sort index|D|energy, --limit N)\n"
     "  thumbs      a labelled contact sheet of per-tree images (-o sheet.png)\n"
-    "  coverage    coverage of a light at --at x,y,z, or --grid -o coverage.vdb over the key region\n"
+    "  coverage    coverage of a light at --at x,y,z, or --grid -o coverage.vdb over the key "
+    "region\n"
     "  export-vdb  the trees' first hits as an OpenVDB points grid (-o firsthits.vdb)\n\n"
     "relume-inspect CACHE COMMAND --help lists a command's options.\n";
 
@@ -594,42 +688,67 @@ int inspectMain(int argc, const char* const* argv) {
             return 0;
         }
         if (argc < 3 || argv[1][0] == '-' || argv[2][0] == '-')
-            throw UsageError("relume-inspect", "expected CACHE COMMAND [options] (see relume-inspect --help)");
+            throw UsageError("relume-inspect",
+                             "expected CACHE COMMAND [options] (see relume-inspect --help)");
         const std::string dir = argv[1], command = argv[2];
-        const std::set<std::string> commands = {"info", "verify", "trees", "thumbs", "coverage", "export-vdb"};
+        const std::set<std::string> commands = {"info",   "verify",   "trees",
+                                                "thumbs", "coverage", "export-vdb"};
         if (!commands.count(command))
-            throw UsageError(command, "unknown command (expected info, verify, trees, thumbs, coverage or export-vdb)");
+            throw UsageError(
+                command,
+                "unknown command (expected info, verify, trees, thumbs, coverage or export-vdb)");
         const std::map<std::string, std::string> synopsis = {
-            {"info", "Keys, trees, resolution, segments, bytes on disk, tiles present, the build settings, seeds and\n"
-                     "the scene hash of a cache."},
-            {"verify", "Checks every checksum and invariant of a cache. Exit status 0: intact; 1: damaged (each\n"
-                       "problem is one line on stderr naming the file and the chunk)."},
-            {"trees", "The per-tree records: key, first hit x1, n1, rho1, D, tiles stored and image energy."},
-            {"thumbs", "A contact sheet of the per-tree images, each labelled with tree, key and D."},
-            {"coverage", "Coverage (the fraction of a light's power whose first hit has D > 0) of an isotropic\n"
-                         "point light at one position, or sampled over the key region into an OpenVDB float grid."},
-            {"export-vdb", "The trees' first hits as an OpenVDB points grid with attributes key, tree and D."}};
+            {"info",
+             "Keys, trees, resolution, segments, bytes on disk, tiles present, the build settings, "
+             "seeds and\n"
+             "the scene hash of a cache."},
+            {"verify",
+             "Checks every checksum and invariant of a cache. Exit status 0: intact; 1: damaged "
+             "(each\n"
+             "problem is one line on stderr naming the file and the chunk)."},
+            {"trees",
+             "The per-tree records: key, first hit x1, n1, rho1, D, tiles stored and image "
+             "energy."},
+            {"thumbs",
+             "A contact sheet of the per-tree images, each labelled with tree, key and D."},
+            {"coverage",
+             "Coverage (the fraction of a light's power whose first hit has D > 0) of an "
+             "isotropic\n"
+             "point light at one position, or sampled over the key region into an OpenVDB float "
+             "grid."},
+            {"export-vdb",
+             "The trees' first hits as an OpenVDB points grid with attributes key, tree and D."}};
         cli::Args args("relume-inspect CACHE " + command, synopsis.at(command));
-        if (command != "thumbs" && command != "export-vdb") args.flag("--json", "print JSON instead of text");
+        if (command != "thumbs" && command != "export-vdb")
+            args.flag("--json", "print JSON instead of text");
         if (command == "trees") {
-            args.value("--sort", "KEY", "index (default), D (smallest first: the largest weights) or energy (largest first)");
+            args.value("--sort", "KEY",
+                       "index (default), D (smallest first: the largest weights) or energy "
+                       "(largest first)");
             args.value("--limit", "N", "only the first N rows");
         }
         if (command == "thumbs" || command == "export-vdb" || command == "coverage")
-            args.value("-o", "FILE", command == "thumbs" ? "the contact sheet, PNG" : "the OpenVDB file to write");
+            args.value(
+                "-o", "FILE",
+                command == "thumbs" ? "the contact sheet, PNG" : "the OpenVDB file to write");
         if (command == "thumbs") {
             args.value("--size", "PX", "longest side of a thumbnail in pixels (default 96)");
             args.value("--trees", "A:B", "only trees A..B (0-based, inclusive)");
             args.value("--columns", "C", "thumbnails per row (default: a square sheet)");
-            args.flag("--per-tree", "tone-map each thumbnail by its own 99th percentile (default: one scale for all)");
+            args.flag(
+                "--per-tree",
+                "tone-map each thumbnail by its own 99th percentile (default: one scale for all)");
             args.value("--exposure", "STOPS", "extra exposure in stops (default 0)");
         }
         if (command == "coverage") {
             args.value("--at", "x,y,z", "the coverage of an isotropic point light there");
-            args.flag("--grid", "sample coverage over the keys' bounding box (padded 10 %) into an OpenVDB float grid");
+            args.flag("--grid",
+                      "sample coverage over the keys' bounding box (padded 10 %) into an OpenVDB "
+                      "float grid");
             args.value("--voxels", "N", "grid voxels along the longest axis (default 24)");
             args.value("--probes", "N", "probe rays per position (default 256)");
-            args.value("--scene", "FILE", "the scene the cache was built from (default: the path the cache records)");
+            args.value("--scene", "FILE",
+                       "the scene the cache was built from (default: the path the cache records)");
             args.value("--threads", "T", "worker threads (default: all cores)");
         }
         if (!args.parse(argc - 2, argv + 2)) return 0;
@@ -638,7 +757,9 @@ int inspectMain(int argc, const char* const* argv) {
         if (command == "coverage") return runCoverage(dir, args);
         const cache::CacheReader reader = openUnverified(dir);
         if (command == "info") return runInfo(reader, asJson);
-        if (command == "trees") return runTrees(reader, args.get("--sort", "index"), args.integer("--limit", 0, 0, 1L << 40), asJson);
+        if (command == "trees")
+            return runTrees(reader, args.get("--sort", "index"),
+                            args.integer("--limit", 0, 0, 1L << 40), asJson);
         if (command == "thumbs") return runThumbs(reader, args);
         return runExportVdb(reader, args);
     });

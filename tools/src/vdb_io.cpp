@@ -40,7 +40,8 @@ void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
     std::filesystem::path parent = std::filesystem::path(path).parent_path();
     if (!parent.empty()) {
         std::filesystem::create_directories(parent, ec);
-        if (ec) throw IoError(parent.string(), "cannot create the output directory: " + ec.message());
+        if (ec)
+            throw IoError(parent.string(), "cannot create the output directory: " + ec.message());
     }
     try {
         openvdb::io::File file(tmp);
@@ -83,7 +84,8 @@ void writeFloatGrid(const std::string& path, const DenseFloatGrid& grid) {
     openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
     openvdb::math::Transform::Ptr transform =
         openvdb::math::Transform::createLinearTransform(grid.voxelSize);
-    transform->postTranslate(openvdb::Vec3d(grid.originWorld.x, grid.originWorld.y, grid.originWorld.z));
+    transform->postTranslate(
+        openvdb::Vec3d(grid.originWorld.x, grid.originWorld.y, grid.originWorld.z));
     g->setTransform(transform);
     g->setName(grid.name);
     g->setGridClass(openvdb::GRID_FOG_VOLUME);
@@ -91,7 +93,8 @@ void writeFloatGrid(const std::string& path, const DenseFloatGrid& grid) {
     size_t i = 0;
     for (int z = 0; z < grid.nz; ++z)
         for (int y = 0; y < grid.ny; ++y)
-            for (int x = 0; x < grid.nx; ++x) accessor.setValue(openvdb::Coord(x, y, z), grid.values[i++]);
+            for (int x = 0; x < grid.nx; ++x)
+                accessor.setValue(openvdb::Coord(x, y, z), grid.values[i++]);
     addMetadata(*g, grid.metadata);
     writeGrids(path, {g});
 }
@@ -101,7 +104,8 @@ void writePoints(const std::string& path, const PointSet& points) {
     namespace vp = openvdb::points;
     const size_t n = points.positionsWorld.size();
     if (points.key.size() != n || points.tree.size() != n || points.denominator.size() != n)
-        throw std::invalid_argument("writePoints: attribute arrays differ in length from the positions");
+        throw std::invalid_argument(
+            "writePoints: attribute arrays differ in length from the positions");
     std::vector<openvdb::Vec3f> positions(n);
     for (size_t i = 0; i < n; ++i)
         positions[i] = openvdb::Vec3f(points.positionsWorld[i].x, points.positionsWorld[i].y,
@@ -110,10 +114,12 @@ void writePoints(const std::string& path, const PointSet& points) {
     // About 8 points per voxel; a fixed size when there are too few points to say.
     double voxelSize = n >= 2 ? static_cast<double>(vp::computeVoxelSize(positionWrapper, 8)) : 0.1;
     if (!(voxelSize > 0.0)) voxelSize = 0.1;
-    openvdb::math::Transform::Ptr transform = openvdb::math::Transform::createLinearTransform(voxelSize);
-    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(positionWrapper, *transform);
-    vp::PointDataGrid::Ptr grid =
-        vp::createPointDataGrid<vp::NullCodec, vp::PointDataGrid>(*index, positionWrapper, *transform);
+    openvdb::math::Transform::Ptr transform =
+        openvdb::math::Transform::createLinearTransform(voxelSize);
+    auto index = openvdb::tools::createPointIndexGrid<openvdb::tools::PointIndexGrid>(
+        positionWrapper, *transform);
+    vp::PointDataGrid::Ptr grid = vp::createPointDataGrid<vp::NullCodec, vp::PointDataGrid>(
+        *index, positionWrapper, *transform);
     vp::appendAttribute<int32_t>(grid->tree(), "key");
     vp::appendAttribute<int32_t>(grid->tree(), "tree");
     vp::appendAttribute<float>(grid->tree(), "D");
@@ -126,7 +132,19 @@ void writePoints(const std::string& path, const PointSet& points) {
         grid->tree(), index->tree(), "D", vp::PointAttributeVector<float>(points.denominator));
     grid->setName(points.name);
     addMetadata(*grid, points.metadata);
-    writeGrids(path, {grid});
+    // The same points as a float grid of counts per voxel, for viewers that read no points
+    // (Blender's Volume objects): a fog volume on the points grid's voxels.
+    openvdb::FloatGrid::Ptr counts = openvdb::FloatGrid::create(0.0f);
+    counts->setTransform(transform->copy());
+    counts->setName(points.name + "_count");
+    counts->setGridClass(openvdb::GRID_FOG_VOLUME);
+    auto accessor = counts->getAccessor();
+    for (const openvdb::Vec3f& p : positions) {
+        const openvdb::Coord ijk = transform->worldToIndexCellCentered(openvdb::Vec3d(p));
+        accessor.setValue(ijk, accessor.getValue(ijk) + 1.0f);
+    }
+    counts->insertMeta("relume:quantity", openvdb::StringMetadata("first hits per voxel"));
+    writeGrids(path, {grid, counts});
 }
 
 std::vector<GridSummary> readSummary(const std::string& path) {
@@ -166,7 +184,8 @@ float sampleFloatGrid(const std::string& path, const std::string& name, const gl
     openvdb::GridPtrVecPtr grids = readGrids(path);
     auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(findGrid(*grids, path, name));
     if (!g) throw IoError(path, "grid '" + name + "': not a float grid");
-    openvdb::Coord ijk = g->transform().worldToIndexCellCentered(openvdb::Vec3d(world.x, world.y, world.z));
+    openvdb::Coord ijk =
+        g->transform().worldToIndexCellCentered(openvdb::Vec3d(world.x, world.y, world.z));
     return g->getConstAccessor().getValue(ijk);
 }
 
@@ -186,7 +205,8 @@ PointSet readPoints(const std::string& path, const std::string& name) {
         openvdb::points::AttributeHandle<int32_t> tree(leaf->constAttributeArray("tree"));
         openvdb::points::AttributeHandle<float> denominator(leaf->constAttributeArray("D"));
         for (auto it = leaf->beginIndexOn(); it; ++it) {
-            openvdb::Vec3d w = g->transform().indexToWorld(position.get(*it) + it.getCoord().asVec3d());
+            openvdb::Vec3d w =
+                g->transform().indexToWorld(position.get(*it) + it.getCoord().asVec3d());
             s.positionsWorld.emplace_back(static_cast<float>(w.x()), static_cast<float>(w.y()),
                                           static_cast<float>(w.z()));
             s.key.push_back(key.get(*it));

@@ -29,11 +29,13 @@ struct ImageMetrics {
 inline constexpr double kRelativeMseEpsilon = 1e-4;
 
 // Throws std::invalid_argument when the sizes differ (callers name the files).
-ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b, double epsilon = kRelativeMseEpsilon);
+ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b,
+                           double epsilon = kRelativeMseEpsilon);
 
 // Flicker of the error sequence a[f] − b[f] (equal sizes, at least 2 frames;
 // 0 for fewer). Throws std::invalid_argument on a size or count mismatch.
-double temporalFlicker(const std::vector<const ImageRGB*>& a, const std::vector<const ImageRGB*>& b);
+double temporalFlicker(const std::vector<const ImageRGB*>& a,
+                       const std::vector<const ImageRGB*>& b);
 
 // The frames of a printf-style pattern that exist on disk ("out/f_%04d.exr"),
 // ascending, found by listing its directory. Throws UsageError when the

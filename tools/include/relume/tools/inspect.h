@@ -42,7 +42,8 @@ std::vector<TreeStats> treeStats(const cache::CacheReader& reader);
 // ("segment-000000.rlb: tile 3 tree 17 (offset 12288): chunk checksum
 // mismatch ..."). Notes are facts that do not make the cache damaged: an
 // incomplete build, hit trees with D = 0, leftover files of an interrupted
-// writer.
+// writer. Throws NotACacheError (no cache there at all) and CacheIoError (the
+// system refused a read): neither is a verdict on a cache.
 struct VerifyResult {
     std::vector<std::string> problems, notes;
     uint64_t chunksChecked = 0, bytesChecked = 0;

@@ -33,7 +33,9 @@ void writeFloatGrid(const std::string& path, const DenseFloatGrid& grid);
 
 // Points with per-point attributes, written as a PointDataGrid named `name`
 // with a position attribute P and the int32 attribute "key", the float
-// attribute "D" (and "tree", int32, the tree index).
+// attribute "D" (and "tree", int32, the tree index), and beside it the float
+// grid NAME_count: the points per voxel of the same voxels (a fog volume, for
+// viewers that read no points grids).
 struct PointSet {
     std::string name;  // "firsthits"
     std::vector<glm::vec3> positionsWorld;
@@ -47,8 +49,8 @@ void writePoints(const std::string& path, const PointSet& points);
 struct GridSummary {
     std::string name, valueType;  // e.g. "coverage", "float"; "firsthits", "ptdataidx28_32"
     uint64_t activeVoxels = 0;
-    float minValue = 0, maxValue = 0;  // float grids: over the active voxels
-    uint64_t pointCount = 0;           // points grids
+    float minValue = 0, maxValue = 0;     // float grids: over the active voxels
+    uint64_t pointCount = 0;              // points grids
     std::vector<std::string> attributes;  // points grids: attribute names
     std::map<std::string, std::string> metadata;
 };

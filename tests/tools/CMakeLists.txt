@@ -114,3 +114,4 @@ relume_cli_error(compare.no_frames "nothing_%04d\\.exr: no frames" ${compare} ${
 relume_cli_error(compare.mixed "give two frame patterns or two images" ${compare} ${out}/frame_%04d.exr ${out}/frame_0001.exr)
 set_tests_properties(cli.compare.missing_file cli.compare.no_frames cli.compare.mixed PROPERTIES
   DEPENDS cli.reference_default_scene_frames)
+relume_inspect_test(no_command ${expect} "arguments: expected CACHE COMMAND" ${inspect} ${icache})

@@ -688,8 +688,7 @@ int inspectMain(int argc, const char* const* argv) {
             return 0;
         }
         if (argc < 3 || argv[1][0] == '-' || argv[2][0] == '-')
-            throw UsageError("relume-inspect",
-                             "expected CACHE COMMAND [options] (see relume-inspect --help)");
+            throw UsageError("arguments", "expected CACHE COMMAND [options] (see relume-inspect --help)");
         const std::string dir = argv[1], command = argv[2];
         const std::set<std::string> commands = {"info",   "verify",   "trees",
                                                 "thumbs", "coverage", "export-vdb"};

@@ -115,3 +115,13 @@ relume_cli_error(compare.mixed "give two frame patterns or two images" ${compare
 set_tests_properties(cli.compare.missing_file cli.compare.no_frames cli.compare.mixed PROPERTIES
   DEPENDS cli.reference_default_scene_frames)
 relume_inspect_test(no_command ${expect} "arguments: expected CACHE COMMAND" ${inspect} ${icache})
+
+# The evaluation report end to end, at toy size (the real reports are in docs/evaluation).
+add_test(NAME cli.evaluate_writes_a_report
+  COMMAND $<TARGET_FILE:relume-evaluate> ${RELUME_DEFAULT_SCENE} -o ${CMAKE_CURRENT_BINARY_DIR}/eval
+    --resolution 16x16 --frames 4 --reference-trees 2 --seeds 2 --no-path-tracer)
+add_test(NAME cli.evaluate_report_exists
+  COMMAND ${CMAKE_COMMAND} -E cat ${CMAKE_CURRENT_BINARY_DIR}/eval/report.md ${CMAKE_CURRENT_BINARY_DIR}/eval/rmse-per-frame.png)
+set_tests_properties(cli.evaluate_report_exists PROPERTIES DEPENDS cli.evaluate_writes_a_report
+  PASS_REGULAR_EXPRESSION "## B\\. 4 frames at equal precompute time")
+set_tests_properties(cli.evaluate_writes_a_report PROPERTIES LABELS cli)

@@ -9,6 +9,7 @@ add_library(relume_scene
   src/gltf_writer.cpp
   src/image.cpp
   src/light.cpp
+  src/light_json.cpp
   src/log.cpp
   src/parse.cpp
   src/progress.cpp
@@ -18,6 +19,6 @@ add_library(relume_scene
 add_library(relume::scene ALIAS relume_scene)
 target_include_directories(relume_scene PUBLIC include)
 target_link_libraries(relume_scene
-  PUBLIC glm::glm
-  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF PkgConfig::OIIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json Threads::Threads)
+  PUBLIC glm::glm nlohmann_json::nlohmann_json
+  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF PkgConfig::OIIO OpenEXR::OpenEXR Threads::Threads)
 relume_set_warnings(relume_scene)

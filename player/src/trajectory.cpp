@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "relume/scene/error.h"
+#include "relume/scene/light_json.h"
 #include "relume/scene/parse.h"
 #include "relume/scene/scene.h"
 
@@ -66,54 +67,12 @@ std::vector<PunctualLight> fromCsv(const std::string& path) {
 }
 
 std::vector<PunctualLight> fromJson(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw SceneError(path, "file", "cannot open");
-    nlohmann::json j;
-    try {
-        in >> j;
-    } catch (const std::exception& e) {
-        throw SceneError(path, "JSON", e.what());
-    }
-    if (!j.is_object() || !j.contains("frames") || !j["frames"].is_array() || j["frames"].empty())
-        throw SceneError(
-            path, "frames",
-            "expected {\"frames\": [{\"pos\": [x,y,z]}, ...]} with at least one frame");
+    nlohmann::json list = readJsonArray(path, "frames");
     std::vector<PunctualLight> frames;
-    for (size_t i = 0; i < j["frames"].size(); ++i) {
-        const auto& f = j["frames"][i];
-        std::string element = "frames[" + std::to_string(i) + "]";
-        // Reuse the command-line syntax for one validation path.
-        std::ostringstream spec;
-        auto list = [&](const char* key, size_t n) {
-            if (!f.contains(key)) return;
-            const auto& a = f[key];
-            if (!a.is_array() || a.size() != n)
-                throw SceneError(path, element + "." + key,
-                                 "expected " + std::to_string(n) + " numbers");
-            spec << " " << key << "=";
-            for (size_t k = 0; k < n; ++k) {
-                if (!a[k].is_number())
-                    throw SceneError(path, element + "." + key, "expected numbers");
-                spec << (k ? "," : "") << a[k].get<double>();
-            }
-        };
-        if (!f.is_object() || !f.contains("pos"))
-            throw SceneError(path, element, "needs \"pos\": [x, y, z]");
-        list("pos", 3);
-        list("color", 3);
-        list("spot", 5);
-        if (f.contains("intensity")) {
-            if (!f["intensity"].is_number())
-                throw SceneError(path, element + ".intensity", "expected a number");
-            spec << " intensity=" << f["intensity"].get<double>();
-        }
-        try {
-            PunctualLight l = parseLightSpec(spec.str(), element);
-            l.name = "trajectory frame " + std::to_string(i + 1);
-            frames.push_back(l);
-        } catch (const UsageError& e) {
-            throw SceneError(path, element, e.what());
-        }
+    for (size_t i = 0; i < list.size(); ++i) {
+        PunctualLight l = lightFromJson(list[i], path, "frames[" + std::to_string(i) + "]");
+        l.name = "trajectory frame " + std::to_string(i + 1);
+        frames.push_back(l);
     }
     return frames;
 }

@@ -146,22 +146,16 @@ std::vector<float> CachePlayer::weights(const std::vector<PunctualLight>& lights
                         const cache::TreeRecord& t = trees[i];
                         if ((t.flags & cache::kTreeFlagMissed) || !(t.denominator > 0.0)) continue;
                         glm::vec3 x1 = vec3(t.x1World), n1 = vec3(t.n1World);
-                        glm::vec3 toLight = light.positionWorld - x1;
-                        float d2 = glm::dot(toLight, toLight);
-                        float dist = std::sqrt(d2);
-                        float cosTheta = glm::dot(n1, toLight) / dist;
-                        if (!(cosTheta > 0.0f)) continue;
-                        glm::vec3 intensity = light.radiantIntensity(-toLight / dist);
-                        if (maxComponent(intensity) <= 0.0f) continue;
-                        double g = static_cast<double>(cosTheta) / static_cast<double>(d2);
-                        glm::vec3 value = intensity * static_cast<float>(g / t.denominator);
+                        // W(s) = I · g / D: the irradiance at x1 is I·g.
+                        glm::vec3 irradiance = light.irradianceAt(x1, n1);
+                        if (maxComponent(irradiance) <= 0.0f) continue;
+                        glm::vec3 value = irradiance * static_cast<float>(1.0 / t.denominator);
                         glm::vec3 origin = x1 + tracer.epsilon() * n1;
-                        glm::vec3 dir = (light.positionWorld - origin) /
-                                        glm::length(light.positionWorld - origin);
-                        rays.push_back(
-                            Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
-                                glm::length(light.positionWorld - origin) - tracer.epsilon(), ~0u,
-                                0, 0});
+                        glm::vec3 seg = light.positionWorld - origin;
+                        float len = glm::length(seg);
+                        glm::vec3 dir = seg / len;
+                        rays.push_back(Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z,
+                                           0.0f, len - tracer.epsilon(), ~0u, 0, 0});
                         pending.emplace_back(static_cast<uint32_t>(i), value);
                     }
                     if (rays.empty()) continue;
@@ -254,13 +248,8 @@ ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
                                 const cache::GBufferSample& s = gbuffer[pixel * spp + k];
                                 if (!(s.flags & cache::kGBufferFlagHit)) continue;
                                 glm::vec3 p = vec3(s.positionWorld), n = vec3(s.normalWorld);
-                                glm::vec3 toLight = light.positionWorld - p;
-                                float d2 = glm::dot(toLight, toLight);
-                                float dist = std::sqrt(d2);
-                                float cosTheta = glm::dot(n, toLight) / dist;
-                                if (!(cosTheta > 0.0f)) continue;
-                                glm::vec3 intensity = light.radiantIntensity(-toLight / dist);
-                                if (maxComponent(intensity) <= 0.0f) continue;
+                                glm::vec3 irradiance = light.irradianceAt(p, n);
+                                if (maxComponent(irradiance) <= 0.0f) continue;
                                 // The sample faces the light: leave its surface on the n side.
                                 glm::vec3 origin = p + eps * n;
                                 glm::vec3 seg = light.positionWorld - origin;
@@ -271,8 +260,7 @@ ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
                                 packet.dirZ[lanes] = seg.z / len;
                                 packet.tfar[lanes] = len - eps;
                                 lanePixel[lanes] = pixel;
-                                laneValue[lanes] =
-                                    intensity * (cosTheta / d2 * kInvPi * invSpp) * vec3(s.albedo);
+                                laneValue[lanes] = irradiance * (kInvPi * invSpp) * vec3(s.albedo);
                                 if (++lanes == 16) flush();
                             }
                         }

@@ -134,14 +134,7 @@ int playerMain(int argc, const char* const* argv) {
         if (last > first && !pattern)
             throw UsageError(
                 "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
-        std::filesystem::path dir =
-            std::filesystem::path(pattern ? formatFramePath(output, 0) : output).parent_path();
-        if (!dir.empty()) {
-            std::error_code ec;
-            std::filesystem::create_directories(dir, ec);
-            if (ec)
-                throw IoError(dir.string(), "cannot create the output directory: " + ec.message());
-        }
+        createParentDirectory(pattern ? formatFramePath(output, 0) : output);
 
         double total[4] = {0, 0, 0, 0}, writeSeconds = 0;
         uint64_t chunks = 0;

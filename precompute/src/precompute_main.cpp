@@ -15,6 +15,7 @@
 #include "relume/precompute/trees.h"
 #include "relume/scene/cli.h"
 #include "relume/scene/error.h"
+#include "relume/scene/image.h"
 #include "relume/scene/log.h"
 #include "relume/scene/parse.h"
 #include "relume/scene/ray_tracer.h"
@@ -288,12 +289,7 @@ int precomputeMain(int argc, const char* const* argv) {
             throw IoError(cacheDir, "--resume: there is no cache to resume");
         }
 
-        if (auto parent = fs::path(cacheDir).parent_path(); !parent.empty()) {
-            fs::create_directories(parent, ec);
-            if (ec)
-                throw IoError(parent.string(),
-                              "cannot create the directory for the cache: " + ec.message());
-        }
+        createParentDirectory(cacheDir);
         std::signal(SIGINT, onInterrupt);
         std::signal(SIGTERM, onInterrupt);
         log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) +

@@ -164,6 +164,16 @@ std::string formatFramePath(const std::string& pattern, int frame) {
     return pattern.substr(0, begin) + digits + pattern.substr(end);
 }
 
+void createParentDirectory(const std::string& path) {
+    std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    if (dir.empty()) return;
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec || !std::filesystem::is_directory(dir))
+        throw IoError(dir.string(), "cannot create the output directory" +
+                                        (ec ? ": " + ec.message() : std::string()));
+}
+
 std::string withExtension(const std::string& path, const std::string& extension) {
     return std::filesystem::path(path).replace_extension(extension).string();
 }

@@ -23,17 +23,11 @@ namespace {
 glm::vec3 lightContribution(const RayTracer& tracer, const PunctualLight& light, const glm::vec3& x,
                             const glm::vec3& nOriented, const glm::vec3& geometricNormal,
                             const glm::vec3& albedo, uint64_t& rays) {
-    glm::vec3 toLight = light.positionWorld - x;
-    float dist2 = glm::dot(toLight, toLight);
-    if (!(dist2 > 0.0f)) return glm::vec3(0.0f);
-    glm::vec3 wi = toLight / std::sqrt(dist2);
-    float cosTheta = glm::dot(nOriented, wi);
-    if (cosTheta <= 0.0f) return glm::vec3(0.0f);
-    glm::vec3 intensity = light.radiantIntensity(-wi);
-    if (maxComponent(intensity) <= 0.0f) return glm::vec3(0.0f);
+    glm::vec3 irradiance = light.irradianceAt(x, nOriented);
+    if (maxComponent(irradiance) <= 0.0f) return glm::vec3(0.0f);
     ++rays;
     if (!tracer.visible(x, geometricNormal, light.positionWorld)) return glm::vec3(0.0f);
-    return intensity * (cosTheta / dist2) * albedo * kInvPi;
+    return irradiance * albedo * kInvPi;
 }
 
 struct PathResult {

@@ -61,16 +61,7 @@ int referenceMain(int argc, const char* const* argv) {
         if (frames.size() > 1 && !hasFrameField(output))
             throw UsageError(
                 "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
-        std::filesystem::path dir =
-            std::filesystem::path(hasFrameField(output) ? formatFramePath(output, 0) : output)
-                .parent_path();
-        if (!dir.empty()) {
-            std::error_code ec;
-            std::filesystem::create_directories(dir, ec);
-            if (ec || !std::filesystem::is_directory(dir))
-                throw IoError(dir.string(), "cannot create the output directory" +
-                                                (ec ? ": " + ec.message() : std::string()));
-        }
+        createParentDirectory(hasFrameField(output) ? formatFramePath(output, 0) : output);
 
         RayTracer tracer(scene);
         log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) +

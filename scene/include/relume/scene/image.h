@@ -49,6 +49,11 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
 std::string formatFramePath(const std::string& pattern, int frame);
 bool hasFrameField(const std::string& pattern);
 
+// Creates the directory that will hold `path` (a file, a frame pattern, or a
+// cache directory), with its parents; nothing when it has no directory part.
+// Throws IoError naming the directory.
+void createParentDirectory(const std::string& path);
+
 // Replaces a path's extension (".exr" → ".png").
 std::string withExtension(const std::string& path, const std::string& extension);
 

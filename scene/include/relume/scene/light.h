@@ -39,6 +39,11 @@ struct PunctualLight {
 
     float spotAttenuation(float cosTheta) const;
 
+    // Unoccluded irradiance (W/m², RGB) at point p with unit normal n:
+    // I(ω_{z→p}) · max(0, n·ω_{p→z}) / |p − z|². Zero behind n or at z.
+    // Visibility is the caller's (it is the ray that costs).
+    glm::vec3 irradianceAt(const glm::vec3& p, const glm::vec3& n) const;
+
     // Total emitted power in W per channel (4π·I for a point light; the
     // integral of the falloff over the cone for a spot).
     glm::vec3 totalPowerWatts() const;

@@ -27,6 +27,7 @@ if(RELUME_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+add_subdirectory(core)
 add_subdirectory(scene)
 # cache_format depends on nothing else of ours.
 if(EXISTS ${PROJECT_SOURCE_DIR}/cache_format/CMakeLists.txt)

@@ -14,6 +14,8 @@ function(relume_add_test_binary name)
     PROPERTIES LABELS ${name})
 endfunction()
 
+add_subdirectory(support)
+add_subdirectory(core)
 add_subdirectory(scene)
 add_subdirectory(tools)
 add_subdirectory(precompute)

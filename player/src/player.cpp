@@ -13,9 +13,10 @@
 
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/error.h"
+#include "relume/core/log.h"
 #include "relume/scene/emission.h"
 #include "relume/scene/error.h"
-#include "relume/scene/log.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
@@ -83,12 +84,12 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
     std::string scenePath = options.scenePath;
     if (scenePath.empty()) {
         if (!settings.is_object() || !settings.contains("scene") || !settings["scene"].is_string())
-            throw SceneError(cacheDir, "settings",
-                             "the cache does not name its scene; give it with --scene");
+            throw FileError(cacheDir, "settings",
+                            "the cache does not name its scene; give it with --scene");
         scenePath = settings["scene"].get<std::string>();
         if (!std::filesystem::exists(scenePath))
-            throw SceneError(cacheDir, "settings",
-                             "its scene '" + scenePath + "' is not there; give it with --scene");
+            throw FileError(cacheDir, "settings",
+                            "its scene '" + scenePath + "' is not there; give it with --scene");
     }
     LoadOptions lo;
     if (settings.is_object() && settings.contains("albedo") && settings["albedo"].is_array() &&

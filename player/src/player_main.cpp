@@ -8,13 +8,14 @@
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
 #include "relume/cache_format/reader.h"
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/frame_path.h"
+#include "relume/core/image.h"
+#include "relume/core/log.h"
+#include "relume/core/parse.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
-#include "relume/scene/image.h"
-#include "relume/scene/log.h"
-#include "relume/scene/parse.h"
 
 namespace relume {
 namespace {

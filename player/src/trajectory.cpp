@@ -6,9 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "relume/scene/error.h"
+#include "relume/core/error.h"
+#include "relume/core/parse.h"
 #include "relume/scene/light_json.h"
-#include "relume/scene/parse.h"
 #include "relume/scene/scene.h"
 
 namespace relume {
@@ -22,7 +22,7 @@ bool endsWith(std::string s, const std::string& suffix) {
 
 std::vector<PunctualLight> fromCsv(const std::string& path) {
     std::ifstream in(path);
-    if (!in) throw SceneError(path, "file", "cannot open");
+    if (!in) throw FileError(path, "file", "cannot open");
     std::vector<PunctualLight> frames;
     std::string line;
     for (int lineNumber = 1; std::getline(in, line); ++lineNumber) {
@@ -43,12 +43,12 @@ std::vector<PunctualLight> fromCsv(const std::string& path) {
         std::string element = "line " + std::to_string(lineNumber);
         if (!numeric) {
             if (frames.empty() && lineNumber == 1) continue;  // a header
-            throw SceneError(path, element, "expected numbers: x,y,z[,r,g,b][,intensity]");
+            throw FileError(path, element, "expected numbers: x,y,z[,r,g,b][,intensity]");
         }
         if (v.size() != 3 && v.size() != 4 && v.size() != 6 && v.size() != 7)
-            throw SceneError(path, element,
-                             "expected 3 (x,y,z), 4 (+intensity), 6 (+r,g,b) or 7 numbers, got " +
-                                 std::to_string(v.size()));
+            throw FileError(path, element,
+                            "expected 3 (x,y,z), 4 (+intensity), 6 (+r,g,b) or 7 numbers, got " +
+                                std::to_string(v.size()));
         PunctualLight l;
         l.name = "trajectory frame " + std::to_string(frames.size() + 1);
         l.positionWorld = glm::vec3(v[0], v[1], v[2]);
@@ -58,11 +58,11 @@ std::vector<PunctualLight> fromCsv(const std::string& path) {
         if (v.size() == 4) intensity = static_cast<float>(v[3]);
         if (v.size() == 7) intensity = static_cast<float>(v[6]);
         if (intensity < 0 || color.x < 0 || color.y < 0 || color.z < 0)
-            throw SceneError(path, element, "colour and intensity must not be negative");
+            throw FileError(path, element, "colour and intensity must not be negative");
         l.intensityWattsPerSr = color * intensity;
         frames.push_back(l);
     }
-    if (frames.empty()) throw SceneError(path, "file", "no frames");
+    if (frames.empty()) throw FileError(path, "file", "no frames");
     return frames;
 }
 
@@ -89,8 +89,8 @@ std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::st
         for (double t : l.frameTimes()) frames.push_back(l.at(t));
         return frames;
     }
-    throw SceneError(path, "file",
-                     "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
+    throw FileError(path, "file",
+                    "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
 }
 
 }  // namespace relume

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "relume/scene/error.h"
+#include "relume/core/error.h"
 #include "relume/scene/light_json.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"

@@ -11,13 +11,13 @@
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/cache_format/writer.h"
+#include "relume/core/error.h"
+#include "relume/core/log.h"
+#include "relume/core/progress.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/trees.h"
 #include "relume/scene/emission.h"
-#include "relume/scene/error.h"
-#include "relume/scene/log.h"
-#include "relume/scene/progress.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 
@@ -148,9 +148,9 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         {
             cache::CacheReader existing(cacheDir, {});
             if (existing.info().sceneHash != hash)
-                throw SceneError(cacheDir, "cache",
-                                 "was built for another scene or camera (scene hash differs); use "
-                                 "--force to rebuild");
+                throw FileError(cacheDir, "cache",
+                                "was built for another scene or camera (scene hash differs); use "
+                                "--force to rebuild");
             // The scene's path may differ (run from elsewhere): its hash was checked above.
             auto withoutScene = [](const std::string& text) {
                 nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
@@ -159,7 +159,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
             };
             if (existing.layers().size() != 1 ||
                 withoutScene(existing.manifest().layerSettings(0)) != withoutScene(settingsJson))
-                throw SceneError(
+                throw FileError(
                     cacheDir, "cache",
                     "was built with other settings, so it cannot be resumed; use --force to "
                     "rebuild. Its settings: " +

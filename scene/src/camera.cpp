@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "relume/scene/error.h"
-#include "relume/scene/parse.h"
+#include "relume/core/error.h"
+#include "relume/core/parse.h"
 
 namespace relume {
 

@@ -19,8 +19,10 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "relume/core/color.h"
+#include "relume/core/error.h"
+#include "relume/core/log.h"
 #include "relume/scene/error.h"
-#include "relume/scene/log.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 

@@ -3,7 +3,7 @@
 #include <cstring>
 #include <fstream>
 
-#include "relume/scene/error.h"
+#include "relume/core/error.h"
 #include "relume/scene/light.h"
 #include "relume/scene/sampling.h"
 

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "relume/core/error.h"
+#include "relume/core/parse.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/emission.h"
-#include "relume/scene/error.h"
-#include "relume/scene/parse.h"
 #include "relume/scene/sampling.h"
 
 namespace relume {

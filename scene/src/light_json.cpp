@@ -3,22 +3,22 @@
 #include <fstream>
 #include <sstream>
 
-#include "relume/scene/error.h"
+#include "relume/core/error.h"
 
 namespace relume {
 
 nlohmann::json readJsonArray(const std::string& path, const std::string& arrayName) {
     std::ifstream in(path);
-    if (!in) throw SceneError(path, "file", "cannot open");
+    if (!in) throw FileError(path, "file", "cannot open");
     nlohmann::json j;
     try {
         in >> j;
     } catch (const std::exception& e) {
-        throw SceneError(path, "JSON", e.what());
+        throw FileError(path, "JSON", e.what());
     }
     if (!j.is_object() || !j.contains(arrayName) || !j[arrayName].is_array() ||
         j[arrayName].empty())
-        throw SceneError(
+        throw FileError(
             path, arrayName,
             "expected {\"" + arrayName + "\": [{\"pos\": [x,y,z]}, ...]} with at least one entry");
     return j[arrayName];
@@ -27,18 +27,18 @@ nlohmann::json readJsonArray(const std::string& path, const std::string& arrayNa
 PunctualLight lightFromJson(const nlohmann::json& object, const std::string& path,
                             const std::string& element) {
     if (!object.is_object() || !object.contains("pos"))
-        throw SceneError(path, element, "needs \"pos\": [x, y, z]");
+        throw FileError(path, element, "needs \"pos\": [x, y, z]");
     // Re-expressed in the command-line syntax, so both share one validation.
     std::ostringstream spec;
     auto list = [&](const char* key, size_t n) {
         if (!object.contains(key)) return;
         const auto& a = object[key];
         if (!a.is_array() || a.size() != n)
-            throw SceneError(path, element + "." + key,
-                             "expected " + std::to_string(n) + " numbers");
+            throw FileError(path, element + "." + key,
+                            "expected " + std::to_string(n) + " numbers");
         spec << " " << key << "=";
         for (size_t k = 0; k < n; ++k) {
-            if (!a[k].is_number()) throw SceneError(path, element + "." + key, "expected numbers");
+            if (!a[k].is_number()) throw FileError(path, element + "." + key, "expected numbers");
             spec.precision(9);
             spec << (k ? "," : "") << a[k].get<double>();
         }
@@ -48,13 +48,13 @@ PunctualLight lightFromJson(const nlohmann::json& object, const std::string& pat
     list("spot", 5);
     if (object.contains("intensity")) {
         if (!object["intensity"].is_number())
-            throw SceneError(path, element + ".intensity", "expected a number (W/sr)");
+            throw FileError(path, element + ".intensity", "expected a number (W/sr)");
         spec << " intensity=" << object["intensity"].get<double>();
     }
     try {
         return parseLightSpec(spec.str(), element);
     } catch (const UsageError& e) {
-        throw SceneError(path, element, e.what());
+        throw FileError(path, element, e.what());
     }
 }
 

@@ -7,7 +7,7 @@
 
 #include <embree3/rtcore.h>
 
-#include "relume/scene/log.h"
+#include "relume/core/log.h"
 #include "relume/scene/scene.h"
 
 namespace relume {

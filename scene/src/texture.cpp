@@ -1,4 +1,5 @@
 #include "relume/scene/texture.h"
+#include "relume/core/color.h"
 
 #include <algorithm>
 #include <cmath>
@@ -41,15 +42,6 @@ glm::vec3 Texture::sample(const glm::vec2& uv) const {
     glm::vec3 top = (1.0f - tx) * texel(xa, ya) + tx * texel(xb, ya);
     glm::vec3 bottom = (1.0f - tx) * texel(xa, yb) + tx * texel(xb, yb);
     return (1.0f - ty) * top + ty * bottom;
-}
-
-float srgbToLinear(float c) {
-    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
-
-float linearToSrgb(float l) {
-    l = std::clamp(l, 0.0f, 1.0f);
-    return l <= 0.0031308f ? 12.92f * l : 1.055f * std::pow(l, 1.0f / 2.4f) - 0.055f;
 }
 
 }  // namespace relume

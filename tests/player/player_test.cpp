@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include "../scene/test_support.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/error.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/error.h"
@@ -19,6 +19,7 @@
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
+#include "test_support.h"
 
 using namespace relume;
 
@@ -310,20 +311,24 @@ TEST_F(PlayerTest, ACacheBuiltForAnotherSceneIsRefused) {
 TEST_F(PlayerTest, CommandLineWritesLayersAndCoverageIntoTheExrHeader) {
     std::string out = dir_.file("cli/frame.exr");
     std::string cacheArg = cacheDir_, sceneArg = scenePath_;
-    const char* argv[] = {"relume-player", cacheArg.c_str(), "-o", out.c_str(), "--scene", sceneArg.c_str(),
-                          "--light", "pos=0.8,1.5,1 color=1,0.8,0.6 intensity=2", "--light", "pos=1.2,1.5,1.2",
-                          "--png", "--quiet"};
+    const char* argv[] = {
+        "relume-player", cacheArg.c_str(),  "-o",      out.c_str(),
+        "--scene",       sceneArg.c_str(),  "--light", "pos=0.8,1.5,1 color=1,0.8,0.6 intensity=2",
+        "--light",       "pos=1.2,1.5,1.2", "--png",   "--quiet"};
     ASSERT_EQ(playerMain(12, argv), 0);
     std::map<std::string, std::string> attributes;
     auto layers = readExr(out, &attributes);
     EXPECT_EQ(layers.count(""), 1u);
     EXPECT_EQ(layers.count("direct"), 1u);
     EXPECT_EQ(layers.count("indirect"), 1u);
-    EXPECT_NE(attributes["relume:lights"].find("pos=0.8,1.5,1"), std::string::npos) << attributes["relume:lights"];
-    EXPECT_NE(attributes["relume:coverage"].find("%,"), std::string::npos) << attributes["relume:coverage"];
+    EXPECT_NE(attributes["relume:lights"].find("pos=0.8,1.5,1"), std::string::npos)
+        << attributes["relume:lights"];
+    EXPECT_NE(attributes["relume:coverage"].find("%,"), std::string::npos)
+        << attributes["relume:coverage"];
     EXPECT_TRUE(std::filesystem::exists(dir_.file("cli/frame.png")));
     // Combined = direct + indirect.
     const ImageRGB& c = layers[""];
     for (size_t i = 0; i < c.pixels.size(); i += 97)
-        EXPECT_NEAR(c.pixels[i].x, layers["direct"].pixels[i].x + layers["indirect"].pixels[i].x, 1e-5f * (1 + c.pixels[i].x));
+        EXPECT_NEAR(c.pixels[i].x, layers["direct"].pixels[i].x + layers["indirect"].pixels[i].x,
+                    1e-5f * (1 + c.pixels[i].x));
 }

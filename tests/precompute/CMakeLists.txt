@@ -1,6 +1,6 @@
 relume_add_test_binary(relume_precompute_tests
-  SOURCES estimator_test.cpp ../scene/test_support.cpp
-  LIBS relume::precompute relume::tools relume::scene)
+  SOURCES estimator_test.cpp
+  LIBS relume_test_support relume::precompute relume::tools relume::scene)
 
 set(pre $<TARGET_FILE:relume-precompute>)
 set(expect ${PROJECT_SOURCE_DIR}/tests/tools/expect_error.sh)

@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include "../scene/test_support.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/keys.h"
@@ -15,6 +14,7 @@
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/reference.h"
+#include "test_support.h"
 
 using namespace relume;
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
+#include "relume/core/error.h"
 #include "relume/scene/error.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/scene.h"

@@ -33,11 +33,3 @@ TEST(Sample, BilinearBetweenTexelCentresAndAcrossTheSeam) {
     EXPECT_FLOAT_EQ(t.sample({0.49f, 0.5f}).x, 0.0f);
     EXPECT_FLOAT_EQ(t.sample({0.51f, 0.5f}).x, 1.0f);
 }
-
-TEST(Srgb, CurveAndInverse) {
-    EXPECT_FLOAT_EQ(srgbToLinear(0.0f), 0.0f);
-    EXPECT_FLOAT_EQ(srgbToLinear(1.0f), 1.0f);
-    EXPECT_NEAR(srgbToLinear(0.5f), 0.214041f, 1e-6f);
-    for (float x = 0.0f; x <= 1.0f; x += 0.01f)
-        EXPECT_NEAR(linearToSrgb(srgbToLinear(x)), x, 1e-5f);
-}

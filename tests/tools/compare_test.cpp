@@ -4,11 +4,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "../scene/test_support.h"
-#include "relume/scene/error.h"
-#include "relume/scene/image.h"
+#include "relume/core/error.h"
+#include "relume/core/frame_path.h"
+#include "relume/core/image.h"
 #include "relume/tools/compare.h"
 #include "run_main.h"
+#include "test_support.h"
 
 using namespace relume;
 

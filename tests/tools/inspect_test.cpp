@@ -11,7 +11,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "../scene/test_support.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/precompute/precompute.h"
@@ -20,6 +19,7 @@
 #include "relume/tools/inspect.h"
 #include "relume/tools/vdb_io.h"
 #include "run_main.h"
+#include "test_support.h"
 
 using namespace relume;
 namespace fs = std::filesystem;

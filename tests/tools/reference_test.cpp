@@ -3,12 +3,12 @@
 
 #include <gtest/gtest.h>
 
-#include "../scene/test_support.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/reference.h"
+#include "test_support.h"
 
 using namespace relume;
 

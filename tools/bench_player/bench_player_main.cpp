@@ -20,10 +20,10 @@
 #include <tbb/task_arena.h>
 
 #include "relume/cache_format/reader.h"
+#include "relume/core/cli.h"
+#include "relume/core/log.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
-#include "relume/scene/cli.h"
-#include "relume/scene/log.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 

@@ -20,13 +20,13 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/log.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/precompute.h"
 #include "relume/precompute/trees.h"
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
-#include "relume/scene/log.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 

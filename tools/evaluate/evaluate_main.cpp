@@ -22,13 +22,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/image.h"
+#include "relume/core/log.h"
+#include "relume/core/parse.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
-#include "relume/scene/image.h"
-#include "relume/scene/log.h"
-#include "relume/scene/parse.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/compare.h"
@@ -40,7 +40,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 struct Context {
     std::string scenePath, out, scratch;
@@ -50,14 +52,17 @@ struct Context {
 };
 
 // Builds a cache of `keys` and returns its precompute seconds.
-double build(const Context& c, const std::string& dir, const std::vector<Key>& keys, uint64_t seed, bool dependent) {
+double build(const Context& c, const std::string& dir, const std::vector<Key>& keys, uint64_t seed,
+             bool dependent) {
     PrecomputeSettings s;
-    s.width = c.width, s.height = c.height, s.seed = seed, s.dependent = dependent, s.threads = c.threads;
+    s.width = c.width, s.height = c.height, s.seed = seed, s.dependent = dependent,
+    s.threads = c.threads;
     s.quiet = true, s.syncToDisk = false;
     s.clampDistance = defaultClampDistance(c.scene);
     fs::remove_all(dir);
     auto t = Clock::now();
-    runPrecompute(c.scene, c.camera, keys, s, dir, "{\"scene\": \"" + fs::absolute(c.scenePath).string() + "\"}", false);
+    runPrecompute(c.scene, c.camera, keys, s, dir,
+                  "{\"scene\": \"" + fs::absolute(c.scenePath).string() + "\"}", false);
     return since(t);
 }
 
@@ -74,19 +79,23 @@ std::vector<ImageRGB> play(const std::string& cacheDir, int threads, bool reuse)
     std::vector<ImageRGB> frames;
     std::vector<PunctualLight> keys = player.keyLights();
     for (uint32_t k = 0; k < keys.size(); ++k)
-        frames.push_back(reuse ? player.render({keys[k]}).indirect : player.renderNoReuse(k).indirect);
+        frames.push_back(reuse ? player.render({keys[k]}).indirect
+                               : player.renderNoReuse(k).indirect);
     return frames;
 }
 
 // Per-frame mean |e_f − e_{f−1}| (frame 1: 0).
-std::vector<double> flickerPerFrame(const std::vector<ImageRGB>& a, const std::vector<ImageRGB>& ref) {
+std::vector<double> flickerPerFrame(const std::vector<ImageRGB>& a,
+                                    const std::vector<ImageRGB>& ref) {
     std::vector<double> f(a.size(), 0.0);
     for (size_t i = 1; i < a.size(); ++i) {
         double sum = 0;
         for (size_t p = 0; p < a[i].pixels.size(); ++p)
             for (int c = 0; c < 3; ++c) {
-                double e1 = static_cast<double>(a[i].pixels[p][c]) - static_cast<double>(ref[i].pixels[p][c]);
-                double e0 = static_cast<double>(a[i - 1].pixels[p][c]) - static_cast<double>(ref[i - 1].pixels[p][c]);
+                double e1 = static_cast<double>(a[i].pixels[p][c]) -
+                            static_cast<double>(ref[i].pixels[p][c]);
+                double e0 = static_cast<double>(a[i - 1].pixels[p][c]) -
+                            static_cast<double>(ref[i - 1].pixels[p][c]);
                 sum += std::abs(e1 - e0);
             }
         f[i] = sum / (3.0 * static_cast<double>(a[i].pixels.size()));
@@ -130,15 +139,21 @@ void plot(const std::string& path, const std::string& title, const std::vector<S
         n = std::max(n, s.values.size());
     }
     if (maxV <= 0) maxV = 1;
-    auto px = [&](size_t i) { return left + static_cast<int>((w - left - right) * (n > 1 ? static_cast<double>(i) / (n - 1) : 0.0)); };
-    auto py = [&](double v) { return h - bottom - static_cast<int>((h - top - bottom) * v / (1.05 * maxV)); };
+    auto px = [&](size_t i) {
+        return left + static_cast<int>((w - left - right) *
+                                       (n > 1 ? static_cast<double>(i) / (n - 1) : 0.0));
+    };
+    auto py = [&](double v) {
+        return h - bottom - static_cast<int>((h - top - bottom) * v / (1.05 * maxV));
+    };
     auto dot = [&](int x, int y, const glm::vec3& c) {
         if (x >= 0 && y >= 0 && x < w && y < h) img.at(x, y) = c;
     };
     auto line = [&](int x0, int y0, int x1, int y1, const glm::vec3& c) {
         int steps = std::max(std::abs(x1 - x0), std::abs(y1 - y0)) + 1;
         for (int s = 0; s <= steps; ++s)
-            dot(x0 + (x1 - x0) * s / steps, y0 + (y1 - y0) * s / steps, c), dot(x0 + (x1 - x0) * s / steps, y0 + (y1 - y0) * s / steps + 1, c);
+            dot(x0 + (x1 - x0) * s / steps, y0 + (y1 - y0) * s / steps, c),
+                dot(x0 + (x1 - x0) * s / steps, y0 + (y1 - y0) * s / steps + 1, c);
     };
     glm::vec3 grey(0.3f);
     line(left, top, left, h - bottom, grey);
@@ -152,7 +167,8 @@ void plot(const std::string& path, const std::string& title, const std::vector<S
     drawText(img, left, 10, title, glm::vec3(0.0f), 2);
     int legendY = top + 4;
     for (const auto& s : series) {
-        for (size_t i = 1; i < s.values.size(); ++i) line(px(i - 1), py(s.values[i - 1]), px(i), py(s.values[i]), s.colour);
+        for (size_t i = 1; i < s.values.size(); ++i)
+            line(px(i - 1), py(s.values[i - 1]), px(i), py(s.values[i]), s.colour);
         line(w - 200, legendY + 7, w - 180, legendY + 7, s.colour);
         drawText(img, w - 175, legendY + 3, s.name, s.colour, 2);
         legendY += 20;
@@ -161,20 +177,24 @@ void plot(const std::string& path, const std::string& title, const std::vector<S
 }
 
 // Frames side by side, rows of variants: one PNG strip.
-void strip(const std::string& path, const std::vector<std::vector<ImageRGB>>& rows, const std::vector<size_t>& frames) {
+void strip(const std::string& path, const std::vector<std::vector<ImageRGB>>& rows,
+           const std::vector<size_t>& frames) {
     const int w = rows[0][0].width, h = rows[0][0].height;
     ImageRGB img(w * static_cast<int>(frames.size()), h * static_cast<int>(rows.size()));
     // One exposure for all: the reference's 99th percentile maps to 0.8.
     std::vector<float> lum;
     for (size_t f : frames)
-        for (const auto& p : rows.back()[f].pixels) lum.push_back(std::max(p.x, std::max(p.y, p.z)));
-    std::nth_element(lum.begin(), lum.begin() + static_cast<long>(lum.size() * 99 / 100), lum.end());
+        for (const auto& p : rows.back()[f].pixels)
+            lum.push_back(std::max(p.x, std::max(p.y, p.z)));
+    std::nth_element(lum.begin(), lum.begin() + static_cast<long>(lum.size() * 99 / 100),
+                     lum.end());
     float scale = 0.8f / std::max(lum[lum.size() * 99 / 100], 1e-12f);
     for (size_t r = 0; r < rows.size(); ++r)
         for (size_t i = 0; i < frames.size(); ++i)
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x)
-                    img.at(static_cast<int>(i) * w + x, static_cast<int>(r) * h + y) = rows[r][frames[i]].at(x, y) * scale;
+                    img.at(static_cast<int>(i) * w + x, static_cast<int>(r) * h + y) =
+                        rows[r][frames[i]].at(x, y) * scale;
     writePngPreview(path, img, 0.0f);
 }
 
@@ -191,12 +211,14 @@ int main(int argc, char** argv) {
     using namespace relume;
     return cli::guardedMain("relume-evaluate", [&] {
         cli::Args args("relume-evaluate",
-                       "The paper's evaluation on a scene with an animated light: writes REPORT/report.md and PNG strips and plots.");
+                       "The paper's evaluation on a scene with an animated light: writes "
+                       "REPORT/report.md and PNG strips and plots.");
         args.positional("SCENE", "a glTF scene with an animated point light and a camera");
         args.value("-o", "REPORT", "the folder to write (created)");
         args.value("--resolution", "WxH", "image size (default 96x96)");
         args.value("--frames", "F", "frames of the long comparison (default 100)");
-        args.value("--reference-trees", "N", "trees per key of the high-sample reference (default 64)");
+        args.value("--reference-trees", "N",
+                   "trees per key of the high-sample reference (default 64)");
         args.value("--seeds", "S", "seeds averaged in the bias check (default 32)");
         args.value("--threads", "T", "threads (default: all cores)");
         args.flag("--no-path-tracer", "skip relume-reference in the bias check");
@@ -210,7 +232,8 @@ int main(int argc, char** argv) {
         if (args.has("--resolution")) parseResolution(args.get("--resolution"), c.width, c.height);
         c.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         const auto frames = static_cast<size_t>(args.integer("--frames", 100, 3, 100000));
-        const auto refTrees = static_cast<uint32_t>(args.integer("--reference-trees", 64, 2, 100000));
+        const auto refTrees =
+            static_cast<uint32_t>(args.integer("--reference-trees", 64, 2, 100000));
         const int seeds = static_cast<int>(args.integer("--seeds", 32, 2, 1000));
         fs::create_directories(c.scratch);
         c.scene = loadGltf(c.scenePath);
@@ -219,16 +242,21 @@ int main(int argc, char** argv) {
         auto resampled = [&](size_t count) {
             std::vector<double> keys = light.frameTimes(), times;
             for (size_t i = 0; i < count; ++i)
-                times.push_back(keys.front() + (keys.back() - keys.front()) * static_cast<double>(i) / static_cast<double>(count - 1));
+                times.push_back(keys.front() + (keys.back() - keys.front()) *
+                                                   static_cast<double>(i) /
+                                                   static_cast<double>(count - 1));
             return keysFromAnimation(light, times, 1);
         };
         std::ostringstream md;
         md << "# relume evaluation: " << fs::path(c.scenePath).filename().string() << "\n\n"
-           << "Command: `relume-evaluate " << c.scenePath << " -o " << c.out << " --resolution " << c.width << "x" << c.height
-           << " --frames " << frames << " --reference-trees " << refTrees << " --seeds " << seeds << "`. "
-           << "All errors are on the indirect layer (the direct layer is computed exactly on the G-buffer in every "
+           << "Command: `relume-evaluate " << c.scenePath << " -o " << c.out << " --resolution "
+           << c.width << "x" << c.height << " --frames " << frames << " --reference-trees "
+           << refTrees << " --seeds " << seeds << "`. "
+           << "All errors are on the indirect layer (the direct layer is computed exactly on the "
+              "G-buffer in every "
               "variant), in W/(sr·m²), at "
-           << c.width << "×" << c.height << " with 1 G-buffer sample per pixel, split 10, the default clamp.\n\n";
+           << c.width << "×" << c.height
+           << " with 1 G-buffer sample per pixel, split 10, the default clamp.\n\n";
 
         // ---- A. Figures 4–6: 10 keys.
         {
@@ -244,12 +272,17 @@ int main(int argc, char** argv) {
             strip(c.out + "/figure-4-6-strip.png", {noReuse, reuse, reference}, all);
             auto r0 = rmsePerFrame(noReuse, reference), r1 = rmsePerFrame(reuse, reference);
             md << "## A. The paper's figures 4–6: 10 keys, one tree per key\n\n"
-               << "![rows: no reuse, reuse, reference (100 trees per key, no reuse); columns: frames 1–10]"
-                  "(figure-4-6-strip.png)\n\nRows: without reuse, with reuse, the reference of 100 trees per key. "
-                  "One exposure for all.\n\n| frame | RMSE without reuse | RMSE with reuse | ratio |\n| --- | --- | --- | --- |\n";
+               << "![rows: no reuse, reuse, reference (100 trees per key, no reuse); columns: "
+                  "frames 1–10]"
+                  "(figure-4-6-strip.png)\n\nRows: without reuse, with reuse, the reference of 100 "
+                  "trees per key. "
+                  "One exposure for all.\n\n| frame | RMSE without reuse | RMSE with reuse | ratio "
+                  "|\n| --- | --- | --- | --- |\n";
             for (size_t i = 0; i < 10; ++i)
-                md << "| " << i + 1 << " | " << fmt(r0[i]) << " | " << fmt(r1[i]) << " | " << fmt(r1[i] / r0[i]) << " |\n";
-            md << "| mean | " << fmt(mean(r0)) << " | " << fmt(mean(r1)) << " | **" << fmt(mean(r1) / mean(r0)) << "** |\n\n";
+                md << "| " << i + 1 << " | " << fmt(r0[i]) << " | " << fmt(r1[i]) << " | "
+                   << fmt(r1[i] / r0[i]) << " |\n";
+            md << "| mean | " << fmt(mean(r0)) << " | " << fmt(mean(r1)) << " | **"
+               << fmt(mean(r1) / mean(r0)) << "** |\n\n";
         }
 
         // ---- B. 100 frames at equal precompute time.
@@ -258,7 +291,8 @@ int main(int argc, char** argv) {
             auto keys = resampled(frames);
             double tIndependent = build(c, c.scratch + "/b-ind", keys, 11, false);
             double tDependent = build(c, c.scratch + "/b-dep", keys, 12, true);
-            double tReference = build(c, c.scratch + "/b-ref", withTrees(keys, refTrees), 13, false);
+            double tReference =
+                build(c, c.scratch + "/b-ref", withTrees(keys, refTrees), 13, false);
             auto independent = play(c.scratch + "/b-ind", c.threads, false);
             auto dependent = play(c.scratch + "/b-dep", c.threads, false);
             auto reuse = play(c.scratch + "/b-ind", c.threads, true);
@@ -268,37 +302,50 @@ int main(int argc, char** argv) {
             // frame-to-frame noise would otherwise dominate the flicker.
             auto reference = play(c.scratch + "/b-ref", c.threads, true);
             fs::remove_all(c.scratch + "/b-ref");
-            auto ri = rmsePerFrame(independent, reference), rd = rmsePerFrame(dependent, reference), rr = rmsePerFrame(reuse, reference);
-            auto fi = flickerPerFrame(independent, reference), fd = flickerPerFrame(dependent, reference),
-                 fr = flickerPerFrame(reuse, reference);
+            auto ri = rmsePerFrame(independent, reference), rd = rmsePerFrame(dependent, reference),
+                 rr = rmsePerFrame(reuse, reference);
+            auto fi = flickerPerFrame(independent, reference),
+                 fd = flickerPerFrame(dependent, reference), fr = flickerPerFrame(reuse, reference);
             plot(c.out + "/rmse-per-frame.png", "RMSE PER FRAME",
-                 {{"INDEPENDENT", {0.8f, 0.1f, 0.1f}, ri}, {"DEPENDENT", {0.1f, 0.4f, 0.9f}, rd}, {"REUSE", {0.1f, 0.6f, 0.1f}, rr}});
-            plot(c.out + "/flicker-per-frame.png", "FLICKER PER FRAME",
-                 {{"INDEPENDENT", {0.8f, 0.1f, 0.1f}, std::vector<double>(fi.begin() + 1, fi.end())},
-                  {"DEPENDENT", {0.1f, 0.4f, 0.9f}, std::vector<double>(fd.begin() + 1, fd.end())},
-                  {"REUSE", {0.1f, 0.6f, 0.1f}, std::vector<double>(fr.begin() + 1, fr.end())}});
+                 {{"INDEPENDENT", {0.8f, 0.1f, 0.1f}, ri},
+                  {"DEPENDENT", {0.1f, 0.4f, 0.9f}, rd},
+                  {"REUSE", {0.1f, 0.6f, 0.1f}, rr}});
+            plot(
+                c.out + "/flicker-per-frame.png", "FLICKER PER FRAME",
+                {{"INDEPENDENT", {0.8f, 0.1f, 0.1f}, std::vector<double>(fi.begin() + 1, fi.end())},
+                 {"DEPENDENT", {0.1f, 0.4f, 0.9f}, std::vector<double>(fd.begin() + 1, fd.end())},
+                 {"REUSE", {0.1f, 0.6f, 0.1f}, std::vector<double>(fr.begin() + 1, fr.end())}});
             std::vector<size_t> some;
             for (size_t i = 0; i < frames; i += std::max<size_t>(1, frames / 8)) some.push_back(i);
-            strip(c.out + "/comparison-strip.png", {independent, dependent, reuse, reference}, some);
-            double flI = flicker(independent, reference), flD = flicker(dependent, reference), flR = flicker(reuse, reference);
+            strip(c.out + "/comparison-strip.png", {independent, dependent, reuse, reference},
+                  some);
+            double flI = flicker(independent, reference), flD = flicker(dependent, reference),
+                   flR = flicker(reuse, reference);
             md << "## B. " << frames << " frames at equal precompute time\n\n"
-               << "One tree per key for every variant (independent and reuse share one cache; dependent sampling has its "
+               << "One tree per key for every variant (independent and reuse share one cache; "
+                  "dependent sampling has its "
                   "own, of the same size). Precompute seconds: independent "
-               << fmt(tIndependent) << ", dependent " << fmt(tDependent) << "; the reference (" << refTrees
-               << " trees per key, all " << refTrees * frames << " trees combined with reuse, which part C checks for bias) "
-               << fmt(tReference) << ".\n\n"
-               << "| variant | mean RMSE | RMSE / independent | flicker | flicker / independent |\n| --- | --- | --- | --- | --- |\n"
-               << "| independent sampling | " << fmt(mean(ri)) << " | 1 | " << fmt(flI) << " | 1 |\n"
-               << "| dependent sampling | " << fmt(mean(rd)) << " | " << fmt(mean(rd) / mean(ri)) << " | " << fmt(flD) << " | "
-               << fmt(flD / flI) << " |\n"
-               << "| reuse | " << fmt(mean(rr)) << " | **" << fmt(mean(rr) / mean(ri)) << "** | " << fmt(flR) << " | **"
-               << fmt(flR / flI) << "** |\n\n"
-               << "Goals: reuse's RMSE at most a third of independent sampling's (" << (mean(rr) / mean(ri) <= 1.0 / 3.0 ? "met" : "not met")
-               << "), its flicker at most a tenth (" << (flR / flI <= 0.1 ? "met" : "not met") << ").\n\n"
-               << "![RMSE per frame](rmse-per-frame.png)\n\n![flicker per frame](flicker-per-frame.png)\n\n"
+               << fmt(tIndependent) << ", dependent " << fmt(tDependent) << "; the reference ("
+               << refTrees << " trees per key, all " << refTrees * frames
+               << " trees combined with reuse, which part C checks for bias) " << fmt(tReference)
+               << ".\n\n"
+               << "| variant | mean RMSE | RMSE / independent | flicker | flicker / independent "
+                  "|\n| --- | --- | --- | --- | --- |\n"
+               << "| independent sampling | " << fmt(mean(ri)) << " | 1 | " << fmt(flI)
+               << " | 1 |\n"
+               << "| dependent sampling | " << fmt(mean(rd)) << " | " << fmt(mean(rd) / mean(ri))
+               << " | " << fmt(flD) << " | " << fmt(flD / flI) << " |\n"
+               << "| reuse | " << fmt(mean(rr)) << " | **" << fmt(mean(rr) / mean(ri)) << "** | "
+               << fmt(flR) << " | **" << fmt(flR / flI) << "** |\n\n"
+               << "Goals: reuse's RMSE at most a third of independent sampling's ("
+               << (mean(rr) / mean(ri) <= 1.0 / 3.0 ? "met" : "not met")
+               << "), its flicker at most a tenth (" << (flR / flI <= 0.1 ? "met" : "not met")
+               << ").\n\n"
+               << "![RMSE per frame](rmse-per-frame.png)\n\n![flicker per "
+                  "frame](flicker-per-frame.png)\n\n"
                << "![rows: independent, dependent, reuse, reference](comparison-strip.png)\n\n"
-               << "Rows of the strip: independent, dependent, reuse, reference; every " << std::max<size_t>(1, frames / 8)
-               << "th frame.\n\n";
+               << "Rows of the strip: independent, dependent, reuse, reference; every "
+               << std::max<size_t>(1, frames / 8) << "th frame.\n\n";
         }
 
         // ---- C. Bias check.
@@ -306,8 +353,9 @@ int main(int argc, char** argv) {
             std::printf("C: bias check...\n");
             auto keys = resampled(frames);
             std::vector<size_t> checkFrames = {0, frames / 4, frames / 2};
-            std::vector<double> reuseMean(checkFrames.size(), 0.0), reuseSquares(checkFrames.size(), 0.0),
-                noReuseMean(checkFrames.size(), 0.0), tracedMean(checkFrames.size(), 0.0);
+            std::vector<double> reuseMean(checkFrames.size(), 0.0),
+                reuseSquares(checkFrames.size(), 0.0), noReuseMean(checkFrames.size(), 0.0),
+                tracedMean(checkFrames.size(), 0.0);
             auto energy = [](const ImageRGB& img) {
                 double s = 0;
                 for (const auto& p : img.pixels) s += static_cast<double>(p.x + p.y + p.z);
@@ -332,26 +380,39 @@ int main(int argc, char** argv) {
                 PlayerOptions o;
                 o.threads = c.threads;
                 CachePlayer player(c.scratch + "/c-ref", o);
-                for (size_t i = 0; i < checkFrames.size(); ++i) noReuseMean[i] = energy(player.renderNoReuse(static_cast<uint32_t>(i)).indirect);
+                for (size_t i = 0; i < checkFrames.size(); ++i)
+                    noReuseMean[i] =
+                        energy(player.renderNoReuse(static_cast<uint32_t>(i)).indirect);
             }
             bool traced = !args.has("--no-path-tracer");
             if (traced) {
                 RayTracer tracer(c.scene);
                 ReferenceSettings rs;
-                rs.width = c.width, rs.height = c.height, rs.samplesPerPixel = 256, rs.quiet = true, rs.threads = c.threads;
+                rs.width = c.width, rs.height = c.height, rs.samplesPerPixel = 256, rs.quiet = true,
+                rs.threads = c.threads;
                 for (size_t i = 0; i < checkFrames.size(); ++i)
-                    tracedMean[i] = energy(renderReference(c.scene, tracer, c.camera, keys[checkFrames[i]].light, rs).indirect);
+                    tracedMean[i] = energy(
+                        renderReference(c.scene, tracer, c.camera, keys[checkFrames[i]].light, rs)
+                            .indirect);
             }
-            md << "## C. Bias check\n\nMean indirect radiance of the image: reuse (1 tree per key, averaged over " << seeds
-               << " seeds, ± one standard error of that mean: single reuse estimates are heavy-tailed), no reuse (400 trees "
-                  "at that key), and relume-reference's path-traced indirect layer (256 spp; it has no clamp, which the VPL "
-                  "estimates have: the default clamp removes about 0.3 % in cornell-moving-light).\n\n"
-                  "| frame | reuse | no reuse | path tracer | reuse / no reuse | no reuse / path tracer |\n"
+            md << "## C. Bias check\n\nMean indirect radiance of the image: reuse (1 tree per key, "
+                  "averaged over "
+               << seeds
+               << " seeds, ± one standard error of that mean: single reuse estimates are "
+                  "heavy-tailed), no reuse (400 trees "
+                  "at that key), and relume-reference's path-traced indirect layer (256 spp; it "
+                  "has no clamp, which the VPL "
+                  "estimates have: the default clamp removes about 0.3 % in "
+                  "cornell-moving-light).\n\n"
+                  "| frame | reuse | no reuse | path tracer | reuse / no reuse | no reuse / path "
+                  "tracer |\n"
                   "| --- | --- | --- | --- | --- | --- |\n";
             for (size_t i = 0; i < checkFrames.size(); ++i) {
-                double se = std::sqrt(std::max(0.0, reuseSquares[i] - reuseMean[i] * reuseMean[i]) / (seeds - 1));
-                md << "| " << checkFrames[i] + 1 << " | " << fmt(reuseMean[i]) << " ± " << fmt(se) << " | " << fmt(noReuseMean[i]) << " | "
-                   << (traced ? fmt(tracedMean[i]) : "—") << " | " << fmt(reuseMean[i] / noReuseMean[i]) << " | "
+                double se = std::sqrt(std::max(0.0, reuseSquares[i] - reuseMean[i] * reuseMean[i]) /
+                                      (seeds - 1));
+                md << "| " << checkFrames[i] + 1 << " | " << fmt(reuseMean[i]) << " ± " << fmt(se)
+                   << " | " << fmt(noReuseMean[i]) << " | " << (traced ? fmt(tracedMean[i]) : "—")
+                   << " | " << fmt(reuseMean[i] / noReuseMean[i]) << " | "
                    << (traced ? fmt(noReuseMean[i] / tracedMean[i]) : "—") << " |\n";
             }
             md << "\n";

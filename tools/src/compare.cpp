@@ -11,8 +11,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/frame_path.h"
 
 namespace relume {
 namespace {

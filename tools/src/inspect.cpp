@@ -21,11 +21,11 @@
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/image.h"
+#include "relume/core/parse.h"
 #include "relume/player/player.h"
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
-#include "relume/scene/image.h"
-#include "relume/scene/parse.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/vdb_io.h"
 
@@ -688,7 +688,8 @@ int inspectMain(int argc, const char* const* argv) {
             return 0;
         }
         if (argc < 3 || argv[1][0] == '-' || argv[2][0] == '-')
-            throw UsageError("arguments", "expected CACHE COMMAND [options] (see relume-inspect --help)");
+            throw UsageError("arguments",
+                             "expected CACHE COMMAND [options] (see relume-inspect --help)");
         const std::string dir = argv[1], command = argv[2];
         const std::set<std::string> commands = {"info",   "verify",   "trees",
                                                 "thumbs", "coverage", "export-vdb"};

@@ -1,9 +1,9 @@
 // relume-make-scene: writes relume's bundled default scene (a Cornell box with
 // a point light circling below the ceiling) as a self-contained .gltf.
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/log.h"
 #include "relume/scene/gltf_writer.h"
-#include "relume/scene/log.h"
 #include "relume/tools/make_scene.h"
 
 namespace relume {

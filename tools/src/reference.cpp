@@ -10,7 +10,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-#include "relume/scene/progress.h"
+#include "relume/core/progress.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"

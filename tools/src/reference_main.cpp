@@ -5,9 +5,10 @@
 
 #include <tbb/task_arena.h>
 
-#include "relume/scene/error.h"
-#include "relume/scene/image.h"
-#include "relume/scene/log.h"
+#include "relume/core/error.h"
+#include "relume/core/frame_path.h"
+#include "relume/core/image.h"
+#include "relume/core/log.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/tools/reference.h"
 #include "relume/tools/scene_setup.h"

@@ -1,7 +1,7 @@
 #include "relume/tools/scene_setup.h"
 
-#include "relume/scene/error.h"
-#include "relume/scene/parse.h"
+#include "relume/core/error.h"
+#include "relume/core/parse.h"
 
 namespace relume {
 

@@ -19,7 +19,7 @@
 #include <openvdb/tools/PointIndexGrid.h>
 #pragma GCC diagnostic pop
 
-#include "relume/scene/error.h"
+#include "relume/core/error.h"
 
 namespace relume::vdb {
 namespace {

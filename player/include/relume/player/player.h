@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "relume/core/image.h"
 #include "relume/scene/camera.h"
-#include "relume/scene/image.h"
 #include "relume/scene/light.h"
 
 namespace relume {
@@ -51,7 +51,7 @@ struct Frame {
 class CachePlayer {
   public:
     // Opens the cache and its scene; checks the scene's hash against the
-    // cache's. Throws cache errors, SceneError, or std::runtime_error.
+    // cache's. Throws cache errors, FileError (SceneError for the scene), or std::runtime_error.
     CachePlayer(const std::string& cacheDir, const PlayerOptions& options);
     ~CachePlayer();
 

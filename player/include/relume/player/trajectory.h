@@ -13,7 +13,7 @@ namespace relume {
 // ",intensity" (W/sr); '#' starts a comment; a first line that is not numeric
 // is a header. JSON: {"frames": [{"pos": [x,y,z], "color": [r,g,b],
 // "intensity": I, "spot": [dx,dy,dz,innerDeg,outerDeg]}, ...]}. glTF/GLB: the
-// (only, or `lightName`) light's animation at its keyframes. Throws SceneError
+// (only, or `lightName`) light's animation at its keyframes. Throws FileError
 // naming the file and the line or frame.
 std::vector<PunctualLight> loadTrajectory(const std::string& path,
                                           const std::string& lightName = "");

@@ -35,7 +35,7 @@ std::vector<Key> keysFromBox(const glm::vec3& lo, const glm::vec3& hi, uint32_t 
 
 // Keys from a JSON file: {"keys": [{"pos": [x,y,z], "intensity": I (W/sr,
 // default 1), "color": [r,g,b], "spot": [dx,dy,dz,innerDeg,outerDeg]}, ...]}.
-// Throws SceneError naming the file and the key.
+// Throws FileError naming the file and the key.
 std::vector<Key> keysFromJson(const std::string& path, uint32_t treesPerKey);
 
 }  // namespace relume

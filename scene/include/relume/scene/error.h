@@ -1,52 +1,16 @@
-// Error types at the boundaries of the scene library.
-//
-// Every error that a user can cause (a bad file, a bad flag) is an exception
-// whose what() is one complete line: the file (or flag), the element, and what
-// was expected versus found. Programs print it and exit non-zero.
+// The scene library's error: a glTF file that cannot be used.
 #pragma once
 
-#include <stdexcept>
-#include <string>
+#include "relume/core/error.h"
 
 namespace relume {
 
 // A scene file that cannot be used: missing, malformed, or with content that
-// relume does not support. `file` is the path as given; `element` names the
-// glTF element ("accessor 3", "mesh 'Floor' primitive 0", "JSON").
-class SceneError : public std::runtime_error {
+// relume does not support. `element` names the glTF element ("accessor 3",
+// "mesh 'Floor' primitive 0", "JSON").
+class SceneError : public FileError {
   public:
-    SceneError(const std::string& file, const std::string& element, const std::string& message)
-        : std::runtime_error(file + ": " + element + ": " + message),
-          file_(file),
-          element_(element) {}
-    const std::string& file() const { return file_; }
-    const std::string& element() const { return element_; }
-
-  private:
-    std::string file_;
-    std::string element_;
-};
-
-// A command-line value that cannot be used: `option` names the flag.
-class UsageError : public std::runtime_error {
-  public:
-    UsageError(const std::string& option, const std::string& message)
-        : std::runtime_error(option + ": " + message), option_(option) {}
-    const std::string& option() const { return option_; }
-
-  private:
-    std::string option_;
-};
-
-// An output that cannot be written (directory missing, disk full).
-class IoError : public std::runtime_error {
-  public:
-    IoError(const std::string& file, const std::string& message)
-        : std::runtime_error(file + ": " + message), file_(file) {}
-    const std::string& file() const { return file_; }
-
-  private:
-    std::string file_;
+    using FileError::FileError;
 };
 
 }  // namespace relume

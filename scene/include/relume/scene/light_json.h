@@ -14,12 +14,12 @@
 namespace relume {
 
 // Reads a JSON file whose top level is an object with a non-empty array named
-// `arrayName` and returns that array. Throws SceneError naming the file and
+// `arrayName` and returns that array. Throws FileError naming the file and
 // "file", "JSON" or the array.
 nlohmann::json readJsonArray(const std::string& path, const std::string& arrayName);
 
 // One light object. `element` names it in errors ("keys[3]"); throws
-// SceneError(path, element + ".field", ...).
+// FileError(path, element + ".field", ...).
 PunctualLight lightFromJson(const nlohmann::json& object, const std::string& path,
                             const std::string& element);
 

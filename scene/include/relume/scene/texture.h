@@ -32,9 +32,4 @@ struct Texture {
 // Maps integer texel coordinate i (any int) into [0, size) under `wrap`.
 int wrapTexelIndex(int i, int size, Wrap wrap);
 
-// The sRGB transfer function's inverse: encoded [0,1] → linear [0,1].
-float srgbToLinear(float encoded);
-// The sRGB transfer function: linear [0,1] → encoded [0,1] (clamped).
-float linearToSrgb(float linear);
-
 }  // namespace relume

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "relume/scene/image.h"
+#include "relume/core/image.h"
 
 namespace relume {
 

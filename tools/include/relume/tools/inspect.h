@@ -16,7 +16,7 @@
 
 #include <glm/glm.hpp>
 
-#include "relume/scene/image.h"
+#include "relume/core/image.h"
 
 namespace relume {
 

@@ -14,8 +14,8 @@
 
 #include <cstdint>
 
+#include "relume/core/image.h"
 #include "relume/scene/camera.h"
-#include "relume/scene/image.h"
 #include "relume/scene/light.h"
 
 namespace relume {

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "relume/core/cli.h"
 #include "relume/scene/camera.h"
-#include "relume/scene/cli.h"
 #include "relume/scene/light.h"
 #include "relume/scene/scene.h"
 

@@ -1,9 +1,8 @@
-// Command-line values: light and camera specs, resolutions, options.
+// Command-line values of the scene: light and camera specs, resolutions.
 #include <gtest/gtest.h>
 
+#include "relume/core/error.h"
 #include "relume/scene/camera.h"
-#include "relume/scene/cli.h"
-#include "relume/scene/error.h"
 #include "relume/scene/light.h"
 
 using namespace relume;
@@ -75,50 +74,4 @@ TEST(Resolution, ParsesAndRejects) {
     EXPECT_THROW(parseResolution("10x-1", w, h), UsageError);
     EXPECT_THROW(parseResolution("99999999x1", w, h), UsageError);
     EXPECT_THROW(parseResolution("12ax3", w, h), UsageError);
-}
-
-TEST(Args, UnknownRepeatedAndMissingValuesAreErrors) {
-    auto make = [] {
-        cli::Args a("prog", "test");
-        a.positional("IN", "input");
-        a.value("--spp", "N", "samples");
-        a.value("--light", "SPEC", "light", true);
-        a.flag("--png", "png");
-        return a;
-    };
-    {
-        cli::Args a = make();
-        const char* argv[] = {"prog",      "in.gltf",           "--spp", "4", "--light",
-                              "pos=0,0,0", "--light=pos=1,1,1", "--png"};
-        ASSERT_TRUE(a.parse(8, argv));
-        EXPECT_EQ(a.integer("--spp", 1, 1, 100), 4);
-        EXPECT_EQ(a.all("--light").size(), 2u);
-        EXPECT_TRUE(a.has("--png"));
-    }
-    {
-        cli::Args a = make();
-        const char* argv[] = {"prog", "in.gltf", "--sp", "4"};
-        EXPECT_THROW(a.parse(4, argv), UsageError);
-    }
-    {
-        cli::Args a = make();
-        const char* argv[] = {"prog", "in.gltf", "--spp", "4", "--spp", "5"};
-        EXPECT_THROW(a.parse(6, argv), UsageError);
-    }
-    {
-        cli::Args a = make();
-        const char* argv[] = {"prog", "in.gltf", "--spp"};
-        EXPECT_THROW(a.parse(3, argv), UsageError);
-    }
-    {
-        cli::Args a = make();
-        const char* argv[] = {"prog"};
-        EXPECT_THROW(a.parse(1, argv), UsageError);
-    }
-    {
-        cli::Args a = make();
-        const char* argv[] = {"prog", "in.gltf", "--spp", "0"};
-        ASSERT_TRUE(a.parse(4, argv));
-        EXPECT_THROW(a.integer("--spp", 1, 1, 100), UsageError);
-    }
 }

@@ -2,8 +2,9 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
-#include "relume/scene/error.h"
-#include "relume/scene/image.h"
+#include "relume/core/error.h"
+#include "relume/core/frame_path.h"
+#include "relume/core/image.h"
 #include "test_support.h"
 
 using namespace relume;

@@ -1,9 +1,8 @@
-#include "relume/scene/image.h"
+#include "relume/core/image.h"
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <set>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -13,8 +12,8 @@
 #include <ImfStringAttribute.h>
 #include <OpenImageIO/imageio.h>
 
-#include "relume/scene/error.h"
-#include "relume/scene/texture.h"
+#include "relume/core/color.h"
+#include "relume/core/error.h"
 
 namespace relume {
 
@@ -129,53 +128,6 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
         throw IoError(path, "cannot write PNG: " + err);
     }
     renameOver(tmp, path);
-}
-
-namespace {
-
-// Finds printf-style "%d", "%4d" or "%04d" fields: [begin, end) of each.
-std::vector<std::pair<size_t, size_t>> frameFields(const std::string& pattern) {
-    std::vector<std::pair<size_t, size_t>> fields;
-    for (size_t i = 0; i < pattern.size(); ++i) {
-        if (pattern[i] != '%') continue;
-        size_t j = i + 1;
-        while (j < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[j]))) ++j;
-        if (j < pattern.size() && pattern[j] == 'd') fields.emplace_back(i, j + 1);
-    }
-    return fields;
-}
-
-}  // namespace
-
-bool hasFrameField(const std::string& pattern) {
-    return frameFields(pattern).size() == 1;
-}
-
-std::string formatFramePath(const std::string& pattern, int frame) {
-    auto fields = frameFields(pattern);
-    if (fields.size() != 1)
-        throw UsageError("-o",
-                         "'" + pattern + "' needs exactly one frame number field such as %04d");
-    auto [begin, end] = fields.front();
-    std::string spec = pattern.substr(begin + 1, end - begin - 2);  // "04", "4" or ""
-    std::string digits = std::to_string(frame);
-    size_t width = spec.empty() ? 0 : std::stoul(spec);
-    if (digits.size() < width) digits.insert(0, width - digits.size(), spec[0] == '0' ? '0' : ' ');
-    return pattern.substr(0, begin) + digits + pattern.substr(end);
-}
-
-void createParentDirectory(const std::string& path) {
-    std::filesystem::path dir = std::filesystem::path(path).parent_path();
-    if (dir.empty()) return;
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    if (ec || !std::filesystem::is_directory(dir))
-        throw IoError(dir.string(), "cannot create the output directory" +
-                                        (ec ? ": " + ec.message() : std::string()));
-}
-
-std::string withExtension(const std::string& path, const std::string& extension) {
-    return std::filesystem::path(path).replace_extension(extension).string();
 }
 
 }  // namespace relume

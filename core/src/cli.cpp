@@ -1,4 +1,4 @@
-#include "relume/scene/cli.h"
+#include "relume/core/cli.h"
 
 #include <unistd.h>
 
@@ -6,8 +6,8 @@
 #include <iostream>
 #include <sstream>
 
-#include "relume/scene/error.h"
-#include "relume/scene/parse.h"
+#include "relume/core/error.h"
+#include "relume/core/parse.h"
 
 namespace relume::cli {
 

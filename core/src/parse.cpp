@@ -1,11 +1,11 @@
-#include "relume/scene/parse.h"
+#include "relume/core/parse.h"
 
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
 
-#include "relume/scene/error.h"
+#include "relume/core/error.h"
 
 namespace relume::parse {
 

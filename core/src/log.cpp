@@ -1,4 +1,4 @@
-#include "relume/scene/log.h"
+#include "relume/core/log.h"
 
 #include <cstdio>
 #include <mutex>

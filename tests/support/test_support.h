@@ -1,4 +1,4 @@
-// Helpers shared by the scene tests: temporary files, captured warnings, and
+// Helpers shared by the test binaries: temporary files, captured warnings, and
 // the paths of the project's and the shared data.
 #pragma once
 
@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "relume/scene/log.h"
+#include "relume/core/log.h"
 
 namespace relume::test {
 

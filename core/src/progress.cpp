@@ -1,8 +1,8 @@
-#include "relume/scene/progress.h"
+#include "relume/core/progress.h"
 
 #include <cstdio>
 
-#include "relume/scene/cli.h"
+#include "relume/core/cli.h"
 
 namespace relume {
 

@@ -1,6 +1,6 @@
 # relume::cache_format — the on-disk cache (docs/cache-format.md): RGBE codec,
 # validating parsers, the memory-mapping reader and the atomic writer.
-# It depends on nothing else of ours.
+# It depends on nothing else of ours (third party: xxHash, fmt).
 add_library(relume_cache_format
   src/errors.cpp
   src/io.cpp
@@ -11,7 +11,7 @@ add_library(relume_cache_format
   src/writer.cpp)
 add_library(relume::cache_format ALIAS relume_cache_format)
 target_include_directories(relume_cache_format PUBLIC include)
-target_link_libraries(relume_cache_format PRIVATE xxHash::xxhash)
+target_link_libraries(relume_cache_format PRIVATE xxHash::xxhash fmt::fmt)
 relume_set_warnings(relume_cache_format)
 # The RGBE kernels must not contract a·b + c into FMA: the scalar and AVX2
 # paths promise bit-identical results.

@@ -48,6 +48,9 @@ if(XXHASH_INCLUDE_DIR AND XXHASH_LIBRARY)
 endif()
 relume_require(XXHASH_FOUND libxxhash-dev "xxHash")
 
+find_package(fmt QUIET)
+relume_require(fmt_FOUND libfmt-dev "fmt")
+
 # OpenVDB ships only a find module, outside CMake's default path, and that
 # module needs Boost iostreams headers that libopenvdb-dev does not pull in.
 if(EXISTS /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)

@@ -18,6 +18,7 @@ packages=(
   libgtest-dev         # GoogleTest
   libtbb-dev           # TBB: threads
   libxxhash-dev        # xxHash64 checksums
+  libfmt-dev           # fmt: text formatting (cache_format messages)
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
 )
 

@@ -1,7 +1,6 @@
 #include "io.h"
 
 #include <cerrno>
-#include <cstdio>
 #include <cstring>
 #include <utility>
 
@@ -10,7 +9,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
+
 #include "relume/cache_format/errors.h"
+#include "relume/cache_format/format.h"
 
 namespace relume::cache::detail {
 
@@ -28,9 +30,7 @@ std::string joinPath(const std::string& directory, const std::string& name) {
 }
 
 std::string segmentFileName(uint32_t segmentIndex) {
-    char name[32];
-    std::snprintf(name, sizeof name, "segment-%06u.rlb", segmentIndex);
-    return name;
+    return fmt::format("{}{:06}{}", kSegmentFilePrefix, segmentIndex, kSegmentFileSuffix);
 }
 
 FileDescriptor::FileDescriptor(FileDescriptor&& other) noexcept

@@ -1,25 +1,20 @@
 #include "relume/cache_format/reader.h"
 
 #include <atomic>
-#include <cstdio>
 #include <stdexcept>
 
 #include <xxhash.h>
 
 #include "io.h"
+#include "text.h"
 
 namespace relume::cache {
 
 using detail::FileDescriptor;
+using detail::hex64;
 using detail::MappedFile;
 
 namespace {
-
-std::string hex64(uint64_t v) {
-    char text[24];
-    std::snprintf(text, sizeof text, "0x%016llx", static_cast<unsigned long long>(v));
-    return text;
-}
 
 // The directory of a cache given as the directory itself or its manifest.
 std::string cacheDirectoryOf(const std::string& path) {

@@ -1,34 +1,27 @@
 #include "relume/cache_format/parse.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 
+#include <fmt/format.h>
 #include <xxhash.h>
 
 #include "checked.h"
 #include "relume/cache_format/errors.h"
+#include "text.h"
 
 namespace relume::cache {
 
 using detail::checkedAdd;
 using detail::checkedMul;
+using detail::hex64;
 using detail::rangeWithin;
 
 namespace {
 
 constexpr uint64_t kWindowBytes = uint64_t{1} << 20;
-
-std::string hex64(uint64_t v) {
-    char text[24];
-    std::snprintf(text, sizeof text, "0x%016llx", static_cast<unsigned long long>(v));
-    return text;
-}
-
-std::string num(uint64_t v) {
-    return std::to_string(v);
-}
 
 [[noreturn]] void corrupt(const std::string& file, const std::string& element, uint64_t offset,
                           const std::string& message) {
@@ -39,15 +32,16 @@ void expectEqual(uint64_t expected, uint64_t found, const std::string& file,
                  const std::string& element, uint64_t offset, const std::string& what) {
     if (expected != found) {
         corrupt(file, element, offset,
-                what + ": expected " + num(expected) + ", found " + num(found));
+                fmt::format("{}: expected {}, found {}", what, expected, found));
     }
 }
 
 void expectChecksum(uint64_t expected, uint64_t found, const std::string& file,
                     const std::string& element, uint64_t offset) {
     if (expected != found) {
-        corrupt(file, element, offset,
-                "checksum mismatch: expected " + hex64(expected) + ", found " + hex64(found));
+        corrupt(
+            file, element, offset,
+            fmt::format("checksum mismatch: expected {}, found {}", hex64(expected), hex64(found)));
     }
 }
 
@@ -64,11 +58,11 @@ T load(const uint8_t* p) {
 void checkVersion(uint32_t version, const std::string& file, const char* element) {
     if (version == 0) corrupt(file, element, 8, "format version 0 is not valid");
     if (version > kFormatVersion) {
-        throw UnsupportedCacheError(file, element, 8,
-                                    "format version " + num(version) +
-                                        " was written by a newer relume; this reader supports "
-                                        "version " +
-                                        num(kFormatVersion));
+        throw UnsupportedCacheError(
+            file, element, 8,
+            fmt::format("format version {} was written by a newer relume; this reader supports "
+                        "version {}",
+                        version, kFormatVersion));
     }
 }
 
@@ -77,35 +71,17 @@ void checkRequiredFeatures(uint64_t required, const std::string& file, const cha
     const uint64_t unknown = required & ~kKnownRequiredFeatures;
     if (unknown != 0) {
         throw UnsupportedCacheError(file, element, offset,
-                                    "unknown required feature bits " + hex64(unknown) +
-                                        " (this reader knows " + hex64(kKnownRequiredFeatures) +
-                                        ")");
+                                    fmt::format("unknown required feature bits {} (this reader "
+                                                "knows {})",
+                                                hex64(unknown), hex64(kKnownRequiredFeatures)));
     }
 }
-
-struct KnownSection {
-    uint32_t type;
-    uint32_t recordSize;
-};
-constexpr KnownSection kKnownSections[] = {
-    {kSectionInfo, sizeof(InfoRecord)},       {kSectionCamera, sizeof(CameraRecord)},
-    {kSectionKeys, sizeof(KeyRecord)},        {kSectionTrees, sizeof(TreeRecord)},
-    {kSectionLayers, sizeof(LayerRecord)},    {kSectionSegments, sizeof(SegmentRecord)},
-    {kSectionGBuffer, sizeof(GBufferSample)}, {kSectionSettings, 1},
-};
-constexpr size_t kKnownSectionCount = sizeof(kKnownSections) / sizeof(kKnownSections[0]);
-
-struct LocatedSection {
-    SectionEntry entry;
-    uint64_t size;
-    uint32_t tableIndex;
-};
 
 void checkZero(const uint8_t* bytes, uint64_t begin, uint64_t end, const std::string& file,
                const std::string& element) {
     for (uint64_t i = begin; i < end; ++i) {
         if (bytes[i] != 0) {
-            corrupt(file, element, i, "padding byte is " + num(bytes[i]) + ", expected 0");
+            corrupt(file, element, i, fmt::format("padding byte is {}, expected 0", bytes[i]));
         }
     }
 }
@@ -114,14 +90,182 @@ bool finite3(const float v[3]) {
     return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
 
+// ---- parseManifest, in three stages ---------------------------------------
+//
+// 1. locate: the header and the section table are sound; every entry's byte
+//    range lies within the file, after the table, and matches its checksum;
+//    each known section is found, by its type, exactly once.
+// 2. layout: each known section holds whole records of its record size; the
+//    sections do not overlap and the bytes between them are zero; record
+//    counts are within ReaderLimits and agree between sections (INFO's
+//    dimensions, GBUF, the layers over KEYS, TREE and SETT).
+// 3. semantics: the values of the records make sense (keys, trees, segments).
+//
+// Each stage relies only on what the stages before it proved.
+
+// The manifest being parsed.
+struct ManifestBytes {
+    const uint8_t* bytes;
+    uint64_t size;
+    const std::string& file;
+    const ReaderLimits& limits;
+};
+
+// A section table entry whose bytes lie within the file.
+struct LocatedSection {
+    SectionEntry entry;
+    uint64_t size;              // recordSize × recordCount, without overflow
+    uint32_t tableIndex;        // its position in the section table
+    const KnownSection* known;  // nullptr for a type this reader does not know
+};
+
+struct LocatedSections {
+    ManifestHeader header{};
+    uint64_t tableEnd = 0;
+    std::vector<LocatedSection> all;                          // in table order
+    std::array<uint32_t, kKnownSectionCount> tableIndexOf{};  // by SectionId
+
+    const LocatedSection& operator[](SectionId id) const {
+        return all[tableIndexOf[sectionIndex(id)]];
+    }
+    uint64_t offset(SectionId id) const { return (*this)[id].entry.offset; }
+    uint64_t records(SectionId id) const { return (*this)[id].entry.recordCount; }
+};
+
+std::string sectionElement(uint32_t type) {
+    return "section " + sectionName(type);
+}
+
+std::string sectionElement(SectionId id) {
+    return sectionElement(knownSection(id).type);
+}
+
+std::string tableEntryElement(const SectionEntry& entry, uint32_t tableIndex) {
+    return fmt::format("{} (table entry {})", sectionElement(entry.type), tableIndex);
+}
+
+uint64_t tableEntryOffset(uint32_t tableIndex) {
+    return sizeof(ManifestHeader) + uint64_t{tableIndex} * sizeof(SectionEntry);
+}
+
+const KnownSection* knownSectionOfType(uint32_t type) {
+    for (const KnownSection& known : kKnownSections) {
+        if (known.type == type) return &known;
+    }
+    return nullptr;
+}
+
+// Stage 1 (locate): magic, version, header, section table, and every
+// section's byte range and checksum.
+LocatedSections locateSections(const ManifestBytes& m) {
+    const uint8_t* bytes = m.bytes;
+    const uint64_t size = m.size;
+    const std::string& file = m.file;
+    if (size < sizeof kManifestMagic) {
+        throw NotACacheError(file, "header", 0,
+                             fmt::format("file is {} bytes, too short for the 8-byte magic", size));
+    }
+    if (std::memcmp(bytes, kManifestMagic, sizeof kManifestMagic) != 0) {
+        throw NotACacheError(file, "header", 0,
+                             fmt::format("magic is {}, expected {} (not a relume cache manifest)",
+                                         hexBytes(bytes, 8), hexBytes(kManifestMagic, 8)));
+    }
+    if (reinterpret_cast<uintptr_t>(bytes) % alignof(uint64_t) != 0) {
+        throw std::invalid_argument("parseManifest: bytes must be 8-byte aligned");
+    }
+    if (size < 12) corrupt(file, "header", size, fmt::format("truncated: file is {} bytes", size));
+    checkVersion(load<uint32_t>(bytes + 8), file, "header");
+    if (size < sizeof(ManifestHeader)) {
+        corrupt(file, "header", size,
+                fmt::format("truncated: file is {} bytes, the header alone is {}", size,
+                            sizeof(ManifestHeader)));
+    }
+    LocatedSections located;
+    ManifestHeader& h = located.header;
+    std::memcpy(&h, bytes, sizeof h);
+    expectChecksum(h.headerChecksum,
+                   XXH64(bytes, offsetof(ManifestHeader, headerChecksum), kChecksumSeed), file,
+                   "header", offsetof(ManifestHeader, headerChecksum));
+    expectEqual(sizeof(ManifestHeader), h.headerSize, file, "header", 12, "headerSize");
+    checkRequiredFeatures(h.requiredFeatures, file, "header", 16);
+    if (h.fileSize != size) {
+        corrupt(file, "header", 32,
+                fmt::format("file is {} bytes, the header says {} ({})", size, h.fileSize,
+                            size < h.fileSize ? "truncated" : "trailing bytes"));
+    }
+    if (h.sectionCount > m.limits.maxSections) {
+        corrupt(file, "header", 40,
+                fmt::format("sectionCount {} exceeds {} (ReaderLimits::maxSections)",
+                            h.sectionCount, m.limits.maxSections));
+    }
+    const uint64_t tableBegin = sizeof(ManifestHeader);
+    const uint64_t tableSize = uint64_t{h.sectionCount} * sizeof(SectionEntry);
+    if (!rangeWithin(tableBegin, tableSize, size)) {
+        corrupt(file, "section table", tableBegin,
+                fmt::format("table of {} entries ends at byte {}, past the end of the file ({})",
+                            h.sectionCount, tableBegin + tableSize, size));
+    }
+    expectChecksum(h.sectionTableChecksum, XXH64(bytes + tableBegin, tableSize, kChecksumSeed),
+                   file, "section table", 48);
+    located.tableEnd = tableBegin + tableSize;
+
+    // Each entry: sized recordSize × recordCount without overflow, aligned,
+    // after the table, within the file, checksum correct; known types once.
+    constexpr uint32_t kNotFound = ~uint32_t{0};
+    located.tableIndexOf.fill(kNotFound);
+    located.all.reserve(h.sectionCount);
+    for (uint32_t i = 0; i < h.sectionCount; ++i) {
+        const uint64_t entryOffset = tableEntryOffset(i);
+        const auto entry = load<SectionEntry>(bytes + entryOffset);
+        const std::string element = tableEntryElement(entry, i);
+        const auto sectionSize = checkedMul(entry.recordSize, entry.recordCount);
+        if (!sectionSize) {
+            corrupt(file, element, entryOffset + 8,
+                    fmt::format("recordCount {} × recordSize {} overflows 64 bits",
+                                entry.recordCount, entry.recordSize));
+        }
+        if (entry.offset % kRecordAlignment != 0) {
+            corrupt(file, element, entryOffset + 16,
+                    fmt::format("offset {} is not a multiple of 8", entry.offset));
+        }
+        if (entry.offset < located.tableEnd) {
+            corrupt(file, element, entryOffset + 16,
+                    fmt::format("offset {} lies inside the header or section table (which end "
+                                "at byte {})",
+                                entry.offset, located.tableEnd));
+        }
+        if (!rangeWithin(entry.offset, *sectionSize, size)) {
+            corrupt(file, element, entryOffset + 16,
+                    fmt::format("section [{}, +{}) runs past the end of the file ({} bytes)",
+                                entry.offset, *sectionSize, size));
+        }
+        const KnownSection* known = knownSectionOfType(entry.type);
+        if (known) {
+            uint32_t& slot = located.tableIndexOf[sectionIndex(known->id)];
+            if (slot != kNotFound) corrupt(file, element, entryOffset, "section appears twice");
+            slot = i;
+        }
+        expectChecksum(entry.checksum, XXH64(bytes + entry.offset, *sectionSize, kChecksumSeed),
+                       file, element, entry.offset);
+        located.all.push_back(LocatedSection{entry, *sectionSize, i, known});
+    }
+    for (const KnownSection& known : kKnownSections) {
+        if (located.tableIndexOf[sectionIndex(known.id)] == kNotFound) {
+            corrupt(file, "section table", tableBegin,
+                    fmt::format("required section {} is missing", sectionName(known.type)));
+        }
+    }
+    return located;
+}
+
 void checkInfo(const InfoRecord& info, const ReaderLimits& limits, const std::string& file,
                uint64_t offset) {
-    const std::string element = "section INFO";
+    const std::string element = sectionElement(SectionId::Info);
     auto limit = [&](uint64_t value, uint64_t max, const char* field, const char* limitName) {
         if (value == 0 || value > max) {
             corrupt(file, element, offset,
-                    std::string(field) + " " + num(value) + " is outside 1.." + num(max) +
-                        " (ReaderLimits::" + limitName + ")");
+                    fmt::format("{} {} is outside 1..{} (ReaderLimits::{})", field, value, max,
+                                limitName));
         }
     };
     limit(info.width, limits.maxWidth, "width", "maxWidth");
@@ -133,6 +277,183 @@ void checkInfo(const InfoRecord& info, const ReaderLimits& limits, const std::st
     // Tile indices are u32 (limits larger than the defaults could exceed that).
     if (uint64_t{info.tilesX} * info.tilesY > UINT32_MAX) {
         corrupt(file, element, offset + 32, "tilesX × tilesY exceeds 2^32 - 1");
+    }
+}
+
+template <class Record>
+Span<Record> recordsOf(const ManifestBytes& m, const LocatedSections& located, SectionId id) {
+    return Span<Record>(reinterpret_cast<const Record*>(m.bytes + located.offset(id)),
+                        located.records(id));
+}
+
+// Stage 2 (layout): record sizes, no overlap and zero padding, record counts
+// within limits and consistent across sections. Returns the view.
+ManifestView layOutSections(const ManifestBytes& m, const LocatedSections& located) {
+    const std::string& file = m.file;
+    const ReaderLimits& limits = m.limits;
+    for (const LocatedSection& s : located.all) {
+        if (!s.known) continue;  // unknown types are skipped, whatever their records
+        expectEqual(s.known->recordSize, s.entry.recordSize, file,
+                    tableEntryElement(s.entry, s.tableIndex), tableEntryOffset(s.tableIndex) + 4,
+                    "recordSize");
+    }
+    // No two sections overlap; the bytes between them (and after the table)
+    // are zero, so that no byte of the file escapes a check.
+    std::vector<LocatedSection> byOffset = located.all;
+    std::sort(byOffset.begin(), byOffset.end(),
+              [](const LocatedSection& a, const LocatedSection& b) {
+                  return a.entry.offset < b.entry.offset;
+              });
+    uint64_t previousEnd = located.tableEnd;
+    std::string previousName = "section table";
+    for (const LocatedSection& s : byOffset) {
+        const std::string name = sectionElement(s.entry.type);
+        if (s.entry.offset < previousEnd) {
+            corrupt(file, name, s.entry.offset,
+                    fmt::format("overlaps {}: starts at byte {}, which ends at byte {}",
+                                previousName, s.entry.offset, previousEnd));
+        }
+        checkZero(m.bytes, previousEnd, s.entry.offset, file, "padding before " + name);
+        previousEnd = s.entry.offset + s.size;
+        previousName = name;
+    }
+    checkZero(m.bytes, previousEnd, m.size, file, "padding after " + previousName);
+
+    for (const KnownSection& known : kKnownSections) {
+        if (!known.singleRecord) continue;
+        expectEqual(1, located.records(known.id), file, sectionElement(known.id),
+                    located.offset(known.id), "recordCount");
+    }
+    ManifestView view;
+    view.header = located.header;
+    view.info = reinterpret_cast<const InfoRecord*>(m.bytes + located.offset(SectionId::Info));
+    view.camera =
+        reinterpret_cast<const CameraRecord*>(m.bytes + located.offset(SectionId::Camera));
+    const InfoRecord& info = *view.info;
+    checkInfo(info, limits, file, located.offset(SectionId::Info));
+
+    struct CountLimit {
+        SectionId id;
+        uint64_t max;
+        const char* limitName;
+    };
+    const CountLimit countLimits[] = {
+        {SectionId::Keys, limits.maxKeys, "maxKeys"},
+        {SectionId::Trees, limits.maxTrees, "maxTrees"},
+        {SectionId::Layers, limits.maxLayers, "maxLayers"},
+        {SectionId::Segments, limits.maxSegments, "maxSegments"},
+        {SectionId::Settings, limits.maxSettingsBytes, "maxSettingsBytes"},
+    };
+    for (const CountLimit& c : countLimits) {
+        if (located.records(c.id) > c.max) {
+            corrupt(file, sectionElement(c.id), located.offset(c.id),
+                    fmt::format("recordCount {} exceeds {} (ReaderLimits::{})",
+                                located.records(c.id), c.max, c.limitName));
+        }
+    }
+    view.keys = recordsOf<KeyRecord>(m, located, SectionId::Keys);
+    view.trees = recordsOf<TreeRecord>(m, located, SectionId::Trees);
+    view.layers = recordsOf<LayerRecord>(m, located, SectionId::Layers);
+    view.segments = recordsOf<SegmentRecord>(m, located, SectionId::Segments);
+    view.gbuffer = recordsOf<GBufferSample>(m, located, SectionId::GBuffer);
+    view.settings = recordsOf<char>(m, located, SectionId::Settings);
+
+    const auto pixels = checkedMul(info.width, info.height);
+    const auto samples = pixels ? checkedMul(*pixels, info.samplesPerPixel) : std::nullopt;
+    if (!samples) {
+        corrupt(file, sectionElement(SectionId::Info), located.offset(SectionId::Info),
+                "sample count overflows");
+    }
+    expectEqual(*samples, view.gbuffer.size(), file, sectionElement(SectionId::GBuffer),
+                located.offset(SectionId::GBuffer),
+                "recordCount (width × height × samplesPerPixel)");
+
+    // Layers tile the key and tree tables in order, and name settings in SETT.
+    const std::string layersElement = sectionElement(SectionId::Layers);
+    const uint64_t layersOffset = located.offset(SectionId::Layers);
+    if (view.layers.empty()) corrupt(file, layersElement, layersOffset, "no layers");
+    uint64_t nextKey = 0, nextTree = 0;
+    for (size_t l = 0; l < view.layers.size(); ++l) {
+        const LayerRecord& layer = view.layers[l];
+        const uint64_t offset = layersOffset + l * sizeof(LayerRecord);
+        const std::string element = fmt::format("layer {}", l);
+        expectEqual(nextKey, layer.firstKey, file, element, offset + 8, "firstKey");
+        expectEqual(nextTree, layer.firstTree, file, element, offset + 16, "firstTree");
+        nextKey += layer.keyCount;
+        nextTree += layer.treeCount;
+        if (!rangeWithin(layer.settingsOffset, layer.settingsSize, view.settings.size())) {
+            corrupt(file, element, offset + 24,
+                    fmt::format("settings [{}, +{}) lie outside the SETTINGS section ({} bytes)",
+                                layer.settingsOffset, layer.settingsSize, view.settings.size()));
+        }
+    }
+    expectEqual(view.keys.size(), nextKey, file, layersElement, layersOffset,
+                "keys covered by layers");
+    expectEqual(view.trees.size(), nextTree, file, layersElement, layersOffset,
+                "trees covered by layers");
+    return view;
+}
+
+// Stage 3 (semantics): the values of keys, trees and segments.
+void checkRecordValues(const LocatedSections& located, const ManifestView& view,
+                       const std::string& file) {
+    const uint64_t keysOffset = located.offset(SectionId::Keys);
+    for (size_t k = 0; k < view.keys.size(); ++k) {
+        const KeyRecord& key = view.keys[k];
+        const uint64_t offset = keysOffset + k * sizeof(KeyRecord);
+        const std::string element = fmt::format("key {}", k);
+        if (key.profile > static_cast<uint32_t>(EmissionProfile::Spot)) {
+            corrupt(file, element, offset + 24,
+                    fmt::format("emission profile {} is not 0 (point) or 1 (spot)", key.profile));
+        }
+        if (!finite3(key.positionWorld) || !finite3(key.directionWorld) ||
+            !finite3(key.powerWatts) || !std::isfinite(key.densityPeakPerSr)) {
+            corrupt(file, element, offset, "non-finite value");
+        }
+    }
+    // A tree may use keys of its own layer or earlier ones, never later ones
+    // (stage 2 proved that the layers tile the trees).
+    const uint64_t treesOffset = located.offset(SectionId::Trees);
+    size_t layer = 0;
+    for (size_t t = 0; t < view.trees.size(); ++t) {
+        while (t >= uint64_t{view.layers[layer].firstTree} + view.layers[layer].treeCount) ++layer;
+        const TreeRecord& tree = view.trees[t];
+        const uint64_t offset = treesOffset + t * sizeof(TreeRecord);
+        const std::string element = fmt::format("tree {}", t);
+        const uint64_t keyEnd = uint64_t{view.layers[layer].firstKey} + view.layers[layer].keyCount;
+        if (tree.keyIndex >= keyEnd) {
+            corrupt(file, element, offset,
+                    fmt::format("keyIndex {} is not below {} (keys of layer {} and earlier)",
+                                tree.keyIndex, keyEnd, layer));
+        }
+        if (!std::isfinite(tree.denominator) || tree.denominator < 0.0) {
+            corrupt(file, element, offset + 48, "denominator D is not a finite value ≥ 0");
+        }
+        if (!finite3(tree.x1World) || !finite3(tree.n1World) || !finite3(tree.rho1)) {
+            corrupt(file, element, offset, "non-finite x1, n1 or rho1");
+        }
+    }
+    const uint64_t segmentsOffset = located.offset(SectionId::Segments);
+    uint32_t previousLayer = 0;
+    for (size_t s = 0; s < view.segments.size(); ++s) {
+        const SegmentRecord& seg = view.segments[s];
+        const uint64_t offset = segmentsOffset + s * sizeof(SegmentRecord);
+        const std::string element = fmt::format("segment {}", s);
+        expectEqual(s, seg.segmentIndex, file, element, offset, "segmentIndex");
+        if (seg.layerIndex >= view.layers.size() || seg.layerIndex < previousLayer) {
+            corrupt(file, element, offset + 4,
+                    fmt::format("layerIndex {} is not in {}..{} (segments are in layer order)",
+                                seg.layerIndex, previousLayer, view.layers.size() - 1));
+        }
+        previousLayer = seg.layerIndex;
+        const uint64_t indexSize = segmentIndexSize(seg.runCount, seg.chunkCount);
+        const auto data = checkedMul(seg.chunkCount, kChunkBytes);
+        const auto end = data ? checkedAdd(kSegmentHeaderBytes + *data, indexSize) : std::nullopt;
+        if (indexSize == 0 || !end || *end != seg.fileSize) {
+            corrupt(file, element, offset + 8,
+                    fmt::format("fileSize {} does not match {} chunks and {} runs", seg.fileSize,
+                                seg.chunkCount, seg.runCount));
+        }
     }
 }
 
@@ -149,13 +470,7 @@ std::string sectionName(uint32_t type) {
 }
 
 std::string hexBytes(const uint8_t* bytes, size_t count) {
-    std::string text;
-    char byte[4];
-    for (size_t i = 0; i < count; ++i) {
-        std::snprintf(byte, sizeof byte, i ? " %02x" : "%02x", bytes[i]);
-        text += byte;
-    }
-    return text;
+    return fmt::format("{:02x}", fmt::join(bytes, bytes + count, " "));
 }
 
 std::string ManifestView::layerSettings(uint32_t layerIndex) const {
@@ -165,236 +480,10 @@ std::string ManifestView::layerSettings(uint32_t layerIndex) const {
 
 ManifestView parseManifest(const uint8_t* bytes, uint64_t size, const std::string& file,
                            const ReaderLimits& limits) {
-    if (size < sizeof kManifestMagic) {
-        throw NotACacheError(file, "header", 0,
-                             "file is " + num(size) + " bytes, too short for the 8-byte magic");
-    }
-    if (std::memcmp(bytes, kManifestMagic, sizeof kManifestMagic) != 0) {
-        throw NotACacheError(file, "header", 0,
-                             "magic is " + hexBytes(bytes, 8) + ", expected " +
-                                 hexBytes(kManifestMagic, 8) + " (not a relume cache manifest)");
-    }
-    if (reinterpret_cast<uintptr_t>(bytes) % alignof(uint64_t) != 0) {
-        throw std::invalid_argument("parseManifest: bytes must be 8-byte aligned");
-    }
-    if (size < 12) corrupt(file, "header", size, "truncated: file is " + num(size) + " bytes");
-    checkVersion(load<uint32_t>(bytes + 8), file, "header");
-    if (size < sizeof(ManifestHeader)) {
-        corrupt(file, "header", size,
-                "truncated: file is " + num(size) + " bytes, the header alone is " +
-                    num(sizeof(ManifestHeader)));
-    }
-    ManifestView view;
-    ManifestHeader& h = view.header;
-    std::memcpy(&h, bytes, sizeof h);
-    expectChecksum(h.headerChecksum,
-                   XXH64(bytes, offsetof(ManifestHeader, headerChecksum), kChecksumSeed), file,
-                   "header", offsetof(ManifestHeader, headerChecksum));
-    expectEqual(sizeof(ManifestHeader), h.headerSize, file, "header", 12, "headerSize");
-    checkRequiredFeatures(h.requiredFeatures, file, "header", 16);
-    if (h.fileSize != size) {
-        corrupt(file, "header", 32,
-                "file is " + num(size) + " bytes, the header says " + num(h.fileSize) +
-                    (size < h.fileSize ? " (truncated)" : " (trailing bytes)"));
-    }
-    if (h.sectionCount > limits.maxSections) {
-        corrupt(file, "header", 40,
-                "sectionCount " + num(h.sectionCount) + " exceeds " + num(limits.maxSections) +
-                    " (ReaderLimits::maxSections)");
-    }
-    const uint64_t tableBegin = sizeof(ManifestHeader);
-    const uint64_t tableSize = uint64_t{h.sectionCount} * sizeof(SectionEntry);
-    if (!rangeWithin(tableBegin, tableSize, size)) {
-        corrupt(file, "section table", tableBegin,
-                "table of " + num(h.sectionCount) + " entries ends at byte " +
-                    num(tableBegin + tableSize) + ", past the end of the file (" + num(size) + ")");
-    }
-    expectChecksum(h.sectionTableChecksum, XXH64(bytes + tableBegin, tableSize, kChecksumSeed),
-                   file, "section table", 48);
-    const uint64_t tableEnd = tableBegin + tableSize;
-
-    // Locate every section: aligned, within the file, after the table, sized
-    // recordSize × recordCount without overflow, checksum correct.
-    const LocatedSection* known[kKnownSectionCount] = {};
-    std::vector<LocatedSection> sections(h.sectionCount);
-    for (uint32_t i = 0; i < h.sectionCount; ++i) {
-        const uint64_t entryOffset = tableBegin + uint64_t{i} * sizeof(SectionEntry);
-        const auto entry = load<SectionEntry>(bytes + entryOffset);
-        const std::string element =
-            "section " + sectionName(entry.type) + " (table entry " + num(i) + ")";
-        const auto sectionSize = checkedMul(entry.recordSize, entry.recordCount);
-        if (!sectionSize) {
-            corrupt(file, element, entryOffset + 8,
-                    "recordCount " + num(entry.recordCount) + " × recordSize " +
-                        num(entry.recordSize) + " overflows 64 bits");
-        }
-        if (entry.offset % kRecordAlignment != 0) {
-            corrupt(file, element, entryOffset + 16,
-                    "offset " + num(entry.offset) + " is not a multiple of 8");
-        }
-        if (entry.offset < tableEnd) {
-            corrupt(file, element, entryOffset + 16,
-                    "offset " + num(entry.offset) +
-                        " lies inside the header or section table "
-                        "(which end at byte " +
-                        num(tableEnd) + ")");
-        }
-        if (!rangeWithin(entry.offset, *sectionSize, size)) {
-            corrupt(file, element, entryOffset + 16,
-                    "section [" + num(entry.offset) + ", +" + num(*sectionSize) +
-                        ") runs past the end of the file (" + num(size) + " bytes)");
-        }
-        for (size_t k = 0; k < kKnownSectionCount; ++k) {
-            if (kKnownSections[k].type != entry.type) continue;
-            if (known[k]) corrupt(file, element, entryOffset, "section appears twice");
-            expectEqual(kKnownSections[k].recordSize, entry.recordSize, file, element,
-                        entryOffset + 4, "recordSize");
-            known[k] = &sections[i];
-        }
-        expectChecksum(entry.checksum, XXH64(bytes + entry.offset, *sectionSize, kChecksumSeed),
-                       file, element, entry.offset);
-        sections[i] = LocatedSection{entry, *sectionSize, i};
-    }
-    // No two sections overlap; the bytes between them (and after the table)
-    // are zero, so that no byte of the file escapes a check.
-    std::vector<LocatedSection> byOffset = sections;
-    std::sort(byOffset.begin(), byOffset.end(),
-              [](const LocatedSection& a, const LocatedSection& b) {
-                  return a.entry.offset < b.entry.offset;
-              });
-    uint64_t previousEnd = tableEnd;
-    std::string previousName = "section table";
-    for (const LocatedSection& s : byOffset) {
-        const std::string name = "section " + sectionName(s.entry.type);
-        if (s.entry.offset < previousEnd) {
-            corrupt(file, name, s.entry.offset,
-                    "overlaps " + previousName + ": starts at byte " + num(s.entry.offset) +
-                        ", which ends at byte " + num(previousEnd));
-        }
-        checkZero(bytes, previousEnd, s.entry.offset, file, "padding before " + name);
-        previousEnd = s.entry.offset + s.size;
-        previousName = name;
-    }
-    checkZero(bytes, previousEnd, size, file, "padding after " + previousName);
-
-    for (size_t k = 0; k < kKnownSectionCount; ++k) {
-        if (!known[k]) {
-            corrupt(file, "section table", tableBegin,
-                    "required section " + sectionName(kKnownSections[k].type) + " is missing");
-        }
-    }
-    auto records = [&](size_t k) { return known[k]->entry.recordCount; };
-    auto at = [&](size_t k) { return bytes + known[k]->entry.offset; };
-    for (size_t k : {size_t{0}, size_t{1}}) {
-        expectEqual(1, records(k), file, "section " + sectionName(kKnownSections[k].type),
-                    known[k]->entry.offset, "recordCount");
-    }
-
-    view.info = reinterpret_cast<const InfoRecord*>(at(0));
-    view.camera = reinterpret_cast<const CameraRecord*>(at(1));
-    const InfoRecord& info = *view.info;
-    checkInfo(info, limits, file, known[0]->entry.offset);
-
-    auto countLimit = [&](size_t k, uint64_t max, const char* limitName) {
-        if (records(k) > max) {
-            corrupt(file, "section " + sectionName(kKnownSections[k].type), known[k]->entry.offset,
-                    "recordCount " + num(records(k)) + " exceeds " + num(max) +
-                        " (ReaderLimits::" + limitName + ")");
-        }
-    };
-    countLimit(2, limits.maxKeys, "maxKeys");
-    countLimit(3, limits.maxTrees, "maxTrees");
-    countLimit(4, limits.maxLayers, "maxLayers");
-    countLimit(5, limits.maxSegments, "maxSegments");
-    countLimit(7, limits.maxSettingsBytes, "maxSettingsBytes");
-    view.keys = Span<KeyRecord>(reinterpret_cast<const KeyRecord*>(at(2)), records(2));
-    view.trees = Span<TreeRecord>(reinterpret_cast<const TreeRecord*>(at(3)), records(3));
-    view.layers = Span<LayerRecord>(reinterpret_cast<const LayerRecord*>(at(4)), records(4));
-    view.segments = Span<SegmentRecord>(reinterpret_cast<const SegmentRecord*>(at(5)), records(5));
-    view.gbuffer = Span<GBufferSample>(reinterpret_cast<const GBufferSample*>(at(6)), records(6));
-    view.settings = Span<char>(reinterpret_cast<const char*>(at(7)), records(7));
-
-    const auto pixels = checkedMul(info.width, info.height);
-    const auto samples = pixels ? checkedMul(*pixels, info.samplesPerPixel) : std::nullopt;
-    if (!samples) corrupt(file, "section INFO", known[0]->entry.offset, "sample count overflows");
-    expectEqual(*samples, view.gbuffer.size(), file, "section GBUF", known[6]->entry.offset,
-                "recordCount (width × height × samplesPerPixel)");
-
-    // Layers tile the key and tree tables in order.
-    if (view.layers.empty()) corrupt(file, "section LAYR", known[4]->entry.offset, "no layers");
-    uint64_t nextKey = 0, nextTree = 0;
-    for (size_t l = 0; l < view.layers.size(); ++l) {
-        const LayerRecord& layer = view.layers[l];
-        const uint64_t offset = known[4]->entry.offset + l * sizeof(LayerRecord);
-        const std::string element = "layer " + num(l);
-        expectEqual(nextKey, layer.firstKey, file, element, offset + 8, "firstKey");
-        expectEqual(nextTree, layer.firstTree, file, element, offset + 16, "firstTree");
-        nextKey += layer.keyCount;
-        nextTree += layer.treeCount;
-        if (!rangeWithin(layer.settingsOffset, layer.settingsSize, view.settings.size())) {
-            corrupt(file, element, offset + 24,
-                    "settings [" + num(layer.settingsOffset) + ", +" + num(layer.settingsSize) +
-                        ") lie outside the SETTINGS section (" + num(view.settings.size()) +
-                        " bytes)");
-        }
-    }
-    expectEqual(view.keys.size(), nextKey, file, "section LAYR", known[4]->entry.offset,
-                "keys covered by layers");
-    expectEqual(view.trees.size(), nextTree, file, "section LAYR", known[4]->entry.offset,
-                "trees covered by layers");
-
-    for (size_t k = 0; k < view.keys.size(); ++k) {
-        const KeyRecord& key = view.keys[k];
-        const uint64_t offset = known[2]->entry.offset + k * sizeof(KeyRecord);
-        if (key.profile > static_cast<uint32_t>(EmissionProfile::Spot)) {
-            corrupt(file, "key " + num(k), offset + 24,
-                    "emission profile " + num(key.profile) + " is not 0 (point) or 1 (spot)");
-        }
-        if (!finite3(key.positionWorld) || !finite3(key.directionWorld) ||
-            !finite3(key.powerWatts) || !std::isfinite(key.densityPeakPerSr)) {
-            corrupt(file, "key " + num(k), offset, "non-finite value");
-        }
-    }
-    // A tree may use keys of its own layer or earlier ones, never later ones.
-    size_t layer = 0;
-    for (size_t t = 0; t < view.trees.size(); ++t) {
-        while (t >= uint64_t{view.layers[layer].firstTree} + view.layers[layer].treeCount) ++layer;
-        const TreeRecord& tree = view.trees[t];
-        const uint64_t offset = known[3]->entry.offset + t * sizeof(TreeRecord);
-        const uint64_t keyEnd = uint64_t{view.layers[layer].firstKey} + view.layers[layer].keyCount;
-        if (tree.keyIndex >= keyEnd) {
-            corrupt(file, "tree " + num(t), offset,
-                    "keyIndex " + num(tree.keyIndex) + " is not below " + num(keyEnd) +
-                        " (keys of layer " + num(layer) + " and earlier)");
-        }
-        if (!std::isfinite(tree.denominator) || tree.denominator < 0.0) {
-            corrupt(file, "tree " + num(t), offset + 48, "denominator D is not a finite value ≥ 0");
-        }
-        if (!finite3(tree.x1World) || !finite3(tree.n1World) || !finite3(tree.rho1)) {
-            corrupt(file, "tree " + num(t), offset, "non-finite x1, n1 or rho1");
-        }
-    }
-    uint32_t previousLayer = 0;
-    for (size_t s = 0; s < view.segments.size(); ++s) {
-        const SegmentRecord& seg = view.segments[s];
-        const uint64_t offset = known[5]->entry.offset + s * sizeof(SegmentRecord);
-        const std::string element = "segment " + num(s);
-        expectEqual(s, seg.segmentIndex, file, element, offset, "segmentIndex");
-        if (seg.layerIndex >= view.layers.size() || seg.layerIndex < previousLayer) {
-            corrupt(file, element, offset + 4,
-                    "layerIndex " + num(seg.layerIndex) + " is not in " + num(previousLayer) +
-                        ".." + num(view.layers.size() - 1) + " (segments are in layer order)");
-        }
-        previousLayer = seg.layerIndex;
-        const uint64_t indexSize = segmentIndexSize(seg.runCount, seg.chunkCount);
-        const auto data = checkedMul(seg.chunkCount, kChunkBytes);
-        const auto end = data ? checkedAdd(kSegmentHeaderBytes + *data, indexSize) : std::nullopt;
-        if (indexSize == 0 || !end || *end != seg.fileSize) {
-            corrupt(file, element, offset + 8,
-                    "fileSize " + num(seg.fileSize) + " does not match " + num(seg.chunkCount) +
-                        " chunks and " + num(seg.runCount) + " runs");
-        }
-    }
+    const ManifestBytes m{bytes, size, file, limits};
+    const LocatedSections located = locateSections(m);
+    ManifestView view = layOutSections(m, located);
+    checkRecordValues(located, view, file);
     return view;
 }
 
@@ -402,18 +491,18 @@ SegmentHeader parseSegmentHeader(const uint8_t* bytes, uint64_t fileSize, const 
     const uint64_t available = std::min<uint64_t>(fileSize, kSegmentHeaderBytes);
     if (available < sizeof kSegmentMagic ||
         std::memcmp(bytes, kSegmentMagic, sizeof kSegmentMagic) != 0) {
-        corrupt(
-            file, "segment header", 0,
-            available < sizeof kSegmentMagic
-                ? "file is " + num(fileSize) + " bytes, too short for the magic"
-                : "magic is " + hexBytes(bytes, 8) + ", expected " + hexBytes(kSegmentMagic, 8));
+        corrupt(file, "segment header", 0,
+                available < sizeof kSegmentMagic
+                    ? fmt::format("file is {} bytes, too short for the magic", fileSize)
+                    : fmt::format("magic is {}, expected {}", hexBytes(bytes, 8),
+                                  hexBytes(kSegmentMagic, 8)));
     }
     if (available < 12) corrupt(file, "segment header", available, "truncated");
     checkVersion(load<uint32_t>(bytes + 8), file, "segment header");
     if (available < kSegmentHeaderBytes) {
         corrupt(file, "segment header", available,
-                "truncated: file is " + num(fileSize) + " bytes, the header page is " +
-                    num(kSegmentHeaderBytes));
+                fmt::format("truncated: file is {} bytes, the header page is {}", fileSize,
+                            kSegmentHeaderBytes));
     }
     expectChecksum(load<uint64_t>(bytes + kSegmentHeaderChecksumOffset),
                    XXH64(bytes, kSegmentHeaderChecksumOffset, kChecksumSeed), file,
@@ -425,20 +514,20 @@ SegmentHeader parseSegmentHeader(const uint8_t* bytes, uint64_t fileSize, const 
     const auto data = checkedMul(h.chunkCount, kChunkBytes);
     if (indexSize == 0 || !data || *data > fileSize) {
         corrupt(file, "segment header", 40,
-                "chunkCount " + num(h.chunkCount) + " × 4096 bytes exceeds the file (" +
-                    num(fileSize) + " bytes)");
+                fmt::format("chunkCount {} × 4096 bytes exceeds the file ({} bytes)", h.chunkCount,
+                            fileSize));
     }
     expectEqual(kSegmentHeaderBytes + *data, h.indexOffset, file, "segment header", 56,
                 "indexOffset (4096 + chunkCount × 4096)");
-    expectEqual(indexSize, h.indexSize, file, "segment header", 64,
-                "indexSize (for runCount " + num(h.runCount) + " and chunkCount " +
-                    num(h.chunkCount) + ")");
+    expectEqual(
+        indexSize, h.indexSize, file, "segment header", 64,
+        fmt::format("indexSize (for runCount {} and chunkCount {})", h.runCount, h.chunkCount));
     const auto end = checkedAdd(h.indexOffset, h.indexSize);
     if (!end || *end != fileSize) {
         corrupt(file, "segment header", 56,
-                "index ends at byte " + (end ? num(*end) : std::string("2^64+")) +
-                    ", the file is " + num(fileSize) + " bytes" +
-                    (end && *end > fileSize ? " (truncated)" : ""));
+                fmt::format("index ends at byte {}, the file is {} bytes{}",
+                            end ? fmt::format("{}", *end) : std::string("2^64+"), fileSize,
+                            end && *end > fileSize ? " (truncated)" : ""));
     }
     return h;
 }
@@ -448,8 +537,8 @@ void checkSegmentMatchesManifest(const SegmentHeader& h, const SegmentRecord& re
     const std::string element = "segment header";
     if (h.cacheId != info.cacheId) {
         corrupt(file, element, 24,
-                "cacheId " + hex64(h.cacheId) + " belongs to another cache (expected " +
-                    hex64(info.cacheId) + ")");
+                fmt::format("cacheId {} belongs to another cache (expected {})", hex64(h.cacheId),
+                            hex64(info.cacheId)));
     }
     expectEqual(record.segmentIndex, h.segmentIndex, file, element, 32, "segmentIndex");
     expectEqual(record.layerIndex, h.layerIndex, file, element, 36, "layerIndex");
@@ -457,8 +546,8 @@ void checkSegmentMatchesManifest(const SegmentHeader& h, const SegmentRecord& re
     expectEqual(record.runCount, h.runCount, file, element, 48, "runCount (manifest)");
     if (record.indexChecksum != h.indexChecksum) {
         corrupt(file, element, 72,
-                "indexChecksum " + hex64(h.indexChecksum) + " differs from the manifest's " +
-                    hex64(record.indexChecksum) + " (segment replaced?)");
+                fmt::format("indexChecksum {} differs from the manifest's {} (segment replaced?)",
+                            hex64(h.indexChecksum), hex64(record.indexChecksum)));
     }
 }
 
@@ -491,35 +580,35 @@ std::vector<RunEntry> parseSegmentIndex(const SegmentHeader& h, const uint8_t* i
     for (uint32_t r = 0; r < h.runCount; ++r) {
         const RunEntry& run = runs[r];
         const uint64_t offset = h.indexOffset + uint64_t{r} * sizeof(RunEntry);
-        const std::string element = "run " + num(r) + " (tile " + num(run.tileIndex) + ")";
+        const std::string element = fmt::format("run {} (tile {})", r, run.tileIndex);
         if (run.tileIndex >= rules.tileCount) {
             corrupt(file, element, offset,
-                    "tileIndex " + num(run.tileIndex) + " is not below the tile count " +
-                        num(rules.tileCount));
+                    fmt::format("tileIndex {} is not below the tile count {}", run.tileIndex,
+                                rules.tileCount));
         }
         if (run.chunkCount > rules.treeCount) {
             corrupt(file, element, offset + 4,
-                    "chunkCount " + num(run.chunkCount) + " exceeds the layer's " +
-                        num(rules.treeCount) + " trees");
+                    fmt::format("chunkCount {} exceeds the layer's {} trees", run.chunkCount,
+                                rules.treeCount));
         }
         if (run.firstChunk != nextChunk) {
             corrupt(file, element, offset + 8,
-                    "firstChunk " + num(run.firstChunk) + ", expected " + num(nextChunk) +
-                        (run.firstChunk < nextChunk ? " (overlaps the previous run)"
-                                                    : " (gap after the previous run)"));
+                    fmt::format("firstChunk {}, expected {} ({})", run.firstChunk, nextChunk,
+                                run.firstChunk < nextChunk ? "overlaps the previous run"
+                                                           : "gap after the previous run"));
         }
         if (run.chunkCount > h.chunkCount - nextChunk) {
             corrupt(file, element, offset + 4,
-                    "chunks [" + num(run.firstChunk) + ", +" + num(run.chunkCount) +
-                        ") run past the data area's " + num(h.chunkCount) + " chunks");
+                    fmt::format("chunks [{}, +{}) run past the data area's {} chunks",
+                                run.firstChunk, run.chunkCount, h.chunkCount));
         }
         nextChunk += run.chunkCount;
         if (tileLayerMarks) {
             uint32_t& mark = (*tileLayerMarks)[run.tileIndex];
             if (mark == h.layerIndex + 1) {
                 corrupt(file, element, offset,
-                        "tile " + num(run.tileIndex) + " is stored twice in layer " +
-                            num(h.layerIndex));
+                        fmt::format("tile {} is stored twice in layer {}", run.tileIndex,
+                                    h.layerIndex));
             }
             mark = h.layerIndex + 1;
         }
@@ -536,11 +625,11 @@ std::vector<RunEntry> parseSegmentIndex(const SegmentHeader& h, const uint8_t* i
             const uint64_t at = treesAt + 4 * chunk;
             const uint32_t tree = load<uint32_t>(index + at);
             if (tree < rules.firstTree || tree >= treeEnd || (i > 0 && tree <= previous)) {
-                corrupt(file, "tile " + num(runs[r].tileIndex) + " chunk " + num(i),
+                corrupt(file, fmt::format("tile {} chunk {}", runs[r].tileIndex, i),
                         h.indexOffset + at,
-                        "tree index " + num(tree) + " is not in " + num(rules.firstTree) + ".." +
-                            num(treeEnd) + " above the previous " + num(previous) +
-                            " (trees of the layer, strictly ascending)");
+                        fmt::format("tree index {} is not in {}..{} above the previous {} (trees "
+                                    "of the layer, strictly ascending)",
+                                    tree, rules.firstTree, treeEnd, previous));
             }
             previous = tree;
             if (release && (at + 4) % kWindowBytes == 0)

@@ -188,30 +188,33 @@ void CacheWriter::Impl::finishSegment() {
 }
 
 void CacheWriter::Impl::writeManifest() {
+    // Every known section, in SectionId order (the spec's order): section i
+    // of the table and of the file is kKnownSections[i].
     struct Section {
-        uint32_t type;
-        uint32_t recordSize;
         uint64_t recordCount;
         const void* data;
     };
-    const Section sections[] = {
-        {kSectionInfo, sizeof(InfoRecord), 1, &info},
-        {kSectionCamera, sizeof(CameraRecord), 1, &camera},
-        {kSectionLayers, sizeof(LayerRecord), layers.size(), layers.data()},
-        {kSectionSegments, sizeof(SegmentRecord), segments.size(), segments.data()},
-        {kSectionKeys, sizeof(KeyRecord), keys.size(), keys.data()},
-        {kSectionTrees, sizeof(TreeRecord), trees.size(), trees.data()},
-        {kSectionSettings, 1, settings.size(), settings.data()},
-        {kSectionGBuffer, sizeof(GBufferSample), gbuffer.size(), gbuffer.data()},
+    Section sections[kKnownSectionCount] = {};
+    auto set = [&](SectionId id, uint64_t recordCount, const void* data) {
+        sections[sectionIndex(id)] = Section{recordCount, data};
     };
-    constexpr uint32_t count = sizeof sections / sizeof sections[0];
+    set(SectionId::Info, 1, &info);
+    set(SectionId::Camera, 1, &camera);
+    set(SectionId::Layers, layers.size(), layers.data());
+    set(SectionId::Segments, segments.size(), segments.data());
+    set(SectionId::Keys, keys.size(), keys.data());
+    set(SectionId::Trees, trees.size(), trees.data());
+    set(SectionId::Settings, settings.size(), settings.data());
+    set(SectionId::GBuffer, gbuffer.size(), gbuffer.data());
+    constexpr uint32_t count = kKnownSectionCount;
     std::vector<SectionEntry> table(count);
     uint64_t offset = sizeof(ManifestHeader) + count * sizeof(SectionEntry);
     for (uint32_t i = 0; i < count; ++i) {
         offset = alignUp8(offset);
-        const uint64_t size = uint64_t{sections[i].recordSize} * sections[i].recordCount;
-        table[i] = SectionEntry{sections[i].type, sections[i].recordSize, sections[i].recordCount,
-                                offset, XXH64(sections[i].data, size, kChecksumSeed)};
+        const KnownSection& known = kKnownSections[i];
+        const uint64_t size = uint64_t{known.recordSize} * sections[i].recordCount;
+        table[i] = SectionEntry{known.type, known.recordSize, sections[i].recordCount, offset,
+                                XXH64(sections[i].data, size, kChecksumSeed)};
         offset += size;
     }
     ManifestHeader h{};
@@ -233,7 +236,7 @@ void CacheWriter::Impl::writeManifest() {
     const uint8_t zeros[kRecordAlignment] = {};
     for (uint32_t i = 0; i < count; ++i) {
         writeAll(file, zeros, table[i].offset - written);
-        const uint64_t size = uint64_t{sections[i].recordSize} * sections[i].recordCount;
+        const uint64_t size = uint64_t{table[i].recordSize} * table[i].recordCount;
         writeAll(file, sections[i].data, size);
         written = table[i].offset + size;
     }

@@ -111,9 +111,8 @@ TEST_F(BadCache, TheUneditedCopyOpens) {
 
 TEST_F(BadCache, ManifestTruncatedAtEverySectionBoundaryAndMidSection) {
     std::vector<uint64_t> cuts = {0, 1, 7, 8, 11, 12, 40, 63, 64, 64 + 32, 64 + 8 * 32 - 1};
-    for (uint32_t type : {kSectionInfo, kSectionCamera, kSectionLayers, kSectionSegments,
-                          kSectionKeys, kSectionTrees, kSectionSettings, kSectionGBuffer}) {
-        const SectionEntry s = test::sectionOf(manifest, type);
+    for (const KnownSection& known : kKnownSections) {
+        const SectionEntry s = test::sectionOf(manifest, known.type);
         const uint64_t size = uint64_t{s.recordSize} * s.recordCount;
         for (uint64_t cut : {s.offset, s.offset + size / 2, s.offset + size}) cuts.push_back(cut);
     }
@@ -157,11 +156,10 @@ TEST_F(BadCache, SegmentTruncatedAtEveryBoundaryAndMidChunk) {
 std::string manifestPartOf(const std::vector<uint8_t>& m, uint64_t i) {
     if (i < 64) return "header";
     if (i < 64 + 8 * 32) return "section table";
-    for (uint32_t type : {kSectionInfo, kSectionCamera, kSectionLayers, kSectionSegments,
-                          kSectionKeys, kSectionTrees, kSectionSettings, kSectionGBuffer}) {
-        const SectionEntry s = test::sectionOf(m, type);
+    for (const KnownSection& known : kKnownSections) {
+        const SectionEntry s = test::sectionOf(m, known.type);
         if (i >= s.offset && i < s.offset + uint64_t{s.recordSize} * s.recordCount) {
-            return "section " + sectionName(type);
+            return "section " + sectionName(known.type);
         }
     }
     return "padding";
@@ -226,6 +224,25 @@ TEST_F(BadCache, AFlippedByteInEveryChunkIsFoundOnFirstUse) {
             EXPECT_THROW(reader.verifyAll(), CorruptCacheError);
         }
     }
+}
+
+TEST(CacheText, SectionNamesAndHex) {
+    EXPECT_EQ(sectionName(kSectionTrees), "TREE");
+    EXPECT_EQ(sectionName(knownSection(SectionId::GBuffer).type), "GBUF");
+    EXPECT_EQ(sectionName(0x01020304), "0x0000000001020304");
+    EXPECT_EQ(hexBytes(kManifestMagic, 8), "89 52 4c 4d 0d 0a 1a 0a");
+    EXPECT_EQ(hexBytes(kSegmentMagic, 1), "89");
+    EXPECT_EQ(hexBytes(kSegmentMagic, 0), "");
+}
+
+TEST_F(BadCache, ARecordSizeThatIsNotTheSpecs) {
+    std::vector<uint8_t> m = manifest;  // 32-byte trees: the 128 bytes read as 4 records
+    const uint64_t trees = test::sectionEntryOffset(m, kSectionTrees);
+    storeAt<uint32_t>(m, trees + offsetof(SectionEntry, recordSize), 32);
+    storeAt<uint64_t>(m, trees + offsetof(SectionEntry, recordCount), 4);
+    test::resealManifest(m);
+    expectFailure(openWith(m, segment), Tier::Corrupt, manifestPath(),
+                  {"section TREE (table entry 5)", "recordSize: expected 64, found 32"});
 }
 
 TEST_F(BadCache, WrongMagic) {

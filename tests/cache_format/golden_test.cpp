@@ -64,6 +64,31 @@ TEST(Golden, ReaderReadsTheGoldenValues) {
     EXPECT_EQ(tile1.runs[0].chunk(1)[3], 136);
 }
 
+// The writer lists the known sections in SectionId order, which is the order
+// of the spec's table (§4.2) and of the golden dump.
+TEST(Golden, SectionTableListsTheKnownSectionsInSpecOrder) {
+    const std::vector<uint8_t> m = test::readBytes(test::goldenDirectory() + "/manifest.rlm");
+    ASSERT_EQ(test::loadAt<uint32_t>(m, offsetof(ManifestHeader, sectionCount)),
+              kKnownSectionCount);
+    const char* const specOrder[] = {"INFO", "CAMR", "LAYR", "SEGS",
+                                     "KEYS", "TREE", "SETT", "GBUF"};
+    uint64_t previousOffset = 0;
+    for (uint32_t i = 0; i < kKnownSectionCount; ++i) {
+        SCOPED_TRACE("table entry " + std::to_string(i));
+        const auto entry = test::loadAt<SectionEntry>(
+            m, sizeof(ManifestHeader) + uint64_t{i} * sizeof(SectionEntry));
+        EXPECT_EQ(sectionName(entry.type), specOrder[i]);
+        EXPECT_EQ(sectionIndex(kKnownSections[i].id), i);
+        EXPECT_EQ(entry.type, kKnownSections[i].type);
+        EXPECT_EQ(entry.recordSize, kKnownSections[i].recordSize);
+        if (kKnownSections[i].singleRecord) {
+            EXPECT_EQ(entry.recordCount, 1u);
+        }
+        EXPECT_GT(entry.offset, previousOffset);
+        previousOffset = entry.offset;
+    }
+}
+
 // Parses `hexdump -C` output (with '*' for repeated lines) back into bytes.
 std::vector<uint8_t> parseHexdump(const std::string& text) {
     std::vector<uint8_t> bytes;

@@ -7,7 +7,7 @@
 // version or required feature), so callers that only know the two tiers still
 // catch it. CacheIoError is the operating system refusing (permissions, disk
 // full). Every what() is one line: file, element (the chunk: "header",
-// "section TREES", "tile 3 tree 17"), byte offset where known, and what was
+// "section TREE", "tile 3 tree 17"), byte offset where known, and what was
 // expected versus found.
 #pragma once
 

@@ -18,7 +18,7 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
 // ---- Files of a cache directory ------------------------------------------
 
 inline constexpr const char* kManifestFileName = "manifest.rlm";
-// Segment n is "segment-%06u.rlb" (n = its index in the SEGMENTS table).
+// Segment n is "segment-%06u.rlb" (n = its index in the SEGS table).
 inline constexpr const char* kSegmentFilePrefix = "segment-";
 inline constexpr const char* kSegmentFileSuffix = ".rlb";
 // Suffix of files being written; a reader never opens them, a writer removes them.
@@ -79,18 +79,19 @@ constexpr uint32_t fourCC(char a, char b, char c, char d) {
            static_cast<uint32_t>(static_cast<unsigned char>(c)) << 16 |
            static_cast<uint32_t>(static_cast<unsigned char>(d)) << 24;
 }
+// In the order of the spec's table (§4.2); SectionId below names them.
 inline constexpr uint32_t kSectionInfo = fourCC('I', 'N', 'F', 'O');
 inline constexpr uint32_t kSectionCamera = fourCC('C', 'A', 'M', 'R');
-inline constexpr uint32_t kSectionKeys = fourCC('K', 'E', 'Y', 'S');
-inline constexpr uint32_t kSectionTrees = fourCC('T', 'R', 'E', 'E');
 inline constexpr uint32_t kSectionLayers = fourCC('L', 'A', 'Y', 'R');
 inline constexpr uint32_t kSectionSegments = fourCC('S', 'E', 'G', 'S');
-inline constexpr uint32_t kSectionGBuffer = fourCC('G', 'B', 'U', 'F');
+inline constexpr uint32_t kSectionKeys = fourCC('K', 'E', 'Y', 'S');
+inline constexpr uint32_t kSectionTrees = fourCC('T', 'R', 'E', 'E');
 inline constexpr uint32_t kSectionSettings = fourCC('S', 'E', 'T', 'T');
+inline constexpr uint32_t kSectionGBuffer = fourCC('G', 'B', 'U', 'F');
 
 struct SectionEntry {
     uint32_t type;         // kSection*; unknown types are skipped
-    uint32_t recordSize;   // bytes per record (1 for SETTINGS)
+    uint32_t recordSize;   // bytes per record (1 for SETT)
     uint64_t recordCount;  // records in the section
     uint64_t offset;       // from the start of the file, a multiple of 8
     uint64_t checksum;     // XXH64 of the recordSize × recordCount bytes at offset
@@ -140,7 +141,7 @@ static_assert(sizeof(KeyRecord) == 64);
 
 inline constexpr uint32_t kTreeFlagMissed = 1u << 0;  // the shot hit nothing: no x1, no image
 
-// TREES: one record per tree. Tree i is "tree i" in every error message.
+// TREE: one record per tree. Tree i is "tree i" in every error message.
 struct TreeRecord {
     uint32_t keyIndex;   // the key it was shot from, < key count
     uint32_t flags;      // kTreeFlag*; unknown bits are ignored
@@ -163,12 +164,12 @@ struct LayerRecord {
     uint32_t keyCount;
     uint32_t firstTree;
     uint32_t treeCount;
-    uint64_t settingsOffset;  // this build's settings: bytes of the SETTINGS section
+    uint64_t settingsOffset;  // this build's settings: bytes of the SETT section
     uint64_t settingsSize;
 };
 static_assert(sizeof(LayerRecord) == 40);
 
-// SEGMENTS: one record per segment file, in index order.
+// SEGS: one record per segment file, in index order.
 struct SegmentRecord {
     uint32_t segmentIndex;   // its position in this table; names the file
     uint32_t layerIndex;     // the layer whose tiles it holds
@@ -191,6 +192,60 @@ struct GBufferSample {
     uint32_t flags;          // kGBufferFlag*
 };
 static_assert(sizeof(GBufferSample) == 40);
+
+// SETT: settings text (UTF-8), one byte per record; each layer names its slice.
+
+// ---- The known sections, by name --------------------------------------------
+
+// The sections of version 1, named. SectionId order is the spec's table
+// (§4.2), which is also the order writers of version 1 put them in the section
+// table and in the file (readers accept any order); kKnownSections[i]
+// describes the section whose id is i.
+enum class SectionId : uint32_t {
+    Info,      // INFO
+    Camera,    // CAMR
+    Layers,    // LAYR
+    Segments,  // SEGS
+    Keys,      // KEYS
+    Trees,     // TREE
+    Settings,  // SETT
+    GBuffer,   // GBUF
+};
+inline constexpr size_t kKnownSectionCount = 8;
+
+struct KnownSection {
+    SectionId id;
+    uint32_t type;        // kSection*
+    uint32_t recordSize;  // the record size a reader requires
+    bool singleRecord;    // exactly one record (INFO, CAMR); otherwise any count
+};
+
+inline constexpr KnownSection kKnownSections[kKnownSectionCount] = {
+    {SectionId::Info, kSectionInfo, sizeof(InfoRecord), true},
+    {SectionId::Camera, kSectionCamera, sizeof(CameraRecord), true},
+    {SectionId::Layers, kSectionLayers, sizeof(LayerRecord), false},
+    {SectionId::Segments, kSectionSegments, sizeof(SegmentRecord), false},
+    {SectionId::Keys, kSectionKeys, sizeof(KeyRecord), false},
+    {SectionId::Trees, kSectionTrees, sizeof(TreeRecord), false},
+    {SectionId::Settings, kSectionSettings, 1, false},
+    {SectionId::GBuffer, kSectionGBuffer, sizeof(GBufferSample), false},
+};
+
+constexpr size_t sectionIndex(SectionId id) {
+    return static_cast<size_t>(id);
+}
+
+constexpr const KnownSection& knownSection(SectionId id) {
+    return kKnownSections[sectionIndex(id)];
+}
+
+constexpr bool knownSectionsAreInIdOrder() {
+    for (size_t i = 0; i < kKnownSectionCount; ++i) {
+        if (sectionIndex(kKnownSections[i].id) != i) return false;
+    }
+    return true;
+}
+static_assert(knownSectionsAreInIdOrder());
 
 // ---- Segment --------------------------------------------------------------
 

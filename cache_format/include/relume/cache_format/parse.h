@@ -85,7 +85,7 @@ std::vector<RunEntry> parseSegmentIndex(
     std::vector<uint32_t>* tileLayerMarks, const std::string& fileName,
     const std::function<void(uint64_t, uint64_t)>& releaseWindow = {});
 
-// The name of a section type ("TREES" style fourCC text, or hex when unprintable).
+// The name of a section type ("TREE": the fourCC text, or hex when unprintable).
 std::string sectionName(uint32_t type);
 
 // Hex text "89 52 4c 4d" of the first `count` bytes.

@@ -21,6 +21,17 @@ std::vector<Key> keysFromAnimation(const SceneLight& light, const std::vector<do
     return keys;
 }
 
+std::vector<Key> keysAlongAnimation(const SceneLight& light, size_t count, uint32_t treesPerKey) {
+    const std::vector<double> keyframes = light.frameTimes();
+    const double t0 = keyframes.front(), t1 = keyframes.back();
+    std::vector<double> times;
+    for (size_t i = 0; i < count; ++i)
+        times.push_back(count == 1 ? t0
+                                   : t0 + (t1 - t0) * static_cast<double>(i) /
+                                              static_cast<double>(count - 1));
+    return keysFromAnimation(light, times, treesPerKey);
+}
+
 std::vector<Key> keysFromBox(const glm::vec3& lo, const glm::vec3& hi, uint32_t count,
                              uint64_t seed, uint32_t treesPerKey) {
     glm::vec3 extent = glm::max(hi - lo, glm::vec3(0.0f));

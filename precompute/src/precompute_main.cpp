@@ -78,18 +78,12 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
         return c;
     }
     const SceneLight& sl = scene.light(light);
-    std::vector<double> times = sl.frameTimes();
-    if (args.has("--frames")) {
-        auto frames = static_cast<size_t>(args.integer("--frames", 0, 1, 1000000));
-        double t0 = times.front(), t1 = times.back();
-        times.clear();
-        for (size_t i = 0; i < frames; ++i)
-            times.push_back(frames == 1 ? t0
-                                        : t0 + (t1 - t0) * static_cast<double>(i) /
-                                                   static_cast<double>(frames - 1));
-    }
-    c.keys = keysFromAnimation(sl, times, treesPerKey);
-    c.description = {{"animation", sl.atRest.name}, {"frames", times.size()}};
+    c.keys =
+        args.has("--frames")
+            ? keysAlongAnimation(sl, static_cast<size_t>(args.integer("--frames", 0, 1, 1000000)),
+                                 treesPerKey)
+            : keysFromAnimation(sl, sl.frameTimes(), treesPerKey);
+    c.description = {{"animation", sl.atRest.name}, {"frames", c.keys.size()}};
     return c;
 }
 

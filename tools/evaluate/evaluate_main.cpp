@@ -239,14 +239,7 @@ int main(int argc, char** argv) {
         c.scene = loadGltf(c.scenePath);
         c.camera = c.scene.camera();
         const SceneLight& light = c.scene.light();
-        auto resampled = [&](size_t count) {
-            std::vector<double> keys = light.frameTimes(), times;
-            for (size_t i = 0; i < count; ++i)
-                times.push_back(keys.front() + (keys.back() - keys.front()) *
-                                                   static_cast<double>(i) /
-                                                   static_cast<double>(count - 1));
-            return keysFromAnimation(light, times, 1);
-        };
+        auto resampled = [&](size_t count) { return keysAlongAnimation(light, count, 1); };
         std::ostringstream md;
         md << "# relume evaluation: " << fs::path(c.scenePath).filename().string() << "\n\n"
            << "Command: `relume-evaluate " << c.scenePath << " -o " << c.out << " --resolution "

@@ -26,6 +26,10 @@ struct Key {
 std::vector<Key> keysFromAnimation(const SceneLight& light, const std::vector<double>& frameTimes,
                                    uint32_t treesPerKey);
 
+// `count` keys evenly spaced in time from the light's first keyframe to its
+// last (count = 1: the first): t_i = t0 + (t1 − t0)·i/(count − 1).
+std::vector<Key> keysAlongAnimation(const SceneLight& light, size_t count, uint32_t treesPerKey);
+
 // `count` isotropic keys stratified over the box [lo, hi]: a jittered grid of
 // nx·ny·nz ≥ count cells with cell counts in proportion to the box's extents,
 // the first `count` cells in a seeded random order. Such keys need no scene

@@ -33,9 +33,24 @@ add_subdirectory(scene)
 if(EXISTS ${PROJECT_SOURCE_DIR}/cache_format/CMakeLists.txt)
   add_subdirectory(cache_format)
 endif()
+add_subdirectory(estimator)
 add_subdirectory(precompute)
 add_subdirectory(player)
 add_subdirectory(tools)
+
+# The module graph, checked at configure time (cmake/RelumeModules.cmake):
+#   core ← scene ← estimator ← {precompute, player} ← tools;
+#   cache_format depends on nothing else of ours, estimator is its only user
+#   among the libraries below tools.
+include(RelumeModules)
+relume_allow_dependencies(relume_cache_format)
+relume_allow_dependencies(relume_core)
+relume_allow_dependencies(relume_scene relume::core)
+relume_allow_dependencies(relume_estimator relume::scene relume::cache_format)
+relume_allow_dependencies(relume_precompute relume::estimator)
+relume_allow_dependencies(relume_player relume::estimator)
+relume_allow_dependencies(relume_tools relume::player relume::precompute relume::estimator
+  relume::scene relume::cache_format relume::core)
 
 if(RELUME_BUILD_TESTS)
   enable_testing()

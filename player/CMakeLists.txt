@@ -1,12 +1,12 @@
-# relume::player — playback of a cache for any lights. Depends on cache_format
-# and scene, never on precompute.
+# relume::player — playback of a cache for any lights. Depends on the estimator
+# (hence scene and cache_format), never on precompute.
 add_library(relume_player
   src/player.cpp
   src/player_main.cpp
   src/trajectory.cpp)
 add_library(relume::player ALIAS relume_player)
 target_include_directories(relume_player PUBLIC include)
-target_link_libraries(relume_player PUBLIC relume::scene relume::cache_format PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+target_link_libraries(relume_player PUBLIC relume::estimator PRIVATE TBB::tbb fmt::fmt)
 relume_set_warnings(relume_player)
 
 add_executable(relume-player cmd/relume-player.cpp)

@@ -6,7 +6,6 @@
 
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
-#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
@@ -14,6 +13,7 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/progress.h"
+#include "relume/estimator/records.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/trees.h"
@@ -42,42 +42,6 @@ void copy3(float* out, const glm::vec3& v) {
     out[0] = v.x, out[1] = v.y, out[2] = v.z;
 }
 
-cache::CameraRecord cameraRecord(const Camera& c) {
-    cache::CameraRecord r{};
-    copy3(r.eyeWorld, c.eyeWorld);
-    for (int col = 0; col < 3; ++col)
-        for (int row = 0; row < 3; ++row)
-            r.worldFromCamera[col * 3 + row] = c.worldFromCamera[col][row];
-    r.yfovRad = c.yfovRad;
-    return r;
-}
-
-cache::KeyRecord keyRecord(const Key& k) {
-    cache::KeyRecord r{};
-    copy3(r.positionWorld, k.light.positionWorld);
-    copy3(r.directionWorld, k.light.directionWorld);
-    bool spot = k.light.type == PunctualLight::Type::Spot;
-    r.profile =
-        static_cast<uint32_t>(spot ? cache::EmissionProfile::Spot : cache::EmissionProfile::Point);
-    r.treesShot = k.trees;
-    r.innerConeRad = spot ? k.light.innerConeRad : 0.0f;
-    r.outerConeRad = spot ? k.light.outerConeRad : 0.0f;
-    r.densityPeakPerSr = static_cast<float>(1.0 / emissionSolidAngle(k.light));
-    copy3(r.powerWatts, k.light.totalPowerWatts());
-    return r;
-}
-
-cache::TreeRecord treeRecord(const Tree& t) {
-    cache::TreeRecord r{};
-    r.keyIndex = t.key;
-    r.flags = t.hit ? 0 : cache::kTreeFlagMissed;
-    copy3(r.x1World, t.x1);
-    copy3(r.n1World, t.n1);
-    copy3(r.rho1, t.rho1);
-    r.denominator = t.denominator;
-    return r;
-}
-
 std::vector<cache::GBufferSample> gbufferRecords(const GBuffer& g) {
     std::vector<cache::GBufferSample> out(g.samples.size());
     for (size_t i = 0; i < g.samples.size(); ++i) {
@@ -101,17 +65,38 @@ struct TileWork {
 
 }  // namespace
 
-PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
-                               const std::vector<Key>& keys, const PrecomputeSettings& s,
-                               const std::string& cacheDir, const std::string& settingsJson,
-                               bool resume) {
-    PrecomputeReport report;
-    const auto start = Clock::now();
+float maxGeometryTerm(const PrecomputeSettings& s) {
+    return s.clampDistance > 0.0f ? 1.0f / (s.clampDistance * s.clampDistance) : kInfinity;
+}
+
+BuildSettings recordedSettings(const PrecomputeSettings& s, const std::vector<Key>& keys,
+                               const std::string& scenePath) {
+    BuildSettings b;
+    b.program = "relume-precompute";
+    b.formatVersion = cache::kFormatVersion;
+    b.width = s.width, b.height = s.height;
+    b.samplesPerPixel = s.samplesPerPixel;
+    b.treesPerKey = keys.empty() ? 0 : keys.front().trees;
+    for (const Key& k : keys)
+        if (k.trees != b.treesPerKey) b.treesPerKey = 0;  // mixed: see the key records
+    b.split = s.split;
+    b.maxDepth = s.maxDepth;
+    b.clampDistance = static_cast<double>(s.clampDistance);
+    b.discontinuity = s.discontinuity;
+    b.seed = s.seed;
+    b.dependent = s.dependent;
+    b.scenePath = std::filesystem::absolute(scenePath).lexically_normal().string();
+    return b;
+}
+
+GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
+                           const PrecomputeSettings& s, PrecomputeReport& report) {
+    GatherInputs in;
     const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
     tbb::task_arena arena(threads);
 
     auto t = Clock::now();
-    RayTracer tracer(scene);
+    in.tracer = std::make_unique<RayTracer>(scene);
     report.seconds.load = since(t);
 
     t = Clock::now();
@@ -121,23 +106,40 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
     shoot.seed = s.seed;
     shoot.dependent = s.dependent;
     shoot.threads = threads;
-    Forest forest = shootForest(scene, tracer, keys, shoot);
-    report.shootRays = forest.raysTraced;
+    in.forest = shootForest(scene, *in.tracer, keys, shoot);
+    report.shootRays = in.forest.raysTraced;
     report.seconds.shoot = since(t);
 
     t = Clock::now();
-    computeDenominators(forest, keys, tracer, threads);
-    for (const Tree& tree : forest.trees) report.denominatorRays += tree.hit ? keys.size() : 0;
+    computeDenominators(in.forest, keys, *in.tracer, threads);
+    for (const Tree& tree : in.forest.trees) report.denominatorRays += tree.hit ? keys.size() : 0;
     report.seconds.denominators = since(t);
 
     t = Clock::now();
-    GBuffer gbuffer;
     arena.execute([&] {
-        gbuffer =
-            renderGBuffer(scene, tracer, camera, s.width, s.height, s.samplesPerPixel, s.seed);
+        in.gbuffer =
+            renderGBuffer(scene, *in.tracer, camera, s.width, s.height, s.samplesPerPixel, s.seed);
     });
-    report.gbufferRays = gbuffer.samples.size();
+    report.gbufferRays = in.gbuffer.samples.size();
     report.seconds.gbuffer = since(t);
+
+    in.gather.maxGeometryTerm = maxGeometryTerm(s);
+    in.gather.discontinuity = s.discontinuity;
+    return in;
+}
+
+PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
+                               const std::vector<Key>& keys, const PrecomputeSettings& s,
+                               const std::string& cacheDir, const BuildSettings& recorded,
+                               bool resume) {
+    PrecomputeReport report;
+    const auto start = Clock::now();
+    const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
+    tbb::task_arena arena(threads);
+    GatherInputs in = prepareGather(scene, camera, keys, s, report);
+    const Forest& forest = in.forest;
+    const RayTracer& tracer = *in.tracer;
+    const std::string settingsJson = toJson(recorded);
 
     cache::WriterOptions wopt;
     wopt.maxSegmentBytes = s.segmentBytes;
@@ -152,13 +154,9 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                 "was built for another scene or camera (scene hash differs); use "
                                 "--force to rebuild");
             // The scene's path may differ (run from elsewhere): its hash was checked above.
-            auto withoutScene = [](const std::string& text) {
-                nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-                if (j.is_object()) j.erase("scene");
-                return j.dump();
-            };
             if (existing.layers().size() != 1 ||
-                withoutScene(existing.manifest().layerSettings(0)) != withoutScene(settingsJson))
+                !buildSettingsFromJson(existing.manifest().layerSettings(0), cacheDir)
+                     .sameBuildAs(recorded))
                 throw FileError(
                     cacheDir, "cache",
                     "was built with other settings, so it cannot be resumed; use --force to "
@@ -171,15 +169,15 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         setup.width = static_cast<uint32_t>(s.width);
         setup.height = static_cast<uint32_t>(s.height);
         setup.samplesPerPixel = static_cast<uint32_t>(s.samplesPerPixel);
-        setup.camera = cameraRecord(camera);
+        setup.camera = estimator::cameraRecord(camera);
         setup.sceneHash = hash;
         cache::LayerSetup layer;
         layer.seed = s.seed;
         layer.settings = settingsJson;
-        for (const Key& k : keys) layer.keys.push_back(keyRecord(k));
-        for (const Tree& tree : forest.trees) layer.trees.push_back(treeRecord(tree));
+        for (const Key& k : keys) layer.keys.push_back(estimator::keyRecord(k));
+        for (const Tree& tree : forest.trees) layer.trees.push_back(estimator::treeRecord(tree));
         writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::create(
-            cacheDir, setup, gbufferRecords(gbuffer), std::move(layer), wopt));
+            cacheDir, setup, gbufferRecords(in.gbuffer), std::move(layer), wopt));
     }
 
     std::vector<uint32_t> todo = writer->tilesToDo();
@@ -189,12 +187,9 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         log::info("resuming: " + std::to_string(report.tilesResumed) + " of " +
                   std::to_string(report.tilesTotal) + " tiles are already in the cache");
 
-    GatherSettings gather;
-    gather.maxGeometryTerm = 1.0f / (s.clampDistance * s.clampDistance);
-    gather.discontinuity = s.discontinuity;
     const uint32_t tilesX =
         (static_cast<uint32_t>(s.width) + cache::kTileSize - 1) / cache::kTileSize;
-    t = Clock::now();
+    auto t = Clock::now();
     Progress progress("gather", todo.size(), "tiles", s.quiet);
     size_t next = 0;
     std::atomic<uint64_t> gatherRays{0};
@@ -218,7 +213,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                     [&](TileWork* w) {
                         int tx = static_cast<int>(w->tileIndex % tilesX),
                             ty = static_cast<int>(w->tileIndex / tilesX);
-                        gatherTile(forest, gbuffer, tracer, gather, tx, ty, w->images);
+                        gatherTile(forest, in.gbuffer, tracer, in.gather, tx, ty, w->images);
                         gatherRays += w->images.occlusionRays;
                         for (uint32_t tree = 0; tree < forest.trees.size(); ++tree) {
                             if (!w->images.nonBlack[tree]) continue;

@@ -4,7 +4,6 @@
 #include <filesystem>
 
 #include <tbb/task_arena.h>
-#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
@@ -41,7 +40,7 @@ std::string humanBytes(double bytes) {
 
 struct KeyChoice {
     std::vector<Key> keys;
-    nlohmann::json description;
+    KeySource source;
 };
 
 KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
@@ -63,18 +62,18 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
         c.keys =
             keysFromBox(lo, hi, count,
                         static_cast<uint64_t>(args.integer("--seed", 1, 0, LONG_MAX)), treesPerKey);
-        c.description = {{"box", v}, {"count", count}};
+        c.source = {KeySource::Kind::Box, "", v, count};
         return c;
     }
     if (args.has("--keys-json")) {
         c.keys = keysFromJson(args.get("--keys-json"), treesPerKey);
-        c.description = {{"json", args.get("--keys-json")}, {"count", c.keys.size()}};
+        c.source = {KeySource::Kind::JsonFile, args.get("--keys-json"), {}, c.keys.size()};
         return c;
     }
     std::string light = args.get("--light");
     if (!light.empty() && isLightSpec(light)) {
         c.keys.push_back({parseLightSpec(light, "--light"), treesPerKey, 0.0});
-        c.description = {{"light", light}};
+        c.source = {KeySource::Kind::Light, light, {}, 0};
         return c;
     }
     const SceneLight& sl = scene.light(light);
@@ -83,7 +82,7 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
             ? keysAlongAnimation(sl, static_cast<size_t>(args.integer("--frames", 0, 1, 1000000)),
                                  treesPerKey)
             : keysFromAnimation(sl, sl.frameTimes(), treesPerKey);
-    c.description = {{"animation", sl.atRest.name}, {"frames", c.keys.size()}};
+    c.source = {KeySource::Kind::Animation, sl.atRest.name, {}, c.keys.size()};
     return c;
 }
 
@@ -91,14 +90,10 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
 // the gather rate on one tile, and predicts the rest.
 int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
            const PrecomputeSettings& s) {
-    RayTracer tracer(scene);
-    ShootSettings shoot;
-    shoot.split = s.split;
-    shoot.maxDepth = s.maxDepth;
-    shoot.seed = s.seed;
-    shoot.dependent = s.dependent;
-    Forest forest = shootForest(scene, tracer, keys, shoot);
-    GBuffer g = renderGBuffer(scene, tracer, camera, s.width, s.height, s.samplesPerPixel, s.seed);
+    PrecomputeReport phases;
+    GatherInputs in = prepareGather(scene, camera, keys, s, phases);
+    const Forest& forest = in.forest;
+    const GBuffer& g = in.gbuffer;
     uint64_t valid = 0;
     for (const auto& x : g.samples) valid += x.valid();
     uint64_t hits = 0;
@@ -107,11 +102,8 @@ int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& key
     int tilesX = (s.width + kTileSize - 1) / kTileSize,
         tilesY = (s.height + kTileSize - 1) / kTileSize;
     TileImages tile;
-    GatherSettings gather;
-    gather.maxGeometryTerm = 1.0f / (s.clampDistance * s.clampDistance);
-    gather.discontinuity = s.discontinuity;
     auto start = std::chrono::steady_clock::now();
-    gatherTile(forest, g, tracer, gather, tilesX / 2, tilesY / 2, tile);
+    gatherTile(forest, g, *in.tracer, in.gather, tilesX / 2, tilesY / 2, tile);
     double tileSeconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     uint64_t tileSamples = 0;
@@ -227,37 +219,21 @@ int precomputeMain(int argc, const char* const* argv) {
         if (args.has("--albedo"))
             options.albedoOverride = parseVec3(args.get("--albedo"), "--albedo");
         Scene scene = loadGltf(args.positionals()[0], options);
-        Camera camera = args.has("--camera") && isLightSpec(args.get("--camera"))
+        Camera camera = args.has("--camera") && isCameraSpec(args.get("--camera"))
                             ? parseCameraSpec(args.get("--camera"))
                             : scene.camera(args.get("--camera"));
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
         double clamp = args.number("--clamp", static_cast<double>(defaultClampDistance(scene)));
         if (!(clamp >= 0)) throw UsageError("--clamp", "must be >= 0");
-        s.clampDistance = clamp > 0 ? static_cast<float>(clamp) : 0.0f;
-        if (clamp == 0) s.clampDistance = 1e-30f;  // G_max = 1e60: effectively no clamp
+        s.clampDistance = static_cast<float>(clamp);  // 0: no clamp
 
         if (args.has("--dry-run")) return dryRun(scene, camera, keys.keys, s);
 
-        nlohmann::json settings = {
-            {"program", "relume-precompute"},
-            {"formatVersion", cache::kFormatVersion},
-            {"resolution", {s.width, s.height}},
-            {"spp", s.samplesPerPixel},
-            {"treesPerKey", treesPerKey},
-            {"split", s.split},
-            {"maxDepth", s.maxDepth},
-            {"clampDistance", clamp},
-            {"discontinuity", s.discontinuity},
-            {"seed", s.seed},
-            {"dependent", s.dependent},
-            {"keys", keys.description},
-            // Where the player finds the geometry by default (its hash is checked).
-            {"scene",
-             std::filesystem::absolute(args.positionals()[0]).lexically_normal().string()}};
-        if (options.albedoOverride) {
-            const glm::vec3& a = *options.albedoOverride;
-            settings["albedo"] = {a.x, a.y, a.z};
-        }
+        BuildSettings recorded = recordedSettings(s, keys.keys, args.positionals()[0]);
+        recorded.treesPerKey = treesPerKey;
+        recorded.clampDistance = clamp;  // as given, not rounded to float
+        recorded.keys = keys.source;
+        recorded.albedoOverride = options.albedoOverride;
         const std::string cacheDir = args.get("-o");
         bool resume = false;
         namespace fs = std::filesystem;
@@ -292,8 +268,7 @@ int precomputeMain(int argc, const char* const* argv) {
                   std::to_string(treesPerKey) + " trees, split " + std::to_string(s.split) + ", " +
                   std::to_string(s.width) + "x" + std::to_string(s.height) + " at " +
                   std::to_string(s.samplesPerPixel) + " spp" + (resume ? " (resuming)" : ""));
-        PrecomputeReport r =
-            runPrecompute(scene, camera, keys.keys, s, cacheDir, settings.dump(), resume);
+        PrecomputeReport r = runPrecompute(scene, camera, keys.keys, s, cacheDir, recorded, resume);
         if (r.interrupted) {
             std::fprintf(stderr,
                          "relume-precompute: interrupted; the tiles committed so far are kept in "

@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "relume/estimator/estimator.h"
 #include "relume/scene/emission.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
@@ -111,54 +112,13 @@ Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vecto
     return forest;
 }
 
-double firstSegmentGeometry(const glm::vec3& x1, const glm::vec3& n1, const glm::vec3& z) {
-    glm::dvec3 d = glm::dvec3(z) - glm::dvec3(x1);
-    double d2 = glm::dot(d, d);
-    if (!(d2 > 0.0)) return 0.0;
-    double cosTheta = glm::dot(glm::dvec3(n1), d) / std::sqrt(d2);
-    return cosTheta > 0.0 ? cosTheta / d2 : 0.0;
-}
-
 void computeDenominators(Forest& forest, const std::vector<Key>& keys, const RayTracer& tracer,
                          int threads) {
+    const std::vector<TreeFirstHit> firstHits(forest.trees.begin(), forest.trees.end());
+    std::vector<double> d;
     tbb::task_arena arena(threads > 0 ? threads : tbb::this_task_arena::max_concurrency());
-    arena.execute([&] {
-        tbb::parallel_for(
-            tbb::blocked_range<size_t>(0, forest.trees.size(), 4),
-            [&](const tbb::blocked_range<size_t>& r) {
-                std::vector<Ray> rays;
-                std::vector<double> terms;
-                for (size_t i = r.begin(); i < r.end(); ++i) {
-                    Tree& t = forest.trees[i];
-                    t.denominator = 0.0;
-                    if (!t.hit) continue;
-                    rays.clear();
-                    terms.clear();
-                    // The light arrives on the n1 side, so visibility rays leave x1 on that side.
-                    glm::vec3 origin = t.x1 + tracer.epsilon() * t.n1;
-                    for (const Key& key : keys) {
-                        double g = firstSegmentGeometry(t.x1, t.n1, key.light.positionWorld);
-                        glm::vec3 toKey = key.light.positionWorld - origin;
-                        float dist = glm::length(toKey);
-                        double pl =
-                            g > 0.0 ? static_cast<double>(emissionDensity(key.light, -toKey / dist))
-                                    : 0.0;
-                        double term = static_cast<double>(key.trees) * pl * g;
-                        if (!(term > 0.0)) continue;
-                        glm::vec3 dir = toKey / dist;
-                        rays.push_back(Ray{origin.x, origin.y, origin.z, 0.0f, dir.x, dir.y, dir.z,
-                                           0.0f, dist - tracer.epsilon(), ~0u, 0, 0});
-                        terms.push_back(term);
-                    }
-                    if (rays.empty()) continue;
-                    tracer.occludedStream(rays.data(), rays.size(), true);
-                    double sum = 0.0;
-                    for (size_t k = 0; k < rays.size(); ++k)
-                        if (rays[k].tfar >= 0.0f) sum += terms[k];
-                    t.denominator = sum;
-                }
-            });
-    });
+    arena.execute([&] { d = estimator::denominators(firstHits, keys, tracer); });
+    for (size_t i = 0; i < forest.trees.size(); ++i) forest.trees[i].denominator = d[i];
 }
 
 }  // namespace relume

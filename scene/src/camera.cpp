@@ -22,6 +22,10 @@ glm::vec3 parseVec3(const std::string& text, const std::string& option) {
     return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
 }
 
+bool isCameraSpec(const std::string& value) {
+    return value.find('=') != std::string::npos;
+}
+
 Camera parseCameraSpec(const std::string& spec, const std::string& option) {
     auto kv = parse::keyValues(spec, {"eye", "target", "up", "fov"}, option);
     for (const char* key : {"eye", "target", "fov"})

@@ -141,11 +141,39 @@ void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent) const {
                   sizeof(Ray));
 }
 
+void RayPacket16::reset() {
+    for (int l = 0; l < 16; ++l)
+        tnear[l] = 0.0f, time[l] = 0.0f, mask[l] = ~0u, id[l] = 0, flags[l] = 0;
+}
+
+void RayPacket16::set(int lane, const Ray& r) {
+    orgX[lane] = r.orgX, orgY[lane] = r.orgY, orgZ[lane] = r.orgZ, tnear[lane] = r.tnear;
+    dirX[lane] = r.dirX, dirY[lane] = r.dirY, dirZ[lane] = r.dirZ, time[lane] = r.time;
+    tfar[lane] = r.tfar, mask[lane] = r.mask, id[lane] = r.id, flags[lane] = r.flags;
+}
+
+Ray RayTracer::shadowRay(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b) const {
+    const glm::vec3 from = offsetAlong(a, na, b - a);
+    const glm::vec3 seg = b - from;
+    const float dist = glm::length(seg);
+    // Stop ε short of the target so that nothing at the light itself blocks.
+    const float tfar = dist - epsilon_;
+    if (!(tfar > 0.0f))
+        return Ray{from.x, from.y, from.z, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, ~0u, 0, 0};
+    const glm::vec3 dir = seg / dist;
+    return Ray{from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, tfar, ~0u, 0, 0};
+}
+
 bool RayTracer::visible(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b,
                         const glm::vec3& nb) const {
     glm::vec3 d = b - a;
+    if (!(glm::dot(nb, nb) > 0.0f)) {
+        Ray r = shadowRay(a, na, b);
+        return !(r.tfar > 0.0f) ||
+               !occluded({r.orgX, r.orgY, r.orgZ}, {r.dirX, r.dirY, r.dirZ}, r.tfar);
+    }
     glm::vec3 from = offsetAlong(a, na, d);
-    glm::vec3 to = glm::dot(nb, nb) > 0.0f ? offsetAlong(b, nb, -d) : b;
+    glm::vec3 to = offsetAlong(b, nb, -d);
     glm::vec3 seg = to - from;
     float dist = glm::length(seg);
     if (!(dist > 0.0f)) return true;

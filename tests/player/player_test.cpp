@@ -31,10 +31,6 @@ struct BuiltCache {
     std::string scenePath, cacheDir;
 };
 
-std::string settingsFor(const std::string& scenePath) {
-    return "{\"scene\": \"" + scenePath + "\"}";
-}
-
 void build(const std::string& scenePath, const std::string& cacheDir, const std::vector<Key>& keys,
            uint64_t seed, int width = 40, int height = 36) {
     Scene scene = loadGltf(scenePath);
@@ -45,7 +41,8 @@ void build(const std::string& scenePath, const std::string& cacheDir, const std:
     s.quiet = true;
     s.syncToDisk = false;
     s.clampDistance = defaultClampDistance(scene);
-    runPrecompute(scene, scene.camera(), keys, s, cacheDir, settingsFor(scenePath), false);
+    runPrecompute(scene, scene.camera(), keys, s, cacheDir, recordedSettings(s, keys, scenePath),
+                  false);
 }
 
 class PlayerTest : public ::testing::Test {

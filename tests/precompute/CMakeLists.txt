@@ -1,5 +1,5 @@
 relume_add_test_binary(relume_precompute_tests
-  SOURCES estimator_test.cpp
+  SOURCES trees_test.cpp
   LIBS relume_test_support relume::precompute relume::tools relume::scene)
 
 set(pre $<TARGET_FILE:relume-precompute>)

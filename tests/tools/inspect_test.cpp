@@ -58,7 +58,7 @@ class InspectTest : public ::testing::Test {
         s.syncToDisk = false;
         s.clampDistance = defaultClampDistance(scene);
         runPrecompute(scene, scene.camera(), keys, s, cacheDir_,
-                      "{\"scene\": \"" + scenePath_ + "\"}", false);
+                      recordedSettings(s, keys, scenePath_), false);
     }
     static void TearDownTestSuite() {
         delete dir_;

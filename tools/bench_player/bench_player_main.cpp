@@ -42,8 +42,7 @@ void build(const std::string& scenePath, const std::string& dir, const std::vect
     s.width = w, s.height = h, s.threads = threads, s.quiet = true, s.syncToDisk = false;
     s.clampDistance = defaultClampDistance(scene);
     std::filesystem::remove_all(dir);
-    runPrecompute(scene, scene.camera(), keys, s, dir,
-                  "{\"scene\": \"" + std::filesystem::absolute(scenePath).string() + "\"}", false);
+    runPrecompute(scene, scene.camera(), keys, s, dir, recordedSettings(s, keys, scenePath), false);
 }
 
 template <class F>

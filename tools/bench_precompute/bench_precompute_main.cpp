@@ -172,8 +172,8 @@ void paperTable(const Setup& s, int threads, const std::string& scratch) {
         p.quiet = true;
         std::string dir = scratch + "/paper-" + std::to_string(disc);
         std::filesystem::remove_all(dir);
-        PrecomputeReport r =
-            runPrecompute(s.scene, s.camera, s.keys, p, dir, "{\"bench\":true}", false);
+        PrecomputeReport r = runPrecompute(s.scene, s.camera, s.keys, p, dir,
+                                           recordedSettings(p, s.keys, s.scene.sourcePath), false);
         std::filesystem::remove_all(dir);
         std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.3f | **%.2f** | %.1f M | %.1f |\n",
                     s.name.c_str(), disc ? "4×4" : "off", r.seconds.load, r.seconds.shoot,

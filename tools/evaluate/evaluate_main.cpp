@@ -61,8 +61,9 @@ double build(const Context& c, const std::string& dir, const std::vector<Key>& k
     s.clampDistance = defaultClampDistance(c.scene);
     fs::remove_all(dir);
     auto t = Clock::now();
-    runPrecompute(c.scene, c.camera, keys, s, dir,
-                  "{\"scene\": \"" + fs::absolute(c.scenePath).string() + "\"}", false);
+    BuildSettings recorded = recordedSettings(s, keys, c.scenePath);
+    recorded.program = "relume-evaluate";
+    runPrecompute(c.scene, c.camera, keys, s, dir, recorded, false);
     return since(t);
 }
 

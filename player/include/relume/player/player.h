@@ -1,8 +1,8 @@
-// Playback of a cache for any lights (DESIGN.md, "Playback for any lights").
+// Playback of a cache for any lights (docs/estimator.md, "Playback").
 //
 // For playback lights l (position z_l, radiant intensity I_l(ω), RGB), every
-// tree's weight is
-//   W(s) = Σ_l I_l(ω_{z_l→x1}) · V(z_l, x1) · max(0, n1·ω_{x1→z_l}) / |x1 − z_l|² / D(s),
+// tree's weight is the balance heuristic of estimator::balanceWeights,
+//   W(s) = Σ_l I_l(ω_{z_l→x1}) · g_{z_l}(s) / D(s),
 // one visibility ray per (tree, light), and the frame is
 //   L(x) = Σ_l direct_l(x) + Σ_s W(s) · I_s(x),
 // the direct term evaluated on the stored G-buffer. The combine streams, per
@@ -17,6 +17,8 @@
 #include <vector>
 
 #include "relume/core/image.h"
+#include "relume/estimator/key.h"
+#include "relume/estimator/tree.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/light.h"
 
@@ -83,6 +85,8 @@ class CachePlayer {
 
   private:
     std::unique_ptr<cache::CacheReader> reader_;
+    std::vector<Key> keys_;            // the cache's keys (its layer-0 records)
+    std::vector<TreeFirstHit> trees_;  // every tree's first hit and D, in tree order
     std::unique_ptr<Scene> scene_;
     std::unique_ptr<RayTracer> tracer_;
     Camera camera_;

@@ -10,17 +10,11 @@
 
 #include <glm/glm.hpp>
 
-#include "relume/scene/light.h"
+#include "relume/estimator/key.h"
 
 namespace relume {
 
 class SceneLight;
-
-struct Key {
-    PunctualLight light;  // position, spot axis and cones (pl_k), intensity (W/sr)
-    uint32_t trees = 1;   // n_k: shots from this key (a miss is still a shot)
-    double timeSeconds = 0.0;
-};
 
 // One key per frame time of the light's animation.
 std::vector<Key> keysFromAnimation(const SceneLight& light, const std::vector<double>& frameTimes,

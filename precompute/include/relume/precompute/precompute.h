@@ -6,10 +6,16 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "relume/estimator/build_settings.h"
+#include "relume/precompute/gather.h"
+#include "relume/precompute/gbuffer.h"
 #include "relume/precompute/keys.h"
+#include "relume/precompute/trees.h"
+#include "relume/scene/ray_tracer.h"
 
 namespace relume {
 
@@ -18,11 +24,13 @@ struct Camera;
 
 struct PrecomputeSettings {
     int width = 300, height = 300;
-    int samplesPerPixel = 1;     // G-buffer samples per pixel, stratified
-    uint32_t split = 10;         // S
-    uint32_t maxDepth = 0;       // 0 = unlimited
-    float clampDistance = 0.0f;  // G_max = 1 / clampDistance²; 0 = the default (see docs)
-    int discontinuity = 0;       // n×n interleaved gathering; 0 = off
+    int samplesPerPixel = 1;  // G-buffer samples per pixel, stratified
+    uint32_t split = 10;      // S
+    uint32_t maxDepth = 0;    // 0 = unlimited
+    // G_max = 1 / clampDistance² (scene units, m); 0 = no clamp. The programs'
+    // default is defaultClampDistance(scene).
+    float clampDistance = 0.0f;
+    int discontinuity = 0;  // n×n interleaved gathering; 0 = off
     uint64_t seed = 1;
     bool dependent = false;
     int threads = 0;
@@ -47,15 +55,41 @@ struct PrecomputeReport {
     bool interrupted = false;
 };
 
+// G_max of the settings: 1 / clampDistance² in 1/m², +∞ when clampDistance is 0.
+float maxGeometryTerm(const PrecomputeSettings& settings);
+
+// The settings recorded in the cache for a build of `keys` from the scene file
+// `scenePath` (stored absolute): program, format version, the fields of
+// PrecomputeSettings, n_k when every key has the same. The caller adds what
+// only it knows: the keys' source, the albedo override, the clamp distance
+// exactly as the user gave it.
+BuildSettings recordedSettings(const PrecomputeSettings& settings, const std::vector<Key>& keys,
+                               const std::string& scenePath);
+
+// What gathering needs, all light-independent: the BVH, the trees with their
+// D(s), the G-buffer and the gather settings.
+struct GatherInputs {
+    std::unique_ptr<RayTracer> tracer;
+    Forest forest;
+    GBuffer gbuffer;
+    GatherSettings gather;
+};
+
+// The phases before gathering (BVH, shooting, D(s), G-buffer) on
+// settings.threads threads; their times and ray counts go to `report`.
+GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
+                           const PrecomputeSettings& settings, PrecomputeReport& report);
+
 // Set from a signal handler to stop after the tiles in flight (nothing of an
 // uncommitted segment is kept: the next run redoes them).
 extern std::atomic<bool> gPrecomputeInterrupt;
 
-// Builds (or resumes) the cache at `cacheDir`. `settingsJson` describes the
-// command that built it; a resume must match it. Throws on any error.
+// Builds (or resumes) the cache at `cacheDir`. `recorded` describes the
+// command that built it and is stored in the cache; a resume must match it
+// (BuildSettings::sameBuildAs). Throws on any error.
 PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                const std::vector<Key>& keys, const PrecomputeSettings& settings,
-                               const std::string& cacheDir, const std::string& settingsJson,
+                               const std::string& cacheDir, const BuildSettings& recorded,
                                bool resume);
 
 // The command-line program relume-precompute; returns the exit code.

@@ -1,4 +1,4 @@
-// Light-path trees (DESIGN.md, "A tree") and their mixture denominators.
+// Light-path trees (docs/estimator.md, "A tree") and their mixture denominators.
 //
 // A tree from key k: ω0 ~ pl_k, first hit x1 (normal n1 oriented towards the
 // light's side, albedo ρ1). At x1 the path splits into S children; each child
@@ -14,6 +14,7 @@
 
 #include <glm/glm.hpp>
 
+#include "relume/estimator/tree.h"
 #include "relume/precompute/keys.h"
 
 namespace relume {
@@ -29,14 +30,12 @@ struct Vpl {
     glm::vec3 fluxArriving;  // Φ_v (RGB), relative to a unit flux at x1
 };
 
-struct Tree {
-    uint32_t key = 0;
+// A tree: its first hit and D(s) (what the estimator and the cache keep),
+// and its VPLs (what gathering needs).
+struct Tree : TreeFirstHit {
     uint32_t indexInKey = 0;
-    bool hit = false;
-    glm::vec3 x1{0.0f}, n1{0.0f}, rho1{0.0f};
     glm::vec3 omega0{0.0f};  // the first direction, leaving the key
     uint32_t firstVpl = 0, vplCount = 0;
-    double denominator = 0.0;  // D(s) = Σ_k n_k pl_k(ω_{z_k→x1}) g_{z_k}(s), 1/(sr·m²)
 };
 
 struct Forest {
@@ -62,11 +61,8 @@ uint64_t treeStream(uint32_t key, uint32_t indexInKey, bool dependent);
 Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vector<Key>& keys,
                    const ShootSettings& settings);
 
-// g_z(s) without visibility: max(0, n1·ω_{x1→z}) / |x1 − z|², in 1/m².
-double firstSegmentGeometry(const glm::vec3& x1, const glm::vec3& n1, const glm::vec3& z);
-
-// Fills Tree::denominator for every tree: one visibility ray per (tree, key),
-// traced in streams, accumulated in double.
+// Fills Tree::denominator for every tree with estimator::denominators (one
+// visibility ray per (tree, key), accumulated in double) on `threads` threads.
 void computeDenominators(Forest& forest, const std::vector<Key>& keys, const RayTracer& tracer,
                          int threads = 0);
 

@@ -25,6 +25,9 @@ struct Camera {
 // Parses "eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG" (fov: vertical, degrees;
 // up defaults to +Y). Throws UsageError naming `option` and the bad field.
 Camera parseCameraSpec(const std::string& spec, const std::string& option = "--camera");
+// True when `value` looks like a camera spec (contains '='), false when it is
+// a camera name to select from the scene.
+bool isCameraSpec(const std::string& value);
 
 // Parses "WxH" (each 1..65536). Throws UsageError.
 void parseResolution(const std::string& text, int& width, int& height,

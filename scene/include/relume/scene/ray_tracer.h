@@ -52,6 +52,12 @@ struct alignas(64) RayPacket16 {
     float dirX[16], dirY[16], dirZ[16], time[16];
     float tfar[16];
     unsigned mask[16], id[16], flags[16];
+    // Every lane's fixed fields as occlusion queries want them: tnear 0, time
+    // 0, all mask bits, id and flags 0 (origin, direction and tfar are the
+    // caller's).
+    void reset();
+    // Lane i := ray r (all fields).
+    void set(int lane, const Ray& r);
 };
 
 class RayTracer {
@@ -86,6 +92,11 @@ class RayTracer {
         float side = glm::dot(geometricNormal, dir) >= 0.0f ? 1.0f : -1.0f;
         return p + (side * epsilon_) * geometricNormal;
     }
+    // The occlusion ray of visible(a, na, b) for a free point b (a light):
+    // from a pushed ε off its surface towards b, unit direction, stopping ε
+    // short of b. Blocked once traced when its tfar < 0. Within ε of b the
+    // ray is empty (tfar 0): nothing can block it.
+    Ray shadowRay(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b) const;
     // Whether surface point a (normal na) sees point b. b is a surface point
     // with normal nb, or a free point (a light) when nb is zero.
     bool visible(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b,

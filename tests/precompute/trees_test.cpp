@@ -1,9 +1,11 @@
-// The estimator of DESIGN.md, formula by formula: trees, D(s), weights, and
-// the transport of the gathered images against the reference path tracer.
+// The precompute's part of the estimator (docs/estimator.md): trees and
+// their VPL flux, gathering, and the transport of the gathered images against
+// the reference path tracer. D(s) and W(s) are tested in tests/estimator.
 #include <cmath>
 
 #include <gtest/gtest.h>
 
+#include "relume/estimator/estimator.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/keys.h"
@@ -34,16 +36,6 @@ class CornellBox : public ::testing::Test {
     std::vector<Key> keys_;
 };
 
-// The weight of tree s for one light: W = I(ω_{z→x1}) · g_z(s) · V / D(s),
-// computed here independently of the precompute code (brute-force visibility).
-double weight(const RayTracer& tracer, const Tree& t, const PunctualLight& light) {
-    if (!t.hit || !(t.denominator > 0)) return 0.0;
-    double g = firstSegmentGeometry(t.x1, t.n1, light.positionWorld);
-    if (g <= 0 || !tracer.visible(t.x1, t.n1, light.positionWorld)) return 0.0;
-    glm::vec3 omega = glm::normalize(t.x1 - light.positionWorld);
-    return static_cast<double>(light.radiantIntensity(omega).x) * g / t.denominator;
-}
-
 }  // namespace
 
 TEST_F(CornellBox, VplFluxesFollowTheSplitAndRussianRoulette) {
@@ -70,46 +62,6 @@ TEST_F(CornellBox, VplFluxesFollowTheSplitAndRussianRoulette) {
         EXPECT_GE(atSplit, 5);  // most of the 10 children hit something
     }
     EXPECT_GE(hits, static_cast<int>(f.trees.size()) - 2);
-}
-
-TEST_F(CornellBox, DenominatorEqualsBruteForceInDoublePrecision) {
-    std::vector<Key> keys = keys_;
-    keys[3].trees = 3;  // n_k enters D
-    ShootSettings s;
-    Forest f = shootForest(scene_, *tracer_, keys, s);
-    computeDenominators(f, keys, *tracer_);
-    int positive = 0;
-    for (const Tree& t : f.trees) {
-        double expected = 0.0;
-        for (const Key& k : keys) {
-            glm::dvec3 d = glm::dvec3(k.light.positionWorld) - glm::dvec3(t.x1);
-            double d2 = glm::dot(d, d);
-            double cosTheta = glm::dot(glm::dvec3(t.n1), d) / std::sqrt(d2);
-            if (cosTheta <= 0 || !tracer_->visible(t.x1, t.n1, k.light.positionWorld)) continue;
-            expected += k.trees * (1.0 / (4.0 * 3.141592653589793)) * cosTheta / d2;
-        }
-        EXPECT_NEAR(t.denominator, expected, 1e-6 * expected)
-            << "tree " << t.key << "/" << t.indexInKey;
-        positive += t.denominator > 0;
-    }
-    int hits = 0;
-    for (const Tree& t : f.trees) hits += t.hit;
-    EXPECT_EQ(positive, hits);  // each hit tree is seen by its own key
-}
-
-// Isotropic lights of equal intensity on the keys, one tree per key: the
-// weights of one tree over the key frames add up to I / pl = 4π·I.
-TEST_F(CornellBox, WeightsOfOneTreeOverTheKeyFramesAreAPartitionOfUnity) {
-    ShootSettings s;
-    Forest f = shootForest(scene_, *tracer_, keys_, s);
-    computeDenominators(f, keys_, *tracer_);
-    const double intensity = static_cast<double>(keys_[0].light.intensityWattsPerSr.x);
-    for (const Tree& t : f.trees) {
-        if (!t.hit) continue;
-        double sum = 0.0;
-        for (const Key& k : keys_) sum += weight(*tracer_, t, k.light);
-        EXPECT_NEAR(sum, intensity * 4.0 * 3.141592653589793, 1e-5 * sum);
-    }
 }
 
 TEST_F(CornellBox, DependentSamplingReusesTheRandomNumbers) {

@@ -1,0 +1,59 @@
+// The settings a cache layer was built with, as recorded in its SETT section
+// (docs/cache-format.md): what the player needs to reopen the scene, what a
+// resume or a merge must match, what the evaluation records. One typed struct
+// and one JSON reader/writer; the JSON object's fields are sorted by name.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace relume {
+
+// How the keys were chosen (informative: the keys themselves are in the cache).
+struct KeySource {
+    enum class Kind { Unrecorded, Animation, Light, Box, JsonFile };
+    Kind kind = Kind::Unrecorded;
+    std::string name;         // Animation: the light's name; Light: its spec; JsonFile: the path
+    std::vector<double> box;  // Box: x0,y0,z0,x1,y1,z1 (m)
+    uint64_t count = 0;       // Animation: frames; Box and JsonFile: keys
+    bool operator==(const KeySource& o) const {
+        return kind == o.kind && name == o.name && box == o.box && count == o.count;
+    }
+};
+
+struct BuildSettings {
+    std::string program;         // the program that built the layer ("relume-precompute")
+    uint32_t formatVersion = 0;  // the cache format version it wrote
+    int width = 0, height = 0;   // pixels
+    int samplesPerPixel = 0;     // G-buffer samples per pixel
+    uint32_t treesPerKey = 0;    // n_k of every key
+    uint32_t split = 0;          // S, children at the first hit
+    uint32_t maxDepth = 0;       // most vertices per child path; 0 = unlimited
+    double clampDistance = 0.0;  // G_max = 1/clampDistance² (scene units, m); 0 = no clamp
+    int discontinuity = 0;       // n×n interleaved gathering; 0 = off
+    uint64_t seed = 0;
+    bool dependent = false;  // every key reused the same random numbers
+    KeySource keys;
+    // Where the player finds the geometry by default (absolute; its hash is
+    // checked against the cache's). Empty: not recorded.
+    std::string scenePath;
+    std::optional<glm::vec3> albedoOverride;  // --albedo, when it replaced every surface's
+
+    // Equal in everything that changes the cache's content (all but the
+    // scene's path: the same scene may be opened from elsewhere).
+    bool sameBuildAs(const BuildSettings& other) const;
+};
+
+// The JSON text stored in the cache (compact, fields sorted by name).
+std::string toJson(const BuildSettings& settings);
+
+// Reads the stored text. Fields may be absent (older or foreign layers):
+// they keep their defaults. Throws FileError(cacheDir, "settings[.field]",
+// ...) when the text is not a JSON object or a field has the wrong type.
+BuildSettings buildSettingsFromJson(const std::string& text, const std::string& cacheDir);
+
+}  // namespace relume

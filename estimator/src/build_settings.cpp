@@ -1,0 +1,161 @@
+#include "relume/estimator/build_settings.h"
+
+#include <nlohmann/json.hpp>
+
+#include "relume/core/error.h"
+
+namespace relume {
+namespace {
+
+using nlohmann::json;
+
+json keySourceJson(const KeySource& k) {
+    switch (k.kind) {
+        case KeySource::Kind::Animation:
+            return {{"animation", k.name}, {"frames", k.count}};
+        case KeySource::Kind::Light:
+            return {{"light", k.name}};
+        case KeySource::Kind::Box:
+            return {{"box", k.box}, {"count", k.count}};
+        case KeySource::Kind::JsonFile:
+            return {{"json", k.name}, {"count", k.count}};
+        case KeySource::Kind::Unrecorded:
+            break;
+    }
+    return json::object();
+}
+
+// Typed field access that names the field in its error.
+class Fields {
+  public:
+    Fields(const json& object, std::string file, std::string prefix)
+        : j_(object), file_(std::move(file)), prefix_(std::move(prefix)) {}
+
+    template <class T>
+    void number(const char* name, T& out) const {
+        if (!j_.contains(name)) return;
+        const json& v = j_.at(name);
+        bool ok = v.is_number();
+        if constexpr (std::is_integral_v<T>) ok = v.is_number_integer();
+        if constexpr (std::is_unsigned_v<T>)
+            ok = ok && (v.is_number_unsigned() || v.get<int64_t>() >= 0);
+        if (!ok) fail(name, "expected a number");
+        out = v.get<T>();
+    }
+    void boolean(const char* name, bool& out) const {
+        if (!j_.contains(name)) return;
+        if (!j_.at(name).is_boolean()) fail(name, "expected true or false");
+        out = j_.at(name).get<bool>();
+    }
+    void string(const char* name, std::string& out) const {
+        if (!j_.contains(name)) return;
+        if (!j_.at(name).is_string()) fail(name, "expected a string");
+        out = j_.at(name).get<std::string>();
+    }
+    std::vector<double> numbers(const char* name, size_t count) const {
+        const json& v = j_.at(name);
+        if (!v.is_array() || v.size() != count)
+            fail(name, "expected " + std::to_string(count) + " numbers");
+        std::vector<double> out;
+        for (const json& x : v) {
+            if (!x.is_number()) fail(name, "expected " + std::to_string(count) + " numbers");
+            out.push_back(x.get<double>());
+        }
+        return out;
+    }
+    bool has(const char* name) const { return j_.contains(name); }
+    [[noreturn]] void fail(const std::string& name, const std::string& message) const {
+        throw FileError(file_, prefix_ + "." + name, message);
+    }
+
+  private:
+    const json& j_;
+    std::string file_, prefix_;
+};
+
+}  // namespace
+
+bool BuildSettings::sameBuildAs(const BuildSettings& o) const {
+    return program == o.program && formatVersion == o.formatVersion && width == o.width &&
+           height == o.height && samplesPerPixel == o.samplesPerPixel &&
+           treesPerKey == o.treesPerKey && split == o.split && maxDepth == o.maxDepth &&
+           clampDistance == o.clampDistance && discontinuity == o.discontinuity && seed == o.seed &&
+           dependent == o.dependent && keys == o.keys && albedoOverride == o.albedoOverride;
+}
+
+std::string toJson(const BuildSettings& s) {
+    json j = {{"program", s.program},
+              {"formatVersion", s.formatVersion},
+              {"resolution", {s.width, s.height}},
+              {"spp", s.samplesPerPixel},
+              {"treesPerKey", s.treesPerKey},
+              {"split", s.split},
+              {"maxDepth", s.maxDepth},
+              {"clampDistance", s.clampDistance},
+              {"discontinuity", s.discontinuity},
+              {"seed", s.seed},
+              {"dependent", s.dependent},
+              {"keys", keySourceJson(s.keys)},
+              {"scene", s.scenePath}};
+    if (s.albedoOverride) {
+        const glm::vec3& a = *s.albedoOverride;
+        j["albedo"] = {a.x, a.y, a.z};
+    }
+    return j.dump();
+}
+
+BuildSettings buildSettingsFromJson(const std::string& text, const std::string& cacheDir) {
+    const json j = json::parse(text, nullptr, false);
+    if (!j.is_object())
+        throw FileError(cacheDir, "settings",
+                        "expected a JSON object, found '" + text.substr(0, 80) + "'");
+    BuildSettings s;
+    Fields f(j, cacheDir, "settings");
+    f.string("program", s.program);
+    f.number("formatVersion", s.formatVersion);
+    if (f.has("resolution")) {
+        auto wh = f.numbers("resolution", 2);
+        if (wh[0] != static_cast<int>(wh[0]) || wh[1] != static_cast<int>(wh[1]))
+            f.fail("resolution", "expected two integers");
+        s.width = static_cast<int>(wh[0]), s.height = static_cast<int>(wh[1]);
+    }
+    f.number("spp", s.samplesPerPixel);
+    f.number("treesPerKey", s.treesPerKey);
+    f.number("split", s.split);
+    f.number("maxDepth", s.maxDepth);
+    f.number("clampDistance", s.clampDistance);
+    f.number("discontinuity", s.discontinuity);
+    f.number("seed", s.seed);
+    f.boolean("dependent", s.dependent);
+    f.string("scene", s.scenePath);
+    if (f.has("albedo")) {
+        auto a = f.numbers("albedo", 3);
+        s.albedoOverride =
+            glm::vec3(static_cast<float>(a[0]), static_cast<float>(a[1]), static_cast<float>(a[2]));
+    }
+    if (f.has("keys")) {
+        const json& k = j.at("keys");
+        if (!k.is_object()) f.fail("keys", "expected an object");
+        Fields kf(k, cacheDir, "settings.keys");
+        KeySource& src = s.keys;
+        if (kf.has("animation")) {
+            src.kind = KeySource::Kind::Animation;
+            kf.string("animation", src.name);
+            kf.number("frames", src.count);
+        } else if (kf.has("light")) {
+            src.kind = KeySource::Kind::Light;
+            kf.string("light", src.name);
+        } else if (kf.has("box")) {
+            src.kind = KeySource::Kind::Box;
+            src.box = kf.numbers("box", 6);
+            kf.number("count", src.count);
+        } else if (kf.has("json")) {
+            src.kind = KeySource::Kind::JsonFile;
+            kf.string("json", src.name);
+            kf.number("count", src.count);
+        }
+    }
+    return s;
+}
+
+}  // namespace relume

@@ -9,7 +9,7 @@ add_library(relume_precompute
   src/trees.cpp)
 add_library(relume::precompute ALIAS relume_precompute)
 target_include_directories(relume_precompute PUBLIC include)
-target_link_libraries(relume_precompute PUBLIC relume::estimator PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+target_link_libraries(relume_precompute PUBLIC relume::estimator PRIVATE TBB::tbb nlohmann_json::nlohmann_json fmt::fmt)
 relume_set_warnings(relume_precompute)
 # The gather kernel's sqrt must vectorise (it never sees negative input).
 set_source_files_properties(src/gather.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

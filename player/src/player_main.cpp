@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
 #include "relume/cache_format/reader.h"
@@ -21,22 +23,14 @@ namespace relume {
 namespace {
 
 std::string describe(const PunctualLight& l) {
-    char buf[256];
-    std::snprintf(
-        buf, sizeof buf, "pos=%.6g,%.6g,%.6g intensity=%.6g,%.6g,%.6g",
-        static_cast<double>(l.positionWorld.x), static_cast<double>(l.positionWorld.y),
-        static_cast<double>(l.positionWorld.z), static_cast<double>(l.intensityWattsPerSr.x),
-        static_cast<double>(l.intensityWattsPerSr.y), static_cast<double>(l.intensityWattsPerSr.z));
-    std::string s = buf;
-    if (l.type == PunctualLight::Type::Spot) {
-        std::snprintf(buf, sizeof buf, " spot=%.4g,%.4g,%.4g,%.4g,%.4g",
-                      static_cast<double>(l.directionWorld.x),
-                      static_cast<double>(l.directionWorld.y),
-                      static_cast<double>(l.directionWorld.z),
-                      static_cast<double>(l.innerConeRad) * 57.29577951308232,
-                      static_cast<double>(l.outerConeRad) * 57.29577951308232);
-        s += buf;
-    }
+    std::string s =
+        fmt::format("pos={:.6g},{:.6g},{:.6g} intensity={:.6g},{:.6g},{:.6g}", l.positionWorld.x,
+                    l.positionWorld.y, l.positionWorld.z, l.intensityWattsPerSr.x,
+                    l.intensityWattsPerSr.y, l.intensityWattsPerSr.z);
+    if (l.type == PunctualLight::Type::Spot)
+        s += fmt::format(" spot={:.4g},{:.4g},{:.4g},{:.4g},{:.4g}", l.directionWorld.x,
+                         l.directionWorld.y, l.directionWorld.z, glm::degrees(l.innerConeRad),
+                         glm::degrees(l.outerConeRad));
     return s;
 }
 
@@ -150,13 +144,11 @@ int playerMain(int argc, const char* const* argv) {
             std::string coverage;
             for (size_t l = 0; l < frame.coverage.size(); ++l) {
                 worstCoverage = std::min(worstCoverage, frame.coverage[l]);
-                char buf[64];
-                std::snprintf(buf, sizeof buf, "%s%.1f%%", l ? "," : "", 100.0 * frame.coverage[l]);
-                coverage += buf;
+                coverage += fmt::format("{}{:.1f}%", l ? "," : "", 100.0 * frame.coverage[l]);
                 if (frame.coverage[l] < 0.99)
                     log::warn("frame " + std::to_string(f) + ": light " + std::to_string(l + 1) +
                               " (" + describe(frames[f - 1][l]) + ") has only " +
-                              std::to_string(100.0 * frame.coverage[l]).substr(0, 5) +
+                              fmt::format("{:.1f}", 100.0 * frame.coverage[l]) +
                               " % coverage: part of its light falls where no key could have shot "
                               "it, and is missing");
             }
@@ -182,17 +174,14 @@ int playerMain(int argc, const char* const* argv) {
             if (args.has("--png")) writePngPreview(withExtension(path, ".png"), combined, exposure);
             writeSeconds +=
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-            char line[256];
-            std::snprintf(line, sizeof line,
-                          "frame %zu -> %s: %.2f ms (visibility %.2f, direct %.2f, combine %.2f, "
-                          "coverage %.2f), coverage %s",
-                          f, path.c_str(),
-                          1e3 * (frame.timing.visibility + frame.timing.direct +
-                                 frame.timing.combine + frame.timing.coverage),
-                          1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
-                          1e3 * frame.timing.combine, 1e3 * frame.timing.coverage,
-                          coverage.c_str());
-            log::info(line);
+            log::info(
+                fmt::format("frame {} -> {}: {:.2f} ms (visibility {:.2f}, direct {:.2f}, "
+                            "combine {:.2f}, coverage {:.2f}), coverage {}",
+                            f, path,
+                            1e3 * (frame.timing.visibility + frame.timing.direct +
+                                   frame.timing.combine + frame.timing.coverage),
+                            1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
+                            1e3 * frame.timing.combine, 1e3 * frame.timing.coverage, coverage));
         }
         size_t n = last - first + 1;
         std::string firstPath = pattern ? formatFramePath(output, static_cast<int>(first)) : output;

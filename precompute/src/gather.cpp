@@ -112,9 +112,7 @@ void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& sa
     cand.reserve(samples.size());
     const float eps = tracer.epsilon();
     RayPacket16 packet;
-    for (int l = 0; l < 16; ++l)
-        packet.tnear[l] = 0.0f, packet.time[l] = 0.0f, packet.mask[l] = ~0u, packet.id[l] = 0,
-        packet.flags[l] = 0;
+    packet.reset();
     uint32_t laneSample[16];
     float laneG[16];
     for (uint32_t vi = 0; vi < tree.vplCount; ++vi) {

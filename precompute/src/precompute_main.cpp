@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <tbb/task_arena.h>
 
 #include "relume/cache_format/errors.h"
@@ -33,9 +34,7 @@ std::string humanBytes(double bytes) {
     const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
     int u = 0;
     while (bytes >= 1024.0 && u < 4) bytes /= 1024.0, ++u;
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.1f %s", bytes, units[u]);
-    return buf;
+    return fmt::format("{:.1f} {}", bytes, units[u]);
 }
 
 struct KeyChoice {

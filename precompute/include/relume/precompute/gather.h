@@ -1,5 +1,5 @@
 // Gathering: the image I_s(x) of every tree s at the G-buffer samples of one
-// tile (DESIGN.md):
+// tile (docs/estimator.md, "A tree's image"):
 //   I_s(x) = Σ_v Φ_v · (ρ_v/π) · min(G, G_max) · V(v, x) · (ρ_x/π),
 //   G = cosθ_v · cosθ_x / |x − v|²,
 // averaged over the pixel's samples. The clamp G_max bounds the geometry

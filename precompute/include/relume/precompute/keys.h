@@ -1,7 +1,6 @@
-// Keys: the light placements a cache is built from (DESIGN.md, "The
-// estimator"). Key k has position z_k, an emission profile that is also its
-// direction-sampling density pl_k (isotropic, or a spot's cone), a peak
-// radiant intensity, and the number n_k of trees shot from it.
+// Choosing the keys a cache is built from (the Key itself belongs to the
+// estimator: relume/estimator/key.h): along a light's animation, stratified
+// over a box, or from a JSON list.
 #pragma once
 
 #include <cstdint>

@@ -1,5 +1,5 @@
 // Sampling directions from a punctual light in proportion to its emission
-// profile: the density pl(ω) of DESIGN.md, "The estimator".
+// profile: the density pl(ω) of docs/estimator.md, "Symbols".
 //
 //   isotropic point light: pl(ω) = 1 / 4π;
 //   spot light:            pl(ω) = a(ω) / ∫ a dω', a the KHR_lights_punctual

@@ -1,7 +1,12 @@
 #include "relume/scene/gltf_writer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <tiny_gltf.h>
 
 #include "relume/core/error.h"
 #include "relume/scene/light.h"
@@ -10,67 +15,100 @@
 namespace relume {
 namespace {
 
-constexpr int kFloat = 5126;
+constexpr const char* kLights = "KHR_lights_punctual";
 
-std::string base64(const std::vector<unsigned char>& data) {
-    static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    out.reserve((data.size() + 2) / 3 * 4);
-    for (size_t i = 0; i < data.size(); i += 3) {
-        uint32_t v = static_cast<uint32_t>(data[i]) << 16;
-        if (i + 1 < data.size()) v |= static_cast<uint32_t>(data[i + 1]) << 8;
-        if (i + 2 < data.size()) v |= data[i + 2];
-        out += table[(v >> 18) & 63];
-        out += table[(v >> 12) & 63];
-        out += i + 1 < data.size() ? table[(v >> 6) & 63] : '=';
-        out += i + 2 < data.size() ? table[v & 63] : '=';
-    }
-    return out;
+std::vector<double> vec(const glm::vec3& v) {
+    return {v.x, v.y, v.z};
 }
 
-nlohmann::json vec(const glm::vec3& v) {
-    return {v.x, v.y, v.z};
+int accessorType(const std::string& type) {
+    static const std::pair<const char*, int> types[] = {
+        {"SCALAR", TINYGLTF_TYPE_SCALAR}, {"VEC2", TINYGLTF_TYPE_VEC2},
+        {"VEC3", TINYGLTF_TYPE_VEC3},     {"VEC4", TINYGLTF_TYPE_VEC4},
+        {"MAT2", TINYGLTF_TYPE_MAT2},     {"MAT3", TINYGLTF_TYPE_MAT3},
+        {"MAT4", TINYGLTF_TYPE_MAT4}};
+    for (const auto& [name, value] : types)
+        if (type == name) return value;
+    throw std::invalid_argument("GltfBuilder: unknown accessor type '" + type + "'");
+}
+
+// The model as glTF text, the buffer embedded as a data URI.
+std::string serialise(const tinygltf::Model& model) {
+    std::ostringstream out;
+    tinygltf::TinyGLTF gltf;
+    gltf.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/true, /*writeBinary=*/false);
+    return out.str();
 }
 
 }  // namespace
 
-GltfBuilder::GltfBuilder() {
-    json_ = {{"asset", {{"version", "2.0"}, {"generator", "relume GltfBuilder"}}},
-             {"scene", 0},
-             {"scenes", nlohmann::json::array({{{"nodes", nlohmann::json::array()}}})},
-             {"nodes", nlohmann::json::array()},
-             {"meshes", nlohmann::json::array()},
-             {"materials", nlohmann::json::array()},
-             {"accessors", nlohmann::json::array()},
-             {"bufferViews", nlohmann::json::array()}};
+GltfBuilder::GltfBuilder() : model_(std::make_unique<tinygltf::Model>()) {
+    model_->asset.version = "2.0";
+    model_->asset.generator = "relume GltfBuilder";
+    model_->defaultScene = 0;
+    model_->scenes.emplace_back();
+    model_->scenes[0].name = "Scene";  // never an empty (null) scene object
+    model_->buffers.emplace_back();
+}
+
+GltfBuilder::~GltfBuilder() = default;
+GltfBuilder::GltfBuilder(GltfBuilder&&) noexcept = default;
+GltfBuilder& GltfBuilder::operator=(GltfBuilder&&) noexcept = default;
+
+GltfBuilder::GltfBuilder(const GltfBuilder& other)
+    : model_(std::make_unique<tinygltf::Model>(*other.model_)), json_(other.json_) {}
+
+GltfBuilder& GltfBuilder::operator=(const GltfBuilder& other) {
+    if (this != &other) {
+        model_ = std::make_unique<tinygltf::Model>(*other.model_);
+        json_ = other.json_;
+    }
+    return *this;
+}
+
+tinygltf::Model& GltfBuilder::model(const char* method) {
+    if (json_)
+        throw std::logic_error(std::string("GltfBuilder::") + method +
+                               " after json(): make raw JSON edits last");
+    return *model_;
 }
 
 int GltfBuilder::addAccessor(const void* data, size_t bytes, size_t count, int componentType,
                              const std::string& type) {
-    while (buffer_.size() % 4) buffer_.push_back(0);
-    size_t offset = buffer_.size();
-    buffer_.resize(offset + bytes);
-    std::memcpy(buffer_.data() + offset, data, bytes);
-    json_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
-    nlohmann::json acc = {{"bufferView", json_["bufferViews"].size() - 1},
-                          {"componentType", componentType},
-                          {"count", count},
-                          {"type", type}};
-    json_["accessors"].push_back(acc);
-    return static_cast<int>(json_["accessors"].size()) - 1;
+    tinygltf::Model& m = model("addAccessor");
+    std::vector<unsigned char>& buffer = m.buffers[0].data;
+    while (buffer.size() % 4) buffer.push_back(0);
+    const size_t offset = buffer.size();
+    buffer.resize(offset + bytes);
+    if (bytes) std::memcpy(buffer.data() + offset, data, bytes);
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = offset;
+    view.byteLength = bytes;
+    m.bufferViews.push_back(view);
+    tinygltf::Accessor accessor;
+    accessor.bufferView = static_cast<int>(m.bufferViews.size()) - 1;
+    accessor.componentType = componentType;
+    accessor.count = count;
+    accessor.type = accessorType(type);
+    m.accessors.push_back(accessor);
+    return static_cast<int>(m.accessors.size()) - 1;
 }
 
 int GltfBuilder::addMaterial(const std::string& name, const glm::vec3& c) {
-    json_["materials"].push_back(
-        {{"name", name},
-         {"pbrMetallicRoughness",
-          {{"baseColorFactor", {c.x, c.y, c.z, 1.0}}, {"metallicFactor", 0.0}}},
-         {"doubleSided", true}});
-    return static_cast<int>(json_["materials"].size()) - 1;
+    tinygltf::Model& m = model("addMaterial");
+    tinygltf::Material material;
+    material.name = name;
+    material.pbrMetallicRoughness.baseColorFactor = {c.x, c.y, c.z, 1.0};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    material.doubleSided = true;
+    m.materials.push_back(material);
+    return static_cast<int>(m.materials.size()) - 1;
 }
 
 int GltfBuilder::addMesh(const std::string& name, const std::vector<glm::vec3>& p, int material,
                          const std::vector<glm::vec2>& texcoords) {
+    model("addMesh");
     std::vector<glm::vec3> normals(p.size());
     glm::vec3 lo(1e30f), hi(-1e30f);
     for (size_t i = 0; i + 2 < p.size(); i += 3) {
@@ -80,119 +118,148 @@ int GltfBuilder::addMesh(const std::string& name, const std::vector<glm::vec3>& 
         normals[i] = normals[i + 1] = normals[i + 2] = n;
     }
     for (const auto& q : p) lo = glm::min(lo, q), hi = glm::max(hi, q);
-    int pos = addAccessor(p.data(), p.size() * sizeof(glm::vec3), p.size(), kFloat, "VEC3");
-    json_["accessors"][static_cast<size_t>(pos)]["min"] = vec(lo);
-    json_["accessors"][static_cast<size_t>(pos)]["max"] = vec(hi);
-    int nrm = addAccessor(normals.data(), normals.size() * sizeof(glm::vec3), normals.size(),
-                          kFloat, "VEC3");
-    nlohmann::json attributes = {{"POSITION", pos}, {"NORMAL", nrm}};
+    tinygltf::Primitive prim;
+    const int pos = addAccessor(p.data(), p.size() * sizeof(glm::vec3), p.size(),
+                                TINYGLTF_COMPONENT_TYPE_FLOAT, "VEC3");
+    model_->accessors[static_cast<size_t>(pos)].minValues = vec(lo);
+    model_->accessors[static_cast<size_t>(pos)].maxValues = vec(hi);
+    prim.attributes["POSITION"] = pos;
+    prim.attributes["NORMAL"] = addAccessor(normals.data(), normals.size() * sizeof(glm::vec3),
+                                            normals.size(), TINYGLTF_COMPONENT_TYPE_FLOAT, "VEC3");
     if (!texcoords.empty())
-        attributes["TEXCOORD_0"] =
+        prim.attributes["TEXCOORD_0"] =
             addAccessor(texcoords.data(), texcoords.size() * sizeof(glm::vec2), texcoords.size(),
-                        kFloat, "VEC2");
-    nlohmann::json prim = {{"attributes", attributes}, {"mode", 4}};
-    if (material >= 0) prim["material"] = material;
-    json_["meshes"].push_back({{"name", name}, {"primitives", {prim}}});
-    return static_cast<int>(json_["meshes"].size()) - 1;
+                        TINYGLTF_COMPONENT_TYPE_FLOAT, "VEC2");
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    if (material >= 0) prim.material = material;
+    tinygltf::Mesh mesh;
+    mesh.name = name;
+    mesh.primitives.push_back(prim);
+    model_->meshes.push_back(mesh);
+    return static_cast<int>(model_->meshes.size()) - 1;
 }
 
 int GltfBuilder::addNode(const std::string& name, int mesh, const glm::vec3& t, const glm::quat& r,
                          const glm::vec3& s) {
-    nlohmann::json node = {{"name", name}};
-    if (mesh >= 0) node["mesh"] = mesh;
-    if (t != glm::vec3(0.0f)) node["translation"] = vec(t);
-    if (r != glm::quat(1, 0, 0, 0)) node["rotation"] = {r.x, r.y, r.z, r.w};
-    if (s != glm::vec3(1.0f)) node["scale"] = vec(s);
-    json_["nodes"].push_back(node);
-    return static_cast<int>(json_["nodes"].size()) - 1;
+    tinygltf::Model& m = model("addNode");
+    tinygltf::Node node;
+    node.name = name;
+    if (mesh >= 0) node.mesh = mesh;
+    if (t != glm::vec3(0.0f)) node.translation = vec(t);
+    if (r != glm::quat(1, 0, 0, 0)) node.rotation = {r.x, r.y, r.z, r.w};
+    if (s != glm::vec3(1.0f)) node.scale = vec(s);
+    m.nodes.push_back(node);
+    return static_cast<int>(m.nodes.size()) - 1;
 }
 
 void GltfBuilder::addChild(int parent, int child) {
-    json_["nodes"][static_cast<size_t>(parent)]["children"].push_back(child);
+    model("addChild").nodes.at(static_cast<size_t>(parent)).children.push_back(child);
 }
 
-void GltfBuilder::setNodeMatrix(int node, const glm::mat4& m) {
-    auto& n = json_["nodes"][static_cast<size_t>(node)];
-    n.erase("translation");
-    n.erase("rotation");
-    n.erase("scale");
-    nlohmann::json values = nlohmann::json::array();
+void GltfBuilder::setNodeMatrix(int node, const glm::mat4& matrix) {
+    tinygltf::Node& n = model("setNodeMatrix").nodes.at(static_cast<size_t>(node));
+    n.translation.clear();
+    n.rotation.clear();
+    n.scale.clear();
+    n.matrix.clear();
     for (int c = 0; c < 4; ++c)
-        for (int r = 0; r < 4; ++r) values.push_back(m[c][r]);  // column-major
-    n["matrix"] = values;
+        for (int r = 0; r < 4; ++r) n.matrix.push_back(matrix[c][r]);  // column-major
 }
 
 void GltfBuilder::addRootNode(int node) {
-    json_["scenes"][0]["nodes"].push_back(node);
+    model("addRootNode").scenes[0].nodes.push_back(node);
 }
 
 void GltfBuilder::addCamera(int node, const std::string& name, float yfovRad, float aspect) {
-    json_["cameras"].push_back(
-        {{"name", name},
-         {"type", "perspective"},
-         {"perspective",
-          {{"yfov", yfovRad}, {"aspectRatio", aspect}, {"znear", 0.05}, {"zfar", 100.0}}}});
-    json_["nodes"][static_cast<size_t>(node)]["camera"] = json_["cameras"].size() - 1;
+    tinygltf::Model& m = model("addCamera");
+    tinygltf::Camera camera;
+    camera.name = name;
+    camera.type = "perspective";
+    camera.perspective.yfov = yfovRad;
+    camera.perspective.aspectRatio = aspect;
+    camera.perspective.znear = 0.05;
+    camera.perspective.zfar = 100.0;
+    m.cameras.push_back(camera);
+    m.nodes.at(static_cast<size_t>(node)).camera = static_cast<int>(m.cameras.size()) - 1;
 }
 
 void GltfBuilder::addPointLight(int node, const std::string& name, const glm::vec3& color,
                                 float intensityCandela) {
-    auto& lights = json_["extensions"]["KHR_lights_punctual"]["lights"];
-    lights.push_back({{"name", name},
-                      {"type", "point"},
-                      {"color", vec(color)},
-                      {"intensity", intensityCandela}});
-    json_["nodes"][static_cast<size_t>(node)]["extensions"]["KHR_lights_punctual"]["light"] =
-        lights.size() - 1;
-    auto& used = json_["extensionsUsed"];
-    if (std::find(used.begin(), used.end(), "KHR_lights_punctual") == used.end())
-        used.push_back("KHR_lights_punctual");
+    tinygltf::Model& m = model("addPointLight");
+    tinygltf::Light light;
+    light.name = name;
+    light.type = "point";
+    light.color = vec(color);
+    light.intensity = intensityCandela;
+    m.lights.push_back(light);
+    m.nodes.at(static_cast<size_t>(node)).extensions[kLights] = tinygltf::Value(
+        tinygltf::Value::Object{{"light", tinygltf::Value(static_cast<int>(m.lights.size()) - 1)}});
+    if (std::find(m.extensionsUsed.begin(), m.extensionsUsed.end(), kLights) ==
+        m.extensionsUsed.end())
+        m.extensionsUsed.push_back(kLights);
 }
 
 void GltfBuilder::addSpotLight(int node, const std::string& name, const glm::vec3& color,
                                float intensityCandela, float innerConeRad, float outerConeRad) {
     addPointLight(node, name, color, intensityCandela);
-    auto& light = json_["extensions"]["KHR_lights_punctual"]["lights"].back();
-    light["type"] = "spot";
-    light["spot"] = {{"innerConeAngle", innerConeRad}, {"outerConeAngle", outerConeRad}};
+    tinygltf::Light& light = model_->lights.back();
+    light.type = "spot";
+    light.spot.innerConeAngle = innerConeRad;
+    light.spot.outerConeAngle = outerConeRad;
 }
 
 void GltfBuilder::addAnimation(const std::string& name, int node, const std::string& path,
                                const std::vector<float>& times,
                                const std::vector<glm::vec4>& values,
                                const std::string& interpolation) {
-    int input =
-        addAccessor(times.data(), times.size() * sizeof(float), times.size(), kFloat, "SCALAR");
-    json_["accessors"][static_cast<size_t>(input)]["min"] = {times.front()};
-    json_["accessors"][static_cast<size_t>(input)]["max"] = {times.back()};
-    int output;
+    model("addAnimation");
+    tinygltf::AnimationSampler sampler;
+    sampler.input = addAccessor(times.data(), times.size() * sizeof(float), times.size(),
+                                TINYGLTF_COMPONENT_TYPE_FLOAT, "SCALAR");
+    model_->accessors[static_cast<size_t>(sampler.input)].minValues = {times.front()};
+    model_->accessors[static_cast<size_t>(sampler.input)].maxValues = {times.back()};
     if (path == "rotation") {
-        output = addAccessor(values.data(), values.size() * sizeof(glm::vec4), values.size(),
-                             kFloat, "VEC4");
+        sampler.output = addAccessor(values.data(), values.size() * sizeof(glm::vec4),
+                                     values.size(), TINYGLTF_COMPONENT_TYPE_FLOAT, "VEC4");
     } else {
         std::vector<glm::vec3> v3;
         for (const auto& v : values) v3.emplace_back(v);
-        output = addAccessor(v3.data(), v3.size() * sizeof(glm::vec3), v3.size(), kFloat, "VEC3");
+        sampler.output = addAccessor(v3.data(), v3.size() * sizeof(glm::vec3), v3.size(),
+                                     TINYGLTF_COMPONENT_TYPE_FLOAT, "VEC3");
     }
-    json_["animations"].push_back(
-        {{"name", name},
-         {"samplers", {{{"input", input}, {"output", output}, {"interpolation", interpolation}}}},
-         {"channels", {{{"sampler", 0}, {"target", {{"node", node}, {"path", path}}}}}}});
+    sampler.interpolation = interpolation;
+    tinygltf::AnimationChannel channel;
+    channel.sampler = 0;
+    channel.target_node = node;
+    channel.target_path = path;
+    tinygltf::Animation animation;
+    animation.name = name;
+    animation.samplers.push_back(sampler);
+    animation.channels.push_back(channel);
+    model_->animations.push_back(animation);
+}
+
+nlohmann::json& GltfBuilder::json() {
+    if (!json_) json_ = nlohmann::json::parse(serialise(*model_));
+    return *json_;
 }
 
 std::string GltfBuilder::toString() const {
-    nlohmann::json j = json_;
-    j["buffers"] = {{{"byteLength", buffer_.size()},
-                     {"uri", "data:application/octet-stream;base64," + base64(buffer_)}}};
-    if (j["materials"].empty()) j.erase("materials");
-    return j.dump(1);
+    return json_ ? json_->dump(2) + "\n" : serialise(*model_);
 }
 
 void GltfBuilder::write(const std::string& path) const {
     std::ofstream out(path, std::ios::binary);
     if (!out) throw IoError(path, "cannot open for writing");
-    out << toString();
-    if (!out.good()) throw IoError(path, "write failed");
+    if (json_) {
+        out << json_->dump(2) << "\n";
+    } else {
+        tinygltf::TinyGLTF gltf;
+        gltf.WriteGltfSceneToStream(model_.get(), out, /*prettyPrint=*/true,
+                                    /*writeBinary=*/false);
+    }
+    out.close();
+    if (!out) throw IoError(path, "write failed");
 }
 
 namespace {

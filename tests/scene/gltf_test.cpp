@@ -10,6 +10,8 @@
 #include "relume/core/error.h"
 #include "relume/scene/error.h"
 #include "relume/scene/gltf_writer.h"
+#include "relume/scene/light.h"
+#include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 #include "test_support.h"
 
@@ -168,6 +170,77 @@ TEST(DefaultScene, LoadsWithCameraLightAndAnimation) {
         glm::vec3 p = s.light().at(t).positionWorld;
         EXPECT_TRUE(p.x > 0 && p.x < 2 && p.y > 0 && p.y < 2 && p.z > 0 && p.z < 2);
     }
+}
+
+// --- the writer ------------------------------------------------------------------------
+
+// What GltfBuilder is given comes back from the file bit for bit: positions,
+// base colours, the camera's eye and field of view, the light's colour,
+// intensity and keys. (Texture coordinates: BaseColorTextureIs... below.)
+TEST(GltfWriter, ReloadsToTheBuildersInputsBitForBit) {
+    GltfBuilder b;
+    const glm::vec3 red(0.63f, 0.065f, 0.05f), grey(0.1f, 1.0f / 3.0f, 0.7f);
+    const int m0 = b.addMaterial("Red", red), m1 = b.addMaterial("Grey", grey);
+    const std::vector<glm::vec3> a = {
+        {0.1f, -2.7182817f, 1.0f / 3.0f}, {1e-7f, 3.4e5f, -0.5f}, {0.2f, 0.3f, 0.4f}};
+    const std::vector<glm::vec3> c = {{1, 2, 3}, {4, 5, 6.5f}, {7, 8.25f, 1.0f / 7.0f}};
+    b.addRootNode(b.addNode("A", b.addMesh("A", a, m0)));
+    b.addRootNode(b.addNode("C", b.addMesh("C", c, m1)));
+    const glm::vec3 eye(1.0f, 1.0f, -2.85f);
+    const int cam = b.addNode("Camera", -1, eye, glm::angleAxis(kPi, glm::vec3(0, 1, 0)));
+    b.addCamera(cam, "Camera", 0.686f, 1.0f);
+    b.addRootNode(cam);
+    const glm::vec3 colour(1.0f, 0.93f, 0.85f);
+    const float candela = 15.0f / (4.0f * kPi) * kLumensPerWatt;
+    std::vector<float> times;
+    std::vector<glm::vec4> keys;
+    for (int k = 0; k < 5; ++k) {
+        times.push_back(static_cast<float>(k + 1) / 24.0f);
+        const float theta = 2.0f * kPi * static_cast<float>(k) / 5.0f;
+        keys.emplace_back(1.0f + 0.55f * std::cos(theta), 1.45f, 1.0f + 0.55f * std::sin(theta),
+                          0.0f);
+    }
+    const int light = b.addNode("PointLight", -1, glm::vec3(keys[0]));
+    b.addPointLight(light, "PointLight", colour, candela);
+    b.addRootNode(light);
+    b.addAnimation("Circle", light, "translation", times, keys, "LINEAR");
+
+    TempDir dir;
+    Scene s = loadBuilt(b, dir);
+    ASSERT_EQ(s.triangleCount(), 2u);
+    for (size_t i = 0; i < 3; ++i) {
+        EXPECT_EQ(s.positionsWorld[i], a[i]) << i;
+        EXPECT_EQ(s.positionsWorld[3 + i], c[i]) << i;
+    }
+    EXPECT_EQ(s.materials.at(s.materialOfTriangle[0]).baseColorFactor, red);
+    EXPECT_EQ(s.materials.at(s.materialOfTriangle[1]).baseColorFactor, grey);
+    EXPECT_EQ(s.materials.at(s.materialOfTriangle[1]).name, "Grey");
+    EXPECT_EQ(s.albedo(0, 0.2f, 0.3f), red);
+    EXPECT_EQ(s.camera().eyeWorld, eye);
+    EXPECT_EQ(s.camera().yfovRad, 0.686f);
+    expectNear(s.camera().worldFromCamera * glm::vec3(0, 0, -1), {0, 0, 1}, 1e-6f);
+    const SceneLight& l = s.light();
+    EXPECT_EQ(l.atRest.name, "PointLight");
+    EXPECT_EQ(l.atRest.intensityWattsPerSr,
+              colour * static_cast<float>(static_cast<double>(candela) /
+                                          static_cast<double>(kLumensPerWatt)));
+    const std::vector<double> frameTimes = l.frameTimes();
+    ASSERT_EQ(frameTimes.size(), times.size());
+    for (size_t k = 0; k < times.size(); ++k) {
+        EXPECT_EQ(frameTimes[k], static_cast<double>(times[k])) << k;
+        EXPECT_EQ(l.at(frameTimes[k]).positionWorld, glm::vec3(keys[k])) << k;
+    }
+}
+
+TEST(GltfWriter, RawJsonEditsComeLastAndCopiesAreIndependent) {
+    GltfBuilder b = triangleScene();
+    GltfBuilder copy = b;
+    b.json()["nodes"][0]["name"] = "Edited";
+    EXPECT_NE(b.toString().find("\"Edited\""), std::string::npos);
+    EXPECT_THROW(b.addNode("Late"), std::logic_error);
+    EXPECT_EQ(copy.toString().find("\"Edited\""), std::string::npos);
+    EXPECT_NO_THROW(copy.addNode("Fine"));
+    EXPECT_THROW(GltfBuilder().addAccessor(nullptr, 0, 0, 5126, "VEC5"), std::invalid_argument);
 }
 
 // --- node hierarchy ----------------------------------------------------------------

@@ -1,8 +1,11 @@
 // Builds small glTF 2.0 assets in code: the bundled default scene, and the
 // test scenes (good and deliberately broken ones). Writes one self-contained
-// .gltf file with the binary buffer embedded as a base64 data URI.
+// .gltf file with the binary buffer embedded as a base64 data URI, through
+// tinygltf (a tinygltf::Model underneath).
 #pragma once
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,11 +13,20 @@
 #include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
 
+namespace tinygltf {
+class Model;
+}
+
 namespace relume {
 
 class GltfBuilder {
   public:
     GltfBuilder();
+    ~GltfBuilder();
+    GltfBuilder(const GltfBuilder& other);
+    GltfBuilder& operator=(const GltfBuilder& other);
+    GltfBuilder(GltfBuilder&&) noexcept;
+    GltfBuilder& operator=(GltfBuilder&&) noexcept;
 
     int addMaterial(const std::string& name, const glm::vec3& baseColorLinear);
     // A triangle-list mesh (3 positions per triangle) with flat normals.
@@ -42,18 +54,26 @@ class GltfBuilder {
                       const std::string& interpolation = "LINEAR");
 
     // Appends raw data as an accessor and returns its index (for tests).
+    // type: "SCALAR", "VEC2", "VEC3", "VEC4", "MAT2", "MAT3" or "MAT4".
     int addAccessor(const void* data, size_t bytes, size_t count, int componentType,
                     const std::string& type);
 
-    nlohmann::json& json() { return json_; }
+    // The asset as JSON (buffer embedded), for edits the builder has no method
+    // for: strips, textures, broken files in tests. The first call serialises
+    // the model; from then on toString() and write() give this JSON as edited,
+    // and the add*/set* methods throw std::logic_error (their changes would
+    // not be in it).
+    nlohmann::json& json();
     // The asset as text, buffer embedded.
     std::string toString() const;
     // Writes it; throws IoError.
     void write(const std::string& path) const;
 
   private:
-    nlohmann::json json_;
-    std::vector<unsigned char> buffer_;
+    tinygltf::Model& model(const char* method);  // throws std::logic_error after json()
+
+    std::unique_ptr<tinygltf::Model> model_;
+    std::optional<nlohmann::json> json_;  // set by json(): the asset as edited
 };
 
 // A Cornell box with an animated point light: relume's bundled default scene.

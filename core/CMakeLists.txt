@@ -12,5 +12,5 @@ add_library(relume::core ALIAS relume_core)
 target_include_directories(relume_core PUBLIC include)
 target_link_libraries(relume_core
   PUBLIC glm::glm
-  PRIVATE PkgConfig::OIIO OpenEXR::OpenEXR)
+  PRIVATE PkgConfig::OIIO OpenEXR::OpenEXR fmt::fmt)
 relume_set_warnings(relume_core)

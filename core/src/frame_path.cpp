@@ -5,6 +5,8 @@
 #include <utility>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "relume/core/error.h"
 
 namespace relume {
@@ -36,9 +38,10 @@ std::string formatFramePath(const std::string& pattern, int frame) {
                          "'" + pattern + "' needs exactly one frame number field such as %04d");
     auto [begin, end] = fields.front();
     std::string spec = pattern.substr(begin + 1, end - begin - 2);  // "04", "4" or ""
-    std::string digits = std::to_string(frame);
-    size_t width = spec.empty() ? 0 : std::stoul(spec);
-    if (digits.size() < width) digits.insert(0, width - digits.size(), spec[0] == '0' ? '0' : ' ');
+    const size_t width = spec.empty() ? 0 : std::stoul(spec);
+    const std::string digits = !spec.empty() && spec[0] == '0'
+                                   ? fmt::format("{:0{}d}", frame, width)
+                                   : fmt::format("{:{}d}", frame, width);
     return pattern.substr(0, begin) + digits + pattern.substr(end);
 }
 

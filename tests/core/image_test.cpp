@@ -50,6 +50,9 @@ TEST(Png, PreviewIsSrgbEncoded) {
 TEST(FramePattern, ExpandsPrintfFields) {
     EXPECT_EQ(formatFramePath("out/frame_%04d.exr", 7), "out/frame_0007.exr");
     EXPECT_EQ(formatFramePath("f%d.exr", 123), "f123.exr");
+    EXPECT_EQ(formatFramePath("f%4d.exr", 7), "f   7.exr");        // space padded, as printf
+    EXPECT_EQ(formatFramePath("f%02d.exr", 12345), "f12345.exr");  // wider than the field
+    EXPECT_EQ(formatFramePath("f%0d.exr", 5), "f5.exr");
     EXPECT_FALSE(hasFrameField("plain.exr"));
     EXPECT_FALSE(hasFrameField("a%d_%d.exr"));
     EXPECT_THROW(formatFramePath("plain.exr", 1), UsageError);

@@ -87,6 +87,34 @@ TEST(CompareMetrics, FlickerOfKnownErrorSequences) {
     EXPECT_EQ(temporalFlicker({&ref}, {&ref}), 0.0);
 }
 
+TEST(CompareMetrics, FlickerPerFrameAndItsMean) {
+    const int w = 5, h = 4;
+    const float d = 0.25f;
+    ImageRGB ref = constant(w, h, glm::vec3(1.0f));
+    // Errors 0, d, 3d, 3d, 2d: changes d, 2d, 0, d into frames 2..5.
+    std::vector<ImageRGB> a;
+    for (float e : {0.0f, d, 3 * d, 3 * d, 2 * d}) a.push_back(constant(w, h, glm::vec3(1.0f + e)));
+    std::vector<const ImageRGB*> pa, refs(a.size(), &ref);
+    for (const auto& i : a) pa.push_back(&i);
+    FlickerSeries f = flickerPerFrame(pa, refs);
+    ASSERT_EQ(f.perFrame.size(), a.size() - 1);
+    const double dd = d;
+    const std::vector<double> expected = {dd, 2 * dd, 0.0, dd};
+    for (size_t i = 0; i < expected.size(); ++i) EXPECT_NEAR(f.perFrame[i], expected[i], 1e-6) << i;
+    EXPECT_NEAR(f.mean, dd, 1e-6);
+    EXPECT_EQ(f.mean, temporalFlicker(pa, refs));  // one implementation: bit for bit
+    // The accumulator gives the same, frame by frame.
+    FlickerAccumulator acc;
+    EXPECT_EQ(acc.mean(), 0.0);
+    for (size_t i = 0; i < a.size(); ++i) acc.add(a[i], ref);
+    EXPECT_EQ(acc.frames(), a.size());
+    EXPECT_EQ(acc.perFrame(), f.perFrame);
+    EXPECT_EQ(acc.mean(), f.mean);
+    EXPECT_THROW(acc.add(ImageRGB(w + 1, h), ImageRGB(w + 1, h)), std::invalid_argument);
+    EXPECT_THROW(flickerPerFrame(pa, {&ref}), std::invalid_argument);
+    EXPECT_TRUE(flickerPerFrame({&ref}, {&ref}).perFrame.empty());
+}
+
 TEST(CompareFrames, FindsTheFramesOfAPattern) {
     test::TempDir dir;
     ImageRGB image = constant(2, 2, glm::vec3(0.5f));

@@ -25,39 +25,6 @@ void requireSameSize(const ImageRGB& a, const ImageRGB& b) {
                                     std::to_string(b.height));
 }
 
-// Σ |e_f − e_{f−1}| over frames, pixels and channels, one frame at a time:
-// keeps only the previous frame's error.
-class FlickerAccumulator {
-  public:
-    void add(const ImageRGB& a, const ImageRGB& b) {
-        requireSameSize(a, b);
-        if (frames_ > 0 && (a.width != width_ || a.height != height_))
-            throw std::invalid_argument(std::to_string(a.width) + "x" + std::to_string(a.height) +
-                                        " after " + std::to_string(width_) + "x" +
-                                        std::to_string(height_));
-        std::vector<glm::vec3> error(a.pixels.size());
-        for (size_t i = 0; i < error.size(); ++i) error[i] = a.pixels[i] - b.pixels[i];
-        if (frames_ > 0) {
-            double sum = 0;
-            for (size_t i = 0; i < error.size(); ++i)
-                for (int c = 0; c < 3; ++c)
-                    sum += std::abs(static_cast<double>(error[i][c]) -
-                                    static_cast<double>(previous_[i][c]));
-            sum_ += sum / (3.0 * static_cast<double>(error.size()));
-        }
-        width_ = a.width, height_ = a.height;
-        previous_ = std::move(error);
-        ++frames_;
-    }
-    double flicker() const { return frames_ >= 2 ? sum_ / static_cast<double>(frames_ - 1) : 0.0; }
-
-  private:
-    std::vector<glm::vec3> previous_;
-    int width_ = 0, height_ = 0;
-    size_t frames_ = 0;
-    double sum_ = 0;
-};
-
 std::string layerLabel(const std::string& name) {
     return name.empty() ? "combined" : name;
 }
@@ -126,8 +93,8 @@ nlohmann::json metricsJson(const ImageMetrics& m) {
 }
 
 void printHeader(bool sequence) {
-    std::printf("| %s| layer | RMSE | relative MSE | max error | at pixel |\n",
-                sequence ? "frame " : "");
+    std::printf("| %slayer | RMSE | relative MSE | max error | at pixel |\n",
+                sequence ? "frame | " : "");
     std::printf("| %s--- | ---: | ---: | ---: | ---: |\n", sequence ? "---: | " : "");
 }
 
@@ -166,13 +133,46 @@ ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b, double epsilon)
     return m;
 }
 
-double temporalFlicker(const std::vector<const ImageRGB*>& a,
-                       const std::vector<const ImageRGB*>& b) {
+void FlickerAccumulator::add(const ImageRGB& a, const ImageRGB& b) {
+    requireSameSize(a, b);
+    if (frames_ > 0 && (a.width != width_ || a.height != height_))
+        throw std::invalid_argument(std::to_string(a.width) + "x" + std::to_string(a.height) +
+                                    " after " + std::to_string(width_) + "x" +
+                                    std::to_string(height_));
+    std::vector<glm::vec3> error(a.pixels.size());
+    for (size_t i = 0; i < error.size(); ++i) error[i] = a.pixels[i] - b.pixels[i];
+    if (frames_ > 0) {
+        double sum = 0;
+        for (size_t i = 0; i < error.size(); ++i)
+            for (int c = 0; c < 3; ++c)
+                sum += std::abs(static_cast<double>(error[i][c]) -
+                                static_cast<double>(previous_[i][c]));
+        perFrame_.push_back(sum / (3.0 * static_cast<double>(error.size())));
+    }
+    width_ = a.width, height_ = a.height;
+    previous_ = std::move(error);
+    ++frames_;
+}
+
+double FlickerAccumulator::mean() const {
+    if (perFrame_.empty()) return 0.0;
+    double sum = 0;
+    for (double f : perFrame_) sum += f;
+    return sum / static_cast<double>(perFrame_.size());
+}
+
+FlickerSeries flickerPerFrame(const std::vector<const ImageRGB*>& a,
+                              const std::vector<const ImageRGB*>& b) {
     if (a.size() != b.size())
         throw std::invalid_argument("temporalFlicker: sequences differ in length");
     FlickerAccumulator acc;
     for (size_t f = 0; f < a.size(); ++f) acc.add(*a[f], *b[f]);
-    return acc.flicker();
+    return {acc.perFrame(), acc.mean()};
+}
+
+double temporalFlicker(const std::vector<const ImageRGB*>& a,
+                       const std::vector<const ImageRGB*>& b) {
+    return flickerPerFrame(a, b).mean;
 }
 
 std::vector<int> framesOnDisk(const std::string& pattern) {
@@ -313,10 +313,10 @@ int compareMain(int argc, const char* const* argv) {
                 out["summary"][layerLabel(name)] = {{"meanRmse", t.rmse / n},
                                                     {"meanRelativeMse", t.relativeMse / n},
                                                     {"maxError", t.maxError},
-                                                    {"flicker", t.flicker.flicker()}};
+                                                    {"flicker", t.flicker.mean()}};
             else
                 std::printf("| %s | %.6e | %.6e | %.6e | %.6e |\n", layerLabel(name).c_str(),
-                            t.rmse / n, t.relativeMse / n, t.maxError, t.flicker.flicker());
+                            t.rmse / n, t.relativeMse / n, t.maxError, t.flicker.mean());
         }
         if (json) std::printf("%s\n", out.dump(2).c_str());
         return 0;

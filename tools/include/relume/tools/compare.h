@@ -32,8 +32,37 @@ inline constexpr double kRelativeMseEpsilon = 1e-4;
 ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b,
                            double epsilon = kRelativeMseEpsilon);
 
+// The temporal flicker, one frame pair at a time (keeps only the previous
+// frame's error): perFrame()[i] = Σ_p Σ_c |e_{i+2} − e_{i+1}| / (3N), the
+// change into frame i + 2 (frames counted from 1), and mean() their mean, the
+// flicker above (0 for fewer than 2 frames).
+class FlickerAccumulator {
+  public:
+    // Adds the next frame of A and B. Throws std::invalid_argument when a and b
+    // differ in size or the size differs from the earlier frames'.
+    void add(const ImageRGB& a, const ImageRGB& b);
+    const std::vector<double>& perFrame() const { return perFrame_; }
+    double mean() const;
+    size_t frames() const { return frames_; }
+
+  private:
+    std::vector<glm::vec3> previous_;
+    std::vector<double> perFrame_;
+    int width_ = 0, height_ = 0;
+    size_t frames_ = 0;
+};
+
+struct FlickerSeries {
+    std::vector<double> perFrame;  // F − 1 values: the change into frames 2..F
+    double mean = 0;               // temporalFlicker(a, b)
+};
+
 // Flicker of the error sequence a[f] − b[f] (equal sizes, at least 2 frames;
-// 0 for fewer). Throws std::invalid_argument on a size or count mismatch.
+// 0 for fewer), per frame and its mean. Throws std::invalid_argument on a size
+// or count mismatch.
+FlickerSeries flickerPerFrame(const std::vector<const ImageRGB*>& a,
+                              const std::vector<const ImageRGB*>& b);
+// flickerPerFrame(a, b).mean.
 double temporalFlicker(const std::vector<const ImageRGB*>& a,
                        const std::vector<const ImageRGB*>& b);
 

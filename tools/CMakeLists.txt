@@ -3,9 +3,9 @@
 # fuzzing). vdb_io.cpp is the only file with OpenVDB headers.
 add_library(relume_tools
   src/compare.cpp
-  src/font5x7.cpp
   src/inspect.cpp
   src/make_scene_main.cpp
+  src/plot.cpp
   src/reference.cpp
   src/reference_main.cpp
   src/scene_setup.cpp
@@ -14,7 +14,7 @@ add_library(relume::tools ALIAS relume_tools)
 target_include_directories(relume_tools PUBLIC include)
 target_link_libraries(relume_tools PUBLIC relume::scene
   PRIVATE relume::player relume::cache_format OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
-  xxHash::xxhash)
+  xxHash::xxhash fmt::fmt)
 relume_set_warnings(relume_tools)
 
 foreach(program relume-reference relume-make-scene relume-inspect relume-compare)

@@ -1,6 +1,7 @@
 relume_add_test_binary(relume_tools_tests
-  SOURCES reference_test.cpp inspect_test.cpp compare_test.cpp
-  LIBS relume_test_support relume::tools relume::scene relume::precompute relume::cache_format nlohmann_json::nlohmann_json)
+  SOURCES reference_test.cpp inspect_test.cpp compare_test.cpp plot_test.cpp
+  LIBS relume_test_support relume::tools relume::scene relume::precompute relume::cache_format nlohmann_json::nlohmann_json
+    fmt::fmt)
 
 # Command-line behaviour of the programs: bad scenes and absurd flags give one
 # line naming the file (or flag) and the element, and a non-zero exit.
@@ -121,7 +122,8 @@ add_test(NAME cli.evaluate_writes_a_report
   COMMAND $<TARGET_FILE:relume-evaluate> ${RELUME_DEFAULT_SCENE} -o ${CMAKE_CURRENT_BINARY_DIR}/eval
     --resolution 16x16 --frames 4 --reference-trees 2 --seeds 2 --no-path-tracer)
 add_test(NAME cli.evaluate_report_exists
-  COMMAND ${CMAKE_COMMAND} -E cat ${CMAKE_CURRENT_BINARY_DIR}/eval/report.md ${CMAKE_CURRENT_BINARY_DIR}/eval/rmse-per-frame.png)
+  COMMAND ${CMAKE_COMMAND} -E cat ${CMAKE_CURRENT_BINARY_DIR}/eval/report.md ${CMAKE_CURRENT_BINARY_DIR}/eval/rmse-per-frame.svg
+    ${CMAKE_CURRENT_BINARY_DIR}/eval/flicker-per-frame.svg)
 set_tests_properties(cli.evaluate_report_exists PROPERTIES DEPENDS cli.evaluate_writes_a_report
   PASS_REGULAR_EXPRESSION "## B\\. 4 frames at equal precompute time")
 set_tests_properties(cli.evaluate_writes_a_report PROPERTIES LABELS cli)

@@ -1,6 +1,6 @@
 // relume-inspect on a cache built in-process: verify on good and corrupted
 // caches, per-tree statistics, the VDB files read back through OpenVDB, the
-// bitmap font.
+// labelled contact sheet.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -28,6 +29,11 @@ namespace {
 
 std::pair<int, std::string> inspect(std::vector<std::string> args) {
     return test::runMain(inspectMain, "relume-inspect", std::move(args));
+}
+
+std::string readText(const std::string& file) {
+    std::ifstream in(file, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 void flipByte(const std::string& file, uint64_t offset) {
@@ -179,10 +185,7 @@ TEST_F(InspectTest, InfoJsonDescribesTheCache) {
     EXPECT_EQ(j["resolution"][0].get<int>(), 48);
     EXPECT_EQ(j["tiles"]["total"].get<uint32_t>(), reader.tileCount());
     EXPECT_TRUE(j["complete"].get<bool>());
-    char hash[20];
-    std::snprintf(hash, sizeof hash, "%016llx",
-                  static_cast<unsigned long long>(reader.info().sceneHash));
-    EXPECT_EQ(j["sceneHash"].get<std::string>(), hash);
+    EXPECT_EQ(j["sceneHash"].get<std::string>(), fmt::format("{:016x}", reader.info().sceneHash));
     EXPECT_EQ(j["layers"][0]["settings"]["scene"].get<std::string>(), scenePath_);
     EXPECT_EQ(j["bytesOnDisk"].get<uint64_t>(),
               reader.segmentFileBytes() + fs::file_size(fs::path(cacheDir_) / "manifest.rlm"));
@@ -271,20 +274,14 @@ TEST_F(InspectTest, ThumbsWriteALabelledSheet) {
     ASSERT_EQ(rc, 0) << out;
     EXPECT_GT(fs::file_size(png), 100u);
     EXPECT_NE(out.find("6 trees (0..5)"), std::string::npos) << out;
-}
-
-TEST(BitmapFont, DrawsGlyphPixels) {
-    ImageRGB image(12, 7);
-    drawText(image, 0, 0, "1-", glm::vec3(1.0f));
-    // '1': row 0 is ..#.. ; row 6 is .###.
-    EXPECT_EQ(image.at(2, 0).x, 1.0f);
-    EXPECT_EQ(image.at(0, 0).x, 0.0f);
-    EXPECT_EQ(image.at(1, 6).x, 1.0f);
-    EXPECT_EQ(image.at(3, 6).x, 1.0f);
-    // '-' (starting at x = 6): row 3 only.
-    EXPECT_EQ(image.at(6, 3).x, 1.0f);
-    EXPECT_EQ(image.at(10, 3).x, 1.0f);
-    EXPECT_EQ(image.at(8, 2).x, 0.0f);
-    // Clipped at the border without writing outside.
-    drawText(image, 10, 5, "88", glm::vec3(0.5f));
+    // The labels are text in an SVG beside the PNG, which it shows.
+    const std::string svg = readText(dir_->file("sheet.svg"));
+    EXPECT_NE(svg.find("href=\"sheet.png\""), std::string::npos) << svg;
+    EXPECT_NE(svg.find(">T0 K0</text>"), std::string::npos) << svg;
+    EXPECT_NE(svg.find(">T5 K"), std::string::npos) << svg;
+    size_t texts = 0;
+    for (size_t at = svg.find("<text"); at != std::string::npos; at = svg.find("<text", at + 1))
+        ++texts;
+    EXPECT_EQ(texts, 12u);  // two lines per tree
+    EXPECT_EQ(inspect({cacheDir_, "thumbs", "-o", dir_->file("sheet.svg")}).first, 2);
 }

@@ -1,5 +1,5 @@
 // relume-evaluate: the paper's evaluation, reproducible. Writes a folder with
-// a Markdown report (report.md) and PNG strips and plots:
+// a Markdown report (report.md), PNG image strips and SVG plots:
 //
 //  A. Figures 4–6 of the paper: a 10-key animation with one tree per key,
 //     played without reuse and with reuse, next to a reference of 100 trees
@@ -8,7 +8,7 @@
 //     (no reuse), dependent sampling (no reuse, the same random numbers for
 //     every key) and reuse (the independent cache, combined with weights),
 //     one tree per key each, against a high-sample reference (many trees per
-//     key, combined with reuse); RMSE and flicker per frame, plotted; a table
+//     key, combined with reuse); RMSE and flicker per frame, plotted (SVG); a table
 //     of means.
 //  C. The bias check: on three frames, the reuse estimate averaged over
 //     seeds, the high-sample no-reuse estimate and relume-reference's path-
@@ -22,6 +22,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
@@ -33,6 +35,7 @@
 #include "relume/scene/scene.h"
 #include "relume/tools/compare.h"
 #include "relume/tools/inspect.h"
+#include "relume/tools/plot.h"
 #include "relume/tools/reference.h"
 
 namespace relume {
@@ -84,29 +87,11 @@ std::vector<ImageRGB> play(const std::string& cacheDir, int threads, bool reuse)
     return frames;
 }
 
-// Per-frame mean |e_f − e_{f−1}| (frame 1: 0).
-std::vector<double> flickerPerFrame(const std::vector<ImageRGB>& a,
-                                    const std::vector<ImageRGB>& ref) {
-    std::vector<double> f(a.size(), 0.0);
-    for (size_t i = 1; i < a.size(); ++i) {
-        double sum = 0;
-        for (size_t p = 0; p < a[i].pixels.size(); ++p)
-            for (int c = 0; c < 3; ++c) {
-                double e1 = static_cast<double>(a[i].pixels[p][c]) -
-                            static_cast<double>(ref[i].pixels[p][c]);
-                double e0 = static_cast<double>(a[i - 1].pixels[p][c]) -
-                            static_cast<double>(ref[i - 1].pixels[p][c]);
-                sum += std::abs(e1 - e0);
-            }
-        f[i] = sum / (3.0 * static_cast<double>(a[i].pixels.size()));
-    }
-    return f;
-}
-
-double flicker(const std::vector<ImageRGB>& a, const std::vector<ImageRGB>& ref) {
+// The flicker of a against ref, per frame and its mean (relume-compare's).
+FlickerSeries flicker(const std::vector<ImageRGB>& a, const std::vector<ImageRGB>& ref) {
     std::vector<const ImageRGB*> pa, pr;
     for (size_t i = 0; i < a.size(); ++i) pa.push_back(&a[i]), pr.push_back(&ref[i]);
-    return temporalFlicker(pa, pr);
+    return flickerPerFrame(pa, pr);
 }
 
 std::vector<double> rmsePerFrame(const std::vector<ImageRGB>& a, const std::vector<ImageRGB>& ref) {
@@ -121,59 +106,16 @@ double mean(const std::vector<double>& v, size_t from = 0) {
     return v.size() > from ? s / static_cast<double>(v.size() - from) : 0.0;
 }
 
-// A line plot: white background, axes from 0, one polyline per series.
-struct Series {
-    std::string name;
-    glm::vec3 colour;
-    std::vector<double> values;
-};
-
-void plot(const std::string& path, const std::string& title, const std::vector<Series>& series) {
-    const int w = 720, h = 360, left = 60, right = 20, top = 40, bottom = 40;
-    ImageRGB img(w, h);
-    for (auto& p : img.pixels) p = glm::vec3(1.0f);
-    double maxV = 0;
-    size_t n = 0;
-    for (const auto& s : series) {
-        for (double v : s.values) maxV = std::max(maxV, v);
-        n = std::max(n, s.values.size());
-    }
-    if (maxV <= 0) maxV = 1;
-    auto px = [&](size_t i) {
-        return left + static_cast<int>((w - left - right) *
-                                       (n > 1 ? static_cast<double>(i) / (n - 1) : 0.0));
-    };
-    auto py = [&](double v) {
-        return h - bottom - static_cast<int>((h - top - bottom) * v / (1.05 * maxV));
-    };
-    auto dot = [&](int x, int y, const glm::vec3& c) {
-        if (x >= 0 && y >= 0 && x < w && y < h) img.at(x, y) = c;
-    };
-    auto line = [&](int x0, int y0, int x1, int y1, const glm::vec3& c) {
-        int steps = std::max(std::abs(x1 - x0), std::abs(y1 - y0)) + 1;
-        for (int s = 0; s <= steps; ++s)
-            dot(x0 + (x1 - x0) * s / steps, y0 + (y1 - y0) * s / steps, c),
-                dot(x0 + (x1 - x0) * s / steps, y0 + (y1 - y0) * s / steps + 1, c);
-    };
-    glm::vec3 grey(0.3f);
-    line(left, top, left, h - bottom, grey);
-    line(left, h - bottom, w - right, h - bottom, grey);
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.3g", 1.05 * maxV);
-    drawText(img, 4, top - 4, buf, grey, 1);
-    drawText(img, 4, h - bottom - 4, "0", grey, 1);
-    std::snprintf(buf, sizeof buf, "FRAME 1 - %zu", n);
-    drawText(img, left, h - bottom + 12, buf, grey, 2);
-    drawText(img, left, 10, title, glm::vec3(0.0f), 2);
-    int legendY = top + 4;
-    for (const auto& s : series) {
-        for (size_t i = 1; i < s.values.size(); ++i)
-            line(px(i - 1), py(s.values[i - 1]), px(i), py(s.values[i]), s.colour);
-        line(w - 200, legendY + 7, w - 180, legendY + 7, s.colour);
-        drawText(img, w - 175, legendY + 3, s.name, s.colour, 2);
-        legendY += 20;
-    }
-    writePngPreview(path, img, 0.0f);
+// One line per variant: independent, dependent, reuse.
+LinePlot variantPlot(const std::string& title, const std::string& yLabel, double xFirst,
+                     const std::vector<double>& independent, const std::vector<double>& dependent,
+                     const std::vector<double>& reuse) {
+    LinePlot p;
+    p.title = title, p.xLabel = "frame", p.yLabel = yLabel, p.xFirst = xFirst;
+    p.series = {{"independent", "#cc1a1a", independent},
+                {"dependent", "#1a66e6", dependent},
+                {"reuse", "#1a991a", reuse}};
+    return p;
 }
 
 // Frames side by side, rows of variants: one PNG strip.
@@ -198,10 +140,8 @@ void strip(const std::string& path, const std::vector<std::vector<ImageRGB>>& ro
     writePngPreview(path, img, 0.0f);
 }
 
-std::string fmt(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.4g", v);
-    return buf;
+std::string sig4(double v) {
+    return fmt::format("{:.4g}", v);
 }
 
 }  // namespace
@@ -212,7 +152,7 @@ int main(int argc, char** argv) {
     return cli::guardedMain("relume-evaluate", [&] {
         cli::Args args("relume-evaluate",
                        "The paper's evaluation on a scene with an animated light: writes "
-                       "REPORT/report.md and PNG strips and plots.");
+                       "REPORT/report.md, PNG image strips and SVG plots.");
         args.positional("SCENE", "a glTF scene with an animated point light and a camera");
         args.value("-o", "REPORT", "the folder to write (created)");
         args.value("--resolution", "WxH", "image size (default 96x96)");
@@ -272,10 +212,10 @@ int main(int argc, char** argv) {
                   "One exposure for all.\n\n| frame | RMSE without reuse | RMSE with reuse | ratio "
                   "|\n| --- | --- | --- | --- |\n";
             for (size_t i = 0; i < 10; ++i)
-                md << "| " << i + 1 << " | " << fmt(r0[i]) << " | " << fmt(r1[i]) << " | "
-                   << fmt(r1[i] / r0[i]) << " |\n";
-            md << "| mean | " << fmt(mean(r0)) << " | " << fmt(mean(r1)) << " | **"
-               << fmt(mean(r1) / mean(r0)) << "** |\n\n";
+                md << "| " << i + 1 << " | " << sig4(r0[i]) << " | " << sig4(r1[i]) << " | "
+                   << sig4(r1[i] / r0[i]) << " |\n";
+            md << "| mean | " << sig4(mean(r0)) << " | " << sig4(mean(r1)) << " | **"
+               << sig4(mean(r1) / mean(r0)) << "** |\n\n";
         }
 
         // ---- B. 100 frames at equal precompute time.
@@ -297,45 +237,41 @@ int main(int argc, char** argv) {
             fs::remove_all(c.scratch + "/b-ref");
             auto ri = rmsePerFrame(independent, reference), rd = rmsePerFrame(dependent, reference),
                  rr = rmsePerFrame(reuse, reference);
-            auto fi = flickerPerFrame(independent, reference),
-                 fd = flickerPerFrame(dependent, reference), fr = flickerPerFrame(reuse, reference);
-            plot(c.out + "/rmse-per-frame.png", "RMSE PER FRAME",
-                 {{"INDEPENDENT", {0.8f, 0.1f, 0.1f}, ri},
-                  {"DEPENDENT", {0.1f, 0.4f, 0.9f}, rd},
-                  {"REUSE", {0.1f, 0.6f, 0.1f}, rr}});
-            plot(
-                c.out + "/flicker-per-frame.png", "FLICKER PER FRAME",
-                {{"INDEPENDENT", {0.8f, 0.1f, 0.1f}, std::vector<double>(fi.begin() + 1, fi.end())},
-                 {"DEPENDENT", {0.1f, 0.4f, 0.9f}, std::vector<double>(fd.begin() + 1, fd.end())},
-                 {"REUSE", {0.1f, 0.6f, 0.1f}, std::vector<double>(fr.begin() + 1, fr.end())}});
+            const FlickerSeries fi = flicker(independent, reference),
+                                fd = flicker(dependent, reference), fr = flicker(reuse, reference);
+            writeSvgLinePlot(
+                c.out + "/rmse-per-frame.svg",
+                variantPlot("RMSE per frame", "RMSE of the indirect layer", 1, ri, rd, rr));
+            writeSvgLinePlot(c.out + "/flicker-per-frame.svg",
+                             variantPlot("Flicker per frame", "mean |e(f) − e(f−1)|", 2,
+                                         fi.perFrame, fd.perFrame, fr.perFrame));
             std::vector<size_t> some;
             for (size_t i = 0; i < frames; i += std::max<size_t>(1, frames / 8)) some.push_back(i);
             strip(c.out + "/comparison-strip.png", {independent, dependent, reuse, reference},
                   some);
-            double flI = flicker(independent, reference), flD = flicker(dependent, reference),
-                   flR = flicker(reuse, reference);
+            const double flI = fi.mean, flD = fd.mean, flR = fr.mean;
             md << "## B. " << frames << " frames at equal precompute time\n\n"
                << "One tree per key for every variant (independent and reuse share one cache; "
                   "dependent sampling has its "
                   "own, of the same size). Precompute seconds: independent "
-               << fmt(tIndependent) << ", dependent " << fmt(tDependent) << "; the reference ("
+               << sig4(tIndependent) << ", dependent " << sig4(tDependent) << "; the reference ("
                << refTrees << " trees per key, all " << refTrees * frames
-               << " trees combined with reuse, which part C checks for bias) " << fmt(tReference)
+               << " trees combined with reuse, which part C checks for bias) " << sig4(tReference)
                << ".\n\n"
                << "| variant | mean RMSE | RMSE / independent | flicker | flicker / independent "
                   "|\n| --- | --- | --- | --- | --- |\n"
-               << "| independent sampling | " << fmt(mean(ri)) << " | 1 | " << fmt(flI)
+               << "| independent sampling | " << sig4(mean(ri)) << " | 1 | " << sig4(flI)
                << " | 1 |\n"
-               << "| dependent sampling | " << fmt(mean(rd)) << " | " << fmt(mean(rd) / mean(ri))
-               << " | " << fmt(flD) << " | " << fmt(flD / flI) << " |\n"
-               << "| reuse | " << fmt(mean(rr)) << " | **" << fmt(mean(rr) / mean(ri)) << "** | "
-               << fmt(flR) << " | **" << fmt(flR / flI) << "** |\n\n"
+               << "| dependent sampling | " << sig4(mean(rd)) << " | " << sig4(mean(rd) / mean(ri))
+               << " | " << sig4(flD) << " | " << sig4(flD / flI) << " |\n"
+               << "| reuse | " << sig4(mean(rr)) << " | **" << sig4(mean(rr) / mean(ri)) << "** | "
+               << sig4(flR) << " | **" << sig4(flR / flI) << "** |\n\n"
                << "Goals: reuse's RMSE at most a third of independent sampling's ("
                << (mean(rr) / mean(ri) <= 1.0 / 3.0 ? "met" : "not met")
                << "), its flicker at most a tenth (" << (flR / flI <= 0.1 ? "met" : "not met")
                << ").\n\n"
-               << "![RMSE per frame](rmse-per-frame.png)\n\n![flicker per "
-                  "frame](flicker-per-frame.png)\n\n"
+               << "![RMSE per frame](rmse-per-frame.svg)\n\n![flicker per "
+                  "frame](flicker-per-frame.svg)\n\n"
                << "![rows: independent, dependent, reuse, reference](comparison-strip.png)\n\n"
                << "Rows of the strip: independent, dependent, reuse, reference; every "
                << std::max<size_t>(1, frames / 8) << "th frame.\n\n";
@@ -403,10 +339,10 @@ int main(int argc, char** argv) {
             for (size_t i = 0; i < checkFrames.size(); ++i) {
                 double se = std::sqrt(std::max(0.0, reuseSquares[i] - reuseMean[i] * reuseMean[i]) /
                                       (seeds - 1));
-                md << "| " << checkFrames[i] + 1 << " | " << fmt(reuseMean[i]) << " ± " << fmt(se)
-                   << " | " << fmt(noReuseMean[i]) << " | " << (traced ? fmt(tracedMean[i]) : "—")
-                   << " | " << fmt(reuseMean[i] / noReuseMean[i]) << " | "
-                   << (traced ? fmt(noReuseMean[i] / tracedMean[i]) : "—") << " |\n";
+                md << "| " << checkFrames[i] + 1 << " | " << sig4(reuseMean[i]) << " ± " << sig4(se)
+                   << " | " << sig4(noReuseMean[i]) << " | " << (traced ? sig4(tracedMean[i]) : "—")
+                   << " | " << sig4(reuseMean[i] / noReuseMean[i]) << " | "
+                   << (traced ? sig4(noReuseMean[i] / tracedMean[i]) : "—") << " |\n";
             }
             md << "\n";
         }

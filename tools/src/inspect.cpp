@@ -8,10 +8,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <numeric>
 #include <set>
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -23,10 +25,12 @@
 #include "relume/cache_format/rgbe.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
+#include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "relume/core/parse.h"
 #include "relume/player/player.h"
 #include "relume/scene/scene.h"
+#include "relume/tools/plot.h"
 #include "relume/tools/vdb_io.h"
 
 namespace relume {
@@ -36,28 +40,19 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 std::string hex64(uint64_t v) {
-    char buf[24];
-    std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
-    return buf;
+    return fmt::format("{:016x}", v);
 }
 
 std::string mib(uint64_t bytes) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.2f MiB", static_cast<double>(bytes) / (1024.0 * 1024.0));
-    return buf;
+    return fmt::format("{:.2f} MiB", static_cast<double>(bytes) / (1024.0 * 1024.0));
 }
 
 std::string fmtG(double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.4g", v);
-    return buf;
+    return fmt::format("{:.4g}", v);
 }
 
 std::string vecText(const float* v) {
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%.4g,%.4g,%.4g", static_cast<double>(v[0]),
-                  static_cast<double>(v[1]), static_cast<double>(v[2]));
-    return buf;
+    return fmt::format("{:.4g},{:.4g},{:.4g}", v[0], v[1], v[2]);
 }
 
 json vecJson(const float* v) {
@@ -416,6 +411,8 @@ std::pair<uint32_t, uint32_t> parseRange(const std::string& text, const std::str
 
 int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
     if (!args.has("-o")) throw UsageError("-o", "an output PNG is required (thumbs -o sheet.png)");
+    if (fs::path(args.get("-o")).extension() == ".svg")
+        throw UsageError("-o", "the sheet is a PNG (its labels go to an .svg beside it)");
     const uint32_t treeCount = static_cast<uint32_t>(reader.trees().size());
     if (treeCount == 0) throw UsageError("thumbs", reader.directory() + " has no trees");
     auto [first, last] = args.has("--trees") ? parseRange(args.get("--trees"), "--trees", treeCount)
@@ -482,7 +479,8 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         }
     }
     const float gain = std::exp2(exposure);
-    // Layout: cells of the thumbnail plus two label lines (9 px each), a 4 px gutter.
+    // Layout: cells of the thumbnail plus two label lines (9 px each, drawn by the SVG beside
+    // the PNG), a 4 px gutter.
     const int gutter = 4, labelHeight = 20;
     const int columns = static_cast<int>(args.integer(
         "--columns", std::max(1L, static_cast<long>(std::ceil(std::sqrt(double(n))))), 1, 4096));
@@ -492,6 +490,7 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
     ImageRGB sheet(columns * cellW + gutter, rows * cellH + gutter);
     for (glm::vec3& p : sheet.pixels) p = glm::vec3(0.02f);
     auto trees = reader.trees();
+    std::string labels;
     for (uint32_t i = 0; i < n; ++i) {
         const int cx = gutter + static_cast<int>(i % static_cast<uint32_t>(columns)) * cellW;
         const int cy = gutter + static_cast<int>(i / static_cast<uint32_t>(columns)) * cellH;
@@ -500,14 +499,12 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
                 sheet.at(cx + x, cy + y) = thumbs[i].at(x, y) * (scales[i] * gain);
         const uint32_t tree = first + i;
         const cache::TreeRecord& t = trees[tree];
-        char line1[48], line2[48];
-        std::snprintf(line1, sizeof line1, "T%u K%u", tree, t.keyIndex);
-        if (t.flags & cache::kTreeFlagMissed)
-            std::snprintf(line2, sizeof line2, "MISSED");
-        else
-            std::snprintf(line2, sizeof line2, "D=%.3G", t.denominator);
-        drawText(sheet, cx, cy + th + 3, line1, glm::vec3(1.0f));
-        drawText(sheet, cx, cy + th + 12, line2, glm::vec3(0.7f, 0.85f, 1.0f));
+        labels += fmt::format("<text x=\"{}\" y=\"{}\">T{} K{}</text>\n", cx, cy + th + 9, tree,
+                              t.keyIndex);
+        labels += fmt::format(
+            "<text x=\"{}\" y=\"{}\" fill=\"#b3d9ff\">{}</text>\n", cx, cy + th + 18,
+            (t.flags & cache::kTreeFlagMissed) ? std::string("MISSED")
+                                               : fmt::format("D={:.3G}", t.denominator));
     }
     const std::string out = args.get("-o");
     const fs::path dir = fs::path(out).parent_path();
@@ -517,11 +514,29 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         if (ec) throw IoError(dir.string(), "cannot create the output directory: " + ec.message());
     }
     writePngPreview(out, sheet, 0.0f);
+    // The labels: an SVG that shows the PNG and draws them as text in its label rows.
+    const std::string svgPath = withExtension(out, ".svg");
+    const std::string href = xmlEscape(fs::path(out).filename().string());
+    {
+        std::ofstream svg(svgPath, std::ios::binary);
+        svg << fmt::format(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" "
+            "xmlns:xlink=\"http://www.w3.org/1999/xlink\" viewBox=\"0 0 {0} {1}\" "
+            "width=\"{0}\" height=\"{1}\" font-family=\"monospace\" font-size=\"8\" "
+            "fill=\"white\">\n"
+            "<image x=\"0\" y=\"0\" width=\"{0}\" height=\"{1}\" href=\"{2}\" "
+            "xlink:href=\"{2}\" style=\"image-rendering:pixelated\"/>\n{3}</svg>\n",
+            sheet.width, sheet.height, href, labels);
+        svg.close();
+        if (!svg) throw IoError(svgPath, "cannot write");
+    }
     std::printf(
-        "%s: %u trees (%u..%u), %dx%d thumbnails (1 pixel = %dx%d), %s exposure%s, sheet %dx%d\n",
+        "%s: %u trees (%u..%u), %dx%d thumbnails (1 pixel = %dx%d), %s exposure%s, sheet %dx%d; "
+        "labels %s\n",
         out.c_str(), n, first, last, tw, th, step, step, perTree ? "per-tree" : "common",
         perTree ? "" : (": x" + fmtG(static_cast<double>(scales[0] * gain))).c_str(), sheet.width,
-        sheet.height);
+        sheet.height, svgPath.c_str());
     return 0;
 }
 

@@ -1,8 +1,8 @@
 // relume-reference: renders frames of a scene's light animation with the
 // reference path tracer into multi-layer EXR files (and PNG previews).
-#include <cstdio>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <tbb/task_arena.h>
 
 #include "relume/core/error.h"
@@ -82,11 +82,8 @@ int referenceMain(int argc, const char* const* argv) {
             rays += image.raysTraced;
             samples += image.cameraRays;
             std::string path = hasFrameField(output) ? formatFramePath(output, frame) : output;
-            char pos[128];
-            std::snprintf(pos, sizeof pos, "%.6g,%.6g,%.6g",
-                          static_cast<double>(light.positionWorld.x),
-                          static_cast<double>(light.positionWorld.y),
-                          static_cast<double>(light.positionWorld.z));
+            const std::string pos = fmt::format("{:.6g},{:.6g},{:.6g}", light.positionWorld.x,
+                                                light.positionWorld.y, light.positionWorld.z);
             writeExr(
                 path,
                 {{"", &image.combined}, {"direct", &image.direct}, {"indirect", &image.indirect}},
@@ -109,14 +106,13 @@ int referenceMain(int argc, const char* const* argv) {
         log::info("wrote " + std::to_string(frames.size()) + " frame(s): " + first +
                   (frames.size() > 1 ? " ... " + last : "") +
                   (args.has("--png") ? " (and .png previews)" : ""));
-        char summary[256];
-        std::snprintf(
-            summary, sizeof summary,
-            "done: %zu frame(s) in %.2f s; %.1f M rays, %.2f Mrays/s, %.1f ns per sample per pixel",
-            frames.size(), seconds, static_cast<double>(rays) * 1e-6,
-            seconds > 0 ? static_cast<double>(rays) * 1e-6 / seconds : 0.0,
-            samples ? seconds * 1e9 / static_cast<double>(samples) : 0.0);
-        log::info(summary);
+        log::info(
+            fmt::format("done: {} frame(s) in {:.2f} s; {:.1f} M rays, {:.2f} Mrays/s, {:.1f} ns "
+                        "per sample per "
+                        "pixel",
+                        frames.size(), seconds, static_cast<double>(rays) * 1e-6,
+                        seconds > 0 ? static_cast<double>(rays) * 1e-6 / seconds : 0.0,
+                        samples ? seconds * 1e9 / static_cast<double>(samples) : 0.0));
         return 0;
     });
 }

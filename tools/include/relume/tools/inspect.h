@@ -14,10 +14,6 @@
 #include <string>
 #include <vector>
 
-#include <glm/glm.hpp>
-
-#include "relume/core/image.h"
-
 namespace relume {
 
 namespace cache {
@@ -51,14 +47,6 @@ struct VerifyResult {
     bool intact() const { return problems.empty(); }
 };
 VerifyResult verifyCache(const std::string& cacheDir);
-
-// Draws `text` with the built-in 5×7 bitmap font (digits, A–Z, a–z shown as
-// capitals, and " .,:;+-=()/%#_[]<>*'") at pixel (x, y) (top left of the
-// first glyph), each font pixel `scale` × `scale`, 6·scale pixels per
-// character; pixels outside the image are skipped. Unknown characters draw
-// as a box.
-void drawText(ImageRGB& image, int x, int y, const std::string& text, const glm::vec3& colour,
-              int scale = 1);
 
 // The command-line program relume-inspect; returns the exit code (verify: 0
 // intact, 1 damaged).

@@ -11,6 +11,7 @@ add_library(relume_scene
   src/light_json.cpp
   src/ray_tracer.cpp
   src/scene_hash.cpp
+  src/scene_options.cpp
   src/texture.cpp)
 add_library(relume::scene ALIAS relume_scene)
 target_include_directories(relume_scene PUBLIC include)

@@ -17,8 +17,9 @@ packages=(
   nlohmann-json3-dev   # JSON (tinygltf's own json.hpp is not installed separately)
   libgtest-dev         # GoogleTest
   libtbb-dev           # TBB: threads
+  fonts-dejavu-core    # DejaVu Sans Mono: labels drawn into PNG contact sheets
   libxxhash-dev        # xxHash64 checksums
-  libfmt-dev           # fmt: text formatting (cache_format messages)
+  libfmt-dev           # fmt: text formatting
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
 )
 

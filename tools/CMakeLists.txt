@@ -8,7 +8,6 @@ add_library(relume_tools
   src/plot.cpp
   src/reference.cpp
   src/reference_main.cpp
-  src/scene_setup.cpp
   src/vdb_io.cpp)
 add_library(relume::tools ALIAS relume_tools)
 target_include_directories(relume_tools PUBLIC include)

@@ -10,6 +10,8 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
 #include "relume/core/color.h"
@@ -107,7 +109,21 @@ std::map<std::string, ImageRGB> readExr(const std::string& path,
     return result;
 }
 
+std::string labelFontPath() {
+    for (const char* candidate : {"/usr/share/fonts/truetype/dejavu/DejaVuSansMono.ttf",
+                                  "/usr/local/share/fonts/DejaVuSansMono.ttf"}) {
+        std::error_code ec;
+        if (std::filesystem::is_regular_file(candidate, ec)) return candidate;
+    }
+    return "";
+}
+
 void writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops) {
+    writePngPreview(path, image, exposureStops, {});
+}
+
+bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
+                     const std::vector<TextLabel>& labels) {
     const float scale = std::exp2(exposureStops);
     std::vector<unsigned char> bytes(image.pixels.size() * 3);
     for (size_t i = 0; i < image.pixels.size(); ++i)
@@ -116,10 +132,23 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
             bytes[3 * i + static_cast<size_t>(c)] =
                 static_cast<unsigned char>(std::lround(v * 255.0f));
         }
+    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+    bool labelled = labels.empty();
+    if (!labels.empty()) {
+        const std::string font = labelFontPath();
+        if (!font.empty()) {
+            OIIO::ImageBuf buf(spec, bytes.data());  // wraps `bytes`: text lands in place
+            labelled = true;
+            for (const TextLabel& l : labels) {
+                const float colour[3] = {l.colour.r, l.colour.g, l.colour.b};
+                labelled &=
+                    OIIO::ImageBufAlgo::render_text(buf, l.x, l.y, l.text, l.size, font, colour);
+            }
+        }
+    }
     const std::string tmp = path + ".tmp.png";
     auto out = OIIO::ImageOutput::create(tmp);
     if (!out) throw IoError(path, "cannot create a PNG writer: " + OIIO::geterror());
-    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
     if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) ||
         !out->close()) {
         std::string err = out->geterror();
@@ -128,6 +157,7 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
         throw IoError(path, "cannot write PNG: " + err);
     }
     renameOver(tmp, path);
+    return labelled;
 }
 
 }  // namespace relume

@@ -21,6 +21,7 @@
 #include "relume/precompute/trees.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
+#include "relume/scene/scene_options.h"
 
 namespace relume {
 namespace {
@@ -186,12 +187,9 @@ int precomputeMain(int argc, const char* const* argv) {
         args.value("--segment-mb", "M", "commit a segment file every M MiB of tiles (default 64)");
         args.flag("--no-sync", "skip fsync (faster; a crash may then lose committed work)");
         args.flag("--quiet", "no progress output");
-        args.value("--camera", "SPEC|NAME",
-                   "camera \"eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG\" or a scene camera's name");
-        args.value(
-            "--light", "NAME|SPEC",
-            "the scene light whose animation gives the keys, or one light spec as the only key");
-        args.value("--albedo", "R,G,B", "replace every surface's albedo");
+        declareSceneOptions(args,
+                            "the scene light whose animation gives the keys, or one light "
+                            "spec as the only key");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o") && !args.has("--dry-run"))
             throw UsageError("-o", "a cache directory is required");
@@ -214,13 +212,8 @@ int precomputeMain(int argc, const char* const* argv) {
         s.segmentBytes = static_cast<uint64_t>(args.integer("--segment-mb", 64, 1, 1 << 20)) << 20;
         if (s.quiet) log::setVerbose(false);
 
-        LoadOptions options;
-        if (args.has("--albedo"))
-            options.albedoOverride = parseVec3(args.get("--albedo"), "--albedo");
-        Scene scene = loadGltf(args.positionals()[0], options);
-        Camera camera = args.has("--camera") && isCameraSpec(args.get("--camera"))
-                            ? parseCameraSpec(args.get("--camera"))
-                            : scene.camera(args.get("--camera"));
+        Scene scene = loadSceneFromArgs(args.positionals()[0], args);
+        Camera camera = cameraFromArgs(scene, args);
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
         double clamp = args.number("--clamp", static_cast<double>(defaultClampDistance(scene)));
         if (!(clamp >= 0)) throw UsageError("--clamp", "must be >= 0");
@@ -232,7 +225,8 @@ int precomputeMain(int argc, const char* const* argv) {
         recorded.treesPerKey = treesPerKey;
         recorded.clampDistance = clamp;  // as given, not rounded to float
         recorded.keys = keys.source;
-        recorded.albedoOverride = options.albedoOverride;
+        if (args.has("--albedo"))
+            recorded.albedoOverride = parseVec3(args.get("--albedo"), "--albedo");
         const std::string cacheDir = args.get("-o");
         bool resume = false;
         namespace fs = std::filesystem;

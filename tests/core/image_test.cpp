@@ -47,6 +47,31 @@ TEST(Png, PreviewIsSrgbEncoded) {
     EXPECT_EQ(px[3], 255);
 }
 
+// Labels are drawn into the 8-bit image (OpenImageIO + FreeType, DejaVu Sans
+// Mono from fonts-dejavu-core, which install-deps installs): pixels inside the
+// text's box turn from black towards the text colour, pixels outside stay black.
+TEST(Png, LabelsAreDrawnIntoThePixels) {
+    ASSERT_NE(labelFontPath(), "") << "install fonts-dejavu-core (scripts/install-deps.sh)";
+    test::TempDir dir;
+    ImageRGB black(64, 24);
+    ASSERT_TRUE(writePngPreview(dir.file("l.png"), black, 0.0f,
+                                {{2, 14, "T12 K3", glm::vec3(1.0f, 0.0f, 0.0f), 12}}));
+    auto in = OIIO::ImageInput::open(dir.file("l.png"));
+    ASSERT_TRUE(in);
+    std::vector<unsigned char> px(64 * 24 * 3);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, px.data()));
+    int redInside = 0, litOutside = 0;
+    for (int y = 0; y < 24; ++y)
+        for (int x = 0; x < 64; ++x) {
+            const unsigned char* p = &px[3 * static_cast<size_t>(y * 64 + x)];
+            const bool inside = y >= 2 && y <= 17 && x <= 60;
+            if (inside && p[0] > 128 && p[1] == 0 && p[2] == 0) ++redInside;
+            if (!inside && (p[0] | p[1] | p[2])) ++litOutside;
+        }
+    EXPECT_GT(redInside, 20);
+    EXPECT_EQ(litOutside, 0);
+}
+
 TEST(FramePattern, ExpandsPrintfFields) {
     EXPECT_EQ(formatFramePath("out/frame_%04d.exr", 7), "out/frame_0007.exr");
     EXPECT_EQ(formatFramePath("f%d.exr", 123), "f123.exr");

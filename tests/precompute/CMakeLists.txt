@@ -26,6 +26,7 @@ relume_precompute_error(box_without_keys "--keys: --keys-box needs --keys N" ${v
 relume_precompute_error(box_inverted "--keys-box: expected x0,y0,z0,x1,y1,z1 with x0 <= x1" ${valid} -o ${work}/x --keys-box 1,0,0,0,1,1 --keys 4)
 relume_precompute_error(missing_scene "missing\\.gltf: file: cannot open" ${work}/missing.gltf -o ${work}/x)
 relume_precompute_error(no_output "-o: a cache directory is required" ${valid})
+relume_precompute_error(albedo_range "--albedo: each channel must be in \\[0, 1\\]" ${valid} -o ${work}/x --albedo -1,0,0)
 relume_precompute_error(resume_nothing "--resume: there is no cache to resume" ${valid} -o ${work}/never-built --resume)
 relume_precompute_error(not_a_cache "exists and is not a relume cache" ${valid} -o ${CMAKE_CURRENT_SOURCE_DIR} --resolution 8x8)
 # A complete cache is never overwritten without --force.

@@ -27,6 +27,7 @@
 #include "relume/core/error.h"
 #include "relume/core/frame_path.h"
 #include "relume/core/image.h"
+#include "relume/core/log.h"
 #include "relume/core/parse.h"
 #include "relume/player/player.h"
 #include "relume/scene/scene.h"
@@ -479,8 +480,8 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         }
     }
     const float gain = std::exp2(exposure);
-    // Layout: cells of the thumbnail plus two label lines (9 px each, drawn by the SVG beside
-    // the PNG), a 4 px gutter.
+    // Layout: cells of the thumbnail plus two label lines (9 px each, drawn into the PNG and
+    // again, scalable, by the SVG beside it), a 4 px gutter.
     const int gutter = 4, labelHeight = 20;
     const int columns = static_cast<int>(args.integer(
         "--columns", std::max(1L, static_cast<long>(std::ceil(std::sqrt(double(n))))), 1, 4096));
@@ -491,6 +492,7 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
     for (glm::vec3& p : sheet.pixels) p = glm::vec3(0.02f);
     auto trees = reader.trees();
     std::string labels;
+    std::vector<TextLabel> burntIn;
     for (uint32_t i = 0; i < n; ++i) {
         const int cx = gutter + static_cast<int>(i % static_cast<uint32_t>(columns)) * cellW;
         const int cy = gutter + static_cast<int>(i / static_cast<uint32_t>(columns)) * cellH;
@@ -499,12 +501,15 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
                 sheet.at(cx + x, cy + y) = thumbs[i].at(x, y) * (scales[i] * gain);
         const uint32_t tree = first + i;
         const cache::TreeRecord& t = trees[tree];
-        labels += fmt::format("<text x=\"{}\" y=\"{}\">T{} K{}</text>\n", cx, cy + th + 9, tree,
-                              t.keyIndex);
-        labels += fmt::format(
-            "<text x=\"{}\" y=\"{}\" fill=\"#b3d9ff\">{}</text>\n", cx, cy + th + 18,
-            (t.flags & cache::kTreeFlagMissed) ? std::string("MISSED")
-                                               : fmt::format("D={:.3G}", t.denominator));
+        const std::string line1 = fmt::format("T{} K{}", tree, t.keyIndex);
+        const std::string line2 = (t.flags & cache::kTreeFlagMissed)
+                                      ? std::string("MISSED")
+                                      : fmt::format("D={:.3G}", t.denominator);
+        labels += fmt::format("<text x=\"{}\" y=\"{}\">{}</text>\n", cx, cy + th + 9, line1);
+        labels += fmt::format("<text x=\"{}\" y=\"{}\" fill=\"#b3d9ff\">{}</text>\n", cx,
+                              cy + th + 18, line2);
+        burntIn.push_back({cx, cy + th + 9, line1, glm::vec3(1.0f), 9});
+        burntIn.push_back({cx, cy + th + 18, line2, glm::vec3(0.70f, 0.85f, 1.0f), 9});
     }
     const std::string out = args.get("-o");
     const fs::path dir = fs::path(out).parent_path();
@@ -513,8 +518,10 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
         fs::create_directories(dir, ec);
         if (ec) throw IoError(dir.string(), "cannot create the output directory: " + ec.message());
     }
-    writePngPreview(out, sheet, 0.0f);
-    // The labels: an SVG that shows the PNG and draws them as text in its label rows.
+    if (!writePngPreview(out, sheet, 0.0f, burntIn))
+        log::warn(out + ": labels only in the .svg beside it (the PNG needs the font " +
+                  "DejaVu Sans Mono, Debian package fonts-dejavu-core)");
+    // The labels again: an SVG that shows the PNG and draws them as text (scalable, searchable).
     const std::string svgPath = withExtension(out, ".svg");
     const std::string href = xmlEscape(fs::path(out).filename().string());
     {

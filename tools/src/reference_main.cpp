@@ -10,8 +10,8 @@
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/scene/ray_tracer.h"
+#include "relume/scene/scene_options.h"
 #include "relume/tools/reference.h"
-#include "relume/tools/scene_setup.h"
 
 namespace relume {
 

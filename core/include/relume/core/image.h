@@ -40,8 +40,26 @@ void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
 std::map<std::string, ImageRGB> readExr(const std::string& path,
                                         std::map<std::string, std::string>* attributes = nullptr);
 
+// A line of text to draw into a PNG: baseline-left at pixel (x, y), `size`
+// pixels high, sRGB colour in [0, 1].
+struct TextLabel {
+    int x = 0, y = 0;
+    std::string text;
+    glm::vec3 colour{1.0f};
+    int size = 9;
+};
+
 // Tone-maps (scale by 2^exposure, clamp, sRGB encode) and writes an 8-bit PNG
 // with OpenImageIO. Throws IoError.
 void writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops = 0.0f);
+
+// The same with `labels` drawn into the 8-bit image by OpenImageIO
+// (FreeType) in DejaVu Sans Mono (Debian fonts-dejavu-core). Returns false,
+// writing the image without labels, when that font is not installed.
+bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
+                     const std::vector<TextLabel>& labels);
+
+// The monospace font labels are drawn in, or "" when it is not installed.
+std::string labelFontPath();
 
 }  // namespace relume

@@ -1,5 +1,5 @@
-// Scene, camera and light set-up from the command-line options that every
-// relume program shares: --camera, --light, --albedo, --fps, --frame(s).
+// Scene, camera and light set-up from the command-line options that the
+// programs reading a glTF scene share: --camera, --light, --albedo, --frame(s).
 #pragma once
 
 #include <optional>
@@ -13,10 +13,12 @@
 
 namespace relume {
 
-// Declares --camera, --light, --albedo on `args`.
-void declareSceneOptions(cli::Args& args);
+// Declares --camera, --light, --albedo on `args`; `lightHelp` replaces the
+// default help of --light (relume-precompute's light gives the keys).
+void declareSceneOptions(cli::Args& args, const std::string& lightHelp = "");
 
-// Loads the scene with --albedo applied.
+// Loads the scene with --albedo applied (each channel in [0, 1], else a
+// UsageError).
 Scene loadSceneFromArgs(const std::string& path, const cli::Args& args);
 
 // --camera SPEC overrides, --camera NAME selects, otherwise the scene's first.

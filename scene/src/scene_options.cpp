@@ -1,19 +1,20 @@
-#include "relume/tools/scene_setup.h"
+#include "relume/scene/scene_options.h"
 
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 
 namespace relume {
 
-void declareSceneOptions(cli::Args& args) {
+void declareSceneOptions(cli::Args& args, const std::string& lightHelp) {
     args.value("--camera", "SPEC|NAME",
                "camera \"eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG\" (vertical fov), overriding "
                "the scene's; "
                "or the name of a scene camera");
-    args.value(
-        "--light", "SPEC|NAME",
-        "light \"pos=x,y,z [color=r,g,b] [intensity=W/sr] [spot=dx,dy,dz,innerDeg,outerDeg]\", "
-        "or the name of a scene light");
+    args.value("--light", "SPEC|NAME",
+               !lightHelp.empty()
+                   ? lightHelp
+                   : "light \"pos=x,y,z [color=r,g,b] [intensity=W/sr] "
+                     "[spot=dx,dy,dz,innerDeg,outerDeg]\", or the name of a scene light");
     args.value("--albedo", "R,G,B",
                "replace every surface's albedo (linear RGB, for untextured scenes)");
 }
@@ -32,8 +33,7 @@ Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
 
 Camera cameraFromArgs(const Scene& scene, const cli::Args& args) {
     std::string value = args.get("--camera");
-    if (!value.empty() && value.find('=') != std::string::npos)
-        return parseCameraSpec(value, "--camera");
+    if (!value.empty() && isCameraSpec(value)) return parseCameraSpec(value, "--camera");
     return scene.camera(value);
 }
 

@@ -6,6 +6,7 @@ add_library(relume_core
   src/frame_path.cpp
   src/image.cpp
   src/log.cpp
+  src/memory.cpp
   src/parse.cpp
   src/progress.cpp)
 add_library(relume::core ALIAS relume_core)

@@ -9,6 +9,7 @@ add_library(relume_scene
   src/gltf_writer.cpp
   src/light.cpp
   src/light_json.cpp
+  src/limits.cpp
   src/ray_tracer.cpp
   src/scene_hash.cpp
   src/scene_options.cpp
@@ -17,5 +18,5 @@ add_library(relume::scene ALIAS relume_scene)
 target_include_directories(relume_scene PUBLIC include)
 target_link_libraries(relume_scene
   PUBLIC relume::core glm::glm nlohmann_json::nlohmann_json
-  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF PkgConfig::OIIO Threads::Threads)
+  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF PkgConfig::OIIO Threads::Threads fmt::fmt)
 relume_set_warnings(relume_scene)

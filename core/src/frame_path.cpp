@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "relume/core/error.h"
+#include "relume/core/parse.h"
 
 namespace relume {
 
@@ -34,10 +35,17 @@ bool hasFrameField(const std::string& pattern) {
 std::string formatFramePath(const std::string& pattern, int frame) {
     auto fields = frameFields(pattern);
     if (fields.size() != 1)
-        throw UsageError("-o",
-                         "'" + pattern + "' needs exactly one frame number field such as %04d");
+        throw UsageError("-o", "'" + parse::quoted(pattern) +
+                                   "' needs exactly one frame number field such as %04d");
     auto [begin, end] = fields.front();
     std::string spec = pattern.substr(begin + 1, end - begin - 2);  // "04", "4" or ""
+    // A frame number has at most 10 digits; a wider field is a typo, not a request for
+    // megabytes of padding.
+    constexpr size_t kMaxFieldWidth = 16;
+    if (spec.size() > 4 || (!spec.empty() && std::stoul(spec) > kMaxFieldWidth))
+        throw UsageError("-o", "'" + parse::quoted(pattern) + "': the frame number field %" +
+                                   parse::quoted(spec) + "d is wider than " +
+                                   std::to_string(kMaxFieldWidth) + " digits");
     const size_t width = spec.empty() ? 0 : std::stoul(spec);
     const std::string digits = !spec.empty() && spec[0] == '0'
                                    ? fmt::format("{:0{}d}", frame, width)

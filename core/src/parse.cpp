@@ -9,6 +9,14 @@
 
 namespace relume::parse {
 
+std::string quoted(const std::string& text) {
+    constexpr size_t kMaxQuoted = 80;
+    if (text.size() <= kMaxQuoted) return text;
+    size_t cut = kMaxQuoted;
+    while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // UTF-8
+    return text.substr(0, cut) + "\u2026";
+}
+
 double number(const std::string& text, const std::string& option) {
     if (text.empty()) throw UsageError(option, "expected a number, got an empty value");
     const char* begin = text.c_str();

@@ -20,6 +20,7 @@
 #include "relume/estimator/records.h"
 #include "relume/scene/emission.h"
 #include "relume/scene/error.h"
+#include "relume/scene/limits.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
@@ -79,6 +80,13 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
                                      "cache {} was built for another scene (or camera)",
                                      hash, reader_->info().sceneHash, cacheDir));
     keys_ = estimator::keysFromRecords(reader_->keys());
+    for (size_t k = 0; k < keys_.size(); ++k) {
+        const std::string why = unusableLight(keys_[k].light, scene_.get());
+        if (!why.empty())
+            throw FileError(
+                cacheDir,
+                "key " + std::to_string(k + 1) + " (KEYS record " + std::to_string(k) + ")", why);
+    }
     trees_ = estimator::treesFromRecords(reader_->trees());
     tracer_ = std::make_unique<RayTracer>(*scene_);
     pool_ = std::make_unique<Pool>(options.threads);

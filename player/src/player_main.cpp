@@ -18,6 +18,7 @@
 #include "relume/core/parse.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
+#include "relume/scene/limits.h"
 
 namespace relume {
 namespace {
@@ -103,14 +104,23 @@ int playerMain(int argc, const char* const* argv) {
         std::vector<std::vector<PunctualLight>> frames;
         if (args.has("--light")) {
             std::vector<PunctualLight> lights;
-            for (const auto& spec : args.all("--light"))
+            for (const auto& spec : args.all("--light")) {
                 lights.push_back(parseLightSpec(spec, "--light"));
+                const std::string why = unusableLight(lights.back(), &player.scene());
+                if (!why.empty()) throw UsageError("--light", why);
+            }
             frames.push_back(lights);
         } else {
             std::vector<PunctualLight> path = args.has("--trajectory")
                                                   ? loadTrajectory(args.get("--trajectory"))
                                                   : player.keyLights();
-            for (const auto& l : path) frames.push_back({l});
+            for (size_t i = 0; i < path.size(); ++i) {
+                const std::string why = unusableLight(path[i], &player.scene());
+                if (!why.empty())
+                    throw FileError(args.has("--trajectory") ? args.get("--trajectory") : cacheDir,
+                                    "frame " + std::to_string(i + 1), why);
+                frames.push_back({path[i]});
+            }
         }
         size_t first = 1, last = frames.size();
         if (args.has("--frames")) {

@@ -14,11 +14,14 @@
 #include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/core/memory.h"
 #include "relume/core/parse.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/precompute.h"
 #include "relume/precompute/trees.h"
+#include "relume/scene/error.h"
+#include "relume/scene/limits.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/scene/scene_options.h"
@@ -31,19 +34,40 @@ extern "C" void onInterrupt(int) {
     std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
 }
 
-std::string humanBytes(double bytes) {
-    const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
-    int u = 0;
-    while (bytes >= 1024.0 && u < 4) bytes /= 1024.0, ++u;
-    return fmt::format("{:.1f} {}", bytes, units[u]);
-}
-
 struct KeyChoice {
     std::vector<Key> keys;
     KeySource source;
 };
 
+KeyChoice chooseKeysUnchecked(const Scene& scene, const cli::Args& args, uint32_t treesPerKey);
+
+// The keys, each checked like every light (limits.h) against the scene's
+// region; the error names where the key came from.
 KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
+    KeyChoice c = chooseKeysUnchecked(scene, args, treesPerKey);
+    for (size_t k = 0; k < c.keys.size(); ++k) {
+        const std::string why = unusableLight(c.keys[k].light, &scene);
+        if (why.empty()) continue;
+        const std::string key = "key " + std::to_string(k + 1);
+        switch (c.source.kind) {
+            case KeySource::Kind::JsonFile:
+                throw FileError(c.source.name, "keys[" + std::to_string(k) + "]", why);
+            case KeySource::Kind::Box:
+                throw UsageError("--keys-box", key + ": " + why);
+            case KeySource::Kind::Light:
+                throw UsageError("--light", why);
+            default:
+                throw SceneError(scene.sourcePath,
+                                 "light '" + c.source.name + "' at " +
+                                     fmt::format("{:g}", c.keys[k].timeSeconds) + " s (" + key +
+                                     ")",
+                                 why);
+        }
+    }
+    return c;
+}
+
+KeyChoice chooseKeysUnchecked(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
     KeyChoice c;
     int sources = args.has("--keys-box") + args.has("--keys-json");
     if (sources > 1)
@@ -52,6 +76,12 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
         throw UsageError("--keys", "only applies with --keys-box");
     if (args.has("--keys-box")) {
         auto v = parse::numberList(args.get("--keys-box"), 6, "--keys-box");
+        for (double x : v)
+            if (!(std::abs(x) <= kMaxCoordinate))
+                throw UsageError(
+                    "--keys-box",
+                    fmt::format("coordinates must be within ±{:g} scene units, got {:g}",
+                                kMaxCoordinate, x));
         glm::vec3 lo(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
         glm::vec3 hi(static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5]));
         if (!(lo.x <= hi.x && lo.y <= hi.y && lo.z <= hi.z))
@@ -196,7 +226,9 @@ int precomputeMain(int argc, const char* const* argv) {
 
         PrecomputeSettings s;
         if (args.has("--resolution")) parseResolution(args.get("--resolution"), s.width, s.height);
-        s.samplesPerPixel = static_cast<int>(args.integer("--spp", 1, 1, 4096));
+        // The reader's limit: a cache the player would refuse is never written.
+        s.samplesPerPixel = static_cast<int>(args.integer(
+            "--spp", 1, 1, static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
         auto treesPerKey = static_cast<uint32_t>(args.integer("--trees-per-key", 1, 1, 1000000));
         s.split = static_cast<uint32_t>(args.integer("--split", 10, 1, 100000));
         s.maxDepth = static_cast<uint32_t>(args.integer("--max-depth", 0, 0, 1000000));
@@ -211,6 +243,13 @@ int precomputeMain(int argc, const char* const* argv) {
         s.syncToDisk = !args.has("--no-sync");
         s.segmentBytes = static_cast<uint64_t>(args.integer("--segment-mb", 64, 1, 1 << 20)) << 20;
         if (s.quiet) log::setVerbose(false);
+        // The G-buffer in memory and as cache records, and the tile images in flight.
+        const uint64_t samples = static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height) *
+                                 static_cast<uint64_t>(s.samplesPerPixel);
+        requireMemory(samples * (sizeof(GBufferSample) + sizeof(cache::GBufferSample)),
+                      args.has("--spp") ? "--spp" : "--resolution",
+                      fmt::format("a {}x{} G-buffer at {} samples per pixel", s.width, s.height,
+                                  s.samplesPerPixel));
 
         Scene scene = loadSceneFromArgs(args.positionals()[0], args);
         Camera camera = cameraFromArgs(scene, args);

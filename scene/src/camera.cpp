@@ -2,8 +2,11 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
+#include "relume/scene/limits.h"
 
 namespace relume {
 
@@ -19,6 +22,19 @@ glm::vec3 Camera::rayDirection(float x, float y, int width, int height) const {
 
 glm::vec3 parseVec3(const std::string& text, const std::string& option) {
     auto v = parse::numberList(text, 3, option);
+    for (double c : v)
+        if (!std::isfinite(static_cast<float>(c)))
+            throw UsageError(option, "'" + parse::quoted(text) + "' does not fit in float");
+    return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
+}
+
+glm::vec3 parsePosition(const std::string& text, const std::string& option) {
+    auto v = parse::numberList(text, 3, option);
+    for (double c : v)
+        if (!(std::abs(c) <= kMaxCoordinate))
+            throw UsageError(option,
+                             fmt::format("coordinates must be within ±{:g} scene units, got '{}'",
+                                         kMaxCoordinate, parse::quoted(text)));
     return {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
 }
 
@@ -33,8 +49,8 @@ Camera parseCameraSpec(const std::string& spec, const std::string& option) {
             throw UsageError(option, std::string("missing ") + key + "= in '" + spec + "'");
     Camera camera;
     camera.name = "command-line camera";
-    camera.eyeWorld = parseVec3(kv["eye"], option + " eye");
-    glm::vec3 target = parseVec3(kv["target"], option + " target");
+    camera.eyeWorld = parsePosition(kv["eye"], option + " eye");
+    glm::vec3 target = parsePosition(kv["target"], option + " target");
     glm::vec3 up = kv.count("up") ? parseVec3(kv["up"], option + " up") : glm::vec3(0, 1, 0);
     double fov = parse::number(kv["fov"], option + " fov");
     if (!(fov > 0 && fov < 180))

@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/emission.h"
+#include "relume/scene/limits.h"
 #include "relume/scene/sampling.h"
 
 namespace relume {
@@ -43,7 +46,7 @@ PunctualLight parseLightSpec(const std::string& spec, const std::string& option)
     if (!kv.count("pos")) throw UsageError(option, "missing pos=x,y,z in '" + spec + "'");
     PunctualLight light;
     light.name = kv.count("name") ? kv["name"] : "command-line light";
-    light.positionWorld = parseVec3(kv["pos"], option + " pos");
+    light.positionWorld = parsePosition(kv["pos"], option + " pos");
     glm::vec3 color(1.0f);
     if (kv.count("color")) {
         color = parseVec3(kv["color"], option + " color");
@@ -58,6 +61,16 @@ PunctualLight parseLightSpec(const std::string& spec, const std::string& option)
                              "must not be negative (W/sr), got " + kv["intensity"]);
     }
     light.intensityWattsPerSr = color * intensity;
+    for (int c = 0; c < 3; ++c)
+        if (!(static_cast<double>(light.intensityWattsPerSr[c]) <= kMaxIntensity))
+            throw UsageError(
+                option + " intensity",
+                fmt::format(
+                    "colour × intensity must be at most {:g} W/sr per "
+                    "channel, got {:g}",
+                    kMaxIntensity,
+                    static_cast<double>(color[c]) *
+                        (kv.count("intensity") ? parse::number(kv["intensity"], option) : 1.0)));
     if (kv.count("spot")) {
         auto v = parse::numberList(kv["spot"], 5, option + " spot");
         glm::vec3 dir(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));

@@ -1,5 +1,6 @@
 #include "relume/scene/light_json.h"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -54,7 +55,10 @@ PunctualLight lightFromJson(const nlohmann::json& object, const std::string& pat
     try {
         return parseLightSpec(spec.str(), element);
     } catch (const UsageError& e) {
-        throw FileError(path, element, e.what());
+        // The spec parser names "ELEMENT field: message"; the file error names the same.
+        const std::string what = e.what();
+        throw FileError(path, e.option(),
+                        what.substr(std::min(what.size(), e.option().size() + 2)));
     }
 }
 

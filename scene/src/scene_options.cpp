@@ -2,6 +2,8 @@
 
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
+#include "relume/scene/error.h"
+#include "relume/scene/limits.h"
 
 namespace relume {
 
@@ -33,8 +35,14 @@ Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
 
 Camera cameraFromArgs(const Scene& scene, const cli::Args& args) {
     std::string value = args.get("--camera");
-    if (!value.empty() && isCameraSpec(value)) return parseCameraSpec(value, "--camera");
-    return scene.camera(value);
+    const bool spec = !value.empty() && isCameraSpec(value);
+    Camera camera = spec ? parseCameraSpec(value, "--camera") : scene.camera(value);
+    const std::string outside = outsideSceneRegion(scene, camera.eyeWorld);
+    if (!outside.empty()) {
+        if (spec) throw UsageError("--camera eye", outside);
+        throw SceneError(scene.sourcePath, "camera '" + camera.name + "'", "eye " + outside);
+    }
+    return camera;
 }
 
 PunctualLight LightTrack::at(size_t frameIndex) const {
@@ -47,11 +55,21 @@ LightTrack lightTrackFromArgs(const Scene& scene, const cli::Args& args, double 
     std::string value = args.get("--light");
     if (!value.empty() && isLightSpec(value)) {
         track.fixed = parseLightSpec(value, "--light");
+        const std::string why = unusableLight(*track.fixed, &scene);
+        if (!why.empty()) throw UsageError("--light", why);
         track.frameTimes = {0.0};
         return track;
     }
     track.scene = &scene.light(value);
     track.frameTimes = track.scene->frameTimes(fps);
+    for (double t : track.frameTimes) {
+        const std::string why = unusableLight(track.scene->at(t), &scene);
+        if (!why.empty())
+            throw SceneError(scene.sourcePath,
+                             "light '" + track.scene->atRest.name + "' at " +
+                                 std::to_string(t).substr(0, 8) + " s",
+                             why);
+    }
     return track;
 }
 

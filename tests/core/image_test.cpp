@@ -81,5 +81,16 @@ TEST(FramePattern, ExpandsPrintfFields) {
     EXPECT_FALSE(hasFrameField("plain.exr"));
     EXPECT_FALSE(hasFrameField("a%d_%d.exr"));
     EXPECT_THROW(formatFramePath("plain.exr", 1), UsageError);
+    EXPECT_EQ(formatFramePath("f%016d.exr", 1), "f0000000000000001.exr");
+    // A field of 99999999 digits was once honoured (890 MB); now a one-line error.
+    try {
+        formatFramePath("x_%99999999d.exr", 1);
+        ADD_FAILURE() << "a 99999999-digit field was accepted";
+    } catch (const UsageError& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  "-o: 'x_%99999999d.exr': the frame number field %99999999d is wider than 16 "
+                  "digits");
+    }
+    EXPECT_THROW(formatFramePath("f%17d.exr", 1), UsageError);
     EXPECT_EQ(withExtension("out/frame_0001.exr", ".png"), "out/frame_0001.png");
 }

@@ -30,6 +30,8 @@
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
 #include "relume/player/player.h"
+#include "relume/scene/camera.h"
+#include "relume/scene/limits.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/plot.h"
 #include "relume/tools/vdb_io.h"
@@ -569,10 +571,11 @@ int runCoverage(const std::string& dir, const cli::Args& args) {
         throw UsageError("coverage", "give --at x,y,z or --grid -o FILE.vdb");
     const PlayerOptions options = playerOptions(args);
     if (args.has("--at")) {
-        const std::vector<double> p = parse::numberList(args.get("--at"), 3, "--at");
+        const glm::vec3 at = parsePosition(args.get("--at"), "--at");
+        const std::vector<double> p = {at.x, at.y, at.z};
         CachePlayer player(dir, options);
-        const glm::vec3 at(static_cast<float>(p[0]), static_cast<float>(p[1]),
-                           static_cast<float>(p[2]));
+        const std::string why = unusableLight(probeLight(at), &player.scene());
+        if (!why.empty()) throw UsageError("--at", why);
         const double c = player.coverage(probeLight(at));
         const double se = std::sqrt(c * (1 - c) / options.coverageProbes);
         if (args.has("--json"))

@@ -9,6 +9,7 @@
 #include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/core/memory.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene_options.h"
 #include "relume/tools/reference.h"
@@ -53,6 +54,11 @@ int referenceMain(int argc, const char* const* argv) {
             throw UsageError("--fps", "must be in (0, 10000]");
         float exposure = static_cast<float>(args.number("--exposure", 0.0));
         if (settings.quiet) log::setVerbose(false);
+        // Direct, indirect and combined float RGB images, plus the EXR being written.
+        requireMemory(static_cast<uint64_t>(settings.width) *
+                          static_cast<uint64_t>(settings.height) * sizeof(float) * 3 * 4,
+                      "--resolution",
+                      fmt::format("a {}x{} image", settings.width, settings.height));
 
         Scene scene = loadSceneFromArgs(args.positionals()[0], args);
         Camera camera = cameraFromArgs(scene, args);

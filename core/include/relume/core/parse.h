@@ -10,6 +10,10 @@
 namespace relume::parse {
 
 double number(const std::string& text, const std::string& option);
+
+// `text` for quoting in a one-line message: at most 80 characters, longer
+// text cut with "…" (a flag value or a file's string may be megabytes).
+std::string quoted(const std::string& text);
 long integer(const std::string& text, const std::string& option, long min, long max);
 std::vector<double> numberList(const std::string& text, size_t expectedCount,
                                const std::string& option);

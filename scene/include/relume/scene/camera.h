@@ -35,5 +35,8 @@ void parseResolution(const std::string& text, int& width, int& height,
 
 // Parses "a,b,c" into a vector of finite floats. Throws UsageError.
 glm::vec3 parseVec3(const std::string& text, const std::string& option);
+// A position: "a,b,c" with every |coordinate| ≤ kMaxCoordinate (limits.h).
+// Throws UsageError.
+glm::vec3 parsePosition(const std::string& text, const std::string& option);
 
 }  // namespace relume

@@ -6,9 +6,11 @@
 #include <optional>
 #include <stdexcept>
 
+#include <unistd.h>
 #include <xxhash.h>
 
 #include "io.h"
+#include "relume/cache_format/directory.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 
@@ -86,6 +88,7 @@ struct PendingSegment {
 
 struct CacheWriter::Impl {
     std::string directory;
+    WriterLock lock;  // held for the writer's life (directory.h)
     WriterOptions options;
     InfoRecord info{};
     CameraRecord camera{};
@@ -96,12 +99,16 @@ struct CacheWriter::Impl {
     std::vector<GBufferSample> gbuffer;
     std::string settings;
     uint32_t generation = 0;
+    size_t committedSegments = 0;  // the segments the manifest on disk lists
 
     std::vector<uint8_t> tileDone;  // current layer
     std::optional<PendingSegment> pending;
     bool inTile = false;
     RunEntry currentRun{};
     int64_t previousTree = -1;
+    // Set when writing failed: what was not committed is gone from disk, so
+    // the writer refuses further work (reopen the cache to go on).
+    bool failed = false;
 
     ~Impl() { discardPending(); }
 
@@ -116,10 +123,47 @@ struct CacheWriter::Impl {
         std::filesystem::remove(pending->temporaryPath, ignored);
         pending.reset();
     }
+    void checkUsable() const {
+        if (failed) {
+            throw std::logic_error(
+                "CacheWriter: an earlier write failed and its uncommitted files were removed; "
+                "reopen the cache to go on");
+        }
+    }
+    // Runs `body`, a step that writes; when the file system fails it, removes
+    // everything not yet committed (the temporary files, a segment renamed
+    // but not yet listed by a manifest) before the error propagates, so that
+    // a full disk is not left full.
+    template <class Body>
+    void writing(Body&& body) {
+        try {
+            body();
+        } catch (const CacheIoError&) {
+            abandonUncommitted();
+            throw;
+        }
+    }
+    void abandonUncommitted() noexcept;
     void startSegment();
     void finishSegment();
     void writeManifest();
 };
+
+void CacheWriter::Impl::abandonUncommitted() noexcept {
+    failed = true;
+    discardPending();
+    const std::string manifestTemporary =
+        detail::joinPath(directory, std::string(kManifestFileName) + kTemporarySuffix);
+    ::unlink(manifestTemporary.c_str());
+    // Segments past those the manifest on disk lists (generation `generation`
+    // lists `committedSegments`), renamed by a commit that did not complete.
+    for (size_t i = committedSegments; i < segments.size(); ++i) {
+        const std::string path =
+            detail::joinPath(directory, detail::segmentFileName(segments[i].segmentIndex));
+        ::unlink(path.c_str());
+    }
+    segments.resize(committedSegments);
+}
 
 void CacheWriter::Impl::startSegment() {
     PendingSegment segment;
@@ -244,8 +288,10 @@ void CacheWriter::Impl::writeManifest() {
     file.close();
     crashPoint("manifest-written");
     detail::renameFile(temporaryPath, finalPath);
-    if (options.syncToDisk) detail::syncDirectory(directory);
+    // From here on the manifest on disk lists every segment finished so far.
     ++generation;
+    committedSegments = segments.size();
+    if (options.syncToDisk) detail::syncDirectory(directory);
     crashPoint("manifest-renamed");
 }
 
@@ -266,16 +312,42 @@ CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& 
                 std::to_string(samples));
     }
     checkTrees(firstLayer.trees, firstLayer.keys.size());
-    std::error_code error;
-    if (detail::pathExists(directory) && !std::filesystem::is_empty(directory, error)) {
+    const bool existed = detail::pathExists(directory);
+    if (existed && !detail::isDirectory(directory)) {
+        throw CacheIoError(directory, "", kNoOffset,
+                           "exists and is not a directory; a new cache needs a new directory");
+    }
+    // It may be empty, or hold only the leftovers of a first build that was
+    // killed before its first manifest (isInterruptedFirstBuild): those are
+    // removed once the lock is held. Anything else is refused.
+    auto refuse = [&] {
         throw CacheIoError(directory, "", kNoOffset,
                            "exists and is not empty; a new cache needs a new directory");
+    };
+    if (existed) {
+        // Someone else's files: refused before a lock file is created there.
+        for (const auto& entry : std::filesystem::directory_iterator(directory)) {
+            if (classifyCacheFile(entry.path().filename().string()).kind == CacheFileKind::Other)
+                refuse();
+        }
     }
     detail::makeDirectory(directory);
+    WriterLock lock = WriterLock::acquire(directory);  // a writer at work: "in use by PID N"
+    auto refuseOthers = [&] {
+        if (!isInterruptedFirstBuild(directory)) refuse();  // the lock file is there now
+    };
+    refuseOthers();  // again, now that no other writer can change it
+    for (const auto& entry : std::filesystem::directory_iterator(directory)) {
+        const std::string name = entry.path().filename().string();
+        if (classifyCacheFile(name).kind != CacheFileKind::Lock) {
+            detail::removeFileIfExists(entry.path().string());
+        }
+    }
 
     auto impl = std::make_unique<Impl>();
     Impl& m = *impl;
     m.directory = directory;
+    m.lock = std::move(lock);
     m.options = options;
     m.info.sceneHash = setup.sceneHash;
     m.info.width = setup.width;
@@ -302,20 +374,33 @@ CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& 
     m.trees = std::move(firstLayer.trees);
     m.settings = std::move(firstLayer.settings);
     m.tileDone.assign(m.tileCount(), 0);
-    m.writeManifest();
+    try {
+        m.writing([&] { m.writeManifest(); });
+    } catch (const CacheIoError&) {
+        m.lock.release();
+        if (!existed) ::rmdir(directory.c_str());  // only when empty: ours, created above
+        throw;
+    }
     return CacheWriter(std::move(impl));
 }
 
 CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions& options) {
-    // Leftovers of a crashed writer: temporary files, and segments the
-    // manifest does not list (renamed, but the manifest never replaced).
     ReaderOptions readerOptions;
     readerOptions.verifyChecksums = false;
     readerOptions.adviseSequential = false;
-    CacheReader reader(directory, readerOptions);
+    std::string cacheDirectory = directory;
+    if (!detail::isDirectory(directory) ||
+        !detail::pathExists(detail::joinPath(directory, kManifestFileName))) {
+        // Not a cache directory (its error), or the path of a manifest.
+        cacheDirectory = CacheReader(directory, readerOptions).directory();
+    }
+    // Locked before reading, so that the state read is the one resumed.
+    WriterLock lock = WriterLock::acquire(cacheDirectory);
+    CacheReader reader(cacheDirectory, readerOptions);
     auto impl = std::make_unique<Impl>();
     Impl& m = *impl;
     m.directory = reader.directory();
+    m.lock = std::move(lock);
     m.options = options;
     const ManifestView& view = reader.manifest();
     m.info = *view.info;
@@ -327,21 +412,22 @@ CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions&
     m.gbuffer = copyOf(view.gbuffer);
     m.settings.assign(view.settings.data(), view.settings.size());
     m.generation = view.header.generation;
+    m.committedSegments = m.segments.size();
     const uint32_t last = static_cast<uint32_t>(m.layers.size() - 1);
     m.tileDone.assign(m.tileCount(), 0);
     for (uint32_t t = 0; t < m.tileCount(); ++t) m.tileDone[t] = reader.tileDone(last, t);
 
+    // Leftovers of a crashed or failed writer: its temporary files, and
+    // segments the manifest does not list (renamed, but the manifest never
+    // replaced). Files that are not relume's are left alone.
     for (const auto& entry : std::filesystem::directory_iterator(m.directory)) {
-        const std::string name = entry.path().filename().string();
-        const bool temporary = name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0;
-        bool orphan = false;
-        unsigned index = 0;
-        char tail = 0;
-        if (std::sscanf(name.c_str(), "segment-%6u.rl%c", &index, &tail) == 2 && tail == 'b' &&
-            name == detail::segmentFileName(index)) {
-            orphan = index >= m.segments.size();
+        const CacheFileName file = classifyCacheFile(entry.path().filename().string());
+        const bool orphan =
+            file.kind == CacheFileKind::Segment && file.segmentIndex >= m.segments.size();
+        if (orphan || file.kind == CacheFileKind::ManifestTemporary ||
+            file.kind == CacheFileKind::SegmentTemporary) {
+            detail::removeFileIfExists(entry.path().string());
         }
-        if (temporary || orphan) detail::removeFileIfExists(entry.path().string());
     }
     return CacheWriter(std::move(impl));
 }
@@ -383,6 +469,7 @@ bool CacheWriter::layerComplete() const {
 
 void CacheWriter::beginLayer(LayerSetup setup, const std::vector<double>& denominators) {
     Impl& m = *impl_;
+    m.checkUsable();
     if (m.inTile) throw std::logic_error("CacheWriter::beginLayer: a tile is open");
     if (!layerComplete()) {
         throw std::logic_error("CacheWriter::beginLayer: layer " + std::to_string(layerIndex()) +
@@ -397,7 +484,7 @@ void CacheWriter::beginLayer(LayerSetup setup, const std::vector<double>& denomi
         if (!std::isfinite(d) || d < 0.0) invalid("beginLayer: a D is not finite ≥ 0");
     }
     checkTrees(setup.trees, m.keys.size() + setup.keys.size());
-    if (m.pending) m.finishSegment();
+    if (m.pending) m.writing([&] { m.finishSegment(); });
     for (size_t t = 0; t < denominators.size(); ++t) m.trees[t].denominator = denominators[t];
     LayerRecord layer{};
     layer.seed = setup.seed;
@@ -416,6 +503,7 @@ void CacheWriter::beginLayer(LayerSetup setup, const std::vector<double>& denomi
 
 void CacheWriter::beginTile(uint32_t tileIndex) {
     Impl& m = *impl_;
+    m.checkUsable();
     if (m.inTile) throw std::logic_error("CacheWriter::beginTile: tile already open");
     if (tileIndex >= m.tileCount()) {
         invalid("tile " + std::to_string(tileIndex) + " is not below " +
@@ -426,7 +514,7 @@ void CacheWriter::beginTile(uint32_t tileIndex) {
                 " is already stored");
     }
     if (m.pending && m.pending->bytesSoFar() >= m.options.maxSegmentBytes) commit();
-    if (!m.pending) m.startSegment();
+    if (!m.pending) m.writing([&] { m.startSegment(); });
     m.inTile = true;
     m.currentRun = RunEntry{tileIndex, 0, m.pending->chunkCount()};
     m.previousTree = -1;
@@ -434,6 +522,7 @@ void CacheWriter::beginTile(uint32_t tileIndex) {
 
 void CacheWriter::addChunk(uint32_t treeIndex, const uint8_t* chunk) {
     Impl& m = *impl_;
+    m.checkUsable();
     if (!m.inTile) throw std::logic_error("CacheWriter::addChunk: no tile open");
     const LayerRecord& layer = m.layers.back();
     if (treeIndex < layer.firstTree || treeIndex - layer.firstTree >= layer.treeCount ||
@@ -443,7 +532,7 @@ void CacheWriter::addChunk(uint32_t treeIndex, const uint8_t* chunk) {
     }
     m.previousTree = treeIndex;
     if (chunkIsBlack(chunk)) return;
-    m.pending->append(chunk, kChunkBytes);
+    m.writing([&] { m.pending->append(chunk, kChunkBytes); });
     m.pending->treeIndices.push_back(treeIndex);
     m.pending->checksums.push_back(XXH64(chunk, kChunkBytes, kChecksumSeed));
     ++m.currentRun.chunkCount;
@@ -451,6 +540,7 @@ void CacheWriter::addChunk(uint32_t treeIndex, const uint8_t* chunk) {
 
 void CacheWriter::endTile() {
     Impl& m = *impl_;
+    m.checkUsable();
     if (!m.inTile) throw std::logic_error("CacheWriter::endTile: no tile open");
     m.pending->runs.push_back(m.currentRun);
     m.tileDone[m.currentRun.tileIndex] = 1;
@@ -466,9 +556,12 @@ void CacheWriter::writeTile(uint32_t tileIndex, const uint32_t* treeIndices, con
 
 void CacheWriter::commit() {
     Impl& m = *impl_;
+    m.checkUsable();
     if (m.inTile) throw std::logic_error("CacheWriter::commit: a tile is open");
-    if (m.pending) m.finishSegment();
-    m.writeManifest();
+    m.writing([&] {
+        if (m.pending) m.finishSegment();
+        m.writeManifest();
+    });
 }
 
 }  // namespace relume::cache

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <tbb/task_arena.h>
 
+#include "relume/cache_format/directory.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
 #include "relume/cache_format/reader.h"
@@ -232,20 +233,41 @@ int precomputeMain(int argc, const char* const* argv) {
         namespace fs = std::filesystem;
         std::error_code ec;
         if (fs::exists(cacheDir, ec)) {
-            bool isCache = fs::exists(fs::path(cacheDir) / cache::kManifestFileName, ec);
+            const bool isCache = fs::exists(fs::path(cacheDir) / cache::kManifestFileName, ec);
+            // Only relume's own temporary files, segments and lock: a first
+            // build killed before its first manifest was in place.
+            const bool leftovers = !isCache && cache::isInterruptedFirstBuild(cacheDir);
             if (args.has("--force")) {
-                if (!isCache && fs::is_directory(cacheDir) && !fs::is_empty(cacheDir))
+                if (!isCache && !leftovers && fs::is_directory(cacheDir) && !fs::is_empty(cacheDir))
                     throw IoError(cacheDir,
                                   "exists and is not a relume cache; refusing to delete it even "
                                   "with --force");
-                fs::remove_all(cacheDir, ec);
-                if (ec) throw IoError(cacheDir, "cannot remove: " + ec.message());
+                if (fs::is_directory(cacheDir)) {
+                    // Emptied under the writers' lock (fails at once when a
+                    // writer is at work); the directory itself stays.
+                    cache::WriterLock lock = cache::WriterLock::acquire(cacheDir);
+                    for (const auto& entry : fs::directory_iterator(cacheDir)) {
+                        if (entry.path().filename() == cache::kLockFileName) continue;
+                        fs::remove_all(entry.path(), ec);
+                        if (ec)
+                            throw IoError(entry.path().string(), "cannot remove: " + ec.message());
+                    }
+                } else {
+                    fs::remove_all(cacheDir, ec);
+                    if (ec) throw IoError(cacheDir, "cannot remove: " + ec.message());
+                }
             } else if (isCache) {
                 cache::CacheReader existing(cacheDir);
                 if (existing.isComplete())
                     throw IoError(cacheDir,
                                   "a complete cache already exists; use --force to rebuild it");
+                cache::WriterLock::acquire(cacheDir);  // fails at once when a writer is at work
                 resume = true;
+            } else if (leftovers) {
+                cache::WriterLock::acquire(cacheDir);  // fails at once when a writer is at work
+                log::info(cacheDir +
+                          ": holds only the leftovers of an interrupted first build; starting "
+                          "it afresh");
             } else if (!fs::is_directory(cacheDir) || !fs::is_empty(cacheDir)) {
                 throw IoError(cacheDir, "exists and is not a relume cache; refusing to overwrite");
             }

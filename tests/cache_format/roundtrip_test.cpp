@@ -256,10 +256,12 @@ TEST(RoundTrip, ACrashAtAnyCommitStageLeavesAConsistentCache) {
         const std::string c = dir / "c";
         runUntilCrash([&](WriterOptions& options) {
             options.maxSegmentBytes = uint64_t{1} << 40;
-            CacheWriter writer =
-                CacheWriter::create(c, s.setup(), s.gbuffer(), s.layer(0, 0, 0), options);
-            for (uint32_t tile = 0; tile < 4; ++tile) s.writeTile(writer, tile, 0);
-            writer.commit();  // the state a crash must fall back to, at worst
+            {
+                CacheWriter writer =
+                    CacheWriter::create(c, s.setup(), s.gbuffer(), s.layer(0, 0, 0), options);
+                for (uint32_t tile = 0; tile < 4; ++tile) s.writeTile(writer, tile, 0);
+                writer.commit();  // the state a crash must fall back to, at worst
+            }                     // (its lock released: one writer at a time)
             options.crashPointForTests = [stage](const char* at) {
                 if (std::strcmp(at, stage) == 0) ::_exit(0);
             };

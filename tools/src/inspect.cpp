@@ -20,6 +20,7 @@
 #include <xxhash.h>
 #include <nlohmann/json.hpp>
 
+#include "relume/cache_format/directory.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
@@ -304,11 +305,13 @@ VerifyResult verifyCache(const std::string& cacheDir) {
     for (const auto& p : paths) listed.insert(fs::path(p).filename().string());
     std::error_code ec;
     for (const auto& entry : fs::directory_iterator(r.directory(), ec)) {
+        // Exactly what the next writer removes (CacheWriter::open); the lock
+        // file and files that are not relume's are ignored, as readers do.
         const std::string name = entry.path().filename().string();
-        const bool segmentLike = name.rfind(cache::kSegmentFilePrefix, 0) == 0;
-        const bool temporary =
-            name.size() > 4 && name.compare(name.size() - 4, 4, cache::kTemporarySuffix) == 0;
-        if ((segmentLike && !listed.count(name)) || temporary)
+        const cache::CacheFileKind kind = cache::classifyCacheFile(name).kind;
+        const bool orphan = kind == cache::CacheFileKind::Segment && !listed.count(name);
+        if (orphan || kind == cache::CacheFileKind::ManifestTemporary ||
+            kind == cache::CacheFileKind::SegmentTemporary)
             result.notes.push_back(
                 name +
                 " is not part of the cache (left by an interrupted writer; the next "

@@ -23,6 +23,12 @@
 // Caller mistakes (tile out of range, trees out of order) throw
 // std::invalid_argument / std::logic_error; the file system failing throws
 // CacheIoError. The destructor discards uncommitted tiles; it never commits.
+//
+// Safety (docs/cache-format.md §8.1): a writer holds the cache's WriterLock
+// (directory.h) for its life, so a second writer fails at once. When the file
+// system fails a write (disk full), everything not yet committed is removed
+// before the CacheIoError propagates, and the writer then refuses further
+// calls (std::logic_error); reopen the cache to resume from its last commit.
 #pragma once
 
 #include <cstdint>
@@ -67,14 +73,16 @@ struct WriterOptions {
 
 class CacheWriter {
   public:
-    // Creates `directory` (it must not exist, or be empty) and commits the
+    // Creates `directory` (it must not exist, be empty, or hold only an
+    // interrupted first build's leftovers, which are removed) and commits the
     // first layer's metadata. `gbuffer` holds width × height × samplesPerPixel
     // samples (format.h order).
     static CacheWriter create(const std::string& directory, const CacheSetup& setup,
                               std::vector<GBufferSample> gbuffer, LayerSetup firstLayer,
                               const WriterOptions& options = {});
     // Reopens a cache (validating it as CacheReader does) to resume or append.
-    // Removes temporary files a crashed writer left behind.
+    // Removes what a crashed writer left behind: its temporary files and
+    // orphan segments (not listed by the manifest); nothing else.
     static CacheWriter open(const std::string& directory, const WriterOptions& options = {});
 
     ~CacheWriter();

@@ -89,6 +89,7 @@ enospc)
   notes=$("$inspect" "$dir" verify) || fail "the committed state is not intact: $notes"
   grep -q "not part of the cache" <<<"$notes" && fail "leftovers: $notes"
   echo "committed state intact, nothing left over: $(ls "$dir" | tr '\n' ' '); $(df -h "$mnt" | tail -1)"
+  umount "$mnt" && trap - EXIT
   ;;
 *) fail "unknown case $case" ;;
 esac

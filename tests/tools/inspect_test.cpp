@@ -143,6 +143,9 @@ TEST_F(InspectTest, VerifyChecksInvariantsBeyondTheFormat) {
     const std::string copy = copyCache("leftovers");
     std::ofstream(fs::path(copy) / "segment-000009.rlb") << "x";
     std::ofstream(fs::path(copy) / "manifest.rlm.tmp") << "x";
+    // Not noted: a writer's (stale) lock, and files that are not relume's.
+    std::ofstream(fs::path(copy) / ".lock") << "123\n";
+    std::ofstream(fs::path(copy) / "notes.tmp") << "x";
     VerifyResult v = verifyCache(copy);
     EXPECT_TRUE(v.intact());
     EXPECT_EQ(v.notes.size(), 2u);

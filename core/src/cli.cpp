@@ -6,6 +6,8 @@
 #include <iostream>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 
@@ -97,6 +99,15 @@ std::vector<std::string> Args::all(const std::string& name) const {
 
 double Args::number(const std::string& name, double fallback) const {
     return has(name) ? parse::number(get(name), name) : fallback;
+}
+
+double Args::number(const std::string& name, double fallback, double min, double max) const {
+    if (!has(name)) return fallback;
+    const double v = parse::number(get(name), name);
+    if (!(v >= min && v <= max))
+        throw UsageError(name, fmt::format("expected a number in [{:g}, {:g}], got {}", min, max,
+                                           parse::quoted(get(name))));
+    return v;
 }
 
 long Args::integer(const std::string& name, long fallback, long min, long max) const {

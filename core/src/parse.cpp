@@ -24,7 +24,7 @@ double number(const std::string& text, const std::string& option) {
     errno = 0;
     double value = std::strtod(begin, &end);
     if (end != begin + text.size() || errno == ERANGE || !std::isfinite(value))
-        throw UsageError(option, "expected a finite number, got '" + text + "'");
+        throw UsageError(option, "expected a finite number, got '" + quoted(text) + "'");
     return value;
 }
 
@@ -34,10 +34,10 @@ long integer(const std::string& text, const std::string& option, long min, long 
     errno = 0;
     long value = std::strtol(begin, &end, 10);
     if (text.empty() || end != begin + text.size() || errno == ERANGE)
-        throw UsageError(option, "expected an integer, got '" + text + "'");
+        throw UsageError(option, "expected an integer, got '" + quoted(text) + "'");
     if (value < min || value > max)
         throw UsageError(option, "expected an integer in [" + std::to_string(min) + ", " +
-                                     std::to_string(max) + "], got " + text);
+                                     std::to_string(max) + "], got " + quoted(text));
     return value;
 }
 
@@ -53,7 +53,7 @@ std::vector<double> numberList(const std::string& text, size_t expectedCount,
     }
     if (values.size() != expectedCount)
         throw UsageError(option, "expected " + std::to_string(expectedCount) +
-                                     " comma-separated numbers, got '" + text + "'");
+                                     " comma-separated numbers, got '" + quoted(text) + "'");
     return values;
 }
 
@@ -66,17 +66,18 @@ std::map<std::string, std::string> keyValues(const std::string& text,
     while (tokens >> token) {
         size_t eq = token.find('=');
         if (eq == std::string::npos || eq == 0)
-            throw UsageError(option, "expected key=value, got '" + token + "'");
+            throw UsageError(option, "expected key=value, got '" + quoted(token) + "'");
         std::string key = token.substr(0, eq);
         bool allowed = false;
         for (const auto& k : allowedKeys) allowed = allowed || k == key;
         if (!allowed) {
             std::string list;
             for (const auto& k : allowedKeys) list += (list.empty() ? "" : ", ") + k;
-            throw UsageError(option, "unknown key '" + key + "' (expected one of: " + list + ")");
+            throw UsageError(option,
+                             "unknown key '" + quoted(key) + "' (expected one of: " + list + ")");
         }
         if (!result.emplace(key, token.substr(eq + 1)).second)
-            throw UsageError(option, "key '" + key + "' given twice");
+            throw UsageError(option, "key '" + quoted(key) + "' given twice");
     }
     return result;
 }

@@ -95,7 +95,7 @@ int playerMain(int argc, const char* const* argv) {
         options.verifyChecksums = !args.has("--no-verify");
         options.coverageProbes =
             static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
-        float exposure = static_cast<float>(args.number("--exposure", 0.0));
+        float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
         if (args.has("--quiet")) log::setVerbose(false);
 
         const std::string cacheDir = args.positionals()[0];
@@ -127,7 +127,7 @@ int playerMain(int argc, const char* const* argv) {
             std::string v = args.get("--frames");
             size_t colon = v.find(':');
             if (colon == std::string::npos)
-                throw UsageError("--frames", "expected A:B, got '" + v + "'");
+                throw UsageError("--frames", "expected A:B, got '" + parse::quoted(v) + "'");
             first = static_cast<size_t>(parse::integer(v.substr(0, colon), "--frames", 1,
                                                        static_cast<long>(frames.size())));
             last = static_cast<size_t>(parse::integer(v.substr(colon + 1), "--frames", 1,

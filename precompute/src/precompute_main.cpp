@@ -257,6 +257,9 @@ int precomputeMain(int argc, const char* const* argv) {
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
         double clamp = args.number("--clamp", static_cast<double>(defaultClampDistance(scene)));
         if (!(clamp >= 0)) throw UsageError("--clamp", "must be >= 0");
+        if (!(clamp <= kMaxCoordinate))
+            throw UsageError("--clamp",
+                             fmt::format("must be at most {:g} scene units", kMaxCoordinate));
         s.clampDistance = static_cast<float>(clamp);  // 0: no clamp
 
         if (args.has("--dry-run")) return dryRun(scene, camera, keys.keys, s);

@@ -46,7 +46,8 @@ Camera parseCameraSpec(const std::string& spec, const std::string& option) {
     auto kv = parse::keyValues(spec, {"eye", "target", "up", "fov"}, option);
     for (const char* key : {"eye", "target", "fov"})
         if (!kv.count(key))
-            throw UsageError(option, std::string("missing ") + key + "= in '" + spec + "'");
+            throw UsageError(option,
+                             std::string("missing ") + key + "= in '" + parse::quoted(spec) + "'");
     Camera camera;
     camera.name = "command-line camera";
     camera.eyeWorld = parsePosition(kv["eye"], option + " eye");

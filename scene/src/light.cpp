@@ -43,7 +43,8 @@ bool isLightSpec(const std::string& value) {
 
 PunctualLight parseLightSpec(const std::string& spec, const std::string& option) {
     auto kv = parse::keyValues(spec, {"pos", "color", "intensity", "spot", "name"}, option);
-    if (!kv.count("pos")) throw UsageError(option, "missing pos=x,y,z in '" + spec + "'");
+    if (!kv.count("pos"))
+        throw UsageError(option, "missing pos=x,y,z in '" + parse::quoted(spec) + "'");
     PunctualLight light;
     light.name = kv.count("name") ? kv["name"] : "command-line light";
     light.positionWorld = parsePosition(kv["pos"], option + " pos");

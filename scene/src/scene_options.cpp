@@ -26,8 +26,8 @@ Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
     if (args.has("--albedo")) {
         glm::vec3 a = parseVec3(args.get("--albedo"), "--albedo");
         if (a.x < 0 || a.y < 0 || a.z < 0 || a.x > 1 || a.y > 1 || a.z > 1)
-            throw UsageError("--albedo",
-                             "each channel must be in [0, 1], got '" + args.get("--albedo") + "'");
+            throw UsageError("--albedo", "each channel must be in [0, 1], got '" +
+                                             parse::quoted(args.get("--albedo")) + "'");
         options.albedoOverride = a;
     }
     return loadGltf(path, options);
@@ -84,7 +84,7 @@ std::vector<int> framesFromArgs(const cli::Args& args, size_t frameCount) {
         if (v != "all") {
             size_t colon = v.find(':');
             if (colon == std::string::npos)
-                throw UsageError("--frames", "expected A:B or all, got '" + v + "'");
+                throw UsageError("--frames", "expected A:B or all, got '" + parse::quoted(v) + "'");
             a = parse::integer(v.substr(0, colon), "--frames", 1, count);
             b = parse::integer(v.substr(colon + 1), "--frames", 1, count);
             if (b < a)

@@ -127,3 +127,15 @@ add_test(NAME cli.evaluate_report_exists
 set_tests_properties(cli.evaluate_report_exists PROPERTIES DEPENDS cli.evaluate_writes_a_report
   PASS_REGULAR_EXPRESSION "## B\\. 4 frames at equal precompute time")
 set_tests_properties(cli.evaluate_writes_a_report PROPERTIES LABELS cli)
+
+# Hostile values for every numeric flag of every program: exit status < 3 and one error line.
+# Release build only: its ~300 process starts would take ~25 minutes under ASan, and what
+# they check (exit status, message shape) is the same there.
+if(NOT RELUME_SANITIZE)
+  foreach(program precompute reference player inspect)
+    add_test(NAME cli.fuzz_flags.${program}
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_fuzz.sh ${program} ${PROJECT_BINARY_DIR}/bin
+        ${RELUME_DEFAULT_SCENE} ${out}/cli-fuzz-${program})
+    set_tests_properties(cli.fuzz_flags.${program} PROPERTIES LABELS cli TIMEOUT 600)
+  endforeach()
+endif()

@@ -425,7 +425,7 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
                                              : std::pair<uint32_t, uint32_t>{0, treeCount - 1};
     const int size = static_cast<int>(args.integer("--size", 96, 8, 1024));
     const bool perTree = args.has("--per-tree");
-    const float exposure = static_cast<float>(args.number("--exposure", 0.0));
+    const float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
     const int width = static_cast<int>(reader.info().width),
               height = static_cast<int>(reader.info().height);
     const int step = std::max(

@@ -52,7 +52,7 @@ int referenceMain(int argc, const char* const* argv) {
         double fps = args.number("--fps", 0.0);
         if (args.has("--fps") && !(fps > 0 && fps <= 10000))
             throw UsageError("--fps", "must be in (0, 10000]");
-        float exposure = static_cast<float>(args.number("--exposure", 0.0));
+        float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
         if (settings.quiet) log::setVerbose(false);
         // Direct, indirect and combined float RGB images, plus the EXR being written.
         requireMemory(static_cast<uint64_t>(settings.width) *

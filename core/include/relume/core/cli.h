@@ -34,6 +34,8 @@ class Args {
     const std::vector<std::string>& positionals() const { return positionals_; }
 
     double number(const std::string& name, double fallback) const;
+    // A number within [min, max] (UsageError otherwise).
+    double number(const std::string& name, double fallback, double min, double max) const;
     long integer(const std::string& name, long fallback, long min, long max) const;
 
     std::string usage() const;

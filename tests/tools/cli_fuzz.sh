@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# cli_fuzz.sh PROGRAM BIN_DIR SCENE WORK: every numeric flag of PROGRAM
+# (precompute, reference, player or inspect), given boundary and absurd values
+# (0, negative, 2^31, 1e19, 1e39, -1e39, NaN, inf, a 500-digit number), must
+# end in exit status 0, 1 or 2 — never a crash or a signal (>= 128) — and when
+# it is an error, in exactly one stderr line of at most 400 characters. Valid
+# values run at toy sizes (8x8 pixels). Prints one line per failure and a
+# summary; exits 1 on any failure.
+set -u
+program=$1 bin=$2 scene=$3 work=$4
+mkdir -p "$work"
+long=$(printf '9%.0s' $(seq 1 500))
+values=(0 -1 2147483648 1e19 1e39 -1e39 nan inf "$long")
+cache=$work/cache
+if [ "$program" = player ] || [ "$program" = inspect ]; then
+    "$bin/relume-precompute" "$scene" -o "$cache" --resolution 16x16 --quiet --no-sync --force \
+        || { echo "cli_fuzz: cannot build the test cache"; exit 1; }
+fi
+runs=0 failures=0
+
+check() {  # check DESCRIPTION COMMAND...
+    local what=$1
+    shift
+    local err rc lines
+    err=$(timeout 120 "$@" 2>&1 >/dev/null)
+    rc=$?
+    runs=$((runs + 1))
+    lines=$(printf '%s\n' "$err" | grep -c .)
+    if [ "$rc" -ge 3 ]; then
+        echo "FAIL (exit $rc): $what: $(printf '%s' "$err" | tail -c 300)"
+        failures=$((failures + 1))
+    elif [ "$rc" -ne 0 ] && [ "$lines" -ne 1 ]; then
+        echo "FAIL ($lines error lines): $what: $(printf '%s' "$err" | head -c 300)"
+        failures=$((failures + 1))
+    elif [ "$rc" -ne 0 ] && [ "${#err}" -gt 400 ]; then
+        echo "FAIL (error line of ${#err} characters): $what"
+        failures=$((failures + 1))
+    fi
+}
+
+pre=("$bin/relume-precompute" "$scene" -o "$work/pre" --resolution 8x8 --quiet --no-sync --force)
+ref=("$bin/relume-reference" "$scene" -o "$work/ref.exr" --resolution 8x8 --spp 1 --quiet)
+play=("$bin/relume-player" "$cache" -o "$work/play_%04d.exr" --frames 1:1 --quiet)
+inspect=("$bin/relume-inspect" "$cache")
+
+for v in "${values[@]}"; do
+    short=${v:0:12}
+    if [ "$program" = precompute ]; then
+    for flag in --spp --trees-per-key --split --max-depth --clamp --discontinuity --seed \
+        --threads --frames --segment-mb; do
+        check "precompute $flag $short" "${pre[@]}" "$flag" "$v"
+    done
+    check "precompute --resolution ${short}x8" "${pre[@]}" --resolution "${v}x8"
+    check "precompute --keys $short" "${pre[@]}" --keys-box 0.5,0.5,0.5,1.5,1.5,1.5 --keys "$v"
+    check "precompute --keys-box $short" "${pre[@]}" --keys-box "0,0,0,$v,1,1" --keys 2
+    check "precompute --light pos" "${pre[@]}" --light "pos=$v,1,1"
+    check "precompute --light intensity" "${pre[@]}" --light "pos=1,1,1 intensity=$v"
+    check "precompute --light spot" "${pre[@]}" --light "pos=1,1,1 spot=0,-1,0,10,$v"
+    check "precompute --camera eye" "${pre[@]}" --camera "eye=$v,1,-3 target=1,1,1 fov=40"
+    check "precompute --camera fov" "${pre[@]}" --camera "eye=1,1,-3 target=1,1,1 fov=$v"
+    check "precompute --albedo" "${pre[@]}" --albedo "$v,0.5,0.5"
+    elif [ "$program" = reference ]; then
+    for flag in --spp --seed --threads --fps --frame --exposure; do
+        check "reference $flag $short" "${ref[@]}" "$flag" "$v"
+    done
+    check "reference --resolution" "${ref[@]}" --resolution "8x$v"
+    check "reference --light pos" "${ref[@]}" --light "pos=1,$v,1"
+    check "reference --camera eye" "${ref[@]}" --camera "eye=1,1,$v target=1,1,1 fov=40"
+    elif [ "$program" = player ]; then
+    for flag in --threads --exposure --coverage-probes; do
+        check "player $flag $short" "${play[@]}" "$flag" "$v"
+    done
+    check "player --frames" "${play[@]}" --frames "1:$v"
+    check "player --light pos" "${play[@]}" --light "pos=1,1,$v"
+    check "player --light intensity" "${play[@]}" --light "pos=1,1,1 intensity=$v"
+    check "player --light color" "${play[@]}" --light "pos=1,1,1 color=$v,1,1"
+    else
+    check "inspect coverage --at" "${inspect[@]}" coverage --at "$v,1,1" --probes 8
+    check "inspect coverage --probes" "${inspect[@]}" coverage --at 1,1,1 --probes "$v"
+    check "inspect thumbs --size" "${inspect[@]}" thumbs -o "$work/sheet.png" --size "$v"
+    check "inspect thumbs --columns" "${inspect[@]}" thumbs -o "$work/sheet.png" --columns "$v"
+    check "inspect thumbs --exposure" "${inspect[@]}" thumbs -o "$work/sheet.png" --exposure "$v"
+    check "inspect trees --limit" "${inspect[@]}" trees --limit "$v"
+    fi
+done
+echo "cli_fuzz $program: $runs runs, $failures failures"
+[ "$failures" -eq 0 ]

@@ -86,6 +86,24 @@ void checkZero(const uint8_t* bytes, uint64_t begin, uint64_t end, const std::st
     }
 }
 
+bool within3(const float v[3], double bound) {
+    for (int c = 0; c < 3; ++c)
+        if (!(std::abs(static_cast<double>(v[c])) <= bound)) return false;  // false for NaN
+    return true;
+}
+
+bool albedo3(const float v[3]) {
+    for (int c = 0; c < 3; ++c)
+        if (!(v[c] >= 0.0f && v[c] <= 1.0f)) return false;
+    return true;
+}
+
+bool unit3(const float v[3]) {
+    const double x = v[0], y = v[1], z = v[2];
+    const double length = std::sqrt(x * x + y * y + z * z);
+    return std::abs(length - 1.0) <= kUnitTolerance;
+}
+
 bool finite3(const float v[3]) {
     return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
@@ -410,6 +428,36 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
             !finite3(key.powerWatts) || !std::isfinite(key.densityPeakPerSr)) {
             corrupt(file, element, offset, "non-finite value");
         }
+        if (!within3(key.positionWorld, kMaxCoordinate))
+            corrupt(file, element, offset,
+                    fmt::format("position ({:g}, {:g}, {:g}) is beyond ±{:g}", key.positionWorld[0],
+                                key.positionWorld[1], key.positionWorld[2], kMaxCoordinate));
+        for (int c = 0; c < 3; ++c)
+            if (!(key.powerWatts[c] >= 0.0f &&
+                  static_cast<double>(key.powerWatts[c]) <= kMaxKeyPowerWatts))
+                corrupt(file, element, offset + 44,
+                        fmt::format("power {:g} W is not within [0, {:g}]", key.powerWatts[c],
+                                    kMaxKeyPowerWatts));
+        const double peak = key.densityPeakPerSr, isotropic = 1.0 / (4.0 * 3.14159265358979323846);
+        const bool spot = key.profile == static_cast<uint32_t>(EmissionProfile::Spot);
+        if (spot ? !(peak >= isotropic * (1.0 - 1e-6) && peak <= kMaxDensityPeakPerSr)
+                 : !(std::abs(peak - isotropic) <= 1e-6 * isotropic))
+            corrupt(file, element, offset + 40,
+                    fmt::format(
+                        "peak density {:g} /sr is not {}", peak,
+                        spot ? fmt::format("within [1/4π, {:g}] for a spot", kMaxDensityPeakPerSr)
+                             : std::string("1/4π for a point light")));
+        if (spot) {
+            if (!unit3(key.directionWorld))
+                corrupt(file, element, offset + 12, "the spot axis is not a unit vector");
+            if (!(key.innerConeRad >= 0.0f && key.innerConeRad < key.outerConeRad &&
+                  key.outerConeRad <= 1.5708f))
+                corrupt(
+                    file, element, offset + 32,
+                    fmt::format("spot cones inner {:g}, outer {:g} rad break 0 <= inner < outer "
+                                "<= pi/2",
+                                key.innerConeRad, key.outerConeRad));
+        }
     }
     // A tree may use keys of its own layer or earlier ones, never later ones
     // (stage 2 proved that the layers tile the trees).
@@ -432,6 +480,28 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
         if (!finite3(tree.x1World) || !finite3(tree.n1World) || !finite3(tree.rho1)) {
             corrupt(file, element, offset, "non-finite x1, n1 or rho1");
         }
+        if (!(tree.flags & kTreeFlagMissed)) {
+            if (!within3(tree.x1World, kMaxCoordinate))
+                corrupt(file, element, offset + 8,
+                        fmt::format("x1 is beyond ±{:g}", kMaxCoordinate));
+            if (!unit3(tree.n1World))
+                corrupt(file, element, offset + 20, "n1 is not a unit vector");
+            if (!albedo3(tree.rho1))
+                corrupt(file, element, offset + 32, "rho1 is not within [0, 1]");
+        }
+    }
+    const uint64_t gbufferOffset = located.offset(SectionId::GBuffer);
+    for (size_t i = 0; i < view.gbuffer.size(); ++i) {
+        const GBufferSample& g = view.gbuffer[i];
+        if (!(g.flags & kGBufferFlagHit)) continue;
+        const uint64_t offset = gbufferOffset + i * sizeof(GBufferSample);
+        const std::string element = fmt::format("G-buffer sample {}", i);
+        if (!within3(g.positionWorld, kMaxCoordinate))
+            corrupt(file, element, offset,
+                    fmt::format("position is not finite within ±{:g}", kMaxCoordinate));
+        if (!unit3(g.normalWorld))
+            corrupt(file, element, offset + 12, "normal is not a unit vector");
+        if (!albedo3(g.albedo)) corrupt(file, element, offset + 24, "albedo is not within [0, 1]");
     }
     const uint64_t segmentsOffset = located.offset(SectionId::Segments);
     uint32_t previousLayer = 0;

@@ -141,7 +141,7 @@ LayerSetup Synthetic::layer(uint32_t firstKey, uint32_t firstTree, uint32_t exis
                                        treeCount / keyCount + 1,
                                        k % 2 ? 0.3f : 0.0f,
                                        k % 2 ? 0.6f : 0.0f,
-                                       0.0796f,
+                                       0.0795774715f,  // 1/4π (a spot's peak is at least that)
                                        {1.0f, 0.9f, 0.8f},
                                        0,
                                        0});

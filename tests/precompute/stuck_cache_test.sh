@@ -55,8 +55,10 @@ two-writers)
   dir="$work/shared"
   "$precompute" "$scene" -o "$dir" --threads 1 "${args[@]/128x96/256x192}" &
   pid=$!
-  for _ in $(seq 1 1000); do [ -s "$dir/.lock" ] && break; sleep 0.01; done
-  [ -s "$dir/.lock" ] || fail "the first writer never took its lock"
+  # The writer's own lock: held from the first manifest on (the program's early check takes
+  # and drops the lock before the scene work, so .lock alone may be that brief one).
+  for _ in $(seq 1 3000); do [ -s "$dir/.lock" ] && [ -e "$dir/manifest.rlm" ] && break; sleep 0.01; done
+  [ -s "$dir/.lock" ] && [ -e "$dir/manifest.rlm" ] || fail "the first writer never took its lock"
   for flag in "" --resume --force; do
     start=$(date +%s)
     err=$("$precompute" "$scene" -o "$dir" $flag --threads 1 "${args[@]/128x96/256x192}" 2>&1 >/dev/null)

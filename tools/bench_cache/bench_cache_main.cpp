@@ -98,8 +98,9 @@ int make(const Args& args) {
     LayerSetup layer;
     layer.seed = 1;
     layer.settings = "{\"synthetic\": true}";
-    layer.keys.push_back(
-        KeyRecord{{0, 1, 0}, {0, -1, 0}, 0, trees, 0, 0, 0.0796f, {1, 1, 1}, 0, 0});
+    layer.keys.push_back(KeyRecord{
+        {0, 1, 0}, {0, -1, 0}, 0, trees, 0, 0, 0.0795774715f, {1, 1, 1}, 0, 0});  // peak density
+                                                                                  // 1/4π
     layer.trees.resize(trees,
                        TreeRecord{0, 0, {0, 0, 0}, {0, 1, 0}, {0.5f, 0.5f, 0.5f}, 0, 1.0, 0});
     std::vector<GBufferSample> gbuffer(uint64_t{width} * height);

@@ -185,6 +185,17 @@ inline constexpr uint32_t kGBufferFlagHit = 1u << 0;  // the camera ray hit the 
 
 // GBUFFER: width × height × samplesPerPixel records; pixel-major, row 0 at the
 // top, the samples of one pixel consecutive.
+// Value ranges the reader enforces (docs/cache-format.md §9, semantic
+// checks): every coordinate within ±kMaxCoordinate scene units, key power
+// within [0, kMaxKeyPowerWatts] per channel, a key's peak density within
+// [1/4π, kMaxDensityPeakPerSr] (a point light's exactly 1/4π up to float
+// rounding), albedos within [0, 1], unit vectors within kUnitTolerance of
+// length 1. The scene library's limits (relume/scene/limits.h) are the same.
+inline constexpr double kMaxCoordinate = 1e9;
+inline constexpr double kMaxKeyPowerWatts = 1.3e10;  // 4π sr × 1e9 W/sr
+inline constexpr double kMaxDensityPeakPerSr = 1e12;
+inline constexpr double kUnitTolerance = 1e-3;
+
 struct GBufferSample {
     float positionWorld[3];  // metres
     float normalWorld[3];    // unit shading normal, facing the camera

@@ -47,7 +47,7 @@ glm::vec3 load3(const float* v) {
 }  // namespace
 
 CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& options)
-    : options_(options) {
+    : cacheDir_(cacheDir), options_(options) {
     cache::ReaderOptions ro;
     ro.verifyChecksums = options.verifyChecksums;
     reader_ = std::make_unique<cache::CacheReader>(cacheDir, ro);
@@ -218,6 +218,24 @@ double CachePlayer::coverage(const PunctualLight& light, uint64_t seed) const {
     return hits ? static_cast<double>(covered) / hits : 1.0;
 }
 
+void CachePlayer::requireFinite(const Frame& f) const {
+    for (const ImageRGB* image : {&f.direct, &f.indirect})
+        for (size_t i = 0; i < image->pixels.size(); ++i) {
+            const glm::vec3& p = image->pixels[i];
+            if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) continue;
+            const int x = static_cast<int>(i % static_cast<size_t>(image->width)),
+                      y = static_cast<int>(i / static_cast<size_t>(image->width));
+            const int tile = y / static_cast<int>(cache::kTileSize) *
+                                 static_cast<int>((reader_->info().width + cache::kTileSize - 1) /
+                                                  cache::kTileSize) +
+                             x / static_cast<int>(cache::kTileSize);
+            throw FileError(cacheDir_, fmt::format("tile {} pixel ({}, {})", tile, x, y),
+                            fmt::format("the {} layer is not finite there ({}, {}, {}): the "
+                                        "cache's values overflow once weighted",
+                                        image == &f.direct ? "direct" : "indirect", p.x, p.y, p.z));
+        }
+}
+
 Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     Frame f;
     auto t = Clock::now();
@@ -229,6 +247,7 @@ Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     f.direct = direct(lights);
     f.timing.direct = since(t);
     f.indirect = combine(w, &f.timing);
+    requireFinite(f);
     t = Clock::now();
     for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
     f.timing.coverage = since(t);
@@ -254,6 +273,7 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
     f.direct = direct({light});
     f.timing.direct = since(t);
     f.indirect = combine(w, &f.timing);
+    requireFinite(f);
     f.coverage.push_back(1.0);
     return f;
 }

@@ -141,6 +141,13 @@ int playerMain(int argc, const char* const* argv) {
                 "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
         createParentDirectory(pattern ? formatFramePath(output, 0) : output);
 
+        const Camera& camera = player.camera();
+        log::info(
+            fmt::format("{}: playing the cache's own camera (eye {:.4g}, {:.4g}, {:.4g}; "
+                        "{:.3g} degrees vertical field of view); the scene file's cameras "
+                        "are not used",
+                        cacheDir, camera.eyeWorld.x, camera.eyeWorld.y, camera.eyeWorld.z,
+                        glm::degrees(camera.yfovRad)));
         double total[4] = {0, 0, 0, 0}, writeSeconds = 0;
         uint64_t chunks = 0;
         double worstCoverage = 1.0;

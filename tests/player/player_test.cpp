@@ -249,6 +249,38 @@ TEST(PlayerStatistics, ReuseOffTheKeysIsUnbiased) {
     RecordProperty("worst_block_sigmas", std::to_string(worstSigmas));
 }
 
+// A chunk edited to the largest RGBE values (every byte 0xFF: ~1.7e38) with
+// chunk checksums not verified: the weighted combine overflows, and the player
+// says so, naming the cache and the tile, instead of writing Inf pixels.
+TEST_F(PlayerTest, AFrameThatWouldHoldInfinitePixelsIsAnError) {
+    const std::string segment = cacheDir_ + "/segment-000000.rlb";
+    {
+        std::fstream f(segment, std::ios::in | std::ios::out | std::ios::binary);
+        ASSERT_TRUE(f);
+        f.seekp(static_cast<std::streamoff>(cache::kSegmentHeaderBytes));
+        const std::vector<char> ones(cache::kChunkBytes, static_cast<char>(0xFF));
+        f.write(ones.data(), static_cast<std::streamsize>(ones.size()));
+    }
+    PlayerOptions o;
+    o.verifyChecksums = false;
+    CachePlayer player(cacheDir_, o);
+    int errors = 0;
+    for (PunctualLight light : player.keyLights()) {
+        light.intensityWattsPerSr = glm::vec3(1e9f);
+        try {
+            Frame f = player.render({light});
+            for (const glm::vec3& p : f.indirect.pixels)
+                ASSERT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z));
+        } catch (const FileError& e) {
+            EXPECT_NE(std::string(e.what()).find("not finite"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(cacheDir_ + ": tile "), std::string::npos)
+                << e.what();
+            ++errors;
+        }
+    }
+    EXPECT_GT(errors, 0);  // the edited chunk's tree is weighted by some key
+}
+
 TEST_F(PlayerTest, ALightOutsideTheCoveredRegionIsReported) {
     CachePlayer player(cacheDir_, PlayerOptions{});
     EXPECT_GT(player.coverage(player.keyLights()[0]), 0.99);

@@ -67,6 +67,9 @@ class CachePlayer {
     std::vector<PunctualLight> keyLights() const;
 
     // One frame for any set of lights (colours, intensities, cones all free).
+    // Throws FileError naming the cache and the first tile when the frame
+    // would hold a non-finite pixel (a chunk whose values overflow float once
+    // weighted): never an image with NaN or Inf in it.
     // Thread-safe with respect to the cache; uses the player's thread pool.
     Frame render(const std::vector<PunctualLight>& lights);
     // The paper's baseline at key frame `key`: only that key's trees, with
@@ -84,6 +87,9 @@ class CachePlayer {
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
 
   private:
+    void requireFinite(const Frame& frame) const;
+
+    std::string cacheDir_;
     std::unique_ptr<cache::CacheReader> reader_;
     std::vector<Key> keys_;            // the cache's keys (its layer-0 records)
     std::vector<TreeFirstHit> trees_;  // every tree's first hit and D, in tree order

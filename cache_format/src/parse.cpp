@@ -490,6 +490,16 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                 corrupt(file, element, offset + 32, "rho1 is not within [0, 1]");
         }
     }
+    // n_k counts every shot of key k, hits and misses: exactly the trees that name it.
+    std::vector<uint64_t> treesOfKey(view.keys.size(), 0);
+    for (const TreeRecord& tree : view.trees)
+        if (tree.keyIndex < treesOfKey.size()) ++treesOfKey[tree.keyIndex];
+    for (size_t k = 0; k < view.keys.size(); ++k)
+        if (treesOfKey[k] != view.keys[k].treesShot)
+            corrupt(
+                file, fmt::format("key {}", k), keysOffset + k * sizeof(KeyRecord) + 28,
+                fmt::format("treesShot is {} but {} trees name it (the weights would be biased)",
+                            view.keys[k].treesShot, treesOfKey[k]));
     const uint64_t gbufferOffset = located.offset(SectionId::GBuffer);
     for (size_t i = 0; i < view.gbuffer.size(); ++i) {
         const GBufferSample& g = view.gbuffer[i];

@@ -128,6 +128,18 @@ void CacheReader::Impl::buildTileTable(const std::vector<std::vector<RunEntry>>&
             run.segmentIndex = h.segmentIndex;
             run.runIndex = r;
             run.tileIndex = entry.tileIndex;
+            // A missed shot has no image: a chunk of one is a contradiction the player
+            // would silently drop (its weight is 0), so it is corrupt (spec §9).
+            for (uint32_t i = 0; i < run.chunkCount; ++i)
+                if (manifest.trees[run.treeIndices[i]].flags & kTreeFlagMissed)
+                    throw CorruptCacheError(
+                        segments[s].path,
+                        "tile " + std::to_string(run.tileIndex) + " tree " +
+                            std::to_string(run.treeIndices[i]),
+                        h.indexOffset + uint64_t{h.runCount} * sizeof(RunEntry) +
+                            4 * (entry.firstChunk + i),
+                        "the TREE record says the shot missed the scene, yet the tile stores "
+                        "an image of it");
         }
     }
     tilesDonePerLayer.assign(manifest.layers.size(), 0);

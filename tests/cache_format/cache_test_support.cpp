@@ -138,7 +138,8 @@ LayerSetup Synthetic::layer(uint32_t firstKey, uint32_t firstTree, uint32_t exis
         layer.keys.push_back(KeyRecord{{x, 2.0f, 0.0f},
                                        {0, -1, 0},
                                        static_cast<uint32_t>(k % 2),
-                                       treeCount / keyCount + 1,
+                                       // n_k: the trees below that name this key
+                                       treeCount / keyCount + (k < treeCount % keyCount ? 1 : 0),
                                        k % 2 ? 0.3f : 0.0f,
                                        k % 2 ? 0.6f : 0.0f,
                                        0.0795774715f,  // 1/4π (a spot's peak is at least that)
@@ -146,10 +147,11 @@ LayerSetup Synthetic::layer(uint32_t firstKey, uint32_t firstTree, uint32_t exis
                                        0,
                                        0});
     }
-    const uint32_t totalKeys = existingKeys + keyCount;
     for (uint32_t t = 0; t < treeCount; ++t) {
         const float f = static_cast<float>(firstTree + t);
-        layer.trees.push_back(TreeRecord{(firstTree + t) % totalKeys,
+        // Each tree names a key of its own layer, round robin, so that every key's
+        // treesShot counts exactly its trees (the reader checks it).
+        layer.trees.push_back(TreeRecord{existingKeys + t % keyCount,
                                          0,
                                          {f, 0, 1},
                                          {0, 1, 0},

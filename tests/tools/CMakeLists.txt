@@ -1,6 +1,6 @@
 relume_add_test_binary(relume_tools_tests
-  SOURCES reference_test.cpp inspect_test.cpp compare_test.cpp plot_test.cpp
-  LIBS relume_test_support relume::tools relume::scene relume::precompute relume::cache_format nlohmann_json::nlohmann_json
+  SOURCES reference_test.cpp inspect_test.cpp compare_test.cpp semantic_fuzz_test.cpp plot_test.cpp
+  LIBS relume_test_support relume::tools relume::scene relume::precompute relume::player relume::cache_format nlohmann_json::nlohmann_json
     fmt::fmt)
 
 # Command-line behaviour of the programs: bad scenes and absurd flags give one

@@ -10,6 +10,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 
 #include <OpenImageIO/filesystem.h>
@@ -18,6 +19,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
+#include <nlohmann/json.hpp>
 
 #include "relume/core/color.h"
 #include "relume/core/error.h"
@@ -29,8 +31,53 @@
 namespace relume {
 namespace {
 
+// User text (names, URIs, types) as it goes into a one-line message: control
+// characters become '?', and anything past kClipChars is cut (at a UTF-8
+// character boundary) and marked with "…", so that a megabyte data: URI or a
+// name with a newline cannot flood or break the line.
+constexpr size_t kClipChars = 80;
+
+std::string clip(const std::string& text) {
+    std::string out;
+    size_t chars = 0;
+    for (size_t i = 0; i < text.size(); ++i) {
+        auto c = static_cast<unsigned char>(text[i]);
+        bool continuation = (c & 0xC0) == 0x80;
+        if (!continuation && chars++ == kClipChars) return out + "…";
+        out += c < 0x20 || c == 0x7F ? '?' : static_cast<char>(c);
+    }
+    return out;
+}
+
+// A number from the file, shortest form ("0", "1e+300"), for messages.
+std::string num(double x) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%.9g", x);
+    return b;
+}
+
 std::string quoted(const std::string& name) {
-    return name.empty() ? "" : " '" + name + "'";
+    return name.empty() ? "" : " '" + clip(name) + "'";
+}
+
+// tinygltf's messages quote the input (a whole data: URI, say): every word is
+// clipped, and the lines become one.
+std::string clipWords(const std::string& message) {
+    std::string out, word;
+    auto flush = [&] {
+        out += clip(word);
+        word.clear();
+    };
+    for (char c : message) {
+        if (c == '\n' || c == '\r' || c == ' ' || c == '\t') {
+            flush();
+            if (!out.empty() && out.back() != ' ') out += ' ';
+        } else
+            word += c;
+    }
+    flush();
+    while (!out.empty() && out.back() == ' ') out.pop_back();
+    return out;
 }
 
 // Raw bytes of every image, kept by the tinygltf callback and decoded later,
@@ -51,8 +98,14 @@ bool keepImageBytes(tinygltf::Image*, const int imageIndex, std::string*, std::s
 
 class GltfLoader {
   public:
-    GltfLoader(const std::string& path, const LoadOptions& options)
-        : path_(path), options_(options) {}
+    // The component types an accessor may have for a use.
+    enum class Components { Float, FloatOrUnsignedNormalized, FloatOrNormalized, UnsignedIndex };
+    // An accessor without a bufferView is all zeros; at most this many elements.
+    static constexpr uint64_t kMaxZeroAccessorCount = uint64_t{1} << 20;
+
+    GltfLoader(const std::string& path, const LoadOptions& options,
+               const unsigned char* bytes = nullptr, size_t size = 0)
+        : path_(path), options_(options), bytes_(bytes), size_(size) {}
 
     Scene load();
 
@@ -62,6 +115,7 @@ class GltfLoader {
     }
 
     void parseFile();
+    void checkJsonShape(const nlohmann::json& root) const;
     void checkExtensions();
     std::vector<int> rootNodes();
     void traverse(int nodeIndex, const glm::mat4& parentWorld, std::vector<int>& path);
@@ -84,11 +138,11 @@ class GltfLoader {
         int componentType = 0;
         bool normalized = false;
     };
-    AccessorView view(int accessorIndex, const std::string& element,
-                      std::initializer_list<int> allowedTypes) const;
+    AccessorView view(int accessorIndex, const std::string& element, int type,
+                      Components allowed) const;
     double component(const AccessorView& v, size_t element, int c) const;
-    std::vector<glm::vec4> readVectors(int accessorIndex, const std::string& element,
-                                       std::initializer_list<int> allowedTypes) const;
+    std::vector<glm::vec4> readVectors(int accessorIndex, const std::string& element, int type,
+                                       Components allowed) const;
     std::vector<uint32_t> readIndices(int accessorIndex, const std::string& element) const;
 
     glm::mat4 nodeLocal(const tinygltf::Node& node, int nodeIndex) const;
@@ -96,6 +150,8 @@ class GltfLoader {
 
     std::string path_;
     LoadOptions options_;
+    const unsigned char* bytes_;  // the file's bytes while parsing (or the caller's)
+    size_t size_;
     tinygltf::Model model_;
     ImageBytes imageBytes_;
     Scene scene_;
@@ -110,34 +166,192 @@ class GltfLoader {
     size_t degenerateTriangles_ = 0;
 };
 
+namespace json_shape {
+
+std::string describe(const nlohmann::json& v) {
+    switch (v.type()) {
+        case nlohmann::json::value_t::object:
+            return "an object";
+        case nlohmann::json::value_t::array:
+            return "an array";
+        case nlohmann::json::value_t::string:
+            return "a string (" + clip(v.get<std::string>()) + ")";
+        case nlohmann::json::value_t::boolean:
+            return v.get<bool>() ? "true" : "false";
+        case nlohmann::json::value_t::null:
+            return "null";
+        default:
+            return clip(v.dump());
+    }
+}
+
+// Decoded size of a base64 data: URI the way tinygltf decodes it, or -1 when
+// the URI is not one that this check understands (tinygltf then judges it).
+int64_t dataUriBytes(const std::string& uri) {
+    if (uri.rfind("data:", 0) != 0) return -1;
+    size_t comma = uri.find(";base64,");
+    if (comma == std::string::npos) return -1;
+    size_t n = 0;
+    for (size_t i = comma + 8; i < uri.size(); ++i) {
+        char c = uri[i];
+        if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/')) break;
+        ++n;
+    }
+    return static_cast<int64_t>(n / 4 * 3 + (n % 4 == 0 ? 0 : n % 4 - 1));
+}
+
+}  // namespace json_shape
+
+// The structure of the JSON before tinygltf reads it: tinygltf treats a
+// top-level property of the wrong type as absent ("accessors": "x" is then
+// "0 accessors"), an optional size that is not a non-negative integer as 0, and
+// names no element in its errors. These checks name the element.
+void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
+    using json_shape::describe;
+    if (!root.is_object())
+        fail("JSON", "the top level must be an object, but is " + describe(root));
+    for (const char* name : {"extensionsUsed", "extensionsRequired"}) {
+        auto it = root.find(name);
+        if (it == root.end()) continue;
+        if (!it->is_array()) fail(name, "must be an array of strings, but is " + describe(*it));
+        for (const auto& e : *it)
+            if (!e.is_string())
+                fail(name, "must be an array of strings, but contains " + describe(e));
+    }
+    static const std::pair<const char*, const char*> arrays[] = {
+        {"accessors", "accessor"},     {"animations", "animation"}, {"buffers", "buffer"},
+        {"bufferViews", "bufferView"}, {"cameras", "camera"},       {"images", "image"},
+        {"materials", "material"},     {"meshes", "mesh"},          {"nodes", "node"},
+        {"samplers", "sampler"},       {"scenes", "scene"},         {"skins", "skin"},
+        {"textures", "texture"}};
+    for (const auto& [plural, singular] : arrays) {
+        auto it = root.find(plural);
+        if (it == root.end()) continue;
+        if (!it->is_array()) fail(plural, "must be an array, but is " + describe(*it));
+        for (size_t i = 0; i < it->size(); ++i)
+            if (!(*it)[i].is_object())
+                fail(std::string(singular) + " " + std::to_string(i),
+                     "must be an object, but is " + describe((*it)[i]));
+    }
+    for (const char* name : {"asset", "extensions"}) {
+        auto it = root.find(name);
+        if (it != root.end() && !it->is_object())
+            fail(name, "must be an object, but is " + describe(*it));
+    }
+    // A size: a non-negative integer (JSON numbers beyond 2^64 or with a
+    // fraction are floats to the parser, and so not sizes either).
+    auto size = [&](const nlohmann::json& o, const char* key, bool required,
+                    const std::string& element) -> std::optional<uint64_t> {
+        auto it = o.find(key);
+        if (it == o.end()) {
+            if (required) fail(element, std::string(key) + " is missing");
+            return std::nullopt;
+        }
+        if (!it->is_number_unsigned())
+            fail(element,
+                 std::string(key) + " must be a non-negative integer, but is " + describe(*it));
+        return it->get<uint64_t>();
+    };
+    auto at = [&](const char* plural) -> const nlohmann::json& {
+        static const nlohmann::json empty = nlohmann::json::array();
+        auto it = root.find(plural);
+        return it == root.end() ? empty : *it;
+    };
+    const auto& accessors = at("accessors");
+    for (size_t i = 0; i < accessors.size(); ++i) {
+        std::string element = "accessor " + std::to_string(i);
+        size(accessors[i], "count", true, element);
+        size(accessors[i], "byteOffset", false, element);
+        size(accessors[i], "componentType", true, element);
+        auto type = accessors[i].find("type");
+        if (type == accessors[i].end()) fail(element, "type is missing");
+        if (!type->is_string()) fail(element, "type must be a string, but is " + describe(*type));
+    }
+    const auto& views = at("bufferViews");
+    for (size_t i = 0; i < views.size(); ++i) {
+        std::string element = "bufferView " + std::to_string(i);
+        size(views[i], "buffer", true, element);
+        size(views[i], "byteOffset", false, element);
+        if (*size(views[i], "byteLength", true, element) == 0)
+            fail(element, "byteLength must be at least 1");
+        if (auto stride = size(views[i], "byteStride", false, element))
+            if (*stride < 4 || *stride > 252 || *stride % 4 != 0)
+                fail(element, "byteStride " + std::to_string(*stride) +
+                                  " must be a multiple of 4 in [4, 252]");
+    }
+    const auto& buffers = at("buffers");
+    for (size_t i = 0; i < buffers.size(); ++i) {
+        std::string element = "buffer " + std::to_string(i);
+        uint64_t byteLength = *size(buffers[i], "byteLength", true, element);
+        if (byteLength == 0) fail(element, "byteLength must be at least 1");
+        auto uri = buffers[i].find("uri");
+        if (uri == buffers[i].end()) continue;
+        if (!uri->is_string()) fail(element, "uri must be a string, but is " + describe(*uri));
+        int64_t bytes = json_shape::dataUriBytes(uri->get<std::string>());
+        if (bytes >= 0 && static_cast<uint64_t>(bytes) != byteLength)
+            fail(element, "byteLength is " + std::to_string(byteLength) +
+                              ", but its data: URI holds " + std::to_string(bytes) + " bytes");
+    }
+}
+
 void GltfLoader::parseFile() {
+    std::vector<unsigned char> file;
+    if (!bytes_) {
+        FILE* f = std::fopen(path_.c_str(), "rb");
+        if (!f) fail("file", std::string("cannot open: ") + std::strerror(errno));
+        unsigned char chunk[1 << 16];
+        size_t got;
+        while ((got = std::fread(chunk, 1, sizeof(chunk), f)) > 0)
+            file.insert(file.end(), chunk, chunk + got);
+        bool failed = std::ferror(f) != 0;
+        int error = errno;
+        std::fclose(f);
+        if (failed) fail("file", std::string("cannot read: ") + std::strerror(error));
+        bytes_ = file.data();
+        size_ = file.size();
+    }
+    if (size_ > std::numeric_limits<uint32_t>::max())
+        fail("file", "is " + std::to_string(size_) +
+                         " bytes; glTF files of 4 GiB or more are not "
+                         "supported");
+    const bool binary = size_ >= 4 && std::memcmp(bytes_, "glTF", 4) == 0;
+
+    // The JSON (of a GLB: its first chunk, when the header is sound; tinygltf
+    // reports a broken header or malformed JSON itself).
+    const char* jsonBegin = reinterpret_cast<const char*>(bytes_);
+    size_t jsonSize = size_;
+    if (binary) {
+        uint32_t chunkLength = 0, chunkType = 0;
+        if (size_ >= 20) {
+            std::memcpy(&chunkLength, bytes_ + 12, 4);
+            std::memcpy(&chunkType, bytes_ + 16, 4);
+        }
+        jsonSize =
+            size_ >= 20 && chunkType == 0x4E4F534A && chunkLength <= size_ - 20 ? chunkLength : 0;
+        jsonBegin += 20;
+    }
+    if (jsonSize > 0) {
+        nlohmann::json root =
+            nlohmann::json::parse(jsonBegin, jsonBegin + jsonSize, nullptr, false);
+        if (!root.is_discarded()) checkJsonShape(root);
+    }
+
     tinygltf::TinyGLTF gltf;
     gltf.SetImageLoader(keepImageBytes, &imageBytes_);
     std::string err, warn;
-    bool ok = false;
-    std::string lower = path_;
-    std::transform(lower.begin(), lower.end(), lower.begin(),
-                   [](unsigned char c) { return std::tolower(c); });
-    FILE* probe = std::fopen(path_.c_str(), "rb");
-    if (!probe) fail("file", std::string("cannot open: ") + std::strerror(errno));
-    unsigned char magic[4] = {0, 0, 0, 0};
-    size_t got = std::fread(magic, 1, 4, probe);
-    std::fclose(probe);
-    bool binary = got == 4 && std::memcmp(magic, "glTF", 4) == 0;
-    if (binary)
-        ok = gltf.LoadBinaryFromFile(&model_, &err, &warn, path_);
-    else
-        ok = gltf.LoadASCIIFromFile(&model_, &err, &warn, path_);
-    if (!warn.empty()) {
-        std::string w = warn;
-        std::replace(w.begin(), w.end(), '\n', ' ');
-        log::warn(path_ + ": " + w);
-    }
+    const size_t slash = path_.find_last_of("/\\");
+    const std::string baseDir = slash == std::string::npos ? "" : path_.substr(0, slash);
+    const auto size32 = static_cast<unsigned int>(size_);
+    bool ok =
+        binary ? gltf.LoadBinaryFromMemory(&model_, &err, &warn, bytes_, size32, baseDir)
+               : gltf.LoadASCIIFromString(&model_, &err, &warn,
+                                          reinterpret_cast<const char*>(bytes_), size32, baseDir);
+    if (!warn.empty()) log::warn(path_ + ": " + clipWords(warn));
+    bytes_ = nullptr;  // tinygltf has copied what it needs
+    size_ = 0;
     if (!ok) {
-        std::string e = err.empty() ? "tinygltf could not parse the file" : err;
-        while (!e.empty() && (e.back() == '\n' || e.back() == ' ')) e.pop_back();
-        std::replace(e.begin(), e.end(), '\n', ' ');
-        fail(binary ? "GLB" : "JSON", e);
+        std::string e = clipWords(err);
+        fail(binary ? "GLB" : "JSON", e.empty() ? "tinygltf could not parse the file" : e);
     }
 }
 
@@ -148,23 +362,36 @@ void GltfLoader::checkExtensions() {
         // Lambertian anyway: accepted, and ignored.
         bool ignorable = ext.rfind("KHR_materials_", 0) == 0;
         if (ignorable)
-            log::warn(path_ + ": required extension '" + ext +
+            log::warn(path_ + ": required extension '" + clip(ext) +
                       "' is ignored (relume is Lambertian)");
         if (!understood && !ignorable)
             fail("extensionsRequired",
-                 "the file requires extension '" + ext + "', which relume does not support");
+                 "the file requires extension '" + clip(ext) + "', which relume does not support");
     }
 }
 
 glm::mat4 GltfLoader::nodeLocal(const tinygltf::Node& node, int nodeIndex) const {
     std::string element = "node " + std::to_string(nodeIndex) + quoted(node.name);
+    // Finite in float too: 1e300 is a finite double but an infinite float.
     auto finite = [&](const std::vector<double>& v, const char* what) {
-        for (double x : v)
-            if (!std::isfinite(x)) fail(element, std::string(what) + " is not finite");
+        for (size_t i = 0; i < v.size(); ++i) {
+            if (!std::isfinite(v[i])) fail(element, std::string(what) + " is not finite");
+            if (std::abs(v[i]) > static_cast<double>(std::numeric_limits<float>::max()))
+                fail(element, std::string(what) + " element " + std::to_string(i) + " (" +
+                                  num(v[i]) + ") is beyond the range of float");
+        }
     };
     if (!node.matrix.empty()) {
         if (node.matrix.size() != 16) fail(element, "matrix must have 16 numbers");
         finite(node.matrix, "matrix");
+        // glTF node matrices are affine (decomposable into TRS): the last row
+        // is 0 0 0 1; a zero or projective matrix has no position.
+        const double row[4] = {node.matrix[3], node.matrix[7], node.matrix[11], node.matrix[15]};
+        if (std::abs(row[0]) > 1e-6 || std::abs(row[1]) > 1e-6 || std::abs(row[2]) > 1e-6 ||
+            std::abs(row[3] - 1.0) > 1e-6)
+            fail(element, "matrix's last row is " + num(row[0]) + " " + num(row[1]) + " " +
+                              num(row[2]) + " " + num(row[3]) +
+                              ", but must be 0 0 0 1 (glTF node matrices are affine)");
         glm::mat4 m;
         for (int i = 0; i < 16; ++i)
             glm::value_ptr(m)[i] = static_cast<float>(node.matrix[i]);  // column-major, as glTF
@@ -192,8 +419,97 @@ glm::mat4 GltfLoader::nodeLocal(const tinygltf::Node& node, int nodeIndex) const
     return a.localAt(0.0, {});
 }
 
-GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& element,
-                                          std::initializer_list<int> allowedTypes) const {
+bool finiteMatrix(const glm::mat4& m) {
+    for (int i = 0; i < 16; ++i)
+        if (!std::isfinite(glm::value_ptr(m)[i])) return false;
+    return true;
+}
+
+const char* componentTypeName(int componentType) {
+    switch (componentType) {
+        case TINYGLTF_COMPONENT_TYPE_BYTE:
+            return "BYTE";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+            return "UNSIGNED_BYTE";
+        case TINYGLTF_COMPONENT_TYPE_SHORT:
+            return "SHORT";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+            return "UNSIGNED_SHORT";
+        case TINYGLTF_COMPONENT_TYPE_INT:
+            return "INT";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+            return "UNSIGNED_INT";
+        case TINYGLTF_COMPONENT_TYPE_FLOAT:
+            return "FLOAT";
+        case TINYGLTF_COMPONENT_TYPE_DOUBLE:
+            return "DOUBLE";
+        default:
+            return "unknown";
+    }
+}
+
+const char* typeName(int type) {
+    switch (type) {
+        case TINYGLTF_TYPE_SCALAR:
+            return "SCALAR";
+        case TINYGLTF_TYPE_VEC2:
+            return "VEC2";
+        case TINYGLTF_TYPE_VEC3:
+            return "VEC3";
+        case TINYGLTF_TYPE_VEC4:
+            return "VEC4";
+        case TINYGLTF_TYPE_MAT2:
+            return "MAT2";
+        case TINYGLTF_TYPE_MAT3:
+            return "MAT3";
+        case TINYGLTF_TYPE_MAT4:
+            return "MAT4";
+        default:
+            return "unknown";
+    }
+}
+
+// Whether an accessor's component type may be read for a use (glTF 2.0
+// §3.7.2.1 and §3.11: float, or normalized integers where the spec allows).
+bool componentsAllowed(GltfLoader::Components allowed, int ct, bool normalized) {
+    using C = GltfLoader::Components;
+    const bool isFloat = ct == TINYGLTF_COMPONENT_TYPE_FLOAT;
+    const bool unsignedNorm = normalized && (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                                             ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
+    const bool signedNorm =
+        normalized && (ct == TINYGLTF_COMPONENT_TYPE_BYTE || ct == TINYGLTF_COMPONENT_TYPE_SHORT);
+    switch (allowed) {
+        case C::Float:
+            return isFloat;
+        case C::FloatOrUnsignedNormalized:
+            return isFloat || unsignedNorm;
+        case C::FloatOrNormalized:
+            return isFloat || unsignedNorm || signedNorm;
+        case C::UnsignedIndex:
+            return !normalized && (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                                   ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ||
+                                   ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT);
+    }
+    return false;
+}
+
+const char* componentsDescription(GltfLoader::Components allowed) {
+    using C = GltfLoader::Components;
+    switch (allowed) {
+        case C::Float:
+            return "FLOAT";
+        case C::FloatOrUnsignedNormalized:
+            return "FLOAT or normalized UNSIGNED_BYTE/UNSIGNED_SHORT";
+        case C::FloatOrNormalized:
+            return "FLOAT or normalized BYTE/UNSIGNED_BYTE/SHORT/UNSIGNED_SHORT";
+        case C::UnsignedIndex:
+            return "UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT";
+    }
+    return "";
+}
+
+GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& element, int type,
+                                          Components allowed) const {
     std::string name = "accessor " + std::to_string(accessorIndex) + " (" + element + ")";
     if (accessorIndex < 0 || static_cast<size_t>(accessorIndex) >= model_.accessors.size())
         fail(element, "accessor index " + std::to_string(accessorIndex) +
@@ -201,8 +517,16 @@ GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& 
                           " accessors)");
     const auto& acc = model_.accessors[static_cast<size_t>(accessorIndex)];
     if (acc.sparse.isSparse) fail(name, "sparse accessors are not supported");
-    if (std::find(allowedTypes.begin(), allowedTypes.end(), acc.type) == allowedTypes.end())
-        fail(name, "unexpected accessor type " + std::to_string(acc.type));
+    if (acc.type != type || !componentsAllowed(allowed, acc.componentType, acc.normalized)) {
+        if (allowed == Components::UnsignedIndex && acc.type == type)
+            fail(name, "indices must be unsigned byte, short or int, but are " +
+                           std::string(acc.normalized ? "normalized " : "") +
+                           componentTypeName(acc.componentType));
+        fail(name, std::string("must be ") + componentsDescription(allowed) + " " + typeName(type) +
+                       ", but is " + (acc.normalized ? "normalized " : "") +
+                       componentTypeName(acc.componentType) + " " + typeName(acc.type) +
+                       " (componentType " + std::to_string(acc.componentType) + ")");
+    }
     AccessorView v;
     v.components = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(acc.type));
     int componentSize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(acc.componentType));
@@ -211,7 +535,15 @@ GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& 
     v.componentType = acc.componentType;
     v.normalized = acc.normalized;
     v.count = acc.count;
-    if (acc.bufferView < 0) return v;  // glTF: no bufferView means all zeros
+    if (acc.bufferView < 0) {
+        // glTF: no bufferView means all zeros. Nothing bounds the count then
+        // but memory: relume refuses what no real file needs.
+        if (v.count > kMaxZeroAccessorCount)
+            fail(name, "count " + std::to_string(v.count) +
+                           " without a bufferView (all zeros) is more than relume accepts (" +
+                           std::to_string(kMaxZeroAccessorCount) + ")");
+        return v;
+    }
     if (static_cast<size_t>(acc.bufferView) >= model_.bufferViews.size())
         fail(name, "bufferView " + std::to_string(acc.bufferView) + " out of range (the file has " +
                        std::to_string(model_.bufferViews.size()) + ")");
@@ -220,8 +552,9 @@ GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& 
     if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= model_.buffers.size())
         fail(bvName, "buffer " + std::to_string(bv.buffer) + " out of range");
     const auto& buffer = model_.buffers[static_cast<size_t>(bv.buffer)];
-    // All sizes in 64-bit with explicit overflow checks: a hostile file may
-    // give counts near 2^64.
+    // Every size is a file's 64-bit number, up to 2^64 - 1: no sum or product
+    // is formed before each term is known to fit in what is left of the
+    // buffer, so nothing can wrap (and messages print the operands).
     const uint64_t elementSize =
         static_cast<uint64_t>(v.components) * static_cast<uint64_t>(componentSize);
     const uint64_t stride = bv.byteStride ? bv.byteStride : elementSize;
@@ -233,17 +566,19 @@ GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& 
                          std::to_string(bv.byteLength) + " exceeds buffer " +
                          std::to_string(bv.buffer) + " of " + std::to_string(buffer.data.size()) +
                          " bytes");
+    if (acc.byteOffset > bv.byteLength)
+        fail(name, "byteOffset " + std::to_string(acc.byteOffset) +
+                       " is beyond the end of bufferView " + std::to_string(acc.bufferView) +
+                       " (byteLength " + std::to_string(bv.byteLength) + ")");
     if (v.count > 0) {
-        const uint64_t maxCount = std::numeric_limits<uint64_t>::max() / stride;
-        if (v.count - 1 > maxCount) fail(name, "count " + std::to_string(v.count) + " overflows");
-        uint64_t last = (v.count - 1) * stride;
-        uint64_t end = acc.byteOffset + last + elementSize;
-        if (end < last || end > bv.byteLength)
-            fail(name, "byteOffset " + std::to_string(acc.byteOffset) + " + " +
-                           std::to_string(v.count) + " elements of stride " +
-                           std::to_string(stride) + " needs " + std::to_string(end) +
-                           " bytes, but bufferView " + std::to_string(acc.bufferView) + " has " +
-                           std::to_string(bv.byteLength));
+        // Needs byteOffset + (count - 1) * stride + elementSize <= byteLength.
+        const uint64_t room = bv.byteLength - acc.byteOffset;
+        if (elementSize > room || (v.count - 1) > (room - elementSize) / stride)
+            fail(name, "byteOffset " + std::to_string(acc.byteOffset) + " + (count " +
+                           std::to_string(v.count) + " - 1) × stride " + std::to_string(stride) +
+                           " + element size " + std::to_string(elementSize) +
+                           " exceeds the byteLength " + std::to_string(bv.byteLength) +
+                           " of bufferView " + std::to_string(acc.bufferView));
     }
     v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
     v.stride = stride;
@@ -285,8 +620,8 @@ double GltfLoader::component(const AccessorView& v, size_t element, int c) const
 }
 
 std::vector<glm::vec4> GltfLoader::readVectors(int accessorIndex, const std::string& element,
-                                               std::initializer_list<int> allowedTypes) const {
-    AccessorView v = view(accessorIndex, element, allowedTypes);
+                                               int type, Components allowed) const {
+    AccessorView v = view(accessorIndex, element, type, allowed);
     std::vector<glm::vec4> out(v.count, glm::vec4(0.0f));
     for (size_t i = 0; i < v.count; ++i)
         for (int c = 0; c < std::min(v.components, 4); ++c) {
@@ -301,12 +636,7 @@ std::vector<glm::vec4> GltfLoader::readVectors(int accessorIndex, const std::str
 }
 
 std::vector<uint32_t> GltfLoader::readIndices(int accessorIndex, const std::string& element) const {
-    AccessorView v = view(accessorIndex, element, {TINYGLTF_TYPE_SCALAR});
-    if (v.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
-        v.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-        v.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-        fail("accessor " + std::to_string(accessorIndex) + " (" + element + ")",
-             "indices must be unsigned byte, short or int");
+    AccessorView v = view(accessorIndex, element, TINYGLTF_TYPE_SCALAR, Components::UnsignedIndex);
     std::vector<uint32_t> out(v.count);
     for (size_t i = 0; i < v.count; ++i) out[i] = static_cast<uint32_t>(component(v, i, 0));
     return out;
@@ -513,7 +843,7 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
     auto pos = prim.attributes.find("POSITION");
     if (pos == prim.attributes.end()) fail(element, "has no POSITION attribute");
     std::vector<glm::vec4> positions =
-        readVectors(pos->second, "POSITION of " + element, {TINYGLTF_TYPE_VEC3});
+        readVectors(pos->second, "POSITION of " + element, TINYGLTF_TYPE_VEC3, Components::Float);
 
     int material = defaultMaterial_;
     int texCoordSet = 0;
@@ -534,7 +864,7 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         else {
             uvs = readVectors(uv->second,
                               "TEXCOORD_" + std::to_string(texCoordSet) + " of " + element,
-                              {TINYGLTF_TYPE_VEC2});
+                              TINYGLTF_TYPE_VEC2, Components::FloatOrUnsignedNormalized);
             if (uvs.size() != positions.size())
                 fail(element, "TEXCOORD count " + std::to_string(uvs.size()) +
                                   " differs from POSITION count " +
@@ -598,7 +928,7 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
     if (!warnedClamp_ && materialMaxAlbedo_[static_cast<size_t>(material)] > kMaxAlbedo) {
         warnedClamp_ = true;
         const Material& m = scene_.materials[static_cast<size_t>(material)];
-        log::warn(path_ + ": " + element + ": material '" + m.name + "' has albedo up to " +
+        log::warn(path_ + ": " + element + ": material '" + clip(m.name) + "' has albedo up to " +
                   std::to_string(materialMaxAlbedo_[static_cast<size_t>(material)]) +
                   "; every albedo is clamped to at most 0.95 (a closed room of albedo 1 has no "
                   "finite solution)");
@@ -613,7 +943,7 @@ void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
     const auto& cam = model_.cameras[static_cast<size_t>(node.camera)];
     std::string element = "camera " + std::to_string(node.camera) + quoted(cam.name);
     if (cam.type != "perspective") {
-        log::warn(path_ + ": " + element + " is " + cam.type +
+        log::warn(path_ + ": " + element + " is " + clip(cam.type) +
                   "; only perspective cameras are used");
         return;
     }
@@ -623,6 +953,8 @@ void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
     Camera c;
     c.name = cam.name.empty() ? node.name : cam.name;
     c.eyeWorld = glm::vec3(world[3]);
+    if (!finiteMatrix(world))
+        fail(element, "its node's world transform is not finite (check the node transforms)");
     glm::mat3 axes(world);
     for (int i = 0; i < 3; ++i) {
         if (glm::length(axes[i]) <= 0.0f) fail(element, "its node transform is singular");
@@ -654,8 +986,9 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
             else if (s.interpolation == "CUBICSPLINE")
                 track.interpolation = Interpolation::CubicSpline;
             else
-                fail(element, "unknown interpolation '" + s.interpolation + "'");
-            auto input = readVectors(s.input, "input of " + element, {TINYGLTF_TYPE_SCALAR});
+                fail(element, "unknown interpolation '" + clip(s.interpolation) + "'");
+            auto input = readVectors(s.input, "input of " + element, TINYGLTF_TYPE_SCALAR,
+                                     Components::Float);
             if (input.empty()) fail(element, "has no keyframes");
             for (size_t k = 0; k < input.size(); ++k) {
                 if (k > 0 && !(input[k].x > input[k - 1].x))
@@ -665,8 +998,10 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
                              std::to_string(input[k - 1].x));
                 track.timesSeconds.push_back(input[k].x);
             }
-            auto output = readVectors(s.output, "output of " + element,
-                                      {track.isRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3});
+            auto output =
+                readVectors(s.output, "output of " + element,
+                            track.isRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
+                            track.isRotation ? Components::FloatOrNormalized : Components::Float);
             size_t expected =
                 input.size() * (track.interpolation == Interpolation::CubicSpline ? 3 : 1);
             if (output.size() != expected)
@@ -674,6 +1009,12 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
                      "has " + std::to_string(output.size()) + " values, expected " +
                          std::to_string(expected) + " for " + std::to_string(input.size()) +
                          " keys");
+            if (track.isRotation)
+                for (size_t k = 0; k < output.size(); ++k)
+                    if (glm::length(output[k]) < 1e-6f)
+                        fail(
+                            "accessor " + std::to_string(s.output) + " (output of " + element + ")",
+                            "rotation value " + std::to_string(k) + " is a zero quaternion");
             track.values = std::move(output);
             chain.tracks.push_back(std::move(track));
             return static_cast<int>(chain.tracks.size()) - 1;
@@ -720,7 +1061,7 @@ void GltfLoader::addLight(int nodeIndex, int lightIndex, const std::vector<int>&
     else if (l.type == "spot")
         p.type = PunctualLight::Type::Spot;
     else {
-        log::warn(path_ + ": " + element + " is a " + l.type +
+        log::warn(path_ + ": " + element + " is a " + clip(l.type) +
                   " light; relume supports point and spot lights only, it is skipped");
         return;
     }
@@ -744,6 +1085,27 @@ void GltfLoader::addLight(int nodeIndex, int lightIndex, const std::vector<int>&
         log::warn(path_ + ": " + element +
                   ": range is ignored (relume uses the physical inverse-square falloff)");
     for (int n : path) sl.animation.chainRootFirst.push_back(animatedNode(n, sl.animation));
+    // The node's world transform must give a position and, for a spot, a
+    // direction: at rest and at every animation key (between keys the
+    // interpolation is not checked).
+    std::string nodeElement =
+        "node " + std::to_string(nodeIndex) + quoted(node.name) + " (" + element + ")";
+    std::vector<double> times = sl.animation.keyTimesSeconds();
+    times.insert(times.begin(), 0.0);
+    for (size_t k = 0; k < times.size(); ++k) {
+        glm::mat4 world = sl.animation.worldFromLocalAt(times[k]);
+        std::string when =
+            k == 0 ? std::string("at time 0") : "at animation key time " + num(times[k]) + " s";
+        if (!finiteMatrix(world))
+            fail(nodeElement, "its world transform " + when + " is not finite");
+        if (p.type == PunctualLight::Type::Spot) {
+            glm::vec3 minusZ = -glm::vec3(world[2]);
+            if (!(glm::length(minusZ) > 1e-12f))
+                fail(nodeElement, "its world transform " + when +
+                                      " has zero scale along the node's Z axis (a zero scale "
+                                      "or singular matrix), so the spot light has no direction");
+        }
+    }
     PunctualLight posed = sl.at(0.0);
     p.positionWorld = posed.positionWorld;
     p.directionWorld = posed.directionWorld;
@@ -807,7 +1169,7 @@ const Camera& Scene::camera(const std::string& name) const {
     for (const auto& c : cameras)
         if (c.name == name) return c;
     std::string names;
-    for (const auto& c : cameras) names += (names.empty() ? "'" : ", '") + c.name + "'";
+    for (const auto& c : cameras) names += (names.empty() ? "'" : ", '") + clip(c.name) + "'";
     throw SceneError(sourcePath, "cameras",
                      "no camera named '" + name + "' (the scene has " + names + ")");
 }
@@ -818,7 +1180,7 @@ const SceneLight& Scene::light(const std::string& name) const {
                          "the scene has no point or spot light; give one with --light \"pos=x,y,z "
                          "[intensity=W/sr]\"");
     std::string names;
-    for (const auto& l : lights) names += (names.empty() ? "'" : ", '") + l.atRest.name + "'";
+    for (const auto& l : lights) names += (names.empty() ? "'" : ", '") + clip(l.atRest.name) + "'";
     if (name.empty()) {
         if (lights.size() == 1) return lights.front();
         throw SceneError(sourcePath, "KHR_lights_punctual",
@@ -833,6 +1195,13 @@ const SceneLight& Scene::light(const std::string& name) const {
 
 Scene loadGltf(const std::string& path, const LoadOptions& options) {
     return GltfLoader(path, options).load();
+}
+
+Scene loadGltfFromMemory(const void* bytes, size_t size, const std::string& nameForErrors,
+                         const LoadOptions& options) {
+    static const unsigned char none = 0;
+    const auto* b = size > 0 ? static_cast<const unsigned char*>(bytes) : &none;
+    return GltfLoader(nameForErrors, options, b, size).load();
 }
 
 }  // namespace relume

@@ -2,6 +2,7 @@
 // units, and every kind of bad input.
 #include <cmath>
 #include <fstream>
+#include <iterator>
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -465,7 +466,33 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{"infinite-position.gltf", "not finite (inf)"},
                       BadCase{"lines-mode.gltf", "mode LINES"}, BadCase{"node-cycle.gltf", "cycle"},
                       BadCase{"no-light.gltf", "KHR_lights_punctual"},
-                      BadCase{"no-camera.gltf", "cameras"}),
+                      BadCase{"no-camera.gltf", "cameras"},
+                      // Hostile sizes (issue 10): 2^64 - 8 wrapped the old end-offset sum to 28.
+                      BadCase{"accessor-offset-wraps.gltf",
+                              "accessor 0 (POSITION of mesh 0 'Triangle' primitive 0): byteOffset "
+                              "18446744073709551608 is beyond the end of bufferView 0"},
+                      BadCase{"accessor-count-2p32.gltf",
+                              "accessor 0 (POSITION of mesh 0 'Triangle' primitive 0): byteOffset "
+                              "0 + (count 4294967297 - 1) × stride 12 + element size 12 exceeds"},
+                      BadCase{"accessor-count-negative.gltf",
+                              "accessor 0: count must be a non-negative integer, but is -3"},
+                      BadCase{"accessors-not-array.gltf",
+                              "accessors: must be an array, but is a string (x)"},
+                      BadCase{"buffer-bytelength-mismatch.gltf",
+                              "buffer 0: byteLength is 99999999999, but its data: URI holds 36 "
+                              "bytes"},
+                      BadCase{"position-unsigned-byte.gltf",
+                              "accessor 0 (POSITION of mesh 0 'Triangle' primitive 0): must be "
+                              "FLOAT VEC3, but is UNSIGNED_BYTE VEC3"},
+                      BadCase{"position-vec2.gltf", "must be FLOAT VEC3, but is FLOAT VEC2"},
+                      BadCase{"spot-zero-scale.gltf",
+                              "node 2 'Lamp' (KHR_lights_punctual light 0 'Lamp'): its world "
+                              "transform at time 0 has zero scale"},
+                      BadCase{"light-zero-matrix.gltf",
+                              "node 2 'Lamp': matrix's last row is 0 0 0 0, but must be 0 0 0 1"},
+                      BadCase{"node-float-overflow.gltf",
+                              "node 2 'Lamp': translation element 0 (1e+300) is beyond the range "
+                              "of float"}),
     [](const ::testing::TestParamInfo<BadCase>& p) {
         std::string n = p.param.file;
         n = n.substr(0, n.find('.'));
@@ -496,4 +523,346 @@ TEST(BadSceneFile, ValidFixtureLoads) {
     EXPECT_EQ(s.triangleCount(), 1u);
     EXPECT_NO_THROW(s.camera());
     EXPECT_NO_THROW(s.light());
+}
+
+// --- hostile sizes and formats (issue 10) ------------------------------------------------
+
+namespace {
+
+constexpr uint64_t k2p32 = uint64_t{1} << 32;
+constexpr uint64_t k2p64m1 = ~uint64_t{0};
+
+// triangleScene(): accessor 0 (POSITION, 3 × VEC3 float) in bufferView 0 (bytes
+// 0..36) of buffer 0 (72 bytes, with the NORMALs of accessor 1 after it).
+struct HostileSize {
+    const char* name;
+    const char* array;  // "accessors", "bufferViews", "buffers"
+    const char* key;
+    uint64_t value;
+    const char* element;  // expected in what()
+};
+
+void PrintTo(const HostileSize& c, std::ostream* os) {
+    *os << c.key << " = " << c.value;
+}
+
+class HostileSizes : public ::testing::TestWithParam<HostileSize> {};
+
+// Under ASan (build-asan) these are the out-of-bounds reads of the old checks.
+TEST_P(HostileSizes, AreRefusedNamingTheElementWithoutWrappedNumbers) {
+    const HostileSize& c = GetParam();
+    GltfBuilder b = triangleScene();
+    b.json()[c.array][0][c.key] = c.value;
+    TempDir dir;
+    try {
+        loadBuilt(b, dir);
+        FAIL() << "no error for " << c.key << " = " << c.value;
+    } catch (const SceneError& e) {
+        std::string what = e.what();
+        EXPECT_NE(what.find(c.element), std::string::npos) << what;
+        EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+        EXPECT_NE(what.find(std::to_string(c.value)), std::string::npos)
+            << "the message prints the operand: " << what;
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    NearTwoTo32And64, HostileSizes,
+    ::testing::Values(
+        HostileSize{"accOffset2p32m4", "accessors", "byteOffset", k2p32 - 4,
+                    "accessor 0 (POSITION"},
+        HostileSize{"accOffset2p32", "accessors", "byteOffset", k2p32, "accessor 0 (POSITION"},
+        HostileSize{"accOffset2p64m1", "accessors", "byteOffset", k2p64m1, "accessor 0 (POSITION"},
+        HostileSize{"accOffset2p64m36", "accessors", "byteOffset", k2p64m1 - 35,
+                    "accessor 0 (POSITION"},
+        // The old check let byteOffsets in [2^64 - 12, 2^64) through: the sum wrapped.
+        HostileSize{"accOffset2p64m12", "accessors", "byteOffset", k2p64m1 - 11,
+                    "accessor 0 (POSITION"},
+        HostileSize{"accOffset2p64m8", "accessors", "byteOffset", k2p64m1 - 7,
+                    "accessor 0 (POSITION"},
+        HostileSize{"accOffset2p63", "accessors", "byteOffset", uint64_t{1} << 63,
+                    "accessor 0 (POSITION"},
+        HostileSize{"count2p32m1", "accessors", "count", k2p32 - 1, "accessor 0 (POSITION"},
+        HostileSize{"count2p32", "accessors", "count", k2p32, "accessor 0 (POSITION"},
+        HostileSize{"count2p32p1", "accessors", "count", k2p32 + 1, "accessor 0 (POSITION"},
+        // (count - 1) × 12 = 2^64 + 8: wraps to 8.
+        HostileSize{"countTimesStrideWraps", "accessors", "count", 1537228672809129303u,
+                    "accessor 0 (POSITION"},
+        HostileSize{"count2p63", "accessors", "count", uint64_t{1} << 63, "accessor 0 (POSITION"},
+        HostileSize{"count2p64m1", "accessors", "count", k2p64m1, "accessor 0 (POSITION"},
+        HostileSize{"viewOffset2p32", "bufferViews", "byteOffset", k2p32, "bufferView 0"},
+        HostileSize{"viewOffset2p64m1", "bufferViews", "byteOffset", k2p64m1, "bufferView 0"},
+        HostileSize{"viewOffset2p64m36", "bufferViews", "byteOffset", k2p64m1 - 35, "bufferView 0"},
+        HostileSize{"viewLength2p32", "bufferViews", "byteLength", k2p32, "bufferView 0"},
+        HostileSize{"viewLength2p64m1", "bufferViews", "byteLength", k2p64m1, "bufferView 0"},
+        HostileSize{"viewStride2p32", "bufferViews", "byteStride", k2p32, "bufferView 0"},
+        HostileSize{"viewStride2p64m4", "bufferViews", "byteStride", k2p64m1 - 3, "bufferView 0"},
+        HostileSize{"viewStride256", "bufferViews", "byteStride", 256, "bufferView 0"},
+        HostileSize{"bufferLength2p64m1", "buffers", "byteLength", k2p64m1, "buffer 0"}),
+    [](const ::testing::TestParamInfo<HostileSize>& p) { return std::string(p.param.name); });
+
+std::string loadError(const GltfBuilder& b) {
+    TempDir dir;
+    try {
+        loadBuilt(b, dir);
+    } catch (const SceneError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
+TEST(HostileInput, StrideSmallerThanTheElementOrCountWithoutABufferView) {
+    GltfBuilder b = triangleScene();
+    b.json()["bufferViews"][0]["byteStride"] = 8;
+    EXPECT_NE(loadError(b).find("byteStride 8 is smaller than the element size 12"),
+              std::string::npos);
+    GltfBuilder z = triangleScene();
+    z.json()["accessors"][0].erase("bufferView");
+    z.json()["accessors"][0]["count"] = k2p64m1;
+    EXPECT_NE(loadError(z).find("count 18446744073709551615 without a bufferView"),
+              std::string::npos)
+        << loadError(z);
+}
+
+TEST(HostileInput, SizesThatAreNotNonNegativeIntegersAreNamed) {
+    // 2^64 and 1.5 are floats to the JSON parser; tinygltf would read them as 0.
+    for (const char* literal : {"18446744073709551616", "1.5", "-4", "\"12\""}) {
+        GltfBuilder b = triangleScene();
+        b.json()["accessors"][0]["byteOffset"] = nlohmann::json::parse(literal);
+        std::string what = loadError(b);
+        EXPECT_NE(what.find("accessor 0: byteOffset must be a non-negative integer, but is"),
+                  std::string::npos)
+            << literal << ": " << what;
+    }
+}
+
+TEST(HostileInput, IndexValuesNearTwoTo32AreRefused) {
+    for (uint32_t bad : {0xFFFFFFFFu, 0x80000000u, 3u}) {
+        GltfBuilder b = triangleScene();
+        const uint32_t idx[3] = {0, 1, bad};
+        int acc = b.addAccessor(idx, sizeof(idx), 3, 5125, "SCALAR");
+        b.json()["meshes"][0]["primitives"][0]["indices"] = acc;
+        std::string what = loadError(b);
+        EXPECT_NE(what.find("index 2 is " + std::to_string(bad) + ", but there are only 3"),
+                  std::string::npos)
+            << what;
+    }
+}
+
+TEST(HostileInput, AttributeFormatsAreChecked) {
+    struct Case {
+        const char* key;
+        nlohmann::json value;
+        const char* expect;
+    };
+    for (const Case& c :
+         {Case{"componentType", 5121, "must be FLOAT VEC3, but is UNSIGNED_BYTE VEC3"},
+          Case{"componentType", 5125, "must be FLOAT VEC3, but is UNSIGNED_INT VEC3"},
+          Case{"componentType", 5130, "must be FLOAT VEC3, but is DOUBLE VEC3"},
+          Case{"type", "VEC4", "must be FLOAT VEC3, but is FLOAT VEC4"},
+          Case{"type", "SCALAR", "must be FLOAT VEC3, but is FLOAT SCALAR"}}) {
+        GltfBuilder b = triangleScene();
+        b.json()["accessors"][0][c.key] = c.value;
+        std::string what = loadError(b);
+        EXPECT_NE(what.find("accessor 0 (POSITION of mesh 0 'Tri' primitive 0): "),
+                  std::string::npos)
+            << what;
+        EXPECT_NE(what.find(c.expect), std::string::npos) << what;
+    }
+    // Indices: a float index accessor is refused with the existing wording.
+    GltfBuilder b = triangleScene();
+    const float idx[3] = {0, 1, 2};
+    int acc = b.addAccessor(idx, sizeof(idx), 3, 5126, "SCALAR");
+    b.json()["meshes"][0]["primitives"][0]["indices"] = acc;
+    EXPECT_NE(loadError(b).find("indices must be unsigned byte, short or int, but are FLOAT"),
+              std::string::npos)
+        << loadError(b);
+}
+
+namespace {
+
+// A triangle with a baseColor texture (a 1×1 PNG) and TEXCOORD_0 given as
+// `componentType` (normalized or not); u = 1/2 and v = 1/4 of the range.
+GltfBuilder texturedTriangle(const TempDir& dir, int componentType, bool normalized) {
+    {
+        auto out = OIIO::ImageOutput::create(dir.file("t.png"));
+        OIIO::ImageSpec spec(1, 1, 3, OIIO::TypeDesc::UINT8);
+        unsigned char px[3] = {255, 255, 255};
+        out->open(dir.file("t.png"), spec);
+        out->write_image(OIIO::TypeDesc::UINT8, px);
+        out->close();
+    }
+    GltfBuilder b;
+    int mat = b.addMaterial("Tex", glm::vec3(0.5f));
+    int mesh = b.addMesh("Tri", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, mat);
+    b.addRootNode(b.addNode("Tri", mesh));
+    int acc;
+    if (componentType == 5121) {
+        const uint8_t uv[8] = {128, 64, 128, 64, 128, 64, 0, 0};
+        acc = b.addAccessor(uv, sizeof(uv), 3, componentType, "VEC2");
+    } else {
+        const uint16_t uv[6] = {32768, 16384, 32768, 16384, 32768, 16384};
+        acc = b.addAccessor(uv, sizeof(uv), 3, componentType, "VEC2");
+    }
+    auto& j = b.json();
+    j["accessors"][static_cast<size_t>(acc)]["normalized"] = normalized;
+    j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = acc;
+    j["images"] = {{{"uri", "t.png"}}};
+    j["textures"] = {{{"source", 0}}};
+    j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 0}};
+    return b;
+}
+
+}  // namespace
+
+TEST(HostileInput, TexcoordMayBeNormalizedUnsignedButNotPlainIntegers) {
+    for (int ct : {5121, 5123}) {
+        TempDir dir;
+        Scene s = loadBuilt(texturedTriangle(dir, ct, true), dir);
+        const float scale = ct == 5121 ? 255.0f : 65535.0f;
+        const float u = (ct == 5121 ? 128.0f : 32768.0f) / scale;
+        EXPECT_FLOAT_EQ(s.texcoords[0].x, u);
+        try {
+            loadBuilt(texturedTriangle(dir, ct, false), dir);
+            FAIL() << "non-normalized componentType " << ct;
+        } catch (const SceneError& e) {
+            EXPECT_NE(std::string(e.what()).find(
+                          "accessor 2 (TEXCOORD_0 of mesh 0 'Tri' primitive 0): must be FLOAT or "
+                          "normalized UNSIGNED_BYTE/UNSIGNED_SHORT VEC2, but is UNSIGNED_"),
+                      std::string::npos)
+                << e.what();
+        }
+    }
+}
+
+TEST(HostileInput, SpotLightScaledToZeroByItsAnimationIsRefused) {
+    GltfBuilder b = triangleScene();
+    int node = b.addNode("Spot", -1, {0, 2, 0});
+    b.addSpotLight(node, "Spot", glm::vec3(1.0f), 683.0f, 0.2f, 0.4f);
+    b.addRootNode(node);
+    b.addAnimation("Squash", node, "scale", {0.0f, 1.0f}, {{1, 1, 1, 0}, {1, 1, 0, 0}});
+    std::string what = loadError(b);
+    EXPECT_NE(what.find("node 1 'Spot' (KHR_lights_punctual light 0 'Spot'): its world transform "
+                        "at animation key time 1 s has zero scale"),
+              std::string::npos)
+        << what;
+}
+
+TEST(HostileInput, ZeroScaleOfAParentIsRefusedForASpotButAPointLightKeepsItsPosition) {
+    for (bool spot : {true, false}) {
+        GltfBuilder b = triangleScene();
+        int parent = b.addNode("Flat", -1, {0, 0, 0}, glm::quat(1, 0, 0, 0), {1, 1, 0});
+        int lamp = b.addNode("Lamp", -1, {0, 2, 0});
+        if (spot)
+            b.addSpotLight(lamp, "Lamp", glm::vec3(1.0f), 683.0f, 0.2f, 0.4f);
+        else
+            b.addPointLight(lamp, "Lamp", glm::vec3(1.0f), 683.0f);
+        b.addChild(parent, lamp);
+        b.addRootNode(parent);
+        if (spot) {
+            EXPECT_NE(loadError(b).find("node 2 'Lamp' (KHR_lights_punctual light 0 'Lamp'): its "
+                                        "world transform at time 0 has zero scale"),
+                      std::string::npos)
+                << loadError(b);
+        } else {
+            TempDir dir;
+            expectNear(loadBuilt(b, dir).light().atRest.positionWorld, {0, 2, 0}, 0.0f);
+        }
+    }
+}
+
+TEST(HostileInput, NonFiniteAndOutOfFloatRangeNodeValuesNameTheNode) {
+    struct Case {
+        const char* key;
+        const char* json;
+        const char* expect;
+    };
+    for (const Case& c :
+         {Case{"scale", "[1, 1e39, 1]", "node 0 'Tri': scale element 1 (1e+39)"},
+          Case{"rotation", "[0, 0, 0, 0]", "node 0 'Tri': rotation quaternion is zero"},
+          Case{"matrix", "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,2]",
+               "node 0 'Tri': matrix's last row is 0 0 0 2"},
+          Case{"matrix", "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,-3.5e38,1]",
+               "node 0 'Tri': matrix element 14 (-3.5e+38) is beyond"}}) {
+        GltfBuilder b = triangleScene();
+        b.json()["nodes"][0][c.key] = nlohmann::json::parse(c.json);
+        std::string what = loadError(b);
+        EXPECT_NE(what.find(c.expect), std::string::npos) << what;
+    }
+    // Finite nodes whose product overflows: the camera and the light are refused.
+    GltfBuilder b = triangleScene();
+    int big = b.addNode("Big", -1, {0, 0, 0}, glm::quat(1, 0, 0, 0), glm::vec3(3e38f));
+    int cam = b.addNode("Cam", -1, {0, 0, 3e38f});
+    b.addCamera(cam, "Cam", 0.8f, 1.0f);
+    b.addChild(big, cam);
+    b.addRootNode(big);
+    EXPECT_NE(loadError(b).find("camera 0 'Cam': its node's world transform is not finite"),
+              std::string::npos)
+        << loadError(b);
+}
+
+TEST(HostileInput, UserTextInMessagesIsClippedToOneShortLine) {
+    // tinygltf's own message quotes the whole URI (an unknown MIME type here).
+    GltfBuilder b = triangleScene();
+    b.json()["buffers"][0]["uri"] = "data:application/x-relume;base64," + std::string(40000, 'A');
+    b.json()["buffers"][0]["byteLength"] = 30000;
+    std::string what = loadError(b);
+    EXPECT_NE(what.find("JSON: "), std::string::npos) << what.substr(0, 300);
+    EXPECT_NE(what.find("…"), std::string::npos) << what.substr(0, 300);
+    EXPECT_LT(what.size(), 400u) << what.substr(0, 300);
+    // A byteLength that does not match the data: URI is relume's own message.
+    b.json()["buffers"][0]["byteLength"] = 99999;
+    EXPECT_NE(
+        loadError(b).find("buffer 0: byteLength is 99999, but its data: URI holds 30000 bytes"),
+        std::string::npos);
+    // Names: clipped, and a newline in one cannot break the line.
+    GltfBuilder n = triangleScene();
+    n.json()["meshes"][0]["name"] = "two\nlines" + std::string(500, 'x');
+    n.json()["accessors"][0]["componentType"] = 5121;
+    what = loadError(n);
+    EXPECT_NE(what.find("mesh 0 'two?lines" + std::string(71, 'x') + "…'"), std::string::npos)
+        << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+}
+
+TEST(HostileInput, WrongTypedTopLevelPropertiesAreNamed) {
+    for (const char* key : {"accessors", "nodes", "meshes", "bufferViews", "buffers"}) {
+        GltfBuilder b = triangleScene();
+        b.json()[key] = "x";
+        EXPECT_NE(loadError(b).find(std::string(key) + ": must be an array, but is a string (x)"),
+                  std::string::npos)
+            << loadError(b);
+    }
+    GltfBuilder b = triangleScene();
+    b.json()["accessors"][0] = 7;
+    EXPECT_NE(loadError(b).find("accessor 0: must be an object, but is 7"), std::string::npos);
+    GltfBuilder m = triangleScene();
+    m.json()["bufferViews"][0].erase("byteLength");
+    EXPECT_NE(loadError(m).find("bufferView 0: byteLength is missing"), std::string::npos);
+}
+
+TEST(LoadFromMemory, LoadsGltfAndGlbBytesAndNamesTheGivenFile) {
+    TempDir dir;
+    defaultCornellScene(4).write(dir.file("a.gltf"));
+    tinygltf::TinyGLTF gltf;
+    tinygltf::Model model;
+    std::string err, warn;
+    ASSERT_TRUE(gltf.LoadASCIIFromFile(&model, &err, &warn, dir.file("a.gltf"))) << err;
+    ASSERT_TRUE(gltf.WriteGltfSceneToFile(&model, dir.file("a.glb"), true, true, false, true));
+    for (const char* name : {"a.gltf", "a.glb"}) {
+        std::ifstream in(dir.file(name), std::ios::binary);
+        std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        Scene s = loadGltfFromMemory(bytes.data(), bytes.size(), "memory/" + std::string(name));
+        EXPECT_EQ(s.triangleCount(), 30u) << name;
+        EXPECT_EQ(s.light().frameTimes().size(), 4u) << name;
+    }
+    try {
+        loadGltfFromMemory("{", 1, "bytes.gltf");
+        FAIL();
+    } catch (const SceneError& e) {
+        EXPECT_EQ(std::string(e.what()).rfind("bytes.gltf: JSON: ", 0), 0u) << e.what();
+    }
+    EXPECT_THROW(loadGltfFromMemory(nullptr, 0, "empty.gltf"), SceneError);
 }

@@ -29,7 +29,17 @@ foreach(case
     "lines-mode|mode LINES"
     "node-cycle|cycle"
     "no-light|KHR_lights_punctual"
-    "no-camera|cameras")
+    "no-camera|cameras"
+    "accessor-offset-wraps|accessor 0 \\(POSITION.*byteOffset 18446744073709551608 is beyond"
+    "accessor-count-2p32|accessor 0 \\(POSITION.*count 4294967297 - 1"
+    "accessor-count-negative|accessor 0: count must be a non-negative integer"
+    "accessors-not-array|accessors: must be an array, but is a string"
+    "buffer-bytelength-mismatch|buffer 0: byteLength is 99999999999, but its data: URI holds 36"
+    "position-unsigned-byte|accessor 0 \\(POSITION.*must be FLOAT VEC3, but is UNSIGNED_BYTE"
+    "position-vec2|must be FLOAT VEC3, but is FLOAT VEC2"
+    "spot-zero-scale|node 2 'Lamp'.*zero scale"
+    "light-zero-matrix|node 2 'Lamp': matrix's last row"
+    "node-float-overflow|node 2 'Lamp': translation element 0 \\(1e\\+300\\) is beyond")
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 file)
   list(GET parts 1 pattern)

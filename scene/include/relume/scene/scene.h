@@ -93,6 +93,12 @@ struct LoadOptions {
 // element for anything relume cannot use; warnings go to relume::log.
 Scene loadGltf(const std::string& path, const LoadOptions& options = {});
 
+// The same from a file's bytes (.gltf or .glb, told apart by the GLB magic):
+// nameForErrors stands for the file in every SceneError, and relative URIs
+// resolve against its directory.
+Scene loadGltfFromMemory(const void* bytes, size_t size, const std::string& nameForErrors,
+                         const LoadOptions& options = {});
+
 }  // namespace relume
 
 namespace relume {

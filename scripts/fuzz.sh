@@ -18,4 +18,5 @@ build-fuzz/bin/relume-fuzz-cache-metadata -max_total_time="$seconds" -max_len=20
   -rss_limit_mb=2048 -artifact_prefix=build-fuzz/ "$corpus"/cache 2>&1 | tail -n 5
 cp tests/data/*.gltf tests/data/bad-scenes/*.gltf "$corpus"/gltf/
 build-fuzz/bin/relume-fuzz-gltf-loader -max_total_time="$seconds" -max_len=20000 -timeout=10 \
-  -rss_limit_mb=2048 -artifact_prefix=build-fuzz/gltf- "$corpus"/gltf 2>&1 | tail -n 5
+  -rss_limit_mb=2048 -dict=tools/fuzz/gltf.dict -artifact_prefix=build-fuzz/gltf- "$corpus"/gltf 2>&1 |
+  tail -n 5

@@ -77,6 +77,13 @@ std::string clipWords(const std::string& message) {
     }
     flush();
     while (!out.empty() && out.back() == ' ') out.pop_back();
+    // And the whole message stays short (tinygltf may list many problems).
+    constexpr size_t kMaxBytes = 400;
+    if (out.size() > kMaxBytes) {
+        size_t cut = kMaxBytes;
+        while (cut > 0 && (static_cast<unsigned char>(out[cut]) & 0xC0) == 0x80) --cut;
+        out = out.substr(0, cut) + "…";
+    }
     return out;
 }
 
@@ -237,6 +244,27 @@ void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
         auto it = root.find(name);
         if (it != root.end() && !it->is_object())
             fail(name, "must be an object, but is " + describe(*it));
+    }
+    auto scene = root.find("scene");
+    if (scene != root.end() && !scene->is_number_unsigned())
+        fail("scene", "must be a non-negative integer, but is " + describe(*scene));
+    auto extensions = root.find("extensions");
+    if (extensions != root.end()) {
+        auto lights = extensions->find("KHR_lights_punctual");
+        if (lights != extensions->end()) {
+            if (!lights->is_object())
+                fail("KHR_lights_punctual", "must be an object, but is " + describe(*lights));
+            auto list = lights->find("lights");
+            if (list != lights->end()) {
+                if (!list->is_array())
+                    fail("KHR_lights_punctual lights",
+                         "must be an array, but is " + describe(*list));
+                for (size_t i = 0; i < list->size(); ++i)
+                    if (!(*list)[i].is_object())
+                        fail("KHR_lights_punctual light " + std::to_string(i),
+                             "must be an object, but is " + describe((*list)[i]));
+            }
+        }
     }
     // A size: a non-negative integer (JSON numbers beyond 2^64 or with a
     // fraction are floats to the parser, and so not sizes either).
@@ -757,6 +785,14 @@ Texture GltfLoader::decodeImage(int imageIndex, const std::string& element) {
         spec.height > 65536)
         fail(imgElement,
              "bad image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
+    // A PNG header of a few bytes may claim 65536 × 65536: refuse before
+    // allocating for it (8192 × 8192 is the largest texture relume decodes).
+    constexpr int64_t kMaxPixels = int64_t{8192} * 8192;
+    if (int64_t{spec.width} * spec.height > kMaxPixels || spec.nchannels > 4)
+        fail(imgElement, "image is " + std::to_string(spec.width) + "x" +
+                             std::to_string(spec.height) + " with " +
+                             std::to_string(spec.nchannels) +
+                             " channels; relume decodes at most 8192x8192 pixels of 4 channels");
     std::vector<float> pixels(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
     if (!input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
         fail(imgElement, "cannot decode: " + input->geterror());
@@ -991,6 +1027,12 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
                                      Components::Float);
             if (input.empty()) fail(element, "has no keyframes");
             for (size_t k = 0; k < input.size(); ++k) {
+                // Frame lists are made from the key span: it stays bounded.
+                constexpr float kMaxKeySeconds = 1e4f;
+                if (std::abs(input[k].x) > kMaxKeySeconds)
+                    fail("accessor " + std::to_string(s.input) + " (input of " + element + ")",
+                         "key " + std::to_string(k) + " is at " + num(input[k].x) +
+                             " s; relume accepts key times within ±10000 s");
                 if (k > 0 && !(input[k].x > input[k - 1].x))
                     fail("accessor " + std::to_string(s.input) + " (input of " + element + ")",
                          "key times must increase strictly, but key " + std::to_string(k) + " is " +

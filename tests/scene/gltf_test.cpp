@@ -737,6 +737,17 @@ TEST(HostileInput, TexcoordMayBeNormalizedUnsignedButNotPlainIntegers) {
     }
 }
 
+TEST(HostileInput, KeyTimesBeyondTenThousandSecondsAreRefused) {
+    GltfBuilder b = triangleScene();
+    int node = b.addNode("Lamp", -1, {0, 2, 0});
+    b.addPointLight(node, "Lamp", glm::vec3(1.0f), 683.0f);
+    b.addRootNode(node);
+    b.addAnimation("Long", node, "translation", {0.0f, 3e38f}, {{0, 2, 0, 0}, {0, 3, 0, 0}});
+    EXPECT_NE(loadError(b).find("key 1 is at 3.00000001e+38 s; relume accepts key times within"),
+              std::string::npos)
+        << loadError(b);
+}
+
 TEST(HostileInput, SpotLightScaledToZeroByItsAnimationIsRefused) {
     GltfBuilder b = triangleScene();
     int node = b.addNode("Spot", -1, {0, 2, 0});
@@ -838,6 +849,15 @@ TEST(HostileInput, WrongTypedTopLevelPropertiesAreNamed) {
     GltfBuilder b = triangleScene();
     b.json()["accessors"][0] = 7;
     EXPECT_NE(loadError(b).find("accessor 0: must be an object, but is 7"), std::string::npos);
+    GltfBuilder l = triangleScene();
+    l.json()["extensions"]["KHR_lights_punctual"]["lights"] = "x";
+    EXPECT_NE(loadError(l).find("KHR_lights_punctual lights: must be an array, but is a string"),
+              std::string::npos)
+        << loadError(l);
+    GltfBuilder d = triangleScene();
+    d.json()["scene"] = -1;
+    EXPECT_NE(loadError(d).find("scene: must be a non-negative integer, but is -1"),
+              std::string::npos);
     GltfBuilder m = triangleScene();
     m.json()["bufferViews"][0].erase("byteLength");
     EXPECT_NE(loadError(m).find("bufferView 0: byteLength is missing"), std::string::npos);

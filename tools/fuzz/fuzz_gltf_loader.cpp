@@ -25,8 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             relume::loadGltfFromMemory(data, size, "/nonexistent-relume-fuzz/fuzz.gltf");
         // What the renderer asks of a scene next.
         if (!scene.cameras.empty()) (void)scene.camera();
-        for (const auto& light : scene.lights)
+        for (const auto& light : scene.lights) {
             for (double t : light.frameTimes()) (void)light.at(t);
+            (void)light.frameTimes(24.0);  // as relume-reference --fps 24 would
+        }
         for (uint32_t t = 0; t < scene.triangleCount(); ++t) (void)scene.albedo(t, 0.25f, 0.25f);
     } catch (const relume::SceneError&) {
     }

@@ -3,8 +3,16 @@
 #include <string>
 
 #include "relume/scene/emission.h"
+#include "relume/scene/limits.h"
 
 namespace relume::estimator {
+
+// The reader refuses what the scene library would refuse (docs/scenes.md, "Limits").
+static_assert(cache::kMaxCoordinate == kMaxCoordinate,
+              "one coordinate bound for records and lights");
+static_assert(cache::kMaxKeyPowerWatts >= 4.0 * 3.14159265358979323846 * kMaxIntensity,
+              "a key of the largest allowed intensity fits the records' power bound");
+
 namespace {
 
 void copy3(float* out, const glm::vec3& v) {

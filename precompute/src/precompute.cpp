@@ -17,7 +17,6 @@
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
 #include "relume/precompute/trees.h"
-#include "relume/scene/emission.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 

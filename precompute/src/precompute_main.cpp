@@ -40,34 +40,6 @@ struct KeyChoice {
     KeySource source;
 };
 
-KeyChoice chooseKeysUnchecked(const Scene& scene, const cli::Args& args, uint32_t treesPerKey);
-
-// The keys, each checked like every light (limits.h) against the scene's
-// region; the error names where the key came from.
-KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
-    KeyChoice c = chooseKeysUnchecked(scene, args, treesPerKey);
-    for (size_t k = 0; k < c.keys.size(); ++k) {
-        const std::string why = unusableLight(c.keys[k].light, &scene);
-        if (why.empty()) continue;
-        const std::string key = "key " + std::to_string(k + 1);
-        switch (c.source.kind) {
-            case KeySource::Kind::JsonFile:
-                throw FileError(c.source.name, "keys[" + std::to_string(k) + "]", why);
-            case KeySource::Kind::Box:
-                throw UsageError("--keys-box", key + ": " + why);
-            case KeySource::Kind::Light:
-                throw UsageError("--light", why);
-            default:
-                throw SceneError(scene.sourcePath,
-                                 "light '" + c.source.name + "' at " +
-                                     fmt::format("{:g}", c.keys[k].timeSeconds) + " s (" + key +
-                                     ")",
-                                 why);
-        }
-    }
-    return c;
-}
-
 KeyChoice chooseKeysUnchecked(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
     KeyChoice c;
     int sources = args.has("--keys-box") + args.has("--keys-json");
@@ -114,6 +86,32 @@ KeyChoice chooseKeysUnchecked(const Scene& scene, const cli::Args& args, uint32_
                                  treesPerKey)
             : keysFromAnimation(sl, sl.frameTimes(), treesPerKey);
     c.source = {KeySource::Kind::Animation, sl.atRest.name, {}, c.keys.size()};
+    return c;
+}
+
+// The keys, each checked like every light (limits.h) against the scene's
+// region; the error names where the key came from.
+KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPerKey) {
+    KeyChoice c = chooseKeysUnchecked(scene, args, treesPerKey);
+    for (size_t k = 0; k < c.keys.size(); ++k) {
+        const std::string why = unusableLight(c.keys[k].light, &scene);
+        if (why.empty()) continue;
+        const std::string key = "key " + std::to_string(k + 1);
+        switch (c.source.kind) {
+            case KeySource::Kind::JsonFile:
+                throw FileError(c.source.name, "keys[" + std::to_string(k) + "]", why);
+            case KeySource::Kind::Box:
+                throw UsageError("--keys-box", key + ": " + why);
+            case KeySource::Kind::Light:
+                throw UsageError("--light", why);
+            default:
+                throw SceneError(scene.sourcePath,
+                                 "light '" + c.source.name + "' at " +
+                                     fmt::format("{:g}", c.keys[k].timeSeconds) + " s (" + key +
+                                     ")",
+                                 why);
+        }
+    }
     return c;
 }
 
@@ -252,7 +250,8 @@ int precomputeMain(int argc, const char* const* argv) {
                       fmt::format("a {}x{} G-buffer at {} samples per pixel", s.width, s.height,
                                   s.samplesPerPixel));
 
-        Scene scene = loadSceneFromArgs(args.positionals()[0], args);
+        const LoadOptions loadOptions = loadOptionsFromArgs(args);
+        Scene scene = loadGltf(args.positionals()[0], loadOptions);
         Camera camera = cameraFromArgs(scene, args);
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
         double clamp = args.number("--clamp", static_cast<double>(defaultClampDistance(scene)));
@@ -265,11 +264,9 @@ int precomputeMain(int argc, const char* const* argv) {
         if (args.has("--dry-run")) return dryRun(scene, camera, keys.keys, s);
 
         BuildSettings recorded = recordedSettings(s, keys.keys, args.positionals()[0]);
-        recorded.treesPerKey = treesPerKey;
         recorded.clampDistance = clamp;  // as given, not rounded to float
         recorded.keys = keys.source;
-        if (args.has("--albedo"))
-            recorded.albedoOverride = parseVec3(args.get("--albedo"), "--albedo");
+        recorded.albedoOverride = loadOptions.albedoOverride;
         const std::string cacheDir = args.get("-o");
         bool resume = false;
         namespace fs = std::filesystem;

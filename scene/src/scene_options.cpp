@@ -1,5 +1,7 @@
 #include "relume/scene/scene_options.h"
 
+#include <fmt/format.h>
+
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 #include "relume/scene/error.h"
@@ -21,7 +23,7 @@ void declareSceneOptions(cli::Args& args, const std::string& lightHelp) {
                "replace every surface's albedo (linear RGB, for untextured scenes)");
 }
 
-Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
+LoadOptions loadOptionsFromArgs(const cli::Args& args) {
     LoadOptions options;
     if (args.has("--albedo")) {
         glm::vec3 a = parseVec3(args.get("--albedo"), "--albedo");
@@ -30,7 +32,11 @@ Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
                                              parse::quoted(args.get("--albedo")) + "'");
         options.albedoOverride = a;
     }
-    return loadGltf(path, options);
+    return options;
+}
+
+Scene loadSceneFromArgs(const std::string& path, const cli::Args& args) {
+    return loadGltf(path, loadOptionsFromArgs(args));
 }
 
 Camera cameraFromArgs(const Scene& scene, const cli::Args& args) {
@@ -66,9 +72,7 @@ LightTrack lightTrackFromArgs(const Scene& scene, const cli::Args& args, double 
         const std::string why = unusableLight(track.scene->at(t), &scene);
         if (!why.empty())
             throw SceneError(scene.sourcePath,
-                             "light '" + track.scene->atRest.name + "' at " +
-                                 std::to_string(t).substr(0, 8) + " s",
-                             why);
+                             fmt::format("light '{}' at {:g} s", track.scene->atRest.name, t), why);
     }
     return track;
 }

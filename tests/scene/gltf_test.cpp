@@ -44,6 +44,16 @@ Scene loadBuilt(const GltfBuilder& b, const TempDir& dir, const std::string& nam
     return loadGltf(dir.file(name));
 }
 
+// The bundled Cornell box (4 keys) as dir/a.gltf and, converted by tinygltf, dir/a.glb.
+void writeCornellGltfAndGlb(const TempDir& dir) {
+    defaultCornellScene(4).write(dir.file("a.gltf"));
+    tinygltf::TinyGLTF gltf;
+    tinygltf::Model model;
+    std::string err, warn;
+    ASSERT_TRUE(gltf.LoadASCIIFromFile(&model, &err, &warn, dir.file("a.gltf"))) << err;
+    ASSERT_TRUE(gltf.WriteGltfSceneToFile(&model, dir.file("a.glb"), true, true, false, true));
+}
+
 }  // namespace
 
 // --- cornell-moving-light (../shared): the facts its README documents ---------
@@ -292,12 +302,7 @@ TEST(Primitives, StripAndFanAreConvertedToTriangles) {
 
 TEST(Primitives, GlbLoadsLikeGltf) {
     TempDir dir;
-    defaultCornellScene(4).write(dir.file("a.gltf"));
-    tinygltf::TinyGLTF gltf;
-    tinygltf::Model model;
-    std::string err, warn;
-    ASSERT_TRUE(gltf.LoadASCIIFromFile(&model, &err, &warn, dir.file("a.gltf"))) << err;
-    ASSERT_TRUE(gltf.WriteGltfSceneToFile(&model, dir.file("a.glb"), true, true, false, true));
+    ASSERT_NO_FATAL_FAILURE(writeCornellGltfAndGlb(dir));
     Scene a = loadGltf(dir.file("a.gltf")), g = loadGltf(dir.file("a.glb"));
     EXPECT_EQ(a.triangleCount(), g.triangleCount());
     EXPECT_EQ(g.light().frameTimes().size(), 4u);
@@ -865,12 +870,7 @@ TEST(HostileInput, WrongTypedTopLevelPropertiesAreNamed) {
 
 TEST(LoadFromMemory, LoadsGltfAndGlbBytesAndNamesTheGivenFile) {
     TempDir dir;
-    defaultCornellScene(4).write(dir.file("a.gltf"));
-    tinygltf::TinyGLTF gltf;
-    tinygltf::Model model;
-    std::string err, warn;
-    ASSERT_TRUE(gltf.LoadASCIIFromFile(&model, &err, &warn, dir.file("a.gltf"))) << err;
-    ASSERT_TRUE(gltf.WriteGltfSceneToFile(&model, dir.file("a.glb"), true, true, false, true));
+    ASSERT_NO_FATAL_FAILURE(writeCornellGltfAndGlb(dir));
     for (const char* name : {"a.gltf", "a.glb"}) {
         std::ifstream in(dir.file(name), std::ios::binary);
         std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

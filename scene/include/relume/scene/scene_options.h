@@ -17,6 +17,10 @@ namespace relume {
 // default help of --light (relume-precompute's light gives the keys).
 void declareSceneOptions(cli::Args& args, const std::string& lightHelp = "");
 
+// The load options the flags ask for: --albedo (each channel in [0, 1], else
+// a UsageError).
+LoadOptions loadOptionsFromArgs(const cli::Args& args);
+
 // Loads the scene with --albedo applied (each channel in [0, 1], else a
 // UsageError).
 Scene loadSceneFromArgs(const std::string& path, const cli::Args& args);

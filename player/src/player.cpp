@@ -14,6 +14,7 @@
 #include "relume/cache_format/rgbe.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
+#include "relume/core/memory.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/estimator/estimator.h"
 #include "relume/estimator/records.h"
@@ -78,6 +79,11 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
                          fmt::format("scene hash {:016x} differs from the cache's {:016x}: the "
                                      "cache {} was built for another scene (or camera)",
                                      hash, reader_->info().sceneHash, cacheDir));
+    // The player's own copies, sized by the cache: the keys, every tree's first
+    // hit and D, and the per-tree RGB weights of a frame.
+    const uint64_t treeCount = reader_->trees().size(), keyCount = reader_->keys().size();
+    requireMemory(treeCount * (sizeof(TreeFirstHit) + 3 * sizeof(float)) + keyCount * sizeof(Key),
+                  cacheDir, fmt::format("playing its {} trees of {} keys", treeCount, keyCount));
     keys_ = estimator::keysFromRecords(reader_->keys());
     for (size_t k = 0; k < keys_.size(); ++k) {
         const std::string why = unusableLight(keys_[k].light, scene_.get());

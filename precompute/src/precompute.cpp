@@ -1,5 +1,6 @@
 #include "relume/precompute/precompute.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -66,6 +67,26 @@ struct TileWork {
 
 float maxGeometryTerm(const PrecomputeSettings& s) {
     return s.clampDistance > 0.0f ? 1.0f / (s.clampDistance * s.clampDistance) : kInfinity;
+}
+
+MemoryEstimate estimateMemory(const PrecomputeSettings& s, uint64_t treeCount) {
+    MemoryEstimate m;
+    // Sizes up to 2^16 × 2^16 × 2^10 samples and 2^40 trees cannot overflow
+    // 64 bits with these per-item sizes; the callers check those ranges first.
+    const uint64_t samples = static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height) *
+                             static_cast<uint64_t>(s.samplesPerPixel);
+    m.gbuffer = samples * (sizeof(GBufferSample) + sizeof(cache::GBufferSample));
+    m.trees = treeCount * (sizeof(Tree) + sizeof(cache::TreeRecord) +
+                           (1 + static_cast<uint64_t>(s.split)) * sizeof(Vpl));
+    const uint64_t threads =
+        static_cast<uint64_t>(s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency());
+    const uint64_t tilesX = (static_cast<uint64_t>(s.width) + kTileSize - 1) / kTileSize,
+                   tilesY = (static_cast<uint64_t>(s.height) + kTileSize - 1) / kTileSize;
+    const uint64_t inFlight = std::min(2 * threads, tilesX * tilesY);
+    m.tilesInFlight =
+        inFlight * treeCount *
+        (cache::kPixelsPerTile * sizeof(glm::vec3) + cache::kChunkBytes + 1 + sizeof(uint32_t));
+    return m;
 }
 
 BuildSettings recordedSettings(const PrecomputeSettings& s, const std::vector<Key>& keys,

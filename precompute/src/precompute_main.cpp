@@ -115,6 +115,34 @@ KeyChoice chooseKeys(const Scene& scene, const cli::Args& args, uint32_t treesPe
     return c;
 }
 
+// The tree count and the memory the build would take, refused before any of
+// it is allocated; the error names the flag that asked for them.
+void requireTreeBudget(const cli::Args& args, const KeyChoice& keys, uint32_t treesPerKey,
+                       const PrecomputeSettings& s) {
+    std::string flag = "--trees-per-key";
+    if (!args.has("--trees-per-key")) {
+        if (keys.source.kind == KeySource::Kind::Box) flag = "--keys";
+        if (keys.source.kind == KeySource::Kind::JsonFile) flag = "--keys-json";
+        if (keys.source.kind == KeySource::Kind::Animation && args.has("--frames"))
+            flag = "--frames";
+    }
+    const cache::ReaderLimits limits;
+    const uint64_t trees = static_cast<uint64_t>(keys.keys.size()) * treesPerKey;
+    const std::string count =
+        fmt::format("{} keys × {} trees per key = {} trees", keys.keys.size(), treesPerKey, trees);
+    if (keys.keys.size() > limits.maxKeys)
+        throw UsageError(flag, fmt::format("{} keys; a cache holds at most {}", keys.keys.size(),
+                                           limits.maxKeys));
+    if (trees > limits.maxTrees)
+        throw UsageError(flag, fmt::format("{}; a cache holds at most {}", count, limits.maxTrees));
+    const MemoryEstimate m = estimateMemory(s, trees);
+    requireMemory(m.total(), flag,
+                  fmt::format("{} at {}x{} (tiles in flight {}, trees {}, G-buffer {})", count,
+                              s.width, s.height, humanBytes(static_cast<double>(m.tilesInFlight)),
+                              humanBytes(static_cast<double>(m.trees)),
+                              humanBytes(static_cast<double>(m.gbuffer))));
+}
+
 // --dry-run: shoots the trees and renders the G-buffer (both cheap), measures
 // the gather rate on one tile, and predicts the rest.
 int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
@@ -171,6 +199,13 @@ int dryRun(const Scene& scene, const Camera& camera, const std::vector<Key>& key
         humanBytes(static_cast<double>(g.samples.size()) * sizeof(cache::GBufferSample) +
                    static_cast<double>(forest.trees.size()) * sizeof(cache::TreeRecord))
             .c_str());
+    const MemoryEstimate memory = estimateMemory(s, forest.trees.size());
+    std::printf("  memory: ~%s (tiles in flight %s, trees %s, G-buffer %s; budget %s)\n",
+                humanBytes(static_cast<double>(memory.total())).c_str(),
+                humanBytes(static_cast<double>(memory.tilesInFlight)).c_str(),
+                humanBytes(static_cast<double>(memory.trees)).c_str(),
+                humanBytes(static_cast<double>(memory.gbuffer)).c_str(),
+                humanBytes(static_cast<double>(memoryBudgetBytes())).c_str());
     std::printf("  time: gathering ~%.1f s on %d threads (from one tile: %.3f s for %llu rays)\n",
                 gatherSeconds, threads, tileSeconds,
                 static_cast<unsigned long long>(tile.occlusionRays));
@@ -254,6 +289,7 @@ int precomputeMain(int argc, const char* const* argv) {
         Scene scene = loadGltf(args.positionals()[0], loadOptions);
         Camera camera = cameraFromArgs(scene, args);
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
+        requireTreeBudget(args, keys, treesPerKey, s);
         double clamp = args.number("--clamp", static_cast<double>(defaultClampDistance(scene)));
         if (!(clamp >= 0)) throw UsageError("--clamp", "must be >= 0");
         if (!(clamp <= kMaxCoordinate))

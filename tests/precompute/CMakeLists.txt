@@ -36,6 +36,11 @@ relume_precompute_error(no_output "-o: a cache directory is required" ${valid})
 relume_precompute_error(albedo_range "--albedo: each channel must be in \\[0, 1\\]" ${valid} -o ${work}/x --albedo -1,0,0)
 relume_precompute_error(resume_nothing "--resume: there is no cache to resume" ${valid} -o ${work}/never-built --resume)
 relume_precompute_error(not_a_cache "exists and is not a relume cache" ${valid} -o ${CMAKE_CURRENT_SOURCE_DIR} --resolution 8x8)
+# Tree counts a cache cannot hold, and builds that would not fit in memory, refused before
+# anything is allocated or written.
+relume_precompute_error(trees_beyond_cache "--trees-per-key: 1000 keys × 1000000 trees per key = 1000000000 trees; a cache holds at most 268435456" ${valid} -o ${work}/x --keys-box 0,0,0,1,1,1 --keys 1000 --trees-per-key 1000000)
+relume_precompute_error(trees_beyond_memory "--trees-per-key: 1000 keys × 100000 trees per key = 100000000 trees at 300x300 \\(tiles in flight [0-9.]+ TiB.* would need [0-9.]+ TiB; this machine has" ${valid} -o ${work}/x --keys-box 0,0,0,1,1,1 --keys 1000 --trees-per-key 100000 --threads 2)
+relume_precompute_error(keys_beyond_memory "--keys: 1000000 keys × 1 trees per key = 1000000 trees at 300x300 \\(tiles in flight [0-9.]+ TiB.* would need" ${valid} -o ${work}/x --keys-box 0,0,0,1,1,1 --keys 1000000 --threads 64)
 # A complete cache is never overwritten without --force.
 add_test(NAME cli.precompute.build_small
   COMMAND ${pre} ${valid} -o ${work}/complete --resolution 40x30 --trees-per-key 4 --quiet --force)
@@ -50,6 +55,6 @@ add_test(NAME cli.precompute.keys_json
   COMMAND ${pre} ${valid} -o ${work}/json-keys --keys-json ${work}/keys.json --resolution 32x32 --quiet --force)
 set_tests_properties(cli.precompute.keys_json PROPERTIES LABELS cli)
 add_test(NAME cli.precompute.dry_run COMMAND ${pre} ${valid} --dry-run --resolution 64x48)
-set_tests_properties(cli.precompute.dry_run PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "dry run \\(nothing written\\).*rays: shooting.*cache: .*time: gathering")
+set_tests_properties(cli.precompute.dry_run PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "dry run \\(nothing written\\).*rays: shooting.*cache: .*memory: .*budget.*time: gathering")
 file(WRITE ${work}/bad-keys.json "{\"keys\": [{\"pos\": [0, 0]}]}")
 relume_precompute_error(bad_keys_json "bad-keys\\.json: keys\\[0\\]\\.pos: expected 3 numbers" ${valid} -o ${work}/x --keys-json ${work}/bad-keys.json)

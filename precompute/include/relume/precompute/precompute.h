@@ -55,6 +55,19 @@ struct PrecomputeReport {
     bool interrupted = false;
 };
 
+// The memory a build holds at its peak, in bytes, known before anything is
+// allocated (the programs refuse a build that exceeds memoryBudgetBytes()):
+//   G-buffer: W·H·spp samples, in memory and as cache records;
+//   trees: their records and VPLs, at least 1 + S per tree (x1 and every
+//     child's x2; deeper vertices come on top: an estimate, not a bound);
+//   tiles in flight: 2 × threads tiles, each with every tree's 32² RGB floats
+//     and RGBE chunks (the gather's per-tile images).
+struct MemoryEstimate {
+    uint64_t gbuffer = 0, trees = 0, tilesInFlight = 0;
+    uint64_t total() const { return gbuffer + trees + tilesInFlight; }
+};
+MemoryEstimate estimateMemory(const PrecomputeSettings& settings, uint64_t treeCount);
+
 // G_max of the settings: 1 / clampDistance² in 1/m², +∞ when clampDistance is 0.
 float maxGeometryTerm(const PrecomputeSettings& settings);
 

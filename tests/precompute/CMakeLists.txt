@@ -12,7 +12,7 @@ add_test(NAME precompute.resume_after_kill_is_bit_identical
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh ${pre} ${RELUME_DEFAULT_SCENE} ${work}/resume)
 set_tests_properties(precompute.resume_after_kill_is_bit_identical PROPERTIES LABELS cli TIMEOUT 300)
 # Caches never stuck: a killed first commit, two writers, a full disk (tmpfs; skipped without mount).
-foreach(case first-commit two-writers enospc)
+foreach(case first-commit first-commit-kill two-writers enospc)
   add_test(NAME precompute.stuck_cache.${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/stuck_cache_test.sh ${pre} $<TARGET_FILE:relume-inspect>
             ${RELUME_DEFAULT_SCENE} ${work}/stuck-${case} ${case})

@@ -7,6 +7,14 @@
 #                 with --resume too, starts afresh and ends bit-identical to an
 #                 uninterrupted build; a directory with a foreign file is
 #                 refused and left as it was.
+#   first-commit-kill  a real build is killed with SIGKILL (a) while its
+#                 first manifest is being written (manifest.rlm.tmp there, no
+#                 manifest.rlm) and (b) at its first segment commit; a plain
+#                 rerun and a --resume rerun then end bit-identical to an
+#                 uninterrupted build. The large G-buffer (512x512 at 8 spp, split 1, depth 1:
+#                 84 MB in the manifest, written with fsync) keeps the window
+#                 open long enough to hit; each kill is retried up to 5 times
+#                 and the test fails if the window is never hit.
 #   two-writers   a second relume-precompute on a cache being written fails at
 #                 once, exit 1, with "in use by PID N"; --force does too and
 #                 deletes nothing; the first build completes intact.
@@ -50,6 +58,43 @@ first-commit)
   done
   [ "$(ls -A "$dir" | sort | tr '\n' ' ')" = "manifest.rlm.tmp thesis.tex " ] || fail "foreign directory changed: $(ls -A "$dir")"
   echo "a directory with a foreign file: refused, untouched"
+  ;;
+first-commit-kill)
+  big=(--resolution 512x512 --spp 8 --split 1 --max-depth 1 --seed 7 --segment-mb 1 --quiet)
+  "$precompute" "$scene" -o "$work/full" "${big[@]}" --no-sync || fail "uninterrupted build failed"
+  # kill_when DIR TEST: starts a build into DIR and kills it with SIGKILL as
+  # soon as `test` holds; returns 0 when the kill landed in that state.
+  kill_when() {
+    local dir=$1 cond=$2
+    rm -rf "$dir"
+    "$precompute" "$scene" -o "$dir" "${big[@]}" &
+    local pid=$!
+    local deadline=$((SECONDS + 120))
+    while [ $SECONDS -lt $deadline ]; do
+      eval "$cond" && break
+      kill -0 $pid 2>/dev/null || break
+    done
+    kill -9 $pid 2>/dev/null
+    wait $pid 2>/dev/null
+    eval "$cond"
+  }
+  for when in manifest segment; do
+    if [ $when = manifest ]; then
+      cond='[ -e "$dir/manifest.rlm.tmp" ] && [ ! -e "$dir/manifest.rlm" ]'
+    else
+      cond='[ -e "$dir/segment-000000.rlb" ]'
+    fi
+    for flag in "" --resume; do
+      dir="$work/killed-$when$flag"
+      hit=0
+      for _ in 1 2 3 4 5; do kill_when "$dir" "$cond" && { hit=1; break; }; done
+      [ $hit = 1 ] || fail "never killed during the first $when commit in 5 tries"
+      left=$(ls -A "$dir" | tr '\n' ' ')
+      out=$("$precompute" "$scene" -o "$dir" $flag "${big[@]/--quiet/--no-sync}" 2>&1) || fail "rerun ${flag:-plain} after a kill during the first $when commit failed: $out"
+      same "$work/full" "$dir"
+      echo "killed during the first $when commit (left: $left), rerun ${flag:-plain}: bit-identical"
+    done
+  done
   ;;
 two-writers)
   dir="$work/shared"

@@ -23,7 +23,10 @@ double number(const std::string& text, const std::string& option) {
     char* end = nullptr;
     errno = 0;
     double value = std::strtod(begin, &end);
-    if (end != begin + text.size() || errno == ERANGE || !std::isfinite(value))
+    // Decimal only: strtod also reads hexadecimal ("0x10" is 16), "inf",
+    // "nan" and leading white space, none of which a user means as a number.
+    if (text.find_first_not_of("0123456789+-.eE") != std::string::npos ||
+        end != begin + text.size() || errno == ERANGE || !std::isfinite(value))
         throw UsageError(option, "expected a finite number, got '" + quoted(text) + "'");
     return value;
 }
@@ -33,7 +36,8 @@ long integer(const std::string& text, const std::string& option, long min, long 
     char* end = nullptr;
     errno = 0;
     long value = std::strtol(begin, &end, 10);
-    if (text.empty() || end != begin + text.size() || errno == ERANGE)
+    if (text.empty() || text.find_first_not_of("0123456789+-") != std::string::npos ||
+        end != begin + text.size() || errno == ERANGE)
         throw UsageError(option, "expected an integer, got '" + quoted(text) + "'");
     if (value < min || value > max)
         throw UsageError(option, "expected an integer in [" + std::to_string(min) + ", " +

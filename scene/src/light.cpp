@@ -81,8 +81,9 @@ PunctualLight parseLightSpec(const std::string& spec, const std::string& option)
         if (!(inner >= 0 && inner < outer && outer <= 90))
             throw UsageError(
                 option + " spot",
-                "cone angles must satisfy 0 <= inner < outer <= 90 degrees, got inner " +
-                    std::to_string(inner) + ", outer " + std::to_string(outer));
+                fmt::format("cone angles must satisfy 0 <= inner < outer <= 90 degrees, got "
+                            "inner {:g}, outer {:g}",
+                            inner, outer));
         light.type = PunctualLight::Type::Spot;
         light.directionWorld = glm::normalize(dir);
         light.innerConeRad = static_cast<float>(inner * 3.14159265358979323846 / 180.0);

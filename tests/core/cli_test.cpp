@@ -54,6 +54,20 @@ TEST(Args, UnknownRepeatedAndMissingValuesAreErrors) {
     }
 }
 
+// Numbers are decimal, the whole text, finite: strtod's hexadecimal, "inf",
+// "nan" and leading white space are refused.
+TEST(Parse, NumbersAreStrictlyDecimal) {
+    EXPECT_EQ(parse::number("1.5e3", "--x"), 1500.0);
+    EXPECT_EQ(parse::number("-.25", "--x"), -0.25);
+    EXPECT_EQ(parse::number("+5", "--x"), 5.0);
+    for (const char* bad : {"0x10", "0X1p3", " 5", "5 ", "inf", "nan", "1e999", "", "1,5", "five"})
+        EXPECT_THROW(parse::number(bad, "--x"), UsageError) << "'" << bad << "'";
+    EXPECT_EQ(parse::integer("42", "--n", 0, 100), 42);
+    EXPECT_EQ(parse::integer("+7", "--n", 0, 100), 7);
+    for (const char* bad : {"0x10", " 5", "5 ", "1e3", "1.0", "", "99999999999999999999"})
+        EXPECT_THROW(parse::integer(bad, "--n", 0, 100), UsageError) << "'" << bad << "'";
+}
+
 TEST(Srgb, CurveAndInverse) {
     EXPECT_FLOAT_EQ(srgbToLinear(0.0f), 0.0f);
     EXPECT_FLOAT_EQ(srgbToLinear(1.0f), 1.0f);

@@ -39,7 +39,14 @@ foreach(case
     "position-vec2|must be FLOAT VEC3, but is FLOAT VEC2"
     "spot-zero-scale|node 2 'Lamp'.*zero scale"
     "light-zero-matrix|node 2 'Lamp': matrix's last row"
-    "node-float-overflow|node 2 'Lamp': translation element 0 \\(1e\\+300\\) is beyond")
+    "node-float-overflow|node 2 'Lamp': translation element 0 \\(1e\\+300\\) is beyond"
+    "bufferview-minus-one|accessor 0: bufferView must be an index \\(a non-negative integer\\), but is -1"
+    "mesh-index-wraps|node 0: mesh 4294967296 is out of range \\(the file has 1 meshes\\)"
+    "scene-index-wraps|scene: scene 4294967296 is out of range \\(the file has 1 scenes\\)"
+    "translation-not-array|node 2: translation must be an array of 3 numbers, but is a string \\(x\\)"
+    "light-type-unknown|KHR_lights_punctual light 0: type must be \"directional\", \"point\" or \"spot\", but is a string \\(x\\)"
+    "mode-not-integer|mesh 0 primitive 0: mode must be an integer in \\[0, 6\\], but is a string \\(x\\)"
+    "basecolor-two-numbers|material 0 pbrMetallicRoughness: baseColorFactor must be an array of 4 numbers, but is an array of 2")
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 file)
   list(GET parts 1 pattern)

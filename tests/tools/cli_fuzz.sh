@@ -5,36 +5,61 @@
 # end in exit status 0, 1 or 2 — never a crash or a signal (>= 128) — and when
 # it is an error, in exactly one stderr line of at most 400 characters. Valid
 # values run at toy sizes (8x8 pixels). Prints one line per failure and a
-# summary; exits 1 on any failure.
+# summary; exits 1 on any failure. A run that exits 0 must leave a valid
+# output: the cache passes `relume-inspect verify`, an EXR has no NaN or Inf
+# (oiiotool --printstats); otherwise it counts as silent wrong.
+# CLI_FUZZ_EXTRA_VALUES (space-separated) adds values (the hostile run's).
 set -u
 program=$1 bin=$2 scene=$3 work=$4
 mkdir -p "$work"
 long=$(printf '9%.0s' $(seq 1 500))
-values=(0 -1 2147483648 1e19 1e39 -1e39 nan inf "$long")
+values=(0 -1 2147483648 1e19 1e39 -1e39 nan inf "$long" ${CLI_FUZZ_EXTRA_VALUES:-})
 cache=$work/cache
 if [ "$program" = player ] || [ "$program" = inspect ]; then
     "$bin/relume-precompute" "$scene" -o "$cache" --resolution 16x16 --quiet --no-sync --force \
         || { echo "cli_fuzz: cannot build the test cache"; exit 1; }
 fi
-runs=0 failures=0
+runs=0 failures=0 clear=0 accepted=0 crashes=0 unclear=0 silent=0
+
+# valid_output: the outputs of a run that exited 0 are sound.
+valid_output() {
+    if [ -e "$work/pre/manifest.rlm" ]; then
+        "$bin/relume-inspect" "$work/pre" verify >/dev/null 2>&1 || return 1
+    fi
+    local exr
+    for exr in "$work"/ref.exr "$work"/play_*.exr; do
+        [ -e "$exr" ] || continue
+        oiiotool "$exr" --printstats 2>/dev/null |
+            grep -E "(Nan|Inf)Count:" | grep -qvE "Count:( 0)+ *$" && return 1
+    done
+    return 0
+}
 
 check() {  # check DESCRIPTION COMMAND...
     local what=$1
     shift
     local err rc lines
+    rm -rf "$work/pre" "$work"/ref.exr "$work"/play_*.exr
     err=$(timeout 120 "$@" 2>&1 >/dev/null)
     rc=$?
     runs=$((runs + 1))
     lines=$(printf '%s\n' "$err" | grep -c .)
     if [ "$rc" -ge 3 ]; then
         echo "FAIL (exit $rc): $what: $(printf '%s' "$err" | tail -c 300)"
-        failures=$((failures + 1))
+        failures=$((failures + 1)) crashes=$((crashes + 1))
     elif [ "$rc" -ne 0 ] && [ "$lines" -ne 1 ]; then
         echo "FAIL ($lines error lines): $what: $(printf '%s' "$err" | head -c 300)"
-        failures=$((failures + 1))
+        failures=$((failures + 1)) unclear=$((unclear + 1))
     elif [ "$rc" -ne 0 ] && [ "${#err}" -gt 400 ]; then
         echo "FAIL (error line of ${#err} characters): $what"
-        failures=$((failures + 1))
+        failures=$((failures + 1)) unclear=$((unclear + 1))
+    elif [ "$rc" -ne 0 ]; then
+        clear=$((clear + 1))
+    elif valid_output; then
+        accepted=$((accepted + 1))
+    else
+        echo "FAIL (exit 0, invalid output): $what"
+        failures=$((failures + 1)) silent=$((silent + 1))
     fi
 }
 
@@ -83,5 +108,5 @@ for v in "${values[@]}"; do
     check "inspect trees --limit" "${inspect[@]}" trees --limit "$v"
     fi
 done
-echo "cli_fuzz $program: $runs runs, $failures failures"
+echo "cli_fuzz $program: $runs runs: $clear clear errors, $accepted accepted with valid output, $crashes crashes, $unclear unclear errors, $silent silent wrong ($failures failures)"
 [ "$failures" -eq 0 ]

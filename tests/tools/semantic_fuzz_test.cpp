@@ -4,8 +4,10 @@
 // player, then `relume-inspect verify` and the player must agree: whatever
 // verify refuses the player refuses too, and whatever the player plays has no
 // NaN or Inf pixel. 160 edits from a fixed seed (7), so the test is
-// deterministic.
+// deterministic; RELUME_SEMANTIC_FUZZ_EDITS and RELUME_SEMANTIC_FUZZ_SEED
+// change both (the hostile run, tools/hostile/hostile-run.sh, uses 300 and 11).
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -80,9 +82,14 @@ TEST(SemanticFuzz, VerifyAndThePlayerAgreeAndNoPixelIsNonFinite) {
     for (const auto& e : fs::directory_iterator(original))
         if (e.path().filename() != "manifest.rlm")
             fs::copy_file(e.path(), edited / e.path().filename());
-    std::mt19937 rng(7);
+    auto fromEnvironment = [](const char* name, long fallback) {
+        const char* v = std::getenv(name);
+        return v ? std::strtol(v, nullptr, 10) : fallback;
+    };
+    const long edits = fromEnvironment("RELUME_SEMANTIC_FUZZ_EDITS", 160);
+    std::mt19937 rng(static_cast<uint32_t>(fromEnvironment("RELUME_SEMANTIC_FUZZ_SEED", 7)));
     int refusedByVerify = 0, playedFinite = 0, refusedByPlayerOnly = 0;
-    for (int edit = 0; edit < 160; ++edit) {
+    for (long edit = 0; edit < edits; ++edit) {
         const Section& sec = sections[rng() % 3];
         const size_t record = rng() % sec.records;
         const size_t field = (rng() % (sec.recordBytes / 4)) * 4;  // a 4-byte field
@@ -123,9 +130,9 @@ TEST(SemanticFuzz, VerifyAndThePlayerAgreeAndNoPixelIsNonFinite) {
         }
     }
     std::printf(
-        "semantic fuzz: 160 edits; verify refused %d, played with finite pixels %d, "
+        "semantic fuzz: %ld edits; verify refused %d, played with finite pixels %d, "
         "refused by the player only (needs the scene: keys outside its region, overflow) %d\n",
-        refusedByVerify, playedFinite, refusedByPlayerOnly);
+        edits, refusedByVerify, playedFinite, refusedByPlayerOnly);
     EXPECT_GT(refusedByVerify, 40);
     EXPECT_GT(playedFinite, 10);  // harmless edits (a reserved field, a value in range) still play
 }

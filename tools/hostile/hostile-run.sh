@@ -1,0 +1,338 @@
+#!/usr/bin/env bash
+# hostile-run.sh BUILD_DIR WORK: relume tried as a hostile user would, against
+# the built programs (a Release build: BUILD_DIR/bin), with a table of what
+# happened per class of input (docs/robustness.md):
+#   tried          runs
+#   clear error    exit 1 or 2 with one stderr line of at most 400 characters
+#   accepted       exit 0 and a sound result: the cache verifies, no EXR has a
+#                  NaN or Inf pixel, a corrupted cache that plays gives the
+#                  clean cache's frame bit for bit
+#   unclear        exit 1 or 2 but several lines or an over-long line
+#   crash          a signal (exit >= 128) or a timeout
+#   silent wrong   exit 0 with an unsound result, or verify and the player
+#                  disagree on a cache to the player's harm
+# Classes: malformed scenes (tests/data/bad-scenes and field-by-field
+# mutations of tests/data/valid-triangle.gltf), flag values (cli_fuzz.sh with
+# more values), random bit flips of a cache, field edits of a cache with every
+# checksum resealed (the semantic fuzz test with 300 edits), kill -9 during a
+# build then a rerun, two writers at once, a full disk, a read-only file
+# system, absurd memory requests. Needs jq and oiiotool (install-deps); the
+# tmpfs classes need mount permission and are reported as skipped otherwise.
+# Takes about 15 minutes on 2 cores. Exit 1 when any crash, unclear error or
+# silent wrong result was seen.
+set -u
+build=$(cd "$1" && pwd) work=$2
+bin=$build/bin
+root=$(cd "$(dirname "$0")/../.." && pwd)
+mkdir -p "$work" && work=$(cd "$work" && pwd)
+valid=$root/tests/data/valid-triangle.gltf
+box=$work/box.gltf
+"$bin/relume-make-scene" "$box" >/dev/null 2>&1 ||
+    cp "$build/scenes/cornell-box.gltf" "$box" || { echo "hostile-run: no test scene"; exit 1; }
+log=$work/hostile.log
+: > "$log"
+table=()  # rows of the summary
+
+# classify RC STDERR: sets `outcome` to clear, unclear, crash or ok (exit 0).
+classify() {
+    local rc=$1 err=$2
+    if [ "$rc" -ge 3 ]; then outcome=crash
+    elif [ "$rc" -eq 0 ]; then outcome=ok
+    elif [ "$(printf '%s\n' "$err" | grep -c .)" -ne 1 ] || [ "${#err}" -gt 400 ]; then outcome=unclear
+    else outcome=clear
+    fi
+}
+# finite EXR...: no NaN or Inf in any channel of any file.
+finite() {
+    local f
+    for f in "$@"; do
+        [ -e "$f" ] || return 1
+        oiiotool "$f" --printstats 2>/dev/null | grep -E "(Nan|Inf)Count:" |
+            grep -qvE "Count:( 0)+ *$" && return 1
+    done
+    return 0
+}
+# row NAME TRIED CLEAR ACCEPTED UNCLEAR CRASH SILENT
+row() { table+=("| $1 | $2 | $3 | $4 | $5 | $6 | $7 |"); echo "hostile-run: $1: $2 tried, $3 clear, $4 accepted, $5 unclear, $6 crashes, $7 silent wrong"; }
+note() { echo "$*" >> "$log"; }
+
+# --- malformed scenes ------------------------------------------------------
+scenes=$work/scenes
+rm -rf "$scenes" && mkdir -p "$scenes"
+cp "$root"/tests/data/bad-scenes/*.gltf "$scenes/"
+paths=(.accessors[0].count .accessors[0].byteOffset .accessors[0].componentType
+    .accessors[0].type .accessors[0].bufferView .accessors[0].max .bufferViews[0].byteLength
+    .bufferViews[0].byteOffset .bufferViews[0].byteStride .bufferViews[0].buffer
+    .buffers[0].byteLength .buffers[0].uri .nodes[1].translation .nodes[2].translation
+    .nodes[2].scale .nodes[2].rotation .nodes[0].matrix .nodes[0].mesh .nodes[0].children
+    .cameras[0].perspective.yfov .cameras[0].perspective.znear .cameras[0].type
+    .extensions.KHR_lights_punctual.lights[0].intensity
+    .extensions.KHR_lights_punctual.lights[0].type
+    .extensions.KHR_lights_punctual.lights[0].color
+    .extensions.KHR_lights_punctual.lights[0].spot
+    .materials[0].pbrMetallicRoughness.baseColorFactor .meshes[0].primitives[0].mode
+    .meshes[0].primitives[0].indices .meshes[0].primitives[0].attributes.POSITION
+    .meshes[0].primitives[0].material .scene .scenes[0].nodes)
+values=(-1 0 4294967296 18446744073709551615 1e39 '"x"' null '[]' '{}'
+    '[1e39,0,0]' '[0,0,0]' '[-1,-1,-1,-1]')
+n=0
+for p in "${paths[@]}"; do
+    for v in "${values[@]}"; do
+        n=$((n + 1))
+        jq "$p = $v" "$valid" > "$scenes/mutation-$(printf %03d $n).gltf" 2>/dev/null ||
+            rm -f "$scenes/mutation-$(printf %03d $n).gltf"
+    done
+done
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+for scene in "$scenes"/*.gltf; do
+    name=$(basename "$scene")
+    for program in precompute reference; do
+        tried=$((tried + 1))
+        rm -rf "$work/sc-cache" "$work"/sc-*.exr
+        if [ $program = precompute ]; then
+            err=$(timeout 120 "$bin/relume-precompute" "$scene" -o "$work/sc-cache" --resolution 8x8 \
+                --quiet --no-sync --force 2>&1 >/dev/null)
+        else
+            err=$(timeout 120 "$bin/relume-reference" "$scene" -o "$work/sc-ref.exr" --resolution 8x8 \
+                --spp 4 --quiet 2>&1 >/dev/null)
+        fi
+        classify $? "$err"
+        if [ $outcome = ok ]; then
+            sound=1
+            if [ $program = precompute ]; then
+                "$bin/relume-inspect" "$work/sc-cache" verify >/dev/null 2>&1 || sound=0
+                e2=$(timeout 120 "$bin/relume-player" "$work/sc-cache" -o "$work/sc-play_%04d.exr" \
+                    --frames 1:1 --quiet 2>&1 >/dev/null)
+                rc2=$?
+                if [ $rc2 -eq 0 ]; then finite "$work"/sc-play_0001.exr || sound=0
+                else classify $rc2 "$e2"; [ $outcome = clear ] || sound=0
+                fi
+            else
+                finite "$work/sc-ref.exr" || sound=0
+            fi
+            if [ $sound = 1 ]; then accepted=$((accepted + 1)); outcome=accepted
+            else silent=$((silent + 1)); outcome=silent
+            fi
+        else
+            eval "$outcome=\$(( $outcome + 1 ))"
+        fi
+        note "scene $name $program: $outcome: $(printf '%s' "$err" | head -c 200)"
+    done
+done
+row "malformed scenes ($(ls "$scenes" | wc -l) files × precompute, reference)" $tried $clear $accepted $unclear $crash $silent
+
+# --- flag values -------------------------------------------------------------
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+for program in precompute reference player inspect; do
+    out=$(CLI_FUZZ_EXTRA_VALUES="0.5 1e-30 -0 1e308 4294967297 1,2 0x10 +5" \
+        "$root/tests/tools/cli_fuzz.sh" $program "$bin" "$box" "$work/flags-$program" 2>&1)
+    note "$out"
+    line=$(grep "^cli_fuzz $program:" <<<"$out")
+    read -r r c a x u s <<<"$(sed -E 's/.*: ([0-9]+) runs: ([0-9]+) clear errors, ([0-9]+) accepted with valid output, ([0-9]+) crashes, ([0-9]+) unclear errors, ([0-9]+) silent wrong.*/\1 \2 \3 \4 \5 \6/' <<<"$line")"
+    tried=$((tried + r)) clear=$((clear + c)) accepted=$((accepted + a))
+    crash=$((crash + x)) unclear=$((unclear + u)) silent=$((silent + s))
+done
+row "flag values (every numeric flag of 4 programs × 17 values)" $tried $clear $accepted $unclear $crash $silent
+
+# --- a small cache, its clean frame ------------------------------------------
+cache=$work/cache
+"$bin/relume-precompute" "$box" -o "$cache" --resolution 48x40 --trees-per-key 3 --segment-mb 1 \
+    --quiet --no-sync --force >/dev/null 2>&1 || { echo "hostile-run: cannot build the cache"; exit 1; }
+"$bin/relume-player" "$cache" -o "$work/clean_%04d.exr" --frames 2:2 --quiet >/dev/null 2>&1 ||
+    { echo "hostile-run: cannot play the cache"; exit 1; }
+
+# --- random bit flips ----------------------------------------------------------
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+files=("$cache"/manifest.rlm "$cache"/segment-*.rlb)
+RANDOM=11
+for i in $(seq 1 420); do
+    tried=$((tried + 1))
+    # Half the flips hit the manifest, half a segment.
+    if [ $((RANDOM % 2)) = 0 ]; then f=${files[0]}; else f=${files[$((1 + RANDOM % (${#files[@]} - 1)))]}; fi
+    name=$(basename "$f")
+    size=$(stat -c %s "$f")
+    offset=$(( (RANDOM * 32768 + RANDOM) % size ))
+    bit=$((RANDOM % 8))
+    rm -rf "$work/flip" "$work"/flip_*.exr
+    cp -r "$cache" "$work/flip"
+    byte=$(od -An -tu1 -j "$offset" -N1 "$work/flip/$name" | tr -d ' ')
+    printf "\\$(printf '%03o' $((byte ^ (1 << bit))))" |
+        dd of="$work/flip/$name" bs=1 seek="$offset" conv=notrunc status=none
+    e1=$(timeout 60 "$bin/relume-inspect" "$work/flip" verify 2>&1 >/dev/null); r1=$?
+    e2=$(timeout 60 "$bin/relume-player" "$work/flip" -o "$work/flip_%04d.exr" --frames 2:2 --quiet 2>&1 >/dev/null); r2=$?
+    e3=$(timeout 60 "$bin/relume-inspect" "$work/flip" info 2>&1 >/dev/null); r3=$?
+    what="flip $name byte $offset bit $bit: verify $r1, player $r2, info $r3"
+    outcome=
+    for rc in $r1 $r2 $r3; do [ "$rc" -ge 3 ] && outcome=crash; done
+    if [ -z "$outcome" ]; then
+        for pair in "$r1:$e1" "$r2:$e2" "$r3:$e3"; do
+            rc=${pair%%:*} err=${pair#*:}
+            [ "$rc" -ne 0 ] && { classify "$rc" "$err"; [ $outcome = unclear ] && break; }
+            outcome=
+        done
+    fi
+    if [ -z "$outcome" ]; then
+        if [ $r2 -eq 0 ] && ! cmp -s "$work/flip_0002.exr" "$work/clean_0002.exr"; then
+            outcome=silent  # the player played the damage
+        elif [ $r1 -ne 0 ]; then
+            outcome=clear  # verify names it; the player refuses it or its frame is unharmed
+        elif [ $r2 -ne 0 ]; then
+            outcome=silent  # verify called it intact, the player refuses it: they disagree
+        else
+            outcome=accepted  # an unused byte (padding): intact, same frame
+        fi
+    fi
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "$what: $outcome: ${e1:0:160} | ${e2:0:160}"
+done
+row "random bit flips of a cache (manifest and segments)" $tried $clear $accepted $unclear $crash $silent
+
+# --- field edits with resealed checksums ------------------------------------------
+out=$(RELUME_SEMANTIC_FUZZ_EDITS=300 RELUME_SEMANTIC_FUZZ_SEED=11 \
+    "$bin/relume_tools_tests" --gtest_filter='SemanticFuzz.*' 2>&1)
+rc=$?
+note "$out"
+line=$(grep "^semantic fuzz:" <<<"$out")
+read -r r v p o <<<"$(sed -E 's/semantic fuzz: ([0-9]+) edits; verify refused ([0-9]+), played with finite pixels ([0-9]+), .* ([0-9]+)$/\1 \2 \3 \4/' <<<"$line")"
+fails=$(grep -c "Failure" <<<"$out")
+if [ $rc -ge 128 ] || [ -z "$line" ]; then row "field edits, checksums resealed" 300 0 0 0 300 0
+else row "field edits, checksums resealed (verify and player must agree)" "$r" $((v + o)) "$p" 0 0 "$fails"
+fi
+
+# --- kill -9 during a build, then a rerun --------------------------------------------
+args=(--resolution 128x96 --trees-per-key 12 --split 10 --seed 7 --segment-mb 1 --no-sync --quiet)
+"$bin/relume-precompute" "$box" -o "$work/full" "${args[@]}" >/dev/null 2>&1
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+for i in $(seq 1 10); do
+    tried=$((tried + 1))
+    rm -rf "$work/killed"
+    "$bin/relume-precompute" "$box" -o "$work/killed" "${args[@]}" >/dev/null 2>&1 &
+    pid=$!
+    sleep "0.$((RANDOM % 10))$((RANDOM % 10))"
+    sleep $((RANDOM % 3))
+    kill -9 $pid 2>/dev/null
+    wait $pid 2>/dev/null
+    left=$(ls -A "$work/killed" 2>/dev/null | tr '\n' ' ')
+    err=$("$bin/relume-precompute" "$box" -o "$work/killed" "${args[@]}" 2>&1 >/dev/null)
+    classify $? "$err"
+    if [ $outcome = ok ]; then
+        outcome=accepted
+        for f in "$work/full"/*; do cmp -s "$f" "$work/killed/$(basename "$f")" || outcome=silent; done
+        [ "$(ls "$work/full")" = "$(ls "$work/killed")" ] || outcome=silent
+    fi
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "kill -9 $i (left: $left): rerun $outcome ${err:0:200}"
+done
+row "kill -9 during a build, then a rerun (bit-identical = accepted)" $tried $clear $accepted $unclear $crash $silent
+
+# --- two writers at once ---------------------------------------------------------------
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+for i in 1 2 3 4 5; do
+    rm -rf "$work/two"
+    "$bin/relume-precompute" "$box" -o "$work/two" --threads 1 "${args[@]/128x96/256x192}" >/dev/null 2>&1 &
+    pid=$!
+    for _ in $(seq 1 3000); do [ -s "$work/two/.lock" ] && [ -e "$work/two/manifest.rlm" ] && break; sleep 0.01; done
+    tried=$((tried + 1))
+    err=$("$bin/relume-precompute" "$box" -o "$work/two" "${args[@]}" 2>&1 >/dev/null)
+    classify $? "$err"
+    grep -q "in use by PID $pid" <<<"$err" || { [ $outcome = clear ] && outcome=unclear; }
+    [ $outcome = ok ] && outcome=silent
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "second writer $i: $outcome: $err"
+    tried=$((tried + 1))
+    wait $pid
+    rc=$?
+    if [ $rc -ge 128 ]; then outcome=crash
+    elif [ $rc -ne 0 ]; then outcome=silent  # the first writer must not be disturbed
+    elif "$bin/relume-inspect" "$work/two" verify >/dev/null 2>&1; then outcome=accepted
+    else outcome=silent
+    fi
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "first writer $i: $outcome"
+done
+row "two writers at once (the second refused, the first intact)" $tried $clear $accepted $unclear $crash $silent
+
+# --- a full disk and a read-only file system ---------------------------------------------
+mnt=$work/mnt
+mkdir -p "$mnt"
+if mount -t tmpfs -o size=3m tmpfs "$mnt" 2>/dev/null; then
+    tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+    for res in 128x96 160x120 200x150; do
+        tried=$((tried + 1))
+        rm -rf "$mnt/c"
+        err=$("$bin/relume-precompute" "$box" -o "$mnt/c" "${args[@]/128x96/$res}" 2>&1 >/dev/null)
+        classify $? "$err"
+        if [ $outcome = clear ]; then
+            ls -A "$mnt/c" 2>/dev/null | grep -Eq '\.tmp$|^\.lock$' && outcome=silent
+            [ -e "$mnt/c/manifest.rlm" ] && ! "$bin/relume-inspect" "$mnt/c" verify >/dev/null 2>&1 && outcome=silent
+        elif [ $outcome = ok ]; then
+            "$bin/relume-inspect" "$mnt/c" verify >/dev/null 2>&1 && outcome=accepted || outcome=silent
+        fi
+        eval "$outcome=\$(( $outcome + 1 ))"
+        note "full disk $res: $outcome: $err; left: $(ls -A "$mnt/c" 2>/dev/null | tr '\n' ' ')"
+    done
+    row "full disk (3 MiB tmpfs; nothing left behind)" $tried $clear $accepted $unclear $crash $silent
+    rm -rf "$mnt/c"
+    cp -r "$cache" "$mnt/ro-cache"
+    mount -o remount,ro "$mnt"
+    tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+    for cmd in "precompute-new" "precompute-resume" "precompute-force" "player-out" "player-read"; do
+        tried=$((tried + 1))
+        case $cmd in
+        precompute-new) err=$("$bin/relume-precompute" "$box" -o "$mnt/new" "${args[@]}" 2>&1 >/dev/null) ;;
+        precompute-resume) err=$("$bin/relume-precompute" "$box" -o "$mnt/ro-cache" --resume "${args[@]}" 2>&1 >/dev/null) ;;
+        precompute-force) err=$("$bin/relume-precompute" "$box" -o "$mnt/ro-cache" --force "${args[@]}" 2>&1 >/dev/null) ;;
+        player-out) err=$("$bin/relume-player" "$cache" -o "$mnt/out_%04d.exr" --frames 1:1 --quiet 2>&1 >/dev/null) ;;
+        player-read) err=$("$bin/relume-player" "$mnt/ro-cache" -o "$work/ro_%04d.exr" --frames 2:2 --quiet 2>&1 >/dev/null) ;;
+        esac
+        classify $? "$err"
+        if [ $cmd = player-read ]; then  # reading a cache on a read-only disk must work
+            if [ $outcome = ok ] && cmp -s "$work/ro_0002.exr" "$work/clean_0002.exr"; then outcome=accepted
+            elif [ $outcome != crash ]; then outcome=silent
+            fi
+        else
+            [ $outcome = ok ] && outcome=silent
+        fi
+        "$bin/relume-inspect" "$mnt/ro-cache" verify >/dev/null 2>&1 || outcome=silent
+        eval "$outcome=\$(( $outcome + 1 ))"
+        note "read-only $cmd: $outcome: $err"
+    done
+    umount "$mnt"
+    row "read-only file system (writes refused, reads work, cache untouched)" $tried $clear $accepted $unclear $crash $silent
+else
+    row "full disk, read-only file system: skipped (no mount permission)" 0 0 0 0 0 0
+fi
+
+# --- absurd memory requests ------------------------------------------------------------------
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+memory_case() {
+    tried=$((tried + 1))
+    local err
+    err=$(timeout 120 "$@" 2>&1 >/dev/null)
+    classify $? "$err"
+    [ $outcome = ok ] && outcome=silent  # each of these must be refused up front
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "memory: $outcome: ${err:0:300}"
+}
+memory_case "$bin/relume-precompute" "$box" -o "$work/m" --resolution 65536x65536 --quiet
+memory_case "$bin/relume-precompute" "$box" -o "$work/m" --resolution 1024x1024 --spp 1024 --quiet
+memory_case "$bin/relume-precompute" "$box" -o "$work/m" --keys-box 0,0,0,1,1,1 --keys 1000 --trees-per-key 100000 --quiet
+memory_case "$bin/relume-precompute" "$box" -o "$work/m" --keys-box 0,0,0,1,1,1 --keys 1000000 --threads 64 --quiet
+memory_case "$bin/relume-precompute" "$box" -o "$work/m" --trees-per-key 1000000 --quiet
+memory_case "$bin/relume-reference" "$box" -o "$work/m.exr" --resolution 65536x65536 --quiet
+memory_case "$bin/relume-reference" "$box" -o "$work/m.exr" --resolution 40000x40000 --quiet
+memory_case "$bin/relume-reference" "$box" -o "$work/m_%99999999d.exr" --resolution 8x8 --quiet
+memory_case "$bin/relume-player" "$cache" -o "$work/m_%99999999d.exr" --quiet
+memory_case "$bin/relume-player" "$cache" -o "$work/m_%-99999999d.exr" --quiet
+memory_case "$bin/relume-inspect" "$cache" thumbs -o "$work/m.png" --size 1000000
+memory_case "$bin/relume-inspect" "$cache" thumbs -o "$work/m.png" --columns 1000000000
+row "absurd memory requests (each must be refused up front)" $tried $clear $accepted $unclear $crash $silent
+
+echo
+echo "| class | tried | clear error | accepted, sound | unclear error | crash | silent wrong |"
+echo "| --- | --- | --- | --- | --- | --- | --- |"
+printf '%s\n' "${table[@]}"
+echo
+echo "hostile-run: details in $log"
+bad=$(printf '%s\n' "${table[@]}" | awk -F'|' '{ s += $6 + $7 + $8 } END { print s + 0 }')
+[ "$bad" -eq 0 ]

@@ -1,12 +1,17 @@
 #include "relume/player/player.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
 
 #include <fmt/format.h>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -87,6 +92,7 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
                 "key " + std::to_string(k + 1) + " (KEYS record " + std::to_string(k) + ")", why);
     }
     trees_ = estimator::treesFromRecords(reader_->trees());
+    setTreeEnergies({});
     tracer_ = std::make_unique<RayTracer>(*scene_);
     pool_ = std::make_unique<Pool>(options.threads);
 }
@@ -237,6 +243,7 @@ void CachePlayer::requireFinite(const Frame& f) const {
 
 Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     Frame f;
+    const auto frameStart = Clock::now();
     auto t = Clock::now();
     std::vector<float> w = weights(lights);
     f.timing.visibility = since(t);
@@ -250,6 +257,13 @@ Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     t = Clock::now();
     for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
     f.timing.coverage = since(t);
+    // One final pass: every weighted tree read.
+    f.progress.treesWeighted = f.progress.treesRead = f.timing.treesWeighted;
+    for (size_t i = 0; i < w.size(); i += 3)
+        if (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0)
+            f.progress.trees.push_back(static_cast<uint32_t>(i / 3));
+    f.progress.passSeconds = f.timing.combine;
+    f.progress.seconds = since(frameStart);
     return f;
 }
 
@@ -274,6 +288,312 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
     f.indirect = combine(w, &f.timing);
     requireFinite(f);
     f.coverage.push_back(1.0);
+    return f;
+}
+
+// ---------------------------------------------------------------------------
+// Progressive combine (docs/player.md, "Progressive combine").
+//
+// The frame's indirect layer is F = Σ_s W(s) I_s. After pass k it is shown as
+//   F_k = E_{k−1} + Σ_{s ∈ C_k} W(s) I_s + Σ_{s ∈ S_k} W(s)/π_s · I_s,
+// E_{k−1} the exact sum over the trees read by the passes before (true
+// weights), C_k the unread trees taken with certainty, S_k a sample of the
+// other unread ones U_k, each in it with probability π_s (systematic sampling
+// over the cumulative π, so Σ_{U_k} π_s = m exactly, the pass's budget less
+// |C_k|, and tree s is drawn with probability exactly π_s). Given the trees
+// read before, E[Σ_{S_k} W/π I] = Σ_{U_k} W I (Horvitz–Thompson), so every
+// pass is unbiased for F, conditionally and hence unconditionally. The trees
+// of C_k and S_k join E with their true weight W; the last pass has no U and
+// shows E, every weighted tree summed once with weight W: the full combine,
+// the same float products summed in another order.
+//
+// π_s ∝ q(s) = Σ_c |W_c(s)| · max(e_c(s), f_c). e(s) estimates the tree's
+// image energy (ρ1 by default: I_s is linear in the first-hit albedo, the
+// flux leaving x1); the floor f keeps every weighted tree drawable (a wrong
+// energy estimate costs variance, never bias) and bounds the sampled weight:
+// W_c/π_s ≤ Σ_U q / (m f_c).
+
+void CachePlayer::setTreeEnergies(std::vector<float> energiesRgb) {
+    const size_t n = trees_.size();
+    if (energiesRgb.empty()) {
+        energies_.assign(3 * n, 0.0f);
+        for (size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c)
+                energies_[3 * i + static_cast<size_t>(c)] = trees_[i].rho1[c];
+        // ρ1 ∈ [0, 1]: a black first hit is still drawn, as one of albedo 1/64.
+        energyFloor_.assign(3, 1.0f / 64.0f);
+        return;
+    }
+    if (energiesRgb.size() != 3 * n)
+        throw std::invalid_argument(
+            fmt::format("setTreeEnergies: {} values for {} trees (3 per tree expected)",
+                        energiesRgb.size(), n));
+    double mean[3] = {0, 0, 0};
+    for (size_t i = 0; i < energiesRgb.size(); ++i) {
+        const float e = energiesRgb[i];
+        if (!(e >= 0.0f) || !std::isfinite(e))
+            throw std::invalid_argument(fmt::format(
+                "setTreeEnergies: tree {} has energy {} (finite, >= 0 expected)", i / 3, e));
+        mean[i % 3] += static_cast<double>(e);
+    }
+    energyFloor_.assign(3, 1.0f);
+    for (int c = 0; c < 3; ++c) {
+        // A thousandth of the mean energy: a tree measured black is drawn as one
+        // of that energy, which costs little and keeps W/π bounded.
+        const double floor = 1e-3 * mean[c] / static_cast<double>(std::max<size_t>(n, 1));
+        if (floor > 0 && floor < static_cast<double>(std::numeric_limits<float>::max()))
+            energyFloor_[static_cast<size_t>(c)] =
+                std::max(static_cast<float>(floor), std::numeric_limits<float>::min());
+    }
+    energies_ = std::move(energiesRgb);
+}
+
+std::vector<double> CachePlayer::importance(const std::vector<float>& weightsRgb) const {
+    const size_t n = trees_.size();
+    if (weightsRgb.size() != 3 * n)
+        throw std::invalid_argument(
+            fmt::format("importance: {} weights for {} trees", weightsRgb.size(), n));
+    std::vector<double> q(n, 0.0);
+    for (size_t i = 0; i < n; ++i) {
+        double sum = 0;
+        bool any = false;
+        for (size_t c = 0; c < 3; ++c) {
+            const float w = weightsRgb[3 * i + c];
+            any |= w != 0.0f;
+            sum += std::abs(static_cast<double>(w)) *
+                   static_cast<double>(std::max(energies_[3 * i + c], energyFloor_[c]));
+        }
+        // Never 0 for a weighted tree (that would leave it undrawable).
+        q[i] = any ? std::max(sum, std::numeric_limits<double>::min()) : 0.0;
+    }
+    return q;
+}
+
+std::vector<float> CachePlayer::measureTreeEnergies() const {
+    const size_t n = trees_.size();
+    const uint32_t tiles = reader_->tileCount();
+    tbb::enumerable_thread_specific<std::vector<double>> sums(std::vector<double>(3 * n, 0.0));
+    const cache::SimdPath path =
+        options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
+    pool_->arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+                std::vector<double>& sum = sums.local();
+                alignas(64) float planar[3 * cache::kPixelsPerTile];
+                for (uint32_t t = r.begin(); t < r.end(); ++t)
+                    for (const cache::TileRun& run : reader_->tile(t))
+                        for (uint32_t i = 0; i < run.chunkCount; ++i) {
+                            // Pixels outside the image are stored black.
+                            cache::decodeRgbeChunk(run.chunk(i), planar, path);
+                            const size_t tree = run.treeIndices[i];
+                            for (uint32_t c = 0; c < 3; ++c) {
+                                const float* plane = planar + c * cache::kPixelsPerTile;
+                                sum[3 * tree + c] +=
+                                    std::accumulate(plane, plane + cache::kPixelsPerTile, 0.0);
+                            }
+                        }
+            });
+    });
+    std::vector<double> total(3 * n, 0.0);
+    for (const std::vector<double>& s : sums)
+        for (size_t i = 0; i < total.size(); ++i) total[i] += s[i];
+    std::vector<float> energies(3 * n);
+    for (size_t i = 0; i < total.size(); ++i)
+        energies[i] = static_cast<float>(
+            std::min(total[i], static_cast<double>(std::numeric_limits<float>::max())));
+    return energies;
+}
+
+Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
+                                     const ProgressiveOptions& po,
+                                     const ProgressiveCallback& callback) {
+    if (!(po.growth >= 1.0) || !std::isfinite(po.growth))
+        throw std::invalid_argument(
+            fmt::format("ProgressiveOptions::growth is {} (finite, >= 1 expected)", po.growth));
+    if (!(po.budgetSeconds >= 0.0))
+        throw std::invalid_argument(fmt::format(
+            "ProgressiveOptions::budgetSeconds is {} (>= 0 expected)", po.budgetSeconds));
+    const auto frameStart = Clock::now();
+    Frame f;
+    auto t = Clock::now();
+    const std::vector<float> w = weights(lights);
+    f.timing.visibility = since(t);
+    const size_t n = trees_.size();
+    const std::vector<double> q = importance(w);
+    std::vector<uint32_t> weighted;    // ascending
+    std::vector<double> norm(n, 0.0);  // ‖W(s)‖₁
+    double weightTotal = 0, importanceTotal = 0;
+    for (size_t i = 0; i < n; ++i) {
+        if (!(q[i] > 0)) continue;
+        weighted.push_back(static_cast<uint32_t>(i));
+        norm[i] = std::abs(static_cast<double>(w[3 * i])) +
+                  std::abs(static_cast<double>(w[3 * i + 1])) +
+                  std::abs(static_cast<double>(w[3 * i + 2]));
+        weightTotal += norm[i];
+        importanceTotal += q[i];
+    }
+    f.timing.treesWeighted = weighted.size();
+    t = Clock::now();
+    f.direct = direct(lights);
+    f.timing.direct = since(t);
+    t = Clock::now();
+    for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
+    f.timing.coverage = since(t);
+
+    // Weighted trees by importance, largest first (ties by index): the
+    // candidates for certainty.
+    std::vector<uint32_t> byImportance = weighted;
+    std::stable_sort(byImportance.begin(), byImportance.end(),
+                     [&](uint32_t a, uint32_t b) { return q[a] > q[b]; });
+    enum : uint8_t { kUnread = 0, kChosen = 1, kRead = 2 };
+    std::vector<uint8_t> state(n, kUnread);
+    std::vector<float> exactWeights(3 * n, 0.0f), extraWeights(3 * n, 0.0f);
+    const uint32_t tiles = reader_->tileCount();
+    std::vector<float> exact(size_t{tiles} * 3 * cache::kPixelsPerTile,
+                             0.0f);  // E, planar per tile
+    f.indirect = ImageRGB(width(), height());
+    const cache::SimdPath path =
+        options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
+    Rng rng(po.seed, 0x70726f67ull);  // "prog"
+
+    const uint64_t weightedCount = weighted.size();
+    uint64_t unread = weightedCount;
+    double budget = po.firstPassTrees > 0
+                        ? static_cast<double>(po.firstPassTrees)
+                        : std::max(1.0, std::ceil(static_cast<double>(weightedCount) / 64.0));
+    double readWeight = 0, readImportance = 0;
+    for (uint32_t pass = 0;; ++pass) {
+        ProgressivePass p;
+        p.index = pass;
+        p.treesWeighted = weightedCount;
+        p.final = budget >= static_cast<double>(unread);
+        auto choose = [&](uint32_t s, double pi) {
+            state[s] = kChosen;
+            for (size_t c = 0; c < 3; ++c) {
+                exactWeights[3 * s + c] = w[3 * s + c];
+                // W/π = W + W(1/π − 1): the second part is accumulated after E.
+                if (pi < 1.0)
+                    extraWeights[3 * s + c] =
+                        static_cast<float>(static_cast<double>(w[3 * s + c]) * (1.0 / pi - 1.0));
+            }
+        };
+        if (p.final) {
+            for (uint32_t s : weighted)
+                if (state[s] == kUnread) choose(s, 1.0);
+        } else {
+            auto m = static_cast<uint64_t>(budget);
+            double rest = 0;  // Σ q over the unread trees not chosen
+            for (uint32_t s : weighted)
+                if (state[s] == kUnread) rest += q[s];
+            // Certainty: while the largest unread tree would get π = m q / rest ≥ 1.
+            for (uint32_t s : byImportance) {
+                if (m == 0) break;
+                if (state[s] != kUnread) continue;
+                if (q[s] * static_cast<double>(m) < rest) break;
+                choose(s, 1.0);
+                rest -= q[s];
+                --m;
+            }
+            if (m > 0) {
+                rest = 0;  // afresh, free of the subtractions' rounding
+                for (uint32_t s : weighted)
+                    if (state[s] == kUnread) rest += q[s];
+                // Systematic sampling in tree order (which groups trees by key:
+                // the sample is spread over the keys): points u, u + 1, ...,
+                // u + m − 1 on the cumulative π; tree s is drawn when a point
+                // falls in its interval, of length π_s < 1 (probability π_s).
+                const double u = (static_cast<double>(rng.next() >> 5) * 0x1p26 +
+                                  static_cast<double>(rng.next() >> 6)) *
+                                 0x1p-53;  // uniform in [0, 1), 53 bits
+                double cumulative = 0, point = u;
+                uint64_t drawn = 0;
+                for (uint32_t s : weighted) {
+                    if (state[s] != kUnread) continue;
+                    const double pi = std::min(1.0, static_cast<double>(m) * q[s] / rest);
+                    cumulative += pi;
+                    if (drawn < m && point < cumulative) {
+                        choose(s, pi);
+                        point += 1.0;
+                        ++drawn;
+                        if (pi < 1.0) ++p.treesSampled;
+                    }
+                }
+            }
+        }
+        for (uint32_t s : weighted)
+            if (state[s] == kChosen) p.trees.push_back(s);
+
+        // The pass: E += Σ_chosen W I (kept per tile), then the frame shows
+        // E + Σ_sampled W(1/π − 1) I.
+        std::atomic<uint64_t> chunks{0};
+        const bool sampled = p.treesSampled > 0;
+        auto passStart = Clock::now();
+        pool_->arena.execute([&] {
+            tbb::parallel_for(
+                tbb::blocked_range<uint32_t>(0, tiles, 1),
+                [&](const tbb::blocked_range<uint32_t>& r) {
+                    alignas(64) float acc[3 * cache::kPixelsPerTile];
+                    uint64_t local = 0;
+                    for (uint32_t tile = r.begin(); tile < r.end(); ++tile) {
+                        float* e = exact.data() + size_t{tile} * 3 * cache::kPixelsPerTile;
+                        std::copy(e, e + 3 * cache::kPixelsPerTile, acc);
+                        cache::TileView view = reader_->tile(tile);
+                        for (const cache::TileRun& run : view)
+                            local += cache::accumulateRgbeRun(run.chunks, run.treeIndices,
+                                                              run.chunkCount, exactWeights.data(),
+                                                              acc, path);
+                        std::copy(acc, acc + 3 * cache::kPixelsPerTile, e);
+                        if (sampled)
+                            for (const cache::TileRun& run : view)
+                                cache::accumulateRgbeRun(run.chunks, run.treeIndices,
+                                                         run.chunkCount, extraWeights.data(), acc,
+                                                         path);
+                        cache::TileRect rect = reader_->tileRect(tile);
+                        for (uint32_t y = 0; y < rect.height; ++y)
+                            for (uint32_t x = 0; x < rect.width; ++x) {
+                                uint32_t px = y * cache::kTileSize + x;
+                                f.indirect.at(static_cast<int>(rect.x0 + x),
+                                              static_cast<int>(rect.y0 + y)) =
+                                    glm::vec3(acc[px], acc[cache::kPixelsPerTile + px],
+                                              acc[2 * cache::kPixelsPerTile + px]);
+                            }
+                    }
+                    chunks += local;
+                });
+        });
+        p.passSeconds = since(passStart);
+        f.timing.combine += p.passSeconds;
+        f.timing.chunksRead += chunks.load();
+
+        for (uint32_t s : p.trees) {
+            state[s] = kRead;
+            for (size_t c = 0; c < 3; ++c) exactWeights[3 * s + c] = extraWeights[3 * s + c] = 0;
+            readWeight += norm[s];
+            readImportance += q[s];
+        }
+        unread -= p.trees.size();
+        p.treesRead = weightedCount - unread;
+        p.final = unread == 0;
+        p.weightFraction = p.final ? 1.0 : readWeight / weightTotal;
+        p.importanceFraction = p.final ? 1.0 : readImportance / importanceTotal;
+        p.seconds = since(frameStart);
+        requireFinite(f);
+        const uint64_t passTrees = p.trees.size();
+        f.progress = std::move(p);
+        const bool goOn = !callback || callback(f, f.progress);
+        if (f.progress.final || !goOn) break;
+        const double next = std::min(std::ceil(budget * po.growth), static_cast<double>(unread));
+        if (po.budgetSeconds > 0) {
+            // Stop when the budget is spent, or the next pass, at this pass's
+            // rate per tree, would end past it.
+            const double predicted = f.progress.passSeconds /
+                                     static_cast<double>(std::max<uint64_t>(passTrees, 1)) * next;
+            if (f.progress.seconds >= po.budgetSeconds ||
+                f.progress.seconds + predicted > po.budgetSeconds)
+                break;
+        }
+        budget = next;
+    }
     return f;
 }
 

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -66,6 +67,10 @@ int playerMain(int argc, const char* const* argv) {
         args.value("--threads", "T", "worker threads (default: all cores)");
         args.value("--coverage-probes", "N",
                    "probe rays per light for the coverage estimate (default 256)");
+        args.value("--budget-ms", "B",
+                   "progressive combine: per frame, stop refining once B milliseconds are spent "
+                   "(0.001 to 3600000; the first pass is always shown) and report the weight "
+                   "fraction read");
         args.flag("--no-verify", "skip chunk checksum verification (benchmarks)");
         args.flag("--quiet", "no per-frame lines");
         if (!args.parse(argc, argv)) return 0;
@@ -96,6 +101,10 @@ int playerMain(int argc, const char* const* argv) {
         options.coverageProbes =
             static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
         float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
+        const bool progressive = args.has("--budget-ms");
+        if (progressive && args.has("--no-reuse"))
+            throw UsageError("--budget-ms", "the progressive combine does not apply to --no-reuse");
+        const double budgetMs = args.number("--budget-ms", 0.0, 1e-3, 3.6e6);
         if (args.has("--quiet")) log::setVerbose(false);
 
         const std::string cacheDir = args.positionals()[0];
@@ -151,10 +160,24 @@ int playerMain(int argc, const char* const* argv) {
         double total[4] = {0, 0, 0, 0}, writeSeconds = 0;
         uint64_t chunks = 0;
         double worstCoverage = 1.0;
+        double fractionSum = 0, worstFraction = 1.0;  // weight fraction read (--budget-ms)
+        size_t exactFrames = 0;
         for (size_t f = first; f <= last; ++f) {
-            Frame frame = args.has("--no-reuse")
-                              ? player.renderNoReuse(static_cast<uint32_t>(f - 1))
-                              : player.render(frames[f - 1]);
+            Frame frame;
+            if (args.has("--no-reuse")) {
+                frame = player.renderNoReuse(static_cast<uint32_t>(f - 1));
+            } else if (progressive) {
+                ProgressiveOptions po;
+                po.seed = f;  // each frame its own sample
+                po.budgetSeconds = 1e-3 * budgetMs;
+                frame = player.renderProgressive(frames[f - 1], po);
+            } else {
+                frame = player.render(frames[f - 1]);
+            }
+            const ProgressivePass& progress = frame.progress;
+            fractionSum += progress.weightFraction;
+            worstFraction = std::min(worstFraction, progress.weightFraction);
+            exactFrames += progress.final;
             total[0] += frame.timing.visibility, total[1] += frame.timing.direct,
                 total[2] += frame.timing.combine, total[3] += frame.timing.coverage;
             chunks += frame.timing.chunksRead;
@@ -181,24 +204,35 @@ int playerMain(int argc, const char* const* argv) {
             std::vector<ExrLayer> layers = {{"", &combined}};
             if (useDirect) layers.push_back({"direct", &frame.direct});
             if (useIndirect) layers.push_back({"indirect", &frame.indirect});
-            writeExr(path, layers,
-                     {{"relume:renderer",
-                       args.has("--no-reuse") ? "relume-player (no reuse)" : "relume-player"},
-                      {"relume:cache", cacheDir},
-                      {"relume:frame", std::to_string(f)},
-                      {"relume:lights", lights},
-                      {"relume:coverage", coverage}});
+            std::map<std::string, std::string> header = {
+                {"relume:renderer",
+                 args.has("--no-reuse") ? "relume-player (no reuse)" : "relume-player"},
+                {"relume:cache", cacheDir},
+                {"relume:frame", std::to_string(f)},
+                {"relume:lights", lights},
+                {"relume:coverage", coverage}};
+            std::string progressLine;
+            if (progressive) {
+                header["relume:weight-fraction"] = fmt::format("{:.9g}", progress.weightFraction);
+                header["relume:passes"] = std::to_string(progress.index + 1);
+                progressLine = fmt::format(
+                    ", {} pass{}, read {:.1f} % of the weight mass ({} of {} trees){}",
+                    progress.index + 1, progress.index ? "es" : "", 100.0 * progress.weightFraction,
+                    progress.treesRead, progress.treesWeighted,
+                    progress.final ? ", exact" : ", the rest estimated");
+            }
+            writeExr(path, layers, header);
             if (args.has("--png")) writePngPreview(withExtension(path, ".png"), combined, exposure);
             writeSeconds +=
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-            log::info(
-                fmt::format("frame {} -> {}: {:.2f} ms (visibility {:.2f}, direct {:.2f}, "
-                            "combine {:.2f}, coverage {:.2f}), coverage {}",
-                            f, path,
-                            1e3 * (frame.timing.visibility + frame.timing.direct +
-                                   frame.timing.combine + frame.timing.coverage),
-                            1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
-                            1e3 * frame.timing.combine, 1e3 * frame.timing.coverage, coverage));
+            log::info(fmt::format(
+                "frame {} -> {}: {:.2f} ms (visibility {:.2f}, direct {:.2f}, "
+                "combine {:.2f}, coverage {:.2f}), coverage {}{}",
+                f, path,
+                1e3 * (frame.timing.visibility + frame.timing.direct + frame.timing.combine +
+                       frame.timing.coverage),
+                1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
+                1e3 * frame.timing.combine, 1e3 * frame.timing.coverage, coverage, progressLine));
         }
         size_t n = last - first + 1;
         std::string firstPath = pattern ? formatFramePath(output, static_cast<int>(first)) : output;
@@ -219,6 +253,13 @@ int playerMain(int argc, const char* const* argv) {
             compute > 0 ? static_cast<double>(n) / compute : 0.0,
             total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes / total[2] * 1e-9 : 0.0,
             writeSeconds, 100.0 * worstCoverage);
+        if (progressive)
+            std::fprintf(stderr,
+                         "relume-player: progressive, budget %.6g ms per frame: read %.1f %% of "
+                         "the weight mass on average, %.1f %% at least; %zu of %zu frame(s) "
+                         "exact\n",
+                         budgetMs, 100.0 * fractionSum / static_cast<double>(n),
+                         100.0 * worstFraction, exactFrames, n);
         return 0;
     });
 }

@@ -1,5 +1,5 @@
 relume_add_test_binary(relume_player_tests
-  SOURCES player_test.cpp
+  SOURCES player_test.cpp progressive_test.cpp
   LIBS relume_test_support relume::player relume::precompute relume::scene relume::cache_format)
 
 # Command-line behaviour: a light outside the keys' region warns; a bad cache
@@ -40,3 +40,11 @@ file(WRITE ${work}/path.json "{\"frames\": [{\"pos\": [1, 1.5, 1], \"spot\": [0,
 add_test(NAME cli.player.trajectory_json
   COMMAND ${pl} ${work}/cache -o ${work}/traj-json/f_%04d.exr --trajectory ${work}/path.json --quiet)
 set_tests_properties(cli.player.trajectory_json PROPERTIES DEPENDS cli.player.build_cache LABELS cli)
+# The progressive combine under a time budget: the first pass is always shown,
+# and the weight fraction read is reported.
+add_test(NAME cli.player.budget
+  COMMAND ${pl} ${work}/cache -o ${work}/budget.exr --light "pos=1,1.5,1" --budget-ms 0.001)
+set_tests_properties(cli.player.budget PROPERTIES DEPENDS cli.player.build_cache LABELS cli
+  PASS_REGULAR_EXPRESSION "progressive, budget 0.001 ms per frame: read [0-9.]+ % of the weight mass")
+relume_player_error(bad_budget "--budget-ms: expected a number in \\[0.001, 3.6e\\+06\\], got 0" ${work}/cache -o ${work}/x.exr --budget-ms 0)
+relume_player_error(budget_no_reuse "--budget-ms: the progressive combine does not apply" ${work}/cache -o ${work}/x_%d.exr --no-reuse --budget-ms 5)

@@ -9,6 +9,8 @@
 //     combine.
 //  3. Playback frames per second of the 100-key cornell-moving-light cache at
 //     300×300 (combine + direct; no files written).
+//  4. The progressive combine's first pass on the caches of 1 and 2: its time
+//     and its RMSE against the exact combine, and the weight fraction it read.
 // Caches are built with relume-precompute's library into --scratch and deleted.
 #include <algorithm>
 #include <chrono>
@@ -120,6 +122,73 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
                 static_cast<double>(bytes) / med(combines) * 1e-9, 100.0 * med(ratios));
 }
 
+// The progressive combine against the exact one on the same cache, for 9
+// random lights in the keys' region: the time of the first pass (automatic
+// size, ceil(trees / 64)) and of the exact combine, the first pass's relative
+// RMSE against the exact frame (indirect layer, RMSE over the pixels' RGB
+// divided by their mean) and the weight fraction it read; medians. With the
+// default importance (first-hit albedo) and with measured tree energies.
+void progressiveRows(const std::string& name, const std::string& dir, int threads, glm::vec3 boxMin,
+                     glm::vec3 boxMax) {
+    PlayerOptions o;
+    o.threads = threads;
+    o.verifyChecksums = false;
+    CachePlayer player(dir, o);
+    player.render({parseLightSpec("pos=1,1.5,1")});  // pages mapped
+    auto med = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v[v.size() / 2];
+    };
+    for (bool measured : {false, true}) {
+        double measureSeconds = 0;
+        if (measured) {
+            auto t = Clock::now();
+            player.setTreeEnergies(player.measureTreeEnergies());
+            measureSeconds = since(t);
+        }
+        Rng rng(11, 0);
+        std::vector<double> exactMs, firstMs, rmse, fraction, passes;
+        for (int i = 0; i < 9; ++i) {
+            PunctualLight l;
+            l.positionWorld =
+                boxMin + (boxMax - boxMin) * glm::vec3(rng.uniform(), rng.uniform(), rng.uniform());
+            l.intensityWattsPerSr = glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
+            Frame exact = player.render({l});
+            exactMs.push_back(1e3 * exact.timing.combine);
+            ProgressiveOptions po;
+            po.seed = static_cast<uint64_t>(i + 1);
+            int count = 0;
+            Frame first = player.renderProgressive(
+                {l}, po, [&](const Frame&, const ProgressivePass&) { return false; });
+            // All passes, for their number.
+            player.renderProgressive({l}, po, [&](const Frame&, const ProgressivePass&) {
+                ++count;
+                return true;
+            });
+            passes.push_back(count);
+            firstMs.push_back(1e3 * first.progress.passSeconds);
+            fraction.push_back(first.progress.weightFraction);
+            double sum = 0, sum2 = 0;
+            for (size_t p = 0; p < exact.indirect.pixels.size(); ++p)
+                for (int c = 0; c < 3; ++c) {
+                    const double e = exact.indirect.pixels[p][c];
+                    const double d = static_cast<double>(first.indirect.pixels[p][c]) - e;
+                    sum += e, sum2 += d * d;
+                }
+            const double values = 3.0 * static_cast<double>(exact.indirect.pixels.size());
+            rmse.push_back(sum > 0 ? std::sqrt(sum2 / values) / (sum / values) : 0.0);
+        }
+        std::printf("| %s | %s | %zu | %.2f | %.2f | %.1f %% | %.1f %% | %.0f |\n", name.c_str(),
+                    measured
+                        ? ("measured (" + std::to_string(static_cast<int>(1e3 * measureSeconds)) +
+                           " ms once)")
+                              .c_str()
+                        : "first-hit albedo",
+                    player.reader().trees().size(), med(exactMs), med(firstMs),
+                    100.0 * med(fraction), 100.0 * med(rmse), med(passes));
+    }
+}
+
 }  // namespace
 }  // namespace relume
 
@@ -169,6 +238,19 @@ int main(int argc, char** argv) {
         combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
         combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large,
                    threads);
+        // 4. The progressive combine on both caches.
+        std::printf(
+            "\n## Progressive combine: first pass against the exact combine (%d threads, median "
+            "of 9 random lights)\n\n",
+            threads);
+        std::printf(
+            "| cache | importance | trees | exact combine ms | first pass ms | weight read | "
+            "first-pass RMSE / mean | passes |\n| --- | --- | --- | --- | --- | --- | --- | --- "
+            "|\n");
+        progressiveRows("bundled, 256×256, 32 box keys × 8 trees", interactive, threads,
+                        {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
+        progressiveRows("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees",
+                        large, threads, {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
         std::filesystem::remove_all(large);
 
         {

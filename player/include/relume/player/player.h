@@ -9,9 +9,15 @@
 // tile, the chunks of the trees with non-zero weight and accumulates their
 // decoded RGBE in float (AVX2 when the CPU has it); chunks of zero-weight
 // trees are never touched.
+//
+// renderProgressive shows the same frame in passes: the first from a sample of
+// the trees chosen by importance (unbiased), each later one adding more trees,
+// the last one having read every tree (the full combine, to float rounding).
+// docs/player.md, "Progressive combine", gives the scheme and why it is unbiased.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,11 +50,51 @@ struct FrameTiming {
     uint64_t treesWeighted = 0;  // trees with a non-zero weight
 };
 
+// One pass of a progressive combine (CachePlayer::renderProgressive).
+struct ProgressivePass {
+    uint32_t index = 0;  // 0 for the first pass
+    // Every tree with a non-zero weight has been read: the frame is the full
+    // combine (to float rounding; bit for bit when this is pass 0).
+    bool final = true;
+    uint64_t treesWeighted = 0;  // trees with a non-zero weight
+    uint64_t treesRead = 0;      // of those, read so far (this pass included)
+    uint64_t treesSampled = 0;   // of this pass's trees, those drawn by sampling (weighted W/π)
+    // Σ_read ‖W(s)‖₁ / Σ_s ‖W(s)‖₁ over the trees read so far: the weight mass
+    // whose images are in the frame exactly; the rest is estimated. 1 when final.
+    double weightFraction = 1.0;
+    // The same for the importance q(s) that chose the trees (docs/player.md).
+    double importanceFraction = 1.0;
+    double seconds = 0;      // since the frame began (visibility and direct included)
+    double passSeconds = 0;  // this pass's combine
+    // The trees this pass read, ascending (each tree is read by one pass only).
+    std::vector<uint32_t> trees;
+};
+
 struct Frame {
     ImageRGB direct, indirect;
     std::vector<double> coverage;  // per light, in [0, 1]
     FrameTiming timing;
+    // The last pass shown (render(): a single, final pass).
+    ProgressivePass progress;
 };
+
+struct ProgressiveOptions {
+    // Seeds the sampling: equal seeds and lights give equal passes.
+    uint64_t seed = 1;
+    // Trees read by pass 0; 0: automatic, ceil(weighted trees / 64) (at least 1).
+    uint32_t firstPassTrees = 0;
+    // Pass k + 1 reads ceil(growth × the trees of pass k); >= 1.
+    double growth = 2.0;
+    // > 0: stop refining once the frame has taken this long, or when the next
+    // pass is predicted (from the read rate so far) to end past it. Pass 0 is
+    // always shown.
+    double budgetSeconds = 0.0;
+};
+
+// Called with the frame after each pass (the same Frame object, updated in
+// place); return false to stop refining (an interactive viewer does so when
+// the lights change). May be empty.
+using ProgressiveCallback = std::function<bool(const Frame&, const ProgressivePass&)>;
 
 class CachePlayer {
   public:
@@ -76,6 +122,29 @@ class CachePlayer {
     // W(s) = I_f(ω0) / (n_f · pl_f(ω0)).
     Frame renderNoReuse(uint32_t key);
 
+    // The same frame as render(lights), progressively: pass 0 reads a sample
+    // of the weighted trees chosen by importance and shows an unbiased estimate
+    // of the full combine; each later pass reads more, until every weighted
+    // tree has been read once, where the frame equals render()'s (to float
+    // rounding: the same products summed in another order). Returns the last
+    // pass shown: the final one unless the callback or the budget stopped it.
+    // Errors as render(), raised between passes, never inside the combine.
+    Frame renderProgressive(const std::vector<PunctualLight>& lights,
+                            const ProgressiveOptions& options,
+                            const ProgressiveCallback& callback = {});
+
+    // The importance the progressive combine samples trees by, per tree, for
+    // given weights (docs/player.md): q(s) = Σ_c |W_c(s)| · max(e_c(s), f_c),
+    // e(s) the tree's image energy estimate. 0 exactly where W(s) = 0.
+    std::vector<double> importance(const std::vector<float>& weightsRgb) const;
+    // Each tree's image energy Σ_x I_s(x) (RGB, interleaved), measured by
+    // decoding every chunk once: the cost of one full combine. Not cached.
+    std::vector<float> measureTreeEnergies() const;
+    // The energy estimate e(s) the importance uses: the tree's first-hit
+    // albedo ρ1 by default (its image is linear in ρ1); measured energies
+    // (measureTreeEnergies) sample better. Empty: back to ρ1. Size 3 × trees.
+    void setTreeEnergies(std::vector<float> energiesRgb);
+
     // Fraction of the light's emitted power that reaches the scene and whose
     // first hit has D > 0 (some key could have shot it), from `probes` rays.
     double coverage(const PunctualLight& light, uint64_t seed = 1) const;
@@ -93,6 +162,8 @@ class CachePlayer {
     std::unique_ptr<cache::CacheReader> reader_;
     std::vector<Key> keys_;            // the cache's keys (its layer-0 records)
     std::vector<TreeFirstHit> trees_;  // every tree's first hit and D, in tree order
+    std::vector<float> energies_;      // e(s), RGB per tree (see importance())
+    std::vector<float> energyFloor_;   // f, RGB
     std::unique_ptr<Scene> scene_;
     std::unique_ptr<RayTracer> tracer_;
     Camera camera_;

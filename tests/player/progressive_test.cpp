@@ -144,7 +144,10 @@ TEST_F(ProgressiveTest, ASinglePassIsBitIdenticalToTheFullCombine) {
 // √64) of the exact value, plus float rounding (1e-5 of it): a false alarm
 // probability of ~6e-5 per comparison for a normal mean, ~70 comparisons in
 // all, deterministic since the seeds are fixed. Both importance sources: the
-// default ρ1 estimate and measured tree energies.
+// default ρ1 estimate and measured tree energies. The test's power (recorded
+// as properties): one seed's whole-image spread is ~6 % for pass 0 with ρ1,
+// so a bias above ~4 × 6 % / √64 ≈ 3 % of the image's energy would fail it
+// (forgetting 1/π, for instance, is a bias of ~80 %).
 TEST_F(ProgressiveTest, TheFirstPassesAreUnbiased) {
     CachePlayer player(cacheDir_, PlayerOptions{});
     const int blocks = 16, seeds = 64;

@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
@@ -123,11 +124,13 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
 }
 
 // The progressive combine against the exact one on the same cache, for 9
-// random lights in the keys' region: the time of the first pass (automatic
-// size, ceil(trees / 64)) and of the exact combine, the first pass's relative
-// RMSE against the exact frame (indirect layer, RMSE over the pixels' RGB
-// divided by their mean) and the weight fraction it read; medians. With the
-// default importance (first-hit albedo) and with measured tree energies.
+// random lights in the keys' region, pass by pass (automatic sizes: the first
+// ceil(trees / 64), each next twice the one before): the combine time so far
+// (the passes' own, the direct light and visibility apart), the weight
+// fraction read, and the frame's relative RMSE against the exact combine
+// (indirect layer, RMSE over the pixels' RGB divided by their mean); medians
+// over the lights. With the default importance (first-hit albedo) and with
+// measured tree energies.
 void progressiveRows(const std::string& name, const std::string& dir, int threads, glm::vec3 boxMin,
                      glm::vec3 boxMax) {
     PlayerOptions o;
@@ -137,17 +140,19 @@ void progressiveRows(const std::string& name, const std::string& dir, int thread
     player.render({parseLightSpec("pos=1,1.5,1")});  // pages mapped
     auto med = [](std::vector<double> v) {
         std::sort(v.begin(), v.end());
-        return v[v.size() / 2];
+        return v.empty() ? 0.0 : v[v.size() / 2];
     };
     for (bool measured : {false, true}) {
-        double measureSeconds = 0;
+        std::string importance = "first-hit albedo";
         if (measured) {
             auto t = Clock::now();
             player.setTreeEnergies(player.measureTreeEnergies());
-            measureSeconds = since(t);
+            importance = fmt::format("measured ({:.0f} ms once)", 1e3 * since(t));
         }
         Rng rng(11, 0);
-        std::vector<double> exactMs, firstMs, rmse, fraction, passes;
+        std::vector<double> exactMs;
+        // Per pass index: combine ms so far, trees read, weight fraction, RMSE / mean.
+        std::vector<std::vector<double>> ms, trees, fraction, rmse;
         for (int i = 0; i < 9; ++i) {
             PunctualLight l;
             l.positionWorld =
@@ -157,35 +162,32 @@ void progressiveRows(const std::string& name, const std::string& dir, int thread
             exactMs.push_back(1e3 * exact.timing.combine);
             ProgressiveOptions po;
             po.seed = static_cast<uint64_t>(i + 1);
-            int count = 0;
-            Frame first = player.renderProgressive(
-                {l}, po, [&](const Frame&, const ProgressivePass&) { return false; });
-            // All passes, for their number.
-            player.renderProgressive({l}, po, [&](const Frame&, const ProgressivePass&) {
-                ++count;
+            double combineSoFar = 0;
+            player.renderProgressive({l}, po, [&](const Frame& f, const ProgressivePass& p) {
+                if (ms.size() <= p.index)
+                    ms.resize(p.index + 1), trees.resize(p.index + 1), fraction.resize(p.index + 1),
+                        rmse.resize(p.index + 1);
+                combineSoFar += p.passSeconds;
+                double sum = 0, sum2 = 0;
+                for (size_t px = 0; px < exact.indirect.pixels.size(); ++px)
+                    for (int c = 0; c < 3; ++c) {
+                        const double e = exact.indirect.pixels[px][c];
+                        const double d = static_cast<double>(f.indirect.pixels[px][c]) - e;
+                        sum += e, sum2 += d * d;
+                    }
+                const double values = 3.0 * static_cast<double>(exact.indirect.pixels.size());
+                ms[p.index].push_back(1e3 * combineSoFar);
+                trees[p.index].push_back(static_cast<double>(p.treesRead));
+                fraction[p.index].push_back(p.weightFraction);
+                rmse[p.index].push_back(sum > 0 ? std::sqrt(sum2 / values) / (sum / values) : 0.0);
                 return true;
             });
-            passes.push_back(count);
-            firstMs.push_back(1e3 * first.progress.passSeconds);
-            fraction.push_back(first.progress.weightFraction);
-            double sum = 0, sum2 = 0;
-            for (size_t p = 0; p < exact.indirect.pixels.size(); ++p)
-                for (int c = 0; c < 3; ++c) {
-                    const double e = exact.indirect.pixels[p][c];
-                    const double d = static_cast<double>(first.indirect.pixels[p][c]) - e;
-                    sum += e, sum2 += d * d;
-                }
-            const double values = 3.0 * static_cast<double>(exact.indirect.pixels.size());
-            rmse.push_back(sum > 0 ? std::sqrt(sum2 / values) / (sum / values) : 0.0);
         }
-        std::printf("| %s | %s | %zu | %.2f | %.2f | %.1f %% | %.1f %% | %.0f |\n", name.c_str(),
-                    measured
-                        ? ("measured (" + std::to_string(static_cast<int>(1e3 * measureSeconds)) +
-                           " ms once)")
-                              .c_str()
-                        : "first-hit albedo",
-                    player.reader().trees().size(), med(exactMs), med(firstMs),
-                    100.0 * med(fraction), 100.0 * med(rmse), med(passes));
+        std::printf("| %s | %s | exact | %zu | %.2f | 100 %% | 0 |\n", name.c_str(),
+                    importance.c_str(), player.reader().trees().size(), med(exactMs));
+        for (size_t k = 0; k < ms.size(); ++k)
+            std::printf("| | | pass %zu | %.0f | %.2f | %.1f %% | %.1f %% |\n", k, med(trees[k]),
+                        med(ms[k]), 100.0 * med(fraction[k]), 100.0 * med(rmse[k]));
     }
 }
 
@@ -240,13 +242,12 @@ int main(int argc, char** argv) {
                    threads);
         // 4. The progressive combine on both caches.
         std::printf(
-            "\n## Progressive combine: first pass against the exact combine (%d threads, median "
-            "of 9 random lights)\n\n",
+            "\n## Progressive combine, pass by pass, against the exact combine (%d threads, "
+            "medians of 9 random lights)\n\n",
             threads);
         std::printf(
-            "| cache | importance | trees | exact combine ms | first pass ms | weight read | "
-            "first-pass RMSE / mean | passes |\n| --- | --- | --- | --- | --- | --- | --- | --- "
-            "|\n");
+            "| cache | importance | pass | trees read | combine ms so far | weight read | "
+            "RMSE / mean |\n| --- | --- | --- | --- | --- | --- | --- |\n");
         progressiveRows("bundled, 256×256, 32 box keys × 8 trees", interactive, threads,
                         {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
         progressiveRows("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees",

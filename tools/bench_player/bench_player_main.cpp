@@ -9,12 +9,15 @@
 //     combine.
 //  3. Playback frames per second of the 100-key cornell-moving-light cache at
 //     300×300 (combine + direct; no files written).
+//  4. The progressive combine's first pass on the caches of 1 and 2: its time
+//     and its RMSE against the exact combine, and the weight fraction it read.
 // Caches are built with relume-precompute's library into --scratch and deleted.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
@@ -120,6 +123,74 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
                 static_cast<double>(bytes) / med(combines) * 1e-9, 100.0 * med(ratios));
 }
 
+// The progressive combine against the exact one on the same cache, for 9
+// random lights in the keys' region, pass by pass (automatic sizes: the first
+// ceil(trees / 64), each next twice the one before): the combine time so far
+// (the passes' own, the direct light and visibility apart), the weight
+// fraction read, and the frame's relative RMSE against the exact combine
+// (indirect layer, RMSE over the pixels' RGB divided by their mean); medians
+// over the lights. With the default importance (first-hit albedo) and with
+// measured tree energies.
+void progressiveRows(const std::string& name, const std::string& dir, int threads, glm::vec3 boxMin,
+                     glm::vec3 boxMax) {
+    PlayerOptions o;
+    o.threads = threads;
+    o.verifyChecksums = false;
+    CachePlayer player(dir, o);
+    player.render({parseLightSpec("pos=1,1.5,1")});  // pages mapped
+    auto med = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v.empty() ? 0.0 : v[v.size() / 2];
+    };
+    for (bool measured : {false, true}) {
+        std::string importance = "first-hit albedo";
+        if (measured) {
+            auto t = Clock::now();
+            player.setTreeEnergies(player.measureTreeEnergies());
+            importance = fmt::format("measured ({:.0f} ms once)", 1e3 * since(t));
+        }
+        Rng rng(11, 0);
+        std::vector<double> exactMs;
+        // Per pass index: combine ms so far, trees read, weight fraction, RMSE / mean.
+        std::vector<std::vector<double>> ms, trees, fraction, rmse;
+        for (int i = 0; i < 9; ++i) {
+            PunctualLight l;
+            l.positionWorld =
+                boxMin + (boxMax - boxMin) * glm::vec3(rng.uniform(), rng.uniform(), rng.uniform());
+            l.intensityWattsPerSr = glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
+            Frame exact = player.render({l});
+            exactMs.push_back(1e3 * exact.timing.combine);
+            ProgressiveOptions po;
+            po.seed = static_cast<uint64_t>(i + 1);
+            double combineSoFar = 0;
+            player.renderProgressive({l}, po, [&](const Frame& f, const ProgressivePass& p) {
+                if (ms.size() <= p.index)
+                    ms.resize(p.index + 1), trees.resize(p.index + 1), fraction.resize(p.index + 1),
+                        rmse.resize(p.index + 1);
+                combineSoFar += p.passSeconds;
+                double sum = 0, sum2 = 0;
+                for (size_t px = 0; px < exact.indirect.pixels.size(); ++px)
+                    for (int c = 0; c < 3; ++c) {
+                        const double e = exact.indirect.pixels[px][c];
+                        const double d = static_cast<double>(f.indirect.pixels[px][c]) - e;
+                        sum += e, sum2 += d * d;
+                    }
+                const double values = 3.0 * static_cast<double>(exact.indirect.pixels.size());
+                ms[p.index].push_back(1e3 * combineSoFar);
+                trees[p.index].push_back(static_cast<double>(p.treesRead));
+                fraction[p.index].push_back(p.weightFraction);
+                rmse[p.index].push_back(sum > 0 ? std::sqrt(sum2 / values) / (sum / values) : 0.0);
+                return true;
+            });
+        }
+        std::printf("| %s | %s | exact | %zu | %.2f | 100 %% | 0 |\n", name.c_str(),
+                    importance.c_str(), player.reader().trees().size(), med(exactMs));
+        for (size_t k = 0; k < ms.size(); ++k)
+            std::printf("| | | pass %zu | %.0f | %.2f | %.1f %% | %.1f %% |\n", k, med(trees[k]),
+                        med(ms[k]), 100.0 * med(fraction[k]), 100.0 * med(rmse[k]));
+    }
+}
+
 }  // namespace
 }  // namespace relume
 
@@ -169,6 +240,18 @@ int main(int argc, char** argv) {
         combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
         combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large,
                    threads);
+        // 4. The progressive combine on both caches.
+        std::printf(
+            "\n## Progressive combine, pass by pass, against the exact combine (%d threads, "
+            "medians of 9 random lights)\n\n",
+            threads);
+        std::printf(
+            "| cache | importance | pass | trees read | combine ms so far | weight read | "
+            "RMSE / mean |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+        progressiveRows("bundled, 256×256, 32 box keys × 8 trees", interactive, threads,
+                        {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
+        progressiveRows("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees",
+                        large, threads, {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
         std::filesystem::remove_all(large);
 
         {

@@ -51,6 +51,10 @@ relume_require(XXHASH_FOUND libxxhash-dev "xxHash")
 find_package(fmt QUIET)
 relume_require(fmt_FOUND libfmt-dev "fmt")
 
+# Eigen: the linear algebra of the compact playback representation.
+find_package(Eigen3 3.3 QUIET NO_MODULE)
+relume_require(Eigen3_FOUND libeigen3-dev "Eigen")
+
 # OpenVDB ships only a find module, outside CMake's default path, and that
 # module needs Boost iostreams headers that libopenvdb-dev does not pull in.
 if(EXISTS /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)

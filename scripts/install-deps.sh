@@ -20,6 +20,8 @@ packages=(
   fonts-dejavu-core    # DejaVu Sans Mono: labels drawn into PNG contact sheets
   libxxhash-dev        # xxHash64 checksums
   libfmt-dev           # fmt: text formatting
+  libeigen3-dev        # Eigen: linear algebra (compact playback representation)
+  jq                   # JSON edits in tools/hostile/hostile-run.sh
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
 )
 

@@ -270,8 +270,9 @@ void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
                     if (type == light.end()) fail(element, "type is missing");
                     if (!type->is_string() ||
                         (*type != "directional" && *type != "point" && *type != "spot"))
-                        fail(element, "type must be \"directional\", \"point\" or \"spot\", but is " +
-                                          describe(*type));
+                        fail(element,
+                             "type must be \"directional\", \"point\" or \"spot\", but is " +
+                                 describe(*type));
                 }
             }
         }
@@ -322,8 +323,8 @@ void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
     auto checkIndex = [&](const nlohmann::json& v, const std::string& what, const char* plural,
                           size_t count, const std::string& element) {
         if (!v.is_number_unsigned())
-            fail(element, what + " must be an index (a non-negative integer), but is " +
-                              describe(v));
+            fail(element,
+                 what + " must be an index (a non-negative integer), but is " + describe(v));
         if (v.get<uint64_t>() >= count)
             fail(element, what + " " + describe(v) + " is out of range (the file has " +
                               std::to_string(count) + " " + plural + ")");
@@ -338,8 +339,8 @@ void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
         auto it = o.find(key);
         if (it == o.end()) return;
         if (!it->is_array())
-            fail(element, std::string(key) + " must be an array of indices, but is " +
-                              describe(*it));
+            fail(element,
+                 std::string(key) + " must be an array of indices, but is " + describe(*it));
         for (size_t k = 0; k < it->size(); ++k)
             checkIndex((*it)[k], std::string(key) + "[" + std::to_string(k) + "]", plural,
                        at(plural).size(), element);
@@ -386,7 +387,8 @@ void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
     const auto& meshes = at("meshes");
     for (size_t i = 0; i < meshes.size(); ++i) {
         auto primitives = meshes[i].find("primitives");
-        if (primitives == meshes[i].end()) fail("mesh " + std::to_string(i), "primitives is missing");
+        if (primitives == meshes[i].end())
+            fail("mesh " + std::to_string(i), "primitives is missing");
         if (!primitives->is_array())
             fail("mesh " + std::to_string(i),
                  "primitives must be an array, but is " + describe(*primitives));

@@ -18,8 +18,9 @@
 # build then a rerun, two writers at once, a full disk, a read-only file
 # system, absurd memory requests. Needs jq and oiiotool (install-deps); the
 # tmpfs classes need mount permission and are reported as skipped otherwise.
-# Takes about 15 minutes on 2 cores. Exit 1 when any crash, unclear error or
-# silent wrong result was seen.
+# Takes about 30 minutes on 2 cores. HOSTILE_CLASSES (default: all of
+# "scenes flags flips edits kills writers disks memory") picks classes. Exit 1
+# when any crash, unclear error or silent wrong result was seen.
 set -u
 build=$(cd "$1" && pwd) work=$2
 bin=$build/bin
@@ -32,6 +33,8 @@ box=$work/box.gltf
 log=$work/hostile.log
 : > "$log"
 table=()  # rows of the summary
+classes=" ${HOSTILE_CLASSES:-scenes flags flips edits kills writers disks memory} "
+wanted() { [[ $classes == *" $1 "* ]]; }
 
 # classify RC STDERR: sets `outcome` to clear, unclear, crash or ok (exit 0).
 classify() {
@@ -56,6 +59,7 @@ finite() {
 row() { table+=("| $1 | $2 | $3 | $4 | $5 | $6 | $7 |"); echo "hostile-run: $1: $2 tried, $3 clear, $4 accepted, $5 unclear, $6 crashes, $7 silent wrong"; }
 note() { echo "$*" >> "$log"; }
 
+if wanted scenes; then
 # --- malformed scenes ------------------------------------------------------
 scenes=$work/scenes
 rm -rf "$scenes" && mkdir -p "$scenes"
@@ -121,6 +125,9 @@ for scene in "$scenes"/*.gltf; do
 done
 row "malformed scenes ($(ls "$scenes" | wc -l) files × precompute, reference)" $tried $clear $accepted $unclear $crash $silent
 
+fi
+
+if wanted flags; then
 # --- flag values -------------------------------------------------------------
 tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
 for program in precompute reference player inspect; do
@@ -134,6 +141,8 @@ for program in precompute reference player inspect; do
 done
 row "flag values (every numeric flag of 4 programs × 17 values)" $tried $clear $accepted $unclear $crash $silent
 
+fi
+
 # --- a small cache, its clean frame ------------------------------------------
 cache=$work/cache
 "$bin/relume-precompute" "$box" -o "$cache" --resolution 48x40 --trees-per-key 3 --segment-mb 1 \
@@ -141,6 +150,7 @@ cache=$work/cache
 "$bin/relume-player" "$cache" -o "$work/clean_%04d.exr" --frames 2:2 --quiet >/dev/null 2>&1 ||
     { echo "hostile-run: cannot play the cache"; exit 1; }
 
+if wanted flips; then
 # --- random bit flips ----------------------------------------------------------
 tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
 files=("$cache"/manifest.rlm "$cache"/segment-*.rlb)
@@ -187,6 +197,9 @@ for i in $(seq 1 420); do
 done
 row "random bit flips of a cache (manifest and segments)" $tried $clear $accepted $unclear $crash $silent
 
+fi
+
+if wanted edits; then
 # --- field edits with resealed checksums ------------------------------------------
 out=$(RELUME_SEMANTIC_FUZZ_EDITS=300 RELUME_SEMANTIC_FUZZ_SEED=11 \
     "$bin/relume_tools_tests" --gtest_filter='SemanticFuzz.*' 2>&1)
@@ -199,6 +212,9 @@ if [ $rc -ge 128 ] || [ -z "$line" ]; then row "field edits, checksums resealed"
 else row "field edits, checksums resealed (verify and player must agree)" "$r" $((v + o)) "$p" 0 0 "$fails"
 fi
 
+fi
+
+if wanted kills; then
 # --- kill -9 during a build, then a rerun --------------------------------------------
 args=(--resolution 128x96 --trees-per-key 12 --split 10 --seed 7 --segment-mb 1 --no-sync --quiet)
 "$bin/relume-precompute" "$box" -o "$work/full" "${args[@]}" >/dev/null 2>&1
@@ -225,6 +241,9 @@ for i in $(seq 1 10); do
 done
 row "kill -9 during a build, then a rerun (bit-identical = accepted)" $tried $clear $accepted $unclear $crash $silent
 
+fi
+
+if wanted writers; then
 # --- two writers at once ---------------------------------------------------------------
 tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
 for i in 1 2 3 4 5; do
@@ -252,6 +271,9 @@ for i in 1 2 3 4 5; do
 done
 row "two writers at once (the second refused, the first intact)" $tried $clear $accepted $unclear $crash $silent
 
+fi
+
+if wanted disks; then
 # --- a full disk and a read-only file system ---------------------------------------------
 mnt=$work/mnt
 mkdir -p "$mnt"
@@ -303,6 +325,9 @@ else
     row "full disk, read-only file system: skipped (no mount permission)" 0 0 0 0 0 0
 fi
 
+fi
+
+if wanted memory; then
 # --- absurd memory requests ------------------------------------------------------------------
 tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
 memory_case() {
@@ -327,6 +352,8 @@ memory_case "$bin/relume-player" "$cache" -o "$work/m_%-99999999d.exr" --quiet
 memory_case "$bin/relume-inspect" "$cache" thumbs -o "$work/m.png" --size 1000000
 memory_case "$bin/relume-inspect" "$cache" thumbs -o "$work/m.png" --columns 1000000000
 row "absurd memory requests (each must be refused up front)" $tried $clear $accepted $unclear $crash $silent
+
+fi
 
 echo
 echo "| class | tried | clear error | accepted, sound | unclear error | crash | silent wrong |"

@@ -8,10 +8,11 @@ add_library(relume_core
   src/log.cpp
   src/memory.cpp
   src/parse.cpp
-  src/progress.cpp)
+  src/progress.cpp
+  src/write_queue.cpp)
 add_library(relume::core ALIAS relume_core)
 target_include_directories(relume_core PUBLIC include)
 target_link_libraries(relume_core
   PUBLIC glm::glm
-  PRIVATE PkgConfig::OIIO OpenEXR::OpenEXR fmt::fmt)
+  PRIVATE PkgConfig::OIIO OpenEXR::OpenEXR fmt::fmt Threads::Threads)
 relume_set_warnings(relume_core)

@@ -1,5 +1,6 @@
 #include "relume/core/image.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,9 +11,11 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
+#include <ImfThreading.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
+#include <half.h>
 
 #include "relume/core/color.h"
 #include "relume/core/error.h"
@@ -36,25 +39,101 @@ void renameOver(const std::string& tmp, const std::string& path) {
 
 }  // namespace
 
-void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
-              const std::map<std::string, std::string>& attributes) {
+namespace {
+
+struct CompressionName {
+    ExrCompression value;
+    const char* name;
+    Imf::Compression imf;
+    bool lossless;
+};
+constexpr CompressionName kCompressions[] = {
+    {ExrCompression::None, "none", Imf::NO_COMPRESSION, true},
+    {ExrCompression::Rle, "rle", Imf::RLE_COMPRESSION, true},
+    {ExrCompression::Zips, "zips", Imf::ZIPS_COMPRESSION, true},
+    {ExrCompression::Zip, "zip", Imf::ZIP_COMPRESSION, true},
+    {ExrCompression::Piz, "piz", Imf::PIZ_COMPRESSION, true},
+    {ExrCompression::Pxr24, "pxr24", Imf::PXR24_COMPRESSION, false},
+    {ExrCompression::B44, "b44", Imf::B44_COMPRESSION, false},
+    {ExrCompression::B44a, "b44a", Imf::B44A_COMPRESSION, false},
+    {ExrCompression::Dwaa, "dwaa", Imf::DWAA_COMPRESSION, false},
+    {ExrCompression::Dwab, "dwab", Imf::DWAB_COMPRESSION, false},
+};
+
+const CompressionName& entry(ExrCompression c) {
+    for (const auto& e : kCompressions)
+        if (e.value == c) return e;
+    return kCompressions[0];
+}
+
+// Round to the nearest half; finite values beyond its range clamp to ±65504.
+constexpr float kHalfMax = 65504.0f;  // the largest finite half (HALF_MAX)
+
+half toHalf(float v, uint64_t& clamped) {
+    if (std::isfinite(v) && std::fabs(v) > kHalfMax) {
+        ++clamped;
+        v = std::copysign(kHalfMax, v);
+    }
+    return half(v);
+}
+
+}  // namespace
+
+const char* exrCompressionName(ExrCompression c) {
+    return entry(c).name;
+}
+
+ExrCompression parseExrCompression(const std::string& name, const std::string& option) {
+    std::string all;
+    for (const auto& e : kCompressions) {
+        if (name == e.name) return e.value;
+        all += std::string(all.empty() ? "" : ", ") + e.name;
+    }
+    throw UsageError(option, "unknown compression '" + name + "' (expected " + all + ")");
+}
+
+bool exrCompressionIsLossless(ExrCompression c) {
+    return entry(c).lossless;
+}
+
+void setExrThreads(int threads) {
+    Imf::setGlobalThreadCount(std::max(0, threads));
+}
+
+ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
+                       const std::map<std::string, std::string>& attributes,
+                       const ExrWriteOptions& options) {
     if (layers.empty()) throw IoError(path, "no layers to write");
     const int w = layers.front().image->width, h = layers.front().image->height;
     Imf::Header header(w, h);
-    header.compression() = Imf::ZIP_COMPRESSION;
+    header.compression() = entry(options.compression).imf;
     for (const auto& [key, value] : attributes) header.insert(key, Imf::StringAttribute(value));
+    ExrWriteStats stats;
     Imf::FrameBuffer fb;
+    // With `half`, each layer's pixels converted, interleaved like ImageRGB's.
+    std::vector<std::vector<half>> halves;
+    halves.reserve(layers.size());
     for (const auto& layer : layers) {
         if (layer.image->width != w || layer.image->height != h)
             throw IoError(path, "layer '" + layer.name + "' has a different size");
+        const std::vector<glm::vec3>& px = layer.image->pixels;
+        char* base = reinterpret_cast<char*>(const_cast<glm::vec3*>(px.data()));
+        size_t stride = sizeof(glm::vec3), component = sizeof(float);
+        Imf::PixelType type = Imf::FLOAT;
+        if (options.half) {
+            std::vector<half>& hv = halves.emplace_back(3 * px.size());
+            for (size_t i = 0; i < px.size(); ++i)
+                for (int c = 0; c < 3; ++c)
+                    hv[3 * i + static_cast<size_t>(c)] = toHalf(px[i][c], stats.clampedToHalfMax);
+            base = reinterpret_cast<char*>(hv.data());
+            stride = 3 * sizeof(half), component = sizeof(half);
+            type = Imf::HALF;
+        }
         for (int c = 0; c < 3; ++c) {
             std::string name = channelName(layer.name, "RGB"[c]);
-            header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-            char* base =
-                reinterpret_cast<char*>(const_cast<glm::vec3*>(layer.image->pixels.data())) +
-                c * sizeof(float);
-            fb.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3),
-                                       sizeof(glm::vec3) * static_cast<size_t>(w)));
+            header.channels().insert(name, Imf::Channel(type));
+            fb.insert(name, Imf::Slice(type, base + static_cast<size_t>(c) * component, stride,
+                                       stride * static_cast<size_t>(w)));
         }
     }
     const std::string tmp = path + ".tmp";
@@ -68,6 +147,7 @@ void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
         throw IoError(path, std::string("cannot write EXR: ") + e.what());
     }
     renameOver(tmp, path);
+    return stats;
 }
 
 std::map<std::string, ImageRGB> readExr(const std::string& path,

@@ -1,8 +1,12 @@
 // relume-player: plays a cache for the keys' own animation, another
 // trajectory, or any set of lights, into multi-layer EXR (and PNG) frames.
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -16,6 +20,8 @@
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
+#include "relume/core/progress.h"
+#include "relume/core/write_queue.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/limits.h"
@@ -67,7 +73,16 @@ int playerMain(int argc, const char* const* argv) {
         args.value("--coverage-probes", "N",
                    "probe rays per light for the coverage estimate (default 256)");
         args.flag("--no-verify", "skip chunk checksum verification (benchmarks)");
-        args.flag("--quiet", "no per-frame lines");
+        args.flag("--half", "16-bit half channels (finite values beyond ±65504 are clamped to it)");
+        args.value("--exr-compression", "NAME",
+                   "none, rle, zips, zip, piz (lossless), pxr24, b44, b44a, dwaa, dwab (lossy); "
+                   "default zips");
+        args.value("--exr-threads", "T",
+                   "OpenEXR's threads compressing each file (default 0: the writer thread alone)");
+        args.value("--write-queue", "N",
+                   "frames waiting to be written while the next renders (default 2; 0 writes "
+                   "each frame before rendering the next)");
+        args.flag("--quiet", "no per-frame lines or progress bar");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "an output file or pattern is required");
         if (args.has("--light") && args.has("--trajectory"))
@@ -96,7 +111,14 @@ int playerMain(int argc, const char* const* argv) {
         options.coverageProbes =
             static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
         float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
-        if (args.has("--quiet")) log::setVerbose(false);
+        ExrWriteOptions exr;
+        exr.half = args.has("--half");
+        exr.compression =
+            parseExrCompression(args.get("--exr-compression", "zips"), "--exr-compression");
+        const int exrThreads = static_cast<int>(args.integer("--exr-threads", 0, 0, 256));
+        const auto queueDepth = static_cast<size_t>(args.integer("--write-queue", 2, 0, 64));
+        const bool quiet = args.has("--quiet");
+        if (quiet) log::setVerbose(false);
 
         const std::string cacheDir = args.positionals()[0];
         CachePlayer player(cacheDir, options);
@@ -148,9 +170,20 @@ int playerMain(int argc, const char* const* argv) {
                         "are not used",
                         cacheDir, camera.eyeWorld.x, camera.eyeWorld.y, camera.eyeWorld.z,
                         glm::degrees(camera.yfovRad)));
+        const size_t n = last - first + 1;
+        // A bar on a terminal in place of the per-frame lines (which would
+        // scroll it away); logs keep the per-frame lines.
+        const bool bar = !quiet && n > 1 && cli::stderrIsTerminal();
+        std::optional<Progress> progress;
+        if (bar) progress.emplace("relume-player", n, "frames");
+        setExrThreads(exrThreads);
         double total[4] = {0, 0, 0, 0}, writeSeconds = 0;
         uint64_t chunks = 0;
         double worstCoverage = 1.0;
+        const auto loopStart = std::chrono::steady_clock::now();
+        // Frames are written in order by the queue's thread (or, with
+        // --write-queue 0, here) while the next one renders.
+        WriteQueue writer(queueDepth);
         for (size_t f = first; f <= last; ++f) {
             Frame frame = args.has("--no-reuse")
                               ? player.renderNoReuse(static_cast<uint32_t>(f - 1))
@@ -173,52 +206,74 @@ int playerMain(int argc, const char* const* argv) {
             for (size_t i = 0; i < combined.pixels.size(); ++i)
                 combined.pixels[i] = (useDirect ? frame.direct.pixels[i] : glm::vec3(0.0f)) +
                                      (useIndirect ? frame.indirect.pixels[i] : glm::vec3(0.0f));
-            auto t = std::chrono::steady_clock::now();
             std::string path = pattern ? formatFramePath(output, static_cast<int>(f)) : output;
             std::string lights;
             for (const auto& l : frames[f - 1])
                 lights += (lights.empty() ? "" : "; ") + describe(l);
-            std::vector<ExrLayer> layers = {{"", &combined}};
-            if (useDirect) layers.push_back({"direct", &frame.direct});
-            if (useIndirect) layers.push_back({"indirect", &frame.indirect});
-            writeExr(path, layers,
-                     {{"relume:renderer",
-                       args.has("--no-reuse") ? "relume-player (no reuse)" : "relume-player"},
-                      {"relume:cache", cacheDir},
-                      {"relume:frame", std::to_string(f)},
-                      {"relume:lights", lights},
-                      {"relume:coverage", coverage}});
-            if (args.has("--png")) writePngPreview(withExtension(path, ".png"), combined, exposure);
-            writeSeconds +=
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-            log::info(
-                fmt::format("frame {} -> {}: {:.2f} ms (visibility {:.2f}, direct {:.2f}, "
-                            "combine {:.2f}, coverage {:.2f}), coverage {}",
-                            f, path,
-                            1e3 * (frame.timing.visibility + frame.timing.direct +
-                                   frame.timing.combine + frame.timing.coverage),
-                            1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
-                            1e3 * frame.timing.combine, 1e3 * frame.timing.coverage, coverage));
+            std::map<std::string, std::string> attributes = {
+                {"relume:renderer",
+                 args.has("--no-reuse") ? "relume-player (no reuse)" : "relume-player"},
+                {"relume:cache", cacheDir},
+                {"relume:frame", std::to_string(f)},
+                {"relume:lights", lights},
+                {"relume:coverage", coverage}};
+            if (!bar)
+                log::info(
+                    fmt::format("frame {} -> {}: {:.2f} ms (visibility {:.2f}, direct {:.2f}, "
+                                "combine {:.2f}, coverage {:.2f}), coverage {}",
+                                f, path,
+                                1e3 * (frame.timing.visibility + frame.timing.direct +
+                                       frame.timing.combine + frame.timing.coverage),
+                                1e3 * frame.timing.visibility, 1e3 * frame.timing.direct,
+                                1e3 * frame.timing.combine, 1e3 * frame.timing.coverage, coverage));
+            // The job owns its images: the next frame renders into new ones.
+            auto images = std::make_shared<std::array<ImageRGB, 3>>(std::array<ImageRGB, 3>{
+                std::move(combined), std::move(frame.direct), std::move(frame.indirect)});
+            writer.push([&, f, images, path = std::move(path), attributes = std::move(attributes)] {
+                auto t = std::chrono::steady_clock::now();
+                std::vector<ExrLayer> layers = {{"", &(*images)[0]}};
+                if (useDirect) layers.push_back({"direct", &(*images)[1]});
+                if (useIndirect) layers.push_back({"indirect", &(*images)[2]});
+                ExrWriteStats stats = writeExr(path, layers, attributes, exr);
+                if (stats.clampedToHalfMax > 0)
+                    log::warn(
+                        fmt::format("frame {}: {} value(s) beyond the half range clamped to "
+                                    "±65504 in {}",
+                                    f, stats.clampedToHalfMax, path));
+                if (args.has("--png"))
+                    writePngPreview(withExtension(path, ".png"), (*images)[0], exposure);
+                writeSeconds +=
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+                if (progress) progress->advance();
+            });
         }
-        size_t n = last - first + 1;
+        writer.finish();
+        if (progress) progress->finish();
+        const double loopSeconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - loopStart).count();
         std::string firstPath = pattern ? formatFramePath(output, static_cast<int>(first)) : output;
         std::string lastPath = pattern ? formatFramePath(output, static_cast<int>(last)) : output;
         std::fprintf(stderr, "relume-player: wrote %zu frame(s): %s%s%s\n", n, firstPath.c_str(),
                      n > 1 ? (" ... " + lastPath).c_str() : "",
                      args.has("--png") ? " (and .png previews)" : "");
         double compute = total[0] + total[1] + total[2] + total[3];
+        const std::string overlap =
+            queueDepth > 0 ? fmt::format("beside rendering, which waited {:.2f} s for it",
+                                         writer.waitedSeconds())
+                           : std::string("each before the next frame rendered");
         std::fprintf(
             stderr,
             "relume-player: %zu frame(s): %.2f ms per frame (visibility %.2f, direct %.2f, combine "
             "%.2f, coverage %.2f), "
-            "%.0f frames/s before writing; combine read %.2f GB/s; writing files %.2f s; worst "
-            "coverage %.1f %%\n",
+            "%.0f frames/s before writing; combine read %.2f GB/s; writing files %.2f s (%s, %s, "
+            "%s); %.2f s in all; worst coverage %.1f %%\n",
             n, 1e3 * compute / static_cast<double>(n), 1e3 * total[0] / static_cast<double>(n),
             1e3 * total[1] / static_cast<double>(n), 1e3 * total[2] / static_cast<double>(n),
             1e3 * total[3] / static_cast<double>(n),
             compute > 0 ? static_cast<double>(n) / compute : 0.0,
             total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes / total[2] * 1e-9 : 0.0,
-            writeSeconds, 100.0 * worstCoverage);
+            writeSeconds, exr.half ? "half" : "float", exrCompressionName(exr.compression),
+            overlap.c_str(), loopSeconds, 100.0 * worstCoverage);
         return 0;
     });
 }

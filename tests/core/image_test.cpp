@@ -1,4 +1,9 @@
 // EXR round trips with layers and attributes; PNG previews; frame patterns.
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <limits>
+
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
@@ -31,6 +36,160 @@ TEST(Exr, UnwritableAndUnreadablePathsAreIoErrors) {
     ImageRGB a(2, 2);
     EXPECT_THROW(writeExr("/nonexistent/dir/x.exr", {{"", &a}}), IoError);
     EXPECT_THROW(readExr("/nonexistent/dir/x.exr"), IoError);
+}
+
+namespace {
+
+std::string fileBytes(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// A smooth image with noise, like a rendered frame, 70×45 (blocks of 16 and
+// 32 scanlines and a partial last block).
+ImageRGB testImage(uint32_t seed) {
+    ImageRGB img(70, 45);
+    uint32_t state = seed;
+    for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x) {
+            state = state * 1664525u + 1013904223u;
+            float noise = static_cast<float>(state >> 8) / 16777216.0f;
+            img.at(x, y) = {0.1f * x + noise, 0.01f * y * y, noise * noise * 3.0f};
+        }
+    return img;
+}
+
+}  // namespace
+
+// --half: every value is the nearest half (ties to even), finite values beyond
+// the half range clamp to ±65504 (and are counted), infinities and NaN stay.
+TEST(Exr, HalfOutputIsRoundedToHalfAndClampsBeyondItsRange) {
+    test::TempDir dir;
+    const float inf = std::numeric_limits<float>::infinity();
+    const std::vector<float> in = {1.0f / 3.0f,
+                                   1.0f + 1.0f / 1024.0f,
+                                   1.0f + 1.0f / 2048.0f,
+                                   1.0f + 3.0f / 2048.0f,
+                                   65504.0f,
+                                   65519.0f,
+                                   70000.0f,
+                                   -1e30f,
+                                   3.0e38f,
+                                   6.0e-8f,
+                                   2.0e-8f,
+                                   -0.5f,
+                                   inf,
+                                   -inf,
+                                   0.0f,
+                                   std::nanf("")};
+    const std::vector<float> expected = {0.333251953125f,
+                                         1.0f + 1.0f / 1024.0f,
+                                         1.0f,
+                                         1.0f + 2.0f / 1024.0f,  // ties to even
+                                         65504.0f,
+                                         65504.0f,
+                                         65504.0f,
+                                         -65504.0f,  // clamped, never inf
+                                         65504.0f,
+                                         std::ldexp(1.0f, -24),
+                                         0.0f,
+                                         -0.5f,  // subnormal, zero
+                                         inf,
+                                         -inf,
+                                         0.0f,
+                                         0.0f};
+    ImageRGB a(static_cast<int>(in.size()), 1);
+    for (size_t i = 0; i < in.size(); ++i) a.pixels[i] = glm::vec3(in[i], in[i] * 0.0f, -in[i]);
+    a.pixels.back() = glm::vec3(std::nanf(""), 1.0f, 2.0f);
+    ExrWriteOptions o;
+    o.half = true;
+    ExrWriteStats stats = writeExr(dir.file("h.exr"), {{"", &a}, {"direct", &a}}, {}, o);
+    // 65519, 70000, −1e30, 3e38 in R and in B (negated), in both layers.
+    EXPECT_EQ(stats.clampedToHalfMax, 2u * 2u * 4u);
+    auto layers = readExr(dir.file("h.exr"));
+    ASSERT_EQ(layers.size(), 2u);
+    for (const auto& [name, img] : layers)
+        for (size_t i = 0; i + 1 < in.size(); ++i) {
+            EXPECT_EQ(img.pixels[i].x, expected[i]) << name << " " << in[i];
+            EXPECT_EQ(img.pixels[i].z, -expected[i]) << name << " " << in[i];
+        }
+    EXPECT_TRUE(std::isnan(layers[""].pixels.back().x));
+    EXPECT_EQ(layers[""].pixels.back().y, 1.0f);
+    // Half channels: the file holds 2 bytes per value, not 4.
+    ImageRGB big = testImage(1);
+    writeExr(dir.file("f.exr"), {{"", &big}}, {}, {ExrCompression::None, false});
+    writeExr(dir.file("g.exr"), {{"", &big}}, {}, {ExrCompression::None, true});
+    EXPECT_LT(std::filesystem::file_size(dir.file("g.exr")),
+              std::filesystem::file_size(dir.file("f.exr")) * 6 / 10);
+}
+
+TEST(Exr, EveryLosslessCompressionRoundTripsBitExactly) {
+    test::TempDir dir;
+    ImageRGB a = testImage(7), b = testImage(8);
+    for (const char* name : {"none", "rle", "zips", "zip", "piz"}) {
+        ExrWriteOptions o;
+        o.compression = parseExrCompression(name, "--exr-compression");
+        EXPECT_TRUE(exrCompressionIsLossless(o.compression));
+        EXPECT_EQ(std::string(exrCompressionName(o.compression)), name);
+        writeExr(dir.file("x.exr"), {{"", &a}, {"indirect", &b}}, {}, o);
+        auto layers = readExr(dir.file("x.exr"));
+        EXPECT_EQ(layers[""].pixels, a.pixels) << name;
+        EXPECT_EQ(layers["indirect"].pixels, b.pixels) << name;
+    }
+    for (const char* name : {"pxr24", "b44", "b44a", "dwaa", "dwab"}) {
+        ExrCompression c = parseExrCompression(name, "--exr-compression");
+        EXPECT_FALSE(exrCompressionIsLossless(c)) << name;
+        writeExr(dir.file("y.exr"), {{"", &a}}, {}, {c, false});
+        auto layers = readExr(dir.file("y.exr"));
+        double mean = 0, meanRead = 0;
+        for (size_t i = 0; i < a.pixels.size(); ++i) {
+            ASSERT_TRUE(std::isfinite(layers[""].pixels[i].x)) << name;
+            mean += static_cast<double>(a.pixels[i].x),
+                meanRead += static_cast<double>(layers[""].pixels[i].x);
+        }
+        EXPECT_NEAR(meanRead, mean, 0.01 * mean) << name;
+    }
+    try {
+        parseExrCompression("lzw", "--exr-compression");
+        ADD_FAILURE() << "lzw was accepted";
+    } catch (const UsageError& e) {
+        EXPECT_EQ(std::string(e.what()).rfind("--exr-compression: unknown compression 'lzw'", 0),
+                  0u)
+            << e.what();
+    }
+}
+
+// OpenEXR's thread pool compresses blocks in parallel but writes them in
+// order: the same bytes whatever the thread count.
+TEST(Exr, ThreadCountDoesNotChangeTheBytes) {
+    test::TempDir dir;
+    ImageRGB a = testImage(3);
+    for (ExrCompression c : {ExrCompression::Zips, ExrCompression::Zip, ExrCompression::Piz})
+        for (bool half : {false, true}) {
+            setExrThreads(0);
+            writeExr(dir.file("t0.exr"), {{"", &a}, {"direct", &a}}, {{"k", "v"}}, {c, half});
+            setExrThreads(3);
+            writeExr(dir.file("t3.exr"), {{"", &a}, {"direct", &a}}, {{"k", "v"}}, {c, half});
+            setExrThreads(0);
+            EXPECT_EQ(fileBytes(dir.file("t0.exr")), fileBytes(dir.file("t3.exr")))
+                << exrCompressionName(c) << (half ? " half" : " float");
+        }
+}
+
+// A failed write leaves neither the file nor its temporary.
+TEST(Exr, AFailedWriteLeavesNoFileBehind) {
+    test::TempDir dir;
+    ImageRGB a = testImage(4);
+    std::filesystem::create_directories(dir.file("taken.exr"));  // rename onto a directory fails
+    try {
+        writeExr(dir.file("taken.exr"), {{"", &a}});
+        ADD_FAILURE() << "writing over a directory succeeded";
+    } catch (const IoError& e) {
+        EXPECT_EQ(e.file(), dir.file("taken.exr"));
+        EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir.file("taken.exr.tmp")));
+    EXPECT_TRUE(std::filesystem::is_directory(dir.file("taken.exr")));
 }
 
 TEST(Png, PreviewIsSrgbEncoded) {

@@ -1,9 +1,12 @@
 // relume-player against independent computations: the combine in double
 // precision, key frames computed naively, sums of lights, unbiasedness off
 // the keys, coverage, and bad caches.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <numeric>
 
 #include <gtest/gtest.h>
@@ -360,4 +363,98 @@ TEST_F(PlayerTest, CommandLineWritesLayersAndCoverageIntoTheExrHeader) {
     for (size_t i = 0; i < c.pixels.size(); i += 97)
         EXPECT_NEAR(c.pixels[i].x, layers["direct"].pixels[i].x + layers["indirect"].pixels[i].x,
                     1e-5f * (1 + c.pixels[i].x));
+}
+
+namespace {
+
+std::string fileBytes(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+int runPlayer(std::vector<std::string> args) {
+    args.insert(args.begin(), "relume-player");
+    std::vector<const char*> argv;
+    for (const auto& a : args) argv.push_back(a.c_str());
+    return playerMain(static_cast<int>(argv.size()), argv.data());
+}
+
+}  // namespace
+
+// Frames written on the queue's thread beside rendering, with OpenEXR's
+// threads, are byte for byte the frames written one after another.
+TEST_F(PlayerTest, QueuedWritingGivesTheBytesOfSequentialWriting) {
+    ASSERT_GE(keys_.size(), 4u);
+    const std::vector<std::pair<std::vector<std::string>, std::vector<std::string>>> pairs = {
+        {{"--write-queue", "0"}, {}},  // the default: 2 waiting, 0 OpenEXR threads
+        {{"--write-queue", "0", "--half"}, {"--write-queue", "1", "--half", "--exr-threads", "3"}},
+        {{"--write-queue", "0", "--exr-compression", "piz"},
+         {"--write-queue", "4", "--exr-compression", "piz", "--exr-threads", "2", "--png"}},
+    };
+    int run = 0;
+    for (const auto& [sequential, queued] : pairs) {
+        std::vector<std::string> dirs;
+        for (const auto* extra : {&sequential, &queued}) {
+            dirs.push_back(dir_.file("run" + std::to_string(run++)));
+            std::vector<std::string> args = {cacheDir_, "-o",       dirs.back() + "/f_%04d.exr",
+                                             "--scene", scenePath_, "--quiet"};
+            args.insert(args.end(), extra->begin(), extra->end());
+            ASSERT_EQ(runPlayer(args), 0);
+        }
+        for (size_t f = 1; f <= keys_.size(); ++f) {
+            char name[32];
+            std::snprintf(name, sizeof name, "/f_%04zu.exr", f);
+            std::string a = fileBytes(dirs[0] + name), b = fileBytes(dirs[1] + name);
+            ASSERT_FALSE(a.empty()) << dirs[0] + name;
+            EXPECT_TRUE(a == b) << dirs[0] + name << " differs from " << dirs[1] + name;
+        }
+    }
+}
+
+// --half: the player's frames read back as the float frames rounded to half.
+TEST_F(PlayerTest, HalfFramesAreTheFloatFramesRoundedToHalf) {
+    std::string f32 = dir_.file("f32.exr"), f16 = dir_.file("f16.exr");
+    ASSERT_EQ(
+        runPlayer({cacheDir_, "-o", f32, "--scene", scenePath_, "--frames", "2:2", "--quiet"}), 0);
+    ASSERT_EQ(runPlayer({cacheDir_, "-o", f16, "--scene", scenePath_, "--frames", "2:2", "--quiet",
+                         "--half"}),
+              0);
+    auto a = readExr(f32), b = readExr(f16);
+    ASSERT_EQ(a.size(), 3u);
+    ASSERT_EQ(b.size(), 3u);
+    size_t nonzero = 0;
+    for (const auto& [name, img] : a)
+        for (size_t i = 0; i < img.pixels.size(); ++i)
+            for (int c = 0; c < 3; ++c) {
+                const float v = img.pixels[i][c], h = b[name].pixels[i][c];
+                nonzero += v != 0.0f;
+                // Half has an 11-bit significand: relative error ≤ 2^-11 (normal range).
+                EXPECT_NEAR(h, v, std::ldexp(std::fabs(v), -11) + 6e-8f) << name << " " << i;
+            }
+    EXPECT_GT(nonzero, 0u);
+    EXPECT_LT(std::filesystem::file_size(f16), std::filesystem::file_size(f32));
+}
+
+// A frame that cannot be written (here its path is a directory) stops the
+// playback with the one-line error naming the file and a non-zero exit, and
+// leaves no temporary behind, whether it was written on the queue or not.
+TEST_F(PlayerTest, AWriteErrorOnTheWriterThreadIsTheUsualOneLineError) {
+    ASSERT_GE(keys_.size(), 4u);
+    for (const char* depth : {"0", "2"}) {
+        std::string out = dir_.file(std::string("err") + depth);
+        std::filesystem::create_directories(out + "/f_0002.exr");
+        testing::internal::CaptureStderr();
+        int rc = runPlayer(
+            {cacheDir_, "-o", out + "/f_%04d.exr", "--scene", scenePath_, "--write-queue", depth});
+        std::string err = testing::internal::GetCapturedStderr();
+        EXPECT_EQ(rc, 1) << depth;
+        std::string last = err.substr(err.rfind('\n', err.size() - 2) + 1);
+        EXPECT_EQ(last.rfind("relume-player: error: " + out + "/f_0002.exr: ", 0), 0u)
+            << depth << ": " << err;
+        EXPECT_EQ(err.find("error:"), err.rfind("error:")) << err;  // one error line
+        EXPECT_TRUE(std::filesystem::exists(out + "/f_0001.exr"));
+        EXPECT_FALSE(std::filesystem::exists(out + "/f_0002.exr.tmp"));
+        EXPECT_FALSE(std::filesystem::exists(out + "/f_0003.exr"));  // nothing written after it
+        EXPECT_FALSE(std::filesystem::exists(out + "/f_0003.exr.tmp"));
+    }
 }

@@ -1,7 +1,8 @@
-// Linear RGB images and their files: multi-layer OpenEXR (32-bit float) and
+// Linear RGB images and their files: multi-layer OpenEXR (32-bit float or half) and
 // tone-mapped sRGB PNG previews.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <utility>
@@ -30,11 +31,43 @@ struct ExrLayer {
     const ImageRGB* image;
 };
 
-// Writes float32 channels, ZIP-compressed, with `attributes` as string
-// attributes in the header. Writes to PATH.tmp and renames, so a reader never
-// sees a half-written file. Throws IoError naming the file.
-void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
-              const std::map<std::string, std::string>& attributes = {});
+// How an EXR is written. Every choice here gives the same bytes whatever the
+// thread count (OpenEXR writes its blocks in order).
+enum class ExrCompression { None, Rle, Zips, Zip, Piz, Pxr24, B44, B44a, Dwaa, Dwab };
+
+// "none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab".
+const char* exrCompressionName(ExrCompression c);
+// The compression NAME names; UsageError naming `option` for any other name.
+ExrCompression parseExrCompression(const std::string& name, const std::string& option);
+// Whether decoding gives back exactly the pixels written (false for pxr24,
+// b44, b44a, dwaa, dwab).
+bool exrCompressionIsLossless(ExrCompression c);
+
+struct ExrWriteOptions {
+    ExrCompression compression = ExrCompression::Zip;
+    // 16-bit half channels instead of float32: each value rounded to the
+    // nearest half (ties to even). Finite values beyond the half range
+    // (|v| > 65504) are clamped to ±65504, never turned into infinities;
+    // values of magnitude at most 2^-25 become (signed) zero. Infinities and
+    // NaN are kept as they are (the player never writes either).
+    bool half = false;
+};
+
+struct ExrWriteStats {
+    uint64_t clampedToHalfMax = 0;  // values that --half clamped to ±65504
+};
+
+// Writes the layers, with `attributes` as string attributes in the header.
+// Writes to PATH.tmp and renames, so a reader never sees a half-written file;
+// on any failure PATH.tmp is removed and PATH is left as it was. Throws
+// IoError naming the file.
+ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
+                       const std::map<std::string, std::string>& attributes = {},
+                       const ExrWriteOptions& options = {});
+
+// Threads OpenEXR compresses the blocks of one file with (its global thread
+// pool; 0: the calling thread alone, the default).
+void setExrThreads(int threads);
 
 // Reads every RGB layer of an EXR ("" for the plain R, G, B). Throws IoError.
 std::map<std::string, ImageRGB> readExr(const std::string& path,

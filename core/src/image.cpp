@@ -4,6 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -69,15 +73,58 @@ const CompressionName& entry(ExrCompression c) {
 // Round to the nearest half; finite values beyond its range clamp to ±65504.
 constexpr float kHalfMax = 65504.0f;  // the largest finite half (HALF_MAX)
 
-half toHalf(float v, uint64_t& clamped) {
-    if (std::isfinite(v) && std::fabs(v) > kHalfMax) {
-        ++clamped;
-        v = std::copysign(kHalfMax, v);
+void floatsToHalfScalar(const float* in, uint16_t* out, size_t n, uint64_t& clamped) {
+    for (size_t i = 0; i < n; ++i) {
+        float v = in[i];
+        if (std::isfinite(v) && std::fabs(v) > kHalfMax) {
+            ++clamped;
+            v = std::copysign(kHalfMax, v);
+        }
+        out[i] = half(v).bits();
     }
-    return half(v);
 }
 
+#if defined(__x86_64__)
+bool cpuHasF16c() {
+    return __builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c");
+}
+
+// The same with the CPU's own conversion (F16C, round to nearest even, as
+// Imath's half(float)); 8 values at a time.
+__attribute__((target("avx,f16c"))) void floatsToHalfF16c(const float* in, uint16_t* out, size_t n,
+                                                          uint64_t& clamped) {
+    const __m256 sign = _mm256_set1_ps(-0.0f), maxv = _mm256_set1_ps(kHalfMax),
+                 inf = _mm256_set1_ps(std::numeric_limits<float>::infinity());
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        __m256 v = _mm256_loadu_ps(in + i);
+        const __m256 a = _mm256_andnot_ps(sign, v);
+        const __m256 over =
+            _mm256_and_ps(_mm256_cmp_ps(a, maxv, _CMP_GT_OQ), _mm256_cmp_ps(a, inf, _CMP_LT_OQ));
+        if (const int mask = _mm256_movemask_ps(over)) {
+            clamped += static_cast<uint64_t>(__builtin_popcount(static_cast<unsigned>(mask)));
+            v = _mm256_blendv_ps(v, _mm256_or_ps(_mm256_and_ps(v, sign), maxv), over);
+        }
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i),
+                         _mm256_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+    }
+    floatsToHalfScalar(in + i, out + i, n - i, clamped);
+}
+#endif
+
 }  // namespace
+
+namespace detail {
+
+void floatsToHalf(const float* in, uint16_t* out, size_t n, uint64_t& clamped, bool allowSimd) {
+#if defined(__x86_64__)
+    static const bool f16c = cpuHasF16c();
+    if (allowSimd && f16c) return floatsToHalfF16c(in, out, n, clamped);
+#endif
+    floatsToHalfScalar(in, out, n, clamped);
+}
+
+}  // namespace detail
 
 const char* exrCompressionName(ExrCompression c) {
     return entry(c).name;
@@ -111,7 +158,7 @@ ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& lay
     ExrWriteStats stats;
     Imf::FrameBuffer fb;
     // With `half`, each layer's pixels converted, interleaved like ImageRGB's.
-    std::vector<std::vector<half>> halves;
+    std::vector<std::vector<uint16_t>> halves;
     halves.reserve(layers.size());
     for (const auto& layer : layers) {
         if (layer.image->width != w || layer.image->height != h)
@@ -121,12 +168,10 @@ ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& lay
         size_t stride = sizeof(glm::vec3), component = sizeof(float);
         Imf::PixelType type = Imf::FLOAT;
         if (options.half) {
-            std::vector<half>& hv = halves.emplace_back(3 * px.size());
-            for (size_t i = 0; i < px.size(); ++i)
-                for (int c = 0; c < 3; ++c)
-                    hv[3 * i + static_cast<size_t>(c)] = toHalf(px[i][c], stats.clampedToHalfMax);
+            std::vector<uint16_t>& hv = halves.emplace_back(3 * px.size());
+            detail::floatsToHalf(&px.data()->x, hv.data(), hv.size(), stats.clampedToHalfMax);
             base = reinterpret_cast<char*>(hv.data());
-            stride = 3 * sizeof(half), component = sizeof(half);
+            stride = 3 * sizeof(uint16_t), component = sizeof(uint16_t);
             type = Imf::HALF;
         }
         for (int c = 0; c < 3; ++c) {

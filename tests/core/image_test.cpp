@@ -1,5 +1,6 @@
 // EXR round trips with layers and attributes; PNG previews; frame patterns.
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -121,6 +122,35 @@ TEST(Exr, HalfOutputIsRoundedToHalfAndClampsBeyondItsRange) {
     writeExr(dir.file("g.exr"), {{"", &big}}, {}, {ExrCompression::None, true});
     EXPECT_LT(std::filesystem::file_size(dir.file("g.exr")),
               std::filesystem::file_size(dir.file("f.exr")) * 6 / 10);
+}
+
+// The F16C conversion and Imath's scalar one agree bit for bit, clamped
+// counts included, on every float class: normal, subnormal in half, ties,
+// beyond the range, infinities, zeros (NaN: both give a NaN).
+TEST(Exr, HalfConversionWithF16cEqualsTheScalarOne) {
+    std::vector<float> in;
+    uint32_t state = 9;
+    for (int i = 0; i < 200003; ++i) {
+        state = state * 1664525u + 1013904223u;
+        float v;
+        std::memcpy(&v, &state, sizeof v);  // every bit pattern
+        if (i % 3 == 0)
+            v = std::ldexp(static_cast<float>(state >> 8), -static_cast<int>(state % 60));
+        if (std::isnan(v)) v = 1.0f;
+        in.push_back(v);
+    }
+    for (float v : {65504.0f, 65519.0f, 65520.0f, 1.0f + 1.0f / 2048.0f, 6.0e-8f, 2.98e-8f,
+                    std::numeric_limits<float>::infinity(), -0.0f, 0.0f})
+        in.push_back(v), in.push_back(-v);
+    std::vector<uint16_t> scalar(in.size()), simd(in.size());
+    uint64_t clampedScalar = 0, clampedSimd = 0;
+    detail::floatsToHalf(in.data(), scalar.data(), in.size(), clampedScalar, false);
+    detail::floatsToHalf(in.data(), simd.data(), in.size(), clampedSimd, true);
+    EXPECT_EQ(clampedScalar, clampedSimd);
+    EXPECT_GT(clampedScalar, 1000u);
+    size_t differ = 0;
+    for (size_t i = 0; i < in.size(); ++i) differ += scalar[i] != simd[i];
+    EXPECT_EQ(differ, 0u);
 }
 
 TEST(Exr, EveryLosslessCompressionRoundTripsBitExactly) {

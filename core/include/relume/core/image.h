@@ -2,6 +2,7 @@
 // tone-mapped sRGB PNG previews.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -64,6 +65,13 @@ struct ExrWriteStats {
 ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
                        const std::map<std::string, std::string>& attributes = {},
                        const ExrWriteOptions& options = {});
+
+namespace detail {
+// --half's conversion (rounding and clamping as ExrWriteOptions::half says),
+// with F16C where the CPU has it and allowSimd; both give the same bits.
+void floatsToHalf(const float* in, uint16_t* out, size_t n, uint64_t& clamped,
+                  bool allowSimd = true);
+}  // namespace detail
 
 // Threads OpenEXR compresses the blocks of one file with (its global thread
 // pool; 0: the calling thread alone, the default).

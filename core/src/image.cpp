@@ -36,7 +36,8 @@ void renameOver(const std::string& tmp, const std::string& path) {
     std::error_code ec;
     std::filesystem::rename(tmp, path, ec);
     if (ec) {
-        std::filesystem::remove(tmp, ec);
+        std::error_code ignored;
+        std::filesystem::remove(tmp, ignored);
         throw IoError(path, "cannot rename the temporary file into place: " + ec.message());
     }
 }

@@ -216,6 +216,8 @@ TEST(Exr, AFailedWriteLeavesNoFileBehind) {
         ADD_FAILURE() << "writing over a directory succeeded";
     } catch (const IoError& e) {
         EXPECT_EQ(e.file(), dir.file("taken.exr"));
+        // The rename's own error, not that of removing the temporary.
+        EXPECT_EQ(std::string(e.what()).find("Success"), std::string::npos) << e.what();
         EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
     }
     EXPECT_FALSE(std::filesystem::exists(dir.file("taken.exr.tmp")));

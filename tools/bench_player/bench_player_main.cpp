@@ -9,8 +9,12 @@
 //     combine.
 //  3. Playback frames per second of the 100-key cornell-moving-light cache at
 //     300×300 (combine + direct; no files written).
+//  4. Writing those 100 frames as multi-layer EXR (the player's layers and
+//     header), per compression, float and half, against the time to render
+//     them (--exr-only runs this section alone).
 // Caches are built with relume-precompute's library into --scratch and deleted.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -21,6 +25,7 @@
 
 #include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
+#include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
@@ -120,6 +125,86 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
                 static_cast<double>(bytes) / med(combines) * 1e-9, 100.0 * med(ratios));
 }
 
+// Section 4: the 100 frames rendered once into memory (best of 3 passes
+// timed), then written as the player writes them, one after another on this
+// thread (best of 3), per compression and channel type.
+void exrTable(const std::string& scenePath, const std::string& scratch, int threads) {
+    Scene c = loadGltf(scenePath);
+    const std::string dir = scratch + "/cornell-exr";
+    build(scenePath, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
+          threads);
+    PlayerOptions o;
+    o.threads = threads;
+    CachePlayer player(dir, o);
+    std::vector<PunctualLight> keys = player.keyLights();
+    std::vector<std::array<ImageRGB, 3>> frames(keys.size());
+    player.render({keys[0]});
+    double render = 1e30;
+    for (int pass = 0; pass < 3; ++pass) {
+        auto start = Clock::now();
+        for (size_t k = 0; k < keys.size(); ++k) {
+            Frame f = player.render({keys[k]});
+            ImageRGB combined(player.width(), player.height());
+            for (size_t i = 0; i < combined.pixels.size(); ++i)
+                combined.pixels[i] = f.direct.pixels[i] + f.indirect.pixels[i];
+            frames[k] = {std::move(combined), std::move(f.direct), std::move(f.indirect)};
+        }
+        render = std::min(render, since(start));
+    }
+    const std::string out = scratch + "/exr-frames";
+    std::filesystem::create_directories(out);
+    std::printf(
+        "\n## Writing the %zu frames of cornell-moving-light, 300×300, 3 layers (best of 3; "
+        "rendering them: %.2f s, %d threads)\n\n",
+        frames.size(), render, threads);
+    std::printf(
+        "| compression | channels | OpenEXR threads | writing 100 frames | ms per frame | bytes | "
+        "writing / rendering |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    struct Row {
+        ExrCompression compression;
+        bool half;
+        int exrThreads;
+    };
+    std::vector<Row> rows;
+    for (bool half : {false, true})
+        for (ExrCompression comp : {ExrCompression::None, ExrCompression::Rle, ExrCompression::Zips,
+                                    ExrCompression::Zip, ExrCompression::Piz, ExrCompression::Dwaa})
+            rows.push_back({comp, half, 0});
+    rows.push_back({ExrCompression::Zip, false, threads});
+    rows.push_back({ExrCompression::Zip, true, threads});
+    for (const Row& r : rows) {
+        setExrThreads(r.exrThreads);
+        double best = 1e30;
+        uintmax_t bytes = 0;
+        for (int rep = 0; rep < 3; ++rep) {
+            bytes = 0;
+            auto start = Clock::now();
+            for (size_t k = 0; k < frames.size(); ++k) {
+                const std::string path = out + "/frame_" + std::to_string(k + 1) + ".exr";
+                writeExr(
+                    path,
+                    {{"", &frames[k][0]}, {"direct", &frames[k][1]}, {"indirect", &frames[k][2]}},
+                    {{"relume:renderer", "relume-player"},
+                     {"relume:cache", dir},
+                     {"relume:frame", std::to_string(k + 1)}},
+                    {r.compression, r.half});
+                bytes += std::filesystem::file_size(path);
+            }
+            best = std::min(best, since(start));
+        }
+        std::printf("| %s%s | %s | %d | %.2f s | %.2f | %.1f MiB | %.2f |\n",
+                    exrCompressionName(r.compression),
+                    exrCompressionIsLossless(r.compression) ? "" : " (lossy)",
+                    r.half ? "half" : "float", r.exrThreads, best,
+                    1e3 * best / static_cast<double>(frames.size()),
+                    static_cast<double>(bytes) / (1 << 20), best / render);
+        std::fflush(stdout);
+    }
+    setExrThreads(0);
+    std::filesystem::remove_all(out);
+    std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace relume
 
@@ -138,7 +223,9 @@ int main(int argc, char** argv) {
         args.value("--large-trees-per-key", "N",
                    "trees per key of the large cache (default 48: ~1.1 GiB, more than this "
                    "machine's 480 MiB last-level cache)");
+        args.flag("--exr-only", "only the EXR writing table (section 4)");
         if (!args.parse(argc, argv)) return 0;
+        const bool exrOnly = args.has("--exr-only");
         log::setVerbose(false);
         const int threads = static_cast<int>(
             args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
@@ -146,106 +233,115 @@ int main(int argc, char** argv) {
         const std::string bundled = args.get("--bundled", "build/scenes/cornell-box.gltf");
         const std::string scratch = args.get("--scratch", "/tmp/relume-bench-player");
         std::filesystem::create_directories(scratch);
-        Scene scene = loadGltf(bundled);
+        const std::string cornell = shared + "/cornell-moving-light/cornell-moving-light.gltf";
+        if (!exrOnly) {
+            Scene scene = loadGltf(bundled);
 
-        // 2. One new arbitrary-light frame at 256×256 from 256 trees (32 box keys × 8 trees).
-        const std::string interactive = scratch + "/interactive";
-        build(bundled, interactive, keysFromBox({0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f}, 32, 1, 8),
-              256, 256, threads);
-        // 1. Combine throughput on that cache and on a larger one.
-        const std::string large = scratch + "/large";
-        const auto largeTrees =
-            static_cast<uint32_t>(args.integer("--large-trees-per-key", 48, 1, 100000));
-        build(bundled, large,
-              keysFromAnimation(scene.light(), scene.light().frameTimes(), largeTrees), 512, 512,
-              threads);
-        std::printf(
-            "## Combine vs streaming read of the same mapped bytes (%d threads, page cache "
-            "warm)\n\n",
-            threads);
-        std::printf(
-            "| cache | trees | RGBE bytes | streaming read | combine | combine / read (median of 9 "
-            "alternating pairs) |\n| --- | --- | --- | --- | --- | --- |\n");
-        combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
-        combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large,
-                   threads);
-        std::filesystem::remove_all(large);
-
-        {
-            PlayerOptions o;
-            o.threads = threads;
-            CachePlayer player(interactive, o);
-            player.render(
-                {parseLightSpec("pos=1,1.5,1")});  // first use: checksums verified, pages mapped
-            Rng rng(5, 0);
-            std::vector<FrameTiming> timings;
-            for (int i = 0; i < 21; ++i) {
-                // A light anywhere in the keys' box, of any colour.
-                PunctualLight l;
-                l.positionWorld =
-                    glm::vec3(0.4f + 1.2f * rng.uniform(), 1.2f + 0.6f * rng.uniform(),
-                              0.4f + 1.2f * rng.uniform());
-                l.intensityWattsPerSr =
-                    glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
-                timings.push_back(player.render({l}).timing);
-            }
-            std::sort(timings.begin(), timings.end(),
-                      [](const FrameTiming& a, const FrameTiming& b) {
-                          return a.visibility + a.direct + a.combine + a.coverage <
-                                 b.visibility + b.direct + b.combine + b.coverage;
-                      });
-            const FrameTiming& m = timings[timings.size() / 2];
+            // 2. One new arbitrary-light frame at 256×256 from 256 trees (32 box keys × 8 trees).
+            const std::string interactive = scratch + "/interactive";
+            build(bundled, interactive,
+                  keysFromBox({0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f}, 32, 1, 8), 256, 256, threads);
+            // 1. Combine throughput on that cache and on a larger one.
+            const std::string large = scratch + "/large";
+            const auto largeTrees =
+                static_cast<uint32_t>(args.integer("--large-trees-per-key", 48, 1, 100000));
+            build(bundled, large,
+                  keysFromAnimation(scene.light(), scene.light().frameTimes(), largeTrees), 512,
+                  512, threads);
             std::printf(
-                "\n## One new arbitrary-light frame, 256×256 from 256 trees (median of 21 random "
-                "lights, %d threads), ms\n\n",
+                "## Combine vs streaming read of the same mapped bytes (%d threads, page cache "
+                "warm)\n\n",
                 threads);
             std::printf(
-                "| visibility | direct | combine | coverage | total |\n| --- | --- | --- | --- | "
-                "--- |\n");
-            std::printf("| %.2f | %.2f | %.2f | %.2f | **%.2f** |\n", 1e3 * m.visibility,
-                        1e3 * m.direct, 1e3 * m.combine, 1e3 * m.coverage,
-                        1e3 * (m.visibility + m.direct + m.combine + m.coverage));
-        }
-        std::filesystem::remove_all(interactive);
+                "| cache | trees | RGBE bytes | streaming read | combine | combine / read (median "
+                "of 9 "
+                "alternating pairs) |\n| --- | --- | --- | --- | --- | --- |\n");
+            combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
+            combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees",
+                       large, threads);
+            std::filesystem::remove_all(large);
 
-        // 3. The 100-key cornell-moving-light animation at 300×300.
-        std::string cornell = shared + "/cornell-moving-light/cornell-moving-light.gltf";
-        if (std::filesystem::exists(cornell)) {
-            Scene c = loadGltf(cornell);
-            const std::string dir = scratch + "/cornell";
-            build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
-                  threads);
-            PlayerOptions o;
-            o.threads = threads;
-            CachePlayer player(dir, o);
-            std::vector<PunctualLight> keys = player.keyLights();
-            player.render({keys[0]});
-            double best = 1e30;
-            FrameTiming sum;
-            for (int pass = 0; pass < 3; ++pass) {
-                FrameTiming s;
-                auto start = Clock::now();
-                for (const auto& k : keys) {
-                    FrameTiming t = player.render({k}).timing;
-                    s.visibility += t.visibility, s.direct += t.direct, s.combine += t.combine,
-                        s.coverage += t.coverage;
+            {
+                PlayerOptions o;
+                o.threads = threads;
+                CachePlayer player(interactive, o);
+                player.render({parseLightSpec(
+                    "pos=1,1.5,1")});  // first use: checksums verified, pages mapped
+                Rng rng(5, 0);
+                std::vector<FrameTiming> timings;
+                for (int i = 0; i < 21; ++i) {
+                    // A light anywhere in the keys' box, of any colour.
+                    PunctualLight l;
+                    l.positionWorld =
+                        glm::vec3(0.4f + 1.2f * rng.uniform(), 1.2f + 0.6f * rng.uniform(),
+                                  0.4f + 1.2f * rng.uniform());
+                    l.intensityWattsPerSr =
+                        glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
+                    timings.push_back(player.render({l}).timing);
                 }
-                double seconds = since(start);
-                if (seconds < best) best = seconds, sum = s;
+                std::sort(timings.begin(), timings.end(),
+                          [](const FrameTiming& a, const FrameTiming& b) {
+                              return a.visibility + a.direct + a.combine + a.coverage <
+                                     b.visibility + b.direct + b.combine + b.coverage;
+                          });
+                const FrameTiming& m = timings[timings.size() / 2];
+                std::printf(
+                    "\n## One new arbitrary-light frame, 256×256 from 256 trees (median of 21 "
+                    "random "
+                    "lights, %d threads), ms\n\n",
+                    threads);
+                std::printf(
+                    "| visibility | direct | combine | coverage | total |\n| --- | --- | --- | --- "
+                    "| "
+                    "--- |\n");
+                std::printf("| %.2f | %.2f | %.2f | %.2f | **%.2f** |\n", 1e3 * m.visibility,
+                            1e3 * m.direct, 1e3 * m.combine, 1e3 * m.coverage,
+                            1e3 * (m.visibility + m.direct + m.combine + m.coverage));
             }
-            double n = static_cast<double>(keys.size());
-            std::printf(
-                "\n## Playback of the 100-key cornell-moving-light cache, 300×300 (%d threads, "
-                "best of 3 passes)\n\n",
-                threads);
-            std::printf(
-                "| frames | visibility | direct | combine | coverage ms/frame | frames/s (no file "
-                "writing) |\n| --- | --- | --- | --- | --- | --- |\n");
-            std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | **%.0f** |\n", keys.size(),
-                        1e3 * sum.visibility / n, 1e3 * sum.direct / n, 1e3 * sum.combine / n,
-                        1e3 * sum.coverage / n, n / best);
-            std::filesystem::remove_all(dir);
-        }
+            std::filesystem::remove_all(interactive);
+
+            // 3. The 100-key cornell-moving-light animation at 300×300.
+            if (std::filesystem::exists(cornell)) {
+                Scene c = loadGltf(cornell);
+                const std::string dir = scratch + "/cornell";
+                build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300,
+                      300, threads);
+                PlayerOptions o;
+                o.threads = threads;
+                CachePlayer player(dir, o);
+                std::vector<PunctualLight> keys = player.keyLights();
+                player.render({keys[0]});
+                double best = 1e30;
+                FrameTiming sum;
+                for (int pass = 0; pass < 3; ++pass) {
+                    FrameTiming s;
+                    auto start = Clock::now();
+                    for (const auto& k : keys) {
+                        FrameTiming t = player.render({k}).timing;
+                        s.visibility += t.visibility, s.direct += t.direct, s.combine += t.combine,
+                            s.coverage += t.coverage;
+                    }
+                    double seconds = since(start);
+                    if (seconds < best) best = seconds, sum = s;
+                }
+                double n = static_cast<double>(keys.size());
+                std::printf(
+                    "\n## Playback of the 100-key cornell-moving-light cache, 300×300 (%d threads, "
+                    "best of 3 passes)\n\n",
+                    threads);
+                std::printf(
+                    "| frames | visibility | direct | combine | coverage ms/frame | frames/s (no "
+                    "file "
+                    "writing) |\n| --- | --- | --- | --- | --- | --- |\n");
+                std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | **%.0f** |\n", keys.size(),
+                            1e3 * sum.visibility / n, 1e3 * sum.direct / n, 1e3 * sum.combine / n,
+                            1e3 * sum.coverage / n, n / best);
+                std::filesystem::remove_all(dir);
+            }
+        }  // !exrOnly
+
+        // 4. Writing the 100 frames of the cornell-moving-light animation.
+        if (std::filesystem::exists(cornell)) exrTable(cornell, scratch, threads);
         return 0;
     });
 }

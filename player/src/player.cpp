@@ -32,6 +32,10 @@ struct CachePlayer::Pool {
     tbb::task_arena arena;
 };
 
+void CachePlayer::runInPool(const std::function<void()>& job) const {
+    pool_->arena.execute(job);
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;

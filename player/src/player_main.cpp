@@ -76,7 +76,8 @@ int playerMain(int argc, const char* const* argv) {
         args.flag("--half", "16-bit half channels (finite values beyond ±65504 are clamped to it)");
         args.value("--exr-compression", "NAME",
                    "none, rle, zips, zip, piz (lossless), pxr24, b44, b44a, dwaa, dwab (lossy); "
-                   "default zips");
+                   "default none: compressing float frames costs more than rendering them, "
+                   "docs/player.md");
         args.value("--exr-threads", "T",
                    "OpenEXR's threads compressing each file (default 0: the writer thread alone)");
         args.value("--write-queue", "N",
@@ -114,7 +115,7 @@ int playerMain(int argc, const char* const* argv) {
         ExrWriteOptions exr;
         exr.half = args.has("--half");
         exr.compression =
-            parseExrCompression(args.get("--exr-compression", "zips"), "--exr-compression");
+            parseExrCompression(args.get("--exr-compression", "none"), "--exr-compression");
         const int exrThreads = static_cast<int>(args.integer("--exr-threads", 0, 0, 256));
         const auto queueDepth = static_cast<size_t>(args.integer("--write-queue", 2, 0, 64));
         const bool quiet = args.has("--quiet");
@@ -234,7 +235,11 @@ int playerMain(int argc, const char* const* argv) {
                 std::vector<ExrLayer> layers = {{"", &(*images)[0]}};
                 if (useDirect) layers.push_back({"direct", &(*images)[1]});
                 if (useIndirect) layers.push_back({"indirect", &(*images)[2]});
-                ExrWriteStats stats = writeExr(path, layers, attributes, exr);
+                ExrWriteStats stats;
+                if (queueDepth > 0)
+                    player.runInPool([&] { stats = writeExr(path, layers, attributes, exr); });
+                else
+                    stats = writeExr(path, layers, attributes, exr);
                 if (stats.clampedToHalfMax > 0)
                     log::warn(
                         fmt::format("frame {}: {} value(s) beyond the half range clamped to "

@@ -67,9 +67,12 @@ for v in "${values[@]}"; do
     check "reference --light pos" "${ref[@]}" --light "pos=1,$v,1"
     check "reference --camera eye" "${ref[@]}" --camera "eye=1,1,$v target=1,1,1 fov=40"
     elif [ "$program" = player ]; then
-    for flag in --threads --exposure --coverage-probes; do
+    for flag in --threads --exposure --coverage-probes --exr-threads --write-queue; do
         check "player $flag $short" "${play[@]}" "$flag" "$v"
+        check "player --half $flag $short" "${play[@]}" --half "$flag" "$v"
     done
+    check "player --exr-compression $short" "${play[@]}" --exr-compression "$v"
+    check "player --half --light intensity" "${play[@]}" --half --light "pos=1,1,1 intensity=$v"
     check "player --frames" "${play[@]}" --frames "1:$v"
     check "player --light pos" "${play[@]}" --light "pos=1,1,$v"
     check "player --light intensity" "${play[@]}" --light "pos=1,1,1 intensity=$v"

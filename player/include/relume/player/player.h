@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -85,6 +86,11 @@ class CachePlayer {
     // The indirect layer for given per-tree RGB weights.
     ImageRGB combine(const std::vector<float>& weightsRgb, FrameTiming* timing = nullptr) const;
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
+
+    // Runs `job` in the player's own thread pool (TBB arena): a frame written
+    // this way, from another thread, while the next frame renders, takes one
+    // of the pool's threads instead of competing with all of them.
+    void runInPool(const std::function<void()>& job) const;
 
   private:
     void requireFinite(const Frame& frame) const;

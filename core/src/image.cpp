@@ -23,6 +23,7 @@
 
 #include "relume/core/color.h"
 #include "relume/core/error.h"
+#include "relume/core/parse.h"
 
 namespace relume {
 
@@ -137,7 +138,8 @@ ExrCompression parseExrCompression(const std::string& name, const std::string& o
         if (name == e.name) return e.value;
         all += std::string(all.empty() ? "" : ", ") + e.name;
     }
-    throw UsageError(option, "unknown compression '" + name + "' (expected " + all + ")");
+    throw UsageError(option,
+                     "unknown compression '" + parse::quoted(name) + "' (expected " + all + ")");
 }
 
 bool exrCompressionIsLossless(ExrCompression c) {

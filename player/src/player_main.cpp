@@ -81,8 +81,8 @@ int playerMain(int argc, const char* const* argv) {
         args.value("--exr-threads", "T",
                    "OpenEXR's threads compressing each file (default 0: the writer thread alone)");
         args.value("--write-queue", "N",
-                   "frames waiting to be written while the next renders (default 2; 0 writes "
-                   "each frame before rendering the next)");
+                   "frames waiting to be written while the next renders (default 2 with "
+                   "compression, 0 without; 0 writes each frame before rendering the next)");
         args.flag("--quiet", "no per-frame lines or progress bar");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "an output file or pattern is required");
@@ -117,7 +117,10 @@ int playerMain(int argc, const char* const* argv) {
         exr.compression =
             parseExrCompression(args.get("--exr-compression", "none"), "--exr-compression");
         const int exrThreads = static_cast<int>(args.integer("--exr-threads", 0, 0, 256));
-        const auto queueDepth = static_cast<size_t>(args.integer("--write-queue", 2, 0, 64));
+        // Uncompressed writing is a copy into the page cache: overlapping it with
+        // rendering only takes a thread from the render (docs/benchmarks.md).
+        const auto queueDepth = static_cast<size_t>(
+            args.integer("--write-queue", exr.compression == ExrCompression::None ? 0 : 2, 0, 64));
         const bool quiet = args.has("--quiet");
         if (quiet) log::setVerbose(false);
 

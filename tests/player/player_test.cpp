@@ -386,7 +386,7 @@ int runPlayer(std::vector<std::string> args) {
 TEST_F(PlayerTest, QueuedWritingGivesTheBytesOfSequentialWriting) {
     ASSERT_GE(keys_.size(), 4u);
     const std::vector<std::pair<std::vector<std::string>, std::vector<std::string>>> pairs = {
-        {{"--write-queue", "0"}, {}},  // the default: 2 waiting, 0 OpenEXR threads
+        {{}, {"--write-queue", "2"}},  // the default for none is 0, sequential
         {{"--write-queue", "0", "--half"}, {"--write-queue", "1", "--half", "--exr-threads", "3"}},
         {{"--write-queue", "0", "--exr-compression", "piz"},
          {"--write-queue", "4", "--exr-compression", "piz", "--exr-threads", "2", "--png"}},

@@ -1,8 +1,13 @@
 #include "relume/core/image.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -10,12 +15,15 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
+#include <ImfThreading.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
+#include <half.h>
 
 #include "relume/core/color.h"
 #include "relume/core/error.h"
+#include "relume/core/parse.h"
 
 namespace relume {
 
@@ -29,32 +37,151 @@ void renameOver(const std::string& tmp, const std::string& path) {
     std::error_code ec;
     std::filesystem::rename(tmp, path, ec);
     if (ec) {
-        std::filesystem::remove(tmp, ec);
+        std::error_code ignored;
+        std::filesystem::remove(tmp, ignored);
         throw IoError(path, "cannot rename the temporary file into place: " + ec.message());
     }
 }
 
 }  // namespace
 
-void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
-              const std::map<std::string, std::string>& attributes) {
+namespace {
+
+struct CompressionName {
+    ExrCompression value;
+    const char* name;
+    Imf::Compression imf;
+    bool lossless;
+};
+constexpr CompressionName kCompressions[] = {
+    {ExrCompression::None, "none", Imf::NO_COMPRESSION, true},
+    {ExrCompression::Rle, "rle", Imf::RLE_COMPRESSION, true},
+    {ExrCompression::Zips, "zips", Imf::ZIPS_COMPRESSION, true},
+    {ExrCompression::Zip, "zip", Imf::ZIP_COMPRESSION, true},
+    {ExrCompression::Piz, "piz", Imf::PIZ_COMPRESSION, true},
+    {ExrCompression::Pxr24, "pxr24", Imf::PXR24_COMPRESSION, false},
+    {ExrCompression::B44, "b44", Imf::B44_COMPRESSION, false},
+    {ExrCompression::B44a, "b44a", Imf::B44A_COMPRESSION, false},
+    {ExrCompression::Dwaa, "dwaa", Imf::DWAA_COMPRESSION, false},
+    {ExrCompression::Dwab, "dwab", Imf::DWAB_COMPRESSION, false},
+};
+
+const CompressionName& entry(ExrCompression c) {
+    for (const auto& e : kCompressions)
+        if (e.value == c) return e;
+    return kCompressions[0];
+}
+
+// Round to the nearest half; finite values beyond its range clamp to ±65504.
+constexpr float kHalfMax = 65504.0f;  // the largest finite half (HALF_MAX)
+
+void floatsToHalfScalar(const float* in, uint16_t* out, size_t n, uint64_t& clamped) {
+    for (size_t i = 0; i < n; ++i) {
+        float v = in[i];
+        if (std::isfinite(v) && std::fabs(v) > kHalfMax) {
+            ++clamped;
+            v = std::copysign(kHalfMax, v);
+        }
+        out[i] = half(v).bits();
+    }
+}
+
+#if defined(__x86_64__)
+bool cpuHasF16c() {
+    return __builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c");
+}
+
+// The same with the CPU's own conversion (F16C, round to nearest even, as
+// Imath's half(float)); 8 values at a time.
+__attribute__((target("avx,f16c"))) void floatsToHalfF16c(const float* in, uint16_t* out, size_t n,
+                                                          uint64_t& clamped) {
+    const __m256 sign = _mm256_set1_ps(-0.0f), maxv = _mm256_set1_ps(kHalfMax),
+                 inf = _mm256_set1_ps(std::numeric_limits<float>::infinity());
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        __m256 v = _mm256_loadu_ps(in + i);
+        const __m256 a = _mm256_andnot_ps(sign, v);
+        const __m256 over =
+            _mm256_and_ps(_mm256_cmp_ps(a, maxv, _CMP_GT_OQ), _mm256_cmp_ps(a, inf, _CMP_LT_OQ));
+        if (const int mask = _mm256_movemask_ps(over)) {
+            clamped += static_cast<uint64_t>(__builtin_popcount(static_cast<unsigned>(mask)));
+            v = _mm256_blendv_ps(v, _mm256_or_ps(_mm256_and_ps(v, sign), maxv), over);
+        }
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i),
+                         _mm256_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+    }
+    floatsToHalfScalar(in + i, out + i, n - i, clamped);
+}
+#endif
+
+}  // namespace
+
+namespace detail {
+
+void floatsToHalf(const float* in, uint16_t* out, size_t n, uint64_t& clamped, bool allowSimd) {
+#if defined(__x86_64__)
+    static const bool f16c = cpuHasF16c();
+    if (allowSimd && f16c) return floatsToHalfF16c(in, out, n, clamped);
+#endif
+    floatsToHalfScalar(in, out, n, clamped);
+}
+
+}  // namespace detail
+
+const char* exrCompressionName(ExrCompression c) {
+    return entry(c).name;
+}
+
+ExrCompression parseExrCompression(const std::string& name, const std::string& option) {
+    std::string all;
+    for (const auto& e : kCompressions) {
+        if (name == e.name) return e.value;
+        all += std::string(all.empty() ? "" : ", ") + e.name;
+    }
+    throw UsageError(option,
+                     "unknown compression '" + parse::quoted(name) + "' (expected " + all + ")");
+}
+
+bool exrCompressionIsLossless(ExrCompression c) {
+    return entry(c).lossless;
+}
+
+void setExrThreads(int threads) {
+    Imf::setGlobalThreadCount(std::max(0, threads));
+}
+
+ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
+                       const std::map<std::string, std::string>& attributes,
+                       const ExrWriteOptions& options) {
     if (layers.empty()) throw IoError(path, "no layers to write");
     const int w = layers.front().image->width, h = layers.front().image->height;
     Imf::Header header(w, h);
-    header.compression() = Imf::ZIP_COMPRESSION;
+    header.compression() = entry(options.compression).imf;
     for (const auto& [key, value] : attributes) header.insert(key, Imf::StringAttribute(value));
+    ExrWriteStats stats;
     Imf::FrameBuffer fb;
+    // With `half`, each layer's pixels converted, interleaved like ImageRGB's.
+    std::vector<std::vector<uint16_t>> halves;
+    halves.reserve(layers.size());
     for (const auto& layer : layers) {
         if (layer.image->width != w || layer.image->height != h)
             throw IoError(path, "layer '" + layer.name + "' has a different size");
+        const std::vector<glm::vec3>& px = layer.image->pixels;
+        char* base = reinterpret_cast<char*>(const_cast<glm::vec3*>(px.data()));
+        size_t stride = sizeof(glm::vec3), component = sizeof(float);
+        Imf::PixelType type = Imf::FLOAT;
+        if (options.half) {
+            std::vector<uint16_t>& hv = halves.emplace_back(3 * px.size());
+            detail::floatsToHalf(&px.data()->x, hv.data(), hv.size(), stats.clampedToHalfMax);
+            base = reinterpret_cast<char*>(hv.data());
+            stride = 3 * sizeof(uint16_t), component = sizeof(uint16_t);
+            type = Imf::HALF;
+        }
         for (int c = 0; c < 3; ++c) {
             std::string name = channelName(layer.name, "RGB"[c]);
-            header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-            char* base =
-                reinterpret_cast<char*>(const_cast<glm::vec3*>(layer.image->pixels.data())) +
-                c * sizeof(float);
-            fb.insert(name, Imf::Slice(Imf::FLOAT, base, sizeof(glm::vec3),
-                                       sizeof(glm::vec3) * static_cast<size_t>(w)));
+            header.channels().insert(name, Imf::Channel(type));
+            fb.insert(name, Imf::Slice(type, base + static_cast<size_t>(c) * component, stride,
+                                       stride * static_cast<size_t>(w)));
         }
     }
     const std::string tmp = path + ".tmp";
@@ -68,6 +195,7 @@ void writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
         throw IoError(path, std::string("cannot write EXR: ") + e.what());
     }
     renameOver(tmp, path);
+    return stats;
 }
 
 std::map<std::string, ImageRGB> readExr(const std::string& path,

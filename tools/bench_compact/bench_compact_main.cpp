@@ -143,6 +143,19 @@ uint64_t morton(const glm::vec3& p, const glm::vec3& lo, const glm::vec3& extent
     return code;
 }
 
+// "4,8,16": any number of comma-separated positive numbers.
+std::vector<double> positiveList(const std::string& text, const std::string& option) {
+    std::vector<double> values;
+    size_t start = 0;
+    while (true) {
+        const size_t comma = text.find(',', start);
+        values.push_back(parse::number(text.substr(start, comma - start), option));
+        if (!(values.back() > 0)) throw UsageError(option, "values must be positive");
+        if (comma == std::string::npos) return values;
+        start = comma + 1;
+    }
+}
+
 int benchCompactMain(int argc, const char* const* argv) {
     return cli::guardedMain("relume-bench-compact", [&]() -> int {
         cli::Args args("relume-bench-compact",
@@ -156,10 +169,10 @@ int benchCompactMain(int argc, const char* const* argv) {
         args.value("--lights", "N", "random test lights (default 8)");
         args.value("--threads", "T", "threads (default: all cores)");
         if (!args.parse(argc, argv)) return 0;
-        const auto ranks = parse::numberList(args.get("--ranks", "4,8,16,32,64"), 0, "--ranks");
+        const auto ranks = positiveList(args.get("--ranks", "4,8,16,32,64"), "--ranks");
         const auto tolerances =
-            parse::numberList(args.get("--tolerances", "0.1,0.05,0.02"), 0, "--tolerances");
-        const auto groups = parse::numberList(args.get("--groups", "2,4,8,16"), 0, "--groups");
+            positiveList(args.get("--tolerances", "0.1,0.05,0.02"), "--tolerances");
+        const auto groups = positiveList(args.get("--groups", "2,4,8,16"), "--groups");
         const int lightCount = static_cast<int>(args.integer("--lights", 8, 1, 1000));
         PlayerOptions po;
         po.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));

@@ -58,6 +58,14 @@ finite() {
 # row NAME TRIED CLEAR ACCEPTED UNCLEAR CRASH SILENT
 row() { table+=("| $1 | $2 | $3 | $4 | $5 | $6 | $7 |"); echo "hostile-run: $1: $2 tried, $3 clear, $4 accepted, $5 unclear, $6 crashes, $7 silent wrong"; }
 note() { echo "$*" >> "$log"; }
+# tally_lines FILE...: "tried clear accepted unclear crash silent" from outcome lines.
+tally_lines() {
+    local all c
+    all=$(cat "$@" | wc -l)
+    printf '%s' "$all"
+    for c in clear accepted unclear crash silent; do printf ' %s' "$(cat "$@" | grep -c ": $c: ")"; done
+    echo
+}
 
 if wanted scenes; then
 # --- malformed scenes ------------------------------------------------------
@@ -87,42 +95,46 @@ for p in "${paths[@]}"; do
             rm -f "$scenes/mutation-$(printf %03d $n).gltf"
     done
 done
-tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
-for scene in "$scenes"/*.gltf; do
-    name=$(basename "$scene")
-    for program in precompute reference; do
-        tried=$((tried + 1))
-        rm -rf "$work/sc-cache" "$work"/sc-*.exr
-        if [ $program = precompute ]; then
-            err=$(timeout 120 "$bin/relume-precompute" "$scene" -o "$work/sc-cache" --resolution 8x8 \
-                --quiet --no-sync --force 2>&1 >/dev/null)
-        else
-            err=$(timeout 120 "$bin/relume-reference" "$scene" -o "$work/sc-ref.exr" --resolution 8x8 \
-                --spp 4 --quiet 2>&1 >/dev/null)
-        fi
-        classify $? "$err"
-        if [ $outcome = ok ]; then
-            sound=1
-            if [ $program = precompute ]; then
-                "$bin/relume-inspect" "$work/sc-cache" verify >/dev/null 2>&1 || sound=0
-                e2=$(timeout 120 "$bin/relume-player" "$work/sc-cache" -o "$work/sc-play_%04d.exr" \
-                    --frames 1:1 --quiet 2>&1 >/dev/null)
-                rc2=$?
-                if [ $rc2 -eq 0 ]; then finite "$work"/sc-play_0001.exr || sound=0
-                else classify $rc2 "$e2"; [ $outcome = clear ] || sound=0
-                fi
-            else
-                finite "$work/sc-ref.exr" || sound=0
-            fi
-            if [ $sound = 1 ]; then accepted=$((accepted + 1)); outcome=accepted
-            else silent=$((silent + 1)); outcome=silent
+# scene_case SCENE PROGRAM DIR: one run, one outcome line on stdout.
+scene_case() {
+    local scene=$1 program=$2 dir=$3 err e2 rc2 sound
+    rm -rf "$dir" && mkdir -p "$dir"
+    if [ "$program" = precompute ]; then
+        err=$(timeout 120 "$bin/relume-precompute" "$scene" -o "$dir/cache" --resolution 8x8 \
+            --quiet --no-sync --force 2>&1 >/dev/null)
+    else
+        err=$(timeout 120 "$bin/relume-reference" "$scene" -o "$dir/ref.exr" --resolution 8x8 \
+            --spp 4 --quiet 2>&1 >/dev/null)
+    fi
+    classify $? "$err"
+    if [ $outcome = ok ]; then
+        sound=1
+        if [ "$program" = precompute ]; then
+            "$bin/relume-inspect" "$dir/cache" verify >/dev/null 2>&1 || sound=0
+            e2=$(timeout 120 "$bin/relume-player" "$dir/cache" -o "$dir/play_%04d.exr" \
+                --frames 1:1 --quiet 2>&1 >/dev/null)
+            rc2=$?
+            if [ $rc2 -eq 0 ]; then finite "$dir"/play_0001.exr || sound=0
+            else classify $rc2 "$e2"; [ $outcome = clear ] || sound=0
             fi
         else
-            eval "$outcome=\$(( $outcome + 1 ))"
+            finite "$dir/ref.exr" || sound=0
         fi
-        note "scene $name $program: $outcome: $(printf '%s' "$err" | head -c 200)"
-    done
+        [ $sound = 1 ] && outcome=accepted || outcome=silent
+    fi
+    echo "scene $(basename "$scene") $program: $outcome: $(printf '%s' "$err" | head -c 200 | tr '\n' ' ')"
+}
+# Two workers (the programs start in about 0.4 s each, mostly loading libraries).
+list=("$scenes"/*.gltf)
+for k in 0 1; do
+    (for i in "${!list[@]}"; do
+        [ $((i % 2)) = $k ] || continue
+        for program in precompute reference; do scene_case "${list[$i]}" $program "$work/sc-$k"; done
+    done > "$work/scenes-$k.log") &
 done
+wait
+cat "$work"/scenes-0.log "$work"/scenes-1.log >> "$log"
+read -r tried clear accepted unclear crash silent <<<"$(tally_lines "$work"/scenes-0.log "$work"/scenes-1.log)"
 row "malformed scenes ($(ls "$scenes" | wc -l) files × precompute, reference)" $tried $clear $accepted $unclear $crash $silent
 
 fi
@@ -152,49 +164,54 @@ cache=$work/cache
 
 if wanted flips; then
 # --- random bit flips ----------------------------------------------------------
-tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
 files=("$cache"/manifest.rlm "$cache"/segment-*.rlb)
-RANDOM=11
-for i in $(seq 1 420); do
-    tried=$((tried + 1))
-    # Half the flips hit the manifest, half a segment.
-    if [ $((RANDOM % 2)) = 0 ]; then f=${files[0]}; else f=${files[$((1 + RANDOM % (${#files[@]} - 1)))]}; fi
-    name=$(basename "$f")
-    size=$(stat -c %s "$f")
-    offset=$(( (RANDOM * 32768 + RANDOM) % size ))
-    bit=$((RANDOM % 8))
-    rm -rf "$work/flip" "$work"/flip_*.exr
-    cp -r "$cache" "$work/flip"
-    byte=$(od -An -tu1 -j "$offset" -N1 "$work/flip/$name" | tr -d ' ')
-    printf "\\$(printf '%03o' $((byte ^ (1 << bit))))" |
-        dd of="$work/flip/$name" bs=1 seek="$offset" conv=notrunc status=none
-    e1=$(timeout 60 "$bin/relume-inspect" "$work/flip" verify 2>&1 >/dev/null); r1=$?
-    e2=$(timeout 60 "$bin/relume-player" "$work/flip" -o "$work/flip_%04d.exr" --frames 2:2 --quiet 2>&1 >/dev/null); r2=$?
-    e3=$(timeout 60 "$bin/relume-inspect" "$work/flip" info 2>&1 >/dev/null); r3=$?
-    what="flip $name byte $offset bit $bit: verify $r1, player $r2, info $r3"
-    outcome=
-    for rc in $r1 $r2 $r3; do [ "$rc" -ge 3 ] && outcome=crash; done
-    if [ -z "$outcome" ]; then
-        for pair in "$r1:$e1" "$r2:$e2" "$r3:$e3"; do
-            rc=${pair%%:*} err=${pair#*:}
-            [ "$rc" -ne 0 ] && { classify "$rc" "$err"; [ $outcome = unclear ] && break; }
-            outcome=
-        done
-    fi
-    if [ -z "$outcome" ]; then
-        if [ $r2 -eq 0 ] && ! cmp -s "$work/flip_0002.exr" "$work/clean_0002.exr"; then
-            outcome=silent  # the player played the damage
-        elif [ $r1 -ne 0 ]; then
-            outcome=clear  # verify names it; the player refuses it or its frame is unharmed
-        elif [ $r2 -ne 0 ]; then
-            outcome=silent  # verify called it intact, the player refuses it: they disagree
-        else
-            outcome=accepted  # an unused byte (padding): intact, same frame
+# flip_worker K COUNT: COUNT flips from the seed 11 + K in WORK/flip-K, one outcome line each.
+flip_worker() {
+    local k=$1 count=$2 dir=$work/flip-$k i f name size offset bit byte e1 e2 e3 r1 r2 r3 what rc pair err
+    RANDOM=$((11 + k))
+    for i in $(seq 1 "$count"); do
+        # Half the flips hit the manifest, half a segment.
+        if [ $((RANDOM % 2)) = 0 ]; then f=${files[0]}; else f=${files[$((1 + RANDOM % (${#files[@]} - 1)))]}; fi
+        name=$(basename "$f")
+        size=$(stat -c %s "$f")
+        offset=$(( (RANDOM * 32768 + RANDOM) % size ))
+        bit=$((RANDOM % 8))
+        rm -rf "$dir" "$dir"-frame_*.exr
+        cp -r "$cache" "$dir"
+        byte=$(od -An -tu1 -j "$offset" -N1 "$dir/$name" | tr -d ' ')
+        printf "\\$(printf '%03o' $((byte ^ (1 << bit))))" |
+            dd of="$dir/$name" bs=1 seek="$offset" conv=notrunc status=none
+        e1=$(timeout 60 "$bin/relume-inspect" "$dir" verify 2>&1 >/dev/null); r1=$?
+        e2=$(timeout 60 "$bin/relume-player" "$dir" -o "$dir-frame_%04d.exr" --frames 2:2 --quiet 2>&1 >/dev/null); r2=$?
+        e3=$(timeout 60 "$bin/relume-inspect" "$dir" info 2>&1 >/dev/null); r3=$?
+        what="flip $name byte $offset bit $bit: verify $r1, player $r2, info $r3"
+        outcome=
+        for rc in $r1 $r2 $r3; do [ "$rc" -ge 3 ] && outcome=crash; done
+        if [ -z "$outcome" ]; then
+            for pair in "$r1:$e1" "$r2:$e2" "$r3:$e3"; do
+                rc=${pair%%:*} err=${pair#*:}
+                [ "$rc" -ne 0 ] && { classify "$rc" "$err"; [ $outcome = unclear ] && break; }
+                outcome=
+            done
         fi
-    fi
-    eval "$outcome=\$(( $outcome + 1 ))"
-    note "$what: $outcome: ${e1:0:160} | ${e2:0:160}"
-done
+        if [ -z "$outcome" ]; then
+            if [ $r2 -eq 0 ] && ! cmp -s "$dir-frame_0002.exr" "$work/clean_0002.exr"; then
+                outcome=silent  # the player played the damage
+            elif [ $r1 -ne 0 ]; then
+                outcome=clear  # verify names it; the player refuses it or its frame is unharmed
+            elif [ $r2 -ne 0 ]; then
+                outcome=silent  # verify called it intact, the player refuses it: they disagree
+            else
+                outcome=accepted  # an unused byte (padding): intact, same frame
+            fi
+        fi
+        echo "$what: $outcome: $(printf '%s' "${e1:0:160} | ${e2:0:160}" | tr '\n' ' ')"
+    done
+}
+for k in 0 1; do flip_worker $k 210 > "$work/flips-$k.log" & done
+wait
+cat "$work"/flips-0.log "$work"/flips-1.log >> "$log"
+read -r tried clear accepted unclear crash silent <<<"$(tally_lines "$work"/flips-0.log "$work"/flips-1.log)"
 row "random bit flips of a cache (manifest and segments)" $tried $clear $accepted $unclear $crash $silent
 
 fi

@@ -55,6 +55,9 @@ finite() {
     done
     return 0
 }
+# same_pixels A.exr B.exr: identical pixels in every channel (the headers
+# differ: they name the cache).
+same_pixels() { oiiotool "$1" "$2" --fail 0 --diff >/dev/null 2>&1; }
 # row NAME TRIED CLEAR ACCEPTED UNCLEAR CRASH SILENT
 row() { table+=("| $1 | $2 | $3 | $4 | $5 | $6 | $7 |"); echo "hostile-run: $1: $2 tried, $3 clear, $4 accepted, $5 unclear, $6 crashes, $7 silent wrong"; }
 note() { echo "$*" >> "$log"; }
@@ -195,7 +198,7 @@ flip_worker() {
             done
         fi
         if [ -z "$outcome" ]; then
-            if [ $r2 -eq 0 ] && ! cmp -s "$dir-frame_0002.exr" "$work/clean_0002.exr"; then
+            if [ $r2 -eq 0 ] && ! same_pixels "$dir-frame_0002.exr" "$work/clean_0002.exr"; then
                 outcome=silent  # the player played the damage
             elif [ $r1 -ne 0 ]; then
                 outcome=clear  # verify names it; the player refuses it or its frame is unharmed
@@ -241,13 +244,19 @@ for i in $(seq 1 10); do
     rm -rf "$work/killed"
     "$bin/relume-precompute" "$box" -o "$work/killed" "${args[@]}" >/dev/null 2>&1 &
     pid=$!
-    sleep "0.$((RANDOM % 10))$((RANDOM % 10))"
-    sleep $((RANDOM % 3))
+    # A moment within the build (about 1.5 s here); one that lands after it
+    # has finished must leave the complete cache, which a rerun refuses to
+    # overwrite.
+    sleep "$((RANDOM % 2)).$((RANDOM % 10))$((RANDOM % 10))"
     kill -9 $pid 2>/dev/null
     wait $pid 2>/dev/null
     left=$(ls -A "$work/killed" 2>/dev/null | tr '\n' ' ')
     err=$("$bin/relume-precompute" "$box" -o "$work/killed" "${args[@]}" 2>&1 >/dev/null)
     classify $? "$err"
+    if [ $outcome = clear ] && grep -q "a complete cache already exists" <<<"$err"; then
+        outcome=ok  # the kill came after the end: the cache must be the complete one
+        left="complete: $left"
+    fi
     if [ $outcome = ok ]; then
         outcome=accepted
         for f in "$work/full"/*; do cmp -s "$f" "$work/killed/$(basename "$f")" || outcome=silent; done
@@ -326,7 +335,7 @@ if mount -t tmpfs -o size=3m tmpfs "$mnt" 2>/dev/null; then
         esac
         classify $? "$err"
         if [ $cmd = player-read ]; then  # reading a cache on a read-only disk must work
-            if [ $outcome = ok ] && cmp -s "$work/ro_0002.exr" "$work/clean_0002.exr"; then outcome=accepted
+            if [ $outcome = ok ] && same_pixels "$work/ro_0002.exr" "$work/clean_0002.exr"; then outcome=accepted
             elif [ $outcome != crash ]; then outcome=silent
             fi
         else

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <limits>
 #if defined(__x86_64__)
+#include <cpuid.h>
 #include <immintrin.h>
 #endif
 
@@ -88,7 +89,11 @@ void floatsToHalfScalar(const float* in, uint16_t* out, size_t n, uint64_t& clam
 
 #if defined(__x86_64__)
 bool cpuHasF16c() {
-    return __builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c");
+    // clang 14 does not know "f16c" for __builtin_cpu_supports: CPUID leaf 1,
+    // ECX bit 29 says it (AVX, which the OS must enable, is checked as usual).
+    unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+    if (!__get_cpuid(1, &eax, &ebx, &ecx, &edx)) return false;
+    return __builtin_cpu_supports("avx") && (ecx & bit_F16C) != 0;
 }
 
 // The same with the CPU's own conversion (F16C, round to nearest even, as

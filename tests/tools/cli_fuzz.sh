@@ -29,8 +29,7 @@ valid_output() {
     local exr
     for exr in "$work"/ref.exr "$work"/play_*.exr; do
         [ -e "$exr" ] || continue
-        oiiotool "$exr" --printstats 2>/dev/null |
-            grep -E "(Nan|Inf)Count:" | grep -qvE "Count:( 0)+ *$" && return 1
+        "$(dirname "$0")/exr_finite.sh" "$exr" || return 1
     done
     return 0
 }

@@ -46,15 +46,7 @@ classify() {
     fi
 }
 # finite EXR...: no NaN or Inf in any channel of any file.
-finite() {
-    local f
-    for f in "$@"; do
-        [ -e "$f" ] || return 1
-        oiiotool "$f" --printstats 2>/dev/null | grep -E "(Nan|Inf)Count:" |
-            grep -qvE "Count:( 0)+ *$" && return 1
-    done
-    return 0
-}
+finite() { "$root/tests/tools/exr_finite.sh" "$@"; }
 # same_pixels A.exr B.exr: identical pixels in every channel (the headers
 # differ: they name the cache).
 same_pixels() { oiiotool "$1" "$2" --fail 0 --diff >/dev/null 2>&1; }

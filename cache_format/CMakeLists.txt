@@ -2,6 +2,7 @@
 # validating parsers, the memory-mapping reader and the atomic writer.
 # It depends on nothing else of ours (third party: xxHash, fmt).
 add_library(relume_cache_format
+  src/compact.cpp
   src/directory.cpp
   src/errors.cpp
   src/io.cpp

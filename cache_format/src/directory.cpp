@@ -26,6 +26,10 @@ CacheFileName classifyCacheFile(const std::string& name) {
         result.kind = CacheFileKind::ManifestTemporary;
     } else if (name == kLockFileName) {
         result.kind = CacheFileKind::Lock;
+    } else if (name == kCompactFileName) {
+        result.kind = CacheFileKind::Compact;
+    } else if (name == std::string(kCompactFileName) + kTemporarySuffix) {
+        result.kind = CacheFileKind::CompactTemporary;
     } else {
         unsigned index = 0;
         int end = 0;

@@ -425,7 +425,8 @@ CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions&
         const bool orphan =
             file.kind == CacheFileKind::Segment && file.segmentIndex >= m.segments.size();
         if (orphan || file.kind == CacheFileKind::ManifestTemporary ||
-            file.kind == CacheFileKind::SegmentTemporary) {
+            file.kind == CacheFileKind::SegmentTemporary ||
+            file.kind == CacheFileKind::CompactTemporary) {
             detail::removeFileIfExists(entry.path().string());
         }
     }

@@ -15,6 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/core/error.h"
@@ -31,6 +32,23 @@
 #include "relume/scene/scene.h"
 
 namespace relume {
+
+// The compact part decoded to float once (binary16 → float is exact), with σ
+// folded into Vᵀ: tile t's indirect layer is U_t · (SVᵀ_t · W_t).
+struct CachePlayer::Compact {
+    struct Tile {
+        uint32_t rank = 0, columns = 0;
+        size_t treesAt = 0;  // in trees
+        size_t uAt = 0;      // in values: rank × 3072, column j contiguous
+        size_t svtAt = 0;    // in values: rank × columns, row j contiguous
+    };
+    std::vector<Tile> tiles;
+    std::vector<uint32_t> trees;
+    std::vector<float> values;
+    uint32_t maxRank = 0, maxColumns = 0;
+    // Per thread: the tile's weights, planar (3 × maxColumns), and y (3 × maxRank).
+    mutable tbb::enumerable_thread_specific<std::vector<float>> scratch;
+};
 
 struct CachePlayer::Pool {
     explicit Pool(int threads)
@@ -105,6 +123,54 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
     setTreeEnergies({});
     tracer_ = std::make_unique<RayTracer>(*scene_);
     pool_ = std::make_unique<Pool>(options.threads);
+    compactState_ = cache::CompactState::Absent;
+    if (options.useCompact) loadCompact();
+}
+
+void CachePlayer::loadCompact() {
+    compactFile_ = std::make_unique<cache::CompactFile>(cacheDir_, reader_->manifest());
+    compactState_ = compactFile_->state();
+    if (compactState_ == cache::CompactState::Stale) {
+        log::warn(compactFile_->path() +
+                  ": stale (built before the cache's images last changed: resumed or grown); "
+                  "playing the exact combine. Rerun relume-compact to rebuild it");
+        return;
+    }
+    if (compactState_ != cache::CompactState::Current) return;
+    const cache::CompactView& view = compactFile_->view();
+    uint64_t values = 0, trees = 0;
+    for (const cache::CompactTileEntry& e : view.tiles) {
+        values += uint64_t{e.rank} * (cache::kCompactRows + uint64_t{e.columns});
+        trees += e.columns;
+    }
+    requireMemory(values * sizeof(float) + trees * sizeof(uint32_t), cacheDir_,
+                  fmt::format("playing its compact part ({} factor values)", values));
+    auto c = std::make_unique<Compact>();
+    c->tiles.resize(view.tiles.size());
+    c->trees.reserve(trees);
+    c->values.resize(values);
+    size_t at = 0;
+    for (uint32_t t = 0; t < view.tiles.size(); ++t) {
+        const cache::CompactTileEntry& e = view.tiles[t];
+        Compact::Tile& tile = c->tiles[t];
+        tile.rank = e.rank;
+        tile.columns = e.columns;
+        tile.treesAt = c->trees.size();
+        c->trees.insert(c->trees.end(), view.trees(t), view.trees(t) + e.columns);
+        tile.uAt = at;
+        const uint16_t* u = view.u(t);
+        for (uint64_t i = 0; i < uint64_t{cache::kCompactRows} * e.rank; ++i)
+            c->values[at++] = cache::floatFromHalf(u[i]);
+        tile.svtAt = at;
+        const uint16_t* vt = view.vt(t);
+        const float* sigma = view.sigma(t);
+        for (uint32_t j = 0; j < e.rank; ++j)
+            for (uint32_t i = 0; i < e.columns; ++i)
+                c->values[at++] = sigma[j] * cache::floatFromHalf(vt[uint64_t{j} * e.columns + i]);
+        c->maxRank = std::max(c->maxRank, e.rank);
+        c->maxColumns = std::max(c->maxColumns, e.columns);
+    }
+    compact_ = std::move(c);
 }
 
 CachePlayer::~CachePlayer() = default;
@@ -129,6 +195,89 @@ std::vector<float> CachePlayer::weights(const std::vector<PunctualLight>& lights
 }
 
 ImageRGB CachePlayer::combine(const std::vector<float>& weightsRgb, FrameTiming* timing) const {
+    return compact_ ? combineCompact(weightsRgb, timing) : combineExact(weightsRgb, timing);
+}
+
+ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
+                                     FrameTiming* timing) const {
+    if (!compact_) throw std::logic_error("combineCompact: the player has no compact part");
+    const Compact& c = *compact_;
+    ImageRGB image(width(), height());
+    const uint32_t tiles = reader_->tileCount();
+    const size_t scratchSize = 3 * size_t{c.maxColumns} + 3 * size_t{c.maxRank};
+    auto start = Clock::now();
+    pool_->arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+                std::vector<float>& scratch = c.scratch.local();
+                if (scratch.size() < scratchSize) scratch.resize(scratchSize);
+                alignas(64) float acc[cache::kCompactRows];
+                for (uint32_t t = r.begin(); t < r.end(); ++t) {
+                    const Compact::Tile& tile = c.tiles[t];
+                    std::fill(std::begin(acc), std::end(acc), 0.0f);
+                    const size_t n = tile.columns;
+                    float* wr = scratch.data();
+                    float* wg = wr + n;
+                    float* wb = wg + n;
+                    float* y = scratch.data() + 3 * size_t{c.maxColumns};  // 3 × rank, planar
+                    const uint32_t* trees = c.trees.data() + tile.treesAt;
+                    for (size_t i = 0; i < n; ++i) {
+                        const float* wi = weightsRgb.data() + 3 * size_t{trees[i]};
+                        wr[i] = wi[0], wg[i] = wi[1], wb[i] = wi[2];
+                    }
+                    // y_c = SVᵀ · w_c: one pass over SVᵀ, eight partial sums per channel.
+                    for (uint32_t j = 0; j < tile.rank; ++j) {
+                        const float* row = c.values.data() + tile.svtAt + size_t{j} * n;
+                        float sr[8] = {}, sg[8] = {}, sb[8] = {};
+                        size_t i = 0;
+                        for (; i + 8 <= n; i += 8)
+                            for (int k = 0; k < 8; ++k) {
+                                const float v = row[i + k];
+                                sr[k] += v * wr[i + k];
+                                sg[k] += v * wg[i + k];
+                                sb[k] += v * wb[i + k];
+                            }
+                        for (; i < n; ++i)
+                            sr[0] += row[i] * wr[i], sg[0] += row[i] * wg[i],
+                                sb[0] += row[i] * wb[i];
+                        float yr = 0, yg = 0, yb = 0;
+                        for (int k = 0; k < 8; ++k) yr += sr[k], yg += sg[k], yb += sb[k];
+                        y[j] = yr, y[tile.rank + j] = yg, y[2 * tile.rank + j] = yb;
+                    }
+                    // The tile = U · y_c per channel block.
+                    for (uint32_t j = 0; j < tile.rank; ++j) {
+                        const float* u =
+                            c.values.data() + tile.uAt + size_t{j} * cache::kCompactRows;
+                        for (uint32_t ch = 0; ch < 3; ++ch) {
+                            const float yc = y[ch * tile.rank + j];
+                            float* out = acc + ch * cache::kPixelsPerTile;
+                            const float* uc = u + ch * cache::kPixelsPerTile;
+                            for (uint32_t p = 0; p < cache::kPixelsPerTile; ++p)
+                                out[p] += uc[p] * yc;
+                        }
+                    }
+                    cache::TileRect rect = reader_->tileRect(t);
+                    for (uint32_t yy = 0; yy < rect.height; ++yy)
+                        for (uint32_t x = 0; x < rect.width; ++x) {
+                            uint32_t p = yy * cache::kTileSize + x;
+                            image.at(static_cast<int>(rect.x0 + x),
+                                     static_cast<int>(rect.y0 + yy)) =
+                                glm::vec3(acc[p], acc[cache::kPixelsPerTile + p],
+                                          acc[2 * cache::kPixelsPerTile + p]);
+                        }
+                }
+            });
+    });
+    if (timing) {
+        timing->combine = since(start);
+        timing->chunksRead = 0;
+        timing->compact = true;
+    }
+    return image;
+}
+
+ImageRGB CachePlayer::combineExact(const std::vector<float>& weightsRgb,
+                                   FrameTiming* timing) const {
     const int w = width(), h = height();
     ImageRGB image(w, h);
     const uint32_t tiles = reader_->tileCount();
@@ -295,7 +444,7 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
     t = Clock::now();
     f.direct = direct({light});
     f.timing.direct = since(t);
-    f.indirect = combine(w, &f.timing);
+    f.indirect = combineExact(w, &f.timing);  // the baseline reads its own trees
     requireFinite(f);
     f.coverage.push_back(1.0);
     return f;

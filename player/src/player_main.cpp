@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
 #include "relume/cache_format/reader.h"
@@ -76,6 +77,9 @@ int playerMain(int argc, const char* const* argv) {
                    "progressive combine: per frame, stop refining once B milliseconds are spent "
                    "(0.001 to 3600000; the first pass is always shown) and report the weight "
                    "fraction read");
+        args.flag("--exact",
+                  "the full combine of every tree's image even where the cache has a compact part "
+                  "(compact.rlc, built by relume-compact)");
         args.flag("--no-verify", "skip chunk checksum verification (benchmarks)");
         args.flag("--half", "16-bit half channels (finite values beyond ±65504 are clamped to it)");
         args.value("--exr-compression", "NAME",
@@ -113,6 +117,8 @@ int playerMain(int argc, const char* const* argv) {
         options.scenePath = args.get("--scene");
         options.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         options.verifyChecksums = !args.has("--no-verify");
+        // The progressive combine refines towards the exact frame: it reads the images.
+        options.useCompact = !args.has("--exact") && !args.has("--budget-ms");
         options.coverageProbes =
             static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
         float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
@@ -182,6 +188,14 @@ int playerMain(int argc, const char* const* argv) {
                         "are not used",
                         cacheDir, camera.eyeWorld.x, camera.eyeWorld.y, camera.eyeWorld.z,
                         glm::degrees(camera.yfovRad)));
+        if (player.playsCompact()) {
+            const cache::CompactHeader& h = player.compactFile()->view().header;
+            log::info(fmt::format(
+                "{}: playing the compact part (tolerance {:.3g} per tile; {} key frames checked: "
+                "indirect RMSE at most {:.2g} of the mean); --exact for the full combine",
+                player.compactFile()->path(), h.tolerance, h.checkFrames,
+                h.checkWorstRelativeRmse));
+        }
         const size_t n = last - first + 1;
         // A bar on a terminal in place of the per-frame lines (which would
         // scroll it away); logs keep the per-frame lines.
@@ -298,6 +312,13 @@ int playerMain(int argc, const char* const* argv) {
                      n > 1 ? (" ... " + lastPath).c_str() : "",
                      args.has("--png") ? " (and .png previews)" : "");
         double compute = total[0] + total[1] + total[2] + total[3];
+        const std::string combineText =
+            player.playsCompact()
+                ? std::string("combine from the compact part")
+                : fmt::format("combine read {:.2f} GB/s",
+                              total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes /
+                                                 total[2] * 1e-9
+                                           : 0.0);
         const std::string overlap =
             queueDepth > 0 ? fmt::format("beside rendering, which waited {:.2f} s for it",
                                          writer.waitedSeconds())
@@ -306,15 +327,14 @@ int playerMain(int argc, const char* const* argv) {
             stderr,
             "relume-player: %zu frame(s): %.2f ms per frame (visibility %.2f, direct %.2f, combine "
             "%.2f, coverage %.2f), "
-            "%.0f frames/s before writing; combine read %.2f GB/s; writing files %.2f s (%s, %s, "
+            "%.0f frames/s before writing; %s; writing files %.2f s (%s, %s, "
             "%s); %.2f s in all; worst coverage %.1f %%\n",
             n, 1e3 * compute / static_cast<double>(n), 1e3 * total[0] / static_cast<double>(n),
             1e3 * total[1] / static_cast<double>(n), 1e3 * total[2] / static_cast<double>(n),
             1e3 * total[3] / static_cast<double>(n),
-            compute > 0 ? static_cast<double>(n) / compute : 0.0,
-            total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes / total[2] * 1e-9 : 0.0,
-            writeSeconds, exr.half ? "half" : "float", exrCompressionName(exr.compression),
-            overlap.c_str(), loopSeconds, 100.0 * worstCoverage);
+            compute > 0 ? static_cast<double>(n) / compute : 0.0, combineText.c_str(), writeSeconds,
+            exr.half ? "half" : "float", exrCompressionName(exr.compression), overlap.c_str(),
+            loopSeconds, 100.0 * worstCoverage);
         if (progressive)
             std::fprintf(stderr,
                          "relume-player: progressive, budget %.6g ms per frame: read %.1f %% of "

@@ -1,5 +1,7 @@
 #include "cache_test_support.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +12,10 @@
 #include <unistd.h>
 
 #include <xxhash.h>
+
+#include "relume/cache_format/compact.h"
+#include "relume/cache_format/reader.h"
+#include "relume/cache_format/rgbe.h"
 
 #include "relume/cache_format/reseal.h"
 
@@ -233,6 +239,53 @@ void writeGoldenCache(const std::string& directory) {
     writer.addChunk(1, b.data());
     writer.endTile();
     writer.commit();
+    writeGoldenCompact(directory);
+}
+
+// The golden compact part: exact factors by hand. Every stored image is one
+// pixel (pixel 0 of its tile), so column s of A_t is c_s at rows 0, 1024 and
+// 2048: tile 0 is rank 1 (u = c_0/|c_0|, σ = |c_0|, v = 1), tile 1 rank 2
+// (u_j = c_j/|c_j|, σ_j = |c_j|, V = I). The residuals in the header are
+// measured in double on the binary16-rounded U.
+void writeGoldenCompact(const std::string& directory) {
+    const CacheReader reader(directory);
+    CompactWriter writer(directory, reader.manifest(), false);
+    double norm2 = 0, residual2 = 0, worst = 0;
+    for (uint32_t t = 0; t < 2; ++t) {
+        CompactTileFactors f;
+        double tileNorm2 = 0, tileResidual2 = 0;
+        for (const TileRun& run : reader.tile(t))
+            for (uint32_t i = 0; i < run.chunkCount; ++i) {
+                float plane[kCompactRows];
+                decodeRgbeChunk(run.chunk(i), plane);
+                double length2 = 0;
+                for (int c = 0; c < 3; ++c)
+                    length2 += double(plane[c * 1024]) * double(plane[c * 1024]);
+                const float length = static_cast<float>(std::sqrt(length2));
+                f.trees.push_back(run.treeIndices[i]);
+                f.sigma.push_back(length);
+                std::vector<float> u(kCompactRows, 0.0f);
+                for (int c = 0; c < 3; ++c) u[c * 1024] = plane[c * 1024] / length;
+                roundToHalf(u);
+                for (int c = 0; c < 3; ++c) {
+                    const double d = double(plane[c * 1024]) - double(length) * double(u[c * 1024]);
+                    tileResidual2 += d * d;
+                }
+                tileNorm2 += length2;
+                f.u.insert(f.u.end(), u.begin(), u.end());
+            }
+        const size_t r = f.trees.size();
+        f.vt.assign(r * r, 0.0f);
+        for (size_t j = 0; j < r; ++j) f.vt[j * r + j] = 1.0f;
+        writer.writeTile(t, f);
+        norm2 += tileNorm2, residual2 += tileResidual2;
+        worst = std::max(worst, std::sqrt(tileResidual2 / tileNorm2));
+    }
+    CompactSummary summary;
+    summary.tolerance = 0.01f;
+    summary.worstTileResidual = static_cast<float>(worst);
+    summary.overallResidual = static_cast<float>(std::sqrt(residual2 / norm2));
+    writer.finish(summary);
 }
 
 std::string goldenDirectory() {

@@ -74,6 +74,8 @@ struct Synthetic {
 // The golden cache of tests/cache_format/data/golden.relume and of the hex
 // dump in docs/cache-format.md.
 void writeGoldenCache(const std::string& directory);
+// Its compact part (writeGoldenCache writes it too).
+void writeGoldenCompact(const std::string& directory);
 std::string goldenDirectory();  // in the source tree
 
 }  // namespace relume::cache::test

@@ -16,7 +16,7 @@ namespace {
 
 using test::TempDir;
 
-const char* const kGoldenFiles[] = {"manifest.rlm", "segment-000000.rlb"};
+const char* const kGoldenFiles[] = {"manifest.rlm", "segment-000000.rlb", "compact.rlc"};
 
 TEST(Golden, WriterReproducesTheGoldenFiles) {
     TempDir dir;

@@ -1,6 +1,6 @@
 relume_add_test_binary(relume_player_tests
-  SOURCES player_test.cpp progressive_test.cpp
-  LIBS relume_test_support relume::player relume::precompute relume::scene relume::cache_format)
+  SOURCES box_cache.cpp compact_test.cpp player_test.cpp progressive_test.cpp
+  LIBS relume_test_support relume::player relume::precompute relume::scene relume::cache_format fmt::fmt)
 
 # Command-line behaviour: a light outside the keys' region warns; a bad cache
 # or scene gives one line and a non-zero exit.

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "box_cache.h"
 #include "relume/cache_format/reader.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
@@ -24,20 +25,7 @@ class ProgressiveTest : public ::testing::Test {
   protected:
     static void SetUpTestSuite() {
         dir_ = new test::TempDir();
-        scenePath_ = dir_->file("box.gltf");
-        defaultCornellScene(6).write(scenePath_);
-        Scene scene = loadGltf(scenePath_);
-        std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 24);
-        cacheDir_ = dir_->file("cache");
-        PrecomputeSettings s;
-        s.width = 40;
-        s.height = 36;
-        s.seed = 7;
-        s.quiet = true;
-        s.syncToDisk = false;
-        s.clampDistance = defaultClampDistance(scene);
-        runPrecompute(scene, scene.camera(), keys, s, cacheDir_,
-                      recordedSettings(s, keys, scenePath_), false);
+        cacheDir_ = test::buildBoxCache(*dir_, 40, 36, 7);
     }
     static void TearDownTestSuite() {
         delete dir_;
@@ -49,10 +37,10 @@ class ProgressiveTest : public ::testing::Test {
                 parseLightSpec("pos=1.3,1.5,1.2 intensity=1 spot=0,-1,0,25,60")};
     }
     static test::TempDir* dir_;
-    static std::string scenePath_, cacheDir_;
+    static std::string cacheDir_;
 };
 test::TempDir* ProgressiveTest::dir_ = nullptr;
-std::string ProgressiveTest::scenePath_, ProgressiveTest::cacheDir_;
+std::string ProgressiveTest::cacheDir_;
 
 std::vector<Frame> allPasses(CachePlayer& player, const std::vector<PunctualLight>& lights,
                              const ProgressiveOptions& o, std::vector<ProgressivePass>* passes) {

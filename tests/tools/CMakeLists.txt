@@ -156,3 +156,43 @@ if(NOT RELUME_SANITIZE)
     set_tests_properties(cli.fuzz_flags.${program} PROPERTIES LABELS cli TIMEOUT 600)
   endforeach()
 endif()
+
+# relume-compact end to end: the compact part is built, reported by inspect,
+# used by the player by default and not with --exact; a damaged one is named
+# by verify and refused by the player, one line each.
+set(ccache ${out}/compact-cache)
+add_test(NAME cli.compact.build_cache
+  COMMAND $<TARGET_FILE:relume-precompute> ${RELUME_DEFAULT_SCENE} -o ${ccache} --resolution 48x48
+    --trees-per-key 4 --quiet --force --no-sync)
+function(relume_compact_test name)
+  add_test(NAME cli.compact.${name} COMMAND ${ARGN})
+  set_tests_properties(cli.compact.${name} PROPERTIES LABELS cli DEPENDS cli.compact.build)
+endfunction()
+add_test(NAME cli.compact.build COMMAND $<TARGET_FILE:relume-compact> ${ccache} --check-frames 2)
+set_tests_properties(cli.compact.build PROPERTIES LABELS cli DEPENDS cli.compact.build_cache
+  PASS_REGULAR_EXPRESSION "residual per tile at most 0\\.00[0-9]+ of the tile's norm \\(tolerance 0\\.01\\)")
+relume_compact_test(info ${inspect} ${ccache} info)
+set_tests_properties(cli.compact.info PROPERTIES
+  PASS_REGULAR_EXPRESSION "compact +compact\\.rlc, [0-9.]+ MiB = 1/[0-9.]+ of the RGBE; tolerance 0\\.01 per tile")
+relume_compact_test(verify ${inspect} ${ccache} verify)
+set_tests_properties(cli.compact.verify PROPERTIES PASS_REGULAR_EXPRESSION "intact: every checksum")
+relume_compact_test(plays_it $<TARGET_FILE:relume-player> ${ccache} -o ${out}/compact.exr
+  --light "pos=1,1.5,1")
+set_tests_properties(cli.compact.plays_it PROPERTIES PASS_REGULAR_EXPRESSION "playing the compact part")
+relume_compact_test(exact $<TARGET_FILE:relume-player> ${ccache} -o ${out}/compact-exact.exr
+  --light "pos=1,1.5,1" --exact)
+set_tests_properties(cli.compact.exact PROPERTIES FAIL_REGULAR_EXPRESSION "compact part")
+relume_compact_test(corrupt ${CMAKE_CURRENT_SOURCE_DIR}/corrupt_copy.sh ${ccache} ${out}/compact-broken
+  compact.rlc 3000)
+relume_compact_test(verify_corrupt ${expect}
+  "^relume-inspect: error: .*compact\\.rlc: tile 0 \\(byte [0-9]+\\): checksum is"
+  ${inspect} ${out}/compact-broken verify)
+relume_compact_test(player_corrupt ${expect}
+  "^relume-player: error: .*compact\\.rlc: tile 0 \\(byte [0-9]+\\): checksum is"
+  $<TARGET_FILE:relume-player> ${out}/compact-broken -o ${out}/x.exr --light "pos=1,1.5,1")
+set_tests_properties(cli.compact.verify_corrupt cli.compact.player_corrupt PROPERTIES
+  DEPENDS cli.compact.corrupt)
+relume_compact_test(bad_tolerance ${expect} "--tolerance: expected a number in \\[0\\.002, 0\\.5\\], got 0\\.9"
+  $<TARGET_FILE:relume-compact> ${ccache} --tolerance 0.9)
+relume_compact_test(not_a_cache ${expect} "not a relume cache|manifest"
+  $<TARGET_FILE:relume-compact> ${PROJECT_SOURCE_DIR}/tests)

@@ -14,10 +14,17 @@
 //  5. Writing those 100 frames as multi-layer EXR (the player's layers and
 //     header), per compression, float and half, against the time to render
 //     them (--exr-only runs this section alone).
+//  6. --goal NAME=CACHE (repeatable; alone, nothing else runs): issue 11's
+//     rows on caches built beforehand (docs/benchmarks.md gives the commands):
+//     relume-compact's time and size, and for random lights the exact frame,
+//     the progressive first pass and the compact frame, with their errors
+//     against the exact one. The cache's compact part is rebuilt.
 // Caches are built with relume-precompute's library into --scratch and deleted.
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -26,10 +33,13 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
+#include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/player/compact.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/sampling.h"
@@ -196,6 +206,94 @@ void progressiveRows(const std::string& name, const std::string& dir, int thread
     }
 }
 
+// Section 6: issue 11's goals on one prebuilt cache.
+struct LayerError {
+    double relativeRmse = 0, meanError = 0;
+};
+LayerError layerError(const ImageRGB& approx, const ImageRGB& exact) {
+    double se = 0, sumA = 0, sumE = 0;
+    for (size_t i = 0; i < exact.pixels.size(); ++i)
+        for (int c = 0; c < 3; ++c) {
+            const double a = static_cast<double>(approx.pixels[i][c]),
+                         e = static_cast<double>(exact.pixels[i][c]);
+            se += (a - e) * (a - e), sumA += a, sumE += e;
+        }
+    const double n = 3.0 * static_cast<double>(exact.pixels.size());
+    return {sumE > 0 ? std::sqrt(se / n) / (sumE / n) : 0.0,
+            sumE > 0 ? std::abs(sumA - sumE) / sumE : 0.0};
+}
+ImageRGB sum(const ImageRGB& a, const ImageRGB& b) {
+    ImageRGB r = a;
+    for (size_t i = 0; i < r.pixels.size(); ++i) r.pixels[i] += b.pixels[i];
+    return r;
+}
+
+void goalRows(const std::string& name, const std::string& dir, int threads) {
+    PlayerOptions eo;
+    eo.threads = threads;
+    eo.verifyChecksums = false;
+    eo.useCompact = false;
+    CachePlayer exact(dir, eo);
+    const uint64_t trees = exact.reader().trees().size();
+    CompactBuildOptions co;
+    const CompactBuildReport report = buildCompact(exact, dir, co);
+    PlayerOptions po = eo;
+    po.useCompact = true;
+    CachePlayer compact(dir, po);
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    for (const PunctualLight& k : exact.keyLights())
+        lo = glm::min(lo, k.positionWorld), hi = glm::max(hi, k.positionWorld);
+    exact.render({exact.keyLights().front()});  // pages mapped
+    compact.render({exact.keyLights().front()});
+    Rng rng(23, 0);
+    std::vector<double> exactMs, exactCombineMs, firstMs, compactMs, compactCombineMs;
+    std::vector<double> firstRmse, indirectRmse, combinedRmse, meanError;
+    for (int i = 0; i < 9; ++i) {
+        PunctualLight l = exact.keyLights().front();
+        l.type = PunctualLight::Type::Point;
+        l.positionWorld = lo + (hi - lo) * glm::vec3(rng.uniform(), rng.uniform(), rng.uniform());
+        l.intensityWattsPerSr *= glm::vec3(0.5f + rng.uniform(), 0.5f + rng.uniform(), 1.0f);
+        const Frame e = exact.render({l});
+        const auto& t = e.timing;
+        exactMs.push_back(1e3 * (t.visibility + t.direct + t.combine + t.coverage));
+        exactCombineMs.push_back(1e3 * t.combine);
+        ProgressiveOptions popt;
+        popt.seed = static_cast<uint64_t>(i + 1);
+        exact.renderProgressive({l}, popt, [&](const Frame& f, const ProgressivePass& p) {
+            firstMs.push_back(1e3 * p.seconds);
+            firstRmse.push_back(layerError(f.indirect, e.indirect).relativeRmse);
+            return false;
+        });
+        const Frame c = compact.render({l});
+        const auto& ct = c.timing;
+        compactMs.push_back(1e3 * (ct.visibility + ct.direct + ct.combine + ct.coverage));
+        compactCombineMs.push_back(1e3 * ct.combine);
+        const LayerError ind = layerError(c.indirect, e.indirect);
+        indirectRmse.push_back(ind.relativeRmse);
+        meanError.push_back(ind.meanError);
+        combinedRmse.push_back(
+            layerError(sum(c.direct, c.indirect), sum(e.direct, e.indirect)).relativeRmse);
+    }
+    auto med = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v[v.size() / 2];
+    };
+    auto worst = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+    std::printf(
+        "| %s | %" PRIu64
+        " | %.0f MiB | %.1f MiB (1/%.1f), rank %.1f | %.1f s | %.0f (%.0f) | "
+        "%.1f; %.2f %% | %.1f (%.1f) = **%.0f fps** | %.2f %% (worst %.2f %%); combined %.2f %% | "
+        "%.3f %% (worst %.3f %%) |\n",
+        name.c_str(), trees, static_cast<double>(report.rgbeBytes) / (1 << 20),
+        static_cast<double>(report.compactBytes) / (1 << 20),
+        static_cast<double>(report.rgbeBytes) / static_cast<double>(report.compactBytes),
+        report.meanRank, report.seconds, med(exactMs), med(exactCombineMs), med(firstMs),
+        100 * med(firstRmse), med(compactMs), med(compactCombineMs), 1e3 / med(compactMs),
+        100 * med(indirectRmse), 100 * worst(indirectRmse), 100 * med(combinedRmse),
+        100 * med(meanError), 100 * worst(meanError));
+    std::fflush(stdout);
+}
+
 // Section 5: the 100 frames rendered once into memory (best of 3 passes
 // timed), then written as the player writes them, one after another on this
 // thread (best of 3), per compression and channel type.
@@ -295,7 +393,32 @@ int main(int argc, char** argv) {
                    "trees per key of the large cache (default 48: ~1.1 GiB, more than this "
                    "machine's 480 MiB last-level cache)");
         args.flag("--exr-only", "only the EXR writing table (section 4)");
+        args.value("--goal", "NAME=CACHE",
+                   "only issue 11's rows, on this prebuilt cache (repeatable; its compact part "
+                   "is rebuilt)",
+                   true);
         if (!args.parse(argc, argv)) return 0;
+        if (args.has("--goal")) {
+            log::setVerbose(false);
+            const int goalThreads = static_cast<int>(
+                args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
+            std::printf(
+                "## Compact and progressive combine on large caches (%d threads; medians of 9 "
+                "random point lights in the keys' box; errors of the indirect layer against the "
+                "exact combine)\n\n"
+                "| cache | trees | RGBE | compact (of RGBE), mean rank | relume-compact | exact "
+                "frame ms (combine) | progressive pass 0 ms; RMSE / mean | compact frame ms "
+                "(combine) | compact RMSE / mean | compact mean error |\n"
+                "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+                goalThreads);
+            for (const std::string& spec : args.all("--goal")) {
+                const size_t eq = spec.find('=');
+                if (eq == std::string::npos)
+                    throw UsageError("--goal", "expected NAME=CACHE, got '" + spec + "'");
+                goalRows(spec.substr(0, eq), spec.substr(eq + 1), goalThreads);
+            }
+            return 0;
+        }
         const bool exrOnly = args.has("--exr-only");
         log::setVerbose(false);
         const int threads = static_cast<int>(

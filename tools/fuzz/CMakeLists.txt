@@ -18,6 +18,7 @@ target_compile_options(relume_scene PRIVATE -fsanitize=fuzzer-no-link ${RELUME_F
 
 add_executable(relume-fuzz-cache-metadata fuzz_cache_metadata.cpp)
 target_link_libraries(relume-fuzz-cache-metadata PRIVATE relume::cache_format xxHash::xxhash)
+target_compile_definitions(relume-fuzz-cache-metadata PRIVATE RELUME_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(relume-fuzz-cache-metadata PRIVATE -fsanitize=fuzzer ${RELUME_FUZZ_SANITIZERS})
 target_link_options(relume-fuzz-cache-metadata PRIVATE -fsanitize=fuzzer ${RELUME_FUZZ_SANITIZERS})
 relume_set_warnings(relume-fuzz-cache-metadata)

@@ -1,12 +1,16 @@
 // libFuzzer target over the cache's metadata and index parsers: the input is
-// one file of a cache, a manifest (manifest.rlm) or a segment (*.rlb), told
-// apart by its magic. Every input must end in success or a CacheError; any
+// one file of a cache, a manifest (manifest.rlm), a segment (*.rlb) or a
+// compact part (compact.rlc, parsed against the golden cache's manifest),
+// told apart by its magic. Every input must end in success or a CacheError; any
 // other exception, crash, out-of-bounds read, leak or undefined behaviour is
 // a finding. Seed the corpus with the golden cache's files.
 #include <cstdint>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <vector>
 
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/parse.h"
 #include "relume/cache_format/reseal.h"
@@ -51,6 +55,31 @@ uint64_t parseSegment(const uint8_t* bytes, size_t size) {
     return mismatches;
 }
 
+// The golden cache's manifest (tests/cache_format/data/golden.relume), which
+// a compact part is checked against: its seed in the corpus is that cache's.
+const ManifestView& goldenManifest() {
+    static const std::vector<uint8_t> bytes = [] {
+        std::ifstream in(RELUME_SOURCE_DIR "/tests/cache_format/data/golden.relume/manifest.rlm",
+                         std::ios::binary);
+        return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
+    }();
+    static const ManifestView view = parseManifest(bytes.data(), bytes.size(), "golden.rlm");
+    return view;
+}
+
+uint64_t parseCompactPart(const uint8_t* bytes, size_t size) {
+    bool stale = false;
+    const CompactView view = parseCompact(bytes, size, "fuzz.rlc", goldenManifest(), &stale);
+    if (stale) return 1;
+    // What the player does on opening: decode every value.
+    uint64_t sum = 0;
+    for (uint32_t t = 0; t < view.tiles.size(); ++t) {
+        const CompactTileFactors f = view.decode(t);
+        sum += f.trees.size() + f.u.size() + f.vt.size() + (f.sigma.empty() ? 0 : 1);
+    }
+    return sum;
+}
+
 // Parses one file; a CacheError is the expected way to refuse it.
 uint64_t parseOne(const std::vector<uint8_t>& copy) {
     const uint8_t* bytes = copy.data();
@@ -58,6 +87,8 @@ uint64_t parseOne(const std::vector<uint8_t>& copy) {
     try {
         if (size >= 8 && std::memcmp(bytes, kSegmentMagic, 8) == 0)
             return parseSegment(bytes, size);
+        if (size >= 8 && std::memcmp(bytes, kCompactMagic, 8) == 0)
+            return parseCompactPart(bytes, size);
         ReaderLimits limits;  // smaller than the defaults, to keep each run fast
         limits.maxWidth = 4096;
         limits.maxHeight = 4096;
@@ -80,6 +111,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // copy with recomputed checksums too: that reaches the checks behind them.
     if (size >= 8 && std::memcmp(copy.data(), kSegmentMagic, 8) == 0) {
         resealSegment(copy);
+    } else if (size >= 8 && std::memcmp(copy.data(), kCompactMagic, 8) == 0) {
+        resealCompact(copy);
     } else {
         resealManifest(copy);
     }

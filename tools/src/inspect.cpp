@@ -20,6 +20,7 @@
 #include <xxhash.h>
 #include <nlohmann/json.hpp>
 
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/directory.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
@@ -131,9 +132,38 @@ json layerSettingsJson(const cache::CacheReader& reader, uint32_t layer) {
     return parsed.is_discarded() ? json(text) : parsed;
 }
 
+// What `info` says of the compact part: state, size, ranks and the errors
+// relume-compact measured. Throws CorruptCacheError for a damaged one.
+struct CompactSummary {
+    std::string state = "absent";
+    uint64_t bytes = 0;
+    cache::CompactHeader header{};
+    double meanRank = 0;
+};
+
+CompactSummary compactSummary(const cache::CacheReader& reader) {
+    CompactSummary c;
+    const cache::CompactFile file(reader.directory(), reader.manifest());
+    if (file.state() == cache::CompactState::Absent) return c;
+    c.bytes = file.fileBytes();
+    c.header = file.view().header;
+    if (file.state() == cache::CompactState::Stale) {
+        c.state = "stale";
+        return c;
+    }
+    c.state = "current";
+    uint64_t ranks = 0, tiles = 0;
+    for (const cache::CompactTileEntry& e : file.view().tiles)
+        if (e.rank > 0) ranks += e.rank, ++tiles;
+    c.meanRank = tiles ? static_cast<double>(ranks) / static_cast<double>(tiles) : 0;
+    return c;
+}
+
 int runInfo(const cache::CacheReader& reader, bool asJson) {
     const cache::InfoRecord& info = reader.info();
     const Summary s = summarise(reader);
+    const CompactSummary compact = compactSummary(reader);
+    const uint64_t rgbeBytes = s.chunks * cache::kChunkBytes;
     const uint64_t tiles = reader.tileCount();
     const double density =
         s.hitTrees && tiles ? static_cast<double>(s.chunks) / (double(s.hitTrees) * double(tiles))
@@ -169,6 +199,21 @@ int runInfo(const cache::CacheReader& reader, bool asJson) {
             {"bytesOnDisk", s.manifestBytes + s.segmentBytes},
             {"complete", reader.isComplete()},
             {"layers", json::array()}};
+        json cj = {{"state", compact.state}};
+        if (compact.state != "absent") {
+            const cache::CompactHeader& h = compact.header;
+            cj["bytes"] = compact.bytes;
+            cj["ofRgbe"] = rgbeBytes ? static_cast<double>(compact.bytes) / rgbeBytes : 0.0;
+            cj["tolerance"] = h.tolerance;
+            cj["maxRank"] = h.maxRank;
+            cj["worstTileResidual"] = h.worstTileResidual;
+            cj["overallResidual"] = h.overallResidual;
+            cj["checkFrames"] = h.checkFrames;
+            cj["checkWorstRelativeRmse"] = h.checkWorstRelativeRmse;
+            cj["checkWorstMeanError"] = h.checkWorstMeanError;
+            if (compact.state == "current") cj["meanRank"] = compact.meanRank;
+        }
+        j["compact"] = cj;
         for (uint32_t l = 0; l < reader.layers().size(); ++l) {
             const cache::LayerRecord& layer = reader.layers()[l];
             j["layers"].push_back({{"seed", layer.seed},
@@ -210,6 +255,26 @@ int runInfo(const cache::CacheReader& reader, bool asJson) {
                 mib(s.segmentBytes).c_str());
     std::printf("on disk      %s (manifest %s + segments)\n",
                 mib(s.manifestBytes + s.segmentBytes).c_str(), mib(s.manifestBytes).c_str());
+    if (compact.state == "absent") {
+        std::printf("compact      none (relume-compact builds one; the player then uses it)\n");
+    } else {
+        const cache::CompactHeader& h = compact.header;
+        std::printf(
+            "compact      %s%s, %s = 1/%.1f of the RGBE; tolerance %.3g per tile, "
+            "residual at most %.4f per tile, %.4f overall\n",
+            compact.state == "stale" ? "STALE (the images changed since: rerun "
+                                       "relume-compact; the player ignores it), "
+                                     : "",
+            cache::kCompactFileName, mib(compact.bytes).c_str(),
+            compact.bytes ? static_cast<double>(rgbeBytes) / compact.bytes : 0.0,
+            double(h.tolerance), double(h.worstTileResidual), double(h.overallResidual));
+        if (compact.state == "current")
+            std::printf(
+                "             rank mean %.1f, max %u; %u key frames checked: indirect "
+                "RMSE at most %.4f of the mean, mean within %.4f\n",
+                compact.meanRank, h.maxRank, h.checkFrames, double(h.checkWorstRelativeRmse),
+                double(h.checkWorstMeanError));
+    }
     for (uint32_t l = 0; l < reader.layers().size(); ++l) {
         const cache::LayerRecord& layer = reader.layers()[l];
         std::printf(
@@ -303,6 +368,20 @@ VerifyResult verifyCache(const std::string& cacheDir) {
             std::to_string(r.tilesDone(static_cast<uint32_t>(r.layers().size() - 1))) + " of " +
             std::to_string(r.tileCount()) +
             " tiles (an interrupted precompute; rerun it to finish)");
+    // The compact part: every byte is checked when it is opened.
+    try {
+        const cache::CompactFile compact(r.directory(), r.manifest());
+        if (compact.state() == cache::CompactState::Stale)
+            result.notes.push_back(std::string(cache::kCompactFileName) +
+                                   " is stale (built before the cache's images last changed); "
+                                   "the player ignores it: rerun relume-compact");
+        else if (compact.state() == cache::CompactState::Current)
+            result.bytesChecked += compact.fileBytes();
+    } catch (const cache::CacheIoError&) {
+        throw;
+    } catch (const cache::CacheError& e) {
+        result.problems.push_back(e.what());
+    }
     std::set<std::string> listed;
     for (const auto& p : paths) listed.insert(fs::path(p).filename().string());
     std::error_code ec;
@@ -313,7 +392,8 @@ VerifyResult verifyCache(const std::string& cacheDir) {
         const cache::CacheFileKind kind = cache::classifyCacheFile(name).kind;
         const bool orphan = kind == cache::CacheFileKind::Segment && !listed.count(name);
         if (orphan || kind == cache::CacheFileKind::ManifestTemporary ||
-            kind == cache::CacheFileKind::SegmentTemporary)
+            kind == cache::CacheFileKind::SegmentTemporary ||
+            kind == cache::CacheFileKind::CompactTemporary)
             result.notes.push_back(
                 name +
                 " is not part of the cache (left by an interrupted writer; the next "

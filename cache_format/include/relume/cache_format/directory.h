@@ -23,6 +23,8 @@ enum class CacheFileKind {
     ManifestTemporary,  // manifest.rlm.tmp
     SegmentTemporary,   // segment-NNNNNN.rlb.tmp
     Lock,               // .lock
+    Compact,            // compact.rlc (docs/cache-format.md §10)
+    CompactTemporary,   // compact.rlc.tmp
     Other,              // not relume's: never removed by a writer
 };
 

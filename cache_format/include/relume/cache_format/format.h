@@ -308,4 +308,80 @@ constexpr uint32_t tilesAlong(uint32_t pixels) {
     return (pixels + kTileSize - 1) / kTileSize;
 }
 
+// ---- The compact part (compact.rlc, docs/cache-format.md §10) -------------------
+
+// An optional file beside the manifest, written after a build by
+// relume-compact: per tile, a low-rank factorisation of the (3 · 1024
+// pixel-channels × trees present) matrix A_t of the tile's tree images,
+// A_t ≈ U_t · diag(σ_t) · V_tᵀ, with U_t and V_t stored as binary16.
+inline constexpr const char* kCompactFileName = "compact.rlc";
+inline constexpr unsigned char kCompactMagic[8] = {0x89, 'R', 'L', 'C', 0x0D, 0x0A, 0x1A, 0x0A};
+inline constexpr uint32_t kCompactVersion = 1;
+inline constexpr uint64_t kCompactKnownRequiredFeatures = 0;
+inline constexpr uint32_t kCompactEncodingHalf = 0;  // U, V binary16; σ binary32
+// Rows of A_t: the tile's pixels, channel-planar (R block, G block, B block),
+// pixel p = 32 · yInTile + xInTile within each block, as the RGBE decoder writes them.
+inline constexpr uint32_t kCompactRows = 3 * kPixelsPerTile;  // 3072
+inline constexpr uint32_t kCompactMaxRank = kCompactRows;
+
+struct CompactHeader {
+    unsigned char magic[8];     // kCompactMagic
+    uint32_t formatVersion;     // kCompactVersion
+    uint32_t headerSize;        // sizeof(CompactHeader); the tile table starts here
+    uint64_t requiredFeatures;  // 0 in version 1
+    uint64_t cacheId;           // the manifest's INFO.cacheId
+    // XXH64 of the manifest's SEGS section (its section-table checksum): the
+    // image data the factors were computed from. A cache that has changed
+    // since (resumed, grown) has another: the compact part is then stale.
+    uint64_t imagesChecksum;
+    uint32_t treeCount;  // the manifest's tree count when it was built
+    uint32_t tileCount;  // tilesX × tilesY
+    uint32_t encoding;   // kCompactEncodingHalf
+    uint32_t maxRank;    // the largest rank any tile may have (≤ kCompactMaxRank)
+    // Relative Frobenius tolerance per tile: ‖A_t − Â_t‖_F ≤ tolerance · ‖A_t‖_F.
+    float tolerance;
+    // Measured on the stored (quantised) factors: the largest per-tile
+    // residual ‖A_t − Â_t‖_F / ‖A_t‖_F, and sqrt(Σ_t ‖A_t − Â_t‖² / Σ_t ‖A_t‖²).
+    float worstTileResidual;
+    float overallResidual;
+    // Frames played both ways (exact and compact) by the builder; 0 when none.
+    uint32_t checkFrames;
+    float checkWorstRelativeRmse;  // worst indirect-layer RMSE / exact mean over them
+    float checkWorstMeanError;     // worst |mean − exact mean| / exact mean over them
+    uint64_t fileSize;             // bytes of compact.rlc
+    uint64_t tileTableChecksum;    // XXH64 of the tile table
+    uint64_t reserved[3];          // 0
+    uint64_t headerChecksum;       // XXH64 of bytes [0, 120)
+};
+static_assert(sizeof(CompactHeader) == 128);
+static_assert(offsetof(CompactHeader, fileSize) == 80);
+static_assert(offsetof(CompactHeader, headerChecksum) == 120);
+
+// One per tile, in tile order, from byte 128.
+struct CompactTileEntry {
+    uint32_t rank;      // r_t; 0: the tile is black for every tree
+    uint32_t columns;   // n_t: trees in this tile's factorisation
+    uint64_t offset;    // of the tile block, a multiple of 8
+    uint64_t size;      // compactTileBytes(rank, columns)
+    uint64_t checksum;  // XXH64 of the block's size bytes
+};
+static_assert(sizeof(CompactTileEntry) == 32);
+
+// A tile block: f32 σ[r]; u32 tree[n] (ascending); zero padding to 8;
+// u16 U[r][3072] (column j of U contiguous); u16 Vᵀ[r][n] (row j contiguous);
+// zero padding to 8 (counted in the next block's offset, not in size).
+constexpr uint64_t compactTileTreesOffset(uint64_t rank) {
+    return 4 * rank;
+}
+constexpr uint64_t compactTileUOffset(uint64_t rank, uint64_t columns) {
+    return alignUp8(4 * rank + 4 * columns);
+}
+constexpr uint64_t compactTileVOffset(uint64_t rank, uint64_t columns) {
+    return compactTileUOffset(rank, columns) + 2 * uint64_t{kCompactRows} * rank;
+}
+// Bytes of a block (callers bound rank ≤ kCompactMaxRank and columns ≤ 2^28 first).
+constexpr uint64_t compactTileBytes(uint64_t rank, uint64_t columns) {
+    return compactTileVOffset(rank, columns) + 2 * rank * columns;
+}
+
 }  // namespace relume::cache

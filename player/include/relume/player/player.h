@@ -32,7 +32,9 @@ namespace relume {
 
 namespace cache {
 class CacheReader;
-}
+class CompactFile;
+enum class CompactState;
+}  // namespace cache
 class Scene;
 class RayTracer;
 
@@ -42,12 +44,17 @@ struct PlayerOptions {
     bool verifyChecksums = true;
     int coverageProbes = 256;         // probe rays per light for the coverage estimate
     bool forceScalarCombine = false;  // the scalar RGBE kernel even where AVX2 is available (tests)
+    // Play the indirect layer from the cache's compact part (compact.rlc,
+    // built by relume-compact) when it has a current one; false (--exact):
+    // always the full combine of every tree's image.
+    bool useCompact = true;
 };
 
 struct FrameTiming {
     double visibility = 0, direct = 0, combine = 0, coverage = 0;  // seconds
     uint64_t chunksRead = 0;     // RGBE chunks accumulated (4 KiB each)
     uint64_t treesWeighted = 0;  // trees with a non-zero weight
+    bool compact = false;        // the indirect layer came from the compact part
 };
 
 // One pass of a progressive combine (CachePlayer::renderProgressive).
@@ -151,8 +158,22 @@ class CachePlayer {
 
     // The per-tree weights (RGB, interleaved) for `lights`: exposed for tests.
     std::vector<float> weights(const std::vector<PunctualLight>& lights) const;
-    // The indirect layer for given per-tree RGB weights.
+    // The indirect layer for given per-tree RGB weights: from the compact part
+    // when playsCompact(), else combineExact.
     ImageRGB combine(const std::vector<float>& weightsRgb, FrameTiming* timing = nullptr) const;
+    // Σ_s W(s) · I_s over every stored chunk.
+    ImageRGB combineExact(const std::vector<float>& weightsRgb,
+                          FrameTiming* timing = nullptr) const;
+    // Per tile U · (diag(σ) Vᵀ · W_t): the compact part's approximation of
+    // combineExact. Requires playsCompact() (std::logic_error otherwise).
+    ImageRGB combineCompact(const std::vector<float>& weightsRgb,
+                            FrameTiming* timing = nullptr) const;
+    // Whether frames' indirect layers come from the compact part: the cache
+    // has a current one and PlayerOptions::useCompact.
+    bool playsCompact() const { return compact_ != nullptr; }
+    // The cache's compact part as found on opening (Absent when useCompact was off).
+    cache::CompactState compactState() const { return compactState_; }
+    const cache::CompactFile* compactFile() const { return compactFile_.get(); }
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
 
     // Runs `job` in the player's own thread pool (TBB arena): a frame written
@@ -162,6 +183,7 @@ class CachePlayer {
 
   private:
     void requireFinite(const Frame& frame) const;
+    void loadCompact();
 
     std::string cacheDir_;
     std::unique_ptr<cache::CacheReader> reader_;
@@ -175,6 +197,10 @@ class CachePlayer {
     PlayerOptions options_;
     struct Pool;
     std::unique_ptr<Pool> pool_;
+    std::unique_ptr<cache::CompactFile> compactFile_;
+    cache::CompactState compactState_{};
+    struct Compact;  // the compact part decoded to float, with per-thread scratch
+    std::unique_ptr<Compact> compact_;
 };
 
 // The command-line program relume-player; returns the exit code.

@@ -1,0 +1,5 @@
+#include "relume/player/compact.h"
+
+int main(int argc, char** argv) {
+    return relume::compactMain(argc, argv);
+}

@@ -1,0 +1,279 @@
+// The compact combine (relume-compact, CachePlayer::combineCompact): the
+// stored factors meet the tolerance (measured here in double), the header
+// reports what was measured, frames stay close to the exact combine, the
+// player uses the part by default and ignores a stale one, and refuses a
+// damaged one naming its tile.
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include "box_cache.h"
+#include "relume/cache_format/compact.h"
+#include "relume/cache_format/errors.h"
+#include "relume/cache_format/reader.h"
+#include "relume/cache_format/rgbe.h"
+#include "relume/player/compact.h"
+#include "relume/player/player.h"
+#include "relume/precompute/precompute.h"
+#include "relume/scene/gltf_writer.h"
+#include "relume/scene/sampling.h"
+#include "relume/scene/scene.h"
+#include "test_support.h"
+
+using namespace relume;
+
+namespace {
+
+constexpr double kTolerance = 0.02;
+
+// The box cache (box_cache.h) at 72×40 (3 × 2 tiles, edge tiles in
+// both directions): 144 trees, more than the ranks the tolerance needs.
+class CompactTest : public ::testing::Test {
+  protected:
+    static void SetUpTestSuite() {
+        dir_ = new test::TempDir();
+        cacheDir_ = test::buildBoxCache(*dir_, 72, 40, 11);
+        PlayerOptions po;
+        po.useCompact = false;
+        CachePlayer player(cacheDir_, po);
+        CompactBuildOptions o;
+        o.tolerance = kTolerance;
+        o.checkFrames = 3;
+        o.syncToDisk = false;
+        report_ = new CompactBuildReport(buildCompact(player, cacheDir_, o));
+    }
+    static void TearDownTestSuite() {
+        delete report_;
+        delete dir_;
+        dir_ = nullptr;
+    }
+    static std::string compactPath() { return cacheDir_ + "/" + cache::kCompactFileName; }
+    static test::TempDir* dir_;
+    static std::string cacheDir_;
+    static CompactBuildReport* report_;
+};
+test::TempDir* CompactTest::dir_ = nullptr;
+std::string CompactTest::cacheDir_;
+CompactBuildReport* CompactTest::report_ = nullptr;
+
+std::vector<uint8_t> readFileBytes(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
+}
+void writeFileBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
+}
+template <class T>
+T loadPod(const std::vector<uint8_t>& bytes, size_t at) {
+    T v;
+    std::memcpy(&v, bytes.data() + at, sizeof v);
+    return v;
+}
+
+double relativeRmse(const ImageRGB& approx, const ImageRGB& exact, double* meanError) {
+    double se = 0, sumA = 0, sumE = 0;
+    for (size_t i = 0; i < exact.pixels.size(); ++i)
+        for (int c = 0; c < 3; ++c) {
+            const double a = double(approx.pixels[i][c]), e = double(exact.pixels[i][c]);
+            se += (a - e) * (a - e), sumA += a, sumE += e;
+        }
+    const double n = 3.0 * static_cast<double>(exact.pixels.size());
+    *meanError = std::abs(sumA - sumE) / sumE;
+    return std::sqrt(se / n) / (sumE / n);
+}
+
+// Per tile, ‖A − U diag(σ) Vᵀ‖_F ≤ tolerance · ‖A‖_F for the stored factors,
+// recomputed here in double from the decoded RGBE chunks, and the header's
+// worst and overall residuals are these (to float rounding).
+TEST_F(CompactTest, StoredFactorsMeetTheToleranceMeasuredInDouble) {
+    const cache::CacheReader reader(cacheDir_);
+    const cache::CompactFile file(cacheDir_, reader.manifest());
+    ASSERT_EQ(file.state(), cache::CompactState::Current);
+    double worst = 0, norm2 = 0, residual2 = 0;
+    uint32_t ranked = 0;
+    for (uint32_t t = 0; t < reader.tileCount(); ++t) {
+        const cache::CompactTileFactors f = file.view().decode(t);
+        const uint32_t r = f.rank();
+        const size_t n = f.trees.size();
+        std::vector<float> plane(cache::kCompactRows);
+        double tileNorm2 = 0, tileResidual2 = 0;
+        size_t column = 0;
+        for (const cache::TileRun& run : reader.tile(t))
+            for (uint32_t i = 0; i < run.chunkCount; ++i) {
+                cache::decodeRgbeChunk(run.chunk(i), plane.data());
+                // The part lists exactly the stored trees of a tile that is not black.
+                const bool listed = column < n && f.trees[column] == run.treeIndices[i];
+                for (uint32_t row = 0; row < cache::kCompactRows; ++row) {
+                    double approx = 0;
+                    if (listed)
+                        for (uint32_t j = 0; j < r; ++j)
+                            approx += double(f.u[size_t{j} * cache::kCompactRows + row]) *
+                                      double(f.sigma[j]) * double(f.vt[j * n + column]);
+                    const double a = double(plane[row]);
+                    tileNorm2 += a * a;
+                    tileResidual2 += (a - approx) * (a - approx);
+                }
+                column += listed;
+            }
+        ASSERT_EQ(column, n) << "tile " << t;
+        if (tileNorm2 == 0) continue;
+        ranked += r > 0;
+        const double residual = std::sqrt(tileResidual2 / tileNorm2);
+        EXPECT_LE(residual, kTolerance * (1 + 1e-4)) << "tile " << t << " rank " << r;
+        EXPECT_LT(r, n) << "tile " << t << ": no compression";
+        worst = std::max(worst, residual);
+        norm2 += tileNorm2, residual2 += tileResidual2;
+    }
+    EXPECT_GT(ranked, 0u);
+    const cache::CompactHeader& h = file.view().header;
+    EXPECT_NEAR(double(h.worstTileResidual), worst, 1e-3 * worst + 1e-7);
+    EXPECT_NEAR(double(h.overallResidual), std::sqrt(residual2 / norm2), 1e-3 * worst + 1e-7);
+    EXPECT_FLOAT_EQ(h.tolerance, static_cast<float>(kTolerance));
+    EXPECT_LT(report_->compactBytes, report_->rgbeBytes);
+    RecordProperty("worst_tile_residual", std::to_string(worst));
+    RecordProperty("compact_bytes", std::to_string(report_->compactBytes));
+    RecordProperty("rgbe_bytes", std::to_string(report_->rgbeBytes));
+}
+
+// Frames for lights off the keys, against the exact combine. The tolerance
+// bounds ‖A_t − Â_t‖_F per tile, not one weighted sum of its columns: a frame
+// whose light weights few trees strongly can see more than the tolerance,
+// while one that weights many sees the errors of its trees average out. On
+// this small cache (144 trees) at 2 %, 8 lights from seed 17 measured
+// 0.5–1.2 % and one 2.5 %; the bounds here (every frame within 2 × the
+// tolerance, their mean within 0.6 ×, the image mean within 1/20) fail for a
+// factorisation that is off by a factor 2 anywhere that matters. And the
+// header's check frames are the keys' frames, played both ways here.
+TEST_F(CompactTest, FramesStayWithinTheToleranceOfTheExactCombine) {
+    CachePlayer player(cacheDir_, PlayerOptions{});
+    ASSERT_TRUE(player.playsCompact());
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> u01;
+    double worst = 0, sum = 0;
+    for (int l = 0; l < 8; ++l) {
+        const PunctualLight light = parseLightSpec(
+            fmt::format("pos={},{},{} color={},{},1 intensity=2", 0.6 + 0.8 * double(u01(rng)),
+                        1.2 + 0.5 * double(u01(rng)), 0.6 + 0.8 * double(u01(rng)),
+                        0.5 + double(u01(rng)), 0.5 + double(u01(rng))));
+        const std::vector<float> w = player.weights({light});
+        double meanError = 0;
+        const double rel =
+            relativeRmse(player.combineCompact(w), player.combineExact(w), &meanError);
+        EXPECT_LE(rel, 2 * kTolerance) << "light " << l;
+        EXPECT_LE(meanError, kTolerance / 20) << "light " << l;
+        worst = std::max(worst, rel);
+        sum += rel;
+    }
+    EXPECT_LE(sum / 8, 0.6 * kTolerance);
+    RecordProperty("worst_relative_rmse", std::to_string(worst));
+    // The check frames: the first, middle and last keys (i · (keys − 1) / 2).
+    const auto keys = player.keyLights();
+    double checkWorst = 0, checkMean = 0;
+    for (size_t key : {size_t{0}, (keys.size() - 1) / 2, keys.size() - 1}) {
+        const std::vector<float> w = player.weights({keys[key]});
+        double meanError = 0;
+        checkWorst = std::max(
+            checkWorst, relativeRmse(player.combineCompact(w), player.combineExact(w), &meanError));
+        checkMean = std::max(checkMean, meanError);
+    }
+    const cache::CompactHeader& h = player.compactFile()->view().header;
+    EXPECT_EQ(h.checkFrames, 3u);
+    EXPECT_NEAR(double(h.checkWorstRelativeRmse), checkWorst, 0.02 * checkWorst);
+    EXPECT_NEAR(double(h.checkWorstMeanError), checkMean, 0.05 * checkMean + 1e-6);
+}
+
+TEST_F(CompactTest, PlayerUsesItByDefaultAndTheExactCombineWhenAsked) {
+    const std::vector<PunctualLight> lights = {parseLightSpec("pos=1,1.5,1 intensity=1")};
+    CachePlayer compact(cacheDir_, PlayerOptions{});
+    const Frame a = compact.render(lights);
+    EXPECT_TRUE(a.timing.compact);
+    EXPECT_EQ(a.timing.chunksRead, 0u);
+    EXPECT_EQ(a.indirect.pixels, compact.combineCompact(compact.weights(lights)).pixels);
+    PlayerOptions exactOptions;
+    exactOptions.useCompact = false;
+    CachePlayer exact(cacheDir_, exactOptions);
+    EXPECT_FALSE(exact.playsCompact());
+    const Frame b = exact.render(lights);
+    EXPECT_FALSE(b.timing.compact);
+    EXPECT_GT(b.timing.chunksRead, 0u);
+    EXPECT_EQ(b.indirect.pixels, exact.combineExact(exact.weights(lights)).pixels);
+    EXPECT_EQ(a.direct.pixels, b.direct.pixels);  // the direct layer is never approximated
+    EXPECT_THROW(exact.combineCompact(exact.weights(lights)), std::logic_error);
+}
+
+// A damaged part: the player refuses the cache, naming the file and the tile.
+// A stale one (the images changed since) is ignored: exact frames.
+TEST_F(CompactTest, DamagedPartIsRefusedAndAStaleOneIgnored) {
+    const std::string copy = dir_->file("copy");
+    std::filesystem::copy(cacheDir_, copy);
+    const std::string path = copy + "/" + cache::kCompactFileName;
+    std::vector<uint8_t> bytes = readFileBytes(path);
+    const auto entry = loadPod<cache::CompactTileEntry>(
+        bytes, sizeof(cache::CompactHeader) + 4 * sizeof(cache::CompactTileEntry));
+    ASSERT_GT(entry.size, 100u);
+    bytes[entry.offset + entry.size - 1] ^= 0x01;  // one bit of tile 4's V
+    writeFileBytes(path, bytes);
+    try {
+        CachePlayer player(copy, PlayerOptions{});
+        ADD_FAILURE() << "a damaged compact part was accepted";
+    } catch (const cache::CorruptCacheError& e) {
+        EXPECT_NE(std::string(e.what()).find("compact.rlc"), std::string::npos) << e.what();
+        EXPECT_EQ(e.element(), "tile 4") << e.what();
+    }
+    // --exact does not read it at all.
+    PlayerOptions exactOptions;
+    exactOptions.useCompact = false;
+    EXPECT_NO_THROW(CachePlayer(copy, exactOptions));
+
+    bytes[entry.offset + entry.size - 1] ^= 0x01;  // repaired
+    bytes[offsetof(cache::CompactHeader, imagesChecksum)] ^= 0x01;
+    cache::resealCompact(bytes);
+    writeFileBytes(path, bytes);
+    CachePlayer player(copy, PlayerOptions{});
+    EXPECT_EQ(player.compactState(), cache::CompactState::Stale);
+    EXPECT_FALSE(player.playsCompact());
+    const std::vector<PunctualLight> lights = {parseLightSpec("pos=1,1.5,1 intensity=1")};
+    EXPECT_EQ(player.render(lights).indirect.pixels,
+              player.combineExact(player.weights(lights)).pixels);
+}
+
+// Without a compact part the player is what it was: the exact combine.
+TEST_F(CompactTest, WithoutAPartThePlayerPlaysExactly) {
+    const std::string copy = dir_->file("bare");
+    std::filesystem::copy(cacheDir_, copy);
+    std::filesystem::remove(copy + "/" + cache::kCompactFileName);
+    CachePlayer player(copy, PlayerOptions{});
+    EXPECT_EQ(player.compactState(), cache::CompactState::Absent);
+    EXPECT_FALSE(player.playsCompact());
+    const std::vector<PunctualLight> lights = {parseLightSpec("pos=1,1.5,1 intensity=1")};
+    const Frame f = player.render(lights);
+    EXPECT_FALSE(f.timing.compact);
+    EXPECT_EQ(f.indirect.pixels, player.combineExact(player.weights(lights)).pixels);
+}
+
+// The same options give the same bytes (the sketches are seeded per tile,
+// and tiles are written in order whatever the threads).
+TEST_F(CompactTest, RebuildingGivesTheSameBytes) {
+    const std::vector<uint8_t> before = readFileBytes(compactPath());
+    PlayerOptions po;
+    po.useCompact = false;
+    po.threads = 1;
+    CachePlayer player(cacheDir_, po);
+    CompactBuildOptions o;
+    o.tolerance = kTolerance;
+    o.checkFrames = 3;
+    o.syncToDisk = false;
+    buildCompact(player, cacheDir_, o);
+    EXPECT_EQ(readFileBytes(compactPath()), before);
+}
+
+}  // namespace

@@ -15,6 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "compact_kernel.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
@@ -33,18 +34,15 @@
 
 namespace relume {
 
-// The compact part decoded to float once (binary16 → float is exact), with σ
-// folded into Vᵀ: tile t's indirect layer is U_t · (SVᵀ_t · W_t).
+// The compact part as the kernels read it (compact_kernel.h): with AVX and
+// F16C the mapped binary16 factors in place; otherwise (or with
+// forceScalarCombine) decoded once to float. Both give the same bits.
 struct CachePlayer::Compact {
-    struct Tile {
-        uint32_t rank = 0, columns = 0;
-        size_t treesAt = 0;  // in trees
-        size_t uAt = 0;      // in values: rank × 3072, column j contiguous
-        size_t svtAt = 0;    // in values: rank × columns, row j contiguous
-    };
-    std::vector<Tile> tiles;
-    std::vector<uint32_t> trees;
-    std::vector<float> values;
+    bool halves = false;
+    std::vector<detail::CompactTileFactors16> tiles16;
+    std::vector<detail::CompactTileFactors32> tiles32;
+    std::vector<const uint32_t*> trees;  // per tile, into the mapped file
+    std::vector<float> values;           // the float factors (tiles32)
     uint32_t maxRank = 0, maxColumns = 0;
     // Per thread: the tile's weights, planar (3 × maxColumns), and y (3 × maxRank).
     mutable tbb::enumerable_thread_specific<std::vector<float>> scratch;
@@ -138,37 +136,34 @@ void CachePlayer::loadCompact() {
     }
     if (compactState_ != cache::CompactState::Current) return;
     const cache::CompactView& view = compactFile_->view();
-    uint64_t values = 0, trees = 0;
+    auto c = std::make_unique<Compact>();
+    c->halves = !options_.forceScalarCombine && detail::cpuHasAvxF16c();
+    uint64_t values = 0;
     for (const cache::CompactTileEntry& e : view.tiles) {
         values += uint64_t{e.rank} * (cache::kCompactRows + uint64_t{e.columns});
-        trees += e.columns;
+        c->maxRank = std::max(c->maxRank, e.rank);
+        c->maxColumns = std::max(c->maxColumns, e.columns);
     }
-    requireMemory(values * sizeof(float) + trees * sizeof(uint32_t), cacheDir_,
-                  fmt::format("playing its compact part ({} factor values)", values));
-    auto c = std::make_unique<Compact>();
-    c->tiles.resize(view.tiles.size());
-    c->trees.reserve(trees);
-    c->values.resize(values);
+    if (!c->halves)
+        requireMemory(values * sizeof(float), cacheDir_,
+                      fmt::format("playing its compact part ({} factor values as float)", values));
+    c->values.resize(c->halves ? 0 : values);
     size_t at = 0;
     for (uint32_t t = 0; t < view.tiles.size(); ++t) {
         const cache::CompactTileEntry& e = view.tiles[t];
-        Compact::Tile& tile = c->tiles[t];
-        tile.rank = e.rank;
-        tile.columns = e.columns;
-        tile.treesAt = c->trees.size();
-        c->trees.insert(c->trees.end(), view.trees(t), view.trees(t) + e.columns);
-        tile.uAt = at;
-        const uint16_t* u = view.u(t);
-        for (uint64_t i = 0; i < uint64_t{cache::kCompactRows} * e.rank; ++i)
-            c->values[at++] = cache::floatFromHalf(u[i]);
-        tile.svtAt = at;
-        const uint16_t* vt = view.vt(t);
-        const float* sigma = view.sigma(t);
-        for (uint32_t j = 0; j < e.rank; ++j)
-            for (uint32_t i = 0; i < e.columns; ++i)
-                c->values[at++] = sigma[j] * cache::floatFromHalf(vt[uint64_t{j} * e.columns + i]);
-        c->maxRank = std::max(c->maxRank, e.rank);
-        c->maxColumns = std::max(c->maxColumns, e.columns);
+        c->trees.push_back(view.trees(t));
+        if (c->halves) {
+            c->tiles16.push_back({e.rank, e.columns, view.sigma(t), view.u(t), view.vt(t)});
+            continue;
+        }
+        detail::CompactTileFactors32 f{e.rank, e.columns, view.sigma(t), nullptr, nullptr};
+        const uint64_t uCount = uint64_t{cache::kCompactRows} * e.rank,
+                       vCount = uint64_t{e.rank} * e.columns;
+        f.u = c->values.data() + at;
+        for (uint64_t i = 0; i < uCount; ++i) c->values[at++] = cache::floatFromHalf(view.u(t)[i]);
+        f.vt = c->values.data() + at;
+        for (uint64_t i = 0; i < vCount; ++i) c->values[at++] = cache::floatFromHalf(view.vt(t)[i]);
+        c->tiles32.push_back(f);
     }
     compact_ = std::move(c);
 }
@@ -213,49 +208,18 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                 if (scratch.size() < scratchSize) scratch.resize(scratchSize);
                 alignas(64) float acc[cache::kCompactRows];
                 for (uint32_t t = r.begin(); t < r.end(); ++t) {
-                    const Compact::Tile& tile = c.tiles[t];
-                    std::fill(std::begin(acc), std::end(acc), 0.0f);
-                    const size_t n = tile.columns;
-                    float* wr = scratch.data();
-                    float* wg = wr + n;
-                    float* wb = wg + n;
-                    float* y = scratch.data() + 3 * size_t{c.maxColumns};  // 3 × rank, planar
-                    const uint32_t* trees = c.trees.data() + tile.treesAt;
+                    const uint32_t n = c.halves ? c.tiles16[t].columns : c.tiles32[t].columns;
+                    float* w = scratch.data();  // 3 planes of n
+                    float* y = scratch.data() + 3 * size_t{c.maxColumns};
+                    const uint32_t* trees = c.trees[t];
                     for (size_t i = 0; i < n; ++i) {
                         const float* wi = weightsRgb.data() + 3 * size_t{trees[i]};
-                        wr[i] = wi[0], wg[i] = wi[1], wb[i] = wi[2];
+                        w[i] = wi[0], w[n + i] = wi[1], w[2 * size_t{n} + i] = wi[2];
                     }
-                    // y_c = SVᵀ · w_c: one pass over SVᵀ, eight partial sums per channel.
-                    for (uint32_t j = 0; j < tile.rank; ++j) {
-                        const float* row = c.values.data() + tile.svtAt + size_t{j} * n;
-                        float sr[8] = {}, sg[8] = {}, sb[8] = {};
-                        size_t i = 0;
-                        for (; i + 8 <= n; i += 8)
-                            for (int k = 0; k < 8; ++k) {
-                                const float v = row[i + k];
-                                sr[k] += v * wr[i + k];
-                                sg[k] += v * wg[i + k];
-                                sb[k] += v * wb[i + k];
-                            }
-                        for (; i < n; ++i)
-                            sr[0] += row[i] * wr[i], sg[0] += row[i] * wg[i],
-                                sb[0] += row[i] * wb[i];
-                        float yr = 0, yg = 0, yb = 0;
-                        for (int k = 0; k < 8; ++k) yr += sr[k], yg += sg[k], yb += sb[k];
-                        y[j] = yr, y[tile.rank + j] = yg, y[2 * tile.rank + j] = yb;
-                    }
-                    // The tile = U · y_c per channel block.
-                    for (uint32_t j = 0; j < tile.rank; ++j) {
-                        const float* u =
-                            c.values.data() + tile.uAt + size_t{j} * cache::kCompactRows;
-                        for (uint32_t ch = 0; ch < 3; ++ch) {
-                            const float yc = y[ch * tile.rank + j];
-                            float* out = acc + ch * cache::kPixelsPerTile;
-                            const float* uc = u + ch * cache::kPixelsPerTile;
-                            for (uint32_t p = 0; p < cache::kPixelsPerTile; ++p)
-                                out[p] += uc[p] * yc;
-                        }
-                    }
+                    if (c.halves)
+                        detail::compactTileF16c(c.tiles16[t], w, y, acc);
+                    else
+                        detail::compactTileScalar(c.tiles32[t], w, y, acc);
                     cache::TileRect rect = reader_->tileRect(t);
                     for (uint32_t yy = 0; yy < rect.height; ++yy)
                         for (uint32_t x = 0; x < rect.width; ++x) {

@@ -210,6 +210,20 @@ TEST_F(CompactTest, PlayerUsesItByDefaultAndTheExactCombineWhenAsked) {
     EXPECT_THROW(exact.combineCompact(exact.weights(lights)), std::logic_error);
 }
 
+// The two kernels (binary16 read in place with AVX + F16C, or decoded float)
+// give the same bits: the same products summed in the same order, no FMA.
+TEST_F(CompactTest, ScalarAndF16cKernelsGiveTheSameBits) {
+    const std::vector<PunctualLight> lights = {
+        parseLightSpec("pos=0.8,1.6,0.9 color=1,0.7,0.4 intensity=2"),
+        parseLightSpec("pos=1.3,1.5,1.2 intensity=1 spot=0,-1,0,25,60")};
+    CachePlayer fast(cacheDir_, PlayerOptions{});
+    PlayerOptions scalarOptions;
+    scalarOptions.forceScalarCombine = true;
+    CachePlayer scalar(cacheDir_, scalarOptions);
+    const std::vector<float> w = fast.weights(lights);
+    EXPECT_EQ(fast.combineCompact(w).pixels, scalar.combineCompact(w).pixels);
+}
+
 // A damaged part: the player refuses the cache, naming the file and the tile.
 // A stale one (the images changed since) is ignored: exact frames.
 TEST_F(CompactTest, DamagedPartIsRefusedAndAStaleOneIgnored) {

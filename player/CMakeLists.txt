@@ -2,6 +2,7 @@
 # (hence scene and cache_format), never on precompute.
 add_library(relume_player
   src/compact_build.cpp
+  src/compact_factor.cpp
   src/compact_kernel.cpp
   src/compact_main.cpp
   src/player.cpp
@@ -17,6 +18,26 @@ set_source_files_properties(src/compact_kernel.cpp PROPERTIES COMPILE_OPTIONS -f
 add_executable(relume-player cmd/relume-player.cpp)
 target_link_libraries(relume-player PRIVATE relume::player)
 relume_set_warnings(relume-player)
+
+# relume-compact's factoring again, compiled for AVX2 + FMA (Eigen chooses its
+# kernels at compile time: twice as fast here). A shared library of its own,
+# every symbol hidden and bound locally (-Bsymbolic), so that its code runs
+# only through factorImageMatrixAvx2, which the player calls where the CPU
+# has AVX2 and FMA.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_library(relume_player_avx2 SHARED src/compact_factor.cpp)
+  target_compile_definitions(relume_player_avx2 PRIVATE RELUME_FACTOR_FUNCTION=factorImageMatrixAvx2)
+  target_compile_options(relume_player_avx2 PRIVATE -mavx2 -mfma -fvisibility=hidden
+    -fvisibility-inlines-hidden)
+  target_link_options(relume_player_avx2 PRIVATE -Wl,-Bsymbolic
+    -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/player_avx2.map)
+  set_target_properties(relume_player_avx2 PROPERTIES LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/player_avx2.map)
+  target_include_directories(relume_player_avx2 PRIVATE src)
+  target_link_libraries(relume_player_avx2 PRIVATE relume::estimator Eigen3::Eigen)
+  relume_set_warnings(relume_player_avx2)
+  target_link_libraries(relume_player PRIVATE relume_player_avx2)
+  target_compile_definitions(relume_player PRIVATE RELUME_HAVE_COMPACT_AVX2)
+endif()
 
 add_executable(relume-compact cmd/relume-compact.cpp)
 target_link_libraries(relume-compact PRIVATE relume::player)

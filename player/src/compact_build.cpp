@@ -2,13 +2,13 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <random>
 #include <stdexcept>
 
 #include <fmt/format.h>
 #include <tbb/parallel_for.h>
 #include <Eigen/Dense>
 
+#include "compact_factor.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
@@ -16,6 +16,22 @@
 #include "relume/player/player.h"
 
 namespace relume {
+
+namespace detail {
+bool cpuHasAvx2Fma() {
+#if defined(RELUME_HAVE_COMPACT_AVX2)
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+    return false;
+#endif
+}
+#if !defined(RELUME_HAVE_COMPACT_AVX2)
+FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
+                                   const FactorOptions& options) {
+    return factorImageMatrix(columns, n, normSquared, options);
+}
+#endif
+}  // namespace detail
 
 namespace {
 
@@ -39,34 +55,11 @@ struct TileResult {
     std::vector<CheckSums> checks;
 };
 
-// Rounds a matrix's entries to binary16, as the writer will store them.
-void roundToHalf(MatrixXf& m) {
-    for (Index i = 0; i < m.size(); ++i)
-        m.data()[i] = cache::floatFromHalf(cache::halfFromFloat(m.data()[i]));
-}
-
 double squaredNorm(const MatrixXf& m) {
     double s = 0;
     for (Index i = 0; i < m.size(); ++i)
         s += static_cast<double>(m.data()[i]) * static_cast<double>(m.data()[i]);
     return s;
-}
-
-// ‖A − U diag(σ) Vᵀ‖_F² = ‖A‖² − 2 Σ_j σ_j u_jᵀ A v_j + Σ_ij σ_i σ_j (UᵀU)_ij (VᵀV)_ij,
-// for the stored (rounded) U and V, which need not be exactly orthonormal.
-double residualSquared(const MatrixXf& a, double normSquared, const MatrixXf& u,
-                       const Eigen::VectorXf& sigma, const MatrixXf& v) {
-    const MatrixXf av = a * v;  // 3072 × r
-    double cross = 0;
-    for (Index j = 0; j < sigma.size(); ++j)
-        cross += static_cast<double>(sigma[j]) * static_cast<double>(u.col(j).dot(av.col(j)));
-    const MatrixXf gu = u.transpose() * u, gv = v.transpose() * v;
-    double approx = 0;
-    for (Index i = 0; i < sigma.size(); ++i)
-        for (Index j = 0; j < sigma.size(); ++j)
-            approx += static_cast<double>(sigma[i]) * static_cast<double>(sigma[j]) *
-                      static_cast<double>(gu(i, j)) * static_cast<double>(gv(i, j));
-    return std::max(0.0, normSquared - 2.0 * cross + approx);
 }
 
 TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
@@ -94,75 +87,27 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
         for (CheckSums& c : result.checks) c.values = 3 * uint64_t{rect.width} * rect.height;
         return result;
     }
-    const double tolerance2 = options.tolerance * options.tolerance * result.normSquared;
-    const Index full = std::min<Index>(n, kRows);
-    const Index cap = options.maxRank > 0 ? std::min<Index>(full, options.maxRank) : full;
-    const Index sketchLimit = std::min<Index>(full, cap + options.blockSize);
-
-    // Range finder: Q grows by blocks of A·Ω, orthogonalised against the
-    // basis so far (twice: one pass loses orthogonality in float), until the
-    // projection keeps all but (tolerance / 2)² of ‖A‖².
-    std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + tile);
-    std::normal_distribution<float> gauss;
-    MatrixXf q(kRows, 0), b(0, n);
-    double captured = 0;
-    while (q.cols() < sketchLimit) {
-        const Index k = q.cols();
-        const Index block = std::min<Index>(options.blockSize, sketchLimit - k);
-        MatrixXf omega(n, block);
-        for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
-        MatrixXf y = a * omega;
-        if (k > 0) {
-            y -= q * (q.transpose() * y);
-            y -= q * (q.transpose() * y);
-        }
-        const MatrixXf qi =
-            Eigen::HouseholderQR<MatrixXf>(y).householderQ() * MatrixXf::Identity(kRows, block);
-        MatrixXf bi = qi.transpose() * a;
-        q.conservativeResize(Eigen::NoChange, k + block);
-        q.rightCols(block) = qi;
-        b.conservativeResize(k + block, Eigen::NoChange);
-        b.bottomRows(block) = bi;
-        captured += squaredNorm(bi);
-        if (result.normSquared - captured <= 0.25 * tolerance2) break;
-    }
-    const double outside = std::max(0.0, result.normSquared - captured);
-
-    // A ≈ Q B = (Q U_B) Σ V_Bᵀ; keep the smallest rank within 0.9 of the
-    // tolerance (the rest is room for rounding to binary16).
-    Eigen::BDCSVD<MatrixXf> svd(b, Eigen::ComputeThinU | Eigen::ComputeThinV);
-    const Eigen::VectorXf s = svd.singularValues();
-    std::vector<double> tail(static_cast<size_t>(s.size()) + 1, 0.0);  // Σ_{j ≥ r} s_j²
-    for (Index j = s.size() - 1; j >= 0; --j)
-        tail[static_cast<size_t>(j)] = tail[static_cast<size_t>(j) + 1] +
-                                       static_cast<double>(s[j]) * static_cast<double>(s[j]);
-    Index rank = std::min<Index>(s.size(), cap);
-    for (Index r = 0; r <= std::min<Index>(s.size(), cap); ++r)
-        if (outside + tail[static_cast<size_t>(r)] <= 0.81 * tolerance2) {
-            rank = r;
-            break;
-        }
-    const MatrixXf uFull = q * svd.matrixU();
-    MatrixXf u, v;
-    Eigen::VectorXf sigma;
-    while (true) {
-        u = uFull.leftCols(rank);
-        v = svd.matrixV().leftCols(rank);
-        sigma = s.head(rank);
-        roundToHalf(u);
-        roundToHalf(v);
-        result.residualSquared = residualSquared(a, result.normSquared, u, sigma, v);
-        if (result.residualSquared <= tolerance2 || rank >= std::min<Index>(s.size(), cap)) break;
-        rank = std::min<Index>(std::min<Index>(s.size(), cap), rank + std::max<Index>(1, rank / 8));
-    }
-    result.capped = result.residualSquared > tolerance2;
-
+    detail::FactorOptions fo;
+    fo.tolerance = options.tolerance;
+    fo.maxRank = options.maxRank;
+    fo.blockSize = options.blockSize;
+    fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
+    static const bool avx2 = detail::cpuHasAvx2Fma();
+    detail::FactorResult fr = avx2 ? detail::factorImageMatrixAvx2(
+                                         a.data(), static_cast<uint32_t>(n), result.normSquared, fo)
+                                   : detail::factorImageMatrix(a.data(), static_cast<uint32_t>(n),
+                                                               result.normSquared, fo);
+    result.residualSquared = fr.residualSquared;
+    result.capped = fr.capped;
+    const Index rank = static_cast<Index>(fr.sigma.size());
     cache::CompactTileFactors& f = result.factors;
-    f.sigma.assign(sigma.data(), sigma.data() + rank);
-    f.u.assign(u.data(), u.data() + u.size());  // column-major: column j contiguous
-    f.vt.resize(static_cast<size_t>(rank * n));
-    for (Index j = 0; j < rank; ++j)
-        for (Index i = 0; i < n; ++i) f.vt[static_cast<size_t>(j * n + i)] = v(i, j);
+    f.sigma = std::move(fr.sigma);
+    f.u = std::move(fr.u);
+    f.vt = std::move(fr.vt);
+    const Eigen::Map<const MatrixXf> u(f.u.data(), kRows, rank);
+    const Eigen::Map<const Eigen::VectorXf> sigma(f.sigma.data(), rank);
+    // Vᵀ is stored row-major (r × n): as a column-major n × r matrix V.
+    const Eigen::Map<const MatrixXf> v(f.vt.data(), n, rank);
 
     // The check frames over this tile: exact A·W against U diag(σ) Vᵀ W.
     const cache::TileRect rect = reader.tileRect(tile);

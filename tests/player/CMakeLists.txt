@@ -1,6 +1,11 @@
 relume_add_test_binary(relume_player_tests
-  SOURCES box_cache.cpp compact_test.cpp player_test.cpp progressive_test.cpp
+  SOURCES box_cache.cpp compact_factor_test.cpp compact_test.cpp player_test.cpp progressive_test.cpp
   LIBS relume_test_support relume::player relume::precompute relume::scene relume::cache_format fmt::fmt)
+# compact_factor_test.cpp tests the player's internal factoring (white box).
+target_include_directories(relume_player_tests PRIVATE ${PROJECT_SOURCE_DIR}/player/src)
+if(TARGET relume_player_avx2)
+  target_link_libraries(relume_player_tests PRIVATE relume_player_avx2)
+endif()
 
 # Command-line behaviour: a light outside the keys' region warns; a bad cache
 # or scene gives one line and a non-zero exit.

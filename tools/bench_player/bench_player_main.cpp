@@ -39,6 +39,7 @@
 #include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/core/parse.h"
 #include "relume/player/compact.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
@@ -228,7 +229,7 @@ ImageRGB sum(const ImageRGB& a, const ImageRGB& b) {
     return r;
 }
 
-void goalRows(const std::string& name, const std::string& dir, int threads) {
+void goalRows(const std::string& name, const std::string& dir, int threads, double tolerance) {
     PlayerOptions eo;
     eo.threads = threads;
     eo.verifyChecksums = false;
@@ -236,6 +237,7 @@ void goalRows(const std::string& name, const std::string& dir, int threads) {
     CachePlayer exact(dir, eo);
     const uint64_t trees = exact.reader().trees().size();
     CompactBuildOptions co;
+    co.tolerance = tolerance;
     const CompactBuildReport report = buildCompact(exact, dir, co);
     PlayerOptions po = eo;
     po.useCompact = true;
@@ -280,11 +282,11 @@ void goalRows(const std::string& name, const std::string& dir, int threads) {
     };
     auto worst = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
     std::printf(
-        "| %s | %" PRIu64
+        "| %s, T = %g | %" PRIu64
         " | %.0f MiB | %.1f MiB (1/%.1f), rank %.1f | %.1f s | %.0f (%.0f) | "
         "%.1f; %.2f %% | %.1f (%.1f) = **%.0f fps** | %.2f %% (worst %.2f %%); combined %.2f %% | "
         "%.3f %% (worst %.3f %%) |\n",
-        name.c_str(), trees, static_cast<double>(report.rgbeBytes) / (1 << 20),
+        name.c_str(), tolerance, trees, static_cast<double>(report.rgbeBytes) / (1 << 20),
         static_cast<double>(report.compactBytes) / (1 << 20),
         static_cast<double>(report.rgbeBytes) / static_cast<double>(report.compactBytes),
         report.meanRank, report.seconds, med(exactMs), med(exactCombineMs), med(firstMs),
@@ -397,9 +399,16 @@ int main(int argc, char** argv) {
                    "only issue 11's rows, on this prebuilt cache (repeatable; its compact part "
                    "is rebuilt)",
                    true);
+        args.value("--goal-tolerance", "T",
+                   "relume-compact --tolerance for the --goal rows (repeatable; default 0.01)",
+                   true);
         if (!args.parse(argc, argv)) return 0;
         if (args.has("--goal")) {
             log::setVerbose(false);
+            std::vector<double> tolerances;
+            for (const std::string& t : args.all("--goal-tolerance"))
+                tolerances.push_back(parse::number(t, "--goal-tolerance"));
+            if (tolerances.empty()) tolerances.push_back(0.01);
             const int goalThreads = static_cast<int>(
                 args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
             std::printf(
@@ -415,7 +424,8 @@ int main(int argc, char** argv) {
                 const size_t eq = spec.find('=');
                 if (eq == std::string::npos)
                     throw UsageError("--goal", "expected NAME=CACHE, got '" + spec + "'");
-                goalRows(spec.substr(0, eq), spec.substr(eq + 1), goalThreads);
+                for (double t : tolerances)
+                    goalRows(spec.substr(0, eq), spec.substr(eq + 1), goalThreads, t);
             }
             return 0;
         }

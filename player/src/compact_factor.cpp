@@ -1,0 +1,162 @@
+// One tile's factorisation (docs/player.md, "Compact combine"). This file is
+// compiled twice: into relume_player for any x86-64 (SSE2), and into
+// relume_player_avx2, a shared library of its own built with AVX2 and FMA
+// (Eigen picks its kernels at compile time), whose symbols are hidden and
+// bound locally so that nothing else ever runs its code on a CPU without them.
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "compact_factor.h"
+#include "relume/cache_format/compact.h"
+
+#ifndef RELUME_FACTOR_FUNCTION
+#define RELUME_FACTOR_FUNCTION factorImageMatrix
+#define RELUME_FACTOR_EXPORT
+#else
+#define RELUME_FACTOR_EXPORT __attribute__((visibility("default")))
+#endif
+
+namespace relume::detail {
+
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXf;
+constexpr Index kRows = cache::kCompactRows;
+
+// Rounds a matrix's entries to binary16, as the writer will store them.
+void roundToHalf(MatrixXf& m) {
+    for (Index i = 0; i < m.size(); ++i)
+        m.data()[i] = cache::floatFromHalf(cache::halfFromFloat(m.data()[i]));
+}
+
+double squaredNorm(const MatrixXf& m) {
+    double s = 0;
+    for (Index i = 0; i < m.size(); ++i)
+        s += static_cast<double>(m.data()[i]) * static_cast<double>(m.data()[i]);
+    return s;
+}
+
+// ‖A − U diag(σ) Vᵀ‖_F² = ‖A‖² − 2 Σ_j σ_j u_jᵀ A v_j + Σ_ij σ_i σ_j (UᵀU)_ij (VᵀV)_ij,
+// for the stored (rounded) U and V, which need not be exactly orthonormal.
+template <class A>
+double residualSquared(const A& a, double normSquared, const MatrixXf& u,
+                       const Eigen::VectorXf& sigma, const MatrixXf& v) {
+    const MatrixXf av = a * v;  // 3072 × r
+    double cross = 0;
+    for (Index j = 0; j < sigma.size(); ++j)
+        cross += static_cast<double>(sigma[j]) * static_cast<double>(u.col(j).dot(av.col(j)));
+    const MatrixXf gu = u.transpose() * u, gv = v.transpose() * v;
+    double approx = 0;
+    for (Index i = 0; i < sigma.size(); ++i)
+        for (Index j = 0; j < sigma.size(); ++j)
+            approx += static_cast<double>(sigma[i]) * static_cast<double>(sigma[j]) *
+                      static_cast<double>(gu(i, j)) * static_cast<double>(gv(i, j));
+    return std::max(0.0, normSquared - 2.0 * cross + approx);
+}
+
+}  // namespace
+
+RELUME_FACTOR_EXPORT FactorResult RELUME_FACTOR_FUNCTION(const float* columns, uint32_t columnCount,
+                                                         double normSquared,
+                                                         const FactorOptions& options) {
+    FactorResult result;
+    const Index n = columnCount;
+    const Eigen::Map<const MatrixXf> a(columns, kRows, n);
+    const double tolerance2 = options.tolerance * options.tolerance * normSquared;
+    // The residual is measured in float products, to about 1e-6 of ‖A‖²
+    // (about 1 % of tolerance² at 1 %): accepting 2 % below keeps the bound.
+    const double accept2 = 0.98 * tolerance2;
+    const Index full = std::min<Index>(n, kRows);
+    const Index cap = options.maxRank > 0 ? std::min<Index>(full, Index{options.maxRank}) : full;
+    const Index sketchLimit = std::min<Index>(full, cap + Index{options.blockSize});
+
+    // Range finder: Q grows by blocks of A·Ω, orthogonalised against the
+    // basis so far (twice: one pass loses orthogonality in float), until the
+    // projection keeps all but (tolerance / 2)² of ‖A‖².
+    std::mt19937_64 rng(options.seed);
+    std::normal_distribution<float> gauss;
+    MatrixXf q(kRows, 0), b(0, n);  // b = QᵀA, built block by block
+    MatrixXf u, v;
+    Eigen::VectorXf sigma;
+    Index rank = 0;
+    // Rounds: grow Q until the indicator says it holds enough; truncate,
+    // round, measure the residual exactly. In float, Q drifts from
+    // orthogonality where one direction dominates a tile (a bright spot), and
+    // the indicator then counts energy twice: a round whose measured residual
+    // is above the tolerance makes Q orthonormal again, recomputes B = QᵀA and
+    // grows Q further.
+    double captured = 0;
+    bool oneMoreBlock = true;  // a round adds at least one block
+    while (true) {
+        while (q.cols() < sketchLimit) {
+            const Index k = q.cols();
+            if (!oneMoreBlock && normSquared - captured <= 0.25 * tolerance2) break;
+            oneMoreBlock = false;
+            const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
+            MatrixXf omega(n, block);
+            for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
+            MatrixXf y = a * omega;
+            if (k > 0) {
+                y -= q * (q.transpose() * y);
+                y -= q * (q.transpose() * y);
+            }
+            const MatrixXf qi =
+                Eigen::HouseholderQR<MatrixXf>(y).householderQ() * MatrixXf::Identity(kRows, block);
+            MatrixXf bi = qi.transpose() * a;
+            q.conservativeResize(Eigen::NoChange, k + block);
+            q.rightCols(block) = qi;
+            b.conservativeResize(k + block, Eigen::NoChange);
+            b.bottomRows(block) = bi;
+            captured += squaredNorm(bi);
+        }
+        const double outside = std::max(0.0, normSquared - captured);
+
+        // A ≈ Q B = (Q U_B) Σ V_Bᵀ; keep the smallest rank within 0.9 of the
+        // tolerance (the rest is room for rounding to binary16).
+        Eigen::BDCSVD<MatrixXf> svd(b, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        const Eigen::VectorXf s = svd.singularValues();
+        std::vector<double> tail(static_cast<size_t>(s.size()) + 1, 0.0);  // Σ_{j ≥ r} s_j²
+        for (Index j = s.size() - 1; j >= 0; --j)
+            tail[static_cast<size_t>(j)] = tail[static_cast<size_t>(j) + 1] +
+                                           static_cast<double>(s[j]) * static_cast<double>(s[j]);
+        const Index most = std::min<Index>(s.size(), cap);
+        rank = most;
+        for (Index r = 0; r <= most; ++r)
+            if (outside + tail[static_cast<size_t>(r)] <= 0.81 * tolerance2) {
+                rank = r;
+                break;
+            }
+        const MatrixXf uFull = q * svd.matrixU();
+        while (true) {
+            u = uFull.leftCols(rank);
+            v = svd.matrixV().leftCols(rank);
+            sigma = s.head(rank);
+            roundToHalf(u);
+            roundToHalf(v);
+            result.residualSquared = residualSquared(a, normSquared, u, sigma, v);
+            if (result.residualSquared <= accept2 || rank >= most) break;
+            rank = std::min<Index>(most, rank + std::max<Index>(1, rank / 8));
+        }
+        if (result.residualSquared <= accept2 || q.cols() >= sketchLimit) break;
+        const Index k = q.cols();
+        q = Eigen::HouseholderQR<MatrixXf>(q).householderQ() * MatrixXf::Identity(kRows, k);
+        b = q.transpose() * a;
+        captured = squaredNorm(b);
+        oneMoreBlock = true;
+    }
+    result.capped = result.residualSquared > tolerance2;
+
+    result.sigma.assign(sigma.data(), sigma.data() + rank);
+    result.u.assign(u.data(), u.data() + u.size());  // column-major: column j contiguous
+    result.vt.resize(static_cast<size_t>(rank * n));
+    for (Index j = 0; j < rank; ++j)
+        for (Index i = 0; i < n; ++i) result.vt[static_cast<size_t>(j * n + i)] = v(i, j);
+    return result;
+}
+
+}  // namespace relume::detail

@@ -1,0 +1,38 @@
+// One tile's low-rank factorisation for relume-compact (compact_factor.cpp,
+// docs/player.md "Compact combine"): the blocked randomised range finder with
+// its exact error indicator, Eigen's SVD of the small QᵀA, truncation to the
+// smallest rank within the tolerance, U and V rounded to binary16 and the
+// residual measured on the rounded values. Two builds of the same code: the
+// portable one and one compiled for AVX2 + FMA, chosen at run time.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace relume::detail {
+
+struct FactorOptions {
+    double tolerance = 0.01;  // ‖A − Â‖_F ≤ tolerance · ‖A‖_F
+    uint32_t maxRank = 0;     // 0: no cap
+    uint32_t blockSize = 16;
+    uint64_t seed = 1;  // the sketch's random numbers
+};
+
+struct FactorResult {
+    std::vector<float> sigma;  // r
+    std::vector<float> u;      // r × 3072, column j contiguous, binary16-exact
+    std::vector<float> vt;     // r × n, row j contiguous, binary16-exact
+    double residualSquared = 0;
+    bool capped = false;  // the rank cap stopped it above the tolerance
+};
+
+// `columns`: the 3072 × n matrix A, column-major (column i the i-th tree's
+// image, planar channels); `normSquared` = ‖A‖_F² > 0. Thread-safe.
+FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSquared,
+                               const FactorOptions& options);
+// The same compiled for AVX2 + FMA: call only where cpuHasAvx2Fma().
+FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
+                                   const FactorOptions& options);
+bool cpuHasAvx2Fma();
+
+}  // namespace relume::detail

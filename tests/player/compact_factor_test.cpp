@@ -1,0 +1,87 @@
+// relume-compact's tile factorisation (player/src/compact_factor.h), white
+// box: a tile where one bright spot dominates (a VPL next to a surface) is
+// where float's loss of orthogonality made the range finder's indicator count
+// energy twice and stop early. Both builds (portable, AVX2 + FMA) must meet
+// the tolerance there, measured here in double.
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "compact_factor.h"
+#include "relume/cache_format/format.h"
+
+namespace relume::detail {
+namespace {
+
+constexpr uint32_t kRows = cache::kCompactRows;
+
+// 3072 × n: a smooth rank-12 image for every tree, 8 trees with a spike at
+// one pixel 1e4 times brighter, and noise at 1e-3 of the smooth part; seed 3.
+std::vector<float> spikyTile(uint32_t n) {
+    std::mt19937 rng(3);
+    std::normal_distribution<float> gauss;
+    std::uniform_real_distribution<float> u01;
+    std::vector<float> basis(12 * kRows);
+    for (uint32_t j = 0; j < 12; ++j)
+        for (uint32_t row = 0; row < kRows; ++row)
+            basis[j * kRows + row] =
+                1.0f + 0.5f * std::sin(0.01f * static_cast<float>(row * (j + 1)));
+    std::vector<float> a(size_t{kRows} * n);
+    for (uint32_t i = 0; i < n; ++i) {
+        float* column = a.data() + size_t{i} * kRows;
+        for (uint32_t j = 0; j < 12; ++j) {
+            const float c = u01(rng) / static_cast<float>(j + 1);
+            for (uint32_t row = 0; row < kRows; ++row) column[row] += c * basis[j * kRows + row];
+        }
+        for (uint32_t row = 0; row < kRows; ++row)
+            column[row] = std::max(0.0f, column[row] + 1e-3f * gauss(rng));
+        if (i % (n / 8) == 0) column[(i * 37) % kRows] += 1e4f;
+    }
+    return a;
+}
+
+double measuredResidual(const std::vector<float>& a, uint32_t n, const FactorResult& f) {
+    const size_t r = f.sigma.size();
+    double norm2 = 0, residual2 = 0;
+    for (uint32_t i = 0; i < n; ++i)
+        for (uint32_t row = 0; row < kRows; ++row) {
+            double approx = 0;
+            for (size_t j = 0; j < r; ++j)
+                approx +=
+                    double(f.u[j * kRows + row]) * double(f.sigma[j]) * double(f.vt[j * n + i]);
+            const double v = double(a[size_t{i} * kRows + row]);
+            norm2 += v * v;
+            residual2 += (v - approx) * (v - approx);
+        }
+    return std::sqrt(residual2 / norm2);
+}
+
+TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
+    const uint32_t n = 256;
+    const std::vector<float> a = spikyTile(n);
+    double norm2 = 0;
+    for (float v : a) norm2 += double(v) * double(v);
+    FactorOptions o;
+    o.tolerance = 0.01;
+    std::vector<FactorResult (*)(const float*, uint32_t, double, const FactorOptions&)> builds = {
+        factorImageMatrix};
+    if (cpuHasAvx2Fma()) builds.push_back(factorImageMatrixAvx2);
+    for (size_t b = 0; b < builds.size(); ++b) {
+        const FactorResult f = builds[b](a.data(), n, norm2, o);
+        EXPECT_FALSE(f.capped) << "build " << b;
+        EXPECT_LT(f.sigma.size(), n / 2) << "build " << b;
+        const double residual = measuredResidual(a, n, f);
+        EXPECT_LE(residual, o.tolerance * (1 + 1e-4))
+            << "build " << b << " rank " << f.sigma.size();
+        // What it reports is what it stored, to 1 % of the tolerance's square
+        // (its residual is measured with float products).
+        EXPECT_NEAR(f.residualSquared / norm2, residual * residual,
+                    1e-2 * o.tolerance * o.tolerance)
+            << "build " << b;
+    }
+}
+
+}  // namespace
+}  // namespace relume::detail

@@ -149,7 +149,7 @@ set_tests_properties(cli.evaluate_writes_a_report PROPERTIES LABELS cli)
 # Release build only: its ~300 process starts would take ~25 minutes under ASan, and what
 # they check (exit status, message shape) is the same there.
 if(NOT RELUME_SANITIZE)
-  foreach(program precompute reference player inspect)
+  foreach(program precompute reference player inspect compact)
     add_test(NAME cli.fuzz_flags.${program}
       COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_fuzz.sh ${program} ${PROJECT_BINARY_DIR}/bin
         ${RELUME_DEFAULT_SCENE} ${out}/cli-fuzz-${program})

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # cli_fuzz.sh PROGRAM BIN_DIR SCENE WORK: every numeric flag of PROGRAM
-# (precompute, reference, player or inspect), given boundary and absurd values
+# (precompute, reference, player, inspect or compact), given boundary and absurd values
 # (0, negative, 2^31, 1e19, 1e39, -1e39, NaN, inf, a 500-digit number), must
 # end in exit status 0, 1 or 2 — never a crash or a signal (>= 128) — and when
 # it is an error, in exactly one stderr line of at most 400 characters. Valid
@@ -15,7 +15,7 @@ mkdir -p "$work"
 long=$(printf '9%.0s' $(seq 1 500))
 values=(0 -1 2147483648 1e19 1e39 -1e39 nan inf "$long" ${CLI_FUZZ_EXTRA_VALUES:-})
 cache=$work/cache
-if [ "$program" = player ] || [ "$program" = inspect ]; then
+if [ "$program" = player ] || [ "$program" = inspect ] || [ "$program" = compact ]; then
     "$bin/relume-precompute" "$scene" -o "$cache" --resolution 16x16 --quiet --no-sync --force \
         || { echo "cli_fuzz: cannot build the test cache"; exit 1; }
 fi
@@ -25,6 +25,9 @@ runs=0 failures=0 clear=0 accepted=0 crashes=0 unclear=0 silent=0
 valid_output() {
     if [ -e "$work/pre/manifest.rlm" ]; then
         "$bin/relume-inspect" "$work/pre" verify >/dev/null 2>&1 || return 1
+    fi
+    if [ "$program" = compact ]; then  # the compact part it wrote: every byte checked
+        "$bin/relume-inspect" "$cache" verify >/dev/null 2>&1 || return 1
     fi
     local exr
     for exr in "$work"/ref.exr "$work"/play_*.exr; do
@@ -66,6 +69,7 @@ pre=("$bin/relume-precompute" "$scene" -o "$work/pre" --resolution 8x8 --quiet -
 ref=("$bin/relume-reference" "$scene" -o "$work/ref.exr" --resolution 8x8 --spp 1 --quiet)
 play=("$bin/relume-player" "$cache" -o "$work/play_%04d.exr" --frames 1:1 --quiet)
 inspect=("$bin/relume-inspect" "$cache")
+compact=("$bin/relume-compact" "$cache" --quiet)
 
 for v in "${values[@]}"; do
     short=${v:0:12}
@@ -101,6 +105,10 @@ for v in "${values[@]}"; do
     check "player --light pos" "${play[@]}" --light "pos=1,1,$v"
     check "player --light intensity" "${play[@]}" --light "pos=1,1,1 intensity=$v"
     check "player --light color" "${play[@]}" --light "pos=1,1,1 color=$v,1,1"
+    elif [ "$program" = compact ]; then
+    for flag in --tolerance --max-rank --check-frames --threads --seed; do
+        check "compact $flag $short" "${compact[@]}" "$flag" "$v"
+    done
     else
     check "inspect coverage --at" "${inspect[@]}" coverage --at "$v,1,1" --probes 8
     check "inspect coverage --probes" "${inspect[@]}" coverage --at 1,1,1 --probes "$v"

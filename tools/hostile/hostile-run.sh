@@ -137,7 +137,7 @@ fi
 if wanted flags; then
 # --- flag values -------------------------------------------------------------
 tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
-for program in precompute reference player inspect; do
+for program in precompute reference player inspect compact; do
     out=$(CLI_FUZZ_EXTRA_VALUES="0.5 1e-30 -0 1e308 4294967297 1,2 0x10 +5" \
         "$root/tests/tools/cli_fuzz.sh" $program "$bin" "$box" "$work/flags-$program" 2>&1)
     note "$out"
@@ -146,7 +146,7 @@ for program in precompute reference player inspect; do
     tried=$((tried + r)) clear=$((clear + c)) accepted=$((accepted + a))
     crash=$((crash + x)) unclear=$((unclear + u)) silent=$((silent + s))
 done
-row "flag values (every numeric flag of 4 programs × 17 values)" $tried $clear $accepted $unclear $crash $silent
+row "flag values (every numeric flag of 5 programs × 17 values)" $tried $clear $accepted $unclear $crash $silent
 
 fi
 

@@ -19,7 +19,9 @@ stamp "release tests"
 ctest --test-dir build --output-on-failure -j "$jobs"
 
 stamp "sanitizer build (ASan + UBSan)"
-cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON > /dev/null
+# No benchmarks here: no test runs them (RELUME_BUILD_BENCHMARKS).
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON \
+  -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build build-asan -j "$jobs"
 stamp "sanitizer tests"
 # The cache format (bad-cache parsing above all) also runs with leak checking;

@@ -31,9 +31,14 @@ add_custom_command(OUTPUT ${RELUME_DEFAULT_SCENE}
   COMMENT "Writing the default scene ${RELUME_DEFAULT_SCENE}")
 add_custom_target(default_scene ALL DEPENDS ${RELUME_DEFAULT_SCENE})
 
-add_subdirectory(bench_precompute)
-add_subdirectory(bench_cache)
 add_subdirectory(fuzz)
-add_subdirectory(bench_player)
-add_subdirectory(bench_compact)
 add_subdirectory(evaluate)
+# The benchmarks: no test runs them, so the sanitizer build of scripts/check.sh
+# leaves them out (Eigen and TBB templates under ASan + UBSan cost minutes).
+option(RELUME_BUILD_BENCHMARKS "Build the relume-bench-* programs" ON)
+if(RELUME_BUILD_BENCHMARKS)
+  add_subdirectory(bench_precompute)
+  add_subdirectory(bench_cache)
+  add_subdirectory(bench_player)
+  add_subdirectory(bench_compact)
+endif()

@@ -43,3 +43,10 @@ endif()
 add_executable(relume-compact cmd/relume-compact.cpp)
 target_link_libraries(relume-compact PRIVATE relume::player)
 relume_set_warnings(relume-compact)
+
+# Under the sanitizers, Eigen's templates with full debug information make
+# these files take minutes each: line tables only (-g1).
+if(RELUME_SANITIZE)
+  set_source_files_properties(src/compact_factor.cpp src/compact_build.cpp PROPERTIES
+    COMPILE_OPTIONS -g1)
+endif()

@@ -15,6 +15,11 @@ target_link_libraries(relume_tools PUBLIC relume::scene
   PRIVATE relume::player relume::cache_format OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
   xxHash::xxhash fmt::fmt)
 relume_set_warnings(relume_tools)
+# OpenVDB's templates under the sanitizers with full debug information take
+# ten minutes: line tables only (-g1).
+if(RELUME_SANITIZE)
+  set_source_files_properties(src/vdb_io.cpp PROPERTIES COMPILE_OPTIONS -g1)
+endif()
 
 foreach(program relume-reference relume-make-scene relume-inspect relume-compare)
   add_executable(${program} cmd/${program}.cpp)

@@ -425,8 +425,9 @@ void CompactWriter::writeTile(uint32_t tileIndex, const CompactTileFactors& f) {
                             tileIndex, m.treeCount));
     const uint64_t size = compactTileBytes(r, n);
     m.block.assign(alignUp8(size), 0);
-    std::memcpy(m.block.data(), f.sigma.data(), 4 * r);
-    std::memcpy(m.block.data() + compactTileTreesOffset(r), f.trees.data(), 4 * n);
+    // (A black tile has no σ and no trees: memcpy must not see their null data.)
+    if (r > 0) std::memcpy(m.block.data(), f.sigma.data(), 4 * r);
+    if (n > 0) std::memcpy(m.block.data() + compactTileTreesOffset(r), f.trees.data(), 4 * n);
     auto* u = reinterpret_cast<uint16_t*>(m.block.data() + compactTileUOffset(r, n));
     for (uint64_t i = 0; i < f.u.size(); ++i) u[i] = halfFromFloat(f.u[i]);
     auto* v = reinterpret_cast<uint16_t*>(m.block.data() + compactTileVOffset(r, n));

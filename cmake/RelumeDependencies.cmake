@@ -55,6 +55,12 @@ relume_require(fmt_FOUND libfmt-dev "fmt")
 find_package(Eigen3 3.3 QUIET NO_MODULE)
 relume_require(Eigen3_FOUND libeigen3-dev "Eigen")
 
+# cpp-httplib (relume-view): Debian builds it as a shared library with
+# OpenSSL, zlib and Brotli support; its pkg-config file carries the matching
+# CPPHTTPLIB_* definitions, which every user must see (they change the ABI).
+pkg_check_modules(HTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
+relume_require(HTTPLIB_FOUND libcpp-httplib-dev "cpp-httplib")
+
 # OpenVDB ships only a find module, outside CMake's default path, and that
 # module needs Boost iostreams headers that libopenvdb-dev does not pull in.
 if(EXISTS /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)

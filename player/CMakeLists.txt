@@ -7,10 +7,29 @@ add_library(relume_player
   src/compact_main.cpp
   src/player.cpp
   src/player_main.cpp
-  src/trajectory.cpp)
+  src/trajectory.cpp
+  src/view_main.cpp
+  src/view_server.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/view_assets.cpp)
 add_library(relume::player ALIAS relume_player)
 target_include_directories(relume_player PUBLIC include)
-target_link_libraries(relume_player PUBLIC relume::estimator PRIVATE TBB::tbb fmt::fmt Eigen3::Eigen)
+target_link_libraries(relume_player PUBLIC relume::estimator PRIVATE TBB::tbb fmt::fmt Eigen3::Eigen
+  PkgConfig::HTTPLIB)
+target_include_directories(relume_player PRIVATE src)
+
+# relume-view's page: player/web's files, embedded into the library as bytes
+# (cmake/EmbedFiles.cmake), so that the program needs nothing beside itself.
+set(RELUME_VIEW_WEB_FILES
+  ${CMAKE_CURRENT_SOURCE_DIR}/web/index.html
+  ${CMAKE_CURRENT_SOURCE_DIR}/web/view.css
+  ${CMAKE_CURRENT_SOURCE_DIR}/web/view.js)
+string(REPLACE ";" "|" RELUME_VIEW_WEB_LIST "${RELUME_VIEW_WEB_FILES}")
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/view_assets.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/view_assets.cpp
+    -DNAMESPACE=relume::view -DFILES=${RELUME_VIEW_WEB_LIST}
+    -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  DEPENDS ${RELUME_VIEW_WEB_FILES} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  COMMENT "Embedding relume-view's page" VERBATIM)
 relume_set_warnings(relume_player)
 # The compact kernels' scalar and AVX paths promise the same bits: no FMA contraction.
 set_source_files_properties(src/compact_kernel.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
@@ -39,6 +58,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND NOT RELUME_SANITIZE)
   target_link_libraries(relume_player PRIVATE relume_player_avx2)
   target_compile_definitions(relume_player PRIVATE RELUME_HAVE_COMPACT_AVX2)
 endif()
+
+add_executable(relume-view cmd/relume-view.cpp)
+target_link_libraries(relume-view PRIVATE relume::player)
+relume_set_warnings(relume-view)
 
 add_executable(relume-compact cmd/relume-compact.cpp)
 target_link_libraries(relume-compact PRIVATE relume::player)

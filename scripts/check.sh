@@ -20,8 +20,10 @@ ctest --test-dir build --output-on-failure -j "$jobs"
 
 stamp "sanitizer build (ASan + UBSan)"
 # No benchmarks here: no test runs them (RELUME_BUILD_BENCHMARKS).
+# -O1 and line tables (-g1): the build takes half as long as at -O2 -g, the
+# tests hardly longer, and ASan's reports keep their file:line stacks.
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON \
-  -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build build-asan -j "$jobs"
 stamp "sanitizer tests"
 # The cache format (bad-cache parsing above all) also runs with leak checking;

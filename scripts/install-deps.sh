@@ -21,6 +21,7 @@ packages=(
   libxxhash-dev        # xxHash64 checksums
   libfmt-dev           # fmt: text formatting
   libeigen3-dev        # Eigen: linear algebra (compact playback representation)
+  libcpp-httplib-dev   # cpp-httplib: relume-view's HTTP server
   jq                   # JSON edits in tools/hostile/hostile-run.sh
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
 )

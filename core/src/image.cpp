@@ -17,6 +17,7 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
@@ -255,8 +256,7 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
     writePngPreview(path, image, exposureStops, {});
 }
 
-bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
-                     const std::vector<TextLabel>& labels) {
+std::vector<unsigned char> tonemapSrgb8(const ImageRGB& image, float exposureStops) {
     const float scale = std::exp2(exposureStops);
     std::vector<unsigned char> bytes(image.pixels.size() * 3);
     for (size_t i = 0; i < image.pixels.size(); ++i)
@@ -265,6 +265,29 @@ bool writePngPreview(const std::string& path, const ImageRGB& image, float expos
             bytes[3 * i + static_cast<size_t>(c)] =
                 static_cast<unsigned char>(std::lround(v * 255.0f));
         }
+    return bytes;
+}
+
+std::vector<unsigned char> encodePngPreview(const ImageRGB& image, float exposureStops,
+                                            int compressionLevel) {
+    std::vector<unsigned char> bytes = tonemapSrgb8(image, exposureStops);
+    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("png:compressionLevel", std::clamp(compressionLevel, 0, 9));
+    std::vector<unsigned char> png;
+    OIIO::Filesystem::IOVecOutput proxy(png);
+    auto out = OIIO::ImageOutput::create("png");
+    if (!out || !out->supports("ioproxy"))
+        throw IoError("PNG", "OpenImageIO cannot write PNG to memory: " + OIIO::geterror());
+    out->set_ioproxy(&proxy);
+    if (!out->open("frame.png", spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) ||
+        !out->close())
+        throw IoError("PNG", "cannot encode PNG: " + out->geterror());
+    return png;
+}
+
+bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
+                     const std::vector<TextLabel>& labels) {
+    std::vector<unsigned char> bytes = tonemapSrgb8(image, exposureStops);
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
     bool labelled = labels.empty();
     if (!labels.empty()) {

@@ -144,6 +144,10 @@ int playerMain(int argc, const char* const* argv) {
         std::vector<std::vector<PunctualLight>> frames;
         if (args.has("--light")) {
             std::vector<PunctualLight> lights;
+            if (args.all("--light").size() > kMaxLightsPerFrame)
+                throw UsageError("--light", "at most " + std::to_string(kMaxLightsPerFrame) +
+                                                " lights, got " +
+                                                std::to_string(args.all("--light").size()));
             for (const auto& spec : args.all("--light")) {
                 lights.push_back(parseLightSpec(spec, "--light"));
                 const std::string why = unusableLight(lights.back(), &player.scene());
@@ -151,16 +155,20 @@ int playerMain(int argc, const char* const* argv) {
             }
             frames.push_back(lights);
         } else {
-            std::vector<PunctualLight> path = args.has("--trajectory")
-                                                  ? loadTrajectory(args.get("--trajectory"))
-                                                  : player.keyLights();
-            for (size_t i = 0; i < path.size(); ++i) {
-                const std::string why = unusableLight(path[i], &player.scene());
-                if (!why.empty())
-                    throw FileError(args.has("--trajectory") ? args.get("--trajectory") : cacheDir,
-                                    "frame " + std::to_string(i + 1), why);
-                frames.push_back({path[i]});
-            }
+            frames = args.has("--trajectory") ? loadTrajectoryFrames(args.get("--trajectory"))
+                                              : std::vector<std::vector<PunctualLight>>();
+            if (!args.has("--trajectory"))
+                for (const PunctualLight& l : player.keyLights()) frames.push_back({l});
+            for (size_t i = 0; i < frames.size(); ++i)
+                for (size_t j = 0; j < frames[i].size(); ++j) {
+                    const std::string why = unusableLight(frames[i][j], &player.scene());
+                    if (!why.empty())
+                        throw FileError(
+                            args.has("--trajectory") ? args.get("--trajectory") : cacheDir,
+                            "frame " + std::to_string(i + 1) +
+                                (frames[i].size() > 1 ? " light " + std::to_string(j + 1) : ""),
+                            why);
+                }
         }
         size_t first = 1, last = frames.size();
         if (args.has("--frames")) {

@@ -1,5 +1,6 @@
 #include "relume/player/trajectory.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -9,6 +10,7 @@
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 #include "relume/scene/light_json.h"
+#include "relume/scene/limits.h"
 #include "relume/scene/scene.h"
 
 namespace relume {
@@ -66,31 +68,86 @@ std::vector<PunctualLight> fromCsv(const std::string& path) {
     return frames;
 }
 
-std::vector<PunctualLight> fromJson(const std::string& path) {
+// Each frame: one light object, or {"lights": [light, ...]} (several lights).
+std::vector<std::vector<PunctualLight>> fromJson(const std::string& path) {
     nlohmann::json list = readJsonArray(path, "frames");
-    std::vector<PunctualLight> frames;
+    std::vector<std::vector<PunctualLight>> frames;
     for (size_t i = 0; i < list.size(); ++i) {
-        PunctualLight l = lightFromJson(list[i], path, "frames[" + std::to_string(i) + "]");
-        l.name = "trajectory frame " + std::to_string(i + 1);
-        frames.push_back(l);
+        const std::string element = "frames[" + std::to_string(i) + "]";
+        const std::string name = "trajectory frame " + std::to_string(i + 1);
+        std::vector<PunctualLight> lights;
+        if (list[i].is_object() && list[i].contains("lights")) {
+            const nlohmann::json& set = list[i]["lights"];
+            if (!set.is_array() || set.empty())
+                throw FileError(path, element + ".lights", "expected a non-empty array of lights");
+            if (set.size() > kMaxLightsPerFrame)
+                throw FileError(path, element + ".lights",
+                                "at most " + std::to_string(kMaxLightsPerFrame) +
+                                    " lights per frame, got " + std::to_string(set.size()));
+            for (size_t j = 0; j < set.size(); ++j) {
+                lights.push_back(
+                    lightFromJson(set[j], path, element + ".lights[" + std::to_string(j) + "]"));
+                lights.back().name = name + " light " + std::to_string(j + 1);
+            }
+        } else {
+            lights.push_back(lightFromJson(list[i], path, element));
+            lights.back().name = name;
+        }
+        frames.push_back(std::move(lights));
     }
+    return frames;
+}
+
+std::vector<std::vector<PunctualLight>> singleLightFrames(std::vector<PunctualLight> path) {
+    std::vector<std::vector<PunctualLight>> frames;
+    frames.reserve(path.size());
+    for (auto& l : path) frames.push_back({std::move(l)});
     return frames;
 }
 
 }  // namespace
 
-std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::string& lightName) {
-    if (endsWith(path, ".csv")) return fromCsv(path);
+std::vector<std::vector<PunctualLight>> loadTrajectoryFrames(const std::string& path,
+                                                             const std::string& lightName) {
+    if (endsWith(path, ".csv")) return singleLightFrames(fromCsv(path));
     if (endsWith(path, ".json")) return fromJson(path);
     if (endsWith(path, ".gltf") || endsWith(path, ".glb")) {
         Scene s = loadGltf(path);
         const SceneLight& l = s.light(lightName);
         std::vector<PunctualLight> frames;
         for (double t : l.frameTimes()) frames.push_back(l.at(t));
-        return frames;
+        return singleLightFrames(std::move(frames));
     }
     throw FileError(path, "file",
                     "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
+}
+
+std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::string& lightName) {
+    std::vector<std::vector<PunctualLight>> frames = loadTrajectoryFrames(path, lightName);
+    std::vector<PunctualLight> lights;
+    for (size_t i = 0; i < frames.size(); ++i) {
+        if (frames[i].size() != 1)
+            throw FileError(
+                path, "frames[" + std::to_string(i) + "]",
+                "expected one light per frame, got " + std::to_string(frames[i].size()));
+        lights.push_back(std::move(frames[i][0]));
+    }
+    return lights;
+}
+
+nlohmann::json lightToJson(const PunctualLight& light) {
+    // colour × intensity: intensity the largest channel, colour in [0, 1].
+    const glm::vec3 I = light.intensityWattsPerSr;
+    const float peak = std::max({I.x, I.y, I.z});
+    const glm::vec3 color = peak > 0.0f ? I / peak : glm::vec3(1.0f);
+    nlohmann::json j = {
+        {"pos", {light.positionWorld.x, light.positionWorld.y, light.positionWorld.z}},
+        {"color", {color.x, color.y, color.z}},
+        {"intensity", peak}};
+    if (light.type == PunctualLight::Type::Spot)
+        j["spot"] = {light.directionWorld.x, light.directionWorld.y, light.directionWorld.z,
+                     glm::degrees(light.innerConeRad), glm::degrees(light.outerConeRad)};
+    return j;
 }
 
 }  // namespace relume

@@ -100,6 +100,15 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
 bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
                      const std::vector<TextLabel>& labels);
 
+// The same tone mapping, as 8-bit sRGB bytes (RGB, rows top to bottom).
+std::vector<unsigned char> tonemapSrgb8(const ImageRGB& image, float exposureStops);
+
+// A PNG of tonemapSrgb8(image, exposureStops) in memory (OpenImageIO), at zlib
+// level `compressionLevel` (0-9; 1 is fast: interactive frames). Throws
+// IoError naming "PNG" when OpenImageIO fails.
+std::vector<unsigned char> encodePngPreview(const ImageRGB& image, float exposureStops,
+                                            int compressionLevel = 1);
+
 // The monospace font labels are drawn in, or "" when it is not installed.
 std::string labelFontPath();
 

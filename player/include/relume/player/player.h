@@ -115,6 +115,8 @@ class CachePlayer {
     const Camera& camera() const { return camera_; }
     const Scene& scene() const { return *scene_; }
     const cache::CacheReader& reader() const { return *reader_; }
+    // The scene's ray tracer (Embree): thread-safe queries.
+    const RayTracer& tracer() const { return *tracer_; }
 
     // The keys the cache was built from, as playback lights.
     std::vector<PunctualLight> keyLights() const;

@@ -5,17 +5,30 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "relume/scene/light.h"
 
 namespace relume {
 
 // CSV: one frame per line, "x,y,z" optionally followed by ",r,g,b" and
 // ",intensity" (W/sr); '#' starts a comment; a first line that is not numeric
-// is a header. JSON: {"frames": [{"pos": [x,y,z], "color": [r,g,b],
-// "intensity": I, "spot": [dx,dy,dz,innerDeg,outerDeg]}, ...]}. glTF/GLB: the
-// (only, or `lightName`) light's animation at its keyframes. Throws FileError
-// naming the file and the line or frame.
+// is a header. JSON: {"frames": [FRAME, ...]}, each FRAME one light object
+// {"pos": [x,y,z], "color": [r,g,b], "intensity": I, "spot": [dx,dy,dz,
+// innerDeg,outerDeg]} or several, {"lights": [light, ...]} (at most
+// kMaxLightsPerFrame). glTF/GLB: the (only, or `lightName`) light's animation
+// at its keyframes. Throws FileError naming the file and the line or frame.
+std::vector<std::vector<PunctualLight>> loadTrajectoryFrames(const std::string& path,
+                                                             const std::string& lightName = "");
+
+// The same for trajectories of one light per frame (FileError naming the
+// first frame with several).
 std::vector<PunctualLight> loadTrajectory(const std::string& path,
                                           const std::string& lightName = "");
+
+// One light as a trajectory's (or a viewer request's) light object: "color"
+// scaled so that its largest channel is 1, "intensity" that channel's W/sr;
+// "spot" for spots. lightFromJson(lightToJson(l)) gives l back (to float rounding).
+nlohmann::json lightToJson(const PunctualLight& light);
 
 }  // namespace relume

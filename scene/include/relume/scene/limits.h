@@ -3,6 +3,7 @@
 // are refused with the one-line error of their source, never clamped.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include <glm/glm.hpp>
@@ -21,6 +22,9 @@ inline constexpr double kMaxIntensity = 1e9;
 // Lights, keys and the camera must lie within the scene's bounding box grown
 // by this many bounding-box diagonals on every side.
 inline constexpr float kSceneRegionGrowth = 10.0f;
+// Lights in one frame (--light flags, a trajectory frame, a viewer request):
+// each costs a visibility ray per tree and a shadow ray per G-buffer sample.
+inline constexpr size_t kMaxLightsPerFrame = 64;
 
 // The message for a point outside the scene's region ("" when inside):
 // "(x, y, z) lies outside the scene's region (lo)..(hi), its bounds grown by

@@ -1,0 +1,5 @@
+#include "relume/player/view.h"
+
+int main(int argc, char** argv) {
+    return relume::viewMain(argc, argv);
+}

@@ -1,0 +1,109 @@
+// relume-view: an HTTP server that lights a cache live in the browser
+// (docs/view.md). It serves the single-page viewer (player/web, embedded at
+// build time) and a JSON scripting API over one CachePlayer:
+//   GET  /api/info    the cache: resolution, keys, trees, bounds, camera, layers;
+//   POST /api/frame   lights → PNG (headers: frame time, coverage, passes);
+//   POST /api/passes  the same, every progressive pass as it is combined;
+//   POST /api/pick    a pixel → the surface point and normal seen there;
+//   POST /api/export  the frame as the player's multi-layer EXR, written into
+//                     the directory given at start-up, never one from a request.
+// Every malformed request is answered 4xx with {"error": "..."}; the server
+// goes on. Frames are rendered one at a time (the player's own pool makes each
+// one parallel); a newer frame request cancels the progressive passes of an
+// older one between passes.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "relume/player/player.h"
+
+namespace relume {
+
+struct ViewOptions {
+    std::string bindAddress = "127.0.0.1";  // loopback only unless asked
+    int port = 8080;                        // 0: any free port (tests)
+    // Where POST /api/export writes; empty: export is refused (403).
+    std::string exportDir;
+    PlayerOptions player;
+    // Request bodies beyond this many bytes are refused (413).
+    size_t maxBodyBytes = 1 << 20;
+    // HTTP worker threads (concurrent connections served); frames still
+    // render one at a time.
+    int httpThreads = 8;
+};
+
+// A request the API refuses: the HTTP status (4xx) and a one-line reason.
+struct RequestError : std::runtime_error {
+    RequestError(int statusCode, const std::string& text)
+        : std::runtime_error(text), status(statusCode), message(text) {}
+    int status = 400;
+    std::string message;
+};
+
+// What POST /api/frame (and /api/passes, /api/export) asks for, parsed and
+// checked against the cache's scene (ViewServer::parseFrameRequest).
+struct FrameRequest {
+    std::vector<PunctualLight> lights;  // 1..kMaxLightsPerFrame
+    float exposure = 0.0f;              // stops, [-40, 40]
+    enum class Layer { Combined, Direct, Indirect } layer = Layer::Combined;
+    // /api/passes: the progressive combine's options; /api/frame ignores
+    // them unless "progressive" is true (then the last pass is answered).
+    bool progressive = false;
+    double budgetMs = 0.0;  // 0: every pass
+    uint64_t seed = 1;
+    std::string name;  // /api/export: the file's name, [A-Za-z0-9_.-]{1,64} without ".."
+};
+
+class ViewServer {
+  public:
+    // Opens the cache (CachePlayer's errors) and checks the export directory
+    // (FileError when it is given and is not a writable directory).
+    ViewServer(const std::string& cacheDir, const ViewOptions& options);
+    ~ViewServer();
+    ViewServer(const ViewServer&) = delete;
+    ViewServer& operator=(const ViewServer&) = delete;
+
+    // Binds the address and port; throws std::runtime_error naming them when
+    // it cannot. Returns the port bound (the free one when options.port is 0).
+    int bind();
+    // Serves until stop() (from any thread, or a signal handler's thread).
+    // bind() first.
+    void serve();
+    void stop();
+
+    // The JSON of GET /api/info.
+    nlohmann::json info() const;
+    // Parses a request body; throws RequestError (400) naming the field.
+    FrameRequest parseFrameRequest(const std::string& body) const;
+    // The layer the request asks for, rendered (thread-safe: one frame at a
+    // time). `cancel`, when given, is polled between progressive passes.
+    struct Rendered {
+        Frame frame;
+        ImageRGB image;  // the requested layer
+        double seconds = 0;
+    };
+    Rendered render(const FrameRequest& request, const std::atomic<bool>* cancel = nullptr,
+                    const std::function<bool(const Rendered&)>& onPass = {});
+
+    CachePlayer& player() { return *player_; }
+
+  private:
+    struct Http;
+    std::string cacheDir_;
+    ViewOptions options_;
+    std::unique_ptr<CachePlayer> player_;
+    std::unique_ptr<Http> http_;
+};
+
+// The command-line program relume-view; returns the exit code.
+int viewMain(int argc, const char* const* argv);
+
+}  // namespace relume

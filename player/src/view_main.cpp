@@ -1,0 +1,88 @@
+// relume-view: serves a cache's viewer and scripting API until interrupted.
+#include <csignal>
+#include <cstdio>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "relume/cache_format/reader.h"
+#include "relume/core/cli.h"
+#include "relume/core/error.h"
+#include "relume/core/log.h"
+#include "relume/player/view.h"
+
+namespace relume {
+namespace {
+
+// The server a SIGINT / SIGTERM stops (a signal handler may only set a flag:
+// a watcher thread does the stopping).
+volatile std::sig_atomic_t stopRequested = 0;
+void onSignal(int) {
+    stopRequested = 1;
+}
+
+}  // namespace
+
+int viewMain(int argc, const char* const* argv) {
+    return cli::guardedMain("relume-view", [&]() -> int {
+        cli::Args args("relume-view",
+                       "Lights a relume cache live in the browser: serves a single-page viewer "
+                       "and a JSON API\n"
+                       "(docs/view.md) on this machine's loopback interface unless --bind says "
+                       "otherwise.");
+        args.positional("CACHE", "a cache directory written by relume-precompute");
+        args.value("--port", "N", "TCP port (default 8080; 0: any free port, printed)");
+        args.value("--bind", "ADDR",
+                   "address to listen on (default 127.0.0.1; 0.0.0.0 serves every interface)");
+        args.value("--export-dir", "DIR",
+                   "where POST /api/export (the page's Export EXR) writes; without it export is "
+                   "refused");
+        args.value("--scene", "FILE",
+                   "the scene the cache was built from (default: the path the cache records)");
+        args.value("--threads", "T", "render threads (default: all cores)");
+        args.value("--http-threads", "N", "connections served at once (default 8)");
+        args.flag("--exact", "always the full combine, even where the cache has a compact part");
+        args.flag("--no-verify", "skip chunk checksum verification");
+        args.flag("--quiet", "only errors");
+        if (!args.parse(argc, argv)) return 0;
+        if (args.has("--quiet")) log::setVerbose(false);
+
+        ViewOptions options;
+        options.port = static_cast<int>(args.integer("--port", 8080, 0, 65535));
+        options.bindAddress = args.get("--bind", "127.0.0.1");
+        if (options.bindAddress.empty()) throw UsageError("--bind", "empty address");
+        options.exportDir = args.get("--export-dir");
+        options.httpThreads = static_cast<int>(args.integer("--http-threads", 8, 1, 256));
+        options.player.scenePath = args.get("--scene");
+        options.player.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
+        options.player.verifyChecksums = !args.has("--no-verify");
+        options.player.useCompact = !args.has("--exact");
+
+        const std::string cacheDir = args.positionals()[0];
+        ViewServer server(cacheDir, options);
+        const int port = server.bind();
+        const std::string host =
+            options.bindAddress == "0.0.0.0" ? std::string("127.0.0.1") : options.bindAddress;
+        // The URL on stdout (scripts read it), the rest on stderr.
+        std::printf("http://%s:%d/\n", host.c_str(), port);
+        std::fflush(stdout);
+        log::info(fmt::format("relume-view: serving {} ({}×{}, {} trees{}) on {}:{}; Ctrl-C stops",
+                              cacheDir, server.player().width(), server.player().height(),
+                              server.player().reader().trees().size(),
+                              server.player().playsCompact() ? ", compact" : "",
+                              options.bindAddress, port));
+        std::signal(SIGINT, onSignal);
+        std::signal(SIGTERM, onSignal);
+        std::thread watcher([&] {
+            while (!stopRequested) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            server.stop();
+        });
+        server.serve();
+        stopRequested = 1;
+        watcher.join();
+        log::info("relume-view: stopped");
+        return 0;
+    });
+}
+
+}  // namespace relume

@@ -1,0 +1,560 @@
+// relume-view's server: the HTTP routes over one CachePlayer (view.h).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <regex>
+#include <thread>
+
+#include <fmt/format.h>
+#include <httplib.h>
+
+#include "relume/cache_format/compact.h"
+#include "relume/cache_format/reader.h"
+#include "relume/core/error.h"
+#include "relume/core/image.h"
+#include "relume/core/log.h"
+#include "relume/player/trajectory.h"
+#include "relume/player/view.h"
+#include "relume/scene/light_json.h"
+#include "relume/scene/limits.h"
+#include "relume/scene/ray_tracer.h"
+#include "relume/scene/scene.h"
+#include "view_assets.h"
+
+namespace relume {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+double secondsSince(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+json vec3Json(const glm::vec3& v) {
+    return json::array({v.x, v.y, v.z});
+}
+
+const char* compactStateName(cache::CompactState state) {
+    switch (state) {
+        case cache::CompactState::Current:
+            return "current";
+        case cache::CompactState::Stale:
+            return "stale";
+        default:
+            return "absent";
+    }
+}
+
+std::string contentType(const std::string& name) {
+    auto ends = [&](const char* s) {
+        const std::string suffix = s;
+        return name.size() >= suffix.size() &&
+               name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+    };
+    if (ends(".html")) return "text/html; charset=utf-8";
+    if (ends(".js")) return "text/javascript; charset=utf-8";
+    if (ends(".css")) return "text/css; charset=utf-8";
+    if (ends(".svg")) return "image/svg+xml";
+    return "application/octet-stream";
+}
+
+void sendJson(httplib::Response& res, int status, const json& body) {
+    res.status = status;
+    res.set_content(body.dump(), "application/json");
+}
+
+void sendError(httplib::Response& res, int status, const std::string& message) {
+    sendJson(res, status, json{{"error", message}});
+}
+
+// A number field: finite and in [lo, hi], or RequestError naming it.
+double numberField(const json& body, const char* field, double fallback, double lo, double hi) {
+    if (!body.contains(field)) return fallback;
+    const json& v = body[field];
+    if (!v.is_number())
+        throw RequestError(400, fmt::format("{}: expected a number, got {}", field, v.dump()));
+    const double d = v.get<double>();
+    if (!std::isfinite(d) || d < lo || d > hi)
+        throw RequestError(400, fmt::format("{}: {} is outside [{}, {}]", field, d, lo, hi));
+    return d;
+}
+
+// Little-endian u32, the length prefix of /api/passes's records.
+void appendU32(std::string& out, size_t value) {
+    for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xffu));
+}
+
+}  // namespace
+
+struct ViewServer::Http {
+    httplib::Server server;
+    std::mutex renderMutex;  // one frame at a time: the pool already uses every core
+    std::atomic<uint64_t> frameRequests{0};
+    // The latest frame request per session ("session" in the body): an older
+    // request's progressive passes stop when a newer one of its session arrives.
+    std::mutex sessionMutex;
+    std::map<std::string, uint64_t> latestOfSession;
+    std::atomic<uint64_t> exports{0};
+    bool bound = false;
+    std::atomic<bool> stopping{false};
+    std::atomic<bool> serving{false};
+};
+
+ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
+    : cacheDir_(cacheDir), options_(options), http_(std::make_unique<Http>()) {
+    if (!options_.exportDir.empty()) {
+        std::error_code ec;
+        if (!std::filesystem::is_directory(options_.exportDir, ec))
+            throw FileError(options_.exportDir, "--export-dir", "is not a directory");
+    }
+    player_ = std::make_unique<CachePlayer>(cacheDir, options_.player);
+}
+
+ViewServer::~ViewServer() {
+    stop();
+}
+
+json ViewServer::info() const {
+    const CachePlayer& p = *player_;
+    const Camera& cam = p.camera();
+    json keys = json::array();
+    Bounds keyBounds;
+    for (const PunctualLight& l : p.keyLights()) {
+        keys.push_back(vec3Json(l.positionWorld));
+        keyBounds.extend(l.positionWorld);
+    }
+    json worldFromCamera = json::array();
+    for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r) worldFromCamera.push_back(cam.worldFromCamera[c][r]);
+    const std::vector<PunctualLight> keyLights = p.keyLights();
+    json firstKey = keyLights.empty() ? json() : lightToJson(keyLights.front());
+    return json{
+        {"cache", cacheDir_},
+        {"scene", p.scene().sourcePath},
+        {"width", p.width()},
+        {"height", p.height()},
+        {"trees", p.reader().trees().size()},
+        {"keys", keys},
+        {"keyLight", firstKey},
+        {"keyBounds", {{"min", vec3Json(keyBounds.min)}, {"max", vec3Json(keyBounds.max)}}},
+        {"sceneBounds",
+         {{"min", vec3Json(p.scene().bounds.min)}, {"max", vec3Json(p.scene().bounds.max)}}},
+        // Columns right, up, backward (the camera looks along −Z); yfov vertical.
+        {"camera",
+         {{"eye", vec3Json(cam.eyeWorld)},
+          {"worldFromCamera", worldFromCamera},
+          {"yfovDeg", glm::degrees(cam.yfovRad)}}},
+        {"layers", json::array({"combined", "direct", "indirect"})},
+        {"compact", compactStateName(p.compactState())},
+        {"playsCompact", p.playsCompact()},
+        {"export", !options_.exportDir.empty()},
+        {"limits",
+         {{"lights", kMaxLightsPerFrame},
+          {"intensity", kMaxIntensity},
+          {"coordinate", kMaxCoordinate},
+          {"bodyBytes", options_.maxBodyBytes}}},
+    };
+}
+
+FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
+    json body;
+    try {
+        body = json::parse(text);
+    } catch (const json::exception& e) {  // syntax, or a number beyond double
+        throw RequestError(400, std::string("body: malformed JSON: ") + e.what());
+    }
+    if (!body.is_object()) throw RequestError(400, "body: expected a JSON object");
+    static const char* const known[] = {"lights",   "exposure", "layer",   "progressive",
+                                        "budgetMs", "seed",     "session", "name"};
+    for (const auto& item : body.items())
+        if (std::find_if(std::begin(known), std::end(known),
+                         [&](const char* k) { return item.key() == k; }) == std::end(known))
+            throw RequestError(400, "body: unknown field '" + item.key() + "'");
+    FrameRequest r;
+    if (!body.contains("lights") || !body["lights"].is_array() || body["lights"].empty())
+        throw RequestError(400, "lights: expected a non-empty array of lights");
+    const json& lights = body["lights"];
+    if (lights.size() > kMaxLightsPerFrame)
+        throw RequestError(400, fmt::format("lights: at most {} lights, got {}", kMaxLightsPerFrame,
+                                            lights.size()));
+    for (size_t i = 0; i < lights.size(); ++i) {
+        const std::string element = "lights[" + std::to_string(i) + "]";
+        try {
+            r.lights.push_back(lightFromJson(lights[i], "request", element));
+        } catch (const FileError& e) {
+            // "request: lights[0].pos: ..." without the file part.
+            std::string m = e.what();
+            if (m.rfind("request: ", 0) == 0) m = m.substr(9);
+            throw RequestError(400, m);
+        }
+        r.lights.back().name = "light " + std::to_string(i + 1);
+        const std::string why = unusableLight(r.lights.back(), &player_->scene());
+        if (!why.empty()) throw RequestError(400, element + ": " + why);
+    }
+    r.exposure = static_cast<float>(numberField(body, "exposure", 0.0, -40.0, 40.0));
+    if (body.contains("layer")) {
+        const json& v = body["layer"];
+        const std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+        if (s == "combined")
+            r.layer = FrameRequest::Layer::Combined;
+        else if (s == "direct")
+            r.layer = FrameRequest::Layer::Direct;
+        else if (s == "indirect")
+            r.layer = FrameRequest::Layer::Indirect;
+        else
+            throw RequestError(
+                400, "layer: expected \"combined\", \"direct\" or \"indirect\", got " + v.dump());
+    }
+    if (body.contains("progressive")) {
+        if (!body["progressive"].is_boolean())
+            throw RequestError(400, "progressive: expected true or false");
+        r.progressive = body["progressive"].get<bool>();
+    }
+    r.budgetMs = numberField(body, "budgetMs", 0.0, 0.0, 600000.0);
+    r.seed = static_cast<uint64_t>(numberField(body, "seed", 1.0, 0.0, 9007199254740992.0));
+    if (body.contains("session") && !body["session"].is_string())
+        throw RequestError(400, "session: expected a string");
+    if (body.contains("name")) {
+        const json& v = body["name"];
+        static const std::regex safe("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}");
+        if (!v.is_string() || !std::regex_match(v.get<std::string>(), safe) ||
+            v.get<std::string>().find("..") != std::string::npos)
+            throw RequestError(
+                400, "name: expected 1 to 64 of A-Z a-z 0-9 _ . - (not a path), got " + v.dump());
+        r.name = v.get<std::string>();
+    }
+    return r;
+}
+
+ViewServer::Rendered ViewServer::render(const FrameRequest& request,
+                                        const std::atomic<bool>* cancel,
+                                        const std::function<bool(const Rendered&)>& onPass) {
+    std::lock_guard<std::mutex> lock(http_->renderMutex);
+    const auto start = Clock::now();
+    Rendered out;
+    auto compose = [&](const Frame& frame, Rendered& r) {
+        const ImageRGB& d = frame.direct;
+        const ImageRGB& i = frame.indirect;
+        switch (request.layer) {
+            case FrameRequest::Layer::Direct:
+                r.image = d;
+                break;
+            case FrameRequest::Layer::Indirect:
+                r.image = i;
+                break;
+            default:
+                r.image = ImageRGB(d.width, d.height);
+                for (size_t k = 0; k < r.image.pixels.size(); ++k)
+                    r.image.pixels[k] = d.pixels[k] + i.pixels[k];
+        }
+        r.seconds = secondsSince(start);
+    };
+    // With a current compact part every frame is final at once: one pass.
+    if (request.progressive && !player_->playsCompact()) {
+        ProgressiveOptions po;
+        po.seed = request.seed;
+        po.budgetSeconds = 1e-3 * request.budgetMs;
+        out.frame = player_->renderProgressive(
+            request.lights, po, [&](const Frame& frame, const ProgressivePass& pass) {
+                if (cancel && cancel->load()) return false;
+                if (!onPass || pass.final) return true;  // the final pass is returned
+                Rendered r;
+                r.frame.progress = pass;
+                r.frame.coverage = frame.coverage;
+                r.frame.timing = frame.timing;
+                compose(frame, r);
+                return onPass(r) && !(cancel && cancel->load());
+            });
+    } else {
+        out.frame = player_->render(request.lights);
+    }
+    compose(out.frame, out);
+    return out;
+}
+
+int ViewServer::bind() {
+    Http& h = *http_;
+    httplib::Server& s = h.server;
+    s.set_payload_max_length(options_.maxBodyBytes);
+    const int threads = std::max(1, options_.httpThreads);
+    s.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+    s.set_read_timeout(10, 0);
+    s.set_write_timeout(10, 0);
+
+    // Errors as JSON, whatever produced them (unknown path, body too large).
+    s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+        if (!res.body.empty()) return;
+        std::string message;
+        if (res.status == 404)
+            message = "no such resource: " + req.method + " " + req.path;
+        else if (res.status == 413)
+            message = "request body too large";
+        else
+            message = "HTTP error " + std::to_string(res.status);
+        sendError(res, res.status, message);
+    });
+    s.set_exception_handler(
+        [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+            try {
+                std::rethrow_exception(ep);
+            } catch (const RequestError& e) {
+                sendError(res, e.status, e.message);
+            } catch (const std::exception& e) {
+                // A frame the player refuses (a non-finite pixel) or a failed
+                // export: the server's fault or the cache's, not the request's.
+                log::warn(fmt::format("relume-view: {} {}: {}", req.method, req.path, e.what()));
+                sendError(res, 500, e.what());
+            } catch (...) {
+                sendError(res, 500, "unknown error");
+            }
+        });
+
+    // The page.
+    auto serveFile = [](const std::string& name, httplib::Response& res) {
+        for (unsigned i = 0; i < view::kEmbeddedFileCount; ++i)
+            if (name == view::kEmbeddedFiles[i].name) {
+                res.set_content(reinterpret_cast<const char*>(view::kEmbeddedFiles[i].bytes),
+                                view::kEmbeddedFiles[i].size, contentType(name).c_str());
+                res.set_header("Cache-Control", "no-cache");
+                return true;
+            }
+        return false;
+    };
+    s.Get("/", [serveFile](const httplib::Request&, httplib::Response& res) {
+        serveFile("index.html", res);
+    });
+    s.Get(R"(/([A-Za-z0-9_-]+\.(html|js|css|svg)))",
+          [serveFile](const httplib::Request& req, httplib::Response& res) {
+              if (!serveFile(req.matches[1], res))
+                  sendError(res, 404, "no such resource: GET " + req.path);
+          });
+
+    // The API. Methods other than the route's get 405.
+    const std::map<std::string, std::string> routes = {{"/api/info", "GET"},
+                                                       {"/api/frame", "POST"},
+                                                       {"/api/passes", "POST"},
+                                                       {"/api/pick", "POST"},
+                                                       {"/api/export", "POST"}};
+    for (const auto& [path, method] : routes) {
+        auto wrong = [method = method](const httplib::Request& req, httplib::Response& res) {
+            res.set_header("Allow", method);
+            sendError(res, 405,
+                      req.method + " " + req.path + ": method not allowed (use " + method + ")");
+        };
+        if (method != "GET") s.Get(path, wrong);
+        if (method != "POST") s.Post(path, wrong);
+        s.Put(path, wrong);
+        s.Delete(path, wrong);
+        s.Patch(path, wrong);
+    }
+
+    s.Get("/api/info",
+          [this](const httplib::Request&, httplib::Response& res) { sendJson(res, 200, info()); });
+
+    // The cancellation flag of a frame request: set when a newer request of
+    // the same session arrives.
+    struct Ticket {
+        std::string session;
+        uint64_t id = 0;
+    };
+    auto takeTicket = [this](const std::string& body) {
+        Ticket t;
+        t.id = ++http_->frameRequests;
+        try {
+            json j = json::parse(body);
+            if (j.is_object() && j.contains("session") && j["session"].is_string())
+                t.session = j["session"].get<std::string>();
+        } catch (const std::exception&) {
+        }
+        if (!t.session.empty()) {
+            std::lock_guard<std::mutex> lock(http_->sessionMutex);
+            http_->latestOfSession[t.session] = t.id;
+            // Bounded: a client that invents sessions cannot grow the map forever.
+            if (http_->latestOfSession.size() > 4096) http_->latestOfSession.clear();
+        }
+        return t;
+    };
+    auto superseded = [this](const Ticket& t) {
+        if (t.session.empty()) return false;
+        std::lock_guard<std::mutex> lock(http_->sessionMutex);
+        auto it = http_->latestOfSession.find(t.session);
+        return it != http_->latestOfSession.end() && it->second != t.id;
+    };
+    auto frameHeaders = [](httplib::Response& res, const Rendered& r) {
+        const Frame& f = r.frame;
+        std::string coverage;
+        double worst = 1.0;
+        for (size_t i = 0; i < f.coverage.size(); ++i) {
+            coverage += fmt::format("{}{:.6f}", i ? "," : "", f.coverage[i]);
+            worst = std::min(worst, f.coverage[i]);
+        }
+        res.set_header("X-Relume-Frame-Ms", fmt::format("{:.3f}", 1e3 * r.seconds));
+        res.set_header("X-Relume-Coverage", coverage);
+        res.set_header("X-Relume-Coverage-Min", fmt::format("{:.6f}", worst));
+        res.set_header("X-Relume-Weight-Fraction",
+                       fmt::format("{:.6f}", f.progress.weightFraction));
+        res.set_header("X-Relume-Pass", std::to_string(f.progress.index));
+        res.set_header("X-Relume-Final", f.progress.final ? "1" : "0");
+        res.set_header("X-Relume-Compact", f.timing.compact ? "1" : "0");
+        res.set_header("Access-Control-Expose-Headers",
+                       "X-Relume-Frame-Ms, X-Relume-Coverage, X-Relume-Coverage-Min, "
+                       "X-Relume-Weight-Fraction, X-Relume-Pass, X-Relume-Final, X-Relume-Compact");
+    };
+
+    s.Post("/api/frame", [=](const httplib::Request& req, httplib::Response& res) {
+        FrameRequest request = parseFrameRequest(req.body);
+        takeTicket(req.body);  // a newer frame of the session stops older passes
+        Rendered r = render(request);
+        frameHeaders(res, r);
+        std::vector<unsigned char> png = encodePngPreview(r.image, request.exposure);
+        res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
+    });
+
+    // Every pass as a record: u32 length + JSON (the pass), u32 length + PNG.
+    s.Post("/api/passes", [=](const httplib::Request& req, httplib::Response& res) {
+        FrameRequest request = parseFrameRequest(req.body);
+        request.progressive = true;
+        auto ticket = std::make_shared<Ticket>(takeTicket(req.body));
+        res.set_header("Cache-Control", "no-store");
+        res.set_chunked_content_provider(
+            "application/x-relume-passes", [=](size_t, httplib::DataSink& sink) {
+                std::atomic<bool> cancel{false};
+                auto record = [&](const Rendered& r) {
+                    const Frame& f = r.frame;
+                    json meta = {{"pass", f.progress.index},
+                                 {"final", f.progress.final},
+                                 {"ms", 1e3 * r.seconds},
+                                 {"weightFraction", f.progress.weightFraction},
+                                 {"treesRead", f.progress.treesRead},
+                                 {"treesWeighted", f.progress.treesWeighted},
+                                 {"coverage", f.coverage},
+                                 {"compact", f.timing.compact}};
+                    std::vector<unsigned char> png = encodePngPreview(r.image, request.exposure);
+                    std::string bytes;
+                    const std::string m = meta.dump();
+                    appendU32(bytes, m.size());
+                    bytes += m;
+                    appendU32(bytes, png.size());
+                    bytes.append(reinterpret_cast<const char*>(png.data()), png.size());
+                    // A closed connection (the page moved the light) stops the passes.
+                    if (!sink.is_writable() || !sink.write(bytes.data(), bytes.size()) ||
+                        superseded(*ticket)) {
+                        cancel = true;
+                        return false;
+                    }
+                    return true;
+                };
+                try {
+                    Rendered last = render(request, &cancel, record);
+                    if (!cancel) record(last);
+                } catch (const std::exception& e) {
+                    log::warn(fmt::format("relume-view: POST /api/passes: {}", e.what()));
+                    return false;
+                }
+                sink.done();
+                return true;
+            });
+    });
+
+    s.Post("/api/pick", [this](const httplib::Request& req, httplib::Response& res) {
+        json body;
+        try {
+            body = json::parse(req.body);
+        } catch (const json::exception& e) {
+            throw RequestError(400, std::string("body: malformed JSON: ") + e.what());
+        }
+        if (!body.is_object()) throw RequestError(400, "body: expected a JSON object");
+        for (const auto& item : body.items())
+            if (item.key() != "x" && item.key() != "y")
+                throw RequestError(400, "body: unknown field '" + item.key() + "'");
+        const double x = numberField(body, "x", -1.0, 0.0, player_->width());
+        const double y = numberField(body, "y", -1.0, 0.0, player_->height());
+        if (!body.contains("x") || !body.contains("y"))
+            throw RequestError(400, "x, y: the pixel position is required");
+        const Camera& cam = player_->camera();
+        const glm::vec3 dir = cam.rayDirection(static_cast<float>(x), static_cast<float>(y),
+                                               player_->width(), player_->height());
+        const Hit hit = player_->tracer().intersect(cam.eyeWorld, dir);
+        if (!hit.found) {
+            sendJson(res, 200, json{{"hit", false}});
+            return;
+        }
+        // The normal on the camera's side of the surface.
+        glm::vec3 n = hit.geometricNormal;
+        if (glm::dot(n, dir) > 0.0f) n = -n;
+        sendJson(res, 200,
+                 json{{"hit", true},
+                      {"pos", vec3Json(cam.eyeWorld + hit.t * dir)},
+                      {"normal", vec3Json(n)},
+                      {"distance", hit.t}});
+    });
+
+    s.Post("/api/export", [=](const httplib::Request& req, httplib::Response& res) {
+        if (options_.exportDir.empty())
+            throw RequestError(403, "export is off: start relume-view with --export-dir DIR");
+        FrameRequest request = parseFrameRequest(req.body);
+        request.progressive = false;  // the exact (or compact) frame, never an estimate
+        Rendered r = render(request);
+        const uint64_t n = ++http_->exports;
+        const std::string name =
+            request.name.empty() ? fmt::format("view_{:04d}", n) : request.name;
+        const std::string file =
+            name.size() > 4 && name.compare(name.size() - 4, 4, ".exr") == 0 ? name : name + ".exr";
+        const std::string path = (std::filesystem::path(options_.exportDir) / file).string();
+        ImageRGB combined(r.frame.direct.width, r.frame.direct.height);
+        for (size_t k = 0; k < combined.pixels.size(); ++k)
+            combined.pixels[k] = r.frame.direct.pixels[k] + r.frame.indirect.pixels[k];
+        std::string lights;
+        json lightSet = json::array();
+        for (const PunctualLight& l : request.lights) lightSet.push_back(lightToJson(l));
+        std::map<std::string, std::string> attributes = {
+            {"relume:renderer", "relume-view"},
+            {"relume:cache", cacheDir_},
+            {"relume:lights", lightSet.dump()},
+            {"relume:compact", r.frame.timing.compact ? "1" : "0"},
+        };
+        writeExr(path,
+                 {{"", &combined}, {"direct", &r.frame.direct}, {"indirect", &r.frame.indirect}},
+                 attributes);
+        frameHeaders(res, r);
+        sendJson(res, 200, json{{"file", file}, {"ms", 1e3 * r.seconds}});
+    });
+
+    int port = 0;
+    if (options_.port == 0) {
+        port = s.bind_to_any_port(options_.bindAddress);
+        if (port < 0) port = 0;
+    } else if (s.bind_to_port(options_.bindAddress, options_.port)) {
+        port = options_.port;
+    }
+    if (port <= 0)
+        throw std::runtime_error(
+            fmt::format("cannot listen on {}:{} (in use, or not an address "
+                        "of this machine)",
+                        options_.bindAddress, options_.port));
+    h.bound = true;
+    return port;
+}
+
+void ViewServer::serve() {
+    if (!http_->bound) throw std::logic_error("ViewServer::serve before bind");
+    http_->serving = true;
+    if (!http_->stopping) http_->server.listen_after_bind();
+    http_->serving = false;
+}
+
+void ViewServer::stop() {
+    if (!http_ || !http_->bound) return;
+    http_->stopping = true;
+    // Before serve() has started listening, httplib's stop() is a no-op: wait
+    // for the listener (or for serve() never to run: it checks `stopping`).
+    for (int i = 0; i < 200 && http_->serving && !http_->server.is_running(); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    http_->server.stop();
+}
+
+}  // namespace relume

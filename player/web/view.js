@@ -1,0 +1,532 @@
+// relume-view's page: lights edited here, frames rendered by the server
+// (POST /api/frame, or /api/passes for every progressive pass), docs/view.md.
+'use strict';
+
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  info: null,
+  lights: [],
+  selected: 0,
+  exposure: 0,
+  layer: 'combined',
+  sets: {},             // name → lights (this browser's localStorage, per cache)
+  compareA: '',         // '' = the current lights, else a saved set's name
+  compareB: '',
+  flipB: false,
+  recording: null,      // frames recorded so far, or null
+  session: Math.random().toString(36).slice(2),
+  last: null,           // the last frame's statistics
+};
+
+// ---- camera: world ↔ image, as relume's Camera (x right, y down, looking along −Z)
+function camera() { return state.info.camera; }
+function column(m, c) { return [m[3 * c], m[3 * c + 1], m[3 * c + 2]]; }
+function dot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+function sub(a, b) { return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]; }
+function add(a, b) { return [a[0] + b[0], a[1] + b[1], a[2] + b[2]]; }
+function scale(a, s) { return [a[0] * s, a[1] * s, a[2] * s]; }
+function norm(a) { const l = Math.hypot(a[0], a[1], a[2]); return l > 0 ? scale(a, 1 / l) : [0, 0, -1]; }
+
+// World point → {x, y, depth} in pixels (depth: distance along the view axis; ≤ 0 behind).
+function project(p) {
+  const c = camera(), w = state.info.width, h = state.info.height;
+  const d = sub(p, c.eye);
+  const m = c.worldFromCamera;
+  const xc = dot(d, column(m, 0)), yc = dot(d, column(m, 1)), zc = dot(d, column(m, 2));
+  const tanHalf = Math.tan(0.5 * c.yfovDeg * Math.PI / 180), aspect = w / h;
+  const depth = -zc;
+  if (depth <= 1e-6) return { x: NaN, y: NaN, depth };
+  const ndcX = xc / (depth * tanHalf * aspect), ndcY = yc / (depth * tanHalf);
+  return { x: (ndcX + 1) * 0.5 * w, y: (1 - ndcY) * 0.5 * h, depth };
+}
+
+// Pixel (x, y) at view depth `depth` → world point.
+function unproject(x, y, depth) {
+  const c = camera(), w = state.info.width, h = state.info.height;
+  const tanHalf = Math.tan(0.5 * c.yfovDeg * Math.PI / 180), aspect = w / h;
+  const ndcX = 2 * x / w - 1, ndcY = 1 - 2 * y / h;
+  const m = c.worldFromCamera;
+  const dirCam = [ndcX * tanHalf * aspect * depth, ndcY * tanHalf * depth, -depth];
+  return add(c.eye, add(add(scale(column(m, 0), dirCam[0]), scale(column(m, 1), dirCam[1])),
+                        scale(column(m, 2), dirCam[2])));
+}
+
+// ---- colours: the picker shows sRGB; lights take linear RGB
+function srgbToLinear(v) { return v <= 0.04045 ? v / 12.92 : Math.pow((v + 0.055) / 1.055, 2.4); }
+function linearToSrgb(v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * Math.pow(v, 1 / 2.4) - 0.055; }
+function hexToLinear(hex) {
+  const n = parseInt(hex.slice(1), 16);
+  return [(n >> 16) & 255, (n >> 8) & 255, n & 255].map((c) => srgbToLinear(c / 255));
+}
+function linearToHex(rgb) {
+  const peak = Math.max(rgb[0], rgb[1], rgb[2], 1e-9);
+  return '#' + rgb.map((c) => Math.round(255 * linearToSrgb(Math.min(1, c / peak)))
+    .toString(16).padStart(2, '0')).join('');
+}
+
+// ---- lights as the API's JSON
+function lightJson(l) {
+  const j = { pos: l.pos.slice(), color: l.color.slice(), intensity: l.intensity };
+  if (l.spot) j.spot = [...norm(l.spot.dir), l.spot.inner, l.spot.outer];
+  return j;
+}
+function lightFromJson(j) {
+  const l = { pos: j.pos.slice(), color: (j.color || [1, 1, 1]).slice(),
+              intensity: j.intensity === undefined ? 1 : j.intensity, spot: null };
+  if (j.spot) l.spot = { dir: j.spot.slice(0, 3), inner: j.spot[3], outer: j.spot[4] };
+  return l;
+}
+function cloneLights(lights) { return lights.map((l) => lightFromJson(lightJson(l))); }
+// One trajectory frame as relume-player --trajectory reads it.
+function frameJson(lights) {
+  return lights.length === 1 ? lightJson(lights[0]) : { lights: lights.map(lightJson) };
+}
+function requestBody(lights, extra) {
+  return Object.assign({ lights: lights.map(lightJson), exposure: state.exposure,
+                         layer: state.layer, session: state.session }, extra || {});
+}
+
+// ---- rendering: at most one request in flight; a change while passes stream cancels them
+let inflight = null;  // {controller, token}
+let dirty = false;
+let token = 0;
+
+function requestFrame() {
+  dirty = true;
+  if (state.recording) recordFrame();
+  pump();
+}
+
+function pump() {
+  if (!dirty || !state.info) return;
+  if (inflight) {
+    // Passes in flight show an old light: stop them. A single frame is short: let it land.
+    if (inflight.passes) inflight.controller.abort(); else return;
+  }
+  dirty = false;
+  const my = ++token;
+  const controller = new AbortController();
+  const compare = $('compare').value;
+  const usePasses = compare === 'off' && $('progressive').checked && !state.info.playsCompact;
+  inflight = { controller, token: my, passes: usePasses };
+  let job;
+  if (compare === 'off') {
+    job = usePasses ? streamPasses(state.lights, controller.signal, $('image'))
+                    : fetchFrame(state.lights, controller.signal, $('image'));
+  } else {
+    const a = state.compareA ? state.sets[state.compareA] : state.lights;
+    const b = state.compareB ? state.sets[state.compareB] : state.lights;
+    job = fetchFrame(a, controller.signal, $('image'))
+      .then(() => fetchFrame(b || state.lights, controller.signal, $('imageB')));
+  }
+  job.catch((e) => { if (e.name !== 'AbortError') showError(e.message); })
+    .finally(() => {
+      if (inflight && inflight.token === my) inflight = null;
+      pump();
+    });
+}
+
+async function apiError(res) {
+  try { return (await res.json()).error || res.statusText; } catch (e) { return res.statusText; }
+}
+
+async function draw(canvas, blob) {
+  const bitmap = await createImageBitmap(blob);
+  canvas.getContext('2d').drawImage(bitmap, 0, 0);
+}
+
+async function fetchFrame(lights, signal, canvas) {
+  const res = await fetch('api/frame', { method: 'POST', signal,
+    headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(requestBody(lights)) });
+  if (!res.ok) throw new Error(await apiError(res));
+  const h = (k) => res.headers.get(k);
+  const coverage = (h('X-Relume-Coverage') || '').split(',').filter((s) => s).map(Number);
+  showStats({ ms: Number(h('X-Relume-Frame-Ms')), pass: Number(h('X-Relume-Pass')),
+              final: h('X-Relume-Final') === '1', weightFraction: Number(h('X-Relume-Weight-Fraction')),
+              compact: h('X-Relume-Compact') === '1', coverage });
+  await draw(canvas, await res.blob());
+}
+
+// POST /api/passes: records of u32 length + JSON, u32 length + PNG, one per pass.
+async function streamPasses(lights, signal, canvas) {
+  const res = await fetch('api/passes', { method: 'POST', signal,
+    headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(requestBody(lights)) });
+  if (!res.ok) throw new Error(await apiError(res));
+  const reader = res.body.getReader();
+  let buffer = new Uint8Array(0);
+  for (;;) {
+    const { done, value } = await reader.read();
+    if (done) break;
+    const joined = new Uint8Array(buffer.length + value.length);
+    joined.set(buffer); joined.set(value, buffer.length);
+    buffer = joined;
+    for (;;) {
+      const view = new DataView(buffer.buffer, buffer.byteOffset, buffer.byteLength);
+      if (buffer.length < 4) break;
+      const metaLength = view.getUint32(0, true);
+      if (buffer.length < 8 + metaLength) break;
+      const pngLength = view.getUint32(4 + metaLength, true);
+      const end = 8 + metaLength + pngLength;
+      if (buffer.length < end) break;
+      const meta = JSON.parse(new TextDecoder().decode(buffer.subarray(4, 4 + metaLength)));
+      const png = new Blob([buffer.slice(8 + metaLength, end)], { type: 'image/png' });
+      buffer = buffer.slice(end);
+      showStats(meta);
+      await draw(canvas, png);
+    }
+  }
+}
+
+function showStats(s) {
+  state.last = s;
+  $('frameMs').textContent = `${s.ms.toFixed(1)} ms${s.compact ? ' (compact)' : ''}`;
+  $('passInfo').textContent = s.final ? `pass ${s.pass + 1}, exact`
+    : `pass ${s.pass + 1}, ${(100 * s.weightFraction).toFixed(1)} % of the weight read`;
+  $('coverage').textContent = 'coverage ' + s.coverage.map((c) => (100 * c).toFixed(1) + ' %').join(', ');
+  const poor = s.coverage.map((c, i) => [c, i]).filter(([c]) => c < 0.99);
+  const warning = $('coverageWarning');
+  warning.hidden = poor.length === 0;
+  warning.textContent = poor.map(([c, i]) =>
+    `light ${i + 1}: only ${(100 * c).toFixed(1)} % covered, part of its light is missing`).join('; ');
+  setStatus('ready');
+}
+
+function setStatus(text, error) {
+  const el = $('status');
+  el.textContent = text;
+  el.classList.toggle('error', !!error);
+}
+function showError(message) { setStatus(message, true); }
+
+// ---- overlay: keys, lights, spot directions
+function drawOverlay() {
+  const canvas = $('overlay'), ctx = canvas.getContext('2d');
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  if (!state.info) return;
+  if ($('showKeys').checked) {
+    ctx.fillStyle = 'rgba(120, 200, 255, 0.8)';
+    for (const k of state.info.keys) {
+      const p = project(k);
+      if (p.depth > 0) ctx.fillRect(p.x - 1.5, p.y - 1.5, 3, 3);
+    }
+  }
+  const compare = $('compare').value;
+  if (compare === 'split') {
+    const x = Number($('split').value) * canvas.width;
+    ctx.strokeStyle = '#fff'; ctx.beginPath(); ctx.moveTo(x, 0); ctx.lineTo(x, canvas.height); ctx.stroke();
+    ctx.fillStyle = '#fff'; ctx.font = '12px sans-serif';
+    ctx.fillText('A', 6, 16); ctx.fillText('B', canvas.width - 14, 16);
+  }
+  if (compare !== 'off') return;
+  state.lights.forEach((l, i) => {
+    const p = project(l.pos);
+    if (!(p.depth > 0)) return;
+    if (l.spot) {
+      const q = project(add(l.pos, scale(norm(l.spot.dir), 0.25 * sceneSize())));
+      if (q.depth > 0) {
+        ctx.strokeStyle = '#fc4'; ctx.beginPath(); ctx.moveTo(p.x, p.y); ctx.lineTo(q.x, q.y); ctx.stroke();
+      }
+    }
+    ctx.beginPath(); ctx.arc(p.x, p.y, 7, 0, 2 * Math.PI);
+    ctx.fillStyle = linearToHex(l.color); ctx.fill();
+    ctx.lineWidth = i === state.selected ? 3 : 1.5;
+    ctx.strokeStyle = i === state.selected ? '#fc4' : '#000'; ctx.stroke();
+    ctx.lineWidth = 1;
+    ctx.fillStyle = '#fff'; ctx.font = '11px sans-serif'; ctx.fillText(String(i + 1), p.x + 9, p.y - 6);
+  });
+}
+
+function sceneSize() {
+  const b = state.info.sceneBounds;
+  return Math.hypot(...sub(b.max, b.min));
+}
+
+// ---- plan view: x to the right, z down, over the scene's bounds
+function planFrame() {
+  const b = state.info.sceneBounds, c = $('plan');
+  const margin = 0.05 * Math.max(b.max[0] - b.min[0], b.max[2] - b.min[2]);
+  const x0 = b.min[0] - margin, z0 = b.min[2] - margin;
+  const span = Math.max(b.max[0] - b.min[0], b.max[2] - b.min[2]) + 2 * margin;
+  return { toPlan: (p) => [(p[0] - x0) / span * c.width, (p[2] - z0) / span * c.height],
+           fromPlan: (u, v) => [x0 + u / c.width * span, z0 + v / c.height * span] };
+}
+
+function drawPlan() {
+  const c = $('plan'), ctx = c.getContext('2d');
+  ctx.clearRect(0, 0, c.width, c.height);
+  if (!state.info) return;
+  const f = planFrame(), b = state.info.sceneBounds;
+  const [ax, az] = f.toPlan(b.min), [bx, bz] = f.toPlan(b.max);
+  ctx.strokeStyle = '#666'; ctx.strokeRect(ax, az, bx - ax, bz - az);
+  const eye = f.toPlan(camera().eye);
+  ctx.fillStyle = '#aaa'; ctx.fillRect(eye[0] - 3, eye[1] - 3, 6, 6);
+  ctx.fillStyle = 'rgba(120, 200, 255, 0.8)';
+  for (const k of state.info.keys) { const p = f.toPlan(k); ctx.fillRect(p[0] - 1.5, p[1] - 1.5, 3, 3); }
+  state.lights.forEach((l, i) => {
+    const p = f.toPlan(l.pos);
+    ctx.beginPath(); ctx.arc(p[0], p[1], 6, 0, 2 * Math.PI);
+    ctx.fillStyle = linearToHex(l.color); ctx.fill();
+    ctx.strokeStyle = i === state.selected ? '#fc4' : '#000'; ctx.lineWidth = i === state.selected ? 3 : 1;
+    ctx.stroke(); ctx.lineWidth = 1;
+  });
+}
+
+// ---- the lights panel
+function numberInput(value, step, onInput) {
+  const input = document.createElement('input');
+  input.type = 'number'; input.step = step; input.value = Number(value.toPrecision(6));
+  input.addEventListener('input', () => { const v = Number(input.value); if (Number.isFinite(v)) onInput(v); });
+  return input;
+}
+
+function row(...children) {
+  const d = document.createElement('div'); d.className = 'row';
+  for (const c of children) d.append(c);
+  return d;
+}
+
+function renderLightsPanel() {
+  const box = $('lights');
+  box.textContent = '';
+  state.lights.forEach((l, i) => {
+    const div = document.createElement('div');
+    div.className = 'light' + (i === state.selected ? ' selected' : '');
+    div.addEventListener('mousedown', () => { if (state.selected !== i) { state.selected = i; refresh(false); } });
+    const title = document.createElement('strong'); title.textContent = `Light ${i + 1}`;
+    const remove = document.createElement('button'); remove.type = 'button'; remove.textContent = 'Remove';
+    remove.disabled = state.lights.length === 1;
+    remove.addEventListener('click', (e) => {
+      e.stopPropagation();
+      state.lights.splice(i, 1);
+      state.selected = Math.min(state.selected, state.lights.length - 1);
+      refresh(true);
+    });
+    const xyz = row('pos', ...[0, 1, 2].map((c) => numberInput(l.pos[c], 0.01, (v) => { l.pos[c] = v; changed(); })));
+    xyz.classList.add('xyz');
+    const colour = document.createElement('input'); colour.type = 'color'; colour.value = linearToHex(l.color);
+    colour.addEventListener('input', () => { l.color = hexToLinear(colour.value); changed(); });
+    const intensity = numberInput(l.intensity, 0.1, (v) => { if (v >= 0) { l.intensity = v; changed(); } });
+    const spot = document.createElement('input'); spot.type = 'checkbox'; spot.checked = !!l.spot;
+    spot.addEventListener('change', () => {
+      l.spot = spot.checked ? { dir: [0, -1, 0], inner: 20, outer: 35 } : null;
+      refresh(true);
+    });
+    const spotLabel = document.createElement('label'); spotLabel.append(spot, ' spot');
+    div.append(row(title, remove), xyz, row('colour', colour, 'W/sr', intensity), spotLabel);
+    if (l.spot) {
+      const dir = row('axis', ...[0, 1, 2].map((c) => numberInput(l.spot.dir[c], 0.05, (v) => { l.spot.dir[c] = v; changed(); })));
+      dir.classList.add('xyz');
+      const inner = numberInput(l.spot.inner, 1, (v) => { l.spot.inner = v; changed(); });
+      const outer = numberInput(l.spot.outer, 1, (v) => { l.spot.outer = v; changed(); });
+      div.append(dir, row('cone°', inner, outer));
+    }
+    box.append(div);
+  });
+}
+
+// A light edited in place (inputs keep focus): redraw overlays, render.
+function changed() { drawOverlay(); drawPlan(); requestFrame(); }
+// Lights added, removed, selected or moved by a handle: rebuild the panel too.
+function refresh(render) {
+  renderLightsPanel(); drawOverlay(); drawPlan();
+  if (render) requestFrame();
+}
+
+// ---- dragging in the image and in the plan view
+function canvasPoint(canvas, event) {
+  const r = canvas.getBoundingClientRect();
+  return [(event.clientX - r.left) * canvas.width / r.width, (event.clientY - r.top) * canvas.height / r.height];
+}
+
+function lightUnder(x, y) {
+  for (let i = state.lights.length - 1; i >= 0; --i) {
+    const p = project(state.lights[i].pos);
+    if (p.depth > 0 && Math.hypot(p.x - x, p.y - y) <= 10) return i;
+  }
+  return -1;
+}
+
+let drag = null;
+function setupImageEvents() {
+  const overlay = $('overlay');
+  overlay.addEventListener('mousedown', async (e) => {
+    const [x, y] = canvasPoint(overlay, e);
+    if ($('compare').value === 'split') { drag = { split: true }; return; }
+    if ($('compare').value === 'flip') { state.flipB = !state.flipB; showCompare(); return; }
+    const i = lightUnder(x, y);
+    if (i >= 0) {
+      state.selected = i;
+      drag = { light: i, depth: project(state.lights[i].pos).depth };
+      refresh(false);
+      return;
+    }
+    if ($('placeMode').checked) await place(x, y);
+  });
+  window.addEventListener('mousemove', (e) => {
+    if (!drag) return;
+    const [x, y] = canvasPoint(overlay, e);
+    if (drag.split) { $('split').value = Math.min(1, Math.max(0, x / overlay.width)); showCompare(); return; }
+    state.lights[drag.light].pos = unproject(x, y, drag.depth);
+    refresh(true);
+  });
+  window.addEventListener('mouseup', () => { drag = null; });
+  overlay.addEventListener('wheel', (e) => {
+    const [x, y] = canvasPoint(overlay, e);
+    const i = lightUnder(x, y);
+    if (i < 0) return;
+    e.preventDefault();
+    const p = project(state.lights[i].pos);
+    state.lights[i].pos = unproject(p.x, p.y, p.depth * Math.pow(1.05, Math.sign(e.deltaY)));
+    refresh(true);
+  }, { passive: false });
+
+  const plan = $('plan');
+  let planDrag = -1;
+  plan.addEventListener('mousedown', (e) => {
+    const [u, v] = canvasPoint(plan, e), f = planFrame();
+    planDrag = -1;
+    state.lights.forEach((l, i) => { const p = f.toPlan(l.pos); if (Math.hypot(p[0] - u, p[1] - v) <= 9) planDrag = i; });
+    if (planDrag >= 0) { state.selected = planDrag; refresh(false); }
+  });
+  window.addEventListener('mousemove', (e) => {
+    if (planDrag < 0) return;
+    const [u, v] = canvasPoint(plan, e), [x, z] = planFrame().fromPlan(u, v);
+    const l = state.lights[planDrag];
+    l.pos = [x, l.pos[1], z];
+    refresh(true);
+  });
+  window.addEventListener('mouseup', () => { planDrag = -1; });
+}
+
+async function place(x, y) {
+  const res = await fetch('api/pick', { method: 'POST', headers: { 'Content-Type': 'application/json' },
+                                        body: JSON.stringify({ x, y }) });
+  if (!res.ok) { showError(await apiError(res)); return; }
+  const hit = await res.json();
+  if (!hit.hit) { setStatus('no surface there'); return; }
+  const offset = Number($('placeOffset').value) || 0.2;
+  state.lights[state.selected].pos = add(hit.pos, scale(hit.normal, offset));
+  refresh(true);
+}
+
+// ---- alternatives: saved sets, A/B, export, recording
+function storageKey() { return 'relume-view:' + state.info.cache; }
+function loadSets() {
+  try { state.sets = JSON.parse(localStorage.getItem(storageKey()) || '{}'); } catch (e) { state.sets = {}; }
+}
+function storeSets() { localStorage.setItem(storageKey(), JSON.stringify(state.sets)); }
+
+function renderSets() {
+  const ul = $('sets');
+  ul.textContent = '';
+  for (const name of Object.keys(state.sets)) {
+    const li = document.createElement('li');
+    if (state.compareA === name) li.classList.add('a');
+    if (state.compareB === name) li.classList.add('b');
+    const label = document.createElement('span'); label.textContent = name;
+    const button = (text, f) => { const b = document.createElement('button'); b.type = 'button'; b.textContent = text; b.addEventListener('click', f); return b; };
+    li.append(label,
+      button('Load', () => { state.lights = cloneLights(state.sets[name].map(lightFromJson)); state.selected = 0; $('setName').value = name; refresh(true); }),
+      button('A', () => { state.compareA = state.compareA === name ? '' : name; renderSets(); requestFrame(); }),
+      button('B', () => { state.compareB = state.compareB === name ? '' : name; renderSets(); requestFrame(); }),
+      button('×', () => { delete state.sets[name]; if (state.compareA === name) state.compareA = ''; if (state.compareB === name) state.compareB = ''; storeSets(); renderSets(); }));
+    ul.append(li);
+  }
+}
+
+function showCompare() {
+  const mode = $('compare').value, b = $('imageB');
+  $('split').hidden = mode !== 'split';
+  b.hidden = mode === 'off' || (mode === 'flip' && !state.flipB);
+  b.style.clipPath = mode === 'split' ? `inset(0 0 0 ${100 * Number($('split').value)}%)` : 'none';
+  drawOverlay();
+}
+
+function download(name, text) {
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(new Blob([text], { type: 'application/json' }));
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+}
+
+function safeName() {
+  return ($('setName').value || 'set').replace(/[^A-Za-z0-9_.-]+/g, '_').replace(/^[.]+/, '').slice(0, 60) || 'set';
+}
+
+function recordFrame() {
+  const f = frameJson(state.lights), last = state.recording[state.recording.length - 1];
+  if (!last || JSON.stringify(last) !== JSON.stringify(f)) state.recording.push(f);
+  $('recordInfo').textContent = `${state.recording.length} frames`;
+}
+
+function setupPanelEvents() {
+  $('exposure').addEventListener('input', () => {
+    state.exposure = Number($('exposure').value);
+    $('exposureValue').textContent = state.exposure.toFixed(1);
+    requestFrame();
+  });
+  $('layer').addEventListener('change', () => { state.layer = $('layer').value; requestFrame(); });
+  $('showKeys').addEventListener('change', drawOverlay);
+  $('progressive').addEventListener('change', requestFrame);
+  $('addLight').addEventListener('click', () => {
+    if (state.lights.length >= state.info.limits.lights) { showError(`at most ${state.info.limits.lights} lights`); return; }
+    const b = state.info.keyBounds;
+    state.lights.push({ pos: scale(add(b.min, b.max), 0.5), color: [1, 1, 1],
+                        intensity: state.lights[0] ? state.lights[0].intensity : 1, spot: null });
+    state.selected = state.lights.length - 1;
+    refresh(true);
+  });
+  $('saveSet').addEventListener('click', () => {
+    const name = $('setName').value.trim() || 'set';
+    state.sets[name] = state.lights.map(lightJson);
+    storeSets(); renderSets();
+  });
+  $('compare').addEventListener('change', () => { showCompare(); requestFrame(); });
+  $('split').addEventListener('input', showCompare);
+  $('exportExr').addEventListener('click', async () => {
+    if (!state.info.export) { showError('export is off: start relume-view with --export-dir DIR'); return; }
+    const res = await fetch('api/export', { method: 'POST', headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify(requestBody(state.lights, { name: safeName() })) });
+    if (!res.ok) { showError(await apiError(res)); return; }
+    $('exportInfo').textContent = 'wrote ' + (await res.json()).file + ' in the export directory';
+  });
+  $('exportJson').addEventListener('click', () => {
+    download(safeName() + '.json', JSON.stringify({ frames: [frameJson(state.lights)] }, null, 1));
+  });
+  $('record').addEventListener('click', () => {
+    const button = $('record');
+    if (!state.recording) {
+      state.recording = [];
+      recordFrame();
+      button.textContent = 'Stop and save'; button.classList.add('on');
+    } else {
+      const frames = state.recording;
+      state.recording = null;
+      button.textContent = 'Record trajectory'; button.classList.remove('on');
+      download(safeName() + '-trajectory.json', JSON.stringify({ frames }, null, 1));
+      $('recordInfo').textContent = `saved ${frames.length} frames`;
+    }
+  });
+}
+
+async function start() {
+  try {
+    const res = await fetch('api/info');
+    if (!res.ok) throw new Error(await apiError(res));
+    state.info = await res.json();
+  } catch (e) { showError('cannot reach the server: ' + e.message); return; }
+  const info = state.info;
+  $('cacheName').textContent = `${info.cache} — ${info.width}×${info.height}, ${info.keys.length} keys, ` +
+    `${info.trees} trees${info.playsCompact ? ', compact' : ''}`;
+  for (const id of ['image', 'imageB', 'overlay']) { $(id).width = info.width; $(id).height = info.height; }
+  state.lights = [info.keyLight ? lightFromJson(info.keyLight) : { pos: scale(add(info.keyBounds.min, info.keyBounds.max), 0.5), color: [1, 1, 1], intensity: 1, spot: null }];
+  loadSets();
+  setupImageEvents();
+  setupPanelEvents();
+  renderSets();
+  refresh(true);
+}
+
+start();

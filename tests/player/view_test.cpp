@@ -1,0 +1,412 @@
+// relume-view's server (ViewServer) over loopback: its frames are the
+// player's frames (the PNG decodes to the player's tone-mapped image, byte for
+// byte), its progressive passes end in the exact frame, export writes the
+// player's layers into the export directory only, and every malformed request
+// is a 4xx with a JSON error while the server goes on serving.
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include "box_cache.h"
+#include "relume/core/image.h"
+#include "relume/player/player.h"
+#include "relume/player/trajectory.h"
+#include "relume/player/view.h"
+#include "relume/scene/light.h"
+#include "test_support.h"
+
+using namespace relume;
+using nlohmann::json;
+
+namespace {
+
+// Decodes a PNG in memory to 8-bit RGB (OpenImageIO, through a file).
+std::vector<unsigned char> decodePng(const std::string& png, const test::TempDir& dir, int* width,
+                                     int* height) {
+    const std::string path = dir.file("decoded.png");
+    std::ofstream(path, std::ios::binary)
+        .write(png.data(), static_cast<std::streamsize>(png.size()));
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) return {};
+    const OIIO::ImageSpec& spec = in->spec();
+    *width = spec.width;
+    *height = spec.height;
+    std::vector<unsigned char> rgb(static_cast<size_t>(spec.width) * spec.height * 3);
+    if (spec.nchannels != 3 || !in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, rgb.data()))
+        return {};
+    return rgb;
+}
+
+class ViewTest : public ::testing::Test {
+  protected:
+    static void SetUpTestSuite() {
+        dir_ = new test::TempDir();
+        cacheDir_ = test::buildBoxCache(*dir_, 40, 36, 11);
+        std::filesystem::create_directories(dir_->file("exports"));
+    }
+    static void TearDownTestSuite() {
+        delete dir_;
+        dir_ = nullptr;
+    }
+
+    // Starts a server on a free loopback port (export into DIR/exports).
+    void start(ViewOptions options = {}) {
+        options.port = 0;
+        if (options.exportDir == "-")
+            options.exportDir.clear();
+        else
+            options.exportDir = dir_->file("exports");
+        options.player.threads = 2;
+        server_ = std::make_unique<ViewServer>(cacheDir_, options);
+        port_ = server_->bind();
+        thread_ = std::thread([this] { server_->serve(); });
+        client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+        client_->set_read_timeout(60, 0);
+    }
+    void TearDown() override {
+        if (server_) server_->stop();
+        if (thread_.joinable()) thread_.join();
+    }
+
+    httplib::Result post(const std::string& path, const std::string& body) {
+        return client_->Post(path.c_str(), body, "application/json");
+    }
+    static std::string lightsBody(const std::string& extra = "") {
+        return R"({"lights": [{"pos": [0.8, 1.6, 0.9], "color": [1, 0.7, 0.4], "intensity": 2},
+                              {"pos": [1.3, 1.5, 1.2], "spot": [0, -1, 0, 25, 60]}])" +
+               extra + "}";
+    }
+    std::vector<PunctualLight> lights() const {
+        return server_->parseFrameRequest(lightsBody()).lights;
+    }
+
+    static test::TempDir* dir_;
+    static std::string cacheDir_;
+    std::unique_ptr<ViewServer> server_;
+    std::thread thread_;
+    int port_ = 0;
+    std::unique_ptr<httplib::Client> client_;
+};
+test::TempDir* ViewTest::dir_ = nullptr;
+std::string ViewTest::cacheDir_;
+
+ImageRGB sum(const Frame& f) {
+    ImageRGB c(f.direct.width, f.direct.height);
+    for (size_t i = 0; i < c.pixels.size(); ++i)
+        c.pixels[i] = f.direct.pixels[i] + f.indirect.pixels[i];
+    return c;
+}
+
+TEST_F(ViewTest, InfoDescribesTheCache) {
+    start();
+    auto res = client_->Get("/api/info");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 200);
+    json info = json::parse(res->body);
+    EXPECT_EQ(info["width"], 40);
+    EXPECT_EQ(info["height"], 36);
+    EXPECT_EQ(info["trees"], 144u);
+    EXPECT_EQ(info["keys"].size(), 6u);
+    EXPECT_EQ(info["layers"], json::array({"combined", "direct", "indirect"}));
+    EXPECT_EQ(info["export"], true);
+    EXPECT_EQ(info["compact"], "absent");
+    EXPECT_EQ(info["camera"]["worldFromCamera"].size(), 9u);
+    // The page: served from the library itself.
+    auto page = client_->Get("/");
+    ASSERT_TRUE(page);
+    EXPECT_EQ(page->status, 200);
+    EXPECT_NE(page->body.find("relume-view"), std::string::npos);
+    auto js = client_->Get("/view.js");
+    ASSERT_TRUE(js);
+    EXPECT_EQ(js->status, 200);
+    EXPECT_NE(js->get_header_value("Content-Type").find("javascript"), std::string::npos);
+}
+
+TEST_F(ViewTest, FramesAreThePlayersFramesToneMapped) {
+    start();
+    const Frame reference = server_->player().render(lights());
+    struct Case {
+        std::string extra;
+        ImageRGB image;
+        float exposure;
+    };
+    const std::vector<Case> cases = {
+        {"", sum(reference), 0.0f},
+        {R"(, "layer": "direct", "exposure": 1.5)", reference.direct, 1.5f},
+        {R"(, "layer": "indirect", "exposure": -0.5)", reference.indirect, -0.5f},
+    };
+    for (const Case& c : cases) {
+        auto res = post("/api/frame", lightsBody(c.extra));
+        ASSERT_TRUE(res);
+        ASSERT_EQ(res->status, 200) << res->body;
+        EXPECT_EQ(res->get_header_value("Content-Type"), "image/png");
+        EXPECT_EQ(res->get_header_value("X-Relume-Final"), "1");
+        EXPECT_EQ(res->get_header_value("X-Relume-Coverage").find(','), 8u)
+            << "one coverage per light: " << res->get_header_value("X-Relume-Coverage");
+        int w = 0, h = 0;
+        std::vector<unsigned char> rgb = decodePng(res->body, *dir_, &w, &h);
+        ASSERT_EQ(w, 40);
+        ASSERT_EQ(h, 36);
+        EXPECT_EQ(rgb, tonemapSrgb8(c.image, c.exposure)) << c.extra;
+    }
+}
+
+TEST_F(ViewTest, PassesStreamEndsInTheExactFrame) {
+    start();
+    auto res = post("/api/passes", lightsBody());
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    EXPECT_EQ(res->get_header_value("Content-Type"), "application/x-relume-passes");
+    const std::string& b = res->body;
+    auto u32 = [&](size_t at) {
+        uint32_t v = 0;
+        for (int i = 0; i < 4; ++i)
+            v |= static_cast<uint32_t>(static_cast<unsigned char>(b[at + i])) << (8 * i);
+        return v;
+    };
+    std::vector<json> metas;
+    std::string lastPng;
+    size_t at = 0;
+    while (at < b.size()) {
+        ASSERT_LE(at + 4, b.size());
+        const uint32_t m = u32(at);
+        ASSERT_LE(at + 8 + m, b.size());
+        metas.push_back(json::parse(b.substr(at + 4, m)));
+        const uint32_t p = u32(at + 4 + m);
+        ASSERT_LE(at + 8 + m + p, b.size());
+        lastPng = b.substr(at + 8 + m, p);
+        at += 8 + m + p;
+    }
+    ASSERT_GE(metas.size(), 2u) << "144 trees: pass 0 reads a sample, later passes the rest";
+    for (size_t i = 0; i < metas.size(); ++i) {
+        EXPECT_EQ(metas[i]["pass"], i);
+        EXPECT_EQ(metas[i]["final"], i + 1 == metas.size());
+        if (i > 0) {
+            EXPECT_GE(metas[i]["weightFraction"].get<double>(),
+                      metas[i - 1]["weightFraction"].get<double>());
+        }
+    }
+    EXPECT_DOUBLE_EQ(metas.back()["weightFraction"].get<double>(), 1.0);
+    // The final pass is the full combine to float rounding: its 8-bit image is
+    // the exact frame's but for pixels a rounding apart.
+    int w = 0, h = 0;
+    std::vector<unsigned char> rgb = decodePng(lastPng, *dir_, &w, &h);
+    std::vector<unsigned char> exact = tonemapSrgb8(sum(server_->player().render(lights())), 0.0f);
+    ASSERT_EQ(rgb.size(), exact.size());
+    for (size_t i = 0; i < rgb.size(); ++i) EXPECT_LE(std::abs(rgb[i] - exact[i]), 1) << i;
+}
+
+TEST_F(ViewTest, ExportWritesThePlayersLayersIntoTheExportDirectory) {
+    start();
+    auto res = post("/api/export", lightsBody(R"(, "name": "alt_1")"));
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    EXPECT_EQ(json::parse(res->body)["file"], "alt_1.exr");
+    const std::string path = dir_->file("exports/alt_1.exr");
+    std::map<std::string, std::string> attributes;
+    auto layers = readExr(path, &attributes);
+    const Frame reference = server_->player().render(lights());
+    ASSERT_EQ(layers.count(""), 1u);
+    EXPECT_EQ(layers[""].pixels, sum(reference).pixels);
+    EXPECT_EQ(layers["direct"].pixels, reference.direct.pixels);
+    EXPECT_EQ(layers["indirect"].pixels, reference.indirect.pixels);
+    EXPECT_EQ(attributes["relume:renderer"], "relume-view");
+    // The light set recorded is the request's, as trajectory JSON.
+    json recorded = json::parse(attributes["relume:lights"]);
+    ASSERT_EQ(recorded.size(), 2u);
+    EXPECT_NEAR(recorded[1]["spot"][4].get<double>(), 60.0, 1e-4);
+    // Names are names, never paths.
+    for (const char* name : {"../evil", "/tmp/evil", "a/b", "..", ".hidden", ""}) {
+        auto bad = post("/api/export", lightsBody(std::string(R"(, "name": ")") + name + "\""));
+        ASSERT_TRUE(bad);
+        EXPECT_EQ(bad->status, 400) << name;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir_->file("evil.exr")));
+}
+
+TEST_F(ViewTest, ExportIsRefusedWithoutAnExportDirectory) {
+    ViewOptions o;
+    o.exportDir = "-";
+    start(o);
+    auto res = post("/api/export", lightsBody());
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 403);
+    EXPECT_NE(json::parse(res->body)["error"].get<std::string>().find("--export-dir"),
+              std::string::npos);
+    EXPECT_THROW(ViewServer(cacheDir_,
+                            [] {
+                                ViewOptions x;
+                                x.exportDir = "/nonexistent/relume-exports";
+                                return x;
+                            }()),
+                 std::exception);
+}
+
+TEST_F(ViewTest, BadRequestsGet4xxWithAJsonErrorAndTheServerGoesOn) {
+    ViewOptions o;
+    o.maxBodyBytes = 4096;
+    start(o);
+    struct Case {
+        std::string method, path, body;
+        int status;
+        std::string message;  // a part of the error
+    };
+    const std::string big(8192, ' ');
+    std::string many = R"({"lights": [)";
+    for (int i = 0; i < 65; ++i) many += std::string(i ? "," : "") + R"({"pos": [1, 1.5, 1]})";
+    many += "]}";
+    const std::vector<Case> cases = {
+        {"POST", "/api/frame", "{", 400, "malformed JSON"},
+        {"POST", "/api/frame", "[1, 2]", 400, "expected a JSON object"},
+        {"POST", "/api/frame", "{}", 400, "lights: expected a non-empty array"},
+        {"POST", "/api/frame", R"({"lights": []})", 400, "lights: expected a non-empty array"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": "up"}]})", 400, "lights[0].pos"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5]}]})", 400, "lights[0].pos"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1e400, 1, 1]}]})", 400, "malformed JSON"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [NaN, 1, 1]}]})", 400, "malformed JSON"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "intensity": -1}]})", 400,
+         "lights[0]"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "intensity": 1e12}]})", 400,
+         "lights[0]"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1e8, 1.5, 1]}]})", 400,
+         "outside the scene's region"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "spot": [0, -1, 0, 50, 40]}]})",
+         400, "lights[0]"},
+        {"POST", "/api/frame", many, 400, "at most 64 lights, got 65"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "exposure": 1000})", 400,
+         "exposure"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "exposure": "bright"})", 400,
+         "exposure: expected a number"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "layer": "ambient"})", 400,
+         "layer"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "colour": [1, 0, 0]})", 400,
+         "unknown field 'colour'"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "progressive": 1})", 400,
+         "progressive"},
+        {"POST", "/api/passes", R"({"lights": 3})", 400, "lights"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "pad": ")" + big + "\"}", 413,
+         "too large"},
+        {"POST", "/api/pick", R"({"x": 500, "y": 1})", 400, "x:"},
+        {"POST", "/api/pick", R"({"x": 5})", 400, "required"},
+        {"GET", "/api/frame", "", 405, "method not allowed"},
+        {"DELETE", "/api/info", "", 405, "method not allowed"},
+        {"GET", "/api/nothing", "", 404, "no such resource"},
+        {"GET", "/../../etc/passwd", "", 404, ""},
+        {"GET", "/secret.txt", "", 404, ""},
+    };
+    for (const Case& c : cases) {
+        httplib::Request req;
+        req.method = c.method;
+        req.path = c.path;
+        req.body = c.body;
+        if (!c.body.empty()) req.set_header("Content-Type", "application/json");
+        auto res = client_->send(req);
+        ASSERT_TRUE(res) << c.method << " " << c.path << " " << c.body.substr(0, 80);
+        EXPECT_EQ(res->status, c.status)
+            << c.method << " " << c.path << " " << c.body.substr(0, 80) << " → " << res->body;
+        json error = json::parse(res->body, nullptr, false);
+        ASSERT_TRUE(error.is_object() && error.contains("error")) << res->body;
+        EXPECT_NE(error["error"].get<std::string>().find(c.message), std::string::npos)
+            << c.body.substr(0, 80) << " → " << res->body;
+    }
+    auto ok = post("/api/frame", lightsBody());
+    ASSERT_TRUE(ok);
+    EXPECT_EQ(ok->status, 200);
+}
+
+TEST_F(ViewTest, ConcurrentClientsEachGetTheirOwnFrame) {
+    start();
+    // Four clients, each with its own light, five frames each, all at once.
+    const int clients = 4, frames = 5;
+    std::vector<std::vector<unsigned char>> expected(clients);
+    std::vector<std::string> bodies(clients);
+    for (int c = 0; c < clients; ++c) {
+        bodies[c] = R"({"lights": [{"pos": [)" + std::to_string(0.7 + 0.2 * c) +
+                    R"(, 1.55, 1.0], "intensity": 1.5}], "session": "c)" + std::to_string(c) +
+                    "\"}";
+        expected[c] = tonemapSrgb8(
+            sum(server_->player().render(server_->parseFrameRequest(bodies[c]).lights)), 0.0f);
+    }
+    std::atomic<int> good{0}, bad{0};
+    std::vector<std::thread> threads;
+    for (int c = 0; c < clients; ++c)
+        threads.emplace_back([&, c] {
+            httplib::Client cl("127.0.0.1", port_);
+            cl.set_read_timeout(60, 0);
+            test::TempDir mine;
+            for (int f = 0; f < frames; ++f) {
+                auto res = cl.Post("/api/frame", bodies[c], "application/json");
+                int w = 0, h = 0;
+                if (res && res->status == 200 && decodePng(res->body, mine, &w, &h) == expected[c])
+                    ++good;
+                else
+                    ++bad;
+            }
+        });
+    for (auto& t : threads) t.join();
+    EXPECT_EQ(good.load(), clients * frames);
+    EXPECT_EQ(bad.load(), 0);
+}
+
+TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
+    start();
+    auto res = post("/api/pick", R"({"x": 20.5, "y": 18.5})");
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    json hit = json::parse(res->body);
+    ASSERT_TRUE(hit["hit"].get<bool>());
+    const Camera& cam = server_->player().camera();
+    glm::vec3 p(hit["pos"][0].get<float>(), hit["pos"][1].get<float>(), hit["pos"][2].get<float>());
+    glm::vec3 n(hit["normal"][0].get<float>(), hit["normal"][1].get<float>(),
+                hit["normal"][2].get<float>());
+    const glm::vec3 dir = cam.rayDirection(20.5f, 18.5f, 40, 36);
+    // On the pixel's ray, at the reported distance, the normal facing the camera.
+    EXPECT_NEAR(glm::length(p - (cam.eyeWorld + hit["distance"].get<float>() * dir)), 0.0f, 1e-4f);
+    EXPECT_NEAR(glm::length(glm::cross(glm::normalize(p - cam.eyeWorld), dir)), 0.0f, 1e-4f);
+    EXPECT_LT(glm::dot(n, dir), 0.0f);
+    EXPECT_NEAR(glm::length(n), 1.0f, 1e-4f);
+}
+
+TEST(Trajectory, JsonFramesMayHoldSeveralLightsAndLightToJsonRoundTrips) {
+    test::TempDir dir;
+    const std::string path = dir.file("set.json");
+    std::ofstream(path) << R"({"frames": [{"pos": [1, 1.5, 1]},
+        {"lights": [{"pos": [1, 1.5, 1], "color": [1, 0.5, 0.25], "intensity": 4},
+                    {"pos": [0.5, 1.5, 1], "spot": [0, -1, 0, 20, 40]}]}]})";
+    auto frames = loadTrajectoryFrames(path);
+    ASSERT_EQ(frames.size(), 2u);
+    ASSERT_EQ(frames[0].size(), 1u);
+    ASSERT_EQ(frames[1].size(), 2u);
+    EXPECT_EQ(frames[1][0].intensityWattsPerSr, glm::vec3(4.0f, 2.0f, 1.0f));
+    EXPECT_EQ(frames[1][1].type, PunctualLight::Type::Spot);
+    // One light per frame is what loadTrajectory promises: named refusal.
+    try {
+        loadTrajectory(path);
+        FAIL() << "a two-light frame accepted as one light";
+    } catch (const std::exception& e) {
+        EXPECT_NE(std::string(e.what()).find("frames[1]"), std::string::npos) << e.what();
+    }
+    for (const PunctualLight& l : frames[1]) {
+        const json j = lightToJson(l);
+        const std::string again = dir.file("again.json");
+        std::ofstream(again) << json{{"frames", json::array({j})}}.dump();
+        const PunctualLight back = loadTrajectory(again).at(0);
+        EXPECT_NEAR(glm::length(back.positionWorld - l.positionWorld), 0.0f, 1e-6f);
+        EXPECT_NEAR(glm::length(back.intensityWattsPerSr - l.intensityWattsPerSr), 0.0f, 1e-5f);
+        EXPECT_EQ(back.type, l.type);
+        EXPECT_NEAR(back.outerConeRad, l.outerConeRad, 1e-6f);
+    }
+    // Too many lights in a frame: the frame named.
+    std::string many = R"({"frames": [{"lights": [)";
+    for (int i = 0; i < 65; ++i) many += std::string(i ? "," : "") + R"({"pos": [1, 1.5, 1]})";
+    std::ofstream(dir.file("many.json")) << many << "]}]}";
+    EXPECT_THROW(loadTrajectoryFrames(dir.file("many.json")), std::exception);
+}
+
+}  // namespace

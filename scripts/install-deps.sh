@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs relume's build and test dependencies from Debian 12 packages.
 # Idempotent: packages already present are left alone; safe to run again.
-# Run as root (or with sudo available). Nothing is downloaded outside apt.
+# Run as root (or with sudo available). Nothing is downloaded outside apt, but
+# for the browser test's puppeteer-core from the npm registry (pinned by
+# tests/browser/package-lock.json).
 set -euo pipefail
 
 packages=(
@@ -24,22 +26,35 @@ packages=(
   libcpp-httplib-dev   # cpp-httplib: relume-view's HTTP server
   jq                   # JSON edits in tools/hostile/hostile-run.sh
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
+  chromium             # relume-view's browser test (tests/browser), headless
 )
+# Node.js for the browser test's puppeteer-core: the machine's own when it has
+# one, else Debian's.
+if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 
-if [ ${#missing[@]} -eq 0 ]; then
-  echo "install-deps: all ${#packages[@]} packages already installed"
-  exit 0
-fi
-
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
-echo "install-deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+else
+  echo "install-deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# puppeteer-core from the npm registry, at the version package-lock.json pins;
+# it drives Debian's chromium (puppeteer-core downloads no browser).
+cd "$(dirname "$0")/../tests/browser"
+if [ ! -d node_modules/puppeteer-core ] || [ package-lock.json -nt node_modules/.package-lock.json ]; then
+  echo "install-deps: npm ci in tests/browser (puppeteer-core)"
+  npm ci --no-audit --no-fund --loglevel=error
+fi
 echo "install-deps: done"

@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
-#include <regex>
 #include <thread>
 
 #include <fmt/format.h>
@@ -81,6 +80,17 @@ double numberField(const json& body, const char* field, double fallback, double 
     if (!std::isfinite(d) || d < lo || d > hi)
         throw RequestError(400, fmt::format("{}: {} is outside [{}, {}]", field, d, lo, hi));
     return d;
+}
+
+// An export's file name: 1 to 64 of [A-Za-z0-9_.-], not starting with '.' or
+// '-', without "..": a name in the export directory, never a path.
+bool isSafeFileName(const std::string& name) {
+    if (name.empty() || name.size() > 64 || name[0] == '.' || name[0] == '-') return false;
+    if (name.find("..") != std::string::npos) return false;
+    return std::all_of(name.begin(), name.end(), [](char c) {
+        return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+               c == '_' || c == '.' || c == '-';
+    });
 }
 
 // Little-endian u32, the length prefix of /api/passes's records.
@@ -220,9 +230,7 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
         throw RequestError(400, "session: expected a string");
     if (body.contains("name")) {
         const json& v = body["name"];
-        static const std::regex safe("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}");
-        if (!v.is_string() || !std::regex_match(v.get<std::string>(), safe) ||
-            v.get<std::string>().find("..") != std::string::npos)
+        if (!v.is_string() || !isSafeFileName(v.get<std::string>()))
             throw RequestError(
                 400, "name: expected 1 to 64 of A-Z a-z 0-9 _ . - (not a path), got " + v.dump());
         r.name = v.get<std::string>();

@@ -200,14 +200,18 @@ function setStatus(text, error) {
 function showError(message) { setStatus(message, true); }
 
 // ---- overlay: keys, lights, spot directions
+// The overlay is drawn at display resolution (handles stay a few screen
+// pixels wide on an enlarged small image): `s` maps image pixels to it.
 function drawOverlay() {
   const canvas = $('overlay'), ctx = canvas.getContext('2d');
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   if (!state.info) return;
+  const s = canvas.width / state.info.width;
+  const at = (p) => ({ x: p.x * s, y: p.y * s, depth: p.depth });
   if ($('showKeys').checked) {
     ctx.fillStyle = 'rgba(120, 200, 255, 0.8)';
     for (const k of state.info.keys) {
-      const p = project(k);
+      const p = at(project(k));
       if (p.depth > 0) ctx.fillRect(p.x - 1.5, p.y - 1.5, 3, 3);
     }
   }
@@ -220,10 +224,10 @@ function drawOverlay() {
   }
   if (compare !== 'off') return;
   state.lights.forEach((l, i) => {
-    const p = project(l.pos);
+    const p = at(project(l.pos));
     if (!(p.depth > 0)) return;
     if (l.spot) {
-      const q = project(add(l.pos, scale(norm(l.spot.dir), 0.25 * sceneSize())));
+      const q = at(project(add(l.pos, scale(norm(l.spot.dir), 0.25 * sceneSize()))));
       if (q.depth > 0) {
         ctx.strokeStyle = '#fc4'; ctx.beginPath(); ctx.moveTo(p.x, p.y); ctx.lineTo(q.x, q.y); ctx.stroke();
       }
@@ -338,11 +342,19 @@ function canvasPoint(canvas, event) {
   const r = canvas.getBoundingClientRect();
   return [(event.clientX - r.left) * canvas.width / r.width, (event.clientY - r.top) * canvas.height / r.height];
 }
+// The mouse in image pixels (the cache's resolution).
+function imagePoint(event) {
+  const r = $('overlay').getBoundingClientRect();
+  return [(event.clientX - r.left) * state.info.width / r.width,
+          (event.clientY - r.top) * state.info.height / r.height];
+}
 
+// The light whose handle is within 10 screen pixels of image point (x, y).
 function lightUnder(x, y) {
+  const r = $('overlay').getBoundingClientRect(), s = r.width / state.info.width;
   for (let i = state.lights.length - 1; i >= 0; --i) {
     const p = project(state.lights[i].pos);
-    if (p.depth > 0 && Math.hypot(p.x - x, p.y - y) <= 10) return i;
+    if (p.depth > 0 && Math.hypot(p.x - x, p.y - y) * s <= 10) return i;
   }
   return -1;
 }
@@ -351,7 +363,7 @@ let drag = null;
 function setupImageEvents() {
   const overlay = $('overlay');
   overlay.addEventListener('mousedown', async (e) => {
-    const [x, y] = canvasPoint(overlay, e);
+    const [x, y] = imagePoint(e);
     if ($('compare').value === 'split') { drag = { split: true }; return; }
     if ($('compare').value === 'flip') { state.flipB = !state.flipB; showCompare(); return; }
     const i = lightUnder(x, y);
@@ -365,14 +377,14 @@ function setupImageEvents() {
   });
   window.addEventListener('mousemove', (e) => {
     if (!drag) return;
-    const [x, y] = canvasPoint(overlay, e);
-    if (drag.split) { $('split').value = Math.min(1, Math.max(0, x / overlay.width)); showCompare(); return; }
+    const [x, y] = imagePoint(e);
+    if (drag.split) { $('split').value = Math.min(1, Math.max(0, x / state.info.width)); showCompare(); return; }
     state.lights[drag.light].pos = unproject(x, y, drag.depth);
     refresh(true);
   });
   window.addEventListener('mouseup', () => { drag = null; });
   overlay.addEventListener('wheel', (e) => {
-    const [x, y] = canvasPoint(overlay, e);
+    const [x, y] = imagePoint(e);
     const i = lightUnder(x, y);
     if (i < 0) return;
     e.preventDefault();
@@ -520,7 +532,13 @@ async function start() {
   const info = state.info;
   $('cacheName').textContent = `${info.cache} — ${info.width}×${info.height}, ${info.keys.length} keys, ` +
     `${info.trees} trees${info.playsCompact ? ', compact' : ''}`;
-  for (const id of ['image', 'imageB', 'overlay']) { $(id).width = info.width; $(id).height = info.height; }
+  // Small caches are shown enlarged (whole pixels), large ones fit the window.
+  const zoom = Math.max(1, Math.floor(640 / Math.max(info.width, info.height)));
+  for (const id of ['image', 'imageB', 'overlay']) {
+    $(id).width = info.width * (id === 'overlay' ? zoom : 1);
+    $(id).height = info.height * (id === 'overlay' ? zoom : 1);
+    $(id).style.width = `${info.width * zoom}px`;
+  }
   state.lights = [info.keyLight ? lightFromJson(info.keyLight) : { pos: scale(add(info.keyBounds.min, info.keyBounds.max), 0.5), color: [1, 1, 1], intensity: 1, spot: null }];
   loadSets();
   setupImageEvents();

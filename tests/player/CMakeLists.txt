@@ -55,3 +55,19 @@ set_tests_properties(cli.player.budget PROPERTIES DEPENDS cli.player.build_cache
   PASS_REGULAR_EXPRESSION "progressive, budget 0.001 ms per frame: read [0-9.]+ % of the weight mass")
 relume_player_error(bad_budget "--budget-ms: expected a number in \\[0.001, 3.6e\\+06\\], got 0" ${work}/cache -o ${work}/x.exr --budget-ms 0)
 relume_player_error(budget_no_reuse "--budget-ms: the progressive combine does not apply" ${work}/cache -o ${work}/x_%d.exr --no-reuse --budget-ms 5)
+
+# relume-view's page in Debian's chromium, driven by puppeteer-core
+# (tests/browser; scripts/install-deps.sh installs both): drag, place, exposure,
+# layers, lights, alternatives, export and a recorded trajectory that
+# relume-player plays.
+find_program(RELUME_NODE node)
+if(RELUME_NODE)
+  add_test(NAME browser.view
+    COMMAND ${RELUME_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/view.test.mjs
+      $<TARGET_FILE_DIR:relume-view> ${work}/cache ${work}/browser)
+  set_tests_properties(browser.view PROPERTIES DEPENDS cli.player.build_cache LABELS browser
+    TIMEOUT 300)
+else()
+  message(WARNING "relume: node not found; the browser test of relume-view is left out "
+    "(scripts/install-deps.sh installs it)")
+endif()

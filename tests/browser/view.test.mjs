@@ -1,0 +1,218 @@
+// relume-view's page in Debian's chromium (headless), driven by puppeteer-core:
+// the page shows frames, follows a dragged light, places a light on a clicked
+// surface, changes exposure and layer, adds lights, saves and compares
+// alternatives, exports the EXR and the light set, and records a trajectory
+// that relume-player reads. Usage:
+//   node view.test.mjs BIN_DIR CACHE WORK_DIR
+// Exits 0 when every check holds, 1 with one line per failed check otherwise.
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import puppeteer from 'puppeteer-core';
+
+const [binDir, cache, work] = process.argv.slice(2);
+if (!binDir || !cache || !work) {
+  console.error('usage: node view.test.mjs BIN_DIR CACHE WORK_DIR');
+  process.exit(2);
+}
+const chromium = process.env.RELUME_CHROMIUM || '/usr/bin/chromium';
+if (!fs.existsSync(chromium)) {
+  console.error(`view.test: ${chromium} not found (scripts/install-deps.sh installs Debian's chromium)`);
+  process.exit(1);
+}
+fs.rmSync(work, { recursive: true, force: true });
+const exportDir = path.join(work, 'exports'), downloads = path.join(work, 'downloads');
+fs.mkdirSync(exportDir, { recursive: true });
+fs.mkdirSync(downloads, { recursive: true });
+
+let failures = 0;
+function check(ok, what) {
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
+  if (!ok) failures++;
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+async function until(f, what, ms = 20000) {
+  const end = Date.now() + ms;
+  for (;;) {
+    let v;
+    try { v = await f(); } catch (e) { v = false; }
+    if (v) return v;
+    if (Date.now() > end) { check(false, `timed out waiting for ${what}`); return v; }
+    await sleep(50);
+  }
+}
+
+// The server, on a free port; its first stdout line is the URL.
+const server = spawn(path.join(binDir, 'relume-view'),
+                     [cache, '--port', '0', '--export-dir', exportDir, '--quiet'],
+                     { stdio: ['ignore', 'pipe', 'inherit'] });
+const url = await new Promise((resolve, reject) => {
+  let out = '';
+  server.stdout.on('data', (d) => { out += d; const l = out.split('\n'); if (l.length > 1) resolve(l[0].trim()); });
+  server.on('exit', (code) => reject(new Error(`relume-view exited with ${code}`)));
+  setTimeout(() => reject(new Error('relume-view printed no URL in 30 s')), 30000);
+});
+check(/^http:\/\/127\.0\.0\.1:\d+\/$/.test(url), `relume-view prints its URL (${url})`);
+
+const browser = await puppeteer.launch({
+  executablePath: chromium,
+  headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
+});
+let exitCode = 1;
+try {
+  const page = await browser.newPage();
+  await page.setViewport({ width: 1280, height: 1000 });
+  const pageErrors = [];
+  page.on('pageerror', (e) => pageErrors.push(e.message));
+  page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
+  const cdp = await page.createCDPSession();
+  await cdp.send('Browser.setDownloadBehavior', { behavior: 'allow', downloadPath: downloads });
+  await page.goto(url);
+
+  // Frames: the canvas fills with the rendered image.
+  const imageSum = () => page.evaluate(() => {
+    const c = document.getElementById('image');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let s = 0;
+    for (let i = 0; i < d.length; i += 4) s += d[i] + d[i + 1] + d[i + 2];
+    return s;
+  });
+  const frameCount = () => page.evaluate(() => token);
+  const idle = () => page.evaluate(() => inflight === null && !dirty);
+  await until(async () => (await page.$eval('#status', (e) => e.textContent)) === 'ready', 'the first frame');
+  const info = await page.evaluate(() => state.info);
+  check(info.width > 0 && info.keys.length > 0, `info: ${info.width}×${info.height}, ${info.keys.length} keys, ${info.trees} trees`);
+  const first = await imageSum();
+  check(first > 0, 'the first frame is drawn (not black)');
+  check(/ms/.test(await page.$eval('#frameMs', (e) => e.textContent)), 'the frame time is shown');
+  check(/coverage \d/.test(await page.$eval('#coverage', (e) => e.textContent)), 'the coverage is shown');
+  await until(async () => /exact/.test(await page.$eval('#passInfo', (e) => e.textContent)), 'the exact pass');
+
+  // Drag the light's handle: the light moves, a new frame comes.
+  let box = await (await page.$('#overlay')).boundingBox();
+  const toScreen = (p) => [box.x + p.x * box.width / info.width, box.y + p.y * box.height / info.height];
+  const handle = await page.evaluate(() => project(state.lights[0].pos));
+  const before = await page.evaluate(() => state.lights[0].pos.slice());
+  const framesBefore = await frameCount();
+  const [hx, hy] = toScreen(handle);
+  await page.mouse.move(hx, hy);
+  await page.mouse.down();
+  // A few pixels left and down: the light stays inside the room.
+  for (let i = 1; i <= 6; ++i) { await page.mouse.move(hx - 0.5 * i * box.width / info.width, hy + 0.3 * i * box.height / info.height); await sleep(30); }
+  await page.mouse.up();
+  await until(idle, 'the frames after the drag');
+  const after = await page.evaluate(() => state.lights[0].pos.slice());
+  const moved = Math.hypot(after[0] - before[0], after[1] - before[1], after[2] - before[2]);
+  check(moved > 1e-3, `dragging the handle moves the light (by ${moved.toFixed(4)})`);
+  const dragged = await page.evaluate(() => project(state.lights[0].pos));
+  check(Math.abs(dragged.depth - handle.depth) < 1e-3 * handle.depth, 'the drag keeps the light at its view depth');
+  check((await frameCount()) > framesBefore, `the drag rendered new frames (${(await frameCount()) - framesBefore})`);
+  const afterDrag = await imageSum();
+  check(afterDrag !== first, 'the image changed with the light');
+
+  // Exposure and layer.
+  await page.$eval('#exposure', (e) => { e.value = '2'; e.dispatchEvent(new Event('input')); });
+  await until(idle, 'the frame at +2 stops');
+  const brighter = await imageSum();
+  check(brighter > afterDrag, `+2 stops is brighter (${brighter} > ${afterDrag})`);
+  await page.select('#layer', 'indirect');
+  await until(idle, 'the indirect layer');
+  const indirect = await imageSum();
+  check(indirect < brighter && indirect > 0, 'the indirect layer alone is darker than combined');
+  await page.select('#layer', 'combined');
+  await page.$eval('#exposure', (e) => { e.value = '0'; e.dispatchEvent(new Event('input')); });
+  await until(idle, 'back to combined');
+
+  // Place: click the middle of the image, the light goes onto that surface.
+  await page.click('#placeMode');
+  const pick = await page.evaluate(async (x, y) => (await fetch('api/pick', { method: 'POST', body: JSON.stringify({ x, y }) })).json(),
+                                   info.width / 2, info.height * 0.8);
+  const [px, py] = toScreen({ x: info.width / 2, y: info.height * 0.8 });
+  const offset = Number(await page.$eval('#placeOffset', (e) => e.value));
+  const expected = pick.pos.map((c, i) => c + offset * pick.normal[i]);
+  const placedError = async () => {
+    const placed = await page.evaluate(() => state.lights[0].pos.slice());
+    return Math.hypot(...placed.map((c, i) => c - expected[i]));
+  };
+  await page.mouse.click(px, py);
+  await until(async () => (await placedError()) < 1e-2, 'the placed light', 5000);
+  await until(idle, 'the frame of the placed light');
+  const error = await placedError();
+  check(pick.hit && error < 1e-2, `Place puts the light ${offset} along the clicked surface's normal (off by ${error.toExponential(2)})`);
+  await page.click('#placeMode');
+
+  // A second light, coloured: two coverages, two handles.
+  await page.click('#addLight');
+  await until(idle, 'the frame with two lights');
+  check((await page.evaluate(() => state.lights.length)) === 2, 'Add light gives two lights');
+  check((await page.$eval('#coverage', (e) => e.textContent)).split(',').length === 2, 'two coverages shown');
+  await page.$$eval('.light.selected input[type=color]', (els) => { els[0].value = '#ff4000'; els[0].dispatchEvent(new Event('input')); });
+  await until(idle, 'the coloured light');
+  const colour = await page.evaluate(() => state.lights[1].color);
+  check(colour[0] === 1 && colour[2] === 0 && colour[1] > 0 && colour[1] < 0.1, `the picker sets a linear colour (${colour.map((c) => c.toFixed(3))})`);
+
+  // Alternatives: save, change, compare A | B.
+  await page.$eval('#setName', (e) => { e.value = 'warm'; });
+  await page.click('#saveSet');
+  check((await page.$$eval('#sets li', (l) => l.length)) === 1, 'Save set lists the set');
+  await page.click('.light.selected button'); // Remove the second light
+  await until(idle, 'one light again');
+  await page.evaluate(() => { state.compareB = 'warm'; renderSets(); });
+  await page.select('#compare', 'split');
+  await until(idle, 'the A | B frames');
+  const bShown = await page.evaluate(() => {
+    const b = document.getElementById('imageB');
+    const d = b.getContext('2d').getImageData(0, 0, b.width, b.height).data;
+    return !b.hidden && d.some((v, i) => i % 4 !== 3 && v > 0);
+  });
+  check(bShown, 'the split view shows B beside A');
+  await page.select('#compare', 'off');
+  await page.evaluate(() => { state.lights = cloneLights(state.sets.warm.map(lightFromJson)); refresh(true); });
+  await until(idle, 'the loaded set');
+  check((await page.evaluate(() => state.lights.length)) === 2, 'a saved set loads back');
+
+  // Export: the EXR on the server, the light set as trajectory JSON.
+  await page.click('#exportExr');
+  await until(async () => /wrote/.test(await page.$eval('#exportInfo', (e) => e.textContent)), 'the export');
+  check(fs.existsSync(path.join(exportDir, 'warm.exr')), 'Export EXR writes warm.exr into --export-dir');
+  await page.click('#exportJson');
+  const setJson = path.join(downloads, 'warm.json');
+  await until(() => fs.existsSync(setJson), 'the light set download');
+  const play = (trajectory, out) => {
+    try {
+      execFileSync(path.join(binDir, 'relume-player'), [cache, '--trajectory', trajectory, '-o', out, '--quiet'], { stdio: 'pipe' });
+      return true;
+    } catch (e) { console.log(String(e.stderr)); return false; }
+  };
+  check(play(setJson, path.join(work, 'set.exr')), 'relume-player --trajectory plays the exported light set');
+
+  // Record a drag: a trajectory relume-player plays frame by frame.
+  await page.click('#record');
+  box = await (await page.$('#overlay')).boundingBox();  // clicking may have scrolled the page
+  const h2 = toScreen(await page.evaluate(() => project(state.lights[0].pos)));
+  await page.mouse.move(h2[0], h2[1]);
+  await page.mouse.down();
+  for (let i = 1; i <= 5; ++i) { await page.mouse.move(h2[0] + 0.5 * i * box.width / info.width, h2[1]); await sleep(40); }
+  await page.mouse.up();
+  await until(idle, 'the recorded frames');
+  await page.click('#record');
+  const trajectory = path.join(downloads, 'warm-trajectory.json');
+  await until(() => fs.existsSync(trajectory), 'the trajectory download');
+  const frames = JSON.parse(fs.readFileSync(trajectory, 'utf8')).frames;
+  check(frames.length >= 3, `the recording holds the drag (${frames.length} frames)`);
+  check(play(trajectory, path.join(work, 'rec_%04d.exr')) &&
+        fs.readdirSync(work).filter((f) => /^rec_\d+\.exr$/.test(f)).length === frames.length,
+        'relume-player plays the recorded trajectory, one EXR per frame');
+
+  await page.screenshot({ path: path.join(work, 'relume-view.png'), fullPage: true });
+  check(pageErrors.length === 0, `no errors in the page${pageErrors.length ? ': ' + pageErrors.join(' | ') : ''}`);
+  exitCode = failures ? 1 : 0;
+} catch (e) {
+  console.log(`FAIL ${e.stack || e}`);
+} finally {
+  await browser.close();
+  server.kill('SIGTERM');
+}
+console.log(failures || exitCode ? `view.test: ${failures} check(s) failed` : 'view.test: all checks passed');
+process.exit(exitCode);

@@ -38,6 +38,7 @@ add_custom_target(default_scene ALL DEPENDS ${RELUME_DEFAULT_SCENE})
 
 add_subdirectory(fuzz)
 add_subdirectory(evaluate)
+add_subdirectory(bench_view)
 # The benchmarks: no test runs them, so the sanitizer build of scripts/check.sh
 # leaves them out (Eigen and TBB templates under ASan + UBSan cost minutes).
 option(RELUME_BUILD_BENCHMARKS "Build the relume-bench-* programs" ON)

@@ -71,3 +71,20 @@ else()
   message(WARNING "relume: node not found; the browser test of relume-view is left out "
     "(scripts/install-deps.sh installs it)")
 endif()
+
+# relume-view from the command line: a bounded load test on loopback (8 clients,
+# 3 s or 400 requests, whichever comes first; 0 errors or it fails), and
+# one-line errors for what it cannot serve.
+set(view $<TARGET_FILE:relume-view>)
+add_test(NAME cli.view.load
+  COMMAND $<TARGET_FILE:relume-bench-view> ${work}/cache --clients 8 --seconds 3 --max-requests 400 --threads 2)
+set_tests_properties(cli.view.load PROPERTIES DEPENDS cli.player.build_cache LABELS cli
+  PASS_REGULAR_EXPRESSION "\\| 8 \\| [0-9]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| 0 \\|")
+function(relume_view_error name pattern)
+  add_test(NAME cli.view.${name} COMMAND ${expect} "${pattern}" ${view} ${ARGN})
+  set_tests_properties(cli.view.${name} PROPERTIES LABELS cli DEPENDS cli.player.build_cache)
+endfunction()
+relume_view_error(not_a_cache "not a relume cache|manifest" ${PROJECT_SOURCE_DIR}/tests --port 0)
+relume_view_error(bad_port "--port: expected an integer in \\[0, 65535\\]" ${work}/cache --port 70000)
+relume_view_error(bad_export_dir "--export-dir: is not a directory" ${work}/cache --port 0 --export-dir ${work}/no-such-dir)
+relume_view_error(bad_bind "cannot listen on 203.0.113.7:0" ${work}/cache --port 0 --bind 203.0.113.7)

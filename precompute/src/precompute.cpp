@@ -14,6 +14,7 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/progress.h"
+#include "relume/estimator/estimator.h"
 #include "relume/estimator/records.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/gbuffer.h"
@@ -110,7 +111,8 @@ BuildSettings recordedSettings(const PrecomputeSettings& s, const std::vector<Ke
 }
 
 GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
-                           const PrecomputeSettings& s, PrecomputeReport& report) {
+                           const PrecomputeSettings& s, PrecomputeReport& report,
+                           uint32_t firstKey) {
     GatherInputs in;
     const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
     tbb::task_arena arena(threads);
@@ -126,6 +128,7 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     shoot.seed = s.seed;
     shoot.dependent = s.dependent;
     shoot.threads = threads;
+    shoot.firstKey = firstKey;
     in.forest = shootForest(scene, *in.tracer, keys, shoot);
     report.shootRays = in.forest.raysTraced;
     report.seconds.shoot = since(t);
@@ -148,17 +151,100 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     return in;
 }
 
+namespace {
+
+// Gathers tiles `todo` of the trees in `in.forest` (the cache's trees
+// treeOffset.. of the writer's last layer) and writes them, tile-major, on
+// s.threads threads; stops early on gPrecomputeInterrupt.
+void gatherTiles(cache::CacheWriter& writerRef, const GatherInputs& in,
+                 const std::vector<uint32_t>& todo, const PrecomputeSettings& s,
+                 uint32_t treeOffset, PrecomputeReport& report) {
+    const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
+    tbb::task_arena arena(threads);
+    const Forest& forest = in.forest;
+    const RayTracer& tracer = *in.tracer;
+    cache::CacheWriter* writer = &writerRef;
+    const uint32_t tilesX =
+        (static_cast<uint32_t>(s.width) + cache::kTileSize - 1) / cache::kTileSize;
+    auto t = Clock::now();
+    Progress progress("gather", todo.size(), "tiles", s.quiet);
+    size_t next = 0;
+    std::atomic<uint64_t> gatherRays{0};
+    cache::RgbeEncodeCounts clamped;
+    arena.execute([&] {
+        tbb::parallel_pipeline(
+            static_cast<size_t>(2 * threads),
+            tbb::make_filter<void, TileWork*>(tbb::filter_mode::serial_in_order,
+                                              [&](tbb::flow_control& fc) -> TileWork* {
+                                                  if (next >= todo.size() ||
+                                                      gPrecomputeInterrupt.load()) {
+                                                      fc.stop();
+                                                      return nullptr;
+                                                  }
+                                                  auto* w = new TileWork;
+                                                  w->tileIndex = todo[next++];
+                                                  return w;
+                                              }) &
+                tbb::make_filter<TileWork*, TileWork*>(
+                    tbb::filter_mode::parallel,
+                    [&](TileWork* w) {
+                        int tx = static_cast<int>(w->tileIndex % tilesX),
+                            ty = static_cast<int>(w->tileIndex / tilesX);
+                        gatherTile(forest, in.gbuffer, tracer, in.gather, tx, ty, w->images);
+                        gatherRays += w->images.occlusionRays;
+                        for (uint32_t tree = 0; tree < forest.trees.size(); ++tree) {
+                            if (!w->images.nonBlack[tree]) continue;
+                            size_t at = w->chunks.size();
+                            w->chunks.resize(at + cache::kChunkBytes);
+                            cache::encodeRgbeChunk(
+                                &w->images.rgb[static_cast<size_t>(tree) * cache::kPixelsPerTile].x,
+                                w->chunks.data() + at, &w->clamped);
+                            w->trees.push_back(treeOffset + tree);
+                        }
+                        return w;
+                    }) &
+                tbb::make_filter<TileWork*, void>(
+                    tbb::filter_mode::serial_in_order, [&](TileWork* w) {
+                        std::unique_ptr<TileWork> owned(w);
+                        writer->writeTile(w->tileIndex, w->trees.data(), w->chunks.data(),
+                                          w->trees.size());
+                        clamped.negative += w->clamped.negative;
+                        clamped.notANumber += w->clamped.notANumber;
+                        clamped.overflow += w->clamped.overflow;
+                        ++report.tilesGathered;
+                        progress.advance();
+                    }));
+    });
+    progress.finish();
+    report.seconds.gather = since(t);
+    report.gatherRays = gatherRays.load();
+    report.rgbeClamped = clamped.total();
+}
+
+// Commits what was gathered unless interrupted (the writer's destructor
+// then drops the uncommitted segment), and sizes the cache.
+void finish(std::unique_ptr<cache::CacheWriter> writer, const std::string& cacheDir,
+            Clock::time_point start, PrecomputeReport& report) {
+    if (gPrecomputeInterrupt.load())
+        report.interrupted = true;
+    else
+        writer->commit();
+    writer.reset();
+    for (const auto& entry : std::filesystem::directory_iterator(cacheDir))
+        if (entry.is_regular_file()) report.cacheBytes += entry.file_size();
+    report.seconds.total = since(start);
+}
+
+}  // namespace
+
 PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                const std::vector<Key>& keys, const PrecomputeSettings& s,
                                const std::string& cacheDir, const BuildSettings& recorded,
                                bool resume) {
     PrecomputeReport report;
     const auto start = Clock::now();
-    const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
-    tbb::task_arena arena(threads);
     GatherInputs in = prepareGather(scene, camera, keys, s, report);
     const Forest& forest = in.forest;
-    const RayTracer& tracer = *in.tracer;
     const std::string settingsJson = toJson(recorded);
 
     cache::WriterOptions wopt;
@@ -207,70 +293,90 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         log::info("resuming: " + std::to_string(report.tilesResumed) + " of " +
                   std::to_string(report.tilesTotal) + " tiles are already in the cache");
 
-    const uint32_t tilesX =
-        (static_cast<uint32_t>(s.width) + cache::kTileSize - 1) / cache::kTileSize;
-    auto t = Clock::now();
-    Progress progress("gather", todo.size(), "tiles", s.quiet);
-    size_t next = 0;
-    std::atomic<uint64_t> gatherRays{0};
-    cache::RgbeEncodeCounts clamped;
-    arena.execute([&] {
-        tbb::parallel_pipeline(
-            static_cast<size_t>(2 * threads),
-            tbb::make_filter<void, TileWork*>(tbb::filter_mode::serial_in_order,
-                                              [&](tbb::flow_control& fc) -> TileWork* {
-                                                  if (next >= todo.size() ||
-                                                      gPrecomputeInterrupt.load()) {
-                                                      fc.stop();
-                                                      return nullptr;
-                                                  }
-                                                  auto* w = new TileWork;
-                                                  w->tileIndex = todo[next++];
-                                                  return w;
-                                              }) &
-                tbb::make_filter<TileWork*, TileWork*>(
-                    tbb::filter_mode::parallel,
-                    [&](TileWork* w) {
-                        int tx = static_cast<int>(w->tileIndex % tilesX),
-                            ty = static_cast<int>(w->tileIndex / tilesX);
-                        gatherTile(forest, in.gbuffer, tracer, in.gather, tx, ty, w->images);
-                        gatherRays += w->images.occlusionRays;
-                        for (uint32_t tree = 0; tree < forest.trees.size(); ++tree) {
-                            if (!w->images.nonBlack[tree]) continue;
-                            size_t at = w->chunks.size();
-                            w->chunks.resize(at + cache::kChunkBytes);
-                            cache::encodeRgbeChunk(
-                                &w->images.rgb[static_cast<size_t>(tree) * cache::kPixelsPerTile].x,
-                                w->chunks.data() + at, &w->clamped);
-                            w->trees.push_back(tree);
-                        }
-                        return w;
-                    }) &
-                tbb::make_filter<TileWork*, void>(
-                    tbb::filter_mode::serial_in_order, [&](TileWork* w) {
-                        std::unique_ptr<TileWork> owned(w);
-                        writer->writeTile(w->tileIndex, w->trees.data(), w->chunks.data(),
-                                          w->trees.size());
-                        clamped.negative += w->clamped.negative;
-                        clamped.notANumber += w->clamped.notANumber;
-                        clamped.overflow += w->clamped.overflow;
-                        ++report.tilesGathered;
-                        progress.advance();
-                    }));
-    });
-    progress.finish();
-    report.seconds.gather = since(t);
-    report.gatherRays = gatherRays.load();
-    report.rgbeClamped = clamped.total();
-    if (gPrecomputeInterrupt.load()) {
-        report.interrupted = true;  // the writer's destructor drops the uncommitted segment
-    } else {
-        writer->commit();
+    gatherTiles(*writer, in, todo, s, 0, report);
+    finish(std::move(writer), cacheDir, start, report);
+    return report;
+}
+
+PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
+                             const std::vector<Key>& newKeys, const PrecomputeSettings& s,
+                             const std::string& cacheDir, const BuildSettings& recorded) {
+    PrecomputeReport report;
+    const auto start = Clock::now();
+    std::vector<Key> keys;
+    std::vector<TreeFirstHit> existingTrees;
+    uint32_t firstNewKey = 0, firstNewTree = 0;
+    bool resume = false;
+    {
+        cache::CacheReader existing(cacheDir, {});
+        if (existing.info().sceneHash != sceneHash(scene, camera))
+            throw FileError(cacheDir, "cache",
+                            "was built for another scene or camera (scene hash differs): keys "
+                            "cannot be appended to it");
+        const BuildSettings base =
+            buildSettingsFromJson(existing.manifest().layerSettings(0), cacheDir);
+        BuildSettings mine = recorded;
+        // A layer may have its own keys and trees per key; everything else is the cache's.
+        mine.keys = base.keys, mine.treesPerKey = base.treesPerKey;
+        mine.scenePath = base.scenePath;
+        if (!mine.sameBuildAs(base))
+            throw FileError(cacheDir, "cache",
+                            "was built with other settings than this append's: " +
+                                existing.manifest().layerSettings(0));
+        keys = estimator::keysFromRecords(existing.keys());
+        existingTrees = estimator::treesFromRecords(existing.trees());
+        const auto layers = existing.layers();
+        const cache::LayerRecord& last = layers[layers.size() - 1];
+        if (existing.isComplete()) {
+            firstNewKey = static_cast<uint32_t>(keys.size());
+            firstNewTree = static_cast<uint32_t>(existingTrees.size());
+            keys.insert(keys.end(), newKeys.begin(), newKeys.end());
+        } else {
+            // An interrupted append of these very keys continues; anything else is refused.
+            bool same = layers.size() > 1 && last.keyCount == newKeys.size();
+            for (size_t k = 0; same && k < newKeys.size(); ++k) {
+                const cache::KeyRecord a = estimator::keyRecord(newKeys[k]);
+                const cache::KeyRecord& b = existing.keys()[last.firstKey + k];
+                same = std::memcmp(&a, &b, sizeof a) == 0;
+            }
+            if (!same)
+                throw FileError(cacheDir, "layer " + std::to_string(layers.size() - 1),
+                                "is incomplete and is not an append of these keys: finish it "
+                                "first (run its own command again)");
+            firstNewKey = last.firstKey;
+            firstNewTree = last.firstTree;
+            existingTrees.resize(firstNewTree);
+            resume = true;
+        }
     }
-    writer.reset();
-    for (const auto& entry : std::filesystem::directory_iterator(cacheDir))
-        if (entry.is_regular_file()) report.cacheBytes += entry.file_size();
-    report.seconds.total = since(start);
+    GatherInputs in = prepareGather(scene, camera, keys, s, report, firstNewKey);
+    cache::WriterOptions wopt;
+    wopt.maxSegmentBytes = s.segmentBytes;
+    wopt.syncToDisk = s.syncToDisk;
+    auto writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::open(cacheDir, wopt));
+    if (!resume) {
+        // D_new(s) = D_old(s) + Σ_{added keys} n_k pl_k g_k for the trees already there.
+        const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
+        tbb::task_arena arena(threads);
+        const std::vector<Key> added(keys.begin() + firstNewKey, keys.end());
+        arena.execute([&] { estimator::addKeysToDenominators(existingTrees, added, *in.tracer); });
+        std::vector<double> grown;
+        for (const TreeFirstHit& t : existingTrees) grown.push_back(t.denominator);
+        cache::LayerSetup layer;
+        layer.seed = s.seed;
+        layer.settings = toJson(recorded);
+        for (const Key& k : added) layer.keys.push_back(estimator::keyRecord(k));
+        for (const Tree& tree : in.forest.trees) layer.trees.push_back(estimator::treeRecord(tree));
+        writer->beginLayer(std::move(layer), grown);
+    }
+    std::vector<uint32_t> todo = writer->tilesToDo();
+    report.tilesTotal = writer->tileCount();
+    report.tilesResumed = report.tilesTotal - todo.size();
+    if (report.tilesResumed > 0 && !s.quiet)
+        log::info("resuming the append: " + std::to_string(report.tilesResumed) + " of " +
+                  std::to_string(report.tilesTotal) + " tiles are already in the cache");
+    gatherTiles(*writer, in, todo, s, firstNewTree, report);
+    finish(std::move(writer), cacheDir, start, report);
     return report;
 }
 

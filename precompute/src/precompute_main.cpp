@@ -2,6 +2,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include <fmt/format.h>
 #include <tbb/task_arena.h>
@@ -249,6 +250,10 @@ int precomputeMain(int argc, const char* const* argv) {
             "--resume",
             "continue an interrupted build (also automatic when CACHE is an incomplete build)");
         args.value("--segment-mb", "M", "commit a segment file every M MiB of tiles (default 64)");
+        args.flag("--append",
+                  "add the keys (from the key options) to the existing cache -o as a new layer, "
+                  "with the cache's own settings; every tree's D is recomputed for the grown key "
+                  "set (an interrupted append resumes when run again)");
         args.flag("--no-sync", "skip fsync (faster; a crash may then lose committed work)");
         args.flag("--quiet", "no progress output");
         declareSceneOptions(args,
@@ -277,6 +282,41 @@ int precomputeMain(int argc, const char* const* argv) {
         s.syncToDisk = !args.has("--no-sync");
         s.segmentBytes = static_cast<uint64_t>(args.integer("--segment-mb", 64, 1, 1 << 20)) << 20;
         if (s.quiet) log::setVerbose(false);
+        // --append: the cache's own settings; a flag that asks for others is an error.
+        std::optional<BuildSettings> appendTo;
+        if (args.has("--append")) {
+            for (const char* flag : {"--force", "--resume", "--dry-run"})
+                if (args.has(flag))
+                    throw UsageError("--append", std::string("cannot be combined with ") + flag);
+            const std::string dir = args.get("-o");
+            if (!std::filesystem::exists(std::filesystem::path(dir) / cache::kManifestFileName))
+                throw UsageError("--append", "-o " + dir + " is not a relume cache to append to");
+            cache::CacheReader existing(dir);
+            const BuildSettings base =
+                buildSettingsFromJson(existing.manifest().layerSettings(0), dir);
+            auto keep = [&](const char* flag, bool differs, const std::string& value) {
+                if (args.has(flag) && differs)
+                    throw UsageError(flag, "the cache " + dir + " was built with " + value +
+                                               "; --append keeps a cache's settings");
+            };
+            keep("--resolution", s.width != base.width || s.height != base.height,
+                 fmt::format("{}x{}", base.width, base.height));
+            keep("--spp", s.samplesPerPixel != base.samplesPerPixel,
+                 std::to_string(base.samplesPerPixel));
+            keep("--split", s.split != base.split, std::to_string(base.split));
+            keep("--max-depth", s.maxDepth != base.maxDepth, std::to_string(base.maxDepth));
+            keep("--discontinuity", s.discontinuity != base.discontinuity,
+                 std::to_string(base.discontinuity));
+            keep("--seed", s.seed != base.seed, std::to_string(base.seed));
+            keep("--dependent", s.dependent != base.dependent,
+                 base.dependent ? "dependent sampling" : "independent sampling");
+            s.width = base.width, s.height = base.height;
+            s.samplesPerPixel = base.samplesPerPixel;
+            s.split = base.split, s.maxDepth = base.maxDepth;
+            s.discontinuity = base.discontinuity;
+            s.seed = base.seed, s.dependent = base.dependent;
+            appendTo = base;
+        }
         // The G-buffer in memory and as cache records, and the tile images in flight.
         const uint64_t samples = static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height) *
                                  static_cast<uint64_t>(s.samplesPerPixel);
@@ -295,6 +335,14 @@ int precomputeMain(int argc, const char* const* argv) {
         if (!(clamp <= kMaxCoordinate))
             throw UsageError("--clamp",
                              fmt::format("must be at most {:g} scene units", kMaxCoordinate));
+        if (appendTo) {
+            if (args.has("--clamp") && clamp != appendTo->clampDistance)
+                throw UsageError("--clamp",
+                                 fmt::format("the cache {} was built with {:g}; --append keeps a "
+                                             "cache's settings",
+                                             args.get("-o"), appendTo->clampDistance));
+            clamp = appendTo->clampDistance;
+        }
         s.clampDistance = static_cast<float>(clamp);  // 0: no clamp
 
         if (args.has("--dry-run")) return dryRun(scene, camera, keys.keys, s);
@@ -307,7 +355,9 @@ int precomputeMain(int argc, const char* const* argv) {
         bool resume = false;
         namespace fs = std::filesystem;
         std::error_code ec;
-        if (fs::exists(cacheDir, ec)) {
+        if (appendTo) {
+            // appendLayer checks the scene, the settings and an interrupted append.
+        } else if (fs::exists(cacheDir, ec)) {
             const bool isCache = fs::exists(fs::path(cacheDir) / cache::kManifestFileName, ec);
             // Only relume's own temporary files, segments and lock: a first
             // build killed before its first manifest was in place.
@@ -357,8 +407,11 @@ int precomputeMain(int argc, const char* const* argv) {
                   " triangles; " + std::to_string(keys.keys.size()) + " keys x " +
                   std::to_string(treesPerKey) + " trees, split " + std::to_string(s.split) + ", " +
                   std::to_string(s.width) + "x" + std::to_string(s.height) + " at " +
-                  std::to_string(s.samplesPerPixel) + " spp" + (resume ? " (resuming)" : ""));
-        PrecomputeReport r = runPrecompute(scene, camera, keys.keys, s, cacheDir, recorded, resume);
+                  std::to_string(s.samplesPerPixel) + " spp" + (resume ? " (resuming)" : "") +
+                  (appendTo ? " (appended to the cache as a new layer)" : ""));
+        PrecomputeReport r =
+            appendTo ? appendLayer(scene, camera, keys.keys, s, cacheDir, recorded)
+                     : runPrecompute(scene, camera, keys.keys, s, cacheDir, recorded, resume);
         if (r.interrupted) {
             std::fprintf(stderr,
                          "relume-precompute: interrupted; the tiles committed so far are kept in "

@@ -78,7 +78,7 @@ uint64_t shootTree(const Scene& scene, const RayTracer& tracer, const Key& key,
 Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vector<Key>& keys,
                    const ShootSettings& s) {
     Forest forest;
-    for (uint32_t k = 0; k < keys.size(); ++k)
+    for (uint32_t k = s.firstKey; k < keys.size(); ++k)
         for (uint32_t j = 0; j < keys[k].trees; ++j) {
             Tree t;
             t.key = k;

@@ -11,6 +11,12 @@ file(MAKE_DIRECTORY ${work})
 add_test(NAME precompute.resume_after_kill_is_bit_identical
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_test.sh ${pre} ${RELUME_DEFAULT_SCENE} ${work}/resume)
 set_tests_properties(precompute.resume_after_kill_is_bit_identical PROPERTIES LABELS cli TIMEOUT 300)
+# --append: a cache grown by a layer of new keys plays exactly like one build of
+# all the keys; an append killed with kill -9 verifies and resumes; refusals.
+add_test(NAME precompute.append_equals_one_build
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/append_test.sh $<TARGET_FILE_DIR:relume-precompute>
+          ${RELUME_DEFAULT_SCENE} ${work}/append)
+set_tests_properties(precompute.append_equals_one_build PROPERTIES LABELS cli TIMEOUT 300)
 # Caches never stuck: a killed first commit, two writers, a full disk (tmpfs; skipped without mount).
 foreach(case first-commit first-commit-kill two-writers enospc)
   add_test(NAME precompute.stuck_cache.${case}

@@ -90,8 +90,11 @@ struct GatherInputs {
 
 // The phases before gathering (BVH, shooting, D(s), G-buffer) on
 // settings.threads threads; their times and ray counts go to `report`.
+// Shoots the trees of keys[firstKey..] only (an appended layer), their D over
+// every key.
 GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
-                           const PrecomputeSettings& settings, PrecomputeReport& report);
+                           const PrecomputeSettings& settings, PrecomputeReport& report,
+                           uint32_t firstKey = 0);
 
 // Set from a signal handler to stop after the tiles in flight (nothing of an
 // uncommitted segment is kept: the next run redoes them).
@@ -104,6 +107,18 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                const std::vector<Key>& keys, const PrecomputeSettings& settings,
                                const std::string& cacheDir, const BuildSettings& recorded,
                                bool resume);
+
+// Appends `newKeys` to the complete cache at `cacheDir` as a new layer, or
+// resumes an interrupted append of the same keys (its last layer). `settings`
+// must be the cache's own (layer 0's): the new trees are shot with the random
+// streams their global key indices give, so the cache ends with the trees,
+// D(s) and images of one build of all its keys; every existing tree's D grows
+// by the new keys' terms. `recorded` describes the new layer. Throws FileError
+// naming the cache when it is another scene's, incomplete but for another
+// append, or was built with other settings.
+PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
+                             const std::vector<Key>& newKeys, const PrecomputeSettings& settings,
+                             const std::string& cacheDir, const BuildSettings& recorded);
 
 // The command-line program relume-precompute; returns the exit code.
 int precomputeMain(int argc, const char* const* argv);

@@ -50,6 +50,9 @@ struct ShootSettings {
     uint64_t seed = 1;
     bool dependent = false;  // every key reuses the same random numbers
     int threads = 0;
+    // Shoot only the trees of keys[firstKey..]: an appended layer's keys, whose
+    // trees get the streams of their global key index, as in one build of all keys.
+    uint32_t firstKey = 0;
 };
 
 // The random stream of tree `indexInKey` of key `key`: independent sampling
@@ -57,7 +60,8 @@ struct ShootSettings {
 // every key the same stream (the paper's dependent sampling).
 uint64_t treeStream(uint32_t key, uint32_t indexInKey, bool dependent);
 
-// Shoots every tree of every key; the result does not depend on the thread count.
+// Shoots every tree of keys[settings.firstKey..] (Tree::key: the index in
+// `keys`); the result does not depend on the thread count.
 Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vector<Key>& keys,
                    const ShootSettings& settings);
 

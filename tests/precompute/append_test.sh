@@ -1,0 +1,110 @@
+#!/usr/bin/env bash
+# append_test.sh BIN_DIR SCENE WORKDIR: relume-precompute --append.
+# 1. A cache of keys K1 grown by --append with keys K2 plays every frame (the
+#    keys' own animation and two other lights, several layers each) exactly
+#    like one build of K1 + K2: maximum error 0 in every layer (relume-compare).
+# 2. An append killed (kill -9) after it has committed segments leaves a cache
+#    that relume-inspect verify passes; the same command then resumes it and
+#    the frames are again exactly the one build's.
+# 3. What --append refuses, each with one line: another resolution, split or
+#    clamp than the cache's, a directory that is not a cache, an incomplete
+#    append of other keys.
+set -u
+bin=$1 scene=$2 work=$3
+rm -rf "$work" && mkdir -p "$work"
+fail() { echo "FAIL: $*"; exit 1; }
+common=(--trees-per-key 24 --no-sync --quiet --segment-mb 1)
+cat > "$work/k1.json" <<'EOF'
+{"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]}]}
+EOF
+cat > "$work/k2.json" <<'EOF'
+{"keys": [{"pos": [0.6, 1.5, 1.4]}, {"pos": [1.4, 1.45, 1.4]}]}
+EOF
+cat > "$work/k12.json" <<'EOF'
+{"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]},
+          {"pos": [0.6, 1.5, 1.4]}, {"pos": [1.4, 1.45, 1.4]}]}
+EOF
+pre="$bin/relume-precompute"
+"$pre" "$scene" -o "$work/one" --keys-json "$work/k12.json" --resolution 256x192 --seed 5 "${common[@]}" \
+  || fail "the one build failed"
+
+# frames_equal CACHE_A CACHE_B TAG: the keys' frames and two lights, every layer exact.
+frames_equal() {
+  local a=$1 b=$2 tag=$3 light i
+  "$bin/relume-player" "$a" -o "$work/$tag-a_%02d.exr" --quiet || fail "$tag: playing $a"
+  "$bin/relume-player" "$b" -o "$work/$tag-b_%02d.exr" --quiet || fail "$tag: playing $b"
+  i=0
+  for light in "pos=1,1.5,1" "pos=0.7,1.4,1.3 color=1,0.5,0.2 intensity=3 spot=0,-1,0,30,60"; do
+    i=$((i + 1))
+    "$bin/relume-player" "$a" -o "$work/$tag-la$i.exr" --light "$light" --quiet || fail "$tag: light $i on $a"
+    "$bin/relume-player" "$b" -o "$work/$tag-lb$i.exr" --light "$light" --quiet || fail "$tag: light $i on $b"
+  done
+  local worst
+  worst=$("$bin/relume-compare" "$work/$tag-a_%02d.exr" "$work/$tag-b_%02d.exr" --json |
+          jq '[.. | objects | select(has("maxError")) | .maxError] | max') || fail "$tag: compare"
+  [ "$worst" = 0 ] || fail "$tag: key frames differ (max error $worst)"
+  for i in 1 2; do
+    worst=$("$bin/relume-compare" "$work/$tag-la$i.exr" "$work/$tag-lb$i.exr" --json |
+            jq '[.. | objects | select(has("maxError")) | .maxError] | max') || fail "$tag: compare $i"
+    [ "$worst" = 0 ] || fail "$tag: light $i differs (max error $worst)"
+  done
+  echo "$tag: the key frames and two lights are exactly the one build's"
+}
+
+# 1. Grown by one append.
+"$pre" "$scene" -o "$work/grown" --keys-json "$work/k1.json" --resolution 256x192 --seed 5 "${common[@]}" \
+  || fail "the first layer failed"
+"$pre" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append "${common[@]}" || fail "--append failed"
+"$bin/relume-inspect" "$work/grown" verify > /dev/null || fail "the grown cache does not verify"
+"$bin/relume-inspect" "$work/grown" info | grep -q "^layer 1 .*keys 3..4, trees 72..119, tiles 48 of 48" \
+  || fail "layer 1 is not keys 3..4 / trees 72..119: $("$bin/relume-inspect" "$work/grown" info | grep '^layer')"
+frames_equal "$work/grown" "$work/one" append
+
+# 2. An append killed once it has committed segments, then resumed.
+dir="$work/killed"
+"$pre" "$scene" -o "$dir" --keys-json "$work/k1.json" --resolution 256x192 --seed 5 "${common[@]}" \
+  || fail "the first layer failed (kill)"
+before=$(ls "$dir" | grep -c '^segment-')
+"$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append --threads 1 "${common[@]}" &
+pid=$!
+for _ in $(seq 1 1000); do
+  [ "$(ls "$dir" | grep -c '^segment-')" -ge $((before + 2)) ] && break
+  kill -0 $pid 2>/dev/null || break
+  sleep 0.005
+done
+kill -KILL $pid 2>/dev/null
+wait $pid
+killed=$?
+"$bin/relume-inspect" "$dir" verify > /dev/null || fail "the cache does not verify after kill -9 of the append"
+if [ $killed -ne 0 ]; then
+  "$bin/relume-inspect" "$dir" info | grep -q "^layer 1 " || fail "the killed append left no layer 1"
+  echo "append killed (exit $killed): the cache verifies, layer 1 incomplete"
+else
+  echo "the append finished before the kill (a fast machine): resume is then a no-op"
+fi
+if [ $killed -ne 0 ] && ! "$bin/relume-inspect" "$dir" info | grep -q "^tiles .*complete$"; then
+  err=$("$pre" "$scene" -o "$dir" --keys-json "$work/k1.json" --append "${common[@]}" 2>&1 >/dev/null) \
+    && fail "an append of other keys over an incomplete one was accepted"
+  printf '%s' "$err" | grep -q "layer 1: is incomplete and is not an append of these keys" \
+    || fail "other keys over an incomplete append: '$err'"
+  echo "other keys over the incomplete append: refused"
+fi
+"$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append "${common[@]}" || fail "resuming the append failed"
+frames_equal "$dir" "$work/one" resumed
+
+# 3. Refusals: one line each, exit status 1 or 2.
+refuse() {  # refuse PATTERN ARGS...
+  local pattern=$1 err rc
+  shift
+  err=$("$pre" "$@" 2>&1 >/dev/null)
+  rc=$?
+  [ $rc -eq 1 ] || [ $rc -eq 2 ] || fail "exit $rc (expected 1 or 2): $*"
+  [ "$(printf '%s\n' "$err" | grep -c .)" -eq 1 ] || fail "not one line: $err"
+  printf '%s' "$err" | grep -q -- "$pattern" || fail "'$err' does not say '$pattern'"
+}
+refuse "--resolution: the cache .* was built with 256x192" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --resolution 64x64
+refuse "--split: the cache .* was built with 10" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --split 5
+refuse "--clamp: the cache .* was built with" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --clamp 0.5
+refuse "is not a relume cache to append to" "$scene" -o "$work/nothing" --keys-json "$work/k2.json" --append
+refuse "--append: cannot be combined with --force" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --force
+echo PASS

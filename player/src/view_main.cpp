@@ -42,6 +42,15 @@ int viewMain(int argc, const char* const* argv) {
         args.value("--threads", "T", "render threads (default: all cores)");
         args.value("--http-threads", "N", "connections served at once (default 8)");
         args.flag("--exact", "always the full combine, even where the cache has a compact part");
+        args.flag("--grow",
+                  "online mode: where a light is covered under --grow-coverage (or on POST "
+                  "/api/grow), shoot trees from it in the background and add them to the cache as "
+                  "a new layer (relume-precompute --append)");
+        args.value("--grow-coverage", "C", "coverage below which --grow adds trees (default 0.99)");
+        args.value("--grow-trees", "N", "trees per grown position (default 32)");
+        args.value("--grow-threads", "T", "the growth's threads (default: all cores)");
+        args.value("--precompute", "PATH",
+                   "the relume-precompute that --grow runs (default: the one beside relume-view)");
         args.flag("--no-verify", "skip chunk checksum verification");
         args.flag("--quiet", "only errors");
         if (!args.parse(argc, argv)) return 0;
@@ -57,6 +66,15 @@ int viewMain(int argc, const char* const* argv) {
         options.player.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         options.player.verifyChecksums = !args.has("--no-verify");
         options.player.useCompact = !args.has("--exact");
+        options.grow = args.has("--grow");
+        for (const char* flag :
+             {"--grow-coverage", "--grow-trees", "--grow-threads", "--precompute"})
+            if (args.has(flag) && !options.grow) throw UsageError(flag, "only applies with --grow");
+        options.growCoverage = args.number("--grow-coverage", 0.99, 0.0, 1.0);
+        options.growTreesPerKey =
+            static_cast<uint32_t>(args.integer("--grow-trees", 32, 1, 1000000));
+        options.growThreads = static_cast<int>(args.integer("--grow-threads", 0, 0, 1024));
+        options.precomputePath = args.get("--precompute");
 
         const std::string cacheDir = args.positionals()[0];
         ViewServer server(cacheDir, options);
@@ -67,9 +85,9 @@ int viewMain(int argc, const char* const* argv) {
         std::printf("http://%s:%d/\n", host.c_str(), port);
         std::fflush(stdout);
         log::info(fmt::format("relume-view: serving {} ({}×{}, {} trees{}) on {}:{}; Ctrl-C stops",
-                              cacheDir, server.player().width(), server.player().height(),
-                              server.player().reader().trees().size(),
-                              server.player().playsCompact() ? ", compact" : "",
+                              cacheDir, server.player()->width(), server.player()->height(),
+                              server.player()->reader().trees().size(),
+                              server.player()->playsCompact() ? ", compact" : "",
                               options.bindAddress, port));
         std::signal(SIGINT, onSignal);
         std::signal(SIGTERM, onSignal);

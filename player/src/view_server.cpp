@@ -2,10 +2,19 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <thread>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <httplib.h>
@@ -15,6 +24,7 @@
 #include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/estimator/build_settings.h"
 #include "relume/player/trajectory.h"
 #include "relume/player/view.h"
 #include "relume/scene/light_json.h"
@@ -114,22 +124,243 @@ struct ViewServer::Http {
     std::atomic<bool> serving{false};
 };
 
+// Online growth: a queue of light positions, worked off one at a time by a
+// thread that runs relume-precompute --append as a child process (the player
+// library never links the precompute) and then reopens the cache.
+struct ViewServer::Growth {
+    mutable std::mutex mutex;
+    std::condition_variable wake;
+    std::deque<glm::vec3> queue;  // front: the one running
+    bool running = false, stopping = false;
+    pid_t child = 0;
+    uint32_t grown = 0;
+    double lastSeconds = 0;
+    std::string lastError;
+    std::thread thread;
+};
+
 ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
-    : cacheDir_(cacheDir), options_(options), http_(std::make_unique<Http>()) {
+    : cacheDir_(cacheDir),
+      options_(options),
+      http_(std::make_unique<Http>()),
+      growth_(std::make_unique<Growth>()) {
     if (!options_.exportDir.empty()) {
         std::error_code ec;
         if (!std::filesystem::is_directory(options_.exportDir, ec))
             throw FileError(options_.exportDir, "--export-dir", "is not a directory");
     }
-    player_ = std::make_unique<CachePlayer>(cacheDir, options_.player);
+    player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
+    if (options_.grow) {
+        if (options_.precomputePath.empty()) {
+            std::error_code ec;
+            const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+            options_.precomputePath = (self.parent_path() / "relume-precompute").string();
+        }
+        if (access(options_.precomputePath.c_str(), X_OK) != 0)
+            throw FileError(options_.precomputePath, "--grow",
+                            "relume-precompute is not there (or not executable): give it with "
+                            "--precompute PATH");
+        growth_->thread = std::thread([this] { growthLoop(); });
+    }
 }
 
 ViewServer::~ViewServer() {
     stop();
+    {
+        std::lock_guard<std::mutex> lock(growth_->mutex);
+        growth_->stopping = true;
+        // An append stopped by SIGTERM drops its uncommitted segment: the
+        // cache keeps its last committed state.
+        if (growth_->child > 0) kill(growth_->child, SIGTERM);
+    }
+    growth_->wake.notify_all();
+    if (growth_->thread.joinable()) growth_->thread.join();
+}
+
+std::shared_ptr<CachePlayer> ViewServer::player() const {
+    std::lock_guard<std::mutex> lock(playerMutex_);
+    return player_;
+}
+
+size_t ViewServer::requestGrowth(const std::vector<glm::vec3>& positions) {
+    if (!options_.grow) return 0;
+    const std::shared_ptr<CachePlayer> p = player();
+    const float near = 0.01f * p->scene().bounds.diagonal();
+    const std::vector<PunctualLight> keys = p->keyLights();
+    size_t queued = 0;
+    {
+        std::lock_guard<std::mutex> lock(growth_->mutex);
+        for (const glm::vec3& x : positions) {
+            // Bounded: at most 8 waiting; a position near a key or a queued one is known.
+            bool known = growth_->queue.size() >= 8;
+            for (const PunctualLight& k : keys)
+                known = known || glm::distance(k.positionWorld, x) < near;
+            for (const glm::vec3& q : growth_->queue) known = known || glm::distance(q, x) < near;
+            if (known) continue;
+            growth_->queue.push_back(x);
+            ++queued;
+        }
+    }
+    if (queued) growth_->wake.notify_all();
+    return queued;
+}
+
+GrowthStatus ViewServer::growthStatus() const {
+    GrowthStatus g;
+    g.enabled = options_.grow;
+    const std::shared_ptr<CachePlayer> p = player();
+    g.layers = static_cast<uint32_t>(p->reader().layers().size());
+    g.keys = static_cast<uint32_t>(p->reader().keys().size());
+    g.trees = p->reader().trees().size();
+    std::lock_guard<std::mutex> lock(growth_->mutex);
+    g.running = growth_->running;
+    g.grown = growth_->grown;
+    g.lastSeconds = growth_->lastSeconds;
+    g.lastError = growth_->lastError;
+    g.queue.assign(growth_->queue.begin(), growth_->queue.end());
+    return g;
+}
+
+void ViewServer::growthLoop() {
+    namespace fs = std::filesystem;
+    const fs::path work = fs::temp_directory_path() / fmt::format("relume-view-{}", getpid());
+    std::error_code ec;
+    fs::create_directories(work, ec);
+    for (uint64_t n = 1;; ++n) {
+        glm::vec3 at{0.0f};
+        const std::shared_ptr<CachePlayer> p = player();
+        // An append interrupted earlier (kill -9) is finished first, with its
+        // own keys, at once: an append of others is refused while it is incomplete.
+        const bool resuming = !p->reader().isComplete() && p->reader().layers().size() > 1;
+        {
+            std::unique_lock<std::mutex> lock(growth_->mutex);
+            if (!resuming)
+                growth_->wake.wait(lock,
+                                   [&] { return growth_->stopping || !growth_->queue.empty(); });
+            if (growth_->stopping) break;
+            if (!resuming) at = growth_->queue.front();
+            growth_->running = true;
+        }
+        const auto start = Clock::now();
+        const std::string keysPath = (work / fmt::format("keys-{}.json", n)).string();
+        const std::string logPath = (work / fmt::format("append-{}.log", n)).string();
+        json keyList = json::array({json{{"pos", vec3Json(at)}}});
+        uint32_t treesPerKey = options_.growTreesPerKey;
+        if (resuming) {
+            const auto layers = p->reader().layers();
+            const cache::LayerRecord& last = layers[layers.size() - 1];
+            const std::vector<PunctualLight> keys = p->keyLights();
+            keyList = json::array();
+            for (uint32_t k = last.firstKey; k < last.firstKey + last.keyCount; ++k)
+                keyList.push_back(lightToJson(keys[k]));
+            treesPerKey = p->reader().keys()[last.firstKey].treesShot;
+            log::info(fmt::format("relume-view: finishing the interrupted layer {} first",
+                                  layers.size() - 1));
+        }
+        std::ofstream(keysPath) << json{{"keys", keyList}}.dump();
+        std::vector<std::string> argv = {options_.precomputePath,
+                                         p->scene().sourcePath,
+                                         "-o",
+                                         cacheDir_,
+                                         "--keys-json",
+                                         keysPath,
+                                         "--trees-per-key",
+                                         std::to_string(treesPerKey),
+                                         "--append",
+                                         "--quiet"};
+        if (options_.growThreads > 0) {
+            argv.push_back("--threads");
+            argv.push_back(std::to_string(options_.growThreads));
+        }
+        const BuildSettings base =
+            buildSettingsFromJson(p->reader().manifest().layerSettings(0), cacheDir_);
+        if (base.albedoOverride) {
+            const glm::vec3 a = *base.albedoOverride;
+            argv.push_back("--albedo");
+            argv.push_back(fmt::format("{:.9g},{:.9g},{:.9g}", a.x, a.y, a.z));
+        }
+        std::vector<char*> args;
+        for (std::string& a : argv) args.push_back(a.data());
+        args.push_back(nullptr);
+        posix_spawn_file_actions_t actions;
+        posix_spawn_file_actions_init(&actions);
+        posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+        posix_spawn_file_actions_addopen(&actions, 2, logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                         0644);
+        pid_t pid = 0;
+        const int spawned = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
+        posix_spawn_file_actions_destroy(&actions);
+        int status = 0;
+        std::string error;
+        if (spawned != 0) {
+            error =
+                fmt::format("cannot run {}: {}", options_.precomputePath, std::strerror(spawned));
+        } else {
+            {
+                std::lock_guard<std::mutex> lock(growth_->mutex);
+                growth_->child = pid;
+                if (growth_->stopping) kill(pid, SIGTERM);
+            }
+            while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+            }
+            std::lock_guard<std::mutex> lock(growth_->mutex);
+            growth_->child = 0;
+            if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+                std::ifstream in(logPath);
+                std::string line, last;
+                while (std::getline(in, line))
+                    if (!line.empty()) last = line;
+                error = last.empty()
+                            ? fmt::format("relume-precompute --append ended with status {}", status)
+                            : last;
+            }
+        }
+        if (error.empty()) {
+            // The grown cache: its own player, swapped in between frames.
+            try {
+                auto grown = std::make_shared<CachePlayer>(cacheDir_, options_.player);
+                std::lock_guard<std::mutex> lock(playerMutex_);
+                player_ = std::move(grown);
+            } catch (const std::exception& e) {
+                error = std::string("reopening the grown cache: ") + e.what();
+            }
+        }
+        fs::remove(keysPath, ec);
+        if (error.empty()) fs::remove(logPath, ec);
+        std::lock_guard<std::mutex> lock(growth_->mutex);
+        growth_->running = false;
+        growth_->lastSeconds = secondsSince(start);
+        if (resuming) {
+            if (!error.empty()) {
+                // Not this server's to finish: say so, and grow no further.
+                growth_->lastError = "finishing the interrupted layer: " + error;
+                log::warn("relume-view: growth stopped: " + growth_->lastError);
+                break;
+            }
+            continue;  // now the positions asked for
+        }
+        growth_->queue.pop_front();
+        if (error.empty()) {
+            ++growth_->grown;
+            log::info(
+                fmt::format("relume-view: grew the cache by {} trees at ({:.3g}, {:.3g}, "
+                            "{:.3g}) in {:.1f} s",
+                            options_.growTreesPerKey, at.x, at.y, at.z, growth_->lastSeconds));
+        } else {
+            growth_->lastError = error;
+            log::warn("relume-view: growth failed: " + error);
+            if (growth_->stopping) break;
+        }
+    }
+    fs::remove_all(work, ec);
 }
 
 json ViewServer::info() const {
-    const CachePlayer& p = *player_;
+    const std::shared_ptr<CachePlayer> shared = player();
+    const CachePlayer& p = *shared;
+    const GrowthStatus g = growthStatus();
+    json queue = json::array();
+    for (const glm::vec3& q : g.queue) queue.push_back(vec3Json(q));
     const Camera& cam = p.camera();
     json keys = json::array();
     Bounds keyBounds;
@@ -162,6 +393,16 @@ json ViewServer::info() const {
         {"compact", compactStateName(p.compactState())},
         {"playsCompact", p.playsCompact()},
         {"export", !options_.exportDir.empty()},
+        {"grow",
+         {{"enabled", g.enabled},
+          {"running", g.running},
+          {"layers", g.layers},
+          {"grown", g.grown},
+          {"lastSeconds", g.lastSeconds},
+          {"lastError", g.lastError},
+          {"queue", queue},
+          {"coverage", options_.growCoverage},
+          {"treesPerKey", options_.growTreesPerKey}}},
         {"limits",
          {{"lights", kMaxLightsPerFrame},
           {"intensity", kMaxIntensity},
@@ -202,7 +443,7 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
             throw RequestError(400, m);
         }
         r.lights.back().name = "light " + std::to_string(i + 1);
-        const std::string why = unusableLight(r.lights.back(), &player_->scene());
+        const std::string why = unusableLight(r.lights.back(), &player()->scene());
         if (!why.empty()) throw RequestError(400, element + ": " + why);
     }
     r.exposure = static_cast<float>(numberField(body, "exposure", 0.0, -40.0, 40.0));
@@ -242,6 +483,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
                                         const std::atomic<bool>* cancel,
                                         const std::function<bool(const Rendered&)>& onPass) {
     std::lock_guard<std::mutex> lock(http_->renderMutex);
+    const std::shared_ptr<CachePlayer> current = player();  // this frame's cache
     const auto start = Clock::now();
     Rendered out;
     auto compose = [&](const Frame& frame, Rendered& r) {
@@ -262,11 +504,11 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
         r.seconds = secondsSince(start);
     };
     // With a current compact part every frame is final at once: one pass.
-    if (request.progressive && !player_->playsCompact()) {
+    if (request.progressive && !current->playsCompact()) {
         ProgressiveOptions po;
         po.seed = request.seed;
         po.budgetSeconds = 1e-3 * request.budgetMs;
-        out.frame = player_->renderProgressive(
+        out.frame = current->renderProgressive(
             request.lights, po, [&](const Frame& frame, const ProgressivePass& pass) {
                 if (cancel && cancel->load()) return false;
                 if (!onPass || pass.final) return true;  // the final pass is returned
@@ -278,7 +520,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
                 return onPass(r) && !(cancel && cancel->load());
             });
     } else {
-        out.frame = player_->render(request.lights);
+        out.frame = current->render(request.lights);
     }
     compose(out.frame, out);
     return out;
@@ -342,11 +584,9 @@ int ViewServer::bind() {
           });
 
     // The API. Methods other than the route's get 405.
-    const std::map<std::string, std::string> routes = {{"/api/info", "GET"},
-                                                       {"/api/frame", "POST"},
-                                                       {"/api/passes", "POST"},
-                                                       {"/api/pick", "POST"},
-                                                       {"/api/export", "POST"}};
+    const std::map<std::string, std::string> routes = {
+        {"/api/info", "GET"},  {"/api/frame", "POST"}, {"/api/passes", "POST"},
+        {"/api/pick", "POST"}, {"/api/grow", "POST"},  {"/api/export", "POST"}};
     for (const auto& [path, method] : routes) {
         auto wrong = [method = method](const httplib::Request& req, httplib::Response& res) {
             res.set_header("Allow", method);
@@ -413,10 +653,21 @@ int ViewServer::bind() {
                        "X-Relume-Weight-Fraction, X-Relume-Pass, X-Relume-Final, X-Relume-Compact");
     };
 
+    // --grow: a light covered under growCoverage asks for trees from where it is.
+    auto growWherePoor = [this](const FrameRequest& request, const Frame& frame) {
+        if (!options_.grow) return;
+        std::vector<glm::vec3> poor;
+        for (size_t i = 0; i < frame.coverage.size() && i < request.lights.size(); ++i)
+            if (frame.coverage[i] < options_.growCoverage)
+                poor.push_back(request.lights[i].positionWorld);
+        if (!poor.empty()) requestGrowth(poor);
+    };
+
     s.Post("/api/frame", [=](const httplib::Request& req, httplib::Response& res) {
         FrameRequest request = parseFrameRequest(req.body);
         takeTicket(req.body);  // a newer frame of the session stops older passes
         Rendered r = render(request);
+        growWherePoor(request, r.frame);
         frameHeaders(res, r);
         std::vector<unsigned char> png = encodePngPreview(r.image, request.exposure);
         res.set_content(reinterpret_cast<const char*>(png.data()), png.size(), "image/png");
@@ -458,6 +709,7 @@ int ViewServer::bind() {
                 };
                 try {
                     Rendered last = render(request, &cancel, record);
+                    growWherePoor(request, last.frame);
                     if (!cancel) record(last);
                 } catch (const std::exception& e) {
                     log::warn(fmt::format("relume-view: POST /api/passes: {}", e.what()));
@@ -466,6 +718,16 @@ int ViewServer::bind() {
                 sink.done();
                 return true;
             });
+    });
+
+    // Growth on request: trees from these lights' positions (--grow).
+    s.Post("/api/grow", [this](const httplib::Request& req, httplib::Response& res) {
+        if (!options_.grow) throw RequestError(403, "growth is off: start relume-view with --grow");
+        FrameRequest request = parseFrameRequest(req.body);
+        std::vector<glm::vec3> at;
+        for (const PunctualLight& l : request.lights) at.push_back(l.positionWorld);
+        const size_t queued = requestGrowth(at);
+        sendJson(res, 202, json{{"queued", queued}, {"grow", info()["grow"]}});
     });
 
     s.Post("/api/pick", [this](const httplib::Request& req, httplib::Response& res) {
@@ -479,14 +741,15 @@ int ViewServer::bind() {
         for (const auto& item : body.items())
             if (item.key() != "x" && item.key() != "y")
                 throw RequestError(400, "body: unknown field '" + item.key() + "'");
-        const double x = numberField(body, "x", -1.0, 0.0, player_->width());
-        const double y = numberField(body, "y", -1.0, 0.0, player_->height());
+        const std::shared_ptr<CachePlayer> current = player();
+        const double x = numberField(body, "x", -1.0, 0.0, current->width());
+        const double y = numberField(body, "y", -1.0, 0.0, current->height());
         if (!body.contains("x") || !body.contains("y"))
             throw RequestError(400, "x, y: the pixel position is required");
-        const Camera& cam = player_->camera();
+        const Camera& cam = current->camera();
         const glm::vec3 dir = cam.rayDirection(static_cast<float>(x), static_cast<float>(y),
-                                               player_->width(), player_->height());
-        const Hit hit = player_->tracer().intersect(cam.eyeWorld, dir);
+                                               current->width(), current->height());
+        const Hit hit = current->tracer().intersect(cam.eyeWorld, dir);
         if (!hit.found) {
             sendJson(res, 200, json{{"hit", false}});
             return;

@@ -190,6 +190,37 @@ function showStats(s) {
   warning.textContent = poor.map(([c, i]) =>
     `light ${i + 1}: only ${(100 * c).toFixed(1)} % covered, part of its light is missing`).join('; ');
   setStatus('ready');
+  // A poorly covered light starts growth on the server: follow it.
+  if (state.info.grow && state.info.grow.enabled && s.coverage.some((c) => c < state.info.grow.coverage) && !growPoll)
+    growPoll = setTimeout(pollGrowth, 300);
+}
+
+// ---- online growth (--grow): the server adds trees where lights are poorly
+// covered; the page polls /api/info while it works and re-renders when it grew.
+let growPoll = null;
+function showGrowth(grow) {
+  if (!grow || !grow.enabled) return;
+  $('growRow').hidden = false;
+  const waiting = grow.queue.length;
+  $('growInfo').textContent = (grow.running ? `growing: shooting ${grow.treesPerKey} trees at ` +
+      grow.queue[0].map((c) => c.toFixed(2)).join(', ') + (waiting > 1 ? ` (${waiting - 1} more waiting)` : '')
+    : `cache: ${state.info.trees} trees in ${grow.layers} layer${grow.layers > 1 ? 's' : ''}` +
+      (grow.grown ? `, grown ${grow.grown}× (last ${grow.lastSeconds.toFixed(1)} s)` : '')) +
+    (grow.lastError ? ` — last growth failed: ${grow.lastError}` : '');
+  if ((grow.running || waiting) && !growPoll) growPoll = setTimeout(pollGrowth, 500);
+}
+async function pollGrowth() {
+  growPoll = null;
+  try {
+    const res = await fetch('api/info');
+    if (!res.ok) return;
+    const info = await res.json();
+    const grew = info.trees !== state.info.trees;
+    state.info.keys = info.keys; state.info.trees = info.trees;
+    state.info.grow = info.grow; state.info.playsCompact = info.playsCompact;
+    showGrowth(info.grow);
+    if (grew) { drawOverlay(); drawPlan(); requestFrame(); }
+  } catch (e) { /* the next frame shows the error */ }
 }
 
 function setStatus(text, error) {
@@ -507,6 +538,12 @@ function setupPanelEvents() {
   $('exportJson').addEventListener('click', () => {
     download(safeName() + '.json', JSON.stringify({ frames: [frameJson(state.lights)] }, null, 1));
   });
+  $('growHere').addEventListener('click', async () => {
+    const res = await fetch('api/grow', { method: 'POST', headers: { 'Content-Type': 'application/json' },
+                                          body: JSON.stringify({ lights: state.lights.map(lightJson) }) });
+    if (!res.ok) { showError(await apiError(res)); return; }
+    showGrowth((await res.json()).grow);
+  });
   $('record').addEventListener('click', () => {
     const button = $('record');
     if (!state.recording) {
@@ -541,6 +578,7 @@ async function start() {
   }
   state.lights = [info.keyLight ? lightFromJson(info.keyLight) : { pos: scale(add(info.keyBounds.min, info.keyBounds.max), 0.5), color: [1, 1, 1], intensity: 1, spot: null }];
   loadSets();
+  showGrowth(info.grow);
   setupImageEvents();
   setupPanelEvents();
   renderSets();

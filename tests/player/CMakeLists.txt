@@ -88,3 +88,9 @@ relume_view_error(not_a_cache "not a relume cache|manifest" ${PROJECT_SOURCE_DIR
 relume_view_error(bad_port "--port: expected an integer in \\[0, 65535\\]" ${work}/cache --port 70000)
 relume_view_error(bad_export_dir "--export-dir: is not a directory" ${work}/cache --port 0 --export-dir ${work}/no-such-dir)
 relume_view_error(bad_bind "cannot listen on 203.0.113.7:0" ${work}/cache --port 0 --bind 203.0.113.7)
+# relume-view --grow killed with kill -9 mid-growth: the cache verifies and
+# plays; a new server finishes an interrupted layer, then grows where asked.
+add_test(NAME cli.view.grow_kill
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/view_grow_kill_test.sh $<TARGET_FILE_DIR:relume-view>
+          ${work}/cache ${work}/grow-kill)
+set_tests_properties(cli.view.grow_kill PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300)

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "box_cache.h"
+#include "relume/cache_format/reader.h"
 #include "relume/core/image.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
@@ -130,7 +131,7 @@ TEST_F(ViewTest, InfoDescribesTheCache) {
 
 TEST_F(ViewTest, FramesAreThePlayersFramesToneMapped) {
     start();
-    const Frame reference = server_->player().render(lights());
+    const Frame reference = server_->player()->render(lights());
     struct Case {
         std::string extra;
         ImageRGB image;
@@ -197,7 +198,7 @@ TEST_F(ViewTest, PassesStreamEndsInTheExactFrame) {
     // the exact frame's but for pixels a rounding apart.
     int w = 0, h = 0;
     std::vector<unsigned char> rgb = decodePng(lastPng, *dir_, &w, &h);
-    std::vector<unsigned char> exact = tonemapSrgb8(sum(server_->player().render(lights())), 0.0f);
+    std::vector<unsigned char> exact = tonemapSrgb8(sum(server_->player()->render(lights())), 0.0f);
     ASSERT_EQ(rgb.size(), exact.size());
     for (size_t i = 0; i < rgb.size(); ++i) EXPECT_LE(std::abs(rgb[i] - exact[i]), 1) << i;
 }
@@ -211,7 +212,7 @@ TEST_F(ViewTest, ExportWritesThePlayersLayersIntoTheExportDirectory) {
     const std::string path = dir_->file("exports/alt_1.exr");
     std::map<std::string, std::string> attributes;
     auto layers = readExr(path, &attributes);
-    const Frame reference = server_->player().render(lights());
+    const Frame reference = server_->player()->render(lights());
     ASSERT_EQ(layers.count(""), 1u);
     EXPECT_EQ(layers[""].pixels, sum(reference).pixels);
     EXPECT_EQ(layers["direct"].pixels, reference.direct.pixels);
@@ -331,7 +332,7 @@ TEST_F(ViewTest, ConcurrentClientsEachGetTheirOwnFrame) {
                     R"(, 1.55, 1.0], "intensity": 1.5}], "session": "c)" + std::to_string(c) +
                     "\"}";
         expected[c] = tonemapSrgb8(
-            sum(server_->player().render(server_->parseFrameRequest(bodies[c]).lights)), 0.0f);
+            sum(server_->player()->render(server_->parseFrameRequest(bodies[c]).lights)), 0.0f);
     }
     std::atomic<int> good{0}, bad{0};
     std::vector<std::thread> threads;
@@ -361,7 +362,7 @@ TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
     ASSERT_EQ(res->status, 200) << res->body;
     json hit = json::parse(res->body);
     ASSERT_TRUE(hit["hit"].get<bool>());
-    const Camera& cam = server_->player().camera();
+    const Camera& cam = server_->player()->camera();
     glm::vec3 p(hit["pos"][0].get<float>(), hit["pos"][1].get<float>(), hit["pos"][2].get<float>());
     glm::vec3 n(hit["normal"][0].get<float>(), hit["normal"][1].get<float>(),
                 hit["normal"][2].get<float>());
@@ -371,6 +372,65 @@ TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
     EXPECT_NEAR(glm::length(glm::cross(glm::normalize(p - cam.eyeWorld), dir)), 0.0f, 1e-4f);
     EXPECT_LT(glm::dot(n, dir), 0.0f);
     EXPECT_NEAR(glm::length(n), 1.0f, 1e-4f);
+}
+
+// --grow: a frame whose light is poorly covered starts an append of trees
+// from that light (relume-precompute --append, a child process); once it has
+// finished the server plays the grown cache, which covers the light.
+TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
+    test::TempDir dir;
+    const std::string cache = test::buildBoxCache(dir, 40, 36, 13);
+    ViewOptions o;
+    o.port = 0;
+    o.grow = true;
+    o.growTreesPerKey = 16;
+    o.growThreads = 2;
+    o.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
+    o.player.threads = 2;
+    ViewServer server(cache, o);
+    const int port = server.bind();
+    std::thread serving([&] { server.serve(); });
+    httplib::Client client("127.0.0.1", port);
+    client.set_read_timeout(60, 0);
+    // Low under the keys, beside the box: most of its light falls where no key shot.
+    const std::string body = R"({"lights": [{"pos": [1.32, 1.1, 1.35]}]})";
+    auto first = client.Post("/api/frame", body, "application/json");
+    ASSERT_TRUE(first);
+    ASSERT_EQ(first->status, 200) << first->body;
+    const double before = std::stod(first->get_header_value("X-Relume-Coverage"));
+    ASSERT_LT(before, 0.99) << "the test needs a poorly covered light";
+    // The frame asked for growth; wait for it (bounded).
+    json grow;
+    for (int i = 0; i < 600; ++i) {
+        grow = json::parse(client.Get("/api/info")->body)["grow"];
+        if (grow["grown"].get<int>() > 0 || !grow["lastError"].get<std::string>().empty()) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_EQ(grow["lastError"], "") << grow.dump();
+    ASSERT_EQ(grow["grown"], 1) << grow.dump();
+    EXPECT_EQ(grow["layers"], 2);
+    json info = json::parse(client.Get("/api/info")->body);
+    EXPECT_EQ(info["trees"], 144u + 16u);
+    EXPECT_EQ(info["keys"].size(), 7u);
+    auto after = client.Post("/api/frame", body, "application/json");
+    ASSERT_TRUE(after);
+    ASSERT_EQ(after->status, 200);
+    const double grown = std::stod(after->get_header_value("X-Relume-Coverage"));
+    EXPECT_GE(grown, 0.99) << "coverage " << before << " before growth";
+    // The grown cache is a complete, valid cache of two layers.
+    cache::CacheReader reader(cache);
+    EXPECT_TRUE(reader.isComplete());
+    EXPECT_EQ(reader.layers().size(), 2u);
+    server.stop();
+    serving.join();
+}
+
+TEST_F(ViewTest, GrowthIsRefusedWithoutGrow) {
+    start();
+    auto res = post("/api/grow", lightsBody());
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 403);
+    EXPECT_EQ(json::parse(client_->Get("/api/info")->body)["grow"]["enabled"], false);
 }
 
 TEST(Trajectory, JsonFramesMayHoldSeveralLightsAndLightToJsonRoundTrips) {

@@ -64,11 +64,11 @@ frames_equal "$work/grown" "$work/one" append
 dir="$work/killed"
 "$pre" "$scene" -o "$dir" --keys-json "$work/k1.json" --resolution 256x192 --seed 5 "${common[@]}" \
   || fail "the first layer failed (kill)"
-before=$(ls "$dir" | grep -c '^segment-')
+before=$(ls "$dir" | grep -c '^segment-.*\.rlb$')
 "$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append --threads 1 "${common[@]}" &
 pid=$!
 for _ in $(seq 1 1000); do
-  [ "$(ls "$dir" | grep -c '^segment-')" -ge $((before + 2)) ] && break
+  [ "$(ls "$dir" | grep -c '^segment-.*\.rlb$')" -ge $((before + 2)) ] && break
   kill -0 $pid 2>/dev/null || break
   sleep 0.005
 done

@@ -144,9 +144,9 @@ int main(int argc, char** argv) {
         }
         const double rate = static_cast<double>(samples.size()) / wall;
         std::printf("## relume-view load test: %s (%d×%d, %zu trees%s)\n\n",
-                    args.positionals()[0].c_str(), server.player().width(),
-                    server.player().height(), server.player().reader().trees().size(),
-                    server.player().playsCompact() ? ", compact" : "");
+                    args.positionals()[0].c_str(), server.player()->width(),
+                    server.player()->height(), server.player()->reader().trees().size(),
+                    server.player()->playsCompact() ? ", compact" : "");
         std::printf(
             "| clients | requests | seconds | requests/s | p50 ms | p99 ms | max ms | errors "
             "| direct frame + PNG ms | requests/s × direct ms |\n");

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -38,6 +39,27 @@ struct ViewOptions {
     // HTTP worker threads (concurrent connections served); frames still
     // render one at a time.
     int httpThreads = 8;
+    // Online growth (--grow): where a frame's light is covered under
+    // growCoverage, or on POST /api/grow, relume-precompute --append shoots
+    // growTreesPerKey trees from the light's position in the background (a
+    // new layer, every D recomputed); the server then plays the grown cache.
+    bool grow = false;
+    double growCoverage = 0.99;
+    uint32_t growTreesPerKey = 32;
+    int growThreads = 0;         // the precompute's threads (0: all cores)
+    std::string precomputePath;  // empty: relume-precompute beside this program
+};
+
+// The state of online growth, as GET /api/info reports it.
+struct GrowthStatus {
+    bool enabled = false;
+    bool running = false;
+    uint32_t layers = 0, keys = 0;
+    uint64_t trees = 0;
+    uint32_t grown = 0;            // appends finished since start-up
+    double lastSeconds = 0;        // the last append's time
+    std::string lastError;         // the last failed append's message ("" if none)
+    std::vector<glm::vec3> queue;  // positions waiting (the running one first)
 };
 
 // A request the API refuses: the HTTP status (4xx) and a one-line reason.
@@ -93,14 +115,25 @@ class ViewServer {
     Rendered render(const FrameRequest& request, const std::atomic<bool>* cancel = nullptr,
                     const std::function<bool(const Rendered&)>& onPass = {});
 
-    CachePlayer& player() { return *player_; }
+    // The player of the cache as it is now (a new one after each growth).
+    // The shared pointer keeps it alive while the caller uses it.
+    std::shared_ptr<CachePlayer> player() const;
+    // Queues growth at these positions (no-op for a position within 1 % of
+    // the scene's diagonal of a key or of a queued one, or when --grow is off).
+    // Returns how many were queued.
+    size_t requestGrowth(const std::vector<glm::vec3>& positionsWorld);
+    GrowthStatus growthStatus() const;
 
   private:
     struct Http;
+    struct Growth;
+    void growthLoop();
     std::string cacheDir_;
     ViewOptions options_;
-    std::unique_ptr<CachePlayer> player_;
+    mutable std::mutex playerMutex_;  // guards player_ (swapped after growth)
+    std::shared_ptr<CachePlayer> player_;
     std::unique_ptr<Http> http_;
+    std::unique_ptr<Growth> growth_;
 };
 
 // The command-line program relume-view; returns the exit code.

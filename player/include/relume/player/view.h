@@ -6,7 +6,9 @@
 //   POST /api/passes  the same, every progressive pass as it is combined;
 //   POST /api/pick    a pixel → the surface point and normal seen there;
 //   POST /api/export  the frame as the player's multi-layer EXR, written into
-//                     the directory given at start-up, never one from a request.
+//                     the directory given at start-up, never one from a request;
+//   POST /api/grow    (--grow) trees from these lights' positions, appended to
+//                     the cache in the background (relume-precompute --append).
 // Every malformed request is answered 4xx with {"error": "..."}; the server
 // goes on. Frames are rendered one at a time (the player's own pool makes each
 // one parallel); a newer frame request cancels the progressive passes of an

@@ -15,10 +15,13 @@ target_link_libraries(relume_tools PUBLIC relume::scene
   PRIVATE relume::player relume::cache_format OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
   xxHash::xxhash fmt::fmt)
 relume_set_warnings(relume_tools)
-# OpenVDB's templates under the sanitizers with full debug information take
-# ten minutes: line tables only (-g1).
+# OpenVDB's templates under the sanitizers take minutes to compile (8 at -O1
+# -g1, the sanitizer build's longest file by far), so vdb_io.cpp is compiled
+# uninstrumented there: it is thin glue over OpenVDB (a Debian library, itself
+# uninstrumented), and the only VDB files it reads are relume's own, in tests.
 if(RELUME_SANITIZE)
-  set_source_files_properties(src/vdb_io.cpp PROPERTIES COMPILE_OPTIONS -g1)
+  set_source_files_properties(src/vdb_io.cpp PROPERTIES COMPILE_OPTIONS
+    "-g0;-fno-sanitize=address,undefined")
 endif()
 
 foreach(program relume-reference relume-make-scene relume-inspect relume-compare)

@@ -49,7 +49,7 @@ curl -s "${url}api/info" | grep -q '"grown":1' || fail "the second growth did no
 kill "$view"
 wait "$view" 2>/dev/null
 "$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "the grown cache does not verify"
-"$bin/relume-inspect" "$work/cache" info | grep -q "complete" || fail "the grown cache is not complete"
+"$bin/relume-inspect" "$work/cache" info | grep -q "^tiles .*: complete$" || fail "the grown cache is not complete"
 [ "$(layers)" -eq 2 ] || fail "expected 2 layers, got $(layers)"
 
 # 3. An append killed after it committed part of its layer (segments of 1 MiB):
@@ -68,7 +68,7 @@ for _ in $(seq 1 1000); do
 done
 kill -9 $pre 2>/dev/null
 wait $pre 2>/dev/null
-if "$bin/relume-inspect" "$work/cache" info | grep -q "^tiles .*complete$"; then
+if ! "$bin/relume-inspect" "$work/cache" info | grep -q "^tiles .*incomplete"; then
   echo "the append finished before the kill (a fast machine): nothing to finish"
 else
   "$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "a killed append left a cache that does not verify"
@@ -82,7 +82,7 @@ else
   kill "$view"
   wait "$view" 2>/dev/null
   "$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "the cache does not verify after finishing the layer"
-  "$bin/relume-inspect" "$work/cache" info | grep -q "complete" || fail "not complete after finishing the layer"
+  "$bin/relume-inspect" "$work/cache" info | grep -q "^tiles .*: complete$" || fail "not complete after finishing the layer"
   [ "$(layers)" -eq 4 ] || fail "expected 4 layers (the finished one and the new one), got $(layers)"
   echo "an interrupted layer is finished first, then the growth asked for"
 fi

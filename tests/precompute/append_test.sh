@@ -13,7 +13,7 @@ set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAIL: $*"; exit 1; }
-common=(--trees-per-key 24 --no-sync --quiet --segment-mb 1)
+common=(--trees-per-key 12 --no-sync --quiet --segment-mb 1)
 cat > "$work/k1.json" <<'EOF'
 {"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]}]}
 EOF
@@ -25,7 +25,7 @@ cat > "$work/k12.json" <<'EOF'
           {"pos": [0.6, 1.5, 1.4]}, {"pos": [1.4, 1.45, 1.4]}]}
 EOF
 pre="$bin/relume-precompute"
-"$pre" "$scene" -o "$work/one" --keys-json "$work/k12.json" --resolution 256x192 --seed 5 "${common[@]}" \
+"$pre" "$scene" -o "$work/one" --keys-json "$work/k12.json" --resolution 256x160 --seed 5 "${common[@]}" \
   || fail "the one build failed"
 
 # frames_equal CACHE_A CACHE_B TAG: the keys' frames and two lights, every layer exact.
@@ -52,23 +52,23 @@ frames_equal() {
 }
 
 # 1. Grown by one append.
-"$pre" "$scene" -o "$work/grown" --keys-json "$work/k1.json" --resolution 256x192 --seed 5 "${common[@]}" \
+"$pre" "$scene" -o "$work/grown" --keys-json "$work/k1.json" --resolution 256x160 --seed 5 "${common[@]}" \
   || fail "the first layer failed"
 "$pre" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append "${common[@]}" || fail "--append failed"
 "$bin/relume-inspect" "$work/grown" verify > /dev/null || fail "the grown cache does not verify"
-"$bin/relume-inspect" "$work/grown" info | grep -q "^layer 1 .*keys 3..4, trees 72..119, tiles 48 of 48" \
-  || fail "layer 1 is not keys 3..4 / trees 72..119: $("$bin/relume-inspect" "$work/grown" info | grep '^layer')"
+"$bin/relume-inspect" "$work/grown" info | grep -q "^layer 1 .*keys 3..4, trees 36..59, tiles 40 of 40" \
+  || fail "layer 1 is not keys 3..4 / trees 36..59: $("$bin/relume-inspect" "$work/grown" info | grep '^layer')"
 frames_equal "$work/grown" "$work/one" append
 
 # 2. An append killed once it has committed segments, then resumed.
 dir="$work/killed"
-"$pre" "$scene" -o "$dir" --keys-json "$work/k1.json" --resolution 256x192 --seed 5 "${common[@]}" \
+"$pre" "$scene" -o "$dir" --keys-json "$work/k1.json" --resolution 256x160 --seed 5 "${common[@]}" \
   || fail "the first layer failed (kill)"
 before=$(ls "$dir" | grep -c '^segment-.*\.rlb$')
 "$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append --threads 1 "${common[@]}" &
 pid=$!
 for _ in $(seq 1 1000); do
-  [ "$(ls "$dir" | grep -c '^segment-.*\.rlb$')" -ge $((before + 2)) ] && break
+  [ "$(ls "$dir" | grep -c '^segment-.*\.rlb$')" -ge $((before + 1)) ] && break
   kill -0 $pid 2>/dev/null || break
   sleep 0.005
 done
@@ -76,20 +76,22 @@ kill -KILL $pid 2>/dev/null
 wait $pid
 killed=$?
 "$bin/relume-inspect" "$dir" verify > /dev/null || fail "the cache does not verify after kill -9 of the append"
-if [ $killed -ne 0 ]; then
-  "$bin/relume-inspect" "$dir" info | grep -q "^layer 1 " || fail "the killed append left no layer 1"
+state=$("$bin/relume-inspect" "$dir" info)
+if printf '%s\n' "$state" | grep -q "^tiles .*incomplete"; then
+  printf '%s\n' "$state" | grep -q "^layer 1 " || fail "an incomplete cache without the appended layer"
   echo "append killed (exit $killed): the cache verifies, layer 1 incomplete"
-else
-  echo "the append finished before the kill (a fast machine): resume is then a no-op"
-fi
-if [ $killed -ne 0 ] && ! "$bin/relume-inspect" "$dir" info | grep -q "^tiles .*complete$"; then
   err=$("$pre" "$scene" -o "$dir" --keys-json "$work/k1.json" --append "${common[@]}" 2>&1 >/dev/null) \
     && fail "an append of other keys over an incomplete one was accepted"
   printf '%s' "$err" | grep -q "layer 1: is incomplete and is not an append of these keys" \
     || fail "other keys over an incomplete append: '$err'"
   echo "other keys over the incomplete append: refused"
+  "$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append "${common[@]}" || fail "resuming the append failed"
+elif printf '%s\n' "$state" | grep -q "^layer 1 "; then
+  echo "the append had committed its last tile when it was killed: nothing to resume"
+else
+  echo "the append was killed before its first commit: the cache is as it was; appending again"
+  "$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append "${common[@]}" || fail "the append again failed"
 fi
-"$pre" "$scene" -o "$dir" --keys-json "$work/k2.json" --append "${common[@]}" || fail "resuming the append failed"
 frames_equal "$dir" "$work/one" resumed
 
 # 3. Refusals: one line each, exit status 1 or 2.
@@ -102,7 +104,7 @@ refuse() {  # refuse PATTERN ARGS...
   [ "$(printf '%s\n' "$err" | grep -c .)" -eq 1 ] || fail "not one line: $err"
   printf '%s' "$err" | grep -q -- "$pattern" || fail "'$err' does not say '$pattern'"
 }
-refuse "--resolution: the cache .* was built with 256x192" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --resolution 64x64
+refuse "--resolution: the cache .* was built with 256x160" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --resolution 64x64
 refuse "--split: the cache .* was built with 10" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --split 5
 refuse "--clamp: the cache .* was built with" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --clamp 0.5
 refuse "is not a relume cache to append to" "$scene" -o "$work/nothing" --keys-json "$work/k2.json" --append

@@ -1,8 +1,10 @@
 #include "relume/core/image.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #if defined(__x86_64__)
@@ -256,15 +258,83 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
     writePngPreview(path, image, exposureStops, {});
 }
 
+namespace {
+
+// The 8-bit sRGB code of a linear value, lround(255 · linearToSrgb(v)), without
+// a pow per value: code(v) is the number of thresholds t_k ≤ v, t_k the
+// smallest float whose code exceeds k, found once by bisection over the
+// (ordered) bit patterns of the positive floats with the formula itself, so
+// both give the same byte for every float (a test compares them).
+uint8_t srgbCodeByFormula(float v) {
+    return static_cast<uint8_t>(std::lround(linearToSrgb(v) * 255.0f));
+}
+
+const std::array<float, 255>& srgbThresholds() {
+    static const std::array<float, 255> thresholds = [] {
+        std::array<float, 255> t{};
+        uint32_t oneBits = 0;
+        const float one = 1.0f;
+        std::memcpy(&oneBits, &one, sizeof one);
+        for (int k = 0; k < 255; ++k) {
+            uint32_t lo = 0, hi = oneBits;  // code(lo) <= k < code(hi) = 255
+            while (hi - lo > 1) {
+                const uint32_t mid = lo + (hi - lo) / 2;
+                float v = 0;
+                std::memcpy(&v, &mid, sizeof v);
+                (srgbCodeByFormula(v) > k ? hi : lo) = mid;
+            }
+            std::memcpy(&t[static_cast<size_t>(k)], &hi, sizeof hi);
+        }
+        return t;
+    }();
+    return thresholds;
+}
+
+}  // namespace
+
+// The code of the smallest float of each run of 2^16 bit patterns below 1.0
+// (the sign, exponent and top 7 mantissa bits): a value's code is that one
+// or, past a threshold in the run, a step or two higher.
+const std::vector<uint8_t>& srgbBucketCodes() {
+    static const std::vector<uint8_t> codes = [] {
+        const float one = 1.0f;
+        uint32_t oneBits = 0;
+        std::memcpy(&oneBits, &one, sizeof one);
+        std::vector<uint8_t> c((oneBits >> 16) + 1);
+        for (uint32_t b = 0; b < c.size(); ++b) {
+            const uint32_t bits = b << 16;
+            float v = 0;
+            std::memcpy(&v, &bits, sizeof v);
+            c[b] = v > 0.0f ? srgbCodeByFormula(v) : 0;
+        }
+        return c;
+    }();
+    return codes;
+}
+
+uint8_t linearToSrgb8(float v) {
+    if (!(v > 0.0f)) return 0;  // negative, zero and NaN
+    if (v >= 1.0f) return 255;
+    static const std::array<float, 255>& t = srgbThresholds();
+    static const std::vector<uint8_t>& buckets = srgbBucketCodes();
+    uint32_t bits = 0;
+    std::memcpy(&bits, &v, sizeof v);
+    unsigned code = buckets[bits >> 16];
+    while (code < 255 && v >= t[code]) ++code;
+    return static_cast<uint8_t>(code);
+}
+
+uint8_t linearToSrgb8Reference(float v) {
+    if (!(v > 0.0f)) return 0;
+    return srgbCodeByFormula(v);
+}
+
 std::vector<unsigned char> tonemapSrgb8(const ImageRGB& image, float exposureStops) {
     const float scale = std::exp2(exposureStops);
     std::vector<unsigned char> bytes(image.pixels.size() * 3);
     for (size_t i = 0; i < image.pixels.size(); ++i)
-        for (int c = 0; c < 3; ++c) {
-            float v = linearToSrgb(image.pixels[i][c] * scale);
-            bytes[3 * i + static_cast<size_t>(c)] =
-                static_cast<unsigned char>(std::lround(v * 255.0f));
-        }
+        for (int c = 0; c < 3; ++c)
+            bytes[3 * i + static_cast<size_t>(c)] = linearToSrgb8(image.pixels[i][c] * scale);
     return bytes;
 }
 

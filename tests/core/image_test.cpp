@@ -285,3 +285,45 @@ TEST(FramePattern, ExpandsPrintfFields) {
     EXPECT_THROW(formatFramePath("f%17d.exr", 1), UsageError);
     EXPECT_EQ(withExtension("out/frame_0001.exr", ".png"), "out/frame_0001.png");
 }
+
+// The table search gives the formula's byte for every float: checked at a
+// million floats spread over (0, 1.5] and on both sides of every code boundary
+// (where a wrong threshold would show), plus the special values.
+TEST(Srgb8, TableSearchEqualsTheFormulaForEveryFloat) {
+    uint32_t lo = 1, hi = 0;
+    const float top = 1.5f;
+    std::memcpy(&hi, &top, sizeof top);
+    size_t checked = 0, boundaries = 0;
+    for (uint32_t bits = lo; bits <= hi; bits += 997) {
+        float v = 0;
+        std::memcpy(&v, &bits, sizeof v);
+        ASSERT_EQ(linearToSrgb8(v), linearToSrgb8Reference(v)) << v;
+        ++checked;
+    }
+    // Every place where the code steps, found by scanning codes upward.
+    for (int k = 0; k < 255; ++k) {
+        uint32_t a = 0, b = 0;
+        const float one = 1.0f;
+        std::memcpy(&b, &one, sizeof one);
+        while (b - a > 1) {  // smallest bits with reference code > k
+            const uint32_t m = a + (b - a) / 2;
+            float v = 0;
+            std::memcpy(&v, &m, sizeof v);
+            (linearToSrgb8Reference(v) > k ? b : a) = m;
+        }
+        for (uint32_t bits : {a, b}) {
+            float v = 0;
+            std::memcpy(&v, &bits, sizeof v);
+            ASSERT_EQ(linearToSrgb8(v), linearToSrgb8Reference(v)) << "code " << k << " at " << v;
+            ++boundaries;
+        }
+    }
+    EXPECT_GT(checked, 1000000u);
+    EXPECT_EQ(boundaries, 510u);
+    EXPECT_EQ(linearToSrgb8(0.0f), 0);
+    EXPECT_EQ(linearToSrgb8(-1.0f), 0);
+    EXPECT_EQ(linearToSrgb8(std::numeric_limits<float>::quiet_NaN()), 0);
+    EXPECT_EQ(linearToSrgb8(std::numeric_limits<float>::infinity()), 255);
+    EXPECT_EQ(linearToSrgb8(1.0f), 255);
+    EXPECT_EQ(linearToSrgb8(0.5f), 188);  // 255 · (1.055 · 0.5^(1/2.4) − 0.055) = 187.5 → 188
+}

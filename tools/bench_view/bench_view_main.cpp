@@ -84,17 +84,21 @@ int main(int argc, char** argv) {
         };
 
         // The limit: the same kind of frames rendered directly, one after another.
-        double directMs = 0;
+        double directMs = 0, renderMs = 0, pngMs = 0;
         {
             std::mt19937_64 rng(seed ^ 0x5eedu);
             const int n = 8;
-            const auto t = Clock::now();
             for (int i = 0; i < n; ++i) {
                 FrameRequest r = server.parseFrameRequest(body(rng));
+                const auto t0 = Clock::now();
                 ViewServer::Rendered f = server.render(r);
+                const auto t1 = Clock::now();
                 (void)encodePngPreview(f.image, 0.0f);
+                const auto t2 = Clock::now();
+                renderMs += 1e3 * std::chrono::duration<double>(t1 - t0).count() / n;
+                pngMs += 1e3 * std::chrono::duration<double>(t2 - t1).count() / n;
             }
-            directMs = 1e3 * std::chrono::duration<double>(Clock::now() - t).count() / n;
+            directMs = renderMs + pngMs;
         }
 
         std::atomic<long> issued{0};
@@ -149,12 +153,12 @@ int main(int argc, char** argv) {
                     server.player()->playsCompact() ? ", compact" : "");
         std::printf(
             "| clients | requests | seconds | requests/s | p50 ms | p99 ms | max ms | errors "
-            "| direct frame + PNG ms | requests/s × direct ms |\n");
+            "| direct: frame ms + PNG ms | requests/s × direct ms |\n");
         std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
-        std::printf("| %d | %zu | %.2f | %.1f | %.2f | %.2f | %.2f | %zu | %.2f | %.2f |\n",
+        std::printf("| %d | %zu | %.2f | %.1f | %.2f | %.2f | %.2f | %zu | %.2f + %.2f | %.2f |\n",
                     clients, samples.size(), wall, rate, percentile(ms, 0.50), percentile(ms, 0.99),
-                    ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end()), failed, directMs,
-                    rate * directMs * 1e-3);
+                    ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end()), failed, renderMs,
+                    pngMs, rate * directMs * 1e-3);
         for (const std::string& e : errors)
             std::fprintf(stderr, "relume-bench-view: %s\n", e.c_str());
         return failed == 0 && !samples.empty() ? 0 : 1;

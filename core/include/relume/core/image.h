@@ -100,6 +100,12 @@ void writePngPreview(const std::string& path, const ImageRGB& image, float expos
 bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
                      const std::vector<TextLabel>& labels);
 
+// The 8-bit sRGB code of a linear value: lround(255 · linearToSrgb(v)), 0 for
+// v ≤ 0 and NaN, 255 from 1 on; a table search instead of a pow (the same
+// byte for every float as linearToSrgb8Reference, which uses the formula).
+uint8_t linearToSrgb8(float linear);
+uint8_t linearToSrgb8Reference(float linear);
+
 // The same tone mapping, as 8-bit sRGB bytes (RGB, rows top to bottom).
 std::vector<unsigned char> tonemapSrgb8(const ImageRGB& image, float exposureStops);
 

@@ -1,6 +1,7 @@
 # relume::player — playback of a cache for any lights. Depends on the estimator
 # (hence scene and cache_format), never on precompute.
 add_library(relume_player
+  src/append_process.cpp
   src/compact_build.cpp
   src/compact_factor.cpp
   src/compact_kernel.cpp

@@ -10,7 +10,9 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <unistd.h>
 
+#include "append_process.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
@@ -26,6 +28,7 @@
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/limits.h"
+#include "relume/scene/scene.h"
 
 namespace relume {
 namespace {
@@ -85,12 +88,21 @@ int playerMain(int argc, const char* const* argv) {
         args.value("--exr-compression", "NAME",
                    "none, rle, zips, zip, piz (lossless), pxr24, b44, b44a, dwaa, dwab (lossy); "
                    "default none: compressing float frames costs more than rendering them, "
-                   "docs/player.md");
+                   "docs/player->md");
         args.value("--exr-threads", "T",
                    "OpenEXR's threads compressing each file (default 0: the writer thread alone)");
         args.value("--write-queue", "N",
                    "frames waiting to be written while the next renders (default 2 with "
                    "compression, 0 without; 0 writes each frame before rendering the next)");
+        args.flag("--online",
+                  "grow the cache while playing (the paper's online mode): a frame whose light is "
+                  "covered under --online-coverage gets trees shot from that light's position "
+                  "(relume-precompute --append), and is rendered again from the grown cache");
+        args.value("--online-coverage", "C", "with --online: the coverage to reach (default 0.99)");
+        args.value("--online-trees", "N", "with --online: trees per grown position (default 32)");
+        args.value("--precompute", "PATH",
+                   "with --online: the relume-precompute to run (default: the one beside "
+                   "relume-player)");
         args.flag("--quiet", "no per-frame lines or progress bar");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "an output file or pattern is required");
@@ -133,13 +145,66 @@ int playerMain(int argc, const char* const* argv) {
         const int exrThreads = static_cast<int>(args.integer("--exr-threads", 0, 0, 256));
         // Uncompressed writing is a copy into the page cache: overlapping it with
         // rendering only takes a thread from the render (docs/benchmarks.md).
-        const auto queueDepth = static_cast<size_t>(
-            args.integer("--write-queue", exr.compression == ExrCompression::None ? 0 : 2, 0, 64));
+        // --online swaps the player between frames: no write may still use its pool.
+        const auto queueDepth =
+            args.has("--online")
+                ? size_t{0}
+                : static_cast<size_t>(args.integer(
+                      "--write-queue", exr.compression == ExrCompression::None ? 0 : 2, 0, 64));
+        const bool online = args.has("--online");
+        for (const char* flag : {"--online-coverage", "--online-trees", "--precompute"})
+            if (args.has(flag) && !online) throw UsageError(flag, "only applies with --online");
+        if (online && (args.has("--no-reuse") || args.has("--budget-ms")))
+            throw UsageError("--online",
+                             std::string("cannot be combined with ") +
+                                 (args.has("--no-reuse") ? "--no-reuse" : "--budget-ms"));
+        const double onlineCoverage = args.number("--online-coverage", 0.99, 0.0, 1.0);
+        AppendCommand grow;
+        grow.treesPerKey = static_cast<uint32_t>(args.integer("--online-trees", 32, 1, 1000000));
+        grow.threads = options.threads;
+        grow.precomputePath =
+            args.has("--precompute") ? args.get("--precompute") : defaultPrecomputePath();
+        if (online && access(grow.precomputePath.c_str(), X_OK) != 0)
+            throw FileError(grow.precomputePath, "--online",
+                            "relume-precompute is not there (or not executable): give it with "
+                            "--precompute PATH");
         const bool quiet = args.has("--quiet");
         if (quiet) log::setVerbose(false);
 
         const std::string cacheDir = args.positionals()[0];
-        CachePlayer player(cacheDir, options);
+        auto player = std::make_unique<CachePlayer>(cacheDir, options);
+        // --online: growth goes through files in a directory of its own.
+        std::filesystem::path onlineWork;
+        uint64_t appends = 0;
+        auto appendAndReopen = [&](const std::vector<PunctualLight>& keys, uint32_t treesPerKey) {
+            if (onlineWork.empty()) {
+                onlineWork = std::filesystem::temp_directory_path() /
+                             fmt::format("relume-player-{}", getpid());
+                std::filesystem::create_directories(onlineWork);
+            }
+            AppendCommand c = grow;
+            c.workDir = onlineWork.string();
+            c.treesPerKey = treesPerKey;
+            const std::string error = appendKeys(*player, keys, c, ++appends);
+            if (!error.empty()) throw FileError(cacheDir, "--online", error);
+            player.reset();
+            player = std::make_unique<CachePlayer>(cacheDir, options);
+        };
+        struct OnlineCleanup {
+            std::filesystem::path* dir;
+            ~OnlineCleanup() {
+                std::error_code ec;
+                if (!dir->empty()) std::filesystem::remove_all(*dir, ec);
+            }
+        } onlineCleanup{&onlineWork};
+        if (online) {
+            uint32_t n = 0;
+            const std::vector<PunctualLight> unfinished = interruptedAppend(*player, &n);
+            if (!unfinished.empty()) {
+                log::info(cacheDir + ": finishing its interrupted layer first");
+                appendAndReopen(unfinished, n);
+            }
+        }
         // Frames: each a set of lights.
         std::vector<std::vector<PunctualLight>> frames;
         if (args.has("--light")) {
@@ -150,7 +215,7 @@ int playerMain(int argc, const char* const* argv) {
                                                 std::to_string(args.all("--light").size()));
             for (const auto& spec : args.all("--light")) {
                 lights.push_back(parseLightSpec(spec, "--light"));
-                const std::string why = unusableLight(lights.back(), &player.scene());
+                const std::string why = unusableLight(lights.back(), &player->scene());
                 if (!why.empty()) throw UsageError("--light", why);
             }
             frames.push_back(lights);
@@ -158,10 +223,10 @@ int playerMain(int argc, const char* const* argv) {
             frames = args.has("--trajectory") ? loadTrajectoryFrames(args.get("--trajectory"))
                                               : std::vector<std::vector<PunctualLight>>();
             if (!args.has("--trajectory"))
-                for (const PunctualLight& l : player.keyLights()) frames.push_back({l});
+                for (const PunctualLight& l : player->keyLights()) frames.push_back({l});
             for (size_t i = 0; i < frames.size(); ++i)
                 for (size_t j = 0; j < frames[i].size(); ++j) {
-                    const std::string why = unusableLight(frames[i][j], &player.scene());
+                    const std::string why = unusableLight(frames[i][j], &player->scene());
                     if (!why.empty())
                         throw FileError(
                             args.has("--trajectory") ? args.get("--trajectory") : cacheDir,
@@ -189,19 +254,19 @@ int playerMain(int argc, const char* const* argv) {
                 "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
         createParentDirectory(pattern ? formatFramePath(output, 0) : output);
 
-        const Camera& camera = player.camera();
+        const Camera& camera = player->camera();
         log::info(
             fmt::format("{}: playing the cache's own camera (eye {:.4g}, {:.4g}, {:.4g}; "
                         "{:.3g} degrees vertical field of view); the scene file's cameras "
                         "are not used",
                         cacheDir, camera.eyeWorld.x, camera.eyeWorld.y, camera.eyeWorld.z,
                         glm::degrees(camera.yfovRad)));
-        if (player.playsCompact()) {
-            const cache::CompactHeader& h = player.compactFile()->view().header;
+        if (player->playsCompact()) {
+            const cache::CompactHeader& h = player->compactFile()->view().header;
             log::info(fmt::format(
                 "{}: playing the compact part (tolerance {:.3g} per tile; {} key frames checked: "
                 "indirect RMSE at most {:.2g} of the mean); --exact for the full combine",
-                player.compactFile()->path(), h.tolerance, h.checkFrames,
+                player->compactFile()->path(), h.tolerance, h.checkFrames,
                 h.checkWorstRelativeRmse));
         }
         const size_t n = last - first + 1;
@@ -223,14 +288,44 @@ int playerMain(int argc, const char* const* argv) {
         for (size_t f = first; f <= last; ++f) {
             Frame frame;
             if (args.has("--no-reuse")) {
-                frame = player.renderNoReuse(static_cast<uint32_t>(f - 1));
+                frame = player->renderNoReuse(static_cast<uint32_t>(f - 1));
             } else if (progressive) {
                 ProgressiveOptions po;
                 po.seed = f;  // each frame its own sample
                 po.budgetSeconds = 1e-3 * budgetMs;
-                frame = player.renderProgressive(frames[f - 1], po);
+                frame = player->renderProgressive(frames[f - 1], po);
             } else {
-                frame = player.render(frames[f - 1]);
+                frame = player->render(frames[f - 1]);
+                // --online: where this frame's lights are poorly covered, shoot
+                // trees from them, then render it again from the grown cache.
+                std::vector<PunctualLight> poor;
+                const float near = 0.01f * player->scene().bounds.diagonal();
+                const std::vector<PunctualLight> known = player->keyLights();
+                for (size_t l = 0; online && l < frame.coverage.size(); ++l) {
+                    if (frame.coverage[l] >= onlineCoverage) continue;
+                    bool isKey = false;
+                    for (const PunctualLight& k : known)
+                        isKey = isKey || glm::distance(k.positionWorld,
+                                                       frames[f - 1][l].positionWorld) < near;
+                    if (isKey) continue;  // more trees there would not raise its coverage
+                    PunctualLight key;
+                    key.positionWorld = frames[f - 1][l].positionWorld;
+                    poor.push_back(key);
+                }
+                if (!poor.empty()) {
+                    const auto t0 = std::chrono::steady_clock::now();
+                    const double before = frame.coverage[0];
+                    appendAndReopen(poor, grow.treesPerKey);
+                    frame = player->render(frames[f - 1]);
+                    log::info(fmt::format(
+                        "frame {}: grew the cache by {} trees at {} position(s) in {:.2f} s "
+                        "(coverage of light 1: {:.1f} % before, {:.1f} % now; {} trees in all)",
+                        f, grow.treesPerKey * poor.size(), poor.size(),
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                            .count(),
+                        100.0 * before, 100.0 * frame.coverage[0],
+                        player->reader().trees().size()));
+                }
             }
             const ProgressivePass& pass = frame.progress;
             fractionSum += pass.weightFraction;
@@ -250,7 +345,7 @@ int playerMain(int argc, const char* const* argv) {
                               " % coverage: part of its light falls where no key could have shot "
                               "it, and is missing");
             }
-            ImageRGB combined(player.width(), player.height());
+            ImageRGB combined(player->width(), player->height());
             for (size_t i = 0; i < combined.pixels.size(); ++i)
                 combined.pixels[i] = (useDirect ? frame.direct.pixels[i] : glm::vec3(0.0f)) +
                                      (useIndirect ? frame.indirect.pixels[i] : glm::vec3(0.0f));
@@ -295,7 +390,7 @@ int playerMain(int argc, const char* const* argv) {
                 if (useIndirect) layers.push_back({"indirect", &(*images)[2]});
                 ExrWriteStats stats;
                 if (queueDepth > 0)
-                    player.runInPool([&] { stats = writeExr(path, layers, attributes, exr); });
+                    player->runInPool([&] { stats = writeExr(path, layers, attributes, exr); });
                 else
                     stats = writeExr(path, layers, attributes, exr);
                 if (stats.clampedToHalfMax > 0)
@@ -321,7 +416,7 @@ int playerMain(int argc, const char* const* argv) {
                      args.has("--png") ? " (and .png previews)" : "");
         double compute = total[0] + total[1] + total[2] + total[3];
         const std::string combineText =
-            player.playsCompact()
+            player->playsCompact()
                 ? std::string("combine from the compact part")
                 : fmt::format("combine read {:.2f} GB/s",
                               total[2] > 0 ? static_cast<double>(chunks) * cache::kChunkBytes /

@@ -10,15 +10,13 @@
 #include <mutex>
 #include <thread>
 
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
 #include <httplib.h>
 
+#include "append_process.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
@@ -151,11 +149,7 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
     }
     player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
     if (options_.grow) {
-        if (options_.precomputePath.empty()) {
-            std::error_code ec;
-            const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
-            options_.precomputePath = (self.parent_path() / "relume-precompute").string();
-        }
+        if (options_.precomputePath.empty()) options_.precomputePath = defaultPrecomputePath();
         if (access(options_.precomputePath.c_str(), X_OK) != 0)
             throw FileError(options_.precomputePath, "--grow",
                             "relume-precompute is not there (or not executable): give it with "
@@ -242,79 +236,26 @@ void ViewServer::growthLoop() {
             growth_->running = true;
         }
         const auto start = Clock::now();
-        const std::string keysPath = (work / fmt::format("keys-{}.json", n)).string();
-        const std::string logPath = (work / fmt::format("append-{}.log", n)).string();
-        json keyList = json::array({json{{"pos", vec3Json(at)}}});
-        uint32_t treesPerKey = options_.growTreesPerKey;
+        AppendCommand command;
+        command.precomputePath = options_.precomputePath;
+        command.workDir = work.string();
+        command.treesPerKey = options_.growTreesPerKey;
+        command.threads = options_.growThreads;
+        std::vector<PunctualLight> keys;
         if (resuming) {
-            const auto layers = p->reader().layers();
-            const cache::LayerRecord& last = layers[layers.size() - 1];
-            const std::vector<PunctualLight> keys = p->keyLights();
-            keyList = json::array();
-            for (uint32_t k = last.firstKey; k < last.firstKey + last.keyCount; ++k)
-                keyList.push_back(lightToJson(keys[k]));
-            treesPerKey = p->reader().keys()[last.firstKey].treesShot;
+            keys = interruptedAppend(*p, &command.treesPerKey);
             log::info(fmt::format("relume-view: finishing the interrupted layer {} first",
-                                  layers.size() - 1));
-        }
-        std::ofstream(keysPath) << json{{"keys", keyList}}.dump();
-        std::vector<std::string> argv = {options_.precomputePath,
-                                         p->scene().sourcePath,
-                                         "-o",
-                                         cacheDir_,
-                                         "--keys-json",
-                                         keysPath,
-                                         "--trees-per-key",
-                                         std::to_string(treesPerKey),
-                                         "--append",
-                                         "--quiet"};
-        if (options_.growThreads > 0) {
-            argv.push_back("--threads");
-            argv.push_back(std::to_string(options_.growThreads));
-        }
-        const BuildSettings base =
-            buildSettingsFromJson(p->reader().manifest().layerSettings(0), cacheDir_);
-        if (base.albedoOverride) {
-            const glm::vec3 a = *base.albedoOverride;
-            argv.push_back("--albedo");
-            argv.push_back(fmt::format("{:.9g},{:.9g},{:.9g}", a.x, a.y, a.z));
-        }
-        std::vector<char*> args;
-        for (std::string& a : argv) args.push_back(a.data());
-        args.push_back(nullptr);
-        posix_spawn_file_actions_t actions;
-        posix_spawn_file_actions_init(&actions);
-        posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-        posix_spawn_file_actions_addopen(&actions, 2, logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                         0644);
-        pid_t pid = 0;
-        const int spawned = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
-        posix_spawn_file_actions_destroy(&actions);
-        int status = 0;
-        std::string error;
-        if (spawned != 0) {
-            error =
-                fmt::format("cannot run {}: {}", options_.precomputePath, std::strerror(spawned));
+                                  p->reader().layers().size() - 1));
         } else {
-            {
-                std::lock_guard<std::mutex> lock(growth_->mutex);
-                growth_->child = pid;
-                if (growth_->stopping) kill(pid, SIGTERM);
-            }
-            while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-            }
-            std::lock_guard<std::mutex> lock(growth_->mutex);
-            growth_->child = 0;
-            if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-                std::ifstream in(logPath);
-                std::string line, last;
-                while (std::getline(in, line))
-                    if (!line.empty()) last = line;
-                error = last.empty()
-                            ? fmt::format("relume-precompute --append ended with status {}", status)
-                            : last;
-            }
+            PunctualLight key;
+            key.positionWorld = at;
+            keys.push_back(key);
         }
+        std::string error = appendKeys(*p, keys, command, n, [this](pid_t child) {
+            std::lock_guard<std::mutex> lock(growth_->mutex);
+            growth_->child = child;
+            if (child > 0 && growth_->stopping) kill(child, SIGTERM);
+        });
         if (error.empty()) {
             // The grown cache: its own player, swapped in between frames.
             try {
@@ -325,8 +266,6 @@ void ViewServer::growthLoop() {
                 error = std::string("reopening the grown cache: ") + e.what();
             }
         }
-        fs::remove(keysPath, ec);
-        if (error.empty()) fs::remove(logPath, ec);
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->running = false;
         growth_->lastSeconds = secondsSince(start);

@@ -365,14 +365,19 @@ void CachePlayer::requireFinite(const Frame& f) const {
 }
 
 Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
-    Frame f;
     const auto frameStart = Clock::now();
-    auto t = Clock::now();
     std::vector<float> w = weights(lights);
-    f.timing.visibility = since(t);
+    return frameFromWeights(lights, w, since(frameStart), frameStart);
+}
+
+Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
+                                    const std::vector<float>& w, double visibilitySeconds,
+                                    std::chrono::steady_clock::time_point frameStart) {
+    Frame f;
+    f.timing.visibility = visibilitySeconds;
     for (size_t i = 0; i < w.size(); i += 3)
         f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
-    t = Clock::now();
+    auto t = Clock::now();
     f.direct = direct(lights);
     f.timing.direct = since(t);
     f.indirect = combine(w, &f.timing);
@@ -412,6 +417,38 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
     requireFinite(f);
     f.coverage.push_back(1.0);
     return f;
+}
+
+Frame CachePlayer::renderWindow(const std::vector<PunctualLight>& lights,
+                                const std::vector<uint32_t>& windowKeys) {
+    std::vector<Key> window;
+    std::vector<char> inWindow(keys_.size(), 0);
+    for (uint32_t k : windowKeys) {
+        if (k >= keys_.size())
+            throw std::out_of_range("key " + std::to_string(k) + " is not in the cache");
+        if (inWindow[k]) continue;
+        inWindow[k] = 1;
+        window.push_back(keys_[k]);
+    }
+    const auto frameStart = Clock::now();
+    // The window's trees, their D over the window's keys only.
+    std::vector<TreeFirstHit> trees;
+    std::vector<uint32_t> index;
+    for (uint32_t i = 0; i < trees_.size(); ++i)
+        if (inWindow[trees_[i].key]) {
+            trees.push_back(trees_[i]);
+            index.push_back(i);
+        }
+    std::vector<float> windowWeights;
+    pool_->arena.execute([&] {
+        const std::vector<double> d = estimator::denominators(trees, window, *tracer_);
+        for (size_t i = 0; i < trees.size(); ++i) trees[i].denominator = d[i];
+        windowWeights = estimator::balanceWeights(trees, lights, *tracer_);
+    });
+    std::vector<float> w(trees_.size() * 3, 0.0f);
+    for (size_t i = 0; i < index.size(); ++i)
+        for (size_t c = 0; c < 3; ++c) w[3 * index[i] + c] = windowWeights[3 * i + c];
+    return frameFromWeights(lights, w, since(frameStart), frameStart);
 }
 
 // ---------------------------------------------------------------------------

@@ -1,8 +1,10 @@
 // relume-player: plays a cache for the keys' own animation, another
 // trajectory, or any set of lights, into multi-layer EXR (and PNG) frames.
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -100,6 +102,10 @@ int playerMain(int argc, const char* const* argv) {
                   "(relume-precompute --append), and is rendered again from the grown cache");
         args.value("--online-coverage", "C", "with --online: the coverage to reach (default 0.99)");
         args.value("--online-trees", "N", "with --online: trees per grown position (default 32)");
+        args.value("--window", "N",
+                   "with --online: the paper's sliding window; every frame's light position is a "
+                   "key (shot when new) and frames weight only the trees of the last N positions' "
+                   "keys, balanced over those keys alone (1: no reuse)");
         args.value("--precompute", "PATH",
                    "with --online: the relume-precompute to run (default: the one beside "
                    "relume-player)");
@@ -152,13 +158,15 @@ int playerMain(int argc, const char* const* argv) {
                 : static_cast<size_t>(args.integer(
                       "--write-queue", exr.compression == ExrCompression::None ? 0 : 2, 0, 64));
         const bool online = args.has("--online");
-        for (const char* flag : {"--online-coverage", "--online-trees", "--precompute"})
+        for (const char* flag : {"--online-coverage", "--online-trees", "--precompute", "--window"})
             if (args.has(flag) && !online) throw UsageError(flag, "only applies with --online");
         if (online && (args.has("--no-reuse") || args.has("--budget-ms")))
             throw UsageError("--online",
                              std::string("cannot be combined with ") +
                                  (args.has("--no-reuse") ? "--no-reuse" : "--budget-ms"));
         const double onlineCoverage = args.number("--online-coverage", 0.99, 0.0, 1.0);
+        const auto window = static_cast<size_t>(args.integer("--window", 0, 1, 1 << 20));
+        std::deque<uint32_t> windowKeys;  // the last N positions' keys, oldest first
         AppendCommand grow;
         grow.treesPerKey = static_cast<uint32_t>(args.integer("--online-trees", 32, 1, 1000000));
         grow.threads = options.threads;
@@ -294,6 +302,42 @@ int playerMain(int argc, const char* const* argv) {
                 po.seed = f;  // each frame its own sample
                 po.budgetSeconds = 1e-3 * budgetMs;
                 frame = player->renderProgressive(frames[f - 1], po);
+            } else if (window > 0) {
+                // --window: each light's position is a key (the nearest within 1 %
+                // of the scene's diagonal; else shot now), the window its last N.
+                auto keyAt = [&](const glm::vec3& x) {
+                    const float near = 0.01f * player->scene().bounds.diagonal();
+                    const std::vector<PunctualLight> known = player->keyLights();
+                    long best = -1;
+                    float bestDistance = near;
+                    for (size_t k = 0; k < known.size(); ++k) {
+                        const float d = glm::distance(known[k].positionWorld, x);
+                        if (d < bestDistance) best = static_cast<long>(k), bestDistance = d;
+                    }
+                    return best;
+                };
+                std::vector<PunctualLight> missing;
+                for (const PunctualLight& l : frames[f - 1])
+                    if (keyAt(l.positionWorld) < 0) {
+                        PunctualLight key;
+                        key.positionWorld = l.positionWorld;
+                        missing.push_back(key);
+                    }
+                if (!missing.empty()) appendAndReopen(missing, grow.treesPerKey);
+                for (const PunctualLight& l : frames[f - 1]) {
+                    const long k = keyAt(l.positionWorld);
+                    if (k < 0)
+                        throw FileError(cacheDir, "--window",
+                                        "no key at the frame's light "
+                                        "after growing the cache");
+                    const auto key = static_cast<uint32_t>(k);
+                    windowKeys.erase(std::remove(windowKeys.begin(), windowKeys.end(), key),
+                                     windowKeys.end());
+                    windowKeys.push_back(key);
+                    while (windowKeys.size() > window) windowKeys.pop_front();
+                }
+                frame = player->renderWindow(
+                    frames[f - 1], std::vector<uint32_t>(windowKeys.begin(), windowKeys.end()));
             } else {
                 frame = player->render(frames[f - 1]);
                 // --online: where this frame's lights are poorly covered, shoot

@@ -112,3 +112,7 @@ set_tests_properties(cli.player.online_verify PROPERTIES DEPENDS cli.player.onli
   PASS_REGULAR_EXPRESSION "intact")
 relume_player_error(online_no_reuse "--online: cannot be combined with --no-reuse" ${work}/cache -o ${work}/x_%d.exr --online --no-reuse)
 relume_player_error(online_flag_alone "--online-trees: only applies with --online" ${work}/cache -o ${work}/x_%d.exr --online-trees 4)
+# relume-player --online --window: the paper's sliding window (window 1 = no reuse).
+add_test(NAME cli.player.window
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/window_test.sh $<TARGET_FILE_DIR:relume-player> ${work}/cache ${work}/window)
+set_tests_properties(cli.player.window PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300)

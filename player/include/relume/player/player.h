@@ -16,6 +16,7 @@
 // docs/player.md, "Progressive combine", gives the scheme and why it is unbiased.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -130,6 +131,15 @@ class CachePlayer {
     // The paper's baseline at key frame `key`: only that key's trees, with
     // W(s) = I_f(ω0) / (n_f · pl_f(ω0)).
     Frame renderNoReuse(uint32_t key);
+    // The paper's sliding window: only the trees of the keys `windowKeys`
+    // (indices into the key table), weighted by the balance heuristic over
+    // those keys alone, D_w(s) = Σ_{k ∈ window} n_k pl_k g_k(s) (one visibility
+    // ray per (tree, window key)). A window of one key at the light's position
+    // is the no-reuse baseline; a window of every key is render(). The
+    // indirect layer comes from the compact part when it plays one. Throws
+    // std::out_of_range for an index beyond the key table.
+    Frame renderWindow(const std::vector<PunctualLight>& lights,
+                       const std::vector<uint32_t>& windowKeys);
 
     // The same frame as render(lights), progressively: pass 0 reads a sample
     // of the weighted trees chosen by importance and shows an unbiased estimate
@@ -184,6 +194,10 @@ class CachePlayer {
     void runInPool(const std::function<void()>& job) const;
 
   private:
+    // A frame for weights `w` (the direct layer, the combine, coverage).
+    Frame frameFromWeights(const std::vector<PunctualLight>& lights, const std::vector<float>& w,
+                           double visibilitySeconds,
+                           std::chrono::steady_clock::time_point frameStart);
     void requireFinite(const Frame& frame) const;
     void loadCompact();
 

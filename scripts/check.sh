@@ -20,8 +20,9 @@ ctest --test-dir build --output-on-failure -j "$jobs"
 
 stamp "sanitizer build (ASan + UBSan)"
 # No benchmarks here: no test runs them (RELUME_BUILD_BENCHMARKS).
-# -O1 and line tables (-g1): the build takes half as long as at -O2 -g, the
-# tests hardly longer, and ASan's reports keep their file:line stacks.
+# -O1 and line tables (-g1), and vdb_io.cpp uninstrumented (tools/CMakeLists.txt):
+# the build took 395 s on a fresh clone against 1348 s at -O2 -g with it
+# instrumented (its tests took no longer), and ASan's reports keep file:line stacks.
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build build-asan -j "$jobs"

@@ -28,6 +28,21 @@ std::string defaultPrecomputePath() {
     return (self.parent_path() / "relume-precompute").string();
 }
 
+float nearKeyDistance(const CachePlayer& player) {
+    return 0.01f * player.scene().bounds.diagonal();
+}
+
+long keyNear(const CachePlayer& player, const glm::vec3& x) {
+    const std::vector<PunctualLight> keys = player.keyLights();
+    long best = -1;
+    float bestDistance = nearKeyDistance(player);
+    for (size_t k = 0; k < keys.size(); ++k) {
+        const float d = glm::distance(keys[k].positionWorld, x);
+        if (d < bestDistance) best = static_cast<long>(k), bestDistance = d;
+    }
+    return best;
+}
+
 std::vector<PunctualLight> interruptedAppend(const CachePlayer& player, uint32_t* treesPerKey) {
     const cache::CacheReader& reader = player.reader();
     if (reader.isComplete() || reader.layers().size() < 2) return {};

@@ -35,6 +35,11 @@ std::string appendKeys(const CachePlayer& player, const std::vector<PunctualLigh
                        const AppendCommand& command, uint64_t serial,
                        const std::function<void(pid_t)>& onStarted = {});
 
+// Growth treats a position within 1 % of the scene's diagonal of a key as that
+// key: the distance, and the nearest key within it (-1 when none).
+float nearKeyDistance(const CachePlayer& player);
+long keyNear(const CachePlayer& player, const glm::vec3& positionWorld);
+
 // The keys of the cache's last layer when it is an incomplete append (an
 // interrupted growth), which appendKeys must finish before any other; empty
 // when the cache is complete. `treesPerKey` gets their n_k.

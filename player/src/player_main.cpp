@@ -305,27 +305,16 @@ int playerMain(int argc, const char* const* argv) {
             } else if (window > 0) {
                 // --window: each light's position is a key (the nearest within 1 %
                 // of the scene's diagonal; else shot now), the window its last N.
-                auto keyAt = [&](const glm::vec3& x) {
-                    const float near = 0.01f * player->scene().bounds.diagonal();
-                    const std::vector<PunctualLight> known = player->keyLights();
-                    long best = -1;
-                    float bestDistance = near;
-                    for (size_t k = 0; k < known.size(); ++k) {
-                        const float d = glm::distance(known[k].positionWorld, x);
-                        if (d < bestDistance) best = static_cast<long>(k), bestDistance = d;
-                    }
-                    return best;
-                };
                 std::vector<PunctualLight> missing;
                 for (const PunctualLight& l : frames[f - 1])
-                    if (keyAt(l.positionWorld) < 0) {
+                    if (keyNear(*player, l.positionWorld) < 0) {
                         PunctualLight key;
                         key.positionWorld = l.positionWorld;
                         missing.push_back(key);
                     }
                 if (!missing.empty()) appendAndReopen(missing, grow.treesPerKey);
                 for (const PunctualLight& l : frames[f - 1]) {
-                    const long k = keyAt(l.positionWorld);
+                    const long k = keyNear(*player, l.positionWorld);
                     if (k < 0)
                         throw FileError(cacheDir, "--window",
                                         "no key at the frame's light "
@@ -343,15 +332,11 @@ int playerMain(int argc, const char* const* argv) {
                 // --online: where this frame's lights are poorly covered, shoot
                 // trees from them, then render it again from the grown cache.
                 std::vector<PunctualLight> poor;
-                const float near = 0.01f * player->scene().bounds.diagonal();
-                const std::vector<PunctualLight> known = player->keyLights();
                 for (size_t l = 0; online && l < frame.coverage.size(); ++l) {
-                    if (frame.coverage[l] >= onlineCoverage) continue;
-                    bool isKey = false;
-                    for (const PunctualLight& k : known)
-                        isKey = isKey || glm::distance(k.positionWorld,
-                                                       frames[f - 1][l].positionWorld) < near;
-                    if (isKey) continue;  // more trees there would not raise its coverage
+                    // More trees at a key would not raise its coverage.
+                    if (frame.coverage[l] >= onlineCoverage ||
+                        keyNear(*player, frames[f - 1][l].positionWorld) >= 0)
+                        continue;
                     PunctualLight key;
                     key.positionWorld = frames[f - 1][l].positionWorld;
                     poor.push_back(key);

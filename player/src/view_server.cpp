@@ -179,16 +179,13 @@ std::shared_ptr<CachePlayer> ViewServer::player() const {
 size_t ViewServer::requestGrowth(const std::vector<glm::vec3>& positions) {
     if (!options_.grow) return 0;
     const std::shared_ptr<CachePlayer> p = player();
-    const float near = 0.01f * p->scene().bounds.diagonal();
-    const std::vector<PunctualLight> keys = p->keyLights();
+    const float near = nearKeyDistance(*p);
     size_t queued = 0;
     {
         std::lock_guard<std::mutex> lock(growth_->mutex);
         for (const glm::vec3& x : positions) {
             // Bounded: at most 8 waiting; a position near a key or a queued one is known.
-            bool known = growth_->queue.size() >= 8;
-            for (const PunctualLight& k : keys)
-                known = known || glm::distance(k.positionWorld, x) < near;
+            bool known = growth_->queue.size() >= 8 || keyNear(*p, x) >= 0;
             for (const glm::vec3& q : growth_->queue) known = known || glm::distance(q, x) < near;
             if (known) continue;
             growth_->queue.push_back(x);
@@ -406,8 +403,10 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
     }
     r.budgetMs = numberField(body, "budgetMs", 0.0, 0.0, 600000.0);
     r.seed = static_cast<uint64_t>(numberField(body, "seed", 1.0, 0.0, 9007199254740992.0));
-    if (body.contains("session") && !body["session"].is_string())
-        throw RequestError(400, "session: expected a string");
+    if (body.contains("session")) {
+        if (!body["session"].is_string()) throw RequestError(400, "session: expected a string");
+        r.session = body["session"].get<std::string>();
+    }
     if (body.contains("name")) {
         const json& v = body["name"];
         if (!v.is_string() || !isSafeFileName(v.get<std::string>()))
@@ -548,15 +547,10 @@ int ViewServer::bind() {
         std::string session;
         uint64_t id = 0;
     };
-    auto takeTicket = [this](const std::string& body) {
+    auto takeTicket = [this](const FrameRequest& request) {
         Ticket t;
         t.id = ++http_->frameRequests;
-        try {
-            json j = json::parse(body);
-            if (j.is_object() && j.contains("session") && j["session"].is_string())
-                t.session = j["session"].get<std::string>();
-        } catch (const std::exception&) {
-        }
+        t.session = request.session;
         if (!t.session.empty()) {
             std::lock_guard<std::mutex> lock(http_->sessionMutex);
             http_->latestOfSession[t.session] = t.id;
@@ -604,7 +598,7 @@ int ViewServer::bind() {
 
     s.Post("/api/frame", [=](const httplib::Request& req, httplib::Response& res) {
         FrameRequest request = parseFrameRequest(req.body);
-        takeTicket(req.body);  // a newer frame of the session stops older passes
+        takeTicket(request);  // a newer frame of the session stops older passes
         Rendered r = render(request);
         growWherePoor(request, r.frame);
         frameHeaders(res, r);
@@ -616,7 +610,7 @@ int ViewServer::bind() {
     s.Post("/api/passes", [=](const httplib::Request& req, httplib::Response& res) {
         FrameRequest request = parseFrameRequest(req.body);
         request.progressive = true;
-        auto ticket = std::make_shared<Ticket>(takeTicket(req.body));
+        auto ticket = std::make_shared<Ticket>(takeTicket(request));
         res.set_header("Cache-Control", "no-store");
         res.set_chunked_content_provider(
             "application/x-relume-passes", [=](size_t, httplib::DataSink& sink) {
@@ -718,7 +712,6 @@ int ViewServer::bind() {
         ImageRGB combined(r.frame.direct.width, r.frame.direct.height);
         for (size_t k = 0; k < combined.pixels.size(); ++k)
             combined.pixels[k] = r.frame.direct.pixels[k] + r.frame.indirect.pixels[k];
-        std::string lights;
         json lightSet = json::array();
         for (const PunctualLight& l : request.lights) lightSet.push_back(lightToJson(l));
         std::map<std::string, std::string> attributes = {

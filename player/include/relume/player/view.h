@@ -83,7 +83,8 @@ struct FrameRequest {
     bool progressive = false;
     double budgetMs = 0.0;  // 0: every pass
     uint64_t seed = 1;
-    std::string name;  // /api/export: the file's name, [A-Za-z0-9_.-]{1,64} without ".."
+    std::string session;  // a newer request of the same session stops this one's passes
+    std::string name;     // /api/export: the file's name, [A-Za-z0-9_.-]{1,64} without ".."
 };
 
 class ViewServer {

@@ -45,7 +45,7 @@ relume_set_warnings(relume-player)
 # only through factorImageMatrixAvx2, which the player calls where the CPU
 # has AVX2 and FMA. The sanitizer build leaves it out (the same source is
 # checked there in its portable build, and Eigen under ASan costs minutes).
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND NOT RELUME_SANITIZE)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND NOT RELUME_SANITIZE AND NOT RELUME_TSAN)
   add_library(relume_player_avx2 SHARED src/compact_factor.cpp)
   target_compile_definitions(relume_player_avx2 PRIVATE RELUME_FACTOR_FUNCTION=factorImageMatrixAvx2)
   target_compile_options(relume_player_avx2 PRIVATE -mavx2 -mfma -fvisibility=hidden

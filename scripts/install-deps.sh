@@ -27,6 +27,7 @@ packages=(
   jq                   # JSON edits in tools/hostile/hostile-run.sh
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
   chromium             # relume-view's browser test (tests/browser), headless
+  slurmctld slurmd slurm-client munge  # one-node Slurm cluster for relume-bake's tests (scripts/slurm-local.sh)
 )
 # Node.js for the browser test's puppeteer-core: the machine's own when it has
 # one, else Debian's.

@@ -75,7 +75,14 @@ struct Candidates {
     }
 };
 
-__attribute__((target_clones("avx2", "default"))) void geometryTerms(
+// Under ThreadSanitizer one baseline build: the clones' IFUNC resolver is
+// instrumented and runs in the dynamic loader, before TSan's runtime is up.
+#if defined(__SANITIZE_THREAD__)
+#define RELUME_GEOMETRY_CLONES
+#else
+#define RELUME_GEOMETRY_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
+RELUME_GEOMETRY_CLONES void geometryTerms(
     const float* __restrict px, const float* __restrict py, const float* __restrict pz,
     const float* __restrict nx, const float* __restrict ny, const float* __restrict nz,
     uint32_t count, float ox, float oy, float oz, float vx, float vy, float vz, float gMax,

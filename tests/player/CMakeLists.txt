@@ -2,7 +2,7 @@ relume_add_test_binary(relume_player_tests
   SOURCES box_cache.cpp compact_factor_test.cpp compact_test.cpp player_test.cpp progressive_test.cpp
     view_test.cpp
   LIBS relume_test_support relume::player relume::precompute relume::scene relume::cache_format fmt::fmt
-    PkgConfig::HTTPLIB PkgConfig::OIIO)
+    PkgConfig::HTTPLIB PkgConfig::OIIO TBB::tbb)
 # compact_factor_test.cpp tests the player's internal factoring (white box).
 target_include_directories(relume_player_tests PRIVATE ${PROJECT_SOURCE_DIR}/player/src)
 if(TARGET relume_player_avx2)

@@ -6,6 +6,8 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <mutex>
 #include <thread>
 
 #include <OpenImageIO/imageio.h>
@@ -22,8 +24,22 @@
 #include "relume/scene/light.h"
 #include "test_support.h"
 
+#if defined(__SANITIZE_THREAD__)
+#include <tbb/global_control.h>
+#endif
+
 using namespace relume;
 using nlohmann::json;
+
+#if defined(__SANITIZE_THREAD__)
+// Debian's libtbb is not instrumented: ThreadSanitizer cannot see its task
+// hand-offs and would report each one as a race. Under TSan every TBB loop of
+// this process (the player's pool, Embree's BVH builds) runs on the thread
+// that calls it, so every thread TSan watches is the server's own (HTTP
+// workers, growth) or the test's clients, and every access between them is
+// checked.
+static tbb::global_control gTbbOnCallingThread(tbb::global_control::max_allowed_parallelism, 1);
+#endif
 
 namespace {
 
@@ -374,20 +390,26 @@ TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
     EXPECT_NEAR(glm::length(n), 1.0f, 1e-4f);
 }
 
+// A --grow server on a free loopback port that grows `treesPerKey` trees per
+// position with `threads` threads (this build's relume-precompute).
+ViewOptions growOptions(uint32_t treesPerKey, int threads) {
+    ViewOptions o;
+    o.port = 0;
+    o.grow = true;
+    o.growTreesPerKey = treesPerKey;
+    o.growThreads = threads;
+    o.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
+    o.player.threads = 2;
+    return o;
+}
+
 // --grow: a frame whose light is poorly covered starts an append of trees
 // from that light (relume-precompute --append, a child process); once it has
 // finished the server plays the grown cache, which covers the light.
 TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
     test::TempDir dir;
     const std::string cache = test::buildBoxCache(dir, 40, 36, 13);
-    ViewOptions o;
-    o.port = 0;
-    o.grow = true;
-    o.growTreesPerKey = 16;
-    o.growThreads = 2;
-    o.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
-    o.player.threads = 2;
-    ViewServer server(cache, o);
+    ViewServer server(cache, growOptions(16, 2));
     const int port = server.bind();
     std::thread serving([&] { server.serve(); });
     httplib::Client client("127.0.0.1", port);
@@ -423,6 +445,134 @@ TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
     EXPECT_EQ(reader.layers().size(), 2u);
     server.stop();
     serving.join();
+}
+
+// Everything at once, as a designer's page and a script would do it: clients
+// rendering frames, a progressive stream cancelled by a newer frame of its
+// session, info, pick and export, while a growth appends trees and swaps the
+// player. Every request succeeds, the growth commits, and a frame after it is
+// the grown player's frame. Under ThreadSanitizer (scripts/check.sh) this is
+// the server's race test.
+TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
+    test::TempDir dir;
+    const std::string cache = test::buildBoxCache(dir, 40, 36, 17);
+    std::filesystem::create_directories(dir.file("exports"));
+    ViewOptions o = growOptions(8, 1);
+    o.exportDir = dir.file("exports");
+    ViewServer server(cache, o);
+    const int port = server.bind();
+    std::thread serving([&] { server.serve(); });
+
+    std::atomic<bool> grown{false};
+    std::atomic<int> requests{0}, failures{0};
+    std::mutex failureMutex;
+    std::string firstFailure;
+    auto fail = [&](const std::string& what) {
+        ++failures;
+        std::lock_guard<std::mutex> lock(failureMutex);
+        if (firstFailure.empty()) firstFailure = what;
+    };
+    // Each worker repeats its request until the growth has committed and it
+    // has made at least `minimum` requests (bounded: 240 s in all).
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(240);
+    auto repeat = [&](int minimum, const std::function<void(httplib::Client&)>& once) {
+        httplib::Client cl("127.0.0.1", port);
+        cl.set_read_timeout(120, 0);
+        for (int n = 0; (n < minimum || !grown) && std::chrono::steady_clock::now() < deadline;
+             ++n) {
+            once(cl);
+            ++requests;
+        }
+    };
+    auto expect200 = [&](const char* what, const httplib::Result& res) {
+        if (!res)
+            fail(std::string(what) + ": no response");
+        else if (res->status != 200)
+            fail(std::string(what) + ": " + std::to_string(res->status) + " " + res->body);
+    };
+    // Low under the keys, beside the box: poorly covered, so its frames grow the cache.
+    const std::string poor = R"({"lights": [{"pos": [1.32, 1.1, 1.35]}]})";
+    const std::string covered =
+        R"({"lights": [{"pos": [1.0, 1.55, 1.0], "color": [1, 0.8, 0.6], "intensity": 2}]})";
+    std::vector<std::thread> workers;
+    workers.emplace_back([&] {
+        repeat(4, [&](httplib::Client& cl) {
+            expect200("frame (poor)", cl.Post("/api/frame", poor, "application/json"));
+        });
+    });
+    workers.emplace_back([&] {
+        repeat(4, [&](httplib::Client& cl) {
+            expect200("frame", cl.Post("/api/frame", covered, "application/json"));
+        });
+    });
+    // A progressive stream and, from another connection, a newer frame of the
+    // same session, which cancels the stream's remaining passes.
+    workers.emplace_back([&] {
+        const std::string a = R"({"lights": [{"pos": [0.9, 1.5, 1.1]}], "session": "drag"})";
+        const std::string b = R"({"lights": [{"pos": [1.1, 1.5, 0.9]}], "session": "drag"})";
+        repeat(3, [&](httplib::Client& cl) {
+            std::thread newer([&] {
+                httplib::Client other("127.0.0.1", port);
+                other.set_read_timeout(120, 0);
+                expect200("frame (newer)", other.Post("/api/frame", b, "application/json"));
+            });
+            expect200("passes", cl.Post("/api/passes", a, "application/json"));
+            newer.join();
+        });
+    });
+    workers.emplace_back([&] {
+        repeat(8, [&](httplib::Client& cl) {
+            expect200("info", cl.Get("/api/info"));
+            expect200("pick",
+                      cl.Post("/api/pick", R"({"x": 12.5, "y": 20.5})", "application/json"));
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        });
+    });
+    workers.emplace_back([&] {
+        int n = 0;
+        repeat(2, [&](httplib::Client& cl) {
+            const std::string body = R"({"name": "concurrent-)" + std::to_string(n++) +
+                                     R"(", "lights": [{"pos": [1.0, 1.5, 1.0]}]})";
+            expect200("export", cl.Post("/api/export", body, "application/json"));
+        });
+    });
+    // The growth's progress, from /api/info: done when one layer has committed.
+    json grow;
+    {
+        httplib::Client cl("127.0.0.1", port);
+        while (std::chrono::steady_clock::now() < deadline) {
+            auto res = cl.Get("/api/info");
+            if (res && res->status == 200) {
+                grow = json::parse(res->body)["grow"];
+                if (grow["grown"].get<int>() > 0 || !grow["lastError"].get<std::string>().empty())
+                    break;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+    }
+    grown = true;
+    for (auto& t : workers) t.join();
+    EXPECT_EQ(failures.load(), 0) << firstFailure;
+    EXPECT_GT(requests.load(), 20);
+    ASSERT_EQ(grow["lastError"], "") << grow.dump();
+    ASSERT_GE(grow["grown"].get<int>(), 1) << grow.dump();
+    // After the growth the server plays the grown cache: its frame is that
+    // player's frame, byte for byte.
+    httplib::Client cl("127.0.0.1", port);
+    cl.set_read_timeout(120, 0);
+    auto res = cl.Post("/api/frame", covered, "application/json");
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    const std::shared_ptr<CachePlayer> grownPlayer = server.player();
+    EXPECT_GT(grownPlayer->reader().trees().size(), 144u);
+    int w = 0, h = 0;
+    EXPECT_EQ(
+        decodePng(res->body, dir, &w, &h),
+        tonemapSrgb8(sum(grownPlayer->render(server.parseFrameRequest(covered).lights)), 0.0f));
+    server.stop();
+    serving.join();
+    cache::CacheReader reader(cache);
+    EXPECT_TRUE(reader.isComplete());
 }
 
 TEST_F(ViewTest, GrowthIsRefusedWithoutGrow) {

@@ -4,6 +4,7 @@ add_library(relume_precompute
   src/gather.cpp
   src/gbuffer.cpp
   src/keys.cpp
+  src/merge_main.cpp
   src/precompute.cpp
   src/precompute_main.cpp
   src/trees.cpp)
@@ -17,3 +18,7 @@ set_source_files_properties(src/gather.cpp PROPERTIES COMPILE_OPTIONS -fno-math-
 add_executable(relume-precompute cmd/relume-precompute.cpp)
 target_link_libraries(relume-precompute PRIVATE relume::precompute)
 relume_set_warnings(relume-precompute)
+
+add_executable(relume-merge cmd/relume-merge.cpp)
+target_link_libraries(relume-merge PRIVATE relume::precompute)
+relume_set_warnings(relume-merge)

@@ -515,11 +515,16 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
     }
     const uint64_t segmentsOffset = located.offset(SectionId::Segments);
     uint32_t previousLayer = 0;
+    const bool numbered = (view.header.requiredFeatures & kFeatureSegmentNumbers) != 0;
+    std::vector<uint32_t> numbers;
     for (size_t s = 0; s < view.segments.size(); ++s) {
         const SegmentRecord& seg = view.segments[s];
         const uint64_t offset = segmentsOffset + s * sizeof(SegmentRecord);
         const std::string element = fmt::format("segment {}", s);
-        expectEqual(s, seg.segmentIndex, file, element, offset, "segmentIndex");
+        if (numbered)
+            numbers.push_back(seg.segmentIndex);  // distinct: checked below
+        else
+            expectEqual(s, seg.segmentIndex, file, element, offset, "segmentIndex");
         if (seg.layerIndex >= view.layers.size() || seg.layerIndex < previousLayer) {
             corrupt(file, element, offset + 4,
                     fmt::format("layerIndex {} is not in {}..{} (segments are in layer order)",
@@ -535,6 +540,11 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                                 seg.chunkCount, seg.runCount));
         }
     }
+    std::sort(numbers.begin(), numbers.end());
+    const auto twice = std::adjacent_find(numbers.begin(), numbers.end());
+    if (twice != numbers.end())
+        corrupt(file, "section SEGS", segmentsOffset,
+                fmt::format("segment number {} is listed twice", *twice));
 }
 
 }  // namespace

@@ -126,6 +126,7 @@ void CacheReader::Impl::buildTileTable(const std::vector<std::vector<RunEntry>>&
             run.chunkCount = entry.chunkCount;
             run.layerIndex = h.layerIndex;
             run.segmentIndex = h.segmentIndex;
+            run.segmentPosition = static_cast<uint32_t>(s);
             run.runIndex = r;
             run.tileIndex = entry.tileIndex;
             // A missed shot has no image: a chunk of one is a contradiction the player
@@ -152,7 +153,7 @@ void CacheReader::Impl::verifyRun(const TileRun& run) const {
     for (uint32_t i = 0; i < run.chunkCount; ++i) {
         const uint64_t found = XXH64(run.chunk(i), kChunkBytes, kChecksumSeed);
         if (found != run.chunkChecksums[i]) {
-            throw CorruptCacheError(segments[run.segmentIndex].path,
+            throw CorruptCacheError(segments[run.segmentPosition].path,
                                     "tile " + std::to_string(run.tileIndex) + " tree " +
                                         std::to_string(run.treeIndices[i]),
                                     run.firstChunkOffset + uint64_t{i} * kChunkBytes,
@@ -251,7 +252,7 @@ void CacheReader::Impl::adviseTile(uint32_t tileIndex, bool willNeed) const {
     if (tileIndex >= tileCount()) return;
     for (uint32_t r = tileRunBegin[tileIndex]; r < tileRunBegin[tileIndex + 1]; ++r) {
         const TileRun& run = runs[r];
-        const MappedFile& map = segments[run.segmentIndex].map;
+        const MappedFile& map = segments[run.segmentPosition].map;
         const uint64_t bytes = uint64_t{run.chunkCount} * kChunkBytes;
         if (willNeed) {
             map.adviseWillNeed(run.firstChunkOffset, bytes);

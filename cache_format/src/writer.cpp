@@ -1,11 +1,14 @@
 #include "relume/cache_format/writer.h"
 
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
 
+#include <fmt/format.h>
 #include <unistd.h>
 #include <xxhash.h>
 
@@ -21,11 +24,6 @@ using detail::FileDescriptor;
 namespace {
 
 constexpr uint64_t kWriteBufferBytes = uint64_t{1} << 20;
-
-template <class T>
-void appendRecords(std::vector<T>& to, const std::vector<T>& from) {
-    to.insert(to.end(), from.begin(), from.end());
-}
 
 template <class T>
 std::vector<T> copyOf(Span<T> span) {
@@ -100,6 +98,41 @@ struct CacheWriter::Impl {
     std::string settings;
     uint32_t generation = 0;
     size_t committedSegments = 0;  // the segments the manifest on disk lists
+    uint32_t current = 0;          // the layer being written
+
+    // Every section of `view` but its segments.
+    void copyManifest(const ManifestView& view) {
+        info = *view.info;
+        camera = *view.camera;
+        keys = copyOf(view.keys);
+        trees = copyOf(view.trees);
+        layers = copyOf(view.layers);
+        gbuffer = copyOf(view.gbuffer);
+        settings.assign(view.settings.data(), view.settings.size());
+    }
+    // Appends a layer's record, keys, trees and settings (the caller checked them).
+    void addLayer(const LayerSetup& l) {
+        LayerRecord layer{};
+        layer.seed = l.seed;
+        layer.firstKey = static_cast<uint32_t>(keys.size());
+        layer.keyCount = static_cast<uint32_t>(l.keys.size());
+        layer.firstTree = static_cast<uint32_t>(trees.size());
+        layer.treeCount = static_cast<uint32_t>(l.trees.size());
+        layer.settingsOffset = settings.size();
+        layer.settingsSize = l.settings.size();
+        layers.push_back(layer);
+        keys.insert(keys.end(), l.keys.begin(), l.keys.end());
+        trees.insert(trees.end(), l.trees.begin(), l.trees.end());
+        settings += l.settings;
+    }
+    // options.layerToWrite, checked against the layers there are.
+    void chooseLayer() {
+        const auto last = static_cast<uint32_t>(layers.size() - 1);
+        current = options.layerToWrite == WriterOptions::kLastLayer ? last : options.layerToWrite;
+        if (current > last)
+            invalid("layerToWrite " + std::to_string(current) + " is not below " +
+                    std::to_string(layers.size()) + " layers");
+    }
 
     std::vector<uint8_t> tileDone;  // current layer
     std::optional<PendingSegment> pending;
@@ -167,8 +200,21 @@ void CacheWriter::Impl::abandonUncommitted() noexcept {
 
 void CacheWriter::Impl::startSegment() {
     PendingSegment segment;
-    segment.segmentIndex = static_cast<uint32_t>(segments.size());
-    segment.layerIndex = static_cast<uint32_t>(layers.size() - 1);
+    uint64_t number = uint64_t{options.segmentNumberFirst} +
+                      uint64_t{options.segmentNumberStride} * segments.size();
+    // A merged cache's numbers are not positions: a layer appended to it takes
+    // the next number that no segment has.
+    auto taken = [&](uint64_t candidate) {
+        for (const SegmentRecord& r : segments)
+            if (r.segmentIndex == candidate) return true;
+        return false;
+    };
+    while (taken(number)) number += options.segmentNumberStride;
+    if (number > UINT32_MAX)
+        throw CacheIoError(directory, "segment " + std::to_string(segments.size()), kNoOffset,
+                           "segment number " + std::to_string(number) + " exceeds 32 bits");
+    segment.segmentIndex = static_cast<uint32_t>(number);
+    segment.layerIndex = current;
     segment.finalPath = detail::joinPath(directory, detail::segmentFileName(segment.segmentIndex));
     segment.temporaryPath = segment.finalPath + kTemporarySuffix;
     segment.file = detail::createForWriting(segment.temporaryPath);
@@ -264,6 +310,8 @@ void CacheWriter::Impl::writeManifest() {
     ManifestHeader h{};
     std::memcpy(h.magic, kManifestMagic, sizeof h.magic);
     h.formatVersion = kFormatVersion;
+    for (size_t i = 0; i < segments.size(); ++i)
+        if (segments[i].segmentIndex != i) h.requiredFeatures |= kFeatureSegmentNumbers;
     h.headerSize = sizeof(ManifestHeader);
     h.fileSize = offset;
     h.sectionCount = count;
@@ -295,23 +343,11 @@ void CacheWriter::Impl::writeManifest() {
     crashPoint("manifest-renamed");
 }
 
-CacheWriter::CacheWriter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
-CacheWriter::~CacheWriter() = default;
-CacheWriter::CacheWriter(CacheWriter&&) noexcept = default;
-CacheWriter& CacheWriter::operator=(CacheWriter&&) noexcept = default;
-
-CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& setup,
-                                std::vector<GBufferSample> gbuffer, LayerSetup firstLayer,
-                                const WriterOptions& options) {
-    if (setup.width == 0 || setup.height == 0 || setup.samplesPerPixel == 0) {
-        invalid("width, height and samplesPerPixel must be positive");
-    }
-    const uint64_t samples = uint64_t{setup.width} * setup.height * setup.samplesPerPixel;
-    if (gbuffer.size() != samples) {
-        invalid("G-buffer has " + std::to_string(gbuffer.size()) + " samples, expected " +
-                std::to_string(samples));
-    }
-    checkTrees(firstLayer.trees, firstLayer.keys.size());
+// Makes `directory` a new cache's and locks it: it must not exist, be empty,
+// or hold only the leftovers of a first build (or merge) killed before its
+// first manifest, which are removed once the lock is held. Anything else is
+// refused. *existed says whether it was there before.
+static WriterLock claimNewDirectory(const std::string& directory, bool* existedOut) {
     const bool existed = detail::pathExists(directory);
     if (existed && !detail::isDirectory(directory)) {
         throw CacheIoError(directory, "", kNoOffset,
@@ -343,6 +379,46 @@ CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& 
             detail::removeFileIfExists(entry.path().string());
         }
     }
+    *existedOut = existed;
+    return lock;
+}
+
+CacheWriter::CacheWriter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+CacheWriter::~CacheWriter() = default;
+CacheWriter::CacheWriter(CacheWriter&&) noexcept = default;
+CacheWriter& CacheWriter::operator=(CacheWriter&&) noexcept = default;
+
+CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& setup,
+                                std::vector<GBufferSample> gbuffer, LayerSetup firstLayer,
+                                const WriterOptions& options) {
+    std::vector<LayerSetup> layers;
+    layers.push_back(std::move(firstLayer));
+    return create(directory, setup, std::move(gbuffer), std::move(layers), options);
+}
+
+CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& setup,
+                                std::vector<GBufferSample> gbuffer,
+                                std::vector<LayerSetup> layerSetups, const WriterOptions& options) {
+    if (layerSetups.empty()) invalid("a cache needs at least one layer");
+    if (options.segmentNumberStride == 0) invalid("segmentNumberStride must be positive");
+    const LayerSetup& firstLayer = layerSetups.front();
+    if (setup.width == 0 || setup.height == 0 || setup.samplesPerPixel == 0) {
+        invalid("width, height and samplesPerPixel must be positive");
+    }
+    const uint64_t samples = uint64_t{setup.width} * setup.height * setup.samplesPerPixel;
+    if (gbuffer.size() != samples) {
+        invalid("G-buffer has " + std::to_string(gbuffer.size()) + " samples, expected " +
+                std::to_string(samples));
+    }
+    {
+        uint64_t keyCount = 0;
+        for (const LayerSetup& l : layerSetups) {
+            keyCount += l.keys.size();
+            checkTrees(l.trees, keyCount);
+        }
+    }
+    bool existed = false;
+    WriterLock lock = claimNewDirectory(directory, &existed);
 
     auto impl = std::make_unique<Impl>();
     Impl& m = *impl;
@@ -364,15 +440,8 @@ CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& 
         firstLayer.seed, XXH64(&setup.camera, sizeof setup.camera, kChecksumSeed)};
     m.info.cacheId = XXH64(idParts, sizeof idParts, kChecksumSeed);
     m.gbuffer = std::move(gbuffer);
-    LayerRecord layer{};
-    layer.seed = firstLayer.seed;
-    layer.keyCount = static_cast<uint32_t>(firstLayer.keys.size());
-    layer.treeCount = static_cast<uint32_t>(firstLayer.trees.size());
-    layer.settingsSize = firstLayer.settings.size();
-    m.layers.push_back(layer);
-    m.keys = std::move(firstLayer.keys);
-    m.trees = std::move(firstLayer.trees);
-    m.settings = std::move(firstLayer.settings);
+    for (const LayerSetup& l : layerSetups) m.addLayer(l);
+    m.chooseLayer();
     m.tileDone.assign(m.tileCount(), 0);
     try {
         m.writing([&] { m.writeManifest(); });
@@ -403,27 +472,24 @@ CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions&
     m.lock = std::move(lock);
     m.options = options;
     const ManifestView& view = reader.manifest();
-    m.info = *view.info;
-    m.camera = *view.camera;
-    m.keys = copyOf(view.keys);
-    m.trees = copyOf(view.trees);
-    m.layers = copyOf(view.layers);
+    m.copyManifest(view);
     m.segments = copyOf(view.segments);
-    m.gbuffer = copyOf(view.gbuffer);
-    m.settings.assign(view.settings.data(), view.settings.size());
     m.generation = view.header.generation;
     m.committedSegments = m.segments.size();
-    const uint32_t last = static_cast<uint32_t>(m.layers.size() - 1);
+    m.chooseLayer();
     m.tileDone.assign(m.tileCount(), 0);
-    for (uint32_t t = 0; t < m.tileCount(); ++t) m.tileDone[t] = reader.tileDone(last, t);
+    for (uint32_t t = 0; t < m.tileCount(); ++t) m.tileDone[t] = reader.tileDone(m.current, t);
 
     // Leftovers of a crashed or failed writer: its temporary files, and
     // segments the manifest does not list (renamed, but the manifest never
     // replaced). Files that are not relume's are left alone.
+    std::vector<uint32_t> listed;
+    for (const SegmentRecord& record : m.segments) listed.push_back(record.segmentIndex);
+    std::sort(listed.begin(), listed.end());
     for (const auto& entry : std::filesystem::directory_iterator(m.directory)) {
         const CacheFileName file = classifyCacheFile(entry.path().filename().string());
-        const bool orphan =
-            file.kind == CacheFileKind::Segment && file.segmentIndex >= m.segments.size();
+        const bool orphan = file.kind == CacheFileKind::Segment &&
+                            !std::binary_search(listed.begin(), listed.end(), file.segmentIndex);
         if (orphan || file.kind == CacheFileKind::ManifestTemporary ||
             file.kind == CacheFileKind::SegmentTemporary ||
             file.kind == CacheFileKind::CompactTemporary) {
@@ -433,6 +499,142 @@ CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions&
     return CacheWriter(std::move(impl));
 }
 
+MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
+                                     const std::string& output, const MergeOptions& options) {
+    const size_t n = shardDirs.size();
+    if (n == 0) invalid("mergeShards: no shards");
+    ReaderOptions readerOptions;
+    readerOptions.verifyChecksums = false;  // verify is the reader's job; this one links files
+    readerOptions.adviseSequential = false;
+    // Locked first, so that no shard changes while it is checked and linked:
+    // a shard still being built is refused ("in use by PID N").
+    for (size_t i = 0; i < n; ++i) {
+        std::error_code ec;
+        const auto path = std::filesystem::weakly_canonical(shardDirs[i], ec);
+        for (size_t j = 0; j < i && !ec; ++j)
+            if (std::filesystem::weakly_canonical(shardDirs[j], ec) == path)
+                throw ShardMismatchError(shardDirs[i], "", kNoOffset,
+                                         "given twice (as shard " + std::to_string(j) + " and " +
+                                             std::to_string(i) + ")");
+    }
+    std::vector<WriterLock> locks;
+    std::vector<std::unique_ptr<CacheReader>> shards;
+    for (const std::string& dir : shardDirs) {
+        locks.push_back(WriterLock::acquire(dir));
+        shards.push_back(std::make_unique<CacheReader>(dir, readerOptions));
+    }
+    // Every shard holds the same manifest but for its segments: shard 0's is
+    // the reference.
+    const ManifestView& base = shards.front()->manifest();
+    auto mismatch = [&](size_t i, const std::string& element, const std::string& message) {
+        throw ShardMismatchError(shardDirs[i], element, kNoOffset, message);
+    };
+    auto sameBytes = [](const auto& a, const auto& b) {
+        return a.size() == b.size() &&
+               (a.size() == 0 ||
+                std::memcmp(a.data(), b.data(), a.size() * sizeof(*a.data())) == 0);
+    };
+    const std::string against = " from " + shardDirs[0] + "'s (shard 0)";
+    for (size_t i = 0; i < n; ++i) {
+        const CacheReader& shard = *shards[i];
+        const ManifestView& v = shard.manifest();
+        if (v.layers.size() != n)
+            mismatch(i, "section LAYR",
+                     fmt::format("holds {} layers, so it is a shard of {}; {} shards were given",
+                                 v.layers.size(), v.layers.size(), n));
+        if (std::memcmp(v.info, base.info, sizeof(InfoRecord)) != 0)
+            mismatch(i, "section INFO",
+                     "another build's shard: its cache id, scene hash or image differ" + against);
+        if (std::memcmp(v.camera, base.camera, sizeof(CameraRecord)) != 0)
+            mismatch(i, "section CAMR", "its camera differs" + against);
+        if (!sameBytes(v.keys, base.keys)) mismatch(i, "section KEYS", "its keys differ" + against);
+        if (!sameBytes(v.layers, base.layers) || !sameBytes(v.settings, base.settings))
+            mismatch(i, "section LAYR",
+                     "its layers or settings differ" + against + ": another build's shard");
+        if (!sameBytes(v.trees, base.trees))
+            mismatch(i, "section TREE", "its trees differ" + against);
+        if (!sameBytes(v.gbuffer, base.gbuffer))
+            mismatch(i, "section GBUF", "its G-buffer differs" + against);
+        for (const SegmentRecord& seg : v.segments)
+            if (seg.layerIndex != i)
+                mismatch(i, "segment " + std::to_string(seg.segmentIndex),
+                         fmt::format("holds layer {}: it is not shard {} (given in that place)",
+                                     seg.layerIndex, i));
+        const auto own = static_cast<uint32_t>(i);
+        if (shard.tilesDone(own) != shard.tileCount())
+            mismatch(i, "layer " + std::to_string(i),
+                     fmt::format("{} of {} tiles built: the shard is unfinished (interrupted, "
+                                 "failed or still running); resume it with the same command first",
+                                 shard.tilesDone(own), shard.tileCount()));
+    }
+    auto impl = std::make_unique<Impl>();
+    Impl& m = *impl;
+    m.directory = output;
+    m.options.syncToDisk = options.syncToDisk;
+    m.copyManifest(base);                                    // the segments: every shard's, below
+    std::vector<std::pair<std::string, std::string>> files;  // from, to
+    std::vector<uint32_t> numbers;
+    for (size_t i = 0; i < n; ++i) {
+        for (const SegmentRecord& seg : shards[i]->manifest().segments) {
+            m.segments.push_back(seg);
+            numbers.push_back(seg.segmentIndex);
+            const std::string name = detail::segmentFileName(seg.segmentIndex);
+            files.emplace_back(detail::joinPath(shards[i]->directory(), name),
+                               detail::joinPath(output, name));
+        }
+    }
+    std::sort(numbers.begin(), numbers.end());
+    const auto twice = std::adjacent_find(numbers.begin(), numbers.end());
+    if (twice != numbers.end())
+        throw ShardMismatchError(output, "segment " + std::to_string(*twice), kNoOffset,
+                                 "two shards hold a segment of this number: were they built with "
+                                 "--shard I/N of one N?");
+
+    bool existed = false;
+    m.lock = claimNewDirectory(output, &existed);
+    MergeReport report;
+    report.shards = static_cast<uint32_t>(n);
+    report.segments = m.segments.size();
+    report.trees = m.trees.size();
+    try {
+        for (size_t f = 0; f < files.size(); ++f) {
+            const auto& [from, to] = files[f];
+            const uint64_t bytes = m.segments[f].fileSize;
+            if (options.copy) {
+                std::error_code ec;
+                std::filesystem::copy_file(from, to, ec);
+                if (ec)
+                    throw CacheIoError(to, "", kNoOffset, "copying " + from + ": " + ec.message());
+                if (options.syncToDisk) {
+                    FileDescriptor copied = detail::openForReading(to);
+                    syncFile(copied);
+                }
+                report.bytesCopied += bytes;
+            } else {
+                if (::link(from.c_str(), to.c_str()) != 0) {
+                    const int error = errno;
+                    throw CacheIoError(to, "", kNoOffset,
+                                       "hard-linking " + from + ": " + std::strerror(error) +
+                                           (error == EXDEV ? " (the shard is on another file "
+                                                             "system: merge with --copy)"
+                                                           : ""));
+                }
+                report.bytesLinked += bytes;
+            }
+        }
+        m.writing([&] { m.writeManifest(); });
+    } catch (...) {
+        // Nothing of the merge stays: the shards are untouched (links and
+        // copies are new names), the output holds no manifest.
+        for (const auto& entry : files) ::unlink(entry.second.c_str());
+        m.lock.release();
+        if (!existed) ::rmdir(output.c_str());
+        throw;
+    }
+    report.manifestBytes = std::filesystem::file_size(detail::joinPath(output, kManifestFileName));
+    return report;
+}
+
 const InfoRecord& CacheWriter::info() const {
     return impl_->info;
 }
@@ -440,10 +642,10 @@ uint32_t CacheWriter::tileCount() const {
     return impl_->tileCount();
 }
 uint32_t CacheWriter::layerIndex() const {
-    return static_cast<uint32_t>(impl_->layers.size() - 1);
+    return impl_->current;
 }
 const LayerRecord& CacheWriter::layer() const {
-    return impl_->layers.back();
+    return impl_->layers[impl_->current];
 }
 Span<KeyRecord> CacheWriter::keys() const {
     return {impl_->keys.data(), impl_->keys.size()};
@@ -472,6 +674,9 @@ void CacheWriter::beginLayer(LayerSetup setup, const std::vector<double>& denomi
     Impl& m = *impl_;
     m.checkUsable();
     if (m.inTile) throw std::logic_error("CacheWriter::beginLayer: a tile is open");
+    if (m.current + 1 != m.layers.size())
+        throw std::logic_error("CacheWriter::beginLayer: the writer writes layer " +
+                               std::to_string(m.current) + ", not the last (a shard)");
     if (!layerComplete()) {
         throw std::logic_error("CacheWriter::beginLayer: layer " + std::to_string(layerIndex()) +
                                " still has " + std::to_string(tilesToDo().size()) +
@@ -487,18 +692,8 @@ void CacheWriter::beginLayer(LayerSetup setup, const std::vector<double>& denomi
     checkTrees(setup.trees, m.keys.size() + setup.keys.size());
     if (m.pending) m.writing([&] { m.finishSegment(); });
     for (size_t t = 0; t < denominators.size(); ++t) m.trees[t].denominator = denominators[t];
-    LayerRecord layer{};
-    layer.seed = setup.seed;
-    layer.firstKey = static_cast<uint32_t>(m.keys.size());
-    layer.keyCount = static_cast<uint32_t>(setup.keys.size());
-    layer.firstTree = static_cast<uint32_t>(m.trees.size());
-    layer.treeCount = static_cast<uint32_t>(setup.trees.size());
-    layer.settingsOffset = m.settings.size();
-    layer.settingsSize = setup.settings.size();
-    m.layers.push_back(layer);
-    appendRecords(m.keys, setup.keys);
-    appendRecords(m.trees, setup.trees);
-    m.settings += setup.settings;
+    m.addLayer(setup);
+    m.current = static_cast<uint32_t>(m.layers.size() - 1);
     m.tileDone.assign(m.tileCount(), 0);
 }
 
@@ -525,7 +720,7 @@ void CacheWriter::addChunk(uint32_t treeIndex, const uint8_t* chunk) {
     Impl& m = *impl_;
     m.checkUsable();
     if (!m.inTile) throw std::logic_error("CacheWriter::addChunk: no tile open");
-    const LayerRecord& layer = m.layers.back();
+    const LayerRecord& layer = m.layers[m.current];
     if (treeIndex < layer.firstTree || treeIndex - layer.firstTree >= layer.treeCount ||
         static_cast<int64_t>(treeIndex) <= m.previousTree) {
         invalid("addChunk: tree " + std::to_string(treeIndex) +

@@ -73,12 +73,14 @@ bool Args::parse(int argc, const char* const* argv) {
             positionals_.push_back(arg);
         }
     }
-    if (positionals_.size() != positionalHelp_.size()) {
+    const bool enough = lastRepeats_ && positionals_.size() >= positionalHelp_.size();
+    if (positionals_.size() != positionalHelp_.size() && !enough) {
         std::string names;
         for (const auto& p : positionalHelp_) names += (names.empty() ? "" : " ") + p.first;
-        throw UsageError(program_, "expected " + std::to_string(positionalHelp_.size()) +
-                                       " argument(s) (" + names + "), got " +
-                                       std::to_string(positionals_.size()) + " (see --help)");
+        throw UsageError(program_, "expected " + std::string(lastRepeats_ ? "at least " : "") +
+                                       std::to_string(positionalHelp_.size()) + " argument(s) (" +
+                                       names + "), got " + std::to_string(positionals_.size()) +
+                                       " (see --help)");
     }
     return true;
 }

@@ -1,5 +1,6 @@
 #include "relume/estimator/build_settings.h"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "relume/core/error.h"
@@ -76,6 +77,10 @@ class Fields {
 }  // namespace
 
 bool BuildSettings::sameBuildAs(const BuildSettings& o) const {
+    return sameBuildApartFromShard(o) && shardIndex == o.shardIndex && shardCount == o.shardCount;
+}
+
+bool BuildSettings::sameBuildApartFromShard(const BuildSettings& o) const {
     return program == o.program && formatVersion == o.formatVersion && width == o.width &&
            height == o.height && samplesPerPixel == o.samplesPerPixel &&
            treesPerKey == o.treesPerKey && split == o.split && maxDepth == o.maxDepth &&
@@ -101,6 +106,7 @@ std::string toJson(const BuildSettings& s) {
         const glm::vec3& a = *s.albedoOverride;
         j["albedo"] = {a.x, a.y, a.z};
     }
+    if (s.shardCount > 0) j["shard"] = {s.shardIndex, s.shardCount};
     return j.dump();
 }
 
@@ -128,6 +134,13 @@ BuildSettings buildSettingsFromJson(const std::string& text, const std::string& 
     f.number("seed", s.seed);
     f.boolean("dependent", s.dependent);
     f.string("scene", s.scenePath);
+    if (f.has("shard")) {
+        auto in = f.numbers("shard", 2);
+        const bool whole = in[0] == std::floor(in[0]) && in[1] == std::floor(in[1]);
+        if (!whole || !(in[0] >= 0.0 && in[0] < in[1] && in[1] <= 65536.0))
+            f.fail("shard", "expected [I, N], integers with 0 ≤ I < N ≤ 65536");
+        s.shardIndex = static_cast<uint32_t>(in[0]), s.shardCount = static_cast<uint32_t>(in[1]);
+    }
     if (f.has("albedo")) {
         auto a = f.numbers("albedo", 3);
         s.albedoOverride =

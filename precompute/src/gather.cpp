@@ -82,12 +82,14 @@ struct Candidates {
 #else
 #define RELUME_GEOMETRY_CLONES __attribute__((target_clones("avx2", "default")))
 #endif
-RELUME_GEOMETRY_CLONES void geometryTerms(
-    const float* __restrict px, const float* __restrict py, const float* __restrict pz,
-    const float* __restrict nx, const float* __restrict ny, const float* __restrict nz,
-    uint32_t count, float ox, float oy, float oz, float vx, float vy, float vz, float gMax,
-    float eps, float* __restrict g, float* __restrict dirX, float* __restrict dirY,
-    float* __restrict dirZ, float* __restrict tfar) {
+RELUME_GEOMETRY_CLONES void geometryTerms(const float* __restrict px, const float* __restrict py,
+                                          const float* __restrict pz, const float* __restrict nx,
+                                          const float* __restrict ny, const float* __restrict nz,
+                                          uint32_t count, float ox, float oy, float oz, float vx,
+                                          float vy, float vz, float gMax, float eps,
+                                          float* __restrict g, float* __restrict dirX,
+                                          float* __restrict dirY, float* __restrict dirZ,
+                                          float* __restrict tfar) {
     for (uint32_t i = 0; i < count; ++i) {
         float dx = px[i] - ox, dy = py[i] - oy, dz = pz[i] - oz;
         float d2 = dx * dx + dy * dy + dz * dz;
@@ -115,7 +117,7 @@ void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& sa
     const Tree& tree = forest.trees[treeIndex];
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
     const uint32_t classes = static_cast<uint32_t>(n * n);
-    const uint32_t offset = treeClassOffset(treeIndex);
+    const uint32_t offset = treeClassOffset(forest.firstTree + treeIndex);
     cand.reserve(samples.size());
     const float eps = tracer.epsilon();
     RayPacket16 packet;

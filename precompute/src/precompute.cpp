@@ -66,6 +66,10 @@ struct TileWork {
 
 }  // namespace
 
+uint32_t shardFirstTree(uint32_t trees, uint32_t shard, uint32_t shards) {
+    return static_cast<uint32_t>(uint64_t{trees} * shard / shards);
+}
+
 float maxGeometryTerm(const PrecomputeSettings& s) {
     return s.clampDistance > 0.0f ? 1.0f / (s.clampDistance * s.clampDistance) : kInfinity;
 }
@@ -130,6 +134,7 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     shoot.threads = threads;
     shoot.firstKey = firstKey;
     in.forest = shootForest(scene, *in.tracer, keys, shoot);
+    in.forest.firstTree = 0;  // appendLayer and shards set their part's
     report.shootRays = in.forest.raysTraced;
     report.seconds.shoot = since(t);
 
@@ -250,6 +255,12 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
     cache::WriterOptions wopt;
     wopt.maxSegmentBytes = s.segmentBytes;
     wopt.syncToDisk = s.syncToDisk;
+    if (s.shardCount > 0) {
+        // Shard I numbers its segments I, I + N, ...: distinct across the shards.
+        wopt.segmentNumberFirst = s.shardIndex;
+        wopt.segmentNumberStride = s.shardCount;
+        wopt.layerToWrite = s.shardIndex;
+    }
     const uint64_t hash = sceneHash(scene, camera);
     std::unique_ptr<cache::CacheWriter> writer;
     if (resume) {
@@ -260,8 +271,11 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                 "was built for another scene or camera (scene hash differs); use "
                                 "--force to rebuild");
             // The scene's path may differ (run from elsewhere): its hash was checked above.
-            if (existing.layers().size() != 1 ||
-                !buildSettingsFromJson(existing.manifest().layerSettings(0), cacheDir)
+            // A shard I holds layers 0..I, its own the last.
+            // A shard I of N holds the N layers' records and builds layer I.
+            const size_t layers = existing.layers().size();
+            if (layers != (s.shardCount > 0 ? s.shardCount : 1) ||
+                !buildSettingsFromJson(existing.manifest().layerSettings(s.shardIndex), cacheDir)
                      .sameBuildAs(recorded))
                 throw FileError(
                     cacheDir, "cache",
@@ -277,13 +291,26 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         setup.samplesPerPixel = static_cast<uint32_t>(s.samplesPerPixel);
         setup.camera = estimator::cameraRecord(camera);
         setup.sceneHash = hash;
-        cache::LayerSetup layer;
-        layer.seed = s.seed;
-        layer.settings = settingsJson;
-        for (const Key& k : keys) layer.keys.push_back(estimator::keyRecord(k));
-        for (const Tree& tree : forest.trees) layer.trees.push_back(estimator::treeRecord(tree));
+        // One layer; a shard I of N the N shards' layers (their keys, trees and
+        // settings: the same in every shard), of which it builds layer I.
+        const uint32_t shards = s.shardCount > 0 ? s.shardCount : 1;
+        const auto trees = static_cast<uint32_t>(forest.trees.size());
+        std::vector<cache::LayerSetup> layers;
+        for (uint32_t j = 0; j < shards; ++j) {
+            cache::LayerSetup layer;
+            layer.seed = s.seed;
+            BuildSettings part = recorded;
+            if (s.shardCount > 0) part.shardIndex = j;
+            layer.settings = toJson(part);
+            if (j == 0)
+                for (const Key& k : keys) layer.keys.push_back(estimator::keyRecord(k));
+            for (uint32_t t = shardFirstTree(trees, j, shards);
+                 t < shardFirstTree(trees, j + 1, shards); ++t)
+                layer.trees.push_back(estimator::treeRecord(forest.trees[t]));
+            layers.push_back(std::move(layer));
+        }
         writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::create(
-            cacheDir, setup, gbufferRecords(in.gbuffer), std::move(layer), wopt));
+            cacheDir, setup, gbufferRecords(in.gbuffer), std::move(layers), wopt));
     }
 
     std::vector<uint32_t> todo = writer->tilesToDo();
@@ -293,7 +320,17 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         log::info("resuming: " + std::to_string(report.tilesResumed) + " of " +
                   std::to_string(report.tilesTotal) + " tiles are already in the cache");
 
-    gatherTiles(*writer, in, todo, s, 0, report);
+    uint32_t firstTree = 0;
+    if (s.shardCount > 0) {
+        // Gather this shard's trees only (their VPLs stay where they are).
+        const auto trees = static_cast<uint32_t>(in.forest.trees.size());
+        firstTree = shardFirstTree(trees, s.shardIndex, s.shardCount);
+        const uint32_t end = shardFirstTree(trees, s.shardIndex + 1, s.shardCount);
+        in.forest.trees.erase(in.forest.trees.begin() + end, in.forest.trees.end());
+        in.forest.trees.erase(in.forest.trees.begin(), in.forest.trees.begin() + firstTree);
+        in.forest.firstTree = firstTree;
+    }
+    gatherTiles(*writer, in, todo, s, firstTree, report);
     finish(std::move(writer), cacheDir, start, report);
     return report;
 }
@@ -319,7 +356,8 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
         // A layer may have its own keys and trees per key; everything else is the cache's.
         mine.keys = base.keys, mine.treesPerKey = base.treesPerKey;
         mine.scenePath = base.scenePath;
-        if (!mine.sameBuildAs(base))
+        // A merged cache's layers are shards: a layer appended to it is not.
+        if (!mine.sameBuildApartFromShard(base))
             throw FileError(cacheDir, "cache",
                             "was built with other settings than this append's: " +
                                 existing.manifest().layerSettings(0));
@@ -350,6 +388,7 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
         }
     }
     GatherInputs in = prepareGather(scene, camera, keys, s, report, firstNewKey);
+    in.forest.firstTree = firstNewTree;
     cache::WriterOptions wopt;
     wopt.maxSegmentBytes = s.segmentBytes;
     wopt.syncToDisk = s.syncToDisk;

@@ -1,6 +1,8 @@
 // relume-precompute: the command-line front end of runPrecompute().
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <optional>
 
@@ -254,6 +256,9 @@ int precomputeMain(int argc, const char* const* argv) {
                   "add the keys (from the key options) to the existing cache -o as a new layer, "
                   "with the cache's own settings; every tree's D is recomputed for the grown key "
                   "set (an interrupted append resumes when run again)");
+        args.value("--shard", "I/N",
+                   "build shard I of N of this build (its trees T*I/N .. T*(I+1)/N) into -o, "
+                   "resumable like a whole build; relume-merge joins the N shards into the cache");
         args.flag("--no-sync", "skip fsync (faster; a crash may then lose committed work)");
         args.flag("--quiet", "no progress output");
         declareSceneOptions(args,
@@ -282,6 +287,29 @@ int precomputeMain(int argc, const char* const* argv) {
         s.syncToDisk = !args.has("--no-sync");
         s.segmentBytes = static_cast<uint64_t>(args.integer("--segment-mb", 64, 1, 1 << 20)) << 20;
         if (s.quiet) log::setVerbose(false);
+        if (args.has("--shard")) {
+            const std::string v = args.get("--shard");
+            const size_t slash = v.find('/');
+            auto whole = [&](const std::string& t, long lo, long hi) -> long {
+                char* end = nullptr;
+                errno = 0;
+                const long x = t.empty() ? -1 : std::strtol(t.c_str(), &end, 10);
+                if (t.empty() || *end != '\0' || errno != 0 || x < lo || x > hi)
+                    throw UsageError("--shard",
+                                     "expected I/N with 0 <= I < N <= 65536, got '" + v + "'");
+                return x;
+            };
+            if (slash == std::string::npos)
+                throw UsageError("--shard",
+                                 "expected I/N with 0 <= I < N <= 65536, got '" + v + "'");
+            s.shardCount = static_cast<uint32_t>(whole(v.substr(slash + 1), 1, 65536));
+            s.shardIndex = static_cast<uint32_t>(
+                whole(v.substr(0, slash), 0, static_cast<long>(s.shardCount) - 1));
+            if (args.has("--append"))
+                throw UsageError("--shard",
+                                 "cannot be combined with --append (merge the shards, "
+                                 "then append to the cache)");
+        }
         // --append: the cache's own settings; a flag that asks for others is an error.
         std::optional<BuildSettings> appendTo;
         if (args.has("--append")) {
@@ -351,6 +379,8 @@ int precomputeMain(int argc, const char* const* argv) {
         recorded.clampDistance = clamp;  // as given, not rounded to float
         recorded.keys = keys.source;
         recorded.albedoOverride = loadOptions.albedoOverride;
+        recorded.shardIndex = s.shardIndex;
+        recorded.shardCount = s.shardCount;
         const std::string cacheDir = args.get("-o");
         bool resume = false;
         namespace fs = std::filesystem;
@@ -383,6 +413,18 @@ int precomputeMain(int argc, const char* const* argv) {
                 }
             } else if (isCache) {
                 cache::CacheReader existing(cacheDir);
+                const auto layers = static_cast<uint32_t>(existing.layers().size());
+                if (s.shardCount > 0 && layers == s.shardCount &&
+                    existing.tilesDone(s.shardIndex) == existing.tileCount() &&
+                    buildSettingsFromJson(existing.manifest().layerSettings(s.shardIndex), cacheDir)
+                        .sameBuildAs(recorded)) {
+                    // Resubmitting every shard of a bake is safe: a finished one is kept.
+                    std::fprintf(stderr,
+                                 "relume-precompute: %s: shard %u/%u is already complete; "
+                                 "nothing to do\n",
+                                 cacheDir.c_str(), s.shardIndex, s.shardCount);
+                    return 0;
+                }
                 if (existing.isComplete())
                     throw IoError(cacheDir,
                                   "a complete cache already exists; use --force to rebuild it");

@@ -9,6 +9,8 @@
 #include <unistd.h>
 
 #include "cache_test_support.h"
+#include "relume/cache_format/directory.h"
+#include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/writer.h"
 
@@ -189,6 +191,63 @@ TEST(RoundTrip, AppendingALayerLeavesEarlierSegmentsUntouched) {
     expectLayerReadsBack(reader, first, 0);
     expectLayerReadsBack(reader, second, 1);
     EXPECT_EQ(reader.tile(0).runCount, 2u);
+}
+
+// Two shards of one build, each holding both layers' records and writing its
+// own layer (segments numbered 0, 2, 4... and 1, 3, 5...), merge into a cache
+// that reads back both layers, with the segment-number feature bit set; the
+// merge links the files (the shards stay intact) and refuses the shards in
+// the wrong order, a shard twice and an unfinished shard.
+TEST(RoundTrip, ShardsMergeIntoOneCacheOfTheirLayers) {
+    TempDir dir;
+    const Synthetic first;
+    Synthetic second;
+    second.seed = 2;
+    second.treeCount = 25;
+    second.keyCount = 2;
+    auto buildShard = [&](const std::string& path, uint32_t shard, bool finish) {
+        WriterOptions options = smallSegments();
+        options.segmentNumberFirst = shard;
+        options.segmentNumberStride = 2;
+        options.layerToWrite = shard;
+        std::vector<LayerSetup> layers;
+        layers.push_back(first.layer(0, 0, 0));
+        layers.push_back(second.layer(first.keyCount, first.treeCount, first.keyCount));
+        CacheWriter writer =
+            CacheWriter::create(path, first.setup(), first.gbuffer(), std::move(layers), options);
+        EXPECT_EQ(writer.layerIndex(), shard);
+        const Synthetic& mine = shard == 0 ? first : second;
+        const uint32_t tiles = finish ? writer.tileCount() : writer.tileCount() / 2;
+        for (uint32_t tile = 0; tile < tiles; ++tile)
+            mine.writeTile(writer, tile, shard == 0 ? 0 : first.treeCount);
+        writer.commit();
+    };
+    const std::string a = dir / "a", b = dir / "b", half = dir / "half", merged = dir / "m";
+    buildShard(a, 0, true);
+    buildShard(b, 1, true);
+    buildShard(half, 1, false);
+    for (const std::string& name : segmentFiles(b)) {
+        const uint32_t number = classifyCacheFile(name).segmentIndex;
+        EXPECT_EQ(number % 2, 1u) << name;
+    }
+    EXPECT_FALSE(CacheReader(a).isComplete());  // a shard alone is not a cache to play
+    EXPECT_THROW(CacheWriter::mergeShards({b, a}, dir / "x"), ShardMismatchError);
+    EXPECT_THROW(CacheWriter::mergeShards({a, a}, dir / "x"), ShardMismatchError);
+    EXPECT_THROW(CacheWriter::mergeShards({a, half}, dir / "x"), ShardMismatchError);
+    EXPECT_FALSE(std::filesystem::exists(dir / "x"));
+    const auto checksumB = test::fileChecksum(b + "/" + segmentFiles(b).front());
+    const MergeReport report = CacheWriter::mergeShards({a, b}, merged, {false, false});
+    EXPECT_EQ(report.shards, 2u);
+    EXPECT_EQ(report.segments, segmentFiles(a).size() + segmentFiles(b).size());
+    const CacheReader reader(merged);
+    EXPECT_TRUE(reader.isComplete());
+    EXPECT_NE(reader.manifest().header.requiredFeatures & kFeatureSegmentNumbers, 0u);
+    ASSERT_EQ(reader.layers().size(), 2u);
+    expectLayerReadsBack(reader, first, 0);
+    expectLayerReadsBack(reader, second, 1);
+    reader.verifyAll();
+    EXPECT_EQ(test::fileChecksum(b + "/" + segmentFiles(b).front()), checksumB);
+    EXPECT_FALSE(CacheReader(b).isComplete());  // the shard is as it was
 }
 
 // Runs `body` in a child process that "crashes" (exits without unwinding or

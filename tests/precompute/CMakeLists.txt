@@ -17,6 +17,12 @@ add_test(NAME precompute.append_equals_one_build
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/append_test.sh $<TARGET_FILE_DIR:relume-precompute>
           ${RELUME_DEFAULT_SCENE} ${work}/append)
 set_tests_properties(precompute.append_equals_one_build PROPERTIES LABELS cli TIMEOUT 300)
+# --shard I/N + relume-merge: merged shards play exactly like one build; a
+# killed shard resumes; a merged cache grows by --append; refusals.
+add_test(NAME precompute.shards_merge_to_one_build
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/shard_test.sh $<TARGET_FILE_DIR:relume-precompute>
+          ${RELUME_DEFAULT_SCENE} ${work}/shards)
+set_tests_properties(precompute.shards_merge_to_one_build PROPERTIES LABELS cli TIMEOUT 300)
 # Caches never stuck: a killed first commit, two writers, a full disk (tmpfs; skipped without mount).
 foreach(case first-commit first-commit-kill two-writers enospc)
   add_test(NAME precompute.stuck_cache.${case}

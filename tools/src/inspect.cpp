@@ -330,7 +330,7 @@ VerifyResult verifyCache(const std::string& cacheDir) {
                 if (found != run.chunkChecksums[i])
                     result.problems.push_back(
                         cache::CorruptCacheError(
-                            paths[run.segmentIndex],
+                            paths[run.segmentPosition],
                             "tile " + std::to_string(t) + " tree " +
                                 std::to_string(run.treeIndices[i]),
                             run.firstChunkOffset + uint64_t{i} * cache::kChunkBytes,

@@ -55,4 +55,12 @@ class CacheIoError : public CacheError {
     using CacheError::CacheError;
 };
 
+// Shards given to a merge that do not form one distributed build: another
+// build's shard, a shard twice, one missing or not finished. The file is the
+// shard's directory.
+class ShardMismatchError : public CacheError {
+  public:
+    using CacheError::CacheError;
+};
+
 }  // namespace relume::cache

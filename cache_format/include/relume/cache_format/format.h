@@ -34,9 +34,14 @@ inline constexpr unsigned char kSegmentMagic[8] = {0x89, 'R', 'L', 'B', 0x0D, 0x
 inline constexpr uint32_t kFormatVersion = 1;
 
 // Feature bits. A reader rejects a file whose requiredFeatures has a bit it
-// does not know, and ignores unknown optionalFeatures bits. Version 1 defines
-// no feature bits: every bit is reserved.
-inline constexpr uint64_t kKnownRequiredFeatures = 0;
+// does not know, and ignores unknown optionalFeatures bits.
+// Manifest bit 0, segment numbers: SEGS.segmentIndex is the segment's number
+// (it names the file and equals its header's), distinct along the table but
+// not its position. Shards of a distributed build (relume-precompute --shard
+// I/N) number their segments I, I + N, I + 2N, ... so that the merged cache
+// links every shard's files under their own names (docs/cache-format.md §4.6).
+inline constexpr uint64_t kFeatureSegmentNumbers = uint64_t{1} << 0;
+inline constexpr uint64_t kKnownRequiredFeatures = kFeatureSegmentNumbers;
 
 // ---- Checksums ------------------------------------------------------------
 
@@ -171,7 +176,8 @@ static_assert(sizeof(LayerRecord) == 40);
 
 // SEGS: one record per segment file, in index order.
 struct SegmentRecord {
-    uint32_t segmentIndex;   // its position in this table; names the file
+    uint32_t segmentIndex;   // its position in this table (its number, kFeatureSegmentNumbers);
+                             // names the file
     uint32_t layerIndex;     // the layer whose tiles it holds
     uint64_t fileSize;       // bytes of the segment file
     uint64_t chunkCount;     // chunks in its data area

@@ -46,8 +46,9 @@ struct TileRun {
     const uint64_t* chunkChecksums = nullptr;
     uint32_t chunkCount = 0;
     uint32_t layerIndex = 0;
-    uint32_t segmentIndex = 0;
-    uint32_t runIndex = 0;  // in its segment
+    uint32_t segmentIndex = 0;     // the segment's number (names the file)
+    uint32_t segmentPosition = 0;  // its position in the manifest's SEGS table
+    uint32_t runIndex = 0;         // in its segment
     uint32_t tileIndex = 0;
     uint64_t firstChunkOffset = 0;  // byte offset of chunk 0 in the segment file
 

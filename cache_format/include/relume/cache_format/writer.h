@@ -66,9 +66,34 @@ struct WriterOptions {
     // fsync files and directory on commit. Off only for tests and benchmarks
     // that do not care about durability.
     bool syncToDisk = true;
+    // Segment numbers: the j-th segment of the manifest is number
+    // segmentNumberFirst + segmentNumberStride × j (it names the file). The
+    // default numbers segments by position; a shard I of N (relume-precompute
+    // --shard) passes I and N, so that the shards' files keep distinct names
+    // in the merged cache (the manifest then sets kFeatureSegmentNumbers).
+    uint32_t segmentNumberFirst = 0;
+    uint32_t segmentNumberStride = 1;
+    // The layer whose tiles this writer writes: the last one by default; a
+    // shard I of N writes layer I of the N (create() with every layer).
+    static constexpr uint32_t kLastLayer = UINT32_MAX;
+    uint32_t layerToWrite = kLastLayer;
     // Called with "segment-written", "segment-renamed", "manifest-written" and
     // "manifest-renamed" during commit, so tests can simulate a crash there.
     std::function<void(const char* stage)> crashPointForTests;
+};
+
+struct MergeOptions {
+    // Copy the segment files instead of hard-linking them (shards on another
+    // file system than the output).
+    bool copy = false;
+    bool syncToDisk = true;
+};
+
+struct MergeReport {
+    uint32_t shards = 0;
+    uint64_t segments = 0, trees = 0;
+    uint64_t bytesLinked = 0, bytesCopied = 0;  // segment bytes
+    uint64_t manifestBytes = 0;
 };
 
 class CacheWriter {
@@ -80,6 +105,26 @@ class CacheWriter {
     static CacheWriter create(const std::string& directory, const CacheSetup& setup,
                               std::vector<GBufferSample> gbuffer, LayerSetup firstLayer,
                               const WriterOptions& options = {});
+    // The same with several layers at once, options.layerToWrite the one to
+    // be written: a shard of a distributed build holds every shard's layer
+    // records (keys, trees, settings), and builds the tiles of its own.
+    static CacheWriter create(const std::string& directory, const CacheSetup& setup,
+                              std::vector<GBufferSample> gbuffer, std::vector<LayerSetup> layers,
+                              const WriterOptions& options = {});
+    // Merges the shards of one distributed build into a new cache at
+    // `output`: shardDirs[i] is shard i of shardDirs.size() (relume-precompute
+    // --shard I/N writes the N layers' records and the tiles of layer I, in
+    // segments numbered I + N·j). Checks that they belong together (the same
+    // manifest sections but SEGS; shard i's segments all of layer i, which is
+    // complete) and throws ShardMismatchError naming the shard otherwise;
+    // holds every shard's writer lock while it runs. The merged manifest is
+    // shard 0's with every shard's segments; the segment
+    // files are hard-linked (or copied, options.copy), never rewritten, so
+    // the shards stay intact. The output must not exist, be empty, or hold
+    // an interrupted merge's leftovers (no manifest yet); the manifest is
+    // written last, atomically.
+    static MergeReport mergeShards(const std::vector<std::string>& shardDirs,
+                                   const std::string& output, const MergeOptions& options = {});
     // Reopens a cache (validating it as CacheReader does) to resume or append.
     // Removes what a crashed writer left behind: its temporary files and
     // orphan segments (not listed by the manifest); nothing else.
@@ -91,7 +136,7 @@ class CacheWriter {
 
     const InfoRecord& info() const;
     uint32_t tileCount() const;
-    uint32_t layerIndex() const;  // the layer being written: the last one
+    uint32_t layerIndex() const;  // the layer being written (options.layerToWrite)
     const LayerRecord& layer() const;
     Span<KeyRecord> keys() const;
     Span<TreeRecord> trees() const;

@@ -22,6 +22,8 @@ class Args {
     void flag(const std::string& name, const std::string& help);
     // Positional argument names (in order), for the usage line.
     void positional(const std::string& name, const std::string& help);
+    // The last positional argument may be given once or more ("SHARD...").
+    void lastPositionalRepeats() { lastRepeats_ = true; }
 
     // Parses argv. Returns false when --help was given (usage printed to stdout).
     // Throws UsageError for unknown options, missing values, repeats, and a
@@ -50,6 +52,7 @@ class Args {
     std::vector<std::pair<std::string, std::string>> positionalHelp_;
     std::map<std::string, std::vector<std::string>> values_;
     std::vector<std::string> positionals_;
+    bool lastRepeats_ = false;
 };
 
 // Runs `body`, turning any exception into "PROGRAM: error: MESSAGE" on stderr

@@ -42,10 +42,15 @@ struct BuildSettings {
     // checked against the cache's). Empty: not recorded.
     std::string scenePath;
     std::optional<glm::vec3> albedoOverride;  // --albedo, when it replaced every surface's
+    // A distributed build (relume-precompute --shard I/N): this layer holds
+    // shard shardIndex's trees of shardCount. 0 of 0: not a shard.
+    uint32_t shardIndex = 0, shardCount = 0;
 
     // Equal in everything that changes the cache's content (all but the
     // scene's path: the same scene may be opened from elsewhere).
     bool sameBuildAs(const BuildSettings& other) const;
+    // The same, the shard aside: two shards of one distributed build.
+    bool sameBuildApartFromShard(const BuildSettings& other) const;
 };
 
 // The JSON text stored in the cache (compact, fields sorted by name).

@@ -37,7 +37,15 @@ struct PrecomputeSettings {
     uint64_t segmentBytes = uint64_t{64} << 20;  // segment size at which a commit happens
     bool quiet = false;
     bool syncToDisk = true;
+    // A distributed build (--shard I/N): build shard shardIndex of shardCount,
+    // the trees [T·I/N, T·(I+1)/N) of the T trees of one build, into a
+    // directory of its own (relume-merge joins them). 0 of 0: the whole build.
+    uint32_t shardIndex = 0, shardCount = 0;
 };
+
+// The first tree of shard `shard` of `shards` among `trees` trees; shard
+// `shards` gives `trees`.
+uint32_t shardFirstTree(uint32_t trees, uint32_t shard, uint32_t shards);
 
 // Default clamp distance: 1 % of the scene's bounding-box diagonal.
 float defaultClampDistance(const Scene& scene);

@@ -40,6 +40,10 @@ struct Tree : TreeFirstHit {
 
 struct Forest {
     std::vector<Tree> trees;  // key-major: all trees of key 0, then key 1, ...
+    // The cache's index of trees[0]: a forest that is part of the cache's
+    // trees (an appended layer, a shard) gathers exactly as that part of one
+    // build of all of them does.
+    uint32_t firstTree = 0;
     std::vector<Vpl> vpls;
     uint64_t raysTraced = 0;
 };

@@ -1,0 +1,5 @@
+#include "relume/precompute/merge.h"
+
+int main(int argc, char** argv) {
+    return relume::mergeMain(argc, argv);
+}

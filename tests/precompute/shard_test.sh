@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# shard_test.sh BIN_DIR SCENE WORKDIR: relume-precompute --shard I/N and relume-merge.
+# 1. Three shards, merged (in any order), play every frame (the keys' own
+#    animation and two other lights, every layer) exactly like one build with
+#    the same settings and seed: maximum error 0 (relume-compare). The merge
+#    hard-links the segment files (same inodes) and verifies.
+# 2. A shard killed with kill -9 once it has committed a segment is refused by
+#    the merge (unfinished), then resumed by its own command: exact again.
+#    A finished shard run again is kept (exit 0), as a resubmitted job needs.
+# 3. The merged cache grows by --append (segment numbers stay distinct) and
+#    verifies; --copy gives the same frames from copies.
+# 4. Refusals, one line each: a missing shard, a shard twice, another build's
+#    shard, a cache that is not a shard, an existing output, bad --shard values.
+set -u
+bin=$1 scene=$2 work=$3
+rm -rf "$work" && mkdir -p "$work"
+fail() { echo "FAIL: $*"; exit 1; }
+# shellcheck source=frames_equal.sh
+. "$(dirname "$0")/frames_equal.sh"
+pre="$bin/relume-precompute" merge="$bin/relume-merge"
+build=(--resolution 256x160 --trees-per-key 7 --spp 2 --discontinuity 2 --seed 9 --no-sync --quiet --segment-mb 1)
+
+"$pre" "$scene" -o "$work/one" "${build[@]}" || fail "the one build failed"
+for i in 0 1 2; do
+  "$pre" "$scene" -o "$work/shard$i" "${build[@]}" --shard $i/3 || fail "shard $i/3 failed"
+done
+"$merge" "$work/shard2" "$work/shard0" "$work/shard1" -o "$work/merged" --no-sync || fail "the merge failed"
+"$bin/relume-inspect" "$work/merged" verify > /dev/null || fail "the merged cache does not verify"
+"$bin/relume-inspect" "$work/merged" info | grep -q "^layer 2 " || fail "the merged cache has no layer 2"
+seg=$(ls "$work/shard1" | grep '^segment-.*\.rlb$' | head -1)
+[ "$(stat -c %i "$work/shard1/$seg")" = "$(stat -c %i "$work/merged/$seg")" ] \
+  || fail "$seg was copied, not hard-linked"
+frames_equal "$work/merged" "$work/one" merged
+
+# 2. A shard killed with kill -9 after its first commit.
+dir="$work/killed1"
+"$pre" "$scene" -o "$dir" "${build[@]}" --shard 1/3 --threads 1 &
+pid=$!
+for _ in $(seq 1 2000); do
+  [ "$(ls "$dir" 2>/dev/null | grep -c '^segment-.*\.rlb$')" -ge 1 ] && break
+  kill -0 $pid 2>/dev/null || break
+  sleep 0.005
+done
+kill -KILL $pid 2>/dev/null
+wait $pid
+"$bin/relume-inspect" "$dir" verify > /dev/null || fail "the killed shard does not verify"
+if "$bin/relume-inspect" "$dir" info | grep -q "^tiles .*incomplete" &&
+   [ "$(ls "$dir" | grep -c '^segment-.*\.rlb$')" -ge 1 ]; then
+  err=$("$merge" "$work/shard0" "$dir" "$work/shard2" -o "$work/early" --no-sync 2>&1) \
+    && fail "an unfinished shard was merged"
+  printf '%s' "$err" | grep -q "the shard is unfinished" || fail "unfinished shard: '$err'"
+  [ -e "$work/early" ] && fail "a refused merge left $work/early"
+  echo "killed shard: verifies, the merge refuses it"
+else
+  echo "the shard was killed before its first commit or after its last: resuming anyway"
+fi
+"$pre" "$scene" -o "$dir" "${build[@]}" --shard 1/3 || fail "resuming the killed shard failed"
+out=$("$pre" "$scene" -o "$dir" "${build[@]}" --shard 1/3 2>&1) || fail "a finished shard run again failed"
+printf '%s' "$out" | grep -q "already complete" || fail "a finished shard run again: '$out'"
+"$merge" "$work/shard0" "$dir" "$work/shard2" -o "$work/resumed" --no-sync --quiet || fail "merge after resume"
+frames_equal "$work/resumed" "$work/one" resumed
+
+# 3. Growing the merged cache, and --copy.
+cat > "$work/more.json" <<'JSON'
+{"keys": [{"pos": [0.7, 1.5, 1.3]}, {"pos": [1.3, 1.45, 0.7]}]}
+JSON
+"$pre" "$scene" -o "$work/resumed" --keys-json "$work/more.json" --append --no-sync --quiet --segment-mb 1 \
+  || fail "--append to the merged cache failed"
+"$bin/relume-inspect" "$work/resumed" verify > /dev/null || fail "the grown merged cache does not verify"
+"$merge" "$work/shard0" "$work/shard1" "$work/shard2" -o "$work/copied" --copy --no-sync --quiet || fail "--copy"
+[ "$(stat -c %i "$work/shard1/$seg")" != "$(stat -c %i "$work/copied/$seg")" ] || fail "--copy linked"
+frames_equal "$work/copied" "$work/one" copied
+
+# 4. Refusals: one line each, exit status 1 or 2.
+refuse() {  # refuse PATTERN PROGRAM ARGS...
+  local pattern=$1 err rc
+  shift
+  err=$("$@" 2>&1 >/dev/null)
+  rc=$?
+  [ $rc -eq 1 ] || [ $rc -eq 2 ] || fail "exit $rc (expected 1 or 2): $*"
+  [ "$(printf '%s\n' "$err" | grep -c .)" -eq 1 ] || fail "not one line: $err"
+  printf '%s' "$err" | grep -q -- "$pattern" || fail "'$err' does not say '$pattern'"
+}
+"$pre" "$scene" -o "$work/other0" "${build[@]}" --split 9 --shard 0/3 || fail "another build's shard"
+refuse "shard 1/3 is missing" "$merge" "$work/shard0" "$work/shard2" -o "$work/x1"
+refuse "a shard given twice" "$merge" "$work/shard0" "$work/shard1" "$work/shard1" -o "$work/x2"
+refuse "another build's shard" "$merge" "$work/other0" "$work/shard1" "$work/shard2" -o "$work/x3"
+refuse "is not a shard" "$merge" "$work/one" -o "$work/x4"
+refuse "exists and is not empty" "$merge" "$work/shard0" "$work/shard1" "$work/shard2" -o "$work/merged"
+refuse "nothing: no such file or directory" "$merge" "$work/nothing" -o "$work/x5"
+refuse "--shard: expected I/N" "$pre" "$scene" -o "$work/x6" --shard 3/3
+refuse "--shard: expected I/N" "$pre" "$scene" -o "$work/x6" --shard 1/0
+refuse "--shard: expected I/N" "$pre" "$scene" -o "$work/x6" --shard one/2
+refuse "--shard: cannot be combined with --append" "$pre" "$scene" -o "$work/one" --shard 0/2 --append
+for x in 1 2 3 4 5; do [ -e "$work/x$x" ] && fail "a refused merge left $work/x$x"; done
+echo PASS

@@ -157,6 +157,18 @@ if(NOT RELUME_SANITIZE)
   endforeach()
 endif()
 
+# tools/slurm/relume-bake on a one-node Slurm cluster (scripts/slurm-local.sh):
+# 4 shards baked and merged play exactly like one build; a cancelled task
+# resubmitted; no cluster. Needs root and the Slurm packages (else skipped).
+# Release build only: it checks the script and the cluster, not memory errors
+# (precompute.shards_merge_to_one_build runs the merge under the sanitizers).
+if(NOT RELUME_SANITIZE)
+  add_test(NAME cli.slurm_bake
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_bake_test.sh ${PROJECT_BINARY_DIR}/bin
+      ${RELUME_DEFAULT_SCENE} ${out}/slurm-bake)
+  set_tests_properties(cli.slurm_bake PROPERTIES LABELS cli TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()
+
 # relume-compact end to end: the compact part is built, reported by inspect,
 # used by the player by default and not with --exact; a damaged one is named
 # by verify and refused by the player, one line each.

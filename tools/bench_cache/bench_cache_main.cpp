@@ -10,15 +10,21 @@
 //       full sequential combine of every tile (decode + weighted accumulate,
 //       AVX2 when present), next to `cat SEGMENTS > /dev/null` on the same
 //       files in the same run, and a streaming read of RAM for scale.
+//   merge --out DIR --gib N [--shards K] [--width W --height H] [--copy yes]
+//       writes K synthetic shards of about N GiB in all, as relume-precompute
+//       --shard does, and times CacheWriter::mergeShards (hard links; with
+//       --copy yes also copies): its cost against the bytes.
 //   --cold yes first drops the cache's own files from the page cache
 //   (posix_fadvise DONTNEED), to measure reads from the disk.
 //
 // Absolute numbers drift on shared machines; compare rows of one run.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -78,6 +84,109 @@ std::vector<float> treeWeights(size_t trees) {
     return w;
 }
 
+// Random mantissas; exponents of realistic radiance (E in 116..131, values
+// ~2^-20..2^-5): random exponent bytes would make denormals and infinities,
+// whose slow arithmetic no real cache has.
+void fillChunk(uint64_t& state, uint8_t* chunk) {
+    for (uint32_t i = 0; i < kChunkBytes; i += 8) {
+        uint64_t v = splitmix(state) & 0x00ffffff00ffffffull;
+        v |= (116ull + (v & 15)) << 24 | (116ull + ((v >> 32) & 15)) << 56;
+        std::memcpy(chunk + i, &v, 8);
+    }
+}
+
+// The synthetic image and camera of `make` and `merge`.
+CacheSetup syntheticSetup(uint32_t width, uint32_t height) {
+    CacheSetup setup;
+    setup.width = width;
+    setup.height = height;
+    setup.sceneHash = 0xbe7c4;
+    setup.camera.worldFromCamera[0] = setup.camera.worldFromCamera[4] =
+        setup.camera.worldFromCamera[8] = 1.0f;
+    setup.camera.yfovRad = 0.7f;
+    return setup;
+}
+
+// merge: K synthetic shards of about N GiB in all (every tree present in
+// every tile), written as relume-precompute --shard writes them, then joined
+// by CacheWriter::mergeShards (hard links; --copy yes also times copies).
+int merge(const Args& args) {
+    const std::string out = args.get("--out", "");
+    const double gib = std::stod(args.get("--gib", "1"));
+    const auto shards = static_cast<uint32_t>(std::stoul(args.get("--shards", "4")));
+    const auto width = static_cast<uint32_t>(std::stoul(args.get("--width", "1280")));
+    const auto height = static_cast<uint32_t>(std::stoul(args.get("--height", "720")));
+    const bool copy = args.get("--copy", "no") == "yes";
+    const uint32_t tiles = tilesAlong(width) * tilesAlong(height);
+    const double chunks = gib * double(uint64_t{1} << 30) / kChunkBytes;
+    const uint32_t trees = std::max<uint32_t>(shards, static_cast<uint32_t>(chunks / tiles + 0.5));
+    std::vector<LayerSetup> layers(shards);
+    for (uint32_t k = 0; k < shards; ++k) {
+        layers[k].seed = 1;
+        layers[k].settings = "{\"synthetic\": true, \"shard\": [" + std::to_string(k) + ", " +
+                             std::to_string(shards) + "]}";
+        const uint32_t begin = uint32_t(uint64_t{trees} * k / shards),
+                       end = uint32_t(uint64_t{trees} * (k + 1) / shards);
+        layers[k].trees.resize(
+            end - begin, TreeRecord{0, 0, {0, 0, 0}, {0, 1, 0}, {0.5f, 0.5f, 0.5f}, 0, 1.0, 0});
+    }
+    layers[0].keys.push_back(
+        KeyRecord{{0, 1, 0}, {0, -1, 0}, 0, trees, 0, 0, 0.0795774715f, {1, 1, 1}, 0, 0});
+    std::vector<std::string> dirs;
+    std::filesystem::create_directories(out);
+    const auto writeStart = Clock::now();
+    uint64_t state = 1, bytes = 0;
+    std::vector<uint8_t> chunk(kChunkBytes);
+    for (uint32_t k = 0; k < shards; ++k) {
+        dirs.push_back(out + "/shard-" + std::to_string(k));
+        WriterOptions options;
+        options.segmentNumberFirst = k;
+        options.segmentNumberStride = shards;
+        options.layerToWrite = k;
+        // Every shard holds the same G-buffer (one sample per pixel, as a real one).
+        CacheWriter writer = CacheWriter::create(
+            dirs.back(), syntheticSetup(width, height),
+            std::vector<GBufferSample>(uint64_t{width} * height), layers, options);
+        const uint32_t first = writer.layer().firstTree, count = writer.layer().treeCount;
+        for (uint32_t tile = 0; tile < tiles; ++tile) {
+            writer.beginTile(tile);
+            for (uint32_t t = first; t < first + count; ++t) {
+                fillChunk(state, chunk.data());
+                writer.addChunk(t, chunk.data());
+                bytes += kChunkBytes;
+            }
+            writer.endTile();
+        }
+        writer.commit();
+    }
+    const double writeSeconds = secondsSince(writeStart);
+    auto timed = [&](const std::string& to, bool copying) {
+        MergeOptions options;
+        options.copy = copying;
+        const auto start = Clock::now();
+        const MergeReport r = CacheWriter::mergeShards(dirs, to, options);
+        const double seconds = secondsSince(start);
+        return std::make_pair(r, seconds);
+    };
+    const auto [linked, linkSeconds] = timed(out + "/merged", false);
+    std::string copyText = "—";
+    if (copy) {
+        const double seconds = timed(out + "/copied", true).second;
+        copyText = std::to_string(seconds).substr(0, 6) + " s (" +
+                   std::to_string(static_cast<int>(double(bytes) / seconds / 1e6)) + " MB/s)";
+    }
+    std::printf(
+        "| segment GiB | shards | trees | tiles | segments | manifest MiB | writing the "
+        "shards | merge (hard links) | merge --copy |\n");
+    std::printf("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    std::printf("| %.2f | %u | %u | %u | %llu | %.1f | %.1f s (%.0f MB/s) | %.3f s | %s |\n",
+                double(bytes) / double(uint64_t{1} << 30), shards, trees, tiles,
+                static_cast<unsigned long long>(linked.segments),
+                double(linked.manifestBytes) / double(1 << 20), writeSeconds,
+                double(bytes) / writeSeconds / 1e6, linkSeconds, copyText.c_str());
+    return 0;
+}
+
 int make(const Args& args) {
     const std::string out = args.get("--out", "");
     const double gib = std::stod(args.get("--gib", "1"));
@@ -88,13 +197,7 @@ int make(const Args& args) {
     const double chunks = gib * double(uint64_t{1} << 30) / kChunkBytes;
     const uint32_t trees = static_cast<uint32_t>(chunks / tiles / density + 0.5);
 
-    CacheSetup setup;
-    setup.width = width;
-    setup.height = height;
-    setup.sceneHash = 0xbe7c4;
-    setup.camera.worldFromCamera[0] = setup.camera.worldFromCamera[4] =
-        setup.camera.worldFromCamera[8] = 1.0f;
-    setup.camera.yfovRad = 0.7f;
+    const CacheSetup setup = syntheticSetup(width, height);
     LayerSetup layer;
     layer.seed = 1;
     layer.settings = "{\"synthetic\": true}";
@@ -115,14 +218,7 @@ int make(const Args& args) {
         writer.beginTile(tile);
         for (uint32_t tree = 0; tree < trees; ++tree) {
             if ((splitmix(state) & 0xffffffffu) > threshold) continue;
-            // Random mantissas; exponents of realistic radiance (E in 116..131,
-            // values ~2^-20..2^-5): random exponent bytes would make denormals and
-            // infinities, whose slow arithmetic no real cache has.
-            for (uint32_t i = 0; i < kChunkBytes; i += 8) {
-                uint64_t v = splitmix(state) & 0x00ffffff00ffffffull;
-                v |= (116ull + (v & 15)) << 24 | (116ull + ((v >> 32) & 15)) << 56;
-                std::memcpy(chunk.data() + i, &v, 8);
-            }
+            fillChunk(state, chunk.data());
             writer.addChunk(tree, chunk.data());
             ++written;
         }
@@ -362,13 +458,16 @@ int main(int argc, char** argv) {
             "usage: relume-bench-cache make --out DIR --gib N [--width W --height H "
             "--density D]\n"
             "       relume-bench-cache open-one-tile --cache DIR [--tile T] [--cold yes]\n"
-            "       relume-bench-cache combine --cache DIR [--threads N --repeat R --cold yes]\n");
+            "       relume-bench-cache combine --cache DIR [--threads N --repeat R --cold yes]\n"
+            "       relume-bench-cache merge --out DIR --gib N [--shards K --width W --height H "
+            "--copy yes]\n");
         return 2;
     }
     const std::string command = argv[1];
     const Args args{std::vector<std::string>(argv + 2, argv + argc)};
     try {
         if (command == "make") return make(args);
+        if (command == "merge") return merge(args);
         if (command == "open-one-tile") return openOneTile(args);
         if (command == "combine") return combine(args);
         std::fprintf(stderr, "relume-bench-cache: unknown command '%s'\n", command.c_str());

@@ -10,7 +10,9 @@
 # 3. The merged cache grows by --append (segment numbers stay distinct) and
 #    verifies; --copy gives the same frames from copies.
 # 4. Refusals, one line each: a missing shard, a shard twice, another build's
-#    shard, a cache that is not a shard, an existing output, bad --shard values.
+#    shard, a cache that is not a shard, an existing output, bad --shard values;
+#    a shard being written (its lock held); a merge over an interrupted merge's
+#    leftovers succeeds.
 set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
@@ -59,6 +61,27 @@ out=$("$pre" "$scene" -o "$dir" "${build[@]}" --shard 1/3 2>&1) || fail "a finis
 printf '%s' "$out" | grep -q "already complete" || fail "a finished shard run again: '$out'"
 "$merge" "$work/shard0" "$dir" "$work/shard2" -o "$work/resumed" --no-sync --quiet || fail "merge after resume"
 frames_equal "$work/resumed" "$work/one" resumed
+
+# A shard still being written: its writer holds the shard's lock (flock, as
+# relume-precompute does), and the merge refuses it.
+flock -o "$work/shard1/.lock" sleep 5 > /dev/null 2>&1 &
+holder=$!
+for _ in $(seq 1 200); do [ -e "$work/shard1/.lock" ] && break; sleep 0.01; done
+sleep 0.2
+err=$("$merge" "$work/shard0" "$work/shard1" "$work/shard2" -o "$work/early2" --no-sync 2>&1) \
+  && fail "a shard being written was merged"
+printf '%s' "$err" | grep -q "in use" || fail "a shard being written: '$err'"
+kill $holder 2>/dev/null
+wait $holder 2>/dev/null
+[ -e "$work/early2" ] && fail "a refused merge left $work/early2"
+echo "a shard being written: refused"
+# A merge killed before its manifest leaves only its own files (here: a linked
+# segment and the lock): the next merge into the same directory clears them.
+mkdir -p "$work/interrupted"
+ln "$work/shard0/$(ls "$work/shard0" | grep -m1 '^segment-.*\.rlb$')" "$work/interrupted/"
+"$merge" "$work/shard0" "$work/shard1" "$work/shard2" -o "$work/interrupted" --no-sync --quiet \
+  || fail "a merge over an interrupted merge's leftovers failed"
+"$bin/relume-inspect" "$work/interrupted" verify > /dev/null || fail "the merge over leftovers does not verify"
 
 # 3. Growing the merged cache, and --copy.
 cat > "$work/more.json" <<'JSON'

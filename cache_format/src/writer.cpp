@@ -535,13 +535,15 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
                 std::memcmp(a.data(), b.data(), a.size() * sizeof(*a.data())) == 0);
     };
     const std::string against = " from " + shardDirs[0] + "'s (shard 0)";
+    // The layers before the shards': none for a build, the cache's for an append.
+    if (base.layers.size() < n)
+        mismatch(
+            0, "section LAYR",
+            fmt::format("holds {} layers, fewer than the {} shards given", base.layers.size(), n));
+    const auto before = static_cast<uint32_t>(base.layers.size() - n);
     for (size_t i = 0; i < n; ++i) {
         const CacheReader& shard = *shards[i];
         const ManifestView& v = shard.manifest();
-        if (v.layers.size() != n)
-            mismatch(i, "section LAYR",
-                     fmt::format("holds {} layers, so it is a shard of {}; {} shards were given",
-                                 v.layers.size(), v.layers.size(), n));
         if (std::memcmp(v.info, base.info, sizeof(InfoRecord)) != 0)
             mismatch(i, "section INFO",
                      "another build's shard: its cache id, scene hash or image differ" + against);
@@ -555,14 +557,14 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
             mismatch(i, "section TREE", "its trees differ" + against);
         if (!sameBytes(v.gbuffer, base.gbuffer))
             mismatch(i, "section GBUF", "its G-buffer differs" + against);
+        const auto own = static_cast<uint32_t>(before + i);
         for (const SegmentRecord& seg : v.segments)
-            if (seg.layerIndex != i)
+            if (seg.layerIndex != own)
                 mismatch(i, "segment " + std::to_string(seg.segmentIndex),
                          fmt::format("holds layer {}: it is not shard {} (given in that place)",
                                      seg.layerIndex, i));
-        const auto own = static_cast<uint32_t>(i);
         if (shard.tilesDone(own) != shard.tileCount())
-            mismatch(i, "layer " + std::to_string(i),
+            mismatch(i, "layer " + std::to_string(own),
                      fmt::format("{} of {} tiles built: the shard is unfinished (interrupted, "
                                  "failed or still running); resume it with the same command first",
                                  shard.tilesDone(own), shard.tileCount()));
@@ -574,6 +576,46 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
     m.copyManifest(base);                                    // the segments: every shard's, below
     std::vector<std::pair<std::string, std::string>> files;  // from, to
     std::vector<uint32_t> numbers;
+    // An append: the output is the cache the shards grow. Locked, then checked
+    // to be the one their manifests start with: complete, its layers, keys,
+    // trees (but every D, which grew by the new keys) and settings theirs.
+    std::unique_ptr<CacheReader> target;
+    if (before > 0) {
+        m.lock = WriterLock::acquire(output);
+        target = std::make_unique<CacheReader>(output, readerOptions);
+        const ManifestView& t = target->manifest();
+        auto notOurs = [&](const std::string& element, const std::string& message) {
+            throw ShardMismatchError(output, element, kNoOffset,
+                                     "the shards append to another cache: " + message);
+        };
+        if (t.layers.size() != before)
+            notOurs("section LAYR", fmt::format("it holds {} layers, the shards' cache {}",
+                                                t.layers.size(), before));
+        if (!target->isComplete()) notOurs("tiles", "it is incomplete");
+        if (std::memcmp(t.info, base.info, sizeof(InfoRecord)) != 0 ||
+            std::memcmp(t.camera, base.camera, sizeof(CameraRecord)) != 0 ||
+            !sameBytes(t.gbuffer, base.gbuffer))
+            notOurs("section INFO", "its cache id, image, camera or G-buffer differ");
+        if (!sameBytes(t.layers, Span<LayerRecord>(base.layers.data(), before)) ||
+            !sameBytes(t.keys, Span<KeyRecord>(base.keys.data(), t.keys.size())) ||
+            !sameBytes(t.settings, Span<char>(base.settings.data(), t.settings.size())))
+            notOurs("section LAYR", "its layers, keys or settings differ");
+        if (t.trees.size() > base.trees.size())
+            notOurs("section TREE", "it has more trees than the shards' cache");
+        for (size_t k = 0; k < t.trees.size(); ++k) {
+            TreeRecord a = t.trees[k], b = base.trees[k];
+            a.denominator = b.denominator = 0.0;
+            if (std::memcmp(&a, &b, sizeof a) != 0)
+                notOurs("tree " + std::to_string(k), "the tree differs");
+        }
+        m.generation = t.header.generation;
+        m.committedSegments = t.segments.size();
+        for (const SegmentRecord& seg : t.segments) {
+            m.segments.push_back(seg);
+            numbers.push_back(seg.segmentIndex);
+        }
+    }
+    const size_t firstLinked = m.segments.size();
     for (size_t i = 0; i < n; ++i) {
         for (const SegmentRecord& seg : shards[i]->manifest().segments) {
             m.segments.push_back(seg);
@@ -590,16 +632,16 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
                                  "two shards hold a segment of this number: were they built with "
                                  "--shard I/N of one N?");
 
-    bool existed = false;
-    m.lock = claimNewDirectory(output, &existed);
+    bool existed = true;
+    if (before == 0) m.lock = claimNewDirectory(output, &existed);
     MergeReport report;
     report.shards = static_cast<uint32_t>(n);
-    report.segments = m.segments.size();
+    report.segments = m.segments.size() - firstLinked;
     report.trees = m.trees.size();
     try {
         for (size_t f = 0; f < files.size(); ++f) {
             const auto& [from, to] = files[f];
-            const uint64_t bytes = m.segments[f].fileSize;
+            const uint64_t bytes = m.segments[firstLinked + f].fileSize;
             if (options.copy) {
                 std::error_code ec;
                 std::filesystem::copy_file(from, to, ec);
@@ -625,7 +667,8 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
         m.writing([&] { m.writeManifest(); });
     } catch (...) {
         // Nothing of the merge stays: the shards are untouched (links and
-        // copies are new names), the output holds no manifest.
+        // copies are new names), the output holds no manifest (or, for an
+        // append, the cache's manifest as it was).
         for (const auto& entry : files) ::unlink(entry.second.c_str());
         m.lock.release();
         if (!existed) ::rmdir(output.c_str());

@@ -17,6 +17,11 @@ const state = {
   recording: null,      // frames recorded so far, or null
   session: Math.random().toString(36).slice(2),
   last: null,           // the last frame's statistics
+  // From a light change to its frame on screen (performance.now(), ms): the
+  // oldest change a shown frame includes, and when it was drawn; the last 2000
+  // frames. The page shows the median; tests read it (tests/browser).
+  changedAt: null,
+  shown: [],
 };
 
 // ---- camera: world ↔ image, as relume's Camera (x right, y down, looking along −Z)
@@ -93,6 +98,7 @@ let dirty = false;
 let token = 0;
 
 function requestFrame() {
+  if (state.changedAt === null) state.changedAt = performance.now();
   dirty = true;
   if (state.recording) recordFrame();
   pump();
@@ -105,15 +111,18 @@ function pump() {
     if (inflight.passes) inflight.controller.abort(); else return;
   }
   dirty = false;
+  const changedAt = state.changedAt;
+  state.changedAt = null;
   const my = ++token;
   const controller = new AbortController();
   const compare = $('compare').value;
   const usePasses = compare === 'off' && $('progressive').checked && !state.info.playsCompact;
   inflight = { controller, token: my, passes: usePasses };
   let job;
+  const shown = () => noteShown(changedAt);
   if (compare === 'off') {
-    job = usePasses ? streamPasses(state.lights, controller.signal, $('image'))
-                    : fetchFrame(state.lights, controller.signal, $('image'));
+    job = usePasses ? streamPasses(state.lights, controller.signal, $('image'), shown)
+                    : fetchFrame(state.lights, controller.signal, $('image')).then(shown);
   } else {
     const a = state.compareA ? state.sets[state.compareA] : state.lights;
     const b = state.compareB ? state.sets[state.compareB] : state.lights;
@@ -125,6 +134,17 @@ function pump() {
       if (inflight && inflight.token === my) inflight = null;
       pump();
     });
+}
+
+// A frame of the change made at `changedAt` is on screen (the first pass, for
+// streamed passes): its latency, for the page's status line and the tests.
+function noteShown(changedAt) {
+  if (changedAt === null) return;
+  const now = performance.now();
+  state.shown.push({ at: now, latency: now - changedAt });
+  if (state.shown.length > 2000) state.shown.shift();
+  const recent = state.shown.slice(-30).map((s) => s.latency).sort((a, b) => a - b);
+  $('latency').textContent = `light to screen ${recent[recent.length >> 1].toFixed(0)} ms`;
 }
 
 async function apiError(res) {
@@ -149,7 +169,7 @@ async function fetchFrame(lights, signal, canvas) {
 }
 
 // POST /api/passes: records of u32 length + JSON, u32 length + PNG, one per pass.
-async function streamPasses(lights, signal, canvas) {
+async function streamPasses(lights, signal, canvas, onFirstPass) {
   const res = await fetch('api/passes', { method: 'POST', signal,
     headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(requestBody(lights)) });
   if (!res.ok) throw new Error(await apiError(res));
@@ -174,6 +194,7 @@ async function streamPasses(lights, signal, canvas) {
       buffer = buffer.slice(end);
       showStats(meta);
       await draw(canvas, png);
+      if (onFirstPass) { onFirstPass(); onFirstPass = null; }
     }
   }
 }

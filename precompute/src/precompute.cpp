@@ -335,6 +335,30 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
     return report;
 }
 
+namespace {
+
+// An append's cache must be this scene's and camera's and built with the
+// append's settings (a layer may have its own keys and trees per key; a
+// merged cache's layers are shards, and an appended layer is not).
+void requireAppendable(const cache::CacheReader& existing, const Scene& scene, const Camera& camera,
+                       const std::string& cacheDir, const BuildSettings& recorded) {
+    if (existing.info().sceneHash != sceneHash(scene, camera))
+        throw FileError(cacheDir, "cache",
+                        "was built for another scene or camera (scene hash differs): keys "
+                        "cannot be appended to it");
+    const BuildSettings base =
+        buildSettingsFromJson(existing.manifest().layerSettings(0), cacheDir);
+    BuildSettings mine = recorded;
+    mine.keys = base.keys, mine.treesPerKey = base.treesPerKey;
+    mine.scenePath = base.scenePath;
+    if (!mine.sameBuildApartFromShard(base))
+        throw FileError(cacheDir, "cache",
+                        "was built with other settings than this append's: " +
+                            existing.manifest().layerSettings(0));
+}
+
+}  // namespace
+
 PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
                              const std::vector<Key>& newKeys, const PrecomputeSettings& s,
                              const std::string& cacheDir, const BuildSettings& recorded) {
@@ -346,21 +370,7 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
     bool resume = false;
     {
         cache::CacheReader existing(cacheDir, {});
-        if (existing.info().sceneHash != sceneHash(scene, camera))
-            throw FileError(cacheDir, "cache",
-                            "was built for another scene or camera (scene hash differs): keys "
-                            "cannot be appended to it");
-        const BuildSettings base =
-            buildSettingsFromJson(existing.manifest().layerSettings(0), cacheDir);
-        BuildSettings mine = recorded;
-        // A layer may have its own keys and trees per key; everything else is the cache's.
-        mine.keys = base.keys, mine.treesPerKey = base.treesPerKey;
-        mine.scenePath = base.scenePath;
-        // A merged cache's layers are shards: a layer appended to it is not.
-        if (!mine.sameBuildApartFromShard(base))
-            throw FileError(cacheDir, "cache",
-                            "was built with other settings than this append's: " +
-                                existing.manifest().layerSettings(0));
+        requireAppendable(existing, scene, camera, cacheDir, recorded);
         keys = estimator::keysFromRecords(existing.keys());
         existingTrees = estimator::treesFromRecords(existing.trees());
         const auto layers = existing.layers();
@@ -416,6 +426,111 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
                   std::to_string(report.tilesTotal) + " tiles are already in the cache");
     gatherTiles(*writer, in, todo, s, firstNewTree, report);
     finish(std::move(writer), cacheDir, start, report);
+    return report;
+}
+
+PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
+                             const std::vector<Key>& newKeys, const PrecomputeSettings& s,
+                             const std::string& cacheDir, const std::string& shardDir,
+                             const BuildSettings& recorded) {
+    PrecomputeReport report;
+    const auto start = Clock::now();
+    cache::ReaderOptions quick;
+    quick.verifyChecksums = false;
+    cache::CacheReader existing(cacheDir, quick);
+    requireAppendable(existing, scene, camera, cacheDir, recorded);
+    if (!existing.isComplete())
+        throw FileError(cacheDir, "cache",
+                        "is incomplete: finish it before a distributed append (run its own "
+                        "command again)");
+    const cache::ManifestView& view = existing.manifest();
+    std::vector<Key> keys = estimator::keysFromRecords(existing.keys());
+    std::vector<TreeFirstHit> existingTrees = estimator::treesFromRecords(existing.trees());
+    const auto firstNewKey = static_cast<uint32_t>(keys.size());
+    const auto firstNewTree = static_cast<uint32_t>(existingTrees.size());
+    keys.insert(keys.end(), newKeys.begin(), newKeys.end());
+    GatherInputs in = prepareGather(scene, camera, keys, s, report, firstNewKey);
+    {
+        // D_new(s) = D_old(s) + Σ_{added keys} n_k pl_k g_k for the cache's trees.
+        const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
+        tbb::task_arena arena(threads);
+        arena.execute(
+            [&] { estimator::addKeysToDenominators(existingTrees, newKeys, *in.tracer); });
+    }
+    // The grown build's layers: the cache's, then one per shard.
+    std::vector<cache::LayerSetup> layers;
+    for (uint32_t l = 0; l < view.layers.size(); ++l) {
+        const cache::LayerRecord& r = view.layers[l];
+        cache::LayerSetup layer;
+        layer.seed = r.seed;
+        layer.settings = view.layerSettings(l);
+        layer.keys.assign(view.keys.data() + r.firstKey,
+                          view.keys.data() + r.firstKey + r.keyCount);
+        for (uint32_t t = r.firstTree; t < r.firstTree + r.treeCount; ++t)
+            layer.trees.push_back(estimator::treeRecord(existingTrees[t]));
+        layers.push_back(std::move(layer));
+    }
+    const auto cacheLayers = static_cast<uint32_t>(layers.size());
+    const auto newTrees = static_cast<uint32_t>(in.forest.trees.size());
+    for (uint32_t j = 0; j < s.shardCount; ++j) {
+        cache::LayerSetup layer;
+        layer.seed = s.seed;
+        BuildSettings part = recorded;
+        part.shardIndex = j;
+        layer.settings = toJson(part);
+        if (j == 0)
+            for (const Key& k : newKeys) layer.keys.push_back(estimator::keyRecord(k));
+        for (uint32_t t = shardFirstTree(newTrees, j, s.shardCount);
+             t < shardFirstTree(newTrees, j + 1, s.shardCount); ++t)
+            layer.trees.push_back(estimator::treeRecord(in.forest.trees[t]));
+        layers.push_back(std::move(layer));
+    }
+    // Segment numbers after every number the cache has: nothing collides when
+    // the shards' files are linked into it.
+    uint32_t after = 0;
+    for (const cache::SegmentRecord& r : view.segments) after = std::max(after, r.segmentIndex + 1);
+    cache::WriterOptions wopt;
+    wopt.maxSegmentBytes = s.segmentBytes;
+    wopt.syncToDisk = s.syncToDisk;
+    wopt.segmentNumberFirst = after + s.shardIndex;
+    wopt.segmentNumberStride = s.shardCount;
+    wopt.layerToWrite = cacheLayers + s.shardIndex;
+    std::unique_ptr<cache::CacheWriter> writer;
+    namespace fs = std::filesystem;
+    if (fs::exists(fs::path(shardDir) / cache::kManifestFileName)) {
+        {
+            cache::CacheReader mine(shardDir, quick);
+            const size_t count = mine.layers().size();
+            if (count != layers.size() ||
+                !buildSettingsFromJson(mine.manifest().layerSettings(wopt.layerToWrite), shardDir)
+                     .sameBuildAs(recorded) ||
+                mine.info().cacheId != existing.info().cacheId)
+                throw FileError(shardDir, "cache",
+                                "is not this append's shard, so it cannot be resumed; remove it");
+        }
+        writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::open(shardDir, wopt));
+    } else {
+        cache::CacheSetup setup;
+        setup.width = existing.info().width;
+        setup.height = existing.info().height;
+        setup.samplesPerPixel = existing.info().samplesPerPixel;
+        setup.camera = *view.camera;
+        setup.sceneHash = existing.info().sceneHash;
+        std::vector<cache::GBufferSample> gbuffer(view.gbuffer.data(),
+                                                  view.gbuffer.data() + view.gbuffer.size());
+        writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::create(
+            shardDir, setup, std::move(gbuffer), std::move(layers), wopt));
+    }
+    std::vector<uint32_t> todo = writer->tilesToDo();
+    report.tilesTotal = writer->tileCount();
+    report.tilesResumed = report.tilesTotal - todo.size();
+    const uint32_t begin = shardFirstTree(newTrees, s.shardIndex, s.shardCount);
+    const uint32_t end = shardFirstTree(newTrees, s.shardIndex + 1, s.shardCount);
+    in.forest.trees.erase(in.forest.trees.begin() + end, in.forest.trees.end());
+    in.forest.trees.erase(in.forest.trees.begin(), in.forest.trees.begin() + begin);
+    in.forest.firstTree = firstNewTree + begin;
+    gatherTiles(*writer, in, todo, s, firstNewTree + begin, report);
+    finish(std::move(writer), shardDir, start, report);
     return report;
 }
 

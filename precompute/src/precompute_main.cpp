@@ -259,6 +259,10 @@ int precomputeMain(int argc, const char* const* argv) {
         args.value("--shard", "I/N",
                    "build shard I of N of this build (its trees T*I/N .. T*(I+1)/N) into -o, "
                    "resumable like a whole build; relume-merge joins the N shards into the cache");
+        args.value("--append-to", "CACHE",
+                   "with --shard: build shard I/N of an append of the keys (from the key options) "
+                   "to the complete cache CACHE, into -o; relume-merge -o CACHE adds the N shards "
+                   "to it as new layers");
         args.flag("--no-sync", "skip fsync (faster; a crash may then lose committed work)");
         args.flag("--quiet", "no progress output");
         declareSceneOptions(args,
@@ -307,25 +311,30 @@ int precomputeMain(int argc, const char* const* argv) {
                 whole(v.substr(0, slash), 0, static_cast<long>(s.shardCount) - 1));
             if (args.has("--append"))
                 throw UsageError("--shard",
-                                 "cannot be combined with --append (merge the shards, "
-                                 "then append to the cache)");
+                                 "cannot be combined with --append: a distributed append is "
+                                 "--shard I/N --append-to CACHE -o SHARD_DIR");
         }
+        if (args.has("--append-to") && s.shardCount == 0)
+            throw UsageError("--append-to",
+                             "only applies with --shard I/N (one machine: --append)");
         // --append: the cache's own settings; a flag that asks for others is an error.
         std::optional<BuildSettings> appendTo;
-        if (args.has("--append")) {
+        const char* appendFlag = args.has("--append-to") ? "--append-to" : "--append";
+        if (args.has(appendFlag)) {
             for (const char* flag : {"--force", "--resume", "--dry-run"})
                 if (args.has(flag))
-                    throw UsageError("--append", std::string("cannot be combined with ") + flag);
-            const std::string dir = args.get("-o");
+                    throw UsageError(appendFlag, std::string("cannot be combined with ") + flag);
+            const std::string dir = args.get(args.has("--append-to") ? "--append-to" : "-o");
             if (!std::filesystem::exists(std::filesystem::path(dir) / cache::kManifestFileName))
-                throw UsageError("--append", "-o " + dir + " is not a relume cache to append to");
+                throw UsageError(appendFlag, (args.has("--append-to") ? "" : "-o ") + dir +
+                                                 " is not a relume cache to append to");
             cache::CacheReader existing(dir);
             const BuildSettings base =
                 buildSettingsFromJson(existing.manifest().layerSettings(0), dir);
             auto keep = [&](const char* flag, bool differs, const std::string& value) {
                 if (args.has(flag) && differs)
-                    throw UsageError(flag, "the cache " + dir + " was built with " + value +
-                                               "; --append keeps a cache's settings");
+                    throw UsageError(flag, "the cache " + dir + " was built with " + value + "; " +
+                                               appendFlag + " keeps a cache's settings");
             };
             keep("--resolution", s.width != base.width || s.height != base.height,
                  fmt::format("{}x{}", base.width, base.height));
@@ -365,10 +374,11 @@ int precomputeMain(int argc, const char* const* argv) {
                              fmt::format("must be at most {:g} scene units", kMaxCoordinate));
         if (appendTo) {
             if (args.has("--clamp") && clamp != appendTo->clampDistance)
-                throw UsageError("--clamp",
-                                 fmt::format("the cache {} was built with {:g}; --append keeps a "
-                                             "cache's settings",
-                                             args.get("-o"), appendTo->clampDistance));
+                throw UsageError(
+                    "--clamp", fmt::format("the cache {} was built with {:g}; {} keeps a "
+                                           "cache's settings",
+                                           args.get(args.has("--append-to") ? "--append-to" : "-o"),
+                                           appendTo->clampDistance, appendFlag));
             clamp = appendTo->clampDistance;
         }
         s.clampDistance = static_cast<float>(clamp);  // 0: no clamp
@@ -385,7 +395,7 @@ int precomputeMain(int argc, const char* const* argv) {
         bool resume = false;
         namespace fs = std::filesystem;
         std::error_code ec;
-        if (appendTo) {
+        if (appendTo && !args.has("--append-to")) {
             // appendLayer checks the scene, the settings and an interrupted append.
         } else if (fs::exists(cacheDir, ec)) {
             const bool isCache = fs::exists(fs::path(cacheDir) / cache::kManifestFileName, ec);
@@ -414,9 +424,11 @@ int precomputeMain(int argc, const char* const* argv) {
             } else if (isCache) {
                 cache::CacheReader existing(cacheDir);
                 const auto layers = static_cast<uint32_t>(existing.layers().size());
-                if (s.shardCount > 0 && layers == s.shardCount &&
-                    existing.tilesDone(s.shardIndex) == existing.tileCount() &&
-                    buildSettingsFromJson(existing.manifest().layerSettings(s.shardIndex), cacheDir)
+                // A shard's own layer: I of its N, after the cache's layers for an append.
+                const uint32_t own = layers - s.shardCount + s.shardIndex;
+                if (s.shardCount > 0 && layers >= s.shardCount &&
+                    existing.tilesDone(own) == existing.tileCount() &&
+                    buildSettingsFromJson(existing.manifest().layerSettings(own), cacheDir)
                         .sameBuildAs(recorded)) {
                     // Resubmitting every shard of a bake is safe: a finished one is kept.
                     std::fprintf(stderr,
@@ -452,8 +464,10 @@ int precomputeMain(int argc, const char* const* argv) {
                   std::to_string(s.samplesPerPixel) + " spp" + (resume ? " (resuming)" : "") +
                   (appendTo ? " (appended to the cache as a new layer)" : ""));
         PrecomputeReport r =
-            appendTo ? appendLayer(scene, camera, keys.keys, s, cacheDir, recorded)
-                     : runPrecompute(scene, camera, keys.keys, s, cacheDir, recorded, resume);
+            args.has("--append-to") ? appendShard(scene, camera, keys.keys, s,
+                                                  args.get("--append-to"), cacheDir, recorded)
+            : appendTo              ? appendLayer(scene, camera, keys.keys, s, cacheDir, recorded)
+                       : runPrecompute(scene, camera, keys.keys, s, cacheDir, recorded, resume);
         if (r.interrupted) {
             std::fprintf(stderr,
                          "relume-precompute: interrupted; the tiles committed so far are kept in "

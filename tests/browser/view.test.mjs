@@ -111,6 +111,41 @@ try {
   const afterDrag = await imageSum();
   check(afterDrag !== first, 'the image changed with the light');
 
+  // A drag as a hand makes it: 60 mouse moves 16 ms apart (a 60 Hz mouse),
+  // a light change each. Measured, not asserted (tests never assert on time):
+  // from a light change to its frame on screen (performance.now() in the
+  // page, view.js noteShown), and the frames shown per second while dragging.
+  {
+    const h = toScreen(await page.evaluate(() => project(state.lights[0].pos)));
+    await page.evaluate(() => { state.shown = []; });
+    await page.mouse.move(h[0], h[1]);
+    await page.mouse.down();
+    const t0 = await page.evaluate(() => performance.now());
+    for (let i = 1; i <= 60; ++i) {
+      const a = (2 * Math.PI * i) / 60;  // a small circle around the handle, in the room
+      await page.mouse.move(h[0] + 4 * Math.sin(a) * box.width / info.width,
+                            h[1] + 3 * (1 - Math.cos(a)) * box.height / info.height);
+      await sleep(16);
+    }
+    const t1 = await page.evaluate(() => performance.now());
+    await page.mouse.up();
+    await until(idle, 'the frames after the measured drag');
+    const shown = await page.evaluate(() => state.shown.slice());
+    const during = shown.filter((f) => f.at <= t1);
+    const latencies = shown.map((f) => f.latency).sort((x, y) => x - y);
+    const pct = (q) => latencies[Math.min(latencies.length - 1, Math.floor(q * latencies.length))];
+    const measure = { frames: shown.length, dragMs: t1 - t0, framesPerSecond: (1000 * during.length) / (t1 - t0),
+                      latencyP50: pct(0.5), latencyP95: pct(0.95), latencyMax: latencies[latencies.length - 1],
+                      compact: info.playsCompact, width: info.width, height: info.height };
+    fs.writeFileSync(path.join(work, 'latency.json'), JSON.stringify(measure, null, 1));
+    console.log(`measure: ${info.width}×${info.height}${info.playsCompact ? ', compact' : ''}: light change to frame ` +
+                `on screen p50 ${measure.latencyP50.toFixed(1)} ms, p95 ${measure.latencyP95.toFixed(1)} ms, ` +
+                `max ${measure.latencyMax.toFixed(1)} ms over ${shown.length} frames; ` +
+                `${measure.framesPerSecond.toFixed(1)} frames/s shown while dragging (${measure.dragMs.toFixed(0)} ms)`);
+    check(during.length >= 2, `frames were shown while dragging (${during.length})`);
+    check(/light to screen \d+ ms/.test(await page.$eval('#latency', (e) => e.textContent)), 'the page shows its latency');
+  }
+
   // Exposure and layer.
   await page.$eval('#exposure', (e) => { e.value = '2'; e.dispatchEvent(new Event('input')); });
   await until(idle, 'the frame at +2 stops');

@@ -9,6 +9,7 @@
 #    A finished shard run again is kept (exit 0), as a resubmitted job needs.
 # 3. The merged cache grows by --append (segment numbers stay distinct) and
 #    verifies; --copy gives the same frames from copies.
+# 5. (below) A distributed append merged into the cache it grows.
 # 4. Refusals, one line each: a missing shard, a shard twice, another build's
 #    shard, a cache that is not a shard, an existing output, bad --shard values;
 #    a shard being written (its lock held); a merge over an interrupted merge's
@@ -93,6 +94,37 @@ JSON
 "$merge" "$work/shard0" "$work/shard1" "$work/shard2" -o "$work/copied" --copy --no-sync --quiet || fail "--copy"
 [ "$(stat -c %i "$work/shard1/$seg")" != "$(stat -c %i "$work/copied/$seg")" ] || fail "--copy linked"
 frames_equal "$work/copied" "$work/one" copied
+
+# 5. A distributed append: keys K2 added to a cache of K1 as 3 shards
+#    (--shard I/3 --append-to CACHE), merged into that cache as 3 new layers:
+#    exactly one build of K1 + K2. Merged into another cache: refused.
+cat > "$work/k1.json" <<'JSON'
+{"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]}]}
+JSON
+cat > "$work/k2.json" <<'JSON'
+{"keys": [{"pos": [0.6, 1.5, 1.4]}, {"pos": [1.4, 1.45, 1.4]}]}
+JSON
+cat > "$work/k12.json" <<'JSON'
+{"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]},
+          {"pos": [0.6, 1.5, 1.4]}, {"pos": [1.4, 1.45, 1.4]}]}
+JSON
+"$pre" "$scene" -o "$work/one12" --keys-json "$work/k12.json" "${build[@]}" || fail "the one build of K1 + K2"
+for i in 0 1; do
+  "$pre" "$scene" -o "$work/k1-shard$i" --keys-json "$work/k1.json" "${build[@]}" --shard $i/2 || fail "K1 shard $i"
+done
+"$merge" "$work/k1-shard0" "$work/k1-shard1" -o "$work/grown" --no-sync --quiet || fail "merging K1"
+for i in 0 1 2; do
+  "$pre" "$scene" -o "$work/k2-shard$i" --keys-json "$work/k2.json" --append-to "$work/grown" \
+    --trees-per-key 7 --no-sync --quiet --segment-mb 1 --shard $i/3 || fail "K2 shard $i/3"
+done
+err=$("$merge" "$work/k2-shard0" "$work/k2-shard1" "$work/k2-shard2" -o "$work/merged" --no-sync 2>&1) \
+  && fail "append shards merged into another cache"
+printf '%s' "$err" | grep -q "the shards append to another cache" || fail "append into another cache: '$err'"
+"$merge" "$work/k2-shard1" "$work/k2-shard0" "$work/k2-shard2" -o "$work/grown" --no-sync --quiet \
+  || fail "merging the append into the cache"
+"$bin/relume-inspect" "$work/grown" verify > /dev/null || fail "the grown cache does not verify"
+"$bin/relume-inspect" "$work/grown" info | grep -q "^layer 4 " || fail "the grown cache has no layer 4"
+frames_equal "$work/grown" "$work/one12" appended
 
 # 4. Refusals: one line each, exit status 1 or 2.
 refuse() {  # refuse PATTERN PROGRAM ARGS...

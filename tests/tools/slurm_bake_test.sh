@@ -6,6 +6,21 @@
 #    exactly like a single-machine build of the same arguments (max error 0).
 # 2. One array task cancelled (scancel) before it ran: the merge never runs,
 #    --resubmit submits that shard alone and the merge; exact again.
+# 2a. A shard that fails (its directory holds someone else's file): --wait
+#     returns non-zero and says so; with the file gone, --resubmit finishes.
+mkdir -p "$work/failing.shards/shard-0001" && echo mine > "$work/failing.shards/shard-0001/notes.txt"
+err=$("$bake" --shards 2 --wait --bin "$bin" -- "${build[@]}" -o "$work/failing" 2>&1) &&
+  fail "a bake with a failing shard returned 0: $err"
+printf '%s' "$err" | grep -q "ended CANCELLED\|did not succeed" || fail "a failing shard: '$err'"
+[ -e "$work/failing/manifest.rlm" ] && fail "the merge ran although shard 1 failed"
+rm "$work/failing.shards/shard-0001/notes.txt"
+"$bake" --shards 2 --wait --resubmit --bin "$bin" -- "${build[@]}" -o "$work/failing" > /dev/null ||
+  fail "--resubmit after the failure"
+"$bin/relume-inspect" "$work/failing" verify > /dev/null || fail "the resubmitted bake does not verify"
+echo "a failing shard: --wait exits non-zero; --resubmit finishes the bake"
+
+# 2a. A shard that fails: --wait exits non-zero; --resubmit finishes.
+# 2b. A distributed append (relume-bake ... --append): exactly one machine's --append.
 # 3. A cluster that is not there, and bad flags: one line, non-zero exit.
 # Skipped (77) without root or without the Slurm packages.
 set -u
@@ -49,6 +64,19 @@ out=$("$bake" --shards 4 --resubmit --wait --bin "$bin" -- "${build[@]}" -o "$wo
   fail "relume-bake --resubmit failed: $out"
 printf '%s\n' "$out" | grep -q "array 2, 1 of 4 shards" || fail "--resubmit did not submit shard 2 alone: $out"
 frames_equal "$work/again" "$work/one" resubmitted
+
+# 2b. A distributed append (--append among the precompute's arguments): two
+#     new keys as 2 shards merged into the baked cache, exactly what one
+#     machine's --append of the same keys to the single build gives.
+cat > "$work/more.json" <<'JSON'
+{"keys": [{"pos": [0.7, 1.5, 1.3]}, {"pos": [1.3, 1.45, 0.7]}]}
+JSON
+"$bake" --shards 2 --wait --bin "$bin" -- "$scene" --keys-json "$work/more.json" --trees-per-key 3 \
+  --no-sync --quiet --append -o "$work/baked" || fail "relume-bake --append failed"
+"$bin/relume-precompute" "$scene" --keys-json "$work/more.json" --trees-per-key 3 --no-sync --quiet \
+  --append -o "$work/one" || fail "the single-machine --append failed"
+"$bin/relume-inspect" "$work/baked" verify > /dev/null || fail "the appended cache does not verify"
+frames_equal "$work/baked" "$work/one" appended
 
 # 3. Refusals.
 err=$(SLURM_CONF=$work/no-such.conf "$bake" --shards 2 --bin "$bin" -- "${build[@]}" -o "$work/x" 2>&1) &&

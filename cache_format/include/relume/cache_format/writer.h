@@ -122,7 +122,12 @@ class CacheWriter {
     // files are hard-linked (or copied, options.copy), never rewritten, so
     // the shards stay intact. The output must not exist, be empty, or hold
     // an interrupted merge's leftovers (no manifest yet); the manifest is
-    // written last, atomically.
+    // written last, atomically. Shards of an append (relume-precompute
+    // --shard I/N --append-to CACHE: the cache's layers, then N more) merge
+    // into that cache itself, which must be complete and theirs: their files
+    // are linked into it and its manifest replaced atomically (the old cache
+    // or the grown one, never a mix; a crash leaves orphans its next writer
+    // removes).
     static MergeReport mergeShards(const std::vector<std::string>& shardDirs,
                                    const std::string& output, const MergeOptions& options = {});
     // Reopens a cache (validating it as CacheReader does) to resume or append.

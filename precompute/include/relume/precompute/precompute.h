@@ -128,6 +128,18 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
                              const std::vector<Key>& newKeys, const PrecomputeSettings& settings,
                              const std::string& cacheDir, const BuildSettings& recorded);
 
+// Shard settings.shardIndex of settings.shardCount of an append of `newKeys`
+// to the complete cache at `cacheDir` (read, never written), built into
+// `shardDir` (new, or an interrupted shard of the same append, resumed): the
+// grown build's manifest (the cache's layers with every D grown by the new
+// keys, and one new layer per shard, the first with the new keys) and the
+// tiles of this shard's layer, its segments numbered after the cache's.
+// relume-merge joins the N shards into the cache itself as N new layers.
+PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
+                             const std::vector<Key>& newKeys, const PrecomputeSettings& settings,
+                             const std::string& cacheDir, const std::string& shardDir,
+                             const BuildSettings& recorded);
+
 // The command-line program relume-precompute; returns the exit code.
 int precomputeMain(int argc, const char* const* argv);
 

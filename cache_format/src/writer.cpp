@@ -573,6 +573,7 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
     Impl& m = *impl;
     m.directory = output;
     m.options.syncToDisk = options.syncToDisk;
+    m.options.crashPointForTests = options.crashPointForTests;
     m.copyManifest(base);                                    // the segments: every shard's, below
     std::vector<std::pair<std::string, std::string>> files;  // from, to
     std::vector<uint32_t> numbers;
@@ -664,6 +665,7 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
                 report.bytesLinked += bytes;
             }
         }
+        m.crashPoint("segments-linked");
         m.writing([&] { m.writeManifest(); });
     } catch (...) {
         // Nothing of the merge stays: the shards are untouched (links and

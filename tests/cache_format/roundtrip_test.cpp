@@ -236,7 +236,7 @@ TEST(RoundTrip, ShardsMergeIntoOneCacheOfTheirLayers) {
     EXPECT_THROW(CacheWriter::mergeShards({a, half}, dir / "x"), ShardMismatchError);
     EXPECT_FALSE(std::filesystem::exists(dir / "x"));
     const auto checksumB = test::fileChecksum(b + "/" + segmentFiles(b).front());
-    const MergeReport report = CacheWriter::mergeShards({a, b}, merged, {false, false});
+    const MergeReport report = CacheWriter::mergeShards({a, b}, merged, {false, false, {}});
     EXPECT_EQ(report.shards, 2u);
     EXPECT_EQ(report.segments, segmentFiles(a).size() + segmentFiles(b).size());
     const CacheReader reader(merged);
@@ -339,6 +339,71 @@ TEST(RoundTrip, ACrashAtAnyCommitStageLeavesAConsistentCache) {
         const CacheReader done(c);
         EXPECT_TRUE(done.isComplete());
         expectLayerReadsBack(done, s, 0);
+    }
+}
+
+// A merge that crashes at any stage leaves the shards intact and the output
+// either without a manifest (not a cache; the next merge clears it) or merged
+// and complete; never a mix. Merging again then gives the whole cache.
+TEST(RoundTrip, AMergeCrashedAtAnyStageLeavesShardsIntactAndMergesAgain) {
+    const Synthetic first;
+    Synthetic second;
+    second.seed = 2;
+    second.treeCount = 25;
+    second.keyCount = 2;
+    for (const char* stage : {"segments-linked", "manifest-written", "manifest-renamed"}) {
+        SCOPED_TRACE(stage);
+        TempDir dir;
+        std::vector<std::string> shards = {dir / "a", dir / "b"};
+        for (uint32_t shard = 0; shard < 2; ++shard) {
+            WriterOptions options = smallSegments();
+            options.segmentNumberFirst = shard;
+            options.segmentNumberStride = 2;
+            options.layerToWrite = shard;
+            std::vector<LayerSetup> layers;
+            layers.push_back(first.layer(0, 0, 0));
+            layers.push_back(second.layer(first.keyCount, first.treeCount, first.keyCount));
+            CacheWriter writer = CacheWriter::create(shards[shard], first.setup(), first.gbuffer(),
+                                                     std::move(layers), options);
+            const Synthetic& mine = shard == 0 ? first : second;
+            for (uint32_t tile = 0; tile < writer.tileCount(); ++tile)
+                mine.writeTile(writer, tile, shard == 0 ? 0 : first.treeCount);
+            writer.commit();
+        }
+        const auto before = test::fileChecksum(shards[1] + "/" + kManifestFileName);
+        const std::string merged = dir / "m";
+        const pid_t pid = ::fork();
+        ASSERT_GE(pid, 0);
+        if (pid == 0) {
+            MergeOptions options;
+            options.syncToDisk = false;
+            options.crashPointForTests = [stage](const char* at) {
+                if (std::strcmp(at, stage) == 0) ::_exit(0);
+            };
+            try {
+                CacheWriter::mergeShards(shards, merged, options);
+            } catch (...) {
+                ::_exit(3);
+            }
+            ::_exit(4);  // not reached: the crash point exits
+        }
+        int status = 0;
+        ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+        ASSERT_TRUE(WIFEXITED(status));
+        ASSERT_EQ(WEXITSTATUS(status), 0);
+        EXPECT_EQ(test::fileChecksum(shards[1] + "/" + kManifestFileName), before);
+        EXPECT_FALSE(CacheReader(shards[1]).isComplete());  // the shard as it was
+        const bool done = std::string(stage) == "manifest-renamed";
+        if (done) {
+            EXPECT_TRUE(CacheReader(merged).isComplete());
+        } else {
+            EXPECT_THROW(CacheReader{merged}, NotACacheError);  // no manifest: not a cache
+            CacheWriter::mergeShards(shards, merged, {false, false, {}});
+        }
+        const CacheReader reader(merged);
+        EXPECT_TRUE(reader.isComplete());
+        expectLayerReadsBack(reader, first, 0);
+        expectLayerReadsBack(reader, second, 1);
     }
 }
 

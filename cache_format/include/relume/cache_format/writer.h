@@ -87,6 +87,9 @@ struct MergeOptions {
     // file system than the output).
     bool copy = false;
     bool syncToDisk = true;
+    // Called with "segments-linked", "manifest-written" and "manifest-renamed",
+    // so tests can simulate a crash there (as WriterOptions::crashPointForTests).
+    std::function<void(const char* stage)> crashPointForTests;
 };
 
 struct MergeReport {

@@ -193,6 +193,28 @@ TEST(RoundTrip, AppendingALayerLeavesEarlierSegmentsUntouched) {
     EXPECT_EQ(reader.tile(0).runCount, 2u);
 }
 
+// Shard `shard` of two of one build (layers `first` and `second`), built as
+// relume-precompute --shard writes one: both layers' records, its own layer's
+// tiles (all, or half when !finish), segments numbered shard, shard + 2, ...
+void buildTwoLayerShard(const std::string& path, const Synthetic& first, const Synthetic& second,
+                        uint32_t shard, bool finish) {
+    WriterOptions options = smallSegments();
+    options.segmentNumberFirst = shard;
+    options.segmentNumberStride = 2;
+    options.layerToWrite = shard;
+    std::vector<LayerSetup> layers;
+    layers.push_back(first.layer(0, 0, 0));
+    layers.push_back(second.layer(first.keyCount, first.treeCount, first.keyCount));
+    CacheWriter writer =
+        CacheWriter::create(path, first.setup(), first.gbuffer(), std::move(layers), options);
+    EXPECT_EQ(writer.layerIndex(), shard);
+    const Synthetic& mine = shard == 0 ? first : second;
+    const uint32_t tiles = finish ? writer.tileCount() : writer.tileCount() / 2;
+    for (uint32_t tile = 0; tile < tiles; ++tile)
+        mine.writeTile(writer, tile, shard == 0 ? 0 : first.treeCount);
+    writer.commit();
+}
+
 // Two shards of one build, each holding both layers' records and writing its
 // own layer (segments numbered 0, 2, 4... and 1, 3, 5...), merge into a cache
 // that reads back both layers, with the segment-number feature bit set; the
@@ -206,21 +228,7 @@ TEST(RoundTrip, ShardsMergeIntoOneCacheOfTheirLayers) {
     second.treeCount = 25;
     second.keyCount = 2;
     auto buildShard = [&](const std::string& path, uint32_t shard, bool finish) {
-        WriterOptions options = smallSegments();
-        options.segmentNumberFirst = shard;
-        options.segmentNumberStride = 2;
-        options.layerToWrite = shard;
-        std::vector<LayerSetup> layers;
-        layers.push_back(first.layer(0, 0, 0));
-        layers.push_back(second.layer(first.keyCount, first.treeCount, first.keyCount));
-        CacheWriter writer =
-            CacheWriter::create(path, first.setup(), first.gbuffer(), std::move(layers), options);
-        EXPECT_EQ(writer.layerIndex(), shard);
-        const Synthetic& mine = shard == 0 ? first : second;
-        const uint32_t tiles = finish ? writer.tileCount() : writer.tileCount() / 2;
-        for (uint32_t tile = 0; tile < tiles; ++tile)
-            mine.writeTile(writer, tile, shard == 0 ? 0 : first.treeCount);
-        writer.commit();
+        buildTwoLayerShard(path, first, second, shard, finish);
     };
     const std::string a = dir / "a", b = dir / "b", half = dir / "half", merged = dir / "m";
     buildShard(a, 0, true);
@@ -355,21 +363,8 @@ TEST(RoundTrip, AMergeCrashedAtAnyStageLeavesShardsIntactAndMergesAgain) {
         SCOPED_TRACE(stage);
         TempDir dir;
         std::vector<std::string> shards = {dir / "a", dir / "b"};
-        for (uint32_t shard = 0; shard < 2; ++shard) {
-            WriterOptions options = smallSegments();
-            options.segmentNumberFirst = shard;
-            options.segmentNumberStride = 2;
-            options.layerToWrite = shard;
-            std::vector<LayerSetup> layers;
-            layers.push_back(first.layer(0, 0, 0));
-            layers.push_back(second.layer(first.keyCount, first.treeCount, first.keyCount));
-            CacheWriter writer = CacheWriter::create(shards[shard], first.setup(), first.gbuffer(),
-                                                     std::move(layers), options);
-            const Synthetic& mine = shard == 0 ? first : second;
-            for (uint32_t tile = 0; tile < writer.tileCount(); ++tile)
-                mine.writeTile(writer, tile, shard == 0 ? 0 : first.treeCount);
-            writer.commit();
-        }
+        for (uint32_t shard = 0; shard < 2; ++shard)
+            buildTwoLayerShard(shards[shard], first, second, shard, true);
         const auto before = test::fileChecksum(shards[1] + "/" + kManifestFileName);
         const std::string merged = dir / "m";
         const pid_t pid = ::fork();

@@ -70,6 +70,47 @@ uint32_t shardFirstTree(uint32_t trees, uint32_t shard, uint32_t shards) {
     return static_cast<uint32_t>(uint64_t{trees} * shard / shards);
 }
 
+namespace {
+
+// The layers of `shards` shards (one when shards is 1 and recorded is not a
+// shard) of `forest`'s trees: shard j's settings say "shard": [j, N], the
+// first layer adds `keys`.
+std::vector<cache::LayerSetup> shardLayers(const BuildSettings& recorded, uint64_t seed,
+                                           const std::vector<Key>& keys, const Forest& forest,
+                                           uint32_t shards) {
+    const auto trees = static_cast<uint32_t>(forest.trees.size());
+    std::vector<cache::LayerSetup> layers;
+    for (uint32_t j = 0; j < shards; ++j) {
+        cache::LayerSetup layer;
+        layer.seed = seed;
+        BuildSettings part = recorded;
+        if (recorded.shardCount > 0) part.shardIndex = j;
+        layer.settings = toJson(part);
+        if (j == 0)
+            for (const Key& k : keys) layer.keys.push_back(estimator::keyRecord(k));
+        for (uint32_t t = shardFirstTree(trees, j, shards);
+             t < shardFirstTree(trees, j + 1, shards); ++t)
+            layer.trees.push_back(estimator::treeRecord(forest.trees[t]));
+        layers.push_back(std::move(layer));
+    }
+    return layers;
+}
+
+// Keeps shard `shard` of `shards` of the forest's trees (their VPLs stay where
+// they are), the first of them the cache's tree `cacheFirstTree + first`.
+// Returns that cache index.
+uint32_t keepShardTrees(Forest& forest, uint32_t shard, uint32_t shards, uint32_t cacheFirstTree) {
+    const auto trees = static_cast<uint32_t>(forest.trees.size());
+    const uint32_t begin = shardFirstTree(trees, shard, shards);
+    const uint32_t end = shardFirstTree(trees, shard + 1, shards);
+    forest.trees.erase(forest.trees.begin() + end, forest.trees.end());
+    forest.trees.erase(forest.trees.begin(), forest.trees.begin() + begin);
+    forest.firstTree = cacheFirstTree + begin;
+    return forest.firstTree;
+}
+
+}  // namespace
+
 float maxGeometryTerm(const PrecomputeSettings& s) {
     return s.clampDistance > 0.0f ? 1.0f / (s.clampDistance * s.clampDistance) : kInfinity;
 }
@@ -134,7 +175,6 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     shoot.threads = threads;
     shoot.firstKey = firstKey;
     in.forest = shootForest(scene, *in.tracer, keys, shoot);
-    in.forest.firstTree = 0;  // appendLayer and shards set their part's
     report.shootRays = in.forest.raysTraced;
     report.seconds.shoot = since(t);
 
@@ -271,7 +311,6 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                 "was built for another scene or camera (scene hash differs); use "
                                 "--force to rebuild");
             // The scene's path may differ (run from elsewhere): its hash was checked above.
-            // A shard I holds layers 0..I, its own the last.
             // A shard I of N holds the N layers' records and builds layer I.
             const size_t layers = existing.layers().size();
             if (layers != (s.shardCount > 0 ? s.shardCount : 1) ||
@@ -293,22 +332,8 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         setup.sceneHash = hash;
         // One layer; a shard I of N the N shards' layers (their keys, trees and
         // settings: the same in every shard), of which it builds layer I.
-        const uint32_t shards = s.shardCount > 0 ? s.shardCount : 1;
-        const auto trees = static_cast<uint32_t>(forest.trees.size());
-        std::vector<cache::LayerSetup> layers;
-        for (uint32_t j = 0; j < shards; ++j) {
-            cache::LayerSetup layer;
-            layer.seed = s.seed;
-            BuildSettings part = recorded;
-            if (s.shardCount > 0) part.shardIndex = j;
-            layer.settings = toJson(part);
-            if (j == 0)
-                for (const Key& k : keys) layer.keys.push_back(estimator::keyRecord(k));
-            for (uint32_t t = shardFirstTree(trees, j, shards);
-                 t < shardFirstTree(trees, j + 1, shards); ++t)
-                layer.trees.push_back(estimator::treeRecord(forest.trees[t]));
-            layers.push_back(std::move(layer));
-        }
+        std::vector<cache::LayerSetup> layers =
+            shardLayers(recorded, s.seed, keys, forest, s.shardCount > 0 ? s.shardCount : 1);
         writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::create(
             cacheDir, setup, gbufferRecords(in.gbuffer), std::move(layers), wopt));
     }
@@ -320,16 +345,9 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         log::info("resuming: " + std::to_string(report.tilesResumed) + " of " +
                   std::to_string(report.tilesTotal) + " tiles are already in the cache");
 
-    uint32_t firstTree = 0;
-    if (s.shardCount > 0) {
-        // Gather this shard's trees only (their VPLs stay where they are).
-        const auto trees = static_cast<uint32_t>(in.forest.trees.size());
-        firstTree = shardFirstTree(trees, s.shardIndex, s.shardCount);
-        const uint32_t end = shardFirstTree(trees, s.shardIndex + 1, s.shardCount);
-        in.forest.trees.erase(in.forest.trees.begin() + end, in.forest.trees.end());
-        in.forest.trees.erase(in.forest.trees.begin(), in.forest.trees.begin() + firstTree);
-        in.forest.firstTree = firstTree;
-    }
+    // A shard gathers its own trees only.
+    const uint32_t firstTree =
+        s.shardCount > 0 ? keepShardTrees(in.forest, s.shardIndex, s.shardCount, 0) : 0;
     gatherTiles(*writer, in, todo, s, firstTree, report);
     finish(std::move(writer), cacheDir, start, report);
     return report;
@@ -471,20 +489,8 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
         layers.push_back(std::move(layer));
     }
     const auto cacheLayers = static_cast<uint32_t>(layers.size());
-    const auto newTrees = static_cast<uint32_t>(in.forest.trees.size());
-    for (uint32_t j = 0; j < s.shardCount; ++j) {
-        cache::LayerSetup layer;
-        layer.seed = s.seed;
-        BuildSettings part = recorded;
-        part.shardIndex = j;
-        layer.settings = toJson(part);
-        if (j == 0)
-            for (const Key& k : newKeys) layer.keys.push_back(estimator::keyRecord(k));
-        for (uint32_t t = shardFirstTree(newTrees, j, s.shardCount);
-             t < shardFirstTree(newTrees, j + 1, s.shardCount); ++t)
-            layer.trees.push_back(estimator::treeRecord(in.forest.trees[t]));
+    for (cache::LayerSetup& layer : shardLayers(recorded, s.seed, newKeys, in.forest, s.shardCount))
         layers.push_back(std::move(layer));
-    }
     // Segment numbers after every number the cache has: nothing collides when
     // the shards' files are linked into it.
     uint32_t after = 0;
@@ -524,12 +530,8 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
     std::vector<uint32_t> todo = writer->tilesToDo();
     report.tilesTotal = writer->tileCount();
     report.tilesResumed = report.tilesTotal - todo.size();
-    const uint32_t begin = shardFirstTree(newTrees, s.shardIndex, s.shardCount);
-    const uint32_t end = shardFirstTree(newTrees, s.shardIndex + 1, s.shardCount);
-    in.forest.trees.erase(in.forest.trees.begin() + end, in.forest.trees.end());
-    in.forest.trees.erase(in.forest.trees.begin(), in.forest.trees.begin() + begin);
-    in.forest.firstTree = firstNewTree + begin;
-    gatherTiles(*writer, in, todo, s, firstNewTree + begin, report);
+    const uint32_t first = keepShardTrees(in.forest, s.shardIndex, s.shardCount, firstNewTree);
+    gatherTiles(*writer, in, todo, s, first, report);
     finish(std::move(writer), shardDir, start, report);
     return report;
 }

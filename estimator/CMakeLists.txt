@@ -4,6 +4,7 @@
 # Above scene and cache_format, below precompute and player.
 add_library(relume_estimator
   src/build_settings.cpp
+  src/compensation.cpp
   src/estimator.cpp
   src/records.cpp)
 add_library(relume::estimator ALIAS relume_estimator)

@@ -2,7 +2,6 @@
 # denominators, tile-major gathering through Embree, and writing the cache.
 add_library(relume_precompute
   src/gather.cpp
-  src/gbuffer.cpp
   src/keys.cpp
   src/merge_main.cpp
   src/precompute.cpp

@@ -5,6 +5,7 @@ add_library(relume_scene
   src/animation.cpp
   src/camera.cpp
   src/emission.cpp
+  src/gbuffer.cpp
   src/gltf_loader.cpp
   src/gltf_writer.cpp
   src/light.cpp

@@ -84,7 +84,8 @@ bool BuildSettings::sameBuildApartFromShard(const BuildSettings& o) const {
     return program == o.program && formatVersion == o.formatVersion && width == o.width &&
            height == o.height && samplesPerPixel == o.samplesPerPixel &&
            treesPerKey == o.treesPerKey && split == o.split && maxDepth == o.maxDepth &&
-           clampDistance == o.clampDistance && discontinuity == o.discontinuity && seed == o.seed &&
+           clampDistance == o.clampDistance && discontinuity == o.discontinuity &&
+           compensationRays == o.compensationRays && stratified == o.stratified && seed == o.seed &&
            dependent == o.dependent && keys == o.keys && albedoOverride == o.albedoOverride;
 }
 
@@ -107,6 +108,10 @@ std::string toJson(const BuildSettings& s) {
         j["albedo"] = {a.x, a.y, a.z};
     }
     if (s.shardCount > 0) j["shard"] = {s.shardIndex, s.shardCount};
+    // Written only when on, so that caches without it keep their bytes.
+    if (s.compensationRays > 0) j["compensationRays"] = s.compensationRays;
+    if (s.stratified) j["stratified"] = true;
+    if (s.directSamplesPerPixel > 0) j["directSpp"] = s.directSamplesPerPixel;
     return j.dump();
 }
 
@@ -131,8 +136,11 @@ BuildSettings buildSettingsFromJson(const std::string& text, const std::string& 
     f.number("maxDepth", s.maxDepth);
     f.number("clampDistance", s.clampDistance);
     f.number("discontinuity", s.discontinuity);
+    f.number("compensationRays", s.compensationRays);
     f.number("seed", s.seed);
     f.boolean("dependent", s.dependent);
+    f.boolean("stratified", s.stratified);
+    f.number("directSpp", s.directSamplesPerPixel);
     f.string("scene", s.scenePath);
     if (f.has("shard")) {
         auto in = f.numbers("shard", 2);

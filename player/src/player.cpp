@@ -23,10 +23,12 @@
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
 #include "relume/estimator/build_settings.h"
+#include "relume/estimator/compensation.h"
 #include "relume/estimator/estimator.h"
 #include "relume/estimator/records.h"
 #include "relume/scene/emission.h"
 #include "relume/scene/error.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/limits.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
@@ -67,6 +69,47 @@ double since(Clock::time_point t) {
 
 glm::vec3 load3(const float* v) {
     return {v[0], v[1], v[2]};
+}
+
+// Shadow rays in packets of 16 (coherent: they converge on a light), each
+// adding its value to its pixel of `image` when unoccluded; the last packet
+// is traced when the object goes out of scope.
+class ShadowPackets {
+  public:
+    ShadowPackets(const RayTracer& tracer, ImageRGB& image) : tracer_(tracer), image_(image) {
+        packet_.reset();
+    }
+    ~ShadowPackets() {
+        if (lanes_ > 0) flush();
+    }
+    ShadowPackets(const ShadowPackets&) = delete;
+    ShadowPackets& operator=(const ShadowPackets&) = delete;
+    void add(const Ray& ray, size_t pixel, const glm::vec3& value) {
+        packet_.set(lanes_, ray);
+        pixel_[lanes_] = pixel;
+        value_[lanes_] = value;
+        if (++lanes_ == 16) flush();
+    }
+
+  private:
+    void flush() {
+        int valid[16];
+        for (int l = 0; l < 16; ++l) valid[l] = l < lanes_ ? -1 : 0;
+        tracer_.occluded16(valid, packet_, true);
+        for (int l = 0; l < lanes_; ++l)
+            if (packet_.tfar[l] >= 0.0f) image_.pixels[pixel_[l]] += value_[l];
+        lanes_ = 0;
+    }
+    const RayTracer& tracer_;
+    ImageRGB& image_;
+    RayPacket16 packet_;
+    size_t pixel_[16];
+    glm::vec3 value_[16];
+    int lanes_ = 0;
+};
+
+void addInto(ImageRGB& to, const ImageRGB& from) {
+    for (size_t i = 0; i < to.pixels.size(); ++i) to.pixels[i] += from.pixels[i];
 }
 
 }  // namespace
@@ -121,6 +164,51 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
     setTreeEnergies({});
     tracer_ = std::make_unique<RayTracer>(*scene_);
     pool_ = std::make_unique<Pool>(options.threads);
+    {
+        // The direct layer's samples: the G-buffer's, or the player's own.
+        const int wanted = options.directSamplesPerPixel >= 0 ? options.directSamplesPerPixel
+                                                              : settings.directSamplesPerPixel;
+        const uint32_t stored = reader_->info().samplesPerPixel;
+        directSpp_ = stored;
+        if (wanted > 0 && static_cast<uint32_t>(wanted) != stored) {
+            requireMemory(static_cast<uint64_t>(width()) * static_cast<uint64_t>(height()) *
+                              static_cast<uint64_t>(wanted) *
+                              (sizeof(GBufferSample) + sizeof(cache::GBufferSample)),
+                          cacheDir, fmt::format("{} direct samples per pixel", wanted));
+            GBuffer g;
+            pool_->arena.execute([&] {
+                g = renderGBuffer(*scene_, *tracer_, camera_, width(), height(), wanted,
+                                  settings.seed ^ 0x646972656374ull);  // "direct"
+            });
+            directSamples_.resize(g.samples.size());
+            for (size_t i = 0; i < g.samples.size(); ++i) {
+                const GBufferSample& s = g.samples[i];
+                cache::GBufferSample& r = directSamples_[i];
+                for (int c = 0; c < 3; ++c)
+                    r.positionWorld[c] = s.position[c], r.normalWorld[c] = s.normal[c],
+                    r.albedo[c] = s.albedo[c];
+                r.flags = s.valid() ? cache::kGBufferFlagHit : 0;
+            }
+            directSpp_ = static_cast<uint32_t>(wanted);
+        }
+    }
+    if (settings.compensationRays > 0 && settings.clampDistance > 0) {
+        auto gbuffer = reader_->gbuffer();
+        pool_->arena.execute([&] {
+            compensation_ = std::make_unique<Compensation>(buildCompensation(
+                *scene_, *tracer_, gbuffer.size(),
+                [&](size_t i, glm::vec3& p, glm::vec3& n, glm::vec3& a) {
+                    const cache::GBufferSample& gs = gbuffer[i];
+                    p = load3(gs.positionWorld), n = load3(gs.normalWorld), a = load3(gs.albedo);
+                    return (gs.flags & cache::kGBufferFlagHit) != 0;
+                },
+                static_cast<float>(settings.clampDistance), settings.compensationRays,
+                settings.seed));
+        });
+        for (size_t i = 0; i + 1 < compensation_->begin.size(); ++i)
+            if (compensation_->count(i) > 0)
+                compensatedSamples_.push_back(static_cast<uint32_t>(i));
+    }
     compactState_ = cache::CompactState::Absent;
     if (options.useCompact) loadCompact();
 }
@@ -283,28 +371,15 @@ ImageRGB CachePlayer::combineExact(const std::vector<float>& weightsRgb,
 ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
     const int w = width(), h = height();
     ImageRGB image(w, h);
-    auto gbuffer = reader_->gbuffer();
-    const uint32_t spp = reader_->info().samplesPerPixel;
+    const cache::GBufferSample* gbuffer =
+        directSamples_.empty() ? reader_->gbuffer().data() : directSamples_.data();
+    const uint32_t spp = directSpp_;
     const float invSpp = 1.0f / static_cast<float>(spp);
     const RayTracer& tracer = *tracer_;
     pool_->arena.execute([&] {
         tbb::parallel_for(
             tbb::blocked_range<int>(0, h, 2), [&](const tbb::blocked_range<int>& rows) {
-                // Shadow rays towards each light in packets of 16 (coherent: they
-                // converge on the light); contributions wait for their lane.
-                RayPacket16 packet;
-                packet.reset();
-                int valid[16];
-                size_t lanePixel[16];
-                glm::vec3 laneValue[16];
-                int lanes = 0;
-                auto flush = [&] {
-                    for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
-                    tracer.occluded16(valid, packet, true);
-                    for (int l = 0; l < lanes; ++l)
-                        if (packet.tfar[l] >= 0.0f) image.pixels[lanePixel[l]] += laneValue[l];
-                    lanes = 0;
-                };
+                ShadowPackets packets(tracer, image);
                 for (const PunctualLight& light : lights)
                     for (int y = rows.begin(); y < rows.end(); ++y)
                         for (int x = 0; x < w; ++x) {
@@ -317,14 +392,49 @@ ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
                                 glm::vec3 irradiance = light.irradianceAt(p, n);
                                 if (maxComponent(irradiance) <= 0.0f) continue;
                                 // The sample faces the light: the ray leaves on the n side.
-                                packet.set(lanes, tracer.shadowRay(p, n, light.positionWorld));
-                                lanePixel[lanes] = pixel;
-                                laneValue[lanes] = irradiance * (kInvPi * invSpp) * load3(s.albedo);
-                                if (++lanes == 16) flush();
+                                packets.add(tracer.shadowRay(p, n, light.positionWorld), pixel,
+                                            irradiance * (kInvPi * invSpp) * load3(s.albedo));
                             }
                         }
-                if (lanes > 0) flush();
             });
+    });
+    return image;
+}
+
+ImageRGB CachePlayer::compensation(const std::vector<PunctualLight>& lights) const {
+    ImageRGB image(width(), height());
+    if (!compensation_ || compensatedSamples_.empty()) return image;
+    const Compensation& c = *compensation_;
+    const uint32_t spp = reader_->info().samplesPerPixel;
+    const float invSpp = 1.0f / static_cast<float>(spp);
+    const RayTracer& tracer = *tracer_;
+    // Chunks of samples write disjoint pixel ranges only if they split at pixel
+    // boundaries: samples are pixel-major, so a chunk ends where a pixel ends.
+    std::vector<size_t> cuts{0};
+    for (size_t i = 1024; i < compensatedSamples_.size(); i += 1024) {
+        while (i < compensatedSamples_.size() &&
+               compensatedSamples_[i] / spp == compensatedSamples_[i - 1] / spp)
+            ++i;
+        if (i < compensatedSamples_.size()) cuts.push_back(i);
+    }
+    cuts.push_back(compensatedSamples_.size());
+    pool_->arena.execute([&] {
+        tbb::parallel_for(size_t{0}, cuts.size() - 1, [&](size_t chunk) {
+            ShadowPackets packets(tracer, image);
+            for (const PunctualLight& light : lights)
+                for (size_t k = cuts[chunk]; k < cuts[chunk + 1]; ++k) {
+                    const uint32_t sample = compensatedSamples_[k];
+                    const CompensationPoint* p = c.of(sample);
+                    for (uint32_t j = 0; j < c.count(sample); ++j) {
+                        const glm::vec3 irradiance = light.irradianceAt(p[j].position, p[j].normal);
+                        if (maxComponent(irradiance) <= 0.0f) continue;
+                        packets.add(
+                            tracer.shadowRay(p[j].position, p[j].normal, light.positionWorld),
+                            sample / spp,
+                            irradiance * p[j].throughput * p[j].albedo * (kInvPi * invSpp));
+                    }
+                }
+        });
     });
     return image;
 }
@@ -379,8 +489,10 @@ Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
         f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
     auto t = Clock::now();
     f.direct = direct(lights);
+    const ImageRGB nearField = compensation(lights);
     f.timing.direct = since(t);
     f.indirect = combine(w, &f.timing);
+    if (compensation_) addInto(f.indirect, nearField);
     requireFinite(f);
     t = Clock::now();
     for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
@@ -412,8 +524,10 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
     f.timing.visibility = since(t);
     t = Clock::now();
     f.direct = direct({light});
+    const ImageRGB nearField = compensation({light});
     f.timing.direct = since(t);
     f.indirect = combineExact(w, &f.timing);  // the baseline reads its own trees
+    if (compensation_) addInto(f.indirect, nearField);
     requireFinite(f);
     f.coverage.push_back(1.0);
     return f;
@@ -595,6 +709,7 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
     f.timing.treesWeighted = weighted.size();
     t = Clock::now();
     f.direct = direct(lights);
+    const ImageRGB nearField = compensation(lights);  // added to every pass's indirect layer
     f.timing.direct = since(t);
     t = Clock::now();
     for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
@@ -712,10 +827,12 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
                         for (uint32_t y = 0; y < rect.height; ++y)
                             for (uint32_t x = 0; x < rect.width; ++x) {
                                 uint32_t px = y * cache::kTileSize + x;
-                                f.indirect.at(static_cast<int>(rect.x0 + x),
-                                              static_cast<int>(rect.y0 + y)) =
+                                const int ix = static_cast<int>(rect.x0 + x),
+                                          iy = static_cast<int>(rect.y0 + y);
+                                f.indirect.at(ix, iy) =
                                     glm::vec3(acc[px], acc[cache::kPixelsPerTile + px],
-                                              acc[2 * cache::kPixelsPerTile + px]);
+                                              acc[2 * cache::kPixelsPerTile + px]) +
+                                    nearField.at(ix, iy);
                             }
                     }
                     chunks += local;

@@ -78,6 +78,10 @@ int playerMain(int argc, const char* const* argv) {
         args.value("--threads", "T", "worker threads (default: all cores)");
         args.value("--coverage-probes", "N",
                    "probe rays per light for the coverage estimate (default 256)");
+        args.value("--direct-spp", "N",
+                   "camera samples per pixel of the direct layer, traced when the cache opens "
+                   "(antialiased edges; default: the cache's recorded choice, else the G-buffer's "
+                   "samples; 0: the G-buffer's)");
         args.value("--budget-ms", "B",
                    "progressive combine: per frame, stop refining once B milliseconds are spent "
                    "(0.001 to 3600000; the first pass is always shown) and report the weight "
@@ -139,6 +143,9 @@ int playerMain(int argc, const char* const* argv) {
         options.useCompact = !args.has("--exact") && !args.has("--budget-ms");
         options.coverageProbes =
             static_cast<int>(args.integer("--coverage-probes", 256, 1, 1 << 20));
+        if (args.has("--direct-spp"))
+            options.directSamplesPerPixel = static_cast<int>(args.integer(
+                "--direct-spp", 0, 0, static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
         float exposure = static_cast<float>(args.number("--exposure", 0.0, -64.0, 64.0));
         const bool progressive = args.has("--budget-ms");
         if (progressive && args.has("--no-reuse"))

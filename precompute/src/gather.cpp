@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "relume/precompute/gbuffer.h"
+#include "relume/estimator/compensation.h"
 #include "relume/precompute/trees.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 
@@ -20,6 +21,7 @@ struct TileSamples {
     std::vector<glm::vec3> albedoOverPi;  // ρ_x / π / spp: the pixel average folded in
     std::vector<uint16_t> pixel;          // index within the tile
     std::vector<uint16_t> sampleInPixel;
+    std::vector<uint8_t> chainPoint;   // 1: a compensation chain point, not a G-buffer sample
     std::vector<uint32_t> classBegin;  // samples of class c: [classBegin[c], classBegin[c+1])
     size_t size() const { return pixel.size(); }
 };
@@ -28,8 +30,8 @@ int classOf(int tx, int ty, int n) {
     return n > 1 ? (ty % n) * n + (tx % n) : 0;
 }
 
-void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int tileY, int n,
-                    TileSamples& s) {
+void collectSamples(const GBuffer& g, const RayTracer& tracer, const Compensation* comp, int tileX,
+                    int tileY, int n, TileSamples& s) {
     const int classes = n > 1 ? n * n : 1;
     s = TileSamples();
     s.classBegin.assign(static_cast<size_t>(classes) + 1, 0);
@@ -42,16 +44,29 @@ void collectSamples(const GBuffer& g, const RayTracer& tracer, int tileX, int ti
                 int x = tileX * kTileSize + tx, y = tileY * kTileSize + ty;
                 if (x >= g.width || y >= g.height) continue;
                 const GBufferSample* gs = g.pixel(x, y);
-                for (int k = 0; k < g.samplesPerPixel; ++k) {
-                    if (!gs[k].valid()) continue;
+                const size_t first = (static_cast<size_t>(y) * static_cast<size_t>(g.width) +
+                                      static_cast<size_t>(x)) *
+                                     static_cast<size_t>(g.samplesPerPixel);
+                auto add = [&](const glm::vec3& position, const glm::vec3& normal,
+                               const glm::vec3& weight, int k, uint8_t chainPoint) {
                     // Offset the receiver towards its visible side once, here.
-                    glm::vec3 p = gs[k].position + tracer.epsilon() * gs[k].normal;
+                    glm::vec3 p = position + tracer.epsilon() * normal;
                     s.px.push_back(p.x), s.py.push_back(p.y), s.pz.push_back(p.z);
-                    s.nx.push_back(gs[k].normal.x), s.ny.push_back(gs[k].normal.y),
-                        s.nz.push_back(gs[k].normal.z);
-                    s.albedoOverPi.push_back(gs[k].albedo * (kInvPi * invSpp));
+                    s.nx.push_back(normal.x), s.ny.push_back(normal.y), s.nz.push_back(normal.z);
+                    s.albedoOverPi.push_back(weight * (kInvPi * invSpp));
                     s.pixel.push_back(static_cast<uint16_t>(ty * kTileSize + tx));
                     s.sampleInPixel.push_back(static_cast<uint16_t>(k));
+                    s.chainPoint.push_back(chainPoint);
+                };
+                for (int k = 0; k < g.samplesPerPixel; ++k) {
+                    if (!gs[k].valid()) continue;
+                    add(gs[k].position, gs[k].normal, gs[k].albedo, k, 0);
+                    if (!comp || comp->begin.empty()) continue;
+                    // The sample's chain points: T_j ρ_{y_j}/π per unit irradiance at y_j.
+                    const size_t sample = first + static_cast<size_t>(k);
+                    const CompensationPoint* cp = comp->of(sample);
+                    for (uint32_t j = 0; j < comp->count(sample); ++j)
+                        add(cp[j].position, cp[j].normal, cp[j].throughput * cp[j].albedo, k, 1);
                 }
             }
     }
@@ -174,7 +189,7 @@ void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
         partial;  // per sample: Σ over its VPLs of Φ ρ_v/π G V (no ρ_x)
     thread_local std::vector<std::vector<uint32_t>> blockMates;
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
-    collectSamples(g, tracer, tileX, tileY, n, samples);
+    collectSamples(g, tracer, settings.compensation, tileX, tileY, n, samples);
     out.tileX = tileX;
     out.tileY = tileY;
     out.rgb.assign(forest.trees.size() * kTilePixels, glm::vec3(0.0f));
@@ -191,6 +206,11 @@ void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
             static_cast<size_t>((kTileSize / n) * (kTileSize / n)) *
             static_cast<size_t>(g.samplesPerPixel));
         for (uint32_t i = 0; i < count; ++i) {
+            // A chain point is its own only mate: its geometry is not its pixel's.
+            if (samples.chainPoint[i]) {
+                blockMates[i].push_back(i);
+                continue;
+            }
             int tx = samples.pixel[i] % kTileSize, ty = samples.pixel[i] / kTileSize;
             size_t block = static_cast<size_t>((ty / n) * (kTileSize / n) + tx / n);
             byBlock[block * static_cast<size_t>(g.samplesPerPixel) + samples.sampleInPixel[i]]
@@ -243,8 +263,8 @@ void collectGatherPackets(const Forest& forest, const GBuffer& g, const RayTrace
                           const GatherSettings& settings, int tileX, int tileY,
                           std::vector<RayPacket16>& packets) {
     TileSamples samples;
-    collectSamples(g, tracer, tileX, tileY, settings.discontinuity > 1 ? settings.discontinuity : 1,
-                   samples);
+    collectSamples(g, tracer, settings.compensation, tileX, tileY,
+                   settings.discontinuity > 1 ? settings.discontinuity : 1, samples);
     for (size_t t = 0; t < forest.trees.size(); ++t)
         forEachPacket(
             forest, t, samples, tracer, settings,

@@ -17,8 +17,8 @@
 #include "relume/estimator/estimator.h"
 #include "relume/estimator/records.h"
 #include "relume/precompute/gather.h"
-#include "relume/precompute/gbuffer.h"
 #include "relume/precompute/trees.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 
@@ -30,6 +30,20 @@ std::atomic<bool> gPrecomputeInterrupt{false};
 
 float defaultClampDistance(const Scene& scene) {
     return 0.01f * scene.bounds.diagonal();
+}
+
+const QualityPreset* qualityPreset(const std::string& name) {
+    static const QualityPreset kPresets[] = {
+        // The defaults: fastest to a first look.
+        {"preview", 1, 1, 0.01f, 0, false, 0, 0},
+        // Final frames: antialiased (4 G-buffer samples, 16 for the direct
+        // light), a clamp of 5 % of the diagonal whose removed energy the
+        // compensation restores, stratified keys, 16 trees per key.
+        {"final", 4, 16, 0.05f, 8, true, 16, 0},
+    };
+    for (const QualityPreset& p : kPresets)
+        if (name == p.name) return &p;
+    return nullptr;
 }
 
 namespace {
@@ -149,8 +163,10 @@ BuildSettings recordedSettings(const PrecomputeSettings& s, const std::vector<Ke
     b.maxDepth = s.maxDepth;
     b.clampDistance = static_cast<double>(s.clampDistance);
     b.discontinuity = s.discontinuity;
+    b.compensationRays = s.clampDistance > 0.0f ? s.compensationRays : 0;
     b.seed = s.seed;
     b.dependent = s.dependent;
+    b.stratified = s.stratified;
     b.scenePath = std::filesystem::absolute(scenePath).lexically_normal().string();
     return b;
 }
@@ -172,6 +188,7 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     shoot.maxDepth = s.maxDepth;
     shoot.seed = s.seed;
     shoot.dependent = s.dependent;
+    shoot.stratified = s.stratified;
     shoot.threads = threads;
     shoot.firstKey = firstKey;
     in.forest = shootForest(scene, *in.tracer, keys, shoot);
@@ -193,6 +210,23 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
 
     in.gather.maxGeometryTerm = maxGeometryTerm(s);
     in.gather.discontinuity = s.discontinuity;
+    if (s.compensationRays > 0 && s.clampDistance > 0.0f) {
+        t = Clock::now();
+        const GBuffer& g = in.gbuffer;
+        arena.execute([&] {
+            in.compensation = std::make_unique<Compensation>(buildCompensation(
+                scene, *in.tracer, g.samples.size(),
+                [&](size_t i, glm::vec3& p, glm::vec3& n, glm::vec3& a) {
+                    const GBufferSample& gs = g.samples[i];
+                    p = gs.position, n = gs.normal, a = gs.albedo;
+                    return gs.valid();
+                },
+                s.clampDistance, s.compensationRays, s.seed));
+        });
+        in.gather.compensation = in.compensation.get();
+        report.compensationPoints = in.compensation->points.size();
+        report.seconds.compensation = since(t);
+    }
     return in;
 }
 

@@ -21,10 +21,10 @@
 #include "relume/core/memory.h"
 #include "relume/core/parse.h"
 #include "relume/precompute/gather.h"
-#include "relume/precompute/gbuffer.h"
 #include "relume/precompute/precompute.h"
 #include "relume/precompute/trees.h"
 #include "relume/scene/error.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/limits.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
@@ -236,6 +236,10 @@ int precomputeMain(int argc, const char* const* argv) {
                    "scene diagonal; 0 turns the clamp off)");
         args.value("--discontinuity", "N",
                    "interleaved NxN gathering with a geometry-aware filter (0 = off)");
+        args.value("--compensation", "N",
+                   "bias compensation: N short rays per G-buffer sample carry the light the clamp "
+                   "removes near corners, so the clamp costs no energy (default 0: off; needs a "
+                   "clamp)");
         args.value("--seed", "S", "random seed (default 1)");
         args.value("--threads", "T", "worker threads (default: all cores)");
         args.value("--frames", "F",
@@ -246,6 +250,16 @@ int precomputeMain(int argc, const char* const* argv) {
         args.value("--keys-json", "FILE",
                    "keys from a JSON list {\"keys\": [{\"pos\": [x,y,z]}, ...]}");
         args.flag("--dependent", "dependent sampling: every key reuses the same random numbers");
+        args.value("--quality", "NAME",
+                   "preview (the defaults) or final: the defaults of --spp, --trees-per-key, "
+                   "--clamp, --compensation, --stratify, --direct-spp and --discontinuity for "
+                   "that use (flags given override them; docs/precompute.md)");
+        args.value("--direct-spp", "N",
+                   "camera samples per pixel of the direct layer, recorded as relume-player's "
+                   "default (it traces them when it opens the cache; 0: the G-buffer's)");
+        args.flag("--stratify",
+                  "stratified emission: each key's trees cover its sphere evenly (rotated "
+                  "Hammersley points; unbiased, less noise than independent directions)");
         args.flag("--dry-run", "print the predicted ray counts, cache size and time, and exit");
         args.flag("--force", "overwrite an existing cache");
         args.flag(
@@ -272,21 +286,39 @@ int precomputeMain(int argc, const char* const* argv) {
         if (!args.has("-o") && !args.has("--dry-run"))
             throw UsageError("-o", "a cache directory is required");
 
+        const QualityPreset* preset = qualityPreset("preview");
+        if (args.has("--quality")) {
+            preset = qualityPreset(args.get("--quality"));
+            if (!preset)
+                throw UsageError("--quality",
+                                 "expected preview or final, got '" + args.get("--quality") + "'");
+            if (args.has("--append") || args.has("--append-to"))
+                throw UsageError("--quality", "an append keeps the cache's own settings");
+        }
         PrecomputeSettings s;
         if (args.has("--resolution")) parseResolution(args.get("--resolution"), s.width, s.height);
         // The reader's limit: a cache the player would refuse is never written.
-        s.samplesPerPixel = static_cast<int>(args.integer(
-            "--spp", 1, 1, static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
-        auto treesPerKey = static_cast<uint32_t>(args.integer("--trees-per-key", 1, 1, 1000000));
+        s.samplesPerPixel = static_cast<int>(
+            args.integer("--spp", preset->samplesPerPixel, 1,
+                         static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
+        auto treesPerKey = static_cast<uint32_t>(
+            args.integer("--trees-per-key", static_cast<long>(preset->treesPerKey), 1, 1000000));
         s.split = static_cast<uint32_t>(args.integer("--split", 10, 1, 100000));
         s.maxDepth = static_cast<uint32_t>(args.integer("--max-depth", 0, 0, 1000000));
-        s.discontinuity = static_cast<int>(args.integer("--discontinuity", 0, 0, 8));
+        s.discontinuity =
+            static_cast<int>(args.integer("--discontinuity", preset->discontinuity, 0, 8));
         if (s.discontinuity == 1) s.discontinuity = 0;
         if (s.discontinuity > 0 && kTileSize % s.discontinuity != 0)
             throw UsageError("--discontinuity", "N must divide the 32-pixel tile: 2, 4 or 8");
+        s.compensationRays = static_cast<uint32_t>(
+            args.integer("--compensation", static_cast<long>(preset->compensationRays), 0, 64));
+        const int directSpp = static_cast<int>(
+            args.integer("--direct-spp", preset->directSamplesPerPixel, 0,
+                         static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
         s.seed = static_cast<uint64_t>(args.integer("--seed", 1, 0, LONG_MAX));
         s.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         s.dependent = args.has("--dependent");
+        s.stratified = args.has("--stratify") || preset->stratified;
         s.quiet = args.has("--quiet");
         s.syncToDisk = !args.has("--no-sync");
         s.segmentBytes = static_cast<uint64_t>(args.integer("--segment-mb", 64, 1, 1 << 20)) << 20;
@@ -344,14 +376,20 @@ int precomputeMain(int argc, const char* const* argv) {
             keep("--max-depth", s.maxDepth != base.maxDepth, std::to_string(base.maxDepth));
             keep("--discontinuity", s.discontinuity != base.discontinuity,
                  std::to_string(base.discontinuity));
+            keep("--compensation", s.compensationRays != base.compensationRays,
+                 std::to_string(base.compensationRays));
             keep("--seed", s.seed != base.seed, std::to_string(base.seed));
             keep("--dependent", s.dependent != base.dependent,
                  base.dependent ? "dependent sampling" : "independent sampling");
+            keep("--stratify", s.stratified != base.stratified,
+                 base.stratified ? "stratified emission" : "unstratified emission");
             s.width = base.width, s.height = base.height;
             s.samplesPerPixel = base.samplesPerPixel;
             s.split = base.split, s.maxDepth = base.maxDepth;
             s.discontinuity = base.discontinuity;
+            s.compensationRays = base.compensationRays;
             s.seed = base.seed, s.dependent = base.dependent;
+            s.stratified = base.stratified;
             appendTo = base;
         }
         // The G-buffer in memory and as cache records, and the tile images in flight.
@@ -367,7 +405,8 @@ int precomputeMain(int argc, const char* const* argv) {
         Camera camera = cameraFromArgs(scene, args);
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
         requireTreeBudget(args, keys, treesPerKey, s);
-        double clamp = args.number("--clamp", static_cast<double>(defaultClampDistance(scene)));
+        double clamp = args.number(
+            "--clamp", static_cast<double>(preset->clampFraction * scene.bounds.diagonal()));
         if (!(clamp >= 0)) throw UsageError("--clamp", "must be >= 0");
         if (!(clamp <= kMaxCoordinate))
             throw UsageError("--clamp",
@@ -382,6 +421,9 @@ int precomputeMain(int argc, const char* const* argv) {
             clamp = appendTo->clampDistance;
         }
         s.clampDistance = static_cast<float>(clamp);  // 0: no clamp
+        if (s.compensationRays > 0 && !(s.clampDistance > 0.0f))
+            throw UsageError("--compensation",
+                             "compensates the clamp: it needs a clamp distance above 0");
 
         if (args.has("--dry-run")) return dryRun(scene, camera, keys.keys, s);
 
@@ -391,6 +433,7 @@ int precomputeMain(int argc, const char* const* argv) {
         recorded.albedoOverride = loadOptions.albedoOverride;
         recorded.shardIndex = s.shardIndex;
         recorded.shardCount = s.shardCount;
+        recorded.directSamplesPerPixel = appendTo ? appendTo->directSamplesPerPixel : directSpp;
         const std::string cacheDir = args.get("-o");
         bool resume = false;
         namespace fs = std::filesystem;
@@ -498,6 +541,16 @@ int precomputeMain(int argc, const char* const* argv) {
             raySeconds > 0 ? static_cast<double>(rays) * 1e-6 / raySeconds : 0.0, r.seconds.load,
             r.seconds.shoot, r.seconds.denominators, r.seconds.gbuffer, r.seconds.gather,
             r.seconds.total);
+        if (s.compensationRays > 0)
+            std::fprintf(
+                stderr,
+                "  compensation: %d ray(s) per G-buffer sample, %llu chain points "
+                "(%.2f per sample) in %.2f s\n",
+                static_cast<int>(s.compensationRays),
+                static_cast<unsigned long long>(r.compensationPoints),
+                samples ? static_cast<double>(r.compensationPoints) / static_cast<double>(samples)
+                        : 0.0,
+                r.seconds.compensation);
         return 0;
     });
 }

@@ -20,6 +20,24 @@ uint64_t treeStream(uint32_t key, uint32_t indexInKey, bool dependent) {
                      : (static_cast<uint64_t>(key) << 32) | indexInKey;
 }
 
+glm::vec2 stratifiedEmissionSample(uint32_t j, uint32_t n, const glm::vec2& shift) {
+    uint32_t bits = j;  // φ2(j): j's bits mirrored about the binary point
+    bits = (bits << 16u) | (bits >> 16u);
+    bits = ((bits & 0x00ff00ffu) << 8u) | ((bits & 0xff00ff00u) >> 8u);
+    bits = ((bits & 0x0f0f0f0fu) << 4u) | ((bits & 0xf0f0f0f0u) >> 4u);
+    bits = ((bits & 0x33333333u) << 2u) | ((bits & 0xccccccccu) >> 2u);
+    bits = ((bits & 0x55555555u) << 1u) | ((bits & 0xaaaaaaaau) >> 1u);
+    const double radical = static_cast<double>(bits) * 0x1p-32;
+    const double a = static_cast<double>(j) / static_cast<double>(n) + static_cast<double>(shift.x);
+    const double b = radical + static_cast<double>(shift.y);
+    // In [0, 1): float rounding of a value just under 1 could give 1.
+    auto wrap = [](double v) {
+        const float f = static_cast<float>(v - std::floor(v));
+        return f < 1.0f ? f : 0x1.fffffep-1f;
+    };
+    return {wrap(a), wrap(b)};
+}
+
 namespace {
 
 struct SurfacePoint {
@@ -40,9 +58,15 @@ bool traceToSurface(const Scene& scene, const RayTracer& tracer, const glm::vec3
 
 // Shoots one tree into `vpls`; returns rays traced.
 uint64_t shootTree(const Scene& scene, const RayTracer& tracer, const Key& key,
-                   const ShootSettings& s, Rng& rng, Tree& tree, std::vector<Vpl>& vpls) {
+                   const ShootSettings& s, const glm::vec2* stratifiedShift, Rng& rng, Tree& tree,
+                   std::vector<Vpl>& vpls) {
     uint64_t rays = 1;
     float u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+    if (stratifiedShift) {
+        // u1, u2 are still drawn above: the rest of the tree's stream is unchanged.
+        const glm::vec2 u = stratifiedEmissionSample(tree.indexInKey, key.trees, *stratifiedShift);
+        u1 = u.x, u2 = u.y;
+    }
     tree.omega0 = sampleEmission(key.light, u0, u1, u2);
     SurfacePoint x1;
     if (!traceToSurface(scene, tracer, key.light.positionWorld, tree.omega0, x1)) return rays;
@@ -88,6 +112,14 @@ Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vecto
     // Each tree writes its VPLs to its own vector; they are concatenated in
     // tree order afterwards, so the layout is independent of scheduling.
     std::vector<std::vector<Vpl>> perTree(forest.trees.size());
+    // Each key's rotation of its stratified samples (one for all keys under
+    // dependent sampling, which reuses the random numbers).
+    std::vector<glm::vec2> shifts(keys.size());
+    for (uint32_t k = 0; k < keys.size(); ++k) {
+        Rng rng(s.seed ^ 0x7374726174ull, s.dependent ? 0 : k);  // "strat"
+        const float a = rng.uniform();
+        shifts[k] = glm::vec2(a, rng.uniform());
+    }
     std::atomic<uint64_t> rays{0};
     tbb::task_arena arena(s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency());
     arena.execute([&] {
@@ -97,8 +129,9 @@ Forest shootForest(const Scene& scene, const RayTracer& tracer, const std::vecto
                               for (size_t i = r.begin(); i < r.end(); ++i) {
                                   Tree& t = forest.trees[i];
                                   Rng rng(s.seed, treeStream(t.key, t.indexInKey, s.dependent));
-                                  local +=
-                                      shootTree(scene, tracer, keys[t.key], s, rng, t, perTree[i]);
+                                  local += shootTree(scene, tracer, keys[t.key], s,
+                                                     s.stratified ? &shifts[t.key] : nullptr, rng,
+                                                     t, perTree[i]);
                               }
                               rays += local;
                           });

@@ -5,9 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include "relume/estimator/compensation.h"
 #include "relume/estimator/estimator.h"
 #include "relume/precompute/gather.h"
-#include "relume/precompute/gbuffer.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/precompute/keys.h"
 #include "relume/precompute/trees.h"
 #include "relume/scene/emission.h"
@@ -128,113 +129,227 @@ bool nearAnotherSurface(const RayTracer& tracer, const glm::vec3& x, const glm::
 
 }  // namespace
 
-// With reuse off and many trees, the indirect layer of a key frame matches
-// relume-reference's indirect layer of the same frame, away from the corners
-// that the clamp darkens.
-//
-// Estimate: L_ind(x) = Σ_{s of key f} I / (n_f · pl_f) · I_s(x) (no reuse).
+namespace {
+
+// The no-reuse estimate of a key frame against relume-reference, block by
+// block (docs/estimator.md, "No reuse"):
+//   L_ind(x) = Σ_{s of key f} I / (n_f · pl_f) · I_s(x) [+ the compensation's
+//   light-dependent part, which is the same for every tree].
 // Both sides are unbiased estimates of the same pixel integral (the reference
-// with 1024 paths per pixel, the VPLs with 3000 trees of split 10 gathered
-// at 4 G-buffer samples per pixel); the
-// comparison is over 6×6-pixel blocks of a 24×24 image. Tolerances: 4 % on
-// the mean over all unclamped pixels (measured: within ±1.5 % over four shot
-// seeds), and every block within 4 standard errors of its tree-sampling noise
-// (plus 1 % for the reference's own noise): a false alarm has probability
-// ~1e-4 per block, while a factor such as π or a missing bounce (≥ 15 %
-// everywhere) is tens of standard errors. Seeds are fixed: deterministic.
-TEST(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
-    test::TempDir dir;
-    defaultCornellScene(4).write(dir.file("box.gltf"));
-    Scene scene = loadGltf(dir.file("box.gltf"));
-    RayTracer tracer(scene);
-    const Camera& camera = scene.camera();
-    const PunctualLight light = scene.light().at(scene.light().frameTimes()[0]);
-    const int res = 24, spp = 4;
-    const uint32_t trees = 3000;
+// with 1024 paths per pixel, the VPLs with 3000 trees of split 10 gathered at
+// 4 G-buffer samples per pixel); the comparison is over 6×6-pixel blocks of a
+// 24×24 image. Tolerances: 4 % on the mean over the pixels compared, and
+// every block within 4 standard errors of its tree-sampling noise (plus 1 %
+// for the reference's own noise): a false alarm has probability ~1e-4 per
+// block, while a factor such as π or a missing bounce (≥ 15 % everywhere) is
+// tens of standard errors. Seeds are fixed: deterministic.
+struct TransportCheck {
+    double meanError = 0, worstSigmas = 0, worstBlock = 0;
+    int pixels = 0, blocks = 0;
+};
 
-    std::vector<Key> keys = {Key{light, trees, 0.0}};
-    ShootSettings shoot;
-    shoot.seed = 5;
-    Forest forest = shootForest(scene, tracer, keys, shoot);
-    GBuffer gbuffer = renderGBuffer(scene, tracer, camera, res, res, spp, 5);
-    GatherSettings gather;
-    const float clampDistance = 0.05f;  // G_max = 400 / m²
-    gather.maxGeometryTerm = 1.0f / (clampDistance * clampDistance);
-    TileImages tile;
-    gatherTile(forest, gbuffer, tracer, gather, 0, 0, tile);
+class Transport : public ::testing::Test {
+  protected:
+    static constexpr int kRes = 24, kSpp = 4;
+    static constexpr uint32_t kTrees = 3000;
 
-    // No-reuse weights: I / (n_f · pl_f) = 4π I / n_f for an isotropic key.
-    const glm::vec3 w = light.intensityWattsPerSr * (4.0f * kPi / static_cast<float>(trees));
-    ImageRGB estimate(res, res);
-    for (size_t t = 0; t < forest.trees.size(); ++t)
-        for (int y = 0; y < res; ++y)
-            for (int x = 0; x < res; ++x)
-                estimate.at(x, y) += w * tile.rgb[t * kTileSize * kTileSize + y * kTileSize + x];
+    void SetUp() override {
+        defaultCornellScene(4).write(dir_.file("box.gltf"));
+        scene_ = loadGltf(dir_.file("box.gltf"));
+        tracer_ = std::make_unique<RayTracer>(scene_);
+        light_ = scene_.light().at(scene_.light().frameTimes()[0]);
+        std::vector<Key> keys = {Key{light_, kTrees, 0.0}};
+        ShootSettings shoot;
+        shoot.seed = 5;
+        forest_ = shootForest(scene_, *tracer_, keys, shoot);
+        gbuffer_ = renderGBuffer(scene_, *tracer_, scene_.camera(), kRes, kRes, kSpp, 5);
+        ReferenceSettings rs;
+        rs.width = rs.height = kRes;
+        rs.samplesPerPixel = 1024;
+        rs.seed = 77;
+        rs.quiet = true;
+        reference_ = renderReference(scene_, *tracer_, scene_.camera(), light_, rs);
+    }
 
-    ReferenceSettings rs;
-    rs.width = rs.height = res;
-    rs.samplesPerPixel = 1024;
-    rs.seed = 77;
-    rs.quiet = true;
-    ReferenceImage reference = renderReference(scene, tracer, camera, light, rs);
-
-    // Pixels free of clamp bias: no G-buffer sample has another surface within 2 × clampDistance.
-    std::vector<bool> clean(static_cast<size_t>(res * res), true);
-    Rng probe(3, 0);
-    for (int y = 0; y < res; ++y)
-        for (int x = 0; x < res; ++x)
-            for (int k = 0; k < spp; ++k) {
-                const GBufferSample& s = gbuffer.pixel(x, y)[k];
-                if (s.valid() &&
-                    nearAnotherSurface(tracer, s.position, s.normal, 2.0f * clampDistance, probe))
-                    clean[static_cast<size_t>(y * res + x)] = false;
-            }
-    // Per 6×6 block: the estimate E = Σ_t b_t is a sum over iid trees, so its
-    // standard error comes from the spread of the per-tree block sums b_t.
-    double sumEst = 0, sumRef = 0, worstSigmas = 0, worstBlock = 0;
-    int cleanPixels = 0, blocks = 0;
-    std::vector<double> perTree(forest.trees.size());
-    for (int by = 0; by < res; by += 6)
-        for (int bx = 0; bx < res; bx += 6) {
-            double e = 0, r = 0;
-            int count = 0;
-            std::fill(perTree.begin(), perTree.end(), 0.0);
-            for (int y = by; y < by + 6; ++y)
-                for (int x = bx; x < bx + 6; ++x) {
-                    if (!clean[static_cast<size_t>(y * res + x)]) continue;
-                    for (size_t t = 0; t < forest.trees.size(); ++t) {
-                        glm::vec3 v = w * tile.rgb[t * kTileSize * kTileSize +
-                                                   static_cast<size_t>(y * kTileSize + x)];
-                        perTree[t] += static_cast<double>(v.x + v.y + v.z);
-                    }
-                    const glm::vec3& rv = reference.indirect.at(x, y);
-                    r += static_cast<double>(rv.x + rv.y + rv.z);
-                    ++count;
+    // Whether every G-buffer sample of pixel (x, y) is free of surfaces within `radius`.
+    std::vector<bool> pixelsAwayFromSurfaces(float radius) const {
+        std::vector<bool> clean(static_cast<size_t>(kRes * kRes), true);
+        Rng probe(3, 0);
+        for (int y = 0; y < kRes; ++y)
+            for (int x = 0; x < kRes; ++x)
+                for (int k = 0; k < kSpp; ++k) {
+                    const GBufferSample& s = gbuffer_.pixel(x, y)[k];
+                    if (s.valid() &&
+                        nearAnotherSurface(*tracer_, s.position, s.normal, radius, probe))
+                        clean[static_cast<size_t>(y * kRes + x)] = false;
                 }
-            double mean = 0, var = 0;
-            for (double b : perTree) e += b;
-            mean = e / static_cast<double>(perTree.size());
-            for (double b : perTree) var += (b - mean) * (b - mean);
-            double standardError = std::sqrt(var * static_cast<double>(perTree.size()) /
-                                             static_cast<double>(perTree.size() - 1));
-            sumEst += e, sumRef += r, cleanPixels += count;
-            if (count >= 18 && r > 0) {
-                // 1 % of the reference stands for its own (smaller) noise.
-                worstSigmas = std::max(worstSigmas, std::abs(e - r) / (standardError + 0.01 * r));
-                worstBlock = std::max(worstBlock, std::abs(e / r - 1.0));
-                ++blocks;
+        return clean;
+    }
+
+    // The light-dependent part of the compensation, as relume-player adds it:
+    // Σ_j T_j (ρ_j/π) E(y_j) / spp over the chain points of each pixel's samples.
+    ImageRGB compensationOfTheLight(const Compensation& c) const {
+        ImageRGB image(kRes, kRes);
+        for (size_t i = 0; i + 1 < c.begin.size(); ++i)
+            for (uint32_t j = 0; j < c.count(i); ++j) {
+                const CompensationPoint& p = c.of(i)[j];
+                if (!tracer_->visible(p.position, p.normal, light_.positionWorld)) continue;
+                image.pixels[i / kSpp] += light_.irradianceAt(p.position, p.normal) * p.throughput *
+                                          p.albedo * (kInvPi / static_cast<float>(kSpp));
             }
+        return image;
+    }
+
+    // The estimate over a set of pixels, its standard error and the reference.
+    struct Sum {
+        double estimate = 0, standardError = 0, reference = 0;
+        int pixels = 0;
+        double sigmas() const {  // 1 % of the reference stands for its own (smaller) noise
+            return std::abs(estimate - reference) / (standardError + 0.01 * reference);
         }
-    ASSERT_GT(cleanPixels, res * res / 3);
-    ASSERT_GE(blocks, 10);
-    double meanError = sumEst / sumRef - 1.0;
-    EXPECT_LT(std::abs(meanError), 0.04) << "mean relative error " << meanError;
-    EXPECT_LT(worstSigmas, 4.0) << "worst block is " << worstSigmas << " standard errors off";
-    RecordProperty("worst_block_sigmas", std::to_string(worstSigmas));
-    RecordProperty("mean_relative_error", std::to_string(meanError));
-    RecordProperty("worst_block_relative_error", std::to_string(worstBlock));
-    RecordProperty("clean_pixels", std::to_string(cleanPixels));
-    RecordProperty("blocks", std::to_string(blocks));
+    };
+    // The estimate E = Σ_t b_t (+ the extra image) is a sum over iid trees, so
+    // its standard error comes from the spread of the per-tree sums b_t.
+    Sum sumOver(const TileImages& tile, const std::vector<bool>& use, const ImageRGB* extra, int x0,
+                int y0, int size) const {
+        // No-reuse weights: I / (n_f · pl_f) = 4π I / n_f for an isotropic key.
+        const glm::vec3 w = light_.intensityWattsPerSr * (4.0f * kPi / static_cast<float>(kTrees));
+        Sum out;
+        std::vector<double> perTree(forest_.trees.size(), 0.0);
+        for (int y = y0; y < y0 + size; ++y)
+            for (int x = x0; x < x0 + size; ++x) {
+                if (!use[static_cast<size_t>(y * kRes + x)]) continue;
+                for (size_t t = 0; t < forest_.trees.size(); ++t) {
+                    glm::vec3 v = w * tile.rgb[t * kTileSize * kTileSize +
+                                               static_cast<size_t>(y * kTileSize + x)];
+                    perTree[t] += static_cast<double>(v.x + v.y + v.z);
+                }
+                if (extra) {
+                    const glm::vec3& xv = extra->at(x, y);
+                    out.estimate += static_cast<double>(xv.x + xv.y + xv.z);
+                }
+                const glm::vec3& rv = reference_.indirect.at(x, y);
+                out.reference += static_cast<double>(rv.x + rv.y + rv.z);
+                ++out.pixels;
+            }
+        double mean = 0, var = 0;
+        for (double b : perTree) out.estimate += b, mean += b;
+        mean /= static_cast<double>(perTree.size());
+        for (double b : perTree) var += (b - mean) * (b - mean);
+        out.standardError = std::sqrt(var * static_cast<double>(perTree.size()) /
+                                      static_cast<double>(perTree.size() - 1));
+        return out;
+    }
+
+    TileImages gather(const GatherSettings& settings) const {
+        TileImages tile;
+        gatherTile(forest_, gbuffer_, *tracer_, settings, 0, 0, tile);
+        return tile;
+    }
+
+    // Per 6×6 block of the pixels `use`, and over all of them.
+    TransportCheck check(const TileImages& tile, const std::vector<bool>& use,
+                         const ImageRGB* extra) const {
+        TransportCheck out;
+        for (int by = 0; by < kRes; by += 6)
+            for (int bx = 0; bx < kRes; bx += 6) {
+                const Sum b = sumOver(tile, use, extra, bx, by, 6);
+                if (b.pixels >= 18 && b.reference > 0) {
+                    out.worstSigmas = std::max(out.worstSigmas, b.sigmas());
+                    out.worstBlock =
+                        std::max(out.worstBlock, std::abs(b.estimate / b.reference - 1.0));
+                    ++out.blocks;
+                }
+            }
+        const Sum all = sumOver(tile, use, extra, 0, 0, kRes);
+        out.meanError = all.estimate / all.reference - 1.0;
+        out.pixels = all.pixels;
+        return out;
+    }
+
+    void record(const char* tag, const TransportCheck& c) {
+        const std::string t(tag);
+        RecordProperty(t + "_worst_block_sigmas", std::to_string(c.worstSigmas));
+        RecordProperty(t + "_mean_relative_error", std::to_string(c.meanError));
+        RecordProperty(t + "_worst_block_relative_error", std::to_string(c.worstBlock));
+        RecordProperty(t + "_pixels", std::to_string(c.pixels));
+    }
+
+    test::TempDir dir_;
+    Scene scene_;
+    std::unique_ptr<RayTracer> tracer_;
+    PunctualLight light_;
+    Forest forest_;
+    GBuffer gbuffer_;
+    ReferenceImage reference_;
+};
+
+}  // namespace
+
+// With reuse off and many trees, the indirect layer of a key frame matches
+// relume-reference's indirect layer away from the corners that the clamp
+// darkens (no G-buffer sample within 2 × the clamp distance of another surface).
+TEST_F(Transport, NoReuseIndirectMatchesTheReferencePathTracer) {
+    GatherSettings settings;
+    const float clampDistance = 0.05f;  // G_max = 400 / m²
+    settings.maxGeometryTerm = 1.0f / (clampDistance * clampDistance);
+    const TransportCheck c =
+        check(gather(settings), pixelsAwayFromSurfaces(2.0f * clampDistance), nullptr);
+    ASSERT_GT(c.pixels, kRes * kRes / 3);
+    ASSERT_GE(c.blocks, 10);
+    EXPECT_LT(std::abs(c.meanError), 0.04) << "mean relative error " << c.meanError;
+    EXPECT_LT(c.worstSigmas, 4.0) << "worst block is " << c.worstSigmas << " standard errors off";
+    record("clean", c);
+}
+
+// With bias compensation (estimator/compensation.h: the tree images gather at
+// the chain points too, and the light's part is added as the player does),
+// the match holds in every pixel, corners and creases included, with a clamp
+// of a fifth of the box. The pixels near other surfaces (within 2 × the clamp
+// distance), taken together, are within 4 standard errors of the reference;
+// without the compensation the same pixels are more than 4 standard errors
+// dark (measured: −9.4 %, 4.5 σ; compensated +1.8 %, 0.8 σ).
+TEST_F(Transport, CompensatedIndirectMatchesTheReferenceInTheCornersToo) {
+    const float clampDistance = 0.4f;  // G_max = 6.25 / m²; the box is 2 m wide
+    GatherSettings settings;
+    settings.maxGeometryTerm = 1.0f / (clampDistance * clampDistance);
+    const std::vector<bool> every(static_cast<size_t>(kRes * kRes), true);
+    std::vector<bool> near = pixelsAwayFromSurfaces(0.5f * clampDistance);
+    for (size_t i = 0; i < near.size(); ++i) near[i] = !near[i];
+    const TileImages clampedTile = gather(settings);
+    const Sum clampedNear = sumOver(clampedTile, near, nullptr, 0, 0, kRes);
+    ASSERT_GT(clampedNear.pixels, kRes * kRes / 4);
+    EXPECT_GT(clampedNear.sigmas(), 4.0) << "the test cannot see the clamp's bias";
+
+    const Compensation c = buildCompensation(
+        scene_, *tracer_, gbuffer_.samples.size(),
+        [&](size_t i, glm::vec3& p, glm::vec3& n, glm::vec3& a) {
+            const GBufferSample& s = gbuffer_.samples[i];
+            p = s.position, n = s.normal, a = s.albedo;
+            return s.valid();
+        },
+        clampDistance, 16, 5);
+    settings.compensation = &c;
+    const TileImages tile = gather(settings);
+    const ImageRGB ofTheLight = compensationOfTheLight(c);
+    const Sum compensatedNear = sumOver(tile, near, &ofTheLight, 0, 0, kRes);
+    EXPECT_LT(compensatedNear.sigmas(), 4.0)
+        << "near other surfaces: " << compensatedNear.estimate / compensatedNear.reference - 1.0
+        << " off, " << compensatedNear.sigmas() << " standard errors";
+    const TransportCheck all = check(tile, every, &ofTheLight);
+    ASSERT_GE(all.blocks, 14);
+    EXPECT_LT(std::abs(all.meanError), 0.04) << "mean relative error " << all.meanError;
+    EXPECT_LT(all.worstSigmas, 4.0)
+        << "worst block is " << all.worstSigmas << " standard errors off";
+    std::printf(
+        "near: clamped %+.4f (%.1f sigma), compensated %+.4f (%.1f sigma); all: mean %+.4f, worst "
+        "block %.1f sigma\n",
+        clampedNear.estimate / clampedNear.reference - 1.0, clampedNear.sigmas(),
+        compensatedNear.estimate / compensatedNear.reference - 1.0, compensatedNear.sigmas(),
+        all.meanError, all.worstSigmas);
+    record("compensated", all);
+    RecordProperty("near_clamped_sigmas", std::to_string(clampedNear.sigmas()));
+    RecordProperty("near_compensated_sigmas", std::to_string(compensatedNear.sigmas()));
 }
 
 // The 4×4 discontinuity buffer traces 1/16 of the shadow rays and, after the

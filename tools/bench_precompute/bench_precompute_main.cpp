@@ -24,7 +24,7 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/precompute/gather.h"
-#include "relume/precompute/gbuffer.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/precompute/precompute.h"
 #include "relume/precompute/trees.h"
 #include "relume/scene/ray_tracer.h"

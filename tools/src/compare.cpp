@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <stdexcept>
 
@@ -89,19 +90,25 @@ nlohmann::json metricsJson(const ImageMetrics& m) {
     return {{"rmse", m.rmse},
             {"relativeMse", m.relativeMse},
             {"maxError", m.maxError},
-            {"maxAt", {m.maxX, m.maxY}}};
+            {"maxAt", {m.maxX, m.maxY}},
+            {"worstShare0p1", m.worstShare0p1},
+            {"worstShare1", m.worstShare1},
+            {"meanRatio", m.meanRatio}};
 }
 
 void printHeader(bool sequence) {
-    std::printf("| %slayer | RMSE | relative MSE | max error | at pixel |\n",
-                sequence ? "frame | " : "");
-    std::printf("| %s--- | ---: | ---: | ---: | ---: |\n", sequence ? "---: | " : "");
+    std::printf(
+        "| %slayer | RMSE | relative MSE | max error | at pixel | worst 0.1 %% | worst 1 %% "
+        "| mean ratio |\n",
+        sequence ? "frame | " : "");
+    std::printf("| %s--- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+                sequence ? "---: | " : "");
 }
 
 void printRow(const std::string& frame, const std::string& layer, const ImageMetrics& m) {
-    std::printf("| %s%s | %.6e | %.6e | %.6e | %d,%d |\n",
+    std::printf("| %s%s | %.6e | %.6e | %.6e | %d,%d | %.4f | %.4f | %.5f |\n",
                 frame.empty() ? "" : (frame + " | ").c_str(), layer.c_str(), m.rmse, m.relativeMse,
-                m.maxError, m.maxX, m.maxY);
+                m.maxError, m.maxX, m.maxY, m.worstShare0p1, m.worstShare1, m.meanRatio);
 }
 
 }  // namespace
@@ -109,7 +116,8 @@ void printRow(const std::string& frame, const std::string& layer, const ImageMet
 ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b, double epsilon) {
     requireSameSize(a, b);
     ImageMetrics m;
-    double squared = 0, relative = 0;
+    double squared = 0, relative = 0, sumA = 0, sumB = 0;
+    std::vector<double> perPixel(a.pixels.size(), 0.0);
     for (int y = 0; y < a.height; ++y)
         for (int x = 0; x < a.width; ++x) {
             const glm::vec3& pa = a.at(x, y);
@@ -118,6 +126,9 @@ ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b, double epsilon)
                 const double ref = static_cast<double>(pb[c]);
                 const double d = static_cast<double>(pa[c]) - ref;
                 squared += d * d;
+                perPixel[static_cast<size_t>(y) * static_cast<size_t>(a.width) +
+                         static_cast<size_t>(x)] += d * d;
+                sumA += static_cast<double>(pa[c]), sumB += ref;
                 relative += d * d / (ref * ref + epsilon);
                 if (std::abs(d) > m.maxError || std::isnan(d)) {
                     m.maxError = std::isnan(d) ? std::nan("") : std::abs(d);
@@ -129,6 +140,19 @@ ImageMetrics compareImages(const ImageRGB& a, const ImageRGB& b, double epsilon)
     if (n > 0) {
         m.rmse = std::sqrt(squared / n);
         m.relativeMse = relative / n;
+    }
+    if (sumB != 0) m.meanRatio = sumA / sumB;
+    if (squared > 0 && !perPixel.empty()) {
+        std::sort(perPixel.begin(), perPixel.end(), std::greater<double>());
+        auto share = [&](double fraction) {
+            const size_t count = std::max<size_t>(
+                1, static_cast<size_t>(fraction * static_cast<double>(perPixel.size())));
+            double top = 0;
+            for (size_t i = 0; i < count; ++i) top += perPixel[i];
+            return top / squared;
+        };
+        m.worstShare0p1 = share(0.001);
+        m.worstShare1 = share(0.01);
     }
     return m;
 }

@@ -35,8 +35,15 @@ struct BuildSettings {
     uint32_t maxDepth = 0;       // most vertices per child path; 0 = unlimited
     double clampDistance = 0.0;  // G_max = 1/clampDistance² (scene units, m); 0 = no clamp
     int discontinuity = 0;       // n×n interleaved gathering; 0 = off
+    // Bias-compensation rays per G-buffer sample (estimator/compensation.h);
+    // 0 = off. The player adds the light-dependent part when it is set.
+    uint32_t compensationRays = 0;
+    // Camera samples per pixel the player's direct layer takes by default
+    // (its own, traced when it opens the cache); 0: the G-buffer's samples.
+    int directSamplesPerPixel = 0;
     uint64_t seed = 0;
-    bool dependent = false;  // every key reused the same random numbers
+    bool dependent = false;   // every key reused the same random numbers
+    bool stratified = false;  // stratified emission: a key's trees cover its sphere evenly
     KeySource keys;
     // Where the player finds the geometry by default (absolute; its hash is
     // checked against the cache's). Empty: not recorded.

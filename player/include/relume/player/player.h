@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "relume/cache_format/format.h"
 #include "relume/core/image.h"
 #include "relume/estimator/key.h"
 #include "relume/estimator/tree.h"
@@ -38,6 +39,7 @@ enum class CompactState;
 }  // namespace cache
 class Scene;
 class RayTracer;
+struct Compensation;
 
 struct PlayerOptions {
     std::string scenePath;  // empty: the scene recorded in the cache's settings
@@ -49,6 +51,12 @@ struct PlayerOptions {
     // built by relume-compact) when it has a current one; false (--exact):
     // always the full combine of every tree's image.
     bool useCompact = true;
+    // Camera samples per pixel of the direct layer: −1, the cache's recorded
+    // default (relume-precompute --direct-spp, --quality final); 0, the
+    // G-buffer's own samples; N > 0, N stratified samples per pixel that the
+    // player traces when it opens the cache (antialiased edges for N above
+    // the G-buffer's; the same pixel filter).
+    int directSamplesPerPixel = -1;
 };
 
 struct FrameTiming {
@@ -187,6 +195,16 @@ class CachePlayer {
     cache::CompactState compactState() const { return compactState_; }
     const cache::CompactFile* compactFile() const { return compactFile_.get(); }
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
+    // The light-dependent part of the bias compensation (docs/estimator.md,
+    // "Bias compensation"): at every chain point y_j of the cache's
+    // compensation chains, T_j · (ρ_{y_j}/π) · E_l(y_j), E_l the lights'
+    // direct irradiance, averaged over the pixel's samples. Part of the
+    // indirect layer; black when the cache was built without --compensation.
+    ImageRGB compensation(const std::vector<PunctualLight>& lights) const;
+    // Whether the cache's images hold a compensation (the player adds this part).
+    bool compensates() const { return compensation_ != nullptr; }
+    // Camera samples per pixel of the direct layer.
+    uint32_t directSamplesPerPixel() const { return directSpp_; }
 
     // Runs `job` in the player's own thread pool (TBB arena): a frame written
     // this way, from another thread, while the next frame renders, takes one
@@ -217,6 +235,13 @@ class CachePlayer {
     cache::CompactState compactState_{};
     struct Compact;  // the compact part decoded to float, with per-thread scratch
     std::unique_ptr<Compact> compact_;
+    // The compensation chains (rebuilt from the G-buffer and the build's
+    // seed: the same points the precompute gathered); null when off.
+    std::unique_ptr<Compensation> compensation_;
+    std::vector<uint32_t> compensatedSamples_;  // samples with at least one chain point
+    // The direct layer's own camera samples (empty: the G-buffer's) and their count per pixel.
+    std::vector<cache::GBufferSample> directSamples_;
+    uint32_t directSpp_ = 0;
 };
 
 // The command-line program relume-player; returns the exit code.

@@ -16,6 +16,7 @@
 namespace relume {
 
 class RayTracer;
+struct Compensation;
 struct Forest;
 struct GBuffer;
 
@@ -30,6 +31,11 @@ struct GatherSettings {
     // whose geometry is similar (normals within ~25°, each other's point within
     // ~3° of the tangent plane), scaled by n² / (number similar). 0 or 1: off.
     int discontinuity = 0;
+    // Bias compensation (estimator/compensation.h): the chain points of every
+    // G-buffer sample, gathered as extra receivers of the sample's pixel with
+    // weight T_j. Not owned; null or empty: off. With the discontinuity buffer
+    // a chain point takes its pixel's class and no block mates.
+    const Compensation* compensation = nullptr;
 };
 
 // Per-tree images of one tile: tree t's pixel (px, py) of the tile is

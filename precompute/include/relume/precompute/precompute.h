@@ -11,10 +11,11 @@
 #include <vector>
 
 #include "relume/estimator/build_settings.h"
+#include "relume/estimator/compensation.h"
 #include "relume/precompute/gather.h"
-#include "relume/precompute/gbuffer.h"
 #include "relume/precompute/keys.h"
 #include "relume/precompute/trees.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 
 namespace relume {
@@ -31,8 +32,12 @@ struct PrecomputeSettings {
     // default is defaultClampDistance(scene).
     float clampDistance = 0.0f;
     int discontinuity = 0;  // n×n interleaved gathering; 0 = off
+    // Bias compensation: short rays per G-buffer sample that estimate what the
+    // clamp removes (estimator/compensation.h); 0 = off. Needs a clamp.
+    uint32_t compensationRays = 0;
     uint64_t seed = 1;
     bool dependent = false;
+    bool stratified = false;  // stratified emission (ShootSettings::stratified)
     int threads = 0;
     uint64_t segmentBytes = uint64_t{64} << 20;  // segment size at which a commit happens
     bool quiet = false;
@@ -50,13 +55,31 @@ uint32_t shardFirstTree(uint32_t trees, uint32_t shard, uint32_t shards);
 // Default clamp distance: 1 % of the scene's bounding-box diagonal.
 float defaultClampDistance(const Scene& scene);
 
+// relume-precompute --quality NAME: the defaults of the flags a user would
+// otherwise tune (docs/precompute.md, "Quality presets", has the measurements
+// they come from). Flags given explicitly override them.
+struct QualityPreset {
+    const char* name;
+    int samplesPerPixel;        // --spp
+    uint32_t treesPerKey;       // --trees-per-key
+    float clampFraction;        // --clamp, as a fraction of the scene's diagonal
+    uint32_t compensationRays;  // --compensation
+    bool stratified;            // --stratify
+    int directSamplesPerPixel;  // --direct-spp (recorded for the player; 0: the G-buffer's)
+    int discontinuity;          // --discontinuity
+};
+// "preview" (the plain defaults) or "final"; null for any other name.
+const QualityPreset* qualityPreset(const std::string& name);
+
 struct PhaseTimes {
-    double load = 0, shoot = 0, denominators = 0, gbuffer = 0, gather = 0, total = 0;
+    double load = 0, shoot = 0, denominators = 0, gbuffer = 0, compensation = 0, gather = 0,
+           total = 0;
 };
 
 struct PrecomputeReport {
     PhaseTimes seconds;
     uint64_t shootRays = 0, denominatorRays = 0, gbufferRays = 0, gatherRays = 0;
+    uint64_t compensationPoints = 0;  // chain points gathered as extra receivers
     uint64_t tilesGathered = 0, tilesTotal = 0, tilesResumed = 0;
     uint64_t cacheBytes = 0;
     uint64_t rgbeClamped = 0;
@@ -93,6 +116,7 @@ struct GatherInputs {
     std::unique_ptr<RayTracer> tracer;
     Forest forest;
     GBuffer gbuffer;
+    std::unique_ptr<Compensation> compensation;  // gather.compensation points here
     GatherSettings gather;
 };
 

@@ -53,6 +53,12 @@ struct ShootSettings {
     uint32_t maxDepth = 0;  // most vertices per child path; 0 = no limit (unbiased)
     uint64_t seed = 1;
     bool dependent = false;  // every key reuses the same random numbers
+    // Stratified emission: tree j of a key's n draws its direction from the
+    // 2D Hammersley point (j/n, φ2(j)) shifted by the key's own uniform random
+    // offset (Cranley–Patterson rotation; docs/estimator.md, "Stratified
+    // emission"). Every tree is still distributed as pl_k on its own, so the
+    // estimator is unchanged; the key's trees cover the sphere evenly.
+    bool stratified = false;
     int threads = 0;
     // Shoot only the trees of keys[firstKey..]: an appended layer's keys, whose
     // trees get the streams of their global key index, as in one build of all keys.
@@ -63,6 +69,11 @@ struct ShootSettings {
 // gives every (key, tree) its own stream; dependent sampling gives tree j of
 // every key the same stream (the paper's dependent sampling).
 uint64_t treeStream(uint32_t key, uint32_t indexInKey, bool dependent);
+
+// The emission sample (u1, u2) of tree j of n of a stratified key with the
+// rotation `shift`: (frac(j/n + shift.x), frac(φ2(j) + shift.y)), φ2 the
+// base-2 radical inverse.
+glm::vec2 stratifiedEmissionSample(uint32_t j, uint32_t n, const glm::vec2& shift);
 
 // Shoots every tree of keys[settings.firstKey..] (Tree::key: the index in
 // `keys`); the result does not depend on the thread count.

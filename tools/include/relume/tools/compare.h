@@ -24,6 +24,13 @@ namespace relume {
 struct ImageMetrics {
     double rmse = 0, relativeMse = 0, maxError = 0;
     int maxX = 0, maxY = 0;  // pixel of the maximum error
+    // Where the error sits: the share of the squared error (summed over the
+    // channels per pixel) held by the worst 0.1 % and 1 % of the pixels
+    // (at least one pixel each). 0 when A equals B. A spotty estimate
+    // concentrates it; uniform noise gives little more than 0.001 and 0.01.
+    double worstShare0p1 = 0, worstShare1 = 0;
+    // Mean of A over mean of B (all channels); 0 when B's mean is 0.
+    double meanRatio = 0;
 };
 
 inline constexpr double kRelativeMseEpsilon = 1e-4;

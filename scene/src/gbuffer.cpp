@@ -1,4 +1,4 @@
-#include "relume/precompute/gbuffer.h"
+#include "relume/scene/gbuffer.h"
 
 #include <numeric>
 

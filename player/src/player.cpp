@@ -401,6 +401,10 @@ ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
     return image;
 }
 
+uint64_t CachePlayer::compensationPoints() const {
+    return compensation_ ? compensation_->points.size() : 0;
+}
+
 ImageRGB CachePlayer::compensation(const std::vector<PunctualLight>& lights) const {
     ImageRGB image(width(), height());
     if (!compensation_ || compensatedSamples_.empty()) return image;

@@ -287,6 +287,36 @@ TEST(BuildSettings, JsonIsSortedCompactAndRoundTrips) {
     EXPECT_FALSE(moved.sameBuildAs(s));
 }
 
+// The quality settings are written only when on, so a cache built without
+// them keeps its bytes; each is part of the build except the player's
+// direct-sample default, which changes no stored image.
+TEST(BuildSettings, QualityFieldsAreWrittenOnlyWhenOn) {
+    const BuildSettings s = exampleSettings();
+    BuildSettings q = s;
+    q.compensationRays = 8;
+    q.stratified = true;
+    q.directSamplesPerPixel = 16;
+    const std::string text = toJson(q);
+    EXPECT_NE(text.find("\"compensationRays\":8"), std::string::npos) << text;
+    EXPECT_NE(text.find("\"stratified\":true"), std::string::npos) << text;
+    EXPECT_NE(text.find("\"directSpp\":16"), std::string::npos) << text;
+    EXPECT_EQ(toJson(s).find("compensationRays"), std::string::npos);
+    EXPECT_EQ(toJson(s).find("stratified"), std::string::npos);
+    EXPECT_EQ(toJson(s).find("directSpp"), std::string::npos);
+    const BuildSettings back = buildSettingsFromJson(text, "c");
+    EXPECT_EQ(back.compensationRays, 8u);
+    EXPECT_TRUE(back.stratified);
+    EXPECT_EQ(back.directSamplesPerPixel, 16);
+    EXPECT_TRUE(back.sameBuildAs(q));
+    BuildSettings other = q;
+    other.compensationRays = 4;
+    EXPECT_FALSE(other.sameBuildAs(q));
+    other = q, other.stratified = false;
+    EXPECT_FALSE(other.sameBuildAs(q));
+    other = q, other.directSamplesPerPixel = 0;
+    EXPECT_TRUE(other.sameBuildAs(q));
+}
+
 TEST(BuildSettings, MissingFieldsKeepDefaultsAndBadOnesNameTheField) {
     BuildSettings partial = buildSettingsFromJson("{\"scene\": \"/a.gltf\"}", "c.relume");
     EXPECT_EQ(partial.scenePath, "/a.gltf");
@@ -308,6 +338,43 @@ TEST(BuildSettings, MissingFieldsKeepDefaultsAndBadOnesNameTheField) {
               "c.relume: settings.keys.box: expected 6 numbers");
     EXPECT_EQ(errorOf("{\"dependent\": 1}"),
               "c.relume: settings.dependent: expected true or false");
+}
+
+// relume-player rebuilds the compensation chains the precompute gathered at
+// (estimator/compensation.h): the same points from the stored G-buffer and
+// the seed, so the cache need not store them; and it adds their light part
+// to the indirect layer only (the direct layer is the uncompensated cache's).
+TEST_F(Estimator, ThePlayerRebuildsThePrecomputesCompensationChains) {
+    PrecomputeSettings s;
+    s.width = 32, s.height = 32, s.samplesPerPixel = 2, s.quiet = true, s.syncToDisk = false;
+    s.threads = 2;
+    s.clampDistance = 0.3f;
+    const std::string plain = dir_.file("plain"), compensated = dir_.file("compensated");
+    runPrecompute(scene_, scene_.camera(), keys_, s, plain,
+                  recordedSettings(s, keys_, dir_.file("box.gltf")), false);
+    s.compensationRays = 4;
+    const PrecomputeReport r =
+        runPrecompute(scene_, scene_.camera(), keys_, s, compensated,
+                      recordedSettings(s, keys_, dir_.file("box.gltf")), false);
+    ASSERT_GT(r.compensationPoints, 100u);
+    PlayerOptions o;
+    o.threads = 2;
+    CachePlayer a(plain, o), b(compensated, o);
+    EXPECT_FALSE(a.compensates());
+    ASSERT_TRUE(b.compensates());
+    EXPECT_EQ(b.compensationPoints(), r.compensationPoints);
+    const std::vector<PunctualLight> lights = {keys_[0].light};
+    const Frame fa = a.render(lights), fb = b.render(lights);
+    EXPECT_EQ(fa.direct.pixels, fb.direct.pixels);
+    double ia = 0, ib = 0;
+    for (size_t i = 0; i < fa.indirect.pixels.size(); ++i)
+        ia += static_cast<double>(fa.indirect.pixels[i].x),
+            ib += static_cast<double>(fb.indirect.pixels[i].x);
+    EXPECT_GT(ib, ia * 1.01) << "the compensation restores what the clamp removed";
+    const ImageRGB part = b.compensation(lights);
+    double sum = 0;
+    for (const glm::vec3& p : part.pixels) sum += static_cast<double>(p.x);
+    EXPECT_GT(sum, 0.0);
 }
 
 // The cache the precompute writes and the player reads agree with the

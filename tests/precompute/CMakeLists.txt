@@ -46,6 +46,10 @@ relume_precompute_error(box_inverted "--keys-box: expected x0,y0,z0,x1,y1,z1 wit
 relume_precompute_error(missing_scene "missing\\.gltf: file: cannot open" ${work}/missing.gltf -o ${work}/x)
 relume_precompute_error(no_output "-o: a cache directory is required" ${valid})
 relume_precompute_error(albedo_range "--albedo: each channel must be in \\[0, 1\\]" ${valid} -o ${work}/x --albedo -1,0,0)
+relume_precompute_error(quality_unknown "--quality: expected preview or final, got 'best'" ${valid} -o ${work}/x --quality best)
+relume_precompute_error(compensation_without_clamp "--compensation: compensates the clamp: it needs a clamp distance above 0" ${valid} -o ${work}/x --compensation 4 --clamp 0)
+relume_precompute_error(compensation_range "--compensation: expected an integer in \\[0, 64\\]" ${valid} -o ${work}/x --compensation 65)
+relume_precompute_error(quality_with_append "--quality: an append keeps the cache's own settings" ${valid} -o ${work}/x --append --quality final)
 relume_precompute_error(resume_nothing "--resume: there is no cache to resume" ${valid} -o ${work}/never-built --resume)
 relume_precompute_error(not_a_cache "exists and is not a relume cache" ${valid} -o ${CMAKE_CURRENT_SOURCE_DIR} --resolution 8x8)
 # Tree counts a cache cannot hold, and builds that would not fit in memory, refused before

@@ -8,10 +8,10 @@
 #include "relume/estimator/compensation.h"
 #include "relume/estimator/estimator.h"
 #include "relume/precompute/gather.h"
-#include "relume/scene/gbuffer.h"
 #include "relume/precompute/keys.h"
 #include "relume/precompute/trees.h"
 #include "relume/scene/emission.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
@@ -84,6 +84,42 @@ TEST_F(CornellBox, ShootingIsIndependentOfTheThreadCount) {
     ASSERT_EQ(one.vpls.size(), two.vpls.size());
     for (size_t i = 0; i < one.vpls.size(); ++i)
         EXPECT_EQ(one.vpls[i].position, two.vpls[i].position);
+}
+
+// Stratified emission (--stratify): the n trees of a key take one stratum
+// each of both sample coordinates (n a power of two: the rotated Hammersley
+// set is a (0, 1)-net in each), and a rotation moves every point uniformly,
+// so each tree on its own is still distributed as pl_k.
+TEST(StratifiedEmission, EachTreeTakesItsOwnStratumOfBothCoordinates) {
+    for (uint32_t n : {1u, 8u, 64u, 256u}) {
+        const glm::vec2 shift(0.37f, 0.81f);
+        std::vector<int> a(n, 0), b(n, 0);
+        for (uint32_t j = 0; j < n; ++j) {
+            const glm::vec2 u = stratifiedEmissionSample(j, n, shift);
+            ASSERT_GE(u.x, 0.0f);
+            ASSERT_LT(u.x, 1.0f);
+            ASSERT_GE(u.y, 0.0f);
+            ASSERT_LT(u.y, 1.0f);
+            ++a[static_cast<size_t>(u.x * static_cast<float>(n))];
+            ++b[static_cast<size_t>(u.y * static_cast<float>(n))];
+        }
+        for (uint32_t i = 0; i < n; ++i) {
+            EXPECT_EQ(a[i], 1) << "n " << n << " stratum " << i;
+            EXPECT_EQ(b[i], 1) << "n " << n << " stratum " << i;
+        }
+    }
+    // Over uniform rotations, tree j's sample is uniform: mean 1/2, variance 1/12.
+    Rng rng(4, 0);
+    double sum = 0, squares = 0;
+    const int rotations = 20000;
+    for (int i = 0; i < rotations; ++i) {
+        const float x = rng.uniform(), y = rng.uniform();
+        const float u = stratifiedEmissionSample(5, 16, glm::vec2(x, y)).y;
+        sum += static_cast<double>(u), squares += static_cast<double>(u) * static_cast<double>(u);
+    }
+    const double mean = sum / rotations, variance = squares / rotations - mean * mean;
+    EXPECT_NEAR(mean, 0.5, 0.01);  // 5 standard errors (0.002)
+    EXPECT_NEAR(variance, 1.0 / 12.0, 0.005);
 }
 
 TEST(SpotEmission, DensityIntegratesToOneAndSamplingFollowsIt) {

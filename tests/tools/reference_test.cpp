@@ -3,10 +3,14 @@
 
 #include <gtest/gtest.h>
 
+#include "relume/player/player.h"
+#include "relume/precompute/keys.h"
+#include "relume/precompute/precompute.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
+#include "relume/tools/compare.h"
 #include "relume/tools/reference.h"
 #include "test_support.h"
 
@@ -238,4 +242,44 @@ TEST(ReferenceOnSharedScene, CeilingAboveTheLightMatchesTheAnalyticRadiance) {
     double got = static_cast<double>(img.direct.at(px, py).x);
     EXPECT_NEAR(got, expected, 0.01 * expected);
     RecordProperty("relative_error", std::to_string(std::abs(got - expected) / expected));
+}
+
+// Clean edges (relume-player --direct-spp): a direct layer traced at 16
+// samples per pixel when the cache opens is closer to relume-reference's
+// direct layer (1024 paths per pixel, the same box pixel filter) than the
+// G-buffer's single sample per pixel, whose error sits on the edges; both
+// have the same mean. Fixed seeds: deterministic.
+TEST(DirectSamples, MoreDirectSamplesThanTheGBufferAntialiasTheEdges) {
+    test::TempDir dir;
+    defaultCornellScene(4).write(dir.file("box.gltf"));
+    Scene scene = loadGltf(dir.file("box.gltf"));
+    RayTracer tracer(scene);
+    const std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 1);
+    PrecomputeSettings s;
+    s.width = 48, s.height = 48, s.quiet = true, s.syncToDisk = false, s.threads = 2;
+    s.clampDistance = defaultClampDistance(scene);
+    const std::string cacheDir = dir.file("cache");
+    runPrecompute(scene, scene.camera(), keys, s, cacheDir,
+                  recordedSettings(s, keys, dir.file("box.gltf")), false);
+    const PunctualLight light = keys[0].light;
+    ReferenceSettings rs;
+    rs.width = rs.height = 48;
+    rs.samplesPerPixel = 1024;
+    rs.quiet = true;
+    const ReferenceImage reference = renderReference(scene, tracer, scene.camera(), light, rs);
+    PlayerOptions o;
+    o.threads = 2;
+    CachePlayer gbufferSamples(cacheDir, o);
+    o.directSamplesPerPixel = 16;
+    CachePlayer ownSamples(cacheDir, o);
+    EXPECT_EQ(gbufferSamples.directSamplesPerPixel(), 1u);
+    EXPECT_EQ(ownSamples.directSamplesPerPixel(), 16u);
+    const ImageRGB a = gbufferSamples.direct({light}), b = ownSamples.direct({light});
+    const ImageMetrics ma = compareImages(a, reference.direct),
+                       mb = compareImages(b, reference.direct);
+    EXPECT_LT(mb.rmse, 0.5 * ma.rmse) << "16 samples " << mb.rmse << ", 1 sample " << ma.rmse;
+    EXPECT_NEAR(mb.meanRatio, 1.0, 0.01);
+    EXPECT_NEAR(ma.meanRatio, 1.0, 0.03);
+    RecordProperty("rmse_1spp", std::to_string(ma.rmse));
+    RecordProperty("rmse_16spp", std::to_string(mb.rmse));
 }

@@ -203,6 +203,8 @@ class CachePlayer {
     ImageRGB compensation(const std::vector<PunctualLight>& lights) const;
     // Whether the cache's images hold a compensation (the player adds this part).
     bool compensates() const { return compensation_ != nullptr; }
+    // The chain points rebuilt on opening (0 without compensation).
+    uint64_t compensationPoints() const;
     // Camera samples per pixel of the direct layer.
     uint32_t directSamplesPerPixel() const { return directSpp_; }
 

@@ -137,7 +137,19 @@ relume_inspect_test(no_command ${expect} "arguments: expected CACHE COMMAND" ${i
 # The evaluation report end to end, at toy size (the real reports are in docs/evaluation).
 add_test(NAME cli.evaluate_writes_a_report
   COMMAND $<TARGET_FILE:relume-evaluate> ${RELUME_DEFAULT_SCENE} -o ${CMAKE_CURRENT_BINARY_DIR}/eval
-    --resolution 16x16 --frames 4 --reference-trees 2 --seeds 2 --no-path-tracer)
+    --resolution 16x16 --frames 4 --reference-trees 2 --seeds 2 --no-path-tracer --parts A,B,C)
+# Part D at toy size: its table, and its references kept for the next run.
+add_test(NAME cli.evaluate_equal_time
+  COMMAND $<TARGET_FILE:relume-evaluate> ${RELUME_DEFAULT_SCENE} -o ${CMAKE_CURRENT_BINARY_DIR}/eval-d
+    --parts D --d-resolution 16x16 --d-frames 1,24 --reference-spp 64 --tracer-spp 4,16)
+set_tests_properties(cli.evaluate_equal_time PROPERTIES LABELS cli)
+add_test(NAME cli.evaluate_equal_time_report
+  COMMAND ${CMAKE_COMMAND} -E cat ${CMAKE_CURRENT_BINARY_DIR}/eval-d/equal-time.md
+    ${CMAKE_CURRENT_BINARY_DIR}/eval-d/references/cornell-box-16x16-spp64-seed1-frame0024.exr)
+set_tests_properties(cli.evaluate_equal_time_report PROPERTIES DEPENDS cli.evaluate_equal_time
+  PASS_REGULAR_EXPRESSION "path tracer 16 spp.*\\| 24 \\| \\*\\*[0-9.e-]+\\*\\* \\|")
+relume_cli_error(evaluate.bad_parts "--parts: expected letters among A,B,C,D, got 'E'" $<TARGET_FILE:relume-evaluate> ${RELUME_DEFAULT_SCENE} -o ${CMAKE_CURRENT_BINARY_DIR}/eval-x --parts E)
+relume_cli_error(evaluate.bad_frame "--d-frames: frame 99 is not among the animation's 24" $<TARGET_FILE:relume-evaluate> ${RELUME_DEFAULT_SCENE} -o ${CMAKE_CURRENT_BINARY_DIR}/eval-x --parts D --d-resolution 8x8 --d-frames 99)
 add_test(NAME cli.evaluate_report_exists
   COMMAND ${CMAKE_COMMAND} -E cat ${CMAKE_CURRENT_BINARY_DIR}/eval/report.md ${CMAKE_CURRENT_BINARY_DIR}/eval/rmse-per-frame.svg
     ${CMAKE_CURRENT_BINARY_DIR}/eval/flicker-per-frame.svg)

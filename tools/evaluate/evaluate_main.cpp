@@ -13,13 +13,18 @@
 //  C. The bias check: on three frames, the reuse estimate averaged over
 //     seeds, the high-sample no-reuse estimate and relume-reference's path-
 //     traced indirect layer.
-// All comparisons are on the indirect layer (the direct layer is exact and
-// identical in every variant).
+//  D. Final quality at equal time: relume-precompute --quality final's build
+//     of the whole animation, played and written, against relume-reference
+//     at high samples per pixel on a few frames, next to relume-reference's
+//     own error at lower sample counts and its times (equal-time.md).
+// Parts A–C compare the indirect layer (the direct layer is exact and
+// identical in every variant); part D the combined frame, and each layer.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -30,6 +35,7 @@
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
 #include "relume/player/player.h"
+#include "relume/precompute/keys.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
@@ -145,6 +151,217 @@ std::string sig4(double v) {
     return fmt::format("{:.4g}", v);
 }
 
+// ---- Part D helpers.
+
+ImageRGB sum(const ImageRGB& a, const ImageRGB& b) {
+    ImageRGB out = a;
+    for (size_t i = 0; i < out.pixels.size(); ++i) out.pixels[i] += b.pixels[i];
+    return out;
+}
+
+// The pixels of the strongest edges of `image`: the top `fraction` by the
+// magnitude of the luminance gradient (central differences, borders left out).
+std::vector<bool> strongestEdges(const ImageRGB& image, double fraction) {
+    const int w = image.width, h = image.height;
+    auto lum = [&](int x, int y) {
+        const glm::vec3& p = image.at(x, y);
+        return 0.2126 * static_cast<double>(p.x) + 0.7152 * static_cast<double>(p.y) +
+               0.0722 * static_cast<double>(p.z);
+    };
+    std::vector<double> g(image.pixels.size(), -1.0);
+    for (int y = 1; y + 1 < h; ++y)
+        for (int x = 1; x + 1 < w; ++x) {
+            const double gx = lum(x + 1, y) - lum(x - 1, y), gy = lum(x, y + 1) - lum(x, y - 1);
+            g[static_cast<size_t>(y) * static_cast<size_t>(w) + static_cast<size_t>(x)] =
+                std::sqrt(gx * gx + gy * gy);
+        }
+    std::vector<double> sorted = g;
+    const size_t count =
+        std::max<size_t>(1, static_cast<size_t>(fraction * static_cast<double>(g.size())));
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(count - 1), sorted.end(),
+                     std::greater<double>());
+    const double threshold = sorted[count - 1];
+    std::vector<bool> edge(g.size());
+    for (size_t i = 0; i < g.size(); ++i) edge[i] = g[i] >= threshold && g[i] > 0.0;
+    return edge;
+}
+
+// RMSE over the pixels `mask` (all channels).
+double maskedRmse(const ImageRGB& a, const ImageRGB& b, const std::vector<bool>& mask) {
+    double s = 0;
+    size_t n = 0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        if (!mask[i]) continue;
+        const glm::vec3 d = a.pixels[i] - b.pixels[i];
+        s += static_cast<double>(d.x * d.x + d.y * d.y + d.z * d.z);
+        n += 3;
+    }
+    return n ? std::sqrt(s / static_cast<double>(n)) : 0.0;
+}
+
+// relume-reference's frame at `spp`, from `dir` when an earlier run left it
+// there (same scene file name, resolution, spp, seed and frame), else rendered
+// and kept. Seconds: the render's (0 when read).
+ReferenceImage referenceFrame(const Context& c, const RayTracer& tracer, const std::string& dir,
+                              const PunctualLight& light, size_t frame, int spp, uint64_t seed,
+                              int width, int height) {
+    const std::string path =
+        fmt::format("{}/{}-{}x{}-spp{}-seed{}-frame{:04d}.exr", dir,
+                    fs::path(c.scenePath).stem().string(), width, height, spp, seed, frame);
+    ReferenceImage r;
+    if (fs::exists(path)) {
+        auto layers = readExr(path);
+        if (layers.count("direct") && layers.count("indirect") && layers["direct"].width == width &&
+            layers["direct"].height == height) {
+            r.direct = layers["direct"], r.indirect = layers["indirect"];
+            r.combined = sum(r.direct, r.indirect);
+            return r;
+        }
+    }
+    ReferenceSettings rs;
+    rs.width = width, rs.height = height, rs.samplesPerPixel = spp, rs.seed = seed;
+    rs.threads = c.threads, rs.quiet = true;
+    r = renderReference(c.scene, tracer, c.camera, light, rs);
+    fs::create_directories(dir);
+    writeExr(path, {{"", &r.combined}, {"direct", &r.direct}, {"indirect", &r.indirect}});
+    return r;
+}
+
+struct PartD {
+    int width = 300, height = 300;
+    std::vector<size_t> frames;  // 1-based; empty: first, middle, last
+    int referenceSpp = 16384;
+    std::vector<int> tracerSpp = {256, 1024, 4096};
+    std::string referenceDir;
+};
+
+// Part D: writes REPORT/equal-time.md.
+void equalTime(const Context& c, const PartD& d) {
+    const SceneLight& light = c.scene.light();
+    const QualityPreset& final = *qualityPreset("final");
+    std::vector<Key> keys = keysFromAnimation(light, light.frameTimes(), final.treesPerKey);
+    std::vector<size_t> frames = d.frames;
+    if (frames.empty()) frames = {1, (keys.size() + 1) / 2, keys.size()};
+    for (size_t f : frames)
+        if (f < 1 || f > keys.size())
+            throw UsageError("--d-frames", fmt::format("frame {} is not among the animation's {}",
+                                                       f, keys.size()));
+    // relume: the whole animation, precompute, playback and file writing, timed together.
+    std::printf("D: relume-precompute --quality final of %zu keys at %dx%d...\n", keys.size(),
+                d.width, d.height);
+    PrecomputeSettings s;
+    s.width = d.width, s.height = d.height, s.threads = c.threads, s.quiet = true;
+    s.samplesPerPixel = final.samplesPerPixel;
+    s.clampDistance = final.clampFraction * c.scene.bounds.diagonal();
+    s.compensationRays = final.compensationRays;
+    s.stratified = final.stratified;
+    s.discontinuity = final.discontinuity;
+    const std::string cacheDir = c.scratch + "/d", framesDir = c.scratch + "/d-frames";
+    fs::remove_all(cacheDir);
+    fs::remove_all(framesDir);
+    fs::create_directories(framesDir);
+    BuildSettings recorded = recordedSettings(s, keys, c.scenePath);
+    recorded.program = "relume-evaluate";
+    recorded.directSamplesPerPixel = final.directSamplesPerPixel;
+    const auto start = Clock::now();
+    runPrecompute(c.scene, c.camera, keys, s, cacheDir, recorded, false);
+    const double precomputeSeconds = since(start);
+    std::vector<Frame> measured(frames.size());
+    {
+        PlayerOptions o;
+        o.threads = c.threads;
+        CachePlayer player(cacheDir, o);
+        const std::vector<PunctualLight> lights = player.keyLights();
+        for (size_t k = 0; k < lights.size(); ++k) {
+            Frame f = player.render({lights[k]});
+            const ImageRGB combined = sum(f.direct, f.indirect);
+            writeExr(fmt::format("{}/frame_{:04d}.exr", framesDir, k + 1),
+                     {{"", &combined}, {"direct", &f.direct}, {"indirect", &f.indirect}});
+            for (size_t i = 0; i < frames.size(); ++i)
+                if (frames[i] == k + 1) measured[i] = std::move(f);
+        }
+    }
+    const double totalSeconds = since(start);
+    const double playSeconds = totalSeconds - precomputeSeconds;
+    fs::remove_all(cacheDir);
+    fs::remove_all(framesDir);
+
+    RayTracer tracer(c.scene);
+    std::ostringstream md;
+    md << "# Final quality at equal time: " << fs::path(c.scenePath).filename().string() << "\n\n"
+       << "relume: `relume-precompute --quality final` (" << keys.size() << " keys × "
+       << final.treesPerKey << " trees, " << final.samplesPerPixel
+       << " G-buffer samples per pixel, clamp " << 100.0 * static_cast<double>(final.clampFraction)
+       << " % of the diagonal with " << final.compensationRays
+       << " compensation rays, stratified emission, " << final.directSamplesPerPixel
+       << " direct samples per pixel) of the whole animation at " << d.width << "×" << d.height
+       << ", every frame played and written as EXR: **" << fmt::format("{:.1f}", totalSeconds)
+       << " s** in all (precompute " << fmt::format("{:.1f}", precomputeSeconds)
+       << " s, playback and writing " << fmt::format("{:.1f}", playSeconds) << " s for "
+       << keys.size() << " frames), on " << (c.threads > 0 ? std::to_string(c.threads) : "all")
+       << " threads.\n\n"
+       << "Errors are against relume-reference at " << d.referenceSpp
+       << " samples per pixel (seed 1); the path tracer's own rows are independent renders "
+          "(seed 2) at fewer samples, with their times per frame. RMSE of the combined frame "
+          "(W/(sr·m²), all channels); \"worst 0.1 %\" is the share of the indirect layer's "
+          "squared error held by its worst 0.1 % of pixels; \"edges\" is the RMSE on the 10 % "
+          "of pixels with the strongest gradient of the reference, over the frame's RMSE.\n\n"
+       << "| frame | relume RMSE | relume direct RMSE | relume indirect RMSE | worst 0.1 % | "
+          "indirect mean / reference | edges |";
+    for (int spp : d.tracerSpp) md << " path tracer " << spp << " spp: RMSE (s) |";
+    md << "\n| ---: | ---: | ---: | ---: | ---: | ---: | ---: |";
+    for (size_t i = 0; i < d.tracerSpp.size(); ++i) md << " ---: |";
+    md << "\n";
+    bool rmseGoal = true, spotGoal = true, meanGoal = true;
+    const bool has1024 =
+        std::find(d.tracerSpp.begin(), d.tracerSpp.end(), 1024) != d.tracerSpp.end();
+    double worstShare = 0, worstMean = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+        const size_t f = frames[i];
+        const PunctualLight& l = keys[f - 1].light;
+        std::printf("D: frame %zu: reference at %d spp...\n", f, d.referenceSpp);
+        const ReferenceImage ref =
+            referenceFrame(c, tracer, d.referenceDir, l, f, d.referenceSpp, 1, d.width, d.height);
+        const ImageRGB relume = sum(measured[i].direct, measured[i].indirect);
+        const ImageMetrics all = compareImages(relume, ref.combined),
+                           direct = compareImages(measured[i].direct, ref.direct),
+                           indirect = compareImages(measured[i].indirect, ref.indirect);
+        const std::vector<bool> edges = strongestEdges(ref.combined, 0.10);
+        md << "| " << f << " | **" << sig4(all.rmse) << "** | " << sig4(direct.rmse) << " | "
+           << sig4(indirect.rmse) << " | " << sig4(indirect.worstShare0p1) << " | "
+           << fmt::format("{:.4f}", indirect.meanRatio) << " | "
+           << sig4(maskedRmse(relume, ref.combined, edges) / all.rmse) << " |";
+        worstShare = std::max(worstShare, indirect.worstShare0p1);
+        worstMean = std::max(worstMean, std::abs(indirect.meanRatio - 1.0));
+        spotGoal = spotGoal && indirect.worstShare0p1 <= 0.03;
+        meanGoal = meanGoal && std::abs(indirect.meanRatio - 1.0) <= 0.005;
+        for (int spp : d.tracerSpp) {
+            std::printf("D: frame %zu: path tracer at %d spp...\n", f, spp);
+            ReferenceSettings rs;
+            rs.width = d.width, rs.height = d.height, rs.samplesPerPixel = spp, rs.seed = 2;
+            rs.threads = c.threads, rs.quiet = true;
+            const ReferenceImage pt = renderReference(c.scene, tracer, c.camera, l, rs);
+            const double e = compareImages(pt.combined, ref.combined).rmse;
+            md << " " << sig4(e) << " (" << fmt::format("{:.2f}", pt.seconds) << ") |";
+            if (spp == 1024 && all.rmse > e) rmseGoal = false;
+        }
+        md << "\n";
+    }
+    md << "\nGoals: the animation in under 80 s (" << fmt::format("{:.1f}", totalSeconds)
+       << " s: " << (totalSeconds < 80.0 ? "met" : "not met")
+       << "); every measured frame's RMSE no larger than the path tracer's at 1024 spp ("
+       << (!has1024   ? "not measured: no 1024-spp row"
+           : rmseGoal ? "met"
+                      : "not met")
+       << "); the worst 0.1 % of pixels hold at most 3 % of the indirect squared error (worst "
+       << fmt::format("{:.1f}", 100.0 * worstShare) << " %: " << (spotGoal ? "met" : "not met")
+       << "); the indirect mean within 0.5 % of the reference's (worst "
+       << fmt::format("{:.2f}", 100.0 * worstMean) << " % off: " << (meanGoal ? "met" : "not met")
+       << ").\n";
+    std::ofstream(c.out + "/equal-time.md") << md.str();
+    std::printf("wrote %s/equal-time.md\n", c.out.c_str());
+}
+
 }  // namespace
 }  // namespace relume
 
@@ -163,6 +380,16 @@ int main(int argc, char** argv) {
         args.value("--seeds", "S", "seeds averaged in the bias check (default 32)");
         args.value("--threads", "T", "threads (default: all cores)");
         args.flag("--no-path-tracer", "skip relume-reference in the bias check");
+        args.value("--parts", "LIST", "which parts to run: any of A,B,C,D (default all)");
+        args.value("--d-resolution", "WxH", "part D's image size (default 300x300)");
+        args.value("--d-frames", "LIST",
+                   "part D's frames, 1-based (default: the first, middle and last)");
+        args.value("--reference-spp", "N", "part D's reference samples per pixel (default 16384)");
+        args.value("--tracer-spp", "LIST",
+                   "part D's path-tracer rows, samples per pixel (default 256,1024,4096)");
+        args.value("--reference-dir", "DIR",
+                   "where part D keeps its reference frames and finds those of an earlier run "
+                   "(default REPORT/references)");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "a report folder is required");
         log::setVerbose(false);
@@ -176,6 +403,42 @@ int main(int argc, char** argv) {
         const auto refTrees =
             static_cast<uint32_t>(args.integer("--reference-trees", 64, 2, 100000));
         const int seeds = static_cast<int>(args.integer("--seeds", 32, 2, 1000));
+        auto listOf = [&](const char* flag, const std::string& text) {
+            std::vector<long> out;
+            std::stringstream in(text);
+            std::string item;
+            while (std::getline(in, item, ',')) {
+                char* end = nullptr;
+                const long v = std::strtol(item.c_str(), &end, 10);
+                if (item.empty() || *end != '\0' || v < 1 || v > 1000000)
+                    throw UsageError(flag,
+                                     "expected a comma-separated list of positive integers, "
+                                     "got '" +
+                                         text + "'");
+                out.push_back(v);
+            }
+            if (out.empty()) throw UsageError(flag, "expected at least one value");
+            return out;
+        };
+        std::string parts = args.has("--parts") ? args.get("--parts") : "A,B,C,D";
+        for (char ch : parts)
+            if (ch != ',' && (ch < 'A' || ch > 'D'))
+                throw UsageError("--parts", "expected letters among A,B,C,D, got '" + parts + "'");
+        auto runs = [&](char part) { return parts.find(part) != std::string::npos; };
+        PartD d;
+        if (args.has("--d-resolution"))
+            parseResolution(args.get("--d-resolution"), d.width, d.height);
+        if (args.has("--d-frames"))
+            for (long f : listOf("--d-frames", args.get("--d-frames")))
+                d.frames.push_back(static_cast<size_t>(f));
+        d.referenceSpp = static_cast<int>(args.integer("--reference-spp", 16384, 1, 1 << 20));
+        if (args.has("--tracer-spp")) {
+            d.tracerSpp.clear();
+            for (long v : listOf("--tracer-spp", args.get("--tracer-spp")))
+                d.tracerSpp.push_back(static_cast<int>(v));
+        }
+        d.referenceDir =
+            args.has("--reference-dir") ? args.get("--reference-dir") : c.out + "/references";
         fs::create_directories(c.scratch);
         c.scene = loadGltf(c.scenePath);
         c.camera = c.scene.camera();
@@ -192,8 +455,13 @@ int main(int argc, char** argv) {
            << c.width << "×" << c.height
            << " with 1 G-buffer sample per pixel, split 10, the default clamp.\n\n";
 
+        if (runs('D')) equalTime(c, d);
+        if (!runs('A') && !runs('B') && !runs('C')) {
+            fs::remove_all(c.scratch);
+            return 0;
+        }
         // ---- A. Figures 4–6: 10 keys.
-        {
+        if (runs('A')) {
             std::printf("A: 10-key animation...\n");
             auto keys = resampled(10);
             build(c, c.scratch + "/a1", keys, 1, false);
@@ -220,7 +488,7 @@ int main(int argc, char** argv) {
         }
 
         // ---- B. 100 frames at equal precompute time.
-        {
+        if (runs('B')) {
             std::printf("B: %zu-frame comparison...\n", frames);
             auto keys = resampled(frames);
             double tIndependent = build(c, c.scratch + "/b-ind", keys, 11, false);
@@ -279,7 +547,7 @@ int main(int argc, char** argv) {
         }
 
         // ---- C. Bias check.
-        {
+        if (runs('C')) {
             std::printf("C: bias check...\n");
             auto keys = resampled(frames);
             std::vector<size_t> checkFrames = {0, frames / 4, frames / 2};

@@ -29,6 +29,7 @@
 
 #include <fmt/format.h>
 
+#include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
@@ -186,6 +187,13 @@ std::vector<bool> strongestEdges(const ImageRGB& image, double fraction) {
     return edge;
 }
 
+// The mean over pixels and channels.
+double meanOf(const ImageRGB& image) {
+    double s = 0;
+    for (const glm::vec3& p : image.pixels) s += static_cast<double>(p.x + p.y + p.z);
+    return s / (3.0 * static_cast<double>(image.pixels.size()));
+}
+
 // RMSE over the pixels `mask` (all channels).
 double maskedRmse(const ImageRGB& a, const ImageRGB& b, const std::vector<bool>& mask) {
     double s = 0;
@@ -267,11 +275,14 @@ void equalTime(const Context& c, const PartD& d) {
     runPrecompute(c.scene, c.camera, keys, s, cacheDir, recorded, false);
     const double precomputeSeconds = since(start);
     std::vector<Frame> measured(frames.size());
+    std::vector<std::vector<float>> measuredWeights(frames.size());
     {
         PlayerOptions o;
         o.threads = c.threads;
         CachePlayer player(cacheDir, o);
         const std::vector<PunctualLight> lights = player.keyLights();
+        for (size_t i = 0; i < frames.size(); ++i)
+            measuredWeights[i] = player.weights({lights[frames[i] - 1]});
         for (size_t k = 0; k < lights.size(); ++k) {
             Frame f = player.render({lights[k]});
             const ImageRGB combined = sum(f.direct, f.indirect);
@@ -283,6 +294,40 @@ void equalTime(const Context& c, const PartD& d) {
     }
     const double totalSeconds = since(start);
     const double playSeconds = totalSeconds - precomputeSeconds;
+    // The indirect mean's standard error from the trees' spread (outside the
+    // timing): the mean is Σ_s m_s, m_s = W(s)·e(s) / (3 · pixels), and a key's
+    // trees are independent draws of one distribution, so Var = Σ_k n_k · var_k,
+    // var_k the sample variance of key k's m_s (stratified keys' trees are
+    // negatively correlated: then this bounds it from above).
+    std::vector<double> meanStandardError(frames.size(), 0.0);
+    {
+        PlayerOptions o;
+        o.threads = c.threads;
+        CachePlayer player(cacheDir, o);
+        const std::vector<float> energies = player.measureTreeEnergies();
+        const auto trees = player.reader().trees();
+        const double pixels = 3.0 * static_cast<double>(d.width) * static_cast<double>(d.height);
+        for (size_t i = 0; i < frames.size(); ++i) {
+            const std::vector<float>& w = measuredWeights[i];
+            std::vector<double> sum1(keys.size(), 0.0), sum2(keys.size(), 0.0);
+            std::vector<uint64_t> count(keys.size(), 0);
+            for (size_t t = 0; t < trees.size(); ++t) {
+                double m = 0;
+                for (size_t ch = 0; ch < 3; ++ch)
+                    m += static_cast<double>(w[3 * t + ch]) *
+                         static_cast<double>(energies[3 * t + ch]) / pixels;
+                const uint32_t k = trees[t].keyIndex;
+                sum1[k] += m, sum2[k] += m * m, ++count[k];
+            }
+            double variance = 0;
+            for (size_t k = 0; k < keys.size(); ++k) {
+                if (count[k] < 2) continue;
+                const double n = static_cast<double>(count[k]);
+                variance += n * std::max(0.0, sum2[k] - sum1[k] * sum1[k] / n) / (n - 1.0);
+            }
+            meanStandardError[i] = std::sqrt(variance);
+        }
+    }
     fs::remove_all(cacheDir);
     fs::remove_all(framesDir);
 
@@ -305,7 +350,9 @@ void equalTime(const Context& c, const PartD& d) {
           "(seed 2) at fewer samples, with their times per frame. RMSE of the combined frame "
           "(W/(sr·m²), all channels); \"worst 0.1 %\" is the share of the indirect layer's "
           "squared error held by its worst 0.1 % of pixels; \"edges\" is the RMSE on the 10 % "
-          "of pixels with the strongest gradient of the reference, over the frame's RMSE.\n\n"
+          "of pixels with the strongest gradient of the reference, over the frame's RMSE; the "
+          "indirect mean's ± is one standard error of relume's estimate from the spread of its "
+          "trees.\n\n"
        << "| frame | relume RMSE | relume direct RMSE | relume indirect RMSE | worst 0.1 % | "
           "indirect mean / reference | edges |";
     for (int spp : d.tracerSpp) md << " path tracer " << spp << " spp: RMSE (s) |";
@@ -329,8 +376,9 @@ void equalTime(const Context& c, const PartD& d) {
         const std::vector<bool> edges = strongestEdges(ref.combined, 0.10);
         md << "| " << f << " | **" << sig4(all.rmse) << "** | " << sig4(direct.rmse) << " | "
            << sig4(indirect.rmse) << " | " << sig4(indirect.worstShare0p1) << " | "
-           << fmt::format("{:.4f}", indirect.meanRatio) << " | "
-           << sig4(maskedRmse(relume, ref.combined, edges) / all.rmse) << " |";
+           << fmt::format("{:.4f} ± {:.4f}", indirect.meanRatio,
+                          meanStandardError[i] / meanOf(ref.indirect))
+           << " | " << sig4(maskedRmse(relume, ref.combined, edges) / all.rmse) << " |";
         worstShare = std::max(worstShare, indirect.worstShare0p1);
         worstMean = std::max(worstMean, std::abs(indirect.meanRatio - 1.0));
         spotGoal = spotGoal && indirect.worstShare0p1 <= 0.03;

@@ -37,9 +37,11 @@ const QualityPreset* qualityPreset(const std::string& name) {
         // The defaults: fastest to a first look.
         {"preview", 1, 1, 0.01f, 0, false, 0, 0},
         // Final frames: antialiased (4 G-buffer samples, 16 for the direct
-        // light), a clamp of 5 % of the diagonal whose removed energy the
-        // compensation restores, stratified keys, 16 trees per key.
-        {"final", 4, 16, 0.05f, 8, true, 16, 0},
+        // light), a clamp of 5 % of the diagonal whose removed energy 16
+        // compensation rays restore, stratified keys, 32 trees per key
+        // gathered 2×2-interleaved (docs/precompute.md, "Quality presets,
+        // measured").
+        {"final", 4, 32, 0.05f, 16, true, 16, 2},
     };
     for (const QualityPreset& p : kPresets)
         if (name == p.name) return &p;

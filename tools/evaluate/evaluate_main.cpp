@@ -241,6 +241,7 @@ struct PartD {
     int referenceSpp = 16384;
     std::vector<int> tracerSpp = {256, 1024, 4096};
     std::string referenceDir;
+    std::string command;  // as run, for the report
 };
 
 // Part D: writes REPORT/equal-time.md.
@@ -333,7 +334,9 @@ void equalTime(const Context& c, const PartD& d) {
 
     RayTracer tracer(c.scene);
     std::ostringstream md;
-    md << "# Final quality at equal time: " << fs::path(c.scenePath).filename().string() << "\n\n"
+    md << "# Final quality at equal time: " << fs::path(c.scenePath).filename().string()
+       << "\n\nCommand: `" << d.command << "`"
+       << "\n\n"
        << "relume: `relume-precompute --quality final` (" << keys.size() << " keys × "
        << final.treesPerKey << " trees, " << final.samplesPerPixel
        << " G-buffer samples per pixel, clamp " << 100.0 * static_cast<double>(final.clampFraction)
@@ -487,6 +490,8 @@ int main(int argc, char** argv) {
         }
         d.referenceDir =
             args.has("--reference-dir") ? args.get("--reference-dir") : c.out + "/references";
+        d.command = "relume-evaluate";
+        for (int i = 1; i < argc; ++i) d.command += std::string(" ") + argv[i];
         fs::create_directories(c.scratch);
         c.scene = loadGltf(c.scenePath);
         c.camera = c.scene.camera();

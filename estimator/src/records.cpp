@@ -114,4 +114,16 @@ std::vector<TreeFirstHit> treesFromRecords(cache::Span<cache::TreeRecord> record
     return trees;
 }
 
+std::vector<cache::GBufferSample> gbufferRecords(const GBuffer& g) {
+    std::vector<cache::GBufferSample> out(g.samples.size());
+    for (size_t i = 0; i < g.samples.size(); ++i) {
+        const GBufferSample& s = g.samples[i];
+        copy3(out[i].positionWorld, s.position);
+        copy3(out[i].normalWorld, s.normal);
+        copy3(out[i].albedo, s.albedo);
+        out[i].flags = s.valid() ? cache::kGBufferFlagHit : 0;
+    }
+    return out;
+}
+
 }  // namespace relume::estimator

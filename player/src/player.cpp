@@ -180,15 +180,7 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
                 g = renderGBuffer(*scene_, *tracer_, camera_, width(), height(), wanted,
                                   settings.seed ^ 0x646972656374ull);  // "direct"
             });
-            directSamples_.resize(g.samples.size());
-            for (size_t i = 0; i < g.samples.size(); ++i) {
-                const GBufferSample& s = g.samples[i];
-                cache::GBufferSample& r = directSamples_[i];
-                for (int c = 0; c < 3; ++c)
-                    r.positionWorld[c] = s.position[c], r.normalWorld[c] = s.normal[c],
-                    r.albedo[c] = s.albedo[c];
-                r.flags = s.valid() ? cache::kGBufferFlagHit : 0;
-            }
+            directSamples_ = estimator::gbufferRecords(g);
             directSpp_ = static_cast<uint32_t>(wanted);
         }
     }

@@ -55,22 +55,6 @@ double since(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-void copy3(float* out, const glm::vec3& v) {
-    out[0] = v.x, out[1] = v.y, out[2] = v.z;
-}
-
-std::vector<cache::GBufferSample> gbufferRecords(const GBuffer& g) {
-    std::vector<cache::GBufferSample> out(g.samples.size());
-    for (size_t i = 0; i < g.samples.size(); ++i) {
-        const GBufferSample& s = g.samples[i];
-        copy3(out[i].positionWorld, s.position);
-        copy3(out[i].normalWorld, s.normal);
-        copy3(out[i].albedo, s.albedo);
-        out[i].flags = s.valid() ? cache::kGBufferFlagHit : 0;
-    }
-    return out;
-}
-
 // One tile in flight through the pipeline.
 struct TileWork {
     uint32_t tileIndex = 0;
@@ -371,7 +355,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         std::vector<cache::LayerSetup> layers =
             shardLayers(recorded, s.seed, keys, forest, s.shardCount > 0 ? s.shardCount : 1);
         writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::create(
-            cacheDir, setup, gbufferRecords(in.gbuffer), std::move(layers), wopt));
+            cacheDir, setup, estimator::gbufferRecords(in.gbuffer), std::move(layers), wopt));
     }
 
     std::vector<uint32_t> todo = writer->tilesToDo();

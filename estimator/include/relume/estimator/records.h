@@ -12,6 +12,7 @@
 #include "relume/estimator/key.h"
 #include "relume/estimator/tree.h"
 #include "relume/scene/camera.h"
+#include "relume/scene/gbuffer.h"
 
 namespace relume::estimator {
 
@@ -29,5 +30,9 @@ std::vector<Key> keysFromRecords(cache::Span<cache::KeyRecord> records);
 cache::TreeRecord treeRecord(const TreeFirstHit& tree);
 TreeFirstHit treeFromRecord(const cache::TreeRecord& record);
 std::vector<TreeFirstHit> treesFromRecords(cache::Span<cache::TreeRecord> records);
+
+// A G-buffer as stored (the precompute's GBUF section; the player's own
+// direct samples): position, normal, albedo and the hit flag per sample.
+std::vector<cache::GBufferSample> gbufferRecords(const GBuffer& gbuffer);
 
 }  // namespace relume::estimator

@@ -18,6 +18,7 @@ option(RELUME_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RELUME_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(RELUME_TSAN "Build with ThreadSanitizer (scripts/check.sh: the server's tests)" OFF)
 option(RELUME_WERROR "Treat warnings as errors" OFF)
+option(RELUME_CHECK_RAYS "Check every ray before Embree sees it (scene/include/relume/scene/ray_tracer.h)" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(RelumeWarnings)

@@ -19,5 +19,8 @@ add_library(relume::scene ALIAS relume_scene)
 target_include_directories(relume_scene PUBLIC include)
 target_link_libraries(relume_scene
   PUBLIC relume::core glm::glm nlohmann_json::nlohmann_json
-  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF PkgConfig::OIIO Threads::Threads fmt::fmt)
+  PRIVATE embree xxHash::xxhash TinyGLTF::TinyGLTF Threads::Threads fmt::fmt)
 relume_set_warnings(relume_scene)
+if(RELUME_CHECK_RAYS)
+  target_compile_definitions(relume_scene PRIVATE RELUME_CHECK_RAYS)
+endif()

@@ -1,12 +1,19 @@
 #!/usr/bin/env bash
 # The whole test suite, as CI runs it (.ci/run calls the README's test command,
 # which is `./scripts/install-deps.sh && ./scripts/check.sh`):
-#   1. Release build in build/ (warnings as errors) and every ctest case;
-#   2. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
+#   1. Release build in build/ (warnings as errors, every ray checked before
+#      Embree sees it: RELUME_CHECK_RAYS) and every ctest case but the flag
+#      sweeps, on this CPU's own ISA;
+#   2. the tests that trace rays again, with Embree forced to AVX2 (the path
+#      of most users' CPUs: no native 16-wide packets, Embree's ray assertion
+#      on) and the flag sweeps there; and once more with Embree forced to
+#      SSE4.2 and relume's own kernels to their scalar paths (RELUME_SIMD);
+#   3. Valgrind's memcheck over the packet paths (uninitialised lanes);
+#   4. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
 #      (bad-input parsing above all);
-#   3. a ThreadSanitizer build of the player's tests in build-tsan/ and the
+#   5. a ThreadSanitizer build of the player's tests in build-tsan/ and the
 #      server's cases (relume-view: concurrent clients, passes, growth);
-#   4. the libFuzzer targets for a bounded time, when clang is available.
+#   6. the libFuzzer targets for a bounded time, when clang is available.
 # Runs from any directory; stops at the first failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,17 +22,48 @@ start=$(date +%s)
 stamp() { echo "== check: $1 ($(( $(date +%s) - start )) s)"; }
 
 stamp "release build"
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DRELUME_WERROR=ON > /dev/null
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON > /dev/null
 cmake --build build -j "$jobs"
-stamp "release tests"
-ctest --test-dir build --output-on-failure -j "$jobs"
+# Which Embree ISAs this CPU runs: where it has AVX-512 (native 16-wide
+# packets), the AVX2 pass below is a path of its own; where it has AVX2 and no
+# AVX-512 (most users' CPUs), the native pass is that path already.
+cpu_flags=$(grep -m1 '^flags' /proc/cpuinfo || true)
+has() { [[ " $cpu_flags " == *" $1 "* ]]; }
+if has avx512f && has avx2; then avx2_pass=1; else avx2_pass=0; fi
+# The flag sweeps run once, on AVX2 where the CPU has it: what they check
+# (exit status, one error line, sound outputs) does not depend on the ISA, and
+# on AVX2 Embree itself also refuses a bad ray.
+native_excludes='^$'
+[ "$avx2_pass" = 1 ] && native_excludes='^cli\.fuzz_flags\.'
+stamp "release tests (Embree and relume's kernels on this CPU's best ISA)"
+ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
+
+# The ISA passes: every test that traces rays (all but the bad-scene loads,
+# which stop before a tracer exists, and the Slurm test, which checks the
+# cluster scripts around relume-precompute runs that the shard tests make
+# here too). RELUME_EMBREE_ISA reaches every tracer the tests and the
+# programs they start build (scene/include/relume/scene/ray_tracer.h);
+# RELUME_SIMD=scalar every kernel of relume's own (core/include/relume/core/simd.h).
+isa_excludes='^(cli\.bad_scene\.|cli\.slurm_bake$)'
+if [ "$avx2_pass" = 1 ]; then
+  stamp "release tests, Embree forced to avx2, and the flag sweeps"
+  RELUME_EMBREE_ISA=avx2 ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes"
+fi
+if has sse4_2; then
+  stamp "release tests, Embree forced to sse4.2, relume's kernels to scalar"
+  RELUME_EMBREE_ISA=sse4.2 RELUME_SIMD=scalar \
+    ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes|^cli\.fuzz_flags\."
+fi
+
+stamp "valgrind over the packet paths"
+scripts/valgrind-packets.sh build
 
 stamp "sanitizer build (ASan + UBSan)"
 # No benchmarks here: no test runs them (RELUME_BUILD_BENCHMARKS).
 # -O1 and line tables (-g1), and vdb_io.cpp uninstrumented (tools/CMakeLists.txt):
 # the build took 395 s on a fresh clone against 1348 s at -O2 -g with it
 # instrumented (its tests took no longer), and ASan's reports keep file:line stacks.
-cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON \
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_SANITIZE=ON -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build build-asan -j "$jobs"
 stamp "sanitizer tests"
@@ -41,7 +79,7 @@ ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
 stamp "thread sanitizer build (relume-view's server)"
 # Only what the server's tests need: the player's test binary and the
 # relume-precompute that a growth runs as a child (about 2 minutes).
-cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_TSAN=ON -DRELUME_WERROR=ON \
+cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_TSAN=ON -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build build-tsan -j "$jobs" --target relume_player_tests relume-precompute
 stamp "thread sanitizer tests"

@@ -1,6 +1,7 @@
 #include "relume/cache_format/rgbe.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include <immintrin.h>
@@ -220,7 +221,13 @@ bool simdPathSupported(SimdPath path) noexcept {
 }
 
 SimdPath bestSimdPath() noexcept {
-    return simdPathSupported(SimdPath::Avx2) ? SimdPath::Avx2 : SimdPath::Scalar;
+    // RELUME_SIMD=scalar caps the choice (core/simd.h states the rule; this
+    // library depends on nothing of ours, so it reads the variable itself).
+    static const bool scalarForced = [] {
+        const char* v = std::getenv("RELUME_SIMD");
+        return v && std::strcmp(v, "scalar") == 0;
+    }();
+    return !scalarForced && simdPathSupported(SimdPath::Avx2) ? SimdPath::Avx2 : SimdPath::Scalar;
 }
 
 const char* simdPathName(SimdPath path) noexcept {

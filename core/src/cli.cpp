@@ -10,6 +10,7 @@
 
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
+#include "relume/core/simd.h"
 
 namespace relume::cli {
 
@@ -133,6 +134,7 @@ std::string Args::usage() const {
 
 int guardedMain(const std::string& program, const std::function<int()>& body) {
     try {
+        checkSimdEnvironment();
         return body();
     } catch (const UsageError& e) {
         std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());

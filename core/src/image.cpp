@@ -19,15 +19,13 @@
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
-#include <OpenImageIO/imageio.h>
 #include <half.h>
 
+#include "oiio_module.h"
 #include "relume/core/color.h"
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
+#include "relume/core/simd.h"
 
 namespace relume {
 
@@ -128,7 +126,7 @@ namespace detail {
 
 void floatsToHalf(const float* in, uint16_t* out, size_t n, uint64_t& clamped, bool allowSimd) {
 #if defined(__x86_64__)
-    static const bool f16c = cpuHasF16c();
+    static const bool f16c = cpuHasF16c() && simdLimit() != SimdLimit::Scalar;
     if (allowSimd && f16c) return floatsToHalfF16c(in, out, n, clamped);
 #endif
     floatsToHalfScalar(in, out, n, clamped);
@@ -341,49 +339,51 @@ std::vector<unsigned char> tonemapSrgb8(const ImageRGB& image, float exposureSto
 std::vector<unsigned char> encodePngPreview(const ImageRGB& image, float exposureStops,
                                             int compressionLevel) {
     std::vector<unsigned char> bytes = tonemapSrgb8(image, exposureStops);
-    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-    spec.attribute("png:compressionLevel", std::clamp(compressionLevel, 0, 9));
     std::vector<unsigned char> png;
-    OIIO::Filesystem::IOVecOutput proxy(png);
-    auto out = OIIO::ImageOutput::create("png");
-    if (!out || !out->supports("ioproxy"))
-        throw IoError("PNG", "OpenImageIO cannot write PNG to memory: " + OIIO::geterror());
-    out->set_ioproxy(&proxy);
-    if (!out->open("frame.png", spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) ||
-        !out->close())
-        throw IoError("PNG", "cannot encode PNG: " + out->geterror());
+    std::string error;
+    try {
+        error = oiio_module::api().encodePng(bytes.data(), image.width, image.height,
+                                             std::clamp(compressionLevel, 0, 9), png);
+    } catch (const std::runtime_error& e) {
+        error = e.what();
+    }
+    if (!error.empty()) throw IoError("PNG", error);
     return png;
 }
 
 bool writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops,
                      const std::vector<TextLabel>& labels) {
     std::vector<unsigned char> bytes = tonemapSrgb8(image, exposureStops);
-    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-    bool labelled = labels.empty();
-    if (!labels.empty()) {
-        const std::string font = labelFontPath();
-        if (!font.empty()) {
-            OIIO::ImageBuf buf(spec, bytes.data());  // wraps `bytes`: text lands in place
-            labelled = true;
-            for (const TextLabel& l : labels) {
-                const float colour[3] = {l.colour.r, l.colour.g, l.colour.b};
-                labelled &=
-                    OIIO::ImageBufAlgo::render_text(buf, l.x, l.y, l.text, l.size, font, colour);
-            }
-        }
-    }
+    std::vector<oiio_module::Label> drawn;
+    for (const TextLabel& l : labels)
+        drawn.push_back(
+            oiio_module::Label{l.x, l.y, l.size, l.text, {l.colour.r, l.colour.g, l.colour.b}});
     const std::string tmp = path + ".tmp.png";
-    auto out = OIIO::ImageOutput::create(tmp);
-    if (!out) throw IoError(path, "cannot create a PNG writer: " + OIIO::geterror());
-    if (!out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) ||
-        !out->close()) {
-        std::string err = out->geterror();
+    bool labelled = false;
+    std::string error;
+    try {
+        error = oiio_module::api().writePng(tmp, bytes.data(), image.width, image.height, drawn,
+                                            labels.empty() ? "" : labelFontPath(), labelled);
+    } catch (const std::runtime_error& e) {
+        error = e.what();
+    }
+    if (!error.empty()) {
         std::error_code ec;
         std::filesystem::remove(tmp, ec);
-        throw IoError(path, "cannot write PNG: " + err);
+        throw IoError(path, error);
     }
     renameOver(tmp, path);
     return labelled;
+}
+
+std::string decodePngOrJpeg(const unsigned char* bytes, size_t size, bool jpeg,
+                            const std::function<std::string(int, int, int)>& check,
+                            DecodedImage& out) {
+    try {
+        return oiio_module::api().decode(bytes, size, jpeg ? "image.jpg" : "image.png", check, out);
+    } catch (const std::runtime_error& e) {
+        return e.what();
+    }
 }
 
 }  // namespace relume

@@ -12,6 +12,7 @@
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/simd.h"
 #include "relume/player/compact.h"
 #include "relume/player/player.h"
 
@@ -92,7 +93,7 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     fo.maxRank = options.maxRank;
     fo.blockSize = options.blockSize;
     fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
-    static const bool avx2 = detail::cpuHasAvx2Fma();
+    static const bool avx2 = detail::cpuHasAvx2Fma() && simdLimit() != SimdLimit::Scalar;
     detail::FactorResult fr = avx2 ? detail::factorImageMatrixAvx2(
                                          a.data(), static_cast<uint32_t>(n), result.normSquared, fo)
                                    : detail::factorImageMatrix(a.data(), static_cast<uint32_t>(n),

@@ -22,6 +22,7 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
+#include "relume/core/simd.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/estimator/compensation.h"
 #include "relume/estimator/estimator.h"
@@ -217,7 +218,8 @@ void CachePlayer::loadCompact() {
     if (compactState_ != cache::CompactState::Current) return;
     const cache::CompactView& view = compactFile_->view();
     auto c = std::make_unique<Compact>();
-    c->halves = !options_.forceScalarCombine && detail::cpuHasAvxF16c();
+    c->halves =
+        !options_.forceScalarCombine && simdLimit() != SimdLimit::Scalar && detail::cpuHasAvxF16c();
     uint64_t values = 0;
     for (const cache::CompactTileEntry& e : view.tiles) {
         values += uint64_t{e.rank} * (cache::kCompactRows + uint64_t{e.columns});

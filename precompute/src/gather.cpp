@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "relume/core/simd.h"
 #include "relume/estimator/compensation.h"
 #include "relume/precompute/trees.h"
 #include "relume/scene/gbuffer.h"
@@ -81,7 +82,7 @@ uint32_t treeClassOffset(size_t tree) {
 // `origin` with normal `n`: the clamped geometry term G (0 where either cosine
 // is not positive), the unit direction and the shadow ray's length.
 // Branch-free, so the compiler vectorises it; built for AVX2 and for the
-// baseline, picked at load time.
+// baseline, picked at run time (geometryTerms below).
 struct Candidates {
     std::vector<float> g, dirX, dirY, dirZ, tfar;
     void reserve(size_t n) {
@@ -90,21 +91,16 @@ struct Candidates {
     }
 };
 
-// Under ThreadSanitizer one baseline build: the clones' IFUNC resolver is
-// instrumented and runs in the dynamic loader, before TSan's runtime is up.
-#if defined(__SANITIZE_THREAD__)
-#define RELUME_GEOMETRY_CLONES
-#else
-#define RELUME_GEOMETRY_CLONES __attribute__((target_clones("avx2", "default")))
-#endif
-RELUME_GEOMETRY_CLONES void geometryTerms(const float* __restrict px, const float* __restrict py,
-                                          const float* __restrict pz, const float* __restrict nx,
-                                          const float* __restrict ny, const float* __restrict nz,
-                                          uint32_t count, float ox, float oy, float oz, float vx,
-                                          float vy, float vz, float gMax, float eps,
-                                          float* __restrict g, float* __restrict dirX,
-                                          float* __restrict dirY, float* __restrict dirZ,
-                                          float* __restrict tfar) {
+// The loop is compiled twice, for the baseline ISA and for AVX2, and chosen at
+// run time (RELUME_SIMD=scalar forces the baseline: core/simd.h). Both do the
+// same IEEE operations in the same order (no FMA: target "avx2" does not
+// enable contraction), so they agree bit for bit.
+__attribute__((always_inline)) inline void geometryTermsLoop(
+    const float* __restrict px, const float* __restrict py, const float* __restrict pz,
+    const float* __restrict nx, const float* __restrict ny, const float* __restrict nz,
+    uint32_t count, float ox, float oy, float oz, float vx, float vy, float vz, float gMax,
+    float eps, float* __restrict g, float* __restrict dirX, float* __restrict dirY,
+    float* __restrict dirZ, float* __restrict tfar) {
     for (uint32_t i = 0; i < count; ++i) {
         float dx = px[i] - ox, dy = py[i] - oy, dz = pz[i] - oz;
         float d2 = dx * dx + dy * dy + dz * dz;
@@ -120,6 +116,35 @@ RELUME_GEOMETRY_CLONES void geometryTerms(const float* __restrict px, const floa
         dirX[i] = dx * inv, dirY[i] = dy * inv, dirZ[i] = dz * inv;
         tfar[i] = dist - eps;
     }
+}
+
+#define RELUME_GEOMETRY_TERMS_PARAMS                                                            \
+    const float *__restrict px, const float *__restrict py, const float *__restrict pz,         \
+        const float *__restrict nx, const float *__restrict ny, const float *__restrict nz,     \
+        uint32_t count, float ox, float oy, float oz, float vx, float vy, float vz, float gMax, \
+        float eps, float *__restrict g, float *__restrict dirX, float *__restrict dirY,         \
+        float *__restrict dirZ, float *__restrict tfar
+#define RELUME_GEOMETRY_TERMS_ARGS \
+    px, py, pz, nx, ny, nz, count, ox, oy, oz, vx, vy, vz, gMax, eps, g, dirX, dirY, dirZ, tfar
+
+void geometryTermsBaseline(RELUME_GEOMETRY_TERMS_PARAMS) {
+    geometryTermsLoop(RELUME_GEOMETRY_TERMS_ARGS);
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2"))) void geometryTermsAvx2(RELUME_GEOMETRY_TERMS_PARAMS) {
+    geometryTermsLoop(RELUME_GEOMETRY_TERMS_ARGS);
+}
+#endif
+
+// For every candidate sample i: the clamped geometry term g[i] (0 where the
+// pair faces away), the unit direction VPL → sample and the shadow ray's tfar.
+void geometryTerms(RELUME_GEOMETRY_TERMS_PARAMS) {
+#if defined(__x86_64__)
+    static const bool avx2 = __builtin_cpu_supports("avx2") && simdLimit() != SimdLimit::Scalar;
+    if (avx2) return geometryTermsAvx2(RELUME_GEOMETRY_TERMS_ARGS);
+#endif
+    geometryTermsBaseline(RELUME_GEOMETRY_TERMS_ARGS);
 }
 
 // Walks every candidate (VPL, sample) pair of one tree, in packets of 16
@@ -270,7 +295,8 @@ void collectGatherPackets(const Forest& forest, const GBuffer& g, const RayTrace
             forest, t, samples, tracer, settings,
             [&](RayPacket16& packet, int lanes, const uint32_t*, const float*, const Vpl&) {
                 RayPacket16 copy = packet;
-                for (int l = lanes; l < 16; ++l) copy.tnear[l] = 1.0f, copy.tfar[l] = 0.0f;
+                for (int l = lanes; l < 16; ++l)
+                    copy.tnear[l] = kEmptyRayTnear, copy.tfar[l] = kEmptyRayTfar;
                 packets.push_back(copy);
             });
 }

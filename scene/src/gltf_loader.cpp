@@ -13,8 +13,6 @@
 #include <optional>
 #include <set>
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
 #include <tiny_gltf.h>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
@@ -23,6 +21,7 @@
 
 #include "relume/core/color.h"
 #include "relume/core/error.h"
+#include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/scene/error.h"
 #include "relume/scene/sampling.h"
@@ -944,39 +943,33 @@ Texture GltfLoader::decodeImage(int imageIndex, const std::string& element) {
         imageBytes_.byImage[static_cast<size_t>(imageIndex)].empty())
         fail(imgElement, "no image data");
     auto& bytes = imageBytes_.byImage[static_cast<size_t>(imageIndex)];
-    const char* format = nullptr;
-    if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG", 4) == 0) format = "image.png";
-    if (bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF)
-        format = "image.jpg";
-    if (!format) fail(imgElement, "not a PNG or JPEG image (the formats of core glTF)");
-    OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
-    auto input = OIIO::ImageInput::open(format, nullptr, &reader);
-    if (!input) fail(imgElement, "cannot decode: " + OIIO::geterror());
-    const OIIO::ImageSpec& spec = input->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 ||
-        spec.height > 65536)
-        fail(imgElement,
-             "bad image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
-    // A PNG header of a few bytes may claim 65536 × 65536: refuse before
-    // allocating for it (8192 × 8192 is the largest texture relume decodes).
-    constexpr int64_t kMaxPixels = int64_t{8192} * 8192;
-    if (int64_t{spec.width} * spec.height > kMaxPixels || spec.nchannels > 4)
-        fail(imgElement, "image is " + std::to_string(spec.width) + "x" +
-                             std::to_string(spec.height) + " with " +
-                             std::to_string(spec.nchannels) +
-                             " channels; relume decodes at most 8192x8192 pixels of 4 channels");
-    std::vector<float> pixels(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
-    if (!input->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
-        fail(imgElement, "cannot decode: " + input->geterror());
-    input->close();
+    const bool png = bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG", 4) == 0;
+    const bool jpeg = bytes.size() >= 3 && bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF;
+    if (!png && !jpeg) fail(imgElement, "not a PNG or JPEG image (the formats of core glTF)");
+    // A PNG header of a few bytes may claim 65536 × 65536: refused before
+    // anything is allocated for it (8192 × 8192 is the largest texture relume decodes).
+    auto check = [](int width, int height, int channels) -> std::string {
+        if (width <= 0 || height <= 0 || channels <= 0 || width > 65536 || height > 65536)
+            return "bad image size " + std::to_string(width) + "x" + std::to_string(height);
+        constexpr int64_t kMaxPixels = int64_t{8192} * 8192;
+        if (int64_t{width} * height > kMaxPixels || channels > 4)
+            return "image is " + std::to_string(width) + "x" + std::to_string(height) + " with " +
+                   std::to_string(channels) +
+                   " channels; relume decodes at most 8192x8192 pixels of 4 channels";
+        return "";
+    };
+    DecodedImage decoded;
+    if (std::string error = decodePngOrJpeg(bytes.data(), bytes.size(), jpeg, check, decoded);
+        !error.empty())
+        fail(imgElement, error);
     Texture t;
     t.name = img.name.empty() ? img.uri : img.name;
-    t.width = spec.width;
-    t.height = spec.height;
+    t.width = decoded.width;
+    t.height = decoded.height;
     t.texelsLinear.resize(static_cast<size_t>(t.width) * t.height);
-    const int nc = spec.nchannels;
+    const int nc = decoded.channels;
     for (size_t i = 0; i < t.texelsLinear.size(); ++i) {
-        const float* p = &pixels[i * static_cast<size_t>(nc)];
+        const float* p = &decoded.pixels[i * static_cast<size_t>(nc)];
         glm::vec3 srgb = nc >= 3 ? glm::vec3(p[0], p[1], p[2]) : glm::vec3(p[0]);
         t.texelsLinear[i] =
             glm::vec3(srgbToLinear(srgb.x), srgbToLinear(srgb.y), srgbToLinear(srgb.z));

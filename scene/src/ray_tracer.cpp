@@ -1,6 +1,8 @@
 #include "relume/scene/ray_tracer.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -22,7 +24,90 @@ void embreeError(void*, RTCError code, const char* message) {
                (message ? message : ""));
 }
 
+#if defined(RELUME_CHECK_RAYS)
+constexpr bool kCheckRays = true;
+#else
+constexpr bool kCheckRays = false;
+#endif
+
+// A ray that fails rayIsTraceable is relume's bug: no exception (queries run
+// in hot loops, often inside TBB tasks), one line naming the caller, abort.
+[[noreturn]] void untraceable(const RayCallSite& caller, const char* query, long lane, float ox,
+                              float oy, float oz, float dx, float dy, float dz, float tnear,
+                              float tfar) {
+    std::fprintf(stderr,
+                 "relume: internal error: %s:%d (%s) passed RayTracer::%s an untraceable ray"
+                 " (lane %ld): origin (%g, %g, %g), direction (%g, %g, %g), tnear %g, tfar %g;"
+                 " Embree needs |origin|, |direction| <= 1.844e18 and tnear, tfar not NaN\n",
+                 caller.file, caller.line, caller.function, query, lane, static_cast<double>(ox),
+                 static_cast<double>(oy), static_cast<double>(oz), static_cast<double>(dx),
+                 static_cast<double>(dy), static_cast<double>(dz), static_cast<double>(tnear),
+                 static_cast<double>(tfar));
+    std::fflush(stderr);
+    std::abort();
+}
+
+void checkRay(const RayCallSite& caller, const char* query, long lane, const glm::vec3& o,
+              const glm::vec3& d, float tnear, float tfar) {
+    if (!rayIsTraceable(o.x, o.y, o.z, d.x, d.y, d.z, tnear, tfar))
+        untraceable(caller, query, lane, o.x, o.y, o.z, d.x, d.y, d.z, tnear, tfar);
+}
+
+struct IsaChoice {
+    const char* name;  // RELUME_EMBREE_ISA value, and Embree's own name
+    bool (*cpuHas)();
+};
+
+bool cpuHasSse2() {
+    return __builtin_cpu_supports("sse2");
+}
+bool cpuHasSse42() {
+    return __builtin_cpu_supports("sse4.2");
+}
+bool cpuHasAvx() {
+    return __builtin_cpu_supports("avx");
+}
+// Embree's AVX2 kernels also use FMA, BMI, LZCNT and F16C; the AVX2 CPUs
+// Embree meets have them all, and FMA is the one __builtin_cpu_supports names.
+bool cpuHasAvx2() {
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+// Embree's "avx512" is the Skylake-X set.
+bool cpuHasAvx512() {
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512cd") &&
+           __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") &&
+           __builtin_cpu_supports("avx512vl");
+}
+
+constexpr IsaChoice kIsaChoices[] = {{"sse2", cpuHasSse2},
+                                     {"sse4.2", cpuHasSse42},
+                                     {"avx", cpuHasAvx},
+                                     {"avx2", cpuHasAvx2},
+                                     {"avx512", cpuHasAvx512}};
+
+// The device configuration for a RELUME_EMBREE_ISA value; throws on a name
+// Embree does not know (it would silently fall back to SSE2) or an ISA this
+// CPU lacks (Embree would run kernels the CPU cannot execute).
+std::string deviceConfig(const std::string& isa) {
+    if (isa.empty() || isa == "native") return "verbose=0";
+    __builtin_cpu_init();
+    for (const IsaChoice& c : kIsaChoices)
+        if (isa == c.name) {
+            if (!c.cpuHas())
+                throw std::runtime_error("RELUME_EMBREE_ISA=" + isa +
+                                         ": this CPU does not support " + isa);
+            return std::string("verbose=0,max_isa=") + c.name;
+        }
+    throw std::runtime_error("RELUME_EMBREE_ISA=" + isa +
+                             ": expected one of native, sse2, sse4.2, avx, avx2, avx512");
+}
+
 }  // namespace
+
+std::string RayTracer::embreeIsaFromEnvironment() {
+    const char* v = std::getenv("RELUME_EMBREE_ISA");
+    return v ? std::string(v) : std::string();
+}
 
 struct RayTracer::Impl {
     RTCDevice device = nullptr;
@@ -33,8 +118,22 @@ struct RayTracer::Impl {
     }
 };
 
-RayTracer::RayTracer(const Scene& scene) : impl_(std::make_unique<Impl>()) {
-    impl_->device = rtcNewDevice("verbose=0");
+std::vector<std::string> RayTracer::embreeIsasOfThisCpu() {
+    __builtin_cpu_init();
+    std::vector<std::string> isas;
+    for (const IsaChoice& c : kIsaChoices)
+        if (c.cpuHas()) isas.emplace_back(c.name);
+    return isas;
+}
+
+bool RayTracer::nativePackets16() const {
+    return rtcGetDeviceProperty(impl_->device, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED) != 0;
+}
+
+RayTracer::RayTracer(const Scene& scene, const std::string& embreeIsa)
+    : impl_(std::make_unique<Impl>()), embreeIsa_(embreeIsa.empty() ? "native" : embreeIsa) {
+    const std::string config = deviceConfig(embreeIsa);
+    impl_->device = rtcNewDevice(config.c_str());
     if (!impl_->device)
         throw std::runtime_error("cannot create an Embree device (error " +
                                  std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) +
@@ -70,8 +169,9 @@ RayTracer::RayTracer(const Scene& scene) : impl_(std::make_unique<Impl>()) {
 
 RayTracer::~RayTracer() = default;
 
-Hit RayTracer::intersect(const glm::vec3& origin, const glm::vec3& dir, float tfar,
-                         float tnear) const {
+Hit RayTracer::intersect(const glm::vec3& origin, const glm::vec3& dir, float tfar, float tnear,
+                         RayCallSite caller) const {
+    if (kCheckRays) checkRay(caller, "intersect", 0, origin, dir, tnear, tfar);
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRayHit rh;
@@ -101,8 +201,9 @@ Hit RayTracer::intersect(const glm::vec3& origin, const glm::vec3& dir, float tf
     return hit;
 }
 
-bool RayTracer::occluded(const glm::vec3& origin, const glm::vec3& dir, float tfar,
-                         float tnear) const {
+bool RayTracer::occluded(const glm::vec3& origin, const glm::vec3& dir, float tfar, float tnear,
+                         RayCallSite caller) const {
+    if (kCheckRays) checkRay(caller, "occluded", 0, origin, dir, tnear, tfar);
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRay ray;
@@ -122,7 +223,8 @@ bool RayTracer::occluded(const glm::vec3& origin, const glm::vec3& dir, float tf
     return ray.tfar < 0.0f;
 }
 
-void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent) const {
+void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent,
+                           RayCallSite caller) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -130,10 +232,34 @@ void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent) c
     // need not know that.
     alignas(64) int mask[16];
     std::memcpy(mask, valid, sizeof mask);
+    // Inactive lanes made empty for the call (Embree's stream filter, used
+    // where packets are not native, ignores the mask: header comment), their
+    // interval put back after it. Active lanes checked before Embree sees them.
+    float savedTnear[16], savedTfar[16];
+    for (int l = 0; l < 16; ++l) {
+        if (mask[l] == -1) {
+            if (kCheckRays &&
+                !rayIsTraceable(rays.orgX[l], rays.orgY[l], rays.orgZ[l], rays.dirX[l],
+                                rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]))
+                untraceable(caller, "occluded16", l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
+                            rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
+            continue;
+        }
+        savedTnear[l] = rays.tnear[l], savedTfar[l] = rays.tfar[l];
+        rays.tnear[l] = kEmptyRayTnear, rays.tfar[l] = kEmptyRayTfar;
+    }
     rtcOccluded16(mask, impl_->scene, &context, reinterpret_cast<RTCRay16*>(&rays));
+    for (int l = 0; l < 16; ++l)
+        if (mask[l] != -1) rays.tnear[l] = savedTnear[l], rays.tfar[l] = savedTfar[l];
 }
 
-void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent) const {
+void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent, RayCallSite caller) const {
+    if (kCheckRays)
+        for (size_t i = 0; i < n; ++i)
+            if (!rayIsTraceable(rays[i]))
+                untraceable(caller, "occludedStream", static_cast<long>(i), rays[i].orgX,
+                            rays[i].orgY, rays[i].orgZ, rays[i].dirX, rays[i].dirY, rays[i].dirZ,
+                            rays[i].tnear, rays[i].tfar);
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -142,8 +268,11 @@ void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent) const {
 }
 
 void RayPacket16::reset() {
-    for (int l = 0; l < 16; ++l)
-        tnear[l] = 0.0f, time[l] = 0.0f, mask[l] = ~0u, id[l] = 0, flags[l] = 0;
+    for (int l = 0; l < 16; ++l) {
+        orgX[l] = 0.0f, orgY[l] = 0.0f, orgZ[l] = 0.0f, tnear[l] = 0.0f;
+        dirX[l] = 0.0f, dirY[l] = 0.0f, dirZ[l] = 1.0f, time[l] = 0.0f;
+        tfar[l] = 0.0f, mask[l] = ~0u, id[l] = 0, flags[l] = 0;
+    }
 }
 
 void RayPacket16::set(int lane, const Ray& r) {
@@ -158,29 +287,40 @@ Ray RayTracer::shadowRay(const glm::vec3& a, const glm::vec3& na, const glm::vec
     const float dist = glm::length(seg);
     // Stop ε short of the target so that nothing at the light itself blocks.
     const float tfar = dist - epsilon_;
+    // The empty ray keeps the (short, unnormalised) offset as its direction:
+    // finite for finite points, NaN for a NaN one, which the check then names.
     if (!(tfar > 0.0f))
-        return Ray{from.x, from.y, from.z, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, ~0u, 0, 0};
+        return Ray{from.x, from.y, from.z, kEmptyRayTnear, seg.x, seg.y, seg.z, 0.0f, kEmptyRayTfar,
+                   ~0u,    0,      0};
     const glm::vec3 dir = seg / dist;
     return Ray{from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, tfar, ~0u, 0, 0};
 }
 
 bool RayTracer::visible(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b,
-                        const glm::vec3& nb) const {
-    glm::vec3 d = b - a;
+                        const glm::vec3& nb, RayCallSite caller) const {
+    Ray r;
     if (!(glm::dot(nb, nb) > 0.0f)) {
-        Ray r = shadowRay(a, na, b);
-        return !(r.tfar > 0.0f) ||
-               !occluded({r.orgX, r.orgY, r.orgZ}, {r.dirX, r.dirY, r.dirZ}, r.tfar);
+        r = shadowRay(a, na, b);
+    } else {
+        const glm::vec3 d = b - a;
+        const glm::vec3 from = offsetAlong(a, na, d);
+        const glm::vec3 seg = offsetAlong(b, nb, -d) - from;
+        const float dist = glm::length(seg);
+        // Stop ε short of the target so that the target's own surface never blocks.
+        const float tfar = dist - epsilon_;
+        const glm::vec3 dir = tfar > 0.0f ? seg / dist : seg;  // as shadowRay's empty ray
+        r = tfar > 0.0f
+                ? Ray{from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, tfar, ~0u, 0, 0}
+                : Ray{from.x,        from.y, from.z, kEmptyRayTnear,
+                      dir.x,         dir.y,  dir.z,  0.0f,
+                      kEmptyRayTfar, ~0u,    0,      0};
     }
-    glm::vec3 from = offsetAlong(a, na, d);
-    glm::vec3 to = offsetAlong(b, nb, -d);
-    glm::vec3 seg = to - from;
-    float dist = glm::length(seg);
-    if (!(dist > 0.0f)) return true;
-    // Stop ε short of the target so that the target's own surface never blocks.
-    float tfar = dist - epsilon_;
-    if (tfar <= 0.0f) return true;
-    return !occluded(from, seg / dist, tfar);
+    // Checked even when empty: a NaN point must not read as "visible".
+    if (kCheckRays && !rayIsTraceable(r))
+        untraceable(caller, "visible", 0, r.orgX, r.orgY, r.orgZ, r.dirX, r.dirY, r.dirZ, r.tnear,
+                    r.tfar);
+    if (!(r.tnear <= r.tfar)) return true;  // the empty ray: nothing can block it
+    return !occluded({r.orgX, r.orgY, r.orgZ}, {r.dirX, r.dirY, r.dirZ}, r.tfar, r.tnear, caller);
 }
 
 }  // namespace relume

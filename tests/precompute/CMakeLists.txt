@@ -23,6 +23,20 @@ add_test(NAME precompute.shards_merge_to_one_build
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/shard_test.sh $<TARGET_FILE_DIR:relume-precompute>
           ${RELUME_DEFAULT_SCENE} ${work}/shards)
 set_tests_properties(precompute.shards_merge_to_one_build PROPERTIES LABELS cli TIMEOUT 300)
+# relume's own kernels: a bake and a playback on the scalar paths (RELUME_SIMD=scalar)
+# are the same bytes and frames as on this CPU's best.
+add_test(NAME precompute.simd_paths_agree_bit_for_bit
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/simd_paths_test.sh $<TARGET_FILE_DIR:relume-precompute>
+          ${RELUME_DEFAULT_SCENE} ${work}/simd-paths)
+set_tests_properties(precompute.simd_paths_agree_bit_for_bit PROPERTIES LABELS cli TIMEOUT 300)
+# RELUME_SIMD and RELUME_EMBREE_ISA with a value that is not a choice: one line, exit 2 / 1.
+add_test(NAME cli.precompute.simd_unknown
+  COMMAND ${CMAKE_COMMAND} -E env RELUME_SIMD=avx9 ${expect}
+          "RELUME_SIMD=avx9: expected one of native, avx2, scalar" ${pre} ${valid} -o ${work}/x --quiet)
+add_test(NAME cli.precompute.embree_isa_unknown
+  COMMAND ${CMAKE_COMMAND} -E env RELUME_EMBREE_ISA=avx3 ${expect}
+          "RELUME_EMBREE_ISA=avx3: expected one of native, sse2, sse4.2, avx, avx2, avx512" ${pre} ${valid} -o ${work}/x --quiet --force)
+set_tests_properties(cli.precompute.simd_unknown cli.precompute.embree_isa_unknown PROPERTIES LABELS cli)
 # Caches never stuck: a killed first commit, two writers, a full disk (tmpfs; skipped without mount).
 foreach(case first-commit first-commit-kill two-writers enospc)
   add_test(NAME precompute.stuck_cache.${case}

@@ -2,6 +2,12 @@
 // self-intersection rule holds on real geometry.
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
@@ -44,57 +50,183 @@ TEST_F(CornellTracer, HitsTheFloorStraightBelow) {
     EXPECT_FALSE(tracer_->intersect({1, 1, -1}, {0, 0, -1}).found);  // out of the open side
 }
 
-TEST_F(CornellTracer, PacketsAndStreamsAgreeWithSingleRays) {
-    Rng rng(7, 0);
-    const int n = 16 * 64;
-    std::vector<Ray> stream(n);
-    std::vector<bool> expected(n);
-    RayPacket16 packet{};
-    int valid[16];
-    int mismatches = 0;
-    for (int i = 0; i < n; ++i) {
-        glm::vec3 o(0.1f + 1.8f * rng.uniform(), 0.1f + 1.8f * rng.uniform(),
-                    0.1f + 1.8f * rng.uniform());
-        glm::vec3 d = sampleUniformSphere(rng.uniform(), rng.uniform());
-        float tfar = 0.05f + 2.0f * rng.uniform();
-        expected[static_cast<size_t>(i)] = tracer_->occluded(o, d, tfar);
-        stream[static_cast<size_t>(i)] =
-            Ray{o.x, o.y, o.z, 0.0f, d.x, d.y, d.z, 0.0f, tfar, ~0u, 0, 0};
-        int lane = i % 16;
-        packet.orgX[lane] = o.x, packet.orgY[lane] = o.y, packet.orgZ[lane] = o.z,
-        packet.tnear[lane] = 0;
-        packet.dirX[lane] = d.x, packet.dirY[lane] = d.y, packet.dirZ[lane] = d.z,
-        packet.time[lane] = 0;
-        packet.tfar[lane] = tfar, packet.mask[lane] = ~0u, packet.id[lane] = 0,
-        packet.flags[lane] = 0;
-        valid[lane] = -1;
-        if (lane == 15) {
-            tracer_->occluded16(valid, packet, false);
-            for (int k = 0; k < 16; ++k)
-                mismatches += (packet.tfar[k] < 0.0f) != expected[static_cast<size_t>(i - 15 + k)];
-        }
-    }
-    tracer_->occludedStream(stream.data(), stream.size(), false);
-    for (int i = 0; i < n; ++i)
-        mismatches +=
-            (stream[static_cast<size_t>(i)].tfar < 0.0f) != expected[static_cast<size_t>(i)];
-    EXPECT_EQ(mismatches, 0);
-    int blocked = 0;
-    for (bool b : expected) blocked += b;
-    EXPECT_GT(blocked, n / 10);  // the test exercises both outcomes
-    EXPECT_LT(blocked, n);
+// The packet tests below run on every Embree ISA this CPU can run, whatever
+// RELUME_EMBREE_ISA says, so that an AVX-512 machine also meets the 8- and
+// 4-wide paths of a user's CPU.
+std::vector<std::string> isasOfThisCpu() {
+    std::vector<std::string> isas{"native"};
+    for (const std::string& isa : RayTracer::embreeIsasOfThisCpu()) isas.push_back(isa);
+    return isas;
 }
 
-TEST_F(CornellTracer, InactivePacketLanesAreUntouched) {
-    RayPacket16 packet{};
-    int valid[16];
-    for (int k = 0; k < 16; ++k) {
-        packet.orgX[k] = 1, packet.orgY[k] = 1, packet.orgZ[k] = 1;
-        packet.dirY[k] = -1, packet.tfar[k] = 5, packet.mask[k] = ~0u;
-        valid[k] = k % 2 ? -1 : 0;
+TEST_F(CornellTracer, PacketsAndStreamsAgreeWithSingleRaysOnEveryIsa) {
+    for (const std::string& isa : isasOfThisCpu()) {
+        SCOPED_TRACE("RELUME_EMBREE_ISA=" + isa);
+        const RayTracer tracer(scene_, isa);
+        Rng rng(7, 0);
+        const int n = 16 * 64;
+        std::vector<Ray> stream(n);
+        std::vector<bool> expected(n);
+        RayPacket16 packet;
+        packet.reset();
+        int valid[16];
+        int mismatches = 0;
+        for (int i = 0; i < n; ++i) {
+            glm::vec3 o(0.1f + 1.8f * rng.uniform(), 0.1f + 1.8f * rng.uniform(),
+                        0.1f + 1.8f * rng.uniform());
+            glm::vec3 d = sampleUniformSphere(rng.uniform(), rng.uniform());
+            float tfar = 0.05f + 2.0f * rng.uniform();
+            expected[static_cast<size_t>(i)] = tracer.occluded(o, d, tfar);
+            const Ray r{o.x, o.y, o.z, 0.0f, d.x, d.y, d.z, 0.0f, tfar, ~0u, 0, 0};
+            stream[static_cast<size_t>(i)] = r;
+            const int lane = i % 16;
+            packet.set(lane, r);
+            valid[lane] = -1;
+            if (lane == 15) {
+                tracer.occluded16(valid, packet, i % 32 == 15);
+                for (int k = 0; k < 16; ++k)
+                    mismatches +=
+                        (packet.tfar[k] < 0.0f) != expected[static_cast<size_t>(i - 15 + k)];
+            }
+        }
+        tracer.occludedStream(stream.data(), stream.size(), false);
+        for (int i = 0; i < n; ++i)
+            mismatches +=
+                (stream[static_cast<size_t>(i)].tfar < 0.0f) != expected[static_cast<size_t>(i)];
+        EXPECT_EQ(mismatches, 0);
+        int blocked = 0;
+        for (bool b : expected) blocked += b;
+        EXPECT_GT(blocked, n / 10);  // the test exercises both outcomes
+        EXPECT_LT(blocked, n);
     }
-    tracer_->occluded16(valid, packet, true);
-    for (int k = 0; k < 16; ++k) EXPECT_EQ(packet.tfar[k] < 0.0f, k % 2 == 1) << k;
+}
+
+// The wrapper's guarantee (ray_tracer.h): inactive lanes come back bit for bit
+// as given, whatever they hold: rays that would be blocked, NaN, values
+// Embree's check refuses, never-written garbage. Embree 3.13 itself writes
+// them where it has no native 16-wide packets (it ignores the mask there).
+TEST_F(CornellTracer, InactivePacketLanesComeBackAsGivenOnEveryIsa) {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (const std::string& isa : isasOfThisCpu()) {
+        SCOPED_TRACE("RELUME_EMBREE_ISA=" + isa);
+        const RayTracer tracer(scene_, isa);
+        for (int pattern = 0; pattern < 3; ++pattern) {
+            RayPacket16 packet;
+            packet.reset();
+            int valid[16];
+            for (int k = 0; k < 16; ++k) {
+                // A ray straight down from the middle of the room: blocked by the floor.
+                packet.set(k, Ray{1, 1, 1, 0, 0, -1, 0, 0, 5, ~0u, 0, 0});
+                valid[k] = (pattern == 0 ? k % 2 : pattern == 1 ? k < 5 : k == 15) ? -1 : 0;
+                if (valid[k] == -1) continue;
+                if (k % 3 == 1) packet.dirX[k] = nan, packet.tfar[k] = 1e30f;
+                if (k % 3 == 2) packet.orgY[k] = 7e22f, packet.tnear[k] = -3.0f;
+            }
+            RayPacket16 given;
+            std::memcpy(&given, &packet, sizeof packet);
+            tracer.occluded16(valid, packet, pattern != 1);
+            for (int k = 0; k < 16; ++k) {
+                if (valid[k] == -1) {
+                    EXPECT_LT(packet.tfar[k], 0.0f) << "active lane " << k << " not blocked";
+                    continue;
+                }
+                RayPacket16 laneOnly = given;
+                laneOnly.set(k, Ray{packet.orgX[k], packet.orgY[k], packet.orgZ[k], packet.tnear[k],
+                                    packet.dirX[k], packet.dirY[k], packet.dirZ[k], packet.time[k],
+                                    packet.tfar[k], packet.mask[k], packet.id[k], packet.flags[k]});
+                EXPECT_EQ(std::memcmp(&laneOnly, &given, sizeof given), 0)
+                    << "inactive lane " << k << " changed (pattern " << pattern << ")";
+            }
+        }
+    }
+}
+
+// The empty ray (shadowRay within ε of the light) reads as unblocked on every
+// ISA, in packets and streams, even where a surface passes through its origin.
+TEST_F(CornellTracer, TheEmptyRayIsUnblockedOnEveryIsa) {
+    for (const std::string& isa : isasOfThisCpu()) {
+        SCOPED_TRACE("RELUME_EMBREE_ISA=" + isa);
+        const RayTracer tracer(scene_, isa);
+        const glm::vec3 onFloor(0.3f, 0.0f, 0.3f);
+        const Ray empty = tracer.shadowRay(onFloor, {0, 1, 0}, onFloor + glm::vec3(0, 1e-7f, 0));
+        EXPECT_GT(empty.tnear, empty.tfar);
+        EXPECT_TRUE(rayIsTraceable(empty));
+        std::vector<Ray> stream(5, empty);
+        tracer.occludedStream(stream.data(), stream.size(), true);
+        for (const Ray& r : stream) EXPECT_EQ(r.tfar, kEmptyRayTfar);
+        RayPacket16 packet;
+        packet.reset();
+        int valid[16];
+        for (int k = 0; k < 16; ++k) packet.set(k, empty), valid[k] = -1;
+        tracer.occluded16(valid, packet, true);
+        for (int k = 0; k < 16; ++k) EXPECT_EQ(packet.tfar[k], kEmptyRayTfar) << k;
+        EXPECT_TRUE(tracer.visible(onFloor, {0, 1, 0}, onFloor + glm::vec3(0, 1e-7f, 0)));
+    }
+}
+
+// RELUME_EMBREE_ISA reaches Embree: the forced 8- and 4-wide devices have no
+// native 16-wide packets (the path a user's AVX2 CPU takes), and a name Embree
+// does not know is refused rather than silently run as SSE2.
+TEST_F(CornellTracer, TheEmbreeIsaIsTheOneAskedFor) {
+    for (const std::string& isa : isasOfThisCpu()) {
+        const RayTracer tracer(scene_, isa);
+        EXPECT_EQ(tracer.embreeIsa(), isa);
+        if (isa != "native" && isa != "avx512") {
+            EXPECT_FALSE(tracer.nativePackets16()) << isa;
+        } else if (isa == "avx512") {
+            EXPECT_TRUE(tracer.nativePackets16());
+        }
+    }
+    try {
+        RayTracer tracer(scene_, "avx3");
+        FAIL() << "an unknown ISA was accepted";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("RELUME_EMBREE_ISA=avx3: expected one of"),
+                  std::string::npos)
+            << e.what();
+    }
+}
+
+#if defined(RELUME_CHECK_RAYS)
+// A ray Embree would refuse never reaches it: the wrapper aborts naming the
+// caller (this file) and the lane, on every query kind.
+TEST_F(CornellTracer, AnUntraceableRayAbortsNamingItsCaller) {
+    GTEST_FLAG_SET(death_test_style, "threadsafe");
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_DEATH(tracer_->intersect({nan, 1, 1}, {0, -1, 0}),
+                 "ray_tracer_test.cpp:[0-9]+ .*RayTracer::intersect an untraceable ray");
+    EXPECT_DEATH(tracer_->occluded({1, 1, 1}, {0, 2e19f, 0}, 1.0f),
+                 "ray_tracer_test.cpp:[0-9]+ .*RayTracer::occluded an untraceable ray");
+    EXPECT_DEATH(tracer_->visible({1, 1, nan}, {0, 1, 0}, {1, 1.5f, 1}),
+                 "ray_tracer_test.cpp:[0-9]+ .*RayTracer::visible an untraceable ray");
+    EXPECT_DEATH(tracer_->visible({1, 1, 1}, {0, 1, 0}, {1, nan, 1}, {0, -1, 0}),
+                 "ray_tracer_test.cpp:[0-9]+ .*RayTracer::visible an untraceable ray");
+    RayPacket16 packet;
+    packet.reset();
+    int valid[16] = {};
+    valid[9] = -1;
+    packet.tfar[9] = nan;
+    EXPECT_DEATH(
+        tracer_->occluded16(valid, packet, true),
+        "ray_tracer_test.cpp:[0-9]+ .*RayTracer::occluded16 an untraceable ray \\(lane 9\\)");
+    std::vector<Ray> stream(3, Ray{1, 1, 1, 0, 0, -1, 0, 0, 5, ~0u, 0, 0});
+    stream[2].orgZ = -std::numeric_limits<float>::infinity();
+    EXPECT_DEATH(
+        tracer_->occludedStream(stream.data(), stream.size(), false),
+        "ray_tracer_test.cpp:[0-9]+ .*RayTracer::occludedStream an untraceable ray \\(lane 2\\)");
+}
+#endif
+
+TEST(RayIsTraceable, IsEmbreesPredicate) {
+    const float inf = std::numeric_limits<float>::infinity(),
+                nan = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_TRUE(rayIsTraceable(0, 0, 0, 0, 0, 1, 0, inf));
+    EXPECT_TRUE(rayIsTraceable(1.8e18f, -1.8e18f, 0, 0, 0, 1, -inf, inf));
+    EXPECT_FALSE(rayIsTraceable(1.9e18f, 0, 0, 0, 0, 1, 0, 1));
+    EXPECT_FALSE(rayIsTraceable(0, 0, 0, 0, -inf, 1, 0, 1));
+    EXPECT_FALSE(rayIsTraceable(0, 0, 0, 0, 0, nan, 0, 1));
+    EXPECT_FALSE(rayIsTraceable(0, 0, 0, 0, 0, 1, nan, 1));
+    EXPECT_FALSE(rayIsTraceable(0, 0, 0, 0, 0, 1, 0, nan));
 }
 
 // Rays leaving a surface point never re-hit their own triangle, even at

@@ -52,8 +52,10 @@ void encodeRgbeChunk(const float* rgb, uint8_t* chunk, RgbeEncodeCounts* counts)
 
 enum class SimdPath { Scalar, Avx2 };
 
-// The fastest path this CPU supports (AVX2 when present), decided once.
+// The fastest path this CPU supports (AVX2 when present), decided once;
+// Scalar when RELUME_SIMD=scalar (core/simd.h: forcing the portable paths).
 SimdPath bestSimdPath() noexcept;
+// Whether this CPU can run `path` (RELUME_SIMD aside: tests compare paths).
 bool simdPathSupported(SimdPath path) noexcept;
 const char* simdPathName(SimdPath path) noexcept;
 

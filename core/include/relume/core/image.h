@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <utility>
@@ -117,5 +118,21 @@ std::vector<unsigned char> encodePngPreview(const ImageRGB& image, float exposur
 
 // The monospace font labels are drawn in, or "" when it is not installed.
 std::string labelFontPath();
+
+// An image decoded from PNG or JPEG bytes.
+struct DecodedImage {
+    int width = 0, height = 0, channels = 0;
+    std::vector<float> pixels;  // width × height × channels in [0, 1], as stored (sRGB codes)
+};
+
+// Decodes a PNG (jpeg false) or JPEG held in memory with OpenImageIO.
+// `check(width, height, channels)` is asked before the pixels are allocated;
+// a non-empty answer is returned. Returns "" on success, else the reason.
+// OpenImageIO lives in librelume_oiio.so beside librelume_core.so, loaded on
+// the first PNG or texture (core/src/oiio_module.h says why); a module that
+// cannot be loaded is an error like any other (IoError for the PNG writers).
+std::string decodePngOrJpeg(const unsigned char* bytes, size_t size, bool jpeg,
+                            const std::function<std::string(int, int, int)>& check,
+                            DecodedImage& out);
 
 }  // namespace relume

@@ -1,0 +1,40 @@
+#include "relume/core/simd.h"
+
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "relume/core/error.h"
+
+namespace relume {
+
+namespace {
+
+// nullptr when unset; the value otherwise.
+const char* simdVariable() {
+    return std::getenv("RELUME_SIMD");
+}
+
+bool known(const char* v) {
+    return !v || !std::strcmp(v, "") || !std::strcmp(v, "native") || !std::strcmp(v, "avx2") ||
+           !std::strcmp(v, "scalar");
+}
+
+}  // namespace
+
+SimdLimit simdLimit() noexcept {
+    static const SimdLimit limit = [] {
+        const char* v = simdVariable();
+        return v && !std::strcmp(v, "scalar") ? SimdLimit::Scalar : SimdLimit::Native;
+    }();
+    return limit;
+}
+
+void checkSimdEnvironment() {
+    const char* v = simdVariable();
+    if (!known(v))
+        throw UsageError(std::string("RELUME_SIMD=") + v,
+                         "expected one of native, avx2, scalar (relume's own kernels)");
+}
+
+}  // namespace relume

@@ -68,13 +68,15 @@ TEST(WriteQueue, TheFirstFailureReachesThePushingThread) {
         ~OnLastCopy() { *flag = true; }
     };
     std::atomic<int> ran{0};
-    std::atomic<bool> release{false};
+    std::atomic<bool> started{false}, release{false};
     {
         WriteQueue q(4);
         q.push([&] {
+            started = true;
             while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
             ++ran;
         });
+        while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
         std::shared_ptr<OnLastCopy> guard(new OnLastCopy{&release});
         for (int i = 0; i < 3; ++i) q.push([&ran, guard] { ++ran; });
         guard.reset();  // only the queued jobs hold it now

@@ -83,7 +83,10 @@ try {
   await until(async () => (await page.$eval('#status', (e) => e.textContent)) === 'ready', 'the first frame');
   const info = await page.evaluate(() => state.info);
   check(info.width > 0 && info.keys.length > 0, `info: ${info.width}×${info.height}, ${info.keys.length} keys, ${info.trees} trees`);
-  const first = await imageSum();
+  // 'ready' comes with the frame's statistics, a moment before its PNG is
+  // decoded and drawn (view.js): wait for the drawing, bounded, rather than
+  // race it (on a slow machine the canvas was still blank here).
+  const first = await until(async () => await imageSum(), 'the first frame drawn');
   check(first > 0, 'the first frame is drawn (not black)');
   check(/ms/.test(await page.$eval('#frameMs', (e) => e.textContent)), 'the frame time is shown');
   check(/coverage \d/.test(await page.$eval('#coverage', (e) => e.textContent)), 'the coverage is shown');

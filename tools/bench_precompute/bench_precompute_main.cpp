@@ -24,9 +24,9 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/precompute/gather.h"
-#include "relume/scene/gbuffer.h"
 #include "relume/precompute/precompute.h"
 #include "relume/precompute/trees.h"
+#include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 
@@ -259,6 +259,11 @@ int main(int argc, char** argv) {
             gatherScenes.push_back(std::move(p));
         }
         std::printf("## Gather throughput vs bare Embree (%d threads)\n\n", threads);
+        {
+            const RayTracer probe(gatherScenes.front().scene);
+            std::printf("Embree ISA: %s (RELUME_EMBREE_ISA); native 16-wide packets: %s\n\n",
+                        probe.embreeIsa().c_str(), probe.nativePackets16() ? "yes" : "no");
+        }
         std::printf(
             "| scene | triangles | tiles timed | rays | gather Mrays/s | bare occluded16 coherent "
             "| incoherent | "

@@ -7,6 +7,10 @@
 #include <stdexcept>
 #include <string>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <embree3/rtcore.h>
 
 #include "relume/core/log.h"
@@ -51,6 +55,38 @@ void checkRay(const RayCallSite& caller, const char* query, long lane, const glm
               const glm::vec3& d, float tnear, float tfar) {
     if (!rayIsTraceable(o.x, o.y, o.z, d.x, d.y, d.z, tnear, tfar))
         untraceable(caller, query, lane, o.x, o.y, o.z, d.x, d.y, d.z, tnear, tfar);
+}
+
+// Bit l set when lane l is active (mask −1) and fails rayIsTraceable. Four
+// lanes at a time in SSE2 (x86-64's baseline): a scalar loop here cost 14 %
+// of a coherent gather (perf, cornell-moving-light --quality final).
+unsigned untraceableActiveLanes(const int* mask, const RayPacket16& r) {
+#if defined(__SSE2__)
+    const __m128 large = _mm_set1_ps(kEmbreeLargestCoordinate);
+    const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+    auto within = [&](const float* v) {  // |v| <= L; false for NaN (ordered compare)
+        return _mm_cmple_ps(_mm_and_ps(_mm_load_ps(v), magnitude), large);
+    };
+    unsigned bad = 0;
+    for (int q = 0; q < 16; q += 4) {
+        __m128 ok = _mm_and_ps(within(r.orgX + q), within(r.orgY + q));
+        ok = _mm_and_ps(ok, within(r.orgZ + q));
+        ok = _mm_and_ps(ok, _mm_and_ps(within(r.dirX + q), within(r.dirY + q)));
+        ok = _mm_and_ps(ok, within(r.dirZ + q));
+        ok = _mm_and_ps(ok, _mm_cmpord_ps(_mm_load_ps(r.tnear + q), _mm_load_ps(r.tfar + q)));
+        const __m128 active = _mm_castsi128_ps(_mm_cmpeq_epi32(
+            _mm_load_si128(reinterpret_cast<const __m128i*>(mask + q)), _mm_set1_epi32(-1)));
+        bad |= static_cast<unsigned>(_mm_movemask_ps(_mm_andnot_ps(ok, active))) << q;
+    }
+    return bad;
+#else
+    unsigned bad = 0;
+    for (int l = 0; l < 16; ++l)
+        if (mask[l] == -1 && !rayIsTraceable(r.orgX[l], r.orgY[l], r.orgZ[l], r.dirX[l], r.dirY[l],
+                                             r.dirZ[l], r.tnear[l], r.tfar[l]))
+            bad |= 1u << l;
+    return bad;
+#endif
 }
 
 struct IsaChoice {
@@ -232,25 +268,29 @@ void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent,
     // need not know that.
     alignas(64) int mask[16];
     std::memcpy(mask, valid, sizeof mask);
-    // Inactive lanes made empty for the call (Embree's stream filter, used
-    // where packets are not native, ignores the mask: header comment), their
-    // interval put back after it. Active lanes checked before Embree sees them.
-    float savedTnear[16], savedTfar[16];
-    for (int l = 0; l < 16; ++l) {
-        if (mask[l] == -1) {
-            if (kCheckRays &&
-                !rayIsTraceable(rays.orgX[l], rays.orgY[l], rays.orgZ[l], rays.dirX[l],
-                                rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]))
-                untraceable(caller, "occluded16", l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
-                            rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
-            continue;
+    // Active lanes checked before Embree sees them; inactive lanes made empty
+    // for the call (Embree's stream filter, used where packets are not native,
+    // ignores the mask: header comment) and their interval put back after it.
+    if (kCheckRays) {
+        if (const unsigned bad = untraceableActiveLanes(mask, rays)) {
+            const int l = __builtin_ctz(bad);
+            untraceable(caller, "occluded16", l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
+                        rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
         }
+    }
+    alignas(64) float savedTnear[16], savedTfar[16];
+    for (int l = 0; l < 16; ++l) {
+        const bool inactive = mask[l] != -1;
         savedTnear[l] = rays.tnear[l], savedTfar[l] = rays.tfar[l];
-        rays.tnear[l] = kEmptyRayTnear, rays.tfar[l] = kEmptyRayTfar;
+        rays.tnear[l] = inactive ? kEmptyRayTnear : rays.tnear[l];
+        rays.tfar[l] = inactive ? kEmptyRayTfar : rays.tfar[l];
     }
     rtcOccluded16(mask, impl_->scene, &context, reinterpret_cast<RTCRay16*>(&rays));
-    for (int l = 0; l < 16; ++l)
-        if (mask[l] != -1) rays.tnear[l] = savedTnear[l], rays.tfar[l] = savedTfar[l];
+    for (int l = 0; l < 16; ++l) {
+        const bool inactive = mask[l] != -1;
+        rays.tnear[l] = inactive ? savedTnear[l] : rays.tnear[l];
+        rays.tfar[l] = inactive ? savedTfar[l] : rays.tfar[l];
+    }
 }
 
 void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent, RayCallSite caller) const {

@@ -336,17 +336,29 @@ std::vector<unsigned char> tonemapSrgb8(const ImageRGB& image, float exposureSto
     return bytes;
 }
 
+namespace {
+
+// call(api) with the OpenImageIO module, loaded on first use; its error, or
+// the module's failure to load, as the message ("" on success).
+template <class Call>
+std::string withOiio(Call&& call) {
+    try {
+        return call(oiio_module::api());
+    } catch (const std::runtime_error& e) {
+        return e.what();
+    }
+}
+
+}  // namespace
+
 std::vector<unsigned char> encodePngPreview(const ImageRGB& image, float exposureStops,
                                             int compressionLevel) {
     std::vector<unsigned char> bytes = tonemapSrgb8(image, exposureStops);
     std::vector<unsigned char> png;
-    std::string error;
-    try {
-        error = oiio_module::api().encodePng(bytes.data(), image.width, image.height,
-                                             std::clamp(compressionLevel, 0, 9), png);
-    } catch (const std::runtime_error& e) {
-        error = e.what();
-    }
+    const std::string error = withOiio([&](const oiio_module::Api& oiio) {
+        return oiio.encodePng(bytes.data(), image.width, image.height,
+                              std::clamp(compressionLevel, 0, 9), png);
+    });
     if (!error.empty()) throw IoError("PNG", error);
     return png;
 }
@@ -360,13 +372,10 @@ bool writePngPreview(const std::string& path, const ImageRGB& image, float expos
             oiio_module::Label{l.x, l.y, l.size, l.text, {l.colour.r, l.colour.g, l.colour.b}});
     const std::string tmp = path + ".tmp.png";
     bool labelled = false;
-    std::string error;
-    try {
-        error = oiio_module::api().writePng(tmp, bytes.data(), image.width, image.height, drawn,
-                                            labels.empty() ? "" : labelFontPath(), labelled);
-    } catch (const std::runtime_error& e) {
-        error = e.what();
-    }
+    const std::string error = withOiio([&](const oiio_module::Api& oiio) {
+        return oiio.writePng(tmp, bytes.data(), image.width, image.height, drawn,
+                             labels.empty() ? "" : labelFontPath(), labelled);
+    });
     if (!error.empty()) {
         std::error_code ec;
         std::filesystem::remove(tmp, ec);
@@ -379,11 +388,9 @@ bool writePngPreview(const std::string& path, const ImageRGB& image, float expos
 std::string decodePngOrJpeg(const unsigned char* bytes, size_t size, bool jpeg,
                             const std::function<std::string(int, int, int)>& check,
                             DecodedImage& out) {
-    try {
-        return oiio_module::api().decode(bytes, size, jpeg ? "image.jpg" : "image.png", check, out);
-    } catch (const std::runtime_error& e) {
-        return e.what();
-    }
+    return withOiio([&](const oiio_module::Api& oiio) {
+        return oiio.decode(bytes, size, jpeg ? "image.jpg" : "image.png", check, out);
+    });
 }
 
 }  // namespace relume

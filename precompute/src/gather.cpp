@@ -137,8 +137,6 @@ __attribute__((target("avx2"))) void geometryTermsAvx2(RELUME_GEOMETRY_TERMS_PAR
 }
 #endif
 
-// For every candidate sample i: the clamped geometry term g[i] (0 where the
-// pair faces away), the unit direction VPL → sample and the shadow ray's tfar.
 void geometryTerms(RELUME_GEOMETRY_TERMS_PARAMS) {
 #if defined(__x86_64__)
     static const bool avx2 = __builtin_cpu_supports("avx2") && simdLimit() != SimdLimit::Scalar;

@@ -321,11 +321,10 @@ void RayPacket16::set(int lane, const Ray& r) {
     tfar[lane] = r.tfar, mask[lane] = r.mask, id[lane] = r.id, flags[lane] = r.flags;
 }
 
-Ray RayTracer::shadowRay(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b) const {
-    const glm::vec3 from = offsetAlong(a, na, b - a);
-    const glm::vec3 seg = b - from;
+Ray RayTracer::rayBetween(const glm::vec3& from, const glm::vec3& to) const {
+    const glm::vec3 seg = to - from;
     const float dist = glm::length(seg);
-    // Stop ε short of the target so that nothing at the light itself blocks.
+    // Stop ε short of the target so that nothing at the target itself blocks.
     const float tfar = dist - epsilon_;
     // The empty ray keeps the (short, unnormalised) offset as its direction:
     // finite for finite points, NaN for a NaN one, which the check then names.
@@ -336,30 +335,24 @@ Ray RayTracer::shadowRay(const glm::vec3& a, const glm::vec3& na, const glm::vec
     return Ray{from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, tfar, ~0u, 0, 0};
 }
 
+Ray RayTracer::shadowRay(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b) const {
+    return rayBetween(offsetAlong(a, na, b - a), b);
+}
+
 bool RayTracer::visible(const glm::vec3& a, const glm::vec3& na, const glm::vec3& b,
                         const glm::vec3& nb, RayCallSite caller) const {
-    Ray r;
-    if (!(glm::dot(nb, nb) > 0.0f)) {
-        r = shadowRay(a, na, b);
-    } else {
-        const glm::vec3 d = b - a;
-        const glm::vec3 from = offsetAlong(a, na, d);
-        const glm::vec3 seg = offsetAlong(b, nb, -d) - from;
-        const float dist = glm::length(seg);
-        // Stop ε short of the target so that the target's own surface never blocks.
-        const float tfar = dist - epsilon_;
-        const glm::vec3 dir = tfar > 0.0f ? seg / dist : seg;  // as shadowRay's empty ray
-        r = tfar > 0.0f
-                ? Ray{from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, tfar, ~0u, 0, 0}
-                : Ray{from.x,        from.y, from.z, kEmptyRayTnear,
-                      dir.x,         dir.y,  dir.z,  0.0f,
-                      kEmptyRayTfar, ~0u,    0,      0};
+    const glm::vec3 d = b - a;
+    // To a free point (a light) or to the other surface's side facing a.
+    const Ray r = glm::dot(nb, nb) > 0.0f
+                      ? rayBetween(offsetAlong(a, na, d), offsetAlong(b, nb, -d))
+                      : shadowRay(a, na, b);
+    if (!(r.tnear <= r.tfar)) {  // the empty ray: nothing can block it
+        // Checked although not traced: a NaN point must not read as "visible".
+        if (kCheckRays && !rayIsTraceable(r))
+            untraceable(caller, "visible", 0, r.orgX, r.orgY, r.orgZ, r.dirX, r.dirY, r.dirZ,
+                        r.tnear, r.tfar);
+        return true;
     }
-    // Checked even when empty: a NaN point must not read as "visible".
-    if (kCheckRays && !rayIsTraceable(r))
-        untraceable(caller, "visible", 0, r.orgX, r.orgY, r.orgZ, r.dirX, r.dirY, r.dirZ, r.tnear,
-                    r.tfar);
-    if (!(r.tnear <= r.tfar)) return true;  // the empty ray: nothing can block it
     return !occluded({r.orgX, r.orgY, r.orgZ}, {r.dirX, r.dirY, r.dirZ}, r.tfar, r.tnear, caller);
 }
 

@@ -9,21 +9,14 @@ set -u
 bin=$1 scene=$2 work=$3
 fail() { echo "FAIL: $*"; exit 1; }
 rm -rf "$work" && mkdir -p "$work"
-# shellcheck source=frames_equal.sh
-. "$(dirname "$0")/frames_equal.sh"
 build=("$scene" --resolution 40x36 --frames 3 --trees-per-key 3 --spp 2 --discontinuity 2
        --compensation 2 --seed 5 --no-sync --quiet)
 RELUME_SIMD=native "$bin/relume-precompute" "${build[@]}" -o "$work/native" || fail "the native build"
 RELUME_SIMD=scalar "$bin/relume-precompute" "${build[@]}" -o "$work/scalar" || fail "the scalar build"
-for f in "$work"/native/*; do
-  name=$(basename "$f")
-  [ -f "$f" ] || continue
-  cmp -s "$f" "$work/scalar/$name" || fail "the caches differ in $name"
-done
+diff -rq "$work/native" "$work/scalar" > /dev/null ||
+  fail "the caches differ: $(diff -rq "$work/native" "$work/scalar" | head -3)"
 echo "the scalar and native bakes are the same bytes"
-RELUME_SIMD=scalar frames_equal "$work/native" "$work/native" scalar-played
-# Played once with each combine kernel: the same frames (frames_equal plays
-# both caches under the same RELUME_SIMD, so the second play is explicit).
+# Played once with each combine kernel: the same frames.
 RELUME_SIMD=scalar "$bin/relume-player" "$work/native" -o "$work/s_%02d.exr" --quiet || fail "scalar play"
 RELUME_SIMD=native "$bin/relume-player" "$work/native" -o "$work/n_%02d.exr" --quiet || fail "native play"
 worst=$("$bin/relume-compare" "$work/s_%02d.exr" "$work/n_%02d.exr" --json |

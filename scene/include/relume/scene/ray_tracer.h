@@ -191,6 +191,9 @@ class RayTracer {
     size_t triangleCount() const { return triangleCount_; }
 
   private:
+    // The occlusion ray from `from` (already off its surface) towards `to`,
+    // stopping ε short of it; the empty ray within ε.
+    Ray rayBetween(const glm::vec3& from, const glm::vec3& to) const;
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::string embreeIsa_;

@@ -6,6 +6,7 @@ add_library(relume_player
   src/compact_factor.cpp
   src/compact_kernel.cpp
   src/compact_main.cpp
+  src/http_front.cpp
   src/player.cpp
   src/player_main.cpp
   src/trajectory.cpp

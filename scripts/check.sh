@@ -86,7 +86,7 @@ stamp "thread sanitizer tests"
 # TBB, Embree, cpp-httplib and OpenImageIO are uninstrumented Debian libraries:
 # tests/player/tsan.supp says what is suppressed and why.
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$PWD/tests/player/tsan.supp" \
-  ctest --test-dir build-tsan -R '^View(Test|Growth|Concurrency)\.' --output-on-failure -j "$jobs"
+  ctest --test-dir build-tsan -R '^View(Test|Hostile|Growth|Concurrency)\.' --output-on-failure -j "$jobs"
 
 if [ -x scripts/fuzz.sh ]; then
   stamp "fuzzing"

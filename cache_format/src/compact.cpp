@@ -143,24 +143,32 @@ uint64_t firstNonFiniteHalf(const uint16_t* p, uint64_t count) {
     return count;
 }
 
-void checkHeader(const CompactHeader& h, uint64_t size, const std::string& file,
-                 const ManifestView& manifest) {
+// The values of a tile block (§10.3), the reader's rules, which the writer
+// applies to what it writes too: σ finite and ≥ 0, every half finite.
+// `blockAt`: the block's offset in the file, for the message.
+void checkTileSigma(const float* sigma, uint32_t rank, const std::string& file,
+                    const std::string& element, uint64_t blockAt) {
+    for (uint32_t j = 0; j < rank; ++j)
+        if (!finiteNonNegative(sigma[j]))
+            corrupt(file, element, blockAt + 4 * uint64_t{j},
+                    fmt::format("singular value {} is {}, expected finite and ≥ 0", j, sigma[j]));
+}
+
+void checkTileHalves(const uint16_t* u, const uint16_t* vt, uint32_t rank, uint32_t columns,
+                     const std::string& file, const std::string& element, uint64_t blockAt) {
+    const uint64_t uCount = uint64_t{kCompactRows} * rank, vCount = uint64_t{rank} * columns;
+    if (uint64_t i = firstNonFiniteHalf(u, uCount); i < uCount)
+        corrupt(file, element, blockAt + compactTileUOffset(rank, columns) + 2 * i,
+                fmt::format("U[{}] is not finite (binary16 {:#06x})", i, u[i]));
+    if (uint64_t i = firstNonFiniteHalf(vt, vCount); i < vCount)
+        corrupt(file, element, blockAt + compactTileVOffset(rank, columns) + 2 * i,
+                fmt::format("V[{}] is not finite (binary16 {:#06x})", i, vt[i]));
+}
+
+// The header's values that depend neither on the file's size nor on its
+// cache (§10.1): encoding, maxRank, tolerance, the measured fields, reserved.
+void checkHeaderValues(const CompactHeader& h, const std::string& file) {
     const std::string el = "header";
-    if (h.headerSize != sizeof(CompactHeader))
-        corrupt(file, el, offsetof(CompactHeader, headerSize),
-                fmt::format("headerSize is {}, expected {}", h.headerSize, sizeof(CompactHeader)));
-    if (h.requiredFeatures & ~kCompactKnownRequiredFeatures)
-        throw UnsupportedCacheError(
-            file, el, offsetof(CompactHeader, requiredFeatures),
-            fmt::format("unknown required features {} (written by a newer relume)",
-                        hex64(h.requiredFeatures & ~kCompactKnownRequiredFeatures)));
-    if (h.fileSize != size)
-        corrupt(file, el, offsetof(CompactHeader, fileSize),
-                fmt::format("fileSize is {}, but the file has {} bytes", h.fileSize, size));
-    if (h.cacheId != manifest.info->cacheId)
-        corrupt(file, el, offsetof(CompactHeader, cacheId),
-                fmt::format("cacheId is {}, expected {}: it belongs to another cache",
-                            hex64(h.cacheId), hex64(manifest.info->cacheId)));
     if (h.encoding != kCompactEncodingHalf)
         corrupt(file, el, offsetof(CompactHeader, encoding),
                 fmt::format("encoding is {}, expected {} (binary16 factors)", h.encoding,
@@ -191,6 +199,27 @@ void checkHeader(const CompactHeader& h, uint64_t size, const std::string& file,
         if (h.reserved[i] != 0)
             corrupt(file, el, offsetof(CompactHeader, reserved) + 8 * static_cast<size_t>(i),
                     fmt::format("reserved is {}, expected 0", hex64(h.reserved[i])));
+}
+
+void checkHeader(const CompactHeader& h, uint64_t size, const std::string& file,
+                 const ManifestView& manifest) {
+    const std::string el = "header";
+    if (h.headerSize != sizeof(CompactHeader))
+        corrupt(file, el, offsetof(CompactHeader, headerSize),
+                fmt::format("headerSize is {}, expected {}", h.headerSize, sizeof(CompactHeader)));
+    if (h.requiredFeatures & ~kCompactKnownRequiredFeatures)
+        throw UnsupportedCacheError(
+            file, el, offsetof(CompactHeader, requiredFeatures),
+            fmt::format("unknown required features {} (written by a newer relume)",
+                        hex64(h.requiredFeatures & ~kCompactKnownRequiredFeatures)));
+    if (h.fileSize != size)
+        corrupt(file, el, offsetof(CompactHeader, fileSize),
+                fmt::format("fileSize is {}, but the file has {} bytes", h.fileSize, size));
+    if (h.cacheId != manifest.info->cacheId)
+        corrupt(file, el, offsetof(CompactHeader, cacheId),
+                fmt::format("cacheId is {}, expected {}: it belongs to another cache",
+                            hex64(h.cacheId), hex64(manifest.info->cacheId)));
+    checkHeaderValues(h, file);
 }
 
 }  // namespace
@@ -280,12 +309,7 @@ CompactView parseCompact(const uint8_t* bytes, uint64_t size, const std::string&
         if (sum != e.checksum)
             corrupt(file, el, e.offset,
                     fmt::format("checksum is {}, expected {}", hex64(sum), hex64(e.checksum)));
-        const float* sigma = view.sigma(t);
-        for (uint32_t j = 0; j < e.rank; ++j)
-            if (!finiteNonNegative(sigma[j]))
-                corrupt(
-                    file, el, e.offset + 4 * uint64_t{j},
-                    fmt::format("singular value {} is {}, expected finite and ≥ 0", j, sigma[j]));
+        checkTileSigma(view.sigma(t), e.rank, file, el, e.offset);
         const uint32_t* trees = view.trees(t);
         for (uint32_t i = 0; i < e.columns; ++i) {
             if (trees[i] >= treeCount || (i > 0 && trees[i] <= trees[i - 1]))
@@ -296,14 +320,7 @@ CompactView parseCompact(const uint8_t* bytes, uint64_t size, const std::string&
         }
         checkZero(bytes, e.offset + 4 * uint64_t{e.rank} + 4 * uint64_t{e.columns},
                   e.offset + compactTileUOffset(e.rank, e.columns), file, el);
-        const uint64_t uCount = uint64_t{kCompactRows} * e.rank,
-                       vCount = uint64_t{e.rank} * e.columns;
-        if (uint64_t i = firstNonFiniteHalf(view.u(t), uCount); i < uCount)
-            corrupt(file, el, e.offset + compactTileUOffset(e.rank, e.columns) + 2 * i,
-                    fmt::format("U[{}] is not finite (binary16 {:#06x})", i, view.u(t)[i]));
-        if (uint64_t i = firstNonFiniteHalf(view.vt(t), vCount); i < vCount)
-            corrupt(file, el, e.offset + compactTileVOffset(e.rank, e.columns) + 2 * i,
-                    fmt::format("V[{}] is not finite (binary16 {:#06x})", i, view.vt(t)[i]));
+        checkTileHalves(view.u(t), view.vt(t), e.rank, e.columns, file, el, e.offset);
         const uint64_t end = alignUp8(e.offset + e.size);
         if (end > size)
             corrupt(file, el, e.offset + e.size,
@@ -359,6 +376,18 @@ const CompactView& CompactFile::view() const {
 
 // ---- CompactWriter ------------------------------------------------------------
 
+namespace {
+// The writer's refusal of a value the reader would refuse: one line naming
+// the file, the element and the value, without the byte of a file that is
+// never committed.
+std::string outOfRange(const CorruptCacheError& error) {
+    return fmt::format(
+        "{}: {}: {}; not written (the compact part would be refused: the cache "
+        "plays exactly without one)",
+        error.file(), error.element(), error.message());
+}
+}  // namespace
+
 struct CompactWriter::Impl {
     std::string directory, finalPath, temporaryPath;
     bool sync = true;
@@ -390,7 +419,7 @@ CompactWriter::CompactWriter(const std::string& cacheDirectory, const ManifestVi
     m.header.encoding = kCompactEncodingHalf;
     m.treeCount = manifest.trees.size();
     m.entries.resize(m.header.tileCount);
-    m.file = detail::createForWriting(m.temporaryPath);
+    m.file = detail::createTemporary(m.temporaryPath);
     // Header and table are written by finish(); the blocks start after them.
     m.offset = alignUp8(sizeof(CompactHeader) + m.entries.size() * sizeof(CompactTileEntry));
     const std::vector<uint8_t> zeros(m.offset, 0);
@@ -432,6 +461,15 @@ void CompactWriter::writeTile(uint32_t tileIndex, const CompactTileFactors& f) {
     for (uint64_t i = 0; i < f.u.size(); ++i) u[i] = halfFromFloat(f.u[i]);
     auto* v = reinterpret_cast<uint16_t*>(m.block.data() + compactTileVOffset(r, n));
     for (uint64_t i = 0; i < f.vt.size(); ++i) v[i] = halfFromFloat(f.vt[i]);
+    // What is written passes the reader's checks of §10.3, or nothing is.
+    try {
+        checkTileSigma(reinterpret_cast<const float*>(m.block.data()), static_cast<uint32_t>(r),
+                       m.finalPath, tileElement(tileIndex), m.offset);
+        checkTileHalves(u, v, static_cast<uint32_t>(r), static_cast<uint32_t>(n), m.finalPath,
+                        tileElement(tileIndex), m.offset);
+    } catch (const CorruptCacheError& error) {
+        throw std::range_error(outOfRange(error));
+    }
     CompactTileEntry& e = m.entries[tileIndex];
     e.rank = static_cast<uint32_t>(r);
     e.columns = static_cast<uint32_t>(n);
@@ -458,6 +496,11 @@ uint64_t CompactWriter::finish(const CompactSummary& s) {
     h.checkFrames = s.checkFrames;
     h.checkWorstRelativeRmse = s.checkWorstRelativeRmse;
     h.checkWorstMeanError = s.checkWorstMeanError;
+    try {
+        checkHeaderValues(h, m.finalPath);
+    } catch (const CorruptCacheError& error) {
+        throw std::range_error(outOfRange(error));
+    }
     h.fileSize = m.offset;
     h.tileTableChecksum =
         XXH64(m.entries.data(), m.entries.size() * sizeof(CompactTileEntry), kChecksumSeed);

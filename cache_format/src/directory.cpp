@@ -81,12 +81,17 @@ WriterLock WriterLock::acquire(const std::string& directory) {
     // The file is removed on release, so the file locked may have been
     // unlinked between open and flock: retry until the locked file is the
     // one at `path`.
+    // O_NOFOLLOW: a symbolic link planted at the name (by whoever can write
+    // the directory) is refused, not followed: the lock file is truncated
+    // and written below, which would otherwise hit the file it points to.
     for (;;) {
-        const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
         if (fd < 0) {
-            throw CacheIoError(
-                path, "", kNoOffset,
-                std::string("cannot create the writer's lock file: ") + std::strerror(errno));
+            const int error = errno;
+            throw CacheIoError(path, "", kNoOffset,
+                               std::string("cannot create the writer's lock file: ") +
+                                   std::strerror(error) +
+                                   (error == ELOOP ? " (a symbolic link is in the way)" : ""));
         }
         if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
             const int error = errno;
@@ -102,7 +107,7 @@ WriterLock WriterLock::acquire(const std::string& directory) {
         }
         struct stat opened {};
         struct stat named {};
-        if (::fstat(fd, &opened) == 0 && ::stat(path.c_str(), &named) == 0 &&
+        if (::fstat(fd, &opened) == 0 && ::lstat(path.c_str(), &named) == 0 &&
             opened.st_dev == named.st_dev && opened.st_ino == named.st_ino) {
             const std::string pid = std::to_string(::getpid()) + "\n";
             if (::ftruncate(fd, 0) != 0 ||

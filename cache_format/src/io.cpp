@@ -1,8 +1,10 @@
 #include "io.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <utility>
+#include <vector>
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -64,10 +66,54 @@ FileDescriptor openForReading(const std::string& path) {
     return FileDescriptor(fd, path);
 }
 
-FileDescriptor createForWriting(const std::string& path) {
-    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) throwErrno(path, "cannot create");
-    return FileDescriptor(fd, path);
+namespace {
+
+constexpr int kCreateFlags = O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC;
+
+[[noreturn]] void throwCreateError(const std::string& path, int error) {
+    // EEXIST (ELOOP from O_NOFOLLOW): a name planted or left there.
+    throw CacheIoError(
+        path, "", kNoOffset,
+        std::string("cannot create the temporary file: ") + std::strerror(error) +
+            (error == EEXIST || error == ELOOP ? " (a link or file is in the way)" : ""));
+}
+
+}  // namespace
+
+FileDescriptor createTemporary(const std::string& path) {
+    for (int attempt = 0;; ++attempt) {
+        const int fd = ::open(path.c_str(), kCreateFlags, 0644);
+        if (fd >= 0) return FileDescriptor(fd, path);
+        const int error = errno;
+        if ((error != EEXIST && error != ELOOP) || attempt > 0) throwCreateError(path, error);
+        // A leftover regular file or a symbolic link (never followed: lstat,
+        // unlink) goes; anything else stays and is the error.
+        struct stat st;
+        if (::lstat(path.c_str(), &st) != 0 || !(S_ISREG(st.st_mode) || S_ISLNK(st.st_mode)) ||
+            ::unlink(path.c_str()) != 0) {
+            throwCreateError(path, error);
+        }
+    }
+}
+
+void copyToNewFile(const std::string& from, const std::string& to, bool sync) {
+    FileDescriptor in = openForReading(from);
+    if (!in.isOpen()) {
+        errno = ENOENT;
+        throwErrno(from, "cannot open for reading");
+    }
+    const int fd = ::open(to.c_str(), kCreateFlags, 0644);
+    if (fd < 0) throwErrno(to, "cannot create (copying " + from + ")");
+    FileDescriptor out(fd, to);
+    std::vector<uint8_t> buffer(uint64_t{1} << 20);
+    for (uint64_t offset = 0, size = fileSizeOf(in); offset < size;) {
+        const uint64_t n = std::min<uint64_t>(buffer.size(), size - offset);
+        readAt(in, offset, buffer.data(), n);
+        writeAll(out, buffer.data(), n);
+        offset += n;
+    }
+    if (sync) syncFile(out);
+    out.close();
 }
 
 uint64_t fileSizeOf(const FileDescriptor& file) {

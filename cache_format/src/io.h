@@ -33,8 +33,22 @@ class FileDescriptor {
 
 // Opens for reading; returns a closed descriptor when the file does not exist.
 FileDescriptor openForReading(const std::string& path);
-// Creates (truncating) for writing.
-FileDescriptor createForWriting(const std::string& path);
+// Creates a temporary (manifest.rlm.tmp, segment-NNNNNN.rlb.tmp,
+// compact.rlc.tmp: the exact names classifyCacheFile knows) for writing with
+// O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode 0644. Why: a hostile user
+// who can write into the cache directory may plant a symbolic link at the
+// name, and O_TRUNC would overwrite the file it points to. A name that is
+// taken (a killed writer's leftover, or a planted link) is removed with
+// unlink(), which never follows a link, and the create tried once more;
+// anything else there (a directory) is an error. The writer holds the
+// directory's lock, so no other writer of ours uses the name.
+// core/include/relume/core/file.h is the twin for the other outputs (the
+// cache library depends on nothing else of ours).
+FileDescriptor createTemporary(const std::string& path);
+// Copies `from` to the new file `to` (created as createTemporary creates,
+// but never removing what is there: an existing `to` is an error), fsync'd
+// when `sync`.
+void copyToNewFile(const std::string& from, const std::string& to, bool sync);
 
 uint64_t fileSizeOf(const FileDescriptor& file);
 void readAt(const FileDescriptor& file, uint64_t offset, void* data, uint64_t size);

@@ -108,6 +108,23 @@ bool finite3(const float v[3]) {
     return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
 
+uint32_t bitsOf(float v) {
+    uint32_t u;
+    std::memcpy(&u, &v, sizeof u);
+    return u;
+}
+
+// Every byte +0: what writers store in a field that has no value (a missed
+// shot's x1, n1, ρ1 and D; a missed G-buffer sample's fields).
+bool zeroBytes(const void* p, size_t n) {
+    const auto* b = static_cast<const uint8_t*>(p);
+    for (size_t i = 0; i < n; ++i)
+        if (b[i] != 0) return false;
+    return true;
+}
+
+constexpr double kPi = 3.14159265358979323846;
+
 // ---- parseManifest, in three stages ---------------------------------------
 //
 // 1. locate: the header and the section table are sound; every entry's byte
@@ -390,7 +407,7 @@ ManifestView layOutSections(const ManifestBytes& m, const LocatedSections& locat
     const std::string layersElement = sectionElement(SectionId::Layers);
     const uint64_t layersOffset = located.offset(SectionId::Layers);
     if (view.layers.empty()) corrupt(file, layersElement, layersOffset, "no layers");
-    uint64_t nextKey = 0, nextTree = 0;
+    uint64_t nextKey = 0, nextTree = 0, nextSettings = 0;
     for (size_t l = 0; l < view.layers.size(); ++l) {
         const LayerRecord& layer = view.layers[l];
         const uint64_t offset = layersOffset + l * sizeof(LayerRecord);
@@ -404,17 +421,66 @@ ManifestView layOutSections(const ManifestBytes& m, const LocatedSections& locat
                     fmt::format("settings [{}, +{}) lie outside the SETTINGS section ({} bytes)",
                                 layer.settingsOffset, layer.settingsSize, view.settings.size()));
         }
+        // Writers append each layer's settings to SETT: the ranges tile it in order.
+        expectEqual(nextSettings, layer.settingsOffset, file, element, offset + 24,
+                    "settingsOffset (each layer's settings follow the previous layer's)");
+        nextSettings += layer.settingsSize;
     }
     expectEqual(view.keys.size(), nextKey, file, layersElement, layersOffset,
                 "keys covered by layers");
+    expectEqual(view.settings.size(), nextSettings, file, layersElement, layersOffset,
+                "settings bytes covered by layers");
     expectEqual(view.trees.size(), nextTree, file, layersElement, layersOffset,
                 "trees covered by layers");
     return view;
 }
 
-// Stage 3 (semantics): the values of keys, trees and segments.
+// Whether a key with trees lies in front of the tree's first hit, on the n1
+// side of its plane: every other key's term n_k pl_k g_k of D is 0, since
+// g_k = V · max(0, n1 · ω_{x1→z_k}) / |x1 − z_k|². In double, as the writer
+// computes g; a key in the plane (to 1e-9 of its distance) counts as in front.
+bool someKeyInFront(Span<KeyRecord> keys, const TreeRecord& tree) {
+    auto inFront = [&tree](const KeyRecord& key) {
+        if (key.treesShot == 0) return false;
+        double dot = 0.0, distance2 = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            const double d = double{key.positionWorld[c]} - double{tree.x1World[c]};
+            dot += double{tree.n1World[c]} * d;
+            distance2 += d * d;
+        }
+        return dot > -1e-9 * std::sqrt(distance2);
+    };
+    if (tree.keyIndex < keys.size() && inFront(keys[tree.keyIndex])) return true;  // usually
+    for (const KeyRecord& key : keys)
+        if (inFront(key)) return true;
+    return false;
+}
+
+// Stage 3 (semantics): the values of the camera, keys, trees, G-buffer and
+// segments. Beyond the ranges of §7, the writer's own invariants (§9): a
+// reserved field or flag bit is 0, a field without a value (a miss) is +0,
+// and values that depend on others agree with them.
 void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                        const std::string& file) {
+    // The camera (the player checks it against the scene through the scene
+    // hash; without the scene: finite, unit axes, a field of view in (0, π]).
+    const CameraRecord& camera = *view.camera;
+    const uint64_t cameraOffset = located.offset(SectionId::Camera);
+    const std::string cameraElement = sectionElement(SectionId::Camera);
+    bool cameraFinite = finite3(camera.eyeWorld) && std::isfinite(camera.yfovRad);
+    for (const float v : camera.worldFromCamera) cameraFinite = cameraFinite && std::isfinite(v);
+    if (!cameraFinite) corrupt(file, cameraElement, cameraOffset, "non-finite value");
+    for (int c = 0; c < 3; ++c)
+        if (!unit3(camera.worldFromCamera + 3 * c))
+            corrupt(file, cameraElement, cameraOffset + 12 + 12 * static_cast<uint64_t>(c),
+                    fmt::format("axis {} of worldFromCamera is not a unit vector", c));
+    if (!(camera.yfovRad > 0.0f && camera.yfovRad <= static_cast<float>(kPi)))
+        corrupt(file, cameraElement, cameraOffset + 48,
+                fmt::format("yfov {:g} rad is not within (0, π]", camera.yfovRad));
+    if (camera.reserved != 0)
+        corrupt(file, cameraElement, cameraOffset + 52,
+                fmt::format("reserved is {}, expected 0", camera.reserved));
+
     const uint64_t keysOffset = located.offset(SectionId::Keys);
     for (size_t k = 0; k < view.keys.size(); ++k) {
         const KeyRecord& key = view.keys[k];
@@ -457,7 +523,23 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                     fmt::format("spot cones inner {:g}, outer {:g} rad break 0 <= inner < outer "
                                 "<= pi/2",
                                 key.innerConeRad, key.outerConeRad));
+            // pl_k(ω) = densityPeakPerSr × a(ω) integrates to 1: the peak is a
+            // function of the cones, written as float(1 / ∫a dω).
+            const double expected = 1.0 / spotSolidAngleSr(key.innerConeRad, key.outerConeRad);
+            if (!(std::abs(peak - expected) <= 1e-6 * expected))
+                corrupt(file, element, offset + 40,
+                        fmt::format("peak density {:g} /sr is not 1/∫a dω = {:g} /sr of its cones "
+                                    "(inner {:g}, outer {:g} rad)",
+                                    peak, expected, key.innerConeRad, key.outerConeRad));
+        } else if ((bitsOf(key.innerConeRad) | bitsOf(key.outerConeRad)) != 0) {
+            corrupt(file, element, offset + 32,
+                    fmt::format("a point light's cones are +0, found inner {:g}, outer {:g}",
+                                key.innerConeRad, key.outerConeRad));
         }
+        if (key.flags != 0 || key.reserved != 0)
+            corrupt(file, element, offset + 56,
+                    fmt::format("flags {:#x} and reserved {:#x} are reserved: both are 0",
+                                key.flags, key.reserved));
     }
     // A tree may use keys of its own layer or earlier ones, never later ones
     // (stage 2 proved that the layers tile the trees).
@@ -467,27 +549,54 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
         while (t >= uint64_t{view.layers[layer].firstTree} + view.layers[layer].treeCount) ++layer;
         const TreeRecord& tree = view.trees[t];
         const uint64_t offset = treesOffset + t * sizeof(TreeRecord);
-        const std::string element = fmt::format("tree {}", t);
+        const auto element = [t] { return fmt::format("tree {}", t); };
         const uint64_t keyEnd = uint64_t{view.layers[layer].firstKey} + view.layers[layer].keyCount;
         if (tree.keyIndex >= keyEnd) {
-            corrupt(file, element, offset,
+            corrupt(file, element(), offset,
                     fmt::format("keyIndex {} is not below {} (keys of layer {} and earlier)",
                                 tree.keyIndex, keyEnd, layer));
         }
-        if (!std::isfinite(tree.denominator) || tree.denominator < 0.0) {
-            corrupt(file, element, offset + 48, "denominator D is not a finite value ≥ 0");
+        if (tree.flags & ~kTreeFlagMissed)
+            corrupt(file, element(), offset + 4,
+                    fmt::format("flags {:#x} set reserved bits (bit 0, missed, is the only one; "
+                                "the others are 0)",
+                                tree.flags));
+        // −0 too: D is a sum of terms ≥ 0, and a D of zero is written +0.
+        if (!std::isfinite(tree.denominator) || tree.denominator < 0.0 ||
+            std::signbit(tree.denominator)) {
+            corrupt(file, element(), offset + 48,
+                    fmt::format("denominator D {:g} is not a finite value ≥ 0 (zero is +0)",
+                                tree.denominator));
         }
         if (!finite3(tree.x1World) || !finite3(tree.n1World) || !finite3(tree.rho1)) {
-            corrupt(file, element, offset, "non-finite x1, n1 or rho1");
+            corrupt(file, element(), offset, "non-finite x1, n1 or rho1");
         }
         if (!(tree.flags & kTreeFlagMissed)) {
             if (!within3(tree.x1World, kMaxCoordinate))
-                corrupt(file, element, offset + 8,
+                corrupt(file, element(), offset + 8,
                         fmt::format("x1 is beyond ±{:g}", kMaxCoordinate));
             if (!unit3(tree.n1World))
-                corrupt(file, element, offset + 20, "n1 is not a unit vector");
+                corrupt(file, element(), offset + 20, "n1 is not a unit vector");
             if (!albedo3(tree.rho1))
-                corrupt(file, element, offset + 32, "rho1 is not within [0, 1]");
+                corrupt(file, element(), offset + 32, "rho1 is not within [0, 1]");
+        }
+        if (tree.reserved != 0 || tree.reserved2 != 0)
+            corrupt(file, element(), offset + 44,
+                    fmt::format("reserved {:#x} and reserved2 {:#x} are reserved: both are 0",
+                                tree.reserved, tree.reserved2));
+        if (tree.flags & kTreeFlagMissed) {
+            constexpr size_t kValueBytes =
+                offsetof(TreeRecord, reserved) - offsetof(TreeRecord, x1World);
+            if (!zeroBytes(&tree.x1World, kValueBytes) || tree.denominator != 0.0)
+                corrupt(file, element(), offset + 8,
+                        "the shot missed the scene, yet its x1, n1, rho1 or D is not +0 (a "
+                        "missed shot has none of them)");
+        } else if (tree.denominator > 0.0 && !someKeyInFront(view.keys, tree)) {
+            corrupt(file, element(), offset + 48,
+                    fmt::format("D is {:g}, yet no key lies in front of x1 ({:g}, {:g}, {:g}) "
+                                "along n1 ({:g}, {:g}, {:g}): every term of D is 0 there",
+                                tree.denominator, tree.x1World[0], tree.x1World[1], tree.x1World[2],
+                                tree.n1World[0], tree.n1World[1], tree.n1World[2]));
         }
     }
     // n_k counts every shot of key k, hits and misses: exactly the trees that name it.
@@ -501,17 +610,52 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                 fmt::format("treesShot is {} but {} trees name it (the weights would be biased)",
                             view.keys[k].treesShot, treesOfKey[k]));
     const uint64_t gbufferOffset = located.offset(SectionId::GBuffer);
+    double eyeMax = 0.0;
+    for (const float e : camera.eyeWorld) eyeMax = std::max(eyeMax, std::abs(double{e}));
     for (size_t i = 0; i < view.gbuffer.size(); ++i) {
         const GBufferSample& g = view.gbuffer[i];
-        if (!(g.flags & kGBufferFlagHit)) continue;
         const uint64_t offset = gbufferOffset + i * sizeof(GBufferSample);
-        const std::string element = fmt::format("G-buffer sample {}", i);
+        const auto element = [i] { return fmt::format("G-buffer sample {}", i); };
+        if (g.flags & ~kGBufferFlagHit)
+            corrupt(file, element(), offset + 36,
+                    fmt::format("flags {:#x} set reserved bits (bit 0, hit, is the only one; the "
+                                "others are 0)",
+                                g.flags));
+        if (!(g.flags & kGBufferFlagHit)) {
+            if (!zeroBytes(&g, offsetof(GBufferSample, flags)))
+                corrupt(file, element(), offset,
+                        "the camera ray missed the scene (flags 0), yet its position, normal or "
+                        "albedo is not +0 (a miss has none of them)");
+            continue;
+        }
         if (!within3(g.positionWorld, kMaxCoordinate))
-            corrupt(file, element, offset,
+            corrupt(file, element(), offset,
                     fmt::format("position is not finite within ±{:g}", kMaxCoordinate));
         if (!unit3(g.normalWorld))
-            corrupt(file, element, offset + 12, "normal is not a unit vector");
-        if (!albedo3(g.albedo)) corrupt(file, element, offset + 24, "albedo is not within [0, 1]");
+            corrupt(file, element(), offset + 12, "normal is not a unit vector");
+        if (!albedo3(g.albedo))
+            corrupt(file, element(), offset + 24, "albedo is not within [0, 1]");
+        // The normal faces the camera: n · (p − eye) ≤ 0, up to the float
+        // rounding of p = eye + t·dir (a few ulp of |p| and |eye|) and of the
+        // writer's own test on dir (1e-6 of |p − eye|, generous).
+        double d[3], dot = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            d[c] = double{g.positionWorld[c]} - double{camera.eyeWorld[c]};
+            dot += double{g.normalWorld[c]} * d[c];
+        }
+        if (!(dot > 0.0)) continue;  // most samples: no rounding to allow for
+        double distance2 = 0.0, pMax = 0.0;
+        for (int c = 0; c < 3; ++c) {
+            distance2 += d[c] * d[c];
+            pMax = std::max(pMax, std::abs(double{g.positionWorld[c]}));
+        }
+        if (dot > 2e-6 * std::sqrt(distance2) + 2.5e-7 * (pMax + eyeMax))
+            corrupt(file, element(), offset + 12,
+                    fmt::format("normal ({:g}, {:g}, {:g}) faces away from the camera at ({:g}, "
+                                "{:g}, {:g}) that saw position ({:g}, {:g}, {:g})",
+                                g.normalWorld[0], g.normalWorld[1], g.normalWorld[2],
+                                camera.eyeWorld[0], camera.eyeWorld[1], camera.eyeWorld[2],
+                                g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]));
     }
     const uint64_t segmentsOffset = located.offset(SectionId::Segments);
     uint32_t previousLayer = 0;
@@ -531,6 +675,9 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                                 seg.layerIndex, previousLayer, view.layers.size() - 1));
         }
         previousLayer = seg.layerIndex;
+        if (seg.reserved != 0)
+            corrupt(file, element, offset + 28,
+                    fmt::format("reserved is {}, expected 0", seg.reserved));
         const uint64_t indexSize = segmentIndexSize(seg.runCount, seg.chunkCount);
         const auto data = checkedMul(seg.chunkCount, kChunkBytes);
         const auto end = data ? checkedAdd(kSegmentHeaderBytes + *data, indexSize) : std::nullopt;
@@ -561,6 +708,22 @@ std::string sectionName(uint32_t type) {
 
 std::string hexBytes(const uint8_t* bytes, size_t count) {
     return fmt::format("{:02x}", fmt::join(bytes, bytes + count, " "));
+}
+
+double spotSolidAngleSr(float innerConeRad, float outerConeRad) {
+    // a(ω) = t², t = (cosθ − cos outer) / width clamped to [0, 1], width =
+    // max(0.001, cos inner − cos outer): a flat core above cos outer + width
+    // and a quadratic ramp below it (KHR_lights_punctual), integrated in
+    // closed form. The same operations, in the same order, as the scene
+    // library's emissionSolidAngle (the estimator tests compare the two).
+    const double cosOuter = std::cos(static_cast<double>(outerConeRad));
+    const double cosInner = std::cos(static_cast<double>(innerConeRad));
+    const double width = std::max(0.001, cosInner - cosOuter);
+    const double rampTop = std::min(1.0, cosOuter + width);
+    const double core = 1.0 - rampTop;
+    const double span = rampTop - cosOuter;
+    const double ramp = span * span * span / (3.0 * width * width);
+    return 2.0 * kPi * (core + ramp);
 }
 
 std::string ManifestView::layerSettings(uint32_t layerIndex) const {
@@ -600,6 +763,10 @@ SegmentHeader parseSegmentHeader(const uint8_t* bytes, uint64_t fileSize, const 
     const auto h = load<SegmentHeader>(bytes);
     expectEqual(kSegmentHeaderBytes, h.headerSize, file, "segment header", 12, "headerSize");
     checkRequiredFeatures(h.requiredFeatures, file, "segment header", 16);
+    expectEqual(0, h.reserved, file, "segment header", offsetof(SegmentHeader, reserved),
+                "reserved");
+    checkZero(bytes, sizeof(SegmentHeader), kSegmentHeaderChecksumOffset, file,
+              "segment header padding");
     const uint64_t indexSize = segmentIndexSize(h.runCount, h.chunkCount);
     const auto data = checkedMul(h.chunkCount, kChunkBytes);
     if (indexSize == 0 || !data || *data > fileSize) {

@@ -61,4 +61,19 @@ uint64_t resealSegment(std::vector<uint8_t>& s) {
     return indexChecksum;
 }
 
+bool resealChunk(std::vector<uint8_t>& s, uint64_t chunk) {
+    if (s.size() < kSegmentHeaderBytes) return false;
+    const auto header = loadAt<SegmentHeader>(s, 0);
+    if (chunk >= header.chunkCount || header.chunkCount > s.size() / kChunkBytes) return false;
+    const uint64_t chunkAt = kSegmentHeaderBytes + chunk * kChunkBytes;
+    const uint64_t sumAt = header.indexOffset + uint64_t{header.runCount} * sizeof(RunEntry) +
+                           alignUp8(header.chunkCount * 4) + 8 * chunk;
+    if (header.indexOffset > s.size() || sumAt < header.indexOffset ||
+        !detail::rangeWithin(chunkAt, kChunkBytes, s.size()) ||
+        !detail::rangeWithin(sumAt, 8, s.size()))
+        return false;
+    storeAt<uint64_t>(s, sumAt, XXH64(s.data() + chunkAt, kChunkBytes, kChecksumSeed));
+    return true;
+}
+
 }  // namespace relume::cache

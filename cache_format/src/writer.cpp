@@ -217,7 +217,7 @@ void CacheWriter::Impl::startSegment() {
     segment.layerIndex = current;
     segment.finalPath = detail::joinPath(directory, detail::segmentFileName(segment.segmentIndex));
     segment.temporaryPath = segment.finalPath + kTemporarySuffix;
-    segment.file = detail::createForWriting(segment.temporaryPath);
+    segment.file = detail::createTemporary(segment.temporaryPath);
     segment.buffer.reserve(kWriteBufferBytes + kChunkBytes);
     // The header page is written last, once the index is known.
     segment.buffer.assign(kSegmentHeaderBytes, 0);
@@ -321,7 +321,7 @@ void CacheWriter::Impl::writeManifest() {
 
     const std::string finalPath = detail::joinPath(directory, kManifestFileName);
     const std::string temporaryPath = finalPath + kTemporarySuffix;
-    FileDescriptor file = detail::createForWriting(temporaryPath);
+    FileDescriptor file = detail::createTemporary(temporaryPath);
     writeAll(file, &h, sizeof h);
     writeAll(file, table.data(), count * sizeof(SectionEntry));
     uint64_t written = sizeof h + count * sizeof(SectionEntry);
@@ -504,7 +504,7 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
     const size_t n = shardDirs.size();
     if (n == 0) invalid("mergeShards: no shards");
     ReaderOptions readerOptions;
-    readerOptions.verifyChecksums = false;  // verify is the reader's job; this one links files
+    readerOptions.verifyChecksums = true;  // every shard's chunks, below, before any link
     readerOptions.adviseSequential = false;
     // Locked first, so that no shard changes while it is checked and linked:
     // a shard still being built is refused ("in use by PID N").
@@ -640,18 +640,34 @@ MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
     report.segments = m.segments.size() - firstLinked;
     report.trees = m.trees.size();
     try {
+        // Every chunk of every shard against its checksum, as a reader checks it
+        // on first use, before anything is linked or copied (the output is
+        // claimed first, so that a wrong -o fails at once): a damaged shard is
+        // refused in one line naming the shard, its segment and the chunk (tile
+        // and tree, byte offset), and the output stays as it was. The links alone
+        // cost metadata; this reads each shard's bytes once, tile by tile, its
+        // pages released again.
+        for (size_t i = 0; i < n; ++i) {
+            const CacheReader& shard = *shards[i];
+            for (uint32_t t = 0; t < shard.tileCount(); ++t) {
+                try {
+                    shard.tile(t);
+                } catch (const CorruptCacheError& e) {
+                    throw CorruptCacheError(
+                        e.file(), e.element(), e.offset(),
+                        fmt::format("{}: shard {} ({}) is damaged, nothing merged: rebuild it with "
+                                    "its command",
+                                    e.message(), i, shardDirs[i]));
+                }
+                shard.releaseTile(t);
+            }
+        }
         for (size_t f = 0; f < files.size(); ++f) {
             const auto& [from, to] = files[f];
             const uint64_t bytes = m.segments[firstLinked + f].fileSize;
             if (options.copy) {
-                std::error_code ec;
-                std::filesystem::copy_file(from, to, ec);
-                if (ec)
-                    throw CacheIoError(to, "", kNoOffset, "copying " + from + ": " + ec.message());
-                if (options.syncToDisk) {
-                    FileDescriptor copied = detail::openForReading(to);
-                    syncFile(copied);
-                }
+                // Created exclusively, never through a link planted at `to` (io.h).
+                detail::copyToNewFile(from, to, options.syncToDisk);
                 report.bytesCopied += bytes;
             } else {
                 if (::link(from.c_str(), to.c_str()) != 0) {

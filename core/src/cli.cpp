@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <new>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -139,6 +140,14 @@ int guardedMain(const std::string& program, const std::function<int()>& body) {
     } catch (const UsageError& e) {
         std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
         return 2;
+    } catch (const std::bad_alloc&) {
+        // Inputs are sized before they are read (relume/core/memory.h); what
+        // still runs out, under a ulimit or beside other programs, says so.
+        std::fprintf(stderr,
+                     "%s: error: out of memory: an allocation failed (std::bad_alloc); the input "
+                     "needs more memory than this process may take (free memory, ulimit -v)\n",
+                     program.c_str());
+        return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
         return 1;

@@ -15,6 +15,7 @@
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfIO.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
@@ -24,6 +25,7 @@
 #include "oiio_module.h"
 #include "relume/core/color.h"
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/core/parse.h"
 #include "relume/core/simd.h"
 
@@ -35,15 +37,24 @@ std::string channelName(const std::string& layer, char c) {
     return layer.empty() ? std::string(1, c) : layer + "." + c;
 }
 
-void renameOver(const std::string& tmp, const std::string& path) {
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) {
-        std::error_code ignored;
-        std::filesystem::remove(tmp, ignored);
-        throw IoError(path, "cannot rename the temporary file into place: " + ec.message());
+// OpenEXR's output stream over a TemporaryFile's descriptor (pwrite at our own
+// position): by default OpenEXR opens the file by name, which would follow a
+// link planted there (relume/core/file.h says why not).
+class TemporaryFileOStream : public Imf::OStream {
+  public:
+    explicit TemporaryFileOStream(TemporaryFile& file)
+        : Imf::OStream(file.path().c_str()), file_(file) {}
+    void write(const char c[], int n) override {
+        file_.writeAt(position_, c, static_cast<size_t>(n));
+        position_ += static_cast<uint64_t>(n);
     }
-}
+    uint64_t tellp() override { return position_; }
+    void seekp(uint64_t pos) override { position_ = pos; }
+
+  private:
+    TemporaryFile& file_;
+    uint64_t position_ = 0;
+};
 
 }  // namespace
 
@@ -156,9 +167,10 @@ void setExrThreads(int threads) {
     Imf::setGlobalThreadCount(std::max(0, threads));
 }
 
-ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
-                       const std::map<std::string, std::string>& attributes,
-                       const ExrWriteOptions& options) {
+ExrWriteStats writeExrInto(TemporaryFile& file, const std::vector<ExrLayer>& layers,
+                           const std::map<std::string, std::string>& attributes,
+                           const ExrWriteOptions& options) {
+    const std::string& path = file.finalPath();
     if (layers.empty()) throw IoError(path, "no layers to write");
     const int w = layers.front().image->width, h = layers.front().image->height;
     Imf::Header header(w, h);
@@ -190,18 +202,36 @@ ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& lay
                                        stride * static_cast<size_t>(w)));
         }
     }
-    const std::string tmp = path + ".tmp";
     try {
-        Imf::OutputFile file(tmp.c_str(), header);
-        file.setFrameBuffer(fb);
-        file.writePixels(h);
+        TemporaryFileOStream stream(file);
+        Imf::OutputFile out(stream, header);
+        out.setFrameBuffer(fb);
+        out.writePixels(h);
     } catch (const std::exception& e) {
-        std::error_code ec;
-        std::filesystem::remove(tmp, ec);
         throw IoError(path, std::string("cannot write EXR: ") + e.what());
     }
-    renameOver(tmp, path);
     return stats;
+}
+
+ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
+                       const std::map<std::string, std::string>& attributes,
+                       const ExrWriteOptions& options) {
+    if (layers.empty()) throw IoError(path, "no layers to write");
+    TemporaryFile file(path);  // removed on any failure
+    const ExrWriteStats stats = writeExrInto(file, layers, attributes, options);
+    file.commit();
+    return stats;
+}
+
+bool writeExrNoReplace(const std::string& path, const std::vector<ExrLayer>& layers,
+                       const std::map<std::string, std::string>& attributes,
+                       const ExrWriteOptions& options, ExrWriteStats* stats) {
+    if (layers.empty()) throw IoError(path, "no layers to write");
+    TemporaryFile file(path);
+    const ExrWriteStats written = writeExrInto(file, layers, attributes, options);
+    if (!file.commitNoReplace()) return false;  // the temporary goes with `file`
+    if (stats) *stats = written;
+    return true;
 }
 
 std::map<std::string, ImageRGB> readExr(const std::string& path,
@@ -370,18 +400,14 @@ bool writePngPreview(const std::string& path, const ImageRGB& image, float expos
     for (const TextLabel& l : labels)
         drawn.push_back(
             oiio_module::Label{l.x, l.y, l.size, l.text, {l.colour.r, l.colour.g, l.colour.b}});
-    const std::string tmp = path + ".tmp.png";
     bool labelled = false;
+    std::vector<unsigned char> png;
     const std::string error = withOiio([&](const oiio_module::Api& oiio) {
-        return oiio.writePng(tmp, bytes.data(), image.width, image.height, drawn,
-                             labels.empty() ? "" : labelFontPath(), labelled);
+        return oiio.renderPng(bytes.data(), image.width, image.height, drawn,
+                              labels.empty() ? "" : labelFontPath(), labelled, png);
     });
-    if (!error.empty()) {
-        std::error_code ec;
-        std::filesystem::remove(tmp, ec);
-        throw IoError(path, error);
-    }
-    renameOver(tmp, path);
+    if (!error.empty()) throw IoError(path, error);
+    writeFileAtomically(path, png.data(), png.size());  // never opened by name (file.h)
     return labelled;
 }
 

@@ -25,8 +25,8 @@ std::string encodePng(const unsigned char* rgb8, int width, int height, int zlib
     return "";
 }
 
-std::string writePng(const std::string& path, unsigned char* rgb8, int width, int height,
-                     const std::vector<Label>& labels, const std::string& font, bool& labelled) {
+std::string renderPng(unsigned char* rgb8, int width, int height, const std::vector<Label>& labels,
+                      const std::string& font, bool& labelled, std::vector<unsigned char>& png) {
     OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
     labelled = labels.empty();
     if (!labels.empty() && !font.empty()) {
@@ -36,9 +36,13 @@ std::string writePng(const std::string& path, unsigned char* rgb8, int width, in
             labelled &=
                 OIIO::ImageBufAlgo::render_text(buf, l.x, l.y, l.text, l.size, font, l.colour);
     }
-    auto out = OIIO::ImageOutput::create(path);
-    if (!out) return "cannot create a PNG writer: " + OIIO::geterror();
-    if (!out->open(path, spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb8) || !out->close())
+    // Into memory, not by name (a planted link at the name would be followed).
+    OIIO::Filesystem::IOVecOutput proxy(png);
+    auto out = OIIO::ImageOutput::create("png");
+    if (!out || !out->supports("ioproxy")) return "cannot create a PNG writer: " + OIIO::geterror();
+    out->set_ioproxy(&proxy);
+    if (!out->open("preview.png", spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb8) ||
+        !out->close())
         return "cannot write PNG: " + out->geterror();
     return "";
 }
@@ -61,7 +65,7 @@ std::string decode(const unsigned char* bytes, size_t size, const char* formatNa
     return "";
 }
 
-const Api kApi{kApiVersion, encodePng, writePng, decode};
+const Api kApi{kApiVersion, encodePng, renderPng, decode};
 
 }  // namespace
 }  // namespace relume::oiio_module

@@ -18,7 +18,7 @@
 
 namespace relume::oiio_module {
 
-inline constexpr int kApiVersion = 1;
+inline constexpr int kApiVersion = 2;
 
 struct Label {
     int x = 0, y = 0, size = 9;  // baseline origin and height, pixels
@@ -34,11 +34,12 @@ struct Api {
     // An 8-bit RGB PNG of rgb8 (width × height × 3, rows top to bottom) into png.
     std::string (*encodePng)(const unsigned char* rgb8, int width, int height, int zlibLevel,
                              std::vector<unsigned char>& png);
-    // The same written to `path`; labels (when any and font is not "") drawn
-    // into rgb8 first; labelled says whether every label was drawn.
-    std::string (*writePng)(const std::string& path, unsigned char* rgb8, int width, int height,
-                            const std::vector<Label>& labels, const std::string& font,
-                            bool& labelled);
+    // The same at OpenImageIO's default level, with labels (when any and font
+    // is not "") drawn into rgb8 first; labelled says whether every label was
+    // drawn. In memory: the caller writes the file (core/include/relume/core/file.h).
+    std::string (*renderPng)(unsigned char* rgb8, int width, int height,
+                             const std::vector<Label>& labels, const std::string& font,
+                             bool& labelled, std::vector<unsigned char>& png);
     // Decodes a PNG or JPEG in memory (`formatName`: "image.png" or
     // "image.jpg"). `check(width, height, channels)` is asked before the
     // pixels are allocated; a non-empty answer is returned as the error.

@@ -17,6 +17,48 @@ std::string quoted(const std::string& text) {
     return text.substr(0, cut) + "\u2026";
 }
 
+std::string validUtf8(const std::string& text) {
+    std::string out;
+    out.reserve(text.size());
+    const auto* b = reinterpret_cast<const unsigned char*>(text.data());
+    const size_t n = text.size();
+    for (size_t i = 0; i < n;) {
+        // The length of the sequence at i, 0 when it is not well formed.
+        size_t len = 0;
+        const unsigned char c = b[i];
+        auto cont = [&](size_t k, unsigned char lo = 0x80, unsigned char hi = 0xBF) {
+            return i + k < n && b[i + k] >= lo && b[i + k] <= hi;
+        };
+        if (c < 0x80)
+            len = 1;
+        else if (c >= 0xC2 && c <= 0xDF && cont(1))
+            len = 2;
+        else if (c == 0xE0 && cont(1, 0xA0) && cont(2))
+            len = 3;
+        else if (((c >= 0xE1 && c <= 0xEC) || c == 0xEE || c == 0xEF) && cont(1) && cont(2))
+            len = 3;
+        else if (c == 0xED && cont(1, 0x80, 0x9F) && cont(2))
+            len = 3;
+        else if (c == 0xF0 && cont(1, 0x90) && cont(2) && cont(3))
+            len = 4;
+        else if (c >= 0xF1 && c <= 0xF3 && cont(1) && cont(2) && cont(3))
+            len = 4;
+        else if (c == 0xF4 && cont(1, 0x80, 0x8F) && cont(2) && cont(3))
+            len = 4;
+        if (len == 0) {
+            static const char kHex[] = "0123456789abcdef";
+            out += "\\x";
+            out.push_back(kHex[c >> 4]);
+            out.push_back(kHex[c & 15]);
+            ++i;
+        } else {
+            out.append(text, i, len);
+            i += len;
+        }
+    }
+    return out;
+}
+
 double number(const std::string& text, const std::string& option) {
     if (text.empty()) throw UsageError(option, "expected a number, got an empty value");
     const char* begin = text.c_str();

@@ -1,6 +1,10 @@
 #include "relume/estimator/build_settings.h"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+
 #include <nlohmann/json.hpp>
 
 #include "relume/core/error.h"
@@ -36,11 +40,24 @@ class Fields {
     void number(const char* name, T& out) const {
         if (!j_.contains(name)) return;
         const json& v = j_.at(name);
-        bool ok = v.is_number();
-        if constexpr (std::is_integral_v<T>) ok = v.is_number_integer();
-        if constexpr (std::is_unsigned_v<T>)
-            ok = ok && (v.is_number_unsigned() || v.get<int64_t>() >= 0);
-        if (!ok) fail(name, "expected a number");
+        if constexpr (std::is_integral_v<T>) {
+            // An integer within T, never truncated: 1.5 (or 1e3, a float in
+            // JSON), -1 for an unsigned field and 2^32 for a 32-bit one are
+            // refused.
+            using Limits = std::numeric_limits<T>;
+            const bool fits =
+                v.is_number_unsigned()
+                    ? v.get<uint64_t>() <= static_cast<uint64_t>(Limits::max())
+                    : v.is_number_integer() &&
+                          v.get<int64_t>() >= static_cast<int64_t>(Limits::min()) &&
+                          (static_cast<uint64_t>(Limits::max()) > uint64_t{INT64_MAX} ||
+                           v.get<int64_t>() <= static_cast<int64_t>(Limits::max()));
+            if (!fits)
+                fail(name, "expected an integer in [" + std::to_string(Limits::min()) + ", " +
+                               std::to_string(Limits::max()) + "]");
+        } else if (!v.is_number()) {
+            fail(name, "expected a number");
+        }
         out = v.get<T>();
     }
     void boolean(const char* name, bool& out) const {

@@ -3,7 +3,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 
 #include <fcntl.h>
 #include <signal.h>
@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "relume/cache_format/reader.h"
+#include "relume/core/file.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
@@ -65,7 +66,31 @@ std::string appendKeys(const CachePlayer& player, const std::vector<PunctualLigh
         (fs::path(command.workDir) / fmt::format("append-{}.log", serial)).string();
     nlohmann::json list = nlohmann::json::array();
     for (const PunctualLight& k : keys) list.push_back(lightToJson(k));
-    std::ofstream(keysPath) << nlohmann::json{{"keys", list}}.dump();
+    // Both files are created exclusively, never through a link planted at
+    // their names in the work directory (relume/core/file.h says why).
+    try {
+        writeFileAtomically(keysPath, nlohmann::json{{"keys", list}}.dump());
+    } catch (const std::exception& e) {
+        return e.what();
+    }
+    // The child's stderr: a leftover of an earlier session's failed append
+    // (or a link) is unlinked, never followed, and the log created anew; the
+    // child gets it as fd 2, and its last line is read back through our fd.
+    ::unlink(logPath.c_str());
+    const int logFd =
+        ::open(logPath.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (logFd < 0) {
+        const int error = errno;
+        std::error_code ec;
+        fs::remove(keysPath, ec);
+        return fmt::format(
+            "{}: cannot create the log file: {}{}", logPath, std::strerror(error),
+            error == EEXIST || error == ELOOP ? " (a link or file is in the way)" : "");
+    }
+    struct CloseOnExit {
+        int fd;
+        ~CloseOnExit() { ::close(fd); }
+    } closeLog{logFd};
     std::vector<std::string> argv = {command.precomputePath,
                                      player.scene().sourcePath,
                                      "-o",
@@ -93,8 +118,7 @@ std::string appendKeys(const CachePlayer& player, const std::vector<PunctualLigh
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, 2, logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                     0644);
+    posix_spawn_file_actions_adddup2(&actions, logFd, 2);  // dup2 clears O_CLOEXEC on fd 2
     pid_t pid = 0;
     const int spawned = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
@@ -108,8 +132,16 @@ std::string appendKeys(const CachePlayer& player, const std::vector<PunctualLigh
         }
         if (onStarted) onStarted(0);
         if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-            std::ifstream in(logPath);
-            std::string line, last;
+            std::string text, line, last;
+            char chunk[4096];
+            for (off_t at = 0;;) {
+                const ssize_t n = ::pread(logFd, chunk, sizeof chunk, at);
+                if (n < 0 && errno == EINTR) continue;
+                if (n <= 0) break;
+                text.append(chunk, static_cast<size_t>(n));
+                at += n;
+            }
+            std::istringstream in(text);
             while (std::getline(in, line))
                 if (!line.empty()) last = line;
             error = last.empty()

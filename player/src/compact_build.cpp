@@ -88,25 +88,68 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
         for (CheckSums& c : result.checks) c.values = 3 * uint64_t{rect.width} * rect.height;
         return result;
     }
+    // The factorisation runs in float, whose squares overflow from 2^64 and
+    // underflow below 2^-75, while a valid RGBE value reaches 1.7e38 (exponent
+    // byte 255) and goes down to 2^-136: the tile is scaled by a power of two
+    // to a largest magnitude in [0.5, 1) first, exactly (only values below
+    // 2^-126 of the largest, which no tolerance sees, lose bits), and the
+    // scale goes back into σ (and into the check sums, in double) below.
+    float largest = 0;
+    for (Index i = 0; i < a.size(); ++i) largest = std::max(largest, std::abs(a.data()[i]));
+    int scaleExponent = 0;  // a = 2^scaleExponent · (the scaled a)
+    std::frexp(largest, &scaleExponent);
+    const double down = std::ldexp(1.0, -scaleExponent);
+    for (Index i = 0; i < a.size(); ++i)
+        a.data()[i] = static_cast<float>(static_cast<double>(a.data()[i]) * down);
+    const double scaledNormSquared = squaredNorm(a);
     detail::FactorOptions fo;
     fo.tolerance = options.tolerance;
     fo.maxRank = options.maxRank;
     fo.blockSize = options.blockSize;
     fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
     static const bool avx2 = detail::cpuHasAvx2Fma() && simdLimit() != SimdLimit::Scalar;
-    detail::FactorResult fr = avx2 ? detail::factorImageMatrixAvx2(
-                                         a.data(), static_cast<uint32_t>(n), result.normSquared, fo)
-                                   : detail::factorImageMatrix(a.data(), static_cast<uint32_t>(n),
-                                                               result.normSquared, fo);
-    result.residualSquared = fr.residualSquared;
+    detail::FactorResult fr =
+        avx2 ? detail::factorImageMatrixAvx2(a.data(), static_cast<uint32_t>(n), scaledNormSquared,
+                                             fo)
+             : detail::factorImageMatrix(a.data(), static_cast<uint32_t>(n), scaledNormSquared, fo);
+    result.residualSquared = std::ldexp(fr.residualSquared, 2 * scaleExponent);
     result.capped = fr.capped;
     const Index rank = static_cast<Index>(fr.sigma.size());
     cache::CompactTileFactors& f = result.factors;
-    f.sigma = std::move(fr.sigma);
     f.u = std::move(fr.u);
     f.vt = std::move(fr.vt);
+    // Each rank's U column and V row scaled by powers of two to a largest
+    // magnitude in [1, 2), σ by their inverse: exact (binary16 values only
+    // grow, within its range), the same frames, and σ_j then within 4× of
+    // the largest value its rank adds to A (σ_j max|u_j| max|v_j|), not up
+    // to √(3072 n) times it, so that σ stays within binary32 wherever the
+    // tile's values are, and the player's σ_j · (V_jᵀ w) is no larger than
+    // the pixels it makes. Then the tile's scale back into σ, in double: a σ
+    // beyond binary32 becomes +∞ here, and the writer refuses it
+    // (CompactWriter::writeTile checks what the reader checks).
+    std::vector<float> scaledSigma(fr.sigma);  // σ of the scaled tile, for the check frames
+    f.sigma.resize(static_cast<size_t>(rank));
+    for (Index j = 0; j < rank; ++j) {
+        int shift = 0;  // σ_j = 2^shift · (σ_j of the balanced factors)
+        for (auto [values, count] :
+             {std::pair{f.u.data() + j * kRows, kRows}, std::pair{f.vt.data() + j * n, n}}) {
+            float most = 0;
+            for (Index i = 0; i < count; ++i) most = std::max(most, std::abs(values[i]));
+            if (!(most > 0)) continue;
+            int e = 0;
+            std::frexp(most, &e);
+            const int up = std::max(0, 1 - e);
+            const float factor = std::ldexp(1.0f, up);
+            for (Index i = 0; i < count; ++i) values[i] *= factor;
+            shift += up;
+        }
+        scaledSigma[static_cast<size_t>(j)] =
+            std::ldexp(scaledSigma[static_cast<size_t>(j)], -shift);
+        f.sigma[static_cast<size_t>(j)] = static_cast<float>(
+            std::ldexp(static_cast<double>(scaledSigma[static_cast<size_t>(j)]), scaleExponent));
+    }
     const Eigen::Map<const MatrixXf> u(f.u.data(), kRows, rank);
-    const Eigen::Map<const Eigen::VectorXf> sigma(f.sigma.data(), rank);
+    const Eigen::Map<const Eigen::VectorXf> sigma(scaledSigma.data(), rank);
     // Vᵀ is stored row-major (r × n): as a column-major n × r matrix V.
     const Eigen::Map<const MatrixXf> v(f.vt.data(), n, rank);
 
@@ -118,19 +161,24 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
             for (int c = 0; c < 3; ++c)
                 w(i, c) = checkWeights[l][3 * size_t{trees[static_cast<size_t>(i)]} +
                                           static_cast<size_t>(c)];
+        // Both of the scaled tile, scaled back in double.
         const MatrixXf exact = a * w;
         const MatrixXf approx = u * (sigma.asDiagonal() * (v.transpose() * w));
         CheckSums& sums = result.checks[l];
+        double squaredError = 0, sumExact = 0, sumApprox = 0;
         for (int c = 0; c < 3; ++c)
             for (uint32_t y = 0; y < rect.height; ++y)
                 for (uint32_t x = 0; x < rect.width; ++x) {
                     const Index row = c * Index{cache::kPixelsPerTile} + y * cache::kTileSize + x;
                     const double e = exact(row, c), p = approx(row, c);
-                    sums.squaredError += (p - e) * (p - e);
-                    sums.sumExact += e;
-                    sums.sumApprox += p;
+                    squaredError += (p - e) * (p - e);
+                    sumExact += e;
+                    sumApprox += p;
                     ++sums.values;
                 }
+        sums.squaredError = std::ldexp(squaredError, 2 * scaleExponent);
+        sums.sumExact = std::ldexp(sumExact, scaleExponent);
+        sums.sumApprox = std::ldexp(sumApprox, scaleExponent);
     }
     return result;
 }

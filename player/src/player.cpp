@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <unordered_set>
 
 #include <fmt/format.h>
 #include <tbb/blocked_range.h>
@@ -113,6 +114,35 @@ void addInto(ImageRGB& to, const ImageRGB& from) {
     for (size_t i = 0; i < to.pixels.size(); ++i) to.pixels[i] += from.pixels[i];
 }
 
+// `count` distinct indices below n chosen by a fixed seed (all of them when
+// n ≤ count), ascending: Floyd's sampling, so memory is O(count), never O(n).
+std::vector<uint64_t> fixedSample(uint64_t n, uint64_t count, uint64_t seed) {
+    std::vector<uint64_t> out;
+    if (n <= count) {
+        out.resize(n);
+        std::iota(out.begin(), out.end(), uint64_t{0});
+        return out;
+    }
+    std::unordered_set<uint64_t> chosen;
+    uint64_t state = seed;
+    for (uint64_t j = n - count; j < n; ++j) {
+        state += 0x9e3779b97f4a7c15ull;  // splitmix64
+        uint64_t z = state;
+        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+        z ^= z >> 31;
+        const uint64_t t = z % (j + 1);
+        chosen.insert(chosen.count(t) ? j : t);
+    }
+    out.assign(chosen.begin(), chosen.end());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+std::string vecText(const float* v) {
+    return fmt::format("({:g}, {:g}, {:g})", v[0], v[1], v[2]);
+}
+
 }  // namespace
 
 CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& options)
@@ -164,6 +194,7 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
     trees_ = estimator::treesFromRecords(reader_->trees());
     setTreeEnergies({});
     tracer_ = std::make_unique<RayTracer>(*scene_);
+    checkAgainstScene();
     pool_ = std::make_unique<Pool>(options.threads);
     {
         // The direct layer's samples: the G-buffer's, or the player's own.
@@ -248,6 +279,172 @@ void CachePlayer::loadCompact() {
         c->tiles32.push_back(f);
     }
     compact_ = std::move(c);
+}
+
+void CachePlayer::checkAgainstScene() const {
+    const std::string file =
+        (std::filesystem::path(reader_->directory()) / cache::kManifestFileName).string();
+    auto corrupt = [&file](const std::string& element, const std::string& message) {
+        throw cache::CorruptCacheError(file, element, cache::kNoOffset, message);
+    };
+    // Distances: δ = 10 ε = 1e-4 of the scene's size M (ε, ray_tracer.h). A
+    // first hit is origin + t·dir in float, within a few ulp of M (≈ 1e-7 M)
+    // of its triangle: δ is a thousand times that, and a point farther than
+    // δ from every surface is no point the writer found.
+    const float delta = 10.0f * tracer_->epsilon();
+    if (!(delta > 0.0f)) return;  // a scene without extent: nothing to measure against
+    // Whether a surface lies within δ of p: one crosses the segment through p
+    // along n, δ either side, or, when that misses (p on the boundary edge of
+    // a mesh, where a ray exactly along the edge may miss both sides), one of
+    // the 8 parallel segments δ/2 away around it.
+    auto surfaceAt = [&](const glm::vec3& p, const glm::vec3& n, Hit& hit) {
+        const glm::vec3 u = glm::normalize(n);
+        hit = tracer_->intersect(p + delta * u, -u, 2.0f * delta);
+        if (hit.found) return true;
+        glm::vec3 t, b;
+        orthonormalBasis(u, t, b);
+        const float side = 0.5f * delta, diagonal = side * 0.70710678f;
+        const glm::vec3 around[8] = {side * t,
+                                     -side * t,
+                                     side * b,
+                                     -side * b,
+                                     diagonal * (t + b),
+                                     diagonal * (t - b),
+                                     -diagonal * (t + b),
+                                     -diagonal * (t - b)};
+        for (int i = 0; i < 8 && !hit.found; ++i)
+            hit = tracer_->intersect(p + around[i] + delta * u, -u, 2.0f * delta);
+        return hit.found;
+    };
+
+    // Trees: x1 on a surface, D the keys' sum there.
+    const uint64_t keyTermBudget = uint64_t{1} << 20;
+    const uint64_t treeCount = std::clamp<uint64_t>(
+        keyTermBudget / std::max<uint64_t>(keys_.size(), 1), 16, kSceneCheckTrees);
+    std::vector<Ray> rays;
+    std::vector<double> terms;
+    for (const uint64_t t : fixedSample(trees_.size(), treeCount, 0x7472656573ull)) {  // "trees"
+        const TreeFirstHit& tree = trees_[t];
+        if (!tree.hit) continue;
+        const cache::TreeRecord& record = reader_->trees()[t];
+        const std::string element = fmt::format("tree {}", t);
+        Hit hit;
+        if (!surfaceAt(tree.x1, tree.n1, hit))
+            corrupt(element, fmt::format("x1 {} lies on no surface of the scene: none within "
+                                         "{:g} of it (along n1 {})",
+                                         vecText(record.x1World), delta, vecText(record.n1World)));
+        // D = Σ_k n_k pl_k g_k over the keys that see x1, exactly as the
+        // precompute sums it (estimator::denominators).
+        rays.clear();
+        terms.clear();
+        for (const Key& key : keys_) {
+            const double term = estimator::keyTerm(key, tree.x1, tree.n1);
+            if (!(term > 0.0)) continue;
+            rays.push_back(tracer_->shadowRay(tree.x1, tree.n1, key.light.positionWorld));
+            terms.push_back(term);
+        }
+        if (!rays.empty()) tracer_->occludedStream(rays.data(), rays.size(), true);
+        double sum = 0.0;
+        for (size_t k = 0; k < rays.size(); ++k)
+            if (rays[k].tfar >= 0.0f) sum += terms[k];
+        auto agrees = [&](double expected) {
+            return std::abs(tree.denominator - expected) <=
+                   kSceneCheckDenominatorTolerance * std::max(tree.denominator, expected);
+        };
+        bool ok = agrees(sum);
+        for (size_t k = 0; !ok && k < rays.size(); ++k)  // one shadow ray decided otherwise
+            ok = agrees(rays[k].tfar >= 0.0f ? std::max(0.0, sum - terms[k]) : sum + terms[k]);
+        if (!ok)
+            corrupt(element,
+                    fmt::format("D is {:.9g} but the cache's {} keys give {:.9g} at its x1 {} "
+                                "in the scene: the tree or a key was altered (relative "
+                                "difference {:.2g}, tolerance {:g})",
+                                tree.denominator, keys_.size(), sum, vecText(record.x1World),
+                                std::abs(tree.denominator - sum) / std::max(tree.denominator, sum),
+                                kSceneCheckDenominatorTolerance));
+    }
+
+    // G-buffer samples: in their own pixel, on a surface, with its albedo.
+    const int w = width(), h = height();
+    const uint32_t spp = reader_->info().samplesPerPixel;
+    const glm::dmat3 cameraFromWorld = glm::inverse(glm::dmat3(camera_.worldFromCamera));
+    double inverseNorm = 0.0;  // Frobenius, ≥ the spectral norm: how far errors may stretch
+    for (int c = 0; c < 3; ++c) inverseNorm += glm::dot(cameraFromWorld[c], cameraFromWorld[c]);
+    inverseNorm = std::sqrt(inverseNorm);
+    const double tanHalf = std::tan(0.5 * static_cast<double>(camera_.yfovRad));
+    const double aspect = static_cast<double>(w) / static_cast<double>(h);
+    const glm::dvec3 eye(camera_.eyeWorld);
+    const double eyeMax = std::max({std::abs(eye.x), std::abs(eye.y), std::abs(eye.z)});
+    const auto gbuffer = reader_->gbuffer();
+    for (const uint64_t i :
+         fixedSample(gbuffer.size(), kSceneCheckGBufferSamples, 0x67627566ull)) {  // "gbuf"
+        const cache::GBufferSample& g = gbuffer[i];
+        if (!(g.flags & cache::kGBufferFlagHit)) continue;
+        const std::string element = fmt::format("G-buffer sample {}", i);
+        const glm::vec3 p = load3(g.positionWorld), n = load3(g.normalWorld);
+        // The inverse of Camera::rayDirection. The writer's ray direction
+        // carries a few float ulp (1e-6 rad, generous) and p = eye + t·dir a
+        // few ulp of |p| and |eye|; both, seen from the camera, in pixels.
+        const glm::dvec3 offset = glm::dvec3(p) - eye;
+        const double distance = glm::length(offset);
+        const double pMax = std::max(
+            {std::abs(offset.x + eye.x), std::abs(offset.y + eye.y), std::abs(offset.z + eye.z)});
+        const double angle = 1e-6 + 2.5e-7 * (pMax + eyeMax) / std::max(distance, 1e-300);
+        const glm::dvec3 d = cameraFromWorld * offset;
+        const uint64_t pixel = i / spp;
+        const double px = static_cast<double>(pixel % static_cast<uint64_t>(w));
+        const double py = static_cast<double>(pixel / static_cast<uint64_t>(w));
+        if (angle < 0.1) {  // else p is too close to the eye to say where it is seen
+            if (!(d.z < 0.0))
+                corrupt(element, fmt::format("position {} lies behind the camera",
+                                             vecText(g.positionWorld)));
+            const double X = d.x / -d.z, Y = d.y / -d.z;
+            const double x = (X / (tanHalf * aspect) + 1.0) * 0.5 * w;
+            const double y = (1.0 - Y / tanHalf) * 0.5 * h;
+            const double tolerance =
+                0.01 + 1e-6 * std::max(w, h) +
+                angle * inverseNorm * (1.0 + X * X + Y * Y) * 0.5 * h / tanHalf;
+            if (!(x >= px - tolerance && x <= px + 1.0 + tolerance && y >= py - tolerance &&
+                  y <= py + 1.0 + tolerance))
+                corrupt(element,
+                        fmt::format("position {} is seen at ({:.3f}, {:.3f}) in the image, not in "
+                                    "its own pixel ({}, {})",
+                                    vecText(g.positionWorld), x, y, px, py));
+        }
+        Hit hit;
+        if (!surfaceAt(p, n, hit))
+            corrupt(element, fmt::format("position {} lies on no surface of the scene: none "
+                                         "within {:g} of it (along its normal {})",
+                                         vecText(g.positionWorld), delta, vecText(g.normalWorld)));
+        // An untextured surface has one albedo: the writer stored exactly it.
+        // (A texture looked up a float rounding away may give another texel:
+        // not checked.) At an edge between two materials the ray along the
+        // normal may find the other triangle: then the camera's ray decides.
+        auto albedoOf = [&](const Hit& at, glm::vec3& albedo) {
+            const Material& m = scene_->materials[scene_->materialOfTriangle[at.triangle]];
+            if (m.baseColorTexture >= 0) return false;
+            albedo = scene_->albedo(at.triangle, at.b1, at.b2);
+            return true;
+        };
+        auto same = [&](const glm::vec3& a) {
+            return glm::all(glm::lessThanEqual(glm::abs(a - load3(g.albedo)), glm::vec3(1e-6f)));
+        };
+        glm::vec3 expected;
+        if (albedoOf(hit, expected) && !same(expected)) {
+            Hit seen;
+            if (distance > 0.0)
+                seen = tracer_->intersect(camera_.eyeWorld, glm::vec3(offset / distance));
+            glm::vec3 other;
+            if (!(seen.found &&
+                  std::abs(static_cast<double>(seen.t) - distance) <= static_cast<double>(delta) &&
+                  albedoOf(seen, other) && same(other)))
+                corrupt(element,
+                        fmt::format("albedo {} is not the scene's ({:g}, {:g}, {:g}) at its "
+                                    "position {} (an untextured surface)",
+                                    vecText(g.albedo), expected.x, expected.y, expected.z,
+                                    vecText(g.positionWorld)));
+        }
+    }
 }
 
 CachePlayer::~CachePlayer() = default;

@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "relume/core/error.h"
+#include "relume/core/memory.h"
 #include "relume/core/parse.h"
 #include "relume/scene/light_json.h"
 #include "relume/scene/limits.h"
@@ -22,46 +22,59 @@ bool endsWith(std::string s, const std::string& suffix) {
            s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
+// A line's fields: x,y,z[,intensity] or x,y,z,r,g,b[,intensity], each a
+// finite decimal number as on the command line (parse::number: no
+// hexadecimal, inf or nan), re-expressed in the --light syntax so that the
+// ranges are the command line's too (parseLightSpec).
 std::vector<PunctualLight> fromCsv(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw FileError(path, "file", "cannot open");
+    std::istringstream in(readTextFile(path, kCsvBytesPerByte, "CSV"));
     std::vector<PunctualLight> frames;
     std::string line;
     for (int lineNumber = 1; std::getline(in, line); ++lineNumber) {
         if (auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
         if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-        std::vector<double> v;
-        std::stringstream fields(line);
+        std::vector<std::string> fields;
+        std::stringstream split(line);
         std::string field;
-        bool numeric = true;
-        while (std::getline(fields, field, ',')) {
+        while (std::getline(split, field, ',')) {
             size_t a = field.find_first_not_of(" \t\r"), b = field.find_last_not_of(" \t\r");
-            field = a == std::string::npos ? "" : field.substr(a, b - a + 1);
-            char* end = nullptr;
-            double x = std::strtod(field.c_str(), &end);
-            if (field.empty() || *end != '\0' || !std::isfinite(x)) numeric = false;
-            v.push_back(x);
+            fields.push_back(a == std::string::npos ? "" : field.substr(a, b - a + 1));
         }
-        std::string element = "line " + std::to_string(lineNumber);
-        if (!numeric) {
-            if (frames.empty() && lineNumber == 1) continue;  // a header
-            throw FileError(path, element, "expected numbers: x,y,z[,r,g,b][,intensity]");
+        if (!line.empty() && line.back() == ',') fields.emplace_back();  // "1,2,3,": 4 fields
+        const std::string element = "line " + std::to_string(lineNumber);
+        size_t numbers = 0, firstBad = fields.size();
+        std::string why;
+        for (size_t k = 0; k < fields.size(); ++k) {
+            try {
+                parse::number(fields[k], "");
+                ++numbers;
+            } catch (const UsageError& e) {
+                if (firstBad == fields.size()) firstBad = k, why = e.what() + 2;  // after ": "
+            }
         }
-        if (v.size() != 3 && v.size() != 4 && v.size() != 6 && v.size() != 7)
+        // The first line may be a header: names, not one of them a number.
+        if (numbers == 0 && lineNumber == 1) continue;
+        if (firstBad < fields.size())
+            throw FileError(path, element,
+                            "field " + std::to_string(firstBad + 1) + ": " + why +
+                                " (a line is x,y,z[,r,g,b][,intensity])");
+        if (fields.size() != 3 && fields.size() != 4 && fields.size() != 6 && fields.size() != 7)
             throw FileError(path, element,
                             "expected 3 (x,y,z), 4 (+intensity), 6 (+r,g,b) or 7 numbers, got " +
-                                std::to_string(v.size()));
+                                std::to_string(fields.size()));
+        std::string spec = "pos=" + fields[0] + "," + fields[1] + "," + fields[2];
+        if (fields.size() >= 6) spec += " color=" + fields[3] + "," + fields[4] + "," + fields[5];
+        if (fields.size() == 4 || fields.size() == 7) spec += " intensity=" + fields.back();
         PunctualLight l;
+        try {
+            l = parseLightSpec(spec, element);
+        } catch (const UsageError& e) {
+            // "line 3 intensity: message", as the file error's element and message.
+            const std::string what = e.what();
+            throw FileError(path, e.option(),
+                            what.substr(std::min(what.size(), e.option().size() + 2)));
+        }
         l.name = "trajectory frame " + std::to_string(frames.size() + 1);
-        l.positionWorld = glm::vec3(v[0], v[1], v[2]);
-        glm::vec3 color(1.0f);
-        float intensity = 1.0f;
-        if (v.size() >= 6) color = glm::vec3(v[3], v[4], v[5]);
-        if (v.size() == 4) intensity = static_cast<float>(v[3]);
-        if (v.size() == 7) intensity = static_cast<float>(v[6]);
-        if (intensity < 0 || color.x < 0 || color.y < 0 || color.z < 0)
-            throw FileError(path, element, "colour and intensity must not be negative");
-        l.intensityWattsPerSr = color * intensity;
         frames.push_back(l);
     }
     if (frames.empty()) throw FileError(path, "file", "no frames");
@@ -77,6 +90,7 @@ std::vector<std::vector<PunctualLight>> fromJson(const std::string& path) {
         const std::string name = "trajectory frame " + std::to_string(i + 1);
         std::vector<PunctualLight> lights;
         if (list[i].is_object() && list[i].contains("lights")) {
+            requireKnownFields(list[i], {"lights"}, path, element);
             const nlohmann::json& set = list[i]["lights"];
             if (!set.is_array() || set.empty())
                 throw FileError(path, element + ".lights", "expected a non-empty array of lights");

@@ -1,7 +1,10 @@
 // relume-view: serves a cache's viewer and scripting API until interrupted.
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <thread>
+
+#include <sys/resource.h>
 
 #include <fmt/format.h>
 
@@ -19,6 +22,22 @@ namespace {
 volatile std::sig_atomic_t stopRequested = 0;
 void onSignal(int) {
     stopRequested = 1;
+}
+
+// Every open connection is a file descriptor (the front reads them all, a
+// worker each only while it answers): the soft limit, often 1024, raised to
+// the hard one so that the connection cap, not the descriptors, says when to
+// close idle clients.
+size_t raiseDescriptorLimit() {
+    rlimit l{};
+    if (getrlimit(RLIMIT_NOFILE, &l) != 0) return 1024;
+    const rlim_t want = std::min<rlim_t>(l.rlim_max, 65536);
+    if (l.rlim_cur < want) {
+        l.rlim_cur = want;
+        setrlimit(RLIMIT_NOFILE, &l);
+        getrlimit(RLIMIT_NOFILE, &l);
+    }
+    return static_cast<size_t>(l.rlim_cur);
 }
 
 }  // namespace
@@ -77,6 +96,10 @@ int viewMain(int argc, const char* const* argv) {
         options.precomputePath = args.get("--precompute");
 
         const std::string cacheDir = args.positionals()[0];
+        // The cap below the limit, with room for the cache's files and the growth.
+        const size_t descriptors = raiseDescriptorLimit();
+        options.maxConnections =
+            std::min(options.maxConnections, descriptors > 256 ? descriptors - 128 : 64);
         ViewServer server(cacheDir, options);
         const int port = server.bind();
         const std::string host =

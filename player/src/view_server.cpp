@@ -17,11 +17,14 @@
 #include <httplib.h>
 
 #include "append_process.h"
+#include "http_front.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/core/parse.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/player/trajectory.h"
 #include "relume/player/view.h"
@@ -69,13 +72,27 @@ std::string contentType(const std::string& name) {
     return "application/octet-stream";
 }
 
-void sendJson(httplib::Response& res, int status, const json& body) {
-    res.status = status;
-    res.set_content(body.dump(), "application/json");
+// JSON text that never throws: a string that is not valid UTF-8 (a cache path
+// is any bytes) has its bad bytes replaced by U+FFFD rather than throwing
+// type_error.316 inside a handler or, worse, inside the error handler.
+std::string dumpJson(const json& value) {
+    return value.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
+// A request's value for quoting in a one-line error: valid UTF-8, at most 80 characters.
+std::string shown(const json& value) {
+    return parse::quoted(dumpJson(value));
+}
+
+void sendJson(httplib::Response& res, int status, const json& body) {
+    res.status = status;
+    res.set_content(dumpJson(body), "application/json");
+}
+
+// Error messages quote what the client sent (a path, a field name, the JSON
+// parser's last token): made valid UTF-8 first, with the bad bytes as \xNN.
 void sendError(httplib::Response& res, int status, const std::string& message) {
-    sendJson(res, status, json{{"error", message}});
+    sendJson(res, status, json{{"error", parse::validUtf8(message)}});
 }
 
 // A number field: finite and in [lo, hi], or RequestError naming it.
@@ -83,7 +100,7 @@ double numberField(const json& body, const char* field, double fallback, double 
     if (!body.contains(field)) return fallback;
     const json& v = body[field];
     if (!v.is_number())
-        throw RequestError(400, fmt::format("{}: expected a number, got {}", field, v.dump()));
+        throw RequestError(400, fmt::format("{}: expected a number, got {}", field, shown(v)));
     const double d = v.get<double>();
     if (!std::isfinite(d) || d < lo || d > hi)
         throw RequestError(400, fmt::format("{}: {} is outside [{}, {}]", field, d, lo, hi));
@@ -106,10 +123,27 @@ void appendU32(std::string& out, size_t value) {
     for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xffu));
 }
 
+void terminate(pid_t child) {
+    kill(child, SIGTERM);
+    kill(child, SIGCONT);
+}
+
+ConnectionLimits connectionLimits(const ViewOptions& options) {
+    ConnectionLimits l;
+    l.workers = std::max(1, options.httpThreads);
+    l.maxBodyBytes = options.maxBodyBytes;
+    l.maxConnections = std::max<size_t>(1, options.maxConnections);
+    l.idleSeconds = options.idleSeconds;
+    l.headerSeconds = options.headerSeconds;
+    l.bodySeconds = options.bodySeconds;
+    return l;
+}
+
 }  // namespace
 
 struct ViewServer::Http {
-    httplib::Server server;
+    explicit Http(const ConnectionLimits& limits) : server(limits) {}
+    GuardedHttpServer server;
     std::mutex renderMutex;  // one frame at a time: the pool already uses every core
     std::atomic<uint64_t> frameRequests{0};
     // The latest frame request per session ("session" in the body): an older
@@ -140,7 +174,7 @@ struct ViewServer::Growth {
 ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
     : cacheDir_(cacheDir),
       options_(options),
-      http_(std::make_unique<Http>()),
+      http_(std::make_unique<Http>(connectionLimits(options))),
       growth_(std::make_unique<Growth>()) {
     if (!options_.exportDir.empty()) {
         std::error_code ec;
@@ -164,8 +198,9 @@ ViewServer::~ViewServer() {
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->stopping = true;
         // An append stopped by SIGTERM drops its uncommitted segment: the
-        // cache keeps its last committed state.
-        if (growth_->child > 0) kill(growth_->child, SIGTERM);
+        // cache keeps its last committed state. SIGCONT after it: a child
+        // someone stopped (SIGSTOP, Ctrl-Z) acts on SIGTERM only once it runs.
+        if (growth_->child > 0) terminate(growth_->child);
     }
     growth_->wake.notify_all();
     if (growth_->thread.joinable()) growth_->thread.join();
@@ -251,7 +286,7 @@ void ViewServer::growthLoop() {
         std::string error = appendKeys(*p, keys, command, n, [this](pid_t child) {
             std::lock_guard<std::mutex> lock(growth_->mutex);
             growth_->child = child;
-            if (child > 0 && growth_->stopping) kill(child, SIGTERM);
+            if (child > 0 && growth_->stopping) terminate(child);
         });
         if (error.empty()) {
             // The grown cache: its own player, swapped in between frames.
@@ -360,7 +395,7 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
     for (const auto& item : body.items())
         if (std::find_if(std::begin(known), std::end(known),
                          [&](const char* k) { return item.key() == k; }) == std::end(known))
-            throw RequestError(400, "body: unknown field '" + item.key() + "'");
+            throw RequestError(400, "body: unknown field '" + parse::quoted(item.key()) + "'");
     FrameRequest r;
     if (!body.contains("lights") || !body["lights"].is_array() || body["lights"].empty())
         throw RequestError(400, "lights: expected a non-empty array of lights");
@@ -385,7 +420,7 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
     r.exposure = static_cast<float>(numberField(body, "exposure", 0.0, -40.0, 40.0));
     if (body.contains("layer")) {
         const json& v = body["layer"];
-        const std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+        const std::string s = v.is_string() ? v.get<std::string>() : dumpJson(v);
         if (s == "combined")
             r.layer = FrameRequest::Layer::Combined;
         else if (s == "direct")
@@ -394,7 +429,7 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
             r.layer = FrameRequest::Layer::Indirect;
         else
             throw RequestError(
-                400, "layer: expected \"combined\", \"direct\" or \"indirect\", got " + v.dump());
+                400, "layer: expected \"combined\", \"direct\" or \"indirect\", got " + shown(v));
     }
     if (body.contains("progressive")) {
         if (!body["progressive"].is_boolean())
@@ -402,7 +437,10 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
         r.progressive = body["progressive"].get<bool>();
     }
     r.budgetMs = numberField(body, "budgetMs", 0.0, 0.0, 600000.0);
-    r.seed = static_cast<uint64_t>(numberField(body, "seed", 1.0, 0.0, 9007199254740992.0));
+    const double seed = numberField(body, "seed", 1.0, 0.0, 9007199254740992.0);
+    if (seed != std::floor(seed))
+        throw RequestError(400, fmt::format("seed: expected an integer, got {}", seed));
+    r.seed = static_cast<uint64_t>(seed);
     if (body.contains("session")) {
         if (!body["session"].is_string()) throw RequestError(400, "session: expected a string");
         r.session = body["session"].get<std::string>();
@@ -411,7 +449,7 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
         const json& v = body["name"];
         if (!v.is_string() || !isSafeFileName(v.get<std::string>()))
             throw RequestError(
-                400, "name: expected 1 to 64 of A-Z a-z 0-9 _ . - (not a path), got " + v.dump());
+                400, "name: expected 1 to 64 of A-Z a-z 0-9 _ . - (not a path), got " + shown(v));
         r.name = v.get<std::string>();
     }
     return r;
@@ -466,38 +504,45 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
 
 int ViewServer::bind() {
     Http& h = *http_;
-    httplib::Server& s = h.server;
-    s.set_payload_max_length(options_.maxBodyBytes);
-    const int threads = std::max(1, options_.httpThreads);
-    s.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
-    s.set_read_timeout(10, 0);
-    s.set_write_timeout(10, 0);
+    GuardedHttpServer& s = h.server;
+    // Deadlines, sizes and the connection cap are the front's (http_front.h).
 
     // Errors as JSON, whatever produced them (unknown path, body too large).
+    // Neither handler may throw: nothing above them would catch it.
     s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
         if (!res.body.empty()) return;
-        std::string message;
-        if (res.status == 404)
-            message = "no such resource: " + req.method + " " + req.path;
-        else if (res.status == 413)
-            message = "request body too large";
-        else
-            message = "HTTP error " + std::to_string(res.status);
-        sendError(res, res.status, message);
+        try {
+            std::string message;
+            if (res.status == 404)
+                message = "no such resource: " + req.method + " " + parse::quoted(req.path);
+            else if (res.status == 413)
+                message = "request body too large";
+            else
+                message = "HTTP error " + std::to_string(res.status);
+            sendError(res, res.status, message);
+        } catch (...) {
+            res.set_content("{\"error\":\"internal error\"}", "application/json");
+        }
     });
     s.set_exception_handler(
         [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
             try {
-                std::rethrow_exception(ep);
-            } catch (const RequestError& e) {
-                sendError(res, e.status, e.message);
-            } catch (const std::exception& e) {
-                // A frame the player refuses (a non-finite pixel) or a failed
-                // export: the server's fault or the cache's, not the request's.
-                log::warn(fmt::format("relume-view: {} {}: {}", req.method, req.path, e.what()));
-                sendError(res, 500, e.what());
-            } catch (...) {
-                sendError(res, 500, "unknown error");
+                try {
+                    std::rethrow_exception(ep);
+                } catch (const RequestError& e) {
+                    sendError(res, e.status, e.message);
+                } catch (const std::exception& e) {
+                    // A frame the player refuses (a non-finite pixel) or a failed
+                    // export: the server's fault or the cache's, not the request's.
+                    log::warn(parse::validUtf8(fmt::format("relume-view: {} {}: {}", req.method,
+                                                           parse::quoted(req.path), e.what())));
+                    sendError(res, 500, e.what());
+                } catch (...) {
+                    sendError(res, 500, "unknown error");
+                }
+            } catch (...) {  // the last resort: out of memory while answering
+                res.status = 500;
+                res.set_content("{\"error\":\"internal error\"}", "application/json");
             }
         });
 
@@ -645,7 +690,8 @@ int ViewServer::bind() {
                     growWherePoor(request, last.frame);
                     if (!cancel) record(last);
                 } catch (const std::exception& e) {
-                    log::warn(fmt::format("relume-view: POST /api/passes: {}", e.what()));
+                    log::warn(parse::validUtf8(
+                        fmt::format("relume-view: POST /api/passes: {}", e.what())));
                     return false;
                 }
                 sink.done();
@@ -673,7 +719,7 @@ int ViewServer::bind() {
         if (!body.is_object()) throw RequestError(400, "body: expected a JSON object");
         for (const auto& item : body.items())
             if (item.key() != "x" && item.key() != "y")
-                throw RequestError(400, "body: unknown field '" + item.key() + "'");
+                throw RequestError(400, "body: unknown field '" + parse::quoted(item.key()) + "'");
         const std::shared_ptr<CachePlayer> current = player();
         const double x = numberField(body, "x", -1.0, 0.0, current->width());
         const double y = numberField(body, "y", -1.0, 0.0, current->height());
@@ -703,12 +749,6 @@ int ViewServer::bind() {
         FrameRequest request = parseFrameRequest(req.body);
         request.progressive = false;  // the exact (or compact) frame, never an estimate
         Rendered r = render(request);
-        const uint64_t n = ++http_->exports;
-        const std::string name =
-            request.name.empty() ? fmt::format("view_{:04d}", n) : request.name;
-        const std::string file =
-            name.size() > 4 && name.compare(name.size() - 4, 4, ".exr") == 0 ? name : name + ".exr";
-        const std::string path = (std::filesystem::path(options_.exportDir) / file).string();
         ImageRGB combined(r.frame.direct.width, r.frame.direct.height);
         for (size_t k = 0; k < combined.pixels.size(); ++k)
             combined.pixels[k] = r.frame.direct.pixels[k] + r.frame.indirect.pixels[k];
@@ -720,9 +760,30 @@ int ViewServer::bind() {
             {"relume:lights", lightSet.dump()},
             {"relume:compact", r.frame.timing.compact ? "1" : "0"},
         };
-        writeExr(path,
-                 {{"", &combined}, {"direct", &r.frame.direct}, {"indirect", &r.frame.indirect}},
-                 attributes);
+        const std::vector<ExrLayer> layers = {
+            {"", &combined}, {"direct", &r.frame.direct}, {"indirect", &r.frame.indirect}};
+        namespace fs = std::filesystem;
+        std::string file;
+        if (request.name.empty()) {
+            // view_NNNN.exr, the first free number: never over an earlier
+            // session's export (the commit checks and renames atomically).
+            TemporaryFile tmp((fs::path(options_.exportDir) / "view_export.exr").string());
+            writeExrInto(tmp, layers, attributes);
+            for (int tries = 0;; ++tries) {
+                if (tries == 10000)
+                    throw std::runtime_error(options_.exportDir +
+                                             ": no free view_NNNN.exr name after 10000 tries");
+                file = fmt::format("view_{:04d}.exr", ++http_->exports);
+                if (tmp.commitNoReplace((fs::path(options_.exportDir) / file).string())) break;
+            }
+        } else {
+            // A name the client chose replaces its own earlier export of that name.
+            const std::string& name = request.name;
+            file = name.size() > 4 && name.compare(name.size() - 4, 4, ".exr") == 0
+                       ? name
+                       : name + ".exr";
+            writeExr((fs::path(options_.exportDir) / file).string(), layers, attributes);
+        }
         frameHeaders(res, r);
         sendJson(res, 200, json{{"file", file}, {"ms", 1e3 * r.seconds}});
     });
@@ -739,6 +800,7 @@ int ViewServer::bind() {
             fmt::format("cannot listen on {}:{} (in use, or not an address "
                         "of this machine)",
                         options_.bindAddress, options_.port));
+    s.widenBacklog();
     h.bound = true;
     return port;
 }
@@ -746,7 +808,7 @@ int ViewServer::bind() {
 void ViewServer::serve() {
     if (!http_->bound) throw std::logic_error("ViewServer::serve before bind");
     http_->serving = true;
-    if (!http_->stopping) http_->server.listen_after_bind();
+    if (!http_->stopping) http_->server.serve();
     http_->serving = false;
 }
 

@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include <tiny_gltf.h>
 
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/scene/light.h"
 #include "relume/scene/sampling.h"
 
@@ -249,8 +249,9 @@ std::string GltfBuilder::toString() const {
 }
 
 void GltfBuilder::write(const std::string& path) const {
-    std::ofstream out(path, std::ios::binary);
-    if (!out) throw IoError(path, "cannot open for writing");
+    // Into memory, then a temporary created exclusively and renamed: never
+    // through a link planted at PATH (relume/core/file.h).
+    std::ostringstream out;
     if (json_) {
         out << json_->dump(2) << "\n";
     } else {
@@ -258,8 +259,7 @@ void GltfBuilder::write(const std::string& path) const {
         gltf.WriteGltfSceneToStream(model_.get(), out, /*prettyPrint=*/true,
                                     /*writeBinary=*/false);
     }
-    out.close();
-    if (!out) throw IoError(path, "write failed");
+    writeFileAtomically(path, out.str());
 }
 
 namespace {

@@ -1,20 +1,35 @@
 #include "relume/scene/light_json.h"
 
 #include <algorithm>
-#include <fstream>
 #include <sstream>
 
 #include "relume/core/error.h"
+#include "relume/core/memory.h"
+#include "relume/core/parse.h"
 
 namespace relume {
 
+void requireKnownFields(const nlohmann::json& object, const std::vector<std::string>& known,
+                        const std::string& path, const std::string& element) {
+    for (const auto& item : object.items()) {
+        if (std::find(known.begin(), known.end(), item.key()) != known.end()) continue;
+        std::string list;
+        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+        // The name as JSON writes it (control characters escaped: one line), unquoted.
+        const std::string name = nlohmann::json(item.key()).dump();
+        throw FileError(path, element,
+                        "unknown field '" + parse::quoted(name.substr(1, name.size() - 2)) +
+                            "' (known: " + list + ")");
+    }
+}
+
 nlohmann::json readJsonArray(const std::string& path, const std::string& arrayName) {
-    std::ifstream in(path);
-    if (!in) throw FileError(path, "file", "cannot open");
+    // Sized before it is parsed: a JSON document takes a multiple of its size.
+    const std::string text = readTextFile(path, kJsonBytesPerByte, "JSON");
     nlohmann::json j;
     try {
-        in >> j;
-    } catch (const std::exception& e) {
+        j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
         throw FileError(path, "JSON", e.what());
     }
     if (!j.is_object() || !j.contains(arrayName) || !j[arrayName].is_array() ||
@@ -22,6 +37,7 @@ nlohmann::json readJsonArray(const std::string& path, const std::string& arrayNa
         throw FileError(
             path, arrayName,
             "expected {\"" + arrayName + "\": [{\"pos\": [x,y,z]}, ...]} with at least one entry");
+    requireKnownFields(j, {arrayName}, path, "file");
     return j[arrayName];
 }
 
@@ -29,6 +45,7 @@ PunctualLight lightFromJson(const nlohmann::json& object, const std::string& pat
                             const std::string& element) {
     if (!object.is_object() || !object.contains("pos"))
         throw FileError(path, element, "needs \"pos\": [x, y, z]");
+    requireKnownFields(object, {"pos", "color", "intensity", "spot"}, path, element);
     // Re-expressed in the command-line syntax, so both share one validation.
     std::ostringstream spec;
     auto list = [&](const char* key, size_t n) {

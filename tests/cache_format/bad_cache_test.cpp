@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "cache_test_support.h"
+#include "relume/cache_format/parse.h"
 #include "relume/cache_format/reader.h"
 
 namespace relume::cache {
@@ -403,6 +404,80 @@ TEST_F(BadCache, BadRecordValues) {
     storeAt<uint32_t>(s, treeArray + 8, 9);
     test::resealSegment(s, m, 0);
     expectFailure(openWith(m, s), Tier::Corrupt, segmentPath(), {"tile 1 chunk 1", "tree index 9"});
+}
+
+// The writer's invariants beyond the ranges (spec §9): reserved fields and
+// flag bits 0, a miss stores +0, D ≥ +0 and not without a key in front of x1,
+// a spot's peak density from its cones, a G-buffer normal facing the camera,
+// settings that tile SETT. Each edit is resealed: only the rule stops it.
+TEST_F(BadCache, WriterInvariantsBeyondTheRanges) {
+    const uint64_t keys = test::sectionOf(manifest, kSectionKeys).offset;
+    const uint64_t trees = test::sectionOf(manifest, kSectionTrees).offset;
+    const uint64_t gbuf = test::sectionOf(manifest, kSectionGBuffer).offset;
+    const uint64_t camera = test::sectionOf(manifest, kSectionCamera).offset;
+    const uint64_t segs = test::sectionOf(manifest, kSectionSegments).offset;
+    const uint64_t layers = test::sectionOf(manifest, kSectionLayers).offset;
+    auto bits = [](float f) {
+        uint32_t u;
+        std::memcpy(&u, &f, 4);
+        return u;
+    };
+    struct Case {
+        std::vector<std::pair<uint64_t, uint32_t>> words;  // (offset, value)
+        std::initializer_list<const char*> message;
+    };
+    const uint64_t sample1 = gbuf + sizeof(GBufferSample);  // a miss
+    const Case cases[] = {
+        // G-buffer: flag 2 (reserved) on a miss with a position; a miss with an albedo.
+        {{{sample1 + 36, 2}, {sample1, bits(0.5f)}}, {"G-buffer sample 1", "reserved bits"}},
+        {{{sample1 + 24, bits(0.5f)}}, {"G-buffer sample 1", "missed the scene", "+0"}},
+        {{{gbuf + 36, 3}}, {"G-buffer sample 0", "flags 0x3", "reserved bits"}},
+        // Sample 0 at (0, 0, -1) seen from (0, 1, 4): its normal (0, 0, 1) flipped.
+        {{{gbuf + 20, bits(-1.0f)}}, {"G-buffer sample 0", "faces away from the camera"}},
+        // Trees: D = −0; reserved bits and fields; a missed shot with values; n1 flipped.
+        {{{trees + 52, 0x80000000u}}, {"tree 0", "denominator D -0"}},
+        {{{trees + 4, 0x10}}, {"tree 0", "flags 0x10", "reserved bits"}},
+        {{{trees + 44, 1}}, {"tree 0", "reserved 0x1"}},
+        {{{trees + 60, 1}}, {"tree 0", "reserved2 0x100000000"}},
+        {{{sizeof(TreeRecord) + trees + 4, 1}}, {"tree 1", "missed the scene", "+0"}},
+        {{{trees + 28, bits(-1.0f)}}, {"tree 0", "D is 0.5", "no key lies in front of x1"}},
+        // Keys: reserved fields; a point light's cones; a spot's peak density.
+        {{{keys + 56, 1}}, {"key 0", "flags 0x1", "reserved"}},
+        {{{keys + 60, 4}}, {"key 0", "reserved 0x4"}},
+        {{{keys + 36, bits(0.1f)}}, {"key 0", "a point light's cones are +0"}},
+        {{{keys + 24, 1}, {keys + 32, bits(0.3f)}, {keys + 36, bits(0.6f)}},
+         {"key 0", "peak density 0.0795775 /sr is not 1/∫a dω"}},
+        // The camera, the segment table, the layers' settings.
+        {{{camera + 52, 1}}, {"section CAMR", "reserved is 1"}},
+        {{{camera + 48, 0}}, {"section CAMR", "yfov 0 rad"}},
+        {{{camera + 12, bits(2.0f)}}, {"section CAMR", "axis 0", "unit vector"}},
+        {{{segs + 28, 7}}, {"segment 0", "reserved is 7"}},
+        {{{layers + 24, 1}, {layers + 32, 10}}, {"layer 0", "settingsOffset"}},
+    };
+    for (const Case& c : cases) {
+        std::vector<uint8_t> m = manifest;
+        for (const auto& [offset, value] : c.words) storeAt<uint32_t>(m, offset, value);
+        test::resealManifest(m);
+        expectFailure(openWith(m, segment), Tier::Corrupt, manifestPath(), c.message);
+    }
+    // A spot whose peak density is its cones' opens.
+    std::vector<uint8_t> m = manifest;
+    storeAt<uint32_t>(m, keys + 24, 1);
+    storeAt<uint32_t>(m, keys + 32, bits(0.3f));
+    storeAt<uint32_t>(m, keys + 36, bits(0.6f));
+    storeAt<uint32_t>(m, keys + 40, bits(static_cast<float>(1.0 / spotSolidAngleSr(0.3f, 0.6f))));
+    test::resealManifest(m);
+    EXPECT_EQ(openWith(m, segment).tier, Tier::Opens) << openWith(m, segment);
+
+    // The segment header's reserved field and padding.
+    for (const uint64_t at : {uint64_t{offsetof(SegmentHeader, reserved)}, uint64_t{100}}) {
+        std::vector<uint8_t> s = segment;
+        m = manifest;
+        s[at] = 1;
+        test::resealSegment(s, m, 0);
+        expectFailure(openWith(m, s), Tier::Corrupt, segmentPath(),
+                      {at == 100 ? "segment header padding" : "reserved"});
+    }
 }
 
 TEST_F(BadCache, MissingOrForeignSegment) {

@@ -14,6 +14,7 @@
 #include <xxhash.h>
 
 #include "relume/cache_format/compact.h"
+#include "relume/cache_format/parse.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 
@@ -129,8 +130,10 @@ std::vector<GBufferSample> Synthetic::gbuffer() const {
     std::vector<GBufferSample> samples(uint64_t{width} * height * samplesPerPixel);
     for (size_t i = 0; i < samples.size(); ++i) {
         const float f = static_cast<float>(i);
-        samples[i] = GBufferSample{
-            {f, 0.5f * f, -f}, {0, 1, 0}, {0.5f, 0.25f, 0.125f}, i % 7 ? kGBufferFlagHit : 0u};
+        // A hit's normal faces the camera at (0, 1, 3); a miss stores zeros (§9).
+        if (i % 7)
+            samples[i] =
+                GBufferSample{{f, 0.5f * f, -f}, {0, 0, 1}, {0.5f, 0.25f, 0.125f}, kGBufferFlagHit};
     }
     return samples;
 }
@@ -141,6 +144,9 @@ LayerSetup Synthetic::layer(uint32_t firstKey, uint32_t firstTree, uint32_t exis
     layer.settings = "{\"seed\": " + std::to_string(seed) + "}";
     for (uint32_t k = 0; k < keyCount; ++k) {
         const float x = static_cast<float>(firstKey + k);
+        // 1/∫a dω of the cones (spec §4.7): 1/4π for a point.
+        const float peak =
+            k % 2 ? static_cast<float>(1.0 / spotSolidAngleSr(0.3f, 0.6f)) : 0.0795774715f;
         layer.keys.push_back(KeyRecord{{x, 2.0f, 0.0f},
                                        {0, -1, 0},
                                        static_cast<uint32_t>(k % 2),
@@ -148,7 +154,7 @@ LayerSetup Synthetic::layer(uint32_t firstKey, uint32_t firstTree, uint32_t exis
                                        treeCount / keyCount + (k < treeCount % keyCount ? 1 : 0),
                                        k % 2 ? 0.3f : 0.0f,
                                        k % 2 ? 0.6f : 0.0f,
-                                       0.0795774715f,  // 1/4π (a spot's peak is at least that)
+                                       peak,
                                        {1.0f, 0.9f, 0.8f},
                                        0,
                                        0});

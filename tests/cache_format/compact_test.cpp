@@ -298,5 +298,67 @@ TEST(Compact, AnUnfinishedWriteLeavesNothing) {
     EXPECT_TRUE(std::filesystem::exists(fx.compactPath()));
 }
 
+// The writer checks what it writes with the reader's rules (§10.1, §10.3):
+// a σ that is not finite, a U or V value beyond binary16 (which would be
+// stored as infinity) or a measured field that is not finite is refused, in
+// one line naming the file, the tile (or the header) and the value, and
+// nothing is committed: neither the part nor its temporary.
+TEST(Compact, TheWriterRefusesWhatTheReaderWouldRefuse) {
+    CompactFixture fx;
+    const CacheReader reader(fx.cache);
+    std::filesystem::remove(fx.compactPath());
+    ASSERT_GE(fx.tiles[1].rank(), 1u);
+    struct Bad {
+        std::function<void(CompactTileFactors&)> edit;
+        const char* message;
+    };
+    const Bad bads[] = {
+        {[](CompactTileFactors& f) { f.sigma[0] = std::numeric_limits<float>::infinity(); },
+         "compact.rlc: tile 1: singular value 0 is inf, expected finite and ≥ 0; not written"},
+        {[](CompactTileFactors& f) { f.sigma[0] = -1.0f; },
+         "compact.rlc: tile 1: singular value 0 is -1, expected finite and ≥ 0; not written"},
+        {[](CompactTileFactors& f) { f.u[5] = 70000.0f; },
+         "compact.rlc: tile 1: U[5] is not finite (binary16 0x7c00); not written"},
+        {[](CompactTileFactors& f) { f.vt[0] = std::nanf(""); },
+         "compact.rlc: tile 1: V[0] is not finite (binary16 0x7e00); not written"}};
+    for (const Bad& bad : bads) {
+        CompactTileFactors f = fx.tiles[1];
+        bad.edit(f);
+        {
+            CompactWriter writer(fx.cache, reader.manifest(), false);
+            writer.writeTile(0, fx.tiles[0]);
+            try {
+                writer.writeTile(1, f);
+                ADD_FAILURE() << bad.message << ": accepted";
+            } catch (const std::range_error& e) {
+                const std::string what = e.what();
+                EXPECT_NE(what.find(fx.cache), std::string::npos) << what;
+                EXPECT_NE(what.find(bad.message), std::string::npos) << what;
+                EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+            }
+        }
+        EXPECT_FALSE(std::filesystem::exists(fx.compactPath())) << bad.message;
+        EXPECT_FALSE(std::filesystem::exists(fx.compactPath() + ".tmp")) << bad.message;
+    }
+    {
+        CompactWriter writer(fx.cache, reader.manifest(), false);
+        for (uint32_t t = 0; t < fx.tiles.size(); ++t) writer.writeTile(t, fx.tiles[t]);
+        CompactSummary summary;
+        summary.tolerance = 0.02f;
+        summary.checkWorstRelativeRmse = std::numeric_limits<float>::infinity();
+        try {
+            writer.finish(summary);
+            ADD_FAILURE() << "an infinite checkWorstRelativeRmse was written";
+        } catch (const std::range_error& e) {
+            EXPECT_NE(std::string(e.what()).find("compact.rlc: header: checkWorstRelativeRmse is "
+                                                 "inf, expected a finite value ≥ 0; not written"),
+                      std::string::npos)
+                << e.what();
+        }
+    }
+    EXPECT_FALSE(std::filesystem::exists(fx.compactPath()));
+    EXPECT_FALSE(std::filesystem::exists(fx.compactPath() + ".tmp"));
+}
+
 }  // namespace
 }  // namespace relume::cache

@@ -1,5 +1,6 @@
 // Writer → reader round trips: random trees × tiles across several segments,
 // appending a layer, resuming after a crash, and determinism.
+#include <cstddef>
 #include <cstring>
 #include <filesystem>
 #include <set>
@@ -256,6 +257,62 @@ TEST(RoundTrip, ShardsMergeIntoOneCacheOfTheirLayers) {
     reader.verifyAll();
     EXPECT_EQ(test::fileChecksum(b + "/" + segmentFiles(b).front()), checksumB);
     EXPECT_FALSE(CacheReader(b).isComplete());  // the shard is as it was
+}
+
+// A shard damaged on disk (one byte of one chunk flipped, its checksums not
+// resealed) is refused before anything is linked or copied: one line naming
+// the shard, its segment file and the chunk (tile, tree, byte), and the
+// output as it was (absent, or the empty directory it was). The same shard
+// repaired merges.
+TEST(RoundTrip, AMergeRefusesADamagedShardAndLeavesTheOutputAsItWas) {
+    TempDir dir;
+    const Synthetic first;
+    Synthetic second;
+    second.seed = 2;
+    second.treeCount = 25;
+    second.keyCount = 2;
+    const std::string a = dir / "a", b = dir / "b";
+    buildTwoLayerShard(a, first, second, 0, true);
+    buildTwoLayerShard(b, first, second, 1, true);
+    const std::vector<std::string> names = segmentFiles(b);
+    ASSERT_GE(names.size(), 2u);
+    const std::string segment = b + "/" + names[1];
+    std::vector<uint8_t> bytes = test::readBytes(segment);
+    ASSERT_GE(test::loadAt<uint64_t>(bytes, offsetof(SegmentHeader, chunkCount)), 1u);
+    const uint64_t flipped = kSegmentHeaderBytes + 123;  // inside its first chunk
+    bytes[flipped] ^= 0x10;
+    test::writeBytes(segment, bytes);
+    std::filesystem::create_directory(dir / "empty");
+    for (const bool copy : {false, true})
+        for (const std::string& out : {dir / "m", dir / "empty"}) {
+            SCOPED_TRACE(out + (copy ? " --copy" : ""));
+            MergeOptions options;
+            options.copy = copy;
+            options.syncToDisk = false;
+            try {
+                CacheWriter::mergeShards({a, b}, out, options);
+                ADD_FAILURE() << "a damaged shard was merged";
+            } catch (const CorruptCacheError& e) {
+                const std::string what = e.what();
+                EXPECT_EQ(e.file(), segment) << what;
+                EXPECT_EQ(e.offset(), kSegmentHeaderBytes) << what;  // where the chunk starts
+                EXPECT_EQ(e.element().rfind("tile ", 0), 0u) << what;
+                EXPECT_NE(what.find("chunk checksum mismatch"), std::string::npos) << what;
+                EXPECT_NE(what.find("shard 1 (" + b + ") is damaged, nothing merged"),
+                          std::string::npos)
+                    << what;
+                EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+            }
+            if (out == dir / "m") {
+                EXPECT_FALSE(std::filesystem::exists(out));
+            } else {
+                EXPECT_TRUE(std::filesystem::is_empty(out));
+            }
+        }
+    bytes[flipped] ^= 0x10;
+    test::writeBytes(segment, bytes);
+    CacheWriter::mergeShards({a, b}, dir / "m", {false, false, {}});
+    CacheReader(dir / "m").verifyAll();
 }
 
 // Runs `body` in a child process that "crashes" (exits without unwinding or

@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "cache_test_support.h"
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/directory.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
@@ -292,6 +293,181 @@ TEST(WriterSafety, AFailedCreateLeavesNothing) {
     });
     EXPECT_EQ(rc, 0);
     EXPECT_FALSE(fs::exists(c));
+}
+
+// ---- links planted by a hostile user (issue 23) ----------------------------------
+
+// A file outside the cache that links planted in the cache point at.
+struct Victim {
+    TempDir elsewhere;
+    std::string path = elsewhere / "victim";
+    std::string missing = elsewhere / "missing";  // a dangling link's target
+    const std::vector<uint8_t> bytes{'v', 'i', 'c', 't', 'i', 'm', '\n'};
+    Victim() { test::writeBytes(path, bytes); }
+    bool intact() const { return test::readBytes(path) == bytes && !fs::exists(missing); }
+};
+
+// ln -s TARGET AT, replacing a file at AT.
+void plantLink(const std::string& target, const std::string& at) {
+    fs::remove(at);
+    fs::create_symlink(target, at);
+}
+
+bool isRegularFile(const std::string& path) {
+    return fs::symlink_status(path).type() == fs::file_type::regular;
+}
+
+std::set<std::string> temporariesIn(const std::string& dir) {
+    std::set<std::string> found;
+    for (const std::string& name : filesIn(dir))
+        if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0) found.insert(name);
+    return found;
+}
+
+// Links at the manifest's and the next segments' temporary and final names:
+// the writer removes those at its temporaries' names (unlink never follows)
+// and creates them with O_EXCL | O_NOFOLLOW; rename replaces those at the
+// final names. The victim keeps its bytes; the cache is whole and regular.
+TEST(WriterSafety, LinksAtTheManifestAndSegmentNamesAreNeverFollowed) {
+    TempDir dir;
+    const std::string c = dir / "c";
+    const Synthetic s;
+    const Victim victim;
+    CacheWriter writer =
+        CacheWriter::create(c, s.setup(), s.gbuffer(), s.layer(0, 0, 0), smallSegments());
+    plantLink(victim.path, c + "/manifest.rlm.tmp");
+    plantLink(victim.path, c + "/manifest.rlm");  // the first manifest's name
+    plantLink(victim.path, c + "/segment-000000.rlb.tmp");
+    plantLink(victim.path, c + "/segment-000000.rlb");
+    plantLink(victim.missing, c + "/segment-000001.rlb.tmp");
+    for (uint32_t tile = 0; tile < writer.tileCount(); ++tile) s.writeTile(writer, tile, 0);
+    writer.commit();
+    EXPECT_TRUE(victim.intact());
+    EXPECT_TRUE(isRegularFile(c + "/manifest.rlm"));
+    const CacheReader reader(c);
+    ASSERT_GE(reader.segmentPaths().size(), 2u);
+    for (const std::string& segment : reader.segmentPaths())
+        EXPECT_TRUE(isRegularFile(segment)) << segment;
+    EXPECT_TRUE(reader.isComplete());
+    reader.verifyAll();
+    EXPECT_EQ(temporariesIn(c), std::set<std::string>{});
+}
+
+// The same for the compact part: compact.rlc.tmp and compact.rlc.
+TEST(WriterSafety, LinksAtTheCompactPartsNamesAreNeverFollowed) {
+    TempDir dir;
+    const std::string c = dir / "c";
+    const Synthetic s;
+    buildAll(c, s);
+    const Victim victim;
+    plantLink(victim.path, c + "/" + kCompactFileName + kTemporarySuffix);
+    plantLink(victim.path, c + "/" + kCompactFileName);
+    const CacheReader reader(c);
+    std::vector<CompactTileFactors> tiles;
+    {
+        CompactWriter writer(c, reader.manifest(), false);
+        for (uint32_t t = 0; t < reader.tileCount(); ++t) {
+            CompactTileFactors f;
+            for (const TileRun& run : reader.tile(t))
+                f.trees.insert(f.trees.end(), run.treeIndices, run.treeIndices + run.chunkCount);
+            if (!f.trees.empty()) {  // rank 1, of values a half holds exactly
+                f.sigma = {2.0f};
+                f.u.assign(kCompactRows, 0.25f);
+                f.vt.assign(f.trees.size(), -0.5f);
+            }
+            writer.writeTile(t, f);
+            tiles.push_back(std::move(f));
+        }
+        CompactSummary summary;
+        summary.tolerance = 0.02f;
+        summary.worstTileResidual = 0.015f;
+        summary.overallResidual = 0.01f;
+        summary.checkFrames = 3;
+        summary.checkWorstRelativeRmse = 0.007f;
+        summary.checkWorstMeanError = 0.0004f;
+        writer.finish(summary);
+    }
+    EXPECT_TRUE(victim.intact());
+    ASSERT_TRUE(isRegularFile(c + "/" + kCompactFileName));
+    const CompactFile file(c, reader.manifest());
+    ASSERT_EQ(file.state(), CompactState::Current);
+    for (uint32_t t = 0; t < tiles.size(); ++t) {
+        const CompactTileFactors f = file.view().decode(t);
+        EXPECT_EQ(f.trees, tiles[t].trees) << t;
+        EXPECT_EQ(f.sigma, tiles[t].sigma) << t;
+        EXPECT_EQ(f.u, tiles[t].u) << t;
+        EXPECT_EQ(f.vt, tiles[t].vt) << t;
+    }
+    EXPECT_EQ(temporariesIn(c), std::set<std::string>{});
+}
+
+// relume-merge's output: links planted at manifest.rlm.tmp and manifest.rlm
+// while the merge runs (after the segments are linked or copied, before the
+// manifest is written: the merge's crash point). Both ways of bringing the
+// segments (hard links, --copy) give a whole cache; the victim keeps its bytes.
+TEST(WriterSafety, LinksAtTheMergedManifestsNamesAreNeverFollowed) {
+    const Synthetic first;
+    Synthetic second;
+    second.seed = 2;
+    second.treeCount = 25;
+    second.keyCount = 2;
+    for (const bool copy : {false, true}) {
+        SCOPED_TRACE(copy ? "copy" : "link");
+        TempDir dir;
+        std::vector<std::string> shards = {dir / "a", dir / "b"};
+        for (uint32_t shard = 0; shard < 2; ++shard) {
+            WriterOptions options = smallSegments();
+            options.segmentNumberFirst = shard;
+            options.segmentNumberStride = 2;
+            options.layerToWrite = shard;
+            std::vector<LayerSetup> layers;
+            layers.push_back(first.layer(0, 0, 0));
+            layers.push_back(second.layer(first.keyCount, first.treeCount, first.keyCount));
+            CacheWriter writer = CacheWriter::create(shards[shard], first.setup(), first.gbuffer(),
+                                                     std::move(layers), options);
+            for (uint32_t tile = 0; tile < writer.tileCount(); ++tile)
+                (shard == 0 ? first : second)
+                    .writeTile(writer, tile, shard == 0 ? 0 : first.treeCount);
+            writer.commit();
+        }
+        const Victim victim;
+        const std::string merged = dir / "m";
+        MergeOptions options;
+        options.copy = copy;
+        options.syncToDisk = false;
+        options.crashPointForTests = [&](const char* at) {
+            if (std::strcmp(at, "segments-linked") != 0) return;
+            plantLink(victim.path, merged + "/manifest.rlm.tmp");
+            plantLink(victim.path, merged + "/manifest.rlm");
+        };
+        CacheWriter::mergeShards(shards, merged, options);
+        EXPECT_TRUE(victim.intact());
+        EXPECT_TRUE(isRegularFile(merged + "/manifest.rlm"));
+        const CacheReader reader(merged);
+        EXPECT_TRUE(reader.isComplete());
+        reader.verifyAll();
+        EXPECT_EQ(temporariesIn(merged), std::set<std::string>{});
+    }
+}
+
+// A link planted at the writer's lock file is refused (O_NOFOLLOW), not
+// followed: the lock file is truncated and written.
+TEST(WriterSafety, ALinkAtTheLockFileIsRefused) {
+    TempDir dir;
+    const std::string c = dir / "c";
+    const Synthetic s;
+    buildAll(c, s);
+    const Victim victim;
+    plantLink(victim.path, c + "/.lock");
+    try {
+        CacheWriter::open(c, smallSegments());
+        ADD_FAILURE() << "locked through a link";
+    } catch (const CacheIoError& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  c + "/.lock: cannot create the writer's lock file: " + std::strerror(ELOOP) +
+                      " (a symbolic link is in the way)");
+    }
+    EXPECT_TRUE(victim.intact());
 }
 
 }  // namespace

@@ -1,10 +1,17 @@
-// Command-line parsing (cli::Args, parse::), and the sRGB curve.
+// Command-line parsing (cli::Args, parse::), text inputs sized before they are
+// read, guardedMain, and the sRGB curve.
+#include <filesystem>
+#include <fstream>
+#include <new>
+
 #include <gtest/gtest.h>
 
 #include "relume/core/cli.h"
 #include "relume/core/color.h"
 #include "relume/core/error.h"
+#include "relume/core/memory.h"
 #include "relume/core/parse.h"
+#include "test_support.h"
 
 using namespace relume;
 
@@ -66,6 +73,49 @@ TEST(Parse, NumbersAreStrictlyDecimal) {
     EXPECT_EQ(parse::integer("+7", "--n", 0, 100), 7);
     for (const char* bad : {"0x10", " 5", "5 ", "1e3", "1.0", "", "99999999999999999999"})
         EXPECT_THROW(parse::integer(bad, "--n", 0, 100), UsageError) << "'" << bad << "'";
+}
+
+// Text inputs (trajectories, key lists) are sized before they are read: one
+// line naming the file and its size beyond kMaxTextFileBytes (a sparse file
+// here, read not at all), or beyond the memory their parse would take.
+TEST(TextFile, SizedBeforeItIsRead) {
+    test::TempDir dir;
+    const std::string small = dir.file("small.json");
+    std::ofstream(small) << "{\"keys\": []}\n";
+    EXPECT_EQ(readTextFile(small, kJsonBytesPerByte, "JSON"), "{\"keys\": []}\n");
+    auto errorOf = [](const std::string& path, double perByte) -> std::string {
+        try {
+            readTextFile(path, perByte, "JSON");
+        } catch (const FileError& e) {
+            return e.what();
+        }
+        return "";
+    };
+    const std::string huge = dir.file("huge.json");
+    { std::ofstream create(huge); }
+    std::filesystem::resize_file(huge, kMaxTextFileBytes + (1 << 20));
+    EXPECT_EQ(errorOf(huge, kJsonBytesPerByte),
+              huge + ": file: 257.0 MiB of JSON, more than the 256.0 MiB a text input may have");
+    // 13 bytes at 10^12 bytes per byte: beyond any machine's memory.
+    const std::string need = errorOf(small, 1e12);
+    EXPECT_EQ(need.rfind(small + ": file: 13.0 B of JSON would need up to 11.8 TiB once read "
+                                 "(JSON takes up to 1e+12 × its size in memory); ",
+                         0),
+              0u)
+        << need;
+    EXPECT_EQ(errorOf(dir.file("missing.json"), 1.0),
+              dir.file("missing.json") + ": file: cannot open");
+}
+
+// What still runs out of memory is one line, exit status 1.
+TEST(GuardedMain, OutOfMemoryIsOneClearLine) {
+    testing::internal::CaptureStderr();
+    const int rc = cli::guardedMain("prog", []() -> int { throw std::bad_alloc(); });
+    const std::string err = testing::internal::GetCapturedStderr();
+    EXPECT_EQ(rc, 1);
+    EXPECT_EQ(err.rfind("prog: error: out of memory: an allocation failed (std::bad_alloc)", 0), 0u)
+        << err;
+    EXPECT_EQ(err.find('\n'), err.size() - 1) << err;
 }
 
 TEST(Srgb, CurveAndInverse) {

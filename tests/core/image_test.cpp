@@ -9,11 +9,28 @@
 #include <gtest/gtest.h>
 
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "test_support.h"
 
 using namespace relume;
+
+namespace {
+
+// The names in `dir` ending in .tmp that are plain files (temporaries of ours
+// left behind; links planted by a test are not counted).
+std::vector<std::string> temporariesIn(const std::string& dir) {
+    std::vector<std::string> found;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+        const std::string name = e.path().filename().string();
+        if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0 && !e.is_symlink())
+            found.push_back(name);
+    }
+    return found;
+}
+
+}  // namespace
 
 TEST(Exr, LayersAndAttributesRoundTripBitExactly) {
     test::TempDir dir;
@@ -30,7 +47,7 @@ TEST(Exr, LayersAndAttributesRoundTripBitExactly) {
     EXPECT_EQ(layers[""].pixels, a.pixels);
     EXPECT_EQ(layers["indirect"].pixels, b.pixels);
     EXPECT_EQ(attributes["relume:frame"], "7");
-    EXPECT_FALSE(std::filesystem::exists(dir.file("x.exr.tmp")));
+    EXPECT_TRUE(temporariesIn(dir.file("")).empty());
 }
 
 TEST(Exr, UnwritableAndUnreadablePathsAreIoErrors) {
@@ -220,7 +237,7 @@ TEST(Exr, AFailedWriteLeavesNoFileBehind) {
         EXPECT_EQ(std::string(e.what()).find("Success"), std::string::npos) << e.what();
         EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
     }
-    EXPECT_FALSE(std::filesystem::exists(dir.file("taken.exr.tmp")));
+    EXPECT_TRUE(temporariesIn(dir.file("")).empty());
     EXPECT_TRUE(std::filesystem::is_directory(dir.file("taken.exr")));
 }
 
@@ -261,6 +278,140 @@ TEST(Png, LabelsAreDrawnIntoThePixels) {
         }
     EXPECT_GT(redInside, 20);
     EXPECT_EQ(litOutside, 0);
+}
+
+namespace {
+
+// A file outside the output directory that a hostile user points links at.
+struct Victim {
+    test::TempDir elsewhere;
+    std::string path = elsewhere.file("victim");
+    const std::string bytes = "the victim's own bytes\n";
+    Victim() { std::ofstream(path, std::ios::binary) << bytes; }
+    bool intact() const { return fileBytes(path) == bytes; }
+};
+
+void plantLink(const std::string& target, const std::string& at) {
+    std::filesystem::create_symlink(target, at);
+}
+
+bool isRegularFile(const std::string& path) {
+    return std::filesystem::symlink_status(path).type() == std::filesystem::file_type::regular;
+}
+
+}  // namespace
+
+// ln -s VICTIM at the final name and at the names the temporary will try
+// (and a dangling link, which O_EXCL refuses as well): every writer of
+// image.h creates its temporary anew beside them, never opening a link, and
+// the rename replaces the link at the final name instead of following it.
+TEST(Exr, ALinkAtTheTemporaryOrTheFinalNameIsNeverFollowed) {
+    test::TempDir dir;
+    Victim victim;
+    const std::string path = dir.file("x.exr"), missing = victim.elsewhere.file("missing");
+    plantLink(victim.path, path);
+    plantLink(victim.path, path + ".tmp");  // the name writers once used
+    for (uint64_t k = 0; k < 3; ++k) plantLink(victim.path, detail::nextTemporaryPath(path, k));
+    plantLink(missing, detail::nextTemporaryPath(path, 3));
+    const ImageRGB a = testImage(3);
+    writeExr(path, {{"", &a}, {"direct", &a}}, {{"k", "v"}});
+    EXPECT_TRUE(victim.intact());
+    EXPECT_FALSE(std::filesystem::exists(missing));
+    ASSERT_TRUE(isRegularFile(path));
+    std::map<std::string, std::string> attributes;
+    auto layers = readExr(path, &attributes);
+    EXPECT_EQ(layers[""].pixels, a.pixels);
+    EXPECT_EQ(layers["direct"].pixels, a.pixels);
+    EXPECT_EQ(attributes["k"], "v");
+    EXPECT_TRUE(temporariesIn(dir.file("")).empty());
+
+    // The PNG preview, written the same way.
+    const std::string png = dir.file("x.png");
+    plantLink(victim.path, png);
+    plantLink(victim.path, detail::nextTemporaryPath(png));
+    writePngPreview(png, a, 0.0f);
+    EXPECT_TRUE(victim.intact());
+    ASSERT_TRUE(isRegularFile(png));
+    auto in = OIIO::ImageInput::open(png);
+    ASSERT_TRUE(in);
+    EXPECT_EQ(in->spec().width, a.width);
+    EXPECT_TRUE(temporariesIn(dir.file("")).empty());
+}
+
+// When every name tried is taken, the error says so, naming the temporary.
+TEST(Exr, TakenTemporaryNamesAreAnErrorNotAFollowedLink) {
+    test::TempDir dir;
+    Victim victim;
+    const std::string path = dir.file("y.exr");
+    std::vector<std::string> planted;
+    for (uint64_t k = 0; k < 16; ++k) {
+        planted.push_back(detail::nextTemporaryPath(path, k));
+        plantLink(victim.path, planted.back());
+    }
+    const ImageRGB a = testImage(4);
+    try {
+        writeExr(path, {{"", &a}});
+        ADD_FAILURE() << "written with every temporary name taken";
+    } catch (const IoError& e) {
+        EXPECT_EQ(std::string(e.what()),
+                  planted.back() +
+                      ": cannot create the temporary file: File exists (a link or file is in "
+                      "the way)");
+    }
+    EXPECT_TRUE(victim.intact());
+    EXPECT_FALSE(std::filesystem::exists(std::filesystem::symlink_status(path)));
+}
+
+// writeExrNoReplace never replaces a file (nor a link) at its name: it says
+// so and keeps the file byte for byte, leaving no temporary.
+TEST(Exr, NoReplaceKeepsAnExistingFileByteForByte) {
+    test::TempDir dir;
+    const ImageRGB a = testImage(5), b = testImage(6);
+    const std::string path = dir.file("view_0001.exr");
+    ExrWriteStats stats;
+    ASSERT_TRUE(writeExrNoReplace(path, {{"", &a}}, {{"session", "1"}}, {}, &stats));
+    const std::string before = fileBytes(path);
+    EXPECT_FALSE(writeExrNoReplace(path, {{"", &b}}, {{"session", "2"}}));
+    EXPECT_EQ(fileBytes(path), before);
+    EXPECT_EQ(readExr(path)[""].pixels, a.pixels);
+    EXPECT_TRUE(temporariesIn(dir.file("")).empty());
+    // A dangling link counts as a file: nothing is created where it points.
+    Victim victim;
+    const std::string dangling = dir.file("view_0002.exr"),
+                      missing = victim.elsewhere.file("missing");
+    plantLink(missing, dangling);
+    EXPECT_FALSE(writeExrNoReplace(dangling, {{"", &b}}));
+    EXPECT_FALSE(std::filesystem::exists(missing));
+    // What relume-view's export does: one temporary, committed under the first
+    // free name.
+    TemporaryFile file(dir.file("view_0001.exr"));
+    writeExrInto(file, {{"", &b}});
+    int n = 1;
+    while (!file.commitNoReplace(dir.file("view_000" + std::to_string(n) + ".exr"))) ++n;
+    EXPECT_EQ(n, 3);
+    EXPECT_EQ(readExr(dir.file("view_0003.exr"))[""].pixels, b.pixels);
+    EXPECT_EQ(fileBytes(path), before);
+    EXPECT_TRUE(temporariesIn(dir.file("")).empty());
+}
+
+// renameNoReplace, and its link() + unlink() fallback on its own (taken
+// where the file system has no RENAME_NOREPLACE).
+TEST(Exr, RenameNoReplaceAndItsLinkFallbackKeepTheExistingFile) {
+    test::TempDir dir;
+    const std::string from = dir.file("from"), to = dir.file("to");
+    for (auto commit : {&renameNoReplace, &detail::linkNoReplace}) {
+        std::ofstream(from) << "new";
+        std::ofstream(to) << "old";
+        EXPECT_FALSE(commit(from, to));
+        EXPECT_EQ(fileBytes(to), "old");
+        EXPECT_EQ(fileBytes(from), "new");
+        std::filesystem::remove(to);
+        EXPECT_TRUE(commit(from, to));
+        EXPECT_EQ(fileBytes(to), "new");
+        EXPECT_FALSE(std::filesystem::exists(from));
+        std::filesystem::remove(to);
+    }
+    EXPECT_THROW(renameNoReplace(dir.file("absent"), to), IoError);
 }
 
 TEST(FramePattern, ExpandsPrintfFields) {

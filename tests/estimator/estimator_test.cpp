@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "relume/cache_format/parse.h"
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
 #include "relume/estimator/build_settings.h"
@@ -247,6 +248,23 @@ TEST(Records, KeysTreesAndCameraRoundTrip) {
     EXPECT_EQ(cb.yfovRad, cam.yfovRad);
 }
 
+// The reader checks a spot key's peak density against its cones with its own
+// copy of ∫a dω (cache_format depends on nothing of ours): the two agree bit
+// for bit, so that every KEYS record the writer makes passes the check.
+TEST(Records, TheReadersSpotSolidAngleIsTheEmissionSolidAngle) {
+    for (float inner = 0.0f; inner < 89.5f; inner += 7.25f)
+        for (float outer = inner + 0.01f; outer <= 90.0f; outer += 3.3f) {
+            const PunctualLight l = spot({0, 0, 0}, {0, -1, 0}, inner, outer, 1.0f);
+            EXPECT_EQ(cache::spotSolidAngleSr(l.innerConeRad, l.outerConeRad),
+                      emissionSolidAngle(l))
+                << inner << " " << outer;
+            const cache::KeyRecord r = estimator::keyRecord({l, 4, 0.0});
+            EXPECT_EQ(
+                r.densityPeakPerSr,
+                static_cast<float>(1.0 / cache::spotSolidAngleSr(r.innerConeRad, r.outerConeRad)));
+        }
+}
+
 BuildSettings exampleSettings() {
     BuildSettings s;
     s.program = "relume-precompute";
@@ -331,8 +349,20 @@ TEST(BuildSettings, MissingFieldsKeepDefaultsAndBadOnesNameTheField) {
         return "";
     };
     EXPECT_EQ(errorOf("[1,2]"), "c.relume: settings: expected a JSON object, found '[1,2]'");
-    EXPECT_EQ(errorOf("{\"spp\": \"4\"}"), "c.relume: settings.spp: expected a number");
-    EXPECT_EQ(errorOf("{\"split\": -1}"), "c.relume: settings.split: expected a number");
+    EXPECT_EQ(errorOf("{\"spp\": \"4\"}"),
+              "c.relume: settings.spp: expected an integer in [-2147483648, 2147483647]");
+    EXPECT_EQ(errorOf("{\"split\": -1}"),
+              "c.relume: settings.split: expected an integer in [0, 4294967295]");
+    // Integers are integers, never truncated: a fraction, a float, or beyond the field.
+    EXPECT_EQ(errorOf("{\"seed\": 1.5}"),
+              "c.relume: settings.seed: expected an integer in [0, 18446744073709551615]");
+    EXPECT_EQ(errorOf("{\"seed\": 1e3}"),
+              "c.relume: settings.seed: expected an integer in [0, 18446744073709551615]");
+    EXPECT_EQ(errorOf("{\"treesPerKey\": 4294967297}"),
+              "c.relume: settings.treesPerKey: expected an integer in [0, 4294967295]");
+    EXPECT_EQ(errorOf("{\"clampDistance\": \"0.1\"}"),
+              "c.relume: settings.clampDistance: expected a number");
+    EXPECT_EQ(buildSettingsFromJson("{\"seed\": 18446744073709551615}", "c").seed, UINT64_MAX);
     EXPECT_EQ(errorOf("{\"albedo\": [1, 2]}"), "c.relume: settings.albedo: expected 3 numbers");
     EXPECT_EQ(errorOf("{\"keys\": {\"box\": [1]}}"),
               "c.relume: settings.keys.box: expected 6 numbers");

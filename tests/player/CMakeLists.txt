@@ -1,6 +1,6 @@
 relume_add_test_binary(relume_player_tests
   SOURCES box_cache.cpp compact_factor_test.cpp compact_test.cpp player_test.cpp progressive_test.cpp
-    view_test.cpp
+    view_hostile_test.cpp view_test.cpp
   LIBS relume_test_support relume::player relume::precompute relume::scene relume::cache_format fmt::fmt
     PkgConfig::HTTPLIB PkgConfig::OIIO TBB::tbb)
 # compact_factor_test.cpp tests the player's internal factoring (white box).
@@ -37,6 +37,21 @@ relume_player_error(bad_layers "--layers: unknown layer 'ambient'" ${work}/cache
 relume_player_error(frames_pattern "-o: several frames need a pattern" ${work}/cache -o ${work}/x.exr)
 file(WRITE ${work}/bad.csv "1,2\n")
 relume_player_error(bad_trajectory "bad\\.csv: line 1: expected 3" ${work}/cache -o ${work}/x.exr --trajectory ${work}/bad.csv)
+# Trajectory files are read as strictly as flags: decimal numbers (0x10 was
+# read as 16), no unknown field, and a size checked before the file is read
+# (a sparse file of 300 MiB: no disk, and nothing of it read).
+file(WRITE ${work}/hex.csv "0x10,1.5,1\n")
+relume_player_error(trajectory_hex "hex\\.csv: line 1: field 1: expected a finite number, got '0x10'"
+  ${work}/cache -o ${work}/x.exr --trajectory ${work}/hex.csv)
+file(WRITE ${work}/colour.json "{\"frames\": [{\"pos\": [1, 1.5, 1], \"colour\": [1, 0, 0]}]}")
+relume_player_error(trajectory_unknown_field
+  "colour\\.json: frames\\[0\\]: unknown field 'colour' \\(known: pos, color, intensity, spot\\)"
+  ${work}/cache -o ${work}/x.exr --trajectory ${work}/colour.json)
+add_test(NAME cli.player.trajectory_too_large
+  COMMAND sh -c "truncate -s 300M \"$1\" && exec \"$2\" \"$3\" \"$4\" \"$5\" -o \"$6\" --trajectory \"$1\""
+    sh ${work}/huge.json ${expect} "huge\\.json: file: 300\\.0 MiB of JSON, more than the 256\\.0 MiB"
+    ${pl} ${work}/cache ${work}/t_%04d.exr)
+set_tests_properties(cli.player.trajectory_too_large PROPERTIES LABELS cli DEPENDS cli.player.build_cache)
 set_tests_properties(cli.player.plays_the_keys cli.player.uncovered_light_warns cli.player.trajectory_csv PROPERTIES
   DEPENDS cli.player.build_cache LABELS cli)
 # Another trajectory: the light animation of a glTF file (the bundled scene's own).

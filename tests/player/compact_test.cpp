@@ -3,6 +3,7 @@
 // reports what was measured, frames stay close to the exact combine, the
 // player uses the part by default and ignores a stale one, and refuses a
 // damaged one naming its tile.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstring>
@@ -18,6 +19,7 @@
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
+#include "relume/cache_format/reseal.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/player/compact.h"
 #include "relume/player/player.h"
@@ -258,6 +260,178 @@ TEST_F(CompactTest, DamagedPartIsRefusedAndAStaleOneIgnored) {
     const std::vector<PunctualLight> lights = {parseLightSpec("pos=1,1.5,1 intensity=1")};
     EXPECT_EQ(player.render(lights).indirect.pixels,
               player.combineExact(player.weights(lights)).pixels);
+}
+
+// Extreme but valid pixels (issue 23): one chunk pixel of a box cache set to
+// RGBE (255, 255, 255, E), every checksum resealed, so that the cache still
+// verifies and plays. E = 200 (4.7e21), 230 (5e30) and 255 (1.7e38, the
+// largest value RGBE has) used to give a part with a negative σ or a
+// non-finite U (the float factorisation's squares overflow from 2^64), which
+// verify then called damaged; E = 190 is the control that always worked.
+// Now the tile is scaled by a power of two before it is factored and the
+// scale goes back into σ, so relume-compact builds a part for each of them
+// (no refusal is expected: the factors of one such pixel stay far inside
+// binary32 and binary16), the part verifies, and its frames have no
+// non-finite pixel and match the exact combine: each tile's stored factors
+// within the tolerance of its images (in double), the frames within the
+// bounds FramesStayWithinTheToleranceOfTheExactCombine uses, against the
+// exact combine computed here in double and against the player's own where
+// that is finite (not at E = 255, below), and every tile without the pixel
+// bit for bit what the unedited cache's part plays there. (A tile whose σ
+// would leave binary32 is refused by the writer instead, in one line and
+// leaving nothing: Compact.TheWriterRefusesWhatTheReaderWouldRefuse.)
+void setChunkPixel(const std::string& cacheDir, uint32_t pixel, const uint8_t rgbe[4]) {
+    uint64_t chunkOffset = 0, chunk = 0;
+    uint32_t segmentPosition = 0;
+    std::string segmentPath;
+    {
+        const cache::CacheReader reader(cacheDir);
+        const cache::TileRun& run = *reader.tile(0).begin();
+        chunkOffset = run.firstChunkOffset;
+        chunk = (run.firstChunkOffset - cache::kSegmentHeaderBytes) / cache::kChunkBytes;
+        segmentPosition = run.segmentPosition;
+        segmentPath = reader.segmentPaths()[run.segmentPosition];
+    }
+    std::vector<uint8_t> segment = readFileBytes(segmentPath);
+    std::memcpy(&segment[chunkOffset + 4 * uint64_t{pixel}], rgbe, 4);
+    ASSERT_TRUE(cache::resealChunk(segment, chunk));
+    const uint64_t indexChecksum = cache::resealSegment(segment);
+    writeFileBytes(segmentPath, segment);
+    const std::string manifestPath = cacheDir + "/manifest.rlm";
+    std::vector<uint8_t> manifest = readFileBytes(manifestPath);
+    const cache::ManifestView view =
+        cache::parseManifest(manifest.data(), manifest.size(), manifestPath);
+    const size_t record = static_cast<size_t>(
+        reinterpret_cast<const uint8_t*>(&view.segments[segmentPosition]) - manifest.data());
+    std::memcpy(&manifest[record + offsetof(cache::SegmentRecord, indexChecksum)], &indexChecksum,
+                8);
+    cache::resealManifest(manifest);
+    writeFileBytes(manifestPath, manifest);
+}
+
+// ‖A_t − U diag(σ) Vᵀ‖_F / ‖A_t‖_F of the stored factors of tile `t`, in double.
+double storedTileResidual(const cache::CacheReader& reader, const cache::CompactFile& file,
+                          uint32_t t) {
+    const cache::CompactTileFactors f = file.view().decode(t);
+    const size_t n = f.trees.size();
+    std::vector<float> plane(cache::kCompactRows);
+    double norm2 = 0, residual2 = 0;
+    size_t column = 0;
+    for (const cache::TileRun& run : reader.tile(t))
+        for (uint32_t i = 0; i < run.chunkCount; ++i, ++column) {
+            cache::decodeRgbeChunk(run.chunk(i), plane.data());
+            for (uint32_t row = 0; row < cache::kCompactRows; ++row) {
+                double approx = 0;
+                for (uint32_t j = 0; j < f.rank(); ++j)
+                    approx += double(f.u[size_t{j} * cache::kCompactRows + row]) *
+                              double(f.sigma[j]) * double(f.vt[j * n + column]);
+                const double a = double(plane[row]);
+                norm2 += a * a;
+                residual2 += (a - approx) * (a - approx);
+            }
+        }
+    return norm2 > 0 ? std::sqrt(residual2 / norm2) : 0.0;
+}
+
+// Σ_i w_i · image_i in double, rounded to float once, for a cache whose
+// width is a multiple of the tile size.
+ImageRGB exactInDouble(const cache::CacheReader& reader, const std::vector<float>& w) {
+    const int width = static_cast<int>(reader.info().width);
+    ImageRGB out(width, static_cast<int>(reader.info().height));
+    std::vector<float> plane(cache::kCompactRows);
+    for (uint32_t t = 0; t < reader.tileCount(); ++t) {
+        const cache::TileRect rect = reader.tileRect(t);
+        std::vector<double> sum(cache::kCompactRows, 0.0);
+        for (const cache::TileRun& run : reader.tile(t))
+            for (uint32_t i = 0; i < run.chunkCount; ++i) {
+                cache::decodeRgbeChunk(run.chunk(i), plane.data());
+                for (uint32_t row = 0; row < cache::kCompactRows; ++row)
+                    sum[row] +=
+                        double(w[3 * size_t{run.treeIndices[i]} + row / cache::kPixelsPerTile]) *
+                        double(plane[row]);
+            }
+        for (uint32_t y = 0; y < rect.height; ++y)
+            for (uint32_t x = 0; x < rect.width; ++x)
+                for (uint32_t c = 0; c < 3; ++c)
+                    out.pixels[size_t{rect.y0 + y} * size_t(width) + rect.x0 + x][int(c)] =
+                        static_cast<float>(
+                            sum[c * cache::kPixelsPerTile + y * cache::kTileSize + x]);
+    }
+    return out;
+}
+
+TEST(CompactExtreme, AnExtremeButValidPixelGivesAPartThatVerifiesAndPlays) {
+    test::TempDir dir;
+    const std::string original = test::buildBoxCache(dir, 64, 32, 5);  // 2 tiles
+    CompactBuildOptions o;
+    o.tolerance = kTolerance;
+    o.checkFrames = 2;
+    o.syncToDisk = false;
+    PlayerOptions exactOptions;
+    exactOptions.useCompact = false;
+    exactOptions.threads = 2;
+    {
+        CachePlayer player(original, exactOptions);
+        buildCompact(player, original, o);
+    }
+    CachePlayer unedited(original, PlayerOptions{});
+    const uint32_t pixel = 32 * 9 + 13;  // (13, 9) in tile 0
+    for (const uint8_t exponent : {uint8_t{190}, uint8_t{200}, uint8_t{230}, uint8_t{255}}) {
+        SCOPED_TRACE(fmt::format("exponent {}", exponent));
+        const std::string copy = dir.file(fmt::format("e{}", exponent));
+        std::filesystem::copy(original, copy);
+        std::filesystem::remove(copy + "/" + cache::kCompactFileName);
+        const uint8_t rgbe[4] = {255, 255, 255, exponent};
+        setChunkPixel(copy, pixel, rgbe);
+        ASSERT_NO_THROW(cache::CacheReader(copy).verifyAll());
+        {
+            CachePlayer player(copy, exactOptions);
+            const CompactBuildReport report = buildCompact(player, copy, o);
+            EXPECT_LE(report.worstTileResidual, kTolerance);
+        }
+        const cache::CacheReader reader(copy);
+        const cache::CompactFile file(copy, reader.manifest());  // what verify checks
+        ASSERT_EQ(file.state(), cache::CompactState::Current);
+        for (uint32_t t = 0; t < reader.tileCount(); ++t)
+            EXPECT_LE(storedTileResidual(reader, file, t), kTolerance * (1 + 1e-4)) << "tile " << t;
+
+        CachePlayer player(copy, PlayerOptions{});
+        ASSERT_TRUE(player.playsCompact());
+        const std::vector<PunctualLight> keys = player.keyLights();
+        for (size_t k = 0; k < keys.size(); k += 3) {
+            const std::vector<PunctualLight> lights = {keys[k]};
+            const Frame frame = player.render(lights);  // refuses a non-finite pixel
+            EXPECT_TRUE(frame.timing.compact);
+            const std::vector<float> w = player.weights(lights);
+            // The exact combine in double from the decoded chunks, and the
+            // player's own (float) where it is finite: its kernel forms
+            // (m + 0.5) · 2^(E − 128) before the weight, which overflows for
+            // E ≥ 248 whatever the weight, so at E = 255 it refuses the cache
+            // ("overflow once weighted") and only the double one is compared.
+            const ImageRGB reference = exactInDouble(player.reader(), w);
+            const ImageRGB exact = player.combineExact(w);
+            const bool exactFinite =
+                std::all_of(exact.pixels.begin(), exact.pixels.end(), [](const glm::vec3& p) {
+                    return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+                });
+            EXPECT_EQ(exactFinite, exponent < 248) << "key " << k;
+            for (const ImageRGB* against : {&reference, &exact}) {
+                if (against == &exact && !exactFinite) continue;
+                double meanError = 0;
+                EXPECT_LE(relativeRmse(frame.indirect, *against, &meanError), 2 * kTolerance)
+                    << "key " << k;
+                EXPECT_LE(meanError, kTolerance / 20) << "key " << k;
+            }
+            const ImageRGB before = unedited.combineCompact(unedited.weights(lights));
+            for (size_t i = 0; i < exact.pixels.size(); ++i) {
+                const glm::vec3 p = frame.indirect.pixels[i];
+                ASSERT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) << i;
+                if (i % 64 >= 32) {
+                    ASSERT_EQ(p, before.pixels[i]) << "pixel " << i << " of tile 1";
+                }
+            }
+        }
+    }
 }
 
 // Without a compact part the player is what it was: the exact combine.

@@ -4,17 +4,22 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <numeric>
 
 #include <gtest/gtest.h>
 
 #include "relume/cache_format/errors.h"
+#include "relume/cache_format/parse.h"
 #include "relume/cache_format/reader.h"
+#include "relume/cache_format/reseal.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/error.h"
@@ -338,6 +343,75 @@ TEST_F(PlayerTest, ACacheBuiltForAnotherSceneIsRefused) {
     }
 }
 
+// What the player checks against the scene when it opens a cache
+// (kSceneCheck*): each edit passes the reader (checksums resealed, values in
+// range) and is refused with one line naming the manifest, the record and
+// the value; the unedited cache opens.
+TEST_F(PlayerTest, RecordsThatDisagreeWithTheSceneAreRefused) {
+    namespace fs = std::filesystem;
+    std::vector<uint8_t> manifest;
+    {
+        std::ifstream in(cacheDir_ + "/manifest.rlm", std::ios::binary);
+        manifest.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const cache::ManifestView view =
+        cache::parseManifest(manifest.data(), manifest.size(), "manifest.rlm");
+    auto at = [&](const void* p) {
+        return static_cast<size_t>(static_cast<const uint8_t*>(p) - manifest.data());
+    };
+    size_t tree = 0;
+    while (tree < view.trees.size() && !(view.trees[tree].denominator > 0)) ++tree;
+    ASSERT_LT(tree, view.trees.size());
+    const size_t treeAt = at(&view.trees[tree]);
+    int copies = 0;
+    auto refusal = [&](const std::function<void(std::vector<uint8_t>&)>& edit) {
+        const std::string copy = dir_.file("edited-" + std::to_string(copies++));
+        fs::copy(cacheDir_, copy);
+        std::vector<uint8_t> bytes = manifest;
+        edit(bytes);
+        cache::resealManifest(bytes);
+        std::ofstream(copy + "/manifest.rlm", std::ios::binary | std::ios::trunc)
+            .write(reinterpret_cast<const char*>(bytes.data()),
+                   static_cast<std::streamsize>(bytes.size()));
+        try {
+            CachePlayer player(copy, PlayerOptions{});
+            return std::string();
+        } catch (const cache::CorruptCacheError& e) {
+            EXPECT_EQ(e.file(), copy + "/manifest.rlm");
+            return std::string(e.what());
+        }
+    };
+    auto expectIn = [](const std::string& what, const std::vector<std::string>& parts) {
+        EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+        for (const std::string& part : parts)
+            EXPECT_NE(what.find(part), std::string::npos) << "'" << part << "' in: " << what;
+    };
+    EXPECT_EQ(refusal([](std::vector<uint8_t>&) {}), "");
+    // x1 lifted 5 cm off its surface along n1: D recomputed would differ too,
+    // but the surface is checked first.
+    expectIn(refusal([&](std::vector<uint8_t>& b) {
+                 cache::TreeRecord r;
+                 std::memcpy(&r, &b[treeAt], sizeof r);
+                 for (int c = 0; c < 3; ++c) r.x1World[c] += 0.05f * r.n1World[c];
+                 std::memcpy(&b[treeAt], &r, sizeof r);
+             }),
+             {"tree " + std::to_string(tree), "lies on no surface", "x1 ("});
+    expectIn(refusal([&](std::vector<uint8_t>& b) {
+                 const double d = view.trees[tree].denominator * 1.01;
+                 std::memcpy(&b[treeAt + offsetof(cache::TreeRecord, denominator)], &d, 8);
+             }),
+             {"tree " + std::to_string(tree), "D is", "keys give", "tolerance 0.0001"});
+    // Every G-buffer sample that hit moved 25 cm along x: out of its pixel.
+    expectIn(refusal([&](std::vector<uint8_t>& b) {
+                 for (const cache::GBufferSample& g : view.gbuffer) {
+                     if (!(g.flags & cache::kGBufferFlagHit)) continue;
+                     float x = g.positionWorld[0] + 0.25f;
+                     std::memcpy(&b[at(&g.positionWorld[0])], &x, 4);
+                 }
+             }),
+             {"G-buffer sample ", "position (", "not in its own pixel"});
+}
+
 // The command line end to end, in-process: a frame lit by two lights through
 // relume-player's main, with the lights and their coverage in the EXR header.
 TEST_F(PlayerTest, CommandLineWritesLayersAndCoverageIntoTheExrHeader) {
@@ -453,8 +527,45 @@ TEST_F(PlayerTest, AWriteErrorOnTheWriterThreadIsTheUsualOneLineError) {
             << depth << ": " << err;
         EXPECT_EQ(err.find("error:"), err.rfind("error:")) << err;  // one error line
         EXPECT_TRUE(std::filesystem::exists(out + "/f_0001.exr"));
-        EXPECT_FALSE(std::filesystem::exists(out + "/f_0002.exr.tmp"));
         EXPECT_FALSE(std::filesystem::exists(out + "/f_0003.exr"));  // nothing written after it
-        EXPECT_FALSE(std::filesystem::exists(out + "/f_0003.exr.tmp"));
+        for (const auto& e : std::filesystem::directory_iterator(out))  // no temporary left
+            EXPECT_NE(e.path().extension(), ".tmp") << e.path();
     }
+}
+
+// The frame writer (writeExr, and the PNG beside it): ln -s VICTIM at the
+// frame's final names and at the names its temporaries will try. Each frame
+// is written to a temporary created exclusively beside them, never through a
+// link, and renamed over the link at its name. The victim keeps its bytes.
+TEST_F(PlayerTest, FramesAreNeverWrittenThroughALinkInTheOutputDirectory) {
+    test::TempDir elsewhere;
+    const std::string victim = elsewhere.file("victim"), missing = elsewhere.file("missing");
+    const std::string bytes = "the victim's own bytes\n";
+    std::ofstream(victim, std::ios::binary) << bytes;
+    const std::string out = dir_.file("hostile");
+    std::filesystem::create_directories(out);
+    const std::string exr = out + "/f_0001.exr", png = out + "/f_0001.png";
+    for (const std::string& name : {exr, png, exr + ".tmp"})
+        std::filesystem::create_symlink(victim, name);
+    // The names the next temporaries try (the frame's, then its PNG's;
+    // whichever of these the player's temporaries take, each is refused).
+    for (uint64_t k = 0; k < 3; ++k) {
+        std::filesystem::create_symlink(victim, detail::nextTemporaryPath(exr, k));
+        std::filesystem::create_symlink(missing, detail::nextTemporaryPath(png, k));
+    }
+    ASSERT_EQ(runPlayer({cacheDir_, "-o", out + "/f_%04d.exr", "--scene", scenePath_, "--frames",
+                         "1:1", "--png", "--quiet"}),
+              0);
+    EXPECT_EQ(fileBytes(victim), bytes);
+    EXPECT_FALSE(std::filesystem::exists(missing));
+    for (const std::string& name : {exr, png})
+        EXPECT_EQ(std::filesystem::symlink_status(name).type(), std::filesystem::file_type::regular)
+            << name;
+    auto layers = readExr(exr);
+    EXPECT_EQ(layers.size(), 3u);
+    EXPECT_EQ(layers[""].width, 40);
+    for (const auto& e : std::filesystem::directory_iterator(out))
+        if (e.path().extension() == ".tmp") {
+            EXPECT_TRUE(e.is_symlink()) << e.path();  // planted
+        }
 }

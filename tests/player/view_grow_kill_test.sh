@@ -17,18 +17,22 @@ start_view() {
   url=$(head -1 "$work/url")
   [ -n "$url" ] || fail "relume-view printed no URL: $(cat "$work/view.log")"
 }
+# append_child: sets `child` to the growth's relume-precompute --append (empty if none in 4 s).
+append_child() {
+  child=""
+  for _ in $(seq 1 400); do
+    child=$(pgrep -f "relume-precompute .*$work/cache.*--append" | head -1)
+    [ -n "$child" ] && break
+    sleep 0.01
+  done
+}
 grow() { curl -s -X POST "${url}api/grow" -d '{"lights": [{"pos": [1.32, 1.1, 1.35]}]}'; }
 layers() { "$bin/relume-inspect" "$work/cache" info | grep -c '^layer '; }
 
 # 1. A long growth (4000 trees), killed with its server once the append runs.
 start_view 4000
 grow | grep -q '"queued":1' || fail "POST /api/grow did not queue the position"
-child=""
-for _ in $(seq 1 400); do
-  child=$(pgrep -f "relume-precompute .*$work/cache.*--append" | head -1)
-  [ -n "$child" ] && break
-  sleep 0.01
-done
+append_child
 [ -n "$child" ] || fail "no relume-precompute --append was started"
 sleep 0.3
 kill -9 "$view" "$child" 2>/dev/null
@@ -86,4 +90,23 @@ else
   [ "$(layers)" -eq 4 ] || fail "expected 4 layers (the finished one and the new one), got $(layers)"
   echo "an interrupted layer is finished first, then the growth asked for"
 fi
+# 4. SIGINT while the growth's child is stopped (SIGSTOP, as Ctrl-Z or a
+#    debugger leaves it): relume-view still stops, and the cache verifies.
+start_view 4000
+# A position no earlier step grew at (a known one is not grown again).
+curl -s -X POST "${url}api/grow" -d '{"lights": [{"pos": [1.2, 1.4, 0.6]}]}' | grep -q '"queued":1' ||
+  fail "POST /api/grow did not queue the position (step 4)"
+append_child
+[ -n "$child" ] || fail "no relume-precompute --append was started (step 4)"
+kill -STOP "$child"
+kill -INT "$view"
+for _ in $(seq 1 300); do kill -0 "$view" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$view" 2>/dev/null; then
+  kill -CONT "$child"; kill -9 "$child" "$view"
+  fail "relume-view did not stop on SIGINT within 30 s while its growth child was stopped"
+fi
+wait "$view" 2>/dev/null
+kill -0 "$child" 2>/dev/null && fail "the stopped growth child outlived relume-view"
+"$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "the cache does not verify after SIGINT with a stopped child"
+echo "SIGINT with a stopped growth child: relume-view stops, the cache verifies"
 echo PASS

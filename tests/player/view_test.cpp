@@ -17,6 +17,7 @@
 
 #include "box_cache.h"
 #include "relume/cache_format/reader.h"
+#include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
@@ -304,8 +305,12 @@ TEST_F(ViewTest, BadRequestsGet4xxWithAJsonErrorAndTheServerGoesOn) {
          "layer"},
         {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "colour": [1, 0, 0]})", 400,
          "unknown field 'colour'"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "colour": [1, 0, 0]}]})", 400,
+         "lights[0]: unknown field 'colour' (known: pos, color, intensity, spot)"},
         {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "progressive": 1})", 400,
          "progressive"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "seed": 1.5})", 400,
+         "seed: expected an integer"},
         {"POST", "/api/passes", R"({"lights": 3})", 400, "lights"},
         {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "pad": ")" + big + "\"}", 413,
          "too large"},
@@ -617,6 +622,52 @@ TEST(Trajectory, JsonFramesMayHoldSeveralLightsAndLightToJsonRoundTrips) {
     for (int i = 0; i < 65; ++i) many += std::string(i ? "," : "") + R"({"pos": [1, 1.5, 1]})";
     std::ofstream(dir.file("many.json")) << many << "]}]}";
     EXPECT_THROW(loadTrajectoryFrames(dir.file("many.json")), std::exception);
+}
+
+// Trajectory files are read as strictly as flags: a CSV number is the whole
+// field, finite and decimal (parse::number: "0x10" was read as 16), its
+// ranges the --light syntax's; a JSON field relume does not know is refused.
+// Each refusal names the file, the line or element, and the field.
+TEST(Trajectory, NumbersAreStrictAndUnknownFieldsRefused) {
+    test::TempDir dir;
+    auto errorOf = [&](const std::string& name, const std::string& text) -> std::string {
+        const std::string path = dir.file(name);
+        std::ofstream(path) << text;
+        try {
+            loadTrajectoryFrames(path);
+        } catch (const FileError& e) {
+            const std::string what = e.what();
+            return what.substr(std::min(what.size(), dir.file("").size()));
+        }
+        return "";
+    };
+    EXPECT_EQ(errorOf("ok.csv", "x, y, z, intensity\n1, 1.5, 1, 2\n# a comment\n1.2,1.5,1\n"), "");
+    EXPECT_EQ(loadTrajectory(dir.file("ok.csv")).at(0).intensityWattsPerSr, glm::vec3(2.0f));
+    EXPECT_EQ(errorOf("hex.csv", "0x10,1.5,1\n"),
+              "hex.csv: line 1: field 1: expected a finite number, got '0x10' (a line is "
+              "x,y,z[,r,g,b][,intensity])");
+    EXPECT_EQ(errorOf("suffix.csv", "1,1.5,1\n1,1.5,1m\n"),
+              "suffix.csv: line 2: field 3: expected a finite number, got '1m' (a line is "
+              "x,y,z[,r,g,b][,intensity])");
+    EXPECT_EQ(errorOf("inf.csv", "1,1.5,1\n1,inf,1\n"),
+              "inf.csv: line 2: field 2: expected a finite number, got 'inf' (a line is "
+              "x,y,z[,r,g,b][,intensity])");
+    EXPECT_EQ(errorOf("comma.csv", "1,1.5,1,\n"),
+              "comma.csv: line 1: field 4: expected a number, got an empty value (a line is "
+              "x,y,z[,r,g,b][,intensity])");
+    EXPECT_EQ(errorOf("negative.csv", "1,1.5,1,-2\n"),
+              "negative.csv: line 1 intensity: must not be negative (W/sr), got -2");
+    EXPECT_EQ(
+        errorOf("colour.json", R"({"frames": [{"pos": [1, 1.5, 1], "colour": [1, 0, 0]}]})"),
+        "colour.json: frames[0]: unknown field 'colour' (known: pos, color, intensity, spot)");
+    EXPECT_EQ(errorOf("set.json", R"({"frames": [{"lights": [{"pos": [1, 1.5, 1]}], "t": 0}]})"),
+              "set.json: frames[0]: unknown field 't' (known: lights)");
+    EXPECT_EQ(errorOf("in-set.json",
+                      R"({"frames": [{"lights": [{"pos": [1, 1.5, 1], "intensty": 2}]}]})"),
+              "in-set.json: frames[0].lights[0]: unknown field 'intensty' (known: pos, color, "
+              "intensity, spot)");
+    EXPECT_EQ(errorOf("top.json", R"({"frames": [{"pos": [1, 1.5, 1]}], "fps": 24})"),
+              "top.json: file: unknown field 'fps' (known: frames)");
 }
 
 }  // namespace

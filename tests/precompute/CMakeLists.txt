@@ -88,3 +88,14 @@ add_test(NAME cli.precompute.dry_run COMMAND ${pre} ${valid} --dry-run --resolut
 set_tests_properties(cli.precompute.dry_run PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "dry run \\(nothing written\\).*rays: shooting.*cache: .*memory: .*budget.*time: gathering")
 file(WRITE ${work}/bad-keys.json "{\"keys\": [{\"pos\": [0, 0]}]}")
 relume_precompute_error(bad_keys_json "bad-keys\\.json: keys\\[0\\]\\.pos: expected 3 numbers" ${valid} -o ${work}/x --keys-json ${work}/bad-keys.json)
+# A misspelt field is refused, not ignored ("colour" gave a white key), and a
+# key list's size is checked before it is read (a sparse 300 MiB file).
+file(WRITE ${work}/colour-keys.json "{\"keys\": [{\"pos\": [0.3, 0.3, 1], \"colour\": [1, 0, 0]}]}")
+relume_precompute_error(keys_json_unknown_field
+  "colour-keys\\.json: keys\\[0\\]: unknown field 'colour' \\(known: pos, color, intensity, spot\\)"
+  ${valid} -o ${work}/x --keys-json ${work}/colour-keys.json)
+add_test(NAME cli.precompute.keys_json_too_large
+  COMMAND sh -c "truncate -s 300M \"$1\" && exec \"$2\" \"$3\" \"$4\" \"$5\" -o \"$6\" --keys-json \"$1\""
+    sh ${work}/huge-keys.json ${expect} "huge-keys\\.json: file: 300\\.0 MiB of JSON, more than the 256\\.0 MiB"
+    ${pre} ${valid} ${work}/x)
+set_tests_properties(cli.precompute.keys_json_too_large PROPERTIES LABELS cli)

@@ -11,7 +11,8 @@
 #    verifies; --copy gives the same frames from copies.
 # 5. (below) A distributed append merged into the cache it grows.
 # 4. Refusals, one line each: a missing shard, a shard twice, another build's
-#    shard, a cache that is not a shard, an existing output, bad --shard values;
+#    shard, a cache that is not a shard, an existing output, bad --shard values,
+#    a shard with a flipped bit in a chunk (nothing merged);
 #    a shard being written (its lock held); a merge over an interrupted merge's
 #    leftovers succeeds.
 set -u
@@ -147,5 +148,13 @@ refuse "--shard: expected I/N" "$pre" "$scene" -o "$work/x6" --shard 3/3
 refuse "--shard: expected I/N" "$pre" "$scene" -o "$work/x6" --shard 1/0
 refuse "--shard: expected I/N" "$pre" "$scene" -o "$work/x6" --shard one/2
 refuse "--shard: cannot be combined with --append" "$pre" "$scene" -o "$work/one" --shard 0/2 --append
-for x in 1 2 3 4 5; do [ -e "$work/x$x" ] && fail "a refused merge left $work/x$x"; done
+# A shard damaged on disk (one bit of a chunk flipped): refused before anything
+# is linked, naming the shard, its segment and the chunk.
+cp -r "$work/shard1" "$work/damaged1"
+byte=$(od -An -tu1 -j 4200 -N1 "$work/damaged1/$seg" | tr -d ' ')
+printf "\\$(printf '%03o' $((byte ^ 1)))" | dd of="$work/damaged1/$seg" bs=1 seek=4200 conv=notrunc status=none
+refuse "damaged1/$seg: tile [0-9]* tree [0-9]* (byte 4096): chunk checksum mismatch: .*: shard 1 (.*damaged1) is damaged, nothing merged" \
+  "$merge" "$work/shard0" "$work/damaged1" "$work/shard2" -o "$work/x7"
+refuse "chunk checksum mismatch" "$merge" "$work/shard0" "$work/damaged1" "$work/shard2" -o "$work/x8" --copy
+for x in 1 2 3 4 5 7 8; do [ -e "$work/x$x" ] && fail "a refused merge left $work/x$x"; done
 echo PASS

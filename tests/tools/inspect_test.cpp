@@ -14,6 +14,7 @@
 
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/file.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/scene.h"
@@ -287,4 +288,41 @@ TEST_F(InspectTest, ThumbsWriteALabelledSheet) {
         ++texts;
     EXPECT_EQ(texts, 12u);  // two lines per tree
     EXPECT_EQ(inspect({cacheDir_, "thumbs", "-o", dir_->file("sheet.svg")}).first, 2);
+}
+
+// ln -s VICTIM at a VDB file's final name and at the names its temporary
+// will try (and a dangling link): the file is written through a stream over
+// a temporary created exclusively beside them, never through a link, and the
+// rename replaces the link at the final name. The victim keeps its bytes.
+TEST(VdbFiles, ALinkAtTheTemporaryOrTheFinalNameIsNeverFollowed) {
+    test::TempDir dir, elsewhere;
+    const std::string victim = elsewhere.file("victim"), missing = elsewhere.file("missing");
+    const std::string bytes = "the victim's own bytes\n";
+    std::ofstream(victim, std::ios::binary) << bytes;
+    const std::string path = dir.file("grid.vdb");
+    fs::create_symlink(victim, path);
+    fs::create_symlink(victim, path + ".tmp");  // the name it once used
+    for (uint64_t k = 0; k < 2; ++k) fs::create_symlink(victim, detail::nextTemporaryPath(path, k));
+    fs::create_symlink(missing, detail::nextTemporaryPath(path, 2));
+    vdb::DenseFloatGrid grid;
+    grid.name = "coverage";
+    grid.nx = 3, grid.ny = 2, grid.nz = 2;
+    grid.values = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
+    grid.metadata["relume:test"] = "yes";
+    vdb::writeFloatGrid(path, grid);
+    EXPECT_EQ(readText(victim), bytes);
+    EXPECT_FALSE(fs::exists(missing));
+    ASSERT_EQ(fs::symlink_status(path).type(), fs::file_type::regular);
+    const std::vector<vdb::GridSummary> grids = vdb::readSummary(path);
+    ASSERT_EQ(grids.size(), 1u);
+    EXPECT_EQ(grids[0].name, "coverage");
+    EXPECT_EQ(grids[0].activeVoxels, 12u);
+    EXPECT_EQ(grids[0].minValue, 1.0f);
+    EXPECT_EQ(grids[0].maxValue, 12.0f);
+    EXPECT_EQ(grids[0].metadata.at("relume:test"), "yes");
+    EXPECT_EQ(vdb::sampleFloatGrid(path, "coverage", glm::dvec3(2, 1, 1)), 12.0f);
+    for (const auto& e : fs::directory_iterator(dir.file("")))
+        if (e.path().extension() == ".tmp") {
+            EXPECT_TRUE(e.is_symlink()) << e.path();  // planted
+        }
 }

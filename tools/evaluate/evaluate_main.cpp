@@ -23,7 +23,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <sstream>
 
@@ -32,6 +31,7 @@
 #include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
@@ -409,7 +409,7 @@ void equalTime(const Context& c, const PartD& d) {
        << "); the indirect mean within 0.5 % of the reference's (worst "
        << fmt::format("{:.2f}", 100.0 * worstMean) << " % off: " << (meanGoal ? "met" : "not met")
        << ").\n";
-    std::ofstream(c.out + "/equal-time.md") << md.str();
+    writeFileAtomically(c.out + "/equal-time.md", md.str());  // never through a link there
     std::printf("wrote %s/equal-time.md\n", c.out.c_str());
 }
 
@@ -669,7 +669,7 @@ int main(int argc, char** argv) {
             md << "\n";
         }
         fs::remove_all(c.scratch);
-        std::ofstream(c.out + "/report.md") << md.str();
+        writeFileAtomically(c.out + "/report.md", md.str());  // never through a link there
         std::printf("wrote %s/report.md\n", c.out.c_str());
         return 0;
     });

@@ -33,7 +33,7 @@ box=$work/box.gltf
 log=$work/hostile.log
 : > "$log"
 table=()  # rows of the summary
-classes=" ${HOSTILE_CLASSES:-scenes flags flips edits kills writers disks memory} "
+classes=" ${HOSTILE_CLASSES:-scenes flags flips edits kills writers disks memory server links outputs files} "
 wanted() { [[ $classes == *" $1 "* ]]; }
 
 # classify RC STDERR: sets `outcome` to clear, unclear, crash or ok (exit 0).
@@ -370,6 +370,153 @@ memory_case "$bin/relume-player" "$cache" -o "$work/m_%-99999999d.exr" --quiet
 memory_case "$bin/relume-inspect" "$cache" thumbs -o "$work/m.png" --size 1000000
 memory_case "$bin/relume-inspect" "$cache" thumbs -o "$work/m.png" --columns 1000000000
 row "absurd memory requests (each must be refused up front)" $tried $clear $accepted $unclear $crash $silent
+
+fi
+
+if wanted server; then
+# --- relume-view under hostile clients -------------------------------------------------------
+# Every byte 0x80-0xFF in the path (raw and %-escaped), the query and a JSON
+# string, field name and body of every POST endpoint: each answered (4xx with
+# a JSON error: clear; 2xx: accepted), the server alive after each (else a
+# crash). Then 64 clients dribbling header bytes and 1000 idle sockets while
+# 10 frames are asked for: each within 2 s (else a crash: starved).
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+ulimit -n "$(ulimit -Hn)" 2>/dev/null
+mkdir -p "$work/exports"
+"$bin/relume-view" "$cache" --port 0 --quiet --export-dir "$work/exports" > "$work/view.url" 2> "$work/view.log" &
+view=$!
+for _ in $(seq 1 300); do [ -s "$work/view.url" ] && break; sleep 0.05; done
+port=$(sed -n 's|http://127.0.0.1:\([0-9]*\)/|\1|p' "$work/view.url")
+# raw REQUEST (printf %b escapes): the answer's status code, 0 for none.
+raw() {
+    local fd code
+    exec {fd}<>"/dev/tcp/127.0.0.1/$port" 2>/dev/null || { echo 0; return; }
+    printf '%b' "$1" >&"$fd"
+    code=$(timeout 10 head -c 12 <&"$fd" 2>/dev/null | cut -c10-12)
+    exec {fd}>&-
+    echo "${code:-0}"
+}
+server_case() {
+    tried=$((tried + 1))
+    local code
+    code=$(raw "$1")
+    if ! kill -0 $view 2>/dev/null; then outcome=crash
+    elif [ "$code" -ge 400 ] 2>/dev/null && [ "$code" -lt 500 ]; then outcome=clear
+    elif [ "$code" -ge 200 ] 2>/dev/null && [ "$code" -lt 300 ]; then outcome=accepted
+    else outcome=crash
+    fi
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "server: $outcome: $code: ${1:0:120}"
+    [ $outcome = crash ] && ! kill -0 $view 2>/dev/null && {
+        "$bin/relume-view" "$cache" --port "$port" --quiet --export-dir "$work/exports" > /dev/null 2>> "$work/view.log" &
+        view=$!; sleep 1; }
+}
+h='Host: x\r\nConnection: close'
+if [ -n "$port" ]; then
+    for b in $(seq 128 255); do
+        x=$(printf '%02X' "$b") e="\\x$(printf '%02x' "$b")"
+        server_case "GET /$e HTTP/1.1\r\n$h\r\n\r\n"
+        server_case "GET /%$x HTTP/1.1\r\n$h\r\n\r\n"
+        server_case "GET /api/info%$x?q=$e HTTP/1.1\r\n$h\r\n\r\n"
+        for api in frame passes pick export grow; do
+            for body in "{\"lights\":[{\"pos\":[0.8,1.6,0.9]}],\"session\":\"$e\"}" "{\"$e\":1}" "{\"lights\":$e}"; do
+                len=$(printf '%b' "$body" | wc -c)
+                server_case "POST /api/$api HTTP/1.1\r\n$h\r\nContent-Length: $len\r\n\r\n$body"
+            done
+        done
+    done
+    row "relume-view: bytes 0x80-0xFF in paths, queries, JSON strings, field names, bodies" $tried $clear $accepted $unclear $crash $silent
+    tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+    idle=() slow=()
+    for _ in $(seq 1 1000); do exec {fd}<>"/dev/tcp/127.0.0.1/$port" 2>/dev/null && idle+=($fd); done
+    for _ in $(seq 1 64); do
+        exec {fd}<>"/dev/tcp/127.0.0.1/$port" 2>/dev/null && { printf 'GET / HTTP/1.1\r\n' >&"$fd"; slow+=($fd); }
+    done
+    ( while :; do for fd in "${slow[@]}"; do printf 'X' >&"$fd" 2>/dev/null; done; sleep 0.5; done ) &
+    dribble=$!
+    for i in $(seq 1 10); do
+        tried=$((tried + 1))
+        t=$(curl -s -o "$work/siege.png" -w '%{http_code} %{time_total}' --max-time 30 -X POST \
+            "http://127.0.0.1:$port/api/frame" -d '{"lights": [{"pos": [0.8, 1.6, 0.9]}]}')
+        if [ "${t%% *}" = 200 ] && awk -v s="${t#* }" 'BEGIN { exit !(s < 2) }'; then outcome=accepted
+        else outcome=crash
+        fi
+        eval "$outcome=\$(( $outcome + 1 ))"
+        note "siege: frame $i: $outcome: $t (${#idle[@]} idle, ${#slow[@]} slow sockets)"
+    done
+    kill $dribble 2>/dev/null; wait $dribble 2>/dev/null
+    for fd in "${idle[@]}" "${slow[@]}"; do exec {fd}>&-; done
+    row "relume-view: a frame each beside 64 slow and 1000 idle clients (within 2 s)" $tried $clear $accepted $unclear $crash $silent
+else
+    row "relume-view: did not start ($(head -c 200 "$work/view.log"))" 1 0 0 0 1 0
+fi
+kill $view 2>/dev/null; wait $view 2>/dev/null
+
+fi
+
+if wanted links; then
+# --- links planted at the names writers use ---------------------------------------------------
+# A symbolic link to a victim file at every temporary and final name each
+# writer may use: the victim must keep its bytes (else silent wrong); the
+# writer either writes its file (accepted) or refuses in one line (clear).
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+victim=$work/victim.txt
+plant() {  # plant DIR NAME...: links to the victim at DIR/NAME, DIR/NAME.tmp, DIR/NAME.*.tmp
+    local dir=$1 name; shift
+    for name in "$@"; do
+        ln -sf "$victim" "$dir/$name"; ln -sf "$victim" "$dir/$name.tmp"
+        for n in 0 1 2 3; do ln -sf "$victim" "$dir/$name.$$.$n.tmp"; done
+    done
+}
+link_case() {  # link_case WHAT COMMAND...: one writer run among planted links
+    local what=$1 err rc; shift
+    tried=$((tried + 1))
+    echo precious > "$victim"
+    err=$(timeout 300 "$@" 2>&1 >/dev/null)
+    rc=$?
+    classify $rc "$err"
+    [ $outcome = ok ] && outcome=accepted
+    [ "$(cat "$victim")" = precious ] || outcome=silent
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "links: $what: $outcome: ${err:0:200}"
+}
+out=$work/links-frames && rm -rf "$out" && mkdir -p "$out"
+plant "$out" f_0001.exr f_0002.exr f_0001.png
+link_case "player frames" "$bin/relume-player" "$cache" -o "$out/f_%04d.exr" --frames 1:2 --png --quiet
+lc=$work/links-cache && rm -rf "$lc" && cp -r "$cache" "$lc"
+plant "$lc" compact.rlc
+link_case "compact part" "$bin/relume-compact" "$lc" --quiet
+lc2=$work/links-cache2 && rm -rf "$lc2" && mkdir -p "$lc2"
+plant "$lc2" manifest.rlm segment-000000.rlb
+link_case "a new cache" "$bin/relume-precompute" "$box" -o "$lc2" --resolution 16x16 --trees-per-key 2 --quiet --no-sync
+sh=$work/links-shards && rm -rf "$sh" && mkdir -p "$sh"
+for k in 0 1; do
+    "$bin/relume-precompute" "$box" -o "$sh/shard-$k" --resolution 16x16 --trees-per-key 2 \
+        --shard "$k/2" --quiet --no-sync >/dev/null 2>&1
+done
+mkdir -p "$sh/merged"; plant "$sh/merged" manifest.rlm
+link_case "merge" "$bin/relume-merge" "$sh/shard-0" "$sh/shard-1" -o "$sh/merged" --quiet
+ex=$work/links-exports && rm -rf "$ex" && mkdir -p "$ex"
+plant "$ex" x.exr view_export.exr view_0001.exr
+"$bin/relume-view" "$cache" --port 0 --quiet --export-dir "$ex" > "$work/view2.url" 2>/dev/null &
+view=$!
+for _ in $(seq 1 300); do [ -s "$work/view2.url" ] && break; sleep 0.05; done
+url=$(head -1 "$work/view2.url")
+for name in '' '"name": "x", '; do
+    tried=$((tried + 1))
+    echo precious > "$victim"
+    code=$(curl -s -o "$work/export.json" -w '%{http_code}' -X POST "${url}api/export" \
+        -d "{$name\"lights\": [{\"pos\": [0.8, 1.6, 0.9]}]}")
+    if [ "$(cat "$victim")" != precious ]; then outcome=silent
+    elif [ "$code" = 200 ]; then outcome=accepted
+    elif [ "${code:0:1}" = 4 ] || [ "${code:0:1}" = 5 ]; then outcome=clear
+    else outcome=crash
+    fi
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "links: view export ${name:-default name}: $outcome: $code $(head -c 200 "$work/export.json")"
+done
+kill $view 2>/dev/null; wait $view 2>/dev/null
+row "links planted at writers' temporary and final names (the victim must keep its bytes)" $tried $clear $accepted $unclear $crash $silent
 
 fi
 

@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <numeric>
 #include <set>
@@ -27,6 +26,7 @@
 #include "relume/cache_format/rgbe.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
@@ -609,20 +609,17 @@ int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {
     // The labels again: an SVG that shows the PNG and draws them as text (scalable, searchable).
     const std::string svgPath = withExtension(out, ".svg");
     const std::string href = xmlEscape(fs::path(out).filename().string());
-    {
-        std::ofstream svg(svgPath, std::ios::binary);
-        svg << fmt::format(
-            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" "
-            "xmlns:xlink=\"http://www.w3.org/1999/xlink\" viewBox=\"0 0 {0} {1}\" "
-            "width=\"{0}\" height=\"{1}\" font-family=\"monospace\" font-size=\"8\" "
-            "fill=\"white\">\n"
-            "<image x=\"0\" y=\"0\" width=\"{0}\" height=\"{1}\" href=\"{2}\" "
-            "xlink:href=\"{2}\" style=\"image-rendering:pixelated\"/>\n{3}</svg>\n",
-            sheet.width, sheet.height, href, labels);
-        svg.close();
-        if (!svg) throw IoError(svgPath, "cannot write");
-    }
+    // Written as the PNG is: never through a link at the name (relume/core/file.h).
+    writeFileAtomically(
+        svgPath,
+        fmt::format("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+                    "<svg xmlns=\"http://www.w3.org/2000/svg\" "
+                    "xmlns:xlink=\"http://www.w3.org/1999/xlink\" viewBox=\"0 0 {0} {1}\" "
+                    "width=\"{0}\" height=\"{1}\" font-family=\"monospace\" font-size=\"8\" "
+                    "fill=\"white\">\n"
+                    "<image x=\"0\" y=\"0\" width=\"{0}\" height=\"{1}\" href=\"{2}\" "
+                    "xlink:href=\"{2}\" style=\"image-rendering:pixelated\"/>\n{3}</svg>\n",
+                    sheet.width, sheet.height, href, labels));
     std::printf(
         "%s: %u trees (%u..%u), %dx%d thumbnails (1 pixel = %dx%d), %s exposure%s, sheet %dx%d; "
         "labels %s\n",

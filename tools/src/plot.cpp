@@ -3,11 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 
 #include <fmt/format.h>
 
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 
 namespace relume {
 namespace {
@@ -157,12 +157,9 @@ std::string svgLinePlot(const LinePlot& plot) {
 }
 
 void writeSvgLinePlot(const std::string& path, const LinePlot& plot) {
-    const std::string svg = svgLinePlot(plot);
-    std::ofstream out(path, std::ios::binary);
-    if (!out) throw IoError(path, "cannot open for writing");
-    out << svg;
-    out.close();
-    if (!out) throw IoError(path, "write failed");
+    // A temporary created exclusively, renamed: never through a link at PATH
+    // (relume/core/file.h).
+    writeFileAtomically(path, svgLinePlot(plot));
 }
 
 }  // namespace relume

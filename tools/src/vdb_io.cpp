@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <ostream>
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wshadow"
@@ -20,6 +21,7 @@
 #pragma GCC diagnostic pop
 
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 
 namespace relume::vdb {
 namespace {
@@ -33,9 +35,24 @@ void addMetadata(openvdb::GridBase& grid, const std::map<std::string, std::strin
     for (const auto& [key, value] : metadata) grid.insertMeta(key, openvdb::StringMetadata(value));
 }
 
-// Writes `grids` to PATH.tmp, then renames it to PATH.
+// What openvdb::io::File::write does (a seekable archive: grid offsets
+// written, so that readers can seek), but to a stream we opened:
+// io::File opens its file by name, which would follow a link planted there
+// (relume/core/file.h says why not), and io::Stream writes no offsets.
+class SeekableStreamArchive : public openvdb::io::Archive {
+  public:
+    explicit SeekableStreamArchive(std::ostream& os) : os_(os) {}
+    void writeSeekable(const openvdb::GridPtrVec& grids) const {
+        Archive::write(os_, grids, /*seekable=*/true);
+    }
+
+  private:
+    std::ostream& os_;
+};
+
+// Writes `grids` to a temporary created exclusively beside PATH
+// (PATH.PID.N.tmp, file.h), then renames it to PATH.
 void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
-    const std::string tmp = path + ".tmp";
     std::error_code ec;
     std::filesystem::path parent = std::filesystem::path(path).parent_path();
     if (!parent.empty()) {
@@ -43,16 +60,17 @@ void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
         if (ec)
             throw IoError(parent.string(), "cannot create the output directory: " + ec.message());
     }
+    TemporaryFile file(path);  // removed on any failure
+    TemporaryFileBuffer buffer(file);
     try {
-        openvdb::io::File file(tmp);
-        file.write(grids);
-        file.close();
+        std::ostream os(&buffer);
+        SeekableStreamArchive(os).writeSeekable(grids);
+        os.flush();
     } catch (const openvdb::Exception& e) {
-        std::filesystem::remove(tmp, ec);
         throw IoError(path, std::string("cannot write the VDB file: ") + e.what());
     }
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) throw IoError(path, "cannot rename " + tmp + ": " + ec.message());
+    buffer.finish();  // the first write error, naming the temporary
+    file.commit();
 }
 
 openvdb::GridPtrVecPtr readGrids(const std::string& path) {

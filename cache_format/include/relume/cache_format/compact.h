@@ -120,9 +120,14 @@ class CompactWriter {
     CompactWriter& operator=(const CompactWriter&) = delete;
 
     // Tiles in ascending order, each exactly once. Throws
-    // std::invalid_argument for factors of the wrong shape.
+    // std::invalid_argument for factors of the wrong shape, and
+    // std::range_error (one line: the file, the tile, the value) for values
+    // the reader would refuse once stored (§10.3: σ not finite or negative, a
+    // U or V value not finite in binary16): the part is then never committed.
     void writeTile(uint32_t tileIndex, const CompactTileFactors& factors);
-    // After the last tile; returns the file's size.
+    // After the last tile; returns the file's size. Throws std::range_error,
+    // committing nothing, for a summary the reader would refuse (§10.1: the
+    // measured fields finite and ≥ 0, the tolerance within (0, 1]).
     uint64_t finish(const CompactSummary& summary);
 
   private:

@@ -52,6 +52,12 @@ struct ManifestView {
 ManifestView parseManifest(const uint8_t* bytes, uint64_t size, const std::string& fileName,
                            const ReaderLimits& limits = {});
 
+// The solid angle ∫ a(ω) dω, in sr, of a spot's KHR_lights_punctual falloff
+// a between the half-angles inner and outer (docs/cache-format.md §4.7): a
+// spot's KEYS record has densityPeakPerSr = float(1 / this), which the reader
+// checks. The scene library's emissionSolidAngle gives the same value.
+double spotSolidAngleSr(float innerConeRad, float outerConeRad);
+
 // Validates a segment's header page. `bytes` holds the first min(fileSize,
 // 4096) bytes of a file of `fileSize` bytes. Every failure is a
 // CorruptCacheError (UnsupportedCacheError for version and features): the

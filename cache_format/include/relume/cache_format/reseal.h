@@ -19,4 +19,9 @@ void resealManifest(std::vector<uint8_t>& manifest);
 // than the header page), which the manifest's SEGS record must repeat.
 uint64_t resealSegment(std::vector<uint8_t>& segment);
 
+// Recomputes chunk `chunk`'s XXH64 in a segment's index, after an edit of its
+// bytes (then resealSegment); false, changing nothing, when the chunk or its
+// checksum lies outside the buffer or beyond the header's chunkCount.
+bool resealChunk(std::vector<uint8_t>& segment, uint64_t chunk);
+
 }  // namespace relume::cache

@@ -120,7 +120,10 @@ class CacheWriter {
     // segments numbered I + N·j). Checks that they belong together (the same
     // manifest sections but SEGS; shard i's segments all of layer i, which is
     // complete) and throws ShardMismatchError naming the shard otherwise;
-    // holds every shard's writer lock while it runs. The merged manifest is
+    // holds every shard's writer lock while it runs. Every chunk of every
+    // shard is checked against its checksum first (CorruptCacheError naming
+    // the shard, its segment and the chunk; nothing is linked or written,
+    // so the output stays as it was). The merged manifest is
     // shard 0's with every shard's segments; the segment
     // files are hard-linked (or copied, options.copy), never rewritten, so
     // the shards stay intact. The output must not exist, be empty, or hold

@@ -56,7 +56,8 @@ class Args {
 };
 
 // Runs `body`, turning any exception into "PROGRAM: error: MESSAGE" on stderr
-// and exit code 1 (2 for usage errors). Returns body's exit code otherwise.
+// and exit code 1 (2 for usage errors; std::bad_alloc says "out of memory").
+// Returns body's exit code otherwise.
 int guardedMain(const std::string& program, const std::function<int()>& body);
 
 // Whether stderr is a terminal (progress bars) or a log file (periodic lines).

@@ -60,12 +60,30 @@ struct ExrWriteStats {
 };
 
 // Writes the layers, with `attributes` as string attributes in the header.
-// Writes to PATH.tmp and renames, so a reader never sees a half-written file;
-// on any failure PATH.tmp is removed and PATH is left as it was. Throws
-// IoError naming the file.
+// Writes to a temporary beside PATH, created exclusively (PATH.PID.N.tmp,
+// never a link planted there: relume/core/file.h) and written through its
+// descriptor, then renamed onto PATH (replacing a link there, not following
+// it), so a reader never sees a half-written file; on any failure the
+// temporary is removed and PATH is left as it was. Throws IoError naming the
+// file.
 ExrWriteStats writeExr(const std::string& path, const std::vector<ExrLayer>& layers,
                        const std::map<std::string, std::string>& attributes = {},
                        const ExrWriteOptions& options = {});
+
+// The same, but PATH is never replaced: returns false, writing nothing there
+// (and leaving no temporary), when a file or link named PATH exists (checked
+// atomically by the commit: RENAME_NOREPLACE). *stats set on success.
+bool writeExrNoReplace(const std::string& path, const std::vector<ExrLayer>& layers,
+                       const std::map<std::string, std::string>& attributes = {},
+                       const ExrWriteOptions& options = {}, ExrWriteStats* stats = nullptr);
+
+// The EXR written into `file` (relume/core/file.h), not committed: the
+// caller commits it, e.g. with file.commitNoReplace(name) for each candidate
+// name in turn. Errors name file.finalPath().
+class TemporaryFile;
+ExrWriteStats writeExrInto(TemporaryFile& file, const std::vector<ExrLayer>& layers,
+                           const std::map<std::string, std::string>& attributes = {},
+                           const ExrWriteOptions& options = {});
 
 namespace detail {
 // --half's conversion (rounding and clamping as ExrWriteOptions::half says),
@@ -92,7 +110,8 @@ struct TextLabel {
 };
 
 // Tone-maps (scale by 2^exposure, clamp, sRGB encode) and writes an 8-bit PNG
-// with OpenImageIO. Throws IoError.
+// with OpenImageIO (encoded in memory, written as writeExr writes: a
+// temporary created exclusively, renamed). Throws IoError.
 void writePngPreview(const std::string& path, const ImageRGB& image, float exposureStops = 0.0f);
 
 // The same with `labels` drawn into the 8-bit image by OpenImageIO

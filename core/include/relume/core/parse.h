@@ -14,6 +14,12 @@ double number(const std::string& text, const std::string& option);
 // `text` for quoting in a one-line message: at most 80 characters, longer
 // text cut with "…" (a flag value or a file's string may be megabytes).
 std::string quoted(const std::string& text);
+
+// `text` with every byte that is not part of a well-formed UTF-8 sequence
+// (RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF) written
+// as the four characters \xNN: text from a request or a file name made safe
+// for JSON and terminals, the bad bytes still visible.
+std::string validUtf8(const std::string& text);
 long integer(const std::string& text, const std::string& option, long min, long max);
 std::vector<double> numberList(const std::string& text, size_t expectedCount,
                                const std::string& option);

@@ -41,6 +41,24 @@ class Scene;
 class RayTracer;
 struct Compensation;
 
+// What CachePlayer checks of a cache against its scene when it opens it, on
+// top of the reader's checks (docs/cache-format.md §9, "With the scene"): for
+// a fixed sample of trees, x1 lies on a surface and D is the keys' sum at x1;
+// for a fixed sample of G-buffer samples, the position lies in its own pixel,
+// on a surface, with the albedo of an untextured surface there. Either one
+// refuses the cache with a CorruptCacheError naming the manifest, the record
+// and the value.
+// Trees checked: all up to this many, else this many chosen by a fixed seed
+// (fewer with more than 4096 keys: at most 2^20 key terms in all).
+inline constexpr uint32_t kSceneCheckTrees = 256;
+inline constexpr uint32_t kSceneCheckGBufferSamples = 1024;
+// A stored D passes when within this relative difference of the keys' sum
+// recomputed at x1 (or of that sum with one key's visibility the other way:
+// another Embree ISA may decide a grazing shadow ray otherwise). The sums are
+// in double over float inputs with a few float steps (the spot falloff, ω):
+// another build of the same code differs by ~1e-7, far below this.
+inline constexpr double kSceneCheckDenominatorTolerance = 1e-4;
+
 struct PlayerOptions {
     std::string scenePath;  // empty: the scene recorded in the cache's settings
     int threads = 0;        // 0: all cores
@@ -220,6 +238,8 @@ class CachePlayer {
                            std::chrono::steady_clock::time_point frameStart);
     void requireFinite(const Frame& frame) const;
     void loadCompact();
+    // The checks against the scene above (kSceneCheck*); throws CorruptCacheError.
+    void checkAgainstScene() const;
 
     std::string cacheDir_;
     std::unique_ptr<cache::CacheReader> reader_;

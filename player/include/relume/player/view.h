@@ -41,6 +41,15 @@ struct ViewOptions {
     // HTTP worker threads (concurrent connections served); frames still
     // render one at a time.
     int httpThreads = 8;
+    // Slow and idle clients (player/src/http_front.h): a connection is closed
+    // after idleSeconds without a request byte, a request whose headers take
+    // longer than headerSeconds or whose body takes longer than bodySeconds
+    // gets 408; beyond maxConnections open, the longest-waiting one is closed.
+    // A client that sends nothing never holds an HTTP thread.
+    double idleSeconds = 5.0;
+    double headerSeconds = 10.0;
+    double bodySeconds = 30.0;
+    size_t maxConnections = 512;
     // Online growth (--grow): where a frame's light is covered under
     // growCoverage, or on POST /api/grow, relume-precompute --append shoots
     // growTreesPerKey trees from the light's position in the background (a

@@ -14,12 +14,21 @@
 namespace relume {
 
 // Reads a JSON file whose top level is an object with a non-empty array named
-// `arrayName` and returns that array. Throws FileError naming the file and
-// "file", "JSON" or the array.
+// `arrayName` and nothing else, and returns that array. The file is sized
+// before it is parsed (readTextFile, relume/core/memory.h). Throws FileError
+// naming the file and "file", "JSON" or the array.
 nlohmann::json readJsonArray(const std::string& path, const std::string& arrayName);
 
-// One light object. `element` names it in errors ("keys[3]"); throws
-// FileError(path, element + ".field", ...).
+// FileError(path, element, "unknown field 'colour' (known: pos, ...)") for the
+// first member of `object` whose name is not in `known`: a misspelt field is
+// refused, never ignored.
+void requireKnownFields(const nlohmann::json& object, const std::vector<std::string>& known,
+                        const std::string& path, const std::string& element);
+
+// One light object: "pos", and optionally "color", "intensity" and "spot",
+// nothing else. `element` names it in errors ("keys[3]"); throws
+// FileError(path, element + ".field", ...), or FileError(path, element, ...)
+// for an unknown field.
 PunctualLight lightFromJson(const nlohmann::json& object, const std::string& path,
                             const std::string& element);
 

@@ -3,7 +3,9 @@
 // the tests, through the OpenVDB library). Every OpenVDB header lives in
 // vdb_io.cpp alone: this interface names no OpenVDB type.
 //
-// Files are written to PATH.tmp and renamed. Errors are IoError naming the
+// Files are written to a temporary created exclusively beside PATH
+// (PATH.PID.N.tmp: never through a link planted there, relume/core/file.h)
+// and renamed. Errors are IoError naming the
 // file. openvdb::initialize() is called as needed (thread-safe, idempotent).
 #pragma once
 

@@ -25,6 +25,7 @@ packages=(
   libeigen3-dev        # Eigen: linear algebra (compact playback representation)
   libcpp-httplib-dev   # cpp-httplib: relume-view's HTTP server
   jq                   # JSON edits in tools/hostile/hostile-run.sh
+  curl                 # relume-view from the shell (cli.view.grow_kill, hostile-run.sh)
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
   chromium             # relume-view's browser test (tests/browser), headless
   slurmctld slurmd slurm-client munge  # one-node Slurm cluster for relume-bake's tests (scripts/slurm-local.sh)

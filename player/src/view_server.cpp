@@ -779,9 +779,8 @@ int ViewServer::bind() {
         } else {
             // A name the client chose replaces its own earlier export of that name.
             const std::string& name = request.name;
-            file = name.size() > 4 && name.compare(name.size() - 4, 4, ".exr") == 0
-                       ? name
-                       : name + ".exr";
+            file = name.size() > 4 && name.compare(name.size() - 4, 4, ".exr") == 0 ? name
+                                                                                    : name + ".exr";
             writeExr((fs::path(options_.exportDir) / file).string(), layers, attributes);
         }
         frameHeaders(res, r);

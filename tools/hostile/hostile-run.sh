@@ -16,10 +16,14 @@
 # more values), random bit flips of a cache, field edits of a cache with every
 # checksum resealed (the semantic fuzz test with 300 edits), kill -9 during a
 # build then a rerun, two writers at once, a full disk, a read-only file
-# system, absurd memory requests. Needs jq and oiiotool (install-deps); the
-# tmpfs classes need mount permission and are reported as skipped otherwise.
-# Takes about 30 minutes on 2 cores. HOSTILE_CLASSES (default: all of
-# "scenes flags flips edits kills writers disks memory") picks classes. Exit 1
+# system, absurd memory requests; relume-view under hostile clients (bytes
+# that are not UTF-8, slow and idle connections), links planted at writers'
+# names, outputs checked before they are committed (merge of a damaged shard,
+# compact of extreme pixels), trajectory and key files. Needs jq, curl and
+# oiiotool (install-deps); the tmpfs classes need mount permission and are
+# reported as skipped otherwise. Takes about 30 minutes on 2 cores.
+# HOSTILE_CLASSES (default: all of "scenes flags flips edits kills writers
+# disks memory server links outputs files") picks classes. Exit 1
 # when any crash, unclear error or silent wrong result was seen.
 set -u
 build=$(cd "$1" && pwd) work=$2
@@ -487,7 +491,9 @@ lc=$work/links-cache && rm -rf "$lc" && cp -r "$cache" "$lc"
 plant "$lc" compact.rlc
 link_case "compact part" "$bin/relume-compact" "$lc" --quiet
 lc2=$work/links-cache2 && rm -rf "$lc2" && mkdir -p "$lc2"
-plant "$lc2" manifest.rlm segment-000000.rlb
+# Links at a first build's temporaries only (a link at manifest.rlm makes the
+# directory "not a cache": refused before anything is written).
+for name in manifest.rlm.tmp segment-000000.rlb.tmp; do ln -sf "$victim" "$lc2/$name"; done
 link_case "a new cache" "$bin/relume-precompute" "$box" -o "$lc2" --resolution 16x16 --trees-per-key 2 --quiet --no-sync
 sh=$work/links-shards && rm -rf "$sh" && mkdir -p "$sh"
 for k in 0 1; do
@@ -517,6 +523,88 @@ for name in '' '"name": "x", '; do
 done
 kill $view 2>/dev/null; wait $view 2>/dev/null
 row "links planted at writers' temporary and final names (the victim must keep its bytes)" $tried $clear $accepted $unclear $crash $silent
+
+fi
+
+if wanted outputs; then
+# --- outputs checked before they are committed -----------------------------------------------
+# relume-merge over a shard with one flipped byte: refused in one line (clear),
+# or merged into a cache that verifies (accepted: the byte was outside every
+# chunk); exit 0 with a merged cache verify refuses is silent wrong.
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+om=$work/outputs-merge && rm -rf "$om" && mkdir -p "$om"
+for k in 0 1; do
+    "$bin/relume-precompute" "$box" -o "$om/shard-$k" --resolution 24x24 --trees-per-key 2 \
+        --shard "$k/2" --quiet --no-sync >/dev/null 2>&1
+done
+for i in $(seq 1 12); do
+    tried=$((tried + 1))
+    rm -rf "$om/bad" "$om/merged" && cp -r "$om/shard-1" "$om/bad"
+    seg=$(ls "$om/bad"/segment-*.rlb | head -1)
+    size=$(stat -c %s "$seg")
+    offset=$(( (size * i) / 13 ))
+    byte=$(od -An -tu1 -j "$offset" -N1 "$seg" | tr -d ' ')
+    printf "$(printf '\\%03o' $(( byte ^ 16 )))" | dd of="$seg" bs=1 seek="$offset" conv=notrunc 2>/dev/null
+    err=$(timeout 120 "$bin/relume-merge" "$om/shard-0" "$om/bad" -o "$om/merged" --quiet 2>&1 >/dev/null)
+    classify $? "$err"
+    if [ $outcome = ok ]; then
+        "$bin/relume-inspect" "$om/merged" verify >/dev/null 2>&1 && outcome=accepted || outcome=silent
+    fi
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "outputs: merge, byte $offset of $(basename "$seg") flipped: $outcome: ${err:0:200}"
+done
+row "relume-merge over a shard with a flipped byte (refused, or a merged cache that verifies)" $tried $clear $accepted $unclear $crash $silent
+# relume-compact over pixels of RGBE exponent 190, 200, 230, 255 (checksums
+# resealed) and a writer fed values the reader refuses: the test cases, each
+# a part that verifies and plays within tolerance, or a clear refusal.
+out=$("$bin/relume_player_tests" --gtest_filter='CompactExtreme.*' 2>&1)
+rc=$?
+out+=$'\n'$("$bin/relume_cache_format_tests" --gtest_filter='Compact.TheWriterRefusesWhatTheReaderWouldRefuse' 2>&1)
+rc=$(( rc > $? ? rc : $? ))
+note "$out"
+passed=$(grep -c '^\[       OK \]' <<<"$out")
+failed=$(grep -c '^\[  FAILED  \] .*(' <<<"$out")
+if [ $rc -ge 128 ]; then row "relume-compact over extreme pixels (test cases)" 1 0 0 0 1 0
+else row "relume-compact over pixels of RGBE exponent 190-255, a writer fed out-of-range factors (2 test cases)" $((passed + failed)) 0 "$passed" 0 0 "$failed"
+fi
+
+fi
+
+if wanted files; then
+# --- trajectory and key files ----------------------------------------------------------------
+# Each must be refused up front in one line (exit 0 is silent wrong).
+tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
+tf=$work/files && rm -rf "$tf" && mkdir -p "$tf"
+file_case() {
+    local what=$1 err; shift
+    tried=$((tried + 1))
+    err=$(timeout 120 "$@" 2>&1 >/dev/null)
+    classify $? "$err"
+    [ $outcome = ok ] && outcome=silent
+    eval "$outcome=\$(( $outcome + 1 ))"
+    note "files: $what: $outcome: ${err:0:300}"
+}
+truncate -s 1G "$tf/big.json" "$tf/big.csv"
+printf '0x10,1,1\n' > "$tf/hex.csv"
+printf '1e400,1,1\n' > "$tf/huge.csv"
+printf '1,1,1,1,1\n' > "$tf/fields.csv"
+echo '{"frames": [{"pos": [1, 1.5, 1], "colour": [1, 0, 0]}]}' > "$tf/colour.json"
+echo '{"frames": [{"pos": [1, 1.5, 1], "intensity": "x"}]}' > "$tf/type.json"
+echo '{"frames": [{"pos": [1, 1.5, 1]}], "fps": 24}' > "$tf/top.json"
+head -c 200000 /dev/zero | tr '\0' '[' > "$tf/deep.json"
+echo '{"keys": [{"pos": [1, 1.5, 1], "colour": [1, 0, 0]}]}' > "$tf/keys-colour.json"
+echo '{"keys": [{"pos": [0x10, 1.5, 1]}]}' > "$tf/keys-hex.json"
+awk 'BEGIN { for (i = 0; i < 6000000; ++i) print "1.25,1.5,1.125" }' > "$tf/long.csv"
+for f in big.json big.csv hex.csv huge.csv fields.csv colour.json type.json top.json deep.json; do
+    file_case "trajectory $f" "$bin/relume-player" "$cache" --trajectory "$tf/$f" -o "$tf/t_%04d.exr" --quiet
+done
+file_case "trajectory long.csv under ulimit -v 1000000" \
+    bash -c "ulimit -v 1000000; exec \"$bin/relume-player\" \"$cache\" --trajectory \"$tf/long.csv\" -o \"$tf/t_%04d.exr\" --quiet"
+for f in keys-colour.json keys-hex.json big.json deep.json; do
+    file_case "keys $f" "$bin/relume-precompute" "$box" -o "$tf/k" --keys-json "$tf/$f" --resolution 8x8 --quiet --no-sync --force
+done
+rm -f "$tf/big.json" "$tf/big.csv" "$tf/long.csv"
+row "trajectory and key files: huge, deep, hexadecimal, out of range, unknown fields (each refused)" $tried $clear $accepted $unclear $crash $silent
 
 fi
 

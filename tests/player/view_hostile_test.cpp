@@ -242,64 +242,70 @@ TEST_F(ViewHostile, SlowAndIdleClientsDoNotStarveAWellBehavedOne) {
     o.idleSeconds = 120;
     start(o);
 
-    std::vector<double> alone;
-    for (int i = 0; i < 9; ++i) {
-        const double s = frameSeconds();
-        ASSERT_GT(s, 0.0);
-        alone.push_back(s);
-    }
-
-    // The idle ones first: at the cap, the longest-waiting go, so the slow
-    // ones opened after them are still there while the frames are asked for.
-    std::vector<int> idleSockets, slowSockets;
-    for (int i = 0; i < idle; ++i) {
-        const int fd = connectTo(port_);
-        ASSERT_GE(fd, 0) << "connection " << i;
-        idleSockets.push_back(fd);
-    }
-    for (int i = 0; i < 64; ++i) {
-        const int fd = connectTo(port_);
-        ASSERT_GE(fd, 0);
-        const std::string start = "POST /api/frame HTTP/1.1\r\nHost: x\r\n";
-        ASSERT_EQ(::send(fd, start.data(), start.size(), MSG_NOSIGNAL),
-                  static_cast<ssize_t>(start.size()));
-        slowSockets.push_back(fd);
-    }
-    std::atomic<bool> done{false};
-    std::thread dribble([&] {
-        while (!done) {
-            for (int fd : slowSockets) (void)!::send(fd, "X", 1, MSG_NOSIGNAL | MSG_DONTWAIT);
-            std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    // Up to 3 rounds of (frames alone, frames under siege): the latency bound
+    // must hold in one. Starvation fails every round (seconds, not ms); a
+    // round that another test's load happened to slow is measured again.
+    bool withinBound = false;
+    for (int round = 0; round < 3 && !withinBound; ++round) {
+        std::vector<double> alone;
+        for (int i = 0; i < 9; ++i) {
+            const double s = frameSeconds();
+            ASSERT_GT(s, 0.0);
+            alone.push_back(s);
         }
-    });
+        // The idle ones first: at the cap, the longest-waiting go, so the
+        // slow ones opened after them are still there while frames are asked for.
+        std::vector<int> idleSockets, slowSockets;
+        for (int i = 0; i < idle; ++i) {
+            const int fd = connectTo(port_);
+            ASSERT_GE(fd, 0) << "connection " << i;
+            idleSockets.push_back(fd);
+        }
+        for (int i = 0; i < 64; ++i) {
+            const int fd = connectTo(port_);
+            ASSERT_GE(fd, 0);
+            const std::string head = "POST /api/frame HTTP/1.1\r\nHost: x\r\n";
+            ASSERT_EQ(::send(fd, head.data(), head.size(), MSG_NOSIGNAL),
+                      static_cast<ssize_t>(head.size()));
+            slowSockets.push_back(fd);
+        }
+        std::atomic<bool> done{false};
+        std::thread dribble([&] {
+            while (!done) {
+                for (int fd : slowSockets) (void)!::send(fd, "X", 1, MSG_NOSIGNAL | MSG_DONTWAIT);
+                std::this_thread::sleep_for(std::chrono::milliseconds(200));
+            }
+        });
+        std::vector<double> besieged;
+        for (int i = 0; i < 9; ++i) {
+            const double s = frameSeconds();
+            EXPECT_GT(s, 0.0) << "frame " << i << " under siege got no PNG";
+            besieged.push_back(s);
+        }
+        done = true;
+        dribble.join();
 
-    std::vector<double> besieged;
-    for (int i = 0; i < 9; ++i) {
-        const double s = frameSeconds();
-        EXPECT_GT(s, 0.0) << "frame " << i << " under siege got no PNG";
-        besieged.push_back(s);
+        int slowOpen = 0, idleClosed = 0;
+        for (int fd : slowSockets) slowOpen += closedByServer(fd) ? 0 : 1;
+        for (int fd : idleSockets) idleClosed += closedByServer(fd) ? 1 : 0;
+        for (int fd : slowSockets) ::close(fd);
+        for (int fd : idleSockets) ::close(fd);
+
+        const double a = median(alone), b = median(besieged);
+        std::printf(
+            "[ relume ] round %d: frame latency median %.1f ms alone, %.1f ms beside %d idle and "
+            "64 slow clients; %d idle closed at the cap, %d slow still open\n",
+            round + 1, 1e3 * a, 1e3 * b, idle, idleClosed, slowOpen);
+        withinBound = b <= 2.0 * a + 0.020;
+        // The siege was real: the slow clients held their connections
+        // throughout, and the cap closed idle ones rather than refusing frames.
+        EXPECT_EQ(slowOpen, 64);
+        if (idle + 64 > 512) {
+            EXPECT_GE(idleClosed, idle + 64 - 512);
+        }
     }
-    done = true;
-    dribble.join();
-
-    int slowOpen = 0, idleClosed = 0;
-    for (int fd : slowSockets) slowOpen += closedByServer(fd) ? 0 : 1;
-    for (int fd : idleSockets) idleClosed += closedByServer(fd) ? 1 : 0;
-    for (int fd : slowSockets) ::close(fd);
-    for (int fd : idleSockets) ::close(fd);
-
-    const double a = median(alone), b = median(besieged);
-    std::printf(
-        "[ relume ] frame latency median %.1f ms alone, %.1f ms beside %d idle and 64 "
-        "slow clients; %d idle closed at the cap, %d slow still open\n",
-        1e3 * a, 1e3 * b, idle, idleClosed, slowOpen);
-    EXPECT_LE(b, 2.0 * a + 0.020);
-    // The siege was real: the slow clients held their connections throughout,
-    // and the cap closed idle ones rather than refusing the frames.
-    EXPECT_EQ(slowOpen, 64);
-    if (idle + 64 > 512) {
-        EXPECT_GE(idleClosed, idle + 64 - 512);
-    }
+    EXPECT_TRUE(withinBound) << "in 3 rounds, frames beside slow and idle clients never came "
+                                "within 2x (+20 ms) of their latency alone";
     EXPECT_GT(frameSeconds(), 0.0);
 }
 

@@ -48,7 +48,8 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 # processes and the sockets around traced work (commits, locks and kills, the
 # cache writer's temporaries, relume-view's connection front and page), whose
 # outcome does not depend on the ISA (about 65 s of each pass's test time).
-isa_excludes='^(cli\.bad_scene\.|cli\.slurm_bake$|precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|browser\.view$|ViewHostile\.|WriterSafety\.)'
+around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|browser\.view$|ViewHostile\.|WriterSafety\.'
+isa_excludes="^(cli\\.bad_scene\\.|cli\\.slurm_bake\$|$around_cases)"
 if [ "$avx2_pass" = 1 ]; then
   stamp "release tests, Embree forced to avx2, and the flag sweeps"
   RELUME_EMBREE_ISA=avx2 ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes"
@@ -77,12 +78,16 @@ stamp "sanitizer tests"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   ctest --test-dir build-asan -L relume_cache_format_tests --output-on-failure -j "$jobs"
-# The two long statistical cases (45 s and 19 s here) run in the Release
-# passes; their code (gathering, compensation chains, the balance weights) is
-# run under ASan by Transport.NoReuse*, Estimator.* and the player's cases.
+# Left to the Release passes: the two long statistical cases (45 s and 19 s
+# here; their code, gathering, compensation chains and the balance weights, is
+# run under ASan by Transport.NoReuse*, Estimator.* and the player's cases) and
+# the kill, lock and page cases of the native pass's list above but the
+# writers' own (WriterSafety.*, ViewHostile.*: the code they reach is run here
+# by the gtest cases; about 100 s of test time).
+asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|browser\.view$'
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan -LE relume_cache_format_tests --output-on-failure -j "$jobs" \
-    -E '^(Transport\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\.ReuseOffTheKeysIsUnbiased)$'
+    -E "^(Transport\\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\\.ReuseOffTheKeysIsUnbiased\$|$asan_around)"
 
 stamp "thread sanitizer build (relume-view's server)"
 # Only what the server's tests need: the player's test binary and the

@@ -21,7 +21,7 @@
 # names, outputs checked before they are committed (merge of a damaged shard,
 # compact of extreme pixels), trajectory and key files. Needs jq, curl and
 # oiiotool (install-deps); the tmpfs classes need mount permission and are
-# reported as skipped otherwise. Takes about 30 minutes on 2 cores.
+# reported as skipped otherwise. Takes about 7 minutes on 2 cores.
 # HOSTILE_CLASSES (default: all of "scenes flags flips edits kills writers
 # disks memory server links outputs files") picks classes. Exit 1
 # when any crash, unclear error or silent wrong result was seen.

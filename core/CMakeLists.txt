@@ -3,6 +3,7 @@
 add_library(relume_core
   src/cli.cpp
   src/color.cpp
+  src/cpu.cpp
   src/file.cpp
   src/frame_path.cpp
   src/image.cpp

@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <limits>
 #if defined(__x86_64__)
-#include <cpuid.h>
 #include <immintrin.h>
 #endif
 
@@ -24,6 +23,7 @@
 
 #include "oiio_module.h"
 #include "relume/core/color.h"
+#include "relume/core/cpu.h"
 #include "relume/core/error.h"
 #include "relume/core/file.h"
 #include "relume/core/parse.h"
@@ -100,14 +100,6 @@ void floatsToHalfScalar(const float* in, uint16_t* out, size_t n, uint64_t& clam
 }
 
 #if defined(__x86_64__)
-bool cpuHasF16c() {
-    // clang 14 does not know "f16c" for __builtin_cpu_supports: CPUID leaf 1,
-    // ECX bit 29 says it (AVX, which the OS must enable, is checked as usual).
-    unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
-    if (!__get_cpuid(1, &eax, &ebx, &ecx, &edx)) return false;
-    return __builtin_cpu_supports("avx") && (ecx & bit_F16C) != 0;
-}
-
 // The same with the CPU's own conversion (F16C, round to nearest even, as
 // Imath's half(float)); 8 values at a time.
 __attribute__((target("avx,f16c"))) void floatsToHalfF16c(const float* in, uint16_t* out, size_t n,
@@ -137,7 +129,7 @@ namespace detail {
 
 void floatsToHalf(const float* in, uint16_t* out, size_t n, uint64_t& clamped, bool allowSimd) {
 #if defined(__x86_64__)
-    static const bool f16c = cpuHasF16c() && simdLimit() != SimdLimit::Scalar;
+    static const bool f16c = cpu::hasAvxF16c() && simdLimit() != SimdLimit::Scalar;
     if (allowSimd && f16c) return floatsToHalfF16c(in, out, n, clamped);
 #endif
     floatsToHalfScalar(in, out, n, clamped);

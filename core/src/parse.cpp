@@ -87,6 +87,20 @@ long integer(const std::string& text, const std::string& option, long min, long 
     return value;
 }
 
+InclusiveRange inclusiveRange(const std::string& text, const std::string& option, long min,
+                              long max) {
+    const size_t colon = text.find(':');
+    if (colon == std::string::npos)
+        throw UsageError(option, "expected A:B, got '" + quoted(text) + "'");
+    InclusiveRange range;
+    range.first = integer(text.substr(0, colon), option, min, max);
+    range.last = integer(text.substr(colon + 1), option, min, max);
+    if (range.last < range.first)
+        throw UsageError(option, "end " + std::to_string(range.last) + " is before start " +
+                                     std::to_string(range.first));
+    return range;
+}
+
 std::vector<double> numberList(const std::string& text, size_t expectedCount,
                                const std::string& option) {
     std::vector<double> values;

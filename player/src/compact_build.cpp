@@ -12,6 +12,7 @@
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/cpu.h"
 #include "relume/core/simd.h"
 #include "relume/player/compact.h"
 #include "relume/player/player.h"
@@ -21,7 +22,7 @@ namespace relume {
 namespace detail {
 bool cpuHasAvx2Fma() {
 #if defined(RELUME_HAVE_COMPACT_AVX2)
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    return cpu::hasAvx2Fma();
 #else
     return false;
 #endif

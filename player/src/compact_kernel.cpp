@@ -3,7 +3,6 @@
 #include <algorithm>
 
 #if defined(__x86_64__)
-#include <cpuid.h>
 #include <immintrin.h>
 #endif
 
@@ -54,12 +53,6 @@ void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, 
 }
 
 #if defined(__x86_64__)
-
-bool cpuHasAvxF16c() {
-    unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
-    if (!__get_cpuid(1, &eax, &ebx, &ecx, &edx)) return false;
-    return __builtin_cpu_supports("avx") && (ecx & bit_F16C) != 0;
-}
 
 __attribute__((target("avx,f16c"))) void compactTileF16c(const CompactTileFactors16& f,
                                                          const float* w, float* y, float* acc) {
@@ -112,9 +105,6 @@ __attribute__((target("avx,f16c"))) void compactTileF16c(const CompactTileFactor
 
 #else
 
-bool cpuHasAvxF16c() {
-    return false;
-}
 void compactTileF16c(const CompactTileFactors16&, const float*, float*, float*) {}
 
 #endif

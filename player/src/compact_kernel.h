@@ -32,7 +32,6 @@ struct CompactTileFactors32 {
 void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, float* acc);
 void compactTileF16c(const CompactTileFactors16& f, const float* w, float* y, float* acc);
 
-// Whether compactTileF16c can run here (AVX and F16C).
-bool cpuHasAvxF16c();
+// compactTileF16c may run where cpu::hasAvxF16c() (core/cpu.h).
 
 }  // namespace relume::detail

@@ -20,6 +20,7 @@
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/core/cpu.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
@@ -250,7 +251,7 @@ void CachePlayer::loadCompact() {
     const cache::CompactView& view = compactFile_->view();
     auto c = std::make_unique<Compact>();
     c->halves =
-        !options_.forceScalarCombine && simdLimit() != SimdLimit::Scalar && detail::cpuHasAvxF16c();
+        !options_.forceScalarCombine && simdLimit() != SimdLimit::Scalar && cpu::hasAvxF16c();
     uint64_t values = 0;
     for (const cache::CompactTileEntry& e : view.tiles) {
         values += uint64_t{e.rank} * (cache::kCompactRows + uint64_t{e.columns});

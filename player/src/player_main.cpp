@@ -252,15 +252,10 @@ int playerMain(int argc, const char* const* argv) {
         }
         size_t first = 1, last = frames.size();
         if (args.has("--frames")) {
-            std::string v = args.get("--frames");
-            size_t colon = v.find(':');
-            if (colon == std::string::npos)
-                throw UsageError("--frames", "expected A:B, got '" + parse::quoted(v) + "'");
-            first = static_cast<size_t>(parse::integer(v.substr(0, colon), "--frames", 1,
-                                                       static_cast<long>(frames.size())));
-            last = static_cast<size_t>(parse::integer(v.substr(colon + 1), "--frames", 1,
-                                                      static_cast<long>(frames.size())));
-            if (last < first) throw UsageError("--frames", "end is before start");
+            const parse::InclusiveRange range = parse::inclusiveRange(
+                args.get("--frames"), "--frames", 1, static_cast<long>(frames.size()));
+            first = static_cast<size_t>(range.first);
+            last = static_cast<size_t>(range.last);
         }
         const std::string output = args.get("-o");
         const bool pattern = hasFrameField(output);

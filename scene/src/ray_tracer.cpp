@@ -13,6 +13,7 @@
 
 #include <embree3/rtcore.h>
 
+#include "relume/core/cpu.h"
 #include "relume/core/log.h"
 #include "relume/scene/scene.h"
 
@@ -94,32 +95,11 @@ struct IsaChoice {
     bool (*cpuHas)();
 };
 
-bool cpuHasSse2() {
-    return __builtin_cpu_supports("sse2");
-}
-bool cpuHasSse42() {
-    return __builtin_cpu_supports("sse4.2");
-}
-bool cpuHasAvx() {
-    return __builtin_cpu_supports("avx");
-}
-// Embree's AVX2 kernels also use FMA, BMI, LZCNT and F16C; the AVX2 CPUs
-// Embree meets have them all, and FMA is the one __builtin_cpu_supports names.
-bool cpuHasAvx2() {
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-}
-// Embree's "avx512" is the Skylake-X set.
-bool cpuHasAvx512() {
-    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512cd") &&
-           __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") &&
-           __builtin_cpu_supports("avx512vl");
-}
-
-constexpr IsaChoice kIsaChoices[] = {{"sse2", cpuHasSse2},
-                                     {"sse4.2", cpuHasSse42},
-                                     {"avx", cpuHasAvx},
-                                     {"avx2", cpuHasAvx2},
-                                     {"avx512", cpuHasAvx512}};
+constexpr IsaChoice kIsaChoices[] = {{"sse2", cpu::hasSse2},
+                                     {"sse4.2", cpu::hasSse42},
+                                     {"avx", cpu::hasAvx},
+                                     {"avx2", cpu::hasAvx2Fma},
+                                     {"avx512", cpu::hasAvx512Skx}};
 
 // The device configuration for a RELUME_EMBREE_ISA value; throws on a name
 // Embree does not know (it would silently fall back to SSE2) or an ISA this

@@ -86,14 +86,11 @@ std::vector<int> framesFromArgs(const cli::Args& args, size_t frameCount) {
         std::string v = args.get("--frames");
         long a = 1, b = count;
         if (v != "all") {
-            size_t colon = v.find(':');
-            if (colon == std::string::npos)
+            if (v.find(':') == std::string::npos)
                 throw UsageError("--frames", "expected A:B or all, got '" + parse::quoted(v) + "'");
-            a = parse::integer(v.substr(0, colon), "--frames", 1, count);
-            b = parse::integer(v.substr(colon + 1), "--frames", 1, count);
-            if (b < a)
-                throw UsageError("--frames", "end " + std::to_string(b) + " is before start " +
-                                                 std::to_string(a));
+            const parse::InclusiveRange range = parse::inclusiveRange(v, "--frames", 1, count);
+            a = range.first;
+            b = range.last;
         }
         for (long f = a; f <= b; ++f) frames.push_back(static_cast<int>(f));
     } else {

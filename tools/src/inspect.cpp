@@ -486,13 +486,9 @@ int runTrees(const cache::CacheReader& reader, const std::string& sort, long lim
 
 std::pair<uint32_t, uint32_t> parseRange(const std::string& text, const std::string& option,
                                          uint32_t count) {
-    const size_t colon = text.find(':');
-    if (colon == std::string::npos) throw UsageError(option, "expected A:B, got '" + text + "'");
     const long hi = std::max<long>(0, static_cast<long>(count) - 1);
-    const long a = parse::integer(text.substr(0, colon), option, 0, hi);
-    const long b = parse::integer(text.substr(colon + 1), option, 0, hi);
-    if (b < a) throw UsageError(option, "end is before start");
-    return {static_cast<uint32_t>(a), static_cast<uint32_t>(b)};
+    const parse::InclusiveRange range = parse::inclusiveRange(text, option, 0, hi);
+    return {static_cast<uint32_t>(range.first), static_cast<uint32_t>(range.last)};
 }
 
 int runThumbs(const cache::CacheReader& reader, const cli::Args& args) {

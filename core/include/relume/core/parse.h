@@ -21,6 +21,16 @@ std::string quoted(const std::string& text);
 // for JSON and terminals, the bad bytes still visible.
 std::string validUtf8(const std::string& text);
 long integer(const std::string& text, const std::string& option, long min, long max);
+
+// "A:B", both ends integers in [min, max] and A <= B: an inclusive range, in
+// whatever numbering the caller counts (frames 1-based, trees 0-based).
+// UsageError naming `option`: "expected A:B, got '…'", an end outside
+// [min, max], or "end B is before start A".
+struct InclusiveRange {
+    long first = 0, last = 0;
+};
+InclusiveRange inclusiveRange(const std::string& text, const std::string& option, long min,
+                              long max);
 std::vector<double> numberList(const std::string& text, size_t expectedCount,
                                const std::string& option);
 

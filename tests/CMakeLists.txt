@@ -24,3 +24,9 @@ add_subdirectory(player)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cache_format/CMakeLists.txt)
   add_subdirectory(cache_format)
 endif()
+
+# The module graph refuses an edge outside it (cmake/RelumeModules.cmake).
+add_test(NAME cmake.module_graph
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/module_graph/module_graph_test.sh ${PROJECT_SOURCE_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/module-graph-work)
+set_tests_properties(cmake.module_graph PROPERTIES LABELS cli TIMEOUT 120)

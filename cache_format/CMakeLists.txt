@@ -6,6 +6,7 @@ add_library(relume_cache_format
   src/directory.cpp
   src/errors.cpp
   src/io.cpp
+  src/merge.cpp
   src/parse.cpp
   src/reader.cpp
   src/reseal.cpp

@@ -16,29 +16,23 @@
 #include "relume/cache_format/directory.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
+#include "writer_impl.h"
 
 namespace relume::cache {
 
+using detail::copyOf;
 using detail::FileDescriptor;
+using detail::invalid;
+using detail::kWriteBufferBytes;
+using detail::PendingSegment;
 
 namespace {
-
-constexpr uint64_t kWriteBufferBytes = uint64_t{1} << 20;
-
-template <class T>
-std::vector<T> copyOf(Span<T> span) {
-    return std::vector<T>(span.begin(), span.end());
-}
 
 bool chunkIsBlack(const uint8_t* chunk) {
     for (uint32_t p = 0; p < kPixelsPerTile; ++p) {
         if (chunk[4 * p + 3] != 0) return false;
     }
     return true;
-}
-
-void invalid(const std::string& message) {
-    throw std::invalid_argument("CacheWriter: " + message);
 }
 
 void checkTrees(const std::vector<TreeRecord>& trees, uint64_t keyCount) {
@@ -53,134 +47,7 @@ void checkTrees(const std::vector<TreeRecord>& trees, uint64_t keyCount) {
     }
 }
 
-// A segment being written: chunks stream to SEGMENT.tmp through a buffer,
-// the index grows in memory (12 bytes per chunk).
-struct PendingSegment {
-    uint32_t segmentIndex = 0;
-    uint32_t layerIndex = 0;
-    std::string temporaryPath;
-    std::string finalPath;
-    FileDescriptor file;
-    std::vector<uint8_t> buffer;
-    std::vector<RunEntry> runs;
-    std::vector<uint32_t> treeIndices;
-    std::vector<uint64_t> checksums;
-
-    uint64_t chunkCount() const { return treeIndices.size(); }
-    uint64_t bytesSoFar() const {
-        return kSegmentHeaderBytes + chunkCount() * kChunkBytes +
-               segmentIndexSize(runs.size(), chunkCount());
-    }
-    void flush() {
-        writeAll(file, buffer.data(), buffer.size());
-        buffer.clear();
-    }
-    void append(const void* data, uint64_t size) {
-        const auto* p = static_cast<const uint8_t*>(data);
-        buffer.insert(buffer.end(), p, p + size);
-        if (buffer.size() >= kWriteBufferBytes) flush();
-    }
-};
-
 }  // namespace
-
-struct CacheWriter::Impl {
-    std::string directory;
-    WriterLock lock;  // held for the writer's life (directory.h)
-    WriterOptions options;
-    InfoRecord info{};
-    CameraRecord camera{};
-    std::vector<KeyRecord> keys;
-    std::vector<TreeRecord> trees;
-    std::vector<LayerRecord> layers;
-    std::vector<SegmentRecord> segments;
-    std::vector<GBufferSample> gbuffer;
-    std::string settings;
-    uint32_t generation = 0;
-    size_t committedSegments = 0;  // the segments the manifest on disk lists
-    uint32_t current = 0;          // the layer being written
-
-    // Every section of `view` but its segments.
-    void copyManifest(const ManifestView& view) {
-        info = *view.info;
-        camera = *view.camera;
-        keys = copyOf(view.keys);
-        trees = copyOf(view.trees);
-        layers = copyOf(view.layers);
-        gbuffer = copyOf(view.gbuffer);
-        settings.assign(view.settings.data(), view.settings.size());
-    }
-    // Appends a layer's record, keys, trees and settings (the caller checked them).
-    void addLayer(const LayerSetup& l) {
-        LayerRecord layer{};
-        layer.seed = l.seed;
-        layer.firstKey = static_cast<uint32_t>(keys.size());
-        layer.keyCount = static_cast<uint32_t>(l.keys.size());
-        layer.firstTree = static_cast<uint32_t>(trees.size());
-        layer.treeCount = static_cast<uint32_t>(l.trees.size());
-        layer.settingsOffset = settings.size();
-        layer.settingsSize = l.settings.size();
-        layers.push_back(layer);
-        keys.insert(keys.end(), l.keys.begin(), l.keys.end());
-        trees.insert(trees.end(), l.trees.begin(), l.trees.end());
-        settings += l.settings;
-    }
-    // options.layerToWrite, checked against the layers there are.
-    void chooseLayer() {
-        const auto last = static_cast<uint32_t>(layers.size() - 1);
-        current = options.layerToWrite == WriterOptions::kLastLayer ? last : options.layerToWrite;
-        if (current > last)
-            invalid("layerToWrite " + std::to_string(current) + " is not below " +
-                    std::to_string(layers.size()) + " layers");
-    }
-
-    std::vector<uint8_t> tileDone;  // current layer
-    std::optional<PendingSegment> pending;
-    bool inTile = false;
-    RunEntry currentRun{};
-    int64_t previousTree = -1;
-    // Set when writing failed: what was not committed is gone from disk, so
-    // the writer refuses further work (reopen the cache to go on).
-    bool failed = false;
-
-    ~Impl() { discardPending(); }
-
-    uint32_t tileCount() const { return info.tilesX * info.tilesY; }
-    void crashPoint(const char* stage) const {
-        if (options.crashPointForTests) options.crashPointForTests(stage);
-    }
-    void discardPending() noexcept {
-        if (!pending) return;
-        pending->file = FileDescriptor();
-        std::error_code ignored;
-        std::filesystem::remove(pending->temporaryPath, ignored);
-        pending.reset();
-    }
-    void checkUsable() const {
-        if (failed) {
-            throw std::logic_error(
-                "CacheWriter: an earlier write failed and its uncommitted files were removed; "
-                "reopen the cache to go on");
-        }
-    }
-    // Runs `body`, a step that writes; when the file system fails it, removes
-    // everything not yet committed (the temporary files, a segment renamed
-    // but not yet listed by a manifest) before the error propagates, so that
-    // a full disk is not left full.
-    template <class Body>
-    void writing(Body&& body) {
-        try {
-            body();
-        } catch (const CacheIoError&) {
-            abandonUncommitted();
-            throw;
-        }
-    }
-    void abandonUncommitted() noexcept;
-    void startSegment();
-    void finishSegment();
-    void writeManifest();
-};
 
 void CacheWriter::Impl::abandonUncommitted() noexcept {
     failed = true;
@@ -343,11 +210,7 @@ void CacheWriter::Impl::writeManifest() {
     crashPoint("manifest-renamed");
 }
 
-// Makes `directory` a new cache's and locks it: it must not exist, be empty,
-// or hold only the leftovers of a first build (or merge) killed before its
-// first manifest, which are removed once the lock is held. Anything else is
-// refused. *existed says whether it was there before.
-static WriterLock claimNewDirectory(const std::string& directory, bool* existedOut) {
+WriterLock detail::claimNewDirectory(const std::string& directory, bool* existedOut) {
     const bool existed = detail::pathExists(directory);
     if (existed && !detail::isDirectory(directory)) {
         throw CacheIoError(directory, "", kNoOffset,
@@ -418,7 +281,7 @@ CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& 
         }
     }
     bool existed = false;
-    WriterLock lock = claimNewDirectory(directory, &existed);
+    WriterLock lock = detail::claimNewDirectory(directory, &existed);
 
     auto impl = std::make_unique<Impl>();
     Impl& m = *impl;
@@ -497,203 +360,6 @@ CacheWriter CacheWriter::open(const std::string& directory, const WriterOptions&
         }
     }
     return CacheWriter(std::move(impl));
-}
-
-MergeReport CacheWriter::mergeShards(const std::vector<std::string>& shardDirs,
-                                     const std::string& output, const MergeOptions& options) {
-    const size_t n = shardDirs.size();
-    if (n == 0) invalid("mergeShards: no shards");
-    ReaderOptions readerOptions;
-    readerOptions.verifyChecksums = true;  // every shard's chunks, below, before any link
-    readerOptions.adviseSequential = false;
-    // Locked first, so that no shard changes while it is checked and linked:
-    // a shard still being built is refused ("in use by PID N").
-    for (size_t i = 0; i < n; ++i) {
-        std::error_code ec;
-        const auto path = std::filesystem::weakly_canonical(shardDirs[i], ec);
-        for (size_t j = 0; j < i && !ec; ++j)
-            if (std::filesystem::weakly_canonical(shardDirs[j], ec) == path)
-                throw ShardMismatchError(shardDirs[i], "", kNoOffset,
-                                         "given twice (as shard " + std::to_string(j) + " and " +
-                                             std::to_string(i) + ")");
-    }
-    std::vector<WriterLock> locks;
-    std::vector<std::unique_ptr<CacheReader>> shards;
-    for (const std::string& dir : shardDirs) {
-        locks.push_back(WriterLock::acquire(dir));
-        shards.push_back(std::make_unique<CacheReader>(dir, readerOptions));
-    }
-    // Every shard holds the same manifest but for its segments: shard 0's is
-    // the reference.
-    const ManifestView& base = shards.front()->manifest();
-    auto mismatch = [&](size_t i, const std::string& element, const std::string& message) {
-        throw ShardMismatchError(shardDirs[i], element, kNoOffset, message);
-    };
-    auto sameBytes = [](const auto& a, const auto& b) {
-        return a.size() == b.size() &&
-               (a.size() == 0 ||
-                std::memcmp(a.data(), b.data(), a.size() * sizeof(*a.data())) == 0);
-    };
-    const std::string against = " from " + shardDirs[0] + "'s (shard 0)";
-    // The layers before the shards': none for a build, the cache's for an append.
-    if (base.layers.size() < n)
-        mismatch(
-            0, "section LAYR",
-            fmt::format("holds {} layers, fewer than the {} shards given", base.layers.size(), n));
-    const auto before = static_cast<uint32_t>(base.layers.size() - n);
-    for (size_t i = 0; i < n; ++i) {
-        const CacheReader& shard = *shards[i];
-        const ManifestView& v = shard.manifest();
-        if (std::memcmp(v.info, base.info, sizeof(InfoRecord)) != 0)
-            mismatch(i, "section INFO",
-                     "another build's shard: its cache id, scene hash or image differ" + against);
-        if (std::memcmp(v.camera, base.camera, sizeof(CameraRecord)) != 0)
-            mismatch(i, "section CAMR", "its camera differs" + against);
-        if (!sameBytes(v.keys, base.keys)) mismatch(i, "section KEYS", "its keys differ" + against);
-        if (!sameBytes(v.layers, base.layers) || !sameBytes(v.settings, base.settings))
-            mismatch(i, "section LAYR",
-                     "its layers or settings differ" + against + ": another build's shard");
-        if (!sameBytes(v.trees, base.trees))
-            mismatch(i, "section TREE", "its trees differ" + against);
-        if (!sameBytes(v.gbuffer, base.gbuffer))
-            mismatch(i, "section GBUF", "its G-buffer differs" + against);
-        const auto own = static_cast<uint32_t>(before + i);
-        for (const SegmentRecord& seg : v.segments)
-            if (seg.layerIndex != own)
-                mismatch(i, "segment " + std::to_string(seg.segmentIndex),
-                         fmt::format("holds layer {}: it is not shard {} (given in that place)",
-                                     seg.layerIndex, i));
-        if (shard.tilesDone(own) != shard.tileCount())
-            mismatch(i, "layer " + std::to_string(own),
-                     fmt::format("{} of {} tiles built: the shard is unfinished (interrupted, "
-                                 "failed or still running); resume it with the same command first",
-                                 shard.tilesDone(own), shard.tileCount()));
-    }
-    auto impl = std::make_unique<Impl>();
-    Impl& m = *impl;
-    m.directory = output;
-    m.options.syncToDisk = options.syncToDisk;
-    m.options.crashPointForTests = options.crashPointForTests;
-    m.copyManifest(base);                                    // the segments: every shard's, below
-    std::vector<std::pair<std::string, std::string>> files;  // from, to
-    std::vector<uint32_t> numbers;
-    // An append: the output is the cache the shards grow. Locked, then checked
-    // to be the one their manifests start with: complete, its layers, keys,
-    // trees (but every D, which grew by the new keys) and settings theirs.
-    std::unique_ptr<CacheReader> target;
-    if (before > 0) {
-        m.lock = WriterLock::acquire(output);
-        target = std::make_unique<CacheReader>(output, readerOptions);
-        const ManifestView& t = target->manifest();
-        auto notOurs = [&](const std::string& element, const std::string& message) {
-            throw ShardMismatchError(output, element, kNoOffset,
-                                     "the shards append to another cache: " + message);
-        };
-        if (t.layers.size() != before)
-            notOurs("section LAYR", fmt::format("it holds {} layers, the shards' cache {}",
-                                                t.layers.size(), before));
-        if (!target->isComplete()) notOurs("tiles", "it is incomplete");
-        if (std::memcmp(t.info, base.info, sizeof(InfoRecord)) != 0 ||
-            std::memcmp(t.camera, base.camera, sizeof(CameraRecord)) != 0 ||
-            !sameBytes(t.gbuffer, base.gbuffer))
-            notOurs("section INFO", "its cache id, image, camera or G-buffer differ");
-        if (!sameBytes(t.layers, Span<LayerRecord>(base.layers.data(), before)) ||
-            !sameBytes(t.keys, Span<KeyRecord>(base.keys.data(), t.keys.size())) ||
-            !sameBytes(t.settings, Span<char>(base.settings.data(), t.settings.size())))
-            notOurs("section LAYR", "its layers, keys or settings differ");
-        if (t.trees.size() > base.trees.size())
-            notOurs("section TREE", "it has more trees than the shards' cache");
-        for (size_t k = 0; k < t.trees.size(); ++k) {
-            TreeRecord a = t.trees[k], b = base.trees[k];
-            a.denominator = b.denominator = 0.0;
-            if (std::memcmp(&a, &b, sizeof a) != 0)
-                notOurs("tree " + std::to_string(k), "the tree differs");
-        }
-        m.generation = t.header.generation;
-        m.committedSegments = t.segments.size();
-        for (const SegmentRecord& seg : t.segments) {
-            m.segments.push_back(seg);
-            numbers.push_back(seg.segmentIndex);
-        }
-    }
-    const size_t firstLinked = m.segments.size();
-    for (size_t i = 0; i < n; ++i) {
-        for (const SegmentRecord& seg : shards[i]->manifest().segments) {
-            m.segments.push_back(seg);
-            numbers.push_back(seg.segmentIndex);
-            const std::string name = detail::segmentFileName(seg.segmentIndex);
-            files.emplace_back(detail::joinPath(shards[i]->directory(), name),
-                               detail::joinPath(output, name));
-        }
-    }
-    std::sort(numbers.begin(), numbers.end());
-    const auto twice = std::adjacent_find(numbers.begin(), numbers.end());
-    if (twice != numbers.end())
-        throw ShardMismatchError(output, "segment " + std::to_string(*twice), kNoOffset,
-                                 "two shards hold a segment of this number: were they built with "
-                                 "--shard I/N of one N?");
-
-    bool existed = true;
-    if (before == 0) m.lock = claimNewDirectory(output, &existed);
-    MergeReport report;
-    report.shards = static_cast<uint32_t>(n);
-    report.segments = m.segments.size() - firstLinked;
-    report.trees = m.trees.size();
-    try {
-        // Every chunk of every shard against its checksum, as a reader checks it
-        // on first use, before anything is linked or copied (the output is
-        // claimed first, so that a wrong -o fails at once): a damaged shard is
-        // refused in one line naming the shard, its segment and the chunk (tile
-        // and tree, byte offset), and the output stays as it was. The links alone
-        // cost metadata; this reads each shard's bytes once, tile by tile, its
-        // pages released again.
-        for (size_t i = 0; i < n; ++i) {
-            const CacheReader& shard = *shards[i];
-            for (uint32_t t = 0; t < shard.tileCount(); ++t) {
-                try {
-                    shard.tile(t);
-                } catch (const CorruptCacheError& e) {
-                    throw CorruptCacheError(
-                        e.file(), e.element(), e.offset(),
-                        fmt::format("{}: shard {} ({}) is damaged, nothing merged: rebuild it with "
-                                    "its command",
-                                    e.message(), i, shardDirs[i]));
-                }
-                shard.releaseTile(t);
-            }
-        }
-        for (size_t f = 0; f < files.size(); ++f) {
-            const auto& [from, to] = files[f];
-            const uint64_t bytes = m.segments[firstLinked + f].fileSize;
-            if (options.copy) {
-                // Created exclusively, never through a link planted at `to` (io.h).
-                detail::copyToNewFile(from, to, options.syncToDisk);
-                report.bytesCopied += bytes;
-            } else {
-                if (::link(from.c_str(), to.c_str()) != 0) {
-                    const int error = errno;
-                    throw CacheIoError(to, "", kNoOffset,
-                                       "hard-linking " + from + ": " + std::strerror(error) +
-                                           (error == EXDEV ? " (the shard is on another file "
-                                                             "system: merge with --copy)"
-                                                           : ""));
-                }
-                report.bytesLinked += bytes;
-            }
-        }
-        m.crashPoint("segments-linked");
-        m.writing([&] { m.writeManifest(); });
-    } catch (...) {
-        // Nothing of the merge stays: the shards are untouched (links and
-        // copies are new names), the output holds no manifest (or, for an
-        // append, the cache's manifest as it was).
-        for (const auto& entry : files) ::unlink(entry.second.c_str());
-        m.lock.release();
-        if (!existed) ::rmdir(output.c_str());
-        throw;
-    }
-    report.manifestBytes = std::filesystem::file_size(detail::joinPath(output, kManifestFileName));
-    return report;
 }
 
 const InfoRecord& CacheWriter::info() const {

@@ -1,5 +1,6 @@
 # relume::cache_format — the on-disk cache (docs/cache-format.md): RGBE codec,
-# validating parsers, the memory-mapping reader and the atomic writer.
+# validating parsers, the memory-mapping reader, the atomic writer, shard
+# merging and verification.
 # It depends on nothing else of ours (third party: xxHash, fmt).
 add_library(relume_cache_format
   src/compact.cpp
@@ -11,6 +12,7 @@ add_library(relume_cache_format
   src/reader.cpp
   src/reseal.cpp
   src/rgbe.cpp
+  src/verify.cpp
   src/writer.cpp)
 add_library(relume::cache_format ALIAS relume_cache_format)
 target_include_directories(relume_cache_format PUBLIC include)

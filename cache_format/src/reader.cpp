@@ -1,6 +1,7 @@
 #include "relume/cache_format/reader.h"
 
 #include <atomic>
+#include <optional>
 #include <stdexcept>
 
 #include <xxhash.h>
@@ -61,6 +62,8 @@ struct CacheReader::Impl {
     uint32_t tileCount() const { return manifest.info->tilesX * manifest.info->tilesY; }
     void openSegments();
     void buildTileTable(const std::vector<std::vector<RunEntry>>& segmentRuns);
+    // Chunk i of `run` against its checksum: none when they match.
+    std::optional<ChunkMismatch> chunkMismatch(const TileRun& run, uint32_t i) const;
     void verifyRun(const TileRun& run) const;
     void adviseTile(uint32_t tileIndex, bool willNeed) const;
 };
@@ -149,16 +152,27 @@ void CacheReader::Impl::buildTileTable(const std::vector<std::vector<RunEntry>>&
     for (size_t i = 0; i < runs.size(); ++i) verified[i].store(0, std::memory_order_relaxed);
 }
 
+std::optional<ChunkMismatch> CacheReader::Impl::chunkMismatch(const TileRun& run,
+                                                              uint32_t i) const {
+    const uint64_t found = XXH64(run.chunk(i), kChunkBytes, kChecksumSeed);
+    if (found == run.chunkChecksums[i]) return std::nullopt;
+    return ChunkMismatch{segments[run.segmentPosition].path,
+                         run.tileIndex,
+                         run.treeIndices[i],
+                         run.firstChunkOffset + uint64_t{i} * kChunkBytes,
+                         run.chunkChecksums[i],
+                         found};
+}
+
 void CacheReader::Impl::verifyRun(const TileRun& run) const {
     for (uint32_t i = 0; i < run.chunkCount; ++i) {
-        const uint64_t found = XXH64(run.chunk(i), kChunkBytes, kChecksumSeed);
-        if (found != run.chunkChecksums[i]) {
-            throw CorruptCacheError(segments[run.segmentPosition].path,
-                                    "tile " + std::to_string(run.tileIndex) + " tree " +
-                                        std::to_string(run.treeIndices[i]),
-                                    run.firstChunkOffset + uint64_t{i} * kChunkBytes,
-                                    "chunk checksum mismatch: expected " +
-                                        hex64(run.chunkChecksums[i]) + ", found " + hex64(found));
+        if (const auto bad = chunkMismatch(run, i)) {
+            throw CorruptCacheError(bad->file,
+                                    "tile " + std::to_string(bad->tileIndex) + " tree " +
+                                        std::to_string(bad->treeIndex),
+                                    bad->offset,
+                                    "chunk checksum mismatch: expected " + hex64(bad->expected) +
+                                        ", found " + hex64(bad->found));
         }
     }
 }
@@ -246,6 +260,16 @@ void CacheReader::verifyAll() const {
         m.verifyRun(m.runs[r]);
         m.verified[r].store(1, std::memory_order_release);
     }
+}
+
+std::vector<ChunkMismatch> CacheReader::checkTile(uint32_t tileIndex) const {
+    const Impl& m = *impl_;
+    if (tileIndex >= m.tileCount()) throw std::out_of_range("checkTile: tile index out of range");
+    std::vector<ChunkMismatch> mismatches;
+    for (uint32_t r = m.tileRunBegin[tileIndex]; r < m.tileRunBegin[tileIndex + 1]; ++r)
+        for (uint32_t i = 0; i < m.runs[r].chunkCount; ++i)
+            if (auto error = m.chunkMismatch(m.runs[r], i)) mismatches.push_back(*error);
+    return mismatches;
 }
 
 void CacheReader::Impl::adviseTile(uint32_t tileIndex, bool willNeed) const {

@@ -14,6 +14,7 @@
 
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/cache_format/verify.h"
 #include "relume/core/file.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/gltf_writer.h"
@@ -86,7 +87,7 @@ std::string InspectTest::scenePath_, InspectTest::cacheDir_;
 }  // namespace
 
 TEST_F(InspectTest, VerifyAcceptsAnIntactCache) {
-    VerifyResult v = verifyCache(cacheDir_);
+    const cache::VerifyReport v = cache::verify(cacheDir_);
     EXPECT_TRUE(v.intact()) << (v.problems.empty() ? "" : v.problems[0]);
     EXPECT_TRUE(v.complete);
     cache::CacheReader reader(cacheDir_);
@@ -102,7 +103,7 @@ TEST_F(InspectTest, VerifyFailsOnACorruptedChunkAndNamesIt) {
     const std::string segment = (fs::path(broken) / "segment-000000.rlb").string();
     ASSERT_TRUE(fs::exists(segment));
     flipByte(segment, 4096 + 4096 + 100);  // inside the second chunk of the data area
-    VerifyResult v = verifyCache(broken);
+    const cache::VerifyReport v = cache::verify(broken);
     ASSERT_EQ(v.problems.size(), 1u);
     const std::string& p = v.problems[0];
     EXPECT_NE(p.find("segment-000000.rlb"), std::string::npos) << p;
@@ -133,7 +134,7 @@ TEST_F(InspectTest, VerifyFailsOnACorruptedManifestAndNamesTheSection) {
     ASSERT_GT(treeOffset, 0u);
     in.close();
     flipByte(manifest, treeOffset + 64 + 8);  // tree 1, x1
-    VerifyResult v = verifyCache(broken);
+    const cache::VerifyReport v = cache::verify(broken);
     ASSERT_EQ(v.problems.size(), 1u);
     EXPECT_NE(v.problems[0].find("manifest.rlm"), std::string::npos) << v.problems[0];
     EXPECT_NE(v.problems[0].find("TREE"), std::string::npos) << v.problems[0];
@@ -147,7 +148,7 @@ TEST_F(InspectTest, VerifyChecksInvariantsBeyondTheFormat) {
     // Not noted: a writer's (stale) lock, and files that are not relume's.
     std::ofstream(fs::path(copy) / ".lock") << "123\n";
     std::ofstream(fs::path(copy) / "notes.tmp") << "x";
-    VerifyResult v = verifyCache(copy);
+    const cache::VerifyReport v = cache::verify(copy);
     EXPECT_TRUE(v.intact());
     EXPECT_EQ(v.notes.size(), 2u);
 }

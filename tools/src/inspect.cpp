@@ -16,7 +16,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
-#include <xxhash.h>
 #include <nlohmann/json.hpp>
 
 #include "relume/cache_format/compact.h"
@@ -24,6 +23,7 @@
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/cache_format/verify.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/file.h"
@@ -301,112 +301,11 @@ std::vector<TreeStats> treeStats(const cache::CacheReader& reader) {
     return stats;
 }
 
-VerifyResult verifyCache(const std::string& cacheDir) {
-    VerifyResult result;
-    std::unique_ptr<cache::CacheReader> reader;
-    try {
-        reader = std::make_unique<cache::CacheReader>(openUnverified(cacheDir));
-    } catch (const cache::NotACacheError&) {
-        throw;  // not a cache at all: an error, not a verdict
-    } catch (const cache::CacheIoError&) {
-        throw;  // the system refused (permissions): says nothing about the cache
-    } catch (const cache::CacheError& e) {
-        result.problems.push_back(e.what());
-        return result;
-    }
-    const cache::CacheReader& r = *reader;
-    result.complete = r.isComplete();
-    const auto paths = r.segmentPaths();
-    auto trees = r.trees();
-    std::vector<uint32_t> chunksOfTree(trees.size(), 0);
-    for (uint32_t t = 0; t < r.tileCount(); ++t) {
-        for (const cache::TileRun& run : r.tile(t))
-            for (uint32_t i = 0; i < run.chunkCount; ++i) {
-                const uint64_t found =
-                    XXH64(run.chunk(i), cache::kChunkBytes, cache::kChecksumSeed);
-                ++result.chunksChecked;
-                result.bytesChecked += cache::kChunkBytes;
-                chunksOfTree[run.treeIndices[i]]++;
-                if (found != run.chunkChecksums[i])
-                    result.problems.push_back(
-                        cache::CorruptCacheError(
-                            paths[run.segmentPosition],
-                            "tile " + std::to_string(t) + " tree " +
-                                std::to_string(run.treeIndices[i]),
-                            run.firstChunkOffset + uint64_t{i} * cache::kChunkBytes,
-                            "chunk checksum mismatch: expected " + hex64(run.chunkChecksums[i]) +
-                                ", found " + hex64(found))
-                            .what());
-            }
-        r.releaseTile(t);
-    }
-    const std::string manifest = (fs::path(r.directory()) / cache::kManifestFileName).string();
-    std::vector<uint64_t> treesOfKey(r.keys().size(), 0);
-    uint64_t zeroD = 0;
-    for (size_t t = 0; t < trees.size(); ++t) {
-        treesOfKey[trees[t].keyIndex]++;
-        const bool missed = trees[t].flags & cache::kTreeFlagMissed;
-        if (missed && chunksOfTree[t] > 0)
-            result.problems.push_back(
-                manifest + ": tree " + std::to_string(t) + ": the shot missed the scene, yet " +
-                std::to_string(chunksOfTree[t]) + " tile(s) store an image of it");
-        if (!missed && !(trees[t].denominator > 0)) ++zeroD;
-    }
-    for (size_t k = 0; k < treesOfKey.size(); ++k)
-        if (treesOfKey[k] != r.keys()[k].treesShot)
-            result.problems.push_back(manifest + ": key " + std::to_string(k) + ": treesShot is " +
-                                      std::to_string(r.keys()[k].treesShot) + " but " +
-                                      std::to_string(treesOfKey[k]) +
-                                      " trees name it (the weights would be biased)");
-    if (zeroD)
-        result.notes.push_back(std::to_string(zeroD) +
-                               " hit tree(s) have D = 0 (no key sees their first hit): the player "
-                               "gives them weight 0");
-    if (!result.complete)
-        result.notes.push_back(
-            "incomplete: the last build stored " +
-            std::to_string(r.tilesDone(static_cast<uint32_t>(r.layers().size() - 1))) + " of " +
-            std::to_string(r.tileCount()) +
-            " tiles (an interrupted precompute; rerun it to finish)");
-    // The compact part: every byte is checked when it is opened.
-    try {
-        const cache::CompactFile compact(r.directory(), r.manifest());
-        if (compact.state() == cache::CompactState::Stale)
-            result.notes.push_back(std::string(cache::kCompactFileName) +
-                                   " is stale (built before the cache's images last changed); "
-                                   "the player ignores it: rerun relume-compact");
-        else if (compact.state() == cache::CompactState::Current)
-            result.bytesChecked += compact.fileBytes();
-    } catch (const cache::CacheIoError&) {
-        throw;
-    } catch (const cache::CacheError& e) {
-        result.problems.push_back(e.what());
-    }
-    std::set<std::string> listed;
-    for (const auto& p : paths) listed.insert(fs::path(p).filename().string());
-    std::error_code ec;
-    for (const auto& entry : fs::directory_iterator(r.directory(), ec)) {
-        // Exactly what the next writer removes (CacheWriter::open); the lock
-        // file and files that are not relume's are ignored, as readers do.
-        const std::string name = entry.path().filename().string();
-        const cache::CacheFileKind kind = cache::classifyCacheFile(name).kind;
-        const bool orphan = kind == cache::CacheFileKind::Segment && !listed.count(name);
-        if (orphan || kind == cache::CacheFileKind::ManifestTemporary ||
-            kind == cache::CacheFileKind::SegmentTemporary ||
-            kind == cache::CacheFileKind::CompactTemporary)
-            result.notes.push_back(
-                name +
-                " is not part of the cache (left by an interrupted writer; the next "
-                "precompute deletes it)");
-    }
-    return result;
-}
-
 namespace {
 
 int runVerify(const std::string& dir, bool asJson) {
     const auto start = std::chrono::steady_clock::now();
-    VerifyResult v = verifyCache(dir);
+    const cache::VerifyReport v = cache::verify(dir);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (asJson) {

@@ -72,6 +72,14 @@ struct TileRect {
     uint32_t x0 = 0, y0 = 0, width = 0, height = 0;
 };
 
+// A chunk whose bytes do not match the checksum its segment records.
+struct ChunkMismatch {
+    std::string file;  // the segment file's path
+    uint32_t tileIndex = 0, treeIndex = 0;
+    uint64_t offset = 0;  // of the chunk in the file, bytes
+    uint64_t expected = 0, found = 0;
+};
+
 class CacheReader {
   public:
     // `path`: the cache directory (or its manifest.rlm). Throws NotACacheError,
@@ -107,8 +115,15 @@ class CacheReader {
     // tileIndex must be below tileCount() (std::out_of_range otherwise).
     TileView tile(uint32_t tileIndex) const;
 
-    // Verifies every chunk of the cache (what `relume-inspect verify` does).
+    // Verifies every chunk of the cache, throwing at the first mismatch
+    // (verify.h's cache::verify lists them all).
     void verifyAll() const;
+    // Every chunk of a tile against its checksum (XXH64, kChecksumSeed),
+    // whatever verifyChecksums says: one ChunkMismatch per chunk that fails
+    // (tile() throws CorruptCacheError for the first), in run and chunk
+    // order; empty when the tile is intact. Marks nothing verified.
+    // Thread-safe; tileIndex below tileCount() (std::out_of_range otherwise).
+    std::vector<ChunkMismatch> checkTile(uint32_t tileIndex) const;
 
     // Kernel hints for the pages of one tile: read them ahead, or drop them
     // from this process's resident set once combined (they stay in the page

@@ -6,12 +6,16 @@ add_library(relume_scene
   src/camera.cpp
   src/emission.cpp
   src/gbuffer.cpp
+  src/gltf_accessors.cpp
+  src/gltf_json_shape.cpp
   src/gltf_loader.cpp
+  src/gltf_text.cpp
   src/gltf_writer.cpp
   src/light.cpp
   src/light_json.cpp
   src/limits.cpp
   src/ray_tracer.cpp
+  src/scene.cpp
   src/scene_hash.cpp
   src/scene_options.cpp
   src/texture.cpp)

@@ -1,6 +1,7 @@
 // glTF 2.0 loading with tinygltf: geometry under the node hierarchy, Lambertian
 // materials with baseColor textures (decoded by OpenImageIO), cameras, and
-// KHR_lights_punctual lights with their node animation.
+// KHR_lights_punctual lights with their node animation. The JSON's shape is
+// checked first (gltf_json_shape.h), accessors are read by gltf_accessors.h.
 //
 // Every size and index in the file is checked before it is used; a violation is
 // a SceneError naming the file and the element.
@@ -19,6 +20,9 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
 
+#include "gltf_accessors.h"
+#include "gltf_json_shape.h"
+#include "gltf_text.h"
 #include "relume/core/color.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
@@ -30,61 +34,12 @@
 namespace relume {
 namespace {
 
-// User text (names, URIs, types) as it goes into a one-line message: control
-// characters become '?', and anything past kClipChars is cut (at a UTF-8
-// character boundary) and marked with "…", so that a megabyte data: URI or a
-// name with a newline cannot flood or break the line.
-constexpr size_t kClipChars = 80;
-
-std::string clip(const std::string& text) {
-    std::string out;
-    size_t chars = 0;
-    for (size_t i = 0; i < text.size(); ++i) {
-        auto c = static_cast<unsigned char>(text[i]);
-        bool continuation = (c & 0xC0) == 0x80;
-        if (!continuation && chars++ == kClipChars) return out + "…";
-        out += c < 0x20 || c == 0x7F ? '?' : static_cast<char>(c);
-    }
-    return out;
-}
-
-// A number from the file, shortest form ("0", "1e+300"), for messages.
-std::string num(double x) {
-    char b[32];
-    std::snprintf(b, sizeof(b), "%.9g", x);
-    return b;
-}
-
-std::string quoted(const std::string& name) {
-    return name.empty() ? "" : " '" + clip(name) + "'";
-}
-
-// tinygltf's messages quote the input (a whole data: URI, say): every word is
-// clipped, and the lines become one.
-std::string clipWords(const std::string& message) {
-    std::string out, word;
-    auto flush = [&] {
-        out += clip(word);
-        word.clear();
-    };
-    for (char c : message) {
-        if (c == '\n' || c == '\r' || c == ' ' || c == '\t') {
-            flush();
-            if (!out.empty() && out.back() != ' ') out += ' ';
-        } else
-            word += c;
-    }
-    flush();
-    while (!out.empty() && out.back() == ' ') out.pop_back();
-    // And the whole message stays short (tinygltf may list many problems).
-    constexpr size_t kMaxBytes = 400;
-    if (out.size() > kMaxBytes) {
-        size_t cut = kMaxBytes;
-        while (cut > 0 && (static_cast<unsigned char>(out[cut]) & 0xC0) == 0x80) --cut;
-        out = out.substr(0, cut) + "…";
-    }
-    return out;
-}
+using detail::checkGltfJsonShape;
+using detail::clip;
+using detail::clipWords;
+using detail::GltfAccessors;
+using detail::num;
+using detail::quoted;
 
 // Raw bytes of every image, kept by the tinygltf callback and decoded later,
 // only for the images that a material actually uses as base colour.
@@ -104,10 +59,7 @@ bool keepImageBytes(tinygltf::Image*, const int imageIndex, std::string*, std::s
 
 class GltfLoader {
   public:
-    // The component types an accessor may have for a use.
-    enum class Components { Float, FloatOrUnsignedNormalized, FloatOrNormalized, UnsignedIndex };
-    // An accessor without a bufferView is all zeros; at most this many elements.
-    static constexpr uint64_t kMaxZeroAccessorCount = uint64_t{1} << 20;
+    using Components = GltfAccessors::Components;
 
     GltfLoader(const std::string& path, const LoadOptions& options,
                const unsigned char* bytes = nullptr, size_t size = 0)
@@ -121,7 +73,6 @@ class GltfLoader {
     }
 
     void parseFile();
-    void checkJsonShape(const nlohmann::json& root) const;
     void checkExtensions();
     std::vector<int> rootNodes();
     void traverse(int nodeIndex, const glm::mat4& parentWorld, std::vector<int>& path);
@@ -135,22 +86,6 @@ class GltfLoader {
     Texture decodeImage(int imageIndex, const std::string& element);
     int trackFor(NodeChainAnimation& chain, int nodeIndex, const std::string& targetPath);
 
-    // Accessor reading, fully bounds-checked.
-    struct AccessorView {
-        const unsigned char* data = nullptr;  // null when the accessor has no bufferView (zeros)
-        size_t count = 0;
-        size_t stride = 0;
-        int components = 0;
-        int componentType = 0;
-        bool normalized = false;
-    };
-    AccessorView view(int accessorIndex, const std::string& element, int type,
-                      Components allowed) const;
-    double component(const AccessorView& v, size_t element, int c) const;
-    std::vector<glm::vec4> readVectors(int accessorIndex, const std::string& element, int type,
-                                       Components allowed) const;
-    std::vector<uint32_t> readIndices(int accessorIndex, const std::string& element) const;
-
     glm::mat4 nodeLocal(const tinygltf::Node& node, int nodeIndex) const;
     AnimatedNode animatedNode(int nodeIndex, NodeChainAnimation& chain);
 
@@ -159,6 +94,7 @@ class GltfLoader {
     const unsigned char* bytes_;  // the file's bytes while parsing (or the caller's)
     size_t size_;
     tinygltf::Model model_;
+    GltfAccessors accessors_{model_, path_};  // reads model_ once parseFile() has filled it
     ImageBytes imageBytes_;
     Scene scene_;
     std::vector<int> materialMap_;  // glTF material → Scene material (index = gltf index)
@@ -171,327 +107,6 @@ class GltfLoader {
     std::vector<float> materialMaxAlbedo_;  // per Scene material
     size_t degenerateTriangles_ = 0;
 };
-
-namespace json_shape {
-
-std::string describe(const nlohmann::json& v) {
-    switch (v.type()) {
-        case nlohmann::json::value_t::object:
-            return "an object";
-        case nlohmann::json::value_t::array:
-            return "an array";
-        case nlohmann::json::value_t::string:
-            return "a string (" + clip(v.get<std::string>()) + ")";
-        case nlohmann::json::value_t::boolean:
-            return v.get<bool>() ? "true" : "false";
-        case nlohmann::json::value_t::null:
-            return "null";
-        default:
-            return clip(v.dump());
-    }
-}
-
-// Decoded size of a base64 data: URI the way tinygltf decodes it, or -1 when
-// the URI is not one that this check understands (tinygltf then judges it).
-int64_t dataUriBytes(const std::string& uri) {
-    if (uri.rfind("data:", 0) != 0) return -1;
-    size_t comma = uri.find(";base64,");
-    if (comma == std::string::npos) return -1;
-    size_t n = 0;
-    for (size_t i = comma + 8; i < uri.size(); ++i) {
-        char c = uri[i];
-        if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '+' || c == '/')) break;
-        ++n;
-    }
-    return static_cast<int64_t>(n / 4 * 3 + (n % 4 == 0 ? 0 : n % 4 - 1));
-}
-
-}  // namespace json_shape
-
-// The structure of the JSON before tinygltf reads it: tinygltf treats a
-// top-level property of the wrong type as absent ("accessors": "x" is then
-// "0 accessors"), an optional size that is not a non-negative integer as 0, and
-// names no element in its errors. These checks name the element.
-void GltfLoader::checkJsonShape(const nlohmann::json& root) const {
-    using json_shape::describe;
-    if (!root.is_object())
-        fail("JSON", "the top level must be an object, but is " + describe(root));
-    for (const char* name : {"extensionsUsed", "extensionsRequired"}) {
-        auto it = root.find(name);
-        if (it == root.end()) continue;
-        if (!it->is_array()) fail(name, "must be an array of strings, but is " + describe(*it));
-        for (const auto& e : *it)
-            if (!e.is_string())
-                fail(name, "must be an array of strings, but contains " + describe(e));
-    }
-    static const std::pair<const char*, const char*> arrays[] = {
-        {"accessors", "accessor"},     {"animations", "animation"}, {"buffers", "buffer"},
-        {"bufferViews", "bufferView"}, {"cameras", "camera"},       {"images", "image"},
-        {"materials", "material"},     {"meshes", "mesh"},          {"nodes", "node"},
-        {"samplers", "sampler"},       {"scenes", "scene"},         {"skins", "skin"},
-        {"textures", "texture"}};
-    for (const auto& [plural, singular] : arrays) {
-        auto it = root.find(plural);
-        if (it == root.end()) continue;
-        if (!it->is_array()) fail(plural, "must be an array, but is " + describe(*it));
-        for (size_t i = 0; i < it->size(); ++i)
-            if (!(*it)[i].is_object())
-                fail(std::string(singular) + " " + std::to_string(i),
-                     "must be an object, but is " + describe((*it)[i]));
-    }
-    for (const char* name : {"asset", "extensions"}) {
-        auto it = root.find(name);
-        if (it != root.end() && !it->is_object())
-            fail(name, "must be an object, but is " + describe(*it));
-    }
-    auto scene = root.find("scene");
-    if (scene != root.end() && !scene->is_number_unsigned())
-        fail("scene", "must be a non-negative integer, but is " + describe(*scene));
-    auto extensions = root.find("extensions");
-    if (extensions != root.end()) {
-        auto lights = extensions->find("KHR_lights_punctual");
-        if (lights != extensions->end()) {
-            if (!lights->is_object())
-                fail("KHR_lights_punctual", "must be an object, but is " + describe(*lights));
-            auto list = lights->find("lights");
-            if (list != lights->end()) {
-                if (!list->is_array())
-                    fail("KHR_lights_punctual lights",
-                         "must be an array, but is " + describe(*list));
-                for (size_t i = 0; i < list->size(); ++i) {
-                    const std::string element = "KHR_lights_punctual light " + std::to_string(i);
-                    const nlohmann::json& light = (*list)[i];
-                    if (!light.is_object())
-                        fail(element, "must be an object, but is " + describe(light));
-                    // The extension's types; relume skips directional lights
-                    // with a warning, anything else is not a glTF light.
-                    auto type = light.find("type");
-                    if (type == light.end()) fail(element, "type is missing");
-                    if (!type->is_string() ||
-                        (*type != "directional" && *type != "point" && *type != "spot"))
-                        fail(element,
-                             "type must be \"directional\", \"point\" or \"spot\", but is " +
-                                 describe(*type));
-                }
-            }
-        }
-    }
-    // A size: a non-negative integer (JSON numbers beyond 2^64 or with a
-    // fraction are floats to the parser, and so not sizes either).
-    auto size = [&](const nlohmann::json& o, const char* key, bool required,
-                    const std::string& element) -> std::optional<uint64_t> {
-        auto it = o.find(key);
-        if (it == o.end()) {
-            if (required) fail(element, std::string(key) + " is missing");
-            return std::nullopt;
-        }
-        if (!it->is_number_unsigned())
-            fail(element,
-                 std::string(key) + " must be a non-negative integer, but is " + describe(*it));
-        return it->get<uint64_t>();
-    };
-    auto at = [&](const char* plural) -> const nlohmann::json& {
-        static const nlohmann::json empty = nlohmann::json::array();
-        auto it = root.find(plural);
-        return it == root.end() ? empty : *it;
-    };
-    const auto& accessors = at("accessors");
-    for (size_t i = 0; i < accessors.size(); ++i) {
-        std::string element = "accessor " + std::to_string(i);
-        size(accessors[i], "count", true, element);
-        size(accessors[i], "byteOffset", false, element);
-        size(accessors[i], "componentType", true, element);
-        auto type = accessors[i].find("type");
-        if (type == accessors[i].end()) fail(element, "type is missing");
-        if (!type->is_string()) fail(element, "type must be a string, but is " + describe(*type));
-    }
-    // The properties relume reads, typed as the glTF schema types them:
-    // tinygltf reads an index of -1, a string or null as "absent" (an accessor
-    // of zeros, a node without mesh), wraps an index beyond 2^31 into range,
-    // and takes a translation or a colour of the wrong type as the default.
-    // Each such value is refused here, naming the element.
-    const size_t lightCount = [&]() -> size_t {
-        auto ext = root.find("extensions");
-        if (ext == root.end()) return 0;
-        auto kl = ext->find("KHR_lights_punctual");
-        if (kl == ext->end()) return 0;
-        auto list = kl->find("lights");
-        return list == kl->end() ? 0 : list->size();
-    }();
-    // An index into the array `plural` of `count` entries.
-    auto checkIndex = [&](const nlohmann::json& v, const std::string& what, const char* plural,
-                          size_t count, const std::string& element) {
-        if (!v.is_number_unsigned())
-            fail(element,
-                 what + " must be an index (a non-negative integer), but is " + describe(v));
-        if (v.get<uint64_t>() >= count)
-            fail(element, what + " " + describe(v) + " is out of range (the file has " +
-                              std::to_string(count) + " " + plural + ")");
-    };
-    auto index = [&](const nlohmann::json& o, const char* key, const char* plural,
-                     const std::string& element) {
-        auto it = o.find(key);
-        if (it != o.end()) checkIndex(*it, key, plural, at(plural).size(), element);
-    };
-    auto indexList = [&](const nlohmann::json& o, const char* key, const char* plural,
-                         const std::string& element) {
-        auto it = o.find(key);
-        if (it == o.end()) return;
-        if (!it->is_array())
-            fail(element,
-                 std::string(key) + " must be an array of indices, but is " + describe(*it));
-        for (size_t k = 0; k < it->size(); ++k)
-            checkIndex((*it)[k], std::string(key) + "[" + std::to_string(k) + "]", plural,
-                       at(plural).size(), element);
-    };
-    auto number = [&](const nlohmann::json& o, const char* key, const std::string& element) {
-        auto it = o.find(key);
-        if (it != o.end() && !it->is_number())
-            fail(element, std::string(key) + " must be a number, but is " + describe(*it));
-    };
-    // An array of exactly n numbers (JSON has no NaN or infinity).
-    auto numbers = [&](const nlohmann::json& o, const char* key, size_t n,
-                       const std::string& element) {
-        auto it = o.find(key);
-        if (it == o.end()) return;
-        bool ok = it->is_array() && it->size() == n;
-        for (size_t k = 0; ok && k < n; ++k) ok = (*it)[k].is_number();
-        if (!ok)
-            fail(element, std::string(key) + " must be an array of " + std::to_string(n) +
-                              " numbers, but is " +
-                              (it->is_array() ? "an array of " + std::to_string(it->size()) +
-                                                    (it->size() == n ? " (not all numbers)" : "")
-                                              : describe(*it)));
-    };
-    auto object = [&](const nlohmann::json& o, const char* key,
-                      const std::string& element) -> const nlohmann::json* {
-        auto it = o.find(key);
-        if (it == o.end()) return nullptr;
-        if (!it->is_object())
-            fail(element, std::string(key) + " must be an object, but is " + describe(*it));
-        return &*it;
-    };
-    if (scene != root.end()) checkIndex(*scene, "scene", "scenes", at("scenes").size(), "scene");
-    for (size_t i = 0; i < accessors.size(); ++i) {
-        const std::string element = "accessor " + std::to_string(i);
-        index(accessors[i], "bufferView", "bufferViews", element);
-        for (const char* key : {"min", "max"}) {
-            auto it = accessors[i].find(key);
-            if (it == accessors[i].end()) continue;
-            bool ok = it->is_array();
-            for (size_t k = 0; ok && k < it->size(); ++k) ok = (*it)[k].is_number();
-            if (!ok) fail(element, std::string(key) + " must be an array of numbers");
-        }
-    }
-    const auto& meshes = at("meshes");
-    for (size_t i = 0; i < meshes.size(); ++i) {
-        auto primitives = meshes[i].find("primitives");
-        if (primitives == meshes[i].end())
-            fail("mesh " + std::to_string(i), "primitives is missing");
-        if (!primitives->is_array())
-            fail("mesh " + std::to_string(i),
-                 "primitives must be an array, but is " + describe(*primitives));
-        for (size_t j = 0; j < primitives->size(); ++j) {
-            const nlohmann::json& prim = (*primitives)[j];
-            const std::string element =
-                "mesh " + std::to_string(i) + " primitive " + std::to_string(j);
-            if (!prim.is_object()) fail(element, "must be an object, but is " + describe(prim));
-            index(prim, "indices", "accessors", element);
-            index(prim, "material", "materials", element);
-            auto mode = prim.find("mode");
-            if (mode != prim.end() && !(mode->is_number_unsigned() && mode->get<uint64_t>() <= 6))
-                fail(element, "mode must be an integer in [0, 6], but is " + describe(*mode));
-            const nlohmann::json* attributes = object(prim, "attributes", element);
-            if (!attributes) fail(element, "attributes is missing");
-            for (auto a = attributes->begin(); a != attributes->end(); ++a)
-                checkIndex(a.value(), "attribute " + a.key(), "accessors", accessors.size(),
-                           element);
-        }
-    }
-    const auto& nodes = at("nodes");
-    for (size_t i = 0; i < nodes.size(); ++i) {
-        const std::string element = "node " + std::to_string(i);
-        const nlohmann::json& node = nodes[i];
-        index(node, "mesh", "meshes", element);
-        index(node, "camera", "cameras", element);
-        indexList(node, "children", "nodes", element);
-        numbers(node, "translation", 3, element);
-        numbers(node, "rotation", 4, element);
-        numbers(node, "scale", 3, element);
-        numbers(node, "matrix", 16, element);
-        if (const nlohmann::json* ext = object(node, "extensions", element))
-            if (const nlohmann::json* kl = object(*ext, "KHR_lights_punctual", element)) {
-                auto light = kl->find("light");
-                if (light == kl->end()) fail(element, "KHR_lights_punctual has no light");
-                checkIndex(*light, "KHR_lights_punctual light", "lights", lightCount, element);
-            }
-    }
-    const auto& scenes = at("scenes");
-    for (size_t i = 0; i < scenes.size(); ++i)
-        indexList(scenes[i], "nodes", "nodes", "scene " + std::to_string(i));
-    const auto& cameras = at("cameras");
-    for (size_t i = 0; i < cameras.size(); ++i) {
-        const std::string element = "camera " + std::to_string(i);
-        auto type = cameras[i].find("type");
-        if (type == cameras[i].end()) fail(element, "type is missing");
-        if (!type->is_string() || (*type != "perspective" && *type != "orthographic"))
-            fail(element,
-                 "type must be \"perspective\" or \"orthographic\", but is " + describe(*type));
-        for (const char* kind : {"perspective", "orthographic"})
-            if (const nlohmann::json* p = object(cameras[i], kind, element))
-                for (const char* key : {"yfov", "znear", "zfar", "aspectRatio", "xmag", "ymag"})
-                    number(*p, key, element + " " + kind);
-    }
-    const auto& materials = at("materials");
-    for (size_t i = 0; i < materials.size(); ++i) {
-        const std::string element = "material " + std::to_string(i);
-        numbers(materials[i], "emissiveFactor", 3, element);
-        if (const nlohmann::json* pbr = object(materials[i], "pbrMetallicRoughness", element)) {
-            numbers(*pbr, "baseColorFactor", 4, element + " pbrMetallicRoughness");
-            number(*pbr, "metallicFactor", element + " pbrMetallicRoughness");
-            number(*pbr, "roughnessFactor", element + " pbrMetallicRoughness");
-        }
-    }
-    if (lightCount > 0) {
-        const auto& lights = root.at("extensions").at("KHR_lights_punctual").at("lights");
-        for (size_t i = 0; i < lights.size(); ++i) {
-            const std::string element = "KHR_lights_punctual light " + std::to_string(i);
-            numbers(lights[i], "color", 3, element);
-            number(lights[i], "intensity", element);
-            number(lights[i], "range", element);
-            if (const nlohmann::json* spot = object(lights[i], "spot", element)) {
-                number(*spot, "innerConeAngle", element + " spot");
-                number(*spot, "outerConeAngle", element + " spot");
-            }
-        }
-    }
-    const auto& views = at("bufferViews");
-    for (size_t i = 0; i < views.size(); ++i) {
-        std::string element = "bufferView " + std::to_string(i);
-        size(views[i], "buffer", true, element);
-        index(views[i], "buffer", "buffers", element);
-        size(views[i], "byteOffset", false, element);
-        if (*size(views[i], "byteLength", true, element) == 0)
-            fail(element, "byteLength must be at least 1");
-        if (auto stride = size(views[i], "byteStride", false, element))
-            if (*stride < 4 || *stride > 252 || *stride % 4 != 0)
-                fail(element, "byteStride " + std::to_string(*stride) +
-                                  " must be a multiple of 4 in [4, 252]");
-    }
-    const auto& buffers = at("buffers");
-    for (size_t i = 0; i < buffers.size(); ++i) {
-        std::string element = "buffer " + std::to_string(i);
-        uint64_t byteLength = *size(buffers[i], "byteLength", true, element);
-        if (byteLength == 0) fail(element, "byteLength must be at least 1");
-        auto uri = buffers[i].find("uri");
-        if (uri == buffers[i].end()) continue;
-        if (!uri->is_string()) fail(element, "uri must be a string, but is " + describe(*uri));
-        int64_t bytes = json_shape::dataUriBytes(uri->get<std::string>());
-        if (bytes >= 0 && static_cast<uint64_t>(bytes) != byteLength)
-            fail(element, "byteLength is " + std::to_string(byteLength) +
-                              ", but its data: URI holds " + std::to_string(bytes) + " bytes");
-    }
-}
 
 void GltfLoader::parseFile() {
     std::vector<unsigned char> file;
@@ -532,7 +147,7 @@ void GltfLoader::parseFile() {
     if (jsonSize > 0) {
         nlohmann::json root =
             nlohmann::json::parse(jsonBegin, jsonBegin + jsonSize, nullptr, false);
-        if (!root.is_discarded()) checkJsonShape(root);
+        if (!root.is_discarded()) checkGltfJsonShape(root, path_);
     }
 
     tinygltf::TinyGLTF gltf;
@@ -622,223 +237,6 @@ bool finiteMatrix(const glm::mat4& m) {
     for (int i = 0; i < 16; ++i)
         if (!std::isfinite(glm::value_ptr(m)[i])) return false;
     return true;
-}
-
-const char* componentTypeName(int componentType) {
-    switch (componentType) {
-        case TINYGLTF_COMPONENT_TYPE_BYTE:
-            return "BYTE";
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-            return "UNSIGNED_BYTE";
-        case TINYGLTF_COMPONENT_TYPE_SHORT:
-            return "SHORT";
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
-            return "UNSIGNED_SHORT";
-        case TINYGLTF_COMPONENT_TYPE_INT:
-            return "INT";
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-            return "UNSIGNED_INT";
-        case TINYGLTF_COMPONENT_TYPE_FLOAT:
-            return "FLOAT";
-        case TINYGLTF_COMPONENT_TYPE_DOUBLE:
-            return "DOUBLE";
-        default:
-            return "unknown";
-    }
-}
-
-const char* typeName(int type) {
-    switch (type) {
-        case TINYGLTF_TYPE_SCALAR:
-            return "SCALAR";
-        case TINYGLTF_TYPE_VEC2:
-            return "VEC2";
-        case TINYGLTF_TYPE_VEC3:
-            return "VEC3";
-        case TINYGLTF_TYPE_VEC4:
-            return "VEC4";
-        case TINYGLTF_TYPE_MAT2:
-            return "MAT2";
-        case TINYGLTF_TYPE_MAT3:
-            return "MAT3";
-        case TINYGLTF_TYPE_MAT4:
-            return "MAT4";
-        default:
-            return "unknown";
-    }
-}
-
-// Whether an accessor's component type may be read for a use (glTF 2.0
-// §3.7.2.1 and §3.11: float, or normalized integers where the spec allows).
-bool componentsAllowed(GltfLoader::Components allowed, int ct, bool normalized) {
-    using C = GltfLoader::Components;
-    const bool isFloat = ct == TINYGLTF_COMPONENT_TYPE_FLOAT;
-    const bool unsignedNorm = normalized && (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
-                                             ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
-    const bool signedNorm =
-        normalized && (ct == TINYGLTF_COMPONENT_TYPE_BYTE || ct == TINYGLTF_COMPONENT_TYPE_SHORT);
-    switch (allowed) {
-        case C::Float:
-            return isFloat;
-        case C::FloatOrUnsignedNormalized:
-            return isFloat || unsignedNorm;
-        case C::FloatOrNormalized:
-            return isFloat || unsignedNorm || signedNorm;
-        case C::UnsignedIndex:
-            return !normalized && (ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
-                                   ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ||
-                                   ct == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT);
-    }
-    return false;
-}
-
-const char* componentsDescription(GltfLoader::Components allowed) {
-    using C = GltfLoader::Components;
-    switch (allowed) {
-        case C::Float:
-            return "FLOAT";
-        case C::FloatOrUnsignedNormalized:
-            return "FLOAT or normalized UNSIGNED_BYTE/UNSIGNED_SHORT";
-        case C::FloatOrNormalized:
-            return "FLOAT or normalized BYTE/UNSIGNED_BYTE/SHORT/UNSIGNED_SHORT";
-        case C::UnsignedIndex:
-            return "UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT";
-    }
-    return "";
-}
-
-GltfLoader::AccessorView GltfLoader::view(int accessorIndex, const std::string& element, int type,
-                                          Components allowed) const {
-    std::string name = "accessor " + std::to_string(accessorIndex) + " (" + element + ")";
-    if (accessorIndex < 0 || static_cast<size_t>(accessorIndex) >= model_.accessors.size())
-        fail(element, "accessor index " + std::to_string(accessorIndex) +
-                          " out of range (the file has " + std::to_string(model_.accessors.size()) +
-                          " accessors)");
-    const auto& acc = model_.accessors[static_cast<size_t>(accessorIndex)];
-    if (acc.sparse.isSparse) fail(name, "sparse accessors are not supported");
-    if (acc.type != type || !componentsAllowed(allowed, acc.componentType, acc.normalized)) {
-        if (allowed == Components::UnsignedIndex && acc.type == type)
-            fail(name, "indices must be unsigned byte, short or int, but are " +
-                           std::string(acc.normalized ? "normalized " : "") +
-                           componentTypeName(acc.componentType));
-        fail(name, std::string("must be ") + componentsDescription(allowed) + " " + typeName(type) +
-                       ", but is " + (acc.normalized ? "normalized " : "") +
-                       componentTypeName(acc.componentType) + " " + typeName(acc.type) +
-                       " (componentType " + std::to_string(acc.componentType) + ")");
-    }
-    AccessorView v;
-    v.components = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(acc.type));
-    int componentSize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(acc.componentType));
-    if (v.components <= 0 || componentSize <= 0)
-        fail(name, "invalid componentType " + std::to_string(acc.componentType));
-    v.componentType = acc.componentType;
-    v.normalized = acc.normalized;
-    v.count = acc.count;
-    if (acc.bufferView < 0) {
-        // glTF: no bufferView means all zeros. Nothing bounds the count then
-        // but memory: relume refuses what no real file needs.
-        if (v.count > kMaxZeroAccessorCount)
-            fail(name, "count " + std::to_string(v.count) +
-                           " without a bufferView (all zeros) is more than relume accepts (" +
-                           std::to_string(kMaxZeroAccessorCount) + ")");
-        return v;
-    }
-    if (static_cast<size_t>(acc.bufferView) >= model_.bufferViews.size())
-        fail(name, "bufferView " + std::to_string(acc.bufferView) + " out of range (the file has " +
-                       std::to_string(model_.bufferViews.size()) + ")");
-    const auto& bv = model_.bufferViews[static_cast<size_t>(acc.bufferView)];
-    std::string bvName = "bufferView " + std::to_string(acc.bufferView) + " of " + name;
-    if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= model_.buffers.size())
-        fail(bvName, "buffer " + std::to_string(bv.buffer) + " out of range");
-    const auto& buffer = model_.buffers[static_cast<size_t>(bv.buffer)];
-    // Every size is a file's 64-bit number, up to 2^64 - 1: no sum or product
-    // is formed before each term is known to fit in what is left of the
-    // buffer, so nothing can wrap (and messages print the operands).
-    const uint64_t elementSize =
-        static_cast<uint64_t>(v.components) * static_cast<uint64_t>(componentSize);
-    const uint64_t stride = bv.byteStride ? bv.byteStride : elementSize;
-    if (stride < elementSize)
-        fail(bvName, "byteStride " + std::to_string(stride) + " is smaller than the element size " +
-                         std::to_string(elementSize));
-    if (bv.byteOffset > buffer.data.size() || bv.byteLength > buffer.data.size() - bv.byteOffset)
-        fail(bvName, "byteOffset " + std::to_string(bv.byteOffset) + " + byteLength " +
-                         std::to_string(bv.byteLength) + " exceeds buffer " +
-                         std::to_string(bv.buffer) + " of " + std::to_string(buffer.data.size()) +
-                         " bytes");
-    if (acc.byteOffset > bv.byteLength)
-        fail(name, "byteOffset " + std::to_string(acc.byteOffset) +
-                       " is beyond the end of bufferView " + std::to_string(acc.bufferView) +
-                       " (byteLength " + std::to_string(bv.byteLength) + ")");
-    if (v.count > 0) {
-        // Needs byteOffset + (count - 1) * stride + elementSize <= byteLength.
-        const uint64_t room = bv.byteLength - acc.byteOffset;
-        if (elementSize > room || (v.count - 1) > (room - elementSize) / stride)
-            fail(name, "byteOffset " + std::to_string(acc.byteOffset) + " + (count " +
-                           std::to_string(v.count) + " - 1) × stride " + std::to_string(stride) +
-                           " + element size " + std::to_string(elementSize) +
-                           " exceeds the byteLength " + std::to_string(bv.byteLength) +
-                           " of bufferView " + std::to_string(acc.bufferView));
-    }
-    v.data = buffer.data.data() + bv.byteOffset + acc.byteOffset;
-    v.stride = stride;
-    return v;
-}
-
-double GltfLoader::component(const AccessorView& v, size_t element, int c) const {
-    if (!v.data) return 0.0;
-    const unsigned char* p = v.data + element * v.stride;
-    auto load = [&](auto tag) {
-        decltype(tag) x;
-        std::memcpy(&x, p + static_cast<size_t>(c) * sizeof(x), sizeof(x));
-        return x;
-    };
-    switch (v.componentType) {
-        case TINYGLTF_COMPONENT_TYPE_FLOAT:
-            return static_cast<double>(load(float{}));
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
-            double x = load(uint8_t{});
-            return v.normalized ? x / 255.0 : x;
-        }
-        case TINYGLTF_COMPONENT_TYPE_BYTE: {
-            double x = load(int8_t{});
-            return v.normalized ? std::max(x / 127.0, -1.0) : x;
-        }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-            double x = load(uint16_t{});
-            return v.normalized ? x / 65535.0 : x;
-        }
-        case TINYGLTF_COMPONENT_TYPE_SHORT: {
-            double x = load(int16_t{});
-            return v.normalized ? std::max(x / 32767.0, -1.0) : x;
-        }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-            return static_cast<double>(load(uint32_t{}));
-        default:
-            return 0.0;
-    }
-}
-
-std::vector<glm::vec4> GltfLoader::readVectors(int accessorIndex, const std::string& element,
-                                               int type, Components allowed) const {
-    AccessorView v = view(accessorIndex, element, type, allowed);
-    std::vector<glm::vec4> out(v.count, glm::vec4(0.0f));
-    for (size_t i = 0; i < v.count; ++i)
-        for (int c = 0; c < std::min(v.components, 4); ++c) {
-            double x = component(v, i, c);
-            if (!std::isfinite(x))
-                fail("accessor " + std::to_string(accessorIndex) + " (" + element + ")",
-                     "element " + std::to_string(i) + " component " + std::to_string(c) +
-                         " is not finite (" + std::to_string(x) + ")");
-            out[i][c] = static_cast<float>(x);
-        }
-    return out;
-}
-
-std::vector<uint32_t> GltfLoader::readIndices(int accessorIndex, const std::string& element) const {
-    AccessorView v = view(accessorIndex, element, TINYGLTF_TYPE_SCALAR, Components::UnsignedIndex);
-    std::vector<uint32_t> out(v.count);
-    for (size_t i = 0; i < v.count; ++i) out[i] = static_cast<uint32_t>(component(v, i, 0));
-    return out;
 }
 
 void GltfLoader::loadMaterials() {
@@ -1043,8 +441,8 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         fail(element, "Draco-compressed primitives are not supported (decode the file first)");
     auto pos = prim.attributes.find("POSITION");
     if (pos == prim.attributes.end()) fail(element, "has no POSITION attribute");
-    std::vector<glm::vec4> positions =
-        readVectors(pos->second, "POSITION of " + element, TINYGLTF_TYPE_VEC3, Components::Float);
+    std::vector<glm::vec4> positions = accessors_.readVectors(
+        pos->second, "POSITION of " + element, TINYGLTF_TYPE_VEC3, Components::Float);
 
     int material = defaultMaterial_;
     int texCoordSet = 0;
@@ -1063,9 +461,9 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
             log::warn(path_ + ": " + element + ": textured material but no TEXCOORD_" +
                       std::to_string(texCoordSet) + "; using (0,0)");
         else {
-            uvs = readVectors(uv->second,
-                              "TEXCOORD_" + std::to_string(texCoordSet) + " of " + element,
-                              TINYGLTF_TYPE_VEC2, Components::FloatOrUnsignedNormalized);
+            uvs = accessors_.readVectors(
+                uv->second, "TEXCOORD_" + std::to_string(texCoordSet) + " of " + element,
+                TINYGLTF_TYPE_VEC2, Components::FloatOrUnsignedNormalized);
             if (uvs.size() != positions.size())
                 fail(element, "TEXCOORD count " + std::to_string(uvs.size()) +
                                   " differs from POSITION count " +
@@ -1075,7 +473,7 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
 
     std::vector<uint32_t> indices;
     if (prim.indices >= 0) {
-        indices = readIndices(prim.indices, "indices of " + element);
+        indices = accessors_.readIndices(prim.indices, "indices of " + element);
         for (size_t i = 0; i < indices.size(); ++i)
             if (indices[i] >= positions.size())
                 fail("accessor " + std::to_string(prim.indices) + " (indices of " + element + ")",
@@ -1188,8 +586,8 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
                 track.interpolation = Interpolation::CubicSpline;
             else
                 fail(element, "unknown interpolation '" + clip(s.interpolation) + "'");
-            auto input = readVectors(s.input, "input of " + element, TINYGLTF_TYPE_SCALAR,
-                                     Components::Float);
+            auto input = accessors_.readVectors(s.input, "input of " + element,
+                                                TINYGLTF_TYPE_SCALAR, Components::Float);
             if (input.empty()) fail(element, "has no keyframes");
             for (size_t k = 0; k < input.size(); ++k) {
                 // Frame lists are made from the key span: it stays bounded.
@@ -1205,10 +603,10 @@ int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::st
                              std::to_string(input[k - 1].x));
                 track.timesSeconds.push_back(input[k].x);
             }
-            auto output =
-                readVectors(s.output, "output of " + element,
-                            track.isRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
-                            track.isRotation ? Components::FloatOrNormalized : Components::Float);
+            auto output = accessors_.readVectors(
+                s.output, "output of " + element,
+                track.isRotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
+                track.isRotation ? Components::FloatOrNormalized : Components::Float);
             size_t expected =
                 input.size() * (track.interpolation == Interpolation::CubicSpline ? 3 : 1);
             if (output.size() != expected)
@@ -1334,71 +732,6 @@ Scene GltfLoader::load() {
 }
 
 }  // namespace
-
-PunctualLight SceneLight::at(double tSeconds) const {
-    PunctualLight p = atRest;
-    glm::mat4 world = animation.worldFromLocalAt(tSeconds);
-    p.positionWorld = glm::vec3(world[3]);
-    glm::vec3 minusZ = -glm::vec3(world[2]);
-    if (glm::length(minusZ) > 0.0f) p.directionWorld = glm::normalize(minusZ);
-    return p;
-}
-
-std::vector<double> SceneLight::frameTimes(double fps) const {
-    std::vector<double> keys = animation.keyTimesSeconds();
-    if (keys.empty()) return {0.0};
-    if (fps <= 0.0) return keys;
-    std::vector<double> times;
-    double t0 = keys.front(), t1 = keys.back();
-    // Key times are float in glTF: allow a thousandth of a frame of rounding.
-    auto count = static_cast<size_t>(std::floor((t1 - t0) * fps + 1e-3)) + 1;
-    for (size_t i = 0; i < count; ++i) times.push_back(t0 + static_cast<double>(i) / fps);
-    return times;
-}
-
-glm::vec3 Scene::albedo(uint32_t tri, float b1, float b2) const {
-    const Material& m = materials[materialOfTriangle[tri]];
-    glm::vec3 a = m.baseColorFactor;
-    if (m.baseColorTexture >= 0) {
-        const glm::vec2* uv = &texcoords[3 * static_cast<size_t>(tri)];
-        glm::vec2 st = (1.0f - b1 - b2) * uv[0] + b1 * uv[1] + b2 * uv[2];
-        a *= textures[static_cast<size_t>(m.baseColorTexture)].sample(st);
-    }
-    return glm::min(a, glm::vec3(kMaxAlbedo));
-}
-
-const Camera& Scene::camera(const std::string& name) const {
-    if (cameras.empty())
-        throw SceneError(sourcePath, "cameras",
-                         "the scene has no perspective camera; give one with --camera \"eye=x,y,z "
-                         "target=x,y,z fov=DEG\"");
-    if (name.empty()) return cameras.front();
-    for (const auto& c : cameras)
-        if (c.name == name) return c;
-    std::string names;
-    for (const auto& c : cameras) names += (names.empty() ? "'" : ", '") + clip(c.name) + "'";
-    throw SceneError(sourcePath, "cameras",
-                     "no camera named '" + name + "' (the scene has " + names + ")");
-}
-
-const SceneLight& Scene::light(const std::string& name) const {
-    if (lights.empty())
-        throw SceneError(sourcePath, "KHR_lights_punctual",
-                         "the scene has no point or spot light; give one with --light \"pos=x,y,z "
-                         "[intensity=W/sr]\"");
-    std::string names;
-    for (const auto& l : lights) names += (names.empty() ? "'" : ", '") + clip(l.atRest.name) + "'";
-    if (name.empty()) {
-        if (lights.size() == 1) return lights.front();
-        throw SceneError(sourcePath, "KHR_lights_punctual",
-                         "the scene has " + std::to_string(lights.size()) + " lights (" + names +
-                             "); choose one by name with --light NAME");
-    }
-    for (const auto& l : lights)
-        if (l.atRest.name == name) return l;
-    throw SceneError(sourcePath, "KHR_lights_punctual",
-                     "no light named '" + name + "' (the scene has " + names + ")");
-}
 
 Scene loadGltf(const std::string& path, const LoadOptions& options) {
     return GltfLoader(path, options).load();

@@ -1,28 +1,8 @@
-// relume-bench-player: the player benchmarks of docs/benchmarks.md.
-//
-//  1. Combine throughput (bytes of RGBE per second, every tree weighted)
-//     next to a plain streaming read of the same mapped bytes in the same run
-//     (the machine's own limit), as a ratio; on caches that fit in the last-
-//     level cache and on ones that do not.
-//  2. The latency of one new arbitrary-light frame at 256×256 from 256 trees
-//     (the paper's interactive setting), split into visibility, direct and
-//     combine.
-//  3. Playback frames per second of the 100-key cornell-moving-light cache at
-//     300×300 (combine + direct; no files written).
-//  4. The progressive combine's first pass on the caches of 1 and 2: its time
-//     and its RMSE against the exact combine, and the weight fraction it read.
-//  5. Writing those 100 frames as multi-layer EXR (the player's layers and
-//     header), per compression, float and half, against the time to render
-//     them (--exr-only runs this section alone).
-//  6. --goal NAME=CACHE (repeatable; alone, nothing else runs): issue 11's
-//     rows on caches built beforehand (docs/benchmarks.md gives the commands):
-//     relume-compact's time and size, and for random lights the exact frame,
-//     the progressive first pass and the compact frame, with their errors
-//     against the exact one. The cache's compact part is rebuilt.
-// Caches are built with relume-precompute's library into --scratch and deleted.
+// The tables of relume-bench-player (tables.h).
+#include "tables.h"
+
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -40,19 +20,15 @@
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
+#include "relume/core/stopwatch.h"
 #include "relume/player/compact.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 
-namespace relume {
+namespace relume::bench_player {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 void build(const std::string& scenePath, const std::string& dir, const std::vector<Key>& keys,
            int w, int h, int threads) {
@@ -68,9 +44,9 @@ template <class F>
 double median(int repeats, F&& f) {
     std::vector<double> t;
     for (int i = 0; i < repeats; ++i) {
-        auto start = Clock::now();
+        Stopwatch start;
         f();
-        t.push_back(since(start));
+        t.push_back(start.seconds());
     }
     std::sort(t.begin(), t.end());
     return t[t.size() / 2];
@@ -121,12 +97,12 @@ void combineRow(const std::string& name, const std::string& dir, int threads) {
     // report the medians and the median of the per-pair ratios.
     std::vector<double> reads, combines, ratios;
     for (int i = 0; i < 9; ++i) {
-        auto t = Clock::now();
+        Stopwatch t;
         sink = sink + streamRead(reader, arena);
-        reads.push_back(since(t));
-        t = Clock::now();
+        reads.push_back(t.seconds());
+        t.restart();
         player.combine(w);
-        combines.push_back(since(t));
+        combines.push_back(t.seconds());
         ratios.push_back(reads.back() / combines.back());
     }
     auto med = [](std::vector<double> v) {
@@ -161,9 +137,9 @@ void progressiveRows(const std::string& name, const std::string& dir, int thread
     for (bool measured : {false, true}) {
         std::string importance = "first-hit albedo";
         if (measured) {
-            auto t = Clock::now();
+            Stopwatch t;
             player.setTreeEnergies(player.measureTreeEnergies());
-            importance = fmt::format("measured ({:.0f} ms once)", 1e3 * since(t));
+            importance = fmt::format("measured ({:.0f} ms once)", 1e3 * t.seconds());
         }
         Rng rng(11, 0);
         std::vector<double> exactMs;
@@ -207,7 +183,7 @@ void progressiveRows(const std::string& name, const std::string& dir, int thread
     }
 }
 
-// Section 6: issue 11's goals on one prebuilt cache.
+// Section 6: the compact part's goals on one prebuilt cache.
 struct LayerError {
     double relativeRmse = 0, meanError = 0;
 };
@@ -296,6 +272,8 @@ void goalRows(const std::string& name, const std::string& dir, int threads, doub
     std::fflush(stdout);
 }
 
+}  // namespace
+
 // Section 5: the 100 frames rendered once into memory (best of 3 passes
 // timed), then written as the player writes them, one after another on this
 // thread (best of 3), per compression and channel type.
@@ -312,7 +290,7 @@ void exrTable(const std::string& scenePath, const std::string& scratch, int thre
     player.render({keys[0]});
     double render = 1e30;
     for (int pass = 0; pass < 3; ++pass) {
-        auto start = Clock::now();
+        Stopwatch start;
         for (size_t k = 0; k < keys.size(); ++k) {
             Frame f = player.render({keys[k]});
             ImageRGB combined(player.width(), player.height());
@@ -320,7 +298,7 @@ void exrTable(const std::string& scenePath, const std::string& scratch, int thre
                 combined.pixels[i] = f.direct.pixels[i] + f.indirect.pixels[i];
             frames[k] = {std::move(combined), std::move(f.direct), std::move(f.indirect)};
         }
-        render = std::min(render, since(start));
+        render = std::min(render, start.seconds());
     }
     const std::string out = scratch + "/exr-frames";
     std::filesystem::create_directories(out);
@@ -349,7 +327,7 @@ void exrTable(const std::string& scenePath, const std::string& scratch, int thre
         uintmax_t bytes = 0;
         for (int rep = 0; rep < 3; ++rep) {
             bytes = 0;
-            auto start = Clock::now();
+            Stopwatch start;
             for (size_t k = 0; k < frames.size(); ++k) {
                 const std::string path = out + "/frame_" + std::to_string(k + 1) + ".exr";
                 writeExr(
@@ -361,7 +339,7 @@ void exrTable(const std::string& scenePath, const std::string& scratch, int thre
                     {r.compression, r.half});
                 bytes += std::filesystem::file_size(path);
             }
-            best = std::min(best, since(start));
+            best = std::min(best, start.seconds());
         }
         std::printf("| %s%s | %s | %d | %.2f s | %.2f | %.1f MiB | %.2f |\n",
                     exrCompressionName(r.compression),
@@ -376,188 +354,137 @@ void exrTable(const std::string& scenePath, const std::string& scratch, int thre
     std::filesystem::remove_all(dir);
 }
 
-}  // namespace
-}  // namespace relume
-
-int main(int argc, char** argv) {
-    using namespace relume;
-    return cli::guardedMain("relume-bench-player", [&] {
-        cli::Args args(
-            "relume-bench-player",
-            "Player benchmarks: combine vs streaming read, one-frame latency, playback rate.");
-        args.value("--shared", "DIR", "the shared scenes folder (default ../shared/scenes)");
-        args.value("--bundled", "FILE",
-                   "the bundled scene (default build/scenes/cornell-box.gltf)");
-        args.value("--threads", "T", "threads (default: all cores)");
-        args.value("--scratch", "DIR",
-                   "where caches are built and deleted (default /tmp/relume-bench-player)");
-        args.value("--large-trees-per-key", "N",
-                   "trees per key of the large cache (default 48: ~1.1 GiB, more than this "
-                   "machine's 480 MiB last-level cache)");
-        args.flag("--exr-only", "only the EXR writing table (section 4)");
-        args.value("--goal", "NAME=CACHE",
-                   "only issue 11's rows, on this prebuilt cache (repeatable; its compact part "
-                   "is rebuilt)",
-                   true);
-        args.value("--goal-tolerance", "T",
-                   "relume-compact --tolerance for the --goal rows (repeatable; default 0.01)",
-                   true);
-        if (!args.parse(argc, argv)) return 0;
-        if (args.has("--goal")) {
-            log::setVerbose(false);
-            std::vector<double> tolerances;
-            for (const std::string& t : args.all("--goal-tolerance"))
-                tolerances.push_back(parse::number(t, "--goal-tolerance"));
-            if (tolerances.empty()) tolerances.push_back(0.01);
-            const int goalThreads = static_cast<int>(
-                args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
-            std::printf(
-                "## Compact and progressive combine on large caches (%d threads; medians of 9 "
-                "random point lights in the keys' box; errors of the indirect layer against the "
-                "exact combine)\n\n"
-                "| cache | trees | RGBE | compact (of RGBE), mean rank | relume-compact | exact "
-                "frame ms (combine) | progressive pass 0 ms; RMSE / mean | compact frame ms "
-                "(combine) | compact RMSE / mean | compact mean error |\n"
-                "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
-                goalThreads);
-            for (const std::string& spec : args.all("--goal")) {
-                const size_t eq = spec.find('=');
-                if (eq == std::string::npos)
-                    throw UsageError("--goal", "expected NAME=CACHE, got '" + spec + "'");
-                for (double t : tolerances)
-                    goalRows(spec.substr(0, eq), spec.substr(eq + 1), goalThreads, t);
-            }
-            return 0;
-        }
-        const bool exrOnly = args.has("--exr-only");
-        log::setVerbose(false);
-        const int threads = static_cast<int>(
-            args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
-        const std::string shared = args.get("--shared", "../shared/scenes");
-        const std::string bundled = args.get("--bundled", "build/scenes/cornell-box.gltf");
-        const std::string scratch = args.get("--scratch", "/tmp/relume-bench-player");
-        std::filesystem::create_directories(scratch);
-        const std::string cornell = shared + "/cornell-moving-light/cornell-moving-light.gltf";
-        if (!exrOnly) {
-            Scene scene = loadGltf(bundled);
-
-            // 2. One new arbitrary-light frame at 256×256 from 256 trees (32 box keys × 8 trees).
-            const std::string interactive = scratch + "/interactive";
-            build(bundled, interactive,
-                  keysFromBox({0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f}, 32, 1, 8), 256, 256, threads);
-            // 1. Combine throughput on that cache and on a larger one.
-            const std::string large = scratch + "/large";
-            const auto largeTrees =
-                static_cast<uint32_t>(args.integer("--large-trees-per-key", 48, 1, 100000));
-            build(bundled, large,
-                  keysFromAnimation(scene.light(), scene.light().frameTimes(), largeTrees), 512,
-                  512, threads);
-            std::printf(
-                "## Combine vs streaming read of the same mapped bytes (%d threads, page cache "
-                "warm)\n\n",
-                threads);
-            std::printf(
-                "| cache | trees | RGBE bytes | streaming read | combine | combine / read (median "
-                "of 9 "
-                "alternating pairs) |\n| --- | --- | --- | --- | --- | --- |\n");
-            combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
-            combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees",
-                       large, threads);
-            // 4. The progressive combine on both caches.
-            std::printf(
-                "\n## Progressive combine, pass by pass, against the exact combine (%d threads, "
-                "medians of 9 random lights)\n\n",
-                threads);
-            std::printf(
-                "| cache | importance | pass | trees read | combine ms so far | weight read | "
-                "RMSE / mean |\n| --- | --- | --- | --- | --- | --- | --- |\n");
-            progressiveRows("bundled, 256×256, 32 box keys × 8 trees", interactive, threads,
-                            {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
-            progressiveRows("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees",
-                            large, threads, {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
-            std::filesystem::remove_all(large);
-
-            {
-                PlayerOptions o;
-                o.threads = threads;
-                CachePlayer player(interactive, o);
-                player.render({parseLightSpec(
-                    "pos=1,1.5,1")});  // first use: checksums verified, pages mapped
-                Rng rng(5, 0);
-                std::vector<FrameTiming> timings;
-                for (int i = 0; i < 21; ++i) {
-                    // A light anywhere in the keys' box, of any colour.
-                    PunctualLight l;
-                    l.positionWorld =
-                        glm::vec3(0.4f + 1.2f * rng.uniform(), 1.2f + 0.6f * rng.uniform(),
-                                  0.4f + 1.2f * rng.uniform());
-                    l.intensityWattsPerSr =
-                        glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
-                    timings.push_back(player.render({l}).timing);
-                }
-                std::sort(timings.begin(), timings.end(),
-                          [](const FrameTiming& a, const FrameTiming& b) {
-                              return a.visibility + a.direct + a.combine + a.coverage <
-                                     b.visibility + b.direct + b.combine + b.coverage;
-                          });
-                const FrameTiming& m = timings[timings.size() / 2];
-                std::printf(
-                    "\n## One new arbitrary-light frame, 256×256 from 256 trees (median of 21 "
-                    "random "
-                    "lights, %d threads), ms\n\n",
-                    threads);
-                std::printf(
-                    "| visibility | direct | combine | coverage | total |\n| --- | --- | --- | --- "
-                    "| "
-                    "--- |\n");
-                std::printf("| %.2f | %.2f | %.2f | %.2f | **%.2f** |\n", 1e3 * m.visibility,
-                            1e3 * m.direct, 1e3 * m.combine, 1e3 * m.coverage,
-                            1e3 * (m.visibility + m.direct + m.combine + m.coverage));
-            }
-            std::filesystem::remove_all(interactive);
-
-            // 3. The 100-key cornell-moving-light animation at 300×300.
-            if (std::filesystem::exists(cornell)) {
-                Scene c = loadGltf(cornell);
-                const std::string dir = scratch + "/cornell";
-                build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300,
-                      300, threads);
-                PlayerOptions o;
-                o.threads = threads;
-                CachePlayer player(dir, o);
-                std::vector<PunctualLight> keys = player.keyLights();
-                player.render({keys[0]});
-                double best = 1e30;
-                FrameTiming sum;
-                for (int pass = 0; pass < 3; ++pass) {
-                    FrameTiming s;
-                    auto start = Clock::now();
-                    for (const auto& k : keys) {
-                        FrameTiming t = player.render({k}).timing;
-                        s.visibility += t.visibility, s.direct += t.direct, s.combine += t.combine,
-                            s.coverage += t.coverage;
-                    }
-                    double seconds = since(start);
-                    if (seconds < best) best = seconds, sum = s;
-                }
-                double n = static_cast<double>(keys.size());
-                std::printf(
-                    "\n## Playback of the 100-key cornell-moving-light cache, 300×300 (%d threads, "
-                    "best of 3 passes)\n\n",
-                    threads);
-                std::printf(
-                    "| frames | visibility | direct | combine | coverage ms/frame | frames/s (no "
-                    "file "
-                    "writing) |\n| --- | --- | --- | --- | --- | --- |\n");
-                std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | **%.0f** |\n", keys.size(),
-                            1e3 * sum.visibility / n, 1e3 * sum.direct / n, 1e3 * sum.combine / n,
-                            1e3 * sum.coverage / n, n / best);
-                std::filesystem::remove_all(dir);
-            }
-        }  // !exrOnly
-
-        // 4. Writing the 100 frames of the cornell-moving-light animation.
-        if (std::filesystem::exists(cornell)) exrTable(cornell, scratch, threads);
-        return 0;
-    });
+void goalTable(const std::vector<std::string>& specs, const std::vector<double>& tolerances,
+               int threads) {
+    std::printf(
+        "## Compact and progressive combine on large caches (%d threads; medians of 9 "
+        "random point lights in the keys' box; errors of the indirect layer against the "
+        "exact combine)\n\n"
+        "| cache | trees | RGBE | compact (of RGBE), mean rank | relume-compact | exact "
+        "frame ms (combine) | progressive pass 0 ms; RMSE / mean | compact frame ms "
+        "(combine) | compact RMSE / mean | compact mean error |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        threads);
+    for (const std::string& spec : specs) {
+        const size_t eq = spec.find('=');
+        if (eq == std::string::npos)
+            throw UsageError("--goal", "expected NAME=CACHE, got '" + spec + "'");
+        for (double t : tolerances) goalRows(spec.substr(0, eq), spec.substr(eq + 1), threads, t);
+    }
 }
+
+void interactiveTables(const std::string& bundled, const std::string& scratch, int threads,
+                       uint32_t largeTrees) {
+    Scene scene = loadGltf(bundled);
+
+    // 2. One new arbitrary-light frame at 256×256 from 256 trees (32 box keys × 8 trees).
+    const std::string interactive = scratch + "/interactive";
+    build(bundled, interactive, keysFromBox({0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f}, 32, 1, 8), 256,
+          256, threads);
+    // 1. Combine throughput on that cache and on a larger one.
+    const std::string large = scratch + "/large";
+    build(bundled, large, keysFromAnimation(scene.light(), scene.light().frameTimes(), largeTrees),
+          512, 512, threads);
+    std::printf(
+        "## Combine vs streaming read of the same mapped bytes (%d threads, page cache "
+        "warm)\n\n",
+        threads);
+    std::printf(
+        "| cache | trees | RGBE bytes | streaming read | combine | combine / read (median "
+        "of 9 "
+        "alternating pairs) |\n| --- | --- | --- | --- | --- | --- |\n");
+    combineRow("bundled, 256×256, 32 box keys × 8 trees", interactive, threads);
+    combineRow("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large,
+               threads);
+    // 4. The progressive combine on both caches.
+    std::printf(
+        "\n## Progressive combine, pass by pass, against the exact combine (%d threads, "
+        "medians of 9 random lights)\n\n",
+        threads);
+    std::printf(
+        "| cache | importance | pass | trees read | combine ms so far | weight read | "
+        "RMSE / mean |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    progressiveRows("bundled, 256×256, 32 box keys × 8 trees", interactive, threads,
+                    {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
+    progressiveRows("bundled, 512×512, 24 keys × " + std::to_string(largeTrees) + " trees", large,
+                    threads, {0.4f, 1.2f, 0.4f}, {1.6f, 1.8f, 1.6f});
+    std::filesystem::remove_all(large);
+
+    {
+        PlayerOptions o;
+        o.threads = threads;
+        CachePlayer player(interactive, o);
+        player.render(
+            {parseLightSpec("pos=1,1.5,1")});  // first use: checksums verified, pages mapped
+        Rng rng(5, 0);
+        std::vector<FrameTiming> timings;
+        for (int i = 0; i < 21; ++i) {
+            // A light anywhere in the keys' box, of any colour.
+            PunctualLight l;
+            l.positionWorld = glm::vec3(0.4f + 1.2f * rng.uniform(), 1.2f + 0.6f * rng.uniform(),
+                                        0.4f + 1.2f * rng.uniform());
+            l.intensityWattsPerSr = glm::vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0f;
+            timings.push_back(player.render({l}).timing);
+        }
+        std::sort(timings.begin(), timings.end(), [](const FrameTiming& a, const FrameTiming& b) {
+            return a.visibility + a.direct + a.combine + a.coverage <
+                   b.visibility + b.direct + b.combine + b.coverage;
+        });
+        const FrameTiming& m = timings[timings.size() / 2];
+        std::printf(
+            "\n## One new arbitrary-light frame, 256×256 from 256 trees (median of 21 "
+            "random "
+            "lights, %d threads), ms\n\n",
+            threads);
+        std::printf(
+            "| visibility | direct | combine | coverage | total |\n| --- | --- | --- | --- "
+            "| "
+            "--- |\n");
+        std::printf("| %.2f | %.2f | %.2f | %.2f | **%.2f** |\n", 1e3 * m.visibility,
+                    1e3 * m.direct, 1e3 * m.combine, 1e3 * m.coverage,
+                    1e3 * (m.visibility + m.direct + m.combine + m.coverage));
+    }
+    std::filesystem::remove_all(interactive);
+}
+
+void playbackTable(const std::string& cornell, const std::string& scratch, int threads) {
+    if (std::filesystem::exists(cornell)) {
+        Scene c = loadGltf(cornell);
+        const std::string dir = scratch + "/cornell";
+        build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
+              threads);
+        PlayerOptions o;
+        o.threads = threads;
+        CachePlayer player(dir, o);
+        std::vector<PunctualLight> keys = player.keyLights();
+        player.render({keys[0]});
+        double best = 1e30;
+        FrameTiming sum;
+        for (int pass = 0; pass < 3; ++pass) {
+            FrameTiming s;
+            Stopwatch start;
+            for (const auto& k : keys) {
+                FrameTiming t = player.render({k}).timing;
+                s.visibility += t.visibility, s.direct += t.direct, s.combine += t.combine,
+                    s.coverage += t.coverage;
+            }
+            double seconds = start.seconds();
+            if (seconds < best) best = seconds, sum = s;
+        }
+        double n = static_cast<double>(keys.size());
+        std::printf(
+            "\n## Playback of the 100-key cornell-moving-light cache, 300×300 (%d threads, "
+            "best of 3 passes)\n\n",
+            threads);
+        std::printf(
+            "| frames | visibility | direct | combine | coverage ms/frame | frames/s (no "
+            "file "
+            "writing) |\n| --- | --- | --- | --- | --- | --- |\n");
+        std::printf("| %zu | %.2f | %.2f | %.2f | %.2f | **%.0f** |\n", keys.size(),
+                    1e3 * sum.visibility / n, 1e3 * sum.direct / n, 1e3 * sum.combine / n,
+                    1e3 * sum.coverage / n, n / best);
+        std::filesystem::remove_all(dir);
+    }
+}
+
+}  // namespace relume::bench_player

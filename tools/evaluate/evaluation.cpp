@@ -1,25 +1,6 @@
-// relume-evaluate: the paper's evaluation, reproducible. Writes a folder with
-// a Markdown report (report.md), PNG image strips and SVG plots:
-//
-//  A. Figures 4–6 of the paper: a 10-key animation with one tree per key,
-//     played without reuse and with reuse, next to a reference of 100 trees
-//     per key (no reuse); image strips and RMSE per frame.
-//  B. The 100-frame comparison at equal precompute time: independent sampling
-//     (no reuse), dependent sampling (no reuse, the same random numbers for
-//     every key) and reuse (the independent cache, combined with weights),
-//     one tree per key each, against a high-sample reference (many trees per
-//     key, combined with reuse); RMSE and flicker per frame, plotted (SVG); a table
-//     of means.
-//  C. The bias check: on three frames, the reuse estimate averaged over
-//     seeds, the high-sample no-reuse estimate and relume-reference's path-
-//     traced indirect layer.
-//  D. Final quality at equal time: relume-precompute --quality final's build
-//     of the whole animation, played and written, against relume-reference
-//     at high samples per pixel on a few frames, next to relume-reference's
-//     own error at lower sample counts and its times (equal-time.md).
-// Parts A–C compare the indirect layer (the direct layer is exact and
-// identical in every variant); part D the combined frame, and each layer.
-#include <chrono>
+// The paper's evaluation (evaluation.h): parts A–D and the report's text.
+#include "evaluation.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -35,6 +16,7 @@
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
+#include "relume/core/stopwatch.h"
 #include "relume/player/player.h"
 #include "relume/precompute/keys.h"
 #include "relume/precompute/precompute.h"
@@ -45,21 +27,10 @@
 #include "relume/tools/plot.h"
 #include "relume/tools/reference.h"
 
-namespace relume {
+namespace relume::evaluation {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-struct Context {
-    std::string scenePath, out, scratch;
-    Scene scene;
-    Camera camera;
-    int width = 96, height = 96, threads = 0;
-};
 
 // Builds a cache of `keys` and returns its precompute seconds.
 double build(const Context& c, const std::string& dir, const std::vector<Key>& keys, uint64_t seed,
@@ -70,11 +41,11 @@ double build(const Context& c, const std::string& dir, const std::vector<Key>& k
     s.quiet = true, s.syncToDisk = false;
     s.clampDistance = defaultClampDistance(c.scene);
     fs::remove_all(dir);
-    auto t = Clock::now();
+    Stopwatch t;
     BuildSettings recorded = recordedSettings(s, keys, c.scenePath);
     recorded.program = "relume-evaluate";
     runPrecompute(c.scene, c.camera, keys, s, dir, recorded, false);
-    return since(t);
+    return t.seconds();
 }
 
 std::vector<Key> withTrees(std::vector<Key> keys, uint32_t trees) {
@@ -235,14 +206,7 @@ ReferenceImage referenceFrame(const Context& c, const RayTracer& tracer, const s
     return r;
 }
 
-struct PartD {
-    int width = 300, height = 300;
-    std::vector<size_t> frames;  // 1-based; empty: first, middle, last
-    int referenceSpp = 16384;
-    std::vector<int> tracerSpp = {256, 1024, 4096};
-    std::string referenceDir;
-    std::string command;  // as run, for the report
-};
+}  // namespace
 
 // Part D: writes REPORT/equal-time.md.
 void equalTime(const Context& c, const PartD& d) {
@@ -272,9 +236,9 @@ void equalTime(const Context& c, const PartD& d) {
     BuildSettings recorded = recordedSettings(s, keys, c.scenePath);
     recorded.program = "relume-evaluate";
     recorded.directSamplesPerPixel = final.directSamplesPerPixel;
-    const auto start = Clock::now();
+    const Stopwatch start;
     runPrecompute(c.scene, c.camera, keys, s, cacheDir, recorded, false);
-    const double precomputeSeconds = since(start);
+    const double precomputeSeconds = start.seconds();
     std::vector<Frame> measured(frames.size());
     std::vector<std::vector<float>> measuredWeights(frames.size());
     {
@@ -293,7 +257,7 @@ void equalTime(const Context& c, const PartD& d) {
                 if (frames[i] == k + 1) measured[i] = std::move(f);
         }
     }
-    const double totalSeconds = since(start);
+    const double totalSeconds = start.seconds();
     const double playSeconds = totalSeconds - precomputeSeconds;
     // The indirect mean's standard error from the trees' spread (outside the
     // timing): the mean is Σ_s m_s, m_s = W(s)·e(s) / (3 · pixels), and a key's
@@ -413,264 +377,192 @@ void equalTime(const Context& c, const PartD& d) {
     std::printf("wrote %s/equal-time.md\n", c.out.c_str());
 }
 
-}  // namespace
-}  // namespace relume
-
-int main(int argc, char** argv) {
-    using namespace relume;
-    return cli::guardedMain("relume-evaluate", [&] {
-        cli::Args args("relume-evaluate",
-                       "The paper's evaluation on a scene with an animated light: writes "
-                       "REPORT/report.md, PNG image strips and SVG plots.");
-        args.positional("SCENE", "a glTF scene with an animated point light and a camera");
-        args.value("-o", "REPORT", "the folder to write (created)");
-        args.value("--resolution", "WxH", "image size (default 96x96)");
-        args.value("--frames", "F", "frames of the long comparison (default 100)");
-        args.value("--reference-trees", "N",
-                   "trees per key of the high-sample reference (default 64)");
-        args.value("--seeds", "S", "seeds averaged in the bias check (default 32)");
-        args.value("--threads", "T", "threads (default: all cores)");
-        args.flag("--no-path-tracer", "skip relume-reference in the bias check");
-        args.value("--parts", "LIST", "which parts to run: any of A,B,C,D (default all)");
-        args.value("--d-resolution", "WxH", "part D's image size (default 300x300)");
-        args.value("--d-frames", "LIST",
-                   "part D's frames, 1-based (default: the first, middle and last)");
-        args.value("--reference-spp", "N", "part D's reference samples per pixel (default 16384)");
-        args.value("--tracer-spp", "LIST",
-                   "part D's path-tracer rows, samples per pixel (default 256,1024,4096)");
-        args.value("--reference-dir", "DIR",
-                   "where part D keeps its reference frames and finds those of an earlier run "
-                   "(default REPORT/references)");
-        if (!args.parse(argc, argv)) return 0;
-        if (!args.has("-o")) throw UsageError("-o", "a report folder is required");
-        log::setVerbose(false);
-        Context c;
-        c.scenePath = args.positionals()[0];
-        c.out = args.get("-o");
-        c.scratch = c.out + "/caches";
-        if (args.has("--resolution")) parseResolution(args.get("--resolution"), c.width, c.height);
-        c.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
-        const auto frames = static_cast<size_t>(args.integer("--frames", 100, 3, 100000));
-        const auto refTrees =
-            static_cast<uint32_t>(args.integer("--reference-trees", 64, 2, 100000));
-        const int seeds = static_cast<int>(args.integer("--seeds", 32, 2, 1000));
-        auto listOf = [&](const char* flag, const std::string& text) {
-            std::vector<long> out;
-            std::stringstream in(text);
-            std::string item;
-            while (std::getline(in, item, ',')) {
-                char* end = nullptr;
-                const long v = std::strtol(item.c_str(), &end, 10);
-                if (item.empty() || *end != '\0' || v < 1 || v > 1000000)
-                    throw UsageError(flag,
-                                     "expected a comma-separated list of positive integers, "
-                                     "got '" +
-                                         text + "'");
-                out.push_back(v);
-            }
-            if (out.empty()) throw UsageError(flag, "expected at least one value");
-            return out;
-        };
-        std::string parts = args.has("--parts") ? args.get("--parts") : "A,B,C,D";
-        for (char ch : parts)
-            if (ch != ',' && (ch < 'A' || ch > 'D'))
-                throw UsageError("--parts", "expected letters among A,B,C,D, got '" + parts + "'");
-        auto runs = [&](char part) { return parts.find(part) != std::string::npos; };
-        PartD d;
-        if (args.has("--d-resolution"))
-            parseResolution(args.get("--d-resolution"), d.width, d.height);
-        if (args.has("--d-frames"))
-            for (long f : listOf("--d-frames", args.get("--d-frames")))
-                d.frames.push_back(static_cast<size_t>(f));
-        d.referenceSpp = static_cast<int>(args.integer("--reference-spp", 16384, 1, 1 << 20));
-        if (args.has("--tracer-spp")) {
-            d.tracerSpp.clear();
-            for (long v : listOf("--tracer-spp", args.get("--tracer-spp")))
-                d.tracerSpp.push_back(static_cast<int>(v));
-        }
-        d.referenceDir =
-            args.has("--reference-dir") ? args.get("--reference-dir") : c.out + "/references";
-        d.command = "relume-evaluate";
-        for (int i = 1; i < argc; ++i) d.command += std::string(" ") + argv[i];
-        fs::create_directories(c.scratch);
-        c.scene = loadGltf(c.scenePath);
-        c.camera = c.scene.camera();
-        const SceneLight& light = c.scene.light();
-        auto resampled = [&](size_t count) { return keysAlongAnimation(light, count, 1); };
-        std::ostringstream md;
-        md << "# relume evaluation: " << fs::path(c.scenePath).filename().string() << "\n\n"
-           << "Command: `relume-evaluate " << c.scenePath << " -o " << c.out << " --resolution "
-           << c.width << "x" << c.height << " --frames " << frames << " --reference-trees "
-           << refTrees << " --seeds " << seeds << "`. "
-           << "All errors are on the indirect layer (the direct layer is computed exactly on the "
-              "G-buffer in every "
-              "variant), in W/(sr·m²), at "
-           << c.width << "×" << c.height
-           << " with 1 G-buffer sample per pixel, split 10, the default clamp.\n\n";
-
-        if (runs('D')) equalTime(c, d);
-        if (!runs('A') && !runs('B') && !runs('C')) {
-            fs::remove_all(c.scratch);
-            return 0;
-        }
-        // ---- A. Figures 4–6: 10 keys.
-        if (runs('A')) {
-            std::printf("A: 10-key animation...\n");
-            auto keys = resampled(10);
-            build(c, c.scratch + "/a1", keys, 1, false);
-            build(c, c.scratch + "/a100", withTrees(keys, 100), 2, false);
-            auto noReuse = play(c.scratch + "/a1", c.threads, false);
-            auto reuse = play(c.scratch + "/a1", c.threads, true);
-            auto reference = play(c.scratch + "/a100", c.threads, false);
-            std::vector<size_t> all(10);
-            for (size_t i = 0; i < 10; ++i) all[i] = i;
-            strip(c.out + "/figure-4-6-strip.png", {noReuse, reuse, reference}, all);
-            auto r0 = rmsePerFrame(noReuse, reference), r1 = rmsePerFrame(reuse, reference);
-            md << "## A. The paper's figures 4–6: 10 keys, one tree per key\n\n"
-               << "![rows: no reuse, reuse, reference (100 trees per key, no reuse); columns: "
-                  "frames 1–10]"
-                  "(figure-4-6-strip.png)\n\nRows: without reuse, with reuse, the reference of 100 "
-                  "trees per key. "
-                  "One exposure for all.\n\n| frame | RMSE without reuse | RMSE with reuse | ratio "
-                  "|\n| --- | --- | --- | --- |\n";
-            for (size_t i = 0; i < 10; ++i)
-                md << "| " << i + 1 << " | " << sig4(r0[i]) << " | " << sig4(r1[i]) << " | "
-                   << sig4(r1[i] / r0[i]) << " |\n";
-            md << "| mean | " << sig4(mean(r0)) << " | " << sig4(mean(r1)) << " | **"
-               << sig4(mean(r1) / mean(r0)) << "** |\n\n";
-        }
-
-        // ---- B. 100 frames at equal precompute time.
-        if (runs('B')) {
-            std::printf("B: %zu-frame comparison...\n", frames);
-            auto keys = resampled(frames);
-            double tIndependent = build(c, c.scratch + "/b-ind", keys, 11, false);
-            double tDependent = build(c, c.scratch + "/b-dep", keys, 12, true);
-            double tReference =
-                build(c, c.scratch + "/b-ref", withTrees(keys, refTrees), 13, false);
-            auto independent = play(c.scratch + "/b-ind", c.threads, false);
-            auto dependent = play(c.scratch + "/b-dep", c.threads, false);
-            auto reuse = play(c.scratch + "/b-ind", c.threads, true);
-            // The reference combines all its trees with reuse: unbiased (part C
-            // checks it), and with refTrees × frames trees far less noisy than
-            // a no-reuse reference of refTrees per frame, whose own
-            // frame-to-frame noise would otherwise dominate the flicker.
-            auto reference = play(c.scratch + "/b-ref", c.threads, true);
-            fs::remove_all(c.scratch + "/b-ref");
-            auto ri = rmsePerFrame(independent, reference), rd = rmsePerFrame(dependent, reference),
-                 rr = rmsePerFrame(reuse, reference);
-            const FlickerSeries fi = flicker(independent, reference),
-                                fd = flicker(dependent, reference), fr = flicker(reuse, reference);
-            writeSvgLinePlot(
-                c.out + "/rmse-per-frame.svg",
-                variantPlot("RMSE per frame", "RMSE of the indirect layer", 1, ri, rd, rr));
-            writeSvgLinePlot(c.out + "/flicker-per-frame.svg",
-                             variantPlot("Flicker per frame", "mean |e(f) − e(f−1)|", 2,
-                                         fi.perFrame, fd.perFrame, fr.perFrame));
-            std::vector<size_t> some;
-            for (size_t i = 0; i < frames; i += std::max<size_t>(1, frames / 8)) some.push_back(i);
-            strip(c.out + "/comparison-strip.png", {independent, dependent, reuse, reference},
-                  some);
-            const double flI = fi.mean, flD = fd.mean, flR = fr.mean;
-            md << "## B. " << frames << " frames at equal precompute time\n\n"
-               << "One tree per key for every variant (independent and reuse share one cache; "
-                  "dependent sampling has its "
-                  "own, of the same size). Precompute seconds: independent "
-               << sig4(tIndependent) << ", dependent " << sig4(tDependent) << "; the reference ("
-               << refTrees << " trees per key, all " << refTrees * frames
-               << " trees combined with reuse, which part C checks for bias) " << sig4(tReference)
-               << ".\n\n"
-               << "| variant | mean RMSE | RMSE / independent | flicker | flicker / independent "
-                  "|\n| --- | --- | --- | --- | --- |\n"
-               << "| independent sampling | " << sig4(mean(ri)) << " | 1 | " << sig4(flI)
-               << " | 1 |\n"
-               << "| dependent sampling | " << sig4(mean(rd)) << " | " << sig4(mean(rd) / mean(ri))
-               << " | " << sig4(flD) << " | " << sig4(flD / flI) << " |\n"
-               << "| reuse | " << sig4(mean(rr)) << " | **" << sig4(mean(rr) / mean(ri)) << "** | "
-               << sig4(flR) << " | **" << sig4(flR / flI) << "** |\n\n"
-               << "Goals: reuse's RMSE at most a third of independent sampling's ("
-               << (mean(rr) / mean(ri) <= 1.0 / 3.0 ? "met" : "not met")
-               << "), its flicker at most a tenth (" << (flR / flI <= 0.1 ? "met" : "not met")
-               << ").\n\n"
-               << "![RMSE per frame](rmse-per-frame.svg)\n\n![flicker per "
-                  "frame](flicker-per-frame.svg)\n\n"
-               << "![rows: independent, dependent, reuse, reference](comparison-strip.png)\n\n"
-               << "Rows of the strip: independent, dependent, reuse, reference; every "
-               << std::max<size_t>(1, frames / 8) << "th frame.\n\n";
-        }
-
-        // ---- C. Bias check.
-        if (runs('C')) {
-            std::printf("C: bias check...\n");
-            auto keys = resampled(frames);
-            std::vector<size_t> checkFrames = {0, frames / 4, frames / 2};
-            std::vector<double> reuseMean(checkFrames.size(), 0.0),
-                reuseSquares(checkFrames.size(), 0.0), noReuseMean(checkFrames.size(), 0.0),
-                tracedMean(checkFrames.size(), 0.0);
-            auto energy = [](const ImageRGB& img) {
-                double s = 0;
-                for (const auto& p : img.pixels) s += static_cast<double>(p.x + p.y + p.z);
-                return s / (3.0 * static_cast<double>(img.pixels.size()));
-            };
-            for (int s = 0; s < seeds; ++s) {
-                build(c, c.scratch + "/c", keys, 100 + static_cast<uint64_t>(s), false);
-                PlayerOptions o;
-                o.threads = c.threads;
-                CachePlayer player(c.scratch + "/c", o);
-                auto lights = player.keyLights();
-                for (size_t i = 0; i < checkFrames.size(); ++i) {
-                    double e = energy(player.render({lights[checkFrames[i]]}).indirect);
-                    reuseMean[i] += e / seeds;
-                    reuseSquares[i] += e * e / seeds;
-                }
-            }
-            std::vector<Key> refKeys;
-            for (size_t f : checkFrames) refKeys.push_back(keys[f]);
-            build(c, c.scratch + "/c-ref", withTrees(refKeys, 400), 7, false);
-            {
-                PlayerOptions o;
-                o.threads = c.threads;
-                CachePlayer player(c.scratch + "/c-ref", o);
-                for (size_t i = 0; i < checkFrames.size(); ++i)
-                    noReuseMean[i] =
-                        energy(player.renderNoReuse(static_cast<uint32_t>(i)).indirect);
-            }
-            bool traced = !args.has("--no-path-tracer");
-            if (traced) {
-                RayTracer tracer(c.scene);
-                ReferenceSettings rs;
-                rs.width = c.width, rs.height = c.height, rs.samplesPerPixel = 256, rs.quiet = true,
-                rs.threads = c.threads;
-                for (size_t i = 0; i < checkFrames.size(); ++i)
-                    tracedMean[i] = energy(
-                        renderReference(c.scene, tracer, c.camera, keys[checkFrames[i]].light, rs)
-                            .indirect);
-            }
-            md << "## C. Bias check\n\nMean indirect radiance of the image: reuse (1 tree per key, "
-                  "averaged over "
-               << seeds
-               << " seeds, ± one standard error of that mean: single reuse estimates are "
-                  "heavy-tailed), no reuse (400 trees "
-                  "at that key), and relume-reference's path-traced indirect layer (256 spp; it "
-                  "has no clamp, which the VPL "
-                  "estimates have: the default clamp removes about 0.3 % in "
-                  "cornell-moving-light).\n\n"
-                  "| frame | reuse | no reuse | path tracer | reuse / no reuse | no reuse / path "
-                  "tracer |\n"
-                  "| --- | --- | --- | --- | --- | --- |\n";
-            for (size_t i = 0; i < checkFrames.size(); ++i) {
-                double se = std::sqrt(std::max(0.0, reuseSquares[i] - reuseMean[i] * reuseMean[i]) /
-                                      (seeds - 1));
-                md << "| " << checkFrames[i] + 1 << " | " << sig4(reuseMean[i]) << " ± " << sig4(se)
-                   << " | " << sig4(noReuseMean[i]) << " | " << (traced ? sig4(tracedMean[i]) : "—")
-                   << " | " << sig4(reuseMean[i] / noReuseMean[i]) << " | "
-                   << (traced ? sig4(noReuseMean[i] / tracedMean[i]) : "—") << " |\n";
-            }
-            md << "\n";
-        }
-        fs::remove_all(c.scratch);
-        writeFileAtomically(c.out + "/report.md", md.str());  // never through a link there
-        std::printf("wrote %s/report.md\n", c.out.c_str());
-        return 0;
-    });
+std::vector<long> positiveList(const char* flag, const std::string& text) {
+    std::vector<long> out;
+    std::stringstream in(text);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        char* end = nullptr;
+        const long v = std::strtol(item.c_str(), &end, 10);
+        if (item.empty() || *end != '\0' || v < 1 || v > 1000000)
+            throw UsageError(flag,
+                             "expected a comma-separated list of positive integers, "
+                             "got '" +
+                                 text + "'");
+        out.push_back(v);
+    }
+    if (out.empty()) throw UsageError(flag, "expected at least one value");
+    return out;
 }
+
+namespace {
+
+// `count` keys spread evenly along the light's animation, one tree each.
+std::vector<Key> keysAlong(const SceneLight& light, size_t count) {
+    return keysAlongAnimation(light, count, 1);
+}
+
+}  // namespace
+
+void writeReportHeader(const Context& c, size_t frames, uint32_t refTrees, int seeds,
+                       std::ostream& md) {
+    md << "# relume evaluation: " << fs::path(c.scenePath).filename().string() << "\n\n"
+       << "Command: `relume-evaluate " << c.scenePath << " -o " << c.out << " --resolution "
+       << c.width << "x" << c.height << " --frames " << frames << " --reference-trees " << refTrees
+       << " --seeds " << seeds << "`. "
+       << "All errors are on the indirect layer (the direct layer is computed exactly on the "
+          "G-buffer in every "
+          "variant), in W/(sr·m²), at "
+       << c.width << "×" << c.height
+       << " with 1 G-buffer sample per pixel, split 10, the default clamp.\n\n";
+}
+
+void figures(const Context& c, const SceneLight& light, std::ostream& md) {
+    std::printf("A: 10-key animation...\n");
+    auto keys = keysAlong(light, 10);
+    build(c, c.scratch + "/a1", keys, 1, false);
+    build(c, c.scratch + "/a100", withTrees(keys, 100), 2, false);
+    auto noReuse = play(c.scratch + "/a1", c.threads, false);
+    auto reuse = play(c.scratch + "/a1", c.threads, true);
+    auto reference = play(c.scratch + "/a100", c.threads, false);
+    std::vector<size_t> all(10);
+    for (size_t i = 0; i < 10; ++i) all[i] = i;
+    strip(c.out + "/figure-4-6-strip.png", {noReuse, reuse, reference}, all);
+    auto r0 = rmsePerFrame(noReuse, reference), r1 = rmsePerFrame(reuse, reference);
+    md << "## A. The paper's figures 4–6: 10 keys, one tree per key\n\n"
+       << "![rows: no reuse, reuse, reference (100 trees per key, no reuse); columns: "
+          "frames 1–10]"
+          "(figure-4-6-strip.png)\n\nRows: without reuse, with reuse, the reference of 100 "
+          "trees per key. "
+          "One exposure for all.\n\n| frame | RMSE without reuse | RMSE with reuse | ratio "
+          "|\n| --- | --- | --- | --- |\n";
+    for (size_t i = 0; i < 10; ++i)
+        md << "| " << i + 1 << " | " << sig4(r0[i]) << " | " << sig4(r1[i]) << " | "
+           << sig4(r1[i] / r0[i]) << " |\n";
+    md << "| mean | " << sig4(mean(r0)) << " | " << sig4(mean(r1)) << " | **"
+       << sig4(mean(r1) / mean(r0)) << "** |\n\n";
+}
+
+void equalPrecomputeTime(const Context& c, const SceneLight& light, size_t frames,
+                         uint32_t refTrees, std::ostream& md) {
+    std::printf("B: %zu-frame comparison...\n", frames);
+    auto keys = keysAlong(light, frames);
+    double tIndependent = build(c, c.scratch + "/b-ind", keys, 11, false);
+    double tDependent = build(c, c.scratch + "/b-dep", keys, 12, true);
+    double tReference = build(c, c.scratch + "/b-ref", withTrees(keys, refTrees), 13, false);
+    auto independent = play(c.scratch + "/b-ind", c.threads, false);
+    auto dependent = play(c.scratch + "/b-dep", c.threads, false);
+    auto reuse = play(c.scratch + "/b-ind", c.threads, true);
+    // The reference combines all its trees with reuse: unbiased (part C
+    // checks it), and with refTrees × frames trees far less noisy than
+    // a no-reuse reference of refTrees per frame, whose own
+    // frame-to-frame noise would otherwise dominate the flicker.
+    auto reference = play(c.scratch + "/b-ref", c.threads, true);
+    fs::remove_all(c.scratch + "/b-ref");
+    auto ri = rmsePerFrame(independent, reference), rd = rmsePerFrame(dependent, reference),
+         rr = rmsePerFrame(reuse, reference);
+    const FlickerSeries fi = flicker(independent, reference), fd = flicker(dependent, reference),
+                        fr = flicker(reuse, reference);
+    writeSvgLinePlot(c.out + "/rmse-per-frame.svg",
+                     variantPlot("RMSE per frame", "RMSE of the indirect layer", 1, ri, rd, rr));
+    writeSvgLinePlot(c.out + "/flicker-per-frame.svg",
+                     variantPlot("Flicker per frame", "mean |e(f) − e(f−1)|", 2, fi.perFrame,
+                                 fd.perFrame, fr.perFrame));
+    std::vector<size_t> some;
+    for (size_t i = 0; i < frames; i += std::max<size_t>(1, frames / 8)) some.push_back(i);
+    strip(c.out + "/comparison-strip.png", {independent, dependent, reuse, reference}, some);
+    const double flI = fi.mean, flD = fd.mean, flR = fr.mean;
+    md << "## B. " << frames << " frames at equal precompute time\n\n"
+       << "One tree per key for every variant (independent and reuse share one cache; "
+          "dependent sampling has its "
+          "own, of the same size). Precompute seconds: independent "
+       << sig4(tIndependent) << ", dependent " << sig4(tDependent) << "; the reference ("
+       << refTrees << " trees per key, all " << refTrees * frames
+       << " trees combined with reuse, which part C checks for bias) " << sig4(tReference)
+       << ".\n\n"
+       << "| variant | mean RMSE | RMSE / independent | flicker | flicker / independent "
+          "|\n| --- | --- | --- | --- | --- |\n"
+       << "| independent sampling | " << sig4(mean(ri)) << " | 1 | " << sig4(flI) << " | 1 |\n"
+       << "| dependent sampling | " << sig4(mean(rd)) << " | " << sig4(mean(rd) / mean(ri)) << " | "
+       << sig4(flD) << " | " << sig4(flD / flI) << " |\n"
+       << "| reuse | " << sig4(mean(rr)) << " | **" << sig4(mean(rr) / mean(ri)) << "** | "
+       << sig4(flR) << " | **" << sig4(flR / flI) << "** |\n\n"
+       << "Goals: reuse's RMSE at most a third of independent sampling's ("
+       << (mean(rr) / mean(ri) <= 1.0 / 3.0 ? "met" : "not met")
+       << "), its flicker at most a tenth (" << (flR / flI <= 0.1 ? "met" : "not met") << ").\n\n"
+       << "![RMSE per frame](rmse-per-frame.svg)\n\n![flicker per "
+          "frame](flicker-per-frame.svg)\n\n"
+       << "![rows: independent, dependent, reuse, reference](comparison-strip.png)\n\n"
+       << "Rows of the strip: independent, dependent, reuse, reference; every "
+       << std::max<size_t>(1, frames / 8) << "th frame.\n\n";
+}
+
+void biasCheck(const Context& c, const SceneLight& light, size_t frames, int seeds, bool pathTracer,
+               std::ostream& md) {
+    std::printf("C: bias check...\n");
+    auto keys = keysAlong(light, frames);
+    std::vector<size_t> checkFrames = {0, frames / 4, frames / 2};
+    std::vector<double> reuseMean(checkFrames.size(), 0.0), reuseSquares(checkFrames.size(), 0.0),
+        noReuseMean(checkFrames.size(), 0.0), tracedMean(checkFrames.size(), 0.0);
+    auto energy = [](const ImageRGB& img) {
+        double s = 0;
+        for (const auto& p : img.pixels) s += static_cast<double>(p.x + p.y + p.z);
+        return s / (3.0 * static_cast<double>(img.pixels.size()));
+    };
+    for (int s = 0; s < seeds; ++s) {
+        build(c, c.scratch + "/c", keys, 100 + static_cast<uint64_t>(s), false);
+        PlayerOptions o;
+        o.threads = c.threads;
+        CachePlayer player(c.scratch + "/c", o);
+        auto lights = player.keyLights();
+        for (size_t i = 0; i < checkFrames.size(); ++i) {
+            double e = energy(player.render({lights[checkFrames[i]]}).indirect);
+            reuseMean[i] += e / seeds;
+            reuseSquares[i] += e * e / seeds;
+        }
+    }
+    std::vector<Key> refKeys;
+    for (size_t f : checkFrames) refKeys.push_back(keys[f]);
+    build(c, c.scratch + "/c-ref", withTrees(refKeys, 400), 7, false);
+    {
+        PlayerOptions o;
+        o.threads = c.threads;
+        CachePlayer player(c.scratch + "/c-ref", o);
+        for (size_t i = 0; i < checkFrames.size(); ++i)
+            noReuseMean[i] = energy(player.renderNoReuse(static_cast<uint32_t>(i)).indirect);
+    }
+    const bool traced = pathTracer;
+    if (traced) {
+        RayTracer tracer(c.scene);
+        ReferenceSettings rs;
+        rs.width = c.width, rs.height = c.height, rs.samplesPerPixel = 256, rs.quiet = true,
+        rs.threads = c.threads;
+        for (size_t i = 0; i < checkFrames.size(); ++i)
+            tracedMean[i] =
+                energy(renderReference(c.scene, tracer, c.camera, keys[checkFrames[i]].light, rs)
+                           .indirect);
+    }
+    md << "## C. Bias check\n\nMean indirect radiance of the image: reuse (1 tree per key, "
+          "averaged over "
+       << seeds
+       << " seeds, ± one standard error of that mean: single reuse estimates are "
+          "heavy-tailed), no reuse (400 trees "
+          "at that key), and relume-reference's path-traced indirect layer (256 spp; it "
+          "has no clamp, which the VPL "
+          "estimates have: the default clamp removes about 0.3 % in "
+          "cornell-moving-light).\n\n"
+          "| frame | reuse | no reuse | path tracer | reuse / no reuse | no reuse / path "
+          "tracer |\n"
+          "| --- | --- | --- | --- | --- | --- |\n";
+    for (size_t i = 0; i < checkFrames.size(); ++i) {
+        double se =
+            std::sqrt(std::max(0.0, reuseSquares[i] - reuseMean[i] * reuseMean[i]) / (seeds - 1));
+        md << "| " << checkFrames[i] + 1 << " | " << sig4(reuseMean[i]) << " ± " << sig4(se)
+           << " | " << sig4(noReuseMean[i]) << " | " << (traced ? sig4(tracedMean[i]) : "—")
+           << " | " << sig4(reuseMean[i] / noReuseMean[i]) << " | "
+           << (traced ? sig4(noReuseMean[i] / tracedMean[i]) : "—") << " |\n";
+    }
+    md << "\n";
+}
+
+}  // namespace relume::evaluation

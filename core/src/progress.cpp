@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "relume/core/cli.h"
+#include "relume/core/stopwatch.h"
 
 namespace relume {
 
@@ -12,27 +13,25 @@ Progress::Progress(std::string label, uint64_t total, std::string unit, bool qui
       total_(total),
       quiet_(quiet),
       terminal_(cli::stderrIsTerminal()),
-      start_(std::chrono::steady_clock::now()),
-      lastDraw_(start_) {}
+      lastDraw_(start_.started()) {}
 
 Progress::~Progress() {
     finish();
 }
 
 double Progress::elapsedSeconds() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    return start_.seconds();
 }
 
 void Progress::advance(uint64_t units) {
     done_ += units;
     if (quiet_) return;
-    auto now = std::chrono::steady_clock::now();
     // Redraw at most 10×/s on a terminal, every 5 s in a log.
     double interval = terminal_ ? 0.1 : 5.0;
-    if (std::chrono::duration<double>(now - lastDraw_).count() < interval) return;
+    if (lastDraw_.seconds() < interval) return;
     std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
     if (!lock.owns_lock() || finished_) return;
-    lastDraw_ = now;
+    lastDraw_.restart();
     draw(false);
 }
 

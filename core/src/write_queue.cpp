@@ -1,6 +1,6 @@
 #include "relume/core/write_queue.h"
 
-#include <chrono>
+#include "relume/core/stopwatch.h"
 
 namespace relume {
 
@@ -34,9 +34,9 @@ void WriteQueue::push(std::function<void()> job) {
         return;
     }
     std::unique_lock<std::mutex> lock(mutex_);
-    auto start = std::chrono::steady_clock::now();
+    const Stopwatch wait;
     changed_.wait(lock, [&] { return failure_ || jobs_.size() < capacity_; });
-    waited_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    waited_ += wait.seconds();
     rethrowIfFailed();
     jobs_.push_back(std::move(job));
     lock.unlock();
@@ -45,14 +45,14 @@ void WriteQueue::push(std::function<void()> job) {
 
 void WriteQueue::finish() {
     if (capacity_ > 0) {
-        auto start = std::chrono::steady_clock::now();
+        const Stopwatch wait;
         {
             std::lock_guard<std::mutex> lock(mutex_);
             closing_ = true;
         }
         changed_.notify_all();
         if (thread_.joinable()) thread_.join();
-        waited_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        waited_ += wait.seconds();
     }
     rethrowIfFailed();
 }

@@ -20,7 +20,6 @@
 // Absolute numbers drift on shared machines; compare rows of one run.
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -38,16 +37,12 @@
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/cache_format/writer.h"
+#include "relume/core/stopwatch.h"
 
 using namespace relume::cache;
+using relume::Stopwatch;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double secondsSince(Clock::time_point start) {
-    return std::chrono::duration<double>(Clock::now() - start).count();
-}
 
 std::string statusField(const char* field) {
     std::ifstream in("/proc/self/status");
@@ -134,7 +129,7 @@ int merge(const Args& args) {
         KeyRecord{{0, 1, 0}, {0, -1, 0}, 0, trees, 0, 0, 0.0795774715f, {1, 1, 1}, 0, 0});
     std::vector<std::string> dirs;
     std::filesystem::create_directories(out);
-    const auto writeStart = Clock::now();
+    const Stopwatch writeStart;
     uint64_t state = 1, bytes = 0;
     std::vector<uint8_t> chunk(kChunkBytes);
     for (uint32_t k = 0; k < shards; ++k) {
@@ -159,13 +154,13 @@ int merge(const Args& args) {
         }
         writer.commit();
     }
-    const double writeSeconds = secondsSince(writeStart);
+    const double writeSeconds = writeStart.seconds();
     auto timed = [&](const std::string& to, bool copying) {
         MergeOptions options;
         options.copy = copying;
-        const auto start = Clock::now();
+        const Stopwatch start;
         const MergeReport r = CacheWriter::mergeShards(dirs, to, options);
-        const double seconds = secondsSince(start);
+        const double seconds = start.seconds();
         return std::make_pair(r, seconds);
     };
     const auto [linked, linkSeconds] = timed(out + "/merged", false);
@@ -208,7 +203,7 @@ int make(const Args& args) {
                        TreeRecord{0, 0, {0, 0, 0}, {0, 1, 0}, {0.5f, 0.5f, 0.5f}, 0, 1.0, 0});
     std::vector<GBufferSample> gbuffer(uint64_t{width} * height);
     WriterOptions options;  // default 4 GiB segments, fsync on commit
-    const auto start = Clock::now();
+    const Stopwatch start;
     CacheWriter writer =
         CacheWriter::create(out, setup, std::move(gbuffer), std::move(layer), options);
     std::vector<uint8_t> chunk(kChunkBytes);
@@ -225,7 +220,7 @@ int make(const Args& args) {
         writer.endTile();
     }
     writer.commit();
-    const double seconds = secondsSince(start);
+    const double seconds = start.seconds();
     std::printf("| cache | tiles | trees | chunks | GiB | seconds | MB/s written |\n");
     std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n");
     std::printf("| %s | %u | %u | %llu | %.2f | %.1f | %.0f |\n", out.c_str(), tiles, trees,
@@ -263,7 +258,7 @@ struct Timed {
 // One full combine of every tile with `threads` threads.
 Timed combinePass(const CacheReader& reader, const std::vector<float>& weights, unsigned threads,
                   bool release = false) {
-    const auto start = Clock::now();
+    const Stopwatch start;
     std::atomic<uint32_t> nextTile{0};
     std::vector<uint64_t> chunks(threads, 0);
     std::vector<double> sums(threads, 0.0);
@@ -273,7 +268,7 @@ Timed combinePass(const CacheReader& reader, const std::vector<float>& weights, 
             [&, t] { sums[t] = combineTiles(reader, weights, nextTile, release, &chunks[t]); });
     }
     for (auto& th : pool) th.join();
-    Timed result{secondsSince(start), 0};
+    Timed result{start.seconds(), 0};
     for (uint64_t c : chunks) result.chunks += c;
     if (sums[0] == -1.0) std::printf("(impossible)\n");
     return result;
@@ -292,7 +287,7 @@ void evictFromPageCache(const std::vector<std::string>& files) {
 }
 
 double catFiles(const std::vector<std::string>& files) {
-    const auto start = Clock::now();
+    const Stopwatch start;
     const pid_t pid = ::fork();
     if (pid == 0) {
         const int devnull = ::open("/dev/null", O_WRONLY);
@@ -306,15 +301,15 @@ double catFiles(const std::vector<std::string>& files) {
     int status = 0;
     ::waitpid(pid, &status, 0);
     if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) throw std::runtime_error("cat failed");
-    return secondsSince(start);
+    return start.seconds();
 }
 
 double memoryRead(uint64_t bytes) {
     std::vector<uint64_t> buffer(bytes / 8, 1);
     uint64_t sum = 0;
-    const auto start = Clock::now();
+    const Stopwatch start;
     for (uint64_t v : buffer) sum += v;
-    const double seconds = secondsSince(start);
+    const double seconds = start.seconds();
     if (sum == 42) std::printf("(impossible)\n");
     return seconds;
 }
@@ -349,9 +344,9 @@ int combine(const Args& args) {
                 // frame costs a new process); the second is a player's next frame.
                 ReaderOptions options;
                 options.verifyChecksums = verify;
-                const auto start = Clock::now();
+                const Stopwatch start;
                 const CacheReader reader(cache, options);
-                const double openSeconds = secondsSince(start);
+                const double openSeconds = start.seconds();
                 const std::vector<float> weights = treeWeights(reader.trees().size());
                 const Timed first = combinePass(reader, weights, t);
                 const Timed second = combinePass(reader, weights, t);
@@ -373,10 +368,10 @@ int combine(const Args& args) {
         if (pid == 0) {
             ReaderOptions options;
             options.verifyChecksums = false;
-            const auto start = Clock::now();
+            const Stopwatch start;
             const CacheReader reader(cache, options);
             combinePass(reader, treeWeights(reader.trees().size()), threads, true);
-            const double seconds = secondsSince(start);
+            const double seconds = start.seconds();
             row("combine, " + std::to_string(threads) +
                     " thread(s), open + pass, releaseTile "
                     "after each (VmHWM " +
@@ -396,11 +391,11 @@ int combine(const Args& args) {
         evictFromPageCache(files);
         ReaderOptions options;
         options.verifyChecksums = false;
-        const auto start = Clock::now();
+        const Stopwatch start;
         const CacheReader reader(cache, options);
         const Timed first = combinePass(reader, treeWeights(reader.trees().size()), threads);
         row("cold: combine, " + std::to_string(threads) + " thread(s), open + pass (from disk)",
-            secondsSince(start), cat);
+            start.seconds(), cat);
         (void)first;
     }
     const uint64_t ram = uint64_t{1} << 30;
@@ -420,13 +415,13 @@ int openOneTile(const Args& args) {
         evictFromPageCache(files);
     }
     const std::string before = statusField("VmRSS:");
-    const auto start = Clock::now();
+    const Stopwatch start;
     const CacheReader reader(cache);
-    const double openSeconds = secondsSince(start);
+    const double openSeconds = start.seconds();
     const std::string afterOpen = statusField("VmRSS:");
     const std::vector<float> weights = treeWeights(reader.trees().size());
     std::vector<float> acc(3 * kPixelsPerTile, 0.0f);
-    const auto combineStart = Clock::now();
+    const Stopwatch combineStart;
     uint64_t chunks = 0;
     for (const TileRun& run : reader.tile(tile)) {
         for (uint32_t i = 0; i < run.chunkCount; ++i) {
@@ -434,7 +429,7 @@ int openOneTile(const Args& args) {
         }
         chunks += run.chunkCount;
     }
-    const double combineSeconds = secondsSince(combineStart);
+    const double combineSeconds = combineStart.seconds();
     std::printf(
         "| cache | on disk GiB | tiles | trees | tile %u chunks | open s | combine s | VmRSS start "
         "| VmRSS after open | VmRSS after combine | VmHWM |\n",

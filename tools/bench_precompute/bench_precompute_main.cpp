@@ -10,7 +10,6 @@
 //     seconds per phase, writing a real cache.
 //  3. The bias of the default clamp: the indirect image's mean with and
 //     without it (many trees, no reuse).
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -23,6 +22,7 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
+#include "relume/core/stopwatch.h"
 #include "relume/precompute/gather.h"
 #include "relume/precompute/precompute.h"
 #include "relume/precompute/trees.h"
@@ -32,11 +32,6 @@
 
 namespace relume {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 struct Setup {
     std::string name;
@@ -51,9 +46,9 @@ template <class F>
 double bestOf(int repeats, F&& f) {
     double best = 1e30;
     for (int i = 0; i < repeats; ++i) {
-        auto t = Clock::now();
+        Stopwatch t;
         f();
-        best = std::min(best, since(t));
+        best = std::min(best, t.seconds());
     }
     return best;
 }

@@ -7,7 +7,6 @@
 // own limit for this cache. Exits 1 when any request failed.
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <mutex>
 #include <random>
@@ -21,10 +20,10 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
+#include "relume/core/stopwatch.h"
 #include "relume/player/view.h"
 
 using namespace relume;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 
@@ -90,13 +89,11 @@ int main(int argc, char** argv) {
             const int n = 8;
             for (int i = 0; i < n; ++i) {
                 FrameRequest r = server.parseFrameRequest(body(rng));
-                const auto t0 = Clock::now();
+                Stopwatch phase;
                 ViewServer::Rendered f = server.render(r);
-                const auto t1 = Clock::now();
+                renderMs += 1e3 * phase.lap() / n;
                 (void)encodePngPreview(f.image, 0.0f);
-                const auto t2 = Clock::now();
-                renderMs += 1e3 * std::chrono::duration<double>(t1 - t0).count() / n;
-                pngMs += 1e3 * std::chrono::duration<double>(t2 - t1).count() / n;
+                pngMs += 1e3 * phase.lap() / n;
             }
             directMs = renderMs + pngMs;
         }
@@ -105,8 +102,7 @@ int main(int argc, char** argv) {
         std::mutex mutex;
         std::vector<Sample> samples;
         std::vector<std::string> errors;
-        const auto start = Clock::now();
-        const auto deadline = start + std::chrono::duration<double>(seconds);
+        const Stopwatch start;
         std::vector<std::thread> threads;
         for (int c = 0; c < clients; ++c)
             threads.emplace_back([&, c] {
@@ -114,11 +110,11 @@ int main(int argc, char** argv) {
                 client.set_read_timeout(60, 0);
                 std::mt19937_64 rng(seed + static_cast<uint64_t>(c) * 7919u);
                 std::vector<Sample> mine;
-                while (Clock::now() < deadline && issued.fetch_add(1) < maxRequests) {
+                while (start.seconds() < seconds && issued.fetch_add(1) < maxRequests) {
                     const std::string b = body(rng);
-                    const auto t = Clock::now();
+                    const Stopwatch request;
                     auto res = client.Post("/api/frame", b, "application/json");
-                    const double ms = 1e3 * std::chrono::duration<double>(Clock::now() - t).count();
+                    const double ms = request.milliseconds();
                     const bool ok = res && res->status == 200 &&
                                     res->get_header_value("Content-Type") == "image/png" &&
                                     res->body.size() > 8;
@@ -136,7 +132,7 @@ int main(int argc, char** argv) {
                 samples.insert(samples.end(), mine.begin(), mine.end());
             });
         for (auto& t : threads) t.join();
-        const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+        const double wall = start.seconds();
         server.stop();
         serving.join();
 

@@ -1,9 +1,9 @@
 // relume-inspect: info, verify, trees, thumbs, coverage and export-vdb on a
 // cache (inspect.h; docs/inspect.md). OpenVDB code is in vdb_io.cpp.
 #include "relume/tools/inspect.h"
+#include "relume/core/stopwatch.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -304,10 +304,9 @@ std::vector<TreeStats> treeStats(const cache::CacheReader& reader) {
 namespace {
 
 int runVerify(const std::string& dir, bool asJson) {
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     const cache::VerifyReport v = cache::verify(dir);
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds = start.seconds();
     if (asJson) {
         json j = {{"cache", dir},
                   {"intact", v.intact()},
@@ -598,7 +597,7 @@ int runCoverage(const std::string& dir, const cli::Args& args) {
     grid.voxelSize = voxel;
     grid.nx = n[0], grid.ny = n[1], grid.nz = n[2];
     grid.values.assign(static_cast<size_t>(n[0]) * n[1] * n[2], 0.0f);
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     tbb::task_arena arena(options.threads > 0 ? options.threads
                                               : tbb::this_task_arena::max_concurrency());
     arena.execute([&] {
@@ -617,8 +616,7 @@ int runCoverage(const std::string& dir, const cli::Args& args) {
                 }
             });
     });
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds = start.seconds();
     grid.metadata = {{"relume:cache", dir},
                      {"relume:quantity",
                       "coverage: fraction of the power of an isotropic point light at the voxel "

@@ -1,8 +1,8 @@
 #include "relume/tools/reference.h"
+#include "relume/core/stopwatch.h"
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <numeric>
 
 #include <tbb/blocked_range.h>
@@ -67,7 +67,7 @@ ReferenceImage renderReference(const Scene& scene, const RayTracer& tracer, cons
     out.direct = ImageRGB(s.width, s.height);
     out.indirect = ImageRGB(s.width, s.height);
     out.combined = ImageRGB(s.width, s.height);
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     std::atomic<uint64_t> totalRays{0};
     const auto spp = static_cast<uint32_t>(s.samplesPerPixel);
     const float invSpp = 1.0f / static_cast<float>(spp);
@@ -114,7 +114,7 @@ ReferenceImage renderReference(const Scene& scene, const RayTracer& tracer, cons
     progress.finish();
     out.cameraRays = static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height) * spp;
     out.raysTraced = totalRays.load();
-    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    out.seconds = start.seconds();
     return out;
 }
 

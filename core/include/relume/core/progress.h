@@ -4,10 +4,11 @@
 #pragma once
 
 #include <atomic>
-#include <chrono>
 #include <cstdint>
 #include <mutex>
 #include <string>
+
+#include "relume/core/stopwatch.h"
 
 namespace relume {
 
@@ -27,7 +28,7 @@ class Progress {
     uint64_t total_;
     std::atomic<uint64_t> done_{0};
     bool quiet_, terminal_, finished_ = false;
-    std::chrono::steady_clock::time_point start_, lastDraw_;
+    Stopwatch start_, lastDraw_;  // lastDraw_: since the line was last drawn
     std::mutex mutex_;
 };
 

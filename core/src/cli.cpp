@@ -64,7 +64,7 @@ bool Args::parse(int argc, const char* const* argv) {
                     values_[name].push_back(argv[++i]);
                 else
                     throw UsageError(name, "needs a value " + opt->metavar);
-                // An empty value is never meant ("--light ''" used to fall back to the scene's).
+                // An empty value is never meant ("--light ''" would silently mean the scene's).
                 if (values_[name].back().find_first_not_of(" \t") == std::string::npos)
                     throw UsageError(name, "needs a value " + opt->metavar + ", got an empty one");
             } else {

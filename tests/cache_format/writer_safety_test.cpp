@@ -295,7 +295,7 @@ TEST(WriterSafety, AFailedCreateLeavesNothing) {
     EXPECT_FALSE(fs::exists(c));
 }
 
-// ---- links planted by a hostile user (issue 23) ----------------------------------
+// ---- links planted by a hostile user --------------------------------------------
 
 // A file outside the cache that links planted in the cache point at.
 struct Victim {

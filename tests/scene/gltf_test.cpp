@@ -472,7 +472,7 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{"lines-mode.gltf", "mode LINES"}, BadCase{"node-cycle.gltf", "cycle"},
                       BadCase{"no-light.gltf", "KHR_lights_punctual"},
                       BadCase{"no-camera.gltf", "cameras"},
-                      // Hostile sizes (issue 10): 2^64 - 8 wrapped the old end-offset sum to 28.
+                      // Hostile sizes: 2^64 - 8 would wrap a naive end-offset sum to 28.
                       BadCase{"accessor-offset-wraps.gltf",
                               "accessor 0 (POSITION of mesh 0 'Triangle' primitive 0): byteOffset "
                               "18446744073709551608 is beyond the end of bufferView 0"},
@@ -530,7 +530,7 @@ TEST(BadSceneFile, ValidFixtureLoads) {
     EXPECT_NO_THROW(s.light());
 }
 
-// --- hostile sizes and formats (issue 10) ------------------------------------------------
+// --- hostile sizes and formats ---------------------------------------------------------
 
 namespace {
 

@@ -52,7 +52,7 @@ TEST(Power, PointAndSpotPowerMatchNumericalIntegration) {
 
 // Lights in JSON files (key lists, trajectories) and relume-view's requests:
 // a field relume does not know is refused, naming the file, the element and
-// the field, never ignored (a misspelt "colour" used to give a white light);
+// the field, never ignored (a misspelt "colour" would give a white light);
 // so is one beside the file's array.
 TEST(LightJson, UnknownFieldsAreRefusedNamingTheFileTheElementAndTheField) {
     auto errorOf = [](const char* text) -> std::string {

@@ -40,6 +40,17 @@ void build(const std::string& scenePath, const std::string& dir, const std::vect
     runPrecompute(scene, scene.camera(), keys, s, dir, recordedSettings(s, keys, scenePath), false);
 }
 
+// The scene's cache at 300×300, one tree per key of its animation, built
+// into `dir`, and its player.
+CachePlayer cornellPlayer(const std::string& scenePath, const std::string& dir, int threads) {
+    const Scene c = loadGltf(scenePath);
+    build(scenePath, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
+          threads);
+    PlayerOptions o;
+    o.threads = threads;
+    return CachePlayer(dir, o);
+}
+
 template <class F>
 double median(int repeats, F&& f) {
     std::vector<double> t;
@@ -278,13 +289,8 @@ void goalRows(const std::string& name, const std::string& dir, int threads, doub
 // timed), then written as the player writes them, one after another on this
 // thread (best of 3), per compression and channel type.
 void exrTable(const std::string& scenePath, const std::string& scratch, int threads) {
-    Scene c = loadGltf(scenePath);
     const std::string dir = scratch + "/cornell-exr";
-    build(scenePath, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
-          threads);
-    PlayerOptions o;
-    o.threads = threads;
-    CachePlayer player(dir, o);
+    CachePlayer player = cornellPlayer(scenePath, dir, threads);
     std::vector<PunctualLight> keys = player.keyLights();
     std::vector<std::array<ImageRGB, 3>> frames(keys.size());
     player.render({keys[0]});
@@ -449,13 +455,8 @@ void interactiveTables(const std::string& bundled, const std::string& scratch, i
 
 void playbackTable(const std::string& cornell, const std::string& scratch, int threads) {
     if (std::filesystem::exists(cornell)) {
-        Scene c = loadGltf(cornell);
         const std::string dir = scratch + "/cornell";
-        build(cornell, dir, keysFromAnimation(c.light(), c.light().frameTimes(), 1), 300, 300,
-              threads);
-        PlayerOptions o;
-        o.threads = threads;
-        CachePlayer player(dir, o);
+        CachePlayer player = cornellPlayer(cornell, dir, threads);
         std::vector<PunctualLight> keys = player.keyLights();
         player.render({keys[0]});
         double best = 1e30;

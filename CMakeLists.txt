@@ -45,10 +45,14 @@ endif()
 add_subdirectory(estimator)
 add_subdirectory(precompute)
 add_subdirectory(player)
+add_subdirectory(compact)
+add_subdirectory(live)
+add_subdirectory(view)
 add_subdirectory(tools)
 
 # The module graph, checked at configure time (cmake/RelumeModules.cmake):
-#   core ← scene ← estimator ← {precompute, player (with player_avx2)} ← tools;
+#   core ← scene ← estimator ← {precompute, player} ← tools;
+#   player ← {compact (with compact_avx2), live}; {player, live} ← view;
 #   cache_format depends on nothing else of ours, estimator is its only user
 #   among the libraries below tools.
 include(RelumeModules)
@@ -57,11 +61,14 @@ relume_allow_dependencies(relume_core)
 relume_allow_dependencies(relume_scene relume::core)
 relume_allow_dependencies(relume_estimator relume::scene relume::cache_format)
 relume_allow_dependencies(relume_precompute relume::estimator)
-# relume_player_avx2 is part of the player: its compact factoring built for AVX2.
-if(TARGET relume_player_avx2)
-  relume_allow_dependencies(relume_player_avx2 relume::estimator)
+relume_allow_dependencies(relume_player relume::estimator)
+# relume_compact_avx2 is part of compact: its factoring built for AVX2.
+if(TARGET relume_compact_avx2)
+  relume_allow_dependencies(relume_compact_avx2 relume::estimator)
 endif()
-relume_allow_dependencies(relume_player relume::estimator relume::player_avx2)
+relume_allow_dependencies(relume_compact relume::player relume::compact_avx2)
+relume_allow_dependencies(relume_live relume::player)
+relume_allow_dependencies(relume_view relume::player relume::live)
 relume_allow_dependencies(relume_tools relume::player relume::precompute relume::estimator
   relume::scene relume::cache_format relume::core)
 

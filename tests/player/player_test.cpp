@@ -20,6 +20,7 @@
 #include "relume/cache_format/rgbe.h"
 #include "relume/core/error.h"
 #include "relume/core/file.h"
+#include "relume/live/player_main.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/error.h"

@@ -8,6 +8,7 @@
 
 #include "box_cache.h"
 #include "relume/cache_format/reader.h"
+#include "relume/live/player_main.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/gltf_writer.h"

@@ -35,12 +35,12 @@
 
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
+#include "relume/compact/compact.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
-#include "relume/player/compact.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/sampling.h"

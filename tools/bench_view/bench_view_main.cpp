@@ -21,7 +21,7 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
-#include "relume/player/view.h"
+#include "relume/view/view.h"
 
 using namespace relume;
 using Clock = std::chrono::steady_clock;

@@ -557,7 +557,7 @@ row "relume-merge over a shard with a flipped byte (refused, or a merged cache t
 # relume-compact over pixels of RGBE exponent 190, 200, 230, 255 (checksums
 # resealed) and a writer fed values the reader refuses: the test cases, each
 # a part that verifies and plays within tolerance, or a clear refusal.
-out=$("$bin/relume_player_tests" --gtest_filter='CompactExtreme.*' 2>&1)
+out=$("$bin/relume_compact_tests" --gtest_filter='CompactExtreme.*' 2>&1)
 rc=$?
 out+=$'\n'$("$bin/relume_cache_format_tests" --gtest_filter='Compact.TheWriterRefusesWhatTheReaderWouldRefuse' 2>&1)
 rc=$(( rc > $? ? rc : $? ))

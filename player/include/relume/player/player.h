@@ -266,7 +266,4 @@ class CachePlayer {
     uint32_t directSpp_ = 0;
 };
 
-// The command-line program relume-player; returns the exit code.
-int playerMain(int argc, const char* const* argv);
-
 }  // namespace relume

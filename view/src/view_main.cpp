@@ -12,7 +12,8 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
-#include "relume/player/view.h"
+#include "relume/live/growth.h"
+#include "relume/view/view.h"
 
 namespace relume {
 namespace {
@@ -65,11 +66,7 @@ int viewMain(int argc, const char* const* argv) {
                   "online mode: where a light is covered under --grow-coverage (or on POST "
                   "/api/grow), shoot trees from it in the background and add them to the cache as "
                   "a new layer (relume-precompute --append)");
-        args.value("--grow-coverage", "C", "coverage below which --grow adds trees (default 0.99)");
-        args.value("--grow-trees", "N", "trees per grown position (default 32)");
-        args.value("--grow-threads", "T", "the growth's threads (default: all cores)");
-        args.value("--precompute", "PATH",
-                   "the relume-precompute that --grow runs (default: the one beside relume-view)");
+        declareGrowthFlags(args, "--grow", "relume-view", false);
         args.flag("--no-verify", "skip chunk checksum verification");
         args.flag("--quiet", "only errors");
         if (!args.parse(argc, argv)) return 0;
@@ -86,14 +83,7 @@ int viewMain(int argc, const char* const* argv) {
         options.player.verifyChecksums = !args.has("--no-verify");
         options.player.useCompact = !args.has("--exact");
         options.grow = args.has("--grow");
-        for (const char* flag :
-             {"--grow-coverage", "--grow-trees", "--grow-threads", "--precompute"})
-            if (args.has(flag) && !options.grow) throw UsageError(flag, "only applies with --grow");
-        options.growCoverage = args.number("--grow-coverage", 0.99, 0.0, 1.0);
-        options.growTreesPerKey =
-            static_cast<uint32_t>(args.integer("--grow-trees", 32, 1, 1000000));
-        options.growThreads = static_cast<int>(args.integer("--grow-threads", 0, 0, 1024));
-        options.precomputePath = args.get("--precompute");
+        options.growth = growthOptionsFromArgs(args, options.grow, "--grow");
 
         const std::string cacheDir = args.positionals()[0];
         // The cap below the limit, with room for the cache's files and the growth.

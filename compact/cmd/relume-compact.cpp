@@ -1,4 +1,4 @@
-#include "relume/player/compact.h"
+#include "relume/compact/compact.h"
 
 int main(int argc, char** argv) {
     return relume::compactMain(argc, argv);

@@ -29,33 +29,6 @@ std::string defaultPrecomputePath() {
     return (self.parent_path() / "relume-precompute").string();
 }
 
-float nearKeyDistance(const CachePlayer& player) {
-    return 0.01f * player.scene().bounds.diagonal();
-}
-
-long keyNear(const CachePlayer& player, const glm::vec3& x) {
-    const std::vector<PunctualLight> keys = player.keyLights();
-    long best = -1;
-    float bestDistance = nearKeyDistance(player);
-    for (size_t k = 0; k < keys.size(); ++k) {
-        const float d = glm::distance(keys[k].positionWorld, x);
-        if (d < bestDistance) best = static_cast<long>(k), bestDistance = d;
-    }
-    return best;
-}
-
-std::vector<PunctualLight> interruptedAppend(const CachePlayer& player, uint32_t* treesPerKey) {
-    const cache::CacheReader& reader = player.reader();
-    if (reader.isComplete() || reader.layers().size() < 2) return {};
-    const auto layers = reader.layers();
-    const cache::LayerRecord& last = layers[layers.size() - 1];
-    const std::vector<PunctualLight> keys = player.keyLights();
-    std::vector<PunctualLight> out(keys.begin() + last.firstKey,
-                                   keys.begin() + last.firstKey + last.keyCount);
-    if (treesPerKey) *treesPerKey = reader.keys()[last.firstKey].treesShot;
-    return out;
-}
-
 std::string appendKeys(const CachePlayer& player, const std::vector<PunctualLight>& keys,
                        const AppendCommand& command, uint64_t serial,
                        const std::function<void(pid_t)>& onStarted) {

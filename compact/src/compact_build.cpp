@@ -12,9 +12,9 @@
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
+#include "relume/compact/compact.h"
 #include "relume/core/cpu.h"
 #include "relume/core/simd.h"
-#include "relume/player/compact.h"
 #include "relume/player/player.h"
 
 namespace relume {

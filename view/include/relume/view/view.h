@@ -1,5 +1,5 @@
 // relume-view: an HTTP server that lights a cache live in the browser
-// (docs/view.md). It serves the single-page viewer (player/web, embedded at
+// (docs/view.md). It serves the single-page viewer (view/web, embedded at
 // build time) and a JSON scripting API over one CachePlayer:
 //   GET  /api/info    the cache: resolution, keys, trees, bounds, camera, layers;
 //   POST /api/frame   lights → PNG (headers: frame time, coverage, passes);
@@ -8,7 +8,7 @@
 //   POST /api/export  the frame as the player's multi-layer EXR, written into
 //                     the directory given at start-up, never one from a request;
 //   POST /api/grow    (--grow) trees from these lights' positions, appended to
-//                     the cache in the background (relume-precompute --append).
+//                     the cache in the background (relume/live/growth.h).
 // Every malformed request is answered 4xx with {"error": "..."}; the server
 // goes on. Frames are rendered one at a time (the player's own pool makes each
 // one parallel); a newer frame request cancels the progressive passes of an
@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "relume/live/growth.h"
 #include "relume/player/player.h"
 
 namespace relume {
@@ -41,7 +42,7 @@ struct ViewOptions {
     // HTTP worker threads (concurrent connections served); frames still
     // render one at a time.
     int httpThreads = 8;
-    // Slow and idle clients (player/src/http_front.h): a connection is closed
+    // Slow and idle clients (view/src/http_front.h): a connection is closed
     // after idleSeconds without a request byte, a request whose headers take
     // longer than headerSeconds or whose body takes longer than bodySeconds
     // gets 408; beyond maxConnections open, the longest-waiting one is closed.
@@ -51,14 +52,11 @@ struct ViewOptions {
     double bodySeconds = 30.0;
     size_t maxConnections = 512;
     // Online growth (--grow): where a frame's light is covered under
-    // growCoverage, or on POST /api/grow, relume-precompute --append shoots
-    // growTreesPerKey trees from the light's position in the background (a
+    // growth.coverage, or on POST /api/grow, a CacheGrowth shoots
+    // growth.treesPerKey trees from the light's position in the background (a
     // new layer, every D recomputed); the server then plays the grown cache.
     bool grow = false;
-    double growCoverage = 0.99;
-    uint32_t growTreesPerKey = 32;
-    int growThreads = 0;         // the precompute's threads (0: all cores)
-    std::string precomputePath;  // empty: relume-precompute beside this program
+    GrowthOptions growth;
 };
 
 // The state of online growth, as GET /api/info reports it.

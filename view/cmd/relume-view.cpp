@@ -1,4 +1,4 @@
-#include "relume/player/view.h"
+#include "relume/view/view.h"
 
 int main(int argc, char** argv) {
     return relume::viewMain(argc, argv);

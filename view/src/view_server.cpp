@@ -10,13 +10,11 @@
 #include <mutex>
 #include <thread>
 
-#include <signal.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
 #include <httplib.h>
 
-#include "append_process.h"
 #include "http_front.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
@@ -27,11 +25,11 @@
 #include "relume/core/parse.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/player/trajectory.h"
-#include "relume/player/view.h"
 #include "relume/scene/light_json.h"
 #include "relume/scene/limits.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
+#include "relume/view/view.h"
 #include "view_assets.h"
 
 namespace relume {
@@ -123,11 +121,6 @@ void appendU32(std::string& out, size_t value) {
     for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xffu));
 }
 
-void terminate(pid_t child) {
-    kill(child, SIGTERM);
-    kill(child, SIGCONT);
-}
-
 ConnectionLimits connectionLimits(const ViewOptions& options) {
     ConnectionLimits l;
     l.workers = std::max(1, options.httpThreads);
@@ -157,14 +150,13 @@ struct ViewServer::Http {
 };
 
 // Online growth: a queue of light positions, worked off one at a time by a
-// thread that runs relume-precompute --append as a child process (the player
-// library never links the precompute) and then reopens the cache.
+// thread that grows the cache (CacheGrowth) and swaps in its new player.
 struct ViewServer::Growth {
+    std::unique_ptr<CacheGrowth> cache;  // null without --grow
     mutable std::mutex mutex;
     std::condition_variable wake;
     std::deque<glm::vec3> queue;  // front: the one running
     bool running = false, stopping = false;
-    pid_t child = 0;
     uint32_t grown = 0;
     double lastSeconds = 0;
     std::string lastError;
@@ -183,11 +175,8 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
     }
     player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
     if (options_.grow) {
-        if (options_.precomputePath.empty()) options_.precomputePath = defaultPrecomputePath();
-        if (access(options_.precomputePath.c_str(), X_OK) != 0)
-            throw FileError(options_.precomputePath, "--grow",
-                            "relume-precompute is not there (or not executable): give it with "
-                            "--precompute PATH");
+        growth_->cache = std::make_unique<CacheGrowth>(cacheDir, options_.player, options_.growth,
+                                                       "relume-view", "--grow");
         growth_->thread = std::thread([this] { growthLoop(); });
     }
 }
@@ -197,13 +186,12 @@ ViewServer::~ViewServer() {
     {
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->stopping = true;
-        // An append stopped by SIGTERM drops its uncommitted segment: the
-        // cache keeps its last committed state. SIGCONT after it: a child
-        // someone stopped (SIGSTOP, Ctrl-Z) acts on SIGTERM only once it runs.
-        if (growth_->child > 0) terminate(growth_->child);
+        // A running append stops and drops its uncommitted segment.
+        if (growth_->cache) growth_->cache->stop();
     }
     growth_->wake.notify_all();
     if (growth_->thread.joinable()) growth_->thread.join();
+    growth_->cache.reset();
 }
 
 std::shared_ptr<CachePlayer> ViewServer::player() const {
@@ -214,13 +202,13 @@ std::shared_ptr<CachePlayer> ViewServer::player() const {
 size_t ViewServer::requestGrowth(const std::vector<glm::vec3>& positions) {
     if (!options_.grow) return 0;
     const std::shared_ptr<CachePlayer> p = player();
-    const float near = nearKeyDistance(*p);
+    const float near = CacheGrowth::nearKeyDistance(*p);
     size_t queued = 0;
     {
         std::lock_guard<std::mutex> lock(growth_->mutex);
         for (const glm::vec3& x : positions) {
             // Bounded: at most 8 waiting; a position near a key or a queued one is known.
-            bool known = growth_->queue.size() >= 8 || keyNear(*p, x) >= 0;
+            bool known = growth_->queue.size() >= 8 || CacheGrowth::keyNear(*p, x) >= 0;
             for (const glm::vec3& q : growth_->queue) known = known || glm::distance(q, x) < near;
             if (known) continue;
             growth_->queue.push_back(x);
@@ -248,11 +236,8 @@ GrowthStatus ViewServer::growthStatus() const {
 }
 
 void ViewServer::growthLoop() {
-    namespace fs = std::filesystem;
-    const fs::path work = fs::temp_directory_path() / fmt::format("relume-view-{}", getpid());
-    std::error_code ec;
-    fs::create_directories(work, ec);
-    for (uint64_t n = 1;; ++n) {
+    CacheGrowth& growth = *growth_->cache;
+    for (;;) {
         glm::vec3 at{0.0f};
         const std::shared_ptr<CachePlayer> p = player();
         // An append interrupted earlier (kill -9) is finished first, with its
@@ -268,14 +253,10 @@ void ViewServer::growthLoop() {
             growth_->running = true;
         }
         const auto start = Clock::now();
-        AppendCommand command;
-        command.precomputePath = options_.precomputePath;
-        command.workDir = work.string();
-        command.treesPerKey = options_.growTreesPerKey;
-        command.threads = options_.growThreads;
+        uint32_t treesPerKey = options_.growth.treesPerKey;
         std::vector<PunctualLight> keys;
         if (resuming) {
-            keys = interruptedAppend(*p, &command.treesPerKey);
+            keys = CacheGrowth::interruptedLayer(*p, &treesPerKey);
             log::info(fmt::format("relume-view: finishing the interrupted layer {} first",
                                   p->reader().layers().size() - 1));
         } else {
@@ -283,15 +264,11 @@ void ViewServer::growthLoop() {
             key.positionWorld = at;
             keys.push_back(key);
         }
-        std::string error = appendKeys(*p, keys, command, n, [this](pid_t child) {
-            std::lock_guard<std::mutex> lock(growth_->mutex);
-            growth_->child = child;
-            if (child > 0 && growth_->stopping) terminate(child);
-        });
+        std::string error = growth.append(*p, keys, treesPerKey);
         if (error.empty()) {
             // The grown cache: its own player, swapped in between frames.
             try {
-                auto grown = std::make_shared<CachePlayer>(cacheDir_, options_.player);
+                std::shared_ptr<CachePlayer> grown = growth.reopen();
                 std::lock_guard<std::mutex> lock(playerMutex_);
                 player_ = std::move(grown);
             } catch (const std::exception& e) {
@@ -316,14 +293,13 @@ void ViewServer::growthLoop() {
             log::info(
                 fmt::format("relume-view: grew the cache by {} trees at ({:.3g}, {:.3g}, "
                             "{:.3g}) in {:.1f} s",
-                            options_.growTreesPerKey, at.x, at.y, at.z, growth_->lastSeconds));
+                            options_.growth.treesPerKey, at.x, at.y, at.z, growth_->lastSeconds));
         } else {
             growth_->lastError = error;
             log::warn("relume-view: growth failed: " + error);
             if (growth_->stopping) break;
         }
     }
-    fs::remove_all(work, ec);
 }
 
 json ViewServer::info() const {
@@ -372,8 +348,8 @@ json ViewServer::info() const {
           {"lastSeconds", g.lastSeconds},
           {"lastError", g.lastError},
           {"queue", queue},
-          {"coverage", options_.growCoverage},
-          {"treesPerKey", options_.growTreesPerKey}}},
+          {"coverage", options_.growth.coverage},
+          {"treesPerKey", options_.growth.treesPerKey}}},
         {"limits",
          {{"lights", kMaxLightsPerFrame},
           {"intensity", kMaxIntensity},
@@ -631,13 +607,13 @@ int ViewServer::bind() {
                        "X-Relume-Weight-Fraction, X-Relume-Pass, X-Relume-Final, X-Relume-Compact");
     };
 
-    // --grow: a light covered under growCoverage asks for trees from where it is.
+    // --grow: a light covered under the growth's coverage asks for trees from where it is.
     auto growWherePoor = [this](const FrameRequest& request, const Frame& frame) {
         if (!options_.grow) return;
         std::vector<glm::vec3> poor;
-        for (size_t i = 0; i < frame.coverage.size() && i < request.lights.size(); ++i)
-            if (frame.coverage[i] < options_.growCoverage)
-                poor.push_back(request.lights[i].positionWorld);
+        for (const PunctualLight& key :
+             growth_->cache->poorlyCovered(*player(), request.lights, frame.coverage))
+            poor.push_back(key.positionWorld);
         if (!poor.empty()) requestGrowth(poor);
     };
 

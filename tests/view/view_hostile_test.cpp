@@ -26,7 +26,7 @@
 
 #include "box_cache.h"
 #include "relume/core/file.h"
-#include "relume/player/view.h"
+#include "relume/view/view.h"
 #include "test_support.h"
 
 using namespace relume;

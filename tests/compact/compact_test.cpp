@@ -21,7 +21,7 @@
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/reseal.h"
 #include "relume/cache_format/rgbe.h"
-#include "relume/player/compact.h"
+#include "relume/compact/compact.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/gltf_writer.h"

@@ -21,8 +21,8 @@
 #include "relume/core/image.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
-#include "relume/player/view.h"
 #include "relume/scene/light.h"
+#include "relume/view/view.h"
 #include "test_support.h"
 
 #if defined(__SANITIZE_THREAD__)
@@ -401,9 +401,9 @@ ViewOptions growOptions(uint32_t treesPerKey, int threads) {
     ViewOptions o;
     o.port = 0;
     o.grow = true;
-    o.growTreesPerKey = treesPerKey;
-    o.growThreads = threads;
-    o.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
+    o.growth.treesPerKey = treesPerKey;
+    o.growth.threads = threads;
+    o.growth.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
     o.player.threads = 2;
     return o;
 }

@@ -1,6 +1,5 @@
-// Growing a cache from the player side: relume-precompute --append run as a
-// child process (the player library never links the precompute), for
-// relume-view --grow and relume-player --online.
+// The append behind CacheGrowth (relume/live/growth.h): relume-precompute
+// --append run as a child process (the playback rooms never link the bake).
 #pragma once
 
 #include <functional>
@@ -34,15 +33,5 @@ std::string defaultPrecomputePath();
 std::string appendKeys(const CachePlayer& player, const std::vector<PunctualLight>& keys,
                        const AppendCommand& command, uint64_t serial,
                        const std::function<void(pid_t)>& onStarted = {});
-
-// Growth treats a position within 1 % of the scene's diagonal of a key as that
-// key: the distance, and the nearest key within it (-1 when none).
-float nearKeyDistance(const CachePlayer& player);
-long keyNear(const CachePlayer& player, const glm::vec3& positionWorld);
-
-// The keys of the cache's last layer when it is an incomplete append (an
-// interrupted growth), which appendKeys must finish before any other; empty
-// when the cache is complete. `treesPerKey` gets their n_k.
-std::vector<PunctualLight> interruptedAppend(const CachePlayer& player, uint32_t* treesPerKey);
 
 }  // namespace relume

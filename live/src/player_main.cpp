@@ -5,16 +5,13 @@
 #include <chrono>
 #include <cstdio>
 #include <deque>
-#include <filesystem>
 #include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
 
 #include <fmt/format.h>
-#include <unistd.h>
 
-#include "append_process.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/format.h"
@@ -27,6 +24,8 @@
 #include "relume/core/parse.h"
 #include "relume/core/progress.h"
 #include "relume/core/write_queue.h"
+#include "relume/live/growth.h"
+#include "relume/live/player_main.h"
 #include "relume/player/player.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/limits.h"
@@ -104,15 +103,11 @@ int playerMain(int argc, const char* const* argv) {
                   "grow the cache while playing (the paper's online mode): a frame whose light is "
                   "covered under --online-coverage gets trees shot from that light's position "
                   "(relume-precompute --append), and is rendered again from the grown cache");
-        args.value("--online-coverage", "C", "with --online: the coverage to reach (default 0.99)");
-        args.value("--online-trees", "N", "with --online: trees per grown position (default 32)");
+        declareGrowthFlags(args, "--online", "relume-player", true);
         args.value("--window", "N",
                    "with --online: the paper's sliding window; every frame's light position is a "
                    "key (shot when new) and frames weight only the trees of the last N positions' "
                    "keys, balanced over those keys alone (1: no reuse)");
-        args.value("--precompute", "PATH",
-                   "with --online: the relume-precompute to run (default: the one beside "
-                   "relume-player)");
         args.flag("--quiet", "no per-frame lines or progress bar");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "an output file or pattern is required");
@@ -165,56 +160,36 @@ int playerMain(int argc, const char* const* argv) {
                 : static_cast<size_t>(args.integer(
                       "--write-queue", exr.compression == ExrCompression::None ? 0 : 2, 0, 64));
         const bool online = args.has("--online");
-        for (const char* flag : {"--online-coverage", "--online-trees", "--precompute", "--window"})
-            if (args.has(flag) && !online) throw UsageError(flag, "only applies with --online");
+        GrowthOptions growthOptions = growthOptionsFromArgs(args, online, "--online");
+        if (args.has("--window") && !online)
+            throw UsageError("--window", "only applies with --online");
         if (online && (args.has("--no-reuse") || args.has("--budget-ms")))
             throw UsageError("--online",
                              std::string("cannot be combined with ") +
                                  (args.has("--no-reuse") ? "--no-reuse" : "--budget-ms"));
-        const double onlineCoverage = args.number("--online-coverage", 0.99, 0.0, 1.0);
         const auto window = static_cast<size_t>(args.integer("--window", 0, 1, 1 << 20));
         std::deque<uint32_t> windowKeys;  // the last N positions' keys, oldest first
-        AppendCommand grow;
-        grow.treesPerKey = static_cast<uint32_t>(args.integer("--online-trees", 32, 1, 1000000));
-        grow.threads = options.threads;
-        grow.precomputePath =
-            args.has("--precompute") ? args.get("--precompute") : defaultPrecomputePath();
-        if (online && access(grow.precomputePath.c_str(), X_OK) != 0)
-            throw FileError(grow.precomputePath, "--online",
-                            "relume-precompute is not there (or not executable): give it with "
-                            "--precompute PATH");
+        // The append runs with the player's threads unless told otherwise.
+        if (!args.has("--grow-threads")) growthOptions.threads = options.threads;
+        const std::string cacheDir = args.positionals()[0];
+        std::unique_ptr<CacheGrowth> growth;
+        if (online)
+            growth = std::make_unique<CacheGrowth>(cacheDir, options, growthOptions,
+                                                   "relume-player", "--online");
         const bool quiet = args.has("--quiet");
         if (quiet) log::setVerbose(false);
 
-        const std::string cacheDir = args.positionals()[0];
-        auto player = std::make_unique<CachePlayer>(cacheDir, options);
-        // --online: growth goes through files in a directory of its own.
-        std::filesystem::path onlineWork;
-        uint64_t appends = 0;
+        std::shared_ptr<CachePlayer> player = std::make_shared<CachePlayer>(cacheDir, options);
         auto appendAndReopen = [&](const std::vector<PunctualLight>& keys, uint32_t treesPerKey) {
-            if (onlineWork.empty()) {
-                onlineWork = std::filesystem::temp_directory_path() /
-                             fmt::format("relume-player-{}", getpid());
-                std::filesystem::create_directories(onlineWork);
-            }
-            AppendCommand c = grow;
-            c.workDir = onlineWork.string();
-            c.treesPerKey = treesPerKey;
-            const std::string error = appendKeys(*player, keys, c, ++appends);
+            const std::string error = growth->append(*player, keys, treesPerKey);
             if (!error.empty()) throw FileError(cacheDir, "--online", error);
             player.reset();
-            player = std::make_unique<CachePlayer>(cacheDir, options);
+            player = growth->reopen();
         };
-        struct OnlineCleanup {
-            std::filesystem::path* dir;
-            ~OnlineCleanup() {
-                std::error_code ec;
-                if (!dir->empty()) std::filesystem::remove_all(*dir, ec);
-            }
-        } onlineCleanup{&onlineWork};
         if (online) {
             uint32_t n = 0;
-            const std::vector<PunctualLight> unfinished = interruptedAppend(*player, &n);
+            const std::vector<PunctualLight> unfinished =
+                CacheGrowth::interruptedLayer(*player, &n);
             if (!unfinished.empty()) {
                 log::info(cacheDir + ": finishing its interrupted layer first");
                 appendAndReopen(unfinished, n);
@@ -309,14 +284,14 @@ int playerMain(int argc, const char* const* argv) {
                 // of the scene's diagonal; else shot now), the window its last N.
                 std::vector<PunctualLight> missing;
                 for (const PunctualLight& l : frames[f - 1])
-                    if (keyNear(*player, l.positionWorld) < 0) {
+                    if (CacheGrowth::keyNear(*player, l.positionWorld) < 0) {
                         PunctualLight key;
                         key.positionWorld = l.positionWorld;
                         missing.push_back(key);
                     }
-                if (!missing.empty()) appendAndReopen(missing, grow.treesPerKey);
+                if (!missing.empty()) appendAndReopen(missing, growthOptions.treesPerKey);
                 for (const PunctualLight& l : frames[f - 1]) {
-                    const long k = keyNear(*player, l.positionWorld);
+                    const long k = CacheGrowth::keyNear(*player, l.positionWorld);
                     if (k < 0)
                         throw FileError(cacheDir, "--window",
                                         "no key at the frame's light "
@@ -333,25 +308,18 @@ int playerMain(int argc, const char* const* argv) {
                 frame = player->render(frames[f - 1]);
                 // --online: where this frame's lights are poorly covered, shoot
                 // trees from them, then render it again from the grown cache.
-                std::vector<PunctualLight> poor;
-                for (size_t l = 0; online && l < frame.coverage.size(); ++l) {
-                    // More trees at a key would not raise its coverage.
-                    if (frame.coverage[l] >= onlineCoverage ||
-                        keyNear(*player, frames[f - 1][l].positionWorld) >= 0)
-                        continue;
-                    PunctualLight key;
-                    key.positionWorld = frames[f - 1][l].positionWorld;
-                    poor.push_back(key);
-                }
+                const std::vector<PunctualLight> poor =
+                    online ? growth->poorlyCovered(*player, frames[f - 1], frame.coverage)
+                           : std::vector<PunctualLight>();
                 if (!poor.empty()) {
                     const auto t0 = std::chrono::steady_clock::now();
                     const double before = frame.coverage[0];
-                    appendAndReopen(poor, grow.treesPerKey);
+                    appendAndReopen(poor, growthOptions.treesPerKey);
                     frame = player->render(frames[f - 1]);
                     log::info(fmt::format(
                         "frame {}: grew the cache by {} trees at {} position(s) in {:.2f} s "
                         "(coverage of light 1: {:.1f} % before, {:.1f} % now; {} trees in all)",
-                        f, grow.treesPerKey * poor.size(), poor.size(),
+                        f, growthOptions.treesPerKey * poor.size(), poor.size(),
                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
                             .count(),
                         100.0 * before, 100.0 * frame.coverage[0],

@@ -7,10 +7,10 @@
 
 #include "relume/cache_format/format.h"
 #include "relume/cache_format/reader.h"
+#include "relume/compact/compact.h"
 #include "relume/core/cli.h"
 #include "relume/core/log.h"
 #include "relume/core/progress.h"
-#include "relume/player/compact.h"
 #include "relume/player/player.h"
 
 namespace relume {

@@ -1,0 +1,48 @@
+relume_add_test_binary(relume_view_tests
+  SOURCES view_hostile_test.cpp view_test.cpp
+  LIBS relume_test_support relume_box_cache_support relume::view relume::player relume::scene
+    relume::cache_format fmt::fmt PkgConfig::HTTPLIB PkgConfig::OIIO TBB::tbb)
+
+# The cache the player's command-line tests build (tests/player).
+set(work ${RELUME_CLI_WORK})
+set(expect ${RELUME_EXPECT_ERROR})
+set(pl $<TARGET_FILE:relume-player>)
+
+# relume-view's page in Debian's chromium, driven by puppeteer-core
+# (tests/browser; scripts/install-deps.sh installs both): drag, place, exposure,
+# layers, lights, alternatives, export and a recorded trajectory that
+# relume-player plays.
+find_program(RELUME_NODE node)
+if(RELUME_NODE)
+  add_test(NAME browser.view
+    COMMAND ${RELUME_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/view.test.mjs
+      $<TARGET_FILE_DIR:relume-view> ${work}/cache ${work}/browser)
+  set_tests_properties(browser.view PROPERTIES DEPENDS cli.player.build_cache LABELS browser
+    TIMEOUT 300)
+else()
+  message(WARNING "relume: node not found; the browser test of relume-view is left out "
+    "(scripts/install-deps.sh installs it)")
+endif()
+
+# relume-view from the command line: a bounded load test on loopback (8 clients,
+# 3 s or 400 requests, whichever comes first; 0 errors or it fails), and
+# one-line errors for what it cannot serve.
+set(view $<TARGET_FILE:relume-view>)
+add_test(NAME cli.view.load
+  COMMAND $<TARGET_FILE:relume-bench-view> ${work}/cache --clients 8 --seconds 3 --max-requests 400 --threads 2)
+set_tests_properties(cli.view.load PROPERTIES DEPENDS cli.player.build_cache LABELS cli
+  PASS_REGULAR_EXPRESSION "\\| 8 \\| [0-9]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| 0 \\|")
+function(relume_view_error name pattern)
+  add_test(NAME cli.view.${name} COMMAND ${expect} "${pattern}" ${view} ${ARGN})
+  set_tests_properties(cli.view.${name} PROPERTIES LABELS cli DEPENDS cli.player.build_cache)
+endfunction()
+relume_view_error(not_a_cache "not a relume cache|manifest" ${PROJECT_SOURCE_DIR}/tests --port 0)
+relume_view_error(bad_port "--port: expected an integer in \\[0, 65535\\]" ${work}/cache --port 70000)
+relume_view_error(bad_export_dir "--export-dir: is not a directory" ${work}/cache --port 0 --export-dir ${work}/no-such-dir)
+relume_view_error(bad_bind "cannot listen on 203.0.113.7:0" ${work}/cache --port 0 --bind 203.0.113.7)
+# relume-view --grow killed with kill -9 mid-growth: the cache verifies and
+# plays; a new server finishes an interrupted layer, then grows where asked.
+add_test(NAME cli.view.grow_kill
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/view_grow_kill_test.sh $<TARGET_FILE_DIR:relume-view>
+          ${work}/cache ${work}/grow-kill)
+set_tests_properties(cli.view.grow_kill PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300)

@@ -5,6 +5,7 @@
 add_library(relume_live
   src/append_process.cpp
   src/growth.cpp
+  src/online_playback.cpp
   src/player_main.cpp)
 add_library(relume::live ALIAS relume_live)
 target_include_directories(relume_live PUBLIC include)

@@ -1,8 +1,10 @@
 # relume::player — playback of a cache for any lights: weights, direct light,
-# the exact, progressive and compact combine, trajectories. Depends on the
-# estimator (hence scene and cache_format), never on precompute.
+# the exact, progressive and compact combine, trajectories, frame files and
+# the playback loop. Depends on the estimator (hence scene and cache_format),
+# never on precompute.
 add_library(relume_player
   src/compact_kernel.cpp
+  src/playback.cpp
   src/player.cpp
   src/trajectory.cpp)
 add_library(relume::player ALIAS relume_player)

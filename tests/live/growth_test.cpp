@@ -13,6 +13,7 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/live/growth.h"
+#include "relume/live/online_playback.h"
 #include "relume/player/player.h"
 #include "relume/scene/scene.h"
 #include "test_support.h"
@@ -147,6 +148,23 @@ TEST_F(GrowthTest, AnAppendGivesTheReopenedCacheOneLayerMore) {
     // A stopped growth appends nothing more.
     growth.stop();
     EXPECT_NE(growth.append(*player, {key}, 4), "");
+}
+
+// Online playback at the keys grows nothing: with a window of one, the frame
+// is the key's own window frame; by coverage, the plain frame.
+TEST_F(GrowthTest, OnlinePlaybackAtTheKeysGrowsNothing) {
+    auto player = std::make_shared<CachePlayer>(cacheDir_, PlayerOptions{});
+    const size_t trees = player->reader().trees().size();
+    const std::vector<PunctualLight> keys = player->keyLights();
+    CacheGrowth growth(cacheDir_, PlayerOptions{}, options(), "relume-test", "--online");
+    OnlinePlayback window(growth, player, 1);
+    window.finishInterruptedLayer();
+    const Frame w = window.render(1, {keys[1]});
+    EXPECT_EQ(w.indirect.pixels, player->renderWindow({keys[1]}, {1}).indirect.pixels);
+    OnlinePlayback byCoverage(growth, player, 0);
+    const Frame c = byCoverage.render(1, {keys[2]});
+    EXPECT_EQ(c.indirect.pixels, player->render({keys[2]}).indirect.pixels);
+    EXPECT_EQ(player->reader().trees().size(), trees);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <numeric>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/parse.h"
@@ -428,8 +429,11 @@ TEST_F(PlayerTest, CommandLineWritesLayersAndCoverageIntoTheExrHeader) {
     EXPECT_EQ(layers.count(""), 1u);
     EXPECT_EQ(layers.count("direct"), 1u);
     EXPECT_EQ(layers.count("indirect"), 1u);
-    EXPECT_NE(attributes["relume:lights"].find("pos=0.8,1.5,1"), std::string::npos)
-        << attributes["relume:lights"];
+    // The lights as trajectory JSON light objects: they play the frame again.
+    const nlohmann::json recorded = nlohmann::json::parse(attributes["relume:lights"]);
+    ASSERT_EQ(recorded.size(), 2u) << attributes["relume:lights"];
+    EXPECT_NEAR(recorded[0]["pos"][0].get<double>(), 0.8, 1e-6);
+    EXPECT_NEAR(recorded[1]["pos"][2].get<double>(), 1.2, 1e-6);
     EXPECT_NE(attributes["relume:coverage"].find("%,"), std::string::npos)
         << attributes["relume:coverage"];
     EXPECT_TRUE(std::filesystem::exists(dir_.file("cli/frame.png")));

@@ -24,6 +24,7 @@
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
 #include "relume/estimator/build_settings.h"
+#include "relume/player/playback.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/light_json.h"
 #include "relume/scene/limits.h"
@@ -449,9 +450,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
                 r.image = i;
                 break;
             default:
-                r.image = ImageRGB(d.width, d.height);
-                for (size_t k = 0; k < r.image.pixels.size(); ++k)
-                    r.image.pixels[k] = d.pixels[k] + i.pixels[k];
+                r.image = combinedImage(frame);
         }
         r.seconds = secondsSince(start);
     };
@@ -725,19 +724,11 @@ int ViewServer::bind() {
         FrameRequest request = parseFrameRequest(req.body);
         request.progressive = false;  // the exact (or compact) frame, never an estimate
         Rendered r = render(request);
-        ImageRGB combined(r.frame.direct.width, r.frame.direct.height);
-        for (size_t k = 0; k < combined.pixels.size(); ++k)
-            combined.pixels[k] = r.frame.direct.pixels[k] + r.frame.indirect.pixels[k];
-        json lightSet = json::array();
-        for (const PunctualLight& l : request.lights) lightSet.push_back(lightToJson(l));
-        std::map<std::string, std::string> attributes = {
-            {"relume:renderer", "relume-view"},
-            {"relume:cache", cacheDir_},
-            {"relume:lights", lightSet.dump()},
-            {"relume:compact", r.frame.timing.compact ? "1" : "0"},
-        };
-        const std::vector<ExrLayer> layers = {
-            {"", &combined}, {"direct", &r.frame.direct}, {"indirect", &r.frame.indirect}};
+        std::map<std::string, std::string> attributes =
+            frameAttributes("relume-view", cacheDir_, request.lights);
+        attributes["relume:compact"] = r.frame.timing.compact ? "1" : "0";
+        const FrameImages images = frameImages(std::move(r.frame));
+        const std::vector<ExrLayer> layers = frameLayers(images);
         namespace fs = std::filesystem;
         std::string file;
         if (request.name.empty()) {

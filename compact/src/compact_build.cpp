@@ -15,12 +15,13 @@
 #include "relume/compact/compact.h"
 #include "relume/core/cpu.h"
 #include "relume/core/simd.h"
+#include "relume/core/stopwatch.h"
 #include "relume/player/player.h"
 
 namespace relume {
 
 namespace detail {
-bool cpuHasAvx2Fma() {
+bool avx2FactoringUsable() {
 #if defined(RELUME_HAVE_COMPACT_AVX2)
     return cpu::hasAvx2Fma();
 #else
@@ -37,7 +38,6 @@ FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double norm
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using Eigen::Index;
 using Eigen::MatrixXf;
 constexpr Index kRows = cache::kCompactRows;
@@ -108,7 +108,7 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     fo.maxRank = options.maxRank;
     fo.blockSize = options.blockSize;
     fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
-    static const bool avx2 = detail::cpuHasAvx2Fma() && simdLimit() != SimdLimit::Scalar;
+    static const bool avx2 = detail::avx2FactoringUsable() && simdLimit() != SimdLimit::Scalar;
     detail::FactorResult fr =
         avx2 ? detail::factorImageMatrixAvx2(a.data(), static_cast<uint32_t>(n), scaledNormSquared,
                                              fo)
@@ -191,7 +191,7 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
     if (!(options.tolerance > 0 && options.tolerance < 1))
         throw std::invalid_argument("tolerance must lie in (0, 1)");
     if (options.blockSize == 0) throw std::invalid_argument("block size must be positive");
-    const auto start = Clock::now();
+    const Stopwatch build;
     const cache::CacheReader& reader = player.reader();
     if (!reader.isComplete())
         throw std::invalid_argument(cacheDir +
@@ -271,7 +271,7 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
     summary.checkWorstRelativeRmse = static_cast<float>(report.checkWorstRelativeRmse);
     summary.checkWorstMeanError = static_cast<float>(report.checkWorstMeanError);
     report.compactBytes = writer.finish(summary);
-    report.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    report.seconds = build.seconds();
     return report;
 }
 

@@ -1,6 +1,6 @@
 // One tile's factorisation (docs/player.md, "Compact combine"). This file is
-// compiled twice: into relume_player for any x86-64 (SSE2), and into
-// relume_player_avx2, a shared library of its own built with AVX2 and FMA
+// compiled twice: into relume_compact for any x86-64 (SSE2), and into
+// relume_compact_avx2, a shared library of its own built with AVX2 and FMA
 // (Eigen picks its kernels at compile time), whose symbols are hidden and
 // bound locally so that nothing else ever runs its code on a CPU without them.
 #include <algorithm>

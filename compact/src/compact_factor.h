@@ -30,9 +30,11 @@ struct FactorResult {
 // image, planar channels); `normSquared` = ‖A‖_F² > 0. Thread-safe.
 FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSquared,
                                const FactorOptions& options);
-// The same compiled for AVX2 + FMA: call only where cpuHasAvx2Fma().
+// The same compiled for AVX2 + FMA: call only where avx2FactoringUsable().
 FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
                                    const FactorOptions& options);
-bool cpuHasAvx2Fma();
+// Whether this build has the AVX2 + FMA factoring (relume_compact_avx2) and
+// the CPU runs it (cpu::hasAvx2Fma, relume/core/cpu.h).
+bool avx2FactoringUsable();
 
 }  // namespace relume::detail

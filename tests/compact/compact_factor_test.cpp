@@ -1,4 +1,4 @@
-// relume-compact's tile factorisation (player/src/compact_factor.h), white
+// relume-compact's tile factorisation (compact/src/compact_factor.h), white
 // box: a tile where one bright spot dominates (a VPL next to a surface) is
 // where float's loss of orthogonality made the range finder's indicator count
 // energy twice and stop early. Both builds (portable, AVX2 + FMA) must meet
@@ -67,7 +67,7 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
     o.tolerance = 0.01;
     std::vector<FactorResult (*)(const float*, uint32_t, double, const FactorOptions&)> builds = {
         factorImageMatrix};
-    if (cpuHasAvx2Fma()) builds.push_back(factorImageMatrixAvx2);
+    if (avx2FactoringUsable()) builds.push_back(factorImageMatrixAvx2);
     for (size_t b = 0; b < builds.size(); ++b) {
         const FactorResult f = builds[b](a.data(), n, norm2, o);
         EXPECT_FALSE(f.capped) << "build " << b;

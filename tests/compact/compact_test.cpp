@@ -262,14 +262,13 @@ TEST_F(CompactTest, DamagedPartIsRefusedAndAStaleOneIgnored) {
               player.combineExact(player.weights(lights)).pixels);
 }
 
-// Extreme but valid pixels (issue 23): one chunk pixel of a box cache set to
-// RGBE (255, 255, 255, E), every checksum resealed, so that the cache still
-// verifies and plays. E = 200 (4.7e21), 230 (5e30) and 255 (1.7e38, the
-// largest value RGBE has) used to give a part with a negative σ or a
-// non-finite U (the float factorisation's squares overflow from 2^64), which
-// verify then called damaged; E = 190 is the control that always worked.
-// Now the tile is scaled by a power of two before it is factored and the
-// scale goes back into σ, so relume-compact builds a part for each of them
+// Extreme but valid pixels: one chunk pixel of a box cache set to RGBE (255,
+// 255, 255, E), every checksum resealed, so that the cache still verifies and
+// plays. At E = 200 (4.7e21), 230 (5e30) and 255 (1.7e38, the largest value
+// RGBE has) the float factorisation's squares would overflow (from 2^64),
+// giving a negative σ or a non-finite U; E = 190 is the control below that.
+// The tile is scaled by a power of two before it is factored and the scale
+// goes back into σ, so relume-compact builds a part for each of them
 // (no refusal is expected: the factors of one such pixel stay far inside
 // binary32 and binary16), the part verifies, and its frames have no
 // non-finite pixel and match the exact combine: each tile's stored factors

@@ -1,4 +1,4 @@
-// relume-view's page (player/web), embedded by cmake/EmbedFiles.cmake.
+// relume-view's page (view/web), embedded by cmake/EmbedFiles.cmake.
 #pragma once
 
 #include <cstddef>
@@ -6,7 +6,7 @@
 namespace relume::view {
 
 struct EmbeddedFile {
-    const char* name;  // the file name in player/web ("index.html")
+    const char* name;  // the file name in view/web ("index.html")
     const unsigned char* bytes;
     size_t size;
 };

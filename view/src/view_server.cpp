@@ -23,6 +23,7 @@
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
+#include "relume/core/stopwatch.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/player/playback.h"
 #include "relume/player/trajectory.h"
@@ -36,12 +37,7 @@
 namespace relume {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using nlohmann::json;
-
-double secondsSince(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 json vec3Json(const glm::vec3& v) {
     return json::array({v.x, v.y, v.z});
@@ -253,7 +249,7 @@ void ViewServer::growthLoop() {
             if (!resuming) at = growth_->queue.front();
             growth_->running = true;
         }
-        const auto start = Clock::now();
+        const Stopwatch appending;
         uint32_t treesPerKey = options_.growth.treesPerKey;
         std::vector<PunctualLight> keys;
         if (resuming) {
@@ -278,7 +274,7 @@ void ViewServer::growthLoop() {
         }
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->running = false;
-        growth_->lastSeconds = secondsSince(start);
+        growth_->lastSeconds = appending.seconds();
         if (resuming) {
             if (!error.empty()) {
                 // Not this server's to finish: say so, and grow no further.
@@ -437,7 +433,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
                                         const std::function<bool(const Rendered&)>& onPass) {
     std::lock_guard<std::mutex> lock(http_->renderMutex);
     const std::shared_ptr<CachePlayer> current = player();  // this frame's cache
-    const auto start = Clock::now();
+    const Stopwatch frameTime;
     Rendered out;
     auto compose = [&](const Frame& frame, Rendered& r) {
         const ImageRGB& d = frame.direct;
@@ -452,7 +448,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
             default:
                 r.image = combinedImage(frame);
         }
-        r.seconds = secondsSince(start);
+        r.seconds = frameTime.seconds();
     };
     // With a current compact part every frame is final at once: one pass.
     if (request.progressive && !current->playsCompact()) {

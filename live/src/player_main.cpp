@@ -72,7 +72,7 @@ int playerMain(int argc, const char* const* argv) {
                    "compression, 0 without; 0 writes each frame before rendering the next)");
         args.flag("--online",
                   "grow the cache while playing (the paper's online mode): a frame whose light is "
-                  "covered under --online-coverage gets trees shot from that light's position "
+                  "covered under --grow-coverage gets trees shot from that light's position "
                   "(relume-precompute --append), and is rendered again from the grown cache");
         declareGrowthFlags(args, "--online", "relume-player", true);
         args.value("--window", "N",

@@ -35,21 +35,23 @@ std::string flagGiven(const cli::Args& args, const std::string& name, const std:
 }  // namespace
 
 void declareGrowthFlags(cli::Args& args, const std::string& modeFlag, const std::string& program,
-                        bool aliases) {
+                        const std::string& threadsDefault) {
+    args.flag(modeFlag == "--online" ? "--grow" : "--online", "the same as " + modeFlag);
     args.value(
         "--grow-coverage", "C",
         "with " + modeFlag + ": the coverage below which a light grows trees (default 0.99)");
     args.value("--grow-trees", "N", "with " + modeFlag + ": trees per grown position (default 32)");
     args.value("--grow-threads", "T",
-               "with " + modeFlag + ": the growth's threads (default: " +
-                   (aliases ? std::string("--threads") : std::string("all cores")) + ")");
-    if (aliases) {
-        args.value("--online-coverage", "C", "the same as --grow-coverage");
-        args.value("--online-trees", "N", "the same as --grow-trees");
-    }
+               "with " + modeFlag + ": the growth's threads (default: " + threadsDefault + ")");
+    args.value("--online-coverage", "C", "the same as --grow-coverage");
+    args.value("--online-trees", "N", "the same as --grow-trees");
     args.value("--precompute", "PATH",
                "with " + modeFlag + ": the relume-precompute to run (default: the one beside " +
                    program + ")");
+}
+
+bool growthAsked(const cli::Args& args) {
+    return args.has("--online") || args.has("--grow");
 }
 
 GrowthOptions growthOptionsFromArgs(const cli::Args& args, bool enabled,

@@ -74,7 +74,7 @@ int playerMain(int argc, const char* const* argv) {
                   "grow the cache while playing (the paper's online mode): a frame whose light is "
                   "covered under --grow-coverage gets trees shot from that light's position "
                   "(relume-precompute --append), and is rendered again from the grown cache");
-        declareGrowthFlags(args, "--online", "relume-player", true);
+        declareGrowthFlags(args, "--online", "relume-player", "--threads");
         args.value("--window", "N",
                    "with --online: the paper's sliding window; every frame's light position is a "
                    "key (shot when new) and frames weight only the trees of the last N positions' "
@@ -128,10 +128,10 @@ int playerMain(int argc, const char* const* argv) {
         // --online swaps the player between frames: no write may still use its pool.
         const bool uncompressed = playback.exr.compression == ExrCompression::None;
         playback.queueDepth =
-            args.has("--online")
+            growthAsked(args)
                 ? size_t{0}
                 : static_cast<size_t>(args.integer("--write-queue", uncompressed ? 0 : 2, 0, 64));
-        const bool online = args.has("--online");
+        const bool online = growthAsked(args);
         GrowthOptions growthOptions = growthOptionsFromArgs(args, online, "--online");
         if (args.has("--window") && !online)
             throw UsageError("--window", "only applies with --online");

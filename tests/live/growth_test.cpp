@@ -29,7 +29,7 @@ std::string precomputePath() {
 GrowthOptions parsePlayerFlags(std::vector<const char*> argv, bool enabled) {
     cli::Args args("relume-player", "test");
     args.flag("--online", "mode");
-    declareGrowthFlags(args, "--online", "relume-player", true);
+    declareGrowthFlags(args, "--online", "relume-player", "--threads");
     argv.insert(argv.begin(), "relume-player");
     EXPECT_TRUE(args.parse(static_cast<int>(argv.size()), argv.data()));
     return growthOptionsFromArgs(args, enabled, "--online");
@@ -67,6 +67,24 @@ TEST(GrowthFlags, OneSetOfNamesWithTheOnlineNamesAsAliases) {
               "--online-trees: give --grow-trees or --online-trees, not both");
     EXPECT_NE(usageError({"--grow-coverage", "2"}, true).find("--grow-coverage: "),
               std::string::npos);
+}
+
+// Each program's mode flag has the other's name as its alias.
+TEST(GrowthFlags, TheModeByEitherName) {
+    for (const char* mode : {"--online", "--grow"}) {
+        cli::Args args("relume-player", "test");
+        args.flag("--online", "mode");
+        declareGrowthFlags(args, "--online", "relume-player", "--threads");
+        const char* argv[] = {"relume-player", mode};
+        ASSERT_TRUE(args.parse(2, argv));
+        EXPECT_TRUE(growthAsked(args)) << mode;
+    }
+    cli::Args none("relume-view", "test");
+    none.flag("--grow", "mode");
+    declareGrowthFlags(none, "--grow", "relume-view", "all cores");
+    const char* argv[] = {"relume-view"};
+    ASSERT_TRUE(none.parse(1, argv));
+    EXPECT_FALSE(growthAsked(none));
 }
 
 class GrowthTest : public ::testing::Test {

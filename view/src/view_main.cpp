@@ -66,7 +66,7 @@ int viewMain(int argc, const char* const* argv) {
                   "online mode: where a light is covered under --grow-coverage (or on POST "
                   "/api/grow), shoot trees from it in the background and add them to the cache as "
                   "a new layer (relume-precompute --append)");
-        declareGrowthFlags(args, "--grow", "relume-view", false);
+        declareGrowthFlags(args, "--grow", "relume-view", "all cores");
         args.flag("--no-verify", "skip chunk checksum verification");
         args.flag("--quiet", "only errors");
         if (!args.parse(argc, argv)) return 0;
@@ -82,7 +82,7 @@ int viewMain(int argc, const char* const* argv) {
         options.player.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         options.player.verifyChecksums = !args.has("--no-verify");
         options.player.useCompact = !args.has("--exact");
-        options.grow = args.has("--grow");
+        options.grow = growthAsked(args);
         options.growth = growthOptionsFromArgs(args, options.grow, "--grow");
 
         const std::string cacheDir = args.positionals()[0];

@@ -31,14 +31,17 @@ struct GrowthOptions {
     std::string precomputePath;  // empty: relume-precompute beside this program
 };
 
-// The growth flags both programs take: --grow-coverage C, --grow-trees N,
-// --grow-threads T and --precompute PATH, with relume-player's --online-coverage
-// and --online-trees as aliases. declareGrowthFlags adds them to `args`
-// (`aliases`: the --online-* names too); growthOptionsFromArgs reads them,
-// throwing UsageError("FLAG: only applies with MODE") for a flag given without
-// `enabled`, and for an alias given beside its name.
+// The growth flags both programs take, one set of names: the mode, --online
+// or --grow (the program declares `modeFlag` itself; declareGrowthFlags adds
+// the other as its alias), --grow-coverage C, --grow-trees N, --grow-threads T
+// (its default as `threadsDefault` says) and --precompute PATH, with
+// --online-coverage and --online-trees as aliases of the first two.
+// growthAsked says whether the mode was given; growthOptionsFromArgs reads the
+// rest, throwing UsageError("FLAG: only applies with MODE") for a flag given
+// without `enabled`, and for an alias given beside its name.
 void declareGrowthFlags(cli::Args& args, const std::string& modeFlag, const std::string& program,
-                        bool aliases);
+                        const std::string& threadsDefault);
+bool growthAsked(const cli::Args& args);
 GrowthOptions growthOptionsFromArgs(const cli::Args& args, bool enabled,
                                     const std::string& modeFlag);
 

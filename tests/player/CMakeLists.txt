@@ -1,5 +1,5 @@
-# A small cache of a closed box, built once per test binary (box_cache.h),
-# for the player's, compact's, live's and view's tests.
+# The bundled box scene's small cache (box_cache.h), which the player's,
+# compact's, live's and view's tests build in their temporary directories.
 add_library(relume_box_cache_support STATIC box_cache.cpp)
 target_include_directories(relume_box_cache_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(relume_box_cache_support PUBLIC relume_test_support relume::player

@@ -21,7 +21,7 @@
 #include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/core/stopwatch.h"
-#include "relume/player/view.h"
+#include "relume/view/view.h"
 
 using namespace relume;
 

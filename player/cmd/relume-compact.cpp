@@ -1,5 +1,0 @@
-#include "relume/player/compact.h"
-
-int main(int argc, char** argv) {
-    return relume::compactMain(argc, argv);
-}

@@ -1,5 +1,0 @@
-#include "relume/player/player.h"
-
-int main(int argc, char** argv) {
-    return relume::playerMain(argc, argv);
-}

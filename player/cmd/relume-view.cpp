@@ -1,5 +1,0 @@
-#include "relume/player/view.h"
-
-int main(int argc, char** argv) {
-    return relume::viewMain(argc, argv);
-}

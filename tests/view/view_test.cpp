@@ -1,0 +1,590 @@
+// relume-view's server (ViewServer) over loopback: its frames are the
+// player's frames (the PNG decodes to the player's tone-mapped image, byte for
+// byte), its progressive passes end in the exact frame, export writes the
+// player's layers into the export directory only, and every malformed request
+// is a 4xx with a JSON error while the server goes on serving.
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include "box_cache.h"
+#include "relume/cache_format/reader.h"
+#include "relume/core/error.h"
+#include "relume/core/image.h"
+#include "relume/player/player.h"
+#include "relume/scene/light.h"
+#include "relume/view/view.h"
+#include "test_support.h"
+
+#if defined(__SANITIZE_THREAD__)
+#include <tbb/global_control.h>
+#endif
+
+using namespace relume;
+using nlohmann::json;
+
+#if defined(__SANITIZE_THREAD__)
+// Debian's libtbb is not instrumented: ThreadSanitizer cannot see its task
+// hand-offs and would report each one as a race. Under TSan every TBB loop of
+// this process (the player's pool, Embree's BVH builds) runs on the thread
+// that calls it, so every thread TSan watches is the server's own (HTTP
+// workers, growth) or the test's clients, and every access between them is
+// checked.
+static tbb::global_control gTbbOnCallingThread(tbb::global_control::max_allowed_parallelism, 1);
+#endif
+
+namespace {
+
+// Decodes a PNG in memory to 8-bit RGB (OpenImageIO, through a file).
+std::vector<unsigned char> decodePng(const std::string& png, const test::TempDir& dir, int* width,
+                                     int* height) {
+    const std::string path = dir.file("decoded.png");
+    std::ofstream(path, std::ios::binary)
+        .write(png.data(), static_cast<std::streamsize>(png.size()));
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) return {};
+    const OIIO::ImageSpec& spec = in->spec();
+    *width = spec.width;
+    *height = spec.height;
+    std::vector<unsigned char> rgb(static_cast<size_t>(spec.width) * spec.height * 3);
+    if (spec.nchannels != 3 || !in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, rgb.data()))
+        return {};
+    return rgb;
+}
+
+class ViewTest : public ::testing::Test {
+  protected:
+    static void SetUpTestSuite() {
+        dir_ = new test::TempDir();
+        cacheDir_ = test::buildBoxCache(*dir_, 40, 36, 11);
+        std::filesystem::create_directories(dir_->file("exports"));
+    }
+    static void TearDownTestSuite() {
+        delete dir_;
+        dir_ = nullptr;
+    }
+
+    // Starts a server on a free loopback port (export into DIR/exports).
+    void start(ViewOptions options = {}) {
+        options.port = 0;
+        if (options.exportDir == "-")
+            options.exportDir.clear();
+        else
+            options.exportDir = dir_->file("exports");
+        options.player.threads = 2;
+        server_ = std::make_unique<ViewServer>(cacheDir_, options);
+        port_ = server_->bind();
+        thread_ = std::thread([this] { server_->serve(); });
+        client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+        client_->set_read_timeout(60, 0);
+    }
+    void TearDown() override {
+        if (server_) server_->stop();
+        if (thread_.joinable()) thread_.join();
+    }
+
+    httplib::Result post(const std::string& path, const std::string& body) {
+        return client_->Post(path.c_str(), body, "application/json");
+    }
+    static std::string lightsBody(const std::string& extra = "") {
+        return R"({"lights": [{"pos": [0.8, 1.6, 0.9], "color": [1, 0.7, 0.4], "intensity": 2},
+                              {"pos": [1.3, 1.5, 1.2], "spot": [0, -1, 0, 25, 60]}])" +
+               extra + "}";
+    }
+    std::vector<PunctualLight> lights() const {
+        return server_->parseFrameRequest(lightsBody()).lights;
+    }
+
+    static test::TempDir* dir_;
+    static std::string cacheDir_;
+    std::unique_ptr<ViewServer> server_;
+    std::thread thread_;
+    int port_ = 0;
+    std::unique_ptr<httplib::Client> client_;
+};
+test::TempDir* ViewTest::dir_ = nullptr;
+std::string ViewTest::cacheDir_;
+
+ImageRGB sum(const Frame& f) {
+    ImageRGB c(f.direct.width, f.direct.height);
+    for (size_t i = 0; i < c.pixels.size(); ++i)
+        c.pixels[i] = f.direct.pixels[i] + f.indirect.pixels[i];
+    return c;
+}
+
+TEST_F(ViewTest, InfoDescribesTheCache) {
+    start();
+    auto res = client_->Get("/api/info");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 200);
+    json info = json::parse(res->body);
+    EXPECT_EQ(info["width"], 40);
+    EXPECT_EQ(info["height"], 36);
+    EXPECT_EQ(info["trees"], 144u);
+    EXPECT_EQ(info["keys"].size(), 6u);
+    EXPECT_EQ(info["layers"], json::array({"combined", "direct", "indirect"}));
+    EXPECT_EQ(info["export"], true);
+    EXPECT_EQ(info["compact"], "absent");
+    EXPECT_EQ(info["camera"]["worldFromCamera"].size(), 9u);
+    // The page: served from the library itself.
+    auto page = client_->Get("/");
+    ASSERT_TRUE(page);
+    EXPECT_EQ(page->status, 200);
+    EXPECT_NE(page->body.find("relume-view"), std::string::npos);
+    auto js = client_->Get("/view.js");
+    ASSERT_TRUE(js);
+    EXPECT_EQ(js->status, 200);
+    EXPECT_NE(js->get_header_value("Content-Type").find("javascript"), std::string::npos);
+}
+
+TEST_F(ViewTest, FramesAreThePlayersFramesToneMapped) {
+    start();
+    const Frame reference = server_->player()->render(lights());
+    struct Case {
+        std::string extra;
+        ImageRGB image;
+        float exposure;
+    };
+    const std::vector<Case> cases = {
+        {"", sum(reference), 0.0f},
+        {R"(, "layer": "direct", "exposure": 1.5)", reference.direct, 1.5f},
+        {R"(, "layer": "indirect", "exposure": -0.5)", reference.indirect, -0.5f},
+    };
+    for (const Case& c : cases) {
+        auto res = post("/api/frame", lightsBody(c.extra));
+        ASSERT_TRUE(res);
+        ASSERT_EQ(res->status, 200) << res->body;
+        EXPECT_EQ(res->get_header_value("Content-Type"), "image/png");
+        EXPECT_EQ(res->get_header_value("X-Relume-Final"), "1");
+        EXPECT_EQ(res->get_header_value("X-Relume-Coverage").find(','), 8u)
+            << "one coverage per light: " << res->get_header_value("X-Relume-Coverage");
+        int w = 0, h = 0;
+        std::vector<unsigned char> rgb = decodePng(res->body, *dir_, &w, &h);
+        ASSERT_EQ(w, 40);
+        ASSERT_EQ(h, 36);
+        EXPECT_EQ(rgb, tonemapSrgb8(c.image, c.exposure)) << c.extra;
+    }
+}
+
+TEST_F(ViewTest, PassesStreamEndsInTheExactFrame) {
+    start();
+    auto res = post("/api/passes", lightsBody());
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    EXPECT_EQ(res->get_header_value("Content-Type"), "application/x-relume-passes");
+    const std::string& b = res->body;
+    auto u32 = [&](size_t at) {
+        uint32_t v = 0;
+        for (int i = 0; i < 4; ++i)
+            v |= static_cast<uint32_t>(static_cast<unsigned char>(b[at + i])) << (8 * i);
+        return v;
+    };
+    std::vector<json> metas;
+    std::string lastPng;
+    size_t at = 0;
+    while (at < b.size()) {
+        ASSERT_LE(at + 4, b.size());
+        const uint32_t m = u32(at);
+        ASSERT_LE(at + 8 + m, b.size());
+        metas.push_back(json::parse(b.substr(at + 4, m)));
+        const uint32_t p = u32(at + 4 + m);
+        ASSERT_LE(at + 8 + m + p, b.size());
+        lastPng = b.substr(at + 8 + m, p);
+        at += 8 + m + p;
+    }
+    ASSERT_GE(metas.size(), 2u) << "144 trees: pass 0 reads a sample, later passes the rest";
+    for (size_t i = 0; i < metas.size(); ++i) {
+        EXPECT_EQ(metas[i]["pass"], i);
+        EXPECT_EQ(metas[i]["final"], i + 1 == metas.size());
+        if (i > 0) {
+            EXPECT_GE(metas[i]["weightFraction"].get<double>(),
+                      metas[i - 1]["weightFraction"].get<double>());
+        }
+    }
+    EXPECT_DOUBLE_EQ(metas.back()["weightFraction"].get<double>(), 1.0);
+    // The final pass is the full combine to float rounding: its 8-bit image is
+    // the exact frame's but for pixels a rounding apart.
+    int w = 0, h = 0;
+    std::vector<unsigned char> rgb = decodePng(lastPng, *dir_, &w, &h);
+    std::vector<unsigned char> exact = tonemapSrgb8(sum(server_->player()->render(lights())), 0.0f);
+    ASSERT_EQ(rgb.size(), exact.size());
+    for (size_t i = 0; i < rgb.size(); ++i) EXPECT_LE(std::abs(rgb[i] - exact[i]), 1) << i;
+}
+
+TEST_F(ViewTest, ExportWritesThePlayersLayersIntoTheExportDirectory) {
+    start();
+    auto res = post("/api/export", lightsBody(R"(, "name": "alt_1")"));
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    EXPECT_EQ(json::parse(res->body)["file"], "alt_1.exr");
+    const std::string path = dir_->file("exports/alt_1.exr");
+    std::map<std::string, std::string> attributes;
+    auto layers = readExr(path, &attributes);
+    const Frame reference = server_->player()->render(lights());
+    ASSERT_EQ(layers.count(""), 1u);
+    EXPECT_EQ(layers[""].pixels, sum(reference).pixels);
+    EXPECT_EQ(layers["direct"].pixels, reference.direct.pixels);
+    EXPECT_EQ(layers["indirect"].pixels, reference.indirect.pixels);
+    EXPECT_EQ(attributes["relume:renderer"], "relume-view");
+    // The light set recorded is the request's, as trajectory JSON.
+    json recorded = json::parse(attributes["relume:lights"]);
+    ASSERT_EQ(recorded.size(), 2u);
+    EXPECT_NEAR(recorded[1]["spot"][4].get<double>(), 60.0, 1e-4);
+    // Names are names, never paths.
+    for (const char* name : {"../evil", "/tmp/evil", "a/b", "..", ".hidden", ""}) {
+        auto bad = post("/api/export", lightsBody(std::string(R"(, "name": ")") + name + "\""));
+        ASSERT_TRUE(bad);
+        EXPECT_EQ(bad->status, 400) << name;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir_->file("evil.exr")));
+}
+
+TEST_F(ViewTest, ExportIsRefusedWithoutAnExportDirectory) {
+    ViewOptions o;
+    o.exportDir = "-";
+    start(o);
+    auto res = post("/api/export", lightsBody());
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 403);
+    EXPECT_NE(json::parse(res->body)["error"].get<std::string>().find("--export-dir"),
+              std::string::npos);
+    EXPECT_THROW(ViewServer(cacheDir_,
+                            [] {
+                                ViewOptions x;
+                                x.exportDir = "/nonexistent/relume-exports";
+                                return x;
+                            }()),
+                 std::exception);
+}
+
+TEST_F(ViewTest, BadRequestsGet4xxWithAJsonErrorAndTheServerGoesOn) {
+    ViewOptions o;
+    o.maxBodyBytes = 4096;
+    start(o);
+    struct Case {
+        std::string method, path, body;
+        int status;
+        std::string message;  // a part of the error
+    };
+    const std::string big(8192, ' ');
+    std::string many = R"({"lights": [)";
+    for (int i = 0; i < 65; ++i) many += std::string(i ? "," : "") + R"({"pos": [1, 1.5, 1]})";
+    many += "]}";
+    const std::vector<Case> cases = {
+        {"POST", "/api/frame", "{", 400, "malformed JSON"},
+        {"POST", "/api/frame", "[1, 2]", 400, "expected a JSON object"},
+        {"POST", "/api/frame", "{}", 400, "lights: expected a non-empty array"},
+        {"POST", "/api/frame", R"({"lights": []})", 400, "lights: expected a non-empty array"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": "up"}]})", 400, "lights[0].pos"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5]}]})", 400, "lights[0].pos"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1e400, 1, 1]}]})", 400, "malformed JSON"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [NaN, 1, 1]}]})", 400, "malformed JSON"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "intensity": -1}]})", 400,
+         "lights[0]"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "intensity": 1e12}]})", 400,
+         "lights[0]"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1e8, 1.5, 1]}]})", 400,
+         "outside the scene's region"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "spot": [0, -1, 0, 50, 40]}]})",
+         400, "lights[0]"},
+        {"POST", "/api/frame", many, 400, "at most 64 lights, got 65"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "exposure": 1000})", 400,
+         "exposure"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "exposure": "bright"})", 400,
+         "exposure: expected a number"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "layer": "ambient"})", 400,
+         "layer"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "colour": [1, 0, 0]})", 400,
+         "unknown field 'colour'"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1], "colour": [1, 0, 0]}]})", 400,
+         "lights[0]: unknown field 'colour' (known: pos, color, intensity, spot)"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "progressive": 1})", 400,
+         "progressive"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "seed": 1.5})", 400,
+         "seed: expected an integer"},
+        {"POST", "/api/passes", R"({"lights": 3})", 400, "lights"},
+        {"POST", "/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "pad": ")" + big + "\"}", 413,
+         "too large"},
+        {"POST", "/api/pick", R"({"x": 500, "y": 1})", 400, "x:"},
+        {"POST", "/api/pick", R"({"x": 5})", 400, "required"},
+        {"GET", "/api/frame", "", 405, "method not allowed"},
+        {"DELETE", "/api/info", "", 405, "method not allowed"},
+        {"GET", "/api/nothing", "", 404, "no such resource"},
+        {"GET", "/../../etc/passwd", "", 404, ""},
+        {"GET", "/secret.txt", "", 404, ""},
+    };
+    for (const Case& c : cases) {
+        httplib::Request req;
+        req.method = c.method;
+        req.path = c.path;
+        req.body = c.body;
+        if (!c.body.empty()) req.set_header("Content-Type", "application/json");
+        auto res = client_->send(req);
+        ASSERT_TRUE(res) << c.method << " " << c.path << " " << c.body.substr(0, 80);
+        EXPECT_EQ(res->status, c.status)
+            << c.method << " " << c.path << " " << c.body.substr(0, 80) << " → " << res->body;
+        json error = json::parse(res->body, nullptr, false);
+        ASSERT_TRUE(error.is_object() && error.contains("error")) << res->body;
+        EXPECT_NE(error["error"].get<std::string>().find(c.message), std::string::npos)
+            << c.body.substr(0, 80) << " → " << res->body;
+    }
+    auto ok = post("/api/frame", lightsBody());
+    ASSERT_TRUE(ok);
+    EXPECT_EQ(ok->status, 200);
+}
+
+TEST_F(ViewTest, ConcurrentClientsEachGetTheirOwnFrame) {
+    start();
+    // Four clients, each with its own light, five frames each, all at once.
+    const int clients = 4, frames = 5;
+    std::vector<std::vector<unsigned char>> expected(clients);
+    std::vector<std::string> bodies(clients);
+    for (int c = 0; c < clients; ++c) {
+        bodies[c] = R"({"lights": [{"pos": [)" + std::to_string(0.7 + 0.2 * c) +
+                    R"(, 1.55, 1.0], "intensity": 1.5}], "session": "c)" + std::to_string(c) +
+                    "\"}";
+        expected[c] = tonemapSrgb8(
+            sum(server_->player()->render(server_->parseFrameRequest(bodies[c]).lights)), 0.0f);
+    }
+    std::atomic<int> good{0}, bad{0};
+    std::vector<std::thread> threads;
+    for (int c = 0; c < clients; ++c)
+        threads.emplace_back([&, c] {
+            httplib::Client cl("127.0.0.1", port_);
+            cl.set_read_timeout(60, 0);
+            test::TempDir mine;
+            for (int f = 0; f < frames; ++f) {
+                auto res = cl.Post("/api/frame", bodies[c], "application/json");
+                int w = 0, h = 0;
+                if (res && res->status == 200 && decodePng(res->body, mine, &w, &h) == expected[c])
+                    ++good;
+                else
+                    ++bad;
+            }
+        });
+    for (auto& t : threads) t.join();
+    EXPECT_EQ(good.load(), clients * frames);
+    EXPECT_EQ(bad.load(), 0);
+}
+
+TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
+    start();
+    auto res = post("/api/pick", R"({"x": 20.5, "y": 18.5})");
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    json hit = json::parse(res->body);
+    ASSERT_TRUE(hit["hit"].get<bool>());
+    const Camera& cam = server_->player()->camera();
+    glm::vec3 p(hit["pos"][0].get<float>(), hit["pos"][1].get<float>(), hit["pos"][2].get<float>());
+    glm::vec3 n(hit["normal"][0].get<float>(), hit["normal"][1].get<float>(),
+                hit["normal"][2].get<float>());
+    const glm::vec3 dir = cam.rayDirection(20.5f, 18.5f, 40, 36);
+    // On the pixel's ray, at the reported distance, the normal facing the camera.
+    EXPECT_NEAR(glm::length(p - (cam.eyeWorld + hit["distance"].get<float>() * dir)), 0.0f, 1e-4f);
+    EXPECT_NEAR(glm::length(glm::cross(glm::normalize(p - cam.eyeWorld), dir)), 0.0f, 1e-4f);
+    EXPECT_LT(glm::dot(n, dir), 0.0f);
+    EXPECT_NEAR(glm::length(n), 1.0f, 1e-4f);
+}
+
+// A --grow server on a free loopback port that grows `treesPerKey` trees per
+// position with `threads` threads (this build's relume-precompute).
+ViewOptions growOptions(uint32_t treesPerKey, int threads) {
+    ViewOptions o;
+    o.port = 0;
+    o.grow = true;
+    o.growth.treesPerKey = treesPerKey;
+    o.growth.threads = threads;
+    o.growth.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
+    o.player.threads = 2;
+    return o;
+}
+
+// --grow: a frame whose light is poorly covered starts an append of trees
+// from that light (relume-precompute --append, a child process); once it has
+// finished the server plays the grown cache, which covers the light.
+TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
+    test::TempDir dir;
+    const std::string cache = test::buildBoxCache(dir, 40, 36, 13);
+    ViewServer server(cache, growOptions(16, 2));
+    const int port = server.bind();
+    std::thread serving([&] { server.serve(); });
+    httplib::Client client("127.0.0.1", port);
+    client.set_read_timeout(60, 0);
+    // Low under the keys, beside the box: most of its light falls where no key shot.
+    const std::string body = R"({"lights": [{"pos": [1.32, 1.1, 1.35]}]})";
+    auto first = client.Post("/api/frame", body, "application/json");
+    ASSERT_TRUE(first);
+    ASSERT_EQ(first->status, 200) << first->body;
+    const double before = std::stod(first->get_header_value("X-Relume-Coverage"));
+    ASSERT_LT(before, 0.99) << "the test needs a poorly covered light";
+    // The frame asked for growth; wait for it (bounded).
+    json grow;
+    for (int i = 0; i < 600; ++i) {
+        grow = json::parse(client.Get("/api/info")->body)["grow"];
+        if (grow["grown"].get<int>() > 0 || !grow["lastError"].get<std::string>().empty()) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_EQ(grow["lastError"], "") << grow.dump();
+    ASSERT_EQ(grow["grown"], 1) << grow.dump();
+    EXPECT_EQ(grow["layers"], 2);
+    json info = json::parse(client.Get("/api/info")->body);
+    EXPECT_EQ(info["trees"], 144u + 16u);
+    EXPECT_EQ(info["keys"].size(), 7u);
+    auto after = client.Post("/api/frame", body, "application/json");
+    ASSERT_TRUE(after);
+    ASSERT_EQ(after->status, 200);
+    const double grown = std::stod(after->get_header_value("X-Relume-Coverage"));
+    EXPECT_GE(grown, 0.99) << "coverage " << before << " before growth";
+    // The grown cache is a complete, valid cache of two layers.
+    cache::CacheReader reader(cache);
+    EXPECT_TRUE(reader.isComplete());
+    EXPECT_EQ(reader.layers().size(), 2u);
+    server.stop();
+    serving.join();
+}
+
+// Everything at once, as a designer's page and a script would do it: clients
+// rendering frames, a progressive stream cancelled by a newer frame of its
+// session, info, pick and export, while a growth appends trees and swaps the
+// player. Every request succeeds, the growth commits, and a frame after it is
+// the grown player's frame. Under ThreadSanitizer (scripts/check.sh) this is
+// the server's race test.
+TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
+    test::TempDir dir;
+    const std::string cache = test::buildBoxCache(dir, 40, 36, 17);
+    std::filesystem::create_directories(dir.file("exports"));
+    ViewOptions o = growOptions(8, 1);
+    o.exportDir = dir.file("exports");
+    ViewServer server(cache, o);
+    const int port = server.bind();
+    std::thread serving([&] { server.serve(); });
+
+    std::atomic<bool> grown{false};
+    std::atomic<int> requests{0}, failures{0};
+    std::mutex failureMutex;
+    std::string firstFailure;
+    auto fail = [&](const std::string& what) {
+        ++failures;
+        std::lock_guard<std::mutex> lock(failureMutex);
+        if (firstFailure.empty()) firstFailure = what;
+    };
+    // Each worker repeats its request until the growth has committed and it
+    // has made at least `minimum` requests (bounded: 240 s in all).
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(240);
+    auto repeat = [&](int minimum, const std::function<void(httplib::Client&)>& once) {
+        httplib::Client cl("127.0.0.1", port);
+        cl.set_read_timeout(120, 0);
+        for (int n = 0; (n < minimum || !grown) && std::chrono::steady_clock::now() < deadline;
+             ++n) {
+            once(cl);
+            ++requests;
+        }
+    };
+    auto expect200 = [&](const char* what, const httplib::Result& res) {
+        if (!res)
+            fail(std::string(what) + ": no response");
+        else if (res->status != 200)
+            fail(std::string(what) + ": " + std::to_string(res->status) + " " + res->body);
+    };
+    // Low under the keys, beside the box: poorly covered, so its frames grow the cache.
+    const std::string poor = R"({"lights": [{"pos": [1.32, 1.1, 1.35]}]})";
+    const std::string covered =
+        R"({"lights": [{"pos": [1.0, 1.55, 1.0], "color": [1, 0.8, 0.6], "intensity": 2}]})";
+    std::vector<std::thread> workers;
+    workers.emplace_back([&] {
+        repeat(4, [&](httplib::Client& cl) {
+            expect200("frame (poor)", cl.Post("/api/frame", poor, "application/json"));
+        });
+    });
+    workers.emplace_back([&] {
+        repeat(4, [&](httplib::Client& cl) {
+            expect200("frame", cl.Post("/api/frame", covered, "application/json"));
+        });
+    });
+    // A progressive stream and, from another connection, a newer frame of the
+    // same session, which cancels the stream's remaining passes.
+    workers.emplace_back([&] {
+        const std::string a = R"({"lights": [{"pos": [0.9, 1.5, 1.1]}], "session": "drag"})";
+        const std::string b = R"({"lights": [{"pos": [1.1, 1.5, 0.9]}], "session": "drag"})";
+        repeat(3, [&](httplib::Client& cl) {
+            std::thread newer([&] {
+                httplib::Client other("127.0.0.1", port);
+                other.set_read_timeout(120, 0);
+                expect200("frame (newer)", other.Post("/api/frame", b, "application/json"));
+            });
+            expect200("passes", cl.Post("/api/passes", a, "application/json"));
+            newer.join();
+        });
+    });
+    workers.emplace_back([&] {
+        repeat(8, [&](httplib::Client& cl) {
+            expect200("info", cl.Get("/api/info"));
+            expect200("pick",
+                      cl.Post("/api/pick", R"({"x": 12.5, "y": 20.5})", "application/json"));
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        });
+    });
+    workers.emplace_back([&] {
+        int n = 0;
+        repeat(2, [&](httplib::Client& cl) {
+            const std::string body = R"({"name": "concurrent-)" + std::to_string(n++) +
+                                     R"(", "lights": [{"pos": [1.0, 1.5, 1.0]}]})";
+            expect200("export", cl.Post("/api/export", body, "application/json"));
+        });
+    });
+    // The growth's progress, from /api/info: done when one layer has committed.
+    json grow;
+    {
+        httplib::Client cl("127.0.0.1", port);
+        while (std::chrono::steady_clock::now() < deadline) {
+            auto res = cl.Get("/api/info");
+            if (res && res->status == 200) {
+                grow = json::parse(res->body)["grow"];
+                if (grow["grown"].get<int>() > 0 || !grow["lastError"].get<std::string>().empty())
+                    break;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+    }
+    grown = true;
+    for (auto& t : workers) t.join();
+    EXPECT_EQ(failures.load(), 0) << firstFailure;
+    EXPECT_GT(requests.load(), 20);
+    ASSERT_EQ(grow["lastError"], "") << grow.dump();
+    ASSERT_GE(grow["grown"].get<int>(), 1) << grow.dump();
+    // After the growth the server plays the grown cache: its frame is that
+    // player's frame, byte for byte.
+    httplib::Client cl("127.0.0.1", port);
+    cl.set_read_timeout(120, 0);
+    auto res = cl.Post("/api/frame", covered, "application/json");
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    const std::shared_ptr<CachePlayer> grownPlayer = server.player();
+    EXPECT_GT(grownPlayer->reader().trees().size(), 144u);
+    int w = 0, h = 0;
+    EXPECT_EQ(
+        decodePng(res->body, dir, &w, &h),
+        tonemapSrgb8(sum(grownPlayer->render(server.parseFrameRequest(covered).lights)), 0.0f));
+    server.stop();
+    serving.join();
+    cache::CacheReader reader(cache);
+    EXPECT_TRUE(reader.isComplete());
+}
+
+TEST_F(ViewTest, GrowthIsRefusedWithoutGrow) {
+    start();
+    auto res = post("/api/grow", lightsBody());
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 403);
+    EXPECT_EQ(json::parse(client_->Get("/api/info")->body)["grow"]["enabled"], false);
+}
+
+}  // namespace

@@ -50,27 +50,11 @@ add_subdirectory(live)
 add_subdirectory(view)
 add_subdirectory(tools)
 
-# The module graph, checked at configure time (cmake/RelumeModules.cmake):
-#   core ← scene ← estimator ← {precompute, player} ← tools;
-#   player ← {compact (with compact_avx2), live}; {player, live} ← view;
-#   cache_format depends on nothing else of ours, estimator is its only user
-#   among the libraries below tools.
+# The module graph (drawn in README.md, "Layout"), checked at configure time:
+# cmake/RelumeModules.cmake lists every library and the edges it may have,
+# and stops configuration naming any other.
 include(RelumeModules)
-relume_allow_dependencies(relume_cache_format)
-relume_allow_dependencies(relume_core)
-relume_allow_dependencies(relume_scene relume::core)
-relume_allow_dependencies(relume_estimator relume::scene relume::cache_format)
-relume_allow_dependencies(relume_precompute relume::estimator)
-relume_allow_dependencies(relume_player relume::estimator)
-# relume_compact_avx2 is part of compact: its factoring built for AVX2.
-if(TARGET relume_compact_avx2)
-  relume_allow_dependencies(relume_compact_avx2 relume::estimator)
-endif()
-relume_allow_dependencies(relume_compact relume::player relume::compact_avx2)
-relume_allow_dependencies(relume_live relume::player)
-relume_allow_dependencies(relume_view relume::player relume::live)
-relume_allow_dependencies(relume_tools relume::player relume::precompute relume::estimator
-  relume::scene relume::cache_format relume::core)
+relume_check_module_graph()
 
 if(RELUME_BUILD_TESTS)
   enable_testing()

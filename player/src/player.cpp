@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -25,6 +24,7 @@
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
 #include "relume/core/simd.h"
+#include "relume/core/stopwatch.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/estimator/compensation.h"
 #include "relume/estimator/estimator.h"
@@ -64,11 +64,6 @@ void CachePlayer::runInPool(const std::function<void()>& job) const {
 }
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 glm::vec3 load3(const float* v) {
     return {v[0], v[1], v[2]};
@@ -480,7 +475,7 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
     ImageRGB image(width(), height());
     const uint32_t tiles = reader_->tileCount();
     const size_t scratchSize = 3 * size_t{c.maxColumns} + 3 * size_t{c.maxRank};
-    auto start = Clock::now();
+    Stopwatch start;
     pool_->arena.execute([&] {
         tbb::parallel_for(
             tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
@@ -513,7 +508,7 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
             });
     });
     if (timing) {
-        timing->combine = since(start);
+        timing->combine = start.seconds();
         timing->chunksRead = 0;
         timing->compact = true;
     }
@@ -528,7 +523,7 @@ ImageRGB CachePlayer::combineExact(const std::vector<float>& weightsRgb,
     std::atomic<uint64_t> chunks{0};
     const cache::SimdPath path =
         options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
-    auto start = Clock::now();
+    Stopwatch start;
     pool_->arena.execute([&] {
         tbb::parallel_for(
             tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
@@ -554,7 +549,7 @@ ImageRGB CachePlayer::combineExact(const std::vector<float>& weightsRgb,
             });
     });
     if (timing) {
-        timing->combine = since(start);
+        timing->combine = start.seconds();
         timing->chunksRead = chunks.load();
     }
     return image;
@@ -671,35 +666,35 @@ void CachePlayer::requireFinite(const Frame& f) const {
 }
 
 Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
-    const auto frameStart = Clock::now();
+    const Stopwatch frameStart;
     std::vector<float> w = weights(lights);
-    return frameFromWeights(lights, w, since(frameStart), frameStart);
+    return frameFromWeights(lights, w, frameStart.seconds(), frameStart);
 }
 
 Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
                                     const std::vector<float>& w, double visibilitySeconds,
-                                    std::chrono::steady_clock::time_point frameStart) {
+                                    const Stopwatch& frameStart) {
     Frame f;
     f.timing.visibility = visibilitySeconds;
     for (size_t i = 0; i < w.size(); i += 3)
         f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
-    auto t = Clock::now();
+    Stopwatch t;
     f.direct = direct(lights);
     const ImageRGB nearField = compensation(lights);
-    f.timing.direct = since(t);
+    f.timing.direct = t.seconds();
     f.indirect = combine(w, &f.timing);
     if (compensation_) addInto(f.indirect, nearField);
     requireFinite(f);
-    t = Clock::now();
+    t.restart();
     for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
-    f.timing.coverage = since(t);
+    f.timing.coverage = t.seconds();
     // One final pass: every weighted tree read.
     f.progress.treesWeighted = f.progress.treesRead = f.timing.treesWeighted;
     for (size_t i = 0; i < w.size(); i += 3)
         if (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0)
             f.progress.trees.push_back(static_cast<uint32_t>(i / 3));
     f.progress.passSeconds = f.timing.combine;
-    f.progress.seconds = since(frameStart);
+    f.progress.seconds = frameStart.seconds();
     return f;
 }
 
@@ -708,7 +703,7 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
         throw std::out_of_range("key " + std::to_string(key) + " is not in the cache");
     const PunctualLight& light = keys_[key].light;
     Frame f;
-    auto t = Clock::now();
+    Stopwatch t;
     // W(s) = I_f / (n_f pl_f) for the trees of key f (docs/estimator.md, "No reuse").
     std::vector<float> w(trees_.size() * 3, 0.0f);
     for (size_t i = 0; i < trees_.size(); ++i) {
@@ -717,11 +712,11 @@ Frame CachePlayer::renderNoReuse(uint32_t key) {
         for (int c = 0; c < 3; ++c) w[3 * i + static_cast<size_t>(c)] = static_cast<float>(v[c]);
         ++f.timing.treesWeighted;
     }
-    f.timing.visibility = since(t);
-    t = Clock::now();
+    f.timing.visibility = t.seconds();
+    t.restart();
     f.direct = direct({light});
     const ImageRGB nearField = compensation({light});
-    f.timing.direct = since(t);
+    f.timing.direct = t.seconds();
     f.indirect = combineExact(w, &f.timing);  // the baseline reads its own trees
     if (compensation_) addInto(f.indirect, nearField);
     requireFinite(f);
@@ -740,7 +735,7 @@ Frame CachePlayer::renderWindow(const std::vector<PunctualLight>& lights,
         inWindow[k] = 1;
         window.push_back(keys_[k]);
     }
-    const auto frameStart = Clock::now();
+    const Stopwatch frameStart;
     // The window's trees, their D over the window's keys only.
     std::vector<TreeFirstHit> trees;
     std::vector<uint32_t> index;
@@ -758,7 +753,7 @@ Frame CachePlayer::renderWindow(const std::vector<PunctualLight>& lights,
     std::vector<float> w(trees_.size() * 3, 0.0f);
     for (size_t i = 0; i < index.size(); ++i)
         for (size_t c = 0; c < 3; ++c) w[3 * index[i] + c] = windowWeights[3 * i + c];
-    return frameFromWeights(lights, w, since(frameStart), frameStart);
+    return frameFromWeights(lights, w, frameStart.seconds(), frameStart);
 }
 
 // ---------------------------------------------------------------------------
@@ -883,11 +878,11 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
     if (!(po.budgetSeconds >= 0.0))
         throw std::invalid_argument(fmt::format(
             "ProgressiveOptions::budgetSeconds is {} (>= 0 expected)", po.budgetSeconds));
-    const auto frameStart = Clock::now();
+    const Stopwatch frameStart;
     Frame f;
-    auto t = Clock::now();
+    Stopwatch t;
     const std::vector<float> w = weights(lights);
-    f.timing.visibility = since(t);
+    f.timing.visibility = t.seconds();
     const size_t n = trees_.size();
     const std::vector<double> q = importance(w);
     std::vector<uint32_t> weighted;    // ascending
@@ -903,13 +898,13 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
         importanceTotal += q[i];
     }
     f.timing.treesWeighted = weighted.size();
-    t = Clock::now();
+    t.restart();
     f.direct = direct(lights);
     const ImageRGB nearField = compensation(lights);  // added to every pass's indirect layer
-    f.timing.direct = since(t);
-    t = Clock::now();
+    f.timing.direct = t.seconds();
+    t.restart();
     for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
-    f.timing.coverage = since(t);
+    f.timing.coverage = t.seconds();
 
     // Weighted trees by importance, largest first (ties by index): the
     // candidates for certainty.
@@ -998,7 +993,7 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
         // E + Σ_sampled W(1/π − 1) I.
         std::atomic<uint64_t> chunks{0};
         const bool sampled = p.treesSampled > 0;
-        auto passStart = Clock::now();
+        Stopwatch passStart;
         pool_->arena.execute([&] {
             tbb::parallel_for(
                 tbb::blocked_range<uint32_t>(0, tiles, 1),
@@ -1034,7 +1029,7 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
                     chunks += local;
                 });
         });
-        p.passSeconds = since(passStart);
+        p.passSeconds = passStart.seconds();
         f.timing.combine += p.passSeconds;
         f.timing.chunksRead += chunks.load();
 
@@ -1049,7 +1044,7 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
         p.final = unread == 0;
         p.weightFraction = p.final ? 1.0 : readWeight / weightTotal;
         p.importanceFraction = p.final ? 1.0 : readImportance / importanceTotal;
-        p.seconds = since(frameStart);
+        p.seconds = frameStart.seconds();
         requireFinite(f);
         const uint64_t passTrees = p.trees.size();
         f.progress = std::move(p);

@@ -22,6 +22,7 @@
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
 #include "relume/core/stopwatch.h"
+#include "relume/player/playback.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/sampling.h"
@@ -299,9 +300,7 @@ void exrTable(const std::string& scenePath, const std::string& scratch, int thre
         Stopwatch start;
         for (size_t k = 0; k < keys.size(); ++k) {
             Frame f = player.render({keys[k]});
-            ImageRGB combined(player.width(), player.height());
-            for (size_t i = 0; i < combined.pixels.size(); ++i)
-                combined.pixels[i] = f.direct.pixels[i] + f.indirect.pixels[i];
+            ImageRGB combined = combinedImage(f);
             frames[k] = {std::move(combined), std::move(f.direct), std::move(f.indirect)};
         }
         render = std::min(render, start.seconds());

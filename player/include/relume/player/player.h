@@ -16,7 +16,6 @@
 // docs/player.md, "Progressive combine", gives the scheme and why it is unbiased.
 #pragma once
 
-#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -25,6 +24,7 @@
 
 #include "relume/cache_format/format.h"
 #include "relume/core/image.h"
+#include "relume/core/stopwatch.h"
 #include "relume/estimator/key.h"
 #include "relume/estimator/tree.h"
 #include "relume/scene/camera.h"
@@ -234,8 +234,7 @@ class CachePlayer {
   private:
     // A frame for weights `w` (the direct layer, the combine, coverage).
     Frame frameFromWeights(const std::vector<PunctualLight>& lights, const std::vector<float>& w,
-                           double visibilitySeconds,
-                           std::chrono::steady_clock::time_point frameStart);
+                           double visibilitySeconds, const Stopwatch& frameStart);
     void requireFinite(const Frame& frame) const;
     void loadCompact();
     // The checks against the scene above (kSceneCheck*); throws CorruptCacheError.

@@ -43,20 +43,23 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/cache_format/CMakeLists.txt)
   add_subdirectory(cache_format)
 endif()
 add_subdirectory(estimator)
+add_subdirectory(transport)
 add_subdirectory(precompute)
 add_subdirectory(player)
 add_subdirectory(tools)
 
 # The module graph, checked at configure time (cmake/RelumeModules.cmake):
-#   core ← scene ← estimator ← {precompute, player (with player_avx2)} ← tools;
-#   cache_format depends on nothing else of ours, estimator is its only user
-#   among the libraries below tools.
+#   core ← scene ← estimator ← {transport ← precompute, player (with player_avx2)} ← tools;
+#   cache_format depends on nothing else of ours; estimator and transport (its
+#   RGBE tiles) are its users among the libraries below tools. The player never
+#   links precompute.
 include(RelumeModules)
 relume_allow_dependencies(relume_cache_format)
 relume_allow_dependencies(relume_core)
 relume_allow_dependencies(relume_scene relume::core)
 relume_allow_dependencies(relume_estimator relume::scene relume::cache_format)
-relume_allow_dependencies(relume_precompute relume::estimator)
+relume_allow_dependencies(relume_transport relume::estimator relume::cache_format)
+relume_allow_dependencies(relume_precompute relume::transport relume::estimator)
 # relume_player_avx2 is part of the player: its compact factoring built for AVX2.
 if(TARGET relume_player_avx2)
   relume_allow_dependencies(relume_player_avx2 relume::estimator)

@@ -93,41 +93,71 @@ class Fields {
 
 }  // namespace
 
+bool BuildParameters::operator==(const BuildParameters& o) const {
+    return width == o.width && height == o.height && samplesPerPixel == o.samplesPerPixel &&
+           split == o.split && maxDepth == o.maxDepth && clampDistance == o.clampDistance &&
+           discontinuity == o.discontinuity && compensationRays == o.compensationRays &&
+           seed == o.seed && dependent == o.dependent && stratified == o.stratified;
+}
+
 bool BuildSettings::sameBuildAs(const BuildSettings& o) const {
     return sameBuildApartFromShard(o) && shardIndex == o.shardIndex && shardCount == o.shardCount;
 }
 
 bool BuildSettings::sameBuildApartFromShard(const BuildSettings& o) const {
-    return program == o.program && formatVersion == o.formatVersion && width == o.width &&
-           height == o.height && samplesPerPixel == o.samplesPerPixel &&
-           treesPerKey == o.treesPerKey && split == o.split && maxDepth == o.maxDepth &&
-           clampDistance == o.clampDistance && discontinuity == o.discontinuity &&
-           compensationRays == o.compensationRays && stratified == o.stratified && seed == o.seed &&
-           dependent == o.dependent && keys == o.keys && albedoOverride == o.albedoOverride;
+    return static_cast<const BuildParameters&>(*this) == o && program == o.program &&
+           formatVersion == o.formatVersion && treesPerKey == o.treesPerKey && keys == o.keys &&
+           albedoOverride == o.albedoOverride;
 }
+
+namespace {
+
+void writeParameters(const BuildParameters& p, json& j) {
+    j.update(json{{"resolution", {p.width, p.height}},
+                  {"spp", p.samplesPerPixel},
+                  {"split", p.split},
+                  {"maxDepth", p.maxDepth},
+                  {"clampDistance", p.clampDistance},
+                  {"discontinuity", p.discontinuity},
+                  {"seed", p.seed},
+                  {"dependent", p.dependent}});
+    // Written only when on, so that caches without them keep their bytes.
+    if (p.compensationRays > 0) j["compensationRays"] = p.compensationRays;
+    if (p.stratified) j["stratified"] = true;
+}
+
+void readParameters(const Fields& f, BuildParameters& p) {
+    if (f.has("resolution")) {
+        auto wh = f.numbers("resolution", 2);
+        if (wh[0] != static_cast<int>(wh[0]) || wh[1] != static_cast<int>(wh[1]))
+            f.fail("resolution", "expected two integers");
+        p.width = static_cast<int>(wh[0]), p.height = static_cast<int>(wh[1]);
+    }
+    f.number("spp", p.samplesPerPixel);
+    f.number("split", p.split);
+    f.number("maxDepth", p.maxDepth);
+    f.number("clampDistance", p.clampDistance);
+    f.number("discontinuity", p.discontinuity);
+    f.number("compensationRays", p.compensationRays);
+    f.number("seed", p.seed);
+    f.boolean("dependent", p.dependent);
+    f.boolean("stratified", p.stratified);
+}
+
+}  // namespace
 
 std::string toJson(const BuildSettings& s) {
     json j = {{"program", s.program},
               {"formatVersion", s.formatVersion},
-              {"resolution", {s.width, s.height}},
-              {"spp", s.samplesPerPixel},
               {"treesPerKey", s.treesPerKey},
-              {"split", s.split},
-              {"maxDepth", s.maxDepth},
-              {"clampDistance", s.clampDistance},
-              {"discontinuity", s.discontinuity},
-              {"seed", s.seed},
-              {"dependent", s.dependent},
               {"keys", keySourceJson(s.keys)},
               {"scene", s.scenePath}};
+    writeParameters(s, j);
     if (s.albedoOverride) {
         const glm::vec3& a = *s.albedoOverride;
         j["albedo"] = {a.x, a.y, a.z};
     }
     if (s.shardCount > 0) j["shard"] = {s.shardIndex, s.shardCount};
-    // Written only when on, so that caches without it keep their bytes.
-    if (s.compensationRays > 0) j["compensationRays"] = s.compensationRays;
-    if (s.stratified) j["stratified"] = true;
     if (s.directSamplesPerPixel > 0) j["directSpp"] = s.directSamplesPerPixel;
     return j.dump();
 }
@@ -141,22 +171,8 @@ BuildSettings buildSettingsFromJson(const std::string& text, const std::string& 
     Fields f(j, cacheDir, "settings");
     f.string("program", s.program);
     f.number("formatVersion", s.formatVersion);
-    if (f.has("resolution")) {
-        auto wh = f.numbers("resolution", 2);
-        if (wh[0] != static_cast<int>(wh[0]) || wh[1] != static_cast<int>(wh[1]))
-            f.fail("resolution", "expected two integers");
-        s.width = static_cast<int>(wh[0]), s.height = static_cast<int>(wh[1]);
-    }
-    f.number("spp", s.samplesPerPixel);
+    readParameters(f, s);
     f.number("treesPerKey", s.treesPerKey);
-    f.number("split", s.split);
-    f.number("maxDepth", s.maxDepth);
-    f.number("clampDistance", s.clampDistance);
-    f.number("discontinuity", s.discontinuity);
-    f.number("compensationRays", s.compensationRays);
-    f.number("seed", s.seed);
-    f.boolean("dependent", s.dependent);
-    f.boolean("stratified", s.stratified);
     f.number("directSpp", s.directSamplesPerPixel);
     f.string("scene", s.scenePath);
     if (f.has("shard")) {

@@ -1,11 +1,9 @@
 #include "relume/precompute/precompute.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstring>
 #include <filesystem>
 
-#include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
 #include "relume/cache_format/reader.h"
@@ -14,23 +12,16 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/progress.h"
+#include "relume/core/stopwatch.h"
 #include "relume/estimator/estimator.h"
 #include "relume/estimator/records.h"
-#include "relume/precompute/gather.h"
-#include "relume/precompute/trees.h"
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 
 namespace relume {
 
-static_assert(kTileSize == static_cast<int>(cache::kTileSize), "gather tiles are cache tiles");
-
 std::atomic<bool> gPrecomputeInterrupt{false};
-
-float defaultClampDistance(const Scene& scene) {
-    return 0.01f * scene.bounds.diagonal();
-}
 
 const QualityPreset* qualityPreset(const std::string& name) {
     static const QualityPreset kPresets[] = {
@@ -47,24 +38,6 @@ const QualityPreset* qualityPreset(const std::string& name) {
         if (name == p.name) return &p;
     return nullptr;
 }
-
-namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-// One tile in flight through the pipeline.
-struct TileWork {
-    uint32_t tileIndex = 0;
-    TileImages images;
-    std::vector<uint32_t> trees;  // non-black trees, ascending
-    std::vector<uint8_t> chunks;  // their RGBE chunks
-    cache::RgbeEncodeCounts clamped;
-};
-
-}  // namespace
 
 uint32_t shardFirstTree(uint32_t trees, uint32_t shard, uint32_t shards) {
     return static_cast<uint32_t>(uint64_t{trees} * shard / shards);
@@ -111,10 +84,6 @@ uint32_t keepShardTrees(Forest& forest, uint32_t shard, uint32_t shards, uint32_
 
 }  // namespace
 
-float maxGeometryTerm(const PrecomputeSettings& s) {
-    return s.clampDistance > 0.0f ? 1.0f / (s.clampDistance * s.clampDistance) : kInfinity;
-}
-
 MemoryEstimate estimateMemory(const PrecomputeSettings& s, uint64_t treeCount) {
     MemoryEstimate m;
     // Sizes up to 2^16 × 2^16 × 2^10 samples and 2^40 trees cannot overflow
@@ -124,8 +93,7 @@ MemoryEstimate estimateMemory(const PrecomputeSettings& s, uint64_t treeCount) {
     m.gbuffer = samples * (sizeof(GBufferSample) + sizeof(cache::GBufferSample));
     m.trees = treeCount * (sizeof(Tree) + sizeof(cache::TreeRecord) +
                            (1 + static_cast<uint64_t>(s.split)) * sizeof(Vpl));
-    const uint64_t threads =
-        static_cast<uint64_t>(s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency());
+    const uint64_t threads = static_cast<uint64_t>(workerThreads(s.threads));
     const uint64_t tilesX = (static_cast<uint64_t>(s.width) + kTileSize - 1) / kTileSize,
                    tilesY = (static_cast<uint64_t>(s.height) + kTileSize - 1) / kTileSize;
     const uint64_t inFlight = std::min(2 * threads, tilesX * tilesY);
@@ -140,19 +108,11 @@ BuildSettings recordedSettings(const PrecomputeSettings& s, const std::vector<Ke
     BuildSettings b;
     b.program = "relume-precompute";
     b.formatVersion = cache::kFormatVersion;
-    b.width = s.width, b.height = s.height;
-    b.samplesPerPixel = s.samplesPerPixel;
+    static_cast<BuildParameters&>(b) = s;
     b.treesPerKey = keys.empty() ? 0 : keys.front().trees;
     for (const Key& k : keys)
         if (k.trees != b.treesPerKey) b.treesPerKey = 0;  // mixed: see the key records
-    b.split = s.split;
-    b.maxDepth = s.maxDepth;
-    b.clampDistance = static_cast<double>(s.clampDistance);
-    b.discontinuity = s.discontinuity;
-    b.compensationRays = s.clampDistance > 0.0f ? s.compensationRays : 0;
-    b.seed = s.seed;
-    b.dependent = s.dependent;
-    b.stratified = s.stratified;
+    if (!(static_cast<float>(s.clampDistance) > 0.0f)) b.compensationRays = 0;
     b.scenePath = std::filesystem::absolute(scenePath).lexically_normal().string();
     return b;
 }
@@ -160,59 +120,17 @@ BuildSettings recordedSettings(const PrecomputeSettings& s, const std::vector<Ke
 GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
                            const PrecomputeSettings& s, PrecomputeReport& report,
                            uint32_t firstKey) {
-    GatherInputs in;
-    const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
-    tbb::task_arena arena(threads);
-
-    auto t = Clock::now();
-    in.tracer = std::make_unique<RayTracer>(scene);
-    report.seconds.load = since(t);
-
-    t = Clock::now();
-    ShootSettings shoot;
-    shoot.split = s.split;
-    shoot.maxDepth = s.maxDepth;
-    shoot.seed = s.seed;
-    shoot.dependent = s.dependent;
-    shoot.stratified = s.stratified;
-    shoot.threads = threads;
-    shoot.firstKey = firstKey;
-    in.forest = shootForest(scene, *in.tracer, keys, shoot);
-    report.shootRays = in.forest.raysTraced;
-    report.seconds.shoot = since(t);
-
-    t = Clock::now();
-    computeDenominators(in.forest, keys, *in.tracer, threads);
-    for (const Tree& tree : in.forest.trees) report.denominatorRays += tree.hit ? keys.size() : 0;
-    report.seconds.denominators = since(t);
-
-    t = Clock::now();
-    arena.execute([&] {
-        in.gbuffer =
-            renderGBuffer(scene, *in.tracer, camera, s.width, s.height, s.samplesPerPixel, s.seed);
-    });
-    report.gbufferRays = in.gbuffer.samples.size();
-    report.seconds.gbuffer = since(t);
-
-    in.gather.maxGeometryTerm = maxGeometryTerm(s);
-    in.gather.discontinuity = s.discontinuity;
-    if (s.compensationRays > 0 && s.clampDistance > 0.0f) {
-        t = Clock::now();
-        const GBuffer& g = in.gbuffer;
-        arena.execute([&] {
-            in.compensation = std::make_unique<Compensation>(buildCompensation(
-                scene, *in.tracer, g.samples.size(),
-                [&](size_t i, glm::vec3& p, glm::vec3& n, glm::vec3& a) {
-                    const GBufferSample& gs = g.samples[i];
-                    p = gs.position, n = gs.normal, a = gs.albedo;
-                    return gs.valid();
-                },
-                s.clampDistance, s.compensationRays, s.seed));
-        });
-        in.gather.compensation = in.compensation.get();
-        report.compensationPoints = in.compensation->points.size();
-        report.seconds.compensation = since(t);
-    }
+    PreparePhases phases;
+    GatherInputs in = prepareGather(scene, camera, keys, s, s.threads, phases, firstKey);
+    report.seconds.load = phases.load;
+    report.seconds.shoot = phases.shoot;
+    report.seconds.denominators = phases.denominators;
+    report.seconds.gbuffer = phases.gbuffer;
+    report.seconds.compensation = phases.compensation;
+    report.shootRays = phases.shootRays;
+    report.denominatorRays = phases.denominatorRays;
+    report.gbufferRays = phases.gbufferRays;
+    report.compensationPoints = phases.compensationPoints;
     return in;
 }
 
@@ -221,75 +139,28 @@ namespace {
 // Gathers tiles `todo` of the trees in `in.forest` (the cache's trees
 // treeOffset.. of the writer's last layer) and writes them, tile-major, on
 // s.threads threads; stops early on gPrecomputeInterrupt.
-void gatherTiles(cache::CacheWriter& writerRef, const GatherInputs& in,
-                 const std::vector<uint32_t>& todo, const PrecomputeSettings& s,
-                 uint32_t treeOffset, PrecomputeReport& report) {
-    const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
-    tbb::task_arena arena(threads);
-    const Forest& forest = in.forest;
-    const RayTracer& tracer = *in.tracer;
-    cache::CacheWriter* writer = &writerRef;
-    const uint32_t tilesX =
-        (static_cast<uint32_t>(s.width) + cache::kTileSize - 1) / cache::kTileSize;
-    auto t = Clock::now();
+void gatherIntoCache(cache::CacheWriter& writer, const GatherInputs& in,
+                     const std::vector<uint32_t>& todo, const PrecomputeSettings& s,
+                     uint32_t treeOffset, PrecomputeReport& report) {
+    Stopwatch t;
     Progress progress("gather", todo.size(), "tiles", s.quiet);
-    size_t next = 0;
-    std::atomic<uint64_t> gatherRays{0};
-    cache::RgbeEncodeCounts clamped;
-    arena.execute([&] {
-        tbb::parallel_pipeline(
-            static_cast<size_t>(2 * threads),
-            tbb::make_filter<void, TileWork*>(tbb::filter_mode::serial_in_order,
-                                              [&](tbb::flow_control& fc) -> TileWork* {
-                                                  if (next >= todo.size() ||
-                                                      gPrecomputeInterrupt.load()) {
-                                                      fc.stop();
-                                                      return nullptr;
-                                                  }
-                                                  auto* w = new TileWork;
-                                                  w->tileIndex = todo[next++];
-                                                  return w;
-                                              }) &
-                tbb::make_filter<TileWork*, TileWork*>(
-                    tbb::filter_mode::parallel,
-                    [&](TileWork* w) {
-                        int tx = static_cast<int>(w->tileIndex % tilesX),
-                            ty = static_cast<int>(w->tileIndex / tilesX);
-                        gatherTile(forest, in.gbuffer, tracer, in.gather, tx, ty, w->images);
-                        gatherRays += w->images.occlusionRays;
-                        for (uint32_t tree = 0; tree < forest.trees.size(); ++tree) {
-                            if (!w->images.nonBlack[tree]) continue;
-                            size_t at = w->chunks.size();
-                            w->chunks.resize(at + cache::kChunkBytes);
-                            cache::encodeRgbeChunk(
-                                &w->images.rgb[static_cast<size_t>(tree) * cache::kPixelsPerTile].x,
-                                w->chunks.data() + at, &w->clamped);
-                            w->trees.push_back(treeOffset + tree);
-                        }
-                        return w;
-                    }) &
-                tbb::make_filter<TileWork*, void>(
-                    tbb::filter_mode::serial_in_order, [&](TileWork* w) {
-                        std::unique_ptr<TileWork> owned(w);
-                        writer->writeTile(w->tileIndex, w->trees.data(), w->chunks.data(),
-                                          w->trees.size());
-                        clamped.negative += w->clamped.negative;
-                        clamped.notANumber += w->clamped.notANumber;
-                        clamped.overflow += w->clamped.overflow;
-                        ++report.tilesGathered;
-                        progress.advance();
-                    }));
-    });
+    const GatherTotals totals = relume::gatherTiles(
+        in, s.width, todo, treeOffset, s.threads, &gPrecomputeInterrupt, [&](GatheredTile& tile) {
+            writer.writeTile(tile.tileIndex, tile.trees.data(), tile.chunks.data(),
+                             tile.trees.size());
+            progress.advance();
+        });
     progress.finish();
-    report.seconds.gather = since(t);
-    report.gatherRays = gatherRays.load();
-    report.rgbeClamped = clamped.total();
+    report.tilesGathered += totals.tiles;
+    report.seconds.gather = t.seconds();
+    report.gatherRays = totals.occlusionRays;
+    report.rgbeClamped = totals.clamped.total();
 }
 
 // Commits what was gathered unless interrupted (the writer's destructor
 // then drops the uncommitted segment), and sizes the cache.
 void finish(std::unique_ptr<cache::CacheWriter> writer, const std::string& cacheDir,
-            Clock::time_point start, PrecomputeReport& report) {
+            const Stopwatch& start, PrecomputeReport& report) {
     if (gPrecomputeInterrupt.load())
         report.interrupted = true;
     else
@@ -297,7 +168,7 @@ void finish(std::unique_ptr<cache::CacheWriter> writer, const std::string& cache
     writer.reset();
     for (const auto& entry : std::filesystem::directory_iterator(cacheDir))
         if (entry.is_regular_file()) report.cacheBytes += entry.file_size();
-    report.seconds.total = since(start);
+    report.seconds.total = start.seconds();
 }
 
 }  // namespace
@@ -307,7 +178,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
                                const std::string& cacheDir, const BuildSettings& recorded,
                                bool resume) {
     PrecomputeReport report;
-    const auto start = Clock::now();
+    const Stopwatch start;
     GatherInputs in = prepareGather(scene, camera, keys, s, report);
     const Forest& forest = in.forest;
     const std::string settingsJson = toJson(recorded);
@@ -368,7 +239,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
     // A shard gathers its own trees only.
     const uint32_t firstTree =
         s.shardCount > 0 ? keepShardTrees(in.forest, s.shardIndex, s.shardCount, 0) : 0;
-    gatherTiles(*writer, in, todo, s, firstTree, report);
+    gatherIntoCache(*writer, in, todo, s, firstTree, report);
     finish(std::move(writer), cacheDir, start, report);
     return report;
 }
@@ -401,7 +272,7 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
                              const std::vector<Key>& newKeys, const PrecomputeSettings& s,
                              const std::string& cacheDir, const BuildSettings& recorded) {
     PrecomputeReport report;
-    const auto start = Clock::now();
+    const Stopwatch start;
     std::vector<Key> keys;
     std::vector<TreeFirstHit> existingTrees;
     uint32_t firstNewKey = 0, firstNewTree = 0;
@@ -443,7 +314,7 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
     auto writer = std::make_unique<cache::CacheWriter>(cache::CacheWriter::open(cacheDir, wopt));
     if (!resume) {
         // D_new(s) = D_old(s) + Σ_{added keys} n_k pl_k g_k for the trees already there.
-        const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
+        const int threads = workerThreads(s.threads);
         tbb::task_arena arena(threads);
         const std::vector<Key> added(keys.begin() + firstNewKey, keys.end());
         arena.execute([&] { estimator::addKeysToDenominators(existingTrees, added, *in.tracer); });
@@ -462,7 +333,7 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
     if (report.tilesResumed > 0 && !s.quiet)
         log::info("resuming the append: " + std::to_string(report.tilesResumed) + " of " +
                   std::to_string(report.tilesTotal) + " tiles are already in the cache");
-    gatherTiles(*writer, in, todo, s, firstNewTree, report);
+    gatherIntoCache(*writer, in, todo, s, firstNewTree, report);
     finish(std::move(writer), cacheDir, start, report);
     return report;
 }
@@ -472,7 +343,7 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
                              const std::string& cacheDir, const std::string& shardDir,
                              const BuildSettings& recorded) {
     PrecomputeReport report;
-    const auto start = Clock::now();
+    const Stopwatch start;
     cache::ReaderOptions quick;
     quick.verifyChecksums = false;
     cache::CacheReader existing(cacheDir, quick);
@@ -490,7 +361,7 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
     GatherInputs in = prepareGather(scene, camera, keys, s, report, firstNewKey);
     {
         // D_new(s) = D_old(s) + Σ_{added keys} n_k pl_k g_k for the cache's trees.
-        const int threads = s.threads > 0 ? s.threads : tbb::this_task_arena::max_concurrency();
+        const int threads = workerThreads(s.threads);
         tbb::task_arena arena(threads);
         arena.execute(
             [&] { estimator::addKeysToDenominators(existingTrees, newKeys, *in.tracer); });
@@ -551,7 +422,7 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
     report.tilesTotal = writer->tileCount();
     report.tilesResumed = report.tilesTotal - todo.size();
     const uint32_t first = keepShardTrees(in.forest, s.shardIndex, s.shardCount, firstNewTree);
-    gatherTiles(*writer, in, todo, s, first, report);
+    gatherIntoCache(*writer, in, todo, s, first, report);
     finish(std::move(writer), shardDir, start, report);
     return report;
 }

@@ -20,15 +20,15 @@
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
 #include "relume/core/parse.h"
-#include "relume/precompute/gather.h"
 #include "relume/precompute/precompute.h"
-#include "relume/precompute/trees.h"
 #include "relume/scene/error.h"
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/limits.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/scene/scene_options.h"
+#include "relume/transport/gather.h"
+#include "relume/transport/trees.h"
 
 namespace relume {
 namespace {
@@ -421,7 +421,7 @@ int precomputeMain(int argc, const char* const* argv) {
             clamp = appendTo->clampDistance;
         }
         s.clampDistance = static_cast<float>(clamp);  // 0: no clamp
-        if (s.compensationRays > 0 && !(s.clampDistance > 0.0f))
+        if (s.compensationRays > 0 && !(s.clampDistance > 0.0))
             throw UsageError("--compensation",
                              "compensates the clamp: it needs a clamp distance above 0");
 

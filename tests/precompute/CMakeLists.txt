@@ -1,7 +1,3 @@
-relume_add_test_binary(relume_precompute_tests
-  SOURCES trees_test.cpp
-  LIBS relume_test_support relume::precompute relume::tools relume::scene)
-
 set(pre $<TARGET_FILE:relume-precompute>)
 set(expect ${PROJECT_SOURCE_DIR}/tests/tools/expect_error.sh)
 set(valid ${PROJECT_SOURCE_DIR}/tests/data/valid-triangle.gltf)

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include "relume/player/player.h"
-#include "relume/precompute/keys.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
@@ -12,6 +11,7 @@
 #include "relume/scene/scene.h"
 #include "relume/tools/compare.h"
 #include "relume/tools/reference.h"
+#include "relume/transport/keys.h"
 #include "test_support.h"
 
 using namespace relume;

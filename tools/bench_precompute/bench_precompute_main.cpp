@@ -23,12 +23,12 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
-#include "relume/precompute/gather.h"
 #include "relume/precompute/precompute.h"
-#include "relume/precompute/trees.h"
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
+#include "relume/transport/gather.h"
+#include "relume/transport/trees.h"
 
 namespace relume {
 namespace {

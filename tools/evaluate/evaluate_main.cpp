@@ -36,7 +36,6 @@
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
 #include "relume/player/player.h"
-#include "relume/precompute/keys.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
@@ -44,6 +43,7 @@
 #include "relume/tools/inspect.h"
 #include "relume/tools/plot.h"
 #include "relume/tools/reference.h"
+#include "relume/transport/keys.h"
 
 namespace relume {
 namespace {

@@ -25,25 +25,41 @@ struct KeySource {
     }
 };
 
-struct BuildSettings {
+// The fields a build is made of: what shooting, D(s), the G-buffer and
+// gathering read, so that two builds with equal parameters and keys write the
+// same images. The defaults are relume-precompute's. One struct with one JSON
+// form (toJson(BuildSettings)) and one comparison: a setting is added here,
+// to the JSON reader and writer, and to operator==.
+struct BuildParameters {
+    int width = 300, height = 300;  // pixels
+    int samplesPerPixel = 1;        // G-buffer samples per pixel, stratified
+    uint32_t split = 10;            // S, children at the first hit
+    uint32_t maxDepth = 0;          // most vertices per child path; 0 = unlimited
+    // G_max = 1/clampDistance² (scene units, m); 0 = no clamp. Kept as the
+    // user gave it; the gather and the chains use it rounded to float.
+    double clampDistance = 0.0;
+    int discontinuity = 0;  // n×n interleaved gathering; 0 = off
+    // Bias-compensation rays per G-buffer sample (estimator/compensation.h);
+    // 0 = off, and off without a clamp. The player adds the light-dependent
+    // part when it is set.
+    uint32_t compensationRays = 0;
+    uint64_t seed = 1;
+    bool dependent = false;   // every key reuses the same random numbers
+    bool stratified = false;  // stratified emission: a key's trees cover its sphere evenly
+
+    bool operator==(const BuildParameters& other) const;
+    bool operator!=(const BuildParameters& other) const { return !(*this == other); }
+};
+
+// A layer's record: its build parameters and what else the cache keeps of
+// the command that built it.
+struct BuildSettings : BuildParameters {
     std::string program;         // the program that built the layer ("relume-precompute")
     uint32_t formatVersion = 0;  // the cache format version it wrote
-    int width = 0, height = 0;   // pixels
-    int samplesPerPixel = 0;     // G-buffer samples per pixel
-    uint32_t treesPerKey = 0;    // n_k of every key
-    uint32_t split = 0;          // S, children at the first hit
-    uint32_t maxDepth = 0;       // most vertices per child path; 0 = unlimited
-    double clampDistance = 0.0;  // G_max = 1/clampDistance² (scene units, m); 0 = no clamp
-    int discontinuity = 0;       // n×n interleaved gathering; 0 = off
-    // Bias-compensation rays per G-buffer sample (estimator/compensation.h);
-    // 0 = off. The player adds the light-dependent part when it is set.
-    uint32_t compensationRays = 0;
+    uint32_t treesPerKey = 0;    // n_k of every key; 0: mixed (see the key records)
     // Camera samples per pixel the player's direct layer takes by default
     // (its own, traced when it opens the cache); 0: the G-buffer's samples.
     int directSamplesPerPixel = 0;
-    uint64_t seed = 0;
-    bool dependent = false;   // every key reused the same random numbers
-    bool stratified = false;  // stratified emission: a key's trees cover its sphere evenly
     KeySource keys;
     // Where the player finds the geometry by default (absolute; its hash is
     // checked against the cache's). Empty: not recorded.

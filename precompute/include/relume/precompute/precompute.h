@@ -11,33 +11,17 @@
 #include <vector>
 
 #include "relume/estimator/build_settings.h"
-#include "relume/estimator/compensation.h"
-#include "relume/precompute/gather.h"
-#include "relume/precompute/keys.h"
-#include "relume/precompute/trees.h"
-#include "relume/scene/gbuffer.h"
-#include "relume/scene/ray_tracer.h"
+#include "relume/transport/keys.h"
+#include "relume/transport/transport.h"
 
 namespace relume {
 
 class Scene;
 struct Camera;
 
-struct PrecomputeSettings {
-    int width = 300, height = 300;
-    int samplesPerPixel = 1;  // G-buffer samples per pixel, stratified
-    uint32_t split = 10;      // S
-    uint32_t maxDepth = 0;    // 0 = unlimited
-    // G_max = 1 / clampDistance² (scene units, m); 0 = no clamp. The programs'
-    // default is defaultClampDistance(scene).
-    float clampDistance = 0.0f;
-    int discontinuity = 0;  // n×n interleaved gathering; 0 = off
-    // Bias compensation: short rays per G-buffer sample that estimate what the
-    // clamp removes (estimator/compensation.h); 0 = off. Needs a clamp.
-    uint32_t compensationRays = 0;
-    uint64_t seed = 1;
-    bool dependent = false;
-    bool stratified = false;  // stratified emission (ShootSettings::stratified)
+// A build's parameters (estimator/build_settings.h; the clamp distance is
+// used rounded to float) and how this run does its work.
+struct PrecomputeSettings : BuildParameters {
     int threads = 0;
     uint64_t segmentBytes = uint64_t{64} << 20;  // segment size at which a commit happens
     bool quiet = false;
@@ -51,9 +35,6 @@ struct PrecomputeSettings {
 // The first tree of shard `shard` of `shards` among `trees` trees; shard
 // `shards` gives `trees`.
 uint32_t shardFirstTree(uint32_t trees, uint32_t shard, uint32_t shards);
-
-// Default clamp distance: 1 % of the scene's bounding-box diagonal.
-float defaultClampDistance(const Scene& scene);
 
 // relume-precompute --quality NAME: the defaults of the flags a user would
 // otherwise tune (docs/precompute.md, "Quality presets", has the measurements
@@ -99,9 +80,6 @@ struct MemoryEstimate {
 };
 MemoryEstimate estimateMemory(const PrecomputeSettings& settings, uint64_t treeCount);
 
-// G_max of the settings: 1 / clampDistance² in 1/m², +∞ when clampDistance is 0.
-float maxGeometryTerm(const PrecomputeSettings& settings);
-
 // The settings recorded in the cache for a build of `keys` from the scene file
 // `scenePath` (stored absolute): program, format version, the fields of
 // PrecomputeSettings, n_k when every key has the same. The caller adds what
@@ -110,20 +88,8 @@ float maxGeometryTerm(const PrecomputeSettings& settings);
 BuildSettings recordedSettings(const PrecomputeSettings& settings, const std::vector<Key>& keys,
                                const std::string& scenePath);
 
-// What gathering needs, all light-independent: the BVH, the trees with their
-// D(s), the G-buffer and the gather settings.
-struct GatherInputs {
-    std::unique_ptr<RayTracer> tracer;
-    Forest forest;
-    GBuffer gbuffer;
-    std::unique_ptr<Compensation> compensation;  // gather.compensation points here
-    GatherSettings gather;
-};
-
-// The phases before gathering (BVH, shooting, D(s), G-buffer) on
+// The phases before gathering (transport.h's prepareGather) on
 // settings.threads threads; their times and ray counts go to `report`.
-// Shoots the trees of keys[firstKey..] only (an appended layer), their D over
-// every key.
 GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
                            const PrecomputeSettings& settings, PrecomputeReport& report,
                            uint32_t firstKey = 0);

@@ -1,14 +1,14 @@
-#include "relume/precompute/gather.h"
+#include "relume/transport/gather.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "relume/core/simd.h"
 #include "relume/estimator/compensation.h"
-#include "relume/precompute/trees.h"
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
+#include "relume/transport/trees.h"
 
 namespace relume {
 namespace {

@@ -1,4 +1,4 @@
-#include "relume/precompute/trees.h"
+#include "relume/transport/trees.h"
 
 #include <atomic>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The precompute's part of the estimator (docs/estimator.md): trees and
+// The transport's part of the estimator (docs/estimator.md): trees and
 // their VPL flux, gathering, and the transport of the gathered images against
 // the reference path tracer. D(s) and W(s) are tested in tests/estimator.
 #include <cmath>
@@ -7,9 +7,6 @@
 
 #include "relume/estimator/compensation.h"
 #include "relume/estimator/estimator.h"
-#include "relume/precompute/gather.h"
-#include "relume/precompute/keys.h"
-#include "relume/precompute/trees.h"
 #include "relume/scene/emission.h"
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/gltf_writer.h"
@@ -17,6 +14,9 @@
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 #include "relume/tools/reference.h"
+#include "relume/transport/gather.h"
+#include "relume/transport/keys.h"
+#include "relume/transport/trees.h"
 #include "test_support.h"
 
 using namespace relume;

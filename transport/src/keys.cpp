@@ -1,4 +1,4 @@
-#include "relume/precompute/keys.h"
+#include "relume/transport/keys.h"
 
 #include <algorithm>
 #include <cmath>

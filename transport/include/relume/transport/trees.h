@@ -14,8 +14,9 @@
 
 #include <glm/glm.hpp>
 
+#include "relume/estimator/build_settings.h"
+#include "relume/estimator/key.h"
 #include "relume/estimator/tree.h"
-#include "relume/precompute/keys.h"
 
 namespace relume {
 
@@ -48,18 +49,14 @@ struct Forest {
     uint64_t raysTraced = 0;
 };
 
-struct ShootSettings {
-    uint32_t split = 10;    // S, children at the first hit
-    uint32_t maxDepth = 0;  // most vertices per child path; 0 = no limit (unbiased)
-    uint64_t seed = 1;
-    bool dependent = false;  // every key reuses the same random numbers
-    // Stratified emission: tree j of a key's n draws its direction from the
-    // 2D Hammersley point (j/n, φ2(j)) shifted by the key's own uniform random
-    // offset (Cranley–Patterson rotation; docs/estimator.md, "Stratified
-    // emission"). Every tree is still distributed as pl_k on its own, so the
-    // estimator is unchanged; the key's trees cover the sphere evenly.
-    bool stratified = false;
-    int threads = 0;
+// Shooting reads the parameters' split, maxDepth, seed, dependent and
+// stratified. Stratified emission: tree j of a key's n draws its direction
+// from the 2D Hammersley point (j/n, φ2(j)) shifted by the key's own uniform
+// random offset (Cranley–Patterson rotation; docs/estimator.md, "Stratified
+// emission"). Every tree is still distributed as pl_k on its own, so the
+// estimator is unchanged; the key's trees cover the sphere evenly.
+struct ShootSettings : BuildParameters {
+    int threads = 0;  // 0: all cores
     // Shoot only the trees of keys[firstKey..]: an appended layer's keys, whose
     // trees get the streams of their global key index, as in one build of all keys.
     uint32_t firstKey = 0;

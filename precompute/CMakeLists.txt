@@ -2,7 +2,11 @@
 # directory's life (create, resume, lock, append, shard, merge), progress and
 # the overnight job's programs.
 add_library(relume_precompute
+  src/append_settings.cpp
+  src/dry_run.cpp
   src/merge_main.cpp
+  src/options.cpp
+  src/output_directory.cpp
   src/precompute.cpp
   src/precompute_main.cpp)
 add_library(relume::precompute ALIAS relume_precompute)

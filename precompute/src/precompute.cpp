@@ -1,6 +1,7 @@
 #include "relume/precompute/precompute.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
@@ -11,6 +12,7 @@
 #include "relume/cache_format/writer.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
+#include "relume/core/memory.h"
 #include "relume/core/progress.h"
 #include "relume/core/stopwatch.h"
 #include "relume/estimator/estimator.h"
@@ -425,6 +427,42 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
     gatherIntoCache(*writer, in, todo, s, first, report);
     finish(std::move(writer), shardDir, start, report);
     return report;
+}
+
+void printReport(std::FILE* out, const PrecomputeReport& r, const std::string& cacheDir,
+                 uint32_t compensationRays, uint64_t samples) {
+    if (r.rgbeClamped > 0)
+        log::warn(std::to_string(r.rgbeClamped) +
+                  " pixel values were negative, NaN or too large for RGBE and were clamped");
+    uint64_t rays = r.shootRays + r.denominatorRays + r.gbufferRays + r.gatherRays;
+    double raySeconds =
+        r.seconds.shoot + r.seconds.denominators + r.seconds.gbuffer + r.seconds.gather;
+    std::fprintf(
+        out,
+        "relume-precompute: wrote %s (%s, %llu tiles%s)\n"
+        "  rays: %.1f M (shoot %.2f M, D %.2f M, G-buffer %.2f M, gather %.1f M), %.1f "
+        "Mrays/s\n"
+        "  time: load %.2f s, shoot %.2f s, D %.2f s, G-buffer %.2f s, gather %.2f s, total "
+        "%.2f s\n",
+        cacheDir.c_str(), humanBytes(static_cast<double>(r.cacheBytes)).c_str(),
+        static_cast<unsigned long long>(r.tilesTotal),
+        r.tilesResumed ? (", " + std::to_string(r.tilesResumed) + " resumed").c_str() : "",
+        static_cast<double>(rays) * 1e-6, static_cast<double>(r.shootRays) * 1e-6,
+        static_cast<double>(r.denominatorRays) * 1e-6, static_cast<double>(r.gbufferRays) * 1e-6,
+        static_cast<double>(r.gatherRays) * 1e-6,
+        raySeconds > 0 ? static_cast<double>(rays) * 1e-6 / raySeconds : 0.0, r.seconds.load,
+        r.seconds.shoot, r.seconds.denominators, r.seconds.gbuffer, r.seconds.gather,
+        r.seconds.total);
+    if (compensationRays > 0)
+        std::fprintf(out,
+                     "  compensation: %d ray(s) per G-buffer sample, %llu chain points "
+                     "(%.2f per sample) in %.2f s\n",
+                     static_cast<int>(compensationRays),
+                     static_cast<unsigned long long>(r.compensationPoints),
+                     samples
+                         ? static_cast<double>(r.compensationPoints) / static_cast<double>(samples)
+                         : 0.0,
+                     r.seconds.compensation);
 }
 
 }  // namespace relume

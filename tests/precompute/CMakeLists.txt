@@ -1,3 +1,9 @@
+# The bake's library: the output directory's life, the append contract, the
+# dry-run model, the quality presets.
+relume_add_test_binary(relume_precompute_tests
+  SOURCES bake_test.cpp
+  LIBS relume_test_support relume::precompute relume::scene fmt::fmt)
+
 set(pre $<TARGET_FILE:relume-precompute>)
 set(expect ${PROJECT_SOURCE_DIR}/tests/tools/expect_error.sh)
 set(valid ${PROJECT_SOURCE_DIR}/tests/data/valid-triangle.gltf)

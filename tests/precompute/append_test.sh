@@ -9,6 +9,10 @@
 # 3. What --append refuses, each with one line: another resolution, split or
 #    clamp than the cache's, a directory that is not a cache, an incomplete
 #    append of other keys.
+# 4. The append contract: a cache built with --camera and --albedo grows by an
+#    append that gives neither (the cache's camera and albedo) or gives the
+#    cache's own --albedo, exactly like one build of all keys; a --camera or
+#    --albedo that differs from the cache's is refused, naming both values.
 set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
@@ -89,4 +93,28 @@ refuse "--split: the cache .* was built with 10" "$scene" -o "$work/grown" --key
 refuse "--clamp: the cache .* was built with" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --clamp 0.5
 refuse "is not a relume cache to append to" "$scene" -o "$work/nothing" --keys-json "$work/k2.json" --append
 refuse "--append: cannot be combined with --force" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --force
+refuse "--camera: the cache .* was built with eye=" "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --camera "eye=1,1,4 target=1,1,0 fov=40"
+
+# 4. The cache's camera and albedo, not the command line's.
+cam="eye=1.1,1.0,3.6 target=1.0,0.9,1.0 fov=45"
+look=(--camera "$cam" --albedo 0.6,0.5,0.4)
+"$pre" "$scene" -o "$work/cam-one" --keys-json "$work/k12.json" --resolution 96x64 --seed 3 "${look[@]}" "${common[@]}" \
+  || fail "the one build with --camera and --albedo failed"
+"$pre" "$scene" -o "$work/cam-grown" --keys-json "$work/k1.json" --resolution 96x64 --seed 3 "${look[@]}" "${common[@]}" \
+  || fail "the first layer with --camera and --albedo failed"
+cp -r "$work/cam-grown" "$work/cam-grown-albedo"
+"$pre" "$scene" -o "$work/cam-grown" --keys-json "$work/k2.json" --append "${common[@]}" \
+  || fail "--append to a cache built with --camera and --albedo failed"
+"$pre" "$scene" -o "$work/cam-grown-albedo" --keys-json "$work/k2.json" --append --albedo 0.6,0.5,0.4 "${common[@]}" \
+  || fail "--append with the cache's own --albedo failed"
+frames_equal "$work/cam-grown" "$work/cam-one" camera-append
+frames_equal "$work/cam-grown-albedo" "$work/cam-one" camera-append-albedo
+refuse "--albedo: the cache .* was built with --albedo 0.6,0.5,0.4, not --albedo 0.5,0.5,0.5; --append keeps a cache's settings" \
+  "$scene" -o "$work/cam-grown" --keys-json "$work/k2.json" --append --albedo 0.5,0.5,0.5
+refuse "--albedo: the cache .* was built with no --albedo, not --albedo 0.5,0.5,0.5" \
+  "$scene" -o "$work/grown" --keys-json "$work/k2.json" --append --albedo 0.5,0.5,0.5
+refuse "--camera: the cache .* was built with eye=1.1,1,3.6 .*, not 'eye=1,1,4 target=1,1,0 fov=40'" \
+  "$scene" -o "$work/cam-grown" --keys-json "$work/k2.json" --append --camera "eye=1,1,4 target=1,1,0 fov=40"
+"$pre" "$scene" -o "$work/cam-grown" --keys-json "$work/k2.json" --append --camera "$cam" --dry-run > /dev/null 2>&1 \
+  && fail "--append --dry-run was accepted"
 echo PASS

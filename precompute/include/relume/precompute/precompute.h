@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
@@ -129,6 +130,13 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
                              const std::vector<Key>& newKeys, const PrecomputeSettings& settings,
                              const std::string& cacheDir, const std::string& shardDir,
                              const BuildSettings& recorded);
+
+// The summary relume-precompute prints after a build: the cache's size and
+// tiles, the rays and times of every phase, the chain points of a build with
+// `compensationRays` per G-buffer sample (`samples` of them); a warning
+// through relume::log when RGBE clamped pixel values.
+void printReport(std::FILE* out, const PrecomputeReport& report, const std::string& cacheDir,
+                 uint32_t compensationRays, uint64_t samples);
 
 // The command-line program relume-precompute; returns the exit code.
 int precomputeMain(int argc, const char* const* argv);

@@ -80,8 +80,8 @@ struct GatherTotals {
 // Gathers the tiles `tiles` (indices into the width-wide image's tiles) of
 // every tree in in.forest on `threads` threads (0: all cores), at most
 // 2 × threads tiles in flight, and hands each to `consume` in the order of
-// `tiles`, one at a time on one thread. Stops before the next tile once
-// `stop` (may be null) reads true.
+// `tiles`, one at a time on one thread. Once `stop` (may be null) reads true
+// no further tile is started; those in flight are still handed over.
 GatherTotals gatherTiles(const GatherInputs& in, int width, const std::vector<uint32_t>& tiles,
                          uint32_t treeOffset, int threads, const std::atomic<bool>* stop,
                          const std::function<void(GatheredTile&)>& consume);

@@ -1,6 +1,5 @@
 #include "relume/precompute/merge.h"
 
-#include <chrono>
 #include <cstdio>
 #include <map>
 
@@ -11,6 +10,7 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
+#include "relume/core/stopwatch.h"
 #include "relume/estimator/build_settings.h"
 
 namespace relume {
@@ -91,13 +91,12 @@ int mergeMain(int argc, const char* const* argv) {
         cache::MergeOptions options;
         options.copy = args.has("--copy");
         options.syncToDisk = !args.has("--no-sync");
-        const auto start = std::chrono::steady_clock::now();
+        const Stopwatch start;
         const cache::MergeReport r =
             mergeShardDirectories(args.positionals(), args.get("-o"), options);
         // The merged cache as a reader opens it (metadata and every segment's index).
         cache::CacheReader merged(args.get("-o"));
-        const double seconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const double seconds = start.seconds();
         if (!merged.isComplete())
             throw IoError(args.get("-o"), "the merged cache is incomplete (a bug: please report)");
         if (!args.has("--quiet"))

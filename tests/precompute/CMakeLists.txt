@@ -1,6 +1,8 @@
+# The bake's library: the output directory's life, the append contract, the
+# dry-run model, the quality presets.
 relume_add_test_binary(relume_precompute_tests
-  SOURCES trees_test.cpp
-  LIBS relume_test_support relume::precompute relume::tools relume::scene)
+  SOURCES bake_test.cpp
+  LIBS relume_test_support relume::precompute relume::scene fmt::fmt)
 
 set(pre $<TARGET_FILE:relume-precompute>)
 set(expect ${PROJECT_SOURCE_DIR}/tests/tools/expect_error.sh)

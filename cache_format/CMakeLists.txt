@@ -16,7 +16,7 @@ add_library(relume_cache_format
   src/writer.cpp)
 add_library(relume::cache_format ALIAS relume_cache_format)
 target_include_directories(relume_cache_format PUBLIC include)
-target_link_libraries(relume_cache_format PRIVATE xxHash::xxhash fmt::fmt)
+target_link_libraries(relume_cache_format PRIVATE xxHash::xxhash fmt::fmt Imath::Imath)
 relume_set_warnings(relume_cache_format)
 # The RGBE kernels must not contract a·b + c into FMA: the scalar and AVX2
 # paths promise bit-identical results.

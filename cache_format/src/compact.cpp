@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <half.h>
 #include <xxhash.h>
 
 #include "checked.h"
@@ -19,53 +20,16 @@ using detail::hex64;
 
 // ---- binary16 ---------------------------------------------------------------
 
+// Imath's conversions (round to nearest even; overflow to infinity; NaN kept
+// a NaN), the same bits as core's F16C path for EXR files.
 uint16_t halfFromFloat(float value) {
-    uint32_t f;
-    std::memcpy(&f, &value, 4);
-    const uint32_t sign = (f >> 16) & 0x8000u;
-    const uint32_t exponent = (f >> 23) & 0xFFu;
-    uint32_t mantissa = f & 0x7FFFFFu;
-    if (exponent == 0xFF)  // infinity, or NaN (kept a quiet NaN)
-        return static_cast<uint16_t>(sign | 0x7C00u | (mantissa ? 0x200u : 0u));
-    const int e = static_cast<int>(exponent) - 127 + 15;  // the half's biased exponent
-    if (e >= 31) return static_cast<uint16_t>(sign | 0x7C00u);
-    if (e <= 0) {
-        // Subnormal half (or zero): shift the implicit-1 mantissa into place,
-        // rounding to nearest even on the bits shifted out.
-        if (e < -10) return static_cast<uint16_t>(sign);
-        mantissa |= 0x800000u;
-        const uint32_t shift = static_cast<uint32_t>(14 - e);
-        uint32_t half = mantissa >> shift;
-        const uint32_t rest = mantissa & ((1u << shift) - 1u), halfway = 1u << (shift - 1);
-        if (rest > halfway || (rest == halfway && (half & 1u))) ++half;
-        return static_cast<uint16_t>(sign | half);
-    }
-    uint32_t half = (static_cast<uint32_t>(e) << 10) | (mantissa >> 13);
-    const uint32_t rest = mantissa & 0x1FFFu;
-    // A carry out of the mantissa correctly bumps the exponent (to infinity at the top).
-    if (rest > 0x1000u || (rest == 0x1000u && (half & 1u))) ++half;
-    return static_cast<uint16_t>(sign | half);
+    return half(value).bits();
 }
 
-float floatFromHalf(uint16_t h) {
-    const uint32_t sign = static_cast<uint32_t>(h & 0x8000u) << 16;
-    const uint32_t exponent = (h >> 10) & 0x1Fu;
-    uint32_t mantissa = h & 0x3FFu;
-    uint32_t f;
-    if (exponent == 0x1F) {
-        f = sign | 0x7F800000u | (mantissa << 13);
-    } else if (exponent != 0) {
-        f = sign | ((exponent + 127 - 15) << 23) | (mantissa << 13);
-    } else if (mantissa == 0) {
-        f = sign;
-    } else {  // subnormal: m · 2^−24
-        const float v = static_cast<float>(mantissa) * 0x1p-24f;
-        std::memcpy(&f, &v, 4);
-        f |= sign;
-    }
-    float out;
-    std::memcpy(&out, &f, 4);
-    return out;
+float floatFromHalf(uint16_t bits) {
+    half h;
+    h.setBits(bits);
+    return static_cast<float>(h);
 }
 
 void roundToHalf(std::vector<float>& values) {

@@ -28,6 +28,7 @@
 #include "relume/core/file.h"
 #include "relume/view/view.h"
 #include "test_support.h"
+#include "view_fixture.h"
 
 using namespace relume;
 using nlohmann::json;
@@ -108,43 +109,13 @@ bool closedByServer(int fd) {
     return errno != EAGAIN && errno != EWOULDBLOCK;
 }
 
-// As many descriptors as this test may open (soft limit raised to the hard one).
-rlim_t raiseDescriptorLimit() {
-    rlimit l{};
-    if (::getrlimit(RLIMIT_NOFILE, &l) != 0) return 1024;
-    const rlim_t want = std::min<rlim_t>(l.rlim_max, 16384);
-    if (l.rlim_cur < want) {
-        l.rlim_cur = want;
-        ::setrlimit(RLIMIT_NOFILE, &l);
-        ::getrlimit(RLIMIT_NOFILE, &l);
-    }
-    return l.rlim_cur;
-}
-
 const char* const kFrameBody = R"({"lights": [{"pos": [0.8, 1.6, 0.9], "intensity": 2}]})";
 
-class ViewHostile : public ::testing::Test {
+class ViewHostile : public test::ViewFixture {
   protected:
-    static void SetUpTestSuite() {
-        dir_ = new test::TempDir();
-        cacheDir_ = test::buildBoxCache(*dir_, 40, 36, 11);
-        std::filesystem::create_directories(dir_->file("exports"));
-    }
-    static void TearDownTestSuite() {
-        delete dir_;
-        dir_ = nullptr;
-    }
     void start(ViewOptions options = {}) {
-        options.port = 0;
-        if (options.exportDir.empty()) options.exportDir = dir_->file("exports");
-        options.player.threads = 2;
-        server_ = std::make_unique<ViewServer>(cacheDir_, options);
-        port_ = server_->bind();
-        thread_ = std::thread([this] { server_->serve(); });
-    }
-    void TearDown() override {
-        if (server_) server_->stop();
-        if (thread_.joinable()) thread_.join();
+        if (options.exportDir.empty()) options.exportDir = exportDir();
+        startServer(options);
     }
     // One frame on a fresh connection: its latency in seconds, or -1 without a PNG.
     double frameSeconds() const {
@@ -153,15 +124,7 @@ class ViewHostile : public ::testing::Test {
         if (r.status != 200 || r.body.size() < 8 || r.body.compare(1, 3, "PNG") != 0) return -1;
         return std::chrono::duration<double>(Clock::now() - t).count();
     }
-
-    static test::TempDir* dir_;
-    static std::string cacheDir_;
-    std::unique_ptr<ViewServer> server_;
-    std::thread thread_;
-    int port_ = 0;
 };
-test::TempDir* ViewHostile::dir_ = nullptr;
-std::string ViewHostile::cacheDir_;
 
 double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -229,7 +192,7 @@ TEST_F(ViewHostile, EveryNonAsciiByteInEveryPartOfEveryRequestIsAnswered) {
 // timeout); the bound below is 2× the median latency without them, plus
 // 20 ms for scheduling noise on a loaded 2-core machine.
 TEST_F(ViewHostile, SlowAndIdleClientsDoNotStarveAWellBehavedOne) {
-    const rlim_t limit = raiseDescriptorLimit();
+    const rlim_t limit = static_cast<rlim_t>(raiseDescriptorLimit(16384));
     // Each connection costs this process two descriptors (client and server).
     const int idle = static_cast<int>(std::min<rlim_t>(1000, (limit - 300) / 2 - 64));
     ASSERT_GE(idle, 200) << "RLIMIT_NOFILE " << limit << " is too small for this test";

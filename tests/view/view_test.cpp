@@ -23,6 +23,7 @@
 #include "relume/scene/light.h"
 #include "relume/view/view.h"
 #include "test_support.h"
+#include "view_fixture.h"
 
 #if defined(__SANITIZE_THREAD__)
 #include <tbb/global_control.h>
@@ -60,37 +61,15 @@ std::vector<unsigned char> decodePng(const std::string& png, const test::TempDir
     return rgb;
 }
 
-class ViewTest : public ::testing::Test {
+class ViewTest : public test::ViewFixture {
   protected:
-    static void SetUpTestSuite() {
-        dir_ = new test::TempDir();
-        cacheDir_ = test::buildBoxCache(*dir_, 40, 36, 11);
-        std::filesystem::create_directories(dir_->file("exports"));
-    }
-    static void TearDownTestSuite() {
-        delete dir_;
-        dir_ = nullptr;
-    }
-
-    // Starts a server on a free loopback port (export into DIR/exports).
+    // Starts a server (export into DIR/exports; "-": no export directory).
     void start(ViewOptions options = {}) {
-        options.port = 0;
-        if (options.exportDir == "-")
-            options.exportDir.clear();
-        else
-            options.exportDir = dir_->file("exports");
-        options.player.threads = 2;
-        server_ = std::make_unique<ViewServer>(cacheDir_, options);
-        port_ = server_->bind();
-        thread_ = std::thread([this] { server_->serve(); });
+        options.exportDir = options.exportDir == "-" ? std::string() : exportDir();
+        startServer(options);
         client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
         client_->set_read_timeout(60, 0);
     }
-    void TearDown() override {
-        if (server_) server_->stop();
-        if (thread_.joinable()) thread_.join();
-    }
-
     httplib::Result post(const std::string& path, const std::string& body) {
         return client_->Post(path.c_str(), body, "application/json");
     }
@@ -103,15 +82,8 @@ class ViewTest : public ::testing::Test {
         return server_->parseFrameRequest(lightsBody()).lights;
     }
 
-    static test::TempDir* dir_;
-    static std::string cacheDir_;
-    std::unique_ptr<ViewServer> server_;
-    std::thread thread_;
-    int port_ = 0;
     std::unique_ptr<httplib::Client> client_;
 };
-test::TempDir* ViewTest::dir_ = nullptr;
-std::string ViewTest::cacheDir_;
 
 ImageRGB sum(const Frame& f) {
     ImageRGB c(f.direct.width, f.direct.height);

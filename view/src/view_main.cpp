@@ -25,14 +25,12 @@ void onSignal(int) {
     stopRequested = 1;
 }
 
-// Every open connection is a file descriptor (the front reads them all, a
-// worker each only while it answers): the soft limit, often 1024, raised to
-// the hard one so that the connection cap, not the descriptors, says when to
-// close idle clients.
-size_t raiseDescriptorLimit() {
+}  // namespace
+
+size_t raiseDescriptorLimit(size_t cap) {
     rlimit l{};
     if (getrlimit(RLIMIT_NOFILE, &l) != 0) return 1024;
-    const rlim_t want = std::min<rlim_t>(l.rlim_max, 65536);
+    const rlim_t want = std::min<rlim_t>(l.rlim_max, static_cast<rlim_t>(cap));
     if (l.rlim_cur < want) {
         l.rlim_cur = want;
         setrlimit(RLIMIT_NOFILE, &l);
@@ -40,8 +38,6 @@ size_t raiseDescriptorLimit() {
     }
     return static_cast<size_t>(l.rlim_cur);
 }
-
-}  // namespace
 
 int viewMain(int argc, const char* const* argv) {
     return cli::guardedMain("relume-view", [&]() -> int {
@@ -87,7 +83,7 @@ int viewMain(int argc, const char* const* argv) {
 
         const std::string cacheDir = args.positionals()[0];
         // The cap below the limit, with room for the cache's files and the growth.
-        const size_t descriptors = raiseDescriptorLimit();
+        const size_t descriptors = raiseDescriptorLimit(65536);
         options.maxConnections =
             std::min(options.maxConnections, descriptors > 256 ? descriptors - 128 : 64);
         ViewServer server(cacheDir, options);

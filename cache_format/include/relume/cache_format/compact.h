@@ -24,7 +24,7 @@
 namespace relume::cache {
 
 // IEEE 754 binary16 from binary32, rounding to nearest even; overflow gives
-// ±infinity, NaN stays NaN. And back, exactly.
+// ±infinity, NaN stays NaN (Imath's half). And back, exactly.
 uint16_t halfFromFloat(float value);
 float floatFromHalf(uint16_t half);
 // Rounds every value to the nearest binary16 (as stored), in place.

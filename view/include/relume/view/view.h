@@ -16,6 +16,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -147,6 +148,13 @@ class ViewServer {
 };
 
 // The command-line program relume-view; returns the exit code.
+// Every open connection is a file descriptor (the front reads them all, a
+// worker each only while it answers): raises this process's soft
+// RLIMIT_NOFILE to its hard limit, at most `cap`, so that the connection cap,
+// not the descriptors, says when to close idle clients. Returns the soft
+// limit in force (1024 when it cannot be read). Call before serving.
+size_t raiseDescriptorLimit(size_t cap);
+
 int viewMain(int argc, const char* const* argv);
 
 }  // namespace relume

@@ -13,6 +13,7 @@
 #    append that gives neither (the cache's camera and albedo) or gives the
 #    cache's own --albedo, exactly like one build of all keys; a --camera or
 #    --albedo that differs from the cache's is refused, naming both values.
+# 5. relume-player --online grows a cache built with --camera and --albedo.
 set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
@@ -117,4 +118,14 @@ refuse "--camera: the cache .* was built with eye=1.1,1,3.6 .*, not 'eye=1,1,4 t
   "$scene" -o "$work/cam-grown" --keys-json "$work/k2.json" --append --camera "eye=1,1,4 target=1,1,0 fov=40"
 "$pre" "$scene" -o "$work/cam-grown" --keys-json "$work/k2.json" --append --camera "$cam" --dry-run > /dev/null 2>&1 \
   && fail "--append --dry-run was accepted"
+
+# 5. relume-player --online grows such a cache too: a light away from every key
+#    gets its trees through the same append (the cache's camera and albedo).
+cp -r "$work/cam-one" "$work/cam-online"
+printf '1.0,1.45,1.0\n' > "$work/between.csv"
+"$bin/relume-player" "$work/cam-online" --trajectory "$work/between.csv" --online --window 6 \
+  --online-trees 2 -o "$work/cam-online.exr" --quiet || fail "--online on a cache built with --camera failed"
+[ "$("$bin/relume-inspect" "$work/cam-online" info | grep -c '^layer ')" -eq 2 ] \
+  || fail "--online did not grow the cache built with --camera by one layer"
+"$bin/relume-inspect" "$work/cam-online" verify > /dev/null || fail "the cache --online grew does not verify"
 echo PASS

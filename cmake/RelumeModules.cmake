@@ -37,7 +37,7 @@ set(RELUME_MODULE_EDGES
   precompute>transport precompute>estimator
   player>estimator
   compact_avx2>estimator compact>player compact>compact_avx2
-  live>player
+  live>player live>transport
   view>player view>live
   tools>player tools>precompute tools>estimator tools>scene tools>cache_format tools>core)
 

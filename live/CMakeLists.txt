@@ -3,13 +3,14 @@
 # recovery, the append by a child relume-precompute and the reopening; and
 # relume-player, whose main both plays and grows.
 add_library(relume_live
-  src/append_process.cpp
   src/growth.cpp
+  src/live_engine.cpp
   src/online_playback.cpp
-  src/player_main.cpp)
+  src/player_main.cpp
+  src/write_behind.cpp)
 add_library(relume::live ALIAS relume_live)
 target_include_directories(relume_live PUBLIC include)
-target_link_libraries(relume_live PUBLIC relume::player PRIVATE fmt::fmt)
+target_link_libraries(relume_live PUBLIC relume::player relume::transport PRIVATE fmt::fmt TBB::tbb)
 target_include_directories(relume_live PRIVATE src)
 relume_set_warnings(relume_live)
 

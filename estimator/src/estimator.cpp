@@ -62,6 +62,24 @@ double visibleSum(const TreeFirstHit& tree, const std::vector<Key>& keys, const 
 
 }  // namespace
 
+void visibleKeyTerms(const TreeFirstHit& tree, const std::vector<Key>& keys,
+                     const RayTracer& tracer, std::vector<double>& terms) {
+    terms.assign(keys.size(), 0.0);
+    if (!tree.hit) return;
+    std::vector<Ray> rays;
+    std::vector<size_t> rayKey;
+    for (size_t k = 0; k < keys.size(); ++k) {
+        const double term = keyTerm(keys[k], tree.x1, tree.n1);
+        if (!(term > 0.0)) continue;
+        rays.push_back(tracer.shadowRay(tree.x1, tree.n1, keys[k].light.positionWorld));
+        rayKey.push_back(k);
+    }
+    if (rays.empty()) return;
+    tracer.occludedStream(rays.data(), rays.size(), true);
+    for (size_t r = 0; r < rays.size(); ++r)
+        if (rays[r].tfar >= 0.0f) terms[rayKey[r]] = keyTerm(keys[rayKey[r]], tree.x1, tree.n1);
+}
+
 double denominator(const TreeFirstHit& tree, const std::vector<Key>& keys,
                    const RayTracer& tracer) {
     if (!tree.hit) return 0.0;

@@ -73,8 +73,9 @@ int playerMain(int argc, const char* const* argv) {
         args.flag("--online",
                   "grow the cache while playing (the paper's online mode): a frame whose light is "
                   "covered under --grow-coverage gets trees shot from that light's position "
-                  "(relume-precompute --append), and is rendered again from the grown cache");
-        declareGrowthFlags(args, "--online", "relume-player", "--threads");
+                  "(in this process; written to the cache behind the frames), and is rendered "
+                  "again with them");
+        declareGrowthFlags(args, "--online", "--threads");
         args.value("--window", "N",
                    "with --online: the paper's sliding window; every frame's light position is a "
                    "key (shot when new) and frames weight only the trees of the last N positions' "
@@ -125,12 +126,9 @@ int playerMain(int argc, const char* const* argv) {
         playback.exrThreads = static_cast<int>(args.integer("--exr-threads", 0, 0, 256));
         // Uncompressed writing is a copy into the page cache: overlapping it with
         // rendering only takes a thread from the render (docs/benchmarks.md).
-        // --online swaps the player between frames: no write may still use its pool.
         const bool uncompressed = playback.exr.compression == ExrCompression::None;
         playback.queueDepth =
-            growthAsked(args)
-                ? size_t{0}
-                : static_cast<size_t>(args.integer("--write-queue", uncompressed ? 0 : 2, 0, 64));
+            static_cast<size_t>(args.integer("--write-queue", uncompressed ? 0 : 2, 0, 64));
         const bool online = growthAsked(args);
         GrowthOptions growthOptions = growthOptionsFromArgs(args, online, "--online");
         if (args.has("--window") && !online)
@@ -140,21 +138,20 @@ int playerMain(int argc, const char* const* argv) {
                              std::string("cannot be combined with ") +
                                  (args.has("--no-reuse") ? "--no-reuse" : "--budget-ms"));
         const auto window = static_cast<size_t>(args.integer("--window", 0, 1, 1 << 20));
-        // The append runs with the player's threads unless told otherwise.
+        // The growth runs with the player's threads unless told otherwise.
         if (!args.has("--grow-threads")) growthOptions.threads = options.threads;
         const std::string cacheDir = args.positionals()[0];
-        std::unique_ptr<CacheGrowth> growth;
-        if (online)
-            growth = std::make_unique<CacheGrowth>(cacheDir, options, growthOptions,
-                                                   "relume-player", "--online");
         const bool quiet = args.has("--quiet");
         if (quiet) log::setVerbose(false);
 
         auto player = std::make_shared<CachePlayer>(cacheDir, options);
         std::unique_ptr<OnlinePlayback> onlinePlayback;
         if (online) {
-            onlinePlayback = std::make_unique<OnlinePlayback>(*growth, player, window);
-            onlinePlayback->finishInterruptedLayer();
+            LiveOptions live;
+            live.threads = growthOptions.threads;
+            live.program = "relume-player";
+            onlinePlayback = std::make_unique<OnlinePlayback>(cacheDir, options, growthOptions,
+                                                              live, window, player);
         }
         const std::vector<std::vector<PunctualLight>> frames =
             framesToPlay(*player, args.all("--light"), args.get("--trajectory"), cacheDir);

@@ -59,6 +59,17 @@ struct CachePlayer::Pool {
     tbb::task_arena arena;
 };
 
+template <class F>
+void CachePlayer::forEachRun(uint32_t tile, F&& f) const {
+    for (const cache::TileRun& run : reader_->tile(tile))
+        f(run.chunks, run.treeIndices, run.chunkCount);
+    for (const auto& batch : memoryTiles_) {
+        const TileChunks& c = (*batch)[tile];
+        if (!c.trees.empty())
+            f(c.chunks.data(), c.trees.data(), static_cast<uint32_t>(c.trees.size()));
+    }
+}
+
 void CachePlayer::runInPool(const std::function<void()>& job) const {
     pool_->arena.execute(job);
 }
@@ -475,6 +486,8 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
     ImageRGB image(width(), height());
     const uint32_t tiles = reader_->tileCount();
     const size_t scratchSize = 3 * size_t{c.maxColumns} + 3 * size_t{c.maxRank};
+    const cache::SimdPath path =
+        options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
     Stopwatch start;
     pool_->arena.execute([&] {
         tbb::parallel_for(
@@ -495,6 +508,14 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                         detail::compactTileF16c(c.tiles16[t], w, y, acc);
                     else
                         detail::compactTileScalar(c.tiles32[t], w, y, acc);
+                    // Trees added in memory are not in the compact part: their images as they are.
+                    for (const auto& batch : memoryTiles_) {
+                        const TileChunks& m = (*batch)[t];
+                        if (!m.trees.empty())
+                            cache::accumulateRgbeRun(m.chunks.data(), m.trees.data(),
+                                                     static_cast<uint32_t>(m.trees.size()),
+                                                     weightsRgb.data(), acc, path);
+                    }
                     cache::TileRect rect = reader_->tileRect(t);
                     for (uint32_t yy = 0; yy < rect.height; ++yy)
                         for (uint32_t x = 0; x < rect.width; ++x) {
@@ -531,11 +552,10 @@ ImageRGB CachePlayer::combineExact(const std::vector<float>& weightsRgb,
                 uint64_t local = 0;
                 for (uint32_t t = r.begin(); t < r.end(); ++t) {
                     std::fill(std::begin(acc), std::end(acc), 0.0f);
-                    cache::TileView view = reader_->tile(t);
-                    for (const cache::TileRun& run : view)
-                        local +=
-                            cache::accumulateRgbeRun(run.chunks, run.treeIndices, run.chunkCount,
-                                                     weightsRgb.data(), acc, path);
+                    forEachRun(t, [&](const uint8_t* run, const uint32_t* trees, uint32_t count) {
+                        local += cache::accumulateRgbeRun(run, trees, count, weightsRgb.data(), acc,
+                                                          path);
+                    });
                     cache::TileRect rect = reader_->tileRect(t);
                     for (uint32_t y = 0; y < rect.height; ++y)
                         for (uint32_t x = 0; x < rect.width; ++x) {
@@ -744,16 +764,70 @@ Frame CachePlayer::renderWindow(const std::vector<PunctualLight>& lights,
             trees.push_back(trees_[i]);
             index.push_back(i);
         }
-    std::vector<float> windowWeights;
-    pool_->arena.execute([&] {
-        const std::vector<double> d = estimator::denominators(trees, window, *tracer_);
-        for (size_t i = 0; i < trees.size(); ++i) trees[i].denominator = d[i];
-        windowWeights = estimator::balanceWeights(trees, lights, *tracer_);
-    });
+    std::vector<double> d;
+    pool_->arena.execute([&] { d = estimator::denominators(trees, window, *tracer_); });
+    return subsetFrame(lights, index, d, frameStart);
+}
+
+Frame CachePlayer::renderSubset(const std::vector<PunctualLight>& lights,
+                                const std::vector<uint32_t>& treeIndices,
+                                const std::vector<double>& denominators) {
+    if (treeIndices.size() != denominators.size())
+        throw std::invalid_argument(fmt::format("renderSubset: {} trees but {} denominators",
+                                                treeIndices.size(), denominators.size()));
+    for (const uint32_t i : treeIndices)
+        if (i >= trees_.size())
+            throw std::invalid_argument(
+                fmt::format("renderSubset: tree {} of {}", i, trees_.size()));
+    return subsetFrame(lights, treeIndices, denominators, Stopwatch());
+}
+
+Frame CachePlayer::subsetFrame(const std::vector<PunctualLight>& lights,
+                               const std::vector<uint32_t>& index, const std::vector<double>& d,
+                               const Stopwatch& frameStart) {
+    std::vector<TreeFirstHit> trees;
+    trees.reserve(index.size());
+    for (size_t i = 0; i < index.size(); ++i) {
+        trees.push_back(trees_[index[i]]);
+        trees.back().denominator = d[i];
+    }
+    std::vector<float> subsetWeights;
+    pool_->arena.execute(
+        [&] { subsetWeights = estimator::balanceWeights(trees, lights, *tracer_); });
     std::vector<float> w(trees_.size() * 3, 0.0f);
     for (size_t i = 0; i < index.size(); ++i)
-        for (size_t c = 0; c < 3; ++c) w[3 * index[i] + c] = windowWeights[3 * i + c];
+        for (size_t c = 0; c < 3; ++c) w[3 * index[i] + c] = subsetWeights[3 * i + c];
     return frameFromWeights(lights, w, frameStart.seconds(), frameStart);
+}
+
+size_t CachePlayer::treesInMemory() const {
+    return trees_.size() - reader_->trees().size();
+}
+
+void CachePlayer::addTrees(TreesInMemory added) {
+    const size_t before = trees_.size();
+    if (added.denominatorsBefore.size() != before)
+        throw std::invalid_argument(fmt::format("addTrees: {} grown denominators for {} trees",
+                                                added.denominatorsBefore.size(), before));
+    if (!added.tiles || added.tiles->size() != reader_->tileCount())
+        throw std::invalid_argument(fmt::format("addTrees: chunks for {} tiles, the image has {}",
+                                                added.tiles ? added.tiles->size() : 0,
+                                                reader_->tileCount()));
+    for (const TileChunks& t : *added.tiles)
+        for (size_t i = 0; i < t.trees.size(); ++i)
+            if (t.trees[i] < before || t.trees[i] >= before + added.trees.size() ||
+                (i > 0 && t.trees[i] <= t.trees[i - 1]) ||
+                t.chunks.size() != t.trees.size() * cache::kChunkBytes)
+                throw std::invalid_argument(
+                    "addTrees: a tile's trees are not the added ones, "
+                    "ascending, with one chunk each");
+    for (size_t i = 0; i < before; ++i) trees_[i].denominator = added.denominatorsBefore[i];
+    keys_.insert(keys_.end(), added.keys.begin(), added.keys.end());
+    trees_.insert(trees_.end(), added.trees.begin(), added.trees.end());
+    // e(s) of the new trees: ρ1, as for every tree without measured energies.
+    for (const TreeFirstHit& t : added.trees)
+        for (int c = 0; c < 3; ++c) energies_.push_back(t.rho1[c]);
+    memoryTiles_.push_back(std::move(added.tiles));
 }
 
 // ---------------------------------------------------------------------------
@@ -846,17 +920,19 @@ std::vector<float> CachePlayer::measureTreeEnergies() const {
                 std::vector<double>& sum = sums.local();
                 alignas(64) float planar[3 * cache::kPixelsPerTile];
                 for (uint32_t t = r.begin(); t < r.end(); ++t)
-                    for (const cache::TileRun& run : reader_->tile(t))
-                        for (uint32_t i = 0; i < run.chunkCount; ++i) {
+                    forEachRun(t, [&](const uint8_t* run, const uint32_t* trees, uint32_t count) {
+                        for (uint32_t i = 0; i < count; ++i) {
                             // Pixels outside the image are stored black.
-                            cache::decodeRgbeChunk(run.chunk(i), planar, path);
-                            const size_t tree = run.treeIndices[i];
+                            cache::decodeRgbeChunk(run + uint64_t{i} * cache::kChunkBytes, planar,
+                                                   path);
+                            const size_t tree = trees[i];
                             for (uint32_t c = 0; c < 3; ++c) {
                                 const float* plane = planar + c * cache::kPixelsPerTile;
                                 sum[3 * tree + c] +=
                                     std::accumulate(plane, plane + cache::kPixelsPerTile, 0.0);
                             }
                         }
+                    });
             });
     });
     std::vector<double> total(3 * n, 0.0);
@@ -1003,17 +1079,18 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
                     for (uint32_t tile = r.begin(); tile < r.end(); ++tile) {
                         float* e = exact.data() + size_t{tile} * 3 * cache::kPixelsPerTile;
                         std::copy(e, e + 3 * cache::kPixelsPerTile, acc);
-                        cache::TileView view = reader_->tile(tile);
-                        for (const cache::TileRun& run : view)
-                            local += cache::accumulateRgbeRun(run.chunks, run.treeIndices,
-                                                              run.chunkCount, exactWeights.data(),
-                                                              acc, path);
+                        forEachRun(tile,
+                                   [&](const uint8_t* run, const uint32_t* trees, uint32_t count) {
+                                       local += cache::accumulateRgbeRun(
+                                           run, trees, count, exactWeights.data(), acc, path);
+                                   });
                         std::copy(acc, acc + 3 * cache::kPixelsPerTile, e);
                         if (sampled)
-                            for (const cache::TileRun& run : view)
-                                cache::accumulateRgbeRun(run.chunks, run.treeIndices,
-                                                         run.chunkCount, extraWeights.data(), acc,
-                                                         path);
+                            forEachRun(tile, [&](const uint8_t* run, const uint32_t* trees,
+                                                 uint32_t count) {
+                                cache::accumulateRgbeRun(run, trees, count, extraWeights.data(),
+                                                         acc, path);
+                            });
                         cache::TileRect rect = reader_->tileRect(tile);
                         for (uint32_t y = 0; y < rect.height; ++y)
                             for (uint32_t x = 0; x < rect.width; ++x) {

@@ -1,6 +1,7 @@
-// CacheGrowth (relume/live/growth.h): the flags both programs share, which
-// lights need trees, and an append of one position that the reopened cache
-// plays with one more layer.
+// CacheGrowth (relume/live/growth.h): the flags both programs share and which
+// lights need trees; the live engine (relume/live/live_engine.h): its window
+// frames are the batch window's, the cache it writes behind is one build of
+// all its keys.
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -10,26 +11,26 @@
 
 #include "box_cache.h"
 #include "relume/cache_format/reader.h"
+#include "relume/cache_format/verify.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/live/growth.h"
+#include "relume/live/live_engine.h"
 #include "relume/live/online_playback.h"
 #include "relume/player/player.h"
+#include "relume/precompute/precompute.h"
 #include "relume/scene/scene.h"
+#include "relume/transport/transport.h"
 #include "test_support.h"
 
 namespace relume {
 namespace {
 
-std::string precomputePath() {
-    return std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
-}
-
 // The flags of `argv` (after the program name) as relume-player declares them.
 GrowthOptions parsePlayerFlags(std::vector<const char*> argv, bool enabled) {
     cli::Args args("relume-player", "test");
     args.flag("--online", "mode");
-    declareGrowthFlags(args, "--online", "relume-player", "--threads");
+    declareGrowthFlags(args, "--online", "--threads");
     argv.insert(argv.begin(), "relume-player");
     EXPECT_TRUE(args.parse(static_cast<int>(argv.size()), argv.data()));
     return growthOptionsFromArgs(args, enabled, "--online");
@@ -49,7 +50,6 @@ TEST(GrowthFlags, OneSetOfNamesWithTheOnlineNamesAsAliases) {
     EXPECT_EQ(defaults.coverage, 0.99);
     EXPECT_EQ(defaults.treesPerKey, 32u);
     EXPECT_EQ(defaults.threads, 0);
-    EXPECT_EQ(defaults.precomputePath, "");
     const GrowthOptions grow = parsePlayerFlags(
         {"--grow-trees", "8", "--grow-coverage", "0.5", "--grow-threads", "3"}, true);
     EXPECT_EQ(grow.treesPerKey, 8u);
@@ -62,7 +62,8 @@ TEST(GrowthFlags, OneSetOfNamesWithTheOnlineNamesAsAliases) {
     EXPECT_EQ(usageError({"--online-trees", "4"}, false),
               "--online-trees: only applies with --online");
     EXPECT_EQ(usageError({"--grow-trees", "4"}, false), "--grow-trees: only applies with --online");
-    EXPECT_EQ(usageError({"--precompute", "x"}, false), "--precompute: only applies with --online");
+    EXPECT_EQ(usageError({"--grow-threads", "2"}, false),
+              "--grow-threads: only applies with --online");
     EXPECT_EQ(usageError({"--online-trees", "4", "--grow-trees", "4"}, true),
               "--online-trees: give --grow-trees or --online-trees, not both");
     EXPECT_NE(usageError({"--grow-coverage", "2"}, true).find("--grow-coverage: "),
@@ -74,14 +75,14 @@ TEST(GrowthFlags, TheModeByEitherName) {
     for (const char* mode : {"--online", "--grow"}) {
         cli::Args args("relume-player", "test");
         args.flag("--online", "mode");
-        declareGrowthFlags(args, "--online", "relume-player", "--threads");
+        declareGrowthFlags(args, "--online", "--threads");
         const char* argv[] = {"relume-player", mode};
         ASSERT_TRUE(args.parse(2, argv));
         EXPECT_TRUE(growthAsked(args)) << mode;
     }
     cli::Args none("relume-view", "test");
     none.flag("--grow", "mode");
-    declareGrowthFlags(none, "--grow", "relume-view", "all cores");
+    declareGrowthFlags(none, "--grow", "all cores");
     const char* argv[] = {"relume-view"};
     ASSERT_TRUE(none.parse(1, argv));
     EXPECT_FALSE(growthAsked(none));
@@ -99,8 +100,14 @@ class GrowthTest : public ::testing::Test {
     }
     static GrowthOptions options() {
         GrowthOptions o;
-        o.precomputePath = precomputePath();
         o.threads = 2;
+        return o;
+    }
+    static LiveOptions liveOptions() {
+        LiveOptions o;
+        o.threads = 2;
+        o.write.syncToDisk = false;
+        o.program = "relume-test";
         return o;
     }
     static test::TempDir* dir_;
@@ -109,26 +116,12 @@ class GrowthTest : public ::testing::Test {
 test::TempDir* GrowthTest::dir_ = nullptr;
 std::string GrowthTest::cacheDir_;
 
-TEST_F(GrowthTest, RefusesAPrecomputeThatIsNotThere) {
-    GrowthOptions o = options();
-    o.precomputePath = dir_->file("no-such-precompute");
-    try {
-        CacheGrowth growth(cacheDir_, PlayerOptions{}, o, "relume-test", "--online");
-        FAIL() << "no error";
-    } catch (const FileError& e) {
-        EXPECT_EQ(std::string(e.what()),
-                  o.precomputePath +
-                      ": --online: relume-precompute is not there (or not executable): give it "
-                      "with --precompute PATH");
-    }
-}
-
 // A light at a key never grows (more trees there would not raise its
 // coverage); one away from every key grows where its coverage is under the
 // threshold, and only there.
 TEST_F(GrowthTest, PoorlyCoveredLightsAwayFromTheKeys) {
     CachePlayer player(cacheDir_, PlayerOptions{});
-    CacheGrowth growth(cacheDir_, PlayerOptions{}, options(), "relume-test", "--online");
+    CacheGrowth growth(options());
     const std::vector<PunctualLight> keys = player.keyLights();
     ASSERT_FALSE(keys.empty());
     EXPECT_EQ(CacheGrowth::keyNear(player, keys[2].positionWorld), 2);
@@ -140,49 +133,96 @@ TEST_F(GrowthTest, PoorlyCoveredLightsAwayFromTheKeys) {
     ASSERT_EQ(poor.size(), 1u);
     EXPECT_EQ(poor[0].positionWorld, away.positionWorld);
     EXPECT_TRUE(growth.poorlyCovered(player, {away}, {0.99}).empty());
-    uint32_t n = 7;
-    EXPECT_TRUE(CacheGrowth::interruptedLayer(player, &n).empty());
-    EXPECT_EQ(n, 7u);
+    EXPECT_FALSE(LiveEngine::finishInterruptedLayer(player, cacheDir_, liveOptions()));
 }
 
-// One position grown by 4 trees: the reopened cache has one more layer and
-// key, 4 more trees, and is complete.
-TEST_F(GrowthTest, AnAppendGivesTheReopenedCacheOneLayerMore) {
+// A session of five new positions with a window of three: every live frame
+// equals the batch window (CachePlayer::renderWindow) of the cache the engine
+// wrote behind, reopened from disk, bit for bit; that cache verifies, holds
+// every new key and equals one build of all its keys.
+TEST_F(GrowthTest, TheLiveWindowIsTheBatchWindowAndTheWrittenCacheOneBuild) {
     test::TempDir work;
     const std::string copy = work.file("cache");
     std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
     auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
-    const size_t trees = player->reader().trees().size();
-    const size_t layers = player->reader().layers().size();
-    CacheGrowth growth(copy, PlayerOptions{}, options(), "relume-test", "--online");
-    PunctualLight key;
-    key.positionWorld = player->keyLights()[0].positionWorld + glm::vec3(0.0f, -0.4f, 0.0f);
-    ASSERT_EQ(growth.append(*player, {key}, 4), "");
-    player = growth.reopen();
-    EXPECT_EQ(player->reader().trees().size(), trees + 4);
-    EXPECT_EQ(player->reader().layers().size(), layers + 1);
-    EXPECT_TRUE(player->reader().isComplete());
-    EXPECT_GE(CacheGrowth::keyNear(*player, key.positionWorld), 0);
-    // A stopped growth appends nothing more.
-    growth.stop();
-    EXPECT_NE(growth.append(*player, {key}, 4), "");
+    const size_t trees = player->treeCount();
+    const glm::vec3 origin = player->keyLights()[0].positionWorld;
+    std::vector<std::vector<PunctualLight>> lights;
+    std::vector<std::vector<uint32_t>> windows;
+    std::vector<Frame> live;
+    {
+        LiveEngine engine(*player, copy, liveOptions());
+        std::vector<uint32_t> window;
+        for (int i = 0; i < 5; ++i) {
+            PunctualLight light;
+            light.positionWorld = origin + glm::vec3(0.1f * static_cast<float>(i), -0.3f,
+                                                     0.05f * static_cast<float>(i));
+            const uint32_t key = engine.addKey(light, 3);
+            EXPECT_EQ(key, 6u + static_cast<uint32_t>(i));
+            window.push_back(key);
+            if (window.size() > 3) window.erase(window.begin());
+            light.intensityWattsPerSr = glm::vec3(2.0f, 1.0f, 0.5f);
+            lights.push_back({light});
+            windows.push_back(window);
+            live.push_back(engine.renderWindow(lights.back(), window));
+        }
+        EXPECT_EQ(player->treeCount(), trees + 15);
+        EXPECT_EQ(player->treesInMemory(), 15u);
+    }  // the engine writes what is queued
+    const cache::VerifyReport report = cache::verify(copy);
+    EXPECT_TRUE(report.intact());
+    CachePlayer written(copy, PlayerOptions{});
+    ASSERT_TRUE(written.reader().isComplete());
+    ASSERT_EQ(written.treeCount(), trees + 15);
+    for (size_t f = 0; f < live.size(); ++f) {
+        const Frame batch = written.renderWindow(lights[f], windows[f]);
+        EXPECT_EQ(live[f].indirect.pixels, batch.indirect.pixels) << "frame " << f;
+        EXPECT_EQ(live[f].direct.pixels, batch.direct.pixels) << "frame " << f;
+    }
+    // The grown player in memory plays as the written cache does.
+    EXPECT_EQ(player->render(lights[2]).indirect.pixels, written.render(lights[2]).indirect.pixels);
+
+    // One build of all its keys (the box cache's settings).
+    const std::string scenePath = dir_->file("box.gltf");
+    const Scene scene = loadGltf(scenePath);
+    PrecomputeSettings s;
+    s.width = written.width();
+    s.height = written.height();
+    s.seed = 5;
+    s.quiet = true;
+    s.syncToDisk = false;
+    s.clampDistance = defaultClampDistance(scene);
+    const std::vector<Key> keys = written.keys();
+    const std::string oneDir = work.file("one");
+    runPrecompute(scene, scene.camera(), keys, s, oneDir, recordedSettings(s, keys, scenePath),
+                  false);
+    CachePlayer one(oneDir, PlayerOptions{});
+    for (const auto& l :
+         {lights[0], lights[4], std::vector<PunctualLight>{written.keyLights()[1]}}) {
+        EXPECT_EQ(one.render(l).indirect.pixels, written.render(l).indirect.pixels);
+    }
 }
 
 // Online playback at the keys grows nothing: with a window of one, the frame
 // is the key's own window frame; by coverage, the plain frame.
 TEST_F(GrowthTest, OnlinePlaybackAtTheKeysGrowsNothing) {
-    auto player = std::make_shared<CachePlayer>(cacheDir_, PlayerOptions{});
-    const size_t trees = player->reader().trees().size();
+    test::TempDir work;
+    const std::string copy = work.file("cache");
+    std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
+    auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
+    const size_t trees = player->treeCount();
     const std::vector<PunctualLight> keys = player->keyLights();
-    CacheGrowth growth(cacheDir_, PlayerOptions{}, options(), "relume-test", "--online");
-    OnlinePlayback window(growth, player, 1);
-    window.finishInterruptedLayer();
-    const Frame w = window.render(1, {keys[1]});
-    EXPECT_EQ(w.indirect.pixels, player->renderWindow({keys[1]}, {1}).indirect.pixels);
-    OnlinePlayback byCoverage(growth, player, 0);
-    const Frame c = byCoverage.render(1, {keys[2]});
-    EXPECT_EQ(c.indirect.pixels, player->render({keys[2]}).indirect.pixels);
-    EXPECT_EQ(player->reader().trees().size(), trees);
+    {
+        OnlinePlayback window(copy, PlayerOptions{}, options(), liveOptions(), 1, player);
+        const Frame w = window.render(1, {keys[1]});
+        EXPECT_EQ(w.indirect.pixels, player->renderWindow({keys[1]}, {1}).indirect.pixels);
+    }
+    {
+        OnlinePlayback byCoverage(copy, PlayerOptions{}, options(), liveOptions(), 0, player);
+        const Frame c = byCoverage.render(1, {keys[2]});
+        EXPECT_EQ(c.indirect.pixels, player->render({keys[2]}).indirect.pixels);
+    }
+    EXPECT_EQ(player->treeCount(), trees);
 }
 
 }  // namespace

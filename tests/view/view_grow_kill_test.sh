@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # view_grow_kill_test.sh BIN_DIR CACHE WORK: relume-view --grow killed with
-# kill -9 (the server and its relume-precompute --append) in the middle of a
-# growth leaves a cache that relume-inspect verify passes and relume-player
-# plays; a new relume-view --grow then grows it (finishing or redoing the
-# interrupted layer) to a complete cache of two layers.
+# kill -9 in the middle of a growth (its trees shot and gathered in the
+# server, written behind) leaves a cache that relume-inspect verify passes and
+# relume-player plays; a new relume-view --grow then grows it to a complete
+# cache of two layers, and finishes an append killed mid-layer first.
 set -u
 bin=$1 src=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
@@ -17,25 +17,23 @@ start_view() {
   url=$(head -1 "$work/url")
   [ -n "$url" ] || fail "relume-view printed no URL: $(cat "$work/view.log")"
 }
-# append_child: sets `child` to the growth's relume-precompute --append (empty if none in 4 s).
-append_child() {
-  child=""
+# growing: waits (4 s at most) until the server reports a growth running or done; 1 if not.
+growing() {
   for _ in $(seq 1 400); do
-    child=$(pgrep -f "relume-precompute .*$work/cache.*--append" | head -1)
-    [ -n "$child" ] && break
+    curl -s "${url}api/info" | grep -Eq '"running":true|"grown":[1-9]' && return 0
     sleep 0.01
   done
+  return 1
 }
 grow() { curl -s -X POST "${url}api/grow" -d '{"lights": [{"pos": [1.32, 1.1, 1.35]}]}'; }
 layers() { "$bin/relume-inspect" "$work/cache" info | grep -c '^layer '; }
 
-# 1. A long growth (4000 trees), killed with its server once the append runs.
+# 1. A long growth (4000 trees), killed with its server while it runs.
 start_view 4000
 grow | grep -q '"queued":1' || fail "POST /api/grow did not queue the position"
-append_child
-[ -n "$child" ] || fail "no relume-precompute --append was started"
+growing || fail "the growth did not start"
 sleep 0.3
-kill -9 "$view" "$child" 2>/dev/null
+kill -9 "$view" 2>/dev/null
 wait "$view" 2>/dev/null
 "$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "the cache does not verify after kill -9 during growth"
 "$bin/relume-player" "$work/cache" -o "$work/after-kill.exr" --light "pos=1,1.5,1" --quiet 2> "$work/play.log" \
@@ -90,23 +88,20 @@ else
   [ "$(layers)" -eq 4 ] || fail "expected 4 layers (the finished one and the new one), got $(layers)"
   echo "an interrupted layer is finished first, then the growth asked for"
 fi
-# 4. SIGINT while the growth's child is stopped (SIGSTOP, as Ctrl-Z or a
-#    debugger leaves it): relume-view still stops, and the cache verifies.
+# 4. SIGINT during a long growth: relume-view stops (the shoot stops at its
+#    next tile), and the cache verifies.
 start_view 4000
 # A position no earlier step grew at (a known one is not grown again).
 curl -s -X POST "${url}api/grow" -d '{"lights": [{"pos": [1.2, 1.4, 0.6]}]}' | grep -q '"queued":1' ||
   fail "POST /api/grow did not queue the position (step 4)"
-append_child
-[ -n "$child" ] || fail "no relume-precompute --append was started (step 4)"
-kill -STOP "$child"
+growing || fail "the growth did not start (step 4)"
 kill -INT "$view"
 for _ in $(seq 1 300); do kill -0 "$view" 2>/dev/null || break; sleep 0.1; done
 if kill -0 "$view" 2>/dev/null; then
-  kill -CONT "$child"; kill -9 "$child" "$view"
-  fail "relume-view did not stop on SIGINT within 30 s while its growth child was stopped"
+  kill -9 "$view"
+  fail "relume-view did not stop on SIGINT within 30 s during a growth"
 fi
 wait "$view" 2>/dev/null
-kill -0 "$child" 2>/dev/null && fail "the stopped growth child outlived relume-view"
-"$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "the cache does not verify after SIGINT with a stopped child"
-echo "SIGINT with a stopped growth child: relume-view stops, the cache verifies"
+"$bin/relume-inspect" "$work/cache" verify > /dev/null || fail "the cache does not verify after SIGINT during growth"
+echo "SIGINT during a growth: relume-view stops, the cache verifies"
 echo PASS

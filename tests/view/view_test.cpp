@@ -367,21 +367,21 @@ TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
 }
 
 // A --grow server on a free loopback port that grows `treesPerKey` trees per
-// position with `threads` threads (this build's relume-precompute).
+// position with `threads` threads.
 ViewOptions growOptions(uint32_t treesPerKey, int threads) {
     ViewOptions o;
     o.port = 0;
     o.grow = true;
     o.growth.treesPerKey = treesPerKey;
     o.growth.threads = threads;
-    o.growth.precomputePath = std::string(RELUME_BINARY_DIR) + "/bin/relume-precompute";
     o.player.threads = 2;
     return o;
 }
 
-// --grow: a frame whose light is poorly covered starts an append of trees
-// from that light (relume-precompute --append, a child process); once it has
-// finished the server plays the grown cache, which covers the light.
+// --grow: a frame whose light is poorly covered asks for trees from that
+// light (shot and gathered in the server, beside the frames); once they are
+// added the server plays them, which covers the light, and writes them to
+// the cache behind: a complete cache of two layers.
 TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
     test::TempDir dir;
     const std::string cache = test::buildBoxCache(dir, 40, 36, 13);
@@ -406,6 +406,11 @@ TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
     }
     ASSERT_EQ(grow["lastError"], "") << grow.dump();
     ASSERT_EQ(grow["grown"], 1) << grow.dump();
+    for (int i = 0; i < 600 && grow["treesWritten"].get<int>() < 16; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        grow = json::parse(client.Get("/api/info")->body)["grow"];
+    }
+    EXPECT_EQ(grow["treesWritten"], 16) << grow.dump();
     EXPECT_EQ(grow["layers"], 2);
     json info = json::parse(client.Get("/api/info")->body);
     EXPECT_EQ(info["trees"], 144u + 16u);
@@ -425,10 +430,10 @@ TEST(ViewGrowth, APoorlyCoveredLightGrowsTheCacheUntilItIsCovered) {
 
 // Everything at once, as a designer's page and a script would do it: clients
 // rendering frames, a progressive stream cancelled by a newer frame of its
-// session, info, pick and export, while a growth appends trees and swaps the
-// player. Every request succeeds, the growth commits, and a frame after it is
-// the grown player's frame. Under ThreadSanitizer (scripts/check.sh) this is
-// the server's race test.
+// session, info, pick and export, while a growth shoots trees, adds them to
+// the player between frames and writes them behind. Every request succeeds,
+// the growth commits, and a frame after it is the grown player's frame. Under ThreadSanitizer
+// (scripts/check.sh) this is the server's race test.
 TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
     test::TempDir dir;
     const std::string cache = test::buildBoxCache(dir, 40, 36, 17);
@@ -540,7 +545,7 @@ TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
     ASSERT_TRUE(res);
     ASSERT_EQ(res->status, 200) << res->body;
     const std::shared_ptr<CachePlayer> grownPlayer = server.player();
-    EXPECT_GT(grownPlayer->reader().trees().size(), 144u);
+    EXPECT_GT(grownPlayer->treeCount(), 144u);
     int w = 0, h = 0;
     EXPECT_EQ(
         decodePng(res->body, dir, &w, &h),

@@ -60,9 +60,9 @@ int viewMain(int argc, const char* const* argv) {
         args.flag("--exact", "always the full combine, even where the cache has a compact part");
         args.flag("--grow",
                   "online mode: where a light is covered under --grow-coverage (or on POST "
-                  "/api/grow), shoot trees from it in the background and add them to the cache as "
-                  "a new layer (relume-precompute --append)");
-        declareGrowthFlags(args, "--grow", "relume-view", "all cores");
+                  "/api/grow), shoot trees from it beside the frames, play them at once and write "
+                  "them to the cache behind (a new layer)");
+        declareGrowthFlags(args, "--grow", "all cores");
         args.flag("--no-verify", "skip chunk checksum verification");
         args.flag("--quiet", "only errors");
         if (!args.parse(argc, argv)) return 0;

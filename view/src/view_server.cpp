@@ -147,9 +147,11 @@ struct ViewServer::Http {
 };
 
 // Online growth: a queue of light positions, worked off one at a time by a
-// thread that grows the cache (CacheGrowth) and swaps in its new player.
+// thread that shoots and gathers their trees (the live engine, beside the
+// frames) and adds them to the player between two frames.
 struct ViewServer::Growth {
-    std::unique_ptr<CacheGrowth> cache;  // null without --grow
+    std::unique_ptr<CacheGrowth> policy;  // null without --grow
+    std::unique_ptr<LiveEngine> engine;   // null without --grow or when it could not start
     mutable std::mutex mutex;
     std::condition_variable wake;
     std::deque<glm::vec3> queue;  // front: the one running
@@ -172,9 +174,23 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
     }
     player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
     if (options_.grow) {
-        growth_->cache = std::make_unique<CacheGrowth>(cacheDir, options_.player, options_.growth,
-                                                       "relume-view", "--grow");
-        growth_->thread = std::thread([this] { growthLoop(); });
+        growth_->policy = std::make_unique<CacheGrowth>(options_.growth);
+        LiveOptions live;
+        live.threads = options_.growth.threads;
+        live.program = "relume-view";
+        try {
+            // A layer interrupted earlier (kill -9) is finished first, with its own keys.
+            if (LiveEngine::finishInterruptedLayer(*player_, cacheDir, live)) {
+                log::info("relume-view: finished the cache's interrupted layer");
+                player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
+            }
+            growth_->engine = std::make_unique<LiveEngine>(*player_, cacheDir, live);
+        } catch (const std::exception& e) {
+            // Not this server's to finish (or not writable): it plays, and grows nothing.
+            growth_->lastError = e.what();
+            log::warn("relume-view: growth is off: " + growth_->lastError);
+        }
+        if (growth_->engine) growth_->thread = std::thread([this] { growthLoop(); });
     }
 }
 
@@ -183,12 +199,11 @@ ViewServer::~ViewServer() {
     {
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->stopping = true;
-        // A running append stops and drops its uncommitted segment.
-        if (growth_->cache) growth_->cache->stop();
+        if (growth_->engine) growth_->engine->stop();  // a running shoot stops at its next tile
     }
     growth_->wake.notify_all();
     if (growth_->thread.joinable()) growth_->thread.join();
-    growth_->cache.reset();
+    growth_->engine.reset();  // writes what is queued
 }
 
 std::shared_ptr<CachePlayer> ViewServer::player() const {
@@ -197,8 +212,9 @@ std::shared_ptr<CachePlayer> ViewServer::player() const {
 }
 
 size_t ViewServer::requestGrowth(const std::vector<glm::vec3>& positions) {
-    if (!options_.grow) return 0;
+    if (!growth_->engine) return 0;
     const std::shared_ptr<CachePlayer> p = player();
+    std::lock_guard<std::mutex> keys(keysMutex_);
     const float near = CacheGrowth::nearKeyDistance(*p);
     size_t queued = 0;
     {
@@ -220,81 +236,68 @@ GrowthStatus ViewServer::growthStatus() const {
     GrowthStatus g;
     g.enabled = options_.grow;
     const std::shared_ptr<CachePlayer> p = player();
-    g.layers = static_cast<uint32_t>(p->reader().layers().size());
-    g.keys = static_cast<uint32_t>(p->reader().keys().size());
-    g.trees = p->reader().trees().size();
+    {
+        std::lock_guard<std::mutex> keys(keysMutex_);
+        g.keys = static_cast<uint32_t>(p->keys().size());
+        g.trees = p->treeCount();
+    }
     std::lock_guard<std::mutex> lock(growth_->mutex);
+    g.layers = static_cast<uint32_t>(p->reader().layers().size());
+    if (growth_->engine) {
+        const WriteBehindStatus w = growth_->engine->writeStatus();
+        g.layers += static_cast<uint32_t>(w.layersWritten);
+        g.treesWritten = w.treesWritten;
+        g.writeQueue = w.queuedBatches;
+        g.keysNotWritten = w.keysDropped;
+        if (g.lastError.empty()) g.lastError = w.error;
+    }
     g.running = growth_->running;
     g.grown = growth_->grown;
     g.lastSeconds = growth_->lastSeconds;
-    g.lastError = growth_->lastError;
+    if (!growth_->lastError.empty()) g.lastError = growth_->lastError;
     g.queue.assign(growth_->queue.begin(), growth_->queue.end());
     return g;
 }
 
 void ViewServer::growthLoop() {
-    CacheGrowth& growth = *growth_->cache;
+    LiveEngine& engine = *growth_->engine;
     for (;;) {
         glm::vec3 at{0.0f};
-        const std::shared_ptr<CachePlayer> p = player();
-        // An append interrupted earlier (kill -9) is finished first, with its
-        // own keys, at once: an append of others is refused while it is incomplete.
-        const bool resuming = !p->reader().isComplete() && p->reader().layers().size() > 1;
         {
             std::unique_lock<std::mutex> lock(growth_->mutex);
-            if (!resuming)
-                growth_->wake.wait(lock,
-                                   [&] { return growth_->stopping || !growth_->queue.empty(); });
+            growth_->wake.wait(lock, [&] { return growth_->stopping || !growth_->queue.empty(); });
             if (growth_->stopping) break;
-            if (!resuming) at = growth_->queue.front();
+            at = growth_->queue.front();
             growth_->running = true;
         }
-        const Stopwatch appending;
-        uint32_t treesPerKey = options_.growth.treesPerKey;
-        std::vector<PunctualLight> keys;
-        if (resuming) {
-            keys = CacheGrowth::interruptedLayer(*p, &treesPerKey);
-            log::info(fmt::format("relume-view: finishing the interrupted layer {} first",
-                                  p->reader().layers().size() - 1));
-        } else {
+        const Stopwatch growing;
+        std::string error;
+        try {
             PunctualLight key;
             key.positionWorld = at;
-            keys.push_back(key);
-        }
-        std::string error = growth.append(*p, keys, treesPerKey);
-        if (error.empty()) {
-            // The grown cache: its own player, swapped in between frames.
-            try {
-                std::shared_ptr<CachePlayer> grown = growth.reopen();
-                std::lock_guard<std::mutex> lock(playerMutex_);
-                player_ = std::move(grown);
-            } catch (const std::exception& e) {
-                error = std::string("reopening the grown cache: ") + e.what();
-            }
+            // Shot and gathered while frames render; added between two frames.
+            PreparedKey prepared = engine.shoot(key, options_.growth.treesPerKey);
+            std::lock_guard<std::mutex> render(http_->renderMutex);
+            std::lock_guard<std::mutex> keys(keysMutex_);
+            engine.add(std::move(prepared));
+        } catch (const LiveEngine::Stopped&) {
+            break;
+        } catch (const std::exception& e) {
+            error = e.what();
         }
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->running = false;
-        growth_->lastSeconds = appending.seconds();
-        if (resuming) {
-            if (!error.empty()) {
-                // Not this server's to finish: say so, and grow no further.
-                growth_->lastError = "finishing the interrupted layer: " + error;
-                log::warn("relume-view: growth stopped: " + growth_->lastError);
-                break;
-            }
-            continue;  // now the positions asked for
-        }
+        growth_->lastSeconds = growing.seconds();
         growth_->queue.pop_front();
         if (error.empty()) {
             ++growth_->grown;
             log::info(
                 fmt::format("relume-view: grew the cache by {} trees at ({:.3g}, {:.3g}, "
-                            "{:.3g}) in {:.1f} s",
+                            "{:.3g}) in {:.2f} s",
                             options_.growth.treesPerKey, at.x, at.y, at.z, growth_->lastSeconds));
         } else {
             growth_->lastError = error;
             log::warn("relume-view: growth failed: " + error);
-            if (growth_->stopping) break;
         }
     }
 }
@@ -308,21 +311,24 @@ json ViewServer::info() const {
     const Camera& cam = p.camera();
     json keys = json::array();
     Bounds keyBounds;
-    for (const PunctualLight& l : p.keyLights()) {
+    std::unique_lock<std::mutex> keysLock(keysMutex_);
+    const std::vector<PunctualLight> keyLights = p.keyLights();
+    const size_t treeCount = p.treeCount();
+    keysLock.unlock();
+    for (const PunctualLight& l : keyLights) {
         keys.push_back(vec3Json(l.positionWorld));
         keyBounds.extend(l.positionWorld);
     }
     json worldFromCamera = json::array();
     for (int c = 0; c < 3; ++c)
         for (int r = 0; r < 3; ++r) worldFromCamera.push_back(cam.worldFromCamera[c][r]);
-    const std::vector<PunctualLight> keyLights = p.keyLights();
     json firstKey = keyLights.empty() ? json() : lightToJson(keyLights.front());
     return json{
         {"cache", cacheDir_},
         {"scene", p.scene().sourcePath},
         {"width", p.width()},
         {"height", p.height()},
-        {"trees", p.reader().trees().size()},
+        {"trees", treeCount},
         {"keys", keys},
         {"keyLight", firstKey},
         {"keyBounds", {{"min", vec3Json(keyBounds.min)}, {"max", vec3Json(keyBounds.max)}}},
@@ -342,6 +348,9 @@ json ViewServer::info() const {
           {"running", g.running},
           {"layers", g.layers},
           {"grown", g.grown},
+          {"treesWritten", g.treesWritten},
+          {"writeQueue", g.writeQueue},
+          {"keysNotWritten", g.keysNotWritten},
           {"lastSeconds", g.lastSeconds},
           {"lastError", g.lastError},
           {"queue", queue},
@@ -604,11 +613,13 @@ int ViewServer::bind() {
 
     // --grow: a light covered under the growth's coverage asks for trees from where it is.
     auto growWherePoor = [this](const FrameRequest& request, const Frame& frame) {
-        if (!options_.grow) return;
+        if (!growth_->engine) return;
         std::vector<glm::vec3> poor;
-        for (const PunctualLight& key :
-             growth_->cache->poorlyCovered(*player(), request.lights, frame.coverage))
-            poor.push_back(key.positionWorld);
+        std::unique_lock<std::mutex> keys(keysMutex_);
+        const std::vector<PunctualLight> poorly =
+            growth_->policy->poorlyCovered(*player(), request.lights, frame.coverage);
+        keys.unlock();
+        for (const PunctualLight& key : poorly) poor.push_back(key.positionWorld);
         if (!poor.empty()) requestGrowth(poor);
     };
 

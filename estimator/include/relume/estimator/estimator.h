@@ -53,6 +53,15 @@ glm::dvec3 lightTerm(const PunctualLight& light, const glm::vec3& x, const glm::
 // term, traced as one stream. Zero for a tree that missed the scene.
 double denominator(const TreeFirstHit& tree, const std::vector<Key>& keys, const RayTracer& tracer);
 
+// Each key's term of D(s) with visibility, in key order: terms[k] =
+// n_k pl_k g_k(s) when key k sees x1 (one visibility ray per key with a
+// positive term, traced as one stream, as denominator() does), else 0. Their
+// sum in key order is denominator()'s, bit for bit: a sliding window's D is
+// such a sum over the keys in the window. `terms` is resized; a tree that
+// missed the scene gets zeros.
+void visibleKeyTerms(const TreeFirstHit& tree, const std::vector<Key>& keys,
+                     const RayTracer& tracer, std::vector<double>& terms);
+
 // D(s) of every tree for `keys`, in tree order: what the precompute stores,
 // and what a grown key set (more keys, merged shards) needs recomputed.
 std::vector<double> denominators(const std::vector<TreeFirstHit>& trees,

@@ -1,40 +1,42 @@
-// relume-player --online's frames (the paper's online mode): a frame whose
-// light is poorly covered grows the cache there and is rendered again from
-// the grown cache; with a window, every frame's light position is a key (shot
-// when new) and the frame weights only the last N positions' keys.
+// relume-player --online's frames (the paper's online mode), through the live
+// engine: a frame whose light is poorly covered grows the player there (trees
+// shot and gathered in this process, written to the cache behind the frames)
+// and is rendered again; with a window, every frame's light position is a key
+// (shot when new) and the frame weights only the last N positions' keys.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "relume/live/growth.h"
+#include "relume/live/live_engine.h"
 #include "relume/player/player.h"
 
 namespace relume {
 
 class OnlinePlayback {
   public:
-    // Plays `player` (replaced by the grown cache's player after each
-    // growth) and grows it with `growth`; `window` 0: growth by coverage,
-    // else the sliding window of that many positions. Both must outlive this.
-    OnlinePlayback(CacheGrowth& growth, std::shared_ptr<CachePlayer>& player, size_t window);
+    // Plays and grows `player`'s cache at `cacheDir`. Finishes the cache's
+    // interrupted layer first, if it has one (then opens `player` again with
+    // `playerOptions`, logging that it does). `window` 0: growth by coverage,
+    // else the sliding window of that many positions. `player` must outlive this.
+    OnlinePlayback(const std::string& cacheDir, const PlayerOptions& playerOptions,
+                   const GrowthOptions& growth, const LiveOptions& live, size_t window,
+                   std::shared_ptr<CachePlayer>& player);
 
-    // Finishes the cache's interrupted layer, if it has one (an append of
-    // other keys is refused until then), logging that it does.
-    void finishInterruptedLayer();
-
-    // Frame `f` (1-based, for messages) of `lights`. Throws FileError(cache,
-    // "--online" or "--window", ...) when growth fails.
+    // Frame `f` (1-based, for messages) of `lights`.
     Frame render(size_t f, const std::vector<PunctualLight>& lights);
+    LiveEngine& engine() { return *engine_; }
 
   private:
-    void appendAndReopen(const std::vector<PunctualLight>& keys, uint32_t treesPerKey);
     Frame renderWindow(const std::vector<PunctualLight>& lights);
-    CacheGrowth& growth_;
+    CacheGrowth growth_;
     std::shared_ptr<CachePlayer>& player_;
+    std::unique_ptr<LiveEngine> engine_;
     size_t window_;
     std::deque<uint32_t> windowKeys_;  // the last N positions' keys, oldest first
 };

@@ -130,6 +130,27 @@ struct ProgressiveOptions {
 // the lights change). May be empty.
 using ProgressiveCallback = std::function<bool(const Frame&, const ProgressivePass&)>;
 
+// One tile's chunks of a batch of trees held in memory (TreesInMemory): the
+// non-black RGBE chunks (cache::kChunkBytes each) of `trees`, ascending.
+struct TileChunks {
+    std::vector<uint32_t> trees;  // global tree indices
+    std::vector<uint8_t> chunks;  // trees.size() × kChunkBytes
+};
+
+// Trees added to a player in memory, played as if the cache held them as its
+// last layer (a live engine's new trees, relume/live/live_engine.h): new keys
+// with their trees, and the D of the trees before them grown by those keys.
+struct TreesInMemory {
+    std::vector<Key> keys;            // appended to the key table
+    std::vector<TreeFirstHit> trees;  // appended to the trees; D over every key
+    // D of every tree the player held before, over every key with the new
+    // ones: one per tree (CachePlayer::treeCount() before the addition).
+    std::vector<double> denominatorsBefore;
+    // Per tile (reader().tileCount() of them); shared, read-only: a writer
+    // behind the frames may hold the same chunks.
+    std::shared_ptr<const std::vector<TileChunks>> tiles;
+};
+
 class CachePlayer {
   public:
     // Opens the cache and its scene; checks the scene's hash against the
@@ -145,8 +166,21 @@ class CachePlayer {
     // The scene's ray tracer (Embree): thread-safe queries.
     const RayTracer& tracer() const { return *tracer_; }
 
-    // The keys the cache was built from, as playback lights.
+    // The keys the cache was built from (and those added in memory), as playback lights.
     std::vector<PunctualLight> keyLights() const;
+    // The key table and every tree's first hit and D (D over every key), the
+    // cache's and those added in memory, in tree order.
+    const std::vector<Key>& keys() const { return keys_; }
+    const std::vector<TreeFirstHit>& trees() const { return trees_; }
+    size_t treeCount() const { return trees_.size(); }
+    // Trees held in memory (addTrees), not in the cache's files.
+    size_t treesInMemory() const;
+
+    // Adds keys and their trees held in memory (TreesInMemory): from then on
+    // every frame, window and coverage plays them with the cache's. Throws
+    // std::invalid_argument when the sizes disagree. Not thread-safe: no frame
+    // may render meanwhile (a viewer applies it between frames).
+    void addTrees(TreesInMemory added);
 
     // One frame for any set of lights (colours, intensities, cones all free).
     // Throws FileError naming the cache and the first tile when the frame
@@ -166,6 +200,14 @@ class CachePlayer {
     // std::out_of_range for an index beyond the key table.
     Frame renderWindow(const std::vector<PunctualLight>& lights,
                        const std::vector<uint32_t>& windowKeys);
+    // The frame of the trees `treeIndices` alone (ascending), each with the D
+    // given in `denominators` instead of its own: a window whose D the caller
+    // keeps (relume::live's sliding window sums the same terms renderWindow
+    // traces, so both give the same frame). Throws std::invalid_argument when
+    // the sizes differ or an index is beyond the trees.
+    Frame renderSubset(const std::vector<PunctualLight>& lights,
+                       const std::vector<uint32_t>& treeIndices,
+                       const std::vector<double>& denominators);
 
     // The same frame as render(lights), progressively: pass 0 reads a sample
     // of the weighted trees chosen by importance and shows an unbiased estimate
@@ -236,14 +278,24 @@ class CachePlayer {
     Frame frameFromWeights(const std::vector<PunctualLight>& lights, const std::vector<float>& w,
                            double visibilitySeconds, const Stopwatch& frameStart);
     void requireFinite(const Frame& frame) const;
+    // The frame of the trees `index` with D `d` (renderWindow, renderSubset).
+    Frame subsetFrame(const std::vector<PunctualLight>& lights, const std::vector<uint32_t>& index,
+                      const std::vector<double>& d, const Stopwatch& frameStart);
     void loadCompact();
     // The checks against the scene above (kSceneCheck*); throws CorruptCacheError.
     void checkAgainstScene() const;
 
     std::string cacheDir_;
     std::unique_ptr<cache::CacheReader> reader_;
-    std::vector<Key> keys_;            // the cache's keys (its layer-0 records)
+    // Calls f(chunks, treeIndices, count) for every run of tile `tile`: the
+    // cache's runs in layer order, then the trees in memory, batch by batch.
+    template <class F>
+    void forEachRun(uint32_t tile, F&& f) const;
+
+    std::vector<Key> keys_;            // the cache's keys, then those added in memory
     std::vector<TreeFirstHit> trees_;  // every tree's first hit and D, in tree order
+    // The trees added in memory, batch by batch (addTrees): per tile their chunks.
+    std::vector<std::shared_ptr<const std::vector<TileChunks>>> memoryTiles_;
     std::vector<float> energies_;      // e(s), RGB per tree (see importance())
     std::vector<float> energyFloor_;   // f, RGB
     std::unique_ptr<Scene> scene_;

@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "relume/live/growth.h"
+#include "relume/live/live_engine.h"
 #include "relume/player/player.h"
 
 namespace relume {
@@ -53,9 +54,10 @@ struct ViewOptions {
     double bodySeconds = 30.0;
     size_t maxConnections = 512;
     // Online growth (--grow): where a frame's light is covered under
-    // growth.coverage, or on POST /api/grow, a CacheGrowth shoots
-    // growth.treesPerKey trees from the light's position in the background (a
-    // new layer, every D recomputed); the server then plays the grown cache.
+    // growth.coverage, or on POST /api/grow, the live engine shoots
+    // growth.treesPerKey trees from the light's position beside the frames,
+    // adds them to the player between two frames (every D grown) and writes
+    // them to the cache behind (a layer per commit).
     bool grow = false;
     GrowthOptions growth;
 };
@@ -66,9 +68,12 @@ struct GrowthStatus {
     bool running = false;
     uint32_t layers = 0, keys = 0;
     uint64_t trees = 0;
-    uint32_t grown = 0;            // appends finished since start-up
-    double lastSeconds = 0;        // the last append's time
-    std::string lastError;         // the last failed append's message ("" if none)
+    uint32_t grown = 0;            // positions grown since start-up
+    double lastSeconds = 0;        // the last growth's time (shoot, gather, add)
+    std::string lastError;         // the last failure ("" if none)
+    uint64_t treesWritten = 0;     // of the grown trees, those committed to the cache
+    uint64_t writeQueue = 0;       // batches waiting for the disk
+    uint64_t keysNotWritten = 0;   // grown keys the disk could not keep (write_behind.h)
     std::vector<glm::vec3> queue;  // positions waiting (the running one first)
 };
 
@@ -141,7 +146,10 @@ class ViewServer {
     void growthLoop();
     std::string cacheDir_;
     ViewOptions options_;
-    mutable std::mutex playerMutex_;  // guards player_ (swapped after growth)
+    mutable std::mutex playerMutex_;  // guards player_
+    // Guards the player's keys and trees outside a frame: growth adds to them
+    // holding this and the render lock.
+    mutable std::mutex keysMutex_;
     std::shared_ptr<CachePlayer> player_;
     std::unique_ptr<Http> http_;
     std::unique_ptr<Growth> growth_;

@@ -11,8 +11,9 @@
 #   3. Valgrind's memcheck over the packet paths (uninitialised lanes);
 #   4. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
 #      (bad-input parsing above all);
-#   5. a ThreadSanitizer build of the view's tests in build-tsan/ and the
-#      server's cases (relume-view: concurrent clients, passes, growth);
+#   5. a ThreadSanitizer build of the view's and the live engine's tests in
+#      build-tsan/ and their cases (relume-view: concurrent clients, passes,
+#      growth; the engine's window, its writer thread, the window's bias);
 #   6. the libFuzzer targets for a bounded time, when clang is available.
 # Runs from any directory; stops at the first failure.
 set -euo pipefail
@@ -94,12 +95,12 @@ stamp "thread sanitizer build (relume-view's server)"
 # relume-precompute that a growth runs as a child (about 2 minutes).
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_TSAN=ON -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
-cmake --build build-tsan -j "$jobs" --target relume_view_tests relume-precompute
+cmake --build build-tsan -j "$jobs" --target relume_view_tests relume_live_tests
 stamp "thread sanitizer tests"
 # TBB, Embree, cpp-httplib and OpenImageIO are uninstrumented Debian libraries:
 # tests/view/tsan.supp says what is suppressed and why.
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$PWD/tests/view/tsan.supp" \
-  ctest --test-dir build-tsan -R '^View(Test|Hostile|Growth|Concurrency)\.' --output-on-failure -j "$jobs"
+  ctest --test-dir build-tsan -R '^(View(Test|Hostile|Growth|Concurrency)|GrowthTest|WindowBias)\.' --output-on-failure -j "$jobs"
 
 if [ -x scripts/fuzz.sh ]; then
   stamp "fuzzing"

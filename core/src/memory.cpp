@@ -1,9 +1,11 @@
 #include "relume/core/memory.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -24,6 +26,16 @@ uint64_t physicalMemoryBytes() {
 uint64_t memoryBudgetBytes() {
     const uint64_t physical = physicalMemoryBytes();
     return physical ? physical / 5 * 4 : uint64_t{1} << 40;
+}
+
+void reuseFreedBuffersUpTo(size_t bytes) {
+#if defined(__GLIBC__)
+    const int b = static_cast<int>(std::min<size_t>(bytes, size_t{1} << 30));
+    mallopt(M_MMAP_THRESHOLD, b);
+    mallopt(M_TRIM_THRESHOLD, 2 * b);
+#else
+    (void)bytes;
+#endif
 }
 
 std::string humanBytes(double bytes) {

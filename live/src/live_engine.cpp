@@ -54,6 +54,10 @@ LiveEngine::LiveEngine(CachePlayer& player, std::string cacheDir, LiveOptions op
     gather_ = std::make_unique<GatherInputs>(
         prepareGather(player_.scene(), player_.camera(), player_.keys(), settings_,
                       options_.threads, phases, static_cast<uint32_t>(player_.keys().size())));
+    // Every tile's samples and block mates once, for all the trees to come
+    // (when they fit: a few MiB at 256×256, some hundred at 1280×720 × 4 spp).
+    prepareTiles(*gather_, player_.width(), player_.height(), options_.threads,
+                 options_.preparedTileBytes);
     if (options_.writeBehind) {
         if (!player_.reader().isComplete())
             throw FileError(cacheDir_, "cache",

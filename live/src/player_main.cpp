@@ -10,6 +10,7 @@
 #include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
+#include "relume/core/memory.h"
 #include "relume/core/parse.h"
 #include "relume/live/growth.h"
 #include "relume/live/online_playback.h"
@@ -20,6 +21,8 @@
 namespace relume {
 
 int playerMain(int argc, const char* const* argv) {
+    // Frames are made and dropped every frame: keep their pages (memory.h).
+    reuseFreedBuffersUpTo(size_t{64} << 20);
     return cli::guardedMain("relume-player", [&]() -> int {
         cli::Args args(
             "relume-player",

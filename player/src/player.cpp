@@ -700,7 +700,8 @@ Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
         f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
     Stopwatch t;
     f.direct = direct(lights);
-    const ImageRGB nearField = compensation(lights);
+    ImageRGB nearField;
+    if (compensation_) nearField = compensation(lights);
     f.timing.direct = t.seconds();
     f.indirect = combine(w, &f.timing);
     if (compensation_) addInto(f.indirect, nearField);

@@ -205,46 +205,89 @@ bool similar(const TileSamples& s, uint32_t i, uint32_t j) {
 
 }  // namespace
 
+// The tile's samples and, with the discontinuity buffer, each sample's
+// similar block mates, flattened: sample i's are mates[mateBegin[i] ..
+// mateBegin[i + 1]), in the order of its block's samples.
+struct PreparedTile::Data {
+    int tileX = 0, tileY = 0;
+    TileSamples samples;
+    std::vector<uint32_t> mateBegin, mates;
+};
+
+PreparedTile::PreparedTile() : data_(std::make_unique<Data>()) {}
+PreparedTile::~PreparedTile() = default;
+PreparedTile::PreparedTile(PreparedTile&&) noexcept = default;
+PreparedTile& PreparedTile::operator=(PreparedTile&&) noexcept = default;
+
+size_t PreparedTile::bytes() const {
+    const TileSamples& s = data_->samples;
+    return s.size() * (6 * sizeof(float) + sizeof(glm::vec3) + 2 * sizeof(uint16_t) + 1) +
+           (data_->mateBegin.size() + data_->mates.size()) * sizeof(uint32_t);
+}
+
+void prepareTile(const GBuffer& g, const RayTracer& tracer, const GatherSettings& settings,
+                 int tileX, int tileY, PreparedTile& prepared) {
+    PreparedTile::Data& d = *prepared.data_;
+    const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
+    d.tileX = tileX;
+    d.tileY = tileY;
+    TileSamples& samples = d.samples;
+    collectSamples(g, tracer, settings.compensation, tileX, tileY, n, samples);
+    d.mateBegin.clear();
+    d.mates.clear();
+    const size_t count = samples.size();
+    if (n <= 1 || count == 0) return;
+    // For every sample, the similar samples of its block (same sample index
+    // within the pixel), itself included.
+    std::vector<std::vector<uint32_t>> blockMates(count);
+    std::vector<std::vector<uint32_t>> byBlock(
+        static_cast<size_t>((kTileSize / n) * (kTileSize / n)) *
+        static_cast<size_t>(g.samplesPerPixel));
+    for (uint32_t i = 0; i < count; ++i) {
+        // A chain point is its own only mate: its geometry is not its pixel's.
+        if (samples.chainPoint[i]) {
+            blockMates[i].push_back(i);
+            continue;
+        }
+        int tx = samples.pixel[i] % kTileSize, ty = samples.pixel[i] / kTileSize;
+        size_t block = static_cast<size_t>((ty / n) * (kTileSize / n) + tx / n);
+        byBlock[block * static_cast<size_t>(g.samplesPerPixel) + samples.sampleInPixel[i]]
+            .push_back(i);
+    }
+    for (const auto& members : byBlock)
+        for (uint32_t i : members)
+            for (uint32_t j : members)
+                if (similar(samples, i, j)) blockMates[i].push_back(j);
+    d.mateBegin.reserve(count + 1);
+    for (const std::vector<uint32_t>& m : blockMates) {
+        d.mateBegin.push_back(static_cast<uint32_t>(d.mates.size()));
+        d.mates.insert(d.mates.end(), m.begin(), m.end());
+    }
+    d.mateBegin.push_back(static_cast<uint32_t>(d.mates.size()));
+}
+
 void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
                 const GatherSettings& settings, int tileX, int tileY, TileImages& out) {
-    thread_local TileSamples samples;
-    thread_local std::vector<glm::vec3>
-        partial;  // per sample: Σ over its VPLs of Φ ρ_v/π G V (no ρ_x)
-    thread_local std::vector<std::vector<uint32_t>> blockMates;
+    thread_local PreparedTile prepared;
+    prepareTile(g, tracer, settings, tileX, tileY, prepared);
+    gatherTile(forest, prepared, tracer, settings, out);
+}
+
+void gatherTile(const Forest& forest, const PreparedTile& prepared, const RayTracer& tracer,
+                const GatherSettings& settings, TileImages& out) {
+    // Per sample: Σ over its VPLs of Φ ρ_v/π G V (no ρ_x).
+    thread_local std::vector<glm::vec3> partial;
+    const PreparedTile::Data& d = *prepared.data_;
+    const TileSamples& samples = d.samples;
     const int n = settings.discontinuity > 1 ? settings.discontinuity : 1;
-    collectSamples(g, tracer, settings.compensation, tileX, tileY, n, samples);
-    out.tileX = tileX;
-    out.tileY = tileY;
+    out.tileX = d.tileX;
+    out.tileY = d.tileY;
     out.rgb.assign(forest.trees.size() * kTilePixels, glm::vec3(0.0f));
     out.nonBlack.assign(forest.trees.size(), 0);
     out.occlusionRays = 0;
     const size_t count = samples.size();
     if (count == 0) return;
-
-    if (n > 1) {
-        // For every sample, the similar samples of its block (same sample index
-        // within the pixel), itself included.
-        blockMates.assign(count, {});
-        std::vector<std::vector<uint32_t>> byBlock(
-            static_cast<size_t>((kTileSize / n) * (kTileSize / n)) *
-            static_cast<size_t>(g.samplesPerPixel));
-        for (uint32_t i = 0; i < count; ++i) {
-            // A chain point is its own only mate: its geometry is not its pixel's.
-            if (samples.chainPoint[i]) {
-                blockMates[i].push_back(i);
-                continue;
-            }
-            int tx = samples.pixel[i] % kTileSize, ty = samples.pixel[i] / kTileSize;
-            size_t block = static_cast<size_t>((ty / n) * (kTileSize / n) + tx / n);
-            byBlock[block * static_cast<size_t>(g.samplesPerPixel) + samples.sampleInPixel[i]]
-                .push_back(i);
-        }
-        for (const auto& members : byBlock)
-            for (uint32_t i : members)
-                for (uint32_t j : members)
-                    if (similar(samples, i, j)) blockMates[i].push_back(j);
-        partial.assign(count, glm::vec3(0.0f));
-    }
+    if (n > 1) partial.assign(count, glm::vec3(0.0f));
     alignas(64) int valid[16];
     for (size_t t = 0; t < forest.trees.size(); ++t) {
         glm::vec3* image = &out.rgb[t * kTilePixels];
@@ -271,10 +314,10 @@ void gatherTile(const Forest& forest, const GBuffer& g, const RayTracer& tracer,
             const float classes = static_cast<float>(n * n);
             for (uint32_t i = 0; i < count; ++i) {
                 glm::vec3 sum(0.0f);
-                for (uint32_t j : blockMates[i]) sum += partial[j];
-                image[samples.pixel[i]] += sum *
-                                           (classes / static_cast<float>(blockMates[i].size())) *
-                                           samples.albedoOverPi[i];
+                const uint32_t first = d.mateBegin[i], last = d.mateBegin[i + 1];
+                for (uint32_t m = first; m < last; ++m) sum += partial[d.mates[m]];
+                image[samples.pixel[i]] +=
+                    sum * (classes / static_cast<float>(last - first)) * samples.albedoOverPi[i];
             }
             std::fill(partial.begin(), partial.end(), glm::vec3(0.0f));
         }

@@ -1,5 +1,6 @@
 #include "relume/transport/transport.h"
 
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
@@ -76,6 +77,25 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     return in;
 }
 
+bool prepareTiles(GatherInputs& in, int width, int height, int threadCount, size_t maxBytes) {
+    const int tilesX = (width + kTileSize - 1) / kTileSize;
+    const int tilesY = (height + kTileSize - 1) / kTileSize;
+    std::vector<PreparedTile> tiles(static_cast<size_t>(tilesX) * static_cast<size_t>(tilesY));
+    std::atomic<size_t> bytes{0};
+    tbb::task_arena arena(workerThreads(threadCount));
+    arena.execute([&] {
+        tbb::parallel_for(size_t{0}, tiles.size(), [&](size_t t) {
+            if (bytes.load() > maxBytes) return;  // over budget: the rest is not needed
+            prepareTile(in.gbuffer, *in.tracer, in.gather, static_cast<int>(t) % tilesX,
+                        static_cast<int>(t) / tilesX, tiles[t]);
+            bytes += tiles[t].bytes();
+        });
+    });
+    if (bytes.load() > maxBytes) return false;
+    in.preparedTiles = std::move(tiles);
+    return true;
+}
+
 GatherTotals gatherTiles(const GatherInputs& in, int width, const std::vector<uint32_t>& tiles,
                          uint32_t treeOffset, int threadCount, const std::atomic<bool>* stop,
                          const std::function<void(GatheredTile&)>& consume) {
@@ -107,7 +127,11 @@ GatherTotals gatherTiles(const GatherInputs& in, int width, const std::vector<ui
                     [&](GatheredTile* w) {
                         int tx = static_cast<int>(w->tileIndex % tilesX),
                             ty = static_cast<int>(w->tileIndex / tilesX);
-                        gatherTile(forest, in.gbuffer, tracer, in.gather, tx, ty, w->images);
+                        if (in.preparedTiles.empty())
+                            gatherTile(forest, in.gbuffer, tracer, in.gather, tx, ty, w->images);
+                        else
+                            gatherTile(forest, in.preparedTiles[w->tileIndex], tracer, in.gather,
+                                       w->images);
                         rays += w->images.occlusionRays;
                         for (uint32_t tree = 0; tree < forest.trees.size(); ++tree) {
                             if (!w->images.nonBlack[tree]) continue;

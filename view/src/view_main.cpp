@@ -12,6 +12,7 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
+#include "relume/core/memory.h"
 #include "relume/live/growth.h"
 #include "relume/view/view.h"
 
@@ -40,6 +41,8 @@ size_t raiseDescriptorLimit(size_t cap) {
 }
 
 int viewMain(int argc, const char* const* argv) {
+    // Frames are made and dropped every frame: keep their pages (memory.h).
+    reuseFreedBuffersUpTo(size_t{64} << 20);
     return cli::guardedMain("relume-view", [&]() -> int {
         cli::Args args("relume-view",
                        "Lights a relume cache live in the browser: serves a single-page viewer "

@@ -4,6 +4,7 @@
 // would need, not in std::bad_alloc or the OOM killer.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -18,6 +19,14 @@ uint64_t memoryBudgetBytes();
 // Throws UsageError(option, ...) when `bytes` exceeds memoryBudgetBytes():
 // "<what> would need 94.0 GiB; this machine has 23.4 GiB (relume uses at most 80 %)".
 void requireMemory(uint64_t bytes, const std::string& option, const std::string& what);
+
+// Makes the heap keep freed buffers of up to `bytes` (glibc: M_MMAP_THRESHOLD
+// and M_TRIM_THRESHOLD) instead of unmapping them, so that a program that
+// makes and drops frame-sized images every frame (relume-player, relume-view)
+// reuses their pages instead of faulting fresh ones in each time (a fault a
+// page: about 3 ms a frame at 256×256 on a virtual machine). Call once, at the
+// start of a program; no-op elsewhere than glibc.
+void reuseFreedBuffersUpTo(size_t bytes);
 
 // "1.5 GiB", "320.0 MiB", ...
 std::string humanBytes(double bytes);

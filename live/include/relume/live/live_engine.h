@@ -41,6 +41,9 @@ struct LiveOptions {
     bool writeBehind = true;
     WriteBehindOptions write;             // settingsJson and seed are the engine's
     std::string program = "relume-live";  // recorded as the layers' program
+    // The most memory every tile's light-independent gather setup may take
+    // (transport.h, prepareTiles); above it each tree prepares its tiles again.
+    size_t preparedTileBytes = size_t{512} << 20;
 };
 
 // The cost of one key's trees (seconds) and their rays.

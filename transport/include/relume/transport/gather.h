@@ -6,7 +6,9 @@
 // term near corners (biased, by a measured amount; docs/precompute.md).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -52,6 +54,37 @@ struct TileImages {
 // calls to avoid allocation.
 void gatherTile(const Forest& forest, const GBuffer& gbuffer, const RayTracer& tracer,
                 const GatherSettings& settings, int tileX, int tileY, TileImages& out);
+
+// What gathering one tile needs before any tree, light-independent: the
+// tile's G-buffer samples (and compensation chain points) grouped by
+// discontinuity class, and with the discontinuity buffer each sample's
+// similar block mates (the n² × n² similarity tests of every block). A live
+// engine prepares every tile once and gathers each new tree against it.
+class PreparedTile {
+  public:
+    PreparedTile();
+    ~PreparedTile();
+    PreparedTile(PreparedTile&&) noexcept;
+    PreparedTile& operator=(PreparedTile&&) noexcept;
+    size_t bytes() const;  // memory held
+
+  private:
+    struct Data;
+    friend void prepareTile(const GBuffer&, const RayTracer&, const GatherSettings&, int, int,
+                            PreparedTile&);
+    friend void gatherTile(const Forest&, const PreparedTile&, const RayTracer&,
+                           const GatherSettings&, TileImages&);
+    std::unique_ptr<Data> data_;
+};
+
+// Prepares tile (tileX, tileY) for `settings` (its discontinuity buffer and
+// compensation; the geometry term bound does not matter here).
+void prepareTile(const GBuffer& gbuffer, const RayTracer& tracer, const GatherSettings& settings,
+                 int tileX, int tileY, PreparedTile& prepared);
+// The tile's images as gatherTile above gives them, bit for bit, from a tile
+// prepared with the same G-buffer and settings. Thread-safe for concurrent calls.
+void gatherTile(const Forest& forest, const PreparedTile& prepared, const RayTracer& tracer,
+                const GatherSettings& settings, TileImages& out);
 
 // The occlusion packets gatherTile traces for one tile, in the same order,
 // without shading: for benchmarking the gather loop against bare Embree.

@@ -52,7 +52,15 @@ struct GatherInputs {
     GBuffer gbuffer;
     std::unique_ptr<Compensation> compensation;  // gather.compensation points here
     GatherSettings gather;
+    // Every tile prepared once (prepareTiles), by tile index; empty: each
+    // gather prepares its tiles itself. The same images either way.
+    std::vector<PreparedTile> preparedTiles;
 };
+
+// Prepares every tile of the width × height image into in.preparedTiles on
+// `threads` threads (0: all cores), when they fit in `maxBytes`; returns
+// whether they did (else in.preparedTiles stays empty).
+bool prepareTiles(GatherInputs& in, int width, int height, int threads, size_t maxBytes);
 
 // The phases before gathering (BVH, shooting, D(s), G-buffer, compensation
 // chains) on `threads` threads (0: all cores); their times and ray counts go

@@ -575,7 +575,32 @@ ImageRGB CachePlayer::combineExact(const std::vector<float>& weightsRgb,
     return image;
 }
 
+namespace {
+
+// Two lights that light the scene alike (the name aside).
+bool sameLight(const PunctualLight& a, const PunctualLight& b) {
+    return a.type == b.type && a.positionWorld == b.positionWorld &&
+           a.directionWorld == b.directionWorld && a.intensityWattsPerSr == b.intensityWattsPerSr &&
+           a.innerConeRad == b.innerConeRad && a.outerConeRad == b.outerConeRad;
+}
+
+}  // namespace
+
 ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
+    {
+        std::lock_guard<std::mutex> lock(directMutex_);
+        if (directImage_ && directLights_.size() == lights.size() &&
+            std::equal(lights.begin(), lights.end(), directLights_.begin(), sameLight))
+            return *directImage_;
+    }
+    auto image = std::make_shared<const ImageRGB>(traceDirect(lights));
+    std::lock_guard<std::mutex> lock(directMutex_);
+    directLights_ = lights;
+    directImage_ = image;
+    return *image;
+}
+
+ImageRGB CachePlayer::traceDirect(const std::vector<PunctualLight>& lights) const {
     const int w = width(), h = height();
     ImageRGB image(w, h);
     const cache::GBufferSample* gbuffer =

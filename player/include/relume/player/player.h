@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -254,6 +255,9 @@ class CachePlayer {
     // The cache's compact part as found on opening (Absent when useCompact was off).
     cache::CompactState compactState() const { return compactState_; }
     const cache::CompactFile* compactFile() const { return compactFile_.get(); }
+    // The direct layer for `lights`. The last one is kept: the same lights
+    // again (a still light while trees arrive, a pass of a progressive frame)
+    // get it without a ray. Thread-safe.
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
     // The light-dependent part of the bias compensation (docs/estimator.md,
     // "Bias compensation"): at every chain point y_j of the cache's
@@ -312,6 +316,11 @@ class CachePlayer {
     // seed: the same points the precompute gathered); null when off.
     std::unique_ptr<Compensation> compensation_;
     std::vector<uint32_t> compensatedSamples_;  // samples with at least one chain point
+    ImageRGB traceDirect(const std::vector<PunctualLight>& lights) const;
+    // The last direct layer and its lights (direct()).
+    mutable std::mutex directMutex_;
+    mutable std::vector<PunctualLight> directLights_;
+    mutable std::shared_ptr<const ImageRGB> directImage_;
     // The direct layer's own camera samples (empty: the G-buffer's) and their count per pixel.
     std::vector<cache::GBufferSample> directSamples_;
     uint32_t directSpp_ = 0;

@@ -105,6 +105,7 @@ void WriteBehind::run() {
 }
 
 void WriteBehind::writeLayer(std::vector<WriteBatch>& batches) {
+    if (options_.beforeLayerForTests) options_.beforeLayerForTests();
     cache::CacheWriter& w = writer_->writer;
     const WriteBatch& last = batches.back();
     const uint32_t firstTree = batches.front().firstTree;

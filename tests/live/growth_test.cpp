@@ -2,9 +2,12 @@
 // lights need trees; the live engine (relume/live/live_engine.h): its window
 // frames are the batch window's, the cache it writes behind is one build of
 // all its keys.
+#include <chrono>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -201,6 +204,50 @@ TEST_F(GrowthTest, TheLiveWindowIsTheBatchWindowAndTheWrittenCacheOneBuild) {
          {lights[0], lights[4], std::vector<PunctualLight>{written.keyLights()[1]}}) {
         EXPECT_EQ(one.render(l).indirect.pixels, written.render(l).indirect.pixels);
     }
+}
+
+// A disk slower than the frames: while the writer is held in its first layer,
+// the uncommitted bytes are over the bound (1 byte here: one batch at a time),
+// so the next batch and every later one stay out of the cache, and the frames
+// go on with every tree. The cache then holds a prefix of the session's keys:
+// it verifies and is complete.
+TEST_F(GrowthTest, ADiskThatFallsBehindKeepsAPrefixOfTheKeys) {
+    test::TempDir work;
+    const std::string copy = work.file("cache");
+    std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
+    auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
+    const size_t trees = player->treeCount();
+    const glm::vec3 origin = player->keyLights()[0].positionWorld;
+    std::mutex gate;
+    std::unique_lock<std::mutex> held(gate);
+    LiveOptions o = liveOptions();
+    o.write.queueBytes = 1;  // a batch is taken only when nothing else is uncommitted
+    o.write.beforeLayerForTests = [&] { std::lock_guard<std::mutex> wait(gate); };
+    WriteBehindStatus status;
+    {
+        LiveEngine engine(*player, copy, o);
+        for (int i = 0; i < 6; ++i) {
+            PunctualLight light;
+            light.positionWorld = origin + glm::vec3(0.05f * static_cast<float>(i), -0.3f, 0.0f);
+            engine.addKey(light, 2);
+            if (i == 0)  // the first batch is being written (held) before the others come
+                for (int t = 0; t < 2000 && engine.writeStatus().queuedBatches > 0 &&
+                                !engine.writeStatus().writing;
+                     ++t)
+                    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        }
+        EXPECT_EQ(player->treeCount(), trees + 12);  // every tree plays
+        held.unlock();
+        engine.flush();
+        status = engine.writeStatus();
+    }
+    EXPECT_EQ(status.keysWritten, 1u);  // the one held
+    EXPECT_EQ(status.keysDropped, 5u);
+    EXPECT_TRUE(status.error.empty());
+    EXPECT_TRUE(cache::verify(copy).intact());
+    CachePlayer written(copy, PlayerOptions{});
+    EXPECT_TRUE(written.reader().isComplete());
+    EXPECT_EQ(written.treeCount(), trees + 2);
 }
 
 // Online playback at the keys grows nothing: with a window of one, the frame

@@ -9,8 +9,10 @@
 // a layer cut off mid-way is an interrupted append, which the next live
 // session (or relume-precompute --append of its keys) finishes.
 //
-// The queue is bounded by bytes of chunks. When the disk falls behind and a
-// batch would pass the bound, that batch and every later one are not written:
+// The queue is bounded by the bytes of chunks not yet committed (those being
+// written included; a batch is always taken when nothing is pending). When the
+// disk falls behind and a batch would pass the bound, that batch and every
+// later one are not written:
 // the cache keeps a prefix of the session's keys (so it still equals one
 // build of its keys), the frames go on with every tree in memory, and
 // status() says how many keys were left out.
@@ -19,6 +21,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -32,10 +35,13 @@ namespace relume {
 
 struct WriteBehindOptions {
     bool syncToDisk = true;                      // fsync on commit (off: tests, benchmarks)
-    uint64_t queueBytes = uint64_t{1} << 30;     // the bound on queued chunk bytes
+    uint64_t queueBytes = uint64_t{1} << 30;     // the bound on uncommitted chunk bytes
     uint64_t segmentBytes = uint64_t{64} << 20;  // a segment is committed at this size
     std::string settingsJson;                    // the layers' settings record
     uint64_t seed = 1;                           // the layers' seed
+    // Called on the writer thread before each layer is written: tests make
+    // the disk slow with it.
+    std::function<void()> beforeLayerForTests;
 };
 
 // One batch of new trees to write: what CachePlayer::addTrees got, as records.

@@ -106,6 +106,12 @@ class GrowthTest : public ::testing::Test {
         o.threads = 2;
         return o;
     }
+    // A copy of the suite's cache in `work`, for a test that grows it.
+    static std::string copyOfTheCache(const test::TempDir& work) {
+        const std::string copy = work.file("cache");
+        std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
+        return copy;
+    }
     static LiveOptions liveOptions() {
         LiveOptions o;
         o.threads = 2;
@@ -145,8 +151,7 @@ TEST_F(GrowthTest, PoorlyCoveredLightsAwayFromTheKeys) {
 // every new key and equals one build of all its keys.
 TEST_F(GrowthTest, TheLiveWindowIsTheBatchWindowAndTheWrittenCacheOneBuild) {
     test::TempDir work;
-    const std::string copy = work.file("cache");
-    std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
+    const std::string copy = copyOfTheCache(work);
     auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
     const size_t trees = player->treeCount();
     const glm::vec3 origin = player->keyLights()[0].positionWorld;
@@ -213,8 +218,7 @@ TEST_F(GrowthTest, TheLiveWindowIsTheBatchWindowAndTheWrittenCacheOneBuild) {
 // it verifies and is complete.
 TEST_F(GrowthTest, ADiskThatFallsBehindKeepsAPrefixOfTheKeys) {
     test::TempDir work;
-    const std::string copy = work.file("cache");
-    std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
+    const std::string copy = copyOfTheCache(work);
     auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
     const size_t trees = player->treeCount();
     const glm::vec3 origin = player->keyLights()[0].positionWorld;
@@ -254,8 +258,7 @@ TEST_F(GrowthTest, ADiskThatFallsBehindKeepsAPrefixOfTheKeys) {
 // is the key's own window frame; by coverage, the plain frame.
 TEST_F(GrowthTest, OnlinePlaybackAtTheKeysGrowsNothing) {
     test::TempDir work;
-    const std::string copy = work.file("cache");
-    std::filesystem::copy(cacheDir_, copy, std::filesystem::copy_options::recursive);
+    const std::string copy = copyOfTheCache(work);
     auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
     const size_t trees = player->treeCount();
     const std::vector<PunctualLight> keys = player->keyLights();

@@ -31,3 +31,7 @@ relume_player_error(online_flag_alone "--online-trees: only applies with --onlin
 add_test(NAME cli.player.window
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/window_test.sh $<TARGET_FILE_DIR:relume-player> ${work}/cache ${work}/window)
 set_tests_properties(cli.player.window PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300)
+# kill -9 of relume-player --online while it writes behind its frames.
+add_test(NAME cli.player.online_kill
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/online_kill_test.sh $<TARGET_FILE_DIR:relume-player> ${work}/cache ${work}/online-kill)
+set_tests_properties(cli.player.online_kill PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300)

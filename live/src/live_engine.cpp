@@ -64,6 +64,7 @@ LiveEngine::LiveEngine(CachePlayer& player, std::string cacheDir, LiveOptions op
                             "is incomplete: its last layer must be finished before it grows");
         options_.write.settingsJson = layerSettings(settings_, options_.program);
         options_.write.seed = settings_.seed;
+        options_.write.openCommitted = true;
         writer_ = std::make_unique<WriteBehind>(cacheDir_, options_.write);
     }
 }
@@ -119,7 +120,14 @@ PreparedKey LiveEngine::shoot(const PunctualLight& light, uint32_t trees) {
     return p;
 }
 
+void LiveEngine::adoptCommitted() {
+    if (!writer_) return;
+    if (std::unique_ptr<cache::CacheReader> r = writer_->takeCommittedReader())
+        player_.adoptReader(std::move(r));
+}
+
 uint32_t LiveEngine::add(PreparedKey p) {
+    adoptCommitted();
     if (p.keyIndex != player_.keys().size() || p.firstTree != player_.treeCount())
         throw std::logic_error(fmt::format(
             "LiveEngine::add: key {} with trees from {}, but the player has {} keys and {} trees",

@@ -1,6 +1,10 @@
 #include "relume/live/write_behind.h"
 
+#include <chrono>
+
 #include <fmt/format.h>
+
+#include "relume/cache_format/reader.h"
 
 #include "relume/cache_format/writer.h"
 #include "relume/core/log.h"
@@ -33,6 +37,11 @@ WriteBehind::~WriteBehind() {
     finish();
 }
 
+std::unique_ptr<cache::CacheReader> WriteBehind::takeCommittedReader() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return std::move(committed_);
+}
+
 void WriteBehind::push(WriteBatch batch) {
     std::lock_guard<std::mutex> lock(mutex_);
     const uint64_t bytes = batch.bytes();
@@ -55,12 +64,20 @@ void WriteBehind::push(WriteBatch batch) {
 }
 
 void WriteBehind::run() {
+    Stopwatch sinceCommit;
+    bool first = true;
     for (;;) {
         std::vector<WriteBatch> batches;
         {
             std::unique_lock<std::mutex> lock(mutex_);
             wake_.wait(lock, [&] { return finishing_ || !queue_.empty(); });
             if (queue_.empty()) break;  // finishing, nothing left
+            // Let more arrive for one layer, unless finishing (then at once).
+            const double wait = options_.commitIntervalSeconds - sinceCommit.seconds();
+            if (!first && wait > 0 && !finishing_ && !hurry_) {
+                wake_.wait_for(lock, std::chrono::duration<double>(wait),
+                               [&] { return finishing_ || hurry_; });
+            }
             while (!queue_.empty()) {
                 batches.push_back(std::move(queue_.front()));
                 queue_.pop_front();
@@ -69,11 +86,19 @@ void WriteBehind::run() {
         }
         std::string error;
         const Stopwatch commit;
+        std::unique_ptr<cache::CacheReader> reader;
         try {
             writeLayer(batches);
+            if (options_.openCommitted) {
+                cache::ReaderOptions ro;
+                ro.verifyChecksums = false;  // its chunks were written from memory just now
+                reader = std::make_unique<cache::CacheReader>(cacheDir_, ro);
+            }
         } catch (const std::exception& e) {
             error = e.what();
         }
+        first = false;
+        sinceCommit.restart();
         std::lock_guard<std::mutex> lock(mutex_);
         status_.writing = false;
         for (const WriteBatch& b : batches) {
@@ -87,6 +112,7 @@ void WriteBehind::run() {
         if (error.empty()) {
             ++status_.layersWritten;
             status_.lastCommitSeconds = commit.seconds();
+            if (reader) committed_ = std::move(reader);
         } else if (status_.error.empty()) {
             status_.error = error;
             log::warn(cacheDir_ +
@@ -144,7 +170,10 @@ void WriteBehind::writeLayer(std::vector<WriteBatch>& batches) {
 
 void WriteBehind::flush() {
     std::unique_lock<std::mutex> lock(mutex_);
+    hurry_ = true;  // no waiting for the commit interval
+    wake_.notify_all();
     idle_.wait(lock, [&] { return (queue_.empty() && !status_.writing) || !thread_.joinable(); });
+    hurry_ = false;
 }
 
 void WriteBehind::finish() {

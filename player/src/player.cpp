@@ -63,8 +63,8 @@ template <class F>
 void CachePlayer::forEachRun(uint32_t tile, F&& f) const {
     for (const cache::TileRun& run : reader_->tile(tile))
         f(run.chunks, run.treeIndices, run.chunkCount);
-    for (const auto& batch : memoryTiles_) {
-        const TileChunks& c = (*batch)[tile];
+    for (const MemoryBatch& batch : memoryTiles_) {
+        const TileChunks& c = (*batch.tiles)[tile];
         if (!c.trees.empty())
             f(c.chunks.data(), c.trees.data(), static_cast<uint32_t>(c.trees.size()));
     }
@@ -157,6 +157,8 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
     cache::ReaderOptions ro;
     ro.verifyChecksums = options.verifyChecksums;
     reader_ = std::make_unique<cache::CacheReader>(cacheDir, ro);
+    width_ = static_cast<int>(reader_->info().width);
+    height_ = static_cast<int>(reader_->info().height);
     if (!reader_->isComplete())
         log::warn(cacheDir + ": the cache is incomplete (" +
                   std::to_string(reader_->tilesDone(reader_->layers().size() - 1)) + " of " +
@@ -457,10 +459,10 @@ void CachePlayer::checkAgainstScene() const {
 CachePlayer::~CachePlayer() = default;
 
 int CachePlayer::width() const {
-    return static_cast<int>(reader_->info().width);
+    return width_;
 }
 int CachePlayer::height() const {
-    return static_cast<int>(reader_->info().height);
+    return height_;
 }
 
 std::vector<PunctualLight> CachePlayer::keyLights() const {
@@ -509,8 +511,8 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                     else
                         detail::compactTileScalar(c.tiles32[t], w, y, acc);
                     // Trees added in memory are not in the compact part: their images as they are.
-                    for (const auto& batch : memoryTiles_) {
-                        const TileChunks& m = (*batch)[t];
+                    for (const MemoryBatch& batch : memoryTiles_) {
+                        const TileChunks& m = (*batch.tiles)[t];
                         if (!m.trees.empty())
                             cache::accumulateRgbeRun(m.chunks.data(), m.trees.data(),
                                                      static_cast<uint32_t>(m.trees.size()),
@@ -853,7 +855,29 @@ void CachePlayer::addTrees(TreesInMemory added) {
     // e(s) of the new trees: ρ1, as for every tree without measured energies.
     for (const TreeFirstHit& t : added.trees)
         for (int c = 0; c < 3; ++c) energies_.push_back(t.rho1[c]);
-    memoryTiles_.push_back(std::move(added.tiles));
+    memoryTiles_.push_back(MemoryBatch{before, added.trees.size(), std::move(added.tiles)});
+}
+
+void CachePlayer::adoptReader(std::unique_ptr<cache::CacheReader> grown) {
+    const size_t stored = grown->trees().size();
+    size_t covered = 0;  // batches now in the files
+    while (covered < memoryTiles_.size() &&
+           memoryTiles_[covered].firstTree + memoryTiles_[covered].trees <= stored)
+        ++covered;
+    const bool fits = grown->tileCount() == reader_->tileCount() &&
+                      grown->info().sceneHash == reader_->info().sceneHash &&
+                      stored >= reader_->trees().size() && stored <= trees_.size() &&
+                      grown->keys().size() <= keys_.size() &&
+                      (covered == memoryTiles_.size() ? stored == trees_.size()
+                                                      : stored == memoryTiles_[covered].firstTree);
+    if (!fits)
+        throw std::invalid_argument(fmt::format(
+            "adoptReader: a cache of {} trees does not end where a batch in memory does "
+            "(the player holds {}, {} of them in its files)",
+            stored, trees_.size(), reader_->trees().size()));
+    reader_ = std::move(grown);
+    memoryTiles_.erase(memoryTiles_.begin(),
+                       memoryTiles_.begin() + static_cast<std::ptrdiff_t>(covered));
 }
 
 // ---------------------------------------------------------------------------

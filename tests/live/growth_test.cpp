@@ -116,6 +116,7 @@ class GrowthTest : public ::testing::Test {
         LiveOptions o;
         o.threads = 2;
         o.write.syncToDisk = false;
+        o.write.commitIntervalSeconds = 0;
         o.program = "relume-test";
         return o;
     }
@@ -175,7 +176,12 @@ TEST_F(GrowthTest, TheLiveWindowIsTheBatchWindowAndTheWrittenCacheOneBuild) {
             live.push_back(engine.renderWindow(lights.back(), window));
         }
         EXPECT_EQ(player->treeCount(), trees + 15);
-        EXPECT_EQ(player->treesInMemory(), 15u);
+        // Once committed, the trees play from the cache's files: the same frame.
+        engine.flush();
+        engine.adoptCommitted();
+        EXPECT_EQ(player->treesInMemory(), 0u);
+        EXPECT_EQ(engine.renderWindow(lights.back(), windows.back()).indirect.pixels,
+                  live.back().indirect.pixels);
     }  // the engine writes what is queued
     const cache::VerifyReport report = cache::verify(copy);
     EXPECT_TRUE(report.intact());

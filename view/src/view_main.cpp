@@ -96,11 +96,10 @@ int viewMain(int argc, const char* const* argv) {
         // The URL on stdout (scripts read it), the rest on stderr.
         std::printf("http://%s:%d/\n", host.c_str(), port);
         std::fflush(stdout);
-        log::info(fmt::format("relume-view: serving {} ({}×{}, {} trees{}) on {}:{}; Ctrl-C stops",
-                              cacheDir, server.player()->width(), server.player()->height(),
-                              server.player()->reader().trees().size(),
-                              server.player()->playsCompact() ? ", compact" : "",
-                              options.bindAddress, port));
+        log::info(fmt::format(
+            "relume-view: serving {} ({}×{}, {} trees{}) on {}:{}; Ctrl-C stops", cacheDir,
+            server.player()->width(), server.player()->height(), server.player()->treeCount(),
+            server.player()->playsCompact() ? ", compact" : "", options.bindAddress, port));
         std::signal(SIGINT, onSignal);
         std::signal(SIGTERM, onSignal);
         std::thread watcher([&] {

@@ -157,6 +157,7 @@ struct ViewServer::Growth {
     std::deque<glm::vec3> queue;  // front: the one running
     bool running = false, stopping = false;
     uint32_t grown = 0;
+    uint32_t layersAtStart = 0;  // the cache's layers when the engine started
     double lastSeconds = 0;
     std::string lastError;
     std::thread thread;
@@ -185,6 +186,7 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
                 player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
             }
             growth_->engine = std::make_unique<LiveEngine>(*player_, cacheDir, live);
+            growth_->layersAtStart = static_cast<uint32_t>(player_->reader().layers().size());
         } catch (const std::exception& e) {
             // Not this server's to finish (or not writable): it plays, and grows nothing.
             growth_->lastError = e.what();
@@ -237,15 +239,17 @@ GrowthStatus ViewServer::growthStatus() const {
     g.enabled = options_.grow;
     const std::shared_ptr<CachePlayer> p = player();
     {
+        // The reader too: growth replaces it when its trees are committed.
         std::lock_guard<std::mutex> keys(keysMutex_);
         g.keys = static_cast<uint32_t>(p->keys().size());
         g.trees = p->treeCount();
+        g.layers = static_cast<uint32_t>(p->reader().layers().size());
     }
     std::lock_guard<std::mutex> lock(growth_->mutex);
-    g.layers = static_cast<uint32_t>(p->reader().layers().size());
     if (growth_->engine) {
         const WriteBehindStatus w = growth_->engine->writeStatus();
-        g.layers += static_cast<uint32_t>(w.layersWritten);
+        // Committed layers, whether or not the player plays them from the files yet.
+        g.layers = growth_->layersAtStart + static_cast<uint32_t>(w.layersWritten);
         g.treesWritten = w.treesWritten;
         g.writeQueue = w.queuedBatches;
         g.keysNotWritten = w.keysDropped;

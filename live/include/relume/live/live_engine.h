@@ -90,7 +90,10 @@ class LiveEngine {
     // must be added before the next is shot (the key's index is the next).
     PreparedKey shoot(const PunctualLight& light, uint32_t trees);
     // Adds a shot key to the player and queues it for the cache; returns its
-    // key index. Not concurrently with a frame of the player.
+    // key index. The trees committed to the cache since the last call are
+    // then played from its files and freed from memory (CachePlayer::
+    // adoptReader: the player's reader is replaced). Not concurrently with a
+    // frame of the player, nor with any use of player().reader().
     uint32_t add(PreparedKey prepared);
     uint32_t addKey(const PunctualLight& light, uint32_t trees) { return add(shoot(light, trees)); }
 
@@ -120,6 +123,11 @@ class LiveEngine {
     // cache's first build is what is incomplete (relume-precompute's to resume).
     static bool finishInterruptedLayer(const CachePlayer& player, const std::string& cacheDir,
                                        const LiveOptions& options);
+
+    // The trees the writer has committed play from the cache's files from
+    // here on, their memory freed (CachePlayer::adoptReader; add() does it
+    // too). The same constraints as add().
+    void adoptCommitted();
 
   private:
     struct Window;

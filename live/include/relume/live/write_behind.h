@@ -33,12 +33,23 @@
 
 namespace relume {
 
+namespace cache {
+class CacheReader;
+}
+
 struct WriteBehindOptions {
     bool syncToDisk = true;                      // fsync on commit (off: tests, benchmarks)
     uint64_t queueBytes = uint64_t{1} << 30;     // the bound on uncommitted chunk bytes
     uint64_t segmentBytes = uint64_t{64} << 20;  // a segment is committed at this size
     std::string settingsJson;                    // the layers' settings record
     uint64_t seed = 1;                           // the layers' seed
+    // At least this long between two commits (seconds): what arrives meanwhile
+    // waits and goes into one layer, so a session of many small trees makes
+    // few layers. A kill loses at most what waited.
+    double commitIntervalSeconds = 1.0;
+    // After each commit, open a reader of the committed cache for
+    // takeCommittedReader() (the engine then frees the trees it holds).
+    bool openCommitted = false;
     // Called on the writer thread before each layer is written: tests make
     // the disk slow with it.
     std::function<void()> beforeLayerForTests;
@@ -85,6 +96,9 @@ class WriteBehind {
     // Waits until everything queued so far is committed (or failed).
     void flush();
     WriteBehindStatus status() const;
+    // A reader of the cache as last committed (with options.openCommitted),
+    // once: null when none is new since the last call. Thread-safe.
+    std::unique_ptr<cache::CacheReader> takeCommittedReader();
     const std::string& cacheDir() const { return cacheDir_; }
 
   private:
@@ -98,7 +112,8 @@ class WriteBehind {
     std::condition_variable wake_, idle_;
     std::deque<WriteBatch> queue_;
     WriteBehindStatus status_;
-    bool dropping_ = false, finishing_ = false;
+    bool dropping_ = false, finishing_ = false, hurry_ = false;
+    std::unique_ptr<cache::CacheReader> committed_;
     std::thread thread_;
 };
 

@@ -159,6 +159,7 @@ class CachePlayer {
     CachePlayer(const std::string& cacheDir, const PlayerOptions& options);
     ~CachePlayer();
 
+    // The image size (fixed for the player's life: thread-safe).
     int width() const;
     int height() const;
     const Camera& camera() const { return camera_; }
@@ -182,6 +183,13 @@ class CachePlayer {
     // std::invalid_argument when the sizes disagree. Not thread-safe: no frame
     // may render meanwhile (a viewer applies it between frames).
     void addTrees(TreesInMemory added);
+    // Plays the trees a reader of the grown cache holds from its files and
+    // frees their chunks in memory: `grown` must be this cache after layers
+    // were appended that hold exactly the first batches added in memory
+    // (a live engine's writer opens it after a commit). Throws
+    // std::invalid_argument when it does not fit. Not thread-safe: no frame
+    // may render meanwhile.
+    void adoptReader(std::unique_ptr<cache::CacheReader> grown);
 
     // One frame for any set of lights (colours, intensities, cones all free).
     // Throws FileError naming the cache and the first tile when the frame
@@ -291,6 +299,7 @@ class CachePlayer {
 
     std::string cacheDir_;
     std::unique_ptr<cache::CacheReader> reader_;
+    int width_ = 0, height_ = 0;
     // Calls f(chunks, treeIndices, count) for every run of tile `tile`: the
     // cache's runs in layer order, then the trees in memory, batch by batch.
     template <class F>
@@ -298,8 +307,13 @@ class CachePlayer {
 
     std::vector<Key> keys_;            // the cache's keys, then those added in memory
     std::vector<TreeFirstHit> trees_;  // every tree's first hit and D, in tree order
-    // The trees added in memory, batch by batch (addTrees): per tile their chunks.
-    std::vector<std::shared_ptr<const std::vector<TileChunks>>> memoryTiles_;
+    // The trees added in memory and not yet in the reader, batch by batch
+    // (addTrees): the first tree, the count, per tile their chunks.
+    struct MemoryBatch {
+        size_t firstTree = 0, trees = 0;
+        std::shared_ptr<const std::vector<TileChunks>> tiles;
+    };
+    std::vector<MemoryBatch> memoryTiles_;
     std::vector<float> energies_;      // e(s), RGB per tree (see importance())
     std::vector<float> energyFloor_;   // f, RGB
     std::unique_ptr<Scene> scene_;

@@ -20,10 +20,14 @@
 //     thread renders frames for a light held still (CachePlayer::render under
 //     a mutex) as fast as it can, another shoots keys at that light's position
 //     (LiveEngine::shoot) and adds them (LiveEngine::add, under the same
-//     mutex); frames per second, trees added per second, and where the time
-//     goes on each side.
+//     mutex; the viewer gives way to a waiting add between two frames);
+//     frames per second, trees added per second, and where the time goes on
+//     each side.
 // Caches are built with relume-precompute's library (its command line) into
-// --scratch and deleted. Not thread-safe (they print).
+// --scratch and deleted. Tables 1, 2 and 4 measure in a child process (this
+// program again) that has built nothing, as relume-player's process has not:
+// a heap grown by a build makes frames cheaper than they are there. Not
+// thread-safe (they print).
 #pragma once
 
 #include <cstdint>

@@ -49,6 +49,9 @@ struct CachePlayer::Compact {
     std::vector<const uint32_t*> trees;  // per tile, into the mapped file
     std::vector<float> values;           // the float factors (tiles32)
     uint32_t maxRank = 0, maxColumns = 0;
+    // The trees the factors hold: those of the cache when it was opened. Trees
+    // after them (a live engine's, committed and adopted) are read exactly.
+    size_t treeCount = 0;
     // Per thread: the tile's weights, planar (3 × maxColumns), and y (3 × maxRank).
     mutable tbb::enumerable_thread_specific<std::vector<float>> scratch;
 };
@@ -287,6 +290,7 @@ void CachePlayer::loadCompact() {
         for (uint64_t i = 0; i < vCount; ++i) c->values[at++] = cache::floatFromHalf(view.vt(t)[i]);
         c->tiles32.push_back(f);
     }
+    c->treeCount = reader_->trees().size();
     compact_ = std::move(c);
 }
 
@@ -510,14 +514,14 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                         detail::compactTileF16c(c.tiles16[t], w, y, acc);
                     else
                         detail::compactTileScalar(c.tiles32[t], w, y, acc);
-                    // Trees added in memory are not in the compact part: their images as they are.
-                    for (const MemoryBatch& batch : memoryTiles_) {
-                        const TileChunks& m = (*batch.tiles)[t];
-                        if (!m.trees.empty())
-                            cache::accumulateRgbeRun(m.chunks.data(), m.trees.data(),
-                                                     static_cast<uint32_t>(m.trees.size()),
-                                                     weightsRgb.data(), acc, path);
-                    }
+                    // Trees added since the factors (in memory, or in layers the
+                    // player adopted) are not in them: their images as they are.
+                    forEachRun(t,
+                               [&](const uint8_t* run, const uint32_t* runTrees, uint32_t count) {
+                                   if (count > 0 && runTrees[0] >= c.treeCount)
+                                       cache::accumulateRgbeRun(run, runTrees, count,
+                                                                weightsRgb.data(), acc, path);
+                               });
                     cache::TileRect rect = reader_->tileRect(t);
                     for (uint32_t yy = 0; yy < rect.height; ++yy)
                         for (uint32_t x = 0; x < rect.width; ++x) {

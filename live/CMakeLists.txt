@@ -3,6 +3,7 @@
 # recovery, the append by a child relume-precompute and the reopening; and
 # relume-player, whose main both plays and grows.
 add_library(relume_live
+  src/error_estimate.cpp
   src/growth.cpp
   src/live_engine.cpp
   src/online_playback.cpp

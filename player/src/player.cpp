@@ -715,6 +715,7 @@ Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
             f.progress.trees.push_back(static_cast<uint32_t>(i / 3));
     f.progress.passSeconds = f.timing.combine;
     f.progress.seconds = frameStart.seconds();
+    f.weights = w;
     return f;
 }
 

@@ -2,7 +2,10 @@
 // the page shows frames, follows a dragged light, places a light on a clicked
 // surface, changes exposure and layer, adds lights, saves and compares
 // alternatives, exports the EXR and the light set, and records a trajectory
-// that relume-player reads. Usage:
+// that relume-player reads; on a second server with --grow (a copy of the
+// cache), online (paper) mode: a dragged and released light's frame gets
+// trees shot where it is, its status line showing them and the estimated
+// error. Usage:
 //   node view.test.mjs BIN_DIR CACHE WORK_DIR
 // Exits 0 when every check holds, 1 with one line per failed check otherwise.
 import { spawn, execFileSync } from 'node:child_process';
@@ -42,16 +45,20 @@ async function until(f, what, ms = 20000) {
   }
 }
 
-// The server, on a free port; its first stdout line is the URL.
-const server = spawn(path.join(binDir, 'relume-view'),
-                     [cache, '--port', '0', '--export-dir', exportDir, '--quiet'],
+// A server on a free port; its first stdout line is the URL.
+async function startServer(args) {
+  const proc = spawn(path.join(binDir, 'relume-view'), [...args, '--port', '0', '--quiet'],
                      { stdio: ['ignore', 'pipe', 'inherit'] });
-const url = await new Promise((resolve, reject) => {
-  let out = '';
-  server.stdout.on('data', (d) => { out += d; const l = out.split('\n'); if (l.length > 1) resolve(l[0].trim()); });
-  server.on('exit', (code) => reject(new Error(`relume-view exited with ${code}`)));
-  setTimeout(() => reject(new Error('relume-view printed no URL in 30 s')), 30000);
-});
+  const address = await new Promise((resolve, reject) => {
+    let out = '';
+    proc.stdout.on('data', (d) => { out += d; const l = out.split('\n'); if (l.length > 1) resolve(l[0].trim()); });
+    proc.on('exit', (code) => reject(new Error(`relume-view exited with ${code}`)));
+    setTimeout(() => reject(new Error('relume-view printed no URL in 30 s')), 30000);
+  });
+  return [proc, address];
+}
+const [server, url] = await startServer([cache, '--export-dir', exportDir]);
+let grower = null;
 check(/^http:\/\/127\.0\.0\.1:\d+\/$/.test(url), `relume-view prints its URL (${url})`);
 
 const browser = await puppeteer.launch({
@@ -244,6 +251,47 @@ try {
         'relume-player plays the recorded trajectory, one EXR per frame');
 
   await page.screenshot({ path: path.join(work, 'relume-view.png'), fullPage: true });
+
+  // Online (paper) mode, on a --grow server of a copy of the cache (it grows).
+  {
+    const growCache = path.join(work, 'grow-cache');
+    fs.cpSync(cache, growCache, { recursive: true });
+    let growUrl;
+    [grower, growUrl] = await startServer([growCache, '--grow', '--grow-threads', '1', '--converge-trees', '48']);
+    const p2 = await browser.newPage();
+    await p2.setViewport({ width: 1280, height: 1000 });
+    p2.on('pageerror', (e) => pageErrors.push(e.message));
+    p2.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
+    await p2.goto(growUrl);
+    await until(async () => /^ready/.test(await p2.$eval('#status', (e) => e.textContent)), 'the --grow page\'s first frame');
+    const modes = await p2.$$eval('#mode option', (os) => os.map((o) => o.value));
+    check(modes.join() === 'view,online,grow', `with --grow the page offers the live modes (${modes.join(', ')})`);
+    await p2.select('#mode', 'online');
+    const status = () => p2.$eval('#status', (e) => e.textContent);
+    const online = /online \(paper\): (\d+) trees, estimated error (unknown|[\d.]+ %)/;
+    await until(async () => online.test(await status()), 'an online frame');
+    const b2 = await (await p2.$('#overlay')).boundingBox();
+    const info2 = await p2.evaluate(() => state.info);
+    const at = await p2.evaluate(() => project(state.lights[0].pos));
+    const [gx, gy] = [b2.x + at.x * b2.width / info2.width, b2.y + at.y * b2.height / info2.height];
+    await p2.mouse.move(gx, gy);
+    await p2.mouse.down();
+    for (let i = 1; i <= 8; ++i) { await p2.mouse.move(gx - 0.4 * i * b2.width / info2.width, gy + 0.2 * i * b2.height / info2.height); await sleep(40); }
+    await p2.mouse.up();
+    // Released: the page asks for the still light's frame again as trees arrive.
+    const seen = [];
+    await until(async () => {
+      const m = online.exec(await status());
+      if (m) seen.push({ trees: Number(m[1]), error: m[2] });
+      return m && Number(m[1]) >= 24 && m[2] !== 'unknown';
+    }, 'the still light\'s trees', 60000);
+    const last = seen[seen.length - 1] || { trees: 0, error: 'unknown' };
+    check(seen.length > 0 && last.trees > seen[0].trees,
+          `online (paper): the still light's trees rise (${seen.length ? seen[0].trees : '–'} → ${last.trees})`);
+    check(/^[\d.]+ %$/.test(last.error), `the status line shows the estimated error (${last.error}): ${await status()}`);
+    await p2.screenshot({ path: path.join(work, 'relume-view-online.png'), fullPage: true });
+    await p2.close();
+  }
   check(pageErrors.length === 0, `no errors in the page${pageErrors.length ? ': ' + pageErrors.join(' | ') : ''}`);
   exitCode = failures ? 1 : 0;
 } catch (e) {
@@ -251,6 +299,7 @@ try {
 } finally {
   await browser.close();
   server.kill('SIGTERM');
+  if (grower) grower.kill('SIGTERM');
 }
 console.log(failures || exitCode ? `view.test: ${failures} check(s) failed` : 'view.test: all checks passed');
 process.exit(exitCode);

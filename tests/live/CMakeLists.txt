@@ -1,5 +1,5 @@
 relume_add_test_binary(relume_live_tests
-  SOURCES growth_test.cpp
+  SOURCES error_estimate_test.cpp growth_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::live relume::player relume::precompute
     relume::transport relume::scene
     relume::cache_format fmt::fmt TBB::tbb)

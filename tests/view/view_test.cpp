@@ -11,6 +11,7 @@
 #include <thread>
 
 #include <OpenImageIO/imageio.h>
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -367,7 +368,8 @@ TEST_F(ViewTest, PickFindsTheSurfaceSeenThroughAPixel) {
 }
 
 // A --grow server on a free loopback port that grows `treesPerKey` trees per
-// position with `threads` threads.
+// position with `threads` threads. Grow-mode frames do not converge (no trees
+// shot at still lights): the cases count the trees their growth adds.
 ViewOptions growOptions(uint32_t treesPerKey, int threads) {
     ViewOptions o;
     o.port = 0;
@@ -375,6 +377,7 @@ ViewOptions growOptions(uint32_t treesPerKey, int threads) {
     o.growth.treesPerKey = treesPerKey;
     o.growth.threads = threads;
     o.player.threads = 2;
+    o.convergeTrees = 0;
     return o;
 }
 
@@ -554,6 +557,129 @@ TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
     serving.join();
     cache::CacheReader reader(cache);
     EXPECT_TRUE(reader.isComplete());
+}
+
+// The online (paper) mode: frames at moving positions, then at a still one.
+// The growth thread shoots keys of one tree at the latest lights; an online
+// frame weights the last `window` shots and, while the light stays, every key
+// shot there, so its trees grow past the window and its estimated error falls
+// until the cap. Meanwhile another client plays the whole cache (view mode)
+// and reads /api/info: every request succeeds. The trees' streams are fixed
+// (their key indices); which frames see how many of them is not, so the
+// check is on the trend from the first estimate (4 to 24 trees) to the cap
+// of 400: seen 0.56 at 4 trees, 0.21 at 18 and 0.13 at 341 (this box's
+// images are heavy-tailed: slower than 1/√n), asked to fall by 40 %.
+TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
+    test::TempDir dir;
+    const std::string cache = test::buildBoxCache(dir, 40, 36, 19);
+    ViewOptions o = growOptions(8, 1);
+    o.window = 6;
+    o.convergeTrees = 400;
+    ViewServer server(cache, o);
+    const int port = server.bind();
+    std::thread serving([&] { server.serve(); });
+    httplib::Client client("127.0.0.1", port);
+    client.set_read_timeout(120, 0);
+    auto online = [](float x) {
+        return fmt::format(R"({{"lights": [{{"pos": [{}, 1.45, 1.0]}}], "mode": "online"}})", x);
+    };
+    std::atomic<bool> done{false};
+    std::atomic<int> failures{0};
+    std::thread viewer([&] {
+        httplib::Client cl("127.0.0.1", port);
+        cl.set_read_timeout(120, 0);
+        while (!done) {
+            auto f =
+                cl.Post("/api/frame", R"({"lights": [{"pos": [1.0, 1.5, 1.0]}], "mode": "view"})",
+                        "application/json");
+            if (!f || f->status != 200 || f->get_header_value("X-Relume-Mode") != "view")
+                ++failures;
+            auto i = cl.Get("/api/info");
+            if (!i || i->status != 200) ++failures;
+            std::this_thread::sleep_for(std::chrono::milliseconds(30));
+        }
+    });
+    // Moving: a new position per frame.
+    for (int i = 0; i < 8; ++i) {
+        auto res = client.Post("/api/frame", online(0.8f + 0.05f * i), "application/json");
+        ASSERT_TRUE(res);
+        ASSERT_EQ(res->status, 200) << res->body;
+        EXPECT_EQ(res->get_header_value("X-Relume-Mode"), "online");
+        EXPECT_EQ(res->get_header_value("X-Relume-Converging"), "1");
+        std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    }
+    // Still: frames at one position until the server stops shooting (bounded).
+    const std::string still = online(1.2f);
+    int trees = 0, firstTrees = 0;
+    double first = -1, last = -1;
+    bool converging = true;
+    for (int i = 0; i < 3000 && converging; ++i) {
+        auto res = client.Post("/api/frame", still, "application/json");
+        ASSERT_TRUE(res);
+        ASSERT_EQ(res->status, 200) << res->body;
+        trees = std::stoi(res->get_header_value("X-Relume-Trees"));
+        converging = res->get_header_value("X-Relume-Converging") == "1";
+        const std::string e = res->get_header_value("X-Relume-Error");
+        if (e != "unknown" && trees >= 4) {
+            if (first < 0) first = std::stod(e), firstTrees = trees;
+            last = std::stod(e);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    done = true;
+    viewer.join();
+    EXPECT_EQ(failures.load(), 0);
+    EXPECT_FALSE(converging) << "the still light's shooting did not end at its cap";
+    // The window: the still light's 400 keys and what remains of the last 6
+    // moving shots; nearly all of their trees weighted.
+    EXPECT_GE(trees, 300);
+    EXPECT_LE(trees, 400 + 6);
+    ASSERT_GT(first, 0.0);
+    EXPECT_LE(firstTrees, 24);
+    EXPECT_LT(last, 0.6 * first) << "from " << firstTrees << " to " << trees << " trees";
+    const json live = json::parse(client.Get("/api/info")->body)["grow"]["live"];
+    EXPECT_EQ(live["mode"], "online");
+    EXPECT_EQ(live["stillTrees"], 400);
+    EXPECT_GE(live["windowKeys"].get<int>(), 400);
+    EXPECT_LE(live["windowKeys"].get<int>(), 400 + 6);
+    EXPECT_GE(live["onlineShots"].get<int>(), 400 + 1);
+    // Every shot joined the cache's player: a view frame plays them all.
+    EXPECT_EQ(server.player()->treeCount(), 144u + live["onlineShots"].get<size_t>());
+    // With --grow an unknown mode is still a 400 naming the field.
+    auto bad = client.Post("/api/frame", R"({"lights": [{"pos": [1, 1.5, 1]}], "mode": "paper"})",
+                           "application/json");
+    ASSERT_TRUE(bad);
+    EXPECT_EQ(bad->status, 400);
+    EXPECT_NE(json::parse(bad->body)["error"].get<std::string>().find("mode: expected"),
+              std::string::npos);
+    server.stop();
+    serving.join();
+}
+
+TEST_F(ViewTest, LiveModesAreRefusedWithoutGrowAndAnUnknownModeIs400) {
+    start();
+    for (const char* mode : {"online", "grow"}) {
+        auto res = post("/api/frame", lightsBody(fmt::format(R"(, "mode": "{}")", mode)));
+        ASSERT_TRUE(res);
+        EXPECT_EQ(res->status, 403) << mode;
+        EXPECT_EQ(json::parse(res->body)["error"],
+                  fmt::format("mode: \"{}\" needs growth: start relume-view with --grow", mode));
+    }
+    for (const char* mode : {R"("paper")", "3", "null"}) {
+        auto res = post("/api/frame", lightsBody(fmt::format(R"(, "mode": {})", mode)));
+        ASSERT_TRUE(res);
+        EXPECT_EQ(res->status, 400) << mode;
+        EXPECT_EQ(json::parse(res->body)["error"].get<std::string>().rfind("mode: expected", 0), 0u)
+            << res->body;
+    }
+    auto view = post("/api/frame", lightsBody(R"(, "mode": "view")"));
+    ASSERT_TRUE(view);
+    EXPECT_EQ(view->status, 200);
+    EXPECT_EQ(view->get_header_value("X-Relume-Mode"), "view");
+    EXPECT_EQ(view->get_header_value("X-Relume-Error"), "unknown");
+    const int trees = std::stoi(view->get_header_value("X-Relume-Trees"));
+    EXPECT_GT(trees, 0);
+    EXPECT_LE(trees, 144);
 }
 
 TEST_F(ViewTest, GrowthIsRefusedWithoutGrow) {

@@ -63,6 +63,13 @@ int viewMain(int argc, const char* const* argv) {
                   "/api/grow), shoot trees from it beside the frames, play them at once and write "
                   "them to the cache behind (a new layer)");
         declareGrowthFlags(args, "--grow", "all cores");
+        args.value("--window", "N",
+                   "with --grow: the online (paper) mode's window, the keys of its last N shots "
+                   "(default 256; a still light's frame also weights every key shot where it is)");
+        args.value("--converge-trees", "N",
+                   "with --grow: at most N trees shot at a still light to converge its frame "
+                   "(default 1024; 0: grow mode does not converge, online mode shoots one per "
+                   "position)");
         args.flag("--no-verify", "skip chunk checksum verification");
         args.flag("--quiet", "only errors");
         if (!args.parse(argc, argv)) return 0;
@@ -80,6 +87,11 @@ int viewMain(int argc, const char* const* argv) {
         options.player.useCompact = !args.has("--exact");
         options.grow = growthAsked(args);
         options.growth = growthOptionsFromArgs(args, options.grow, "--grow");
+        for (const char* flag : {"--window", "--converge-trees"})
+            if (args.has(flag) && !options.grow) throw UsageError(flag, "only applies with --grow");
+        options.window = static_cast<size_t>(args.integer("--window", 256, 1, 1 << 20));
+        options.convergeTrees =
+            static_cast<uint32_t>(args.integer("--converge-trees", 1024, 0, 1 << 20));
 
         const std::string cacheDir = args.positionals()[0];
         // The cap below the limit, with room for the cache's files and the growth.

@@ -25,6 +25,7 @@
 #include "relume/core/parse.h"
 #include "relume/core/stopwatch.h"
 #include "relume/estimator/build_settings.h"
+#include "relume/live/error_estimate.h"
 #include "relume/player/playback.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/light_json.h"
@@ -102,6 +103,25 @@ double numberField(const json& body, const char* field, double fallback, double 
     return d;
 }
 
+// A field whose value is one of `choices`' names: its value, `fallback` when
+// absent, else RequestError naming the field and the names.
+template <class T>
+T choiceField(const json& body, const char* field,
+              std::initializer_list<std::pair<const char*, T>> choices, T fallback) {
+    if (!body.contains(field)) return fallback;
+    const json& v = body[field];
+    const std::string s = v.is_string() ? v.get<std::string>() : dumpJson(v);
+    std::string names;
+    size_t i = 0;
+    for (const auto& [name, value] : choices) {
+        if (s == name) return value;
+        names += i == 0 ? "" : i + 1 == choices.size() ? " or " : ", ";
+        names += fmt::format("\"{}\"", name);
+        ++i;
+    }
+    throw RequestError(400, fmt::format("{}: expected {}, got {}", field, names, shown(v)));
+}
+
 // An export's file name: 1 to 64 of [A-Za-z0-9_.-], not starting with '.' or
 // '-', without "..": a name in the export directory, never a path.
 bool isSafeFileName(const std::string& name) {
@@ -118,6 +138,18 @@ void appendU32(std::string& out, size_t value) {
     for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xffu));
 }
 
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t, Clock::time_point now) {
+    return std::chrono::duration<double>(now - t).count();
+}
+
+std::vector<glm::vec3> positionsOf(const std::vector<PunctualLight>& lights) {
+    std::vector<glm::vec3> p;
+    for (const PunctualLight& l : lights) p.push_back(l.positionWorld);
+    return p;
+}
+
 ConnectionLimits connectionLimits(const ViewOptions& options) {
     ConnectionLimits l;
     l.workers = std::max(1, options.httpThreads);
@@ -130,6 +162,17 @@ ConnectionLimits connectionLimits(const ViewOptions& options) {
 }
 
 }  // namespace
+
+const char* modeName(FrameRequest::Mode mode) {
+    switch (mode) {
+        case FrameRequest::Mode::Grow:
+            return "grow";
+        case FrameRequest::Mode::Online:
+            return "online";
+        default:
+            return "view";
+    }
+}
 
 struct ViewServer::Http {
     explicit Http(const ConnectionLimits& limits) : server(limits) {}
@@ -160,6 +203,47 @@ struct ViewServer::Growth {
     double lastSeconds = 0;
     std::string lastError;
     std::thread thread;
+    // The live target: the lights of the latest online or grow frame request,
+    // and the keys shot at them (one tree each).
+    struct Live {
+        FrameRequest::Mode mode = FrameRequest::Mode::View;  // View: no target
+        std::vector<glm::vec3> positions;
+        Clock::time_point changedAt, requestedAt;
+        uint64_t generation = 0;      // +1 whenever the mode or the positions change
+        std::deque<uint32_t> recent;  // the keys of the last `window` online shots
+        std::vector<uint32_t> still;  // the keys shot at `positions` since they last changed
+        size_t next = 0;              // the light shot next (round robin)
+        double error = std::numeric_limits<double>::quiet_NaN();  // the latest frame's, here
+        bool shooting = false;
+        uint64_t shots = 0;  // online shots since start-up
+    } live;
+
+    // At most this many trees at one still position (online: at least one).
+    uint32_t cap(const ViewOptions& o) const {
+        return live.mode == FrameRequest::Mode::Online ? std::max<uint32_t>(1, o.convergeTrees)
+                                                       : o.convergeTrees;
+    }
+    // Whether the target's frame will improve: under the cap and not yet converged.
+    bool improving(const ViewOptions& o) const {
+        return live.mode != FrameRequest::Mode::View && live.still.size() < cap(o) &&
+               !(live.error <= kConvergedError);
+    }
+    // Whether a key is to be shot at the target now (caller holds `mutex`).
+    bool liveDue(const ViewOptions& o, Clock::time_point now) const {
+        if (!improving(o) || secondsSince(live.requestedAt, now) > o.liveIdleSeconds) return false;
+        return live.mode == FrameRequest::Mode::Online ||
+               secondsSince(live.changedAt, now) >= o.stillSeconds;
+    }
+    // The online window: the last `window` online keys and every key shot at
+    // the still positions, ascending (caller holds `mutex`).
+    std::vector<uint32_t> onlineWindow() const {
+        std::vector<uint32_t> w(live.recent.begin(), live.recent.end());
+        if (live.mode == FrameRequest::Mode::Online)
+            w.insert(w.end(), live.still.begin(), live.still.end());
+        std::sort(w.begin(), w.end());
+        w.erase(std::unique(w.begin(), w.end()), w.end());
+        return w;
+    }
 };
 
 ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
@@ -256,7 +340,70 @@ GrowthStatus ViewServer::growthStatus() const {
     g.lastSeconds = growth_->lastSeconds;
     if (!growth_->lastError.empty()) g.lastError = growth_->lastError;
     g.queue.assign(growth_->queue.begin(), growth_->queue.end());
+    const Growth::Live& live = growth_->live;
+    g.liveMode = live.mode == FrameRequest::Mode::View ? "" : modeName(live.mode);
+    g.liveShooting = live.shooting;
+    g.liveStillTrees = live.still.size();
+    g.liveShots = live.shots;
+    g.liveWindowKeys = growth_->onlineWindow().size();
     return g;
+}
+
+void ViewServer::noteLiveRequest(const FrameRequest& request) {
+    if (!growth_->engine || request.mode == FrameRequest::Mode::View) return;
+    const std::vector<glm::vec3> at = positionsOf(request.lights);
+    const Clock::time_point now = Clock::now();
+    {
+        std::lock_guard<std::mutex> lock(growth_->mutex);
+        Growth::Live& l = growth_->live;
+        // Still means the same positions, exactly: the page sends the same numbers.
+        if (l.mode != request.mode || l.positions != at) {
+            l.mode = request.mode;
+            l.positions = at;
+            l.changedAt = now;
+            ++l.generation;
+            l.still.clear();
+            l.next = 0;
+            l.error = std::numeric_limits<double>::quiet_NaN();
+        }
+        l.requestedAt = now;
+    }
+    growth_->wake.notify_all();
+}
+
+void ViewServer::shootAtLiveTarget(const glm::vec3& at, uint64_t generation,
+                                   FrameRequest::Mode mode) {
+    LiveEngine& engine = *growth_->engine;
+    std::string error;
+    try {
+        PunctualLight key;
+        key.positionWorld = at;
+        // A new key of one tree, even at a key's position: the estimator weights
+        // several keys at one place, and each has a stream of its own.
+        PreparedKey prepared = engine.shoot(key, 1);
+        std::lock_guard<std::mutex> render(http_->renderMutex);
+        std::lock_guard<std::mutex> keys(keysMutex_);
+        const uint32_t k = engine.add(std::move(prepared));
+        std::lock_guard<std::mutex> lock(growth_->mutex);
+        Growth::Live& l = growth_->live;
+        if (mode == FrameRequest::Mode::Online) {
+            l.recent.push_back(k);
+            while (l.recent.size() > options_.window) l.recent.pop_front();
+            ++l.shots;
+        }
+        if (l.generation == generation) l.still.push_back(k);
+        l.shooting = false;
+        return;
+    } catch (const LiveEngine::Stopped&) {
+        throw;
+    } catch (const std::exception& e) {
+        error = e.what();
+    }
+    std::lock_guard<std::mutex> lock(growth_->mutex);
+    growth_->live.shooting = false;
+    growth_->live.mode = FrameRequest::Mode::View;  // no retrying a failing shot in a loop
+    growth_->lastError = error;
+    log::warn("relume-view: a live shot failed: " + error);
 }
 
 void ViewServer::growthLoop() {
@@ -265,8 +412,33 @@ void ViewServer::growthLoop() {
         glm::vec3 at{0.0f};
         {
             std::unique_lock<std::mutex> lock(growth_->mutex);
-            growth_->wake.wait(lock, [&] { return growth_->stopping || !growth_->queue.empty(); });
+            // Queued positions first, then the live target. Its stillness and
+            // idleness are times: polled while it may still want keys.
+            Growth::Live& live = growth_->live;
+            for (;;) {
+                if (growth_->stopping || !growth_->queue.empty()) break;
+                const Clock::time_point now = Clock::now();
+                if (growth_->liveDue(options_, now)) break;
+                if (growth_->improving(options_) &&
+                    secondsSince(live.requestedAt, now) <= options_.liveIdleSeconds)
+                    growth_->wake.wait_for(lock, std::chrono::milliseconds(20));
+                else
+                    growth_->wake.wait(lock);
+            }
             if (growth_->stopping) break;
+            if (growth_->queue.empty()) {
+                at = live.positions[live.next++ % live.positions.size()];
+                const uint64_t generation = live.generation;
+                const FrameRequest::Mode mode = live.mode;
+                live.shooting = true;
+                lock.unlock();
+                try {
+                    shootAtLiveTarget(at, generation, mode);
+                } catch (const LiveEngine::Stopped&) {
+                    break;
+                }
+                continue;
+            }
             at = growth_->queue.front();
             growth_->running = true;
         }
@@ -355,7 +527,17 @@ json ViewServer::info() const {
           {"lastError", g.lastError},
           {"queue", queue},
           {"coverage", options_.growth.coverage},
-          {"treesPerKey", options_.growth.treesPerKey}}},
+          {"treesPerKey", options_.growth.treesPerKey},
+          {"live",
+           {{"mode", g.liveMode},
+            {"shooting", g.liveShooting},
+            {"stillTrees", g.liveStillTrees},
+            {"onlineShots", g.liveShots},
+            {"windowKeys", g.liveWindowKeys},
+            {"window", options_.window},
+            {"convergeTrees", options_.convergeTrees},
+            {"stillSeconds", options_.stillSeconds},
+            {"convergedError", kConvergedError}}}}},
         {"limits",
          {{"lights", kMaxLightsPerFrame},
           {"intensity", kMaxIntensity},
@@ -372,8 +554,8 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
         throw RequestError(400, std::string("body: malformed JSON: ") + e.what());
     }
     if (!body.is_object()) throw RequestError(400, "body: expected a JSON object");
-    static const char* const known[] = {"lights",   "exposure", "layer",   "progressive",
-                                        "budgetMs", "seed",     "session", "name"};
+    static const char* const known[] = {"lights", "exposure", "layer", "progressive", "budgetMs",
+                                        "seed",   "session",  "name",  "mode"};
     for (const auto& item : body.items())
         if (std::find_if(std::begin(known), std::end(known),
                          [&](const char* k) { return item.key() == k; }) == std::end(known))
@@ -400,19 +582,11 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
         if (!why.empty()) throw RequestError(400, element + ": " + why);
     }
     r.exposure = static_cast<float>(numberField(body, "exposure", 0.0, -40.0, 40.0));
-    if (body.contains("layer")) {
-        const json& v = body["layer"];
-        const std::string s = v.is_string() ? v.get<std::string>() : dumpJson(v);
-        if (s == "combined")
-            r.layer = FrameRequest::Layer::Combined;
-        else if (s == "direct")
-            r.layer = FrameRequest::Layer::Direct;
-        else if (s == "indirect")
-            r.layer = FrameRequest::Layer::Indirect;
-        else
-            throw RequestError(
-                400, "layer: expected \"combined\", \"direct\" or \"indirect\", got " + shown(v));
-    }
+    using Layer = FrameRequest::Layer;
+    r.layer = choiceField<Layer>(
+        body, "layer",
+        {{"combined", Layer::Combined}, {"direct", Layer::Direct}, {"indirect", Layer::Indirect}},
+        Layer::Combined);
     if (body.contains("progressive")) {
         if (!body["progressive"].is_boolean())
             throw RequestError(400, "progressive: expected true or false");
@@ -434,6 +608,20 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
                 400, "name: expected 1 to 64 of A-Z a-z 0-9 _ . - (not a path), got " + shown(v));
         r.name = v.get<std::string>();
     }
+    using Mode = FrameRequest::Mode;
+    r.mode = choiceField<Mode>(
+        body, "mode", {{"view", Mode::View}, {"grow", Mode::Grow}, {"online", Mode::Online}},
+        options_.grow ? Mode::Grow : Mode::View);
+    if (body.contains("mode")) {
+        const std::string m = modeName(r.mode);
+        if (r.mode != FrameRequest::Mode::View && !options_.grow)
+            throw RequestError(403,
+                               "mode: \"" + m + "\" needs growth: start relume-view with --grow");
+        if (r.mode == FrameRequest::Mode::Online && !growth_->engine) {
+            std::lock_guard<std::mutex> lock(growth_->mutex);
+            throw RequestError(403, "mode: \"online\": growth is off (" + growth_->lastError + ")");
+        }
+    }
     return r;
 }
 
@@ -444,6 +632,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
     const std::shared_ptr<CachePlayer> current = player();  // this frame's cache
     const Stopwatch frameTime;
     Rendered out;
+    out.mode = request.mode;
     auto compose = [&](const Frame& frame, Rendered& r) {
         const ImageRGB& d = frame.direct;
         const ImageRGB& i = frame.indirect;
@@ -459,8 +648,16 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
         }
         r.seconds = frameTime.seconds();
     };
-    // With a current compact part every frame is final at once: one pass.
-    if (request.progressive && !current->playsCompact()) {
+    const bool online = request.mode == FrameRequest::Mode::Online && growth_->engine;
+    if (online) {
+        std::vector<uint32_t> window;
+        {
+            std::lock_guard<std::mutex> live(growth_->mutex);
+            window = growth_->onlineWindow();
+        }
+        out.frame = growth_->engine->renderWindow(request.lights, window);
+    } else if (request.progressive && !current->playsCompact()) {
+        // With a current compact part every frame is final at once: one pass.
         ProgressiveOptions po;
         po.seed = request.seed;
         po.budgetSeconds = 1e-3 * request.budgetMs;
@@ -478,8 +675,25 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
     } else {
         out.frame = current->render(request.lights);
     }
+    if (request.mode != FrameRequest::Mode::View && !(cancel && cancel->load()) &&
+        (out.frame.progress.final || online))
+        estimateLiveError(request, *current, out);
     compose(out.frame, out);
     return out;
+}
+
+void ViewServer::estimateLiveError(const FrameRequest& request, const CachePlayer& player,
+                                   Rendered& out) {
+    // A progressive frame's last pass carries no weights: the full combine's again.
+    const std::vector<float> weights =
+        out.frame.weights.empty() ? player.weights(request.lights) : out.frame.weights;
+    out.error = estimateRelativeError(player, weights, out.frame.indirect);
+    if (!growth_->engine) return;
+    std::lock_guard<std::mutex> lock(growth_->mutex);
+    Growth::Live& l = growth_->live;
+    if (l.mode != request.mode || l.positions != positionsOf(request.lights)) return;
+    if (std::isfinite(out.error)) l.error = out.error;
+    out.converging = growth_->improving(options_);
 }
 
 int ViewServer::bind() {
@@ -606,14 +820,20 @@ int ViewServer::bind() {
         res.set_header("X-Relume-Pass", std::to_string(f.progress.index));
         res.set_header("X-Relume-Final", f.progress.final ? "1" : "0");
         res.set_header("X-Relume-Compact", f.timing.compact ? "1" : "0");
+        res.set_header("X-Relume-Mode", modeName(r.mode));
+        res.set_header("X-Relume-Trees", std::to_string(f.progress.treesWeighted));
+        res.set_header("X-Relume-Error",
+                       std::isfinite(r.error) ? fmt::format("{:.6g}", r.error) : "unknown");
+        res.set_header("X-Relume-Converging", r.converging ? "1" : "0");
         res.set_header("Access-Control-Expose-Headers",
                        "X-Relume-Frame-Ms, X-Relume-Coverage, X-Relume-Coverage-Min, "
-                       "X-Relume-Weight-Fraction, X-Relume-Pass, X-Relume-Final, X-Relume-Compact");
+                       "X-Relume-Weight-Fraction, X-Relume-Pass, X-Relume-Final, X-Relume-Compact, "
+                       "X-Relume-Mode, X-Relume-Trees, X-Relume-Error, X-Relume-Converging");
     };
 
     // --grow: a light covered under the growth's coverage asks for trees from where it is.
     auto growWherePoor = [this](const FrameRequest& request, const Frame& frame) {
-        if (!growth_->engine) return;
+        if (!growth_->engine || request.mode != FrameRequest::Mode::Grow) return;
         std::vector<glm::vec3> poor;
         std::unique_lock<std::mutex> keys(keysMutex_);
         const std::vector<PunctualLight> poorly =
@@ -626,6 +846,7 @@ int ViewServer::bind() {
     s.Post("/api/frame", [=](const httplib::Request& req, httplib::Response& res) {
         FrameRequest request = parseFrameRequest(req.body);
         takeTicket(request);  // a newer frame of the session stops older passes
+        noteLiveRequest(request);
         Rendered r = render(request);
         growWherePoor(request, r.frame);
         frameHeaders(res, r);
@@ -638,6 +859,7 @@ int ViewServer::bind() {
         FrameRequest request = parseFrameRequest(req.body);
         request.progressive = true;
         auto ticket = std::make_shared<Ticket>(takeTicket(request));
+        noteLiveRequest(request);
         res.set_header("Cache-Control", "no-store");
         res.set_chunked_content_provider(
             "application/x-relume-passes", [=](size_t, httplib::DataSink& sink) {
@@ -651,7 +873,11 @@ int ViewServer::bind() {
                                  {"treesRead", f.progress.treesRead},
                                  {"treesWeighted", f.progress.treesWeighted},
                                  {"coverage", f.coverage},
-                                 {"compact", f.timing.compact}};
+                                 {"compact", f.timing.compact},
+                                 {"mode", modeName(r.mode)},
+                                 {"trees", f.progress.treesWeighted},
+                                 {"error", std::isfinite(r.error) ? json(r.error) : json()},
+                                 {"converging", r.converging}};
                     std::vector<unsigned char> png = encodePngPreview(r.image, request.exposure);
                     std::string bytes;
                     const std::string m = meta.dump();

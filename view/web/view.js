@@ -10,6 +10,7 @@ const state = {
   selected: 0,
   exposure: 0,
   layer: 'combined',
+  mode: 'view',         // 'view', 'online' or 'grow' (the live ones with relume-view --grow)
   sets: {},             // name → lights (this browser's localStorage, per cache)
   compareA: '',         // '' = the current lights, else a saved set's name
   compareB: '',
@@ -89,15 +90,27 @@ function frameJson(lights) {
 }
 function requestBody(lights, extra) {
   return Object.assign({ lights: lights.map(lightJson), exposure: state.exposure,
-                         layer: state.layer, session: state.session }, extra || {});
+                         layer: state.layer, session: state.session, mode: state.mode }, extra || {});
 }
+const modeLabels = { view: 'view', online: 'online (paper)', grow: 'grow' };
 
 // ---- rendering: at most one request in flight; a change while passes stream cancels them
 let inflight = null;  // {controller, token}
+// A live mode's still light: the same frame again while the server shoots
+// trees at it, until it answers that it converged (or the light moves).
+let refineTimer = null;
+function refine() {
+  refineTimer = null;
+  if (dirty) return;
+  if (inflight) { refineTimer = setTimeout(refine, 100); return; }
+  dirty = true;
+  pump();
+}
 let dirty = false;
 let token = 0;
 
 function requestFrame() {
+  if (refineTimer) { clearTimeout(refineTimer); refineTimer = null; }
   if (state.changedAt === null) state.changedAt = performance.now();
   dirty = true;
   if (state.recording) recordFrame();
@@ -116,7 +129,9 @@ function pump() {
   const my = ++token;
   const controller = new AbortController();
   const compare = $('compare').value;
-  const usePasses = compare === 'off' && $('progressive').checked && !state.info.playsCompact;
+  // Online frames are the window's, one pass each.
+  const usePasses = compare === 'off' && $('progressive').checked && !state.info.playsCompact &&
+                    state.mode !== 'online';
   inflight = { controller, token: my, passes: usePasses };
   let job;
   const shown = () => noteShown(changedAt);
@@ -126,8 +141,9 @@ function pump() {
   } else {
     const a = state.compareA ? state.sets[state.compareA] : state.lights;
     const b = state.compareB ? state.sets[state.compareB] : state.lights;
-    job = fetchFrame(a, controller.signal, $('image'))
-      .then(() => fetchFrame(b || state.lights, controller.signal, $('imageB')));
+    // Two light sets in turn: played, not made the live target.
+    job = fetchFrame(a, controller.signal, $('image'), { mode: 'view' })
+      .then(() => fetchFrame(b || state.lights, controller.signal, $('imageB'), { mode: 'view' }));
   }
   job.catch((e) => { if (e.name !== 'AbortError') showError(e.message); })
     .finally(() => {
@@ -156,16 +172,20 @@ async function draw(canvas, blob) {
   canvas.getContext('2d').drawImage(bitmap, 0, 0);
 }
 
-async function fetchFrame(lights, signal, canvas) {
+async function fetchFrame(lights, signal, canvas, extra) {
   const res = await fetch('api/frame', { method: 'POST', signal,
-    headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(requestBody(lights)) });
+    headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(requestBody(lights, extra)) });
   if (!res.ok) throw new Error(await apiError(res));
   const h = (k) => res.headers.get(k);
   const coverage = (h('X-Relume-Coverage') || '').split(',').filter((s) => s).map(Number);
-  showStats({ ms: Number(h('X-Relume-Frame-Ms')), pass: Number(h('X-Relume-Pass')),
-              final: h('X-Relume-Final') === '1', weightFraction: Number(h('X-Relume-Weight-Fraction')),
-              compact: h('X-Relume-Compact') === '1', coverage });
+  const error = h('X-Relume-Error');
+  const stats = { ms: Number(h('X-Relume-Frame-Ms')), pass: Number(h('X-Relume-Pass')),
+                  final: h('X-Relume-Final') === '1', weightFraction: Number(h('X-Relume-Weight-Fraction')),
+                  compact: h('X-Relume-Compact') === '1', coverage, mode: h('X-Relume-Mode') || 'view',
+                  trees: Number(h('X-Relume-Trees')), error: error && error !== 'unknown' ? Number(error) : null,
+                  converging: h('X-Relume-Converging') === '1' };
   await draw(canvas, await res.blob());
+  showStats(stats);
 }
 
 // POST /api/passes: records of u32 length + JSON, u32 length + PNG, one per pass.
@@ -210,7 +230,18 @@ function showStats(s) {
   warning.hidden = poor.length === 0;
   warning.textContent = poor.map(([c, i]) =>
     `light ${i + 1}: only ${(100 * c).toFixed(1)} % covered, part of its light is missing`).join('; ');
-  setStatus('ready');
+  // The live modes: the frame's trees and estimated error; a still light's
+  // frame is asked for again while the server shoots trees at it.
+  if (s.mode && s.mode !== 'view' && s.final) {
+    const error = s.error === null || s.error === undefined ? 'unknown'
+      : `${(100 * s.error).toFixed(s.error < 0.1 ? 2 : 1)} %`;
+    const converged = s.error !== null && s.error !== undefined && s.error < 0.005;
+    setStatus(`ready · ${modeLabels[s.mode] || s.mode}: ${s.trees} trees, estimated error ${error}` +
+              (s.converging && !converged ? ' · converging…' : ''));
+    if (s.converging && !converged && !refineTimer && !dirty) refineTimer = setTimeout(refine, 150);
+  } else {
+    setStatus('ready');
+  }
   // A poorly covered light starts growth on the server: follow it.
   if (state.info.grow && state.info.grow.enabled && s.coverage.some((c) => c < state.info.grow.coverage) && !growPoll)
     growPoll = setTimeout(pollGrowth, 300);
@@ -532,6 +563,7 @@ function setupPanelEvents() {
     requestFrame();
   });
   $('layer').addEventListener('change', () => { state.layer = $('layer').value; requestFrame(); });
+  $('mode').addEventListener('change', () => { state.mode = $('mode').value; requestFrame(); });
   $('showKeys').addEventListener('change', drawOverlay);
   $('progressive').addEventListener('change', requestFrame);
   $('addLight').addEventListener('click', () => {
@@ -599,6 +631,12 @@ async function start() {
   }
   state.lights = [info.keyLight ? lightFromJson(info.keyLight) : { pos: scale(add(info.keyBounds.min, info.keyBounds.max), 0.5), color: [1, 1, 1], intensity: 1, spot: null }];
   loadSets();
+  // The live modes need relume-view --grow; with it, grow is the server's default.
+  const growing = info.grow && info.grow.enabled;
+  for (const option of Array.from($('mode').options))
+    if (option.value !== 'view' && !growing) option.remove();
+  state.mode = growing ? 'grow' : 'view';
+  $('mode').value = state.mode;
   showGrowth(info.grow);
   setupImageEvents();
   setupPanelEvents();

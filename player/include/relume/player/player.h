@@ -110,6 +110,10 @@ struct Frame {
     FrameTiming timing;
     // The last pass shown (render(): a single, final pass).
     ProgressivePass progress;
+    // The per-tree RGB weights (interleaved) the indirect layer was combined
+    // with: render(), renderWindow() and renderSubset() fill it; empty for
+    // progressive passes and renderNoReuse().
+    std::vector<float> weights;
 };
 
 struct ProgressiveOptions {

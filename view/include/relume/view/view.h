@@ -2,13 +2,19 @@
 // (docs/view.md). It serves the single-page viewer (view/web, embedded at
 // build time) and a JSON scripting API over one CachePlayer:
 //   GET  /api/info    the cache: resolution, keys, trees, bounds, camera, layers;
-//   POST /api/frame   lights → PNG (headers: frame time, coverage, passes);
+//   POST /api/frame   lights → PNG (headers: frame time, coverage, passes;
+//                     the mode, its trees and the estimated error);
 //   POST /api/passes  the same, every progressive pass as it is combined;
 //   POST /api/pick    a pixel → the surface point and normal seen there;
 //   POST /api/export  the frame as the player's multi-layer EXR, written into
 //                     the directory given at start-up, never one from a request;
 //   POST /api/grow    (--grow) trees from these lights' positions, appended to
 //                     the cache in the background (relume/live/growth.h).
+// A frame request's "mode" says what it asks of the live engine (--grow):
+// "view" plays the cache; "grow" (the default with --grow) also grows it where
+// a light is poorly covered and, once a light has stayed still, shoots trees at
+// it until the frame converges; "online" is the paper's online mode, a frame of
+// the trees shot at the lights' latest positions (ViewOptions::window).
 // Every malformed request is answered 4xx with {"error": "..."}; the server
 // goes on. Frames are rendered one at a time (the player's own pool makes each
 // one parallel); a newer frame request cancels the progressive passes of an
@@ -19,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -60,7 +67,24 @@ struct ViewOptions {
     // them to the cache behind (a layer per commit).
     bool grow = false;
     GrowthOptions growth;
+    // The live modes (with grow). Online: a growth thread shoots keys of one
+    // tree each at the lights of the latest online frame request; an online
+    // frame weights the keys of the last `window` online shots and, while the
+    // lights stay where they are, every key shot there since they stopped.
+    // At most convergeTrees trees are shot at one still position (grow mode
+    // shoots none when 0; online mode then one per position), none once the
+    // latest frame there estimates its error under kConvergedError, and none
+    // when no live frame request came for liveIdleSeconds. Grow mode shoots
+    // at a light once it has stayed stillSeconds.
+    size_t window = 256;
+    uint32_t convergeTrees = 1024;
+    double stillSeconds = 0.3;
+    double liveIdleSeconds = 3.0;
 };
+
+// A still light's frame counts as converged under this estimated relative
+// RMS error of its indirect layer (relume/live/error_estimate.h).
+inline constexpr double kConvergedError = 0.005;
 
 // The state of online growth, as GET /api/info reports it.
 struct GrowthStatus {
@@ -75,6 +99,12 @@ struct GrowthStatus {
     uint64_t writeQueue = 0;       // batches waiting for the disk
     uint64_t keysNotWritten = 0;   // grown keys the disk could not keep (write_behind.h)
     std::vector<glm::vec3> queue;  // positions waiting (the running one first)
+    // The live target: the mode of the latest live frame request ("" when
+    // none), whether the growth thread shoots at it now, the trees shot at its
+    // still position, the online shots in all and those in the window.
+    std::string liveMode;
+    bool liveShooting = false;
+    uint64_t liveStillTrees = 0, liveShots = 0, liveWindowKeys = 0;
 };
 
 // A request the API refuses: the HTTP status (4xx) and a one-line reason.
@@ -98,7 +128,12 @@ struct FrameRequest {
     uint64_t seed = 1;
     std::string session;  // a newer request of the same session stops this one's passes
     std::string name;     // /api/export: the file's name, [A-Za-z0-9_.-]{1,64} without ".."
+    // "mode": View without --grow; Grow by default with it.
+    enum class Mode { View, Grow, Online } mode = Mode::View;
 };
+
+// "view", "grow" or "online".
+const char* modeName(FrameRequest::Mode mode);
 
 class ViewServer {
   public:
@@ -127,6 +162,12 @@ class ViewServer {
         Frame frame;
         ImageRGB image;  // the requested layer
         double seconds = 0;
+        FrameRequest::Mode mode = FrameRequest::Mode::View;
+        // The live modes: the estimated relative RMS error of the indirect
+        // layer (NaN when not estimated), and whether the growth thread goes on
+        // shooting at these lights (the frame will improve).
+        double error = std::numeric_limits<double>::quiet_NaN();
+        bool converging = false;
     };
     Rendered render(const FrameRequest& request, const std::atomic<bool>* cancel = nullptr,
                     const std::function<bool(const Rendered&)>& onPass = {});
@@ -144,6 +185,13 @@ class ViewServer {
     struct Http;
     struct Growth;
     void growthLoop();
+    // A live frame request's lights become the live target (online, grow).
+    void noteLiveRequest(const FrameRequest& request);
+    // Shoots a key of one tree at `at` for the live target of `generation`
+    // (Growth::Live) and adds it between two frames.
+    void shootAtLiveTarget(const glm::vec3& at, uint64_t generation, FrameRequest::Mode mode);
+    // A live frame's estimated error (Rendered::error) and whether its target improves.
+    void estimateLiveError(const FrameRequest& request, const CachePlayer& player, Rendered& out);
     std::string cacheDir_;
     ViewOptions options_;
     mutable std::mutex playerMutex_;  // guards player_

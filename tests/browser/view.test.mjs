@@ -257,7 +257,7 @@ try {
     const growCache = path.join(work, 'grow-cache');
     fs.cpSync(cache, growCache, { recursive: true });
     let growUrl;
-    [grower, growUrl] = await startServer([growCache, '--grow', '--grow-threads', '1', '--converge-trees', '48']);
+    [grower, growUrl] = await startServer([growCache, '--grow', '--grow-threads', '1', '--window', '8', '--converge-trees', '96']);
     const p2 = await browser.newPage();
     await p2.setViewport({ width: 1280, height: 1000 });
     p2.on('pageerror', (e) => pageErrors.push(e.message));
@@ -278,12 +278,14 @@ try {
     await p2.mouse.down();
     for (let i = 1; i <= 8; ++i) { await p2.mouse.move(gx - 0.4 * i * b2.width / info2.width, gy + 0.2 * i * b2.height / info2.height); await sleep(40); }
     await p2.mouse.up();
-    // Released: the page asks for the still light's frame again as trees arrive.
+    // Released: the page asks for the still light's frame again as trees
+    // arrive. The window of 8 shots holds the drag's last; the still light's
+    // keys go beyond it, to 96.
     const seen = [];
     await until(async () => {
       const m = online.exec(await status());
       if (m) seen.push({ trees: Number(m[1]), error: m[2] });
-      return m && Number(m[1]) >= 24 && m[2] !== 'unknown';
+      return m && Number(m[1]) >= 64 && m[2] !== 'unknown';
     }, 'the still light\'s trees', 60000);
     const last = seen[seen.length - 1] || { trees: 0, error: 'unknown' };
     check(seen.length > 0 && last.trees > seen[0].trees,

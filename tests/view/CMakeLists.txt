@@ -40,6 +40,9 @@ relume_view_error(not_a_cache "not a relume cache|manifest" ${PROJECT_SOURCE_DIR
 relume_view_error(bad_port "--port: expected an integer in \\[0, 65535\\]" ${work}/cache --port 70000)
 relume_view_error(bad_export_dir "--export-dir: is not a directory" ${work}/cache --port 0 --export-dir ${work}/no-such-dir)
 relume_view_error(bad_bind "cannot listen on 203.0.113.7:0" ${work}/cache --port 0 --bind 203.0.113.7)
+relume_view_error(window_without_grow "--window: only applies with --grow" ${work}/cache --port 0 --window 8)
+relume_view_error(converge_without_grow "--converge-trees: only applies with --grow" ${work}/cache --port 0 --converge-trees 8)
+relume_view_error(bad_window "--window: expected an integer in \\[1, 1048576\\]" ${work}/cache --port 0 --grow --window 0)
 # relume-view --grow killed with kill -9 mid-growth: the cache verifies and
 # plays; a new server finishes an interrupted layer, then grows where asked.
 add_test(NAME cli.view.grow_kill

@@ -656,6 +656,44 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     serving.join();
 }
 
+// Grow mode (the default with --grow): a covered light that stays is
+// converged once it has been still 0.3 s: keys of one tree shot at it join
+// the cache, up to the cap, while its frames say so and estimate their error.
+TEST(ViewGrowth, AGrowModeLightThatStaysConvergesUpToTheCap) {
+    test::TempDir dir;
+    const std::string cache = test::buildBoxCache(dir, 40, 36, 23);
+    ViewOptions o = growOptions(8, 1);
+    o.convergeTrees = 24;
+    ViewServer server(cache, o);
+    const int port = server.bind();
+    std::thread serving([&] { server.serve(); });
+    httplib::Client client("127.0.0.1", port);
+    client.set_read_timeout(120, 0);
+    const std::string body = R"({"lights": [{"pos": [1.0, 1.55, 1.0], "intensity": 2}]})";
+    bool converging = true;
+    std::string mode, error;
+    for (int i = 0; i < 3000 && converging; ++i) {
+        auto res = client.Post("/api/frame", body, "application/json");
+        ASSERT_TRUE(res);
+        ASSERT_EQ(res->status, 200) << res->body;
+        ASSERT_GE(std::stod(res->get_header_value("X-Relume-Coverage")), 0.99);
+        mode = res->get_header_value("X-Relume-Mode");
+        error = res->get_header_value("X-Relume-Error");
+        converging = res->get_header_value("X-Relume-Converging") == "1";
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_FALSE(converging);
+    EXPECT_EQ(mode, "grow");
+    EXPECT_NE(error, "unknown");
+    EXPECT_EQ(server.player()->treeCount(), 144u + 24u);
+    const json grow = json::parse(client.Get("/api/info")->body)["grow"];
+    EXPECT_EQ(grow["live"]["mode"], "grow");
+    EXPECT_EQ(grow["live"]["stillTrees"], 24);
+    EXPECT_EQ(grow["grown"], 0) << "a covered light asks for no coverage growth";
+    server.stop();
+    serving.join();
+}
+
 TEST_F(ViewTest, LiveModesAreRefusedWithoutGrowAndAnUnknownModeIs400) {
     start();
     for (const char* mode : {"online", "grow"}) {

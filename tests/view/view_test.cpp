@@ -559,6 +559,26 @@ TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
     EXPECT_TRUE(reader.isComplete());
 }
 
+// A server of `cache` with `options`, serving from a thread of its own until
+// destroyed, and a client of it.
+struct ServedCache {
+    ServedCache(const std::string& cache, const ViewOptions& options)
+        : server(cache, options),
+          port(server.bind()),
+          serving([this] { server.serve(); }),
+          client("127.0.0.1", port) {
+        client.set_read_timeout(120, 0);
+    }
+    ~ServedCache() {
+        server.stop();
+        serving.join();
+    }
+    ViewServer server;
+    int port;
+    std::thread serving;
+    httplib::Client client;
+};
+
 // The online (paper) mode: frames at moving positions, then at a still one.
 // The growth thread shoots keys of one tree at the latest lights; an online
 // frame weights the last `window` shots and, while the light stays, every key
@@ -575,11 +595,10 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     ViewOptions o = growOptions(8, 1);
     o.window = 6;
     o.convergeTrees = 400;
-    ViewServer server(cache, o);
-    const int port = server.bind();
-    std::thread serving([&] { server.serve(); });
-    httplib::Client client("127.0.0.1", port);
-    client.set_read_timeout(120, 0);
+    ServedCache served(cache, o);
+    ViewServer& server = served.server;
+    httplib::Client& client = served.client;
+    const int port = served.port;
     auto online = [](float x) {
         return fmt::format(R"({{"lights": [{{"pos": [{}, 1.45, 1.0]}}], "mode": "online"}})", x);
     };
@@ -599,6 +618,15 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
             std::this_thread::sleep_for(std::chrono::milliseconds(30));
         }
     });
+    // Joined however the case ends (a failed ASSERT returns early).
+    struct Joiner {
+        std::atomic<bool>& done;
+        std::thread& thread;
+        ~Joiner() {
+            done = true;
+            if (thread.joinable()) thread.join();
+        }
+    } joiner{done, viewer};
     // Moving: a new position per frame.
     for (int i = 0; i < 8; ++i) {
         auto res = client.Post("/api/frame", online(0.8f + 0.05f * i), "application/json");
@@ -652,8 +680,6 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     EXPECT_EQ(bad->status, 400);
     EXPECT_NE(json::parse(bad->body)["error"].get<std::string>().find("mode: expected"),
               std::string::npos);
-    server.stop();
-    serving.join();
 }
 
 // Grow mode (the default with --grow): a covered light that stays is
@@ -664,11 +690,9 @@ TEST(ViewGrowth, AGrowModeLightThatStaysConvergesUpToTheCap) {
     const std::string cache = test::buildBoxCache(dir, 40, 36, 23);
     ViewOptions o = growOptions(8, 1);
     o.convergeTrees = 24;
-    ViewServer server(cache, o);
-    const int port = server.bind();
-    std::thread serving([&] { server.serve(); });
-    httplib::Client client("127.0.0.1", port);
-    client.set_read_timeout(120, 0);
+    ServedCache served(cache, o);
+    ViewServer& server = served.server;
+    httplib::Client& client = served.client;
     const std::string body = R"({"lights": [{"pos": [1.0, 1.55, 1.0], "intensity": 2}]})";
     bool converging = true;
     std::string mode, error;
@@ -690,8 +714,6 @@ TEST(ViewGrowth, AGrowModeLightThatStaysConvergesUpToTheCap) {
     EXPECT_EQ(grow["live"]["mode"], "grow");
     EXPECT_EQ(grow["live"]["stillTrees"], 24);
     EXPECT_EQ(grow["grown"], 0) << "a covered light asks for no coverage growth";
-    server.stop();
-    serving.join();
 }
 
 TEST_F(ViewTest, LiveModesAreRefusedWithoutGrowAndAnUnknownModeIs400) {

@@ -86,6 +86,31 @@ class ViewTest : public test::ViewFixture {
     std::unique_ptr<httplib::Client> client_;
 };
 
+// The records of a /api/passes answer: each pass's JSON; the last PNG into
+// *lastPng. A truncated record fails the case.
+std::vector<json> passRecords(const std::string& b, std::string* lastPng) {
+    auto u32 = [&](size_t at) {
+        uint32_t v = 0;
+        for (int i = 0; i < 4; ++i)
+            v |= static_cast<uint32_t>(static_cast<unsigned char>(b[at + i])) << (8 * i);
+        return v;
+    };
+    std::vector<json> metas;
+    size_t at = 0;
+    while (at < b.size()) {
+        const uint32_t m = at + 4 <= b.size() ? u32(at) : 0;
+        const uint32_t p = at + 8 + m <= b.size() ? u32(at + 4 + m) : 0;
+        if (at + 8 + m + p > b.size() || m == 0) {
+            ADD_FAILURE() << "a truncated record at byte " << at << " of " << b.size();
+            break;
+        }
+        metas.push_back(json::parse(b.substr(at + 4, m)));
+        *lastPng = b.substr(at + 8 + m, p);
+        at += 8 + m + p;
+    }
+    return metas;
+}
+
 ImageRGB sum(const Frame& f) {
     ImageRGB c(f.direct.width, f.direct.height);
     for (size_t i = 0; i < c.pixels.size(); ++i)
@@ -153,26 +178,8 @@ TEST_F(ViewTest, PassesStreamEndsInTheExactFrame) {
     ASSERT_TRUE(res);
     ASSERT_EQ(res->status, 200) << res->body;
     EXPECT_EQ(res->get_header_value("Content-Type"), "application/x-relume-passes");
-    const std::string& b = res->body;
-    auto u32 = [&](size_t at) {
-        uint32_t v = 0;
-        for (int i = 0; i < 4; ++i)
-            v |= static_cast<uint32_t>(static_cast<unsigned char>(b[at + i])) << (8 * i);
-        return v;
-    };
-    std::vector<json> metas;
     std::string lastPng;
-    size_t at = 0;
-    while (at < b.size()) {
-        ASSERT_LE(at + 4, b.size());
-        const uint32_t m = u32(at);
-        ASSERT_LE(at + 8 + m, b.size());
-        metas.push_back(json::parse(b.substr(at + 4, m)));
-        const uint32_t p = u32(at + 4 + m);
-        ASSERT_LE(at + 8 + m + p, b.size());
-        lastPng = b.substr(at + 8 + m, p);
-        at += 8 + m + p;
-    }
+    const std::vector<json> metas = passRecords(res->body, &lastPng);
     ASSERT_GE(metas.size(), 2u) << "144 trees: pass 0 reads a sample, later passes the rest";
     for (size_t i = 0; i < metas.size(); ++i) {
         EXPECT_EQ(metas[i]["pass"], i);
@@ -714,6 +721,16 @@ TEST(ViewGrowth, AGrowModeLightThatStaysConvergesUpToTheCap) {
     EXPECT_EQ(grow["live"]["mode"], "grow");
     EXPECT_EQ(grow["live"]["stillTrees"], 24);
     EXPECT_EQ(grow["grown"], 0) << "a covered light asks for no coverage growth";
+    // Its progressive passes say the mode; the last estimates the error.
+    auto passes = client.Post("/api/passes", body, "application/json");
+    ASSERT_TRUE(passes);
+    ASSERT_EQ(passes->status, 200);
+    std::string png;
+    const std::vector<json> metas = passRecords(passes->body, &png);
+    ASSERT_GE(metas.size(), 2u);
+    for (const json& m : metas) EXPECT_EQ(m["mode"], "grow");
+    EXPECT_TRUE(metas.back()["error"].is_number());
+    EXPECT_TRUE(metas.front()["error"].is_null());
 }
 
 TEST_F(ViewTest, LiveModesAreRefusedWithoutGrowAndAnUnknownModeIs400) {

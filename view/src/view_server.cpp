@@ -666,6 +666,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
                 if (cancel && cancel->load()) return false;
                 if (!onPass || pass.final) return true;  // the final pass is returned
                 Rendered r;
+                r.mode = request.mode;
                 r.frame.progress = pass;
                 r.frame.coverage = frame.coverage;
                 r.frame.timing = frame.timing;

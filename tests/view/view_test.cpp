@@ -689,9 +689,10 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
               std::string::npos);
 }
 
-// Grow mode (the default with --grow): a covered light that stays is
-// converged once it has been still 0.3 s: keys of one tree shot at it join
-// the cache, up to the cap, while its frames say so and estimate their error.
+// Grow mode (the default with --grow): a covered light moved and then held
+// still 0.3 s converges: keys of one tree shot at it join the cache, up to the
+// cap, while its frames say so and estimate their error. The light as first
+// shown is left alone.
 TEST(ViewGrowth, AGrowModeLightThatStaysConvergesUpToTheCap) {
     test::TempDir dir;
     const std::string cache = test::buildBoxCache(dir, 40, 36, 23);
@@ -700,6 +701,16 @@ TEST(ViewGrowth, AGrowModeLightThatStaysConvergesUpToTheCap) {
     ServedCache served(cache, o);
     ViewServer& server = served.server;
     httplib::Client& client = served.client;
+    // A light as the page first shows it is not one the user stopped: nothing is shot.
+    const std::string first = R"({"lights": [{"pos": [0.9, 1.55, 1.0], "intensity": 2}]})";
+    for (int i = 0; i < 25; ++i) {
+        auto res = client.Post("/api/frame", first, "application/json");
+        ASSERT_TRUE(res);
+        EXPECT_EQ(res->get_header_value("X-Relume-Converging"), "0");
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_EQ(server.player()->treeCount(), 144u);
+    // Moved, then held still: it converges.
     const std::string body = R"({"lights": [{"pos": [1.0, 1.55, 1.0], "intensity": 2}]})";
     bool converging = true;
     std::string mode, error;

@@ -178,6 +178,7 @@ struct ViewServer::Http {
     explicit Http(const ConnectionLimits& limits) : server(limits) {}
     GuardedHttpServer server;
     std::mutex renderMutex;  // one frame at a time: the pool already uses every core
+    std::mutex renderGate;   // taken to get renderMutex: the growth's add is not starved
     std::atomic<uint64_t> frameRequests{0};
     // The latest frame request per session ("session" in the body): an older
     // request's progressive passes stop when a newer one of its session arrives.
@@ -216,6 +217,9 @@ struct ViewServer::Growth {
         size_t next = 0;              // the light shot next (round robin)
         double error = std::numeric_limits<double>::quiet_NaN();  // the latest frame's, here
         bool shooting = false;
+        // Grow mode: the lights were moved here from other positions (a light
+        // as the page first shows it is no light the user stopped).
+        bool moved = false;
         uint64_t shots = 0;  // online shots since start-up
     } live;
 
@@ -226,8 +230,9 @@ struct ViewServer::Growth {
     }
     // Whether the target's frame will improve: under the cap and not yet converged.
     bool improving(const ViewOptions& o) const {
-        return live.mode != FrameRequest::Mode::View && live.still.size() < cap(o) &&
-               !(live.error <= kConvergedError);
+        return (live.mode == FrameRequest::Mode::Online ||
+                (live.mode == FrameRequest::Mode::Grow && live.moved)) &&
+               live.still.size() < cap(o) && !(live.error <= kConvergedError);
     }
     // Whether a key is to be shot at the target now (caller holds `mutex`).
     bool liveDue(const ViewOptions& o, Clock::time_point now) const {
@@ -362,6 +367,7 @@ void ViewServer::noteLiveRequest(const FrameRequest& request) {
         Growth::Live& l = growth_->live;
         // Still means the same positions, exactly: the page sends the same numbers.
         if (l.mode != request.mode || l.positions != at) {
+            l.moved = l.mode == request.mode && !l.positions.empty();
             l.mode = request.mode;
             l.positions = at;
             l.changedAt = now;
@@ -385,6 +391,8 @@ void ViewServer::shootAtLiveTarget(const glm::vec3& at, uint64_t generation,
         // A new key of one tree, even at a key's position: the estimator weights
         // several keys at one place, and each has a stream of its own.
         PreparedKey prepared = engine.shoot(key, 1);
+        // The gate first: frames asked for meanwhile wait behind this add.
+        std::lock_guard<std::mutex> gate(http_->renderGate);
         std::lock_guard<std::mutex> render(http_->renderMutex);
         std::lock_guard<std::mutex> keys(keysMutex_);
         const uint32_t k = engine.add(std::move(prepared));
@@ -453,6 +461,8 @@ void ViewServer::growthLoop() {
             key.positionWorld = at;
             // Shot and gathered while frames render; added between two frames.
             PreparedKey prepared = engine.shoot(key, options_.growth.treesPerKey);
+            // The gate first: frames asked for meanwhile wait behind this add.
+            std::lock_guard<std::mutex> gate(http_->renderGate);
             std::lock_guard<std::mutex> render(http_->renderMutex);
             std::lock_guard<std::mutex> keys(keysMutex_);
             engine.add(std::move(prepared));
@@ -632,7 +642,12 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
 ViewServer::Rendered ViewServer::render(const FrameRequest& request,
                                         const std::atomic<bool>* cancel,
                                         const std::function<bool(const Rendered&)>& onPass) {
+    // Through the gate: a growth's add waiting there goes before this frame
+    // (std::mutex alone is not fair, and a steady stream of frames would keep
+    // the add out for good).
+    std::unique_lock<std::mutex> gate(http_->renderGate);
     std::lock_guard<std::mutex> lock(http_->renderMutex);
+    gate.unlock();
     const std::shared_ptr<CachePlayer> current = player();  // this frame's cache
     const Stopwatch frameTime;
     Rendered out;

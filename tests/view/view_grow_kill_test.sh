@@ -7,7 +7,7 @@
 set -u
 bin=$1 src=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
-fail() { echo "FAIL: $*"; kill -9 ${view:-} 2>/dev/null; exit 1; }
+fail() { echo "FAIL: $*"; echo "relume-view said:"; tail -5 "$work/view.log" 2>/dev/null; kill -9 ${view:-} 2>/dev/null; exit 1; }
 cp -r "$src" "$work/cache"
 start_view() {
   "$bin/relume-view" "$work/cache" --port 0 --grow --grow-trees "$1" --grow-threads 1 --quiet \

@@ -12,8 +12,8 @@
 #   4. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
 #      (bad-input parsing above all);
 #   5. a ThreadSanitizer build of the view's and the live engine's tests in
-#      build-tsan/ and their cases (relume-view: concurrent clients, passes,
-#      growth; the engine's window, its writer thread, the window's bias);
+#      build-tsan/ and their threaded cases (relume-view: concurrent clients,
+#      passes, growth; the engine's window and its writer thread);
 #   6. the libFuzzer targets for a bounded time, when clang is available.
 # Runs from any directory; stops at the first failure.
 set -euo pipefail
@@ -49,7 +49,7 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 # processes and the sockets around traced work (commits, locks and kills, the
 # cache writer's temporaries, relume-view's connection front and page), whose
 # outcome does not depend on the ISA (about 65 s of each pass's test time).
-around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|browser\.view$|ViewHostile\.|WriterSafety\.'
+around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|cli\.player\.online_kill$|browser\.view$|ViewHostile\.|WriterSafety\.'
 isa_excludes="^(cli\\.bad_scene\\.|cli\\.slurm_bake\$|$around_cases)"
 if [ "$avx2_pass" = 1 ]; then
   stamp "release tests, Embree forced to avx2, and the flag sweeps"
@@ -81,18 +81,21 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   ctest --test-dir build-asan -L relume_cache_format_tests --output-on-failure -j "$jobs"
 # Left to the Release passes: the two long statistical cases (45 s and 19 s
 # here; their code, gathering, compensation chains and the balance weights, is
-# run under ASan by Transport.NoReuse*, Estimator.* and the player's cases) and
+# run under ASan by Transport.NoReuse*, Estimator.* and the player's cases);
 # the kill, lock and page cases of the native pass's list above but the
 # writers' own (WriterSafety.*, ViewHostile.*: the code they reach is run here
-# by the gtest cases; about 100 s of test time).
-asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|browser\.view$'
+# by the gtest cases: the live engine's writer by GrowthTest.*, the view's
+# growth by ViewGrowth.*; about 120 s of test time); and the shards' bake and
+# merge script (39 s: the merge runs here in RoundTrip.*Merge*; the shards' own
+# bake only in the Release passes).
+asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.shards_merge_to_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.view$'
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan -LE relume_cache_format_tests --output-on-failure -j "$jobs" \
     -E "^(Transport\\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\\.ReuseOffTheKeysIsUnbiased\$|$asan_around)"
 
-stamp "thread sanitizer build (relume-view's server)"
-# Only what the server's tests need: the view's test binary and the
-# relume-precompute that a growth runs as a child (about 2 minutes).
+stamp "thread sanitizer build (relume-view's server, the live engine)"
+# Only what the threaded cases need: the view's and the live engine's test
+# binaries (about 2 minutes).
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_TSAN=ON -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build build-tsan -j "$jobs" --target relume_view_tests relume_live_tests
@@ -100,7 +103,7 @@ stamp "thread sanitizer tests"
 # TBB, Embree, cpp-httplib and OpenImageIO are uninstrumented Debian libraries:
 # tests/view/tsan.supp says what is suppressed and why.
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$PWD/tests/view/tsan.supp" \
-  ctest --test-dir build-tsan -R '^(View(Test|Hostile|Growth|Concurrency)|GrowthTest|WindowBias)\.' --output-on-failure -j "$jobs"
+  ctest --test-dir build-tsan -R '^(View(Test|Hostile|Growth|Concurrency)|GrowthTest)\.' --output-on-failure -j "$jobs"
 
 if [ -x scripts/fuzz.sh ]; then
   stamp "fuzzing"

@@ -1,7 +1,6 @@
 relume_add_test_binary(relume_live_tests
   SOURCES error_estimate_test.cpp growth_test.cpp window_bias_test.cpp
-  LIBS relume_test_support relume_box_cache_support relume::live relume::player relume::compact
-    relume::precompute
+  LIBS relume_test_support relume_box_cache_support relume::live relume::player relume::precompute
     relume::transport relume::scene
     relume::cache_format fmt::fmt TBB::tbb)
 

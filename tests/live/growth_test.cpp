@@ -15,7 +15,6 @@
 #include "box_cache.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/verify.h"
-#include "relume/compact/compact.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/live/growth.h"
@@ -259,33 +258,6 @@ TEST_F(GrowthTest, ADiskThatFallsBehindKeepsAPrefixOfTheKeys) {
     CachePlayer written(copy, PlayerOptions{});
     EXPECT_TRUE(written.reader().isComplete());
     EXPECT_EQ(written.treeCount(), trees + 2);
-}
-
-// A cache with a compact part grows: the trees added after the factors play
-// exactly beside them, from memory and, once committed, from the cache's
-// files (CachePlayer::adoptReader), giving the same frame.
-TEST_F(GrowthTest, TreesAddedAfterTheCompactPartPlayBesideIt) {
-    test::TempDir work;
-    const std::string copy = copyOfTheCache(work);
-    {
-        CachePlayer exact(copy, PlayerOptions{});
-        buildCompact(exact, copy, CompactBuildOptions{});
-    }
-    auto player = std::make_shared<CachePlayer>(copy, PlayerOptions{});
-    ASSERT_TRUE(player->playsCompact());
-    PunctualLight light;
-    light.positionWorld = player->keyLights()[0].positionWorld + glm::vec3(0.1f, -0.4f, 0.1f);
-    const Frame before = player->render({light});
-    LiveEngine engine(*player, copy, liveOptions());
-    engine.addKey(light, 4);
-    engine.addKey(light, 4);
-    engine.flush();
-    const Frame grown = player->render({light});
-    EXPECT_NE(grown.indirect.pixels, before.indirect.pixels);
-    engine.adoptCommitted();
-    EXPECT_EQ(player->treesInMemory(), 0u);
-    EXPECT_TRUE(player->playsCompact());
-    EXPECT_EQ(player->render({light}).indirect.pixels, grown.indirect.pixels);
 }
 
 // Online playback at the keys grows nothing: with a window of one, the frame

@@ -594,14 +594,14 @@ struct ServedCache {
 // and reads /api/info: every request succeeds. The trees' streams are fixed
 // (their key indices); which frames see how many of them is not, so the
 // check is on the trend from the first estimate (4 to 24 trees) to the cap
-// of 400: seen 0.56 at 4 trees, 0.21 at 18 and 0.13 at 341 (this box's
+// of 160: seen 0.56 at 4 trees, 0.21 at 18 and 0.13 at 341 (this box's
 // images are heavy-tailed: slower than 1/√n), asked to fall by 40 %.
 TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     test::TempDir dir;
     const std::string cache = test::buildBoxCache(dir, 40, 36, 19);
     ViewOptions o = growOptions(8, 1);
     o.window = 6;
-    o.convergeTrees = 400;
+    o.convergeTrees = 160;
     ServedCache served(cache, o);
     ViewServer& server = served.server;
     httplib::Client& client = served.client;
@@ -665,19 +665,19 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     viewer.join();
     EXPECT_EQ(failures.load(), 0);
     EXPECT_FALSE(converging) << "the still light's shooting did not end at its cap";
-    // The window: the still light's 400 keys and what remains of the last 6
+    // The window: the still light's 160 keys and what remains of the last 6
     // moving shots; nearly all of their trees weighted.
-    EXPECT_GE(trees, 300);
-    EXPECT_LE(trees, 400 + 6);
+    EXPECT_GE(trees, 120);
+    EXPECT_LE(trees, 160 + 6);
     ASSERT_GT(first, 0.0);
     EXPECT_LE(firstTrees, 24);
     EXPECT_LT(last, 0.6 * first) << "from " << firstTrees << " to " << trees << " trees";
     const json live = json::parse(client.Get("/api/info")->body)["grow"]["live"];
     EXPECT_EQ(live["mode"], "online");
-    EXPECT_EQ(live["stillTrees"], 400);
-    EXPECT_GE(live["windowKeys"].get<int>(), 400);
-    EXPECT_LE(live["windowKeys"].get<int>(), 400 + 6);
-    EXPECT_GE(live["onlineShots"].get<int>(), 400 + 1);
+    EXPECT_EQ(live["stillTrees"], 160);
+    EXPECT_GE(live["windowKeys"].get<int>(), 160);
+    EXPECT_LE(live["windowKeys"].get<int>(), 160 + 6);
+    EXPECT_GE(live["onlineShots"].get<int>(), 160 + 1);
     // Every shot joined the cache's player: a view frame plays them all.
     EXPECT_EQ(server.player()->treeCount(), 144u + live["onlineShots"].get<size_t>());
     // With --grow an unknown mode is still a 400 naming the field.

@@ -55,10 +55,15 @@ if [ "$avx2_pass" = 1 ]; then
   stamp "release tests, Embree forced to avx2, and the flag sweeps"
   RELUME_EMBREE_ISA=avx2 ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes"
 fi
+# The SSE4.2 pass leaves out the second statistical transport case (the
+# compensation in the corners, 30 s there): Transport.NoReuse* checks the same
+# gathering through the same tracer on SSE4.2, and the compensation's own code
+# does not depend on the ISA.
 if has sse4_2; then
   stamp "release tests, Embree forced to sse4.2, relume's kernels to scalar"
   RELUME_EMBREE_ISA=sse4.2 RELUME_SIMD=scalar \
-    ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes|^cli\.fuzz_flags\."
+    ctest --test-dir build --output-on-failure -j "$jobs" \
+      -E "$isa_excludes|^cli\.fuzz_flags\.|^Transport\.CompensatedIndirectMatchesTheReferenceInTheCornersToo\$"
 fi
 
 stamp "valgrind over the packet paths"
@@ -85,10 +90,12 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 # the kill, lock and page cases of the native pass's list above but the
 # writers' own (WriterSafety.*, ViewHostile.*: the code they reach is run here
 # by the gtest cases: the live engine's writer by GrowthTest.*, the view's
-# growth by ViewGrowth.*; about 120 s of test time); and the shards' bake and
-# merge script (39 s: the merge runs here in RoundTrip.*Merge*; the shards' own
-# bake only in the Release passes).
-asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.shards_merge_to_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.view$'
+# growth by ViewGrowth.*; about 120 s of test time); and the shards' and the
+# append's bake-and-compare scripts (39 s and 21 s: the merge runs here in
+# RoundTrip.*Merge*, an append's layer in RoundTrip.Appending* and the live
+# engine's appended layers in GrowthTest.*; the scripts' bakes only in the
+# Release passes).
+asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.(shards_merge_to|append_equals)_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.view$'
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan -LE relume_cache_format_tests --output-on-failure -j "$jobs" \
     -E "^(Transport\\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\\.ReuseOffTheKeysIsUnbiased\$|$asan_around)"

@@ -17,11 +17,12 @@ target_link_libraries(relume_tools PUBLIC relume::scene
 relume_set_warnings(relume_tools)
 # OpenVDB's templates under the sanitizers take minutes to compile (8 at -O1
 # -g1, the sanitizer build's longest file by far), so vdb_io.cpp is compiled
-# uninstrumented there: it is thin glue over OpenVDB (a Debian library, itself
-# uninstrumented), and the only VDB files it reads are relume's own, in tests.
+# uninstrumented there, and unoptimised (-O0: 25 s against 38 at -O1): it is
+# thin glue over OpenVDB (a Debian library, itself uninstrumented), and the
+# only VDB files it reads are relume's own, small, in tests.
 if(RELUME_SANITIZE)
   set_source_files_properties(src/vdb_io.cpp PROPERTIES COMPILE_OPTIONS
-    "-g0;-fno-sanitize=address,undefined")
+    "-g0;-O0;-fno-sanitize=address,undefined")
 endif()
 
 foreach(program relume-reference relume-make-scene relume-inspect relume-compare)

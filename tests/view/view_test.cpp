@@ -602,7 +602,14 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     const std::string cache = test::buildBoxCache(dir, 40, 36, 19);
     ViewOptions o = growOptions(8, 1);
     o.window = 6;
-    o.convergeTrees = 160;
+    // Under ThreadSanitizer a smaller cap: its stage checks the threads, not
+    // the convergence, and each shot costs about ten times as much there.
+#if defined(__SANITIZE_THREAD__)
+    constexpr int kStillCap = 48;
+#else
+    constexpr int kStillCap = 160;
+#endif
+    o.convergeTrees = kStillCap;
     ServedCache served(cache, o);
     ViewServer& server = served.server;
     httplib::Client& client = served.client;
@@ -666,20 +673,20 @@ TEST(ViewGrowth, OnlineModeShootsAtTheLightAndAStillLightConverges) {
     viewer.join();
     EXPECT_EQ(failures.load(), 0);
     EXPECT_FALSE(converging) << "the still light's shooting did not end at its cap";
-    // The window: the still light's 160 keys and what remains of the last 6
-    // moving shots; nearly all of their trees weighted.
-    EXPECT_GE(trees, 120);
-    EXPECT_LE(trees, 160 + 6);
+    // The window: the still light's kStillCap keys and what remains of the
+    // last 6 moving shots; nearly all of their trees weighted.
+    EXPECT_GE(trees, kStillCap * 3 / 4);
+    EXPECT_LE(trees, kStillCap + 6);
     ASSERT_GT(first, 0.0);
     EXPECT_LE(firstTrees, 24);
     EXPECT_GT(last, 0.0) << "from " << firstTrees << " to " << trees << " trees";
     EXPECT_LT(last, 1.0) << "the estimate at the cap, from " << first << " at " << firstTrees;
     const json live = json::parse(client.Get("/api/info")->body)["grow"]["live"];
     EXPECT_EQ(live["mode"], "online");
-    EXPECT_EQ(live["stillTrees"], 160);
-    EXPECT_GE(live["windowKeys"].get<int>(), 160);
-    EXPECT_LE(live["windowKeys"].get<int>(), 160 + 6);
-    EXPECT_GE(live["onlineShots"].get<int>(), 160 + 1);
+    EXPECT_EQ(live["stillTrees"], kStillCap);
+    EXPECT_GE(live["windowKeys"].get<int>(), kStillCap);
+    EXPECT_LE(live["windowKeys"].get<int>(), kStillCap + 6);
+    EXPECT_GE(live["onlineShots"].get<int>(), kStillCap + 1);
     // Every shot joined the cache's player: a view frame plays them all.
     EXPECT_EQ(server.player()->treeCount(), 144u + live["onlineShots"].get<size_t>());
     // With --grow an unknown mode is still a 400 naming the field.

@@ -10,6 +10,13 @@ function(relume_add_test_binary name)
     RELUME_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RELUME_BINARY_DIR="${PROJECT_BINARY_DIR}")
   relume_set_warnings(${name})
+  # Under the sanitizers the test files themselves get ASan alone: UBSan's
+  # checks make each of them take 60 % longer to compile (gltf_test.cpp: 25 s
+  # against 16 s), and the code they are there for, the product's, is compiled
+  # with both in its libraries.
+  if(RELUME_SANITIZE)
+    target_compile_options(${name} PRIVATE -fno-sanitize=undefined)
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS ${name})
 endfunction()

@@ -59,6 +59,9 @@ inline constexpr uint32_t kSceneCheckGBufferSamples = 1024;
 // in double over float inputs with a few float steps (the spot falloff, ω):
 // another build of the same code differs by ~1e-7, far below this.
 inline constexpr double kSceneCheckDenominatorTolerance = 1e-4;
+// Distinct light sets whose weights and coverages a player keeps
+// (CachePlayer::weights): a viewer's current lights and the few it compares.
+inline constexpr size_t kLightSetMemo = 4;
 
 struct PlayerOptions {
     std::string scenePath;  // empty: the scene recorded in the cache's settings
@@ -247,9 +250,20 @@ class CachePlayer {
 
     // Fraction of the light's emitted power that reaches the scene and whose
     // first hit has D > 0 (some key could have shot it), from `probes` rays.
+    // Traced on every call (no memo).
     double coverage(const PunctualLight& light, uint64_t seed = 1) const;
+    // coverage(l) (seed 1) of every light, in order: what a frame reports.
+    // Memoised with weights() per light set (below). Thread-safe.
+    std::vector<double> coverages(const std::vector<PunctualLight>& lights) const;
 
-    // The per-tree weights (RGB, interleaved) for `lights`: exposed for tests.
+    // The per-tree weights W(s) (RGB, interleaved, 3 × treeCount()) for
+    // `lights`: one visibility ray per (tree, light). Memoised per light set:
+    // the last kLightSetMemo distinct sets (lights equal in every field but
+    // the name) keep their weights and coverages, so the passes and frames of
+    // the same lights (a still light refining, several viewers on one light)
+    // trace them once; addTrees() forgets them. The memo gives the same bits
+    // as tracing again (the same rays, summed in the same order). Thread-safe:
+    // concurrent calls may trace the same set once each; one result is kept.
     std::vector<float> weights(const std::vector<PunctualLight>& lights) const;
     // The indirect layer for given per-tree RGB weights: from the compact part
     // when playsCompact(), else combineExact.
@@ -267,9 +281,10 @@ class CachePlayer {
     // The cache's compact part as found on opening (Absent when useCompact was off).
     cache::CompactState compactState() const { return compactState_; }
     const cache::CompactFile* compactFile() const { return compactFile_.get(); }
-    // The direct layer for `lights`. The last one is kept: the same lights
-    // again (a still light while trees arrive, a pass of a progressive frame)
-    // get it without a ray. Thread-safe.
+    // The direct layer for `lights`: S × W × H shadow rays per light (S =
+    // directSamplesPerPixel()), summed as directPreview() below says. The
+    // last one is kept: the same lights again (a still light while trees
+    // arrive, a pass of a progressive frame) get it without a ray. Thread-safe.
     ImageRGB direct(const std::vector<PunctualLight>& lights) const;
     // The light-dependent part of the bias compensation (docs/estimator.md,
     // "Bias compensation"): at every chain point y_j of the cache's
@@ -281,8 +296,55 @@ class CachePlayer {
     bool compensates() const { return compensation_ != nullptr; }
     // The chain points rebuilt on opening (0 without compensation).
     uint64_t compensationPoints() const;
-    // Camera samples per pixel of the direct layer.
+    // Camera samples per pixel of the direct layer (S below).
     uint32_t directSamplesPerPixel() const { return directSpp_; }
+
+    // The direct layer from fewer samples (docs/player.md, "The direct layer
+    // in passes"). Every pixel p holds S = directSamplesPerPixel() camera
+    // samples (the G-buffer's, or the player's own: stratified over the
+    // pixel), taken in an order of the pixel's own, a cyclic rotation
+    //   k_p(j) = (o_p + j) mod S,  j = 0 … S − 1,
+    // with o_p in [0, S) a fixed hash of the pixel's index (independent from
+    // pixel to pixel, uniform). direct(lights) is, per pixel, the mean over
+    // j of sample k_p(j)'s direct light Σ_l (ρ/π) E_l V_l, summed in the
+    // order (j, then the lights as given), each term weighted 1/S.
+    //
+    // One sample per pixel: sample k_p(frameNumber mod S) of every pixel,
+    // weighted 1 (so each pixel's value is its whole estimate). Over the
+    // rotation o_p each is an unbiased estimate of direct(lights); successive
+    // frame numbers take different samples of every pixel (while S > 1), and
+    // any S successive frame numbers average to direct(lights) within float
+    // rounding: per pixel and channel |mean − direct| ≤ (S + 2) L 2^−23 ·
+    // direct, L the lights (every term is ≥ 0; the mean taken in double).
+    // W × H shadow rays per light, traced in packets; not
+    // memoised; S = 1 gives direct(lights) bit for bit. Thread-safe (calls
+    // from several threads at once run in the player's pool).
+    ImageRGB directPreview(const std::vector<PunctualLight>& lights, uint64_t frameNumber) const;
+
+    // The direct layer refined pass by pass (refineDirect): the running sum of
+    // samples j < samples of every pixel, each term weighted 1/S, in
+    // direct(lights)'s own order, so the last pass is direct(lights) bit for bit.
+    struct DirectRefinement {
+        std::vector<PunctualLight> lights;  // the lights summed (refineDirect sets them)
+        uint32_t samples = 0;               // samples per pixel summed so far
+        uint32_t samplesPerPixel = 0;       // S of the player that refined it
+        ImageRGB sum;                       // Σ_{j < samples} Σ_l term / S, per pixel
+        // Every sample is in: image() is direct(lights).
+        bool final() const { return samplesPerPixel > 0 && samples == samplesPerPixel; }
+        // The estimate from the samples so far, sum × S / samples: unbiased
+        // over the rotations o_p; when final(), sum itself (direct(lights)
+        // bit for bit). Black before the first pass.
+        ImageRGB image() const;
+    };
+    // Adds the next `count` samples per pixel (j = r.samples … r.samples +
+    // count − 1, stopping at S; count 0: none) to `r` for `lights`: count × W
+    // × H shadow rays per light. An `r` of other lights (or of another player,
+    // or default-constructed) starts again from j = 0 for `lights`. When r
+    // becomes final its sum is kept as direct()'s memo (a render() of the same
+    // lights then traces no direct ray). Returns r.final(). Thread-safe for
+    // distinct `r`; one `r` must not be refined from two threads at once.
+    bool refineDirect(const std::vector<PunctualLight>& lights, uint32_t count,
+                      DirectRefinement& r) const;
 
     // Runs `job` in the player's own thread pool (TBB arena): a frame written
     // this way, from another thread, while the next frame renders, takes one
@@ -334,7 +396,23 @@ class CachePlayer {
     // seed: the same points the precompute gathered); null when off.
     std::unique_ptr<Compensation> compensation_;
     std::vector<uint32_t> compensatedSamples_;  // samples with at least one chain point
-    ImageRGB traceDirect(const std::vector<PunctualLight>& lights) const;
+    // Adds, to every pixel of `sum`, the terms of its samples j ∈ [jBegin,
+    // jEnd) (the rotation of directPreview) for every light, each × `scale`,
+    // in the order (j, light): shadow rays in packets of 16 over 4 × 4 pixel
+    // blocks, one (j, light) at a time.
+    void accumulateDirect(const std::vector<PunctualLight>& lights, uint32_t jBegin, uint32_t jEnd,
+                          float scale, ImageRGB& sum) const;
+    // Memoised weights and coverages of the last kLightSetMemo light sets
+    // (weights(), coverages()), most recent last.
+    struct LightSetMemo {
+        std::vector<PunctualLight> lights;
+        std::shared_ptr<const std::vector<float>> weights;    // null until asked
+        std::shared_ptr<const std::vector<double>> coverage;  // null until asked
+    };
+    std::shared_ptr<const std::vector<float>> memoWeights(
+        const std::vector<PunctualLight>& lights) const;
+    mutable std::mutex memoMutex_;
+    mutable std::vector<LightSetMemo> memo_;
     // The last direct layer and its lights (direct()).
     mutable std::mutex directMutex_;
     mutable std::vector<PunctualLight> directLights_;

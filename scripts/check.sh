@@ -11,9 +11,10 @@
 #   3. Valgrind's memcheck over the packet paths (uninitialised lanes);
 #   4. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
 #      (bad-input parsing above all);
-#   5. a ThreadSanitizer build of the view's and the live engine's tests in
+#   5. a ThreadSanitizer build of the view's, the live engine's and the player's tests in
 #      build-tsan/ and their threaded cases (relume-view: concurrent clients,
-#      passes, growth; the engine's window and its writer thread);
+#      passes, growth; the engine's window and its writer thread; the
+#      player's direct layer, weights and coverages from several threads);
 #   6. the libFuzzer targets for a bounded time, when clang is available.
 # Runs from any directory; stops at the first failure.
 set -euo pipefail
@@ -98,12 +99,12 @@ stamp "thread sanitizer build (relume-view's server, the live engine)"
 # binaries (about 2 minutes).
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRELUME_TSAN=ON -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRELUME_BUILD_BENCHMARKS=OFF > /dev/null
-cmake --build build-tsan -j "$jobs" --target relume_view_tests relume_live_tests
+cmake --build build-tsan -j "$jobs" --target relume_view_tests relume_live_tests relume_player_tests
 stamp "thread sanitizer tests"
 # TBB, Embree, cpp-httplib and OpenImageIO are uninstrumented Debian libraries:
 # tests/view/tsan.supp says what is suppressed and why.
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$PWD/tests/view/tsan.supp" \
-  ctest --test-dir build-tsan -R '^(View(Test|Hostile|Growth|Concurrency)|GrowthTest)\.' --output-on-failure -j "$jobs"
+  ctest --test-dir build-tsan -R '^((View(Test|Hostile|Growth|Concurrency)|GrowthTest)\.|DirectLayer\.Concurrent)' --output-on-failure -j "$jobs"
 
 if [ -x scripts/fuzz.sh ]; then
   stamp "fuzzing"

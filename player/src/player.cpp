@@ -476,9 +476,57 @@ std::vector<PunctualLight> CachePlayer::keyLights() const {
 }
 
 std::vector<float> CachePlayer::weights(const std::vector<PunctualLight>& lights) const {
-    std::vector<float> w;
-    pool_->arena.execute([&] { w = estimator::balanceWeights(trees_, lights, *tracer_); });
-    return w;
+    return *memoWeights(lights);
+}
+
+namespace {
+
+bool sameLights(const std::vector<PunctualLight>& a, const std::vector<PunctualLight>& b);
+
+// The memo entry of `lights` in `memo` (most recent last), moved to the end;
+// a fresh one there (the oldest dropped beyond kLightSetMemo) when absent.
+template <class Entry>
+Entry& memoEntry(std::vector<Entry>& memo, const std::vector<PunctualLight>& lights) {
+    auto at = std::find_if(memo.begin(), memo.end(),
+                           [&](const Entry& e) { return sameLights(e.lights, lights); });
+    if (at == memo.end()) {
+        if (memo.size() >= kLightSetMemo) memo.erase(memo.begin());
+        memo.push_back(Entry{lights, nullptr, nullptr});
+    } else {
+        std::rotate(at, at + 1, memo.end());
+    }
+    return memo.back();
+}
+
+}  // namespace
+
+std::shared_ptr<const std::vector<float>> CachePlayer::memoWeights(
+    const std::vector<PunctualLight>& lights) const {
+    {
+        std::lock_guard<std::mutex> lock(memoMutex_);
+        LightSetMemo& e = memoEntry(memo_, lights);
+        if (e.weights) return e.weights;
+    }
+    auto w = std::make_shared<std::vector<float>>();
+    pool_->arena.execute([&] { *w = estimator::balanceWeights(trees_, lights, *tracer_); });
+    std::lock_guard<std::mutex> lock(memoMutex_);
+    LightSetMemo& e = memoEntry(memo_, lights);
+    if (!e.weights) e.weights = std::move(w);
+    return e.weights;
+}
+
+std::vector<double> CachePlayer::coverages(const std::vector<PunctualLight>& lights) const {
+    {
+        std::lock_guard<std::mutex> lock(memoMutex_);
+        LightSetMemo& e = memoEntry(memo_, lights);
+        if (e.coverage) return *e.coverage;
+    }
+    auto c = std::make_shared<std::vector<double>>();
+    for (const PunctualLight& l : lights) c->push_back(coverage(l));
+    std::lock_guard<std::mutex> lock(memoMutex_);
+    LightSetMemo& e = memoEntry(memo_, lights);
+    if (!e.coverage) e.coverage = std::move(c);
+    return *e.coverage;
 }
 
 ImageRGB CachePlayer::combine(const std::vector<float>& weightsRgb, FrameTiming* timing) const {
@@ -590,53 +638,127 @@ bool sameLight(const PunctualLight& a, const PunctualLight& b) {
            a.innerConeRad == b.innerConeRad && a.outerConeRad == b.outerConeRad;
 }
 
+bool sameLights(const std::vector<PunctualLight>& a, const std::vector<PunctualLight>& b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), sameLight);
+}
+
+// o_p of the direct layer's rotation (player.h, directPreview): splitmix64 of
+// the pixel index, reduced to [0, S) (the bias of the reduction, S / 2^64, is
+// nil for any S a cache holds).
+uint32_t sampleRotation(uint64_t pixel, uint32_t samplesPerPixel) {
+    uint64_t z = (pixel ^ 0x726f74617465ull) + 0x9e3779b97f4a7c15ull;  // "rotate"
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    z ^= z >> 31;
+    return static_cast<uint32_t>(z % samplesPerPixel);
+}
+
 }  // namespace
 
 ImageRGB CachePlayer::direct(const std::vector<PunctualLight>& lights) const {
     {
         std::lock_guard<std::mutex> lock(directMutex_);
-        if (directImage_ && directLights_.size() == lights.size() &&
-            std::equal(lights.begin(), lights.end(), directLights_.begin(), sameLight))
-            return *directImage_;
+        if (directImage_ && sameLights(lights, directLights_)) return *directImage_;
     }
-    auto image = std::make_shared<const ImageRGB>(traceDirect(lights));
+    auto image = std::make_shared<ImageRGB>(width(), height());
+    accumulateDirect(lights, 0, directSpp_, 1.0f / static_cast<float>(directSpp_), *image);
     std::lock_guard<std::mutex> lock(directMutex_);
     directLights_ = lights;
     directImage_ = image;
     return *image;
 }
 
-ImageRGB CachePlayer::traceDirect(const std::vector<PunctualLight>& lights) const {
+ImageRGB CachePlayer::directPreview(const std::vector<PunctualLight>& lights,
+                                    uint64_t frameNumber) const {
+    ImageRGB image(width(), height());
+    const auto j = static_cast<uint32_t>(frameNumber % directSpp_);
+    accumulateDirect(lights, j, j + 1, 1.0f, image);
+    return image;
+}
+
+ImageRGB CachePlayer::DirectRefinement::image() const {
+    if (samples == 0 || samplesPerPixel == 0 || final()) return sum;
+    ImageRGB out = sum;
+    const float scale = static_cast<float>(samplesPerPixel) / static_cast<float>(samples);
+    for (glm::vec3& p : out.pixels) p *= scale;
+    return out;
+}
+
+bool CachePlayer::refineDirect(const std::vector<PunctualLight>& lights, uint32_t count,
+                               DirectRefinement& r) const {
+    if (r.samplesPerPixel != directSpp_ || r.sum.width != width() || r.sum.height != height() ||
+        !sameLights(lights, r.lights) || r.samples > directSpp_) {
+        r.lights = lights;
+        r.samples = 0;
+        r.samplesPerPixel = directSpp_;
+        r.sum = ImageRGB(width(), height());
+    }
+    const uint32_t end = r.samples + std::min(count, directSpp_ - r.samples);
+    if (end > r.samples) {
+        accumulateDirect(lights, r.samples, end, 1.0f / static_cast<float>(directSpp_), r.sum);
+        r.samples = end;
+        if (r.final()) {
+            auto image = std::make_shared<const ImageRGB>(r.sum);
+            std::lock_guard<std::mutex> lock(directMutex_);
+            directLights_ = lights;
+            directImage_ = std::move(image);
+        }
+    }
+    return r.final();
+}
+
+void CachePlayer::accumulateDirect(const std::vector<PunctualLight>& lights, uint32_t jBegin,
+                                   uint32_t jEnd, float scale, ImageRGB& sum) const {
     const int w = width(), h = height();
-    ImageRGB image(w, h);
     const cache::GBufferSample* gbuffer =
         directSamples_.empty() ? reader_->gbuffer().data() : directSamples_.data();
     const uint32_t spp = directSpp_;
-    const float invSpp = 1.0f / static_cast<float>(spp);
+    const float termScale = kInvPi * scale;
     const RayTracer& tracer = *tracer_;
+    // Blocks of 4 × 4 pixels, one (j, light) at a time: a packet's rays leave
+    // neighbouring points for one light, the most coherent set there is. A
+    // task is a row of blocks (4 image rows), as many as the pool needs.
+    constexpr int kBlock = 4;
+    const int blockRows = (h + kBlock - 1) / kBlock;
     pool_->arena.execute([&] {
         tbb::parallel_for(
-            tbb::blocked_range<int>(0, h, 2), [&](const tbb::blocked_range<int>& rows) {
-                ShadowPackets packets(tracer, image);
-                for (const PunctualLight& light : lights)
-                    for (int y = rows.begin(); y < rows.end(); ++y)
-                        for (int x = 0; x < w; ++x) {
-                            const size_t pixel = static_cast<size_t>(y) * static_cast<size_t>(w) +
-                                                 static_cast<size_t>(x);
-                            for (uint32_t k = 0; k < spp; ++k) {
-                                const cache::GBufferSample& s = gbuffer[pixel * spp + k];
-                                if (!(s.flags & cache::kGBufferFlagHit)) continue;
-                                glm::vec3 p = load3(s.positionWorld), n = load3(s.normalWorld);
-                                glm::vec3 irradiance = light.irradianceAt(p, n);
-                                if (maxComponent(irradiance) <= 0.0f) continue;
-                                // The sample faces the light: the ray leaves on the n side.
-                                packets.add(tracer.shadowRay(p, n, light.positionWorld), pixel,
-                                            irradiance * (kInvPi * invSpp) * load3(s.albedo));
-                            }
-                        }
+            tbb::blocked_range<int>(0, blockRows, 1), [&](const tbb::blocked_range<int>& rows) {
+                ShadowPackets packets(tracer, sum);
+                uint32_t rotation[kBlock * kBlock];
+                for (int by = rows.begin(); by < rows.end(); ++by) {
+                    const int y0 = by * kBlock, y1 = std::min(h, y0 + kBlock);
+                    for (int x0 = 0; x0 < w; x0 += kBlock) {
+                        const int x1 = std::min(w, x0 + kBlock);
+                        for (int y = y0; y < y1; ++y)
+                            for (int x = x0; x < x1; ++x)
+                                rotation[(y - y0) * kBlock + (x - x0)] = sampleRotation(
+                                    static_cast<uint64_t>(y) * static_cast<uint64_t>(w) +
+                                        static_cast<uint64_t>(x),
+                                    spp);
+                        for (uint32_t j = jBegin; j < jEnd; ++j)
+                            for (const PunctualLight& light : lights)
+                                for (int y = y0; y < y1; ++y)
+                                    for (int x = x0; x < x1; ++x) {
+                                        const size_t pixel =
+                                            static_cast<size_t>(y) * static_cast<size_t>(w) +
+                                            static_cast<size_t>(x);
+                                        uint32_t k = rotation[(y - y0) * kBlock + (x - x0)] + j;
+                                        if (k >= spp) k -= spp;
+                                        const cache::GBufferSample& s = gbuffer[pixel * spp + k];
+                                        if (!(s.flags & cache::kGBufferFlagHit)) continue;
+                                        const glm::vec3 p = load3(s.positionWorld),
+                                                        n = load3(s.normalWorld);
+                                        const glm::vec3 irradiance = light.irradianceAt(p, n);
+                                        if (maxComponent(irradiance) <= 0.0f) continue;
+                                        // The sample faces the light: the ray leaves on the n side.
+                                        packets.add(tracer.shadowRay(p, n, light.positionWorld),
+                                                    pixel,
+                                                    irradiance * termScale * load3(s.albedo));
+                                    }
+                    }
+                }
             });
     });
-    return image;
 }
 
 uint64_t CachePlayer::compensationPoints() const {
@@ -684,18 +806,32 @@ ImageRGB CachePlayer::compensation(const std::vector<PunctualLight>& lights) con
 double CachePlayer::coverage(const PunctualLight& light, uint64_t seed) const {
     const RayTracer& tracer = *tracer_;
     Rng rng(seed, 0x636f76ull);  // "cov"
-    int hits = 0, covered = 0;
-    for (int i = 0; i < options_.coverageProbes; ++i) {
-        glm::vec3 dir = sampleEmission(light, rng.uniform(), rng.uniform(), rng.uniform());
-        Hit h = tracer.intersect(light.positionWorld, dir);
-        if (!h.found) continue;  // leaves the scene: lit nothing, so nothing to miss
-        ++hits;
-        glm::vec3 x = light.positionWorld + h.t * dir;
-        glm::vec3 n =
-            glm::dot(h.geometricNormal, dir) < 0.0f ? h.geometricNormal : -h.geometricNormal;
-        covered += estimator::covered(x, n, keys_, tracer);
-    }
-    return hits ? static_cast<double>(covered) / hits : 1.0;
+    // The directions in the seed's order, then the probes in parallel: the
+    // counts are integers, so any split gives the same estimate.
+    std::vector<glm::vec3> dirs(static_cast<size_t>(std::max(options_.coverageProbes, 0)));
+    for (glm::vec3& dir : dirs)
+        dir = sampleEmission(light, rng.uniform(), rng.uniform(), rng.uniform());
+    std::atomic<int> hits{0}, covered{0};
+    pool_->arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, dirs.size(), 16),
+            [&](const tbb::blocked_range<size_t>& r) {
+                int h = 0, c = 0;
+                for (size_t i = r.begin(); i < r.end(); ++i) {
+                    const glm::vec3& dir = dirs[i];
+                    const Hit hit = tracer.intersect(light.positionWorld, dir);
+                    if (!hit.found) continue;  // leaves the scene: lit nothing, so nothing to miss
+                    ++h;
+                    const glm::vec3 x = light.positionWorld + hit.t * dir;
+                    const glm::vec3 n = glm::dot(hit.geometricNormal, dir) < 0.0f
+                                            ? hit.geometricNormal
+                                            : -hit.geometricNormal;
+                    c += estimator::covered(x, n, keys_, tracer);
+                }
+                hits += h, covered += c;
+            });
+    });
+    return hits ? static_cast<double>(covered.load()) / hits.load() : 1.0;
 }
 
 void CachePlayer::requireFinite(const Frame& f) const {
@@ -718,8 +854,8 @@ void CachePlayer::requireFinite(const Frame& f) const {
 
 Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     const Stopwatch frameStart;
-    std::vector<float> w = weights(lights);
-    return frameFromWeights(lights, w, frameStart.seconds(), frameStart);
+    const std::shared_ptr<const std::vector<float>> w = memoWeights(lights);
+    return frameFromWeights(lights, *w, frameStart.seconds(), frameStart);
 }
 
 Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
@@ -738,7 +874,7 @@ Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
     if (compensation_) addInto(f.indirect, nearField);
     requireFinite(f);
     t.restart();
-    for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
+    f.coverage = coverages(lights);
     f.timing.coverage = t.seconds();
     // One final pass: every weighted tree read.
     f.progress.treesWeighted = f.progress.treesRead = f.timing.treesWeighted;
@@ -861,6 +997,9 @@ void CachePlayer::addTrees(TreesInMemory added) {
     for (const TreeFirstHit& t : added.trees)
         for (int c = 0; c < 3; ++c) energies_.push_back(t.rho1[c]);
     memoryTiles_.push_back(MemoryBatch{before, added.trees.size(), std::move(added.tiles)});
+    // Every W(s) and coverage changes with the keys and D.
+    std::lock_guard<std::mutex> lock(memoMutex_);
+    memo_.clear();
 }
 
 void CachePlayer::adoptReader(std::unique_ptr<cache::CacheReader> grown) {
@@ -1012,7 +1151,8 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
     const Stopwatch frameStart;
     Frame f;
     Stopwatch t;
-    const std::vector<float> w = weights(lights);
+    const std::shared_ptr<const std::vector<float>> memo = memoWeights(lights);
+    const std::vector<float>& w = *memo;
     f.timing.visibility = t.seconds();
     const size_t n = trees_.size();
     const std::vector<double> q = importance(w);
@@ -1034,7 +1174,7 @@ Frame CachePlayer::renderProgressive(const std::vector<PunctualLight>& lights,
     const ImageRGB nearField = compensation(lights);  // added to every pass's indirect layer
     f.timing.direct = t.seconds();
     t.restart();
-    for (const PunctualLight& l : lights) f.coverage.push_back(coverage(l));
+    f.coverage = coverages(lights);
     f.timing.coverage = t.seconds();
 
     // Weighted trees by importance, largest first (ties by index): the

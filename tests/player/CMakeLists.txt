@@ -9,7 +9,7 @@ relume_set_warnings(relume_box_cache_support)
 # player_test.cpp and progressive_test.cpp also run relume-player's main
 # (relume/live/player_main.h) in-process.
 relume_add_test_binary(relume_player_tests
-  SOURCES playback_test.cpp player_test.cpp progressive_test.cpp trajectory_test.cpp
+  SOURCES direct_test.cpp playback_test.cpp player_test.cpp progressive_test.cpp trajectory_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::player relume::live relume::precompute
     relume::scene relume::cache_format fmt::fmt PkgConfig::OIIO TBB::tbb)
 

@@ -37,7 +37,19 @@ int main(int argc, char** argv) {
         args.value("--goal-tolerance", "T",
                    "relume-compact --tolerance for the --goal rows (repeatable; default 0.01)",
                    true);
+        args.value("--direct", "NAME=CACHE",
+                   "only the direct layer's shadow rays against bare Embree, on this prebuilt "
+                   "cache (repeatable)",
+                   true);
         if (!args.parse(argc, argv)) return 0;
+        if (args.has("--direct")) {
+            log::setVerbose(false);
+            bench_player::directTable(
+                args.all("--direct"),
+                static_cast<int>(
+                    args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024)));
+            return 0;
+        }
         if (args.has("--goal")) {
             log::setVerbose(false);
             std::vector<double> tolerances;

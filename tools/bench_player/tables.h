@@ -20,6 +20,10 @@
 //     relume-compact's time and size, and for random lights the exact frame,
 //     the progressive first pass and the compact frame, with their errors
 //     against the exact one. The cache's compact part is rebuilt.
+//  7. --direct NAME=CACHE (repeatable; alone): the direct layer's shadow rays
+//     on a prebuilt cache: direct(lights) and directPreview through the
+//     player, in Mrays/s, against the same rays replayed bare through
+//     occluded16 in packets of 16 (rows of 2 and the player's 4 × 4 blocks).
 // Caches are built with relume-precompute's library into --scratch and deleted.
 // Not thread-safe (they print); each uses `threads` threads.
 #pragma once
@@ -34,6 +38,9 @@ namespace relume::bench_player {
 // tolerance (UsageError for a spec without '=').
 void goalTable(const std::vector<std::string>& specs, const std::vector<double>& tolerances,
                int threads);
+// 7: the direct layer's rays of each NAME=CACHE of `specs` (UsageError for a
+// spec without '=').
+void directTable(const std::vector<std::string>& specs, int threads);
 // 1, 4 and 2 on caches of the bundled scene built under `scratch` (the large
 // one with `largeTrees` trees per key), deleted after.
 void interactiveTables(const std::string& bundled, const std::string& scratch, int threads,

@@ -12,5 +12,6 @@ target_include_directories(relume_player PUBLIC include)
 target_link_libraries(relume_player PUBLIC relume::estimator PRIVATE TBB::tbb fmt::fmt)
 target_include_directories(relume_player PRIVATE src)
 relume_set_warnings(relume_player)
-# The compact kernels' scalar and AVX paths promise the same bits: no FMA contraction.
+# The compact combine's scalar and F16C kernels promise the same bits: no FMA
+# contraction (the AVX2 and AVX-512 kernels ask for FMA by intrinsics).
 set_source_files_properties(src/compact_kernel.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -4,10 +4,12 @@
 #   1. Release build in build/ (warnings as errors, every ray checked before
 #      Embree sees it: RELUME_CHECK_RAYS) and every ctest case but the flag
 #      sweeps, on this CPU's own ISA;
-#   2. the tests that trace rays again, with Embree forced to AVX2 (the path
-#      of most users' CPUs: no native 16-wide packets, Embree's ray assertion
-#      on) and the flag sweeps there; and once more with Embree forced to
-#      SSE4.2 and relume's own kernels to their scalar paths (RELUME_SIMD);
+#   2. the tests that trace rays again, with Embree and relume's own kernels
+#      forced to AVX2 (the path of most users' CPUs: no native 16-wide
+#      packets, Embree's ray assertion on, the compact combine's AVX2 kernel
+#      instead of its AVX-512 one) and the flag sweeps there; and once more
+#      with Embree forced to SSE4.2 and relume's own kernels to their scalar
+#      paths (RELUME_SIMD);
 #   3. Valgrind's memcheck over the packet paths (uninitialised lanes);
 #   4. an AddressSanitizer + UBSan build in build-asan/ and its ctest cases
 #      (bad-input parsing above all);
@@ -26,8 +28,9 @@ stamp "release build"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DRELUME_WERROR=ON -DRELUME_CHECK_RAYS=ON > /dev/null
 cmake --build build -j "$jobs"
 # Which Embree ISAs this CPU runs: where it has AVX-512 (native 16-wide
-# packets), the AVX2 pass below is a path of its own; where it has AVX2 and no
-# AVX-512 (most users' CPUs), the native pass is that path already.
+# packets, the compact combine's AVX-512 kernel), the AVX2 pass below is a path
+# of its own; where it has AVX2 and no AVX-512 (most users' CPUs), the native
+# pass is that path already.
 cpu_flags=$(grep -m1 '^flags' /proc/cpuinfo || true)
 has() { [[ " $cpu_flags " == *" $1 "* ]]; }
 if has avx512f && has avx2; then avx2_pass=1; else avx2_pass=0; fi
@@ -44,7 +47,8 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 # cluster scripts around relume-precompute runs that the shard tests make
 # here too). RELUME_EMBREE_ISA reaches every tracer the tests and the
 # programs they start build (scene/include/relume/scene/ray_tracer.h);
-# RELUME_SIMD=scalar every kernel of relume's own (core/include/relume/core/simd.h).
+# RELUME_SIMD=avx2 caps relume's own kernels at AVX2 + FMA, RELUME_SIMD=scalar
+# forces every one to its portable path (core/include/relume/core/simd.h).
 # Also left to the native pass: the cases that check the file system, the
 # processes and the sockets around traced work (commits, locks and kills, the
 # cache writer's temporaries, relume-view's connection front and page), whose
@@ -52,8 +56,8 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|cli\.player\.online_kill$|browser\.view$|ViewHostile\.|WriterSafety\.'
 isa_excludes="^(cli\\.bad_scene\\.|cli\\.slurm_bake\$|$around_cases)"
 if [ "$avx2_pass" = 1 ]; then
-  stamp "release tests, Embree forced to avx2, and the flag sweeps"
-  RELUME_EMBREE_ISA=avx2 ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes"
+  stamp "release tests, Embree and relume's kernels forced to avx2, and the flag sweeps"
+  RELUME_EMBREE_ISA=avx2 RELUME_SIMD=avx2 ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes"
 fi
 if has sse4_2; then
   stamp "release tests, Embree forced to sse4.2, relume's kernels to scalar"

@@ -25,7 +25,9 @@ bool known(const char* v) {
 SimdLimit simdLimit() noexcept {
     static const SimdLimit limit = [] {
         const char* v = simdVariable();
-        return v && !std::strcmp(v, "scalar") ? SimdLimit::Scalar : SimdLimit::Native;
+        if (v && !std::strcmp(v, "scalar")) return SimdLimit::Scalar;
+        if (v && !std::strcmp(v, "avx2")) return SimdLimit::Avx2;
+        return SimdLimit::Native;
     }();
     return limit;
 }

@@ -1,15 +1,25 @@
 // The compact combine's per-tile kernel (docs/player.md, "Compact combine"):
 //   acc_c = U · (σ ⊙ (Vᵀ · w_c)),  c = R, G, B,
 // U (3072 × r, column j contiguous), Vᵀ (r × n, row j contiguous), w_c the
-// tile's tree weights per channel (planar). Two implementations that give the
-// same bits: a scalar one over float factors (decoded once), and an AVX +
-// F16C one reading the mapped binary16 factors in place (half the bytes).
-// Both sum Vᵀ · w in eight partial sums, added in lane order, and never
-// contract a·b + c into FMA. Neither allocates or throws.
+// tile's tree weights per channel (planar). Four implementations:
+//   Scalar  float factors (decoded once at load), no FMA, 8 partial sums;
+//   F16c    AVX + F16C on the mapped binary16 factors in place (half the
+//           bytes), the scalar kernel's bits exactly (same sums, same order);
+//   Avx2    AVX2 + FMA + F16C on the binary16 factors: Vᵀ four rows per pass
+//           (each weight load serves four rows), U four columns per pass
+//           (each accumulator load and store serves four), prefetched;
+//   Avx512  AVX-512 F/BW/VL the same way, eight rows and columns per pass,
+//           the column tails by masked loads.
+// Every one is within the bound of compactKernelErrorBound of the exact sum
+// of the same factors; the FMA kernels' bits differ from the others'.
+// None allocates or throws; each may run on many threads at once (no shared
+// state).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+
+#include "relume/player/player.h"
 
 namespace relume::detail {
 
@@ -28,10 +38,31 @@ struct CompactTileFactors32 {
 };
 
 // `w`: 3 planes of `columns` weights; `y`: scratch for 3 × rank floats;
-// `acc`: 3072 floats, overwritten.
+// `acc`: 3072 floats, 64-byte aligned, overwritten.
 void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, float* acc);
+// The next three may run where compactKernelSupported says so.
 void compactTileF16c(const CompactTileFactors16& f, const float* w, float* y, float* acc);
+void compactTileAvx2(const CompactTileFactors16& f, const float* w, float* y, float* acc);
+void compactTileAvx512(const CompactTileFactors16& f, const float* w, float* y, float* acc);
 
-// compactTileF16c may run where cpu::hasAvxF16c() (core/cpu.h).
+// Whether this CPU runs `kernel` (RELUME_SIMD aside; CompactKernel::Best: true).
+bool compactKernelSupported(CompactKernel kernel);
+// The best kernel this CPU runs under RELUME_SIMD's limit (core/simd.h):
+// Avx512 (native), Avx2 (avx2 or native), F16c, else Scalar.
+CompactKernel bestCompactKernel();
+// "scalar", "f16c", "avx2", "avx512" ("best" for Best).
+const char* compactKernelName(CompactKernel kernel);
+
+// The bound every kernel keeps to, per output value acc_c[p]:
+//   |acc − exact| ≤ γ_k · Σ_j |U_pj| σ_j Σ_i |V_ji| |w_ci|,  γ_k = k·u / (1 − k·u),
+// u = 2^−24 (float's unit roundoff), k the longest chain of roundings one
+// output passes through: a dot product over `columns` in L interleaved
+// partial sums (L ≤ 16 lanes) rounds ⌈columns / L⌉ times per partial sum,
+// log2(16) = 4 times adding the partials, once in σ_j · (…); U's sum over
+// the rank rounds `rank` times (once more for a product without FMA). The
+// binary16 factors convert to float exactly, so the factors themselves add
+// nothing (Higham, "Accuracy and Stability of Numerical Algorithms", §3.1).
+// Returns γ_k.
+double compactKernelErrorBound(uint32_t rank, uint32_t columns);
 
 }  // namespace relume::detail

@@ -19,11 +19,9 @@
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
-#include "relume/core/cpu.h"
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
-#include "relume/core/simd.h"
 #include "relume/core/stopwatch.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/estimator/compensation.h"
@@ -39,10 +37,10 @@
 
 namespace relume {
 
-// The compact part as the kernels read it (compact_kernel.h): with AVX and
-// F16C the mapped binary16 factors in place; otherwise (or with
-// forceScalarCombine) decoded once to float. Both give the same bits.
+// The compact part as the kernels read it (compact_kernel.h): the mapped
+// binary16 factors in place, or for the scalar kernel decoded once to float.
 struct CachePlayer::Compact {
+    CompactKernel kernel = CompactKernel::Scalar;
     bool halves = false;
     std::vector<detail::CompactTileFactors16> tiles16;
     std::vector<detail::CompactTileFactors32> tiles32;
@@ -261,8 +259,13 @@ void CachePlayer::loadCompact() {
     if (compactState_ != cache::CompactState::Current) return;
     const cache::CompactView& view = compactFile_->view();
     auto c = std::make_unique<Compact>();
-    c->halves =
-        !options_.forceScalarCombine && simdLimit() != SimdLimit::Scalar && cpu::hasAvxF16c();
+    c->kernel = options_.forceScalarCombine ? CompactKernel::Scalar : options_.compactKernel;
+    if (!detail::compactKernelSupported(c->kernel))
+        throw std::invalid_argument(std::string("the compact combine's kernel ") +
+                                    detail::compactKernelName(c->kernel) +
+                                    ": this CPU does not run it");
+    if (c->kernel == CompactKernel::Best) c->kernel = detail::bestCompactKernel();
+    c->halves = c->kernel != CompactKernel::Scalar;
     uint64_t values = 0;
     for (const cache::CompactTileEntry& e : view.tiles) {
         values += uint64_t{e.rank} * (cache::kCompactRows + uint64_t{e.columns});
@@ -485,6 +488,10 @@ ImageRGB CachePlayer::combine(const std::vector<float>& weightsRgb, FrameTiming*
     return compact_ ? combineCompact(weightsRgb, timing) : combineExact(weightsRgb, timing);
 }
 
+CompactKernel CachePlayer::compactKernel() const {
+    return compact_ ? compact_->kernel : CompactKernel::Scalar;
+}
+
 ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                                      FrameTiming* timing) const {
     if (!compact_) throw std::logic_error("combineCompact: the player has no compact part");
@@ -510,10 +517,19 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                         const float* wi = weightsRgb.data() + 3 * size_t{trees[i]};
                         w[i] = wi[0], w[n + i] = wi[1], w[2 * size_t{n} + i] = wi[2];
                     }
-                    if (c.halves)
-                        detail::compactTileF16c(c.tiles16[t], w, y, acc);
-                    else
-                        detail::compactTileScalar(c.tiles32[t], w, y, acc);
+                    switch (c.kernel) {
+                        case CompactKernel::Avx512:
+                            detail::compactTileAvx512(c.tiles16[t], w, y, acc);
+                            break;
+                        case CompactKernel::Avx2:
+                            detail::compactTileAvx2(c.tiles16[t], w, y, acc);
+                            break;
+                        case CompactKernel::F16c:
+                            detail::compactTileF16c(c.tiles16[t], w, y, acc);
+                            break;
+                        default:
+                            detail::compactTileScalar(c.tiles32[t], w, y, acc);
+                    }
                     // Trees added since the factors (in memory, or in layers the
                     // player adopted) are not in them: their images as they are.
                     forEachRun(t,

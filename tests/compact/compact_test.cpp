@@ -22,6 +22,7 @@
 #include "relume/cache_format/reseal.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/compact/compact.h"
+#include "relume/core/cpu.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/gltf_writer.h"
@@ -212,13 +213,17 @@ TEST_F(CompactTest, PlayerUsesItByDefaultAndTheExactCombineWhenAsked) {
     EXPECT_THROW(exact.combineCompact(exact.weights(lights)), std::logic_error);
 }
 
-// The two kernels (binary16 read in place with AVX + F16C, or decoded float)
-// give the same bits: the same products summed in the same order, no FMA.
+// The scalar and F16C kernels (binary16 read in place with AVX + F16C, or
+// decoded float) give the same bits: the same products summed in the same
+// order, no FMA. (The FMA kernels' bounds: tests/player/compact_kernel_test.cpp.)
 TEST_F(CompactTest, ScalarAndF16cKernelsGiveTheSameBits) {
     const std::vector<PunctualLight> lights = {
         parseLightSpec("pos=0.8,1.6,0.9 color=1,0.7,0.4 intensity=2"),
         parseLightSpec("pos=1.3,1.5,1.2 intensity=1 spot=0,-1,0,25,60")};
-    CachePlayer fast(cacheDir_, PlayerOptions{});
+    if (!cpu::hasAvxF16c()) GTEST_SKIP() << "no AVX + F16C on this CPU";
+    PlayerOptions f16c;
+    f16c.compactKernel = CompactKernel::F16c;
+    CachePlayer fast(cacheDir_, f16c);
     PlayerOptions scalarOptions;
     scalarOptions.forceScalarCombine = true;
     CachePlayer scalar(cacheDir_, scalarOptions);

@@ -8,10 +8,14 @@ relume_set_warnings(relume_box_cache_support)
 
 # player_test.cpp and progressive_test.cpp also run relume-player's main
 # (relume/live/player_main.h) in-process.
+# compact_kernel_test.cpp tests the compact combine's kernels (white box) and
+# builds a compact part (relume::compact) for the player's frames.
 relume_add_test_binary(relume_player_tests
-  SOURCES playback_test.cpp player_test.cpp progressive_test.cpp trajectory_test.cpp
+  SOURCES compact_kernel_test.cpp playback_test.cpp player_test.cpp progressive_test.cpp
+    trajectory_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::player relume::live relume::precompute
-    relume::scene relume::cache_format fmt::fmt PkgConfig::OIIO TBB::tbb)
+    relume::compact relume::scene relume::cache_format fmt::fmt PkgConfig::OIIO TBB::tbb)
+target_include_directories(relume_player_tests PRIVATE ${PROJECT_SOURCE_DIR}/player/src)
 
 # Command-line behaviour: a light outside the keys' region warns; a bad cache
 # or scene gives one line and a non-zero exit.

@@ -16,7 +16,9 @@ bool hasAvxF16c();
 // AVX2 and FMA: Embree's "avx2" ISA and relume's AVX2 kernels. Embree's AVX2
 // kernels also use BMI, LZCNT and F16C, which every AVX2 CPU it meets has.
 bool hasAvx2Fma();
-// The Skylake-X set, Embree's "avx512": F, CD, DQ, BW and VL.
+// The Skylake-X set, Embree's "avx512" and relume's AVX-512 kernels (the
+// compact combine's, which also need BW and VL for masked 16-bit loads): F,
+// CD, DQ, BW and VL.
 bool hasAvx512Skx();
 
 }  // namespace relume::cpu

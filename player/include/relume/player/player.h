@@ -60,6 +60,13 @@ inline constexpr uint32_t kSceneCheckGBufferSamples = 1024;
 // another build of the same code differs by ~1e-7, far below this.
 inline constexpr double kSceneCheckDenominatorTolerance = 1e-4;
 
+// The compact combine's kernel (docs/player.md, "Compact combine"). Best: the
+// fastest this CPU runs under RELUME_SIMD (core/simd.h); the others force one
+// (tests and benchmarks compare them): Scalar decodes the binary16 factors to
+// float once, at load (twice the memory); F16c (AVX + F16C), Avx2 (AVX2 + FMA)
+// and Avx512 (F, BW, VL) read them in place.
+enum class CompactKernel { Best, Scalar, F16c, Avx2, Avx512 };
+
 struct PlayerOptions {
     std::string scenePath;  // empty: the scene recorded in the cache's settings
     int threads = 0;        // 0: all cores
@@ -70,6 +77,9 @@ struct PlayerOptions {
     // built by relume-compact) when it has a current one; false (--exact):
     // always the full combine of every tree's image.
     bool useCompact = true;
+    // The compact combine's kernel; forceScalarCombine means Scalar. One this
+    // CPU lacks: the constructor throws std::invalid_argument naming it.
+    CompactKernel compactKernel = CompactKernel::Best;
     // Camera samples per pixel of the direct layer: −1, the cache's recorded
     // default (relume-precompute --direct-spp, --quality final); 0, the
     // G-buffer's own samples; N > 0, N stratified samples per pixel that the
@@ -264,6 +274,8 @@ class CachePlayer {
     // Whether frames' indirect layers come from the compact part: the cache
     // has a current one and PlayerOptions::useCompact.
     bool playsCompact() const { return compact_ != nullptr; }
+    // The kernel the compact combine runs (never Best); Scalar when !playsCompact().
+    CompactKernel compactKernel() const;
     // The cache's compact part as found on opening (Absent when useCompact was off).
     cache::CompactState compactState() const { return compactState_; }
     const cache::CompactFile* compactFile() const { return compactFile_.get(); }

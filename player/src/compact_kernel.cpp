@@ -132,9 +132,9 @@ __attribute__((target("avx512f"))) inline float sum16(__m512 v) {
                               _mm256_castpd_ps(_mm512_maskz_extractf64x4_pd(0xF, d, 1))));
 }
 
-// Bytes ahead of the stream a pass prefetches: far enough to cover the
-// memory's latency at the rate one core reads (~1 µs at ~10 GB/s), near
-// enough to stay in L1 until used.
+// Halves ahead of each stream a pass prefetches (2 KiB): far enough to cover
+// the memory's latency at the rate one core reads (~0.2 µs at ~10 GB/s),
+// near enough to stay in L1 (8 streams × 2 KiB) until used.
 constexpr size_t kPrefetchHalves = 1024;
 
 // y_c[j..j+R) = σ ⊙ (Vᵀ rows j..j+R) · w_c: each weight vector loaded once for

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <functional>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@
 #include "compact_kernel.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/format.h"
+#include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
 #include "relume/core/cpu.h"
 #include "relume/core/error.h"
@@ -38,10 +40,25 @@ double median(std::vector<double> v) {
     return v[v.size() / 2];
 }
 
-// Sums every 32-byte block of every tile's U and Vᵀ, tile-parallel as the
-// combine is: the streaming read of the bytes the kernels read.
-__attribute__((target("avx2"))) uint64_t streamRead(const cache::CompactView& view,
-                                                    tbb::task_arena& arena) {
+// Σ of `count` halves as 64-bit words, 64 bytes a step (AVX2 loads).
+__attribute__((target("avx2"))) uint64_t sumHalves(const uint16_t* at, size_t count) {
+    __m256i a = _mm256_setzero_si256(), b = _mm256_setzero_si256();
+    size_t i = 0;
+    for (; i + 32 <= count; i += 32) {
+        a = _mm256_add_epi64(a, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(at + i)));
+        b = _mm256_add_epi64(b, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(at + i + 16)));
+    }
+    alignas(32) uint64_t lanes[4];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), _mm256_add_epi64(a, b));
+    uint64_t sum = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+    for (; i < count; ++i) sum += at[i];
+    return sum;
+}
+
+// Reads every tile's U and Vᵀ (contiguous in the part: cache-format.md §10),
+// tile-parallel as the combine is: the streaming read of the bytes the
+// kernels read.
+uint64_t streamRead(const cache::CompactView& view, tbb::task_arena& arena) {
     uint64_t total = 0;
     arena.execute([&] {
         total = tbb::parallel_reduce(
@@ -50,21 +67,7 @@ __attribute__((target("avx2"))) uint64_t streamRead(const cache::CompactView& vi
             [&](const tbb::blocked_range<uint32_t>& r, uint64_t acc) {
                 for (uint32_t t = r.begin(); t < r.end(); ++t) {
                     const cache::CompactTileEntry& e = view.tiles[t];
-                    const size_t halves = size_t{e.rank} * (cache::kCompactRows + e.columns);
-                    // U then Vᵀ, contiguous in the part (cache-format.md §10).
-                    const uint16_t* at = view.u(t);
-                    __m256i a = _mm256_setzero_si256(), b = _mm256_setzero_si256();
-                    size_t i = 0;
-                    for (; i + 32 <= halves; i += 32) {
-                        a = _mm256_add_epi64(
-                            a, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(at + i)));
-                        b = _mm256_add_epi64(
-                            b, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(at + i + 16)));
-                    }
-                    alignas(32) uint64_t lanes[4];
-                    _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), _mm256_add_epi64(a, b));
-                    acc += lanes[0] + lanes[1] + lanes[2] + lanes[3];
-                    for (; i < halves; ++i) acc += at[i];
+                    acc += sumHalves(view.u(t), size_t{e.rank} * (cache::kCompactRows + e.columns));
                 }
                 return acc;
             },
@@ -73,50 +76,46 @@ __attribute__((target("avx2"))) uint64_t streamRead(const cache::CompactView& vi
     return total;
 }
 
-// Independent FMA chains (10 per thread, enough to cover FMA's latency),
-// on every thread of the arena: flops per second.
-template <int Width>
-double fmaPeak(tbb::task_arena& arena, int threads);
-
-template <>
-__attribute__((target("avx2,fma"))) double fmaPeak<8>(tbb::task_arena& arena, int threads) {
-    constexpr int kIterations = 20'000'000;
-    volatile float sink = 0;
-    Stopwatch t;
-    arena.execute([&] {
-        tbb::parallel_for(0, threads, [&](int) {
-            __m256 a[10];
-            for (int k = 0; k < 10; ++k) a[k] = _mm256_set1_ps(static_cast<float>(k));
-            const __m256 x = _mm256_set1_ps(0.999f), y = _mm256_set1_ps(1e-3f);
-            for (int i = 0; i < kIterations; ++i)
-                for (int k = 0; k < 10; ++k) a[k] = _mm256_fmadd_ps(a[k], x, y);
-            float s = 0;
-            for (int k = 0; k < 10; ++k) s += _mm256_cvtss_f32(a[k]);
-            sink = sink + s;
-        });
-    });
-    return 2.0 * 8 * 10 * double{kIterations} * threads / t.seconds();
+// Independent FMA chains (10, enough to cover FMA's latency) on one thread:
+// a value that keeps them from being optimised away.
+__attribute__((target("avx2,fma"))) float fmaChains8(int iterations) {
+    __m256 a[10];
+    for (int k = 0; k < 10; ++k) a[k] = _mm256_set1_ps(static_cast<float>(k));
+    const __m256 x = _mm256_set1_ps(0.999f), y = _mm256_set1_ps(1e-3f);
+    for (int i = 0; i < iterations; ++i)
+        for (int k = 0; k < 10; ++k) a[k] = _mm256_fmadd_ps(a[k], x, y);
+    float s = 0;
+    for (int k = 0; k < 10; ++k) s += _mm256_cvtss_f32(a[k]);
+    return s;
 }
 
-template <>
-__attribute__((target("avx512f"))) double fmaPeak<16>(tbb::task_arena& arena, int threads) {
+__attribute__((target("avx512f"))) float fmaChains16(int iterations) {
+    __m512 a[10];
+    for (int k = 0; k < 10; ++k) a[k] = _mm512_set1_ps(static_cast<float>(k));
+    const __m512 x = _mm512_set1_ps(0.999f), y = _mm512_set1_ps(1e-3f);
+    for (int i = 0; i < iterations; ++i)
+        for (int k = 0; k < 10; ++k) a[k] = _mm512_fmadd_ps(a[k], x, y);
+    alignas(64) float lanes[16];
+    float s = 0;
+    for (int k = 0; k < 10; ++k) _mm512_store_ps(lanes, a[k]), s += lanes[0];
+    return s;
+}
+
+// The FMA peak of the arena's threads, flops per second, for `width` lanes.
+double fmaPeak(tbb::task_arena& arena, int threads, int width) {
     constexpr int kIterations = 20'000'000;
-    volatile float sink = 0;
+    std::vector<float> sinks(static_cast<size_t>(threads));
     Stopwatch t;
     arena.execute([&] {
-        tbb::parallel_for(0, threads, [&](int) {
-            __m512 a[10];
-            for (int k = 0; k < 10; ++k) a[k] = _mm512_set1_ps(static_cast<float>(k));
-            const __m512 x = _mm512_set1_ps(0.999f), y = _mm512_set1_ps(1e-3f);
-            for (int i = 0; i < kIterations; ++i)
-                for (int k = 0; k < 10; ++k) a[k] = _mm512_fmadd_ps(a[k], x, y);
-            alignas(64) float lanes[16];
-            float s = 0;
-            for (int k = 0; k < 10; ++k) _mm512_store_ps(lanes, a[k]), s += lanes[0];
-            sink = sink + s;
+        tbb::parallel_for(0, threads, [&](int i) {
+            sinks[static_cast<size_t>(i)] =
+                width == 16 ? fmaChains16(kIterations) : fmaChains8(kIterations);
         });
     });
-    return 2.0 * 16 * 10 * double{kIterations} * threads / t.seconds();
+    const double seconds = t.seconds();
+    volatile float sink = sinks[0];
+    (void)sink;
+    return 2.0 * width * 10 * double{kIterations} * threads / seconds;
 }
 
 void cacheRows(const std::string& name, const std::string& dir, int threads, int frames,
@@ -165,6 +164,13 @@ void cacheRows(const std::string& name, const std::string& dir, int threads, int
             player.combineCompact(w, &timing);
             combines.push_back(timing.combine);
         }
+        // And back to back, as a player's frames come (no read between).
+        std::vector<double> alone;
+        for (int i = 0; i < frames; ++i) {
+            FrameTiming timing;
+            player.combineCompact(w, &timing);
+            alone.push_back(timing.combine);
+        }
         // The scalar kernel reads float factors: twice the bytes.
         const double bytes = static_cast<double>(
             (kernel == CompactKernel::Scalar ? 2 * halfBytes : halfBytes) + otherBytes);
@@ -172,14 +178,15 @@ void cacheRows(const std::string& name, const std::string& dir, int threads, int
         const double readRate = static_cast<double>(halfBytes) / read;
         const double peak = kernel == CompactKernel::Avx512 ? peak16 : peak8;
         std::printf(
-            "| %s | %zu | %.1f | %.1f | %.1f MiB (Vᵀ %.0f %%) | %s | %.2f | %.1f | %.1f | "
+            "| %s | %zu | %.1f | %.1f | %.1f MiB (Vᵀ %.0f %%) | %s | %.2f | %.2f | %.1f | %.1f | "
             "%.2f | %.1f | %.3f |\n",
             name.c_str(), tiles, static_cast<double>(columns) / static_cast<double>(tiles),
             static_cast<double>(ranks) / static_cast<double>(tiles),
             static_cast<double>(halfBytes) / 1048576.0,
             100.0 * static_cast<double>(vBytes) / static_cast<double>(halfBytes),
-            detail::compactKernelName(kernel), 1e3 * combine, bytes / combine / 1e9, readRate / 1e9,
-            bytes / combine / readRate, static_cast<double>(flops) / combine / 1e9,
+            detail::compactKernelName(kernel), 1e3 * combine, 1e3 * median(alone),
+            bytes / combine / 1e9, readRate / 1e9, bytes / combine / readRate,
+            static_cast<double>(flops) / combine / 1e9,
             static_cast<double>(flops) / combine / peak);
     }
 }
@@ -196,21 +203,25 @@ int main(int argc, char** argv) {
         args.value("--threads", "T", "threads (default: all cores)");
         args.value("--frames", "F", "timed frames per kernel (default 15)");
         if (!args.parse(argc, argv)) return 0;
+        // The streaming read and the FMA peak use AVX2 + FMA.
+        if (!cpu::hasAvx2Fma())
+            throw std::runtime_error("relume-bench-compact-kernel: this CPU has no AVX2 + FMA");
         log::setVerbose(false);
         const int threads = static_cast<int>(
             args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024));
         const int frames = static_cast<int>(args.integer("--frames", 15, 1, 10000));
         tbb::task_arena arena(threads);
-        const double peak8 = cpu::hasAvx2Fma() ? fmaPeak<8>(arena, threads) : 0;
-        const double peak16 = cpu::hasAvx512Skx() ? fmaPeak<16>(arena, threads) : peak8;
+        const double peak8 = fmaPeak(arena, threads, 8);
+        const double peak16 = cpu::hasAvx512Skx() ? fmaPeak(arena, threads, 16) : peak8;
         std::printf(
             "## The compact combine's kernels (%d threads; FMA peak %.1f GFLOP/s with "
             "AVX2, %.1f with AVX-512; medians of %d frames)\n\n",
             threads, peak8 / 1e9, peak16 / 1e9, frames);
         std::printf(
             "| cache | tiles | columns per tile | mean rank | U + Vᵀ binary16 | kernel | "
-            "combine ms | GB/s | streaming read GB/s | / read | GFLOP/s | / FMA peak |\n"
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+            "combine ms | back to back ms | GB/s | streaming read GB/s | / read | GFLOP/s | / FMA "
+            "peak |\n"
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
         for (const std::string& spec : args.positionals()) {
             const size_t eq = spec.find('=');
             if (eq == std::string::npos)

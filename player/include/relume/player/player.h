@@ -78,7 +78,8 @@ struct PlayerOptions {
     // always the full combine of every tree's image.
     bool useCompact = true;
     // The compact combine's kernel; forceScalarCombine means Scalar. One this
-    // CPU lacks: the constructor throws std::invalid_argument naming it.
+    // CPU lacks: the constructor of a player that plays a compact part throws
+    // std::invalid_argument naming it.
     CompactKernel compactKernel = CompactKernel::Best;
     // Camera samples per pixel of the direct layer: −1, the cache's recorded
     // default (relume-precompute --direct-spp, --quality final); 0, the

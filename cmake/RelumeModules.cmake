@@ -29,21 +29,22 @@ endfunction()
 # CMakeLists.txt calls relume_check_module_graph() once every library exists,
 # and tests/module_graph shows it refusing an edge outside this list.
 set(RELUME_MODULES core cache_format scene estimator transport precompute player compact_avx2
-  compact live view tools)
+  compact_avx512 compact live view tools)
 set(RELUME_MODULE_EDGES
   scene>core
   estimator>scene estimator>cache_format
   transport>estimator transport>cache_format
   precompute>transport precompute>estimator
   player>estimator
-  compact_avx2>estimator compact>player compact>compact_avx2
+  compact_avx2>estimator compact_avx512>estimator compact>player compact>compact_avx2
+  compact>compact_avx512
   live>player live>transport
   view>player view>live
   tools>player tools>precompute tools>estimator tools>scene tools>cache_format tools>core)
 
 # relume_check_module_graph(): relume_allow_dependencies for every library of
-# RELUME_MODULES that exists (relume_compact_avx2 is left out of sanitizer
-# builds), with the edges above as its allowed list.
+# RELUME_MODULES that exists (relume_compact_avx2 and relume_compact_avx512
+# are left out of sanitizer builds), with the edges above as its allowed list.
 function(relume_check_module_graph)
   foreach(module IN LISTS RELUME_MODULES)
     if(NOT TARGET relume_${module})

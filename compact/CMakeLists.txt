@@ -11,25 +11,36 @@ target_link_libraries(relume_compact PUBLIC relume::player PRIVATE TBB::tbb fmt:
 target_include_directories(relume_compact PRIVATE src)
 relume_set_warnings(relume_compact)
 
-# The factoring again, compiled for AVX2 + FMA (Eigen chooses its kernels at
-# compile time: twice as fast here). A shared library of its own, every
-# symbol hidden and bound locally (-Bsymbolic), so that its code runs only
-# through factorImageMatrixAvx2, which the build calls where the CPU has AVX2
-# and FMA. The sanitizer build leaves it out (the same source is checked there
-# in its portable build, and Eigen under ASan costs minutes).
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND NOT RELUME_SANITIZE AND NOT RELUME_TSAN)
-  add_library(relume_compact_avx2 SHARED src/compact_factor.cpp)
-  target_compile_definitions(relume_compact_avx2 PRIVATE RELUME_FACTOR_FUNCTION=factorImageMatrixAvx2)
-  target_compile_options(relume_compact_avx2 PRIVATE -mavx2 -mfma -fvisibility=hidden
+# The factoring again, compiled for wider vectors (Eigen chooses its kernels at
+# compile time: AVX2 + FMA twice as fast as SSE2 here, AVX-512 about twice
+# again). Each build a shared library of its own, every symbol hidden and
+# bound locally (-Bsymbolic), so that its code runs only through its entry
+# point (factorImageMatrixAvx2, factorImageMatrixAvx512), which the build
+# calls where the CPU has the instructions. The sanitizer build leaves them
+# out (the same source is checked there in its portable build, and Eigen
+# under ASan costs minutes).
+function(relume_compact_factor_build name function define)
+  add_library(relume_compact_${name} SHARED src/compact_factor.cpp)
+  target_compile_definitions(relume_compact_${name} PRIVATE RELUME_FACTOR_FUNCTION=${function})
+  target_compile_options(relume_compact_${name} PRIVATE ${ARGN} -fvisibility=hidden
     -fvisibility-inlines-hidden)
-  target_link_options(relume_compact_avx2 PRIVATE -Wl,-Bsymbolic
-    -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/compact_avx2.map)
-  set_target_properties(relume_compact_avx2 PROPERTIES LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/compact_avx2.map)
-  target_include_directories(relume_compact_avx2 PRIVATE src)
-  target_link_libraries(relume_compact_avx2 PRIVATE relume::estimator Eigen3::Eigen)
-  relume_set_warnings(relume_compact_avx2)
-  target_link_libraries(relume_compact PRIVATE relume_compact_avx2)
-  target_compile_definitions(relume_compact PRIVATE RELUME_HAVE_COMPACT_AVX2)
+  set(map ${CMAKE_CURRENT_SOURCE_DIR}/src/compact_${name}.map)
+  target_link_options(relume_compact_${name} PRIVATE -Wl,-Bsymbolic -Wl,--version-script=${map})
+  set_target_properties(relume_compact_${name} PROPERTIES LINK_DEPENDS ${map})
+  target_include_directories(relume_compact_${name} PRIVATE src)
+  target_link_libraries(relume_compact_${name} PRIVATE relume::estimator Eigen3::Eigen)
+  relume_set_warnings(relume_compact_${name})
+  target_link_libraries(relume_compact PRIVATE relume_compact_${name})
+  target_compile_definitions(relume_compact PRIVATE ${define})
+endfunction()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND NOT RELUME_SANITIZE AND NOT RELUME_TSAN)
+  relume_compact_factor_build(avx2 factorImageMatrixAvx2 RELUME_HAVE_COMPACT_AVX2 -mavx2 -mfma)
+  # The Skylake-X set (cpu::hasAvx512Skx). GCC 12's AVX-512 intrinsics start
+  # from _mm512_undefined_ps(), which its -Wmaybe-uninitialized reports inside
+  # Eigen's packet transposes: off here.
+  relume_compact_factor_build(avx512 factorImageMatrixAvx512 RELUME_HAVE_COMPACT_AVX512
+    -mavx2 -mfma -mf16c -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl
+    -Wno-maybe-uninitialized)
 endif()
 
 add_executable(relume-compact cmd/relume-compact.cpp)

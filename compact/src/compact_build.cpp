@@ -2,6 +2,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -28,10 +29,23 @@ bool avx2FactoringUsable() {
     return false;
 #endif
 }
+bool avx512FactoringUsable() {
+#if defined(RELUME_HAVE_COMPACT_AVX512)
+    return cpu::hasAvx2Fma() && cpu::hasAvx512Skx();
+#else
+    return false;
+#endif
+}
 #if !defined(RELUME_HAVE_COMPACT_AVX2)
 FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
                                    const FactorOptions& options) {
     return factorImageMatrix(columns, n, normSquared, options);
+}
+#endif
+#if !defined(RELUME_HAVE_COMPACT_AVX512)
+FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
+                                     const FactorOptions& options) {
+    return factorImageMatrixAvx2(columns, n, normSquared, options);
 }
 #endif
 }  // namespace detail
@@ -57,11 +71,50 @@ struct TileResult {
     std::vector<CheckSums> checks;
 };
 
-double squaredNorm(const MatrixXf& m) {
-    double s = 0;
-    for (Index i = 0; i < m.size(); ++i)
-        s += static_cast<double>(m.data()[i]) * static_cast<double>(m.data()[i]);
-    return s;
+// Σ x², in double, over eight running sums: one sum's chain of additions
+// would wait on every add's latency, and this runs over every decoded value.
+double squaredNorm(const float* x, size_t count) {
+    double sums[8] = {};
+    size_t i = 0;
+    for (; i + 8 <= count; i += 8)
+        for (size_t l = 0; l < 8; ++l)
+            sums[l] += static_cast<double>(x[i + l]) * static_cast<double>(x[i + l]);
+    for (; i < count; ++i) sums[0] += static_cast<double>(x[i]) * static_cast<double>(x[i]);
+    return ((sums[0] + sums[1]) + (sums[2] + sums[3])) +
+           ((sums[4] + sums[5]) + (sums[6] + sums[7]));
+}
+
+// The largest |x|: the bits of |x| order as unsigned integers do (x finite).
+float largestMagnitude(const float* x, size_t count) {
+    uint32_t most[8] = {};
+    size_t i = 0;
+    auto magnitude = [&](size_t j) {
+        uint32_t bits;
+        std::memcpy(&bits, x + j, sizeof bits);
+        return bits & 0x7FFFFFFFu;
+    };
+    for (; i + 8 <= count; i += 8)
+        for (size_t l = 0; l < 8; ++l) most[l] = std::max(most[l], magnitude(i + l));
+    for (; i < count; ++i) most[0] = std::max(most[0], magnitude(i));
+    const uint32_t bits = *std::max_element(most, most + 8);
+    float v;
+    std::memcpy(&v, &bits, sizeof v);
+    return v;
+}
+
+// x · 2^-exponent for exponent in [-136, 128] (a decoded RGBE value's range):
+// rounded once, as the double product cast to float would be. Going down, one
+// product with 2^-exponent (a float down to 2^-149, subnormal or not) is
+// rounded once; going up, the products are exact, two of them where 2^-exponent
+// is beyond float.
+void scaleByPowerOfTwo(float* x, size_t count, int exponent) {
+    if (exponent >= -126) {
+        const float f = std::ldexp(1.0f, -exponent);
+        for (size_t i = 0; i < count; ++i) x[i] *= f;
+        return;
+    }
+    const float f1 = std::ldexp(1.0f, 100), f2 = std::ldexp(1.0f, -exponent - 100);
+    for (size_t i = 0; i < count; ++i) x[i] = (x[i] * f1) * f2;
 }
 
 TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
@@ -81,9 +134,10 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
             for (uint32_t i = 0; i < run.chunkCount; ++i, ++column)
                 cache::decodeRgbeChunk(run.chunk(i), a.col(column).data());
     }
-    result.normSquared = squaredNorm(a);
+    const size_t entries = static_cast<size_t>(a.size());
+    const float largest = largestMagnitude(a.data(), entries);
     result.checks.resize(checkWeights.size());
-    if (!(result.normSquared > 0)) {  // black for every tree: rank 0, no columns
+    if (!(largest > 0)) {  // black for every tree: rank 0, no columns
         trees.clear();
         const cache::TileRect rect = reader.tileRect(tile);
         for (CheckSums& c : result.checks) c.values = 3 * uint64_t{rect.width} * rect.height;
@@ -95,24 +149,41 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     // to a largest magnitude in [0.5, 1) first, exactly (only values below
     // 2^-126 of the largest, which no tolerance sees, lose bits), and the
     // scale goes back into σ (and into the check sums, in double) below.
-    float largest = 0;
-    for (Index i = 0; i < a.size(); ++i) largest = std::max(largest, std::abs(a.data()[i]));
+    // ‖A‖² is the scaled tile's times the square of the scale: the values
+    // that lost bits are below 2^-252 of the largest square, far under a
+    // double's rounding of the sum.
     int scaleExponent = 0;  // a = 2^scaleExponent · (the scaled a)
     std::frexp(largest, &scaleExponent);
-    const double down = std::ldexp(1.0, -scaleExponent);
-    for (Index i = 0; i < a.size(); ++i)
-        a.data()[i] = static_cast<float>(static_cast<double>(a.data()[i]) * down);
-    const double scaledNormSquared = squaredNorm(a);
+    scaleByPowerOfTwo(a.data(), entries, scaleExponent);
+    const double scaledNormSquared = squaredNorm(a.data(), entries);
+    result.normSquared = std::ldexp(scaledNormSquared, 2 * scaleExponent);
     detail::FactorOptions fo;
     fo.tolerance = options.tolerance;
     fo.maxRank = options.maxRank;
     fo.blockSize = options.blockSize;
     fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
-    static const bool avx2 = detail::avx2FactoringUsable() && simdLimit() != SimdLimit::Scalar;
-    detail::FactorResult fr =
-        avx2 ? detail::factorImageMatrixAvx2(a.data(), static_cast<uint32_t>(n), scaledNormSquared,
-                                             fo)
-             : detail::factorImageMatrix(a.data(), static_cast<uint32_t>(n), scaledNormSquared, fo);
+    // The check frames' weights of this tile's trees (n × 3 per frame): their
+    // exact products A·W come from the factoring's first pass over A.
+    const Index checkColumns = 3 * static_cast<Index>(checkWeights.size());
+    MatrixXf w(n, checkColumns);
+    for (size_t l = 0; l < checkWeights.size(); ++l)
+        for (Index i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c)
+                w(i, 3 * static_cast<Index>(l) + c) =
+                    checkWeights[l][3 * size_t{trees[static_cast<size_t>(i)]} +
+                                    static_cast<size_t>(c)];
+    fo.extraColumns = w.data();
+    fo.extraCount = static_cast<uint32_t>(checkColumns);
+    // The widest build the CPU runs, unless RELUME_SIMD=scalar asks for the
+    // portable one.
+    using Factor =
+        detail::FactorResult (*)(const float*, uint32_t, double, const detail::FactorOptions&);
+    static const Factor factorize = simdLimit() == SimdLimit::Scalar ? detail::factorImageMatrix
+                                    : detail::avx512FactoringUsable()
+                                        ? detail::factorImageMatrixAvx512
+                                    : detail::avx2FactoringUsable() ? detail::factorImageMatrixAvx2
+                                                                    : detail::factorImageMatrix;
+    detail::FactorResult fr = factorize(a.data(), static_cast<uint32_t>(n), scaledNormSquared, fo);
     result.residualSquared = std::ldexp(fr.residualSquared, 2 * scaleExponent);
     result.capped = fr.capped;
     const Index rank = static_cast<Index>(fr.sigma.size());
@@ -156,15 +227,12 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
 
     // The check frames over this tile: exact A·W against U diag(σ) Vᵀ W.
     const cache::TileRect rect = reader.tileRect(tile);
-    MatrixXf w(n, 3);
+    const Eigen::Map<const MatrixXf> exactAll(fr.extraProducts.data(), kRows, checkColumns);
+    const MatrixXf approxAll = u * (sigma.asDiagonal() * (v.transpose() * w));
     for (size_t l = 0; l < checkWeights.size(); ++l) {
-        for (Index i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c)
-                w(i, c) = checkWeights[l][3 * size_t{trees[static_cast<size_t>(i)]} +
-                                          static_cast<size_t>(c)];
         // Both of the scaled tile, scaled back in double.
-        const MatrixXf exact = a * w;
-        const MatrixXf approx = u * (sigma.asDiagonal() * (v.transpose() * w));
+        const auto exact = exactAll.middleCols(3 * static_cast<Index>(l), 3);
+        const auto approx = approxAll.middleCols(3 * static_cast<Index>(l), 3);
         CheckSums& sums = result.checks[l];
         double squaredError = 0, sumExact = 0, sumApprox = 0;
         for (int c = 0; c < 3; ++c)

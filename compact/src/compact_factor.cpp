@@ -1,14 +1,18 @@
 // One tile's factorisation (docs/player.md, "Compact combine"). This file is
-// compiled twice: into relume_compact for any x86-64 (SSE2), and into
-// relume_compact_avx2, a shared library of its own built with AVX2 and FMA
-// (Eigen picks its kernels at compile time), whose symbols are hidden and
-// bound locally so that nothing else ever runs its code on a CPU without them.
+// compiled three times: into relume_compact for any x86-64 (SSE2), and into
+// relume_compact_avx2 and relume_compact_avx512, shared libraries of their
+// own built with AVX2 and FMA, and with AVX-512 (Eigen picks its kernels at
+// compile time), whose symbols are hidden and bound locally so that nothing
+// else ever runs their code on a CPU without them.
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
 
 #include <Eigen/Dense>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include "compact_factor.h"
 #include "relume/cache_format/compact.h"
@@ -28,10 +32,19 @@ using Eigen::Index;
 using Eigen::MatrixXf;
 constexpr Index kRows = cache::kCompactRows;
 
-// Rounds a matrix's entries to binary16, as the writer will store them.
+// Rounds a matrix's entries to binary16, as the writer will store them
+// (cache::halfFromFloat: to nearest, ties to even, as F16C's conversion with
+// _MM_FROUND_TO_NEAREST_INT, which the AVX-512 build uses 8 at a time).
 void roundToHalf(MatrixXf& m) {
-    for (Index i = 0; i < m.size(); ++i)
-        m.data()[i] = cache::floatFromHalf(cache::halfFromFloat(m.data()[i]));
+    Index i = 0;
+#if defined(__AVX512F__)
+    for (; i + 8 <= m.size(); i += 8) {
+        const __m128i h = _mm256_cvtps_ph(_mm256_loadu_ps(m.data() + i),
+                                          _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+        _mm256_storeu_ps(m.data() + i, _mm256_cvtph_ps(h));
+    }
+#endif
+    for (; i < m.size(); ++i) m.data()[i] = cache::floatFromHalf(cache::halfFromFloat(m.data()[i]));
 }
 
 double squaredNorm(const MatrixXf& m) {
@@ -42,15 +55,14 @@ double squaredNorm(const MatrixXf& m) {
 }
 
 // ‖A − U diag(σ) Vᵀ‖_F² = ‖A‖² − 2 Σ_j σ_j u_jᵀ A v_j + Σ_ij σ_i σ_j (UᵀU)_ij (VᵀV)_ij,
-// for the stored (rounded) U and V, which need not be exactly orthonormal.
-template <class A>
-double residualSquared(const A& a, double normSquared, const MatrixXf& u,
-                       const Eigen::VectorXf& sigma, const MatrixXf& v) {
-    const MatrixXf av = a * v;  // 3072 × r
+// for the stored (rounded) U and V, which need not be exactly orthonormal;
+// `av` = A·V, `gu` = UᵀU, `gv` = VᵀV.
+template <class U, class AV, class G>
+double residualSquared(double normSquared, const U& u, const AV& av, const Eigen::VectorXf& sigma,
+                       const G& gu, const G& gv) {
     double cross = 0;
     for (Index j = 0; j < sigma.size(); ++j)
         cross += static_cast<double>(sigma[j]) * static_cast<double>(u.col(j).dot(av.col(j)));
-    const MatrixXf gu = u.transpose() * u, gv = v.transpose() * v;
     double approx = 0;
     for (Index i = 0; i < sigma.size(); ++i)
         for (Index j = 0; j < sigma.size(); ++j)
@@ -98,9 +110,35 @@ RELUME_FACTOR_EXPORT FactorResult RELUME_FACTOR_FUNCTION(const float* columns, u
             if (!oneMoreBlock && normSquared - captured <= 0.25 * tolerance2) break;
             oneMoreBlock = false;
             const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
-            MatrixXf omega(n, block);
-            for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
-            MatrixXf y = a * omega;
+            MatrixXf y = MatrixXf::Zero(kRows, block);
+            if (block >= 2 && k + block <= n / 2) {
+                // A sparse sign sketch while the basis is well below the tree
+                // count: each tree's column added to two of the block's
+                // columns with random signs, 2·3072 adds a tree instead of a
+                // dense Ω's 3072·block multiply-adds. Where the basis nears n
+                // a Gaussian Ω, whose product has full rank almost surely,
+                // lets Q reach all of A's range.
+                for (Index j = 0; j < n; ++j) {
+                    const uint64_t bits = rng();
+                    const Index first = static_cast<Index>(bits % static_cast<uint64_t>(block));
+                    const Index second =
+                        (first + 1 +
+                         static_cast<Index>((bits >> 16) % static_cast<uint64_t>(block - 1))) %
+                        block;
+                    if (bits >> 62 & 1)
+                        y.col(first) += a.col(j);
+                    else
+                        y.col(first) -= a.col(j);
+                    if (bits >> 63)
+                        y.col(second) += a.col(j);
+                    else
+                        y.col(second) -= a.col(j);
+                }
+            } else {
+                MatrixXf omega(n, block);
+                for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
+                y.noalias() = a * omega;
+            }
             if (k > 0) {
                 y -= q * (q.transpose() * y);
                 y -= q * (q.transpose() * y);
@@ -131,17 +169,44 @@ RELUME_FACTOR_EXPORT FactorResult RELUME_FACTOR_FUNCTION(const float* columns, u
                 rank = r;
                 break;
             }
-        const MatrixXf uFull = q * svd.matrixU();
+        // Rounding is entrywise, so the rounded U and V of any rank are the
+        // leading columns of these; A·V̂ grows with the rank, column by column.
+        MatrixXf uRounded = q * svd.matrixU();
+        MatrixXf vRounded = svd.matrixV();
+        roundToHalf(uRounded);
+        roundToHalf(vRounded);
+        const MatrixXf gu = uRounded.transpose() * uRounded;
+        const MatrixXf gv = vRounded.transpose() * vRounded;
+        MatrixXf av(kRows, vRounded.cols());
+        Index measured = 0;  // columns of av computed
         while (true) {
-            u = uFull.leftCols(rank);
-            v = svd.matrixV().leftCols(rank);
+            if (result.extraProducts.empty() && options.extraCount > 0) {
+                // The caller's extra columns ride on the first residual's
+                // product: one pass over A for both.
+                const Index extra = Index{options.extraCount};
+                MatrixXf right(n, rank + extra);
+                right.leftCols(rank) = vRounded.leftCols(rank);
+                right.rightCols(extra) = Eigen::Map<const MatrixXf>(options.extraColumns, n, extra);
+                const MatrixXf product = a * right;
+                av.leftCols(rank) = product.leftCols(rank);
+                result.extraProducts.assign(product.data() + kRows * rank,
+                                            product.data() + product.size());
+                measured = rank;
+            }
+            if (rank > measured) {
+                av.middleCols(measured, rank - measured).noalias() =
+                    a * vRounded.middleCols(measured, rank - measured);
+                measured = rank;
+            }
             sigma = s.head(rank);
-            roundToHalf(u);
-            roundToHalf(v);
-            result.residualSquared = residualSquared(a, normSquared, u, sigma, v);
+            result.residualSquared =
+                residualSquared(normSquared, uRounded.leftCols(rank), av.leftCols(rank), sigma,
+                                gu.topLeftCorner(rank, rank), gv.topLeftCorner(rank, rank));
             if (result.residualSquared <= accept2 || rank >= most) break;
             rank = std::min<Index>(most, rank + std::max<Index>(1, rank / 8));
         }
+        u = uRounded.leftCols(rank);
+        v = vRounded.leftCols(rank);
         if (result.residualSquared <= accept2 || q.cols() >= sketchLimit) break;
         const Index k = q.cols();
         q = Eigen::HouseholderQR<MatrixXf>(q).householderQ() * MatrixXf::Identity(kRows, k);

@@ -2,8 +2,9 @@
 // docs/player.md "Compact combine"): the blocked randomised range finder with
 // its exact error indicator, Eigen's SVD of the small QᵀA, truncation to the
 // smallest rank within the tolerance, U and V rounded to binary16 and the
-// residual measured on the rounded values. Two builds of the same code: the
-// portable one and one compiled for AVX2 + FMA, chosen at run time.
+// residual measured on the rounded values. Three builds of the same code: the
+// portable one, one compiled for AVX2 + FMA and one for AVX-512, the widest
+// the CPU runs chosen at run time.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +17,11 @@ struct FactorOptions {
     uint32_t maxRank = 0;     // 0: no cap
     uint32_t blockSize = 16;
     uint64_t seed = 1;  // the sketch's random numbers
+    // Optional: extraCount columns (n × extraCount, column-major; borrowed
+    // for the call) whose products with A come back in FactorResult::
+    // extraProducts, computed in the same pass over A as the first sketch.
+    const float* extraColumns = nullptr;
+    uint32_t extraCount = 0;
 };
 
 struct FactorResult {
@@ -24,6 +30,7 @@ struct FactorResult {
     std::vector<float> vt;     // r × n, row j contiguous, binary16-exact
     double residualSquared = 0;
     bool capped = false;  // the rank cap stopped it above the tolerance
+    std::vector<float> extraProducts;  // 3072 × extraCount, column-major: A · extraColumns
 };
 
 // `columns`: the 3072 × n matrix A, column-major (column i the i-th tree's
@@ -33,8 +40,15 @@ FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSqua
 // The same compiled for AVX2 + FMA: call only where avx2FactoringUsable().
 FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
                                    const FactorOptions& options);
+// The same compiled for AVX-512 (F, CD, DQ, BW, VL) with AVX2 + FMA: call only
+// where avx512FactoringUsable().
+FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
+                                     const FactorOptions& options);
 // Whether this build has the AVX2 + FMA factoring (relume_compact_avx2) and
 // the CPU runs it (cpu::hasAvx2Fma, relume/core/cpu.h).
 bool avx2FactoringUsable();
+// Whether this build has the AVX-512 factoring (relume_compact_avx512) and
+// the CPU runs it (cpu::hasAvx512Skx and cpu::hasAvx2Fma).
+bool avx512FactoringUsable();
 
 }  // namespace relume::detail

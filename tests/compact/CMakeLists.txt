@@ -7,3 +7,6 @@ target_include_directories(relume_compact_tests PRIVATE ${PROJECT_SOURCE_DIR}/co
 if(TARGET relume_compact_avx2)
   target_link_libraries(relume_compact_tests PRIVATE relume_compact_avx2)
 endif()
+if(TARGET relume_compact_avx512)
+  target_link_libraries(relume_compact_tests PRIVATE relume_compact_avx512)
+endif()

@@ -1,8 +1,10 @@
 // relume-compact's tile factorisation (compact/src/compact_factor.h), white
 // box: a tile where one bright spot dominates (a VPL next to a surface) is
 // where float's loss of orthogonality made the range finder's indicator count
-// energy twice and stop early. Both builds (portable, AVX2 + FMA) must meet
-// the tolerance there, measured here in double.
+// energy twice and stop early. Every build (portable, AVX2 + FMA, AVX-512)
+// must meet the tolerance there, measured here in double, and give the
+// products of the extra columns it carries through its first pass.
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -10,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "compact_factor.h"
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/format.h"
 
 namespace relume::detail {
@@ -63,11 +66,20 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
     const std::vector<float> a = spikyTile(n);
     double norm2 = 0;
     for (float v : a) norm2 += double(v) * double(v);
+    // Two extra columns: uniform weights in [0, 1) (seed 5), as a frame's.
+    constexpr uint32_t kExtra = 2;
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u01;
+    std::vector<float> extra(size_t{n} * kExtra);
+    for (float& w : extra) w = u01(rng);
     FactorOptions o;
     o.tolerance = 0.01;
+    o.extraColumns = extra.data();
+    o.extraCount = kExtra;
     std::vector<FactorResult (*)(const float*, uint32_t, double, const FactorOptions&)> builds = {
         factorImageMatrix};
     if (avx2FactoringUsable()) builds.push_back(factorImageMatrixAvx2);
+    if (avx512FactoringUsable()) builds.push_back(factorImageMatrixAvx512);
     for (size_t b = 0; b < builds.size(); ++b) {
         const FactorResult f = builds[b](a.data(), n, norm2, o);
         EXPECT_FALSE(f.capped) << "build " << b;
@@ -80,6 +92,25 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
         EXPECT_NEAR(f.residualSquared / norm2, residual * residual,
                     1e-2 * o.tolerance * o.tolerance)
             << "build " << b;
+        // U and V as stored: every value a binary16 one.
+        for (const std::vector<float>* values : {&f.u, &f.vt})
+            for (float x : *values)
+                ASSERT_EQ(cache::floatFromHalf(cache::halfFromFloat(x)), x) << "build " << b;
+        // A · extra in float products, to 1e-5 of each column's largest value.
+        ASSERT_EQ(f.extraProducts.size(), size_t{kRows} * kExtra) << "build " << b;
+        for (uint32_t c = 0; c < kExtra; ++c) {
+            std::vector<double> exact(kRows, 0.0);
+            for (uint32_t i = 0; i < n; ++i)
+                for (uint32_t row = 0; row < kRows; ++row)
+                    exact[row] += double(a[size_t{i} * kRows + row]) * double(extra[c * n + i]);
+            double most = 0, worst = 0;
+            for (uint32_t row = 0; row < kRows; ++row) {
+                most = std::max(most, std::abs(exact[row]));
+                worst = std::max(worst,
+                                 std::abs(double(f.extraProducts[c * kRows + row]) - exact[row]));
+            }
+            EXPECT_LE(worst, 1e-5 * most) << "build " << b << " column " << c;
+        }
     }
 }
 

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <Eigen/Dense>
 
@@ -71,55 +72,51 @@ struct TileResult {
     std::vector<CheckSums> checks;
 };
 
-// Σ x², in double, over eight running sums: one sum's chain of additions
-// would wait on every add's latency, and this runs over every decoded value.
-double squaredNorm(const float* x, size_t count) {
+// The largest |x| over a column's 3072 values, as the bits of |x|, which
+// order as unsigned integers do for finite x: eight running maxima, which
+// vectorise.
+uint32_t largestMagnitudeBits(const float* column) {
+    static_assert(kRows % 8 == 0);
+    uint32_t most[8] = {};
+    for (Index i = 0; i < kRows; i += 8)
+        for (Index l = 0; l < 8; ++l) {
+            uint32_t bits;
+            std::memcpy(&bits, column + i + l, sizeof bits);
+            most[l] = std::max(most[l], bits & 0x7FFFFFFFu);
+        }
+    return *std::max_element(most, most + 8);
+}
+
+// x ← x · 2^-exponent for exponent in [-136, 128] (a decoded RGBE value's
+// range), rounded once, as the double product cast to float would be: going
+// down, one product with 2^-exponent (a float down to 2^-149, subnormal or
+// not) is rounded once; going up, the products are exact, two of them where
+// 2^-exponent is beyond float. Returns Σ x², of the scaled x, in double over
+// eight running sums: one sum's chain of additions would wait on every add.
+double scaleByPowerOfTwo(float* x, size_t count, int exponent) {
+    const bool once = exponent >= -126;
+    const float f1 = once ? std::ldexp(1.0f, -exponent) : std::ldexp(1.0f, 100);
+    const float f2 = once ? 1.0f : std::ldexp(1.0f, -exponent - 100);
     double sums[8] = {};
     size_t i = 0;
+    auto scale = [&](size_t j) {
+        x[j] = (x[j] * f1) * f2;
+        return static_cast<double>(x[j]) * static_cast<double>(x[j]);
+    };
     for (; i + 8 <= count; i += 8)
-        for (size_t l = 0; l < 8; ++l)
-            sums[l] += static_cast<double>(x[i + l]) * static_cast<double>(x[i + l]);
-    for (; i < count; ++i) sums[0] += static_cast<double>(x[i]) * static_cast<double>(x[i]);
+        for (size_t l = 0; l < 8; ++l) sums[l] += scale(i + l);
+    for (; i < count; ++i) sums[0] += scale(i);
     return ((sums[0] + sums[1]) + (sums[2] + sums[3])) +
            ((sums[4] + sums[5]) + (sums[6] + sums[7]));
 }
 
-// The largest |x|: the bits of |x| order as unsigned integers do (x finite).
-float largestMagnitude(const float* x, size_t count) {
-    uint32_t most[8] = {};
-    size_t i = 0;
-    auto magnitude = [&](size_t j) {
-        uint32_t bits;
-        std::memcpy(&bits, x + j, sizeof bits);
-        return bits & 0x7FFFFFFFu;
-    };
-    for (; i + 8 <= count; i += 8)
-        for (size_t l = 0; l < 8; ++l) most[l] = std::max(most[l], magnitude(i + l));
-    for (; i < count; ++i) most[0] = std::max(most[0], magnitude(i));
-    const uint32_t bits = *std::max_element(most, most + 8);
-    float v;
-    std::memcpy(&v, &bits, sizeof v);
-    return v;
-}
-
-// x · 2^-exponent for exponent in [-136, 128] (a decoded RGBE value's range):
-// rounded once, as the double product cast to float would be. Going down, one
-// product with 2^-exponent (a float down to 2^-149, subnormal or not) is
-// rounded once; going up, the products are exact, two of them where 2^-exponent
-// is beyond float.
-void scaleByPowerOfTwo(float* x, size_t count, int exponent) {
-    if (exponent >= -126) {
-        const float f = std::ldexp(1.0f, -exponent);
-        for (size_t i = 0; i < count; ++i) x[i] *= f;
-        return;
-    }
-    const float f1 = std::ldexp(1.0f, 100), f2 = std::ldexp(1.0f, -exponent - 100);
-    for (size_t i = 0; i < count; ++i) x[i] = (x[i] * f1) * f2;
-}
-
+// `storage`: the calling thread's buffer for the tile's matrix, reused from
+// tile to tile (a tile of thousands of trees is tens of MB, whose fresh pages
+// the kernel would otherwise fault in and zero for every tile).
 TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
                       const CompactBuildOptions& options,
-                      const std::vector<std::vector<float>>& checkWeights) {
+                      const std::vector<std::vector<float>>& checkWeights,
+                      std::vector<float>& storage) {
     TileResult result;
     std::vector<uint32_t>& trees = result.factors.trees;
     for (const cache::TileRun& run : reader.tile(tile)) {
@@ -127,15 +124,19 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
         result.rgbeBytes += uint64_t{run.chunkCount} * cache::kChunkBytes;
     }
     const Index n = static_cast<Index>(trees.size());
-    MatrixXf a(kRows, n);
+    storage.resize(static_cast<size_t>(kRows * n));
+    Eigen::Map<MatrixXf> a(storage.data(), kRows, n);
+    uint32_t largestBits = 0;  // the largest value's, scanned while its column is in cache
     {
         Index column = 0;
         for (const cache::TileRun& run : reader.tile(tile))
-            for (uint32_t i = 0; i < run.chunkCount; ++i, ++column)
+            for (uint32_t i = 0; i < run.chunkCount; ++i, ++column) {
                 cache::decodeRgbeChunk(run.chunk(i), a.col(column).data());
+                largestBits = std::max(largestBits, largestMagnitudeBits(a.col(column).data()));
+            }
     }
-    const size_t entries = static_cast<size_t>(a.size());
-    const float largest = largestMagnitude(a.data(), entries);
+    float largest;
+    std::memcpy(&largest, &largestBits, sizeof largest);
     result.checks.resize(checkWeights.size());
     if (!(largest > 0)) {  // black for every tree: rank 0, no columns
         trees.clear();
@@ -154,8 +155,8 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     // double's rounding of the sum.
     int scaleExponent = 0;  // a = 2^scaleExponent · (the scaled a)
     std::frexp(largest, &scaleExponent);
-    scaleByPowerOfTwo(a.data(), entries, scaleExponent);
-    const double scaledNormSquared = squaredNorm(a.data(), entries);
+    const double scaledNormSquared =
+        scaleByPowerOfTwo(a.data(), static_cast<size_t>(a.size()), scaleExponent);
     result.normSquared = std::ldexp(scaledNormSquared, 2 * scaleExponent);
     detail::FactorOptions fo;
     fo.tolerance = options.tolerance;
@@ -283,6 +284,7 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
     double normTotal = 0, residualTotal = 0, rankSum = 0;
     uint32_t nonBlack = 0;
     std::atomic<uint32_t> done{0};
+    tbb::enumerable_thread_specific<std::vector<float>> storage;
     // Tiles in batches: factored in parallel, written in order, so memory
     // holds one batch of factors and the bytes do not depend on the threads.
     const uint32_t batch = 32;
@@ -291,7 +293,7 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
         std::vector<TileResult> results(last - first);
         player.runInPool([&] {
             tbb::parallel_for(first, last, [&](uint32_t t) {
-                results[t - first] = factorTile(reader, t, options, checkWeights);
+                results[t - first] = factorTile(reader, t, options, checkWeights, storage.local());
                 const uint32_t d = ++done;
                 if (options.progress) options.progress(d, report.tiles);
             });

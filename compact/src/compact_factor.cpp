@@ -6,6 +6,7 @@
 // else ever runs their code on a CPU without them.
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <random>
 #include <vector>
 
@@ -56,18 +57,19 @@ double squaredNorm(const MatrixXf& m) {
 
 // ‖A − U diag(σ) Vᵀ‖_F² = ‖A‖² − 2 Σ_j σ_j u_jᵀ A v_j + Σ_ij σ_i σ_j (UᵀU)_ij (VᵀV)_ij,
 // for the stored (rounded) U and V, which need not be exactly orthonormal;
-// `av` = A·V, `gu` = UᵀU, `gv` = VᵀV.
+// `av` = A·V (float), `gu` = UᵀU and `gv` = VᵀV (double).
 template <class U, class AV, class G>
 double residualSquared(double normSquared, const U& u, const AV& av, const Eigen::VectorXf& sigma,
                        const G& gu, const G& gv) {
     double cross = 0;
     for (Index j = 0; j < sigma.size(); ++j)
-        cross += static_cast<double>(sigma[j]) * static_cast<double>(u.col(j).dot(av.col(j)));
+        cross += static_cast<double>(sigma[j]) *
+                 u.col(j).template cast<double>().dot(av.col(j).template cast<double>());
     double approx = 0;
     for (Index i = 0; i < sigma.size(); ++i)
         for (Index j = 0; j < sigma.size(); ++j)
-            approx += static_cast<double>(sigma[i]) * static_cast<double>(sigma[j]) *
-                      static_cast<double>(gu(i, j)) * static_cast<double>(gv(i, j));
+            approx +=
+                static_cast<double>(sigma[i]) * static_cast<double>(sigma[j]) * gu(i, j) * gv(i, j);
     return std::max(0.0, normSquared - 2.0 * cross + approx);
 }
 
@@ -102,6 +104,41 @@ RELUME_FACTOR_EXPORT FactorResult RELUME_FACTOR_FUNCTION(const float* columns, u
     // the indicator then counts energy twice: a round whose measured residual
     // is above the tolerance makes Q orthonormal again, recomputes B = QᵀA and
     // grows Q further.
+    // Sparse sign sketches while the basis is well below the tree count:
+    // each tree's column added to two of a block's columns with random signs,
+    // 2·3072 adds a tree instead of a dense Ω's 3072·block multiply-adds, and
+    // the next four blocks' sketches in one pass over A (a tile of thousands
+    // of trees is read from memory once for them, not once a block). Where
+    // the basis nears n, a Gaussian Ω, whose product has full rank almost
+    // surely, lets Q reach all of A's range.
+    std::deque<MatrixXf> sketches;  // A·Ω of the blocks to come
+    auto sketchAhead = [&](Index from) {
+        std::vector<Index> blocks;
+        for (Index k = from; blocks.size() < 4 && k < sketchLimit;) {
+            const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
+            if (!(block >= 2 && k + block <= n / 2)) break;
+            blocks.push_back(block);
+            k += block;
+        }
+        for (Index block : blocks) sketches.push_back(MatrixXf::Zero(kRows, block));
+        for (Index j = 0; j < n; ++j)
+            for (size_t p = 0; p < blocks.size(); ++p) {
+                const uint64_t bits = rng();
+                const auto size = static_cast<uint64_t>(blocks[p]);
+                const Index first = static_cast<Index>(bits % size);
+                const Index second =
+                    (first + 1 + static_cast<Index>((bits >> 16) % (size - 1))) % blocks[p];
+                MatrixXf& y = sketches[p];
+                if (bits >> 62 & 1)
+                    y.col(first) += a.col(j);
+                else
+                    y.col(first) -= a.col(j);
+                if (bits >> 63)
+                    y.col(second) += a.col(j);
+                else
+                    y.col(second) -= a.col(j);
+            }
+    };
     double captured = 0;
     bool oneMoreBlock = true;  // a round adds at least one block
     while (true) {
@@ -110,30 +147,12 @@ RELUME_FACTOR_EXPORT FactorResult RELUME_FACTOR_FUNCTION(const float* columns, u
             if (!oneMoreBlock && normSquared - captured <= 0.25 * tolerance2) break;
             oneMoreBlock = false;
             const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
-            MatrixXf y = MatrixXf::Zero(kRows, block);
-            if (block >= 2 && k + block <= n / 2) {
-                // A sparse sign sketch while the basis is well below the tree
-                // count: each tree's column added to two of the block's
-                // columns with random signs, 2·3072 adds a tree instead of a
-                // dense Ω's 3072·block multiply-adds. Where the basis nears n
-                // a Gaussian Ω, whose product has full rank almost surely,
-                // lets Q reach all of A's range.
-                for (Index j = 0; j < n; ++j) {
-                    const uint64_t bits = rng();
-                    const Index first = static_cast<Index>(bits % static_cast<uint64_t>(block));
-                    const Index second =
-                        (first + 1 +
-                         static_cast<Index>((bits >> 16) % static_cast<uint64_t>(block - 1))) %
-                        block;
-                    if (bits >> 62 & 1)
-                        y.col(first) += a.col(j);
-                    else
-                        y.col(first) -= a.col(j);
-                    if (bits >> 63)
-                        y.col(second) += a.col(j);
-                    else
-                        y.col(second) -= a.col(j);
-                }
+            if (!sketches.empty() && sketches.front().cols() != block) sketches.clear();
+            if (sketches.empty()) sketchAhead(k);
+            MatrixXf y;
+            if (!sketches.empty() && sketches.front().cols() == block) {
+                y = std::move(sketches.front());
+                sketches.pop_front();
             } else {
                 MatrixXf omega(n, block);
                 for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
@@ -175,8 +194,12 @@ RELUME_FACTOR_EXPORT FactorResult RELUME_FACTOR_FUNCTION(const float* columns, u
         MatrixXf vRounded = svd.matrixV();
         roundToHalf(uRounded);
         roundToHalf(vRounded);
-        const MatrixXf gu = uRounded.transpose() * uRounded;
-        const MatrixXf gv = vRounded.transpose() * vRounded;
+        // The Gram matrices in double: their diagonals are 1 to float's
+        // rounding of 3072-term sums, and ‖A − Â‖² is the small difference
+        // of terms of the size of ‖A‖².
+        const Eigen::MatrixXd ud = uRounded.cast<double>(), vd = vRounded.cast<double>();
+        const Eigen::MatrixXd gu = ud.transpose() * ud;
+        const Eigen::MatrixXd gv = vd.transpose() * vd;
         MatrixXf av(kRows, vRounded.cols());
         Index measured = 0;  // columns of av computed
         while (true) {

@@ -501,6 +501,7 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
     const size_t scratchSize = 3 * size_t{c.maxColumns} + 3 * size_t{c.maxRank};
     const cache::SimdPath path =
         options_.forceScalarCombine ? cache::SimdPath::Scalar : cache::bestSimdPath();
+    const bool grown = treeCount() > c.treeCount;
     Stopwatch start;
     pool_->arena.execute([&] {
         tbb::parallel_for(
@@ -532,12 +533,17 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                     }
                     // Trees added since the factors (in memory, or in layers the
                     // player adopted) are not in them: their images as they are.
-                    forEachRun(t,
-                               [&](const uint8_t* run, const uint32_t* runTrees, uint32_t count) {
-                                   if (count > 0 && runTrees[0] >= c.treeCount)
-                                       cache::accumulateRgbeRun(run, runTrees, count,
-                                                                weightsRgb.data(), acc, path);
-                               });
+                    // Without such trees the tile's runs are not walked at all:
+                    // the reader verifies a run's checksum on its first access,
+                    // which on a cache's first compact frame would read every
+                    // image the factors replace (4.2 GB on the 12,800-tree cache).
+                    if (grown)
+                        forEachRun(
+                            t, [&](const uint8_t* run, const uint32_t* runTrees, uint32_t count) {
+                                if (count > 0 && runTrees[0] >= c.treeCount)
+                                    cache::accumulateRgbeRun(run, runTrees, count,
+                                                             weightsRgb.data(), acc, path);
+                            });
                     cache::TileRect rect = reader_->tileRect(t);
                     for (uint32_t yy = 0; yy < rect.height; ++yy)
                         for (uint32_t x = 0; x < rect.width; ++x) {

@@ -19,7 +19,7 @@ struct FactorOptions {
     uint64_t seed = 1;  // the sketch's random numbers
     // Optional: extraCount columns (n × extraCount, column-major; borrowed
     // for the call) whose products with A come back in FactorResult::
-    // extraProducts, computed in the same pass over A as the first sketch.
+    // extraProducts, computed in the same product of A as the residual's A·V.
     const float* extraColumns = nullptr;
     uint32_t extraCount = 0;
 };

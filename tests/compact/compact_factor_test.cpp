@@ -3,7 +3,7 @@
 // where float's loss of orthogonality made the range finder's indicator count
 // energy twice and stop early. Every build (portable, AVX2 + FMA, AVX-512)
 // must meet the tolerance there, measured here in double, and give the
-// products of the extra columns it carries through its first pass.
+// products of the extra columns it carries through its residual's product.
 #include <algorithm>
 #include <cmath>
 #include <random>

@@ -175,15 +175,18 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
                                     static_cast<size_t>(c)];
     fo.extraColumns = w.data();
     fo.extraCount = static_cast<uint32_t>(checkColumns);
-    // The widest build the CPU runs, unless RELUME_SIMD=scalar asks for the
-    // portable one.
+    // The widest build the CPU runs, within RELUME_SIMD's limit (scalar: the
+    // portable one; avx2: at most the AVX2 build).
     using Factor =
         detail::FactorResult (*)(const float*, uint32_t, double, const detail::FactorOptions&);
-    static const Factor factorize = simdLimit() == SimdLimit::Scalar ? detail::factorImageMatrix
-                                    : detail::avx512FactoringUsable()
-                                        ? detail::factorImageMatrixAvx512
-                                    : detail::avx2FactoringUsable() ? detail::factorImageMatrixAvx2
-                                                                    : detail::factorImageMatrix;
+    static const Factor factorize = [] {
+        const SimdLimit limit = simdLimit();
+        if (limit == SimdLimit::Scalar) return &detail::factorImageMatrix;
+        if (limit == SimdLimit::Native && detail::avx512FactoringUsable())
+            return &detail::factorImageMatrixAvx512;
+        if (detail::avx2FactoringUsable()) return &detail::factorImageMatrixAvx2;
+        return &detail::factorImageMatrix;
+    }();
     detail::FactorResult fr = factorize(a.data(), static_cast<uint32_t>(n), scaledNormSquared, fo);
     result.residualSquared = std::ldexp(fr.residualSquared, 2 * scaleExponent);
     result.capped = fr.capped;

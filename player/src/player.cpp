@@ -749,7 +749,10 @@ void CachePlayer::accumulateDirect(const std::vector<PunctualLight>& lights, uin
                                         const glm::vec3 p = load3(s.positionWorld),
                                                         n = load3(s.normalWorld);
                                         const glm::vec3 irradiance = light.irradianceAt(p, n);
-                                        if (maxComponent(irradiance) <= 0.0f) continue;
+                                        // ≥ 0 by construction: skip the black ones.
+                                        if (!(irradiance.x > 0.0f || irradiance.y > 0.0f ||
+                                              irradiance.z > 0.0f))
+                                            continue;
                                         // The sample faces the light: the ray leaves on the n side.
                                         packets.add(tracer.shadowRay(p, n, light.positionWorld),
                                                     pixel,

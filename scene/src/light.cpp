@@ -23,16 +23,6 @@ float PunctualLight::spotAttenuation(float cosTheta) const {
     return t * t;
 }
 
-glm::vec3 PunctualLight::irradianceAt(const glm::vec3& p, const glm::vec3& n) const {
-    glm::vec3 toLight = positionWorld - p;
-    float d2 = glm::dot(toLight, toLight);
-    if (!(d2 > 0.0f)) return glm::vec3(0.0f);
-    float dist = std::sqrt(d2);
-    float cosTheta = glm::dot(n, toLight) / dist;
-    if (!(cosTheta > 0.0f)) return glm::vec3(0.0f);
-    return radiantIntensity(-toLight / dist) * (cosTheta / d2);
-}
-
 glm::vec3 PunctualLight::totalPowerWatts() const {
     return intensityWattsPerSr * static_cast<float>(emissionSolidAngle(*this));
 }

@@ -7,6 +7,8 @@
 // command line takes W/sr directly.
 #pragma once
 
+#include <cmath>
+
 #include <string>
 
 #include <glm/glm.hpp>
@@ -42,7 +44,16 @@ struct PunctualLight {
     // Unoccluded irradiance (W/m², RGB) at point p with unit normal n:
     // I(ω_{z→p}) · max(0, n·ω_{p→z}) / |p − z|². Zero behind n or at z.
     // Visibility is the caller's (it is the ray that costs).
-    glm::vec3 irradianceAt(const glm::vec3& p, const glm::vec3& n) const;
+    // Inline: the direct layer calls it once per sample and light.
+    glm::vec3 irradianceAt(const glm::vec3& p, const glm::vec3& n) const {
+        const glm::vec3 toLight = positionWorld - p;
+        const float d2 = glm::dot(toLight, toLight);
+        if (!(d2 > 0.0f)) return glm::vec3(0.0f);
+        const float dist = std::sqrt(d2);
+        const float cosTheta = glm::dot(n, toLight) / dist;
+        if (!(cosTheta > 0.0f)) return glm::vec3(0.0f);
+        return radiantIntensity(-toLight / dist) * (cosTheta / d2);
+    }
 
     // Total emitted power in W per channel (4π·I for a point light; the
     // integral of the falloff over the cone for a spot).

@@ -61,6 +61,14 @@ relume_require(Eigen3_FOUND libeigen3-dev "Eigen")
 pkg_check_modules(HTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
 relume_require(HTTPLIB_FOUND libcpp-httplib-dev "cpp-httplib")
 
+# relume-view's frame stream: WebSocket through Boost.Beast (header-only, with
+# Boost.Asio and the header-only Boost.System), moving frames as JPEG through
+# libjpeg-turbo's TurboJPEG API.
+find_package(Boost 1.74 QUIET CONFIG COMPONENTS headers)
+relume_require(Boost_FOUND libboost-dev "Boost (Beast, Asio)")
+pkg_check_modules(TURBOJPEG QUIET IMPORTED_TARGET libturbojpeg)
+relume_require(TURBOJPEG_FOUND libturbojpeg0-dev "libjpeg-turbo (TurboJPEG)")
+
 # OpenVDB ships only a find module, outside CMake's default path, and that
 # module needs Boost iostreams headers that libopenvdb-dev does not pull in.
 if(EXISTS /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)

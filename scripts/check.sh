@@ -49,7 +49,7 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 # processes and the sockets around traced work (commits, locks and kills, the
 # cache writer's temporaries, relume-view's connection front and page), whose
 # outcome does not depend on the ISA (about 65 s of each pass's test time).
-around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|cli\.player\.online_kill$|browser\.view$|ViewHostile\.|WriterSafety\.'
+around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|cli\.player\.online_kill$|browser\.(view|stream)$|ViewHostile\.|WriterSafety\.'
 isa_excludes="^(cli\\.bad_scene\\.|cli\\.slurm_bake\$|$around_cases)"
 if [ "$avx2_pass" = 1 ]; then
   stamp "release tests, Embree forced to avx2, and the flag sweeps"
@@ -88,7 +88,7 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
 # growth by ViewGrowth.*; about 120 s of test time); and the shards' bake and
 # merge script (39 s: the merge runs here in RoundTrip.*Merge*; the shards' own
 # bake only in the Release passes).
-asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.shards_merge_to_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.view$'
+asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.shards_merge_to_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.(view|stream)$'
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan -LE relume_cache_format_tests --output-on-failure -j "$jobs" \
     -E "^(Transport\\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\\.ReuseOffTheKeysIsUnbiased\$|$asan_around)"
@@ -103,7 +103,7 @@ stamp "thread sanitizer tests"
 # TBB, Embree, cpp-httplib and OpenImageIO are uninstrumented Debian libraries:
 # tests/view/tsan.supp says what is suppressed and why.
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$PWD/tests/view/tsan.supp" \
-  ctest --test-dir build-tsan -R '^(View(Test|Hostile|Growth|Concurrency)|GrowthTest)\.' --output-on-failure -j "$jobs"
+  ctest --test-dir build-tsan -R '^(View(Test|Hostile|Growth|Concurrency|Stream)|GrowthTest)\.' --output-on-failure -j "$jobs"
 
 if [ -x scripts/fuzz.sh ]; then
   stamp "fuzzing"

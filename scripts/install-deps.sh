@@ -24,6 +24,8 @@ packages=(
   libfmt-dev           # fmt: text formatting
   libeigen3-dev        # Eigen: linear algebra (compact playback representation)
   libcpp-httplib-dev   # cpp-httplib: relume-view's HTTP server
+  libboost-dev         # Boost.Beast (header-only): relume-view's WebSocket frame stream
+  libturbojpeg0-dev    # libjpeg-turbo: relume-view's moving frames as JPEG
   jq                   # JSON edits in tools/hostile/hostile-run.sh
   curl                 # relume-view from the shell (cli.view.grow_kill, hostile-run.sh)
   clang libclang-rt-14-dev  # libFuzzer and sanitizers

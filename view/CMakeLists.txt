@@ -1,14 +1,16 @@
 # relume::view — relume-view's HTTP server over one CachePlayer, its
 # connection front and its page. cpp-httplib is used here alone.
 add_library(relume_view
+  src/frame_stream.cpp
   src/http_front.cpp
   src/view_main.cpp
   src/view_server.cpp
+  src/view_stream.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/view_assets.cpp)
 add_library(relume::view ALIAS relume_view)
 target_include_directories(relume_view PUBLIC include)
 target_link_libraries(relume_view PUBLIC relume::player relume::live
-  PRIVATE TBB::tbb fmt::fmt PkgConfig::HTTPLIB)
+  PRIVATE TBB::tbb fmt::fmt PkgConfig::HTTPLIB Boost::headers PkgConfig::TURBOJPEG)
 target_include_directories(relume_view PRIVATE src)
 relume_set_warnings(relume_view)
 

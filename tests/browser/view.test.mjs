@@ -8,72 +8,29 @@
 // error. Usage:
 //   node view.test.mjs BIN_DIR CACHE WORK_DIR
 // Exits 0 when every check holds, 1 with one line per failed check otherwise.
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import puppeteer from 'puppeteer-core';
+import { check, launchBrowser, openPage, results, sleep, startServer, until } from './harness.mjs';
 
 const [binDir, cache, work] = process.argv.slice(2);
 if (!binDir || !cache || !work) {
   console.error('usage: node view.test.mjs BIN_DIR CACHE WORK_DIR');
   process.exit(2);
 }
-const chromium = process.env.RELUME_CHROMIUM || '/usr/bin/chromium';
-if (!fs.existsSync(chromium)) {
-  console.error(`view.test: ${chromium} not found (scripts/install-deps.sh installs Debian's chromium)`);
-  process.exit(1);
-}
 fs.rmSync(work, { recursive: true, force: true });
 const exportDir = path.join(work, 'exports'), downloads = path.join(work, 'downloads');
 fs.mkdirSync(exportDir, { recursive: true });
 fs.mkdirSync(downloads, { recursive: true });
 
-let failures = 0;
-function check(ok, what) {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures++;
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-async function until(f, what, ms = 20000) {
-  const end = Date.now() + ms;
-  for (;;) {
-    let v;
-    try { v = await f(); } catch (e) { v = false; }
-    if (v) return v;
-    if (Date.now() > end) { check(false, `timed out waiting for ${what}`); return v; }
-    await sleep(50);
-  }
-}
-
-// A server on a free port; its first stdout line is the URL.
-async function startServer(args) {
-  const proc = spawn(path.join(binDir, 'relume-view'), [...args, '--port', '0', '--quiet'],
-                     { stdio: ['ignore', 'pipe', 'inherit'] });
-  const address = await new Promise((resolve, reject) => {
-    let out = '';
-    proc.stdout.on('data', (d) => { out += d; const l = out.split('\n'); if (l.length > 1) resolve(l[0].trim()); });
-    proc.on('exit', (code) => reject(new Error(`relume-view exited with ${code}`)));
-    setTimeout(() => reject(new Error('relume-view printed no URL in 30 s')), 30000);
-  });
-  return [proc, address];
-}
-const [server, url] = await startServer([cache, '--export-dir', exportDir]);
+const [server, url] = await startServer(binDir, [cache, '--export-dir', exportDir]);
 let grower = null;
 check(/^http:\/\/127\.0\.0\.1:\d+\/$/.test(url), `relume-view prints its URL (${url})`);
 
-const browser = await puppeteer.launch({
-  executablePath: chromium,
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
-});
+const browser = await launchBrowser('view.test');
 let exitCode = 1;
 try {
-  const page = await browser.newPage();
-  await page.setViewport({ width: 1280, height: 1000 });
-  const pageErrors = [];
-  page.on('pageerror', (e) => pageErrors.push(e.message));
-  page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
-  const cdp = await page.createCDPSession();
+  const { page, pageErrors, cdp } = await openPage(browser, 1000);
   await cdp.send('Browser.setDownloadBehavior', { behavior: 'allow', downloadPath: downloads });
   await page.goto(url);
 
@@ -85,8 +42,12 @@ try {
     for (let i = 0; i < d.length; i += 4) s += d[i] + d[i + 1] + d[i + 2];
     return s;
   });
-  const frameCount = () => page.evaluate(() => token);
-  const idle = () => page.evaluate(() => inflight === null && !dirty);
+  // Frames come through the frame stream once its socket is open, else
+  // through POST /api/frame and /api/passes (view.js): count and wait for both.
+  const frameCount = () => page.evaluate(() => token + stream.counts.frames);
+  const idle = () => page.evaluate(() => inflight === null && !dirty &&
+    (!streamUsable() || (stream.sent.length === 0 && !stream.drawing && stream.next === null &&
+                         stream.last !== null && stream.last.final && stream.last.seq === stream.seq)));
   await until(async () => (await page.$eval('#status', (e) => e.textContent)) === 'ready', 'the first frame');
   const info = await page.evaluate(() => state.info);
   check(info.width > 0 && info.keys.length > 0, `info: ${info.width}×${info.height}, ${info.keys.length} keys, ${info.trees} trees`);
@@ -97,7 +58,7 @@ try {
   check(first > 0, 'the first frame is drawn (not black)');
   check(/ms/.test(await page.$eval('#frameMs', (e) => e.textContent)), 'the frame time is shown');
   check(/coverage \d/.test(await page.$eval('#coverage', (e) => e.textContent)), 'the coverage is shown');
-  await until(async () => /exact/.test(await page.$eval('#passInfo', (e) => e.textContent)), 'the exact pass');
+  await until(async () => /exact|final/.test(await page.$eval('#passInfo', (e) => e.textContent)), 'the exact pass');
 
   // Drag the light's handle: the light moves, a new frame comes.
   let box = await (await page.$('#overlay')).boundingBox();
@@ -257,7 +218,7 @@ try {
     const growCache = path.join(work, 'grow-cache');
     fs.cpSync(cache, growCache, { recursive: true });
     let growUrl;
-    [grower, growUrl] = await startServer([growCache, '--grow', '--grow-threads', '1', '--window', '8', '--converge-trees', '96']);
+    [grower, growUrl] = await startServer(binDir, [growCache, '--grow', '--grow-threads', '1', '--window', '8', '--converge-trees', '96']);
     const p2 = await browser.newPage();
     await p2.setViewport({ width: 1280, height: 1000 });
     p2.on('pageerror', (e) => pageErrors.push(e.message));
@@ -295,7 +256,7 @@ try {
     await p2.close();
   }
   check(pageErrors.length === 0, `no errors in the page${pageErrors.length ? ': ' + pageErrors.join(' | ') : ''}`);
-  exitCode = failures ? 1 : 0;
+  exitCode = results.failures ? 1 : 0;
 } catch (e) {
   console.log(`FAIL ${e.stack || e}`);
 } finally {
@@ -303,5 +264,5 @@ try {
   server.kill('SIGTERM');
   if (grower) grower.kill('SIGTERM');
 }
-console.log(failures || exitCode ? `view.test: ${failures} check(s) failed` : 'view.test: all checks passed');
+console.log(results.failures || exitCode ? `view.test: ${results.failures} check(s) failed` : 'view.test: all checks passed');
 process.exit(exitCode);

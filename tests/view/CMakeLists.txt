@@ -1,7 +1,7 @@
 relume_add_test_binary(relume_view_tests
-  SOURCES view_hostile_test.cpp view_test.cpp
+  SOURCES view_hostile_test.cpp view_stream_test.cpp view_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::view relume::player relume::scene
-    relume::cache_format fmt::fmt PkgConfig::HTTPLIB PkgConfig::OIIO TBB::tbb)
+    relume::cache_format fmt::fmt PkgConfig::HTTPLIB PkgConfig::OIIO TBB::tbb Boost::headers)
 
 # The cache the player's command-line tests build (tests/player).
 set(work ${RELUME_CLI_WORK})
@@ -19,6 +19,14 @@ if(RELUME_NODE)
       $<TARGET_FILE_DIR:relume-view> ${work}/cache ${work}/browser)
   set_tests_properties(browser.view PROPERTIES DEPENDS cli.player.build_cache LABELS browser
     TIMEOUT 300)
+  # The frame stream as a user sees it, on the README's cache (built here from
+  # the bundled scene): a CDP drag at 60 moves/s; frames arrive, JPEG while
+  # moving, PNG when still, the final pass shown; latency and frames/s printed.
+  add_test(NAME browser.stream
+    COMMAND ${RELUME_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/stream.test.mjs
+      $<TARGET_FILE_DIR:relume-view> ${work}/readme-cache ${work}/stream
+      --build ${RELUME_DEFAULT_SCENE} --rate 60 --seconds 2)
+  set_tests_properties(browser.stream PROPERTIES LABELS browser TIMEOUT 300)
 else()
   message(WARNING "relume: node not found; the browser test of relume-view is left out "
     "(scripts/install-deps.sh installs it)")
@@ -32,6 +40,17 @@ add_test(NAME cli.view.load
   COMMAND $<TARGET_FILE:relume-bench-view> ${work}/cache --clients 8 --seconds 3 --max-requests 400 --threads 2)
 set_tests_properties(cli.view.load PROPERTIES DEPENDS cli.player.build_cache LABELS cli
   PASS_REGULAR_EXPRESSION "\\| 8 \\| [0-9]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| 0 \\|")
+# The frame stream without a browser: 60 states/s for 1 s on one socket, every
+# state's frame received, the last one's final pass (figures printed, not checked).
+add_test(NAME cli.view.stream_load
+  COMMAND $<TARGET_FILE:relume-bench-view> ${work}/cache --stream --seconds 1 --rate 60 --threads 2)
+set_tests_properties(cli.view.stream_load PROPERTIES DEPENDS cli.player.build_cache LABELS cli
+  PASS_REGULAR_EXPRESSION "\\| 60 \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\+ [0-9.]+ \\| [0-9]+ \\| [0-9.]+ \\| [0-9.]+ \\|")
+add_test(NAME cli.view.bench_rate_without_stream
+  COMMAND ${expect} "--rate: only applies with --stream" $<TARGET_FILE:relume-bench-view>
+    ${work}/cache --rate 30)
+set_tests_properties(cli.view.bench_rate_without_stream PROPERTIES LABELS cli
+  DEPENDS cli.player.build_cache)
 function(relume_view_error name pattern)
   add_test(NAME cli.view.${name} COMMAND ${expect} "${pattern}" ${view} ${ARGN})
   set_tests_properties(cli.view.${name} PROPERTIES LABELS cli DEPENDS cli.player.build_cache)

@@ -1,6 +1,6 @@
 # The load test of relume-view's API (a CI test runs it, bounded: not a
 # benchmark-only program, so it builds with the sanitizers too).
-add_executable(relume-bench-view bench_view_main.cpp)
+add_executable(relume-bench-view bench_view_main.cpp stream_bench.cpp)
 target_link_libraries(relume-bench-view PRIVATE relume::view relume::player relume::cache_format fmt::fmt
-  PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+  PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Boost::headers)
 relume_set_warnings(relume-bench-view)

@@ -4,7 +4,10 @@
 // in the keys' box, until --seconds have passed or --max-requests have been
 // made, and prints requests/s, latency percentiles and errors, next to the
 // rate of the same frames rendered directly (no HTTP, no PNG): the machine's
-// own limit for this cache. Exits 1 when any request failed.
+// own limit for this cache. With --stream, the frame stream instead
+// (stream_bench.h): states at --rate per second on one WebSocket, latency to
+// the frame received and frames received per second. Exits 1 when any
+// request failed.
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
@@ -22,6 +25,7 @@
 #include "relume/core/image.h"
 #include "relume/core/stopwatch.h"
 #include "relume/view/view.h"
+#include "stream_bench.h"
 
 using namespace relume;
 
@@ -54,7 +58,13 @@ int main(int argc, char** argv) {
         args.value("--threads", "T", "the server's render threads (default: all cores)");
         args.value("--seed", "N", "seeds the lights (default 1)");
         args.flag("--exact", "the server plays without the compact part");
+        args.flag("--stream",
+                  "measure the frame stream (GET /api/stream, one WebSocket) instead of POSTs");
+        args.value("--rate", "HZ", "with --stream: light states sent per second (default 60)");
         if (!args.parse(argc, argv)) return 0;
+        if (args.has("--rate") && !args.has("--stream"))
+            throw UsageError("--rate", "only applies with --stream");
+        const double streamRate = args.number("--rate", 60.0, 1.0, 1000.0);
         const int clients = static_cast<int>(args.integer("--clients", 8, 1, 256));
         const double seconds = args.number("--seconds", 30.0, 0.1, 3600.0);
         const long maxRequests = args.integer("--max-requests", 100000, 1, 100000000);
@@ -81,6 +91,33 @@ int main(int argc, char** argv) {
             }
             return nlohmann::json{{"lights", {{{"pos", pos}, {"intensity", 1.0}}}}}.dump();
         };
+
+        auto heading = [&](const char* what) {
+            const std::shared_ptr<CachePlayer> p = server.player();
+            std::printf("## relume-view %s: %s (%d×%d, %zu trees%s)\n\n", what,
+                        args.positionals()[0].c_str(), p->width(), p->height(),
+                        p->reader().trees().size(), p->playsCompact() ? ", compact" : "");
+        };
+        if (args.has("--stream")) {
+            const StreamBenchResult r = runStreamBench({port, streamRate, seconds, lo, hi});
+            server.stop();
+            serving.join();
+            heading("frame stream");
+            std::printf(
+                "| states | states/s | frames/s received | p50 ms | p95 ms | max ms | server: "
+                "frame ms + JPEG ms | passes after | final after last state, ms | JPEG KiB |\n");
+            std::printf("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+            std::printf(
+                "| %llu | %.1f | %.1f | %.2f | %.2f | %.2f | %.2f + %.2f | %llu | %.1f | %.1f |\n",
+                static_cast<unsigned long long>(r.states), r.sentPerSecond, r.framesPerSecond,
+                r.latencyP50, r.latencyP95, r.latencyMax, r.renderMsP50, r.encodeMsP50,
+                static_cast<unsigned long long>(r.passesAfter), r.finalMs,
+                r.jpegFrames
+                    ? static_cast<double>(r.jpegBytes) / 1024.0 / static_cast<double>(r.jpegFrames)
+                    : 0.0);
+            if (!r.error.empty()) std::fprintf(stderr, "relume-bench-view: %s\n", r.error.c_str());
+            return r.error.empty() && r.finalMs >= 0 ? 0 : 1;
+        }
 
         // The limit: the same kind of frames rendered directly, one after another.
         double directMs = 0, renderMs = 0, pngMs = 0;
@@ -143,10 +180,7 @@ int main(int argc, char** argv) {
             failed += !s.ok;
         }
         const double rate = static_cast<double>(samples.size()) / wall;
-        std::printf("## relume-view load test: %s (%d×%d, %zu trees%s)\n\n",
-                    args.positionals()[0].c_str(), server.player()->width(),
-                    server.player()->height(), server.player()->reader().trees().size(),
-                    server.player()->playsCompact() ? ", compact" : "");
+        heading("load test");
         std::printf(
             "| clients | requests | seconds | requests/s | p50 ms | p99 ms | max ms | errors "
             "| direct: frame ms + PNG ms | requests/s × direct ms |\n");

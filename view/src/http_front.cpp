@@ -137,6 +137,7 @@ struct Connection {
     size_t headerEnd = 0;            // 0: not found yet
     size_t contentLength = 0;
     bool closeAfter = false;  // the request said "Connection: close"
+    bool upgrade = false;     // "Upgrade: websocket" on the upgrade path (setUpgradeHandler)
     size_t served = 0;
 };
 
@@ -178,6 +179,8 @@ const char* reason(int status) {
     switch (status) {
         case 400:
             return "Bad Request";
+        case 403:
+            return "Forbidden";
         case 408:
             return "Request Timeout";
         case 413:
@@ -224,6 +227,8 @@ struct GuardedHttpServer::Front {
     std::deque<Connection*> ready;
     bool stopping = false;
     FrontCounters counters;
+    std::string upgradePath;
+    UpgradeHandler upgradeHandler;
     std::thread poller;
     std::vector<std::thread> workers;
 
@@ -329,7 +334,7 @@ struct GuardedHttpServer::Front {
                 v.message = "malformed request line (expected METHOD TARGET HTTP/1.x)";
                 return v;
             }
-            bool haveLength = false, expectContinue = false;
+            bool haveLength = false, expectContinue = false, websocket = false;
             // HTTP/1.0: one request per connection (its keep-alive is not offered).
             c.closeAfter = c.in.compare(requestLineEnd - 8, 8, "HTTP/1.0") == 0;
             size_t lineStart = requestLineEnd + 2;
@@ -358,6 +363,10 @@ struct GuardedHttpServer::Front {
                     std::string lowered = value;
                     std::transform(lowered.begin(), lowered.end(), lowered.begin(), lower);
                     c.closeAfter = c.closeAfter || lowered.find("close") != std::string::npos;
+                } else if (name == "upgrade") {
+                    std::string lowered = value;
+                    std::transform(lowered.begin(), lowered.end(), lowered.begin(), lower);
+                    websocket = lowered == "websocket";
                 } else if (name == "transfer-encoding") {
                     // relume's API takes small JSON bodies: a length up front.
                     v.kind = Verdict::Kind::Refuse;
@@ -375,6 +384,8 @@ struct GuardedHttpServer::Front {
                 }
                 lineStart = lineEnd + 2;
             }
+            c.upgrade = websocket && upgradeHandler && c.contentLength == 0 &&
+                        isUpgradeTarget(c.in.substr(0, requestLineEnd));
             if (c.contentLength > limits.maxBodyBytes) {
                 v.kind = Verdict::Kind::Refuse;
                 v.status = 413;
@@ -394,7 +405,9 @@ struct GuardedHttpServer::Front {
 
     // Under `mutex`: acts on a verdict; true when the connection went to a worker.
     void act(Connection& c, const Verdict& v) {
-        if (v.kind == Verdict::Kind::Ready) {
+        if (v.kind == Verdict::Kind::Ready && c.upgrade) {
+            handOver(c);
+        } else if (v.kind == Verdict::Kind::Ready) {
             c.phase = Connection::Phase::Busy;
             ::epoll_ctl(epoll, EPOLL_CTL_DEL, c.fd, nullptr);
             ready.push_back(&c);
@@ -405,6 +418,38 @@ struct GuardedHttpServer::Front {
             ++counters.closedOversize;
             close(c);
         }
+    }
+
+    // "GET <upgradePath>[?query] HTTP/1.1".
+    bool isUpgradeTarget(const std::string& requestLine) const {
+        const std::string prefix = "GET " + upgradePath;
+        if (requestLine.compare(0, prefix.size(), prefix) != 0) return false;
+        const char next = requestLine.size() > prefix.size() ? requestLine[prefix.size()] : '\0';
+        return next == ' ' || next == '?';
+    }
+
+    // Under `mutex`: the socket and its request go to the upgrade handler
+    // (which owns the descriptor from then on), or are refused and closed.
+    void handOver(Connection& c) {
+        const int fd = c.fd;
+        const std::string request = c.in.substr(0, c.headerEnd);
+        ::epoll_ctl(epoll, EPOLL_CTL_DEL, fd, nullptr);
+        connections.erase(fd);  // destroys c; the descriptor stays open
+        counters.open = connections.size();
+        std::string message;
+        int status = 500;
+        try {
+            status = upgradeHandler(fd, request, message);
+        } catch (const std::exception& e) {
+            message = e.what();
+        }
+        if (status == 0) {
+            ++counters.upgraded;
+            return;
+        }
+        sendAndForget(fd, status, message);
+        ::close(fd);
+        ++counters.closedOversize;
     }
 
     void pollLoop() {
@@ -605,6 +650,12 @@ bool GuardedHttpServer::serve() {
 void GuardedHttpServer::widenBacklog() {
     // listen() again on a listening socket sets its backlog (Linux).
     if (svr_sock_ != INVALID_SOCKET) ::listen(svr_sock_, SOMAXCONN);
+}
+
+void GuardedHttpServer::setUpgradeHandler(std::string path, UpgradeHandler handler) {
+    std::lock_guard<std::mutex> lock(front_->mutex);
+    front_->upgradePath = std::move(path);
+    front_->upgradeHandler = std::move(handler);
 }
 
 FrontCounters GuardedHttpServer::counters() const {

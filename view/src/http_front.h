@@ -18,7 +18,9 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <string>
 
 #include <httplib.h>
 
@@ -45,6 +47,7 @@ struct FrontCounters {
     uint64_t closedOversize = 0;   // 413 / 431
     uint64_t evicted = 0;          // closed to stay within maxConnections
     uint64_t handlerFailures = 0;  // an exception escaped httplib's processing (500)
+    uint64_t upgraded = 0;         // handed to the upgrade handler (WebSocket)
     size_t open = 0;               // connections open now
 };
 
@@ -64,6 +67,17 @@ class GuardedHttpServer : public httplib::Server {
     bool serve();
     // Thread-safe.
     FrontCounters counters() const;
+
+    // A GET of `path` (exactly, or with a query) carrying "Upgrade: websocket"
+    // and no body: once its headers have arrived under the front's deadlines
+    // and size caps, the socket (non-blocking) and the request's bytes go to
+    // `handler` on the front's poller thread, and the front no longer owns
+    // the descriptor. The handler returns 0 when it took the socket, else the
+    // HTTP status (4xx/5xx) and, in `message`, the one-line reason the front
+    // answers with before it closes the socket. Set before serve().
+    using UpgradeHandler =
+        std::function<int(int fd, const std::string& request, std::string& message)>;
+    void setUpgradeHandler(std::string path, UpgradeHandler handler);
 
   private:
     // Called by httplib's accept loop (through an inline task queue) for

@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 #include <httplib.h>
 
+#include "frame_stream.h"
 #include "http_front.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
@@ -185,6 +186,7 @@ struct ViewServer::Http {
     std::mutex sessionMutex;
     std::map<std::string, uint64_t> latestOfSession;
     std::atomic<uint64_t> exports{0};
+    std::unique_ptr<FrameStreamHub> stream;  // GET /api/stream's sockets (from bind())
     bool bound = false;
     std::atomic<bool> stopping{false};
     std::atomic<bool> serving{false};
@@ -287,6 +289,7 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
 
 ViewServer::~ViewServer() {
     stop();
+    if (http_->stream) http_->stream->stop();  // its render threads use the player
     {
         std::lock_guard<std::mutex> lock(growth_->mutex);
         growth_->stopping = true;
@@ -529,6 +532,7 @@ json ViewServer::info() const {
         {"compact", compactStateName(p.compactState())},
         {"playsCompact", p.playsCompact()},
         {"export", !options_.exportDir.empty()},
+        {"stream", {{"path", "api/stream"}, {"maxSessions", options_.maxStreams}}},
         {"grow",
          {{"enabled", g.enabled},
           {"running", g.running},
@@ -639,15 +643,20 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
     return r;
 }
 
-ViewServer::Rendered ViewServer::render(const FrameRequest& request,
-                                        const std::atomic<bool>* cancel,
-                                        const std::function<bool(const Rendered&)>& onPass) {
+std::unique_lock<std::mutex> ViewServer::lockFrame() {
     // Through the gate: a growth's add waiting there goes before this frame
     // (std::mutex alone is not fair, and a steady stream of frames would keep
     // the add out for good).
     std::unique_lock<std::mutex> gate(http_->renderGate);
-    std::lock_guard<std::mutex> lock(http_->renderMutex);
+    std::unique_lock<std::mutex> lock(http_->renderMutex);
     gate.unlock();
+    return lock;
+}
+
+ViewServer::Rendered ViewServer::render(const FrameRequest& request,
+                                        const std::atomic<bool>* cancel,
+                                        const std::function<bool(const Rendered&)>& onPass) {
+    const std::unique_lock<std::mutex> lock = lockFrame();
     const std::shared_ptr<CachePlayer> current = player();  // this frame's cache
     const Stopwatch frameTime;
     Rendered out;
@@ -783,7 +792,8 @@ int ViewServer::bind() {
     // The API. Methods other than the route's get 405.
     const std::map<std::string, std::string> routes = {
         {"/api/info", "GET"},  {"/api/frame", "POST"}, {"/api/passes", "POST"},
-        {"/api/pick", "POST"}, {"/api/grow", "POST"},  {"/api/export", "POST"}};
+        {"/api/pick", "POST"}, {"/api/grow", "POST"},  {"/api/export", "POST"},
+        {"/api/stream", "GET"}};
     for (const auto& [path, method] : routes) {
         auto wrong = [method = method](const httplib::Request& req, httplib::Response& res) {
             res.set_header("Allow", method);
@@ -796,6 +806,29 @@ int ViewServer::bind() {
         s.Delete(path, wrong);
         s.Patch(path, wrong);
     }
+
+    // The frame stream: a GET with "Upgrade: websocket" never reaches httplib
+    // (the front hands its socket to the hub); a plain GET learns why.
+    StreamLimits streamLimits;
+    streamLimits.maxSessions = std::max<size_t>(1, options_.maxStreams);
+    streamLimits.maxMessageBytes = std::min<size_t>(options_.maxBodyBytes, 64 * 1024);
+    streamLimits.handshakeSeconds = options_.headerSeconds;
+    streamLimits.stillSeconds = options_.streamStillSeconds;
+    StreamHandlers handlers;
+    handlers.parse = [this](const std::string& text) { return parseStreamState(text); };
+    handlers.render = [this](const StreamState& state, uint64_t frameNumber, bool refine,
+                             const std::function<bool(StreamPass &&)>& emit) {
+        renderStreamPasses(state, frameNumber, refine, emit);
+    };
+    h.stream = std::make_unique<FrameStreamHub>(streamLimits, std::move(handlers));
+    s.setUpgradeHandler("/api/stream", [hub = h.stream.get()](int fd, const std::string& request,
+                                                              std::string& message) {
+        return hub->adopt(fd, request, message);
+    });
+    s.Get("/api/stream", [](const httplib::Request&, httplib::Response& res) {
+        res.set_header("Upgrade", "websocket");
+        sendError(res, 426, "GET /api/stream: a WebSocket upgrade is expected (docs/view.md)");
+    });
 
     s.Get("/api/info",
           [this](const httplib::Request&, httplib::Response& res) { sendJson(res, 200, info()); });
@@ -1028,6 +1061,7 @@ void ViewServer::serve() {
     if (!http_->bound) throw std::logic_error("ViewServer::serve before bind");
     http_->serving = true;
     if (!http_->stopping) http_->server.serve();
+    if (http_->stream) http_->stream->stop();
     http_->serving = false;
 }
 

@@ -1,5 +1,8 @@
-// relume-view's page: lights edited here, frames rendered by the server
-// (POST /api/frame, or /api/passes for every progressive pass), docs/view.md.
+// relume-view's page: lights edited here, frames rendered by the server:
+// through the frame stream (GET /api/stream, a WebSocket: every light change
+// sent as it happens, every pass of the newest state's frame pushed back), or
+// POST /api/frame and /api/passes where the stream is not used (the live
+// modes, comparisons, no WebSocket); docs/view.md.
 'use strict';
 
 const $ = (id) => document.getElementById(id);
@@ -119,6 +122,12 @@ function requestFrame() {
 
 function pump() {
   if (!dirty || !state.info) return;
+  if (streamUsable()) {
+    dirty = false;
+    sendState(state.changedAt);
+    state.changedAt = null;
+    return;
+  }
   if (inflight) {
     // Passes in flight show an old light: stop them. A single frame is short: let it land.
     if (inflight.passes) inflight.controller.abort(); else return;
@@ -161,6 +170,117 @@ function noteShown(changedAt) {
   if (state.shown.length > 2000) state.shown.shift();
   const recent = state.shown.slice(-30).map((s) => s.latency).sort((a, b) => a - b);
   $('latency').textContent = `light to screen ${recent[recent.length >> 1].toFixed(0)} ms`;
+}
+
+// ---- the frame stream: one WebSocket per page (docs/view.md, "The frame stream")
+const stream = {
+  socket: null,
+  open: false,
+  seq: 0,
+  sent: [],            // [seq, changedAt] of states not yet on screen, oldest first
+  shownSeq: 0,         // the newest state whose frame is on screen
+  drawing: false,      // a frame is being decoded and painted
+  next: null,          // the newest frame received meanwhile ({meta, blob}); older ones are dropped
+  counts: { frames: 0, jpeg: 0, png: 0, finals: 0, dropped: 0 },
+  last: null,          // the last frame's meta
+  // Every frame painted: {at (performance.now(), ms), seq, pass, kind, format,
+  // final}; the last 2000. Tests read it (tests/browser).
+  paints: [],
+  closed: null,        // why the stream closed ({code, reason}), null while open
+};
+
+function streamUsable() {
+  return stream.open && state.mode === 'view' && $('compare').value === 'off';
+}
+
+function openStream() {
+  if (!window.WebSocket || !state.info.stream) return;
+  const url = new URL(state.info.stream.path, location.href);
+  url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
+  const socket = new WebSocket(url);
+  socket.binaryType = 'arraybuffer';
+  socket.onopen = () => { stream.socket = socket; stream.open = true; stream.closed = null; requestFrame(); };
+  socket.onmessage = (e) => { if (e.data instanceof ArrayBuffer) receiveFrame(e.data); };
+  socket.onclose = (e) => {
+    const wasOpen = stream.open;
+    stream.open = false;
+    stream.socket = null;
+    stream.closed = { code: e.code, reason: e.reason };
+    // Frames go through the HTTP API meanwhile; the stream is tried again.
+    if (wasOpen) showError(`frame stream closed (${e.code}${e.reason ? ': ' + e.reason : ''}); using HTTP`);
+    setTimeout(openStream, 2000);
+  };
+}
+
+// The lights as they are now; `still`: not mid-drag (the server refines at once).
+function sendState(changedAt) {
+  const seq = ++stream.seq;
+  stream.sent.push([seq, changedAt === null ? performance.now() : changedAt]);
+  if (stream.sent.length > 4000) stream.sent.shift();
+  const still = !dragging();
+  stream.socket.send(JSON.stringify({ seq, still, lights: state.lights.map(lightJson),
+                                      exposure: state.exposure, layer: state.layer }));
+}
+
+// A binary message: u32 little-endian length n, n bytes of JSON (the pass),
+// the image (JPEG or PNG).
+function receiveFrame(buffer) {
+  const view = new DataView(buffer);
+  const n = view.getUint32(0, true);
+  const meta = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, n)));
+  const blob = new Blob([new Uint8Array(buffer, 4 + n)], { type: meta.format === 'png' ? 'image/png' : 'image/jpeg' });
+  ++stream.counts.frames;
+  if (stream.next) ++stream.counts.dropped;
+  stream.next = { meta, blob };
+  if (!stream.drawing) drawNext();
+}
+
+// Decodes the newest frame, draws it and, at the next animation frame (the
+// image painted), notes every state it shows as on screen.
+async function drawNext() {
+  const frame = stream.next;
+  stream.next = null;
+  if (!frame) return;
+  stream.drawing = true;
+  try {
+    const bitmap = await createImageBitmap(frame.blob);
+    $('image').getContext('2d').drawImage(bitmap, 0, 0);
+    bitmap.close();
+    await new Promise((resolve) => requestAnimationFrame(resolve));
+    const now = performance.now(), meta = frame.meta;
+    while (stream.sent.length && stream.sent[0][0] <= meta.seq) {
+      const [seq, changedAt] = stream.sent.shift();
+      state.shown.push({ at: now, latency: now - changedAt, seq, kind: meta.kind, format: meta.format });
+      if (state.shown.length > 2000) state.shown.shift();
+    }
+    stream.paints.push({ at: now, seq: meta.seq, pass: meta.pass, kind: meta.kind, format: meta.format,
+                         final: meta.final });
+    if (stream.paints.length > 2000) stream.paints.shift();
+    stream.shownSeq = Math.max(stream.shownSeq, meta.seq);
+    ++stream.counts[meta.format];
+    if (meta.final) ++stream.counts.finals;
+    stream.last = meta;
+    showStreamStats(meta);
+  } catch (e) {
+    showError('frame: ' + e.message);
+  }
+  stream.drawing = false;
+  if (stream.next) drawNext();
+}
+
+function showStreamStats(m) {
+  state.last = m;
+  $('frameMs').textContent = `${m.ms.toFixed(1)} ms + ${m.encodeMs.toFixed(1)} ms ${m.format.toUpperCase()}` +
+    (m.compact ? ' (compact)' : '');
+  const kinds = { moving: 'moving', direct: 'direct samples', exact: 'exact combine' };
+  const info = $('passInfo');
+  info.textContent = `pass ${m.pass + 1}, ${kinds[m.kind] || m.kind}` + (m.final ? ', final' : '…');
+  info.dataset.final = m.final ? '1' : '0';
+  info.dataset.kind = m.kind;
+  if (m.coverage.length) showCoverage(m.coverage);  // moving frames carry none
+  const recent = state.shown.slice(-30).map((s) => s.latency).sort((a, b) => a - b);
+  if (recent.length) $('latency').textContent = `light to screen ${recent[recent.length >> 1].toFixed(0)} ms`;
+  setStatus(m.final ? 'ready' : 'refining…');
 }
 
 async function apiError(res) {
@@ -219,17 +339,21 @@ async function streamPasses(lights, signal, canvas, onFirstPass) {
   }
 }
 
+function showCoverage(coverage) {
+  $('coverage').textContent = 'coverage ' + coverage.map((c) => (100 * c).toFixed(1) + ' %').join(', ');
+  const poor = coverage.map((c, i) => [c, i]).filter(([c]) => c < 0.99);
+  const warning = $('coverageWarning');
+  warning.hidden = poor.length === 0;
+  warning.textContent = poor.map(([c, i]) =>
+    `light ${i + 1}: only ${(100 * c).toFixed(1)} % covered, part of its light is missing`).join('; ');
+}
+
 function showStats(s) {
   state.last = s;
   $('frameMs').textContent = `${s.ms.toFixed(1)} ms${s.compact ? ' (compact)' : ''}`;
   $('passInfo').textContent = s.final ? `pass ${s.pass + 1}, exact`
     : `pass ${s.pass + 1}, ${(100 * s.weightFraction).toFixed(1)} % of the weight read`;
-  $('coverage').textContent = 'coverage ' + s.coverage.map((c) => (100 * c).toFixed(1) + ' %').join(', ');
-  const poor = s.coverage.map((c, i) => [c, i]).filter(([c]) => c < 0.99);
-  const warning = $('coverageWarning');
-  warning.hidden = poor.length === 0;
-  warning.textContent = poor.map(([c, i]) =>
-    `light ${i + 1}: only ${(100 * c).toFixed(1)} % covered, part of its light is missing`).join('; ');
+  showCoverage(s.coverage);
   // The live modes: the frame's trees and estimated error; a still light's
   // frame is asked for again while the server shoots trees at it.
   if (s.mode && s.mode !== 'view' && s.final) {
@@ -443,6 +567,8 @@ function lightUnder(x, y) {
 }
 
 let drag = null;
+let planDragging = false;
+function dragging() { return drag !== null || planDragging; }
 function setupImageEvents() {
   const overlay = $('overlay');
   overlay.addEventListener('mousedown', async (e) => {
@@ -482,7 +608,7 @@ function setupImageEvents() {
     const [u, v] = canvasPoint(plan, e), f = planFrame();
     planDrag = -1;
     state.lights.forEach((l, i) => { const p = f.toPlan(l.pos); if (Math.hypot(p[0] - u, p[1] - v) <= 9) planDrag = i; });
-    if (planDrag >= 0) { state.selected = planDrag; refresh(false); }
+    if (planDrag >= 0) { state.selected = planDrag; planDragging = true; refresh(false); }
   });
   window.addEventListener('mousemove', (e) => {
     if (planDrag < 0) return;
@@ -491,7 +617,7 @@ function setupImageEvents() {
     l.pos = [x, l.pos[1], z];
     refresh(true);
   });
-  window.addEventListener('mouseup', () => { planDrag = -1; });
+  window.addEventListener('mouseup', () => { planDrag = -1; planDragging = false; });
 }
 
 async function place(x, y) {
@@ -642,6 +768,7 @@ async function start() {
   setupPanelEvents();
   renderSets();
   refresh(true);
+  openStream();
 }
 
 start();

@@ -9,7 +9,11 @@
 //   POST /api/export  the frame as the player's multi-layer EXR, written into
 //                     the directory given at start-up, never one from a request;
 //   POST /api/grow    (--grow) trees from these lights' positions, appended to
-//                     the cache in the background (relume/live/growth.h).
+//                     the cache in the background (relume/live/growth.h);
+//   GET  /api/stream  upgraded to a WebSocket (the page's frame stream): light
+//                     states in, frames out as soon as rendered, JPEG while the
+//                     lights move and the still frame's passes until final
+//                     (view/src/frame_stream.h).
 // A frame request's "mode" says what it asks of the live engine (--grow):
 // "view" plays the cache; "grow" (the default with --grow) also grows it where
 // a light is poorly covered and, once a light has stayed still, shoots trees at
@@ -40,6 +44,9 @@
 
 namespace relume {
 
+struct StreamState;
+struct StreamPass;
+
 struct ViewOptions {
     std::string bindAddress = "127.0.0.1";  // loopback only unless asked
     int port = 8080;                        // 0: any free port (tests)
@@ -60,6 +67,13 @@ struct ViewOptions {
     double headerSeconds = 10.0;
     double bodySeconds = 30.0;
     size_t maxConnections = 512;
+    // The frame stream (GET /api/stream): sockets open at once, the JPEG
+    // quality of moving frames (1-100), and how long the newest state stays
+    // unchanged before its frame refines (a state sent with "still" refines
+    // at once).
+    size_t maxStreams = 16;
+    int jpegQuality = 85;
+    double streamStillSeconds = 0.12;
     // Online growth (--grow): where a frame's light is covered under
     // growth.coverage, or on POST /api/grow, the live engine shoots
     // growth.treesPerKey trees from the light's position beside the frames,
@@ -184,6 +198,14 @@ class ViewServer {
   private:
     struct Http;
     struct Growth;
+    // The frame stream's side of the server (view/src/view_stream.cpp): a
+    // socket's text message → a state (RequestError naming the field), and a
+    // state → its passes (StreamHandlers::render).
+    StreamState parseStreamState(const std::string& text) const;
+    void renderStreamPasses(const StreamState& state, uint64_t frameNumber, bool refine,
+                            const std::function<bool(StreamPass&&)>& emit);
+    // The frame lock, taken through the gate as render() takes it.
+    std::unique_lock<std::mutex> lockFrame();
     void growthLoop();
     // A live frame request's lights become the live target (online, grow).
     void noteLiveRequest(const FrameRequest& request);

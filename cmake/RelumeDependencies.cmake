@@ -66,6 +66,12 @@ relume_require(HTTPLIB_FOUND libcpp-httplib-dev "cpp-httplib")
 # libjpeg-turbo's TurboJPEG API.
 find_package(Boost 1.74 QUIET CONFIG COMPONENTS headers)
 relume_require(Boost_FOUND libboost-dev "Boost (Beast, Asio)")
+# Asio fences its handlers with std::atomic_thread_fence, which GCC's
+# ThreadSanitizer does not model (-Wtsan, an error under RELUME_WERROR); the
+# hand-offs between threads go through the scheduler's mutex, which it sees.
+if(RELUME_TSAN AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_property(TARGET Boost::headers APPEND PROPERTY INTERFACE_COMPILE_OPTIONS -Wno-tsan)
+endif()
 pkg_check_modules(TURBOJPEG QUIET IMPORTED_TARGET libturbojpeg)
 relume_require(TURBOJPEG_FOUND libturbojpeg0-dev "libjpeg-turbo (TurboJPEG)")
 

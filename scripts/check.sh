@@ -55,7 +55,7 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 # processes and the sockets around traced work (commits, locks and kills, the
 # cache writer's temporaries, relume-view's connection front and page), whose
 # outcome does not depend on the ISA (about 65 s of each pass's test time).
-around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load)$|cli\.player\.online_kill$|browser\.(view|stream)$|ViewHostile\.|WriterSafety\.'
+around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load|stream_load)$|cli\.player\.online_kill$|browser\.(view|stream)$|ViewHostile\.|WriterSafety\.'
 isa_excludes="^(cli\\.bad_scene\\.|cli\\.slurm_bake\$|$around_cases)"
 if [ "$avx2_pass" = 1 ]; then
   stamp "release tests, Embree and relume's kernels forced to avx2, and the flag sweeps"

@@ -16,14 +16,12 @@ namespace {
 
 using nlohmann::json;
 
-// The direct layer of a moving frame. The seam where the player's one-sample
-// stratified preview (a different sample each frame) plugs in; until then,
-// the direct layer from the recorded samples (kept by the player for the same
-// lights, so a still light costs no ray).
+// The direct layer of a moving frame: one of each pixel's recorded samples,
+// a different one each frame (CachePlayer::directPreview), so successive
+// frames of a slow drag average towards the still frame's layer.
 ImageRGB movingDirectLayer(const CachePlayer& player, const std::vector<PunctualLight>& lights,
                            uint64_t frameNumber) {
-    (void)frameNumber;
-    return player.direct(lights);
+    return player.directPreview(lights, frameNumber);
 }
 
 ImageRGB layerOf(const Frame& frame, FrameRequest::Layer layer) {

@@ -23,6 +23,7 @@
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
+#include "relume/core/memory.h"
 #include "relume/core/stopwatch.h"
 #include "relume/view/view.h"
 #include "stream_bench.h"
@@ -46,6 +47,9 @@ double percentile(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // The heap as relume-view keeps it (view_main.cpp): freed frame buffers
+    // reused, not fresh pages per frame.
+    reuseFreedBuffersUpTo(size_t{64} << 20);
     return cli::guardedMain("relume-bench-view", [&]() -> int {
         cli::Args args("relume-bench-view",
                        "Load test of relume-view's POST /api/frame on loopback: concurrent clients "

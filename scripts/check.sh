@@ -45,7 +45,8 @@ stamp "release tests (Embree and relume's kernels on this CPU's best ISA)"
 ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 
 # The ISA passes: every test that traces rays (all but the bad-scene loads,
-# which stop before a tracer exists, and the Slurm test, which checks the
+# by the programs and by the loader's own cases, which stop before a tracer
+# exists, about 25 s of each pass's test time; and the Slurm test, which checks the
 # cluster scripts around relume-precompute runs that the shard tests make
 # here too). RELUME_EMBREE_ISA reaches every tracer the tests and the
 # programs they start build (scene/include/relume/scene/ray_tracer.h);
@@ -56,7 +57,8 @@ ctest --test-dir build --output-on-failure -j "$jobs" -E "$native_excludes"
 # cache writer's temporaries, relume-view's connection front and page), whose
 # outcome does not depend on the ISA (about 65 s of each pass's test time).
 around_cases='precompute\.stuck_cache\.|precompute\.resume_after_kill|cli\.view\.(grow_kill|load|stream_load)$|cli\.player\.online_kill$|browser\.(view|stream)$|ViewHostile\.|WriterSafety\.'
-isa_excludes="^(cli\\.bad_scene\\.|cli\\.slurm_bake\$|$around_cases)"
+bad_scene_loads='cli\.bad_scene\.|Files/BadScene\.|NearTwoTo32And64/HostileSizes\.|HostileInput\.'
+isa_excludes="^($bad_scene_loads|cli\\.slurm_bake\$|$around_cases)"
 if [ "$avx2_pass" = 1 ]; then
   stamp "release tests, Embree and relume's kernels forced to avx2, and the flag sweeps"
   RELUME_EMBREE_ISA=avx2 RELUME_SIMD=avx2 ctest --test-dir build --output-on-failure -j "$jobs" -E "$isa_excludes"

@@ -7,8 +7,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=$(( ${RELUME_FUZZ_SECONDS:-60} / 2 ))
 jobs=${RELUME_JOBS:-$(nproc)}
+# -O1 and line tables, as the sanitizer build (libFuzzer's own advice is -O1 or
+# more with debug information; this keeps the build short).
 CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -G Ninja -DRELUME_FUZZ=ON -DRELUME_SANITIZE=ON \
-  -DRELUME_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
+  -DRELUME_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" > /dev/null
 cmake --build build-fuzz --target relume-fuzz-cache-metadata relume-fuzz-gltf-loader -j "$jobs"
 corpus=$(mktemp -d)
 trap 'rm -rf "$corpus"' EXIT

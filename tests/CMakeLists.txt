@@ -17,6 +17,12 @@ function(relume_add_test_binary name)
   if(RELUME_SANITIZE)
     target_compile_options(${name} PRIVATE -fno-sanitize=undefined)
   endif()
+  # In Release the test files are compiled at -O1 (gltf_test.cpp: 10.6 s
+  # against 17.3 s at -O3): what they test, the libraries and programs, keeps
+  # the build's own optimisation; the test code around it is not what is timed.
+  if(CMAKE_BUILD_TYPE STREQUAL "Release")
+    target_compile_options(${name} PRIVATE -O1)
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS ${name})
 endfunction()

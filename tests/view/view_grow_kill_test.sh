@@ -10,11 +10,14 @@ rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAIL: $*"; echo "relume-view said:"; tail -5 "$work/view.log" 2>/dev/null; kill -9 ${view:-} 2>/dev/null; exit 1; }
 cp -r "$src" "$work/cache"
 start_view() {
+  # The file goes first: the background job truncates it only when it starts,
+  # and until then the wait below would read the previous server's URL.
+  rm -f "$work/url"
   "$bin/relume-view" "$work/cache" --port 0 --grow --grow-trees "$1" --grow-threads 1 --quiet \
     > "$work/url" 2> "$work/view.log" &
   view=$!
-  for _ in $(seq 1 300); do [ -s "$work/url" ] && break; sleep 0.05; done
-  url=$(head -1 "$work/url")
+  for _ in $(seq 1 300); do [ -n "$(head -1 "$work/url" 2>/dev/null)" ] && break; sleep 0.05; done
+  url=$(head -1 "$work/url" 2>/dev/null)
   [ -n "$url" ] || fail "relume-view printed no URL: $(cat "$work/view.log")"
 }
 # growing: waits (4 s at most) until the server reports a growth running or done; 1 if not.

@@ -28,7 +28,7 @@ endfunction()
 # Every arrow points down the layers of README.md's layout table; the top-level
 # CMakeLists.txt calls relume_check_module_graph() once every library exists,
 # and tests/module_graph shows it refusing an edge outside this list.
-set(RELUME_MODULES core cache_format scene estimator transport precompute player compact_avx2
+set(RELUME_MODULES core beast cache_format scene estimator transport precompute player compact_avx2
   compact_avx512 compact live view tools)
 set(RELUME_MODULE_EDGES
   scene>core
@@ -39,7 +39,7 @@ set(RELUME_MODULE_EDGES
   compact_avx2>estimator compact_avx512>estimator compact>player compact>compact_avx2
   compact>compact_avx512
   live>player live>transport
-  view>player view>live
+  view>player view>live view>beast
   tools>player tools>precompute tools>estimator tools>scene tools>cache_format tools>core)
 
 # relume_check_module_graph(): relume_allow_dependencies for every library of

@@ -2,7 +2,8 @@
 # Builds the libFuzzer targets with clang (ASan + UBSan) in build-fuzz/ and runs
 # them for a bounded time (RELUME_FUZZ_SECONDS, default 60, split evenly between
 # the two targets, which run side by side: 30 s of wall time each), each corpus
-# seeded from the test files. Exit status non-zero on any finding.
+# seeded from the test files. Exit status non-zero on any finding. With
+# --build it builds the targets and stops.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=$(( ${RELUME_FUZZ_SECONDS:-60} / 2 ))
@@ -13,6 +14,8 @@ CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -G Ninja -DRELUME_FUZZ=ON -D
   -DRELUME_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" > /dev/null
 cmake --build build-fuzz --target relume-fuzz-cache-metadata relume-fuzz-gltf-loader -j "$jobs"
+# --build: the targets only (scripts/check.sh builds them behind its tests).
+[ "${1:-}" = --build ] && exit 0
 corpus=$(mktemp -d)
 trap 'rm -rf "$corpus"' EXIT
 mkdir "$corpus"/cache "$corpus"/gltf

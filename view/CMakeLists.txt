@@ -1,3 +1,12 @@
+# Boost.Asio and Boost.Beast (relume-view's frame stream, its test's and
+# relume-bench-view's socket clients) with their non-template code compiled
+# once, here; every user links this target instead of Boost::headers.
+add_library(relume_beast STATIC src/beast_compiled.cpp)
+set_target_properties(relume_beast PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_definitions(relume_beast PUBLIC BOOST_ASIO_SEPARATE_COMPILATION
+  BOOST_BEAST_SEPARATE_COMPILATION)
+target_link_libraries(relume_beast PUBLIC Boost::headers Threads::Threads)
+
 # relume::view — relume-view's HTTP server over one CachePlayer, its
 # connection front and its page. cpp-httplib is used here alone.
 add_library(relume_view
@@ -10,9 +19,19 @@ add_library(relume_view
 add_library(relume::view ALIAS relume_view)
 target_include_directories(relume_view PUBLIC include)
 target_link_libraries(relume_view PUBLIC relume::player relume::live
-  PRIVATE TBB::tbb fmt::fmt PkgConfig::HTTPLIB Boost::headers PkgConfig::TURBOJPEG)
+  PRIVATE TBB::tbb fmt::fmt PkgConfig::HTTPLIB relume_beast PkgConfig::TURBOJPEG)
 target_include_directories(relume_view PRIVATE src)
 relume_set_warnings(relume_view)
+# The stream's socket code: Beast's templates cost 34 s of compile time at -O3
+# against 17 s at -O1 (the optimiser is half of it), and nothing in it is
+# arithmetic: the frames are rendered, tone-mapped and encoded elsewhere.
+# Under the sanitizers it gets ASan alone (70 s of compile time with UBSan):
+# the stream's messages are parsed in view_stream.cpp, which keeps both.
+if(RELUME_SANITIZE)
+  set_source_files_properties(src/frame_stream.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=undefined)
+elseif(NOT RELUME_TSAN)
+  set_source_files_properties(src/frame_stream.cpp PROPERTIES COMPILE_OPTIONS -O1)
+endif()
 
 # relume-view's page: view/web's files, embedded into the library as bytes
 # (cmake/EmbedFiles.cmake), so that the program needs nothing beside itself.

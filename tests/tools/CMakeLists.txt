@@ -157,6 +157,14 @@ set_tests_properties(cli.evaluate_report_exists PROPERTIES DEPENDS cli.evaluate_
   PASS_REGULAR_EXPRESSION "## B\\. 4 frames at equal precompute time")
 set_tests_properties(cli.evaluate_writes_a_report PROPERTIES LABELS cli)
 
+# The sweeps' check for NaN and Inf in EXRs (tests/tools/exr_finite.sh), with
+# the sweeps in the Release build alone.
+if(NOT RELUME_SANITIZE)
+  add_test(NAME cli.exr_finite
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/exr_finite_test.sh ${out}/exr-finite)
+  set_tests_properties(cli.exr_finite PROPERTIES LABELS cli TIMEOUT 120)
+endif()
+
 # Hostile values for every numeric flag of every program: exit status < 3 and one error line.
 # Release build only: its ~300 process starts would take ~25 minutes under ASan, and what
 # they check (exit status, message shape) is the same there.

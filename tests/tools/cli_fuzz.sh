@@ -21,7 +21,14 @@ if [ "$program" = player ] || [ "$program" = inspect ] || [ "$program" = compact
 fi
 runs=0 failures=0 clear=0 accepted=0 crashes=0 unclear=0 silent=0
 
-# valid_output: the outputs of a run that exited 0 are sound.
+# EXRs of runs that exited 0, checked for NaN and Inf all at once at the end
+# (exr_finite.sh --list: one OpenImageIO start instead of one per run);
+# deferred.list maps each kept file to its run.
+rm -rf "$work/deferred" && mkdir -p "$work/deferred"
+: > "$work/deferred.list"
+
+# valid_output: the outputs of a run that exited 0 are sound (its EXRs kept
+# for the check at the end).
 valid_output() {
     if [ -e "$work/pre/manifest.rlm" ]; then
         "$bin/relume-inspect" "$work/pre" verify >/dev/null 2>&1 || return 1
@@ -29,10 +36,12 @@ valid_output() {
     if [ "$program" = compact ]; then  # the compact part it wrote: every byte checked
         "$bin/relume-inspect" "$cache" verify >/dev/null 2>&1 || return 1
     fi
-    local exr
+    local exr kept
     for exr in "$work"/ref.exr "$work"/play_*.exr; do
         [ -e "$exr" ] || continue
-        "$(dirname "$0")/exr_finite.sh" "$exr" || return 1
+        kept="$work/deferred/$runs-$(basename "$exr")"
+        mv "$exr" "$kept" || return 1
+        printf '%s\t%s\n' "$kept" "$what" >> "$work/deferred.list"
     done
     return 0
 }
@@ -118,5 +127,18 @@ for v in "${values[@]}"; do
     check "inspect trees --limit" "${inspect[@]}" trees --limit "$v"
     fi
 done
+# The deferred EXRs: a NaN or an infinity makes its run silent wrong.
+mapfile -t kept < <(cut -f1 "$work/deferred.list")
+if [ "${#kept[@]}" -gt 0 ]; then
+    declare -A failed_run=()
+    while IFS= read -r exr; do
+        what=$(awk -F '\t' -v f="$exr" '$1 == f { print $2; exit }' "$work/deferred.list")
+        echo "FAIL (exit 0, NaN or Inf in $(basename "$exr")): $what"
+        run=$(basename "$exr") && run=${run%%-*}
+        [ -n "${failed_run[$run]:-}" ] && continue
+        failed_run[$run]=1
+        failures=$((failures + 1)) silent=$((silent + 1)) accepted=$((accepted - 1))
+    done < <("$(dirname "$0")/exr_finite.sh" --list "${kept[@]}")
+fi
 echo "cli_fuzz $program: $runs runs: $clear clear errors, $accepted accepted with valid output, $crashes crashes, $unclear unclear errors, $silent silent wrong ($failures failures)"
 [ "$failures" -eq 0 ]

@@ -6,6 +6,11 @@ set_target_properties(relume_beast PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_definitions(relume_beast PUBLIC BOOST_ASIO_SEPARATE_COMPILATION
   BOOST_BEAST_SEPARATE_COMPILATION)
 target_link_libraries(relume_beast PUBLIC Boost::headers Threads::Threads)
+# Boost's own code: ASan alone under the sanitizers (25 s with UBSan, as much
+# as the stream's server itself).
+if(RELUME_SANITIZE)
+  target_compile_options(relume_beast PRIVATE -fno-sanitize=undefined)
+endif()
 
 # relume::view — relume-view's HTTP server over one CachePlayer, its
 # connection front and its page. cpp-httplib is used here alone.

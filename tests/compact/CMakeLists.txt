@@ -1,7 +1,7 @@
 relume_add_test_binary(relume_compact_tests
   SOURCES compact_factor_test.cpp compact_growth_test.cpp compact_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::compact relume::live relume::player
-    relume::precompute relume::scene relume::cache_format fmt::fmt PkgConfig::OIIO TBB::tbb)
+    relume::precompute relume::scene relume::cache_format fmt::fmt TBB::tbb)
 # compact_factor_test.cpp tests the internal factoring (white box).
 target_include_directories(relume_compact_tests PRIVATE ${PROJECT_SOURCE_DIR}/compact/src)
 if(TARGET relume_compact_avx2)

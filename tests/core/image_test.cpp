@@ -5,7 +5,6 @@
 #include <iterator>
 #include <limits>
 
-#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
 #include "relume/core/error.h"
@@ -247,10 +246,9 @@ TEST(Png, PreviewIsSrgbEncoded) {
     a.at(0, 0) = glm::vec3(0.5f);
     a.at(1, 0) = glm::vec3(4.0f);                  // clamps to white
     writePngPreview(dir.file("p.png"), a, -1.0f);  // exposure −1: 0.5 → 0.25, 4 → 2
-    auto in = OIIO::ImageInput::open(dir.file("p.png"));
-    ASSERT_TRUE(in);
-    unsigned char px[6];
-    ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, px));
+    int w = 0, h = 0;
+    const std::vector<unsigned char> px = test::readPngRgb8(dir.file("p.png"), &w, &h);
+    ASSERT_EQ(px.size(), 6u);
     EXPECT_EQ(px[0], 137);  // sRGB(0.25) = 0.5371 → 137
     EXPECT_EQ(px[3], 255);
 }
@@ -264,10 +262,10 @@ TEST(Png, LabelsAreDrawnIntoThePixels) {
     ImageRGB black(64, 24);
     ASSERT_TRUE(writePngPreview(dir.file("l.png"), black, 0.0f,
                                 {{2, 14, "T12 K3", glm::vec3(1.0f, 0.0f, 0.0f), 12}}));
-    auto in = OIIO::ImageInput::open(dir.file("l.png"));
-    ASSERT_TRUE(in);
-    std::vector<unsigned char> px(64 * 24 * 3);
-    ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, px.data()));
+    int w = 0, h = 0;
+    const std::vector<unsigned char> px = test::readPngRgb8(dir.file("l.png"), &w, &h);
+    ASSERT_EQ(w, 64);
+    ASSERT_EQ(h, 24);
     int redInside = 0, litOutside = 0;
     for (int y = 0; y < 24; ++y)
         for (int x = 0; x < 64; ++x) {
@@ -332,9 +330,9 @@ TEST(Exr, ALinkAtTheTemporaryOrTheFinalNameIsNeverFollowed) {
     writePngPreview(png, a, 0.0f);
     EXPECT_TRUE(victim.intact());
     ASSERT_TRUE(isRegularFile(png));
-    auto in = OIIO::ImageInput::open(png);
-    ASSERT_TRUE(in);
-    EXPECT_EQ(in->spec().width, a.width);
+    int w = 0, h = 0;
+    test::readPngRgb8(png, &w, &h);
+    EXPECT_EQ(w, a.width);
     EXPECT_TRUE(temporariesIn(dir.file("")).empty());
 }
 

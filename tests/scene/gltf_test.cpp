@@ -4,7 +4,6 @@
 #include <fstream>
 #include <iterator>
 
-#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
@@ -340,14 +339,7 @@ TEST(Materials, BaseColorTextureIsDecodedFromSrgbAndSampledWithWrapModes) {
     TempDir dir;
     // A 2×1 PNG: left texel sRGB 188 (linear ≈ 0.5029), right texel 0.
     unsigned char pixels[6] = {188, 188, 188, 0, 0, 0};
-    {
-        auto out = OIIO::ImageOutput::create(dir.file("tex.png"));
-        ASSERT_TRUE(out);
-        OIIO::ImageSpec spec(2, 1, 3, OIIO::TypeDesc::UINT8);
-        ASSERT_TRUE(out->open(dir.file("tex.png"), spec));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixels));
-        out->close();
-    }
+    test::writePngRgb8(dir.file("tex.png"), 2, 1, pixels);
     GltfBuilder b;
     int mat = b.addMaterial("Tex", {0.5f, 1.0f, 1.0f});
     std::vector<glm::vec2> uv = {{0.25f, 0.5f}, {1.25f, 0.5f}, {0.25f, 0.5f}};  // u beyond 1 wraps
@@ -691,14 +683,8 @@ namespace {
 // A triangle with a baseColor texture (a 1×1 PNG) and TEXCOORD_0 given as
 // `componentType` (normalized or not); u = 1/2 and v = 1/4 of the range.
 GltfBuilder texturedTriangle(const TempDir& dir, int componentType, bool normalized) {
-    {
-        auto out = OIIO::ImageOutput::create(dir.file("t.png"));
-        OIIO::ImageSpec spec(1, 1, 3, OIIO::TypeDesc::UINT8);
-        unsigned char px[3] = {255, 255, 255};
-        out->open(dir.file("t.png"), spec);
-        out->write_image(OIIO::TypeDesc::UINT8, px);
-        out->close();
-    }
+    const unsigned char white[3] = {255, 255, 255};
+    test::writePngRgb8(dir.file("t.png"), 1, 1, white);
     GltfBuilder b;
     int mat = b.addMaterial("Tex", glm::vec3(0.5f));
     int mesh = b.addMesh("Tri", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, mat);

@@ -1,7 +1,7 @@
 relume_add_test_binary(relume_view_tests
   SOURCES view_hostile_test.cpp view_stream_test.cpp view_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::view relume::player relume::scene
-    relume::cache_format fmt::fmt PkgConfig::HTTPLIB PkgConfig::OIIO TBB::tbb relume_beast)
+    relume::cache_format fmt::fmt PkgConfig::HTTPLIB TBB::tbb relume_beast)
 
 # The cache the player's command-line tests build (tests/player).
 set(work ${RELUME_CLI_WORK})

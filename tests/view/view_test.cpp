@@ -10,7 +10,6 @@
 #include <mutex>
 #include <thread>
 
-#include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -45,21 +44,13 @@ static tbb::global_control gTbbOnCallingThread(tbb::global_control::max_allowed_
 
 namespace {
 
-// Decodes a PNG in memory to 8-bit RGB (OpenImageIO, through a file).
-std::vector<unsigned char> decodePng(const std::string& png, const test::TempDir& dir, int* width,
-                                     int* height) {
-    const std::string path = dir.file("decoded.png");
-    std::ofstream(path, std::ios::binary)
-        .write(png.data(), static_cast<std::streamsize>(png.size()));
-    auto in = OIIO::ImageInput::open(path);
-    if (!in) return {};
-    const OIIO::ImageSpec& spec = in->spec();
-    *width = spec.width;
-    *height = spec.height;
-    std::vector<unsigned char> rgb(static_cast<size_t>(spec.width) * spec.height * 3);
-    if (spec.nchannels != 3 || !in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, rgb.data()))
+// Decodes a PNG in memory to 8-bit RGB; {} when it is not a PNG.
+std::vector<unsigned char> decodePng(const std::string& png, int* width, int* height) {
+    try {
+        return test::decodePngRgb8(png, width, height);
+    } catch (const std::runtime_error&) {
         return {};
-    return rgb;
+    }
 }
 
 class ViewTest : public test::ViewFixture {
@@ -165,7 +156,7 @@ TEST_F(ViewTest, FramesAreThePlayersFramesToneMapped) {
         EXPECT_EQ(res->get_header_value("X-Relume-Coverage").find(','), 8u)
             << "one coverage per light: " << res->get_header_value("X-Relume-Coverage");
         int w = 0, h = 0;
-        std::vector<unsigned char> rgb = decodePng(res->body, *dir_, &w, &h);
+        std::vector<unsigned char> rgb = decodePng(res->body, &w, &h);
         ASSERT_EQ(w, 40);
         ASSERT_EQ(h, 36);
         EXPECT_EQ(rgb, tonemapSrgb8(c.image, c.exposure)) << c.extra;
@@ -193,7 +184,7 @@ TEST_F(ViewTest, PassesStreamEndsInTheExactFrame) {
     // The final pass is the full combine to float rounding: its 8-bit image is
     // the exact frame's but for pixels a rounding apart.
     int w = 0, h = 0;
-    std::vector<unsigned char> rgb = decodePng(lastPng, *dir_, &w, &h);
+    std::vector<unsigned char> rgb = decodePng(lastPng, &w, &h);
     std::vector<unsigned char> exact = tonemapSrgb8(sum(server_->player()->render(lights())), 0.0f);
     ASSERT_EQ(rgb.size(), exact.size());
     for (size_t i = 0; i < rgb.size(); ++i) EXPECT_LE(std::abs(rgb[i] - exact[i]), 1) << i;
@@ -340,11 +331,10 @@ TEST_F(ViewTest, ConcurrentClientsEachGetTheirOwnFrame) {
         threads.emplace_back([&, c] {
             httplib::Client cl("127.0.0.1", port_);
             cl.set_read_timeout(60, 0);
-            test::TempDir mine;
             for (int f = 0; f < frames; ++f) {
                 auto res = cl.Post("/api/frame", bodies[c], "application/json");
                 int w = 0, h = 0;
-                if (res && res->status == 200 && decodePng(res->body, mine, &w, &h) == expected[c])
+                if (res && res->status == 200 && decodePng(res->body, &w, &h) == expected[c])
                     ++good;
                 else
                     ++bad;
@@ -558,7 +548,7 @@ TEST(ViewConcurrency, FramesPassesExportsAndGrowthAtOnce) {
     EXPECT_GT(grownPlayer->treeCount(), 144u);
     int w = 0, h = 0;
     EXPECT_EQ(
-        decodePng(res->body, dir, &w, &h),
+        decodePng(res->body, &w, &h),
         tonemapSrgb8(sum(grownPlayer->render(server.parseFrameRequest(covered).lights)), 0.0f));
     server.stop();
     serving.join();

@@ -115,12 +115,15 @@ fi
 # The SSE4.2 pass leaves out the second statistical transport case (the
 # compensation in the corners, 30 s there): Transport.NoReuse* checks the same
 # gathering through the same tracer on SSE4.2, and the compensation's own code
-# does not depend on the ISA.
+# does not depend on the ISA; and the shards' and the append's bake-and-compare
+# scripts (13 s and 6 s): what they compare, bakes split and merged against one
+# bake, is decided by the merge and the append, the same on every ISA (the
+# native and AVX2 passes run them; RoundTrip.*Merge* here).
 if has sse4_2; then
   stamp "release tests, Embree forced to sse4.2, relume's kernels to scalar"
   RELUME_EMBREE_ISA=sse4.2 RELUME_SIMD=scalar \
     ctest --test-dir build --output-on-failure -j "$jobs" \
-      -E "$isa_excludes|^cli\.fuzz_flags\.|^Transport\.CompensatedIndirectMatchesTheReferenceInTheCornersToo\$"
+      -E "$isa_excludes|^cli\.fuzz_flags\.|^Transport\.CompensatedIndirectMatchesTheReferenceInTheCornersToo\$|^precompute\.(shards_merge_to|append_equals)_one_build\$"
 fi
 
 stamp "valgrind over the packet paths"

@@ -122,6 +122,25 @@ void addInto(ImageRGB& to, const ImageRGB& from) {
     for (size_t i = 0; i < to.pixels.size(); ++i) to.pixels[i] += from.pixels[i];
 }
 
+// The mean of each factor × factor block of `image` (the blocks cut at the
+// image's edge: the mean of their pixels inside), summed row by row.
+ImageRGB blockMeans(const ImageRGB& image, int factor) {
+    ImageRGB out((image.width + factor - 1) / factor, (image.height + factor - 1) / factor);
+    tbb::parallel_for(0, out.height, [&](int y) {
+        const int y1 = std::min(image.height, factor * (y + 1));
+        for (int x = 0; x < out.width; ++x) {
+            const int x1 = std::min(image.width, factor * (x + 1));
+            glm::vec3 sum(0.0f);
+            for (int v = factor * y; v < y1; ++v)
+                for (int u = factor * x; u < x1; ++u)
+                    sum += image.pixels[static_cast<size_t>(v) * static_cast<size_t>(image.width) +
+                                        static_cast<size_t>(u)];
+            out.at(x, y) = sum / static_cast<float>((y1 - factor * y) * (x1 - factor * x));
+        }
+    });
+    return out;
+}
+
 // `count` distinct indices below n chosen by a fixed seed (all of them when
 // n ≤ count), ascending: Floyd's sampling, so memory is O(count), never O(n).
 std::vector<uint64_t> fixedSample(uint64_t n, uint64_t count, uint64_t seed) {
@@ -730,8 +749,11 @@ bool CachePlayer::refineDirect(const std::vector<PunctualLight>& lights, uint32_
 }
 
 void CachePlayer::accumulateDirect(const std::vector<PunctualLight>& lights, uint32_t jBegin,
-                                   uint32_t jEnd, float scale, ImageRGB& sum) const {
-    const int w = width(), h = height();
+                                   uint32_t jEnd, float scale, ImageRGB& sum, int factor,
+                                   int offsetX, int offsetY) const {
+    // sum's pixel (x, y) is the image's pixel (factor x + offsetX, factor y +
+    // offsetY), clamped to the image.
+    const int w = sum.width, h = sum.height, imageW = width(), imageH = height();
     const cache::GBufferSample* gbuffer =
         directSamples_.empty() ? reader_->gbuffer().data() : directSamples_.data();
     const uint32_t spp = directSpp_;
@@ -747,16 +769,20 @@ void CachePlayer::accumulateDirect(const std::vector<PunctualLight>& lights, uin
             tbb::blocked_range<int>(0, blockRows, 1), [&](const tbb::blocked_range<int>& rows) {
                 ShadowPackets packets(tracer, sum);
                 uint32_t rotation[kBlock * kBlock];
+                size_t source[kBlock * kBlock] = {};  // the image's pixel of each of the block's
                 for (int by = rows.begin(); by < rows.end(); ++by) {
                     const int y0 = by * kBlock, y1 = std::min(h, y0 + kBlock);
                     for (int x0 = 0; x0 < w; x0 += kBlock) {
                         const int x1 = std::min(w, x0 + kBlock);
                         for (int y = y0; y < y1; ++y)
                             for (int x = x0; x < x1; ++x)
-                                rotation[(y - y0) * kBlock + (x - x0)] = sampleRotation(
-                                    static_cast<uint64_t>(y) * static_cast<uint64_t>(w) +
-                                        static_cast<uint64_t>(x),
-                                    spp);
+                                source[(y - y0) * kBlock + (x - x0)] =
+                                    static_cast<size_t>(
+                                        std::min(imageH - 1, factor * y + offsetY)) *
+                                        static_cast<size_t>(imageW) +
+                                    static_cast<size_t>(std::min(imageW - 1, factor * x + offsetX));
+                        for (int i = 0; i < kBlock * kBlock; ++i)
+                            rotation[i] = sampleRotation(source[i], spp);
                         for (uint32_t j = jBegin; j < jEnd; ++j)
                             for (const PunctualLight& light : lights)
                                 for (int y = y0; y < y1; ++y)
@@ -764,9 +790,11 @@ void CachePlayer::accumulateDirect(const std::vector<PunctualLight>& lights, uin
                                         const size_t pixel =
                                             static_cast<size_t>(y) * static_cast<size_t>(w) +
                                             static_cast<size_t>(x);
-                                        uint32_t k = rotation[(y - y0) * kBlock + (x - x0)] + j;
+                                        const int b = (y - y0) * kBlock + (x - x0);
+                                        uint32_t k = rotation[b] + j;
                                         if (k >= spp) k -= spp;
-                                        const cache::GBufferSample& s = gbuffer[pixel * spp + k];
+                                        const cache::GBufferSample& s =
+                                            gbuffer[source[b] * spp + k];
                                         if (!(s.flags & cache::kGBufferFlagHit)) continue;
                                         const glm::vec3 p = load3(s.positionWorld),
                                                         n = load3(s.normalWorld);
@@ -883,24 +911,70 @@ Frame CachePlayer::render(const std::vector<PunctualLight>& lights) {
     return frameFromWeights(lights, *w, frameStart.seconds(), frameStart);
 }
 
+Frame CachePlayer::renderPreview(const std::vector<PunctualLight>& lights, uint64_t frameNumber) {
+    const Stopwatch frameStart;
+    const std::shared_ptr<const std::vector<float>> w = memoWeights(lights);
+    return frameFromWeights(
+        lights, *w, frameStart.seconds(), frameStart,
+        [&] { return directPreview(lights, frameNumber); }, false);
+}
+
+Frame CachePlayer::renderPreview(const std::vector<PunctualLight>& lights, uint64_t frameNumber,
+                                 int factor) {
+    if (factor < 1)
+        throw std::invalid_argument(
+            fmt::format("renderPreview: factor {} (expected 1 or more)", factor));
+    if (factor == 1) return renderPreview(lights, frameNumber);
+    const Stopwatch frameStart;
+    const std::shared_ptr<const std::vector<float>> w = memoWeights(lights);
+    const uint64_t block = static_cast<uint64_t>(factor) * static_cast<uint64_t>(factor);
+    const auto m = static_cast<int>(frameNumber % block);
+    const auto j = static_cast<uint32_t>(frameNumber / block % directSpp_);
+    ImageRGB low((width() + factor - 1) / factor, (height() + factor - 1) / factor);
+    Frame f = frameFromWeights(
+        lights, *w, frameStart.seconds(), frameStart,
+        [&] {
+            accumulateDirect(lights, j, j + 1, 1.0f, low, factor, m % factor, m / factor);
+            return ImageRGB();  // the full-resolution layer is not traced
+        },
+        false);
+    f.direct = std::move(low);
+    pool_->arena.execute([&] { f.indirect = blockMeans(f.indirect, factor); });
+    return f;
+}
+
+Frame CachePlayer::renderRefined(const std::vector<PunctualLight>& lights, uint32_t count,
+                                 DirectRefinement& r) {
+    const Stopwatch frameStart;
+    const std::shared_ptr<const std::vector<float>> w = memoWeights(lights);
+    return frameFromWeights(lights, *w, frameStart.seconds(), frameStart, [&] {
+        refineDirect(lights, count, r);
+        return r.image();
+    });
+}
+
 Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
                                     const std::vector<float>& w, double visibilitySeconds,
-                                    const Stopwatch& frameStart) {
+                                    const Stopwatch& frameStart,
+                                    const std::function<ImageRGB()>& directLayer,
+                                    bool withCoverage) {
     Frame f;
     f.timing.visibility = visibilitySeconds;
     for (size_t i = 0; i < w.size(); i += 3)
         f.timing.treesWeighted += (w[i] != 0 || w[i + 1] != 0 || w[i + 2] != 0);
     Stopwatch t;
-    f.direct = direct(lights);
+    f.direct = directLayer ? directLayer() : direct(lights);
     ImageRGB nearField;
     if (compensation_) nearField = compensation(lights);
     f.timing.direct = t.seconds();
     f.indirect = combine(w, &f.timing);
     if (compensation_) addInto(f.indirect, nearField);
     requireFinite(f);
-    t.restart();
-    f.coverage = coverages(lights);
-    f.timing.coverage = t.seconds();
+    if (withCoverage) {
+        t.restart();
+        f.coverage = coverages(lights);
+        f.timing.coverage = t.seconds();
+    }
     // One final pass: every weighted tree read.
     f.progress.treesWeighted = f.progress.treesRead = f.timing.treesWeighted;
     for (size_t i = 0; i < w.size(); i += 3)

@@ -127,6 +127,25 @@ try {
     finalFormat: finalPaint ? finalPaint.format : null,
     passesAfterDrag: paints.filter((p) => p.at > d.t1).map((p) => `${p.kind}${p.final ? '*' : ''}`).join(' '),
   };
+  // Where a moving frame's time goes, medians over the drag's frames painted
+  // (page clock): change → message arrived (the server's render and encode,
+  // the socket), → decode started (waiting for the decode before it), →
+  // decoded, → drawn, → painted (the next animation frame).
+  const own = during.filter((p) => p.changedAt !== null && p.changedAt !== undefined);
+  const median = (f) => {
+    const v = own.map(f).sort((x, y) => x - y);
+    return v.length ? v[v.length >> 1] : null;
+  };
+  m.split = {
+    frames: own.length,
+    server: median((p) => p.serverMs),
+    toArrival: median((p) => p.arrivedAt - p.changedAt),
+    waitDecode: median((p) => p.decodeAt - p.arrivedAt),
+    decode: median((p) => p.decodedAt - p.decodeAt),
+    draw: median((p) => p.drawnAt - p.decodedAt),
+    toPaint: median((p) => p.at - p.drawnAt),
+    total: median((p) => p.at - p.changedAt),
+  };
   const f1 = (v) => (v === null || v === undefined ? '–' : v.toFixed(1));
   console.log('| cache | moves/s | light changes shown / moves | p50 ms | p95 ms | max ms | frames/s shown | final after last move, ms |');
   console.log('| --- | --- | --- | --- | --- | --- | --- | --- |');
@@ -134,6 +153,11 @@ try {
               `${m.changesShown} / ${m.moves} | ${f1(m.latencyP50)} | ${f1(m.latencyP95)} | ${f1(m.latencyMax)} | ` +
               `${f1(m.framesPerSecond)} | ${f1(m.finalMsAfterLastMove)} |`);
   console.log(`passes after the drag: ${m.passesAfterDrag}`);
+  const sp = m.split;
+  console.log(`a moving frame's own state, medians over ${sp.frames} frames (ms): change → arrived ` +
+              `${f1(sp.toArrival)} (server render + encode ${f1(sp.server)}), waiting to decode ` +
+              `${f1(sp.waitDecode)}, decode ${f1(sp.decode)}, draw ${f1(sp.draw)}, to the paint ` +
+              `${f1(sp.toPaint)}; change → paint ${f1(sp.total)}`);
   if (jsonOut) fs.writeFileSync(jsonOut, JSON.stringify(m, null, 1));
   check(m.movesPerSecond >= 0.9 * rate, `the input path delivered ${f1(m.movesPerSecond)} moves/s (asked ${rate})`);
   check(changes.length === statesSent && statesSent > 0,

@@ -9,12 +9,13 @@
 
 namespace relume::test {
 
-std::string buildBoxCache(const TempDir& dir, int width, int height, uint64_t seed) {
+std::string buildBoxCache(const TempDir& dir, int width, int height, uint64_t seed,
+                          uint32_t compensationRays) {
     const std::string scenePath = dir.file("box.gltf");
     defaultCornellScene(6).write(scenePath);
     Scene scene = loadGltf(scenePath);
     std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 24);
-    const std::string cacheDir = dir.file("cache");
+    const std::string cacheDir = dir.file(compensationRays > 0 ? "compensated" : "cache");
     PrecomputeSettings s;
     s.width = width;
     s.height = height;
@@ -22,6 +23,7 @@ std::string buildBoxCache(const TempDir& dir, int width, int height, uint64_t se
     s.quiet = true;
     s.syncToDisk = false;
     s.clampDistance = defaultClampDistance(scene);
+    s.compensationRays = compensationRays;
     runPrecompute(scene, scene.camera(), keys, s, cacheDir, recordedSettings(s, keys, scenePath),
                   false);
     return cacheDir;

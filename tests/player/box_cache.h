@@ -10,7 +10,9 @@
 namespace relume::test {
 
 // Writes DIR/box.gltf and builds DIR/cache from it at width × height with
-// `seed`; returns the cache's path.
-std::string buildBoxCache(const TempDir& dir, int width, int height, uint64_t seed);
+// `seed` (and `compensationRays` per G-buffer sample: 0, none); returns the
+// cache's path, DIR/cache (DIR/compensated when compensationRays > 0).
+std::string buildBoxCache(const TempDir& dir, int width, int height, uint64_t seed,
+                          uint32_t compensationRays = 0);
 
 }  // namespace relume::test

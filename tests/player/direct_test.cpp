@@ -104,6 +104,117 @@ TEST_F(DirectLayer, PreviewsOfSSuccessiveFramesAverageToTheDirectLayer) {
     }
 }
 
+// renderPreview is render()'s frame with directPreview's layer: its direct
+// layer, indirect layer (combine() plus the compensation's near field, the
+// same calls in the same order) and weights equal those computed one by one,
+// bit for bit, with the recorded samples and the player's own, with and
+// without the compensation; it carries no coverage.
+TEST_F(DirectLayer, APreviewFrameIsTheFrameWithThePreviewsDirectLayer) {
+    test::TempDir dir;
+    const std::string compensated = test::buildBoxCache(dir, 24, 20, 7, 2);
+    for (const std::string& cache : {*cache_, compensated})
+        for (const int spp : {-1, static_cast<int>(kOwnSamples)}) {
+            PlayerOptions o;
+            o.directSamplesPerPixel = spp;
+            CachePlayer player(cache, o);
+            SCOPED_TRACE(cache + ", S = " + std::to_string(player.directSamplesPerPixel()));
+            ASSERT_EQ(player.compensates(), cache == compensated);
+            const Frame still = player.render(lights());
+            for (const uint64_t frame : {uint64_t{0}, uint64_t{3}, uint64_t{1000003}}) {
+                const Frame f = player.renderPreview(lights(), frame);
+                const std::vector<float> w = player.weights(lights());
+                ImageRGB indirect = player.combine(w);
+                if (player.compensates()) {
+                    const ImageRGB nearField = player.compensation(lights());
+                    for (size_t i = 0; i < indirect.pixels.size(); ++i)
+                        indirect.pixels[i] += nearField.pixels[i];
+                }
+                EXPECT_EQ(f.direct.pixels, player.directPreview(lights(), frame).pixels);
+                EXPECT_EQ(f.indirect.pixels, indirect.pixels);
+                EXPECT_EQ(f.indirect.pixels, still.indirect.pixels);
+                EXPECT_EQ(f.weights, w);
+                EXPECT_TRUE(f.coverage.empty());
+                EXPECT_EQ(f.progress.treesRead, still.progress.treesRead);
+            }
+        }
+}
+
+// A preview at 1/factor of the resolution: each pixel's direct layer is the
+// full preview's at the block's pixel of that frame, bit for bit (the same
+// terms in the same order), its indirect the mean of the block's pixels of
+// render()'s (within 2^-20 relative: the same sums, the division rounded);
+// across factor² frames every pixel of a block is taken once.
+TEST_F(DirectLayer, AReducedPreviewTakesOnePixelOfEachBlock) {
+    CachePlayer player(*cache_, own());
+    const int W = player.width(), H = player.height();
+    const Frame still = player.render(lights());
+    for (const int factor : {2, 3}) {
+        SCOPED_TRACE("factor " + std::to_string(factor));
+        const int w = (W + factor - 1) / factor, h = (H + factor - 1) / factor;
+        const auto block = static_cast<uint64_t>(factor * factor);
+        std::vector<int> taken(static_cast<size_t>(W) * static_cast<size_t>(H), 0);
+        for (uint64_t frame = 5 * block; frame < 6 * block; ++frame) {
+            const Frame f = player.renderPreview(lights(), frame, factor);
+            ASSERT_EQ(f.direct.width, w);
+            ASSERT_EQ(f.direct.height, h);
+            ASSERT_EQ(f.indirect.width, w);
+            ASSERT_EQ(f.indirect.height, h);
+            EXPECT_TRUE(f.coverage.empty());
+            const int m = static_cast<int>(frame % block);
+            const ImageRGB full = player.directPreview(lights(), frame / block);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const int u = std::min(W - 1, factor * x + m % factor),
+                              v = std::min(H - 1, factor * y + m / factor);
+                    ASSERT_EQ(f.direct.at(x, y), full.at(u, v)) << x << ", " << y;
+                    ++taken[static_cast<size_t>(v) * static_cast<size_t>(W) +
+                            static_cast<size_t>(u)];
+                    glm::dvec3 mean(0.0);
+                    int n = 0;
+                    for (int b = factor * y; b < std::min(H, factor * (y + 1)); ++b)
+                        for (int a = factor * x; a < std::min(W, factor * (x + 1)); ++a, ++n)
+                            mean += glm::dvec3(still.indirect.at(a, b));
+                    mean /= n;
+                    for (int c = 0; c < 3; ++c)
+                        ASSERT_NEAR(f.indirect.at(x, y)[c], mean[c],
+                                    std::ldexp(std::abs(mean[c]), -20) + 1e-30);
+                }
+        }
+        // Blocks inside the image: every pixel once.
+        for (int v = 0; v < H / factor * factor; ++v)
+            for (int u = 0; u < W / factor * factor; ++u)
+                ASSERT_EQ(
+                    taken[static_cast<size_t>(v) * static_cast<size_t>(W) + static_cast<size_t>(u)],
+                    1)
+                    << u << ", " << v;
+    }
+    EXPECT_EQ(player.renderPreview(lights(), 4, 1).direct.pixels,
+              player.renderPreview(lights(), 4).direct.pixels);
+    EXPECT_THROW(player.renderPreview(lights(), 0, 0), std::invalid_argument);
+}
+
+// renderRefined's passes: each frame's direct layer is the refinement's
+// image so far, its indirect render()'s; the last pass is render()'s frame
+// bit for bit.
+TEST_F(DirectLayer, RefinedFramesEndAtTheRenderedFrameBitForBit) {
+    CachePlayer player(*cache_, own());
+    const Frame expected = player.render(lights());
+    CachePlayer fresh(*cache_, own());  // no direct layer memoised yet
+    CachePlayer::DirectRefinement r;
+    for (uint32_t pass = 0; pass < kOwnSamples; ++pass) {
+        const uint32_t count = pass == 0 ? 1 : (pass < 3 ? 2 : kOwnSamples);
+        const Frame f = fresh.renderRefined(lights(), count, r);
+        EXPECT_EQ(f.direct.pixels, r.image().pixels);
+        EXPECT_EQ(f.indirect.pixels, expected.indirect.pixels);
+        EXPECT_EQ(f.coverage, expected.coverage);
+        if (r.final()) break;
+    }
+    ASSERT_TRUE(r.final());
+    EXPECT_EQ(r.samples, kOwnSamples);
+    EXPECT_EQ(fresh.renderRefined(lights(), 1, r).direct.pixels, expected.direct.pixels);
+    EXPECT_EQ(fresh.render(lights()).direct.pixels, expected.direct.pixels);
+}
+
 // A preview of one frame sums, over the pixels of a region, S^-1-uniform
 // choices independent from pixel to pixel (the rotation o_p): its mean is
 // the direct layer's sum over the region, its variance Σ_p Var_p with Var_p

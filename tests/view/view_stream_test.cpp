@@ -5,6 +5,7 @@
 // newest state winning over older ones, and a client that never reads
 // holding up no one else.
 #include <chrono>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <thread>
@@ -237,6 +238,63 @@ TEST_F(ViewStream, TheNewestStateWins) {
     std::printf("[ stream   ] %d states sent, %llu moving frames rendered, %zu passes\n", states,
                 static_cast<unsigned long long>(moving), frames.size());
     EXPECT_LT(moving, static_cast<uint64_t>(states / 2));
+}
+
+// The still frame's direct passes take more samples each, up to the
+// recorded count, and only the last pass is final.
+TEST_F(ViewStream, TheStillFramesDirectLayerRefinesPassByPass) {
+    StreamClient c(port_);
+    ASSERT_FALSE(c.handshakeError());
+    c.sendText(state(3, 0.9, true));
+    const std::vector<Received> frames = c.untilFinal(3);
+    ASSERT_GE(frames.size(), 2u);
+    EXPECT_EQ(frames.front().meta["directSamples"], 1);
+    const auto S = server_->player()->directSamplesPerPixel();
+    uint32_t samples = 0, directPasses = 0;
+    for (size_t i = 1; i < frames.size(); ++i) {
+        const json& m = frames[i].meta;
+        EXPECT_EQ(m["pass"], i);
+        EXPECT_EQ(m["final"], i + 1 == frames.size());
+        if (m["kind"] != "direct") continue;
+        ++directPasses;
+        EXPECT_GT(m["directSamples"].get<uint32_t>(), samples);
+        samples = m["directSamples"].get<uint32_t>();
+    }
+    EXPECT_EQ(samples, S);
+    EXPECT_EQ(directPasses, S <= 2 ? 1u : 1u + static_cast<uint32_t>(std::ceil(std::log2(S / 2.0))));
+}
+
+// Dynamic resolution with a budget no frame meets: each moving frame halves
+// the next one's resolution per axis, down to a quarter; the still frame is
+// at full resolution.
+class ViewStreamBudget : public test::ViewFixture {
+  protected:
+    void SetUp() override {
+        ViewOptions o;
+        o.movingBudgetMs = 1e-9;
+        startServer(o);
+    }
+};
+
+TEST_F(ViewStreamBudget, MovingFramesGoDownToAQuarterAndTheStillFrameIsFull) {
+    StreamClient c(port_);
+    ASSERT_FALSE(c.handshakeError());
+    const int scales[] = {1, 2, 4, 4};
+    for (uint64_t seq = 1; seq <= 4; ++seq) {
+        c.sendText(state(seq, 0.7 + 0.05 * static_cast<double>(seq)));
+        const std::vector<Received> frames = c.untilFinal(seq);
+        ASSERT_GE(frames.size(), 2u);
+        const json& moving = frames.front().meta;
+        const int scale = scales[seq - 1];
+        EXPECT_EQ(moving["kind"], "moving");
+        EXPECT_EQ(moving["scale"], scale);
+        EXPECT_EQ(moving["width"], (40 + scale - 1) / scale);
+        EXPECT_EQ(moving["height"], (36 + scale - 1) / scale);
+        EXPECT_TRUE(isJpeg(frames.front().image));
+        EXPECT_EQ(frames.back().meta["width"], 40);
+        EXPECT_EQ(frames.back().meta["height"], 36);
+        EXPECT_TRUE(isPng(frames.back().image));
+    }
 }
 
 TEST_F(ViewStream, AClientThatNeverReadsDoesNotBlockOthers) {

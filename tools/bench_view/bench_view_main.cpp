@@ -65,9 +65,13 @@ int main(int argc, char** argv) {
         args.flag("--stream",
                   "measure the frame stream (GET /api/stream, one WebSocket) instead of POSTs");
         args.value("--rate", "HZ", "with --stream: light states sent per second (default 60)");
+        args.value("--moving-budget", "MS",
+                   "with --stream: the server's dynamic resolution of moving frames "
+                   "(relume-view --moving-budget; default 0: off)");
         if (!args.parse(argc, argv)) return 0;
-        if (args.has("--rate") && !args.has("--stream"))
-            throw UsageError("--rate", "only applies with --stream");
+        for (const char* flag : {"--rate", "--moving-budget"})
+            if (args.has(flag) && !args.has("--stream"))
+                throw UsageError(flag, "only applies with --stream");
         const double streamRate = args.number("--rate", 60.0, 1.0, 1000.0);
         const int clients = static_cast<int>(args.integer("--clients", 8, 1, 256));
         const double seconds = args.number("--seconds", 30.0, 0.1, 3600.0);
@@ -79,6 +83,7 @@ int main(int argc, char** argv) {
         options.player.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         options.player.useCompact = !args.has("--exact");
         options.httpThreads = clients;
+        options.movingBudgetMs = args.number("--moving-budget", 0.0, 0.0, 1e6);
         ViewServer server(args.positionals()[0], options);
         const int port = server.bind();
         std::thread serving([&] { server.serve(); });

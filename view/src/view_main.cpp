@@ -60,6 +60,11 @@ int viewMain(int argc, const char* const* argv) {
                    "the scene the cache was built from (default: the path the cache records)");
         args.value("--threads", "T", "render threads (default: all cores)");
         args.value("--http-threads", "N", "connections served at once (default 8)");
+        args.value("--moving-budget", "MS",
+                   "dynamic resolution of the frame stream's moving frames: when one takes longer "
+                   "than MS milliseconds (render and encode), the next ones render at half the "
+                   "resolution on each axis (down to a quarter), scaled up by the page; the still "
+                   "frame stays full (default 0: off, always full resolution)");
         args.flag("--exact", "always the full combine, even where the cache has a compact part");
         args.flag("--grow",
                   "online mode: where a light is covered under --grow-coverage (or on POST "
@@ -88,6 +93,7 @@ int viewMain(int argc, const char* const* argv) {
         options.player.threads = static_cast<int>(args.integer("--threads", 0, 0, 1024));
         options.player.verifyChecksums = !args.has("--no-verify");
         options.player.useCompact = !args.has("--exact");
+        options.movingBudgetMs = args.number("--moving-budget", 0.0, 0.0, 1e6);
         options.grow = growthAsked(args);
         options.growth = growthOptionsFromArgs(args, options.grow, "--grow");
         for (const char* flag : {"--window", "--converge-trees"})

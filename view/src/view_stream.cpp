@@ -1,5 +1,6 @@
 // relume-view's frame stream over the ViewServer's player (frame_stream.h):
 // the state messages parsed as frame requests, the passes of a state's frame.
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -15,14 +16,6 @@ namespace relume {
 namespace {
 
 using nlohmann::json;
-
-// The direct layer of a moving frame: one of each pixel's recorded samples,
-// a different one each frame (CachePlayer::directPreview), so successive
-// frames of a slow drag average towards the still frame's layer.
-ImageRGB movingDirectLayer(const CachePlayer& player, const std::vector<PunctualLight>& lights,
-                           uint64_t frameNumber) {
-    return player.directPreview(lights, frameNumber);
-}
 
 ImageRGB layerOf(const Frame& frame, FrameRequest::Layer layer) {
     switch (layer) {
@@ -55,14 +48,16 @@ StreamPass encodePass(const CachePlayer& player, const ImageRGB& image, float ex
     return out;
 }
 
+// `directSamples`: the camera samples per pixel in the pass's direct layer.
 json passMeta(const StreamState& state, uint64_t frameNumber, uint32_t pass, const char* kind,
-              double ms, const Frame& frame) {
+              double ms, const Frame& frame, uint32_t directSamples) {
     return json{{"type", "frame"},
                 {"seq", state.seq},
                 {"frame", frameNumber},
                 {"pass", pass},
                 {"kind", kind},
                 {"ms", ms},
+                {"directSamples", directSamples},
                 {"compact", frame.timing.compact},
                 {"weightFraction", frame.progress.weightFraction},
                 {"treesRead", frame.progress.treesRead},
@@ -108,47 +103,57 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
     const FrameRequest& r = state.request;
     const int quality = options_.jpegQuality;
     if (!refine) {
-        // The moving frame: the direct layer's preview and the cache's
-        // indirect (its compact part where it plays one).
+        // The moving frame: the direct layer's preview (one sample a pixel, a
+        // different one each frame) and the cache's indirect (its compact
+        // part where it plays one).
+        // With a budget (ViewOptions::movingBudgetMs) at the resolution
+        // factor the last moving frame chose.
         Frame f;
         const Stopwatch t;
         std::shared_ptr<CachePlayer> p;
+        const int factor = options_.movingBudgetMs > 0 ? movingFactor_.load() : 1;
         {
             std::unique_lock<std::mutex> lock = lockFrame();
             p = player();
-            const std::vector<float> w = p->weights(r.lights);
-            f.indirect = p->combine(w, &f.timing);
-            if (p->compensates()) {
-                const ImageRGB nearField = p->compensation(r.lights);
-                for (size_t i = 0; i < f.indirect.pixels.size(); ++i)
-                    f.indirect.pixels[i] += nearField.pixels[i];
-            }
-            f.direct = movingDirectLayer(*p, r.lights, frameNumber);
+            f = p->renderPreview(r.lights, frameNumber, factor);
         }
         const double ms = t.milliseconds();
-        emit(encodePass(*p, layerOf(f, r.layer), r.exposure, false, quality,
-                        passMeta(state, frameNumber, 0, "moving", ms, f)));
+        json meta = passMeta(state, frameNumber, 0, "moving", ms, f, 1);
+        meta["scale"] = factor;
+        StreamPass out =
+            encodePass(*p, layerOf(f, r.layer), r.exposure, false, quality, std::move(meta));
+        if (options_.movingBudgetMs > 0) {
+            const double spent = ms + out.meta["encodeMs"].get<double>();
+            if (spent > options_.movingBudgetMs && factor < 4)
+                movingFactor_.store(factor * 2);
+            else if (3 * spent < options_.movingBudgetMs && factor > 1)
+                movingFactor_.store(factor / 2);
+        }
+        emit(std::move(out));
         return;
     }
-    // The still frame: the recorded direct samples with the cache's indirect
-    // (final unless that indirect is the compact part's), then the exact
+    // The still frame: the direct layer refined (2 samples a pixel, then
+    // twice as many each pass, until every recorded sample) with the cache's
+    // indirect (final when that is the exact combine's and every sample is
+    // in), then, where the indirect was the compact part's, the exact
     // combine's progressive passes.
     std::unique_lock<std::mutex> lock = lockFrame();
     const std::shared_ptr<CachePlayer> p = player();
-    const Stopwatch t;
-    if (!p->playsCompact()) {
-        Frame f = p->render(r.lights);
+    CachePlayer::DirectRefinement refinement;
+    uint32_t passNumber = 1;
+    for (uint32_t count = std::min(2u, p->directSamplesPerPixel());; count = refinement.samples) {
+        const Stopwatch t;
+        const Frame f = p->renderRefined(r.lights, count, refinement);
         lock.unlock();
-        emit(encodePass(*p, layerOf(f, r.layer), r.exposure, true, quality,
-                        passMeta(state, frameNumber, 1, "direct", t.milliseconds(), f)));
-        return;
+        const bool final = refinement.final() && !p->playsCompact();
+        if (!emit(encodePass(*p, layerOf(f, r.layer), r.exposure, final, quality,
+                             passMeta(state, frameNumber, passNumber++, "direct", t.milliseconds(),
+                                      f, refinement.samples))) ||
+            final)
+            return;
+        lock.lock();
+        if (refinement.final()) break;
     }
-    Frame f = p->render(r.lights);
-    lock.unlock();
-    if (!emit(encodePass(*p, layerOf(f, r.layer), r.exposure, false, quality,
-                         passMeta(state, frameNumber, 1, "direct", t.milliseconds(), f))))
-        return;
-    lock.lock();
     ProgressiveOptions po;
     po.seed = frameNumber + 1;
     p->renderProgressive(r.lights, po, [&](const Frame& frame, const ProgressivePass& pass) {
@@ -159,9 +164,9 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
         shown.timing = frame.timing;
         shown.timing.compact = false;
         shown.progress = pass;
-        return emit(encodePass(
-            *p, layerOf(shown, r.layer), r.exposure, pass.final, quality,
-            passMeta(state, frameNumber, 2 + pass.index, "exact", 1e3 * pass.seconds, shown)));
+        return emit(encodePass(*p, layerOf(shown, r.layer), r.exposure, pass.final, quality,
+                               passMeta(state, frameNumber, passNumber + pass.index, "exact",
+                                        1e3 * pass.seconds, shown, p->directSamplesPerPixel())));
     });
 }
 

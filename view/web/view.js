@@ -231,21 +231,29 @@ function receiveFrame(buffer) {
   const blob = new Blob([new Uint8Array(buffer, 4 + n)], { type: meta.format === 'png' ? 'image/png' : 'image/jpeg' });
   ++stream.counts.frames;
   if (stream.next) ++stream.counts.dropped;
-  stream.next = { meta, blob };
+  const own = stream.sent.find(([seq]) => seq === meta.seq);
+  stream.next = { meta, blob, changedAt: own ? own[1] : null, arrivedAt: performance.now() };
   if (!stream.drawing) drawNext();
 }
 
-// Decodes the newest frame, draws it and, at the next animation frame (the
-// image painted), notes every state it shows as on screen.
+// Decodes the newest frame (createImageBitmap: off the main thread), draws
+// it and, at the next animation frame (the image painted), notes every state
+// it shows as on screen. One decode at a time: frames that arrive meanwhile
+// replace each other in stream.next.
 async function drawNext() {
   const frame = stream.next;
   stream.next = null;
   if (!frame) return;
   stream.drawing = true;
   try {
+    const decodeAt = performance.now();
     const bitmap = await createImageBitmap(frame.blob);
-    $('image').getContext('2d').drawImage(bitmap, 0, 0);
+    const decodedAt = performance.now();
+    // A moving frame at reduced resolution (meta.scale > 1) is scaled up to the canvas.
+    const canvas = $('image');
+    canvas.getContext('2d').drawImage(bitmap, 0, 0, canvas.width, canvas.height);
     bitmap.close();
+    const drawnAt = performance.now();
     await new Promise((resolve) => requestAnimationFrame(resolve));
     const now = performance.now(), meta = frame.meta;
     while (stream.sent.length && stream.sent[0][0] <= meta.seq) {
@@ -253,8 +261,12 @@ async function drawNext() {
       state.shown.push({ at: now, latency: now - changedAt, seq, kind: meta.kind, format: meta.format });
       if (state.shown.length > 2000) state.shown.shift();
     }
+    // Where the time from the state's change to its paint went (ms, page
+    // clock): changedAt (null when that state is no longer in stream.sent),
+    // arrivedAt (the message), decodeAt, decodedAt, drawnAt, at (painted).
     stream.paints.push({ at: now, seq: meta.seq, pass: meta.pass, kind: meta.kind, format: meta.format,
-                         final: meta.final });
+                         final: meta.final, changedAt: frame.changedAt, arrivedAt: frame.arrivedAt,
+                         decodeAt, decodedAt, drawnAt, serverMs: meta.ms + meta.encodeMs });
     if (stream.paints.length > 2000) stream.paints.shift();
     stream.shownSeq = Math.max(stream.shownSeq, meta.seq);
     ++stream.counts[meta.format];

@@ -215,6 +215,29 @@ class CachePlayer {
     // weighted): never an image with NaN or Inf in it.
     // Thread-safe with respect to the cache; uses the player's thread pool.
     Frame render(const std::vector<PunctualLight>& lights);
+    // A moving frame for `lights`: render(lights)'s frame with the direct
+    // layer from one sample per pixel, directPreview(lights, frameNumber),
+    // instead of direct(lights). The same weights (memoised per light set),
+    // the same indirect layer (combine(), plus the compensation's near field
+    // where the cache holds one) summed in the same order, the same timings
+    // (seconds) and the same FileError for a non-finite pixel; no coverage
+    // (Frame::coverage empty: its probes, traced once per new light set,
+    // would cost a dragged light a trace every frame). W × H shadow rays per
+    // light. Thread-safe as render().
+    Frame renderPreview(const std::vector<PunctualLight>& lights, uint64_t frameNumber);
+    // renderPreview at 1/factor of the resolution on each axis, for a viewer
+    // that scales it up while a light moves (factor 1: the frame above): a
+    // frame of ⌈W/factor⌉ × ⌈H/factor⌉ pixels whose pixel (x, y) stands for
+    // the factor × factor block at (factor·x, factor·y). Its direct layer is
+    // one pixel's preview: the block's pixel (m mod factor, ⌊m / factor⌋)
+    // (clamped to the image), m = frameNumber mod factor², its sample
+    // k_p(⌊frameNumber / factor²⌋ mod S) (directPreview's rotation), so
+    // factor² · S successive frames take every pixel and sample of a block
+    // once; its indirect layer is the mean of the block's pixels of the full
+    // indirect layer (the whole combine runs; W × H / factor² shadow rays per
+    // light). Non-finite check and coverage as renderPreview. Throws
+    // std::invalid_argument for factor < 1. Thread-safe as render().
+    Frame renderPreview(const std::vector<PunctualLight>& lights, uint64_t frameNumber, int factor);
     // The paper's baseline at key frame `key`: only that key's trees, with
     // W(s) = I_f(ω0) / (n_f · pl_f(ω0)).
     Frame renderNoReuse(uint32_t key);
@@ -358,6 +381,13 @@ class CachePlayer {
     // distinct `r`; one `r` must not be refined from two threads at once.
     bool refineDirect(const std::vector<PunctualLight>& lights, uint32_t count,
                       DirectRefinement& r) const;
+    // A pass of a still frame whose direct layer refines: refineDirect(lights,
+    // count, r) first, then render(lights)'s frame with r.image() as its direct
+    // layer (coverage included). Once r.final(), the frame is render(lights)'s
+    // bit for bit. count × W × H shadow rays per light and one combine.
+    // Thread-safe as render() for distinct `r`.
+    Frame renderRefined(const std::vector<PunctualLight>& lights, uint32_t count,
+                        DirectRefinement& r);
 
     // Runs `job` in the player's own thread pool (TBB arena): a frame written
     // this way, from another thread, while the next frame renders, takes one
@@ -366,8 +396,12 @@ class CachePlayer {
 
   private:
     // A frame for weights `w` (the direct layer, the combine, coverage).
+    // `directLayer` given: the frame's direct layer is what it returns
+    // instead of direct(lights); `withCoverage` false: no coverage.
     Frame frameFromWeights(const std::vector<PunctualLight>& lights, const std::vector<float>& w,
-                           double visibilitySeconds, const Stopwatch& frameStart);
+                           double visibilitySeconds, const Stopwatch& frameStart,
+                           const std::function<ImageRGB()>& directLayer = {},
+                           bool withCoverage = true);
     void requireFinite(const Frame& frame) const;
     // The frame of the trees `index` with D `d` (renderWindow, renderSubset).
     Frame subsetFrame(const std::vector<PunctualLight>& lights, const std::vector<uint32_t>& index,
@@ -412,9 +446,12 @@ class CachePlayer {
     // Adds, to every pixel of `sum`, the terms of its samples j ∈ [jBegin,
     // jEnd) (the rotation of directPreview) for every light, each × `scale`,
     // in the order (j, light): shadow rays in packets of 16 over 4 × 4 pixel
-    // blocks, one (j, light) at a time.
+    // blocks, one (j, light) at a time. Pixel (x, y) of `sum` takes the
+    // samples of the image's pixel (factor·x + offsetX, factor·y + offsetY),
+    // clamped to the image (factor 1, offsets 0: sum is the image's size).
     void accumulateDirect(const std::vector<PunctualLight>& lights, uint32_t jBegin, uint32_t jEnd,
-                          float scale, ImageRGB& sum) const;
+                          float scale, ImageRGB& sum, int factor = 1, int offsetX = 0,
+                          int offsetY = 0) const;
     // Memoised weights and coverages of the last kLightSetMemo light sets
     // (weights(), coverages()), most recent last.
     struct LightSetMemo {

@@ -74,6 +74,14 @@ struct ViewOptions {
     size_t maxStreams = 16;
     int jpegQuality = 85;
     double streamStillSeconds = 0.12;
+    // The moving frame's budget in milliseconds (its render and encode) for
+    // dynamic resolution: when a moving frame took longer, the next ones
+    // render at half the resolution on each axis (CachePlayer::renderPreview
+    // with a factor, down to a quarter), the page scaling them up; when one
+    // took under a third of it, the resolution doubles again. The still
+    // passes are always at full resolution. 0: moving frames at full
+    // resolution, one direct sample per pixel.
+    double movingBudgetMs = 0.0;
     // Online growth (--grow): where a frame's light is covered under
     // growth.coverage, or on POST /api/grow, the live engine shoots
     // growth.treesPerKey trees from the light's position beside the frames,
@@ -221,6 +229,9 @@ class ViewServer {
     // holding this and the render lock.
     mutable std::mutex keysMutex_;
     std::shared_ptr<CachePlayer> player_;
+    // The moving frames' resolution factor (1, 2 or 4) under movingBudgetMs,
+    // from the last moving frame of any stream.
+    std::atomic<int> movingFactor_{1};
     std::unique_ptr<Http> http_;
     std::unique_ptr<Growth> growth_;
 };

@@ -261,7 +261,8 @@ TEST_F(ViewStream, TheStillFramesDirectLayerRefinesPassByPass) {
         samples = m["directSamples"].get<uint32_t>();
     }
     EXPECT_EQ(samples, S);
-    EXPECT_EQ(directPasses, S <= 2 ? 1u : 1u + static_cast<uint32_t>(std::ceil(std::log2(S / 2.0))));
+    EXPECT_EQ(directPasses,
+              S <= 2 ? 1u : 1u + static_cast<uint32_t>(std::ceil(std::log2(S / 2.0))));
 }
 
 // Dynamic resolution with a budget no frame meets: each moving frame halves

@@ -4,7 +4,7 @@
 // otherwise; not puppeteer's paced mouse), each move a light change the page
 // sends on its WebSocket. The page times each change to the moment the image
 // of a state that includes it is painted (the requestAnimationFrame after the
-// image's decode, view.js drawNext); this prints p50 / p95 latency, frames
+// image was drawn, view.js painted()); this prints p50 / p95 latency, frames
 // painted per second while dragging, and the time from the last move to the
 // final frame on screen. Checked (never the times): frames arrive, JPEG while
 // moving, PNG when still, the final pass shown.
@@ -146,6 +146,9 @@ try {
     toPaint: median((p) => p.at - p.drawnAt),
     total: median((p) => p.at - p.changedAt),
   };
+  // The moving frames' resolution factors (relume-view --moving-budget), frames per factor.
+  m.scales = {};
+  for (const p of during) m.scales[p.scale] = (m.scales[p.scale] || 0) + 1;
   const f1 = (v) => (v === null || v === undefined ? '–' : v.toFixed(1));
   console.log('| cache | moves/s | light changes shown / moves | p50 ms | p95 ms | max ms | frames/s shown | final after last move, ms |');
   console.log('| --- | --- | --- | --- | --- | --- | --- | --- |');
@@ -158,6 +161,7 @@ try {
               `${f1(sp.toArrival)} (server render + encode ${f1(sp.server)}), waiting to decode ` +
               `${f1(sp.waitDecode)}, decode ${f1(sp.decode)}, draw ${f1(sp.draw)}, to the paint ` +
               `${f1(sp.toPaint)}; change → paint ${f1(sp.total)}`);
+  console.log(`moving frames painted per resolution factor: ${JSON.stringify(m.scales)}`);
   if (jsonOut) fs.writeFileSync(jsonOut, JSON.stringify(m, null, 1));
   check(m.movesPerSecond >= 0.9 * rate, `the input path delivered ${f1(m.movesPerSecond)} moves/s (asked ${rate})`);
   check(changes.length === statesSent && statesSent > 0,

@@ -267,17 +267,12 @@ TEST_F(ViewStream, TheStillFramesDirectLayerRefinesPassByPass) {
 
 // Dynamic resolution with a budget no frame meets: each moving frame halves
 // the next one's resolution per axis, down to a quarter; the still frame is
-// at full resolution.
-class ViewStreamBudget : public test::ViewFixture {
-  protected:
-    void SetUp() override {
-        ViewOptions o;
-        o.movingBudgetMs = 1e-9;
-        startServer(o);
-    }
-};
-
-TEST_F(ViewStreamBudget, MovingFramesGoDownToAQuarterAndTheStillFrameIsFull) {
+// at full resolution. (A ViewStream case, so that the TSan pass runs it.)
+TEST_F(ViewStream, WithABudgetMovingFramesGoDownToAQuarterAndTheStillFrameIsFull) {
+    TearDown();  // the fixture's server; then one with the budget
+    ViewOptions o;
+    o.movingBudgetMs = 1e-9;
+    startServer(o);
     StreamClient c(port_);
     ASSERT_FALSE(c.handshakeError());
     const int scales[] = {1, 2, 4, 4};

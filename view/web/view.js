@@ -179,8 +179,11 @@ const stream = {
   seq: 0,
   sent: [],            // [seq, changedAt] of states not yet on screen, oldest first
   shownSeq: 0,         // the newest state whose frame is on screen
-  drawing: false,      // a frame is being decoded and painted
-  next: null,          // the newest frame received meanwhile ({meta, blob}); older ones are dropped
+  decoding: false,     // a frame is being decoded and drawn
+  unpainted: null,     // the frame drawn, not yet painted (its animation frame to come)
+  // A frame received and not yet on screen.
+  get drawing() { return this.decoding || this.unpainted !== null; },
+  next: null,          // the newest frame received meanwhile ({meta, bytes, …}); older ones are dropped
   counts: { frames: 0, jpeg: 0, png: 0, finals: 0, dropped: 0 },
   last: null,          // the last frame's meta
   // Every frame painted: {at (performance.now(), ms), seq, pass, kind, format,
@@ -228,56 +231,84 @@ function receiveFrame(buffer) {
   const view = new DataView(buffer);
   const n = view.getUint32(0, true);
   const meta = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, n)));
-  const blob = new Blob([new Uint8Array(buffer, 4 + n)], { type: meta.format === 'png' ? 'image/png' : 'image/jpeg' });
+  const bytes = new Uint8Array(buffer, 4 + n);
   ++stream.counts.frames;
   if (stream.next) ++stream.counts.dropped;
   const own = stream.sent.find(([seq]) => seq === meta.seq);
-  stream.next = { meta, blob, changedAt: own ? own[1] : null, arrivedAt: performance.now() };
-  if (!stream.drawing) drawNext();
+  stream.next = { meta, bytes, changedAt: own ? own[1] : null, arrivedAt: performance.now() };
+  if (!stream.decoding) drawNext();
 }
 
-// Decodes the newest frame (createImageBitmap: off the main thread), draws
-// it and, at the next animation frame (the image painted), notes every state
-// it shows as on screen. One decode at a time: frames that arrive meanwhile
-// replace each other in stream.next.
+// An image's bytes decoded off the main thread: WebCodecs' ImageDecoder
+// where the browser has it (the bytes go to the decoder as they are), else
+// createImageBitmap on a Blob (which Chromium first hands to its browser
+// process and reads back). Returns something drawImage takes, and its close().
+async function decodeImage(bytes, type) {
+  if (window.ImageDecoder) {
+    const decoder = new ImageDecoder({ data: bytes, type });
+    try {
+      const { image } = await decoder.decode();
+      return image;
+    } finally {
+      decoder.close();
+    }
+  }
+  return createImageBitmap(new Blob([bytes], { type }));
+}
+
+// Decodes the newest frame and draws it; one decode at a time (frames that
+// arrive meanwhile replace each other in stream.next). The canvas then holds
+// it: at the next animation frame it is painted (painted() notes its states
+// as on screen), unless a newer frame is drawn before that, whose paint then
+// shows both. The next decode does not wait for the paint.
 async function drawNext() {
   const frame = stream.next;
   stream.next = null;
   if (!frame) return;
-  stream.drawing = true;
+  stream.decoding = true;
   try {
-    const decodeAt = performance.now();
-    const bitmap = await createImageBitmap(frame.blob);
-    const decodedAt = performance.now();
+    frame.decodeAt = performance.now();
+    const image = await decodeImage(frame.bytes, frame.meta.format === 'png' ? 'image/png' : 'image/jpeg');
+    frame.decodedAt = performance.now();
     // A moving frame at reduced resolution (meta.scale > 1) is scaled up to the canvas.
     const canvas = $('image');
-    canvas.getContext('2d').drawImage(bitmap, 0, 0, canvas.width, canvas.height);
-    bitmap.close();
-    const drawnAt = performance.now();
-    await new Promise((resolve) => requestAnimationFrame(resolve));
-    const now = performance.now(), meta = frame.meta;
-    while (stream.sent.length && stream.sent[0][0] <= meta.seq) {
-      const [seq, changedAt] = stream.sent.shift();
-      state.shown.push({ at: now, latency: now - changedAt, seq, kind: meta.kind, format: meta.format });
-      if (state.shown.length > 2000) state.shown.shift();
-    }
-    // Where the time from the state's change to its paint went (ms, page
-    // clock): changedAt (null when that state is no longer in stream.sent),
-    // arrivedAt (the message), decodeAt, decodedAt, drawnAt, at (painted).
-    stream.paints.push({ at: now, seq: meta.seq, pass: meta.pass, kind: meta.kind, format: meta.format,
-                         final: meta.final, changedAt: frame.changedAt, arrivedAt: frame.arrivedAt,
-                         decodeAt, decodedAt, drawnAt, serverMs: meta.ms + meta.encodeMs });
-    if (stream.paints.length > 2000) stream.paints.shift();
-    stream.shownSeq = Math.max(stream.shownSeq, meta.seq);
-    ++stream.counts[meta.format];
-    if (meta.final) ++stream.counts.finals;
-    stream.last = meta;
-    showStreamStats(meta);
+    canvas.getContext('2d').drawImage(image, 0, 0, canvas.width, canvas.height);
+    image.close();
+    frame.drawnAt = performance.now();
+    if (stream.unpainted === null) requestAnimationFrame(painted);
+    else ++stream.counts.dropped;
+    stream.unpainted = frame;
   } catch (e) {
     showError('frame: ' + e.message);
   }
-  stream.drawing = false;
+  stream.decoding = false;
   if (stream.next) drawNext();
+}
+
+// The animation frame after a draw: the newest frame drawn is on screen.
+function painted() {
+  const frame = stream.unpainted;
+  stream.unpainted = null;
+  if (!frame) return;
+  const now = performance.now(), meta = frame.meta;
+  while (stream.sent.length && stream.sent[0][0] <= meta.seq) {
+    const [seq, changedAt] = stream.sent.shift();
+    state.shown.push({ at: now, latency: now - changedAt, seq, kind: meta.kind, format: meta.format });
+    if (state.shown.length > 2000) state.shown.shift();
+  }
+  // Where the time from the state's change to its paint went (ms, page
+  // clock): changedAt (null when that state is no longer in stream.sent),
+  // arrivedAt (the message), decodeAt, decodedAt, drawnAt, at (painted).
+  stream.paints.push({ at: now, seq: meta.seq, pass: meta.pass, kind: meta.kind, format: meta.format,
+                       final: meta.final, changedAt: frame.changedAt, arrivedAt: frame.arrivedAt,
+                       decodeAt: frame.decodeAt, decodedAt: frame.decodedAt, drawnAt: frame.drawnAt,
+                       serverMs: meta.ms + meta.encodeMs, scale: meta.scale || 1 });
+  if (stream.paints.length > 2000) stream.paints.shift();
+  stream.shownSeq = Math.max(stream.shownSeq, meta.seq);
+  ++stream.counts[meta.format];
+  if (meta.final) ++stream.counts.finals;
+  stream.last = meta;
+  showStreamStats(meta);
 }
 
 function showStreamStats(m) {

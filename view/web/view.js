@@ -317,7 +317,8 @@ function showStreamStats(m) {
     (m.compact ? ' (compact)' : '');
   const kinds = { moving: 'moving', direct: 'direct samples', exact: 'exact combine' };
   const info = $('passInfo');
-  info.textContent = `pass ${m.pass + 1}, ${kinds[m.kind] || m.kind}` + (m.final ? ', final' : '…');
+  info.textContent = `pass ${m.pass + 1}, ${kinds[m.kind] || m.kind}` +
+    (m.scale > 1 ? ` at 1/${m.scale} resolution` : '') + (m.final ? ', final' : '…');
   info.dataset.final = m.final ? '1' : '0';
   info.dataset.kind = m.kind;
   if (m.coverage.length) showCoverage(m.coverage);  // moving frames carry none

@@ -888,6 +888,24 @@ double CachePlayer::coverage(const PunctualLight& light, uint64_t seed) const {
 }
 
 void CachePlayer::requireFinite(const Frame& f) const {
+    // Checked in parallel in the pool (a 1280 × 720 frame's two layers are
+    // 5.5 M values); the serial pass below runs only to name the first.
+    std::atomic<bool> bad{false};
+    pool_->arena.execute([&] {
+        for (const ImageRGB* image : {&f.direct, &f.indirect})
+            tbb::parallel_for(
+                tbb::blocked_range<size_t>(0, image->pixels.size(), 1 << 14),
+                [&](const tbb::blocked_range<size_t>& r) {
+                    for (size_t i = r.begin(); i < r.end(); ++i) {
+                        const glm::vec3& p = image->pixels[i];
+                        if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) {
+                            bad = true;
+                            return;
+                        }
+                    }
+                });
+    });
+    if (!bad) return;
     for (const ImageRGB* image : {&f.direct, &f.indirect})
         for (size_t i = 0; i < image->pixels.size(); ++i) {
             const glm::vec3& p = image->pixels[i];

@@ -62,6 +62,8 @@ relume_view_error(bad_bind "cannot listen on 203.0.113.7:0" ${work}/cache --port
 relume_view_error(window_without_grow "--window: only applies with --grow" ${work}/cache --port 0 --window 8)
 relume_view_error(converge_without_grow "--converge-trees: only applies with --grow" ${work}/cache --port 0 --converge-trees 8)
 relume_view_error(bad_window "--window: expected an integer in \\[1, 1048576\\]" ${work}/cache --port 0 --grow --window 0)
+relume_view_error(bad_moving_budget "--moving-budget: expected a number in \\[0, 1e\\+06\\], got -1" ${work}/cache --port 0 --moving-budget -1)
+relume_view_error(nan_moving_budget "--moving-budget: expected a finite number, got 'nan'" ${work}/cache --port 0 --moving-budget nan)
 # relume-view --grow killed with kill -9 mid-growth: the cache verifies and
 # plays; a new server finishes an interrupted layer, then grows where asked.
 add_test(NAME cli.view.grow_kill

@@ -18,13 +18,13 @@ set_tests_properties(precompute.resume_after_kill_is_bit_identical PROPERTIES LA
 add_test(NAME precompute.append_equals_one_build
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/append_test.sh $<TARGET_FILE_DIR:relume-precompute>
           ${RELUME_DEFAULT_SCENE} ${work}/append)
-set_tests_properties(precompute.append_equals_one_build PROPERTIES LABELS cli TIMEOUT 300)
+set_tests_properties(precompute.append_equals_one_build PROPERTIES LABELS cli TIMEOUT 300 COST 6)
 # --shard I/N + relume-merge: merged shards play exactly like one build; a
 # killed shard resumes; a merged cache grows by --append; refusals.
 add_test(NAME precompute.shards_merge_to_one_build
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/shard_test.sh $<TARGET_FILE_DIR:relume-precompute>
           ${RELUME_DEFAULT_SCENE} ${work}/shards)
-set_tests_properties(precompute.shards_merge_to_one_build PROPERTIES LABELS cli TIMEOUT 300)
+set_tests_properties(precompute.shards_merge_to_one_build PROPERTIES LABELS cli TIMEOUT 300 COST 13)
 # relume's own kernels: a bake and a playback on the scalar paths (RELUME_SIMD=scalar)
 # are the same bytes and frames as on this CPU's best.
 add_test(NAME precompute.simd_paths_agree_bit_for_bit
@@ -46,6 +46,7 @@ foreach(case first-commit first-commit-kill two-writers enospc)
             ${RELUME_DEFAULT_SCENE} ${work}/stuck-${case} ${case})
   set_tests_properties(precompute.stuck_cache.${case} PROPERTIES LABELS cli TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
+set_tests_properties(precompute.stuck_cache.first-commit-kill PROPERTIES COST 15)
 
 function(relume_precompute_error name pattern)
   add_test(NAME cli.precompute.${name} COMMAND ${expect} "${pattern}" ${pre} ${ARGN})

@@ -173,7 +173,7 @@ if(NOT RELUME_SANITIZE)
     add_test(NAME cli.fuzz_flags.${program}
       COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_fuzz.sh ${program} ${PROJECT_BINARY_DIR}/bin
         ${RELUME_DEFAULT_SCENE} ${out}/cli-fuzz-${program})
-    set_tests_properties(cli.fuzz_flags.${program} PROPERTIES LABELS cli TIMEOUT 600)
+    set_tests_properties(cli.fuzz_flags.${program} PROPERTIES LABELS cli TIMEOUT 600 COST 10)
   endforeach()
 endif()
 
@@ -186,7 +186,10 @@ if(NOT RELUME_SANITIZE)
   add_test(NAME cli.slurm_bake
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm_bake_test.sh ${PROJECT_BINARY_DIR}/bin
       ${RELUME_DEFAULT_SCENE} ${out}/slurm-bake)
-  set_tests_properties(cli.slurm_bake PROPERTIES LABELS cli TIMEOUT 600 SKIP_RETURN_CODE 77)
+  # COST (here and at the other long cases: seconds, roughly): ctest starts the
+  # costliest first; on a fresh build tree it has no timings of its own yet,
+  # and a long case started last makes the pass wait for it alone.
+  set_tests_properties(cli.slurm_bake PROPERTIES LABELS cli TIMEOUT 600 SKIP_RETURN_CODE 77 COST 50)
 endif()
 
 # relume-compact end to end: the compact part is built, reported by inspect,

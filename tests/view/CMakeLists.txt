@@ -18,7 +18,7 @@ if(RELUME_NODE)
     COMMAND ${RELUME_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/view.test.mjs
       $<TARGET_FILE_DIR:relume-view> ${work}/cache ${work}/browser)
   set_tests_properties(browser.view PROPERTIES DEPENDS cli.player.build_cache LABELS browser
-    TIMEOUT 300)
+    TIMEOUT 300 COST 12)
   # The frame stream as a user sees it, on the README's cache (built here from
   # the bundled scene): a CDP drag at 60 moves/s; frames arrive, JPEG while
   # moving, PNG when still, the final pass shown; latency and frames/s printed.
@@ -26,7 +26,7 @@ if(RELUME_NODE)
     COMMAND ${RELUME_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/stream.test.mjs
       $<TARGET_FILE_DIR:relume-view> ${work}/readme-cache ${work}/stream
       --build ${RELUME_DEFAULT_SCENE} --rate 60 --seconds 2)
-  set_tests_properties(browser.stream PROPERTIES LABELS browser TIMEOUT 300)
+  set_tests_properties(browser.stream PROPERTIES LABELS browser TIMEOUT 300 COST 20)
 else()
   message(WARNING "relume: node not found; the browser test of relume-view is left out "
     "(scripts/install-deps.sh installs it)")
@@ -69,4 +69,4 @@ relume_view_error(nan_moving_budget "--moving-budget: expected a finite number, 
 add_test(NAME cli.view.grow_kill
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/view_grow_kill_test.sh $<TARGET_FILE_DIR:relume-view>
           ${work}/cache ${work}/grow-kill)
-set_tests_properties(cli.view.grow_kill PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300)
+set_tests_properties(cli.view.grow_kill PROPERTIES DEPENDS cli.player.build_cache LABELS cli TIMEOUT 300 COST 8)

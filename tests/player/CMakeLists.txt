@@ -4,6 +4,7 @@ add_library(relume_box_cache_support STATIC box_cache.cpp)
 target_include_directories(relume_box_cache_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(relume_box_cache_support PUBLIC relume_test_support relume::player
   PRIVATE relume::precompute relume::scene)
+target_compile_definitions(relume_box_cache_support PRIVATE RELUME_BINARY_DIR="${PROJECT_BINARY_DIR}")
 relume_set_warnings(relume_box_cache_support)
 
 # player_test.cpp and progressive_test.cpp also run relume-player's main

@@ -37,18 +37,6 @@ bool avx512FactoringUsable() {
     return false;
 #endif
 }
-#if !defined(RELUME_HAVE_COMPACT_AVX2)
-FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
-                                   const FactorOptions& options) {
-    return factorImageMatrix(columns, n, normSquared, options);
-}
-#endif
-#if !defined(RELUME_HAVE_COMPACT_AVX512)
-FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
-                                     const FactorOptions& options) {
-    return factorImageMatrixAvx2(columns, n, normSquared, options);
-}
-#endif
 }  // namespace detail
 
 namespace {

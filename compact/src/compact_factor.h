@@ -1,10 +1,11 @@
 // One tile's low-rank factorisation for relume-compact (compact_factor.cpp,
 // docs/player.md "Compact combine"): the blocked randomised range finder with
-// its exact error indicator, Eigen's SVD of the small QᵀA, truncation to the
-// smallest rank within the tolerance, U and V rounded to binary16 and the
-// residual measured on the rounded values. Three builds of the same code: the
-// portable one, one compiled for AVX2 + FMA and one for AVX-512, the widest
-// the CPU runs chosen at run time.
+// its error indicator, the singular values and vectors of the small QᵀA from
+// the eigenproblem of (QᵀA)(QᵀA)ᵀ, truncation to the smallest rank within the
+// tolerance, U and V rounded to binary16 and the residual bounded on the
+// rounded values from small products (no further pass over A). The products
+// over the tile's rows run in the widest of three builds (compact_products.h)
+// the CPU runs, chosen at run time.
 #pragma once
 
 #include <cstdint>
@@ -19,7 +20,7 @@ struct FactorOptions {
     uint64_t seed = 1;  // the sketch's random numbers
     // Optional: extraCount columns (n × extraCount, column-major; borrowed
     // for the call) whose products with A come back in FactorResult::
-    // extraProducts, computed in the same product of A as the residual's A·V.
+    // extraProducts (one pass over A, in float).
     const float* extraColumns = nullptr;
     uint32_t extraCount = 0;
 };
@@ -28,19 +29,25 @@ struct FactorResult {
     std::vector<float> sigma;  // r
     std::vector<float> u;      // r × 3072, column j contiguous, binary16-exact
     std::vector<float> vt;     // r × n, row j contiguous, binary16-exact
-    double residualSquared = 0;
+    double residualSquared = 0;  // an upper bound of ‖A − U diag(σ) Vᵀ‖_F²
     bool capped = false;  // the rank cap stopped it above the tolerance
     std::vector<float> extraProducts;  // 3072 × extraCount, column-major: A · extraColumns
 };
+
+struct ProductKernels;
 
 // `columns`: the 3072 × n matrix A, column-major (column i the i-th tree's
 // image, planar channels); `normSquared` = ‖A‖_F² > 0. Thread-safe.
 FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSquared,
                                const FactorOptions& options);
-// The same compiled for AVX2 + FMA: call only where avx2FactoringUsable().
+// The same with the products of `kernels` (compact_products.h), which the
+// caller's CPU must run.
+FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* columns, uint32_t n,
+                                   double normSquared, const FactorOptions& options);
+// The same with the AVX2 + FMA products: call only where avx2FactoringUsable().
 FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
                                    const FactorOptions& options);
-// The same compiled for AVX-512 (F, CD, DQ, BW, VL) with AVX2 + FMA: call only
+// The same with the AVX-512 (F, CD, DQ, BW, VL) products: call only
 // where avx512FactoringUsable().
 FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
                                      const FactorOptions& options);

@@ -3,7 +3,7 @@
 // where float's loss of orthogonality made the range finder's indicator count
 // energy twice and stop early. Every build (portable, AVX2 + FMA, AVX-512)
 // must meet the tolerance there, measured here in double, and give the
-// products of the extra columns it carries through its residual's product.
+// products of the extra columns it carries.
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -87,10 +87,13 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
         const double residual = measuredResidual(a, n, f);
         EXPECT_LE(residual, o.tolerance * (1 + 1e-4))
             << "build " << b << " rank " << f.sigma.size();
-        // What it reports is what it stored, to 1 % of the tolerance's square
-        // (its residual is measured with float products).
-        EXPECT_NEAR(f.residualSquared / norm2, residual * residual,
-                    1e-2 * o.tolerance * o.tolerance)
+        // What it reports bounds what it stored (to float's rounding: 1e-3 of
+        // the tolerance's square), and by little: the bound's one inequality,
+        // |⟨A − QB, D⟩| ≤ ‖A − QB‖ ‖D‖ for the rounding's part D, costs at
+        // most 2 (T / 2) 2^-12 ‖A‖², 2.4 % of T² at T = 0.01 (3 % here).
+        EXPECT_LE(f.residualSquared / norm2, residual * residual + 3e-2 * o.tolerance * o.tolerance)
+            << "build " << b;
+        EXPECT_GE(f.residualSquared / norm2, residual * residual - 1e-3 * o.tolerance * o.tolerance)
             << "build " << b;
         // U and V as stored: every value a binary16 one.
         for (const std::vector<float>* values : {&f.u, &f.vt})

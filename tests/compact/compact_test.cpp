@@ -138,8 +138,14 @@ TEST_F(CompactTest, StoredFactorsMeetTheToleranceMeasuredInDouble) {
     }
     EXPECT_GT(ranked, 0u);
     const cache::CompactHeader& h = file.view().header;
-    EXPECT_NEAR(double(h.worstTileResidual), worst, 1e-3 * worst + 1e-7);
-    EXPECT_NEAR(double(h.overallResidual), std::sqrt(residual2 / norm2), 1e-3 * worst + 1e-7);
+    // The header's residuals are upper bounds (compact_factor.h), from float
+    // products: at or above the measured ones to 1e-3 of them, and at most
+    // 1 % of the tolerance above.
+    const double overall = std::sqrt(residual2 / norm2);
+    EXPECT_GE(double(h.worstTileResidual), worst * (1 - 1e-3) - 1e-7);
+    EXPECT_LE(double(h.worstTileResidual), worst + 1e-2 * kTolerance);
+    EXPECT_GE(double(h.overallResidual), overall * (1 - 1e-3) - 1e-7);
+    EXPECT_LE(double(h.overallResidual), overall + 1e-2 * kTolerance);
     EXPECT_FLOAT_EQ(h.tolerance, static_cast<float>(kTolerance));
     EXPECT_LT(report_->compactBytes, report_->rgbeBytes);
     RecordProperty("worst_tile_residual", std::to_string(worst));

@@ -11,12 +11,12 @@
 #include <Eigen/Dense>
 
 #include "compact_factor.h"
+#include "compact_products.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/reader.h"
 #include "relume/cache_format/rgbe.h"
 #include "relume/compact/compact.h"
 #include "relume/core/cpu.h"
-#include "relume/core/simd.h"
 #include "relume/core/stopwatch.h"
 #include "relume/player/player.h"
 
@@ -60,42 +60,17 @@ struct TileResult {
     std::vector<CheckSums> checks;
 };
 
-// The largest |x| over a column's 3072 values, as the bits of |x|, which
-// order as unsigned integers do for finite x: eight running maxima, which
-// vectorise.
-uint32_t largestMagnitudeBits(const float* column) {
-    static_assert(kRows % 8 == 0);
-    uint32_t most[8] = {};
-    for (Index i = 0; i < kRows; i += 8)
-        for (Index l = 0; l < 8; ++l) {
-            uint32_t bits;
-            std::memcpy(&bits, column + i + l, sizeof bits);
-            most[l] = std::max(most[l], bits & 0x7FFFFFFFu);
-        }
-    return *std::max_element(most, most + 8);
-}
-
 // x ← x · 2^-exponent for exponent in [-136, 128] (a decoded RGBE value's
 // range), rounded once, as the double product cast to float would be: going
 // down, one product with 2^-exponent (a float down to 2^-149, subnormal or
 // not) is rounded once; going up, the products are exact, two of them where
-// 2^-exponent is beyond float. Returns Σ x², of the scaled x, in double over
-// eight running sums: one sum's chain of additions would wait on every add.
-double scaleByPowerOfTwo(float* x, size_t count, int exponent) {
+// 2^-exponent is beyond float. Returns Σ x², of the scaled x, in double.
+double scaleByPowerOfTwo(const detail::ProductKernels& kernels, float* x, size_t count,
+                         int exponent) {
     const bool once = exponent >= -126;
     const float f1 = once ? std::ldexp(1.0f, -exponent) : std::ldexp(1.0f, 100);
     const float f2 = once ? 1.0f : std::ldexp(1.0f, -exponent - 100);
-    double sums[8] = {};
-    size_t i = 0;
-    auto scale = [&](size_t j) {
-        x[j] = (x[j] * f1) * f2;
-        return static_cast<double>(x[j]) * static_cast<double>(x[j]);
-    };
-    for (; i + 8 <= count; i += 8)
-        for (size_t l = 0; l < 8; ++l) sums[l] += scale(i + l);
-    for (; i < count; ++i) sums[0] += scale(i);
-    return ((sums[0] + sums[1]) + (sums[2] + sums[3])) +
-           ((sums[4] + sums[5]) + (sums[6] + sums[7]));
+    return kernels.scaleSquares(x, count, f1, f2);
 }
 
 // `storage`: the calling thread's buffer for the tile's matrix, reused from
@@ -114,17 +89,16 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     const Index n = static_cast<Index>(trees.size());
     storage.resize(static_cast<size_t>(kRows * n));
     Eigen::Map<MatrixXf> a(storage.data(), kRows, n);
-    uint32_t largestBits = 0;  // the largest value's, scanned while its column is in cache
+    const detail::ProductKernels& kernels = detail::chosenProductKernels();
+    float largest = 0;  // scanned while its column is in cache
     {
         Index column = 0;
         for (const cache::TileRun& run : reader.tile(tile))
             for (uint32_t i = 0; i < run.chunkCount; ++i, ++column) {
                 cache::decodeRgbeChunk(run.chunk(i), a.col(column).data());
-                largestBits = std::max(largestBits, largestMagnitudeBits(a.col(column).data()));
+                largest = std::max(largest, kernels.largestMagnitude(a.col(column).data(), kRows));
             }
     }
-    float largest;
-    std::memcpy(&largest, &largestBits, sizeof largest);
     result.checks.resize(checkWeights.size());
     if (!(largest > 0)) {  // black for every tree: rank 0, no columns
         trees.clear();
@@ -144,7 +118,7 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     int scaleExponent = 0;  // a = 2^scaleExponent · (the scaled a)
     std::frexp(largest, &scaleExponent);
     const double scaledNormSquared =
-        scaleByPowerOfTwo(a.data(), static_cast<size_t>(a.size()), scaleExponent);
+        scaleByPowerOfTwo(kernels, a.data(), static_cast<size_t>(a.size()), scaleExponent);
     result.normSquared = std::ldexp(scaledNormSquared, 2 * scaleExponent);
     detail::FactorOptions fo;
     fo.tolerance = options.tolerance;
@@ -163,19 +137,8 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
                                     static_cast<size_t>(c)];
     fo.extraColumns = w.data();
     fo.extraCount = static_cast<uint32_t>(checkColumns);
-    // The widest build the CPU runs, within RELUME_SIMD's limit (scalar: the
-    // portable one; avx2: at most the AVX2 build).
-    using Factor =
-        detail::FactorResult (*)(const float*, uint32_t, double, const detail::FactorOptions&);
-    static const Factor factorize = [] {
-        const SimdLimit limit = simdLimit();
-        if (limit == SimdLimit::Scalar) return &detail::factorImageMatrix;
-        if (limit == SimdLimit::Native && detail::avx512FactoringUsable())
-            return &detail::factorImageMatrixAvx512;
-        if (detail::avx2FactoringUsable()) return &detail::factorImageMatrixAvx2;
-        return &detail::factorImageMatrix;
-    }();
-    detail::FactorResult fr = factorize(a.data(), static_cast<uint32_t>(n), scaledNormSquared, fo);
+    detail::FactorResult fr = detail::factorImageMatrixWith(
+        kernels, a.data(), static_cast<uint32_t>(n), scaledNormSquared, fo);
     result.residualSquared = std::ldexp(fr.residualSquared, 2 * scaleExponent);
     result.capped = fr.capped;
     const Index rank = static_cast<Index>(fr.sigma.size());

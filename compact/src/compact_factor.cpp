@@ -15,6 +15,7 @@
 #include "compact_factor.h"
 #include "compact_products.h"
 #include "relume/cache_format/compact.h"
+#include "relume/core/simd.h"
 
 namespace relume::detail {
 
@@ -370,6 +371,17 @@ const ProductKernels& (*const avx512Kernels)() = productKernelsAvx512;
 const ProductKernels& (*const avx512Kernels)() = avx2Kernels;
 #endif
 }  // namespace
+
+const ProductKernels& chosenProductKernels() {
+    static const ProductKernels& kernels = []() -> const ProductKernels& {
+        const SimdLimit limit = simdLimit();
+        if (limit == SimdLimit::Scalar) return productKernels();
+        if (limit == SimdLimit::Native && avx512FactoringUsable()) return avx512Kernels();
+        if (avx2FactoringUsable()) return avx2Kernels();
+        return productKernels();
+    }();
+    return kernels;
+}
 
 FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
                                    const FactorOptions& options) {

@@ -51,6 +51,9 @@ FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double norm
 // where avx512FactoringUsable().
 FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
                                      const FactorOptions& options);
+// The kernels of the widest build that this build has, the CPU runs and
+// RELUME_SIMD allows (scalar: the portable one; avx2: at most the AVX2 one).
+const ProductKernels& chosenProductKernels();
 // Whether this build has the AVX2 + FMA factoring (relume_compact_avx2) and
 // the CPU runs it (cpu::hasAvx2Fma, relume/core/cpu.h).
 bool avx2FactoringUsable();

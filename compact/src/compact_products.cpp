@@ -155,52 +155,104 @@ void multiply(const float* x, size_t p, const float* c, size_t q, size_t m, floa
         }
 }
 
-// Each sketch column summed from the list of a's columns it takes, rows in
-// chunks of kSketchRows vectors held in registers: loads only (a column's
-// chunk is read once for each of its targets, from the nearer caches), no
-// chain of stores and loads through the same sketch column.
+// a's columns in panels of kSketchPanel, rows in chunks of kSketchRows
+// vectors: each panel's chunk added into a buffer that holds the chunk's
+// rows of every sketch column side by side, and stays in the first-level
+// cache (y's columns, 12 KB apart, would fall in the same cache sets), while
+// the panel, in the second-level cache, is read once for all its targets.
+// a is read in order, once; y once per panel. The signs as factors (exact):
+// a branch on a random sign would be mispredicted every other time.
 void sketch(const float* a, size_t n, size_t m, const uint32_t* targets, size_t perColumn, size_t s,
             float* y) {
-    std::vector<uint32_t> start(s + 1, 0), members(n * perColumn);  // a's columns
+    constexpr size_t kChunk = kSketchRows * kWidth, kSketchPanel = 64;
+    std::vector<float> buffer(s * kChunk);
     std::vector<float> signs(n * perColumn);
-    for (size_t e = 0; e < n * perColumn; ++e) ++start[(targets[e] & 0x7FFFFFFFu) + 1];
-    for (size_t c = 0; c < s; ++c) start[c + 1] += start[c];
-    {
-        std::vector<uint32_t> next(start.begin(), start.end() - 1);
-        for (size_t e = 0; e < n * perColumn; ++e) {
-            const uint32_t at = next[targets[e] & 0x7FFFFFFFu]++;
-            members[at] = static_cast<uint32_t>(e / perColumn);
-            signs[at] = targets[e] >> 31 ? -1.0f : 1.0f;
-        }
+    for (size_t e = 0; e < n * perColumn; ++e) {
+        const uint32_t bits = 0x3F800000u | (targets[e] & 0x80000000u);  // ±1
+        std::memcpy(&signs[e], &bits, sizeof bits);
     }
-    constexpr size_t kChunk = kSketchRows * kWidth;
-    size_t row = 0;
-    // The signs as factors (exact): a branch on a random sign would be
-    // mispredicted every other time.
-    for (; row + kChunk <= m; row += kChunk)
-        for (size_t c = 0; c < s; ++c) {
-            VecF acc[kSketchRows] = {};
-            for (uint32_t e = start[c]; e < start[c + 1]; ++e) {
-                const float* column = a + size_t(members[e]) * m + row;
-                const float sign = signs[e];
+    for (size_t col = 0; col < s; ++col) std::memset(y + col * m, 0, m * sizeof(float));
+    for (size_t first = 0; first < n; first += kSketchPanel) {
+        const size_t last = std::min(n, first + kSketchPanel);
+        size_t row = 0;
+        for (; row + kChunk <= m; row += kChunk) {
+            for (size_t col = 0; col < s; ++col)
+                std::memcpy(buffer.data() + col * kChunk, y + col * m + row,
+                            kChunk * sizeof(float));
+            for (size_t i = first; i < last; ++i) {
+                VecF av[kSketchRows];
                 for (size_t v = 0; v < kSketchRows; ++v)
-                    acc[v] += loadF(column + v * kWidth) * sign;
+                    av[v] = loadF(a + i * m + row + v * kWidth);
+                for (size_t t = 0; t < perColumn; ++t) {
+                    const size_t e = i * perColumn + t;
+                    float* out = buffer.data() + size_t(targets[e] & 0x7FFFFFFFu) * kChunk;
+                    for (size_t v = 0; v < kSketchRows; ++v)
+                        storeF(out + v * kWidth, loadF(out + v * kWidth) + av[v] * signs[e]);
+                }
             }
-            for (size_t v = 0; v < kSketchRows; ++v) storeF(y + c * m + row + v * kWidth, acc[v]);
+            for (size_t col = 0; col < s; ++col)
+                std::memcpy(y + col * m + row, buffer.data() + col * kChunk,
+                            kChunk * sizeof(float));
         }
-    for (; row < m; ++row)
-        for (size_t c = 0; c < s; ++c) {
-            float sum = 0;
-            for (uint32_t e = start[c]; e < start[c + 1]; ++e)
-                sum += a[size_t(members[e]) * m + row] * signs[e];
-            y[c * m + row] = sum;
+        for (; row < m; ++row)
+            for (size_t i = first; i < last; ++i)
+                for (size_t t = 0; t < perColumn; ++t) {
+                    const size_t e = i * perColumn + t;
+                    y[size_t(targets[e] & 0x7FFFFFFFu) * m + row] += a[i * m + row] * signs[e];
+                }
+    }
+}
+
+// Lane-wise maxima of the magnitudes' bits, which order as unsigned integers
+// do for finite values.
+float largestMagnitude(const float* x, size_t count) {
+    typedef uint32_t VecU __attribute__((vector_size(4 * RELUME_PRODUCTS_WIDTH)));
+    VecU most = {};
+    size_t i = 0;
+    for (; i + kWidth <= count; i += kWidth) {
+        VecU bits;
+        std::memcpy(&bits, x + i, sizeof bits);
+        bits &= 0x7FFFFFFFu;
+        most = most > bits ? most : bits;
+    }
+    uint32_t largest = 0;
+    for (size_t l = 0; l < kWidth; ++l) largest = std::max(largest, uint32_t(most[l]));
+    for (; i < count; ++i) {
+        uint32_t bits;
+        std::memcpy(&bits, x + i, sizeof bits);
+        largest = std::max(largest, bits & 0x7FFFFFFFu);
+    }
+    float result;
+    std::memcpy(&result, &largest, sizeof result);
+    return result;
+}
+
+// Two vectors of running sums in double: one sum's chain of additions would
+// wait on every add.
+double scaleSquares(float* x, size_t count, float f1, float f2) {
+    VecD sums[2] = {};
+    size_t i = 0;
+    for (; i + 2 * kWidth <= count; i += 2 * kWidth)
+        for (size_t v = 0; v < 2; ++v) {
+            const VecF scaled = (loadF(x + i + v * kWidth) * f1) * f2;
+            storeF(x + i + v * kWidth, scaled);
+            const VecD d = __builtin_convertvector(scaled, VecD);
+            sums[v] += d * d;
         }
+    double sum = 0;
+    for (size_t l = 0; l < kWidth; ++l) sum += sums[0][l] + sums[1][l];
+    for (; i < count; ++i) {
+        x[i] = (x[i] * f1) * f2;
+        sum += static_cast<double>(x[i]) * static_cast<double>(x[i]);
+    }
+    return sum;
 }
 
 }  // namespace
 
 RELUME_PRODUCTS_EXPORT const ProductKernels& RELUME_PRODUCTS_FUNCTION() {
-    static const ProductKernels kernels{dot, dotDouble, multiply, sketch};
+    static const ProductKernels kernels{dot,    dotDouble,        multiply,
+                                        sketch, largestMagnitude, scaleSquares};
     return kernels;
 }
 

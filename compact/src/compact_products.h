@@ -30,6 +30,11 @@ struct ProductKernels {
     // column (bits 0–30) and its sign (bit 31 set: subtracted).
     void (*sketch)(const float* a, size_t n, size_t m, const uint32_t* targets, size_t perColumn,
                    size_t s, float* y);
+    // The largest |x_i| of `count` finite values.
+    float (*largestMagnitude)(const float* x, size_t count);
+    // x_i ← (x_i · f1) · f2, each product rounded as float's; returns Σ x_i²
+    // of the results, in double.
+    double (*scaleSquares)(float* x, size_t count, float f1, float f2);
 };
 
 // The portable build's kernels.

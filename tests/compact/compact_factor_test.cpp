@@ -7,11 +7,14 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "compact_factor.h"
+#include "compact_products.h"
 #include "relume/cache_format/compact.h"
 #include "relume/cache_format/format.h"
 
@@ -115,6 +118,93 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
             EXPECT_LE(worst, 1e-5 * most) << "build " << b << " column " << c;
         }
     }
+}
+
+// Every build's products against double on odd shapes (row counts with a
+// tail below each build's lanes, column counts off the register blocks),
+// uniform values in [-1, 1) (seed 11): float sums of m terms within
+// m · 2^-24 · Σ|x||y| (a bound on any order of summation), double ones
+// within 1e-12 of it.
+TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
+    std::vector<std::pair<const char*, const ProductKernels*>> builds = {
+        {"portable", &productKernels()}};
+    if (avx2FactoringUsable()) builds.push_back({"avx2", &productKernelsAvx2()});
+    if (avx512FactoringUsable()) builds.push_back({"avx512", &productKernelsAvx512()});
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    auto random = [&](size_t count) {
+        std::vector<float> v(count);
+        for (float& x : v) x = u(rng);
+        return v;
+    };
+    for (const size_t m : {size_t{3}, size_t{77}, size_t{3072}})
+        for (const auto& [p, q] : {std::pair<size_t, size_t>{1, 1}, {5, 7}, {13, 29}}) {
+            const std::vector<float> x = random(m * p), y = random(m * q), c = random(p * q);
+            for (const auto& [name, k] : builds) {
+                const std::string at = std::string(name) + " m " + std::to_string(m) + " p " +
+                                       std::to_string(p) + " q " + std::to_string(q);
+                std::vector<float> z(p * q);
+                std::vector<double> zd(p * q);
+                k->dot(x.data(), p, y.data(), q, m, z.data());
+                k->dotDouble(x.data(), p, y.data(), q, m, zd.data());
+                for (size_t i = 0; i < p; ++i)
+                    for (size_t j = 0; j < q; ++j) {
+                        double exact = 0, size = 0;
+                        for (size_t r = 0; r < m; ++r) {
+                            exact += double(x[i * m + r]) * double(y[j * m + r]);
+                            size += std::abs(double(x[i * m + r]) * double(y[j * m + r]));
+                        }
+                        ASSERT_NEAR(z[i + j * p], exact, double(m) * 0x1p-24 * size) << at;
+                        ASSERT_NEAR(zd[i + j * p], exact, 1e-12 * size) << at;
+                    }
+                // y' = y + x c, and x c alone.
+                std::vector<float> sum(y), product(m * q, 7.0f);
+                k->multiply(x.data(), p, c.data(), q, m, 1.0f, sum.data());
+                k->multiply(x.data(), p, c.data(), q, m, 0.0f, product.data());
+                for (size_t r = 0; r < m; ++r)
+                    for (size_t j = 0; j < q; ++j) {
+                        double exact = 0, size = 0;
+                        for (size_t i = 0; i < p; ++i) {
+                            exact += double(x[i * m + r]) * double(c[i * q + j]);
+                            size += std::abs(double(x[i * m + r]) * double(c[i * q + j]));
+                        }
+                        const double bound = double(p + 1) * 0x1p-24 * (size + 1);
+                        ASSERT_NEAR(product[j * m + r], exact, bound) << at;
+                        ASSERT_NEAR(sum[j * m + r], exact + double(y[j * m + r]), bound) << at;
+                    }
+                // The sketch: each of x's p columns into 2 of q columns with signs.
+                std::vector<uint32_t> targets(2 * p);
+                for (size_t i = 0; i < p; ++i) {
+                    targets[2 * i] = uint32_t(i % q) | (i % 3 == 0 ? 0x80000000u : 0u);
+                    targets[2 * i + 1] = uint32_t((i * 5 + 1) % q) | (i % 2 ? 0x80000000u : 0u);
+                }
+                std::vector<float> sketched(m * q, 7.0f);
+                k->sketch(x.data(), p, m, targets.data(), 2, q, sketched.data());
+                std::vector<double> expected(m * q, 0.0);
+                for (size_t i = 0; i < p; ++i)
+                    for (size_t t = 0; t < 2; ++t) {
+                        const uint32_t target = targets[2 * i + t];
+                        const double sign = target >> 31 ? -1.0 : 1.0;
+                        for (size_t r = 0; r < m; ++r)
+                            expected[(target & 0x7FFFFFFFu) * m + r] += sign * double(x[i * m + r]);
+                    }
+                for (size_t e = 0; e < m * q; ++e)
+                    ASSERT_NEAR(sketched[e], expected[e], double(2 * p) * 0x1p-24 * double(2 * p))
+                        << at;
+                // The largest magnitude, and the scaling by powers of two (exact).
+                std::vector<float> scaled(x);
+                scaled[m * p / 2] = -3.5f;
+                EXPECT_EQ(k->largestMagnitude(scaled.data(), scaled.size()), 3.5f) << at;
+                double squares = 0;
+                for (float& v : scaled) v = std::ldexp(v, -3);
+                for (float v : scaled) squares += double(v) * double(v);
+                std::vector<float> mine(x);
+                mine[m * p / 2] = -3.5f;
+                const double got = k->scaleSquares(mine.data(), mine.size(), 0.25f, 0.5f);
+                EXPECT_EQ(mine, scaled) << at;
+                EXPECT_NEAR(got, squares, 1e-12 * squares) << at;
+            }
+        }
 }
 
 }  // namespace

@@ -132,6 +132,17 @@ TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
     if (avx512FactoringUsable()) builds.push_back({"avx512", &productKernelsAvx512()});
     std::mt19937 rng(11);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    // Σ a_t b_t and Σ |a_t b_t| over count terms `strideA` and `strideB` apart.
+    auto products = [](const float* a, size_t strideA, const float* b, size_t strideB,
+                       size_t count) {
+        double exact = 0, size = 0;
+        for (size_t t = 0; t < count; ++t) {
+            const double term = double(a[t * strideA]) * double(b[t * strideB]);
+            exact += term;
+            size += std::abs(term);
+        }
+        return std::pair{exact, size};
+    };
     auto random = [&](size_t count) {
         std::vector<float> v(count);
         for (float& x : v) x = u(rng);
@@ -149,11 +160,8 @@ TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
                 k->dotDouble(x.data(), p, y.data(), q, m, zd.data());
                 for (size_t i = 0; i < p; ++i)
                     for (size_t j = 0; j < q; ++j) {
-                        double exact = 0, size = 0;
-                        for (size_t r = 0; r < m; ++r) {
-                            exact += double(x[i * m + r]) * double(y[j * m + r]);
-                            size += std::abs(double(x[i * m + r]) * double(y[j * m + r]));
-                        }
+                        const auto [exact, size] =
+                            products(x.data() + i * m, 1, y.data() + j * m, 1, m);
                         ASSERT_NEAR(z[i + j * p], exact, double(m) * 0x1p-24 * size) << at;
                         ASSERT_NEAR(zd[i + j * p], exact, 1e-12 * size) << at;
                     }
@@ -163,11 +171,7 @@ TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
                 k->multiply(x.data(), p, c.data(), q, m, 0.0f, product.data());
                 for (size_t r = 0; r < m; ++r)
                     for (size_t j = 0; j < q; ++j) {
-                        double exact = 0, size = 0;
-                        for (size_t i = 0; i < p; ++i) {
-                            exact += double(x[i * m + r]) * double(c[i * q + j]);
-                            size += std::abs(double(x[i * m + r]) * double(c[i * q + j]));
-                        }
+                        const auto [exact, size] = products(x.data() + r, m, c.data() + j, q, p);
                         const double bound = double(p + 1) * 0x1p-24 * (size + 1);
                         ASSERT_NEAR(product[j * m + r], exact, bound) << at;
                         ASSERT_NEAR(sum[j * m + r], exact + double(y[j * m + r]), bound) << at;

@@ -5,12 +5,13 @@
 // tile's tree images. A blocked randomised range finder (Halko, Martinsson &
 // Tropp 2011, with the exact error indicator of Martinsson & Voronin 2016:
 // ‖A − QQᵀA‖_F² = ‖A‖_F² − ‖QᵀA‖_F²) grows an orthonormal basis Q in blocks
-// until it holds all but a fraction of ‖A_t‖_F²; the SVD of the small QᵀA
-// then gives A_t ≈ U diag(σ) Vᵀ truncated to the smallest rank that keeps
-// ‖A_t − Â_t‖_F ≤ tolerance · ‖A_t‖_F. U and V are stored as binary16, and
-// the residual is measured again on the stored values (raising the rank
-// where rounding pushed it over), so the bound holds for what the player
-// reads. The linear algebra is Eigen's (QR, BDCSVD, products).
+// until it holds all but a fraction of ‖A_t‖_F²; the eigenproblem of the
+// small (QᵀA)(QᵀA)ᵀ then gives A_t ≈ U diag(σ) Vᵀ truncated to the smallest
+// rank that keeps ‖A_t − Â_t‖_F ≤ tolerance · ‖A_t‖_F. U and V are stored as
+// binary16, and the residual is bounded again on the stored values (raising
+// the rank where rounding pushed it over), so the bound holds for what the
+// player reads. The products over a tile's rows are relume's own kernels
+// (compact/src/compact_products.h); Eigen solves the small eigenproblems.
 #pragma once
 
 #include <cstdint>
@@ -44,7 +45,7 @@ struct CompactBuildReport {
     double meanRank = 0;        // over tiles that are not black
     uint32_t maxRankUsed = 0;
     uint32_t tilesCapped = 0;  // tiles that reached maxRank above the tolerance
-    double worstTileResidual = 0, overallResidual = 0;  // measured, as in the header
+    double worstTileResidual = 0, overallResidual = 0;  // upper bounds, as in the header
     uint32_t checkFrames = 0;
     double checkWorstRelativeRmse = 0, checkWorstMeanError = 0;
     double seconds = 0;  // the whole build, file written

@@ -149,12 +149,12 @@ class Factoring {
         return y;
     }
 
-    const ProductKernels& kernels_;
-    const float* a_;
-    Index n_;
-
   private:
     static size_t size_(Index i) { return static_cast<size_t>(i); }
+
+    const ProductKernels& kernels_;
+    const float* a_;  // 3072 × n_, column-major; borrowed
+    Index n_;
 };
 
 }  // namespace
@@ -358,26 +358,22 @@ FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSqua
     return factorImageMatrixWith(productKernels(), columns, n, normSquared, options);
 }
 
-namespace {
-// The wider builds' kernels, or the next narrower where this build lacks one.
-#if defined(RELUME_HAVE_COMPACT_AVX2)
-const ProductKernels& (*const avx2Kernels)() = productKernelsAvx2;
-#else
-const ProductKernels& (*const avx2Kernels)() = productKernels;
-#endif
+const ProductKernels& builtKernels(int lanes) {
 #if defined(RELUME_HAVE_COMPACT_AVX512)
-const ProductKernels& (*const avx512Kernels)() = productKernelsAvx512;
-#else
-const ProductKernels& (*const avx512Kernels)() = avx2Kernels;
+    if (lanes >= 16) return productKernelsAvx512();
 #endif
-}  // namespace
+#if defined(RELUME_HAVE_COMPACT_AVX2)
+    if (lanes >= 8) return productKernelsAvx2();
+#endif
+    return productKernels();
+}
 
 const ProductKernels& chosenProductKernels() {
     static const ProductKernels& kernels = []() -> const ProductKernels& {
         const SimdLimit limit = simdLimit();
         if (limit == SimdLimit::Scalar) return productKernels();
-        if (limit == SimdLimit::Native && avx512FactoringUsable()) return avx512Kernels();
-        if (avx2FactoringUsable()) return avx2Kernels();
+        if (limit == SimdLimit::Native && avx512FactoringUsable()) return builtKernels(16);
+        if (avx2FactoringUsable()) return builtKernels(8);
         return productKernels();
     }();
     return kernels;
@@ -385,12 +381,12 @@ const ProductKernels& chosenProductKernels() {
 
 FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double normSquared,
                                    const FactorOptions& options) {
-    return factorImageMatrixWith(avx2Kernels(), columns, n, normSquared, options);
+    return factorImageMatrixWith(builtKernels(8), columns, n, normSquared, options);
 }
 
 FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
                                      const FactorOptions& options) {
-    return factorImageMatrixWith(avx512Kernels(), columns, n, normSquared, options);
+    return factorImageMatrixWith(builtKernels(16), columns, n, normSquared, options);
 }
 
 }  // namespace relume::detail

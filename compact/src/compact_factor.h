@@ -51,6 +51,10 @@ FactorResult factorImageMatrixAvx2(const float* columns, uint32_t n, double norm
 // where avx512FactoringUsable().
 FactorResult factorImageMatrixAvx512(const float* columns, uint32_t n, double normSquared,
                                      const FactorOptions& options);
+// The widest kernels this build has of at most `lanes` float lanes (16:
+// AVX-512, 8: AVX2 + FMA, 4: portable): call with 16 only where
+// avx512FactoringUsable(), with 8 only where avx2FactoringUsable().
+const ProductKernels& builtKernels(int lanes);
 // The kernels of the widest build that this build has, the CPU runs and
 // RELUME_SIMD allows (scalar: the portable one; avx2: at most the AVX2 one).
 const ProductKernels& chosenProductKernels();

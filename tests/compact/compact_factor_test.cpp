@@ -128,8 +128,8 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
 TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
     std::vector<std::pair<const char*, const ProductKernels*>> builds = {
         {"portable", &productKernels()}};
-    if (avx2FactoringUsable()) builds.push_back({"avx2", &productKernelsAvx2()});
-    if (avx512FactoringUsable()) builds.push_back({"avx512", &productKernelsAvx512()});
+    if (avx2FactoringUsable()) builds.push_back({"avx2", &builtKernels(8)});
+    if (avx512FactoringUsable()) builds.push_back({"avx512", &builtKernels(16)});
     std::mt19937 rng(11);
     std::uniform_real_distribution<float> u(-1.0f, 1.0f);
     // Σ a_t b_t and Σ |a_t b_t| over count terms `strideA` and `strideB` apart.

@@ -358,7 +358,7 @@ FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSqua
     return factorImageMatrixWith(productKernels(), columns, n, normSquared, options);
 }
 
-const ProductKernels& builtKernels(int lanes) {
+const ProductKernels& builtKernels([[maybe_unused]] int lanes) {
 #if defined(RELUME_HAVE_COMPACT_AVX512)
     if (lanes >= 16) return productKernelsAvx512();
 #endif

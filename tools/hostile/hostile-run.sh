@@ -387,6 +387,7 @@ if wanted server; then
 tried=0 clear=0 accepted=0 unclear=0 crash=0 silent=0
 ulimit -n "$(ulimit -Hn)" 2>/dev/null
 mkdir -p "$work/exports"
+rm -f "$work/view.url"  # else the wait below could read an earlier run's URL
 "$bin/relume-view" "$cache" --port 0 --quiet --export-dir "$work/exports" > "$work/view.url" 2> "$work/view.log" &
 view=$!
 for _ in $(seq 1 300); do [ -s "$work/view.url" ] && break; sleep 0.05; done

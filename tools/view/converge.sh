@@ -11,6 +11,9 @@
 set -eu
 bin=$1 cache=$2 work=$3 pos=$4 seconds=${5:-8.5} reference=${6:-}
 mkdir -p "$work"
+# The URL file goes first: the background job truncates it only when it starts,
+# and until then the wait below would read an earlier run's URL.
+rm -f "$work/url"
 "$bin/relume-view" "$cache" --port 0 --grow --converge-trees 4096 --export-dir "$work" --quiet \
   > "$work/url" 2> "$work/view.log" &
 server=$!

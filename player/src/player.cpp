@@ -948,15 +948,16 @@ Frame CachePlayer::renderPreview(const std::vector<PunctualLight>& lights, uint6
     const uint64_t block = static_cast<uint64_t>(factor) * static_cast<uint64_t>(factor);
     const auto m = static_cast<int>(frameNumber % block);
     const auto j = static_cast<uint32_t>(frameNumber / block % directSpp_);
-    ImageRGB low((width() + factor - 1) / factor, (height() + factor - 1) / factor);
+    // The direct layer traced at the reduced resolution only (and checked
+    // for non-finite values with the full-resolution indirect).
     Frame f = frameFromWeights(
         lights, *w, frameStart.seconds(), frameStart,
         [&] {
+            ImageRGB low((width() + factor - 1) / factor, (height() + factor - 1) / factor);
             accumulateDirect(lights, j, j + 1, 1.0f, low, factor, m % factor, m / factor);
-            return ImageRGB();  // the full-resolution layer is not traced
+            return low;
         },
         false);
-    f.direct = std::move(low);
     pool_->arena.execute([&] { f.indirect = blockMeans(f.indirect, factor); });
     return f;
 }

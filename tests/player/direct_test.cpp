@@ -144,6 +144,25 @@ TEST_F(DirectLayer, APreviewFrameIsTheFrameWithThePreviewsDirectLayer) {
 // terms in the same order), its indirect the mean of the block's pixels of
 // render()'s (within 2^-20 relative: the same sums, the division rounded);
 // across factor² frames every pixel of a block is taken once.
+// A light so strong that its light overflows float (the direct layer's and,
+// through the weights, the indirect's): every preview, full or reduced, is
+// refused as not finite, as render()'s frame is, never a frame with infinite
+// pixels.
+TEST_F(DirectLayer, APreviewWithInfiniteDirectLightIsAnError) {
+    CachePlayer player(*cache_, own());
+    std::vector<PunctualLight> blinding = lights();
+    for (PunctualLight& l : blinding) l.intensityWattsPerSr = glm::vec3(3e38f);
+    for (const int factor : {1, 2}) {
+        SCOPED_TRACE("factor " + std::to_string(factor));
+        try {
+            player.renderPreview(blinding, 0, factor);
+            ADD_FAILURE() << "a frame with infinite direct light was returned";
+        } catch (const std::exception& e) {
+            EXPECT_NE(std::string(e.what()).find("not finite"), std::string::npos) << e.what();
+        }
+    }
+}
+
 TEST_F(DirectLayer, AReducedPreviewTakesOnePixelOfEachBlock) {
     CachePlayer player(*cache_, own());
     const int W = player.width(), H = player.height();

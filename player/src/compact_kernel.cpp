@@ -19,7 +19,7 @@ constexpr uint32_t kPixels = cache::kPixelsPerTile;
 constexpr uint32_t kRows = cache::kCompactRows;
 }  // namespace
 
-void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, float* acc) {
+void compactCoefficientsScalar(const CompactTileFactors32& f, const float* w, float* y) {
     const size_t n = f.columns;
     const float* wr = w;
     const float* wg = w + n;
@@ -45,6 +45,10 @@ void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, 
         y[j] = f.sigma[j] * yr, y[f.rank + j] = f.sigma[j] * yg,
         y[2 * f.rank + j] = f.sigma[j] * yb;
     }
+}
+
+void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, float* acc) {
+    compactCoefficientsScalar(f, w, y);
     std::fill(acc, acc + kRows, 0.0f);
     for (uint32_t j = 0; j < f.rank; ++j) {
         const float* u = f.u + size_t{j} * kRows;
@@ -58,8 +62,8 @@ void compactTileScalar(const CompactTileFactors32& f, const float* w, float* y, 
 
 #if defined(__x86_64__)
 
-__attribute__((target("avx,f16c"))) void compactTileF16c(const CompactTileFactors16& f,
-                                                         const float* w, float* y, float* acc) {
+__attribute__((target("avx,f16c"))) void compactCoefficientsF16c(const CompactTileFactors16& f,
+                                                                 const float* w, float* y) {
     const size_t n = f.columns;
     const float* wr = w;
     const float* wg = w + n;
@@ -90,6 +94,20 @@ __attribute__((target("avx,f16c"))) void compactTileF16c(const CompactTileFactor
         y[j] = f.sigma[j] * yr, y[f.rank + j] = f.sigma[j] * yg,
         y[2 * f.rank + j] = f.sigma[j] * yb;
     }
+}
+
+__attribute__((target("avx,f16c"))) void floatsFromHalves(const uint16_t* h, size_t count,
+                                                          float* out) {
+    size_t i = 0;
+    for (; i + 8 <= count; i += 8)
+        _mm256_storeu_ps(out + i,
+                         _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(h + i))));
+    for (; i < count; ++i) out[i] = _cvtsh_ss(h[i]);
+}
+
+__attribute__((target("avx,f16c"))) void compactTileF16c(const CompactTileFactors16& f,
+                                                         const float* w, float* y, float* acc) {
+    compactCoefficientsF16c(f, w, y);
     for (uint32_t p = 0; p < kRows; p += 8) _mm256_storeu_ps(acc + p, _mm256_setzero_ps());
     for (uint32_t j = 0; j < f.rank; ++j) {
         const uint16_t* u = f.u + size_t{j} * kRows;
@@ -292,26 +310,36 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,f16c,fma"))) inline vo
 
 }  // namespace
 
-__attribute__((target("avx2,fma,f16c"))) void compactTileAvx2(const CompactTileFactors16& f,
-                                                              const float* w, float* y,
-                                                              float* acc) {
+__attribute__((target("avx2,fma,f16c"))) void compactCoefficientsAvx2(const CompactTileFactors16& f,
+                                                                      const float* w, float* y) {
     uint32_t j = 0;
     for (; j + 4 <= f.rank; j += 4) vtRowsAvx2<4>(f, w, j, y);
     for (; j < f.rank; ++j) vtRowsAvx2<1>(f, w, j, y);
+}
+
+__attribute__((target("avx2,fma,f16c"))) void compactTileAvx2(const CompactTileFactors16& f,
+                                                              const float* w, float* y,
+                                                              float* acc) {
+    compactCoefficientsAvx2(f, w, y);
     for (uint32_t p = 0; p < kRows; p += 8) _mm256_store_ps(acc + p, _mm256_setzero_ps());
-    j = 0;
+    uint32_t j = 0;
     for (; j + 4 <= f.rank; j += 4) uColumnsAvx2<4>(f, y, j, acc);
     for (; j < f.rank; ++j) uColumnsAvx2<1>(f, y, j, acc);
 }
 
-__attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,f16c,fma"))) void compactTileAvx512(
-    const CompactTileFactors16& f, const float* w, float* y, float* acc) {
+__attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,f16c,fma"))) void
+compactCoefficientsAvx512(const CompactTileFactors16& f, const float* w, float* y) {
     uint32_t j = 0;
     for (; j + 8 <= f.rank; j += 8) vtRowsAvx512<8>(f, w, j, y);
     for (; j + 4 <= f.rank; j += 4) vtRowsAvx512<4>(f, w, j, y);
     for (; j < f.rank; ++j) vtRowsAvx512<1>(f, w, j, y);
+}
+
+__attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,f16c,fma"))) void compactTileAvx512(
+    const CompactTileFactors16& f, const float* w, float* y, float* acc) {
+    compactCoefficientsAvx512(f, w, y);
     for (uint32_t p = 0; p < kRows; p += 16) _mm512_store_ps(acc + p, _mm512_setzero_ps());
-    j = 0;
+    uint32_t j = 0;
     for (; j + 8 <= f.rank; j += 8) uColumnsAvx512<8>(f, y, j, acc);
     for (; j + 4 <= f.rank; j += 4) uColumnsAvx512<4>(f, y, j, acc);
     for (; j < f.rank; ++j) uColumnsAvx512<1>(f, y, j, acc);
@@ -334,6 +362,10 @@ bool compactKernelSupported(CompactKernel kernel) {
 
 #else
 
+void floatsFromHalves(const uint16_t*, size_t, float*) {}
+void compactCoefficientsF16c(const CompactTileFactors16&, const float*, float*) {}
+void compactCoefficientsAvx2(const CompactTileFactors16&, const float*, float*) {}
+void compactCoefficientsAvx512(const CompactTileFactors16&, const float*, float*) {}
 void compactTileF16c(const CompactTileFactors16&, const float*, float*, float*) {}
 void compactTileAvx2(const CompactTileFactors16&, const float*, float*, float*) {}
 void compactTileAvx512(const CompactTileFactors16&, const float*, float*, float*) {}

@@ -45,6 +45,18 @@ void compactTileF16c(const CompactTileFactors16& f, const float* w, float* y, fl
 void compactTileAvx2(const CompactTileFactors16& f, const float* w, float* y, float* acc);
 void compactTileAvx512(const CompactTileFactors16& f, const float* w, float* y, float* acc);
 
+// The first stage alone, y_c = σ ⊙ (Vᵀ · w_c) into `y` (3 × rank: the
+// planes R, G, B), the same bits as the whole kernel's: for a combine that
+// takes U's rows elsewhere (the reduced preview's block means, player.cpp).
+void compactCoefficientsScalar(const CompactTileFactors32& f, const float* w, float* y);
+void compactCoefficientsF16c(const CompactTileFactors16& f, const float* w, float* y);
+void compactCoefficientsAvx2(const CompactTileFactors16& f, const float* w, float* y);
+void compactCoefficientsAvx512(const CompactTileFactors16& f, const float* w, float* y);
+
+// `count` binary16 values to float (exact), with F16C: where any of the
+// three binary16 kernels runs.
+void floatsFromHalves(const uint16_t* h, size_t count, float* out);
+
 // Whether this CPU runs `kernel` (RELUME_SIMD aside; CompactKernel::Best: true).
 bool compactKernelSupported(CompactKernel kernel);
 // The best kernel this CPU runs under RELUME_SIMD's limit (core/simd.h):

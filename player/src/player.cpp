@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <numeric>
 #include <stdexcept>
 #include <unordered_set>
@@ -37,6 +39,16 @@
 
 namespace relume {
 
+// U's block means at one reduced-preview factor (combineReduced).
+struct CachePlayer::CompactBlockMeans {
+    int factor = 0;
+    uint32_t side = 0;            // blocks per tile side: kTileSize / factor
+    std::vector<size_t> offsets;  // per tile, into values
+    // Per tile Ū (3·side² × rank, column j contiguous; row c·side² + b the
+    // mean of channel c of U's rows over block b's pixels inside the image).
+    std::vector<float> values;
+};
+
 // The compact part as the kernels read it (compact_kernel.h): the mapped
 // binary16 factors in place, or for the scalar kernel decoded once to float.
 struct CachePlayer::Compact {
@@ -52,6 +64,19 @@ struct CachePlayer::Compact {
     size_t treeCount = 0;
     // Per thread: the tile's weights, planar (3 × maxColumns), and y (3 × maxRank).
     mutable tbb::enumerable_thread_specific<std::vector<float>> scratch;
+    // Tile t's tree weights from the per-tree RGB `weightsRgb`, as three
+    // planes (R, G, B) of its columns, into `w`.
+    void planarWeights(uint32_t t, const std::vector<float>& weightsRgb, float* w) const {
+        const size_t n = halves ? tiles16[t].columns : tiles32[t].columns;
+        for (size_t i = 0; i < n; ++i) {
+            const float* wi = weightsRgb.data() + 3 * size_t{trees[t][i]};
+            w[i] = wi[0], w[n + i] = wi[1], w[2 * n + i] = wi[2];
+        }
+    }
+    // U's block means for reduced previews (combineReduced), one per factor
+    // asked for, made on first use and kept.
+    mutable std::mutex blockMeansMutex;
+    mutable std::vector<std::unique_ptr<const CompactBlockMeans>> blockMeans;
 };
 
 struct CachePlayer::Pool {
@@ -577,14 +602,9 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                 if (scratch.size() < scratchSize) scratch.resize(scratchSize);
                 alignas(64) float acc[cache::kCompactRows];
                 for (uint32_t t = r.begin(); t < r.end(); ++t) {
-                    const uint32_t n = c.halves ? c.tiles16[t].columns : c.tiles32[t].columns;
-                    float* w = scratch.data();  // 3 planes of n
+                    float* w = scratch.data();  // 3 planes of the tile's columns
                     float* y = scratch.data() + 3 * size_t{c.maxColumns};
-                    const uint32_t* trees = c.trees[t];
-                    for (size_t i = 0; i < n; ++i) {
-                        const float* wi = weightsRgb.data() + 3 * size_t{trees[i]};
-                        w[i] = wi[0], w[n + i] = wi[1], w[2 * size_t{n} + i] = wi[2];
-                    }
+                    c.planarWeights(t, weightsRgb, w);
                     switch (c.kernel) {
                         case CompactKernel::Avx512:
                             detail::compactTileAvx512(c.tiles16[t], w, y, acc);
@@ -619,6 +639,160 @@ ImageRGB CachePlayer::combineCompact(const std::vector<float>& weightsRgb,
                                      static_cast<int>(rect.y0 + yy)) =
                                 glm::vec3(acc[p], acc[cache::kPixelsPerTile + p],
                                           acc[2 * cache::kPixelsPerTile + p]);
+                        }
+                }
+            });
+    });
+    if (timing) {
+        timing->combine = start.seconds();
+        timing->chunksRead = 0;
+        timing->compact = true;
+    }
+    return image;
+}
+
+const CachePlayer::CompactBlockMeans* CachePlayer::reducedPreviewMeans(int factor) const {
+    const Compact& c = *compact_;
+    const uint32_t tiles = reader_->tileCount();
+    const CompactBlockMeans* means = nullptr;
+    {
+        std::lock_guard<std::mutex> lock(c.blockMeansMutex);
+        for (const auto& m : c.blockMeans)
+            if (m->factor == factor) means = m.get();
+        if (!means) {
+            auto m = std::make_unique<CompactBlockMeans>();
+            m->factor = factor;
+            m->side = cache::kTileSize / static_cast<uint32_t>(factor);
+            const size_t blocks = size_t{m->side} * m->side;
+            size_t at = 0;
+            for (uint32_t t = 0; t < tiles; ++t) {
+                m->offsets.push_back(at);
+                at += 3 * blocks * (c.halves ? c.tiles16[t].rank : c.tiles32[t].rank);
+            }
+            m->values.assign(at, 0.0f);
+            const uint32_t f = static_cast<uint32_t>(factor);
+            pool_->arena.execute([&] {
+                tbb::parallel_for(uint32_t{0}, tiles, [&](uint32_t t) {
+                    const uint32_t rank = c.halves ? c.tiles16[t].rank : c.tiles32[t].rank;
+                    const cache::TileRect rect = reader_->tileRect(t);
+                    float* out = m->values.data() + m->offsets[t];
+                    alignas(64) float column[cache::kCompactRows];
+                    float rows[cache::kTileSize];
+                    for (uint32_t j = 0; j < rank; ++j) {
+                        const size_t first = size_t{j} * cache::kCompactRows;
+                        const float* u = c.tiles32.empty() ? column : c.tiles32[t].u + first;
+                        if (c.halves)
+                            detail::floatsFromHalves(c.tiles16[t].u + first, cache::kCompactRows,
+                                                     column);
+                        for (uint32_t ch = 0; ch < 3; ++ch) {
+                            float* mean = out + (size_t{j} * 3 + ch) * blocks;
+                            const float* plane = u + size_t{ch} * cache::kPixelsPerTile;
+                            // Per block row: its f pixel rows added (in double
+                            // only past float's 24 bits: a few binary16 values
+                            // of one column add exactly in float but for their
+                            // spread), then each block's f columns. Blocks
+                            // outside the image stay 0 and are never read.
+                            for (uint32_t by = 0; by * f < rect.height; ++by) {
+                                const uint32_t y0 = by * f, y1 = std::min(rect.height, y0 + f);
+                                std::fill(rows, rows + cache::kTileSize, 0.0f);
+                                for (uint32_t y = y0; y < y1; ++y)
+                                    for (uint32_t x = 0; x < cache::kTileSize; ++x)
+                                        rows[x] += plane[y * cache::kTileSize + x];
+                                for (uint32_t bx = 0; bx * f < rect.width; ++bx) {
+                                    const uint32_t x0 = bx * f, x1 = std::min(rect.width, x0 + f);
+                                    double sum = 0;
+                                    for (uint32_t x = x0; x < x1; ++x)
+                                        sum += static_cast<double>(rows[x]);
+                                    mean[by * m->side + bx] =
+                                        static_cast<float>(sum / ((x1 - x0) * (y1 - y0)));
+                                }
+                            }
+                        }
+                    }
+                });
+            });
+            means = m.get();
+            c.blockMeans.push_back(std::move(m));
+        }
+    }
+    return means;
+}
+
+bool CachePlayer::prepareReducedPreview(int factor) const {
+    if (!(compact_ && factor > 1 && cache::kTileSize % factor == 0 &&
+          treeCount() == compact_->treeCount))
+        return false;
+    reducedPreviewMeans(factor);
+    return true;
+}
+
+ImageRGB CachePlayer::combineReduced(const std::vector<float>& weightsRgb, int factor,
+                                     FrameTiming* timing) const {
+    // The block mean of the compact combine U · y over a block's pixels is
+    // Ū · y, Ū the mean of U's rows over them (linear): per tile the same y
+    // (σ ⊙ Vᵀ w, the kernel's first stage) and 1/factor² of U's products.
+    // Where blocks would straddle tiles, trees were added since the factors,
+    // or the cache plays exactly: the whole combine, then its block means.
+    if (!prepareReducedPreview(factor)) {
+        const ImageRGB full = combine(weightsRgb, timing);
+        ImageRGB out;
+        pool_->arena.execute([&] { out = blockMeans(full, factor); });
+        return out;
+    }
+    const Compact& c = *compact_;
+    Stopwatch start;
+    const uint32_t tiles = reader_->tileCount();
+    const CompactBlockMeans* means = reducedPreviewMeans(factor);
+    ImageRGB image((width() + factor - 1) / factor, (height() + factor - 1) / factor);
+    const size_t scratchSize = 3 * size_t{c.maxColumns} + 3 * size_t{c.maxRank};
+    const uint32_t side = means->side;
+    const size_t blocks = size_t{side} * side;
+    pool_->arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<uint32_t>(0, tiles, 1), [&](const tbb::blocked_range<uint32_t>& r) {
+                std::vector<float>& scratch = c.scratch.local();
+                if (scratch.size() < scratchSize) scratch.resize(scratchSize);
+                // 3 planes of at most 16 × 16 blocks (factor ≥ 2).
+                float acc[3 * cache::kPixelsPerTile / 4];
+                for (uint32_t t = r.begin(); t < r.end(); ++t) {
+                    const uint32_t rank = c.halves ? c.tiles16[t].rank : c.tiles32[t].rank;
+                    float* w = scratch.data();
+                    float* y = scratch.data() + 3 * size_t{c.maxColumns};
+                    c.planarWeights(t, weightsRgb, w);
+                    switch (c.kernel) {
+                        case CompactKernel::Avx512:
+                            detail::compactCoefficientsAvx512(c.tiles16[t], w, y);
+                            break;
+                        case CompactKernel::Avx2:
+                            detail::compactCoefficientsAvx2(c.tiles16[t], w, y);
+                            break;
+                        case CompactKernel::F16c:
+                            detail::compactCoefficientsF16c(c.tiles16[t], w, y);
+                            break;
+                        default:
+                            detail::compactCoefficientsScalar(c.tiles32[t], w, y);
+                    }
+                    std::fill(acc, acc + 3 * blocks, 0.0f);
+                    const float* ubar = means->values.data() + means->offsets[t];
+                    for (uint32_t j = 0; j < rank; ++j)
+                        for (uint32_t ch = 0; ch < 3; ++ch) {
+                            const float yc = y[ch * rank + j];
+                            const float* column = ubar + (size_t{j} * 3 + ch) * blocks;
+                            float* out = acc + ch * blocks;
+                            for (size_t b = 0; b < blocks; ++b) out[b] += column[b] * yc;
+                        }
+                    const cache::TileRect rect = reader_->tileRect(t);
+                    const uint32_t wide = (rect.width + static_cast<uint32_t>(factor) - 1) /
+                                          static_cast<uint32_t>(factor),
+                                   high = (rect.height + static_cast<uint32_t>(factor) - 1) /
+                                          static_cast<uint32_t>(factor);
+                    for (uint32_t by = 0; by < high; ++by)
+                        for (uint32_t bx = 0; bx < wide; ++bx) {
+                            const size_t b = size_t{by} * side + bx;
+                            image.at(
+                                static_cast<int>(rect.x0 / static_cast<uint32_t>(factor) + bx),
+                                static_cast<int>(rect.y0 / static_cast<uint32_t>(factor) + by)) =
+                                glm::vec3(acc[b], acc[blocks + b], acc[2 * blocks + b]);
                         }
                 }
             });
@@ -950,16 +1124,14 @@ Frame CachePlayer::renderPreview(const std::vector<PunctualLight>& lights, uint6
     const auto j = static_cast<uint32_t>(frameNumber / block % directSpp_);
     // The direct layer traced at the reduced resolution only (and checked
     // for non-finite values with the full-resolution indirect).
-    Frame f = frameFromWeights(
+    return frameFromWeights(
         lights, *w, frameStart.seconds(), frameStart,
         [&] {
             ImageRGB low((width() + factor - 1) / factor, (height() + factor - 1) / factor);
             accumulateDirect(lights, j, j + 1, 1.0f, low, factor, m % factor, m / factor);
             return low;
         },
-        false);
-    pool_->arena.execute([&] { f.indirect = blockMeans(f.indirect, factor); });
-    return f;
+        false, factor);
 }
 
 Frame CachePlayer::renderRefined(const std::vector<PunctualLight>& lights, uint32_t count,
@@ -975,8 +1147,8 @@ Frame CachePlayer::renderRefined(const std::vector<PunctualLight>& lights, uint3
 Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
                                     const std::vector<float>& w, double visibilitySeconds,
                                     const Stopwatch& frameStart,
-                                    const std::function<ImageRGB()>& directLayer,
-                                    bool withCoverage) {
+                                    const std::function<ImageRGB()>& directLayer, bool withCoverage,
+                                    int indirectFactor) {
     Frame f;
     f.timing.visibility = visibilitySeconds;
     for (size_t i = 0; i < w.size(); i += 3)
@@ -986,8 +1158,15 @@ Frame CachePlayer::frameFromWeights(const std::vector<PunctualLight>& lights,
     ImageRGB nearField;
     if (compensation_) nearField = compensation(lights);
     f.timing.direct = t.seconds();
-    f.indirect = combine(w, &f.timing);
-    if (compensation_) addInto(f.indirect, nearField);
+    if (indirectFactor > 1) {
+        f.indirect = combineReduced(w, indirectFactor, &f.timing);
+        if (compensation_)
+            pool_->arena.execute(
+                [&] { addInto(f.indirect, blockMeans(nearField, indirectFactor)); });
+    } else {
+        f.indirect = combine(w, &f.timing);
+        if (compensation_) addInto(f.indirect, nearField);
+    }
     requireFinite(f);
     if (withCoverage) {
         t.restart();

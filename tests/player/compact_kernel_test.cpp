@@ -209,34 +209,33 @@ INSTANTIATE_TEST_SUITE_P(Kernels, CompactKernelTest, ::testing::ValuesIn(kKernel
                              return std::string(detail::compactKernelName(kernel.param));
                          });
 
-// The player's compact frames with each kernel forced: each within the
-// bound of a double evaluation of the cache's own factors (hence within
-// twice the bound of each other). The box cache at 72×40 (edge tiles both
-// ways) with a compact part at 2 % tolerance.
-TEST(CompactKernelFrames, EachForcedKernelIsWithinTheBoundOfDouble) {
-    test::TempDir dir;
-    const std::string cacheDir = test::buildBoxCache(dir, 72, 40, 11);
-    {
-        PlayerOptions po;
-        po.useCompact = false;
-        CachePlayer exact(cacheDir, po);
-        CompactBuildOptions o;
-        o.tolerance = 0.02;
-        o.syncToDisk = false;
-        buildCompact(exact, cacheDir, o);
-    }
-    CachePlayer best(cacheDir, PlayerOptions{});
-    ASSERT_TRUE(best.playsCompact());
-    EXPECT_NE(best.compactKernel(), CompactKernel::Best);
-    const std::vector<float> weights =
-        best.weights({parseLightSpec("pos=0.8,1.6,0.9 color=1,0.7,0.4 intensity=2")});
+// A box cache of width × height with a compact part at 2 % tolerance.
+std::string compactBoxCache(const test::TempDir& dir, int width, int height) {
+    const std::string cacheDir = test::buildBoxCache(dir, width, height, 11);
+    PlayerOptions po;
+    po.useCompact = false;
+    CachePlayer exact(cacheDir, po);
+    CompactBuildOptions o;
+    o.tolerance = 0.02;
+    o.syncToDisk = false;
+    buildCompact(exact, cacheDir, o);
+    return cacheDir;
+}
 
-    // The double evaluation per image pixel and channel, and its scale.
-    cache::CompactFile file(cacheDir, best.reader().manifest());
+// The compact combine of the cache's own factors for `weights`, in double,
+// per image pixel and channel (3 · (y · width + x) + c): the value and the
+// kernels' bound on it, compactKernelErrorBound · Σ|U|σΣ|V||w|.
+struct DoubleCombine {
+    std::vector<double> value, bound;
+};
+DoubleCombine doubleCombine(const CachePlayer& player, const std::string& cacheDir,
+                            const std::vector<float>& weights) {
+    cache::CompactFile file(cacheDir, player.reader().manifest());
     const cache::CompactView& view = file.view();
-    const int width = best.width(), height = best.height();
-    std::vector<double> exact(3 * size_t(width) * size_t(height)), scale(exact.size()),
-        gamma(exact.size());
+    const int width = player.width(), height = player.height();
+    DoubleCombine out;
+    out.value.resize(3 * size_t(width) * size_t(height));
+    out.bound.resize(out.value.size());
     for (uint32_t tile = 0; tile < view.tiles.size(); ++tile) {
         TileCase t;
         t.rank = view.tiles[tile].rank, t.columns = view.tiles[tile].columns;
@@ -249,36 +248,113 @@ TEST(CompactKernelFrames, EachForcedKernelIsWithinTheBoundOfDouble) {
                 t.w[c * size_t{t.columns} + i] = weights[3 * size_t{view.trees(tile)[i]} + c];
         std::vector<double> acc, sc;
         reference(t, acc, sc);
-        const cache::TileRect rect = best.reader().tileRect(tile);
+        const cache::TileRect rect = player.reader().tileRect(tile);
         for (uint32_t yy = 0; yy < rect.height; ++yy)
             for (uint32_t x = 0; x < rect.width; ++x)
                 for (uint32_t c = 0; c < 3; ++c) {
                     const size_t at =
                         3 * ((size_t{rect.y0} + yy) * size_t(width) + rect.x0 + x) + c;
                     const uint32_t p = c * kPixels + yy * cache::kTileSize + x;
-                    exact[at] = acc[p], scale[at] = sc[p];
-                    gamma[at] = detail::compactKernelErrorBound(t.rank, t.columns);
+                    out.value[at] = acc[p];
+                    out.bound[at] = detail::compactKernelErrorBound(t.rank, t.columns) * sc[p];
                 }
     }
+    return out;
+}
+
+// f(kernel, player) for each kernel this CPU runs, with a player of the
+// cache forced to it; returns how many ran.
+template <class F>
+int withEachKernel(const std::string& cacheDir, F&& f) {
     int played = 0;
     for (CompactKernel kernel : kKernels) {
         if (!detail::compactKernelSupported(kernel)) continue;
         PlayerOptions po;
         po.compactKernel = kernel;
         CachePlayer player(cacheDir, po);
+        f(kernel, player);
+        ++played;
+    }
+    return played;
+}
+
+// The player's compact frames with each kernel forced: each within the
+// bound of a double evaluation of the cache's own factors (hence within
+// twice the bound of each other). The box cache at 72×40 (edge tiles both
+// ways) with a compact part at 2 % tolerance.
+TEST(CompactKernelFrames, EachForcedKernelIsWithinTheBoundOfDouble) {
+    test::TempDir dir;
+    const std::string cacheDir = compactBoxCache(dir, 72, 40);
+    CachePlayer best(cacheDir, PlayerOptions{});
+    ASSERT_TRUE(best.playsCompact());
+    EXPECT_NE(best.compactKernel(), CompactKernel::Best);
+    const std::vector<float> weights =
+        best.weights({parseLightSpec("pos=0.8,1.6,0.9 color=1,0.7,0.4 intensity=2")});
+    const int width = best.width(), height = best.height();
+    const DoubleCombine exact = doubleCombine(best, cacheDir, weights);
+    const int played = withEachKernel(cacheDir, [&](CompactKernel kernel, CachePlayer& player) {
         EXPECT_EQ(player.compactKernel(), kernel);
         const ImageRGB image = player.combineCompact(weights);
-        ++played;
         double worst = 0;
         for (int yy = 0; yy < height; ++yy)
             for (int x = 0; x < width; ++x)
                 for (int c = 0; c < 3; ++c) {
                     const size_t at = 3 * (size_t(yy) * size_t(width) + size_t(x)) + size_t(c);
-                    const double err = std::abs(double{image.at(x, yy)[c]} - exact[at]);
-                    if (err > 0) worst = std::max(worst, err / (gamma[at] * scale[at]));
+                    const double err = std::abs(double{image.at(x, yy)[c]} - exact.value[at]);
+                    if (err > 0) worst = std::max(worst, err / exact.bound[at]);
                 }
         EXPECT_LE(worst, 1.0) << detail::compactKernelName(kernel);
-    }
+    });
+    EXPECT_GE(played, 1);
+}
+
+// A reduced preview's indirect layer (renderPreview with a factor) against
+// the block means, in double, of the double evaluation of the factors: with
+// each kernel forced and factors 2, 4, 8 (U's block means) and 3 (blocks
+// that straddle tiles: the whole combine, then its block means), within
+// twice the block's mean of the kernel's bound (the block means of U are
+// rounded once to float and their products over the rank add γ_r, below
+// the kernel's γ_k). The 70×37 image cuts tiles and blocks at both edges.
+TEST(CompactKernelFrames, AReducedPreviewIsTheBlockMeanOfTheCompactCombine) {
+    test::TempDir dir;
+    const std::string cacheDir = compactBoxCache(dir, 70, 37);
+    const std::vector<PunctualLight> lights{
+        parseLightSpec("pos=0.8,1.6,0.9 color=1,0.7,0.4 intensity=2")};
+    CachePlayer best(cacheDir, PlayerOptions{});
+    ASSERT_TRUE(best.playsCompact());
+    const int width = best.width(), height = best.height();
+    const DoubleCombine exact = doubleCombine(best, cacheDir, best.weights(lights));
+    const int played = withEachKernel(cacheDir, [&](CompactKernel kernel, CachePlayer& player) {
+        for (const int factor : {2, 3, 4, 8}) {
+            SCOPED_TRACE(std::string(detail::compactKernelName(kernel)) + ", factor " +
+                         std::to_string(factor));
+            EXPECT_EQ(player.prepareReducedPreview(factor), 32 % factor == 0);
+            const Frame f = player.renderPreview(lights, 7, factor);
+            const int w = (width + factor - 1) / factor, h = (height + factor - 1) / factor;
+            ASSERT_EQ(f.indirect.width, w);
+            ASSERT_EQ(f.indirect.height, h);
+            double worst = 0, largest = 0;
+            for (int by = 0; by < h; ++by)
+                for (int bx = 0; bx < w; ++bx)
+                    for (int c = 0; c < 3; ++c) {
+                        double mean = 0, meanBound = 0;
+                        int n = 0;
+                        for (int yy = factor * by; yy < std::min(height, factor * (by + 1)); ++yy)
+                            for (int x = factor * bx; x < std::min(width, factor * (bx + 1));
+                                 ++x, ++n) {
+                                const size_t at =
+                                    3 * (size_t(yy) * size_t(width) + size_t(x)) + size_t(c);
+                                mean += exact.value[at], meanBound += exact.bound[at];
+                            }
+                        mean /= n, meanBound /= n;
+                        largest = std::max(largest, std::abs(mean));
+                        const double err = std::abs(double{f.indirect.at(bx, by)[c]} - mean);
+                        if (err > 0) worst = std::max(worst, err / (2 * meanBound));
+                    }
+            EXPECT_LE(worst, 1.0);
+            EXPECT_GT(largest, 0.0);  // the light reaches the image
+        }
+    });
     EXPECT_GE(played, 1);
 }
 

@@ -265,6 +265,9 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
             throw FileError(options_.exportDir, "--export-dir", "is not a directory");
     }
     player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
+    // What the reduced moving frames keep, made before the first drag needs it.
+    if (options_.movingBudgetMs > 0)
+        for (const int factor : {2, 4}) player_->prepareReducedPreview(factor);
     if (options_.grow) {
         growth_->policy = std::make_unique<CacheGrowth>(options_.growth);
         LiveOptions live;

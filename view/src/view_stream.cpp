@@ -126,7 +126,10 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
             const double spent = ms + out.meta["encodeMs"].get<double>();
             if (spent > options_.movingBudgetMs && factor < 4)
                 movingFactor_.store(factor * 2);
-            else if (3 * spent < options_.movingBudgetMs && factor > 1)
+            // Finer only where the finer frame (4× the pixels) would keep
+            // to three quarters of the budget: no frame over it each time
+            // the factor comes back.
+            else if (4 * spent < 0.75 * options_.movingBudgetMs && factor > 1)
                 movingFactor_.store(factor / 2);
         }
         emit(std::move(out));

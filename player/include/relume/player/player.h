@@ -234,10 +234,18 @@ class CachePlayer {
     // k_p(⌊frameNumber / factor²⌋ mod S) (directPreview's rotation), so
     // factor² · S successive frames take every pixel and sample of a block
     // once; its indirect layer is the mean of the block's pixels of the full
-    // indirect layer (the whole combine runs; W × H / factor² shadow rays per
-    // light). Non-finite check and coverage as renderPreview. Throws
+    // indirect layer (from the compact factors' block means where the cache
+    // plays compact and factor divides the tile's 32 pixels, at about
+    // 1/factor² of U's products: combineReduced; W × H / factor² shadow rays
+    // per light). Non-finite check and coverage as renderPreview. Throws
     // std::invalid_argument for factor < 1. Thread-safe as render().
     Frame renderPreview(const std::vector<PunctualLight>& lights, uint64_t frameNumber, int factor);
+    // Makes what renderPreview(…, factor) keeps for its indirect layer now
+    // (U's block means: on a 720p cache ~0.4 s and 4/factor² bytes per factor
+    // value), so that the first reduced frame does not wait for it. Returns
+    // whether there is such a thing (a compact cache without added trees,
+    // factor dividing 32). Thread-safe.
+    bool prepareReducedPreview(int factor) const;
     // The paper's baseline at key frame `key`: only that key's trees, with
     // W(s) = I_f(ω0) / (n_f · pl_f(ω0)).
     Frame renderNoReuse(uint32_t key);
@@ -401,7 +409,18 @@ class CachePlayer {
     Frame frameFromWeights(const std::vector<PunctualLight>& lights, const std::vector<float>& w,
                            double visibilitySeconds, const Stopwatch& frameStart,
                            const std::function<ImageRGB()>& directLayer = {},
-                           bool withCoverage = true);
+                           bool withCoverage = true, int indirectFactor = 1);
+    // The indirect layer at 1/factor of the resolution per axis: each pixel
+    // the mean of its factor × factor block of combine()'s (the blocks cut at
+    // the image's edge: the mean of their pixels inside). A compact cache's
+    // from U's block means (made on the first call per factor, then kept:
+    // 4/factor² bytes per binary16 factor value), else the whole combine's.
+    ImageRGB combineReduced(const std::vector<float>& weightsRgb, int factor,
+                            FrameTiming* timing) const;
+    struct CompactBlockMeans;
+    // U's block means for `factor` (made on the first call, then kept);
+    // requires prepareReducedPreview's conditions.
+    const CompactBlockMeans* reducedPreviewMeans(int factor) const;
     void requireFinite(const Frame& frame) const;
     // The frame of the trees `index` with D `d` (renderWindow, renderSubset).
     Frame subsetFrame(const std::vector<PunctualLight>& lights, const std::vector<uint32_t>& index,

@@ -125,6 +125,12 @@ uint64_t fileSizeOf(const FileDescriptor& file) {
     return static_cast<uint64_t>(st.st_size);
 }
 
+std::pair<uint64_t, uint64_t> fileIdentityOf(const FileDescriptor& file) {
+    struct stat st;
+    if (::fstat(file.get(), &st) != 0) throwErrno(file.path(), "stat failed");
+    return {static_cast<uint64_t>(st.st_dev), static_cast<uint64_t>(st.st_ino)};
+}
+
 void readAt(const FileDescriptor& file, uint64_t offset, void* data, uint64_t size) {
     auto* out = static_cast<uint8_t*>(data);
     while (size > 0) {

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 
 namespace relume::cache::detail {
 
@@ -51,6 +52,9 @@ FileDescriptor createTemporary(const std::string& path);
 void copyToNewFile(const std::string& from, const std::string& to, bool sync);
 
 uint64_t fileSizeOf(const FileDescriptor& file);
+// The open file's device and inode: the same pair is the same file, whatever
+// its path names now.
+std::pair<uint64_t, uint64_t> fileIdentityOf(const FileDescriptor& file);
 void readAt(const FileDescriptor& file, uint64_t offset, void* data, uint64_t size);
 void writeAll(const FileDescriptor& file, const void* data, uint64_t size);
 void writeAt(const FileDescriptor& file, uint64_t offset, const void* data, uint64_t size);

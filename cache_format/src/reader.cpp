@@ -47,6 +47,7 @@ struct CacheReader::Impl {
         std::string path;
         MappedFile map;
         SegmentHeader header{};
+        std::pair<uint64_t, uint64_t> identity;  // the mapped file's (device, inode)
     };
 
     std::string directory;
@@ -85,6 +86,7 @@ void CacheReader::Impl::openSegments() {
                     ", " + std::to_string(record.fileSize) + " bytes)");
         }
         segment.map = MappedFile(file);
+        segment.identity = detail::fileIdentityOf(file);
         const uint64_t size = segment.map.size();
         segment.header = parseSegmentHeader(segment.map.data(), size, segment.path);
         checkSegmentMatchesManifest(segment.header, record, *manifest.info, segment.path);
@@ -252,6 +254,40 @@ TileView CacheReader::tile(uint32_t tileIndex) const {
         }
     }
     return TileView{m.runs.data() + begin, end - begin};
+}
+
+std::vector<TileRun> CacheReader::readTile(uint32_t tileIndex, std::vector<uint8_t>& bytes) const {
+    const Impl& m = *impl_;
+    if (tileIndex >= m.tileCount()) throw std::out_of_range("readTile: tile index out of range");
+    const uint32_t begin = m.tileRunBegin[tileIndex];
+    const uint32_t end = m.tileRunBegin[tileIndex + 1];
+    uint64_t total = 0;
+    for (uint32_t r = begin; r < end; ++r) total += m.runs[r].chunkCount;
+    bytes.resize(total * kChunkBytes);
+    std::vector<TileRun> runs(m.runs.begin() + begin, m.runs.begin() + end);
+    uint64_t at = 0;
+    for (uint32_t r = begin; r < end; ++r) {
+        TileRun& run = runs[r - begin];
+        const uint64_t size = uint64_t{run.chunkCount} * kChunkBytes;
+        if (size > 0) {
+            // The segment by its path again (a reader keeps no descriptor per
+            // segment: a cache may hold more segments than a process may have
+            // files open), and only the very file that is mapped.
+            const Impl::Segment& segment = m.segments[run.segmentPosition];
+            const FileDescriptor file = detail::openForReading(segment.path);
+            if (!file.isOpen() || detail::fileIdentityOf(file) != segment.identity)
+                throw CacheIoError(
+                    segment.path, "tile " + std::to_string(tileIndex), run.firstChunkOffset,
+                    std::string("the segment was ") + (file.isOpen() ? "replaced" : "removed") +
+                        " since the cache was opened");
+            detail::readAt(file, run.firstChunkOffset, bytes.data() + at, size);
+        }
+        run.chunks = bytes.data() + at;
+        at += size;
+        m.verifyRun(run);  // the bytes the caller gets, whatever tile() checked before
+        m.verified[r].store(1, std::memory_order_release);
+    }
+    return runs;
 }
 
 void CacheReader::verifyAll() const {

@@ -76,13 +76,15 @@ double scaleByPowerOfTwo(const detail::ProductKernels& kernels, float* x, size_t
 // `storage`: the calling thread's buffer for the tile's matrix, reused from
 // tile to tile (a tile of thousands of trees is tens of MB, whose fresh pages
 // the kernel would otherwise fault in and zero for every tile).
+// `bytes`: the same for the tile's RGBE chunks (CacheReader::readTile).
 TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
                       const CompactBuildOptions& options,
                       const std::vector<std::vector<float>>& checkWeights,
-                      std::vector<float>& storage) {
+                      std::vector<float>& storage, std::vector<uint8_t>& bytes) {
     TileResult result;
     std::vector<uint32_t>& trees = result.factors.trees;
-    for (const cache::TileRun& run : reader.tile(tile)) {
+    const std::vector<cache::TileRun> runs = reader.readTile(tile, bytes);
+    for (const cache::TileRun& run : runs) {
         trees.insert(trees.end(), run.treeIndices, run.treeIndices + run.chunkCount);
         result.rgbeBytes += uint64_t{run.chunkCount} * cache::kChunkBytes;
     }
@@ -93,7 +95,7 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     float largest = 0;  // scanned while its column is in cache
     {
         Index column = 0;
-        for (const cache::TileRun& run : reader.tile(tile))
+        for (const cache::TileRun& run : runs)
             for (uint32_t i = 0; i < run.chunkCount; ++i, ++column) {
                 cache::decodeRgbeChunk(run.chunk(i), a.col(column).data());
                 largest = std::max(largest, kernels.largestMagnitude(a.col(column).data(), kRows));
@@ -239,6 +241,7 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
     uint32_t nonBlack = 0;
     std::atomic<uint32_t> done{0};
     tbb::enumerable_thread_specific<std::vector<float>> storage;
+    tbb::enumerable_thread_specific<std::vector<uint8_t>> bytes;
     // Tiles in batches: factored in parallel, written in order, so memory
     // holds one batch of factors and the bytes do not depend on the threads.
     const uint32_t batch = 32;
@@ -247,7 +250,8 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
         std::vector<TileResult> results(last - first);
         player.runInPool([&] {
             tbb::parallel_for(first, last, [&](uint32_t t) {
-                results[t - first] = factorTile(reader, t, options, checkWeights, storage.local());
+                results[t - first] =
+                    factorTile(reader, t, options, checkWeights, storage.local(), bytes.local());
                 const uint32_t d = ++done;
                 if (options.progress) options.progress(d, report.tiles);
             });

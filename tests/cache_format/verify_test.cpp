@@ -2,6 +2,7 @@
 // problem one line naming the file and the byte offset, every mismatching
 // chunk listed, notes that do not make a cache damaged.
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -132,6 +133,81 @@ TEST_F(Verify, LeftoversOfAnInterruptedWriterAreNotesNotDamage) {
     ASSERT_EQ(report.notes.size(), 2u);
     for (const std::string& n : report.notes)
         EXPECT_TRUE(contains(n, "is not part of the cache")) << n;
+}
+
+// CacheReader::readTile: the runs of tile() with the chunks' bytes copied,
+// checked whatever the reader's options say, and a segment that is not the
+// mapped file any more refused by name.
+TEST_F(Verify, ReadTileCopiesTheChunksTheMappingHolds) {
+    const CacheReader reader(path);
+    std::vector<uint8_t> bytes;
+    uint64_t chunksRead = 0;
+    for (uint32_t t = 0; t < reader.tileCount(); ++t) {
+        const std::vector<TileRun> copied = reader.readTile(t, bytes);
+        const TileView mapped = reader.tile(t);
+        ASSERT_EQ(copied.size(), mapped.runCount);
+        uint64_t at = 0;
+        for (size_t r = 0; r < copied.size(); ++r) {
+            const TileRun& a = copied[r];
+            const TileRun& b = mapped.runs[r];
+            EXPECT_EQ(a.treeIndices, b.treeIndices);
+            EXPECT_EQ(a.chunkCount, b.chunkCount);
+            EXPECT_EQ(a.firstChunkOffset, b.firstChunkOffset);
+            EXPECT_EQ(a.chunks, bytes.data() + at);
+            EXPECT_EQ(std::memcmp(a.chunks, b.chunks, uint64_t{a.chunkCount} * kChunkBytes), 0);
+            at += uint64_t{a.chunkCount} * kChunkBytes;
+            chunksRead += a.chunkCount;
+        }
+        EXPECT_EQ(bytes.size(), at);
+    }
+    EXPECT_EQ(chunksRead, chunks().size());
+    EXPECT_THROW(reader.readTile(reader.tileCount(), bytes), std::out_of_range);
+}
+
+TEST_F(Verify, ReadTileRefusesACorruptChunkWithoutVerifyingReaders) {
+    const Chunk c = chunks().at(0);
+    flipByte(file("segment-000000.rlb"), c.offset + 100);
+    ReaderOptions o;
+    o.verifyChecksums = false;
+    const CacheReader reader(path, o);
+    std::vector<uint8_t> bytes;
+    try {
+        reader.readTile(c.tile, bytes);
+        FAIL() << "no error";
+    } catch (const CorruptCacheError& e) {
+        const std::string what = e.what();
+        EXPECT_TRUE(contains(what, file("segment-000000.rlb") + ": tile " + std::to_string(c.tile) +
+                                       " tree " + std::to_string(c.tree)))
+            << what;
+        EXPECT_TRUE(contains(what, "chunk checksum mismatch")) << what;
+    }
+}
+
+TEST_F(Verify, ReadTileRefusesASegmentReplacedSinceTheCacheWasOpened) {
+    const Chunk c = chunks().at(0);
+    const CacheReader reader(path);
+    // The same bytes under the same name, another file: what a tool that
+    // rewrites segments and renames them in leaves.
+    const std::string segment = file("segment-000000.rlb");
+    const std::vector<uint8_t> same = test::readBytes(segment);
+    ASSERT_EQ(std::remove(segment.c_str()), 0);
+    std::vector<uint8_t> bytes;
+    try {
+        reader.readTile(c.tile, bytes);
+        FAIL() << "no error for a removed segment";
+    } catch (const CacheIoError& e) {
+        EXPECT_TRUE(contains(e.what(), segment + ": tile " + std::to_string(c.tile)));
+        EXPECT_TRUE(contains(e.what(), "the segment was removed since the cache was opened"))
+            << e.what();
+    }
+    test::writeBytes(segment, same);
+    try {
+        reader.readTile(c.tile, bytes);
+        FAIL() << "no error for a replaced segment";
+    } catch (const CacheIoError& e) {
+        EXPECT_TRUE(contains(e.what(), "the segment was replaced since the cache was opened"))
+            << e.what();
+    }
 }
 
 TEST(VerifyErrors, NoCacheThereIsAnErrorNotAVerdict) {

@@ -237,6 +237,43 @@ TEST_F(CompactTest, ScalarAndF16cKernelsGiveTheSameBits) {
     EXPECT_EQ(fast.combineCompact(w).pixels, scalar.combineCompact(w).pixels);
 }
 
+// A damaged image chunk stops the build, naming the segment, tile and tree,
+// whatever the player's options (relume-compact reads every chunk itself,
+// CacheReader::readTile), and leaves no compact part behind.
+TEST_F(CompactTest, ACorruptChunkStopsTheBuildAndLeavesNoPart) {
+    const std::string copy = dir_->file("corrupt");
+    std::filesystem::copy(cacheDir_, copy);
+    std::filesystem::remove(copy + "/" + cache::kCompactFileName);
+    uint32_t tree = 0;
+    std::string segment;
+    {
+        const cache::CacheReader reader(copy);
+        const cache::TileRun& run = *reader.tile(3).begin();
+        ASSERT_GT(run.chunkCount, 0u);
+        tree = run.treeIndices[0];
+        segment = reader.segmentPaths().at(run.segmentPosition);
+        std::vector<uint8_t> bytes = readFileBytes(segment);
+        bytes.at(run.firstChunkOffset + 17) ^= 0x20;
+        writeFileBytes(segment, bytes);
+    }
+    PlayerOptions po;
+    po.useCompact = false;
+    po.verifyChecksums = false;
+    CachePlayer player(copy, po);
+    CompactBuildOptions o;
+    o.syncToDisk = false;
+    try {
+        buildCompact(player, copy, o);
+        ADD_FAILURE() << "a corrupt chunk was compacted";
+    } catch (const cache::CorruptCacheError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find(segment + ": tile 3 tree " + std::to_string(tree)), std::string::npos)
+            << what;
+        EXPECT_NE(what.find("chunk checksum mismatch"), std::string::npos) << what;
+    }
+    EXPECT_FALSE(std::filesystem::exists(copy + "/" + cache::kCompactFileName));
+}
+
 // A damaged part: the player refuses the cache, naming the file and the tile.
 // A stale one (the images changed since) is ignored: exact frames.
 TEST_F(CompactTest, DamagedPartIsRefusedAndAStaleOneIgnored) {

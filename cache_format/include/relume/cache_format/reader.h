@@ -115,6 +115,19 @@ class CacheReader {
     // tileIndex must be below tileCount() (std::out_of_range otherwise).
     TileView tile(uint32_t tileIndex) const;
 
+    // The runs of a tile with their chunks' bytes read into `bytes` (resized
+    // to the tile's chunk count × kChunkBytes) and checked against their
+    // checksums there, whatever verifyChecksums says; each returned run's
+    // `chunks` points into `bytes` (valid while it is neither resized nor
+    // freed). For a reader that takes every chunk of a tile once
+    // (relume-compact): the file's bytes are copied by the kernel (pread)
+    // and hashed and decoded while in cache, where a mapping's first touch
+    // of the same pages reads a third as fast (a KVM guest, 2026). Throws
+    // CorruptCacheError as tile() does on a mismatch (and marks the runs
+    // verified otherwise), CacheIoError where a segment cannot be read (gone,
+    // or shorter than when opened). Thread-safe (one `bytes` per thread).
+    std::vector<TileRun> readTile(uint32_t tileIndex, std::vector<uint8_t>& bytes) const;
+
     // Verifies every chunk of the cache, throwing at the first mismatch
     // (verify.h's cache::verify lists them all).
     void verifyAll() const;

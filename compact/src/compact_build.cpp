@@ -92,13 +92,29 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     storage.resize(static_cast<size_t>(kRows * n));
     Eigen::Map<MatrixXf> a(storage.data(), kRows, n);
     const detail::ProductKernels& kernels = detail::chosenProductKernels();
+    detail::FactorOptions fo;
+    fo.tolerance = options.tolerance;
+    fo.maxRank = options.maxRank;
+    fo.blockSize = options.blockSize;
+    fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
+    // The factoring's first sketch A·Ω summed here, each column added while
+    // it is in cache after its decoding (the factoring would read the whole
+    // tile once more for it, out of cache on a large tile).
+    const detail::SketchTargets sketch = detail::firstSketch(static_cast<uint32_t>(n), fo);
+    std::vector<float> sketched(sketch.columns * size_t{kRows}, 0.0f);
     float largest = 0;  // scanned while its column is in cache
     {
         Index column = 0;
         for (const cache::TileRun& run : runs)
             for (uint32_t i = 0; i < run.chunkCount; ++i, ++column) {
-                cache::decodeRgbeChunk(run.chunk(i), a.col(column).data());
-                largest = std::max(largest, kernels.largestMagnitude(a.col(column).data(), kRows));
+                float* decoded = a.col(column).data();
+                cache::decodeRgbeChunk(run.chunk(i), decoded);
+                largest = std::max(largest, kernels.largestMagnitude(decoded, kRows));
+                if (sketch.columns > 0)
+                    kernels.sketchColumn(
+                        decoded, kRows,
+                        sketch.targets.data() + static_cast<size_t>(column) * sketch.perColumn,
+                        sketch.perColumn, sketched.data());
             }
     }
     result.checks.resize(checkWeights.size());
@@ -122,11 +138,15 @@ TileResult factorTile(const cache::CacheReader& reader, uint32_t tile,
     const double scaledNormSquared =
         scaleByPowerOfTwo(kernels, a.data(), static_cast<size_t>(a.size()), scaleExponent);
     result.normSquared = std::ldexp(scaledNormSquared, 2 * scaleExponent);
-    detail::FactorOptions fo;
-    fo.tolerance = options.tolerance;
-    fo.maxRank = options.maxRank;
-    fo.blockSize = options.blockSize;
-    fo.seed = options.seed * 0x9E3779B97F4A7C15ull + tile;
+    // The sketch of the scaled tile is the same scale of the sketch (a power
+    // of two: exact where no sum left float's normal range). Where one
+    // overflowed (values near float's largest), the factoring sketches the
+    // scaled tile itself.
+    if (sketch.columns > 0) {
+        scaleByPowerOfTwo(kernels, sketched.data(), sketched.size(), scaleExponent);
+        if (std::isfinite(kernels.largestMagnitude(sketched.data(), sketched.size())))
+            fo.firstSketchValues = sketched.data();
+    }
     // The check frames' weights of this tile's trees (n × 3 per frame): their
     // exact products A·W come from the factoring's first pass over A.
     const Index checkColumns = 3 * static_cast<Index>(checkWeights.size());

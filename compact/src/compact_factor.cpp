@@ -53,6 +53,51 @@ double squaredNorm(const float* x, Index count) {
     return s;
 }
 
+// The targets of the sparse sign sketches of `blocks` (their column counts)
+// for n columns, from `rng`: per column two of each block's columns, each
+// with a random sign.
+SketchTargets sketchTargets(Index n, const std::vector<Index>& blocks, std::mt19937_64& rng) {
+    SketchTargets out;
+    out.perColumn = 2 * blocks.size();
+    out.targets.resize(static_cast<size_t>(n) * out.perColumn);
+    for (Index b : blocks) out.columns += static_cast<size_t>(b);
+    for (Index j = 0; j < n; ++j) {
+        Index offset = 0;
+        for (size_t p = 0; p < blocks.size(); ++p) {
+            const uint64_t bits = rng();
+            const auto size = static_cast<uint64_t>(blocks[p]);
+            const Index first = static_cast<Index>(bits % size);
+            const Index second =
+                (first + 1 + static_cast<Index>((bits >> 16) % (size - 1))) % blocks[p];
+            uint32_t* t = out.targets.data() + static_cast<size_t>(j) * out.perColumn + 2 * p;
+            t[0] = static_cast<uint32_t>(offset + first) | (bits >> 62 & 1 ? 0u : 0x80000000u);
+            t[1] = static_cast<uint32_t>(offset + second) | (bits >> 63 ? 0u : 0x80000000u);
+            offset += blocks[p];
+        }
+    }
+    return out;
+}
+
+// The basis size the range finder stops at for n columns, and the blocks of
+// the sketch it takes from basis size `from` on: up to four blocks, none
+// past the limit or half the columns (a Gaussian block then).
+Index sketchLimitOf(Index n, const FactorOptions& options) {
+    const Index full = std::min<Index>(n, kRows);
+    const Index cap = options.maxRank > 0 ? std::min<Index>(full, Index{options.maxRank}) : full;
+    return std::min<Index>(full, cap + Index{options.blockSize});
+}
+std::vector<Index> sketchBlocks(Index from, Index n, const FactorOptions& options) {
+    const Index sketchLimit = sketchLimitOf(n, options);
+    std::vector<Index> blocks;
+    for (Index k = from; blocks.size() < 4 && k < sketchLimit;) {
+        const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
+        if (!(block >= 2 && k + block <= n / 2)) break;
+        blocks.push_back(block);
+        k += block;
+    }
+    return blocks;
+}
+
 class Factoring {
   public:
     Factoring(const ProductKernels& kernels, const float* a, Index n)
@@ -84,28 +129,18 @@ class Factoring {
     }
     // The sparse sign sketches of `blocks` (their column counts): each tree's
     // column added to two of a block's columns with random signs, the blocks
-    // side by side in one pass over A.
-    std::deque<MatrixXf> sketch(const std::vector<Index>& blocks, std::mt19937_64& rng) const {
-        const size_t per = 2 * blocks.size();
-        std::vector<uint32_t> targets(size_(n_) * per);
-        Index total = 0;
-        for (Index b : blocks) total += b;
-        for (Index j = 0; j < n_; ++j) {
-            Index offset = 0;
-            for (size_t p = 0; p < blocks.size(); ++p) {
-                const uint64_t bits = rng();
-                const auto size = static_cast<uint64_t>(blocks[p]);
-                const Index first = static_cast<Index>(bits % size);
-                const Index second =
-                    (first + 1 + static_cast<Index>((bits >> 16) % (size - 1))) % blocks[p];
-                uint32_t* t = targets.data() + size_(j) * per + 2 * p;
-                t[0] = static_cast<uint32_t>(offset + first) | (bits >> 62 & 1 ? 0u : 0x80000000u);
-                t[1] = static_cast<uint32_t>(offset + second) | (bits >> 63 ? 0u : 0x80000000u);
-                offset += blocks[p];
-            }
-        }
+    // side by side in one pass over A; `given`: that product already summed
+    // (FactorOptions::firstSketchValues), the random numbers drawn all the same.
+    std::deque<MatrixXf> sketch(const std::vector<Index>& blocks, std::mt19937_64& rng,
+                                const float* given = nullptr) const {
+        const SketchTargets targets = sketchTargets(n_, blocks, rng);
+        const auto total = static_cast<Index>(targets.columns);
         MatrixXf y(kRows, total);
-        kernels_.sketch(a_, size_(n_), size_(kRows), targets.data(), per, size_(total), y.data());
+        if (given)
+            std::memcpy(y.data(), given, sizeof(float) * size_(kRows) * targets.columns);
+        else
+            kernels_.sketch(a_, size_(n_), size_(kRows), targets.targets.data(), targets.perColumn,
+                            targets.columns, y.data());
         std::deque<MatrixXf> out;
         Index offset = 0;
         for (Index b : blocks) {
@@ -171,7 +206,7 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
     const double accept2 = 0.98 * tolerance2;
     const Index full = std::min<Index>(n, kRows);
     const Index cap = options.maxRank > 0 ? std::min<Index>(full, Index{options.maxRank}) : full;
-    const Index sketchLimit = std::min<Index>(full, cap + Index{options.blockSize});
+    const Index sketchLimit = sketchLimitOf(n, options);
     // Directions of a sketch with less energy than this are float's noise
     // (its projections leave about 1e-14 of ‖A‖²), and no tolerance from
     // 0.002 needs them.
@@ -198,15 +233,13 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
     MatrixXf q(kRows, 0), bt(n, 0);
     MatrixXd gq(0, 0);  // QᵀQ
     std::deque<MatrixXf> sketches;
+    bool firstSketch = true;
     auto sketchAhead = [&](Index from) {
-        std::vector<Index> blocks;
-        for (Index k = from; blocks.size() < 4 && k < sketchLimit;) {
-            const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
-            if (!(block >= 2 && k + block <= n / 2)) break;
-            blocks.push_back(block);
-            k += block;
-        }
-        if (!blocks.empty()) sketches = f.sketch(blocks, rng);
+        const std::vector<Index> blocks = sketchBlocks(from, n, options);
+        if (!blocks.empty())
+            sketches = f.sketch(blocks, rng,
+                                from == 0 && firstSketch ? options.firstSketchValues : nullptr);
+        firstSketch = false;
     };
     double captured = 0;
     bool oneMoreBlock = true;  // a round adds at least one block
@@ -351,6 +384,11 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
     // V (n × r, column-major) is Vᵀ row-major: row j contiguous.
     result.vt.assign(v.data(), v.data() + v.size());
     return result;
+}
+
+SketchTargets firstSketch(uint32_t n, const FactorOptions& options) {
+    std::mt19937_64 rng(options.seed);  // as factorImageMatrixWith's first draws
+    return sketchTargets(Index{n}, sketchBlocks(0, Index{n}, options), rng);
 }
 
 FactorResult factorImageMatrix(const float* columns, uint32_t n, double normSquared,

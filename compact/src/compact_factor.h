@@ -23,7 +23,22 @@ struct FactorOptions {
     // extraProducts (one pass over A, in float).
     const float* extraColumns = nullptr;
     uint32_t extraCount = 0;
+    // Optional: A · Ω of firstSketch(n, options) (3072 × its columns,
+    // column-major; borrowed for the call), summed by the caller while it
+    // made A: taken instead of the factoring's first pass over A.
+    const float* firstSketchValues = nullptr;
 };
+
+// A sparse sign sketch's Ω: per column of A, `perColumn` entries naming a
+// sketch column (bits 0–30) and its sign (bit 31 set: subtracted), as
+// ProductKernels::sketch and sketchColumn take them.
+struct SketchTargets {
+    size_t columns = 0, perColumn = 0;
+    std::vector<uint32_t> targets;  // n × perColumn
+};
+// The first sketch the factoring of n columns under `options` takes (the
+// same random numbers): no columns where it starts with a Gaussian block.
+SketchTargets firstSketch(uint32_t n, const FactorOptions& options);
 
 struct FactorResult {
     std::vector<float> sigma;  // r

@@ -203,6 +203,21 @@ void sketch(const float* a, size_t n, size_t m, const uint32_t* targets, size_t 
     }
 }
 
+// The column (12 KB, just decoded: in the first-level cache) added into each
+// of its target columns of y (a sketch of 64 columns: 768 KB, in the second).
+void sketchColumn(const float* a, size_t m, const uint32_t* targets, size_t perColumn, float* y) {
+    for (size_t t = 0; t < perColumn; ++t) {
+        const uint32_t bits = 0x3F800000u | (targets[t] & 0x80000000u);  // ±1
+        float sign;
+        std::memcpy(&sign, &bits, sizeof sign);
+        float* out = y + size_t(targets[t] & 0x7FFFFFFFu) * m;
+        size_t row = 0;
+        for (; row + kWidth <= m; row += kWidth)
+            storeF(out + row, loadF(out + row) + loadF(a + row) * sign);
+        for (; row < m; ++row) out[row] += a[row] * sign;
+    }
+}
+
 // Lane-wise maxima of the magnitudes' bits, which order as unsigned integers
 // do for finite values.
 float largestMagnitude(const float* x, size_t count) {
@@ -251,8 +266,8 @@ double scaleSquares(float* x, size_t count, float f1, float f2) {
 }  // namespace
 
 RELUME_PRODUCTS_EXPORT const ProductKernels& RELUME_PRODUCTS_FUNCTION() {
-    static const ProductKernels kernels{dot,    dotDouble,        multiply,
-                                        sketch, largestMagnitude, scaleSquares};
+    static const ProductKernels kernels{dot,          dotDouble,        multiply,    sketch,
+                                        sketchColumn, largestMagnitude, scaleSquares};
     return kernels;
 }
 

@@ -30,6 +30,11 @@ struct ProductKernels {
     // column (bits 0–30) and its sign (bit 31 set: subtracted).
     void (*sketch)(const float* a, size_t n, size_t m, const uint32_t* targets, size_t perColumn,
                    size_t s, float* y);
+    // One column's share of the same sketch, for a sketch summed while A's
+    // columns are decoded: y_t ← y_t ± a for each of `perColumn` entries of
+    // `targets` (as above), a and y's columns m long.
+    void (*sketchColumn)(const float* a, size_t m, const uint32_t* targets, size_t perColumn,
+                         float* y);
     // The largest |x_i| of `count` finite values.
     float (*largestMagnitude)(const float* x, size_t count);
     // x_i ← (x_i · f1) · f2, each product rounded as float's; returns Σ x_i²

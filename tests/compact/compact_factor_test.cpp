@@ -125,6 +125,47 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
 // uniform values in [-1, 1) (seed 11): float sums of m terms within
 // m · 2^-24 · Σ|x||y| (a bound on any order of summation), double ones
 // within 1e-12 of it.
+// The first sketch summed by the caller (FactorOptions::firstSketchValues,
+// as relume-compact sums it while decoding) gives the factoring's own
+// result bit for bit, on every build, with and without a rank cap.
+TEST(CompactFactor, AGivenFirstSketchIsTheFactoringsOwn) {
+    for (const int lanes : {4, 8, 16}) {
+        if (lanes == 8 && !avx2FactoringUsable()) continue;
+        if (lanes == 16 && !avx512FactoringUsable()) continue;
+        const ProductKernels& kernels = builtKernels(lanes);
+        for (const uint32_t n : {uint32_t{96}, uint32_t{600}})
+            for (const uint32_t maxRank : {uint32_t{0}, uint32_t{20}}) {
+                SCOPED_TRACE(std::to_string(lanes) + " lanes, n " + std::to_string(n) +
+                             ", max rank " + std::to_string(maxRank));
+                const std::vector<float> a = spikyTile(n);
+                double norm2 = 0;
+                for (float v : a) norm2 += double(v) * double(v);
+                FactorOptions o;
+                o.seed = 5;
+                o.maxRank = maxRank;
+                const FactorResult own = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+                const SketchTargets first = firstSketch(n, o);
+                ASSERT_GT(first.columns, 0u);
+                ASSERT_EQ(first.targets.size(), size_t{n} * first.perColumn);
+                std::vector<float> y(first.columns * kRows, 0.0f);
+                for (uint32_t i = 0; i < n; ++i)
+                    kernels.sketchColumn(a.data() + size_t{i} * kRows, kRows,
+                                         first.targets.data() + size_t{i} * first.perColumn,
+                                         first.perColumn, y.data());
+                o.firstSketchValues = y.data();
+                const FactorResult given = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+                EXPECT_EQ(given.sigma, own.sigma);
+                EXPECT_EQ(given.u, own.u);
+                EXPECT_EQ(given.vt, own.vt);
+                EXPECT_EQ(given.residualSquared, own.residualSquared);
+                // A wrong sketch is not silently ignored: other values, another basis.
+                for (float& v : y) v = -v * 0.5f + 1e-3f;
+                const FactorResult wrong = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+                EXPECT_NE(wrong.u, own.u);
+            }
+    }
+}
+
 TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
     std::vector<std::pair<const char*, const ProductKernels*>> builds = {
         {"portable", &productKernels()}};
@@ -195,6 +236,13 @@ TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
                 for (size_t e = 0; e < m * q; ++e)
                     ASSERT_NEAR(sketched[e], expected[e], double(2 * p) * 0x1p-24 * double(2 * p))
                         << at;
+                // The same sketch column by column: the same sums in the same
+                // order (column i's terms after column i − 1's), bit for bit.
+                std::vector<float> byColumn(m * q, 0.0f);
+                for (size_t i = 0; i < p; ++i)
+                    k->sketchColumn(x.data() + i * m, m, targets.data() + 2 * i, 2,
+                                    byColumn.data());
+                EXPECT_EQ(byColumn, sketched) << at;
                 // The largest magnitude, and the scaling by powers of two (exact).
                 std::vector<float> scaled(x);
                 scaled[m * p / 2] = -3.5f;

@@ -270,10 +270,19 @@ async function drawNext() {
     frame.decodeAt = performance.now();
     const image = await decodeImage(frame.bytes, frame.meta.format === 'png' ? 'image/png' : 'image/jpeg');
     frame.decodedAt = performance.now();
-    // A moving frame at reduced resolution (meta.scale > 1) is scaled up to the canvas.
-    const canvas = $('image');
+    // A moving frame at reduced resolution (meta.scale > 1) goes to a canvas of
+    // its own size over the image, which the compositor scales up: drawing it
+    // scaled into the full-size canvas cost the page's thread 3–5 ms a frame
+    // at 1280×720. A full-resolution frame hides it again.
+    const reduced = (frame.meta.scale || 1) > 1;
+    const canvas = $(reduced ? 'preview' : 'image');
+    if (reduced && (canvas.width !== frame.meta.width || canvas.height !== frame.meta.height)) {
+      canvas.width = frame.meta.width;
+      canvas.height = frame.meta.height;
+    }
     canvas.getContext('2d').drawImage(image, 0, 0, canvas.width, canvas.height);
     image.close();
+    $('preview').hidden = !reduced;
     frame.drawnAt = performance.now();
     if (stream.unpainted === null) requestAnimationFrame(painted);
     else ++stream.counts.dropped;

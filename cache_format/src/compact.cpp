@@ -362,7 +362,6 @@ struct CompactWriter::Impl {
     uint32_t nextTile = 0;
     uint64_t offset = 0;
     uint64_t treeCount = 0;
-    std::vector<uint8_t> block;
 };
 
 CompactWriter::CompactWriter(const std::string& cacheDirectory, const ManifestView& manifest,
@@ -401,11 +400,15 @@ CompactWriter::~CompactWriter() {
 }
 
 void CompactWriter::writeTile(uint32_t tileIndex, const CompactTileFactors& f) {
-    Impl& m = *impl_;
-    if (m.finished) throw std::logic_error("CompactWriter: writeTile after finish");
-    if (tileIndex != m.nextTile)
+    writeEncodedTile(tileIndex, encodeTile(tileIndex, f));
+}
+
+EncodedCompactTile CompactWriter::encodeTile(uint32_t tileIndex,
+                                             const CompactTileFactors& f) const {
+    const Impl& m = *impl_;
+    if (tileIndex >= m.entries.size())
         throw std::invalid_argument(
-            fmt::format("CompactWriter: tile {} written, expected tile {}", tileIndex, m.nextTile));
+            fmt::format("CompactWriter: tile {} of {}", tileIndex, m.entries.size()));
     const uint64_t r = f.sigma.size(), n = f.trees.size();
     if (r > n || r > kCompactMaxRank || f.u.size() != r * kCompactRows || f.vt.size() != r * n)
         throw std::invalid_argument(fmt::format(
@@ -416,32 +419,49 @@ void CompactWriter::writeTile(uint32_t tileIndex, const CompactTileFactors& f) {
             throw std::invalid_argument(
                 fmt::format("CompactWriter: tile {}: trees not strictly ascending below {}",
                             tileIndex, m.treeCount));
-    const uint64_t size = compactTileBytes(r, n);
-    m.block.assign(alignUp8(size), 0);
+    EncodedCompactTile e;
+    e.rank = static_cast<uint32_t>(r);
+    e.columns = static_cast<uint32_t>(n);
+    e.size = compactTileBytes(r, n);
+    e.bytes.assign(alignUp8(e.size), 0);
     // (A black tile has no σ and no trees: memcpy must not see their null data.)
-    if (r > 0) std::memcpy(m.block.data(), f.sigma.data(), 4 * r);
-    if (n > 0) std::memcpy(m.block.data() + compactTileTreesOffset(r), f.trees.data(), 4 * n);
-    auto* u = reinterpret_cast<uint16_t*>(m.block.data() + compactTileUOffset(r, n));
+    if (r > 0) std::memcpy(e.bytes.data(), f.sigma.data(), 4 * r);
+    if (n > 0) std::memcpy(e.bytes.data() + compactTileTreesOffset(r), f.trees.data(), 4 * n);
+    auto* u = reinterpret_cast<uint16_t*>(e.bytes.data() + compactTileUOffset(r, n));
     for (uint64_t i = 0; i < f.u.size(); ++i) u[i] = halfFromFloat(f.u[i]);
-    auto* v = reinterpret_cast<uint16_t*>(m.block.data() + compactTileVOffset(r, n));
+    auto* v = reinterpret_cast<uint16_t*>(e.bytes.data() + compactTileVOffset(r, n));
     for (uint64_t i = 0; i < f.vt.size(); ++i) v[i] = halfFromFloat(f.vt[i]);
-    // What is written passes the reader's checks of §10.3, or nothing is.
+    // What is written passes the reader's checks of §10.3, or nothing is (the
+    // tile's byte in the file is not known yet, and the message names none).
     try {
-        checkTileSigma(reinterpret_cast<const float*>(m.block.data()), static_cast<uint32_t>(r),
-                       m.finalPath, tileElement(tileIndex), m.offset);
-        checkTileHalves(u, v, static_cast<uint32_t>(r), static_cast<uint32_t>(n), m.finalPath,
-                        tileElement(tileIndex), m.offset);
+        checkTileSigma(reinterpret_cast<const float*>(e.bytes.data()), e.rank, m.finalPath,
+                       tileElement(tileIndex), kNoOffset);
+        checkTileHalves(u, v, e.rank, e.columns, m.finalPath, tileElement(tileIndex), kNoOffset);
     } catch (const CorruptCacheError& error) {
         throw std::range_error(outOfRange(error));
     }
+    e.checksum = XXH64(e.bytes.data(), e.size, kChecksumSeed);
+    return e;
+}
+
+void CompactWriter::writeEncodedTile(uint32_t tileIndex, const EncodedCompactTile& tile) {
+    Impl& m = *impl_;
+    if (m.finished) throw std::logic_error("CompactWriter: writeTile after finish");
+    if (tileIndex != m.nextTile)
+        throw std::invalid_argument(
+            fmt::format("CompactWriter: tile {} written, expected tile {}", tileIndex, m.nextTile));
+    if (tile.bytes.size() != alignUp8(tile.size) ||
+        tile.size != compactTileBytes(tile.rank, tile.columns))
+        throw std::invalid_argument(
+            fmt::format("CompactWriter: tile {}: not a block of encodeTile", tileIndex));
     CompactTileEntry& e = m.entries[tileIndex];
-    e.rank = static_cast<uint32_t>(r);
-    e.columns = static_cast<uint32_t>(n);
+    e.rank = tile.rank;
+    e.columns = tile.columns;
     e.offset = m.offset;
-    e.size = size;
-    e.checksum = XXH64(m.block.data(), size, kChecksumSeed);
-    detail::writeAll(m.file, m.block.data(), m.block.size());
-    m.offset += m.block.size();
+    e.size = tile.size;
+    e.checksum = tile.checksum;
+    detail::writeAll(m.file, tile.bytes.data(), tile.bytes.size());
+    m.offset += tile.bytes.size();
     m.header.maxRank = std::max(m.header.maxRank, e.rank);
     ++m.nextTile;
 }

@@ -53,7 +53,8 @@ struct CheckSums {
 };
 
 struct TileResult {
-    cache::CompactTileFactors factors;
+    cache::CompactTileFactors factors;  // U and V dropped once encoded
+    cache::EncodedCompactTile encoded;
     double normSquared = 0, residualSquared = 0;
     bool capped = false;
     uint64_t rgbeBytes = 0;
@@ -270,15 +271,20 @@ CompactBuildReport buildCompact(const CachePlayer& player, const std::string& ca
         std::vector<TileResult> results(last - first);
         player.runInPool([&] {
             tbb::parallel_for(first, last, [&](uint32_t t) {
-                results[t - first] =
-                    factorTile(reader, t, options, checkWeights, storage.local(), bytes.local());
+                TileResult& r = results[t - first];
+                r = factorTile(reader, t, options, checkWeights, storage.local(), bytes.local());
+                // Encoded here, in parallel (binary16, the checks, the
+                // checksum): the writer then only appends the bytes in order.
+                r.encoded = writer.encodeTile(t, r.factors);
+                r.factors.u = {};
+                r.factors.vt = {};
                 const uint32_t d = ++done;
                 if (options.progress) options.progress(d, report.tiles);
             });
         });
         for (uint32_t t = first; t < last; ++t) {
             TileResult& r = results[t - first];
-            writer.writeTile(t, r.factors);
+            writer.writeEncodedTile(t, r.encoded);
             report.rgbeBytes += r.rgbeBytes;
             normTotal += r.normSquared;
             residualTotal += r.residualSquared;

@@ -9,6 +9,8 @@
 #include <functional>
 #include <limits>
 #include <random>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -358,6 +360,49 @@ TEST(Compact, TheWriterRefusesWhatTheReaderWouldRefuse) {
     }
     EXPECT_FALSE(std::filesystem::exists(fx.compactPath()));
     EXPECT_FALSE(std::filesystem::exists(fx.compactPath() + ".tmp"));
+}
+
+// Tiles encoded out of order, from several threads at once, and written in
+// order make the writeTile file byte for byte; the writer refuses an encoded
+// tile out of order or one encodeTile did not make, and encodeTile refuses
+// what writeTile refuses.
+TEST(Compact, TilesEncodedInParallelAndWrittenInOrderAreTheSameFile) {
+    CompactFixture fx;
+    const std::vector<uint8_t> serial = test::readBytes(fx.compactPath());
+    const CacheReader reader(fx.cache);
+    std::filesystem::remove(fx.compactPath());
+    CompactSummary summary;
+    summary.tolerance = 0.02f;
+    summary.worstTileResidual = 0.015f;
+    summary.overallResidual = 0.01f;
+    summary.checkFrames = 3;
+    summary.checkWorstRelativeRmse = 0.007f;
+    summary.checkWorstMeanError = 0.0004f;
+    {
+        CompactWriter writer(fx.cache, reader.manifest(), false);
+        const size_t count = fx.tiles.size();
+        std::vector<EncodedCompactTile> encoded(count);
+        std::vector<std::thread> threads;
+        for (size_t k = 0; k < 3; ++k)
+            threads.emplace_back([&, k] {
+                for (size_t t = count; t-- > 0;)  // last tile first
+                    if (t % 3 == k) encoded[t] = writer.encodeTile(uint32_t(t), fx.tiles[t]);
+            });
+        for (std::thread& t : threads) t.join();
+        EXPECT_THROW(writer.writeEncodedTile(1, encoded[1]), std::invalid_argument);
+        EncodedCompactTile cut = encoded[0];
+        cut.bytes.resize(cut.bytes.size() + 8);
+        EXPECT_THROW(writer.writeEncodedTile(0, cut), std::invalid_argument);
+        for (size_t t = 0; t < count; ++t) writer.writeEncodedTile(uint32_t(t), encoded[t]);
+        writer.finish(summary);
+    }
+    EXPECT_EQ(test::readBytes(fx.compactPath()), serial);
+    CompactWriter writer(fx.cache, reader.manifest(), false);
+    CompactTileFactors f = fx.tiles[1];
+    ASSERT_GE(f.rank(), 1u);
+    f.sigma[0] = -1.0f;
+    EXPECT_THROW(writer.encodeTile(1, f), std::range_error);
+    EXPECT_THROW(writer.encodeTile(uint32_t(fx.tiles.size()), fx.tiles[0]), std::invalid_argument);
 }
 
 }  // namespace

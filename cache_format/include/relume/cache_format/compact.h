@@ -110,6 +110,15 @@ class CompactFile {
 // renames it into place (fsync of the directory). A crash before that leaves
 // the previous compact.rlc, or none. Not thread-safe. Factors are rounded to
 // binary16 here (roundToHalf first for the exact stored values).
+// One tile's block as the file holds it (§10.3), encoded by
+// CompactWriter::encodeTile and written by writeEncodedTile.
+struct EncodedCompactTile {
+    uint32_t rank = 0, columns = 0;
+    uint64_t size = 0;           // the block's bytes, before its padding to 8
+    uint64_t checksum = 0;       // XXH64 of those
+    std::vector<uint8_t> bytes;  // the block padded to a multiple of 8 bytes
+};
+
 class CompactWriter {
   public:
     // `manifest`: the cache's, as read now (its cacheId, images and tiles).
@@ -125,6 +134,13 @@ class CompactWriter {
     // the reader would refuse once stored (§10.3: σ not finite or negative, a
     // U or V value not finite in binary16): the part is then never committed.
     void writeTile(uint32_t tileIndex, const CompactTileFactors& factors);
+    // writeTile in two steps, so that a builder encodes tiles in parallel
+    // and writes them in order: encodeTile checks and encodes (binary16
+    // factors, the checksum) and throws what writeTile throws; it is const
+    // and thread-safe. writeEncodedTile writes tiles in ascending order, each
+    // exactly once (std::invalid_argument otherwise).
+    EncodedCompactTile encodeTile(uint32_t tileIndex, const CompactTileFactors& factors) const;
+    void writeEncodedTile(uint32_t tileIndex, const EncodedCompactTile& tile);
     // After the last tile; returns the file's size. Throws std::range_error,
     // committing nothing, for a summary the reader would refuse (§10.1: the
     // measured fields finite and ≥ 0, the tolerance within (0, 1]).

@@ -298,4 +298,15 @@ std::string goldenDirectory() {
     return std::string(RELUME_SOURCE_DIR) + "/tests/cache_format/data/golden.relume";
 }
 
+CompactSummary syntheticCompactSummary() {
+    CompactSummary summary;
+    summary.tolerance = 0.02f;
+    summary.worstTileResidual = 0.015f;
+    summary.overallResidual = 0.01f;
+    summary.checkFrames = 3;
+    summary.checkWorstRelativeRmse = 0.007f;
+    summary.checkWorstMeanError = 0.0004f;
+    return summary;
+}
+
 }  // namespace relume::cache::test

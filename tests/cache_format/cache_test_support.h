@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "relume/cache_format/compact.h"
 #include "relume/cache_format/format.h"
 #include "relume/cache_format/reseal.h"
 #include "relume/cache_format/writer.h"
@@ -76,6 +77,8 @@ struct Synthetic {
 void writeGoldenCache(const std::string& directory);
 // Its compact part (writeGoldenCache writes it too).
 void writeGoldenCompact(const std::string& directory);
+// The summary the synthetic compact parts of the tests carry (T = 0.02).
+CompactSummary syntheticCompactSummary();
 std::string goldenDirectory();  // in the source tree
 
 }  // namespace relume::cache::test

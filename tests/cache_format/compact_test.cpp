@@ -124,13 +124,7 @@ struct CompactFixture {
         }
         CompactWriter cw(cache, reader.manifest(), false);
         for (uint32_t t = 0; t < tiles.size(); ++t) cw.writeTile(t, tiles[t]);
-        CompactSummary summary;
-        summary.tolerance = 0.02f;
-        summary.worstTileResidual = 0.015f;
-        summary.overallResidual = 0.01f;
-        summary.checkFrames = 3;
-        summary.checkWorstRelativeRmse = 0.007f;
-        summary.checkWorstMeanError = 0.0004f;
+        const CompactSummary summary = test::syntheticCompactSummary();
         cw.finish(summary);
     }
     std::string compactPath() const { return cache + "/" + kCompactFileName; }
@@ -371,13 +365,7 @@ TEST(Compact, TilesEncodedInParallelAndWrittenInOrderAreTheSameFile) {
     const std::vector<uint8_t> serial = test::readBytes(fx.compactPath());
     const CacheReader reader(fx.cache);
     std::filesystem::remove(fx.compactPath());
-    CompactSummary summary;
-    summary.tolerance = 0.02f;
-    summary.worstTileResidual = 0.015f;
-    summary.overallResidual = 0.01f;
-    summary.checkFrames = 3;
-    summary.checkWorstRelativeRmse = 0.007f;
-    summary.checkWorstMeanError = 0.0004f;
+    const CompactSummary summary = test::syntheticCompactSummary();
     {
         CompactWriter writer(fx.cache, reader.manifest(), false);
         const size_t count = fx.tiles.size();

@@ -378,13 +378,7 @@ TEST(WriterSafety, LinksAtTheCompactPartsNamesAreNeverFollowed) {
             writer.writeTile(t, f);
             tiles.push_back(std::move(f));
         }
-        CompactSummary summary;
-        summary.tolerance = 0.02f;
-        summary.worstTileResidual = 0.015f;
-        summary.overallResidual = 0.01f;
-        summary.checkFrames = 3;
-        summary.checkWorstRelativeRmse = 0.007f;
-        summary.checkWorstMeanError = 0.0004f;
+        const CompactSummary summary = test::syntheticCompactSummary();
         writer.finish(summary);
     }
     EXPECT_TRUE(victim.intact());

@@ -241,6 +241,16 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
                                 from == 0 && firstSketch ? options.firstSketchValues : nullptr);
         firstSketch = false;
     };
+    // Blocks of the basis made ahead (aggregate): each block's sketch as it
+    // came, its orthonormal columns, and where its rows of B lie in pendingB.
+    struct Pending {
+        MatrixXf raw, qi;
+        Index column = 0;
+    };
+    std::deque<Pending> pending;
+    MatrixXf pendingB;
+    const bool aggregate =
+        static_cast<size_t>(n) * size_t{kRows} * sizeof(float) > options.aggregateBytes;
     double captured = 0;
     bool oneMoreBlock = true;  // a round adds at least one block
     bool exhausted = false;    // a sketch found nothing above float's noise
@@ -252,25 +262,69 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
             const Index k = q.cols();
             if (!oneMoreBlock && normSquared - captured <= 0.25 * tolerance2) break;
             oneMoreBlock = false;
-            const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
-            if (!sketches.empty() && sketches.front().cols() != block) sketches.clear();
-            if (sketches.empty()) sketchAhead(k);
-            MatrixXf y;
-            if (!sketches.empty() && sketches.front().cols() == block) {
-                y = std::move(sketches.front());
-                sketches.pop_front();
+            MatrixXf qi, bi;
+            if (!pending.empty()) {
+                Pending next = std::move(pending.front());
+                pending.pop_front();
+                qi = std::move(next.qi);
+                bi = pendingB.middleCols(next.column, qi.cols());
             } else {
-                RowMatrixXf omega(n, block);
-                for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
-                y = f.multiply(columns, n, omega, kRows);
+                const Index block = std::min<Index>(Index{options.blockSize}, sketchLimit - k);
+                if (!sketches.empty() && sketches.front().cols() != block) sketches.clear();
+                if (sketches.empty()) sketchAhead(k);
+                MatrixXf y;
+                if (!sketches.empty() && sketches.front().cols() == block) {
+                    y = std::move(sketches.front());
+                    sketches.pop_front();
+                } else {
+                    RowMatrixXf omega(n, block);
+                    for (Index i = 0; i < omega.size(); ++i) omega.data()[i] = gauss(rng);
+                    y = f.multiply(columns, n, omega, kRows);
+                }
+                qi = f.orthonormalise(std::move(y), q, floor);
+                qi.conservativeResize(Eigen::NoChange, std::min<Index>(qi.cols(), sketchLimit - k));
+                if (qi.cols() == 0) {
+                    exhausted = true;
+                    break;
+                }
+                // A tile beyond the caches: the sketched blocks after this one
+                // orthonormalised now, as this loop would one by one, and B's
+                // rows of all of them in one pass over A (each entry the same
+                // sum as alone); those the indicator then does not take go
+                // back, unused (pending, below).
+                Index more = 0;
+                MatrixXf basis;
+                if (aggregate && !sketches.empty()) {
+                    basis.resize(kRows, k + qi.cols());
+                    basis.leftCols(k) = q;
+                    basis.rightCols(qi.cols()) = qi;
+                    Index column = qi.cols();
+                    while (!sketches.empty() && basis.cols() < sketchLimit) {
+                        const Index kj = basis.cols();
+                        const Index bj =
+                            std::min<Index>(Index{options.blockSize}, sketchLimit - kj);
+                        if (sketches.front().cols() != bj) break;
+                        MatrixXf qj = f.orthonormalise(MatrixXf(sketches.front()), basis, floor);
+                        qj.conservativeResize(Eigen::NoChange,
+                                              std::min<Index>(qj.cols(), sketchLimit - kj));
+                        if (qj.cols() == 0) break;  // the loop finds it exhausted itself
+                        basis.conservativeResize(Eigen::NoChange, kj + qj.cols());
+                        basis.rightCols(qj.cols()) = qj;
+                        pending.push_back({std::move(sketches.front()), std::move(qj), column});
+                        sketches.pop_front();
+                        column = basis.cols() - k;
+                        more = column - qi.cols();
+                    }
+                }
+                if (more > 0) {
+                    const MatrixXf all =
+                        f.dot(columns, n, basis.data() + k * kRows, qi.cols() + more, kRows);
+                    bi = all.leftCols(qi.cols());
+                    pendingB = all;
+                } else {
+                    bi = f.dot(columns, n, qi.data(), qi.cols(), kRows);  // n × block
+                }
             }
-            MatrixXf qi = f.orthonormalise(std::move(y), q, floor);
-            qi.conservativeResize(Eigen::NoChange, std::min<Index>(qi.cols(), sketchLimit - k));
-            if (qi.cols() == 0) {
-                exhausted = true;
-                break;
-            }
-            const MatrixXf bi = f.dot(columns, n, qi.data(), qi.cols(), kRows);  // n × block
             // QᵀQ by the block's rows and columns, in float: Q is orthonormal
             // to float's rounding, and the terms it enters are known to that
             // (as B = QᵀA is).
@@ -286,6 +340,11 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
             bt.conservativeResize(Eigen::NoChange, k + qi.cols());
             bt.rightCols(qi.cols()) = bi;
             captured += squaredNorm(bi.data(), bi.size());
+        }
+        // Blocks prepared ahead and not taken: their sketches back, unused.
+        while (!pending.empty()) {
+            sketches.push_front(std::move(pending.back().raw));
+            pending.pop_back();
         }
         const Index k = q.cols();
         const double outside = std::max(0.0, normSquared - captured);

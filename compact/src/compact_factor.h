@@ -27,6 +27,10 @@ struct FactorOptions {
     // column-major; borrowed for the call), summed by the caller while it
     // made A: taken instead of the factoring's first pass over A.
     const float* firstSketchValues = nullptr;
+    // A tile of more bytes than this (3072 × n floats) is read from memory
+    // for each pass: the blocks sketched ahead are then orthonormalised
+    // together and their rows of B made in one pass (the same result).
+    size_t aggregateBytes = size_t{32} << 20;
 };
 
 // A sparse sign sketch's Ω: per column of A, `perColumn` entries naming a

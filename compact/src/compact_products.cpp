@@ -94,12 +94,22 @@ void dotAny(size_t nx, size_t ny, const float* x, const float* y, size_t m, T* z
 // x, the larger operand where it is a tile, is the outer loop: each group of
 // its columns is read from memory once and from the nearer caches for every
 // group of y's.
+// xᵀx (x and y the same): the blocks on and above the diagonal only, the
+// rest mirrored (each entry's sum the same either way: x_i·x_j = x_j·x_i,
+// added in the same order).
 template <class T, int NX, int NY>
 void dotAll(const float* x, size_t p, const float* y, size_t q, size_t m, T* z) {
+    const bool gram = x == y && p == q;
     for (size_t i = 0; i < p; i += NX)
-        for (size_t j = 0; j < q; j += NY)
+        for (size_t j = 0; j < q; j += NY) {
+            if (gram && j + NY <= i) continue;  // wholly below the diagonal
             dotAny<T, NX, NY>(std::min<size_t>(NX, p - i), std::min<size_t>(NY, q - j), x + i * m,
                               y + j * m, m, z + i + j * p, p);
+        }
+    if (gram)
+        for (size_t j = 0; j < q; ++j)
+            for (size_t i = j + 1; i < p; ++i)
+                if ((j / NY + 1) * NY <= i / NX * NX) z[i + j * p] = z[j + i * p];
 }
 
 void dot(const float* x, size_t p, const float* y, size_t q, size_t m, float* z) {

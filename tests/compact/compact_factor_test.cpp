@@ -6,6 +6,7 @@
 // products of the extra columns it carries.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <string>
 #include <utility>
@@ -166,6 +167,38 @@ TEST(CompactFactor, AGivenFirstSketchIsTheFactoringsOwn) {
     }
 }
 
+// The blocks of B made together (FactorOptions::aggregateBytes, for tiles
+// beyond the caches) give the block-by-block result bit for bit, on every
+// build, with and without a rank cap and a first sketch of its own.
+TEST(CompactFactor, BlocksMadeTogetherGiveTheSameFactors) {
+    for (const int lanes : {4, 8, 16}) {
+        if (lanes == 8 && !avx2FactoringUsable()) continue;
+        if (lanes == 16 && !avx512FactoringUsable()) continue;
+        const ProductKernels& kernels = builtKernels(lanes);
+        for (const uint32_t n : {uint32_t{96}, uint32_t{300}})
+            for (const uint32_t maxRank : {uint32_t{0}, uint32_t{40}}) {
+                SCOPED_TRACE(std::to_string(lanes) + " lanes, n " + std::to_string(n) +
+                             ", max rank " + std::to_string(maxRank));
+                const std::vector<float> a = spikyTile(n);
+                double norm2 = 0;
+                for (float v : a) norm2 += double(v) * double(v);
+                FactorOptions o;
+                o.seed = 9;
+                o.maxRank = maxRank;
+                o.tolerance = 4e-4;  // below the noise: several blocks
+                o.aggregateBytes = SIZE_MAX;
+                const FactorResult alone = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+                o.aggregateBytes = 0;
+                const FactorResult together = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+                EXPECT_GE(alone.sigma.size(), 17u) << alone.sigma.size();  // two blocks or more
+                EXPECT_EQ(together.sigma, alone.sigma);
+                EXPECT_EQ(together.u, alone.u);
+                EXPECT_EQ(together.vt, alone.vt);
+                EXPECT_EQ(together.residualSquared, alone.residualSquared);
+            }
+    }
+}
+
 TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
     std::vector<std::pair<const char*, const ProductKernels*>> builds = {
         {"portable", &productKernels()}};
@@ -199,6 +232,22 @@ TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
                 std::vector<double> zd(p * q);
                 k->dot(x.data(), p, y.data(), q, m, z.data());
                 k->dotDouble(x.data(), p, y.data(), q, m, zd.data());
+                // xᵀx (the Gram matrices: half the blocks, mirrored) as
+                // xᵀ of a copy of x, bit for bit.
+                const std::vector<float> copy(x);
+                for (const bool inDouble : {false, true}) {
+                    std::vector<float> gram(p * p, 7.0f), gramOfCopy(p * p, 8.0f);
+                    std::vector<double> gramD(p * p, 7.0), gramOfCopyD(p * p, 8.0);
+                    if (inDouble) {
+                        k->dotDouble(x.data(), p, x.data(), p, m, gramD.data());
+                        k->dotDouble(x.data(), p, copy.data(), p, m, gramOfCopyD.data());
+                        EXPECT_EQ(gramD, gramOfCopyD) << at;
+                    } else {
+                        k->dot(x.data(), p, x.data(), p, m, gram.data());
+                        k->dot(x.data(), p, copy.data(), p, m, gramOfCopy.data());
+                        EXPECT_EQ(gram, gramOfCopy) << at;
+                    }
+                }
                 for (size_t i = 0; i < p; ++i)
                     for (size_t j = 0; j < q; ++j) {
                         const auto [exact, size] =

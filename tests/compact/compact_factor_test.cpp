@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <random>
 #include <string>
 #include <utility>
@@ -121,84 +122,89 @@ TEST(CompactFactor, ASpikyTileMeetsTheToleranceOnEveryBuild) {
     }
 }
 
-// Every build's products against double on odd shapes (row counts with a
-// tail below each build's lanes, column counts off the register blocks),
-// uniform values in [-1, 1) (seed 11): float sums of m terms within
-// m · 2^-24 · Σ|x||y| (a bound on any order of summation), double ones
-// within 1e-12 of it.
+// f(kernels, n, maxRank, a, ‖a‖²) for every build this CPU runs, the spiky
+// tile of each column count in `columns` and each rank cap in `caps`.
+template <class F>
+void forEachBuildAndTile(std::initializer_list<uint32_t> columns,
+                         std::initializer_list<uint32_t> caps, F&& f) {
+    for (const int lanes : {4, 8, 16}) {
+        if (lanes == 8 && !avx2FactoringUsable()) continue;
+        if (lanes == 16 && !avx512FactoringUsable()) continue;
+        for (const uint32_t n : columns) {
+            const std::vector<float> a = spikyTile(n);
+            double norm2 = 0;
+            for (float v : a) norm2 += double(v) * double(v);
+            for (const uint32_t maxRank : caps) {
+                SCOPED_TRACE(std::to_string(lanes) + " lanes, n " + std::to_string(n) +
+                             ", max rank " + std::to_string(maxRank));
+                f(builtKernels(lanes), n, maxRank, a, norm2);
+            }
+        }
+    }
+}
+
 // The first sketch summed by the caller (FactorOptions::firstSketchValues,
 // as relume-compact sums it while decoding) gives the factoring's own
 // result bit for bit, on every build, with and without a rank cap.
 TEST(CompactFactor, AGivenFirstSketchIsTheFactoringsOwn) {
-    for (const int lanes : {4, 8, 16}) {
-        if (lanes == 8 && !avx2FactoringUsable()) continue;
-        if (lanes == 16 && !avx512FactoringUsable()) continue;
-        const ProductKernels& kernels = builtKernels(lanes);
-        for (const uint32_t n : {uint32_t{96}, uint32_t{600}})
-            for (const uint32_t maxRank : {uint32_t{0}, uint32_t{20}}) {
-                SCOPED_TRACE(std::to_string(lanes) + " lanes, n " + std::to_string(n) +
-                             ", max rank " + std::to_string(maxRank));
-                const std::vector<float> a = spikyTile(n);
-                double norm2 = 0;
-                for (float v : a) norm2 += double(v) * double(v);
-                FactorOptions o;
-                o.seed = 5;
-                o.maxRank = maxRank;
-                const FactorResult own = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
-                const SketchTargets first = firstSketch(n, o);
-                ASSERT_GT(first.columns, 0u);
-                ASSERT_EQ(first.targets.size(), size_t{n} * first.perColumn);
-                std::vector<float> y(first.columns * kRows, 0.0f);
-                for (uint32_t i = 0; i < n; ++i)
-                    kernels.sketchColumn(a.data() + size_t{i} * kRows, kRows,
-                                         first.targets.data() + size_t{i} * first.perColumn,
-                                         first.perColumn, y.data());
-                o.firstSketchValues = y.data();
-                const FactorResult given = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
-                EXPECT_EQ(given.sigma, own.sigma);
-                EXPECT_EQ(given.u, own.u);
-                EXPECT_EQ(given.vt, own.vt);
-                EXPECT_EQ(given.residualSquared, own.residualSquared);
-                // A wrong sketch is not silently ignored: other values, another basis.
-                for (float& v : y) v = -v * 0.5f + 1e-3f;
-                const FactorResult wrong = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
-                EXPECT_NE(wrong.u, own.u);
-            }
-    }
+    forEachBuildAndTile(
+        {96, 600}, {0, 20},
+        [](const ProductKernels& kernels, uint32_t n, uint32_t maxRank, const std::vector<float>& a,
+           double norm2) {
+            FactorOptions o;
+            o.seed = 5;
+            o.maxRank = maxRank;
+            const FactorResult own = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+            const SketchTargets first = firstSketch(n, o);
+            ASSERT_GT(first.columns, 0u);
+            ASSERT_EQ(first.targets.size(), size_t{n} * first.perColumn);
+            std::vector<float> y(first.columns * kRows, 0.0f);
+            for (uint32_t i = 0; i < n; ++i)
+                kernels.sketchColumn(a.data() + size_t{i} * kRows, kRows,
+                                     first.targets.data() + size_t{i} * first.perColumn,
+                                     first.perColumn, y.data());
+            o.firstSketchValues = y.data();
+            const FactorResult given = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+            EXPECT_EQ(given.sigma, own.sigma);
+            EXPECT_EQ(given.u, own.u);
+            EXPECT_EQ(given.vt, own.vt);
+            EXPECT_EQ(given.residualSquared, own.residualSquared);
+            // A wrong sketch is not silently ignored: other values, another basis.
+            for (float& v : y) v = -v * 0.5f + 1e-3f;
+            const FactorResult wrong = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+            EXPECT_NE(wrong.u, own.u);
+        });
 }
 
 // The blocks of B made together (FactorOptions::aggregateBytes, for tiles
 // beyond the caches) give the block-by-block result bit for bit, on every
 // build, with and without a rank cap and a first sketch of its own.
 TEST(CompactFactor, BlocksMadeTogetherGiveTheSameFactors) {
-    for (const int lanes : {4, 8, 16}) {
-        if (lanes == 8 && !avx2FactoringUsable()) continue;
-        if (lanes == 16 && !avx512FactoringUsable()) continue;
-        const ProductKernels& kernels = builtKernels(lanes);
-        for (const uint32_t n : {uint32_t{96}, uint32_t{300}})
-            for (const uint32_t maxRank : {uint32_t{0}, uint32_t{40}}) {
-                SCOPED_TRACE(std::to_string(lanes) + " lanes, n " + std::to_string(n) +
-                             ", max rank " + std::to_string(maxRank));
-                const std::vector<float> a = spikyTile(n);
-                double norm2 = 0;
-                for (float v : a) norm2 += double(v) * double(v);
-                FactorOptions o;
-                o.seed = 9;
-                o.maxRank = maxRank;
-                o.tolerance = 4e-4;  // below the noise: several blocks
-                o.aggregateBytes = SIZE_MAX;
-                const FactorResult alone = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
-                o.aggregateBytes = 0;
-                const FactorResult together = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
-                EXPECT_GE(alone.sigma.size(), 17u) << alone.sigma.size();  // two blocks or more
-                EXPECT_EQ(together.sigma, alone.sigma);
-                EXPECT_EQ(together.u, alone.u);
-                EXPECT_EQ(together.vt, alone.vt);
-                EXPECT_EQ(together.residualSquared, alone.residualSquared);
-            }
-    }
+    forEachBuildAndTile(
+        {96, 300}, {0, 40},
+        [](const ProductKernels& kernels, uint32_t n, uint32_t maxRank, const std::vector<float>& a,
+           double norm2) {
+            FactorOptions o;
+            o.seed = 9;
+            o.maxRank = maxRank;
+            o.tolerance = 4e-4;  // below the noise: several blocks
+            o.aggregateBytes = SIZE_MAX;
+            const FactorResult alone = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+            o.aggregateBytes = 0;
+            const FactorResult together = factorImageMatrixWith(kernels, a.data(), n, norm2, o);
+            EXPECT_GE(alone.sigma.size(), 17u) << alone.sigma.size();  // two blocks or more
+            EXPECT_EQ(together.sigma, alone.sigma);
+            EXPECT_EQ(together.u, alone.u);
+            EXPECT_EQ(together.vt, alone.vt);
+            EXPECT_EQ(together.residualSquared, alone.residualSquared);
+        });
 }
 
+// Every build's products against double on odd shapes (row counts with a
+// tail below each build's lanes, column counts off the register blocks),
+// uniform values in [-1, 1) (seed 11): float sums of m terms within
+// m · 2^-24 · Σ|x||y| (a bound on any order of summation), double ones
+// within 1e-12 of it.
 TEST(CompactProducts, EveryBuildMatchesDoubleOnOddShapes) {
     std::vector<std::pair<const char*, const ProductKernels*>> builds = {
         {"portable", &productKernels()}};

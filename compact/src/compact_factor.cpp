@@ -156,7 +156,9 @@ class Factoring {
     // finds): projected out twice (one projection in float leaves a part of
     // the size of the rounding), then whitened through the eigenvectors of
     // yᵀy, and again, as CholeskyQR2 does.
-    MatrixXf orthonormalise(MatrixXf y, const MatrixXf& q, double floor) const {
+    // `projected`: where given, ‖y‖² once projected out of q's span.
+    MatrixXf orthonormalise(MatrixXf y, const MatrixXf& q, double floor,
+                            double* projected = nullptr) const {
         for (int round = 0; round < 2; ++round) {
             for (int projection = 0; projection < (round == 0 ? 2 : 1) && q.cols() > 0;
                  ++projection) {
@@ -168,6 +170,7 @@ class Factoring {
             // yᵀy in float: its eigenvalues to 1e-6 of the largest, and the
             // second round orthonormalises what the first left.
             const MatrixXd g = dot(y.data(), y.cols(), y.data(), y.cols(), kRows).cast<double>();
+            if (round == 0 && projected) *projected = g.trace();
             const Eigen::SelfAdjointEigenSolver<MatrixXd> es(g);
             const double largest = es.eigenvalues().size() ? es.eigenvalues().maxCoeff() : 0.0;
             const double threshold = round == 0 ? std::max(floor, 1e-6 * largest) : 1e-2;
@@ -304,10 +307,18 @@ FactorResult factorImageMatrixWith(const ProductKernels& kernels, const float* c
                         const Index bj =
                             std::min<Index>(Index{options.blockSize}, sketchLimit - kj);
                         if (sketches.front().cols() != bj) break;
-                        MatrixXf qj = f.orthonormalise(MatrixXf(sketches.front()), basis, floor);
+                        // E‖(I − QQᵀ)AΩ_j‖² = 2‖(I − QQᵀ)A‖² for this sketch (two
+                        // signs per tree in the block's columns): the energy
+                        // the basis so far leaves, estimated; a block where
+                        // that is within the indicator's stop is left to the
+                        // loop (B's rows for it likely never taken).
+                        double projected = 0;
+                        MatrixXf qj = f.orthonormalise(MatrixXf(sketches.front()), basis, floor,
+                                                       &projected);
                         qj.conservativeResize(Eigen::NoChange,
                                               std::min<Index>(qj.cols(), sketchLimit - kj));
                         if (qj.cols() == 0) break;  // the loop finds it exhausted itself
+                        if (0.5 * projected <= 0.25 * tolerance2) break;
                         basis.conservativeResize(Eigen::NoChange, kj + qj.cols());
                         basis.rightCols(qj.cols()) = qj;
                         pending.push_back({std::move(sketches.front()), std::move(qj), column});

@@ -106,6 +106,9 @@ class GltfLoader {
     bool warnedClamp_ = false;
     std::vector<float> materialMaxAlbedo_;  // per Scene material
     size_t degenerateTriangles_ = 0;
+    // Primitives drawn with and without TEXCOORD_1, and the first without.
+    size_t primitivesWithLightmapUv_ = 0, primitivesWithoutLightmapUv_ = 0;
+    std::string firstWithoutLightmapUv_;
 };
 
 void GltfLoader::parseFile() {
@@ -471,6 +474,21 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
         }
     }
 
+    // Lightmap UVs: kept per vertex, dropped at the end unless every primitive has them.
+    std::vector<glm::vec4> lightmapUvs;
+    if (auto uv1 = prim.attributes.find("TEXCOORD_1"); uv1 != prim.attributes.end()) {
+        // (The reader refuses non-finite values, naming the element.)
+        lightmapUvs =
+            accessors_.readVectors(uv1->second, "TEXCOORD_1 of " + element, TINYGLTF_TYPE_VEC2,
+                                   Components::FloatOrUnsignedNormalized);
+        if (lightmapUvs.size() != positions.size())
+            fail(element, "TEXCOORD_1 count " + std::to_string(lightmapUvs.size()) +
+                              " differs from POSITION count " + std::to_string(positions.size()));
+        ++primitivesWithLightmapUv_;
+    } else if (primitivesWithoutLightmapUv_++ == 0) {
+        firstWithoutLightmapUv_ = element;
+    }
+
     std::vector<uint32_t> indices;
     if (prim.indices >= 0) {
         indices = accessors_.readIndices(prim.indices, "indices of " + element);
@@ -520,6 +538,9 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
             scene_.positionsWorld.push_back(p[k]);
             scene_.texcoords.push_back(
                 uvs.empty() ? glm::vec2(0.0f) : glm::vec2(uvs[tri[t + static_cast<size_t>(k)]]));
+            scene_.lightmapTexcoords.push_back(
+                lightmapUvs.empty() ? glm::vec2(0.0f)
+                                    : glm::vec2(lightmapUvs[tri[t + static_cast<size_t>(k)]]));
             scene_.bounds.extend(p[k]);
         }
         scene_.materialOfTriangle.push_back(static_cast<uint32_t>(material));
@@ -728,6 +749,14 @@ Scene GltfLoader::load() {
         log::warn(path_ + ": skipped " + std::to_string(degenerateTriangles_) +
                   " zero-area triangles");
     if (scene_.triangleCount() == 0) fail("meshes", "the scene has no triangles to render");
+    if (primitivesWithoutLightmapUv_ > 0) {
+        if (primitivesWithLightmapUv_ > 0)
+            log::warn(path_ + ": TEXCOORD_1 (lightmap UVs) on " +
+                      std::to_string(primitivesWithLightmapUv_) + " of " +
+                      std::to_string(primitivesWithLightmapUv_ + primitivesWithoutLightmapUv_) +
+                      " primitives (not on " + firstWithoutLightmapUv_ + "); they are not used");
+        scene_.lightmapTexcoords.clear();
+    }
     return std::move(scene_);
 }
 

@@ -728,6 +728,60 @@ TEST(HostileInput, TexcoordMayBeNormalizedUnsignedButNotPlainIntegers) {
     }
 }
 
+// TEXCOORD_1, the lightmap UVs a surface bake may take: per vertex when
+// every primitive has them (float or normalized unsigned), none otherwise;
+// a non-finite value or a count off POSITION's is an error naming the accessor.
+TEST(LightmapUvs, TakenWhenEveryPrimitiveHasThem) {
+    const float uv1[6] = {0.125f, 0.25f, 0.5f, 0.25f, 0.125f, 0.75f};
+    {
+        TempDir dir;
+        GltfBuilder b = triangleScene();
+        const int acc = b.addAccessor(uv1, sizeof(uv1), 3, 5126, "VEC2");
+        b.json()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = acc;
+        const Scene s = loadBuilt(b, dir);
+        ASSERT_EQ(s.lightmapTexcoords.size(), 3u);
+        EXPECT_EQ(s.lightmapTexcoords[1], glm::vec2(0.5f, 0.25f));
+        EXPECT_EQ(s.lightmapTexcoords[2], glm::vec2(0.125f, 0.75f));
+        EXPECT_EQ(s.texcoords[1], glm::vec2(0.0f));  // TEXCOORD_0 is another set
+    }
+    {
+        TempDir dir;
+        EXPECT_TRUE(loadBuilt(triangleScene(), dir).lightmapTexcoords.empty());
+    }
+    {
+        // A second mesh without them: none kept.
+        TempDir dir;
+        GltfBuilder b = triangleScene();
+        const int other = b.addMesh("Other", {{0, 0, 1}, {1, 0, 1}, {0, 1, 1}}, -1);
+        b.addRootNode(b.addNode("Other", other));
+        const int acc = b.addAccessor(uv1, sizeof(uv1), 3, 5126, "VEC2");
+        b.json()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = acc;
+        const Scene s = loadBuilt(b, dir);
+        EXPECT_EQ(s.triangleCount(), 2u);
+        EXPECT_TRUE(s.lightmapTexcoords.empty());
+    }
+    {
+        GltfBuilder b = triangleScene();
+        const float bad[6] = {0.0f, 0.0f, std::nanf(""), 0.0f, 1.0f, 1.0f};
+        const int acc = b.addAccessor(bad, sizeof(bad), 3, 5126, "VEC2");
+        b.json()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = acc;
+        const std::string what = loadError(b);
+        EXPECT_NE(what.find("accessor " + std::to_string(acc) +
+                            " (TEXCOORD_1 of mesh 0 'Tri' primitive 0): element 1 component 0 "
+                            "is not finite (nan)"),
+                  std::string::npos)
+            << what;
+    }
+    {
+        GltfBuilder b = triangleScene();
+        const int acc = b.addAccessor(uv1, sizeof(float) * 4, 2, 5126, "VEC2");
+        b.json()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = acc;
+        const std::string what = loadError(b);
+        EXPECT_NE(what.find("TEXCOORD_1 count 2 differs from POSITION count 3"), std::string::npos)
+            << what;
+    }
+}
+
 TEST(HostileInput, KeyTimesBeyondTenThousandSecondsAreRefused) {
     GltfBuilder b = triangleScene();
     int node = b.addNode("Lamp", -1, {0, 2, 0});

@@ -64,6 +64,11 @@ class Scene {
     // Triangle soup in world space: triangle i has vertices 3i, 3i+1, 3i+2.
     std::vector<glm::vec3> positionsWorld;
     std::vector<glm::vec2> texcoords;          // TEXCOORD_0 per vertex, (0,0) when absent
+    // The file's lightmap UVs (TEXCOORD_1) per vertex, as given (finite; glTF's
+    // UV space: u right, v down): empty unless every primitive drawn has them
+    // (a file with them on some primitives only is warned about, and they are
+    // dropped). Not part of the scene's hash: screen caches do not use them.
+    std::vector<glm::vec2> lightmapTexcoords;
     std::vector<uint32_t> materialOfTriangle;  // index into materials
     std::vector<Material> materials;
     std::vector<Texture> textures;

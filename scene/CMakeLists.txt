@@ -13,6 +13,7 @@ add_library(relume_scene
   src/gltf_writer.cpp
   src/light.cpp
   src/light_json.cpp
+  src/lightmap.cpp
   src/limits.cpp
   src/ray_tracer.cpp
   src/scene.cpp

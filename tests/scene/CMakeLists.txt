@@ -3,6 +3,7 @@ relume_add_test_binary(relume_scene_tests
     animation_test.cpp
     gltf_test.cpp
     light_test.cpp
+    lightmap_test.cpp
     ray_tracer_test.cpp
     spec_test.cpp
     sampling_test.cpp

@@ -1,0 +1,57 @@
+// The texels of a lightmap atlas on the scene's surfaces: which triangle and
+// point each texel of a W × H atlas stands for, from the scene's lightmap UVs
+// (Scene::lightmapTexcoords, TEXCOORD_1). The records a bake that stores light
+// per texel needs (position and normal to gather at), and a player looks up
+// through the same UVs at a camera ray's hit.
+//
+// UV space is glTF's: (0, 0) the atlas' top-left corner, u to the right, v
+// down; texel (x, y) covers [x, x + 1) / W × [y, y + 1) / H and stands for its
+// centre. A texel whose centre lies in a triangle's UV image is that
+// triangle's (the top-left rule on shared edges, so that each centre has one
+// owner); texels within `paddingTexels` of a covered one take the nearest
+// point of the neighbour's triangle (dilation), so that a bilinear lookup
+// next to a chart's edge finds light, not black.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace relume {
+
+class Scene;
+
+struct LightmapTexel {
+    static constexpr uint32_t kNone = 0xFFFFFFFFu;
+    uint32_t triangle = kNone;    // kNone: no surface (outside every chart and its padding)
+    bool padding = false;         // a dilated texel: its centre lies outside the triangle
+    glm::vec2 barycentric{0.0f};  // (b1, b2) of the point on `triangle` (vertex 0: 1 − b1 − b2)
+    glm::vec3 positionWorld{0.0f};  // that point, scene units
+    glm::vec3 normalWorld{0.0f};    // the triangle's unit geometric normal (winding's side)
+};
+
+struct LightmapTexels {
+    uint32_t width = 0, height = 0;
+    std::vector<LightmapTexel> texels;  // row-major, y · width + x
+    uint64_t covered = 0;               // texels whose centre lies in a triangle
+    uint64_t padded = 0;                // texels filled by dilation
+    uint64_t overlapping = 0;  // centres inside two or more triangles' UV images (charts overlap)
+    const LightmapTexel& at(uint32_t x, uint32_t y) const {
+        return texels[static_cast<size_t>(y) * width + x];
+    }
+};
+
+// The largest atlas side accepted (texels).
+inline constexpr uint32_t kMaxLightmapSide = 16384;
+
+// Rasterises the scene's lightmap UVs into a width × height atlas with
+// `paddingTexels` rings of dilation. Throws std::invalid_argument for a scene
+// without lightmap UVs, a side of 0 or beyond kMaxLightmapSide, or padding
+// beyond 64. Overlapping charts are counted (LightmapTexels::overlapping; the
+// lowest triangle index keeps the texel), not refused: the caller decides.
+// Zero-area triangles in UV space cover nothing. Thread-safe.
+LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t height,
+                                 uint32_t paddingTexels = 2);
+
+}  // namespace relume

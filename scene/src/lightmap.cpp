@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "relume/core/memory.h"
 #include "relume/scene/scene.h"
 
 namespace relume {
@@ -69,6 +70,9 @@ LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t he
     if (paddingTexels > 64)
         throw std::invalid_argument("lightmap padding " + std::to_string(paddingTexels) +
                                     " texels: at most 64");
+    requireMemory(
+        static_cast<uint64_t>(width) * height * (sizeof(LightmapTexel) + 2), "lightmap size",
+        "a " + std::to_string(width) + "×" + std::to_string(height) + " lightmap's texels");
     LightmapTexels out;
     out.width = width;
     out.height = height;

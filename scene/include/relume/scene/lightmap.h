@@ -48,9 +48,10 @@ inline constexpr uint32_t kMaxLightmapSide = 16384;
 // Rasterises the scene's lightmap UVs into a width × height atlas with
 // `paddingTexels` rings of dilation. Throws std::invalid_argument for a scene
 // without lightmap UVs, a side of 0 or beyond kMaxLightmapSide, or padding
-// beyond 64. Overlapping charts are counted (LightmapTexels::overlapping; the
-// lowest triangle index keeps the texel), not refused: the caller decides.
-// Zero-area triangles in UV space cover nothing. Thread-safe.
+// beyond 64, and UsageError (core/memory.h) where the texels (42 bytes each)
+// would not fit the machine's memory budget. Overlapping charts are counted
+// (LightmapTexels::overlapping; the lowest triangle index keeps the texel), not refused: the caller
+// decides. Zero-area triangles in UV space cover nothing. Thread-safe.
 LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t height,
                                  uint32_t paddingTexels = 2);
 

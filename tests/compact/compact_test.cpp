@@ -327,9 +327,11 @@ TEST_F(CompactTest, DamagedPartIsRefusedAndAStaleOneIgnored) {
 // bit for bit what the unedited cache's part plays there. (A tile whose σ
 // would leave binary32 is refused by the writer instead, in one line and
 // leaving nothing: Compact.TheWriterRefusesWhatTheReaderWouldRefuse.)
-void setChunkPixel(const std::string& cacheDir, uint32_t pixel, const uint8_t rgbe[4]) {
+// `everyChunk`: the pixel of every chunk of tile 0's first run, not only its first.
+void setChunkPixel(const std::string& cacheDir, uint32_t pixel, const uint8_t rgbe[4],
+                   bool everyChunk = false) {
     uint64_t chunkOffset = 0, chunk = 0;
-    uint32_t segmentPosition = 0;
+    uint32_t segmentPosition = 0, chunks = 1;
     std::string segmentPath;
     {
         const cache::CacheReader reader(cacheDir);
@@ -338,10 +340,14 @@ void setChunkPixel(const std::string& cacheDir, uint32_t pixel, const uint8_t rg
         chunk = (run.firstChunkOffset - cache::kSegmentHeaderBytes) / cache::kChunkBytes;
         segmentPosition = run.segmentPosition;
         segmentPath = reader.segmentPaths()[run.segmentPosition];
+        if (everyChunk) chunks = run.chunkCount;
     }
     std::vector<uint8_t> segment = readFileBytes(segmentPath);
-    std::memcpy(&segment[chunkOffset + 4 * uint64_t{pixel}], rgbe, 4);
-    ASSERT_TRUE(cache::resealChunk(segment, chunk));
+    for (uint32_t i = 0; i < chunks; ++i) {
+        std::memcpy(&segment[chunkOffset + uint64_t{i} * cache::kChunkBytes + 4 * uint64_t{pixel}],
+                    rgbe, 4);
+        ASSERT_TRUE(cache::resealChunk(segment, chunk + i));
+    }
     const uint64_t indexChecksum = cache::resealSegment(segment);
     writeFileBytes(segmentPath, segment);
     const std::string manifestPath = cacheDir + "/manifest.rlm";
@@ -405,6 +411,36 @@ ImageRGB exactInDouble(const cache::CacheReader& reader, const std::vector<float
                             sum[c * cache::kPixelsPerTile + y * cache::kTileSize + x]);
     }
     return out;
+}
+
+// The same pixel at RGBE's largest value (1.7e38) in every tree's image of
+// tile 0: the first sketch, summed from the unscaled columns while they are
+// decoded, overflows there (each sketch column adds a dozen of them), and
+// the factoring then sketches the scaled tile itself: the part is built,
+// within the tolerance on every tile, and verifies.
+TEST(CompactExtreme, ATileWhoseFirstSketchOverflowsIsSketchedAfterScaling) {
+    test::TempDir dir;
+    const std::string cacheDir = test::buildBoxCache(dir, 64, 32, 5);  // 2 tiles
+    const uint8_t rgbe[4] = {255, 255, 255, 255};
+    setChunkPixel(cacheDir, 32 * 9 + 13, rgbe, true);
+    ASSERT_NO_THROW(cache::CacheReader(cacheDir).verifyAll());
+    ASSERT_GE((*cache::CacheReader(cacheDir).tile(0).begin()).chunkCount, 32u);
+    CompactBuildOptions o;
+    o.tolerance = kTolerance;
+    o.checkFrames = 0;
+    o.syncToDisk = false;
+    PlayerOptions exactOptions;
+    exactOptions.useCompact = false;
+    {
+        CachePlayer player(cacheDir, exactOptions);
+        const CompactBuildReport report = buildCompact(player, cacheDir, o);
+        EXPECT_LE(report.worstTileResidual, kTolerance);
+    }
+    const cache::CacheReader reader(cacheDir);
+    const cache::CompactFile file(cacheDir, reader.manifest());
+    ASSERT_EQ(file.state(), cache::CompactState::Current);
+    for (uint32_t t = 0; t < reader.tileCount(); ++t)
+        EXPECT_LE(storedTileResidual(reader, file, t), kTolerance * (1 + 1e-4)) << "tile " << t;
 }
 
 TEST(CompactExtreme, AnExtremeButValidPixelGivesAPartThatVerifiesAndPlays) {

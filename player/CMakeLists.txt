@@ -6,6 +6,7 @@ add_library(relume_player
   src/compact_kernel.cpp
   src/playback.cpp
   src/player.cpp
+  src/surface_frames.cpp
   src/trajectory.cpp)
 add_library(relume::player ALIAS relume_player)
 target_include_directories(relume_player PUBLIC include)

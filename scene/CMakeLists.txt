@@ -3,6 +3,7 @@
 # tracer (the only code that sees Embree).
 add_library(relume_scene
   src/animation.cpp
+  src/atlas.cpp
   src/camera.cpp
   src/emission.cpp
   src/gbuffer.cpp

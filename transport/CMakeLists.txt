@@ -6,13 +6,14 @@
 add_library(relume_transport
   src/gather.cpp
   src/keys.cpp
+  src/surface.cpp
   src/transport.cpp
   src/trees.cpp)
 add_library(relume::transport ALIAS relume_transport)
 target_include_directories(relume_transport PUBLIC include)
 target_link_libraries(relume_transport
   PUBLIC relume::estimator relume::cache_format
-  PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+  PRIVATE TBB::tbb nlohmann_json::nlohmann_json fmt::fmt)
 relume_set_warnings(relume_transport)
 # The gather kernel's sqrt must vectorise (it never sees negative input).
 set_source_files_properties(src/gather.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -321,6 +321,53 @@ Span<Record> recordsOf(const ManifestBytes& m, const LocatedSections& located, S
                         located.records(id));
 }
 
+// The surface sections (format.h, kFeatureSurfaceAtlas): present exactly
+// when the bit is set, ATLS one record, ATRI one per triangle ATLS counts.
+void layOutSurfaceSections(const ManifestBytes& m, const LocatedSections& located,
+                           ManifestView& view) {
+    const std::string& file = m.file;
+    const LocatedSection* atlas = nullptr;
+    const LocatedSection* triangles = nullptr;
+    for (const LocatedSection& s : located.all) {
+        const LocatedSection** slot = s.entry.type == kSectionAtlas            ? &atlas
+                                      : s.entry.type == kSectionAtlasTriangles ? &triangles
+                                                                               : nullptr;
+        if (!slot) continue;
+        const std::string element = tableEntryElement(s.entry, s.tableIndex);
+        if (*slot) corrupt(file, element, tableEntryOffset(s.tableIndex), "section appears twice");
+        const uint32_t size =
+            s.entry.type == kSectionAtlas ? sizeof(AtlasRecord) : sizeof(AtlasTriangleRecord);
+        expectEqual(size, s.entry.recordSize, file, element, tableEntryOffset(s.tableIndex) + 4,
+                    "recordSize");
+        *slot = &s;
+    }
+    const bool surface = (located.header.requiredFeatures & kFeatureSurfaceAtlas) != 0;
+    if (!surface) {
+        if (atlas || triangles)
+            corrupt(file, sectionElement((atlas ? atlas : triangles)->entry.type),
+                    (atlas ? atlas : triangles)->entry.offset,
+                    "a surface section in a manifest without the surface feature (requiredFeatures "
+                    "bit 1)");
+        return;
+    }
+    if (!atlas || !triangles)
+        corrupt(file, "section table", located.tableEnd,
+                fmt::format("required section {} is missing (a surface cache: requiredFeatures "
+                            "bit 1)",
+                            sectionName(atlas ? kSectionAtlasTriangles : kSectionAtlas)));
+    expectEqual(1, atlas->entry.recordCount, file, sectionElement(kSectionAtlas),
+                atlas->entry.offset, "recordCount");
+    view.atlas = reinterpret_cast<const AtlasRecord*>(m.bytes + atlas->entry.offset);
+    expectEqual(view.atlas->triangleCount, triangles->entry.recordCount, file,
+                sectionElement(kSectionAtlasTriangles), triangles->entry.offset,
+                "recordCount (ATLS triangleCount)");
+    view.atlasTriangles = Span<AtlasTriangleRecord>(
+        reinterpret_cast<const AtlasTriangleRecord*>(m.bytes + triangles->entry.offset),
+        triangles->entry.recordCount);
+    view.atlasOffset = atlas->entry.offset;
+    view.atlasTrianglesOffset = triangles->entry.offset;
+}
+
 // Stage 2 (layout): record sizes, no overlap and zero padding, record counts
 // within limits and consistent across sections. Returns the view.
 ManifestView layOutSections(const ManifestBytes& m, const LocatedSections& located) {
@@ -432,6 +479,7 @@ ManifestView layOutSections(const ManifestBytes& m, const LocatedSections& locat
                 "settings bytes covered by layers");
     expectEqual(view.trees.size(), nextTree, file, layersElement, layersOffset,
                 "trees covered by layers");
+    layOutSurfaceSections(m, located, view);
     return view;
 }
 
@@ -635,6 +683,8 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
             corrupt(file, element(), offset + 12, "normal is not a unit vector");
         if (!albedo3(g.albedo))
             corrupt(file, element(), offset + 24, "albedo is not within [0, 1]");
+        // A surface cache's texel normals face the side their light is for, not a camera.
+        if (view.atlas) continue;
         // The normal faces the camera: n · (p − eye) ≤ 0, up to the float
         // rounding of p = eye + t·dir (a few ulp of |p| and |eye|) and of the
         // writer's own test on dir (1e-6 of |p − eye|, generous).
@@ -694,6 +744,46 @@ void checkRecordValues(const LocatedSections& located, const ManifestView& view,
                 fmt::format("segment number {} is listed twice", *twice));
 }
 
+// The surface sections' values: flags and reserved fields, a padding and a
+// texel size in range, every UV finite within [0, 1], every chart below the count.
+void checkAtlasValues(const ManifestView& view, const std::string& file) {
+    const AtlasRecord& a = *view.atlas;
+    const std::string element = sectionElement(kSectionAtlas);
+    const uint64_t offset = view.atlasOffset;
+    if (a.flags & ~kAtlasFlagUvsFromFile)
+        corrupt(file, element, offset + 12,
+                fmt::format("flags {:#x} set reserved bits (bit 0 is the only one)", a.flags));
+    if (a.reserved != 0 || a.reserved2 != 0)
+        corrupt(file, element, offset + 20, "reserved fields are not 0");
+    if (a.chartCount == 0 || a.chartCount > a.triangleCount)
+        corrupt(file, element, offset + 4,
+                fmt::format("chartCount {} is outside 1..triangleCount ({})", a.chartCount,
+                            a.triangleCount));
+    if (a.paddingTexels > kMaxAtlasPaddingTexels)
+        corrupt(
+            file, element, offset + 8,
+            fmt::format("paddingTexels {} exceeds {}", a.paddingTexels, kMaxAtlasPaddingTexels));
+    if (!(a.texelSizeWorld > 0.0f) || !(double{a.texelSizeWorld} <= kMaxCoordinate))
+        corrupt(file, element, offset + 16,
+                fmt::format("texelSizeWorld {:g} is not within (0, {:g}] scene units",
+                            a.texelSizeWorld, kMaxCoordinate));
+    for (size_t i = 0; i < view.atlasTriangles.size(); ++i) {
+        const AtlasTriangleRecord& t = view.atlasTriangles[i];
+        const uint64_t at = view.atlasTrianglesOffset + i * sizeof(AtlasTriangleRecord);
+        for (int v = 0; v < 3; ++v)
+            for (int c = 0; c < 2; ++c)
+                if (!(t.uv[v][c] >= 0.0f && t.uv[v][c] <= 1.0f))
+                    corrupt(file, fmt::format("atlas triangle {}", i),
+                            at + 8 * static_cast<uint64_t>(v) + 4 * static_cast<uint64_t>(c),
+                            fmt::format("uv[{}][{}] {:g} is not within [0, 1]", v, c, t.uv[v][c]));
+        if (t.chart >= a.chartCount)
+            corrupt(file, fmt::format("atlas triangle {}", i), at + 24,
+                    fmt::format("chart {} is not below chartCount {}", t.chart, a.chartCount));
+        if (t.reserved != 0)
+            corrupt(file, fmt::format("atlas triangle {}", i), at + 28, "reserved is not 0");
+    }
+}
+
 }  // namespace
 
 std::string sectionName(uint32_t type) {
@@ -737,6 +827,7 @@ ManifestView parseManifest(const uint8_t* bytes, uint64_t size, const std::strin
     const LocatedSections located = locateSections(m);
     ManifestView view = layOutSections(m, located);
     checkRecordValues(located, view, file);
+    if (view.atlas) checkAtlasValues(view, file);
     return view;
 }
 

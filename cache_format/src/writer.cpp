@@ -146,14 +146,17 @@ void CacheWriter::Impl::finishSegment() {
 
 void CacheWriter::Impl::writeManifest() {
     // Every known section, in SectionId order (the spec's order): section i
-    // of the table and of the file is kKnownSections[i].
+    // of the table and of the file is kKnownSections[i]; a surface cache's
+    // ATLS and ATRI after them.
     struct Section {
+        uint32_t type, recordSize;
         uint64_t recordCount;
         const void* data;
     };
-    Section sections[kKnownSectionCount] = {};
+    std::vector<Section> sections(kKnownSectionCount);
     auto set = [&](SectionId id, uint64_t recordCount, const void* data) {
-        sections[sectionIndex(id)] = Section{recordCount, data};
+        const KnownSection& known = knownSection(id);
+        sections[sectionIndex(id)] = Section{known.type, known.recordSize, recordCount, data};
     };
     set(SectionId::Info, 1, &info);
     set(SectionId::Camera, 1, &camera);
@@ -163,15 +166,19 @@ void CacheWriter::Impl::writeManifest() {
     set(SectionId::Trees, trees.size(), trees.data());
     set(SectionId::Settings, settings.size(), settings.data());
     set(SectionId::GBuffer, gbuffer.size(), gbuffer.data());
-    constexpr uint32_t count = kKnownSectionCount;
+    if (atlas) {
+        sections.push_back(Section{kSectionAtlas, sizeof(AtlasRecord), 1, &*atlas});
+        sections.push_back(Section{kSectionAtlasTriangles, sizeof(AtlasTriangleRecord),
+                                   atlasTriangles.size(), atlasTriangles.data()});
+    }
+    const auto count = static_cast<uint32_t>(sections.size());
     std::vector<SectionEntry> table(count);
     uint64_t offset = sizeof(ManifestHeader) + count * sizeof(SectionEntry);
     for (uint32_t i = 0; i < count; ++i) {
         offset = alignUp8(offset);
-        const KnownSection& known = kKnownSections[i];
-        const uint64_t size = uint64_t{known.recordSize} * sections[i].recordCount;
-        table[i] = SectionEntry{known.type, known.recordSize, sections[i].recordCount, offset,
-                                XXH64(sections[i].data, size, kChecksumSeed)};
+        const uint64_t size = uint64_t{sections[i].recordSize} * sections[i].recordCount;
+        table[i] = SectionEntry{sections[i].type, sections[i].recordSize, sections[i].recordCount,
+                                offset, XXH64(sections[i].data, size, kChecksumSeed)};
         offset += size;
     }
     ManifestHeader h{};
@@ -179,6 +186,7 @@ void CacheWriter::Impl::writeManifest() {
     h.formatVersion = kFormatVersion;
     for (size_t i = 0; i < segments.size(); ++i)
         if (segments[i].segmentIndex != i) h.requiredFeatures |= kFeatureSegmentNumbers;
+    if (atlas) h.requiredFeatures |= kFeatureSurfaceAtlas;
     h.headerSize = sizeof(ManifestHeader);
     h.fileSize = offset;
     h.sectionCount = count;
@@ -302,6 +310,21 @@ CacheWriter CacheWriter::create(const std::string& directory, const CacheSetup& 
         setup.height,    setup.samplesPerPixel,
         firstLayer.seed, XXH64(&setup.camera, sizeof setup.camera, kChecksumSeed)};
     m.info.cacheId = XXH64(idParts, sizeof idParts, kChecksumSeed);
+    if (setup.surface) {
+        // A surface cache's id also depends on its atlas (a screen cache's stays as it was).
+        const SurfaceAtlasSetup& a = *setup.surface;
+        if (a.triangles.size() != a.atlas.triangleCount)
+            invalid("the atlas has " + std::to_string(a.triangles.size()) +
+                    " triangle records, its ATLS record says " +
+                    std::to_string(a.atlas.triangleCount));
+        const uint64_t atlasParts[3] = {
+            m.info.cacheId, XXH64(&a.atlas, sizeof a.atlas, kChecksumSeed),
+            XXH64(a.triangles.data(), a.triangles.size() * sizeof(AtlasTriangleRecord),
+                  kChecksumSeed)};
+        m.info.cacheId = XXH64(atlasParts, sizeof atlasParts, kChecksumSeed);
+        m.atlas = a.atlas;
+        m.atlasTriangles = a.triangles;
+    }
     m.gbuffer = std::move(gbuffer);
     for (const LayerSetup& l : layerSetups) m.addLayer(l);
     m.chooseLayer();

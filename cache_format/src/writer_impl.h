@@ -81,6 +81,8 @@ struct CacheWriter::Impl {
     std::vector<LayerRecord> layers;
     std::vector<SegmentRecord> segments;
     std::vector<GBufferSample> gbuffer;
+    std::optional<AtlasRecord> atlas;  // a surface cache's ATLS and ATRI
+    std::vector<AtlasTriangleRecord> atlasTriangles;
     std::string settings;
     uint32_t generation = 0;
     size_t committedSegments = 0;  // the segments the manifest on disk lists
@@ -94,6 +96,9 @@ struct CacheWriter::Impl {
         trees = detail::copyOf(view.trees);
         layers = detail::copyOf(view.layers);
         gbuffer = detail::copyOf(view.gbuffer);
+        atlas.reset();
+        if (view.atlas) atlas = *view.atlas;
+        atlasTriangles = detail::copyOf(view.atlasTriangles);
         settings.assign(view.settings.data(), view.settings.size());
     }
     // Appends a layer's record, keys, trees and settings (the caller checked them).

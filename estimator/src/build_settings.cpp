@@ -97,7 +97,8 @@ bool BuildParameters::operator==(const BuildParameters& o) const {
     return width == o.width && height == o.height && samplesPerPixel == o.samplesPerPixel &&
            split == o.split && maxDepth == o.maxDepth && clampDistance == o.clampDistance &&
            discontinuity == o.discontinuity && compensationRays == o.compensationRays &&
-           seed == o.seed && dependent == o.dependent && stratified == o.stratified;
+           seed == o.seed && dependent == o.dependent && stratified == o.stratified &&
+           surface == o.surface && texelSize == o.texelSize && texelBudget == o.texelBudget;
 }
 
 bool BuildSettings::sameBuildAs(const BuildSettings& o) const {
@@ -124,6 +125,11 @@ void writeParameters(const BuildParameters& p, json& j) {
     // Written only when on, so that caches without them keep their bytes.
     if (p.compensationRays > 0) j["compensationRays"] = p.compensationRays;
     if (p.stratified) j["stratified"] = true;
+    if (p.surface) {
+        j["surface"] = true;
+        j["texelSize"] = p.texelSize;
+        j["texelBudget"] = p.texelBudget;
+    }
 }
 
 void readParameters(const Fields& f, BuildParameters& p) {
@@ -142,6 +148,9 @@ void readParameters(const Fields& f, BuildParameters& p) {
     f.number("seed", p.seed);
     f.boolean("dependent", p.dependent);
     f.boolean("stratified", p.stratified);
+    f.boolean("surface", p.surface);
+    f.number("texelSize", p.texelSize);
+    f.number("texelBudget", p.texelBudget);
 }
 
 }  // namespace

@@ -12,11 +12,18 @@
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
 #include "relume/core/parse.h"
+#include "relume/estimator/build_settings.h"
 #include "relume/live/growth.h"
 #include "relume/live/online_playback.h"
 #include "relume/live/player_main.h"
 #include "relume/player/playback.h"
 #include "relume/player/player.h"
+#include "relume/player/surface_frames.h"
+#include "relume/scene/camera.h"
+#include "relume/scene/scene_options.h"
+
+#include <fmt/format.h>
+#include <glm/gtc/constants.hpp>
 
 namespace relume {
 
@@ -83,6 +90,15 @@ int playerMain(int argc, const char* const* argv) {
                    "with --online: the paper's sliding window; every frame's light position is a "
                    "key (shot when new) and frames weight only the trees of the last N positions' "
                    "keys, balanced over those keys alone (1: no reuse)");
+        args.value("--camera", "SPEC",
+                   "a surface cache (relume-precompute --surface) only: the camera, \"eye=x,y,z "
+                   "target=x,y,z [up=x,y,z] fov=DEG\" or the name of one of the scene's "
+                   "(default: the cache's own)");
+        args.value("--resolution", "WxH",
+                   "a surface cache only: the frames' size (default 640x360)");
+        args.value("--spp", "N",
+                   "a surface cache only: camera samples per pixel, stratified (antialiased "
+                   "edges; default: the cache's recorded --direct-spp, else 1)");
         args.flag("--quiet", "no per-frame lines or progress bar");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "an output file or pattern is required");
@@ -169,6 +185,41 @@ int playerMain(int argc, const char* const* argv) {
         }
         playback.quiet = quiet;
         FrameRenderer render;
+        std::unique_ptr<SurfaceFrames> surfaceFrames;
+        SurfaceView view;
+        if (player->reader().manifest().surface()) {
+            for (const char* flag : {"--online", "--no-reuse", "--budget-ms", "--direct-spp"})
+                if (args.has(flag))
+                    throw UsageError(flag,
+                                     "does not apply to a surface cache (" + cacheDir + ") yet");
+            view.camera =
+                args.has("--camera") ? cameraFromArgs(player->scene(), args) : player->camera();
+            if (args.has("--resolution"))
+                parseResolution(args.get("--resolution"), view.width, view.height);
+            const BuildSettings built =
+                buildSettingsFromJson(player->reader().manifest().layerSettings(0), cacheDir);
+            view.samplesPerPixel = static_cast<int>(
+                args.integer("--spp", std::max(1, built.directSamplesPerPixel), 1,
+                             static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
+            view.seed = built.seed;
+            surfaceFrames = std::make_unique<SurfaceFrames>(*player);
+            playback.viewDescription = fmt::format(
+                "{}: a surface cache ({}x{} texels) seen from eye ({:.4g}, {:.4g}, {:.4g}), "
+                "{:.3g} degrees vertical field of view, {}x{} at {} samples per pixel",
+                cacheDir, surfaceFrames->atlasWidth(), surfaceFrames->atlasHeight(),
+                view.camera.eyeWorld.x, view.camera.eyeWorld.y, view.camera.eyeWorld.z,
+                glm::degrees(view.camera.yfovRad), view.width, view.height, view.samplesPerPixel);
+            render = [&](size_t, const std::vector<PunctualLight>& lights) {
+                return surfaceFrames->render(lights, view);
+            };
+        } else {
+            for (const char* flag : {"--camera", "--resolution", "--spp"})
+                if (args.has(flag))
+                    throw UsageError(flag, cacheDir +
+                                               " is a screen cache: it plays the camera and "
+                                               "image it was built for (a cache for any camera "
+                                               "is built with relume-precompute --surface)");
+        }
         if (onlinePlayback)
             render = [&](size_t f, const std::vector<PunctualLight>& lights) {
                 return onlinePlayback->render(f, lights);

@@ -110,14 +110,18 @@ std::vector<std::vector<PunctualLight>> framesToPlay(const CachePlayer& player,
 
 namespace {
 
-void logWhatPlays(const CachePlayer& player, const std::string& cacheDir) {
+void logWhatPlays(const CachePlayer& player, const std::string& cacheDir,
+                  const std::string& viewDescription) {
     const Camera& camera = player.camera();
-    log::info(
-        fmt::format("{}: playing the cache's own camera (eye {:.4g}, {:.4g}, {:.4g}; "
-                    "{:.3g} degrees vertical field of view); the scene file's cameras "
-                    "are not used",
-                    cacheDir, camera.eyeWorld.x, camera.eyeWorld.y, camera.eyeWorld.z,
-                    glm::degrees(camera.yfovRad)));
+    if (!viewDescription.empty())
+        log::info(viewDescription);
+    else
+        log::info(
+            fmt::format("{}: playing the cache's own camera (eye {:.4g}, {:.4g}, {:.4g}; "
+                        "{:.3g} degrees vertical field of view); the scene file's cameras "
+                        "are not used",
+                        cacheDir, camera.eyeWorld.x, camera.eyeWorld.y, camera.eyeWorld.z,
+                        glm::degrees(camera.yfovRad)));
     if (player.playsCompact()) {
         const cache::CompactHeader& h = player.compactFile()->view().header;
         log::info(fmt::format(
@@ -140,7 +144,7 @@ PlaybackReport playFrames(const std::function<CachePlayer&()>& current,
         throw UsageError(
             "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
     createParentDirectory(pattern ? formatFramePath(output, 0) : output);
-    logWhatPlays(current(), options.cacheDir);
+    logWhatPlays(current(), options.cacheDir, options.viewDescription);
 
     const FrameRenderer renderFrame =
         render ? render : [&](size_t f, const std::vector<PunctualLight>& lights) {

@@ -36,6 +36,7 @@
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
+#include "shadow_packets.h"
 
 namespace relume {
 
@@ -105,43 +106,6 @@ namespace {
 glm::vec3 load3(const float* v) {
     return {v[0], v[1], v[2]};
 }
-
-// Shadow rays in packets of 16 (coherent: they converge on a light), each
-// adding its value to its pixel of `image` when unoccluded; the last packet
-// is traced when the object goes out of scope.
-class ShadowPackets {
-  public:
-    ShadowPackets(const RayTracer& tracer, ImageRGB& image) : tracer_(tracer), image_(image) {
-        packet_.reset();
-    }
-    ~ShadowPackets() {
-        if (lanes_ > 0) flush();
-    }
-    ShadowPackets(const ShadowPackets&) = delete;
-    ShadowPackets& operator=(const ShadowPackets&) = delete;
-    void add(const Ray& ray, size_t pixel, const glm::vec3& value) {
-        packet_.set(lanes_, ray);
-        pixel_[lanes_] = pixel;
-        value_[lanes_] = value;
-        if (++lanes_ == 16) flush();
-    }
-
-  private:
-    void flush() {
-        int valid[16];
-        for (int l = 0; l < 16; ++l) valid[l] = l < lanes_ ? -1 : 0;
-        tracer_.occluded16(valid, packet_, true);
-        for (int l = 0; l < lanes_; ++l)
-            if (packet_.tfar[l] >= 0.0f) image_.pixels[pixel_[l]] += value_[l];
-        lanes_ = 0;
-    }
-    const RayTracer& tracer_;
-    ImageRGB& image_;
-    RayPacket16 packet_;
-    size_t pixel_[16];
-    glm::vec3 value_[16];
-    int lanes_ = 0;
-};
 
 void addInto(ImageRGB& to, const ImageRGB& from) {
     for (size_t i = 0; i < to.pixels.size(); ++i) to.pixels[i] += from.pixels[i];
@@ -256,7 +220,9 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
                                                               : settings.directSamplesPerPixel;
         const uint32_t stored = reader_->info().samplesPerPixel;
         directSpp_ = stored;
-        if (wanted > 0 && static_cast<uint32_t>(wanted) != stored) {
+        // A surface cache's direct layer is the camera's (SurfaceFrames), never the texels'.
+        if (wanted > 0 && static_cast<uint32_t>(wanted) != stored &&
+            !reader_->manifest().surface()) {
             requireMemory(static_cast<uint64_t>(width()) * static_cast<uint64_t>(height()) *
                               static_cast<uint64_t>(wanted) *
                               (sizeof(GBufferSample) + sizeof(cache::GBufferSample)),
@@ -424,7 +390,10 @@ void CachePlayer::checkAgainstScene() const {
                                 kSceneCheckDenominatorTolerance));
     }
 
-    // G-buffer samples: in their own pixel, on a surface, with its albedo.
+    // G-buffer samples: in their own pixel, on a surface, with its albedo. A
+    // surface cache's texels: on a surface (they are no camera's pixels, and
+    // a texel at a chart's edge may lie on the edge of two materials).
+    const bool surface = reader_->manifest().surface();
     const int w = width(), h = height();
     const uint32_t spp = reader_->info().samplesPerPixel;
     const glm::dmat3 cameraFromWorld = glm::inverse(glm::dmat3(camera_.worldFromCamera));
@@ -454,7 +423,7 @@ void CachePlayer::checkAgainstScene() const {
         const uint64_t pixel = i / spp;
         const double px = static_cast<double>(pixel % static_cast<uint64_t>(w));
         const double py = static_cast<double>(pixel / static_cast<uint64_t>(w));
-        if (angle < 0.1) {  // else p is too close to the eye to say where it is seen
+        if (angle < 0.1 && !surface) {  // else p is too close to the eye to say where it is seen
             if (!(d.z < 0.0))
                 corrupt(element, fmt::format("position {} lies behind the camera",
                                              vecText(g.positionWorld)));
@@ -490,7 +459,7 @@ void CachePlayer::checkAgainstScene() const {
             return glm::all(glm::lessThanEqual(glm::abs(a - load3(g.albedo)), glm::vec3(1e-6f)));
         };
         glm::vec3 expected;
-        if (albedoOf(hit, expected) && !same(expected)) {
+        if (!surface && albedoOf(hit, expected) && !same(expected)) {
             Hit seen;
             if (distance > 0.0)
                 seen = tracer_->intersect(camera_.eyeWorld, glm::vec3(offset / distance));
@@ -941,7 +910,7 @@ void CachePlayer::accumulateDirect(const std::vector<PunctualLight>& lights, uin
     pool_->arena.execute([&] {
         tbb::parallel_for(
             tbb::blocked_range<int>(0, blockRows, 1), [&](const tbb::blocked_range<int>& rows) {
-                ShadowPackets packets(tracer, sum);
+                playerdetail::ShadowPackets packets(tracer, sum);
                 uint32_t rotation[kBlock * kBlock];
                 size_t source[kBlock * kBlock] = {};  // the image's pixel of each of the block's
                 for (int by = rows.begin(); by < rows.end(); ++by) {
@@ -1011,7 +980,7 @@ ImageRGB CachePlayer::compensation(const std::vector<PunctualLight>& lights) con
     cuts.push_back(compensatedSamples_.size());
     pool_->arena.execute([&] {
         tbb::parallel_for(size_t{0}, cuts.size() - 1, [&](size_t chunk) {
-            ShadowPackets packets(tracer, image);
+            playerdetail::ShadowPackets packets(tracer, image);
             for (const PunctualLight& light : lights)
                 for (size_t k = cuts[chunk]; k < cuts[chunk + 1]; ++k) {
                     const uint32_t sample = compensatedSamples_[k];

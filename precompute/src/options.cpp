@@ -56,6 +56,15 @@ void declarePrecomputeOptions(cli::Args& args) {
     args.flag("--stratify",
               "stratified emission: each key's trees cover its sphere evenly (rotated "
               "Hammersley points; unbiased, less noise than independent directions)");
+    args.flag("--surface",
+              "a surface cache: every tree's irradiance on a lightmap atlas of the scene's "
+              "surfaces (its TEXCOORD_1, else relume's own charts), so that relume-player "
+              "--camera plays any viewpoint");
+    args.value("--texel-size", "S",
+               "with --surface: texel side in scene units (default: from --texel-budget)");
+    args.value("--texel-budget", "N",
+               "with --surface: about N texels in all (default: the --resolution's pixel "
+               "count)");
     args.flag("--dry-run", "print the predicted ray counts, cache size and time, and exit");
     args.flag("--force", "overwrite an existing cache");
     args.flag("--resume",

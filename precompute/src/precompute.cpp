@@ -223,6 +223,7 @@ PrecomputeReport runPrecompute(const Scene& scene, const Camera& camera,
         setup.samplesPerPixel = static_cast<uint32_t>(s.samplesPerPixel);
         setup.camera = estimator::cameraRecord(camera);
         setup.sceneHash = hash;
+        if (in.surface) setup.surface = surfaceAtlasRecords(*in.surface);
         // One layer; a shard I of N the N shards' layers (their keys, trees and
         // settings: the same in every shard), of which it builds layer I.
         std::vector<cache::LayerSetup> layers =

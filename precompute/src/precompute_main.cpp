@@ -22,6 +22,7 @@
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/scene.h"
 #include "relume/scene/scene_options.h"
+#include "relume/transport/surface.h"
 
 namespace relume {
 namespace {
@@ -29,6 +30,65 @@ namespace {
 extern "C" void onInterrupt(int) {
     gPrecomputeInterrupt.store(true);
     std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
+
+}  // namespace
+
+namespace {
+
+// --surface: the atlas' size becomes the image's (one sample per texel). A
+// fresh build takes --texel-size or --texel-budget (default: the
+// resolution's pixels); an append keeps the cache's (inherited in `s`).
+void chooseSurfaceAtlas(const cli::Args& args, const Scene& scene, const QualityPreset& preset,
+                        PrecomputeSettings& s) {
+    for (const char* flag : {"--texel-size", "--texel-budget"})
+        if (args.has(flag) && !args.has("--surface"))
+            throw UsageError(flag, "only applies with --surface");
+    if (!s.surface) {
+        if (args.has("--spp") && s.samplesPerPixel != 1)
+            throw UsageError("--spp", "a surface cache gathers one sample per texel");
+        if (args.has("--compensation") && s.compensationRays > 0)
+            throw UsageError("--compensation",
+                             "not with --surface: the compensation's chains start at camera "
+                             "samples");
+        if (s.compensationRays > 0)
+            log::info("--surface: the " + std::string(preset.name) +
+                      " preset's compensation is off (a surface cache takes none)");
+        s.compensationRays = 0;
+        s.surface = true;
+        if (args.has("--texel-size")) {
+            s.texelSize = args.number("--texel-size", 0.0);
+            if (!(s.texelSize > 0.0) || !(s.texelSize <= 1e6))
+                throw UsageError("--texel-size", "must be above 0 scene units (and at most 1e6)");
+        } else {
+            const uint64_t pixels =
+                static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height);
+            s.texelBudget =
+                args.has("--texel-budget")
+                    ? static_cast<uint64_t>(args.integer("--texel-budget", 0, 1024, 1L << 28))
+                    : std::max<uint64_t>(pixels, 1024);
+        }
+    }
+    SurfaceTexels surface;
+    try {
+        surface = makeSurfaceTexels(scene, s.texelSize, s.texelBudget);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(args.has("--texel-size") ? "--texel-size" : "--texel-budget", e.what());
+    }
+    s.width = static_cast<int>(surface.atlas.width);
+    s.height = static_cast<int>(surface.atlas.height);
+    s.samplesPerPixel = 1;
+    log::info(fmt::format(
+        "surface atlas {}x{} texels ({}), {} charts, {:g} scene units per texel; "
+        "{} texels on surfaces, {} padding",
+        s.width, s.height, surface.uvsFromFile ? "the file's TEXCOORD_1" : "relume's charts",
+        surface.atlas.chartCount, surface.texelSizeWorld, surface.texels.covered,
+        surface.texels.padded));
+    if (surface.texels.overlapping > 0)
+        log::warn(
+            fmt::format("{}: {} texel centres lie in two or more charts (overlapping "
+                        "lightmap UVs); the lowest triangle keeps each",
+                        scene.sourcePath, surface.texels.overlapping));
 }
 
 }  // namespace
@@ -112,6 +172,7 @@ int precomputeMain(int argc, const char* const* argv) {
                                   s.samplesPerPixel));
 
         Scene scene = loadGltf(args.positionals()[0], loadOptions);
+        if (args.has("--surface") || s.surface) chooseSurfaceAtlas(args, scene, *preset, s);
         Camera camera =
             appendTo ? appendCamera(scene, args, *appendTo) : cameraFromArgs(scene, args);
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);
@@ -180,7 +241,9 @@ int precomputeMain(int argc, const char* const* argv) {
                          cacheDir.c_str());
             return 130;
         }
-        printReport(stderr, r, cacheDir, s.compensationRays, samples);
+        printReport(stderr, r, cacheDir, s.compensationRays,
+                    static_cast<uint64_t>(s.width) * static_cast<uint64_t>(s.height) *
+                        static_cast<uint64_t>(s.samplesPerPixel));
         return 0;
     });
 }

@@ -63,6 +63,15 @@ LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t he
         throw std::invalid_argument(scene.sourcePath +
                                     ": the scene has no lightmap UVs (TEXCOORD_1 on every "
                                     "primitive)");
+    return rasterizeLightmap(scene, scene.lightmapTexcoords, width, height, paddingTexels);
+}
+
+LightmapTexels rasterizeLightmap(const Scene& scene, const std::vector<glm::vec2>& texcoords,
+                                 uint32_t width, uint32_t height, uint32_t paddingTexels) {
+    if (texcoords.size() != scene.positionsWorld.size())
+        throw std::invalid_argument(
+            scene.sourcePath + ": " + std::to_string(texcoords.size()) + " lightmap UVs for " +
+            std::to_string(scene.positionsWorld.size()) + " vertices: one per vertex needed");
     if (width == 0 || height == 0 || width > kMaxLightmapSide || height > kMaxLightmapSide)
         throw std::invalid_argument("lightmap size " + std::to_string(width) + "×" +
                                     std::to_string(height) + ": each side must be 1 to " +
@@ -90,11 +99,12 @@ LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t he
     };
     auto uvOf = [&](uint32_t tri, dvec2 p[3]) {
         for (int k = 0; k < 3; ++k)
-            p[k] = dvec2(scene.lightmapTexcoords[3 * static_cast<size_t>(tri) + k]) * scale;
+            p[k] = dvec2(texcoords[3 * static_cast<size_t>(tri) + k]) * scale;
         return cross2(p[1] - p[0], p[2] - p[0]);
     };
 
     const auto triangles = static_cast<uint32_t>(scene.triangleCount());
+    std::vector<uint8_t> holdsCentre(triangles, 0);  // its UV image holds a texel centre
     for (uint32_t tri = 0; tri < triangles; ++tri) {
         dvec2 p[3];
         double area2 = uvOf(tri, p);
@@ -124,6 +134,7 @@ LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t he
                     inside = w[e] > 0 || (w[e] == 0 && ownsEdge(b - a));
                 }
                 if (!inside) continue;
+                holdsCentre[tri] = 1;
                 const size_t at = static_cast<size_t>(y) * width + x;
                 if (claims[at] < 255) ++claims[at];
                 if (claims[at] == 2) ++out.overlapping;
@@ -133,6 +144,21 @@ LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t he
                 fill(out.texels[at], tri, swapped ? dvec2(l2, l1) : dvec2(l1, l2));
                 ++out.covered;
             }
+    }
+
+    // The small-triangle rule: a triangle of UV area holding no centre claims
+    // the texel containing its UV centroid (p0 + p1 + p2) / 3, if still free.
+    for (uint32_t tri = 0; tri < triangles; ++tri) {
+        if (holdsCentre[tri]) continue;
+        dvec2 p[3];
+        if (!(std::abs(uvOf(tri, p)) > 0)) continue;
+        const dvec2 c = (p[0] + p[1] + p[2]) / 3.0;
+        if (!(c.x >= 0 && c.y >= 0 && c.x < width && c.y < height)) continue;
+        const size_t at =
+            static_cast<size_t>(std::floor(c.y)) * width + static_cast<size_t>(std::floor(c.x));
+        if (out.texels[at].triangle != LightmapTexel::kNone) continue;
+        fill(out.texels[at], tri, dvec2(1.0 / 3.0));
+        ++out.smallClaimed;
     }
 
     // Dilation, ring by ring: an empty texel next to a filled one (8

@@ -7,6 +7,7 @@ relume_add_test_binary(relume_cache_format_tests
     rgbe_test.cpp
     roundtrip_test.cpp
     run_kernel_test.cpp
+    surface_test.cpp
     verify_test.cpp
     writer_safety_test.cpp
   LIBS relume::cache_format xxHash::xxhash)

@@ -83,6 +83,7 @@ template SectionEntry loadAt<SectionEntry>(const std::vector<uint8_t>&, uint64_t
 template void storeAt<uint32_t>(std::vector<uint8_t>&, uint64_t, const uint32_t&);
 template void storeAt<uint64_t>(std::vector<uint8_t>&, uint64_t, const uint64_t&);
 template void storeAt<double>(std::vector<uint8_t>&, uint64_t, const double&);
+template void storeAt<float>(std::vector<uint8_t>&, uint64_t, const float&);
 
 SectionEntry sectionOf(const std::vector<uint8_t>& m, uint32_t type) {
     return loadAt<SectionEntry>(m, sectionEntryOffset(m, type));

@@ -13,7 +13,7 @@ relume_set_warnings(relume_box_cache_support)
 # builds a compact part (relume::compact) for the player's frames.
 relume_add_test_binary(relume_player_tests
   SOURCES compact_kernel_test.cpp direct_test.cpp playback_test.cpp player_test.cpp
-    progressive_test.cpp trajectory_test.cpp
+    progressive_test.cpp surface_test.cpp trajectory_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::player relume::live relume::precompute
     relume::compact relume::scene relume::cache_format fmt::fmt TBB::tbb)
 target_include_directories(relume_player_tests PRIVATE ${PROJECT_SOURCE_DIR}/player/src)

@@ -32,7 +32,7 @@ int classOf(int tx, int ty, int n) {
 }
 
 void collectSamples(const GBuffer& g, const RayTracer& tracer, const Compensation* comp, int tileX,
-                    int tileY, int n, TileSamples& s) {
+                    int tileY, int n, bool irradiance, TileSamples& s) {
     const int classes = n > 1 ? n * n : 1;
     s = TileSamples();
     s.classBegin.assign(static_cast<size_t>(classes) + 1, 0);
@@ -61,7 +61,9 @@ void collectSamples(const GBuffer& g, const RayTracer& tracer, const Compensatio
                 };
                 for (int k = 0; k < g.samplesPerPixel; ++k) {
                     if (!gs[k].valid()) continue;
-                    add(gs[k].position, gs[k].normal, gs[k].albedo, k, 0);
+                    // Irradiance: ρ_x = π stands for the receiver's ρ_x/π left out.
+                    add(gs[k].position, gs[k].normal, irradiance ? glm::vec3(kPi) : gs[k].albedo, k,
+                        0);
                     if (!comp || comp->begin.empty()) continue;
                     // The sample's chain points: T_j ρ_{y_j}/π per unit irradiance at y_j.
                     const size_t sample = first + static_cast<size_t>(k);
@@ -195,12 +197,14 @@ void forEachPacket(const Forest& forest, size_t treeIndex, const TileSamples& sa
 }
 
 // Geometry-aware similarity of two samples of the same block (see gather.h).
-bool similar(const TileSamples& s, uint32_t i, uint32_t j) {
+bool similar(const TileSamples& s, uint32_t i, uint32_t j, float maxDistance) {
     float dot = s.nx[i] * s.nx[j] + s.ny[i] * s.ny[j] + s.nz[i] * s.nz[j];
     if (dot < 0.9f) return false;
     float dx = s.px[j] - s.px[i], dy = s.py[j] - s.py[i], dz = s.pz[j] - s.pz[i];
     float plane = std::fabs(dx * s.nx[i] + dy * s.ny[i] + dz * s.nz[i]);
-    return plane <= 0.05f * std::sqrt(dx * dx + dy * dy + dz * dz) + 1e-12f;
+    const float distance = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (maxDistance > 0.0f && distance > maxDistance) return false;
+    return plane <= 0.05f * distance + 1e-12f;
 }
 
 }  // namespace
@@ -232,7 +236,7 @@ void prepareTile(const GBuffer& g, const RayTracer& tracer, const GatherSettings
     d.tileX = tileX;
     d.tileY = tileY;
     TileSamples& samples = d.samples;
-    collectSamples(g, tracer, settings.compensation, tileX, tileY, n, samples);
+    collectSamples(g, tracer, settings.compensation, tileX, tileY, n, settings.irradiance, samples);
     d.mateBegin.clear();
     d.mates.clear();
     const size_t count = samples.size();
@@ -257,7 +261,7 @@ void prepareTile(const GBuffer& g, const RayTracer& tracer, const GatherSettings
     for (const auto& members : byBlock)
         for (uint32_t i : members)
             for (uint32_t j : members)
-                if (similar(samples, i, j)) blockMates[i].push_back(j);
+                if (similar(samples, i, j, settings.maxMateDistance)) blockMates[i].push_back(j);
     d.mateBegin.reserve(count + 1);
     for (const std::vector<uint32_t>& m : blockMates) {
         d.mateBegin.push_back(static_cast<uint32_t>(d.mates.size()));
@@ -330,7 +334,8 @@ void collectGatherPackets(const Forest& forest, const GBuffer& g, const RayTrace
                           std::vector<RayPacket16>& packets) {
     TileSamples samples;
     collectSamples(g, tracer, settings.compensation, tileX, tileY,
-                   settings.discontinuity > 1 ? settings.discontinuity : 1, samples);
+                   settings.discontinuity > 1 ? settings.discontinuity : 1, settings.irradiance,
+                   samples);
     for (size_t t = 0; t < forest.trees.size(); ++t)
         forEachPacket(
             forest, t, samples, tracer, settings,

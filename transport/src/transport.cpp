@@ -4,6 +4,8 @@
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
+#include <fmt/format.h>
+
 #include "relume/cache_format/format.h"
 #include "relume/core/stopwatch.h"
 #include "relume/scene/scene.h"
@@ -48,11 +50,31 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     for (const Tree& tree : in.forest.trees) phases.denominatorRays += tree.hit ? keys.size() : 0;
     phases.denominators = t.lap();
 
-    arena.execute([&] {
-        in.gbuffer =
-            renderGBuffer(scene, *in.tracer, camera, p.width, p.height, p.samplesPerPixel, p.seed);
-    });
-    phases.gbufferRays = in.gbuffer.samples.size();
+    if (p.surface) {
+        if (p.compensationRays > 0)
+            throw std::invalid_argument(
+                "a surface build takes no bias compensation (its chains start at camera samples)");
+        auto surface =
+            std::make_shared<SurfaceTexels>(makeSurfaceTexels(scene, p.texelSize, p.texelBudget));
+        if (surface->atlas.width != static_cast<uint32_t>(p.width) ||
+            surface->atlas.height != static_cast<uint32_t>(p.height) || p.samplesPerPixel != 1)
+            throw std::invalid_argument(fmt::format(
+                "the surface build's atlas is {}x{} texels at 1 sample, the parameters say {}x{} "
+                "at {}",
+                surface->atlas.width, surface->atlas.height, p.width, p.height, p.samplesPerPixel));
+        in.gbuffer = surfaceGBuffer(scene, *surface);
+        in.gather.irradiance = true;
+        // Mates within the texels of an n × n block and a texel beyond.
+        in.gather.maxMateDistance =
+            static_cast<float>(p.discontinuity + 1) * 1.5f * surface->texelSizeWorld;
+        in.surface = std::move(surface);
+    } else {
+        arena.execute([&] {
+            in.gbuffer = renderGBuffer(scene, *in.tracer, camera, p.width, p.height,
+                                       p.samplesPerPixel, p.seed);
+        });
+        phases.gbufferRays = in.gbuffer.samples.size();
+    }
     phases.gbuffer = t.lap();
 
     in.gather.maxGeometryTerm = maxGeometryTerm(p);

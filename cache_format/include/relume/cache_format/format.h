@@ -41,7 +41,15 @@ inline constexpr uint32_t kFormatVersion = 1;
 // I/N) number their segments I, I + N, I + 2N, ... so that the merged cache
 // links every shard's files under their own names (docs/cache-format.md §4.6).
 inline constexpr uint64_t kFeatureSegmentNumbers = uint64_t{1} << 0;
-inline constexpr uint64_t kKnownRequiredFeatures = kFeatureSegmentNumbers;
+// Manifest bit 1, a surface cache (docs/cache-format.md §4.8): the images are
+// not the camera's but a lightmap atlas on the scene's surfaces. INFO's width
+// and height are the atlas' texels, GBUF holds one record per texel (the
+// surface point it stands for, its normal on the side the light is stored
+// for, its albedo), and the sections ATLS and ATRI say which triangle maps
+// where. A reader that does not know the bit must not play the images as a
+// screen.
+inline constexpr uint64_t kFeatureSurfaceAtlas = uint64_t{1} << 1;
+inline constexpr uint64_t kKnownRequiredFeatures = kFeatureSegmentNumbers | kFeatureSurfaceAtlas;
 
 // ---- Checksums ------------------------------------------------------------
 
@@ -211,6 +219,40 @@ struct GBufferSample {
 static_assert(sizeof(GBufferSample) == 40);
 
 // SETT: settings text (UTF-8), one byte per record; each layer names its slice.
+
+// ---- The surface sections (kFeatureSurfaceAtlas only) -----------------------
+
+// Two sections after the known eight, present exactly when the manifest sets
+// kFeatureSurfaceAtlas (a reader refuses either one without the bit).
+inline constexpr uint32_t kSectionAtlas = fourCC('A', 'T', 'L', 'S');
+inline constexpr uint32_t kSectionAtlasTriangles = fourCC('A', 'T', 'R', 'I');
+
+inline constexpr uint32_t kAtlasFlagUvsFromFile = 1u << 0;  // the file's TEXCOORD_1, not relume's
+inline constexpr uint32_t kMaxAtlasPaddingTexels = 64;
+
+// ATLS: exactly one record.
+struct AtlasRecord {
+    uint32_t triangleCount;  // the scene's triangles, in its triangle order: ATRI's records
+    uint32_t chartCount;     // charts: connected pieces of the atlas, ≥ 1
+    uint32_t paddingTexels;  // dilation rings around every chart, ≤ kMaxAtlasPaddingTexels
+    uint32_t flags;          // kAtlasFlag*; unknown bits are refused
+    // Scene units per texel side: the charts' scale (relume's own atlas), or
+    // the mean over the scene's area (the file's UVs); > 0, finite.
+    float texelSizeWorld;
+    uint32_t reserved;   // 0
+    uint64_t reserved2;  // 0
+};
+static_assert(sizeof(AtlasRecord) == 32);
+
+// ATRI: one record per triangle of the scene. Texel (x, y) of the W × H atlas
+// covers [x, x + 1)/W × [y, y + 1)/H of UV space (glTF's: u right, v down)
+// and stands for its centre's point on the triangle whose UV image holds it.
+struct AtlasTriangleRecord {
+    float uv[3][2];     // per vertex, each within [0, 1]
+    uint32_t chart;     // < chartCount; a lookup never mixes texels of two charts
+    uint32_t reserved;  // 0
+};
+static_assert(sizeof(AtlasTriangleRecord) == 32);
 
 // ---- The known sections, by name --------------------------------------------
 

@@ -40,6 +40,12 @@ struct ManifestView {
     Span<SegmentRecord> segments;
     Span<GBufferSample> gbuffer;
     Span<char> settings;  // UTF-8; each layer names its slice
+    // A surface cache's atlas (kFeatureSurfaceAtlas): null and empty for a
+    // screen cache. The offsets locate them in the file, for errors.
+    const AtlasRecord* atlas = nullptr;
+    Span<AtlasTriangleRecord> atlasTriangles;
+    uint64_t atlasOffset = 0, atlasTrianglesOffset = 0;
+    bool surface() const { return atlas != nullptr; }
 
     std::string layerSettings(uint32_t layerIndex) const;
 };

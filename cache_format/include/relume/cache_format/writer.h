@@ -34,6 +34,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,13 @@
 
 namespace relume::cache {
 
+// A surface cache's atlas (format.h, kFeatureSurfaceAtlas): ATLS and one
+// ATRI record per triangle (atlas.triangleCount of them).
+struct SurfaceAtlasSetup {
+    AtlasRecord atlas{};
+    std::vector<AtlasTriangleRecord> triangles;
+};
+
 // What the first build fixes for the life of the cache.
 struct CacheSetup {
     uint32_t width = 0;
@@ -50,6 +58,9 @@ struct CacheSetup {
     uint32_t samplesPerPixel = 1;
     CameraRecord camera{};
     uint64_t sceneHash = 0;  // the caller's hash of scene geometry and camera
+    // Set: a surface cache, its images the atlas' width × height texels and
+    // the G-buffer one record per texel (samplesPerPixel 1).
+    std::optional<SurfaceAtlasSetup> surface;
 };
 
 // One build: the keys and trees it adds, its seed and settings (JSON text).

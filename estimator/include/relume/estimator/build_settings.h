@@ -46,6 +46,13 @@ struct BuildParameters {
     uint64_t seed = 1;
     bool dependent = false;   // every key reuses the same random numbers
     bool stratified = false;  // stratified emission: a key's trees cover its sphere evenly
+    // A surface cache (relume-precompute --surface; transport/surface.h):
+    // the images are the irradiance on a lightmap atlas's texels, and
+    // width × height is the atlas (samplesPerPixel 1). Its texel size in
+    // scene units, or (0) a total texel budget, as the user asked for them.
+    bool surface = false;
+    double texelSize = 0.0;
+    uint64_t texelBudget = 0;
 
     bool operator==(const BuildParameters& other) const;
     bool operator!=(const BuildParameters& other) const { return !(*this == other); }

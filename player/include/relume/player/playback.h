@@ -57,6 +57,9 @@ struct PlaybackOptions {
     int exrThreads = 0;
     size_t queueDepth = 0;  // frames waiting to be written (WriteQueue); 0: in turn
     bool quiet = false;     // no per-frame lines or progress bar
+    // What the frames show, logged before they play; empty: the cache's own
+    // camera (a surface cache's view says its own).
+    std::string viewDescription;
 };
 
 // Renders frame `f` (1-based) of `lights`. The default renders with the

@@ -11,6 +11,12 @@
 // owner); texels within `paddingTexels` of a covered one take the nearest
 // point of the neighbour's triangle (dilation), so that a bilinear lookup
 // next to a chart's edge finds light, not black.
+//
+// Small triangles: a triangle of non-zero UV area whose image holds no texel
+// centre claims the texel containing its UV centroid when no triangle covers
+// that texel (its point: the centroid, barycentrics (1/3, 1/3)), so that every
+// chart owns at least one texel. This runs after the covering pass and before
+// dilation; the lowest triangle index wins a texel two such triangles share.
 #pragma once
 
 #include <cstdint>
@@ -36,7 +42,8 @@ struct LightmapTexels {
     std::vector<LightmapTexel> texels;  // row-major, y · width + x
     uint64_t covered = 0;               // texels whose centre lies in a triangle
     uint64_t padded = 0;                // texels filled by dilation
-    uint64_t overlapping = 0;  // centres inside two or more triangles' UV images (charts overlap)
+    uint64_t overlapping = 0;   // centres inside two or more triangles' UV images (charts overlap)
+    uint64_t smallClaimed = 0;  // texels claimed by the small-triangle rule (not in `covered`)
     const LightmapTexel& at(uint32_t x, uint32_t y) const {
         return texels[static_cast<size_t>(y) * width + x];
     }
@@ -54,5 +61,12 @@ inline constexpr uint32_t kMaxLightmapSide = 16384;
 // decides. Zero-area triangles in UV space cover nothing. Thread-safe.
 LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t height,
                                  uint32_t paddingTexels = 2);
+
+// The same with the per-vertex lightmap UVs given (e.g. LightmapAtlas::texcoords,
+// relume/scene/atlas.h) instead of Scene::lightmapTexcoords: texcoords.size()
+// must equal Scene::positionsWorld.size(), else std::invalid_argument. The
+// other errors as above. Thread-safe.
+LightmapTexels rasterizeLightmap(const Scene& scene, const std::vector<glm::vec2>& texcoords,
+                                 uint32_t width, uint32_t height, uint32_t paddingTexels = 2);
 
 }  // namespace relume

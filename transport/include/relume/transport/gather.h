@@ -38,6 +38,16 @@ struct GatherSettings {
     // weight T_j. Not owned; null or empty: off. With the discontinuity buffer
     // a chain point takes its pixel's class and no block mates.
     const Compensation* compensation = nullptr;
+    // A surface cache's texels (transport/surface.h): the receivers' ρ_x/π is
+    // left out, so each image holds the irradiance E_s(x) = Σ_v Φ_v (ρ_v/π)
+    // min(G, G_max) V in W/m² per unit of the tree's weight, which the player
+    // multiplies by the albedo of whatever camera ray hits x.
+    bool irradiance = false;
+    // With the discontinuity buffer: block mates also lie within this
+    // distance of each other (scene units; 0: no bound). Neighbouring texels
+    // of an atlas may stand for distant points (two charts side by side),
+    // where neighbouring pixels of a screen rarely do with similar geometry.
+    float maxMateDistance = 0.0f;
 };
 
 // Per-tree images of one tile: tree t's pixel (px, py) of the tile is

@@ -20,6 +20,7 @@
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/transport/gather.h"
+#include "relume/transport/surface.h"
 #include "relume/transport/trees.h"
 
 namespace relume {
@@ -55,6 +56,9 @@ struct GatherInputs {
     // Every tile prepared once (prepareTiles), by tile index; empty: each
     // gather prepares its tiles itself. The same images either way.
     std::vector<PreparedTile> preparedTiles;
+    // A surface build's atlas and texels (parameters.surface): the G-buffer
+    // is then one sample per texel and the images irradiance. Null otherwise.
+    std::shared_ptr<const SurfaceTexels> surface;
 };
 
 // Prepares every tile of the width × height image into in.preparedTiles on
@@ -64,7 +68,10 @@ bool prepareTiles(GatherInputs& in, int width, int height, int threads, size_t m
 
 // The phases before gathering (BVH, shooting, D(s), G-buffer, compensation
 // chains) on `threads` threads (0: all cores); their times and ray counts go
-// to `phases`. Shoots the trees of keys[firstKey..] only (an appended layer),
+// to `phases`. A surface build (parameters.surface) makes its atlas
+// (makeSurfaceTexels), whose size must be parameters' width × height, and
+// gathers irradiance at its texels; it takes no compensation
+// (std::invalid_argument). Shoots the trees of keys[firstKey..] only (an appended layer),
 // their D over every key.
 GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
                            const BuildParameters& parameters, int threads, PreparePhases& phases,

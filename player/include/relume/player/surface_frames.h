@@ -1,0 +1,85 @@
+// Frames of a surface cache (relume-precompute --surface) from any camera.
+//
+// A surface cache's tree images are irradiance on a lightmap atlas (W/m² per
+// unit of the tree's weight, transport/surface.h). For a camera, every pixel
+// takes S stratified camera samples (the G-buffer's pixel filter); at a
+// sample's hit x on triangle t,
+//   L(x) = Σ_l (ρ(x)/π) E_l(x) V_l(x) + (ρ(x)/π) · Ẽ(x),
+//   Ẽ(x) = Σ_i w_i E(texel_i),   E = Σ_s W(s) E_s  (CachePlayer::combine),
+// the w_i bilinear in x's lightmap UV over the four texels around it, with
+// the taps of another chart (or of no surface) dropped and the others scaled
+// to sum to 1, so light never bleeds from a neighbouring chart of the atlas.
+// Texels hold the front side of their triangle (glTF's counter-clockwise
+// winding); a camera that sees a triangle's back gets no indirect light there.
+// The frame is the mean over the pixel's samples.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "relume/core/image.h"
+#include "relume/player/player.h"
+#include "relume/scene/camera.h"
+#include "relume/scene/light.h"
+
+namespace relume {
+
+// A view of the scene: the camera and the image it makes.
+struct SurfaceView {
+    Camera camera;
+    int width = 640, height = 360;
+    int samplesPerPixel = 1;  // stratified camera samples per pixel
+    // Their jitter: renderGBuffer's for the same seed, so that the bake's own
+    // camera, size and samples see exactly its G-buffer's points.
+    uint64_t seed = 1;
+};
+
+class SurfaceFrames {
+  public:
+    // Throws std::invalid_argument naming the cache when it is a screen
+    // cache (no atlas). The player must outlive this object.
+    explicit SurfaceFrames(const CachePlayer& player);
+    ~SurfaceFrames();
+    SurfaceFrames(const SurfaceFrames&) = delete;
+    SurfaceFrames& operator=(const SurfaceFrames&) = delete;
+
+    // The frame of `lights` seen by `view`: Frame::direct and ::indirect at
+    // the view's size, the timings, the weights. The view's camera samples
+    // (one ray each, their texel taps) are kept for the next frame of the
+    // same view: a still camera traces only shadow rays. Errors as
+    // CachePlayer::render. Not thread-safe (one caller; it runs in the
+    // player's pool).
+    Frame render(const std::vector<PunctualLight>& lights, const SurfaceView& view);
+
+    // Ẽ at barycentrics (b1, b2) of `triangle` in `atlas` (the combine of a
+    // frame's weights, W/m² per texel): the chart-aware bilinear lookup
+    // above. Zero where no texel within two of the point is of its chart.
+    glm::vec3 lookup(const ImageRGB& atlas, uint32_t triangle, float b1, float b2) const;
+
+    int atlasWidth() const { return atlasWidth_; }
+    int atlasHeight() const { return atlasHeight_; }
+    static constexpr uint32_t kNoChart = 0xFFFFFFFFu;
+    // Per texel (row-major): the chart whose surface it stands for, or kNoChart.
+    const std::vector<uint32_t>& texelCharts() const { return texelChart_; }
+
+  private:
+    struct Taps {
+        uint32_t texel[4];
+        float weight[4];  // 0 for a dropped tap
+    };
+    Taps tapsAt(uint32_t triangle, float b1, float b2) const;
+    struct ViewSamples;
+    void prepareView(const SurfaceView& view);
+
+    const CachePlayer& player_;
+    int atlasWidth_ = 0, atlasHeight_ = 0;
+    std::vector<uint32_t> texelChart_;
+    std::vector<uint32_t> chartOfTriangle_;
+    std::vector<glm::vec2> uvOfVertex_;  // 3 per triangle, in texels
+    std::unique_ptr<ViewSamples> view_;
+};
+
+}  // namespace relume

@@ -1,0 +1,248 @@
+#include "relume/player/surface_frames.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "relume/cache_format/reader.h"
+#include "relume/core/error.h"
+#include "relume/core/stopwatch.h"
+#include "relume/scene/lightmap.h"
+#include "relume/scene/ray_tracer.h"
+#include "relume/scene/sampling.h"
+#include "relume/scene/scene.h"
+#include "shadow_packets.h"
+
+namespace relume {
+
+// One camera sample of the view: its hit, and the texels its indirect light is read from.
+struct SurfaceSample {
+    glm::vec3 position{0.0f};
+    glm::vec3 normal{0.0f};        // facing the camera
+    glm::vec3 albedoOverPi{0.0f};  // ρ(x)/π / S: the pixel's mean folded in
+    uint32_t pixel = 0;
+    bool front = false;  // the camera sees the triangle's front: its texels' side
+};
+
+struct SurfaceFrames::ViewSamples {
+    SurfaceView view;
+    std::vector<SurfaceSample> samples;  // hits only, pixel-major
+    std::vector<Taps> taps;              // per sample
+};
+
+namespace {
+
+bool sameView(const SurfaceView& a, const SurfaceView& b) {
+    return a.width == b.width && a.height == b.height && a.samplesPerPixel == b.samplesPerPixel &&
+           a.seed == b.seed && a.camera.eyeWorld == b.camera.eyeWorld &&
+           a.camera.worldFromCamera == b.camera.worldFromCamera &&
+           a.camera.yfovRad == b.camera.yfovRad;
+}
+
+}  // namespace
+
+SurfaceFrames::SurfaceFrames(const CachePlayer& player) : player_(player) {
+    const cache::ManifestView& m = player.reader().manifest();
+    if (!m.surface())
+        throw std::invalid_argument(player.reader().directory() +
+                                    ": a screen cache plays its own camera only (a cache for "
+                                    "any camera is built with relume-precompute --surface)");
+    const Scene& scene = player.scene();
+    if (m.atlasTriangles.size() != scene.triangleCount())
+        throw FileError(player.reader().directory(), "section ATRI",
+                        fmt::format("{} atlas triangles, but the scene has {}",
+                                    m.atlasTriangles.size(), scene.triangleCount()));
+    atlasWidth_ = static_cast<int>(player.reader().info().width);
+    atlasHeight_ = static_cast<int>(player.reader().info().height);
+    std::vector<glm::vec2> uvs(3 * scene.triangleCount());
+    chartOfTriangle_.resize(scene.triangleCount());
+    uvOfVertex_.resize(uvs.size());
+    for (size_t t = 0; t < scene.triangleCount(); ++t) {
+        const cache::AtlasTriangleRecord& r = m.atlasTriangles[t];
+        chartOfTriangle_[t] = r.chart;
+        for (size_t k = 0; k < 3; ++k) {
+            uvs[3 * t + k] = glm::vec2(r.uv[k][0], r.uv[k][1]);
+            uvOfVertex_[3 * t + k] = uvs[3 * t + k] * glm::vec2(static_cast<float>(atlasWidth_),
+                                                                static_cast<float>(atlasHeight_));
+        }
+    }
+    // Which chart each texel stands for: the bake's own rasterisation of the
+    // same UVs (the texels it gathered at), so a lookup drops exactly the
+    // texels of other charts.
+    const LightmapTexels texels =
+        rasterizeLightmap(scene, uvs, static_cast<uint32_t>(atlasWidth_),
+                          static_cast<uint32_t>(atlasHeight_), m.atlas->paddingTexels);
+    texelChart_.assign(texels.texels.size(), kNoChart);
+    for (size_t i = 0; i < texels.texels.size(); ++i)
+        if (texels.texels[i].triangle != LightmapTexel::kNone)
+            texelChart_[i] = chartOfTriangle_[texels.texels[i].triangle];
+}
+
+SurfaceFrames::~SurfaceFrames() = default;
+
+SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2) const {
+    const glm::vec2* uv = &uvOfVertex_[3 * static_cast<size_t>(triangle)];
+    // Texel (x, y) stands for its centre (x + ½, y + ½).
+    const glm::vec2 p = (1.0f - b1 - b2) * uv[0] + b1 * uv[1] + b2 * uv[2] - glm::vec2(0.5f);
+    const uint32_t chart = chartOfTriangle_[triangle];
+    const int x0 = static_cast<int>(std::floor(p.x)), y0 = static_cast<int>(std::floor(p.y));
+    const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
+    Taps taps{};
+    float total = 0.0f;
+    for (int i = 0; i < 4; ++i) {
+        const int x = x0 + (i & 1), y = y0 + (i >> 1);
+        const float w = ((i & 1) ? fx : 1.0f - fx) * ((i >> 1) ? fy : 1.0f - fy);
+        const bool inside = x >= 0 && y >= 0 && x < atlasWidth_ && y < atlasHeight_;
+        const size_t texel = inside ? static_cast<size_t>(y) * static_cast<size_t>(atlasWidth_) +
+                                          static_cast<size_t>(x)
+                                    : 0;
+        taps.texel[i] = static_cast<uint32_t>(texel);
+        taps.weight[i] = inside && texelChart_[texel] == chart ? w : 0.0f;
+        total += taps.weight[i];
+    }
+    if (total > 0.0f) {
+        for (float& w : taps.weight) w /= total;
+        return taps;
+    }
+    // No tap of the chart (a sliver of a chart, a point on its very edge):
+    // the nearest texel of the chart within two texels.
+    float best = 1e30f;
+    for (int y = y0 - 1; y <= y0 + 2; ++y)
+        for (int x = x0 - 1; x <= x0 + 2; ++x) {
+            if (x < 0 || y < 0 || x >= atlasWidth_ || y >= atlasHeight_) continue;
+            const size_t texel =
+                static_cast<size_t>(y) * static_cast<size_t>(atlasWidth_) + static_cast<size_t>(x);
+            if (texelChart_[texel] != chart) continue;
+            const float dx = static_cast<float>(x) - p.x, dy = static_cast<float>(y) - p.y;
+            if (dx * dx + dy * dy < best) {
+                best = dx * dx + dy * dy;
+                taps.texel[0] = static_cast<uint32_t>(texel);
+                taps.weight[0] = 1.0f;
+            }
+        }
+    return taps;
+}
+
+glm::vec3 SurfaceFrames::lookup(const ImageRGB& atlas, uint32_t triangle, float b1,
+                                float b2) const {
+    const Taps taps = tapsAt(triangle, b1, b2);
+    glm::vec3 sum(0.0f);
+    for (int i = 0; i < 4; ++i)
+        if (taps.weight[i] > 0.0f) sum += taps.weight[i] * atlas.pixels[taps.texel[i]];
+    return sum;
+}
+
+void SurfaceFrames::prepareView(const SurfaceView& view) {
+    if (view_ && sameView(view_->view, view)) return;
+    if (view.width < 1 || view.height < 1 || view.samplesPerPixel < 1)
+        throw std::invalid_argument(fmt::format("a {}x{} view at {} samples per pixel", view.width,
+                                                view.height, view.samplesPerPixel));
+    auto v = std::make_unique<ViewSamples>();
+    v->view = view;
+    const Scene& scene = player_.scene();
+    const RayTracer& tracer = player_.tracer();
+    const auto spp = static_cast<uint32_t>(view.samplesPerPixel);
+    const float invSpp = 1.0f / static_cast<float>(spp);
+    // Rows in parallel, each into its own list, joined in order: the same
+    // samples whatever the thread count.
+    std::vector<std::vector<SurfaceSample>> rows(static_cast<size_t>(view.height));
+    std::vector<std::vector<Taps>> rowTaps(rows.size());
+    player_.runInPool([&] {
+        tbb::parallel_for(0, view.height, [&](int y) {
+            std::vector<uint32_t> permutation(spp);
+            for (int x = 0; x < view.width; ++x) {
+                const uint64_t pixel =
+                    static_cast<uint64_t>(y) * static_cast<uint64_t>(view.width) +
+                    static_cast<uint64_t>(x);
+                // renderGBuffer's stream ("gbuf"): the bake's own camera, size,
+                // samples and seed see exactly its G-buffer's points.
+                Rng rng(view.seed ^ 0x67627566ull, pixel);
+                std::iota(permutation.begin(), permutation.end(), 0u);
+                for (uint32_t i = spp; i > 1; --i)
+                    std::swap(permutation[i - 1], permutation[rng.below(i)]);
+                for (uint32_t k = 0; k < spp; ++k) {
+                    const glm::vec2 o =
+                        stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
+                    const glm::vec3 dir = view.camera.rayDirection(static_cast<float>(x) + o.x,
+                                                                   static_cast<float>(y) + o.y,
+                                                                   view.width, view.height);
+                    const Hit h = tracer.intersect(view.camera.eyeWorld, dir);
+                    if (!h.found) continue;
+                    SurfaceSample s;
+                    s.position = view.camera.eyeWorld + h.t * dir;
+                    s.front = glm::dot(h.geometricNormal, dir) < 0.0f;
+                    s.normal = s.front ? h.geometricNormal : -h.geometricNormal;
+                    s.albedoOverPi = scene.albedo(h.triangle, h.b1, h.b2) * (kInvPi * invSpp);
+                    s.pixel = static_cast<uint32_t>(pixel);
+                    rows[static_cast<size_t>(y)].push_back(s);
+                    rowTaps[static_cast<size_t>(y)].push_back(
+                        s.front ? tapsAt(h.triangle, h.b1, h.b2) : Taps{});
+                }
+            }
+        });
+    });
+    for (size_t y = 0; y < rows.size(); ++y) {
+        v->samples.insert(v->samples.end(), rows[y].begin(), rows[y].end());
+        v->taps.insert(v->taps.end(), rowTaps[y].begin(), rowTaps[y].end());
+    }
+    view_ = std::move(v);
+}
+
+Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const SurfaceView& view) {
+    const Stopwatch start;
+    Frame f;
+    prepareView(view);
+    const ViewSamples& v = *view_;
+    f.weights = player_.weights(lights);
+    f.timing.visibility = start.seconds();
+    const ImageRGB atlas = player_.combine(f.weights, &f.timing);
+    const double afterCombine = start.seconds();
+    f.direct = ImageRGB(view.width, view.height);
+    f.indirect = ImageRGB(view.width, view.height);
+    const RayTracer& tracer = player_.tracer();
+    // Sample ranges of whole pixels per task, so that no two tasks add into one pixel.
+    constexpr size_t kChunk = 4096;
+    std::vector<size_t> bounds{0};
+    for (size_t i = kChunk; i < v.samples.size(); i += kChunk) {
+        while (i < v.samples.size() && v.samples[i].pixel == v.samples[i - 1].pixel) ++i;
+        if (i < v.samples.size()) bounds.push_back(i);
+    }
+    bounds.push_back(v.samples.size());
+    player_.runInPool([&] {
+        tbb::parallel_for(size_t{0}, bounds.size() - 1, [&](size_t chunk) {
+            playerdetail::ShadowPackets packets(tracer, f.direct);
+            for (size_t i = bounds[chunk]; i < bounds[chunk + 1]; ++i) {
+                const SurfaceSample& s = v.samples[i];
+                if (s.front) {
+                    const Taps& t = v.taps[i];
+                    glm::vec3 e(0.0f);
+                    for (int k = 0; k < 4; ++k)
+                        if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
+                    f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
+                }
+                for (const PunctualLight& light : lights) {
+                    const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
+                    if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f))
+                        continue;
+                    packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld),
+                                s.pixel, irradiance * s.albedoOverPi);
+                }
+            }
+        });
+    });
+    f.timing.direct = start.seconds() - afterCombine;
+    for (const ImageRGB* image : {&f.direct, &f.indirect})
+        for (const glm::vec3& p : image->pixels)
+            if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)))
+                throw FileError(player_.reader().directory(), "frame",
+                                "a non-finite pixel (a chunk whose values overflow float once "
+                                "weighted)");
+    return f;
+}
+
+}  // namespace relume

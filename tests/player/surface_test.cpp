@@ -1,0 +1,236 @@
+// A surface cache (relume-precompute --surface) played from any camera
+// (SurfaceFrames): from the bake's own camera it gives the screen cache's
+// frame of the same trees up to the atlas' resolution, its lookups never mix
+// charts, and relume-player refuses what does not apply to each kind.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "relume/cache_format/reader.h"
+#include "relume/core/error.h"
+#include "relume/live/player_main.h"
+#include "relume/player/player.h"
+#include "relume/player/surface_frames.h"
+#include "relume/precompute/precompute.h"
+#include "relume/scene/gltf_writer.h"
+#include "relume/scene/scene.h"
+#include "relume/transport/keys.h"
+#include "relume/transport/surface.h"
+#include "test_support.h"
+
+using namespace relume;
+
+namespace {
+
+constexpr uint32_t kTreesPerKey = 8;
+
+// The bundled box scene's 6 keys × 8 trees, baked twice with the same
+// trees: at width × height on the screen, and on a surface atlas of
+// `texelSize` scene units per texel.
+struct TwoCaches {
+    test::TempDir dir;
+    std::string scenePath, screenDir, surfaceDir;
+};
+
+PrecomputeSettings boxSettings(const Scene& scene, int width, int height) {
+    PrecomputeSettings s;
+    s.width = width;
+    s.height = height;
+    s.seed = 5;
+    s.quiet = true;
+    s.syncToDisk = false;
+    s.clampDistance = defaultClampDistance(scene);
+    return s;
+}
+
+void bakeSurface(const Scene& scene, const std::vector<Key>& keys, PrecomputeSettings s,
+                 double texelSize, const std::string& scenePath, const std::string& dir) {
+    s.surface = true;
+    s.texelSize = texelSize;
+    const SurfaceTexels atlas = makeSurfaceTexels(scene, texelSize, 0);
+    s.width = static_cast<int>(atlas.atlas.width);
+    s.height = static_cast<int>(atlas.atlas.height);
+    s.samplesPerPixel = 1;
+    runPrecompute(scene, scene.camera(), keys, s, dir, recordedSettings(s, keys, scenePath), false);
+}
+
+void bakeBoth(TwoCaches& c, int width, int height, double texelSize) {
+    c.scenePath = c.dir.file("box.gltf");
+    defaultCornellScene(6).write(c.scenePath);
+    const Scene scene = loadGltf(c.scenePath);
+    const std::vector<Key> keys =
+        keysFromAnimation(scene.light(), scene.light().frameTimes(), kTreesPerKey);
+    const PrecomputeSettings s = boxSettings(scene, width, height);
+    c.screenDir = c.dir.file("screen");
+    c.surfaceDir = c.dir.file("surface");
+    runPrecompute(scene, scene.camera(), keys, s, c.screenDir,
+                  recordedSettings(s, keys, c.scenePath), false);
+    bakeSurface(scene, keys, s, texelSize, c.scenePath, c.surfaceDir);
+}
+
+double mean(const ImageRGB& image) {
+    double sum = 0.0;
+    for (const glm::vec3& p : image.pixels) sum += double{p.x} + double{p.y} + double{p.z};
+    return sum / (3.0 * static_cast<double>(image.pixels.size()));
+}
+
+double rmse(const ImageRGB& a, const ImageRGB& b) {
+    double sum = 0.0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        const glm::dvec3 d = glm::dvec3(a.pixels[i]) - glm::dvec3(b.pixels[i]);
+        sum += glm::dot(d, d);
+    }
+    return std::sqrt(sum / (3.0 * static_cast<double>(a.pixels.size())));
+}
+
+// From the bake's own camera, sampled exactly as the screen cache's G-buffer
+// (the same jitter), the surface frame differs from the screen frame of the
+// same trees only where the atlas' texels stand in for the pixels' points:
+// the direct layers agree to float rounding and the indirect layers' means to
+// 3 % at every key (the texels sample the same surfaces, and interpolation is
+// linear), and the indirect RMSE is the atlas' resolution error: it falls as
+// the texels shrink (at 2 cm at most 0.65 of that at 4 cm: measured 0.44 over
+// the six keys) and at 2 cm is within 15 % of the mean (measured 8 %). The
+// bakes are deterministic (the same whatever the thread count); the margins
+// leave room for another Embree ISA.
+TEST(SurfaceFrames, TheBakesOwnCameraPlaysTheScreenCachesFrameOfTheSameTrees) {
+    TwoCaches c;
+    bakeBoth(c, 64, 64, 0.04);
+    const std::string fine = c.dir.file("surface-fine");
+    {
+        const Scene scene = loadGltf(c.scenePath);
+        const std::vector<Key> keys =
+            keysFromAnimation(scene.light(), scene.light().frameTimes(), kTreesPerKey);
+        bakeSurface(scene, keys, boxSettings(scene, 64, 64), 0.02, c.scenePath, fine);
+    }
+    CachePlayer screen(c.screenDir, {});
+    CachePlayer coarse(c.surfaceDir, {}), surface(fine, {});
+    ASSERT_TRUE(surface.reader().manifest().surface());
+    ASSERT_FALSE(screen.reader().manifest().surface());
+    EXPECT_THROW(SurfaceFrames{screen}, std::invalid_argument);
+    SurfaceFrames coarseFrames(coarse), frames(surface);
+    SurfaceView view;
+    view.camera = surface.camera();
+    view.width = 64, view.height = 64, view.samplesPerPixel = 1, view.seed = 5;
+    double coarseError = 0.0, fineError = 0.0, indirectMean = 0.0;
+    for (size_t key = 0; key < screen.keys().size(); ++key) {
+        const std::vector<PunctualLight> lights = {screen.keyLights()[key]};
+        const Frame a = screen.render(lights);
+        const Frame b = frames.render(lights, view);
+        const Frame b4 = coarseFrames.render(lights, view);
+        ASSERT_EQ(b.indirect.width, 64);
+        EXPECT_LE(rmse(a.direct, b.direct), 1e-5 * mean(a.direct)) << "key " << key;
+        const double m = mean(a.indirect);
+        ASSERT_GT(m, 0.0);
+        EXPECT_NEAR(mean(b.indirect) / m, 1.0, 0.03) << "key " << key;
+        EXPECT_NEAR(mean(b4.indirect) / m, 1.0, 0.03) << "key " << key;
+        fineError += rmse(a.indirect, b.indirect);
+        coarseError += rmse(a.indirect, b4.indirect);
+        indirectMean += m;
+    }
+    std::printf("indirect RMSE: 4 cm texels %.2f %%, 2 cm %.2f %% of the mean\n",
+                100.0 * coarseError / indirectMean, 100.0 * fineError / indirectMean);
+    EXPECT_LE(fineError, 0.65 * coarseError);
+    EXPECT_LE(fineError, 0.15 * indirectMean);
+}
+
+// Two quads, a floor and a ceiling lit by a point light between them, whose
+// lightmap UVs (TEXCOORD_1) lie side by side with no gap: the floor's chart
+// in u ∈ [0, ½], the ceiling's in [½, 1] (tight packing, as a file may do).
+std::string writeAdjacentCharts(const test::TempDir& dir) {
+    GltfBuilder b;
+    const int white = b.addMaterial("White", glm::vec3(0.8f));
+    const std::vector<glm::vec3> quads = {
+        {0, 0, 0}, {0, 0, 1}, {1, 0, 0}, {1, 0, 0}, {0, 0, 1}, {1, 0, 1},   // floor, facing +y
+        {0, 1, 0}, {1, 1, 0}, {0, 1, 1}, {1, 1, 0}, {1, 1, 1}, {0, 1, 1}};  // ceiling, facing −y
+    const int mesh = b.addMesh("Quads", quads, white);
+    b.addRootNode(b.addNode("Quads", mesh));
+    const int light = b.addNode("Light", -1, glm::vec3(0.5f, 0.5f, 0.5f));
+    b.addPointLight(light, "Light", glm::vec3(1.0f), 100.0f);
+    b.addRootNode(light);
+    const int camera =
+        b.addNode("Camera", -1, glm::vec3(0.5f, 0.5f, -1.0f), glm::quat(0.0f, 0.0f, 1.0f, 0.0f));
+    b.addCamera(camera, "Camera", 0.9f, 1.0f);
+    b.addRootNode(camera);
+    std::vector<float> uv;
+    for (size_t i = 0; i < quads.size(); ++i) {
+        uv.push_back((i < 6 ? 0.0f : 0.5f) + 0.5f * quads[i].x);
+        uv.push_back(quads[i].z);
+    }
+    const int accessor =
+        b.addAccessor(uv.data(), uv.size() * sizeof(float), quads.size(), 5126, "VEC2");
+    b.json()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = accessor;
+    const std::string path = dir.file("quads.gltf");
+    b.write(path);
+    return path;
+}
+
+// A lookup reads only its own chart's texels: on an atlas holding each
+// texel's chart number, every point of every triangle (its corners, where
+// bilinear taps reach into the neighbouring chart, and inside) gives back
+// the triangle's chart exactly. Without the chart rule the corners on the
+// shared UV edge read half the other chart's number.
+TEST(SurfaceFrames, ALookupNeverMixesTwoCharts) {
+    test::TempDir dir;
+    const std::string scenePath = writeAdjacentCharts(dir);
+    const Scene scene = loadGltf(scenePath);
+    ASSERT_EQ(scene.lightmapTexcoords.size(), 12u);
+    const std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 4);
+    PrecomputeSettings s = boxSettings(scene, 32, 32);
+    s.surface = true;
+    s.texelBudget = 1024;  // the file's UVs on 32 × 32 texels
+    const std::string cacheDir = dir.file("cache");
+    runPrecompute(scene, scene.camera(), keys, s, cacheDir, recordedSettings(s, keys, scenePath),
+                  false);
+    CachePlayer surface(cacheDir, {});
+    SurfaceFrames frames(surface);
+    ASSERT_EQ(frames.atlasWidth(), 32);
+    const cache::ManifestView& m = surface.reader().manifest();
+    ASSERT_EQ(m.atlas->chartCount, 2u);
+    EXPECT_NE(m.atlas->flags & cache::kAtlasFlagUvsFromFile, 0u);
+    ImageRGB charts(frames.atlasWidth(), frames.atlasHeight());
+    for (size_t i = 0; i < charts.pixels.size(); ++i)
+        if (frames.texelCharts()[i] != SurfaceFrames::kNoChart)
+            charts.pixels[i] = glm::vec3(static_cast<float>(frames.texelCharts()[i]) + 1.0f);
+    const glm::vec2 points[] = {{0.0f, 0.0f}, {1.0f, 0.0f}, {0.0f, 1.0f}, {0.3f, 0.3f}};
+    for (uint32_t t = 0; t < m.atlasTriangles.size(); ++t)
+        for (const glm::vec2& b : points)
+            EXPECT_FLOAT_EQ(frames.lookup(charts, t, b.x, b.y).x,
+                            static_cast<float>(m.atlasTriangles[t].chart) + 1.0f)
+                << "triangle " << t << " at (" << b.x << ", " << b.y << ")";
+}
+
+int runPlayer(const std::vector<std::string>& args) {
+    std::vector<const char*> argv = {"relume-player"};
+    for (const std::string& a : args) argv.push_back(a.c_str());
+    return playerMain(static_cast<int>(argv.size()), argv.data());
+}
+
+// relume-player: a surface cache plays any camera (--camera, --resolution,
+// --spp); a screen cache refuses them in one line, and a surface cache
+// refuses what it does not do yet.
+TEST(SurfaceFrames, ThePlayerTakesACameraForASurfaceCacheOnly) {
+    TwoCaches c;
+    bakeBoth(c, 32, 32, 0.05);
+    const std::string out = c.dir.file("f.exr");
+    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--quiet", "--camera",
+                         "eye=1,1,-2 target=1,1,1 fov=50", "--resolution", "48x32", "--spp", "2"}),
+              0);
+    EXPECT_TRUE(std::filesystem::exists(out));
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(runPlayer({c.screenDir, "-o", out, "--frames", "1:1", "--camera",
+                         "eye=1,1,-2 target=1,1,1 fov=50"}),
+              2);
+    std::string said = testing::internal::GetCapturedStderr();
+    EXPECT_NE(said.find("--camera: " + c.screenDir + " is a screen cache"), std::string::npos)
+        << said;
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--no-reuse"}), 2);
+    said = testing::internal::GetCapturedStderr();
+    EXPECT_NE(said.find("--no-reuse: does not apply to a surface cache"), std::string::npos)
+        << said;
+}
+
+}  // namespace

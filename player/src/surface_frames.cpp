@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <stdexcept>
 
@@ -28,6 +29,24 @@ struct SurfaceSample {
     uint32_t pixel = 0;
     bool front = false;  // the camera sees the triangle's front: its texels' side
 };
+
+namespace {
+
+// Whether two surface points see each other over their front sides: the
+// segment between the points pushed ε along their normals (RayTracer::visible
+// pushes towards the other point, which for two points of one plane is a
+// rounding's choice of side, and behind a wall lies the next room).
+bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& na,
+                  const glm::vec3& b, const glm::vec3& nb) {
+    const float eps = tracer.epsilon();
+    const glm::vec3 from = a + eps * na, to = b + eps * nb;
+    const glm::vec3 d = to - from;
+    const float length = glm::length(d);
+    if (!(length > 2.0f * eps)) return true;
+    return !tracer.occluded(from, d / length, length - eps);
+}
+
+}  // namespace
 
 struct SurfaceFrames::ViewSamples {
     SurfaceView view;
@@ -78,9 +97,67 @@ SurfaceFrames::SurfaceFrames(const CachePlayer& player) : player_(player) {
         rasterizeLightmap(scene, uvs, static_cast<uint32_t>(atlasWidth_),
                           static_cast<uint32_t>(atlasHeight_), m.atlas->paddingTexels);
     texelChart_.assign(texels.texels.size(), kNoChart);
+    std::vector<uint8_t> interior(texels.texels.size(), 0);
     for (size_t i = 0; i < texels.texels.size(); ++i)
-        if (texels.texels[i].triangle != LightmapTexel::kNone)
+        if (texels.texels[i].triangle != LightmapTexel::kNone) {
             texelChart_[i] = chartOfTriangle_[texels.texels[i].triangle];
+            interior[i] = texels.texels[i].padding ? 0 : 1;
+        }
+    findSplitTexels(interior);
+}
+
+void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
+    // A texel and its right or lower neighbour of the same chart that do not
+    // see each other have geometry between them (a wall standing on a floor
+    // that runs on beneath it): both are split, and a lookup that reads
+    // either checks that its point sees the texel's (prepareView). Only
+    // texels whose centre lies inside their triangle are compared: a padding
+    // texel's point lies on its chart's edge, often where another surface
+    // meets it (a corner), and a ray from there grazes that surface. Each row
+    // writes its own two flags per texel; the pairs are joined after.
+    const auto gbuffer = player_.reader().gbuffer();
+    const RayTracer& tracer = player_.tracer();
+    const auto w = static_cast<size_t>(atlasWidth_), h = static_cast<size_t>(atlasHeight_);
+    std::vector<uint8_t> blockedRight(w * h, 0), blockedDown(w * h, 0);
+    auto point = [&](size_t i, glm::vec3& p, glm::vec3& n) {
+        const cache::GBufferSample& g = gbuffer[i];
+        p = glm::vec3(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
+        n = glm::vec3(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
+    };
+    player_.runInPool([&] {
+        tbb::parallel_for(size_t{0}, h, [&](size_t y) {
+            for (size_t x = 0; x < w; ++x) {
+                const size_t i = y * w + x;
+                if (!interior[i]) continue;
+                glm::vec3 p, n, q, m;
+                point(i, p, n);
+                for (const size_t j : {x + 1 < w ? i + 1 : i, y + 1 < h ? i + w : i}) {
+                    if (j == i || !interior[j] || texelChart_[j] != texelChart_[i]) continue;
+                    point(j, q, m);
+                    if (!seeEachOther(tracer, p, n, q, m))
+                        (j == i + 1 ? blockedRight : blockedDown)[i] = 1;
+                }
+            }
+        });
+    });
+    split_.assign(w * h, 0);
+    for (size_t i = 0; i < w * h; ++i) {
+        if (blockedRight[i]) split_[i] = split_[i + 1] = 1;
+        if (blockedDown[i]) split_[i] = split_[i + w] = 1;
+    }
+    // The padding around a split texel is split too (its point, on the
+    // chart's edge, stands for the same side as the texel it was dilated
+    // from, or for the other).
+    std::vector<uint8_t> interiorSplit = split_;
+    for (size_t y = 0; y < h; ++y)
+        for (size_t x = 0; x < w; ++x) {
+            const size_t i = y * w + x;
+            if (interior[i] || texelChart_[i] == kNoChart) continue;
+            for (size_t v = y > 0 ? y - 1 : 0; v <= std::min(h - 1, y + 1); ++v)
+                for (size_t u = x > 0 ? x - 1 : 0; u <= std::min(w - 1, x + 1); ++u)
+                    if (interiorSplit[v * w + u]) split_[i] = 1;
+        }
+    splitTexels_ = static_cast<uint64_t>(std::count(split_.begin(), split_.end(), uint8_t{1}));
 }
 
 SurfaceFrames::~SurfaceFrames() = default;
@@ -125,6 +202,28 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
                 taps.weight[0] = 1.0f;
             }
         }
+    return taps;
+}
+
+SurfaceFrames::Taps SurfaceFrames::visibleTapsAt(uint32_t triangle, float b1, float b2,
+                                                 const glm::vec3& position,
+                                                 const glm::vec3& normal) const {
+    Taps taps = tapsAt(triangle, b1, b2);
+    bool checked = false;
+    float total = 0.0f;
+    const auto gbuffer = player_.reader().gbuffer();
+    for (int i = 0; i < 4; ++i) {
+        if (taps.weight[i] > 0.0f && split_[taps.texel[i]]) {
+            const cache::GBufferSample& g = gbuffer[taps.texel[i]];
+            const glm::vec3 q(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
+            const glm::vec3 m(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
+            checked = true;
+            if (!seeEachOther(player_.tracer(), position, normal, q, m)) taps.weight[i] = 0.0f;
+        }
+        total += taps.weight[i];
+    }
+    if (!checked || total == 0.0f) return taps;  // nothing dropped, or nothing seen: no light
+    for (float& w : taps.weight) w /= total;
     return taps;
 }
 
@@ -181,7 +280,8 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
                     s.pixel = static_cast<uint32_t>(pixel);
                     rows[static_cast<size_t>(y)].push_back(s);
                     rowTaps[static_cast<size_t>(y)].push_back(
-                        s.front ? tapsAt(h.triangle, h.b1, h.b2) : Taps{});
+                        s.front ? visibleTapsAt(h.triangle, h.b1, h.b2, s.position, s.normal)
+                                : Taps{});
                 }
             }
         });

@@ -202,6 +202,68 @@ TEST(SurfaceFrames, ALookupNeverMixesTwoCharts) {
                 << "triangle " << t << " at (" << b.x << ", " << b.y << ")";
 }
 
+// Two rooms side by side, x ∈ [0, 1] and [1.01, 2.01], parted by a wall 1 cm
+// thick; the floor, the ceiling and the long walls run on under the
+// partition, one surface each (as in a game level), so texels of 5 cm on the
+// lit side lie within one texel of the dark side's floor. A point light in
+// the first room; the camera in the second, looking at the partition.
+std::string writeTwoRooms(const test::TempDir& dir) {
+    GltfBuilder b;
+    const int white = b.addMaterial("White", glm::vec3(0.8f));
+    std::vector<glm::vec3> t;
+    // A quad with corners a, b, c, d (counter-clockwise seen from its front).
+    auto quad = [&](glm::vec3 a, glm::vec3 bb, glm::vec3 c, glm::vec3 d) {
+        t.insert(t.end(), {a, bb, c, a, c, d});
+    };
+    const float x1 = 2.01f;
+    quad({0, 0, 0}, {0, 0, 1}, {x1, 0, 1}, {x1, 0, 0});    // floor, facing +y
+    quad({0, 1, 0}, {x1, 1, 0}, {x1, 1, 1}, {0, 1, 1});    // ceiling, facing −y
+    quad({0, 0, 1}, {0, 1, 1}, {x1, 1, 1}, {x1, 0, 1});    // back wall z = 1, facing −z
+    quad({0, 0, 0}, {x1, 0, 0}, {x1, 1, 0}, {0, 1, 0});    // front wall z = 0, facing +z
+    quad({0, 0, 0}, {0, 1, 0}, {0, 1, 1}, {0, 0, 1});      // end wall x = 0, facing +x
+    quad({x1, 0, 0}, {x1, 0, 1}, {x1, 1, 1}, {x1, 1, 0});  // end wall x = 2.01, facing −x
+    quad({1, 0, 0}, {1, 0, 1}, {1, 1, 1}, {1, 1, 0});      // partition, facing −x (lit)
+    quad({1.01f, 0, 0}, {1.01f, 1, 0}, {1.01f, 1, 1}, {1.01f, 0, 1});  // facing +x (dark)
+    b.addRootNode(b.addNode("Rooms", b.addMesh("Rooms", t, white)));
+    const int light = b.addNode("Light", -1, glm::vec3(0.5f, 0.5f, 0.5f));
+    b.addPointLight(light, "Light", glm::vec3(1.0f), 100.0f);
+    b.addRootNode(light);
+    // In the dark room, looking along −x at the partition and the floor.
+    const int camera = b.addNode("Camera", -1, glm::vec3(1.95f, 0.6f, 0.5f),
+                                 glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 1, 0)));
+    b.addCamera(camera, "Camera", 1.2f, 1.0f);
+    b.addRootNode(camera);
+    const std::string path = dir.file("rooms.gltf");
+    b.write(path);
+    return path;
+}
+
+// No light leaks through a 1 cm wall: the dark room's indirect layer is zero
+// (no path reaches it: any value there is a leak, not noise), although the
+// texels of the floor under the wall's lit side lie within reach of its
+// bilinear lookups; the lit room is lit.
+TEST(SurfaceFrames, NoLightLeaksThroughAThinWall) {
+    test::TempDir dir;
+    const std::string scenePath = writeTwoRooms(dir);
+    const Scene scene = loadGltf(scenePath);
+    const std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 64);
+    const std::string cacheDir = dir.file("cache");
+    bakeSurface(scene, keys, boxSettings(scene, 32, 32), 0.05, scenePath, cacheDir);
+    CachePlayer surface(cacheDir, {});
+    SurfaceFrames frames(surface);
+    SurfaceView dark;
+    dark.camera = surface.camera();
+    dark.width = 64, dark.height = 64;
+    const Frame f = frames.render(surface.keyLights(), dark);
+    double darkest = 0.0;
+    for (const glm::vec3& p : f.indirect.pixels) darkest = std::max(darkest, double{p.x});
+    EXPECT_EQ(darkest, 0.0) << "light leaked into the dark room";
+    EXPECT_EQ(mean(f.direct), 0.0);
+    SurfaceView lit = dark;  // the same view from the lit room
+    lit.camera.eyeWorld.x = 0.95f;
+    EXPECT_GT(mean(frames.render(surface.keyLights(), lit).indirect), 0.0);
+}
+
 int runPlayer(const std::vector<std::string>& args) {
     std::vector<const char*> argv = {"relume-player"};
     for (const std::string& a : args) argv.push_back(a.c_str());

@@ -199,6 +199,11 @@ int runInfo(const cache::CacheReader& reader, bool asJson) {
             {"bytesOnDisk", s.manifestBytes + s.segmentBytes},
             {"complete", reader.isComplete()},
             {"layers", json::array()}};
+        if (const cache::AtlasRecord* atlas = reader.manifest().atlas)
+            j["surface"] = {{"charts", atlas->chartCount},
+                            {"texelSize", atlas->texelSizeWorld},
+                            {"paddingTexels", atlas->paddingTexels},
+                            {"uvsFromFile", (atlas->flags & cache::kAtlasFlagUvsFromFile) != 0}};
         json cj = {{"state", compact.state}};
         if (compact.state != "absent") {
             const cache::CompactHeader& h = compact.header;
@@ -232,9 +237,27 @@ int runInfo(const cache::CacheReader& reader, bool asJson) {
                 reader.manifest().header.formatVersion, reader.generation(),
                 hex64(info.cacheId).c_str());
     std::printf("scene hash   %s (geometry and camera)\n", hex64(info.sceneHash).c_str());
-    std::printf("resolution   %ux%u, %u G-buffer samples per pixel, %ux%u tiles of %ux%u\n",
-                info.width, info.height, info.samplesPerPixel, info.tilesX, info.tilesY,
-                info.tileSize, info.tileSize);
+    if (const cache::AtlasRecord* atlas = reader.manifest().atlas) {
+        uint64_t onSurfaces = 0;
+        for (const cache::GBufferSample& g : reader.gbuffer())
+            onSurfaces += (g.flags & cache::kGBufferFlagHit) ? 1 : 0;
+        std::printf(
+            "surface      irradiance on a %ux%u-texel lightmap atlas (%s): %u charts, "
+            "%.4g scene units per texel, %" PRIu64
+            " texels on surfaces (%.1f %%), "
+            "%u padding rings; %ux%u tiles of %ux%u; any camera (relume-player --camera)\n",
+            info.width, info.height,
+            (atlas->flags & cache::kAtlasFlagUvsFromFile) ? "the file's TEXCOORD_1"
+                                                          : "relume's charts",
+            atlas->chartCount, static_cast<double>(atlas->texelSizeWorld), onSurfaces,
+            100.0 * static_cast<double>(onSurfaces) /
+                static_cast<double>(uint64_t{info.width} * info.height),
+            atlas->paddingTexels, info.tilesX, info.tilesY, info.tileSize, info.tileSize);
+    } else {
+        std::printf("resolution   %ux%u, %u G-buffer samples per pixel, %ux%u tiles of %ux%u\n",
+                    info.width, info.height, info.samplesPerPixel, info.tilesX, info.tilesY,
+                    info.tileSize, info.tileSize);
+    }
     std::printf("keys         %zu (%u point, %u spot), positions within (%s)..(%s)\n",
                 reader.keys().size(), s.pointKeys, s.spotKeys, vecText(s.keyMin).c_str(),
                 vecText(s.keyMax).c_str());

@@ -56,7 +56,8 @@ class SurfaceFrames {
 
     // Ẽ at barycentrics (b1, b2) of `triangle` in `atlas` (the combine of a
     // frame's weights, W/m² per texel): the chart-aware bilinear lookup
-    // above. Zero where no texel within two of the point is of its chart.
+    // above, without the visibility test of split texels (a frame's has it).
+    // Zero where no texel within two of the point is of its chart.
     glm::vec3 lookup(const ImageRGB& atlas, uint32_t triangle, float b1, float b2) const;
 
     int atlasWidth() const { return atlasWidth_; }
@@ -64,6 +65,12 @@ class SurfaceFrames {
     static constexpr uint32_t kNoChart = 0xFFFFFFFFu;
     // Per texel (row-major): the chart whose surface it stands for, or kNoChart.
     const std::vector<uint32_t>& texelCharts() const { return texelChart_; }
+    // Texels that do not see a neighbour of their chart (2 rays per texel on
+    // opening): geometry stands between, as where a wall stands on a floor
+    // that runs on beneath it. A camera sample reads such a texel only when
+    // its point sees the texel's (one more ray per split tap, per view), so
+    // light never leaks through a wall thinner than a texel.
+    uint64_t splitTexels() const { return splitTexels_; }
 
   private:
     struct Taps {
@@ -71,6 +78,11 @@ class SurfaceFrames {
         float weight[4];  // 0 for a dropped tap
     };
     Taps tapsAt(uint32_t triangle, float b1, float b2) const;
+    // tapsAt's, less the split texels the point (position, normal facing the
+    // camera) does not see: one shadow ray per split tap.
+    Taps visibleTapsAt(uint32_t triangle, float b1, float b2, const glm::vec3& position,
+                       const glm::vec3& normal) const;
+    void findSplitTexels(const std::vector<uint8_t>& interior);
     struct ViewSamples;
     void prepareView(const SurfaceView& view);
 
@@ -79,6 +91,8 @@ class SurfaceFrames {
     std::vector<uint32_t> texelChart_;
     std::vector<uint32_t> chartOfTriangle_;
     std::vector<glm::vec2> uvOfVertex_;  // 3 per triangle, in texels
+    std::vector<uint8_t> split_;         // per texel: geometry between it and a neighbour
+    uint64_t splitTexels_ = 0;
     std::unique_ptr<ViewSamples> view_;
 };
 

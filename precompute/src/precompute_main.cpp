@@ -40,10 +40,29 @@ namespace {
 // fresh build takes --texel-size or --texel-budget (default: the
 // resolution's pixels); an append keeps the cache's (inherited in `s`).
 void chooseSurfaceAtlas(const cli::Args& args, const Scene& scene, const QualityPreset& preset,
-                        PrecomputeSettings& s) {
+                        bool appending, PrecomputeSettings& s) {
     for (const char* flag : {"--texel-size", "--texel-budget"})
-        if (args.has(flag) && !args.has("--surface"))
+        if (args.has(flag) && !args.has("--surface") && !appending)
             throw UsageError(flag, "only applies with --surface");
+    if (appending) {
+        // The cache's own atlas (inherited in s): flags may only repeat it.
+        const char* flag = args.has("--texel-size")     ? "--texel-size"
+                           : args.has("--texel-budget") ? "--texel-budget"
+                                                        : "--surface";
+        if (!s.surface)
+            throw UsageError(flag, "the cache is a screen cache: an append keeps its kind");
+        if (args.has("--texel-size") && args.number("--texel-size", 0.0) != s.texelSize)
+            throw UsageError("--texel-size",
+                             fmt::format("the cache's atlas has {:g} (texel budget {}): an append "
+                                         "keeps it",
+                                         s.texelSize, s.texelBudget));
+        if (args.has("--texel-budget") &&
+            static_cast<uint64_t>(args.integer("--texel-budget", 0, 0, 1L << 28)) != s.texelBudget)
+            throw UsageError("--texel-budget",
+                             fmt::format("the cache's atlas has a texel budget of {} (texel size "
+                                         "{:g}): an append keeps it",
+                                         s.texelBudget, s.texelSize));
+    }
     if (!s.surface) {
         if (args.has("--spp") && s.samplesPerPixel != 1)
             throw UsageError("--spp", "a surface cache gathers one sample per texel");
@@ -172,7 +191,9 @@ int precomputeMain(int argc, const char* const* argv) {
                                   s.samplesPerPixel));
 
         Scene scene = loadGltf(args.positionals()[0], loadOptions);
-        if (args.has("--surface") || s.surface) chooseSurfaceAtlas(args, scene, *preset, s);
+        if (args.has("--surface") || args.has("--texel-size") || args.has("--texel-budget") ||
+            s.surface)
+            chooseSurfaceAtlas(args, scene, *preset, appendTo.has_value(), s);
         Camera camera =
             appendTo ? appendCamera(scene, args, *appendTo) : cameraFromArgs(scene, args);
         KeyChoice keys = chooseKeys(scene, args, treesPerKey);

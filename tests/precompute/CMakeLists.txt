@@ -25,6 +25,12 @@ add_test(NAME precompute.shards_merge_to_one_build
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/shard_test.sh $<TARGET_FILE_DIR:relume-precompute>
           ${RELUME_DEFAULT_SCENE} ${work}/shards)
 set_tests_properties(precompute.shards_merge_to_one_build PROPERTIES LABELS cli TIMEOUT 300 COST 13)
+# --surface: a surface cache grown by --append and one merged from shards play
+# exactly like one build; what --surface refuses.
+add_test(NAME precompute.surface_grows_and_shards_like_one_build
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/surface_test.sh $<TARGET_FILE_DIR:relume-precompute>
+          ${RELUME_DEFAULT_SCENE} ${work}/surface)
+set_tests_properties(precompute.surface_grows_and_shards_like_one_build PROPERTIES LABELS cli TIMEOUT 300 COST 6)
 # relume's own kernels: a bake and a playback on the scalar paths (RELUME_SIMD=scalar)
 # are the same bytes and frames as on this CPU's best.
 add_test(NAME precompute.simd_paths_agree_bit_for_bit

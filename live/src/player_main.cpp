@@ -19,6 +19,7 @@
 #include "relume/player/playback.h"
 #include "relume/player/player.h"
 #include "relume/player/surface_frames.h"
+#include "relume/player/trajectory.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/scene_options.h"
 
@@ -187,6 +188,7 @@ int playerMain(int argc, const char* const* argv) {
         FrameRenderer render;
         std::unique_ptr<SurfaceFrames> surfaceFrames;
         SurfaceView view;
+        std::vector<std::optional<Camera>> frameCameras;
         if (player->reader().manifest().surface()) {
             for (const char* flag : {"--online", "--no-reuse", "--budget-ms", "--direct-spp"})
                 if (args.has(flag))
@@ -209,8 +211,14 @@ int playerMain(int argc, const char* const* argv) {
                 cacheDir, surfaceFrames->atlasWidth(), surfaceFrames->atlasHeight(),
                 view.camera.eyeWorld.x, view.camera.eyeWorld.y, view.camera.eyeWorld.z,
                 glm::degrees(view.camera.yfovRad), view.width, view.height, view.samplesPerPixel);
-            render = [&](size_t, const std::vector<PunctualLight>& lights) {
-                return surfaceFrames->render(lights, view);
+            // A JSON trajectory's frames may each carry a camera (a walk-through).
+            if (args.has("--trajectory"))
+                frameCameras = loadTrajectoryCameras(args.get("--trajectory"), frames.size());
+            render = [&](size_t f, const std::vector<PunctualLight>& lights) {
+                SurfaceView frameView = view;
+                if (f - 1 < frameCameras.size() && frameCameras[f - 1])
+                    frameView.camera = *frameCameras[f - 1];
+                return surfaceFrames->render(lights, frameView);
             };
         } else {
             for (const char* flag : {"--camera", "--resolution", "--spp"})
@@ -219,6 +227,17 @@ int playerMain(int argc, const char* const* argv) {
                                                " is a screen cache: it plays the camera and "
                                                "image it was built for (a cache for any camera "
                                                "is built with relume-precompute --surface)");
+            if (args.has("--trajectory")) {
+                const auto cameras = loadTrajectoryCameras(args.get("--trajectory"), frames.size());
+                for (size_t i = 0; i < cameras.size(); ++i)
+                    if (cameras[i])
+                        throw FileError(args.get("--trajectory"),
+                                        "frames[" + std::to_string(i) + "].camera",
+                                        cacheDir +
+                                            " is a screen cache: it plays the camera it was "
+                                            "built for (a cache for any camera is built with "
+                                            "relume-precompute --surface)");
+            }
         }
         if (onlinePlayback)
             render = [&](size_t f, const std::vector<PunctualLight>& lights) {

@@ -300,8 +300,14 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     const ViewSamples& v = *view_;
     f.weights = player_.weights(lights);
     f.timing.visibility = start.seconds();
-    const ImageRGB atlas = player_.combine(f.weights, &f.timing);
+    // The same weights (the lights stay while the camera moves): the same atlas.
+    if (!atlas_ || atlasWeights_ != f.weights) {
+        atlas_ = std::make_shared<const ImageRGB>(player_.combine(f.weights, &f.timing));
+        atlasWeights_ = f.weights;
+    }
+    const ImageRGB& atlas = *atlas_;
     const double afterCombine = start.seconds();
+    f.timing.combine = afterCombine - f.timing.visibility;
     f.direct = ImageRGB(view.width, view.height);
     f.indirect = ImageRGB(view.width, view.height);
     const RayTracer& tracer = player_.tracer();

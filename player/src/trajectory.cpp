@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include "relume/core/error.h"
 #include "relume/core/memory.h"
 #include "relume/core/parse.h"
+#include "relume/scene/camera.h"
 #include "relume/scene/light_json.h"
 #include "relume/scene/limits.h"
 #include "relume/scene/scene.h"
@@ -89,9 +91,12 @@ std::vector<std::vector<PunctualLight>> fromJson(const std::string& path) {
         const std::string element = "frames[" + std::to_string(i) + "]";
         const std::string name = "trajectory frame " + std::to_string(i + 1);
         std::vector<PunctualLight> lights;
-        if (list[i].is_object() && list[i].contains("lights")) {
-            requireKnownFields(list[i], {"lights"}, path, element);
-            const nlohmann::json& set = list[i]["lights"];
+        // A frame's camera (loadTrajectoryCameras) is not a light's field.
+        nlohmann::json frame = list[i];
+        if (frame.is_object()) frame.erase("camera");
+        if (frame.is_object() && frame.contains("lights")) {
+            requireKnownFields(frame, {"lights"}, path, element);
+            const nlohmann::json& set = frame["lights"];
             if (!set.is_array() || set.empty())
                 throw FileError(path, element + ".lights", "expected a non-empty array of lights");
             if (set.size() > kMaxLightsPerFrame)
@@ -104,12 +109,34 @@ std::vector<std::vector<PunctualLight>> fromJson(const std::string& path) {
                 lights.back().name = name + " light " + std::to_string(j + 1);
             }
         } else {
-            lights.push_back(lightFromJson(list[i], path, element));
+            lights.push_back(lightFromJson(frame, path, element));
             lights.back().name = name;
         }
         frames.push_back(std::move(lights));
     }
     return frames;
+}
+
+std::vector<std::optional<Camera>> camerasFromJson(const std::string& path) {
+    const nlohmann::json list = readJsonArray(path, "frames");
+    std::vector<std::optional<Camera>> cameras(list.size());
+    for (size_t i = 0; i < list.size(); ++i) {
+        if (!list[i].is_object() || !list[i].contains("camera")) continue;
+        const std::string element = "frames[" + std::to_string(i) + "].camera";
+        const nlohmann::json& spec = list[i]["camera"];
+        if (!spec.is_string())
+            throw FileError(path, element,
+                            "expected a camera spec string \"eye=x,y,z target=x,y,z [up=x,y,z] "
+                            "fov=DEG\"");
+        try {
+            cameras[i] = parseCameraSpec(spec.get<std::string>(), element);
+        } catch (const UsageError& e) {
+            const std::string what = e.what();
+            throw FileError(path, e.option(),
+                            what.substr(std::min(what.size(), e.option().size() + 2)));
+        }
+    }
+    return cameras;
 }
 
 std::vector<std::vector<PunctualLight>> singleLightFrames(std::vector<PunctualLight> path) {
@@ -120,6 +147,12 @@ std::vector<std::vector<PunctualLight>> singleLightFrames(std::vector<PunctualLi
 }
 
 }  // namespace
+
+std::vector<std::optional<Camera>> loadTrajectoryCameras(const std::string& path,
+                                                         size_t frameCount) {
+    if (endsWith(path, ".json")) return camerasFromJson(path);
+    return std::vector<std::optional<Camera>>(frameCount);
+}
 
 std::vector<std::vector<PunctualLight>> loadTrajectoryFrames(const std::string& path,
                                                              const std::string& lightName) {

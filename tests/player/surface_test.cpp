@@ -3,6 +3,7 @@
 // frame of the same trees up to the atlas' resolution, its lookups never mix
 // charts, and relume-player refuses what does not apply to each kind.
 #include <cmath>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
+#include "relume/core/image.h"
 #include "relume/live/player_main.h"
 #include "relume/player/player.h"
 #include "relume/player/surface_frames.h"
@@ -287,6 +289,25 @@ TEST(SurfaceFrames, ThePlayerTakesACameraForASurfaceCacheOnly) {
               2);
     std::string said = testing::internal::GetCapturedStderr();
     EXPECT_NE(said.find("--camera: " + c.screenDir + " is a screen cache"), std::string::npos)
+        << said;
+    // A walk-through: a trajectory whose frames carry cameras, the light still.
+    const std::string walk = c.dir.file("walk.json");
+    std::ofstream(walk) << R"({"frames": [
+        {"pos": [1, 1.5, 1], "camera": "eye=1,1,-2 target=1,1,1 fov=50"},
+        {"pos": [1, 1.5, 1], "camera": "eye=1.6,0.8,0.4 target=0.2,0.8,1.6 fov=70"}]})";
+    const std::string pattern = c.dir.file("w_%d.exr");
+    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", pattern, "--trajectory", walk, "--quiet",
+                         "--resolution", "40x30"}),
+              0);
+    const ImageRGB first = readExr(c.dir.file("w_1.exr")).at("");
+    const ImageRGB second = readExr(c.dir.file("w_2.exr")).at("");
+    ASSERT_EQ(first.width, 40);
+    EXPECT_GT(rmse(first, second), 0.1 * mean(first)) << "the camera did not move";
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(runPlayer({c.screenDir, "-o", pattern, "--trajectory", walk}), 1);
+    said = testing::internal::GetCapturedStderr();
+    EXPECT_NE(said.find("walk.json: frames[0].camera: " + c.screenDir + " is a screen cache"),
+              std::string::npos)
         << said;
     testing::internal::CaptureStderr();
     EXPECT_EQ(runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--no-reuse"}), 2);

@@ -100,4 +100,44 @@ TEST(Trajectory, NumbersAreStrictAndUnknownFieldsRefused) {
 }
 
 }  // namespace
+// A JSON frame may carry a camera beside its light or its lights (a surface
+// cache's walk-through); frames without one, and CSV trajectories, have none;
+// a bad camera is refused naming the file and the frame's camera.
+TEST(Trajectory, JsonFramesMayCarryACamera) {
+    test::TempDir dir;
+    const std::string path = dir.file("walk.json");
+    std::ofstream(path) << R"({"frames": [
+        {"pos": [1, 1.5, 1], "camera": "eye=1,1,-2 target=1,1,1 fov=50"},
+        {"lights": [{"pos": [1, 1.5, 1]}], "camera": "eye=0,1,-2 target=1,1,1 up=0,1,0 fov=40"},
+        {"pos": [1, 1.4, 1]}]})";
+    const auto frames = loadTrajectoryFrames(path);
+    ASSERT_EQ(frames.size(), 3u);
+    EXPECT_EQ(frames[1][0].positionWorld, glm::vec3(1.0f, 1.5f, 1.0f));
+    const auto cameras = loadTrajectoryCameras(path, frames.size());
+    ASSERT_EQ(cameras.size(), 3u);
+    ASSERT_TRUE(cameras[0] && cameras[1]);
+    EXPECT_FALSE(cameras[2]);
+    EXPECT_EQ(cameras[0]->eyeWorld, glm::vec3(1.0f, 1.0f, -2.0f));
+    EXPECT_NEAR(cameras[1]->yfovRad, 40.0 * 3.14159265358979 / 180.0, 1e-6);
+    // It looks along −Z of its axes: towards the target.
+    EXPECT_NEAR(cameras[0]->worldFromCamera[2].z, -1.0f, 1e-6f);
+    const std::string csv = dir.file("path.csv");
+    std::ofstream(csv) << "1,1.5,1\n1,1.4,1\n";
+    EXPECT_EQ(loadTrajectoryCameras(csv, 2).size(), 2u);
+    EXPECT_FALSE(loadTrajectoryCameras(csv, 2)[1]);
+    for (const char* bad :
+         {R"("camera": "eye=1,1 target=1,1,1 fov=50")", R"("camera": {"eye": [1, 1, -2]})"}) {
+        const std::string badPath = dir.file("bad.json");
+        std::ofstream(badPath) << R"({"frames": [{"pos": [1, 1.5, 1]}, {"pos": [1, 1.5, 1], )" +
+                                      std::string(bad) + "}]}";
+        try {
+            loadTrajectoryCameras(badPath, 2);
+            ADD_FAILURE() << "accepted " << bad;
+        } catch (const FileError& e) {
+            EXPECT_NE(std::string(e.what()).find("bad.json: frames[1].camera"), std::string::npos)
+                << e.what();
+        }
+    }
+}
+
 }  // namespace relume

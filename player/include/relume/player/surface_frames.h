@@ -49,7 +49,11 @@ class SurfaceFrames {
     // The frame of `lights` seen by `view`: Frame::direct and ::indirect at
     // the view's size, the timings, the weights. The view's camera samples
     // (one ray each, their texel taps) are kept for the next frame of the
-    // same view: a still camera traces only shadow rays. Errors as
+    // same view: a still camera traces only shadow rays. The combined atlas
+    // is kept for the next frame of the same weights: a camera moving under
+    // still lights combines nothing (FrameTiming::combine then ~0). Timings:
+    // visibility holds the weights and a new view's camera rays, direct the
+    // shadow rays and the lookups. Errors as
     // CachePlayer::render. Not thread-safe (one caller; it runs in the
     // player's pool).
     Frame render(const std::vector<PunctualLight>& lights, const SurfaceView& view);
@@ -94,6 +98,9 @@ class SurfaceFrames {
     std::vector<uint8_t> split_;         // per texel: geometry between it and a neighbour
     uint64_t splitTexels_ = 0;
     std::unique_ptr<ViewSamples> view_;
+    // The last frame's combined atlas and the weights it was combined with.
+    std::shared_ptr<const ImageRGB> atlas_;
+    std::vector<float> atlasWeights_;
 };
 
 }  // namespace relume

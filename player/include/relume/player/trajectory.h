@@ -2,11 +2,13 @@
 // light animation of a glTF file.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "relume/scene/camera.h"
 #include "relume/scene/light.h"
 
 namespace relume {
@@ -20,6 +22,14 @@ namespace relume {
 // at its keyframes. Throws FileError naming the file and the line or frame.
 std::vector<std::vector<PunctualLight>> loadTrajectoryFrames(const std::string& path,
                                                              const std::string& lightName = "");
+
+// The camera of each frame of a JSON trajectory, where the frame carries one:
+// "camera": "eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG" beside its light
+// fields or its "lights" (a surface cache plays it: relume-player). Frames
+// without one, and CSV and glTF trajectories (`frameCount` frames), give
+// nullopt. Throws FileError naming the file and "frames[i].camera".
+std::vector<std::optional<Camera>> loadTrajectoryCameras(const std::string& path,
+                                                         size_t frameCount);
 
 // The same for trajectories of one light per frame (FileError naming the
 // first frame with several).

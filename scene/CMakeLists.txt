@@ -15,6 +15,7 @@ add_library(relume_scene
   src/light.cpp
   src/light_json.cpp
   src/lightmap.cpp
+  src/lit_glb.cpp
   src/limits.cpp
   src/ray_tracer.cpp
   src/scene.cpp

@@ -8,6 +8,7 @@
 #include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
+#include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
 #include "relume/core/memory.h"
@@ -21,12 +22,47 @@
 #include "relume/player/surface_frames.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/camera.h"
+#include "relume/scene/lit_glb.h"
 #include "relume/scene/scene_options.h"
 
 #include <fmt/format.h>
 #include <glm/gtc/constants.hpp>
 
 namespace relume {
+
+namespace {
+
+// --lightmaps and --gltf for frame f (1-based) of a surface cache.
+void exportLitAtlas(SurfaceFrames& frames, const CachePlayer& player,
+                    const std::vector<PunctualLight>& lights, size_t f, const cli::Args& args,
+                    const PlaybackOptions& playback, const std::string& cacheDir) {
+    auto pathOf = [&](const char* flag) {
+        const std::string pattern = args.get(flag);
+        return hasFrameField(pattern) ? formatFramePath(pattern, static_cast<int>(f)) : pattern;
+    };
+    SurfaceFrames::LitAtlas atlas = frames.litAtlas(lights);
+    if (args.has("--lightmaps")) {
+        ImageRGB sum = atlas.direct;
+        for (size_t i = 0; i < sum.pixels.size(); ++i) sum.pixels[i] += atlas.indirect.pixels[i];
+        auto attributes = frameAttributes("relume-player --lightmaps", cacheDir, lights);
+        attributes["relume:quantity"] = "irradiance on the texels' front sides, W/m^2";
+        writeExr(pathOf("--lightmaps"),
+                 {ExrLayer{"", &sum}, ExrLayer{"direct", &atlas.direct},
+                  ExrLayer{"indirect", &atlas.indirect}},
+                 attributes, playback.exr);
+    }
+    if (args.has("--gltf")) {
+        const cache::ManifestView& m = player.reader().manifest();
+        std::vector<glm::vec2> uvs;
+        uvs.reserve(3 * m.atlasTriangles.size());
+        for (const cache::AtlasTriangleRecord& t : m.atlasTriangles)
+            for (int k = 0; k < 3; ++k) uvs.emplace_back(t.uv[k][0], t.uv[k][1]);
+        writeLitGlb(pathOf("--gltf"), player.scene(), uvs,
+                    encodePngPreview(atlas.radiance, playback.exposure, 6), "relume-player");
+    }
+}
+
+}  // namespace
 
 int playerMain(int argc, const char* const* argv) {
     // Frames are made and dropped every frame: keep their pages (memory.h).
@@ -100,6 +136,15 @@ int playerMain(int argc, const char* const* argv) {
         args.value("--spp", "N",
                    "a surface cache only: camera samples per pixel, stratified (antialiased "
                    "edges; default: the cache's recorded --direct-spp, else 1)");
+        args.value("--lightmaps", "OUT",
+                   "a surface cache only: also each frame's lit atlas, EXR (pattern such as "
+                   "lm_%04d.exr for several frames): the irradiance on the texels in W/m^2, "
+                   "layers direct and indirect, what an engine's lightmap holds");
+        args.value(
+            "--gltf", "OUT.glb",
+            "a surface cache only: also each frame's scene as a binary glTF lit by its "
+            "atlas (unlit material, the atlas' radiance as a TEXCOORD_1 texture, tone-mapped "
+            "with --exposure), for Blender, three.js or a game engine");
         args.flag("--quiet", "no per-frame lines or progress bar");
         if (!args.parse(argc, argv)) return 0;
         if (!args.has("-o")) throw UsageError("-o", "an output file or pattern is required");
@@ -214,11 +259,24 @@ int playerMain(int argc, const char* const* argv) {
             // A JSON trajectory's frames may each carry a camera (a walk-through).
             if (args.has("--trajectory"))
                 frameCameras = loadTrajectoryCameras(args.get("--trajectory"), frames.size());
+            const size_t playing = playback.last - playback.first + 1;
+            for (const char* flag : {"--lightmaps", "--gltf"})
+                if (args.has(flag) && playing > 1 && !hasFrameField(args.get(flag)))
+                    throw UsageError(flag, "several frames need a pattern such as out_%04d");
+            const std::string gltf = args.get("--gltf");
+            if (args.has("--gltf") &&
+                (gltf.size() < 4 || gltf.compare(gltf.size() - 4, 4, ".glb") != 0))
+                throw UsageError("--gltf", "writes binary glTF: the name ends in .glb");
+            if (args.has("--lightmaps")) createParentDirectory(args.get("--lightmaps"));
+            if (args.has("--gltf")) createParentDirectory(args.get("--gltf"));
             render = [&](size_t f, const std::vector<PunctualLight>& lights) {
                 SurfaceView frameView = view;
                 if (f - 1 < frameCameras.size() && frameCameras[f - 1])
                     frameView.camera = *frameCameras[f - 1];
-                return surfaceFrames->render(lights, frameView);
+                Frame frame = surfaceFrames->render(lights, frameView);
+                if (args.has("--lightmaps") || args.has("--gltf"))
+                    exportLitAtlas(*surfaceFrames, *player, lights, f, args, playback, cacheDir);
+                return frame;
             };
         } else {
             for (const char* flag : {"--camera", "--resolution", "--spp"})

@@ -293,6 +293,49 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
     view_ = std::move(v);
 }
 
+const ImageRGB& SurfaceFrames::combinedAtlas(const std::vector<float>& weights,
+                                             FrameTiming* timing) {
+    // The same weights (the lights stay while the camera moves): the same atlas.
+    if (!atlas_ || atlasWeights_ != weights) {
+        atlas_ = std::make_shared<const ImageRGB>(player_.combine(weights, timing));
+        atlasWeights_ = weights;
+    }
+    return *atlas_;
+}
+
+SurfaceFrames::LitAtlas SurfaceFrames::litAtlas(const std::vector<PunctualLight>& lights) {
+    LitAtlas out;
+    out.indirect = combinedAtlas(player_.weights(lights), nullptr);
+    out.direct = ImageRGB(atlasWidth_, atlasHeight_);
+    out.radiance = ImageRGB(atlasWidth_, atlasHeight_);
+    const auto gbuffer = player_.reader().gbuffer();
+    const RayTracer& tracer = player_.tracer();
+    player_.runInPool([&] {
+        tbb::parallel_for(0, atlasHeight_, [&](int y) {
+            playerdetail::ShadowPackets packets(tracer, out.direct);
+            for (int x = 0; x < atlasWidth_; ++x) {
+                const size_t i = static_cast<size_t>(y) * static_cast<size_t>(atlasWidth_) +
+                                 static_cast<size_t>(x);
+                const cache::GBufferSample& g = gbuffer[i];
+                if (!(g.flags & cache::kGBufferFlagHit)) continue;
+                const glm::vec3 p(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
+                const glm::vec3 n(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
+                for (const PunctualLight& light : lights) {
+                    const glm::vec3 e = light.irradianceAt(p, n);
+                    if (e.x > 0.0f || e.y > 0.0f || e.z > 0.0f)
+                        packets.add(tracer.shadowRay(p, n, light.positionWorld), i, e);
+                }
+            }
+        });
+    });
+    for (size_t i = 0; i < out.radiance.pixels.size(); ++i) {
+        const cache::GBufferSample& g = gbuffer[i];
+        const glm::vec3 albedo(g.albedo[0], g.albedo[1], g.albedo[2]);
+        out.radiance.pixels[i] = albedo * kInvPi * (out.direct.pixels[i] + out.indirect.pixels[i]);
+    }
+    return out;
+}
+
 Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const SurfaceView& view) {
     const Stopwatch start;
     Frame f;
@@ -300,12 +343,7 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     const ViewSamples& v = *view_;
     f.weights = player_.weights(lights);
     f.timing.visibility = start.seconds();
-    // The same weights (the lights stay while the camera moves): the same atlas.
-    if (!atlas_ || atlasWeights_ != f.weights) {
-        atlas_ = std::make_shared<const ImageRGB>(player_.combine(f.weights, &f.timing));
-        atlasWeights_ = f.weights;
-    }
-    const ImageRGB& atlas = *atlas_;
+    const ImageRGB& atlas = combinedAtlas(f.weights, &f.timing);
     const double afterCombine = start.seconds();
     f.timing.combine = afterCombine - f.timing.visibility;
     f.direct = ImageRGB(view.width, view.height);

@@ -3,11 +3,14 @@
 // frame of the same trees up to the atlas' resolution, its lookups never mix
 // charts, and relume-player refuses what does not apply to each kind.
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
@@ -17,6 +20,7 @@
 #include "relume/player/surface_frames.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/gltf_writer.h"
+#include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/transport/keys.h"
 #include "relume/transport/surface.h"
@@ -314,6 +318,104 @@ TEST(SurfaceFrames, ThePlayerTakesACameraForASurfaceCacheOnly) {
     said = testing::internal::GetCapturedStderr();
     EXPECT_NE(said.find("--no-reuse: does not apply to a surface cache"), std::string::npos)
         << said;
+}
+
+// --lightmaps and --gltf: the lit atlas as an EXR of irradiance (the sum of
+// its direct and indirect layers; the indirect the combine of the frame's
+// weights, the direct the lights' E·V at the texels), and the scene as a
+// binary glTF whose TEXCOORD_1 is the cache's atlas and whose texture is a PNG.
+TEST(SurfaceFrames, TheLitAtlasExportsAsAnExrAndAGlb) {
+    TwoCaches c;
+    bakeBoth(c, 32, 32, 0.05);
+    const std::string exr = c.dir.file("lm.exr"), glb = c.dir.file("lit.glb");
+    ASSERT_EQ(runPlayer({c.surfaceDir, "-o", c.dir.file("f.exr"), "--frames", "2:2", "--quiet",
+                         "--lightmaps", exr, "--gltf", glb}),
+              0);
+    CachePlayer surface(c.surfaceDir, {});
+    SurfaceFrames frames(surface);
+    const std::vector<PunctualLight> lights = {surface.keyLights()[1]};
+    const auto layers = readExr(exr);
+    ASSERT_EQ(layers.count("direct") + layers.count("indirect") + layers.count(""), 3u);
+    const ImageRGB& sum = layers.at("");
+    const ImageRGB& direct = layers.at("direct");
+    const ImageRGB& indirect = layers.at("indirect");
+    ASSERT_EQ(sum.width, frames.atlasWidth());
+    ASSERT_EQ(sum.height, frames.atlasHeight());
+    const ImageRGB combined = surface.combine(surface.weights(lights));
+    const auto gbuffer = surface.reader().gbuffer();
+    size_t lit = 0;
+    for (size_t i = 0; i < sum.pixels.size(); ++i) {
+        EXPECT_EQ(indirect.pixels[i], combined.pixels[i]) << "texel " << i;
+        EXPECT_EQ(sum.pixels[i], direct.pixels[i] + indirect.pixels[i]) << "texel " << i;
+        const cache::GBufferSample& g = gbuffer[i];
+        if (!(g.flags & cache::kGBufferFlagHit)) {
+            EXPECT_EQ(direct.pixels[i], glm::vec3(0.0f));
+            continue;
+        }
+        // The point light's E = I cosθ / d² where the texel sees it, else 0.
+        const glm::vec3 p(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
+        const glm::vec3 n(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
+        const glm::vec3 d = lights[0].positionWorld - p;
+        const float cosine = glm::dot(n, glm::normalize(d));
+        const glm::vec3 expected =
+            cosine > 0.0f && surface.tracer().visible(p, n, lights[0].positionWorld)
+                ? lights[0].intensityWattsPerSr * cosine / glm::dot(d, d)
+                : glm::vec3(0.0f);
+        EXPECT_NEAR(direct.pixels[i].x, expected.x, 1e-4f * (expected.x + 1e-3f)) << "texel " << i;
+        lit += expected.x > 0.0f ? 1 : 0;
+    }
+    EXPECT_GT(lit, sum.pixels.size() / 4);
+    // The glb: header, chunks, the atlas' UVs as TEXCOORD_1, a PNG image.
+    std::ifstream file(glb, std::ios::binary);
+    const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(file)),
+                                     std::istreambuf_iterator<char>());
+    ASSERT_GE(bytes.size(), 28u);
+    auto u32 = [&](size_t at) {
+        uint32_t v;
+        std::memcpy(&v, bytes.data() + at, 4);
+        return v;
+    };
+    EXPECT_EQ(u32(0), 0x46546C67u);
+    EXPECT_EQ(u32(4), 2u);
+    EXPECT_EQ(u32(8), bytes.size());
+    const uint32_t jsonLength = u32(12);
+    EXPECT_EQ(u32(16), 0x4E4F534Au);
+    const auto doc = nlohmann::json::parse(bytes.begin() + 20, bytes.begin() + 20 + jsonLength);
+    const size_t binAt = 20 + jsonLength + 8;
+    EXPECT_EQ(u32(binAt - 4), 0x004E4942u);
+    const auto& attributes = doc["meshes"][0]["primitives"][0]["attributes"];
+    const auto& uvAccessor = doc["accessors"][attributes["TEXCOORD_1"].get<int>()];
+    const auto& uvView = doc["bufferViews"][uvAccessor["bufferView"].get<int>()];
+    const cache::ManifestView& m = surface.reader().manifest();
+    ASSERT_EQ(uvAccessor["count"].get<size_t>(), 3 * m.atlasTriangles.size());
+    for (size_t t = 0; t < m.atlasTriangles.size(); ++t)
+        for (size_t k = 0; k < 3; ++k) {
+            float uv[2];
+            std::memcpy(
+                uv, bytes.data() + binAt + uvView["byteOffset"].get<size_t>() + 8 * (3 * t + k), 8);
+            ASSERT_EQ(uv[0], m.atlasTriangles[t].uv[k][0]) << "triangle " << t;
+            ASSERT_EQ(uv[1], m.atlasTriangles[t].uv[k][1]) << "triangle " << t;
+        }
+    const auto& material = doc["materials"][0];
+    EXPECT_TRUE(material["extensions"].contains("KHR_materials_unlit"));
+    EXPECT_EQ(material["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"], 1);
+    const auto& imageView = doc["bufferViews"][doc["images"][0]["bufferView"].get<int>()];
+    const size_t pngAt = binAt + imageView["byteOffset"].get<size_t>();
+    EXPECT_EQ(std::memcmp(bytes.data() + pngAt, "\x89PNG\r\n\x1a\n", 8), 0);
+    // A pattern is needed for several frames; a glb name ends in .glb.
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", c.dir.file("f_%d.exr"), "--frames", "1:2",
+                         "--lightmaps", exr}),
+              2);
+    EXPECT_NE(
+        testing::internal::GetCapturedStderr().find("--lightmaps: several frames need a pattern"),
+        std::string::npos);
+    testing::internal::CaptureStderr();
+    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", c.dir.file("f.exr"), "--frames", "1:1", "--gltf",
+                         c.dir.file("lit.gltf")}),
+              2);
+    EXPECT_NE(testing::internal::GetCapturedStderr().find("--gltf: writes binary glTF"),
+              std::string::npos);
 }
 
 }  // namespace

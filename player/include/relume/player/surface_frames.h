@@ -64,6 +64,18 @@ class SurfaceFrames {
     // Zero where no texel within two of the point is of its chart.
     glm::vec3 lookup(const ImageRGB& atlas, uint32_t triangle, float b1, float b2) const;
 
+    // The atlas lit by `lights`, per texel of a surface (others 0): the
+    // irradiance on the texel's front side in W/m², direct (Σ_l E_l V_l, one
+    // shadow ray per texel and light) and indirect (the combine of the
+    // lights' weights, kept as render() keeps it), what a game engine's
+    // lightmap holds; and the radiance leaving the texel, (ρ/π)(direct +
+    // indirect), what a viewer without lighting shows (W/(sr·m²)). Thread-
+    // safety as render().
+    struct LitAtlas {
+        ImageRGB direct, indirect, radiance;
+    };
+    LitAtlas litAtlas(const std::vector<PunctualLight>& lights);
+
     int atlasWidth() const { return atlasWidth_; }
     int atlasHeight() const { return atlasHeight_; }
     static constexpr uint32_t kNoChart = 0xFFFFFFFFu;
@@ -89,6 +101,8 @@ class SurfaceFrames {
     void findSplitTexels(const std::vector<uint8_t>& interior);
     struct ViewSamples;
     void prepareView(const SurfaceView& view);
+    // The combined atlas for these weights (kept while they stay).
+    const ImageRGB& combinedAtlas(const std::vector<float>& weights, FrameTiming* timing);
 
     const CachePlayer& player_;
     int atlasWidth_ = 0, atlasHeight_ = 0;

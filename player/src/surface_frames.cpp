@@ -254,6 +254,36 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
     player_.runInPool([&] {
         tbb::parallel_for(0, view.height, [&](int y) {
             std::vector<uint32_t> permutation(spp);
+            // The row's camera rays in packets of 16 (coherent: one origin),
+            // their hits taken in the order the rays were made.
+            HitPacket16 packet;
+            packet.ray.reset();
+            int lanes = 0;
+            uint32_t lanePixel[16];
+            glm::vec3 laneDir[16];
+            auto flush = [&] {
+                alignas(64) int valid[16];
+                for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
+                tracer.intersect16(valid, packet, true);
+                for (int l = 0; l < lanes; ++l) {
+                    if (packet.geomID[l] == HitPacket16::kNoHit16) continue;
+                    const glm::vec3& dir = laneDir[l];
+                    const uint32_t triangle = packet.primID[l];
+                    const float b1 = packet.u[l], b2 = packet.v[l];
+                    const glm::vec3 geometricNormal =
+                        glm::normalize(glm::vec3(packet.ngX[l], packet.ngY[l], packet.ngZ[l]));
+                    SurfaceSample s;
+                    s.position = view.camera.eyeWorld + packet.ray.tfar[l] * dir;
+                    s.front = glm::dot(geometricNormal, dir) < 0.0f;
+                    s.normal = s.front ? geometricNormal : -geometricNormal;
+                    s.albedoOverPi = scene.albedo(triangle, b1, b2) * (kInvPi * invSpp);
+                    s.pixel = lanePixel[l];
+                    rows[static_cast<size_t>(y)].push_back(s);
+                    rowTaps[static_cast<size_t>(y)].push_back(
+                        s.front ? visibleTapsAt(triangle, b1, b2, s.position, s.normal) : Taps{});
+                }
+                lanes = 0;
+            };
             for (int x = 0; x < view.width; ++x) {
                 const uint64_t pixel =
                     static_cast<uint64_t>(y) * static_cast<uint64_t>(view.width) +
@@ -270,20 +300,15 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
                     const glm::vec3 dir = view.camera.rayDirection(static_cast<float>(x) + o.x,
                                                                    static_cast<float>(y) + o.y,
                                                                    view.width, view.height);
-                    const Hit h = tracer.intersect(view.camera.eyeWorld, dir);
-                    if (!h.found) continue;
-                    SurfaceSample s;
-                    s.position = view.camera.eyeWorld + h.t * dir;
-                    s.front = glm::dot(h.geometricNormal, dir) < 0.0f;
-                    s.normal = s.front ? h.geometricNormal : -h.geometricNormal;
-                    s.albedoOverPi = scene.albedo(h.triangle, h.b1, h.b2) * (kInvPi * invSpp);
-                    s.pixel = static_cast<uint32_t>(pixel);
-                    rows[static_cast<size_t>(y)].push_back(s);
-                    rowTaps[static_cast<size_t>(y)].push_back(
-                        s.front ? visibleTapsAt(h.triangle, h.b1, h.b2, s.position, s.normal)
-                                : Taps{});
+                    const glm::vec3& eye = view.camera.eyeWorld;
+                    packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
+                                              kInfinity, ~0u, 0u, 0u});
+                    lanePixel[lanes] = static_cast<uint32_t>(pixel);
+                    laneDir[lanes] = dir;
+                    if (++lanes == 16) flush();
                 }
             }
+            if (lanes > 0) flush();
         });
     });
     for (size_t y = 0; y < rows.size(); ++y) {

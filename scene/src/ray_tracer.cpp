@@ -1,6 +1,7 @@
 #include "relume/scene/ray_tracer.h"
 
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,6 +22,10 @@ namespace relume {
 
 static_assert(sizeof(Ray) == sizeof(RTCRay), "Ray must mirror RTCRay");
 static_assert(sizeof(RayPacket16) == sizeof(RTCRay16), "RayPacket16 must mirror RTCRay16");
+static_assert(sizeof(HitPacket16) == sizeof(RTCRayHit16), "HitPacket16 must mirror RTCRayHit16");
+static_assert(offsetof(HitPacket16, ngX) == offsetof(RTCRayHit16, hit.Ng_x));
+static_assert(offsetof(HitPacket16, primID) == offsetof(RTCRayHit16, hit.primID));
+static_assert(offsetof(HitPacket16, geomID) == offsetof(RTCRayHit16, hit.geomID));
 
 namespace {
 
@@ -270,6 +275,41 @@ void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent,
         const bool inactive = mask[l] != -1;
         rays.tnear[l] = inactive ? savedTnear[l] : rays.tnear[l];
         rays.tfar[l] = inactive ? savedTfar[l] : rays.tfar[l];
+    }
+}
+
+void RayTracer::intersect16(const int* valid, HitPacket16& packet, bool coherent,
+                            RayCallSite caller) const {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) int mask[16];
+    std::memcpy(mask, valid, sizeof mask);
+    RayPacket16& rays = packet.ray;
+    if (kCheckRays) {
+        if (const unsigned bad = untraceableActiveLanes(mask, rays)) {
+            const int l = __builtin_ctz(bad);
+            untraceable(caller, "intersect16", l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
+                        rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
+        }
+    }
+    // As occluded16: inactive lanes empty for the call (a stream filter
+    // ignores the mask), their interval put back after it.
+    alignas(64) float savedTnear[16], savedTfar[16];
+    for (int l = 0; l < 16; ++l) {
+        const bool inactive = mask[l] != -1;
+        savedTnear[l] = rays.tnear[l], savedTfar[l] = rays.tfar[l];
+        rays.tnear[l] = inactive ? kEmptyRayTnear : rays.tnear[l];
+        rays.tfar[l] = inactive ? kEmptyRayTfar : rays.tfar[l];
+        packet.geomID[l] = HitPacket16::kNoHit16;
+        packet.instID[l] = HitPacket16::kNoHit16;
+    }
+    rtcIntersect16(mask, impl_->scene, &context, reinterpret_cast<RTCRayHit16*>(&packet));
+    for (int l = 0; l < 16; ++l) {
+        if (mask[l] == -1) continue;
+        rays.tnear[l] = savedTnear[l];
+        rays.tfar[l] = savedTfar[l];
+        packet.geomID[l] = HitPacket16::kNoHit16;
     }
 }
 

@@ -101,6 +101,57 @@ TEST_F(CornellTracer, PacketsAndStreamsAgreeWithSingleRaysOnEveryIsa) {
     }
 }
 
+// intersect16 finds every active lane's closest hit as intersect() does (the
+// same triangle, t and barycentrics to float rounding: Embree's packet and
+// single-ray kernels), reports no hit on an inactive lane, and gives an
+// inactive lane's ray back as given, on every ISA this CPU runs.
+TEST_F(CornellTracer, HitPacketsAgreeWithSingleRaysOnEveryIsa) {
+    for (const std::string& isa : isasOfThisCpu()) {
+        SCOPED_TRACE("RELUME_EMBREE_ISA=" + isa);
+        const RayTracer tracer(scene_, isa);
+        Rng rng(11, 0);
+        HitPacket16 packet;
+        packet.ray.reset();
+        alignas(64) int valid[16];
+        int hits = 0, misses = 0;
+        for (int round = 0; round < 64; ++round) {
+            Hit expected[16];
+            for (int l = 0; l < 16; ++l) {
+                const glm::vec3 o(0.1f + 1.8f * rng.uniform(), 0.1f + 1.8f * rng.uniform(),
+                                  -0.5f + 2.4f * rng.uniform());
+                const glm::vec3 d = sampleUniformSphere(rng.uniform(), rng.uniform());
+                packet.ray.set(l,
+                               Ray{o.x, o.y, o.z, 0.0f, d.x, d.y, d.z, 0.0f, kInfinity, ~0u, 0, 0});
+                valid[l] = (round + l) % 5 == 0 ? 0 : -1;  // some lanes inactive
+                expected[l] = tracer.intersect(o, d);
+            }
+            const RayPacket16 given = packet.ray;
+            tracer.intersect16(valid, packet, round % 2 == 0);
+            for (int l = 0; l < 16; ++l) {
+                if (valid[l] != -1) {
+                    EXPECT_EQ(packet.geomID[l], HitPacket16::kNoHit16);
+                    EXPECT_EQ(packet.ray.tfar[l], given.tfar[l]);
+                    EXPECT_EQ(packet.ray.tnear[l], given.tnear[l]);
+                    continue;
+                }
+                const bool found = packet.geomID[l] != HitPacket16::kNoHit16;
+                ASSERT_EQ(found, expected[l].found) << "round " << round << " lane " << l;
+                if (!found) {
+                    ++misses;
+                    continue;
+                }
+                ++hits;
+                EXPECT_EQ(packet.primID[l], expected[l].triangle);
+                EXPECT_NEAR(packet.ray.tfar[l], expected[l].t, 1e-5f * (1.0f + expected[l].t));
+                EXPECT_NEAR(packet.u[l], expected[l].b1, 1e-4f);
+                EXPECT_NEAR(packet.v[l], expected[l].b2, 1e-4f);
+            }
+        }
+        EXPECT_GT(hits, 100);  // both outcomes exercised (the box is open at z = 0)
+        EXPECT_GT(misses, 10);
+    }
+}
+
 // The wrapper's guarantee (ray_tracer.h): inactive lanes come back bit for bit
 // as given, whatever they hold: rays that would be blocked, NaN, values
 // Embree's check refuses, never-written garbage. Embree 3.13 itself writes

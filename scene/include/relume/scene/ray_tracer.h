@@ -127,6 +127,17 @@ struct alignas(64) RayPacket16 {
     void set(int lane, const Ray& r);
 };
 
+// 16 rays and their hits, laid out exactly like Embree's RTCRayHit16.
+// After RayTracer::intersect16, an active lane hit when geomID[l] is not
+// kNoHit16: tfar its distance, primID its triangle, (u, v) barycentrics of
+// vertices 1 and 2, Ng its geometric normal as wound (not normalised).
+struct alignas(64) HitPacket16 {
+    static constexpr unsigned kNoHit16 = 0xFFFFFFFFu;
+    RayPacket16 ray;
+    float ngX[16], ngY[16], ngZ[16], u[16], v[16];
+    unsigned primID[16], geomID[16], instID[16];
+};
+
 class RayTracer {
   public:
     // Builds the BVH over scene.positionsWorld. The scene must outlive the
@@ -153,6 +164,12 @@ class RayTracer {
     // the rays are coherent (same origin region, similar directions).
     void occluded16(const int* valid, RayPacket16& rays, bool coherent,
                     RayCallSite caller = RayCallSite::here()) const;
+    // Packet of 16 closest-hit rays (valid as for occluded16): the hits of
+    // the active lanes (HitPacket16); inactive lanes come back as given with
+    // no hit. The same hits as intersect() one ray at a time (Embree's
+    // packet and single-ray kernels agree).
+    void intersect16(const int* valid, HitPacket16& packet, bool coherent,
+                     RayCallSite caller = RayCallSite::here()) const;
     // Stream of n occlusion rays (Embree's rtcOccluded1M); every ray is
     // active (an empty ray is skipped).
     void occludedStream(Ray* rays, size_t n, bool coherent,

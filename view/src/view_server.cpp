@@ -265,6 +265,11 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
             throw FileError(options_.exportDir, "--export-dir", "is not a directory");
     }
     player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
+    // A surface cache's frames come from a camera the viewer does not move yet.
+    if (player_->reader().manifest().surface())
+        throw FileError(cacheDir, "cache",
+                        "is a surface cache (relume-precompute --surface): relume-view plays "
+                        "screen caches only so far; play it with relume-player --camera");
     // What the reduced moving frames keep, made before the first drag needs it.
     if (options_.movingBudgetMs > 0)
         for (const int factor : {2, 4}) player_->prepareReducedPreview(factor);

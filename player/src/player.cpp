@@ -238,12 +238,16 @@ CachePlayer::CachePlayer(const std::string& cacheDir, const PlayerOptions& optio
     }
     if (settings.compensationRays > 0 && settings.clampDistance > 0) {
         auto gbuffer = reader_->gbuffer();
+        // A surface cache's texels hold irradiance: the bake's chains start
+        // with ρ_x = π (transport.h), and so do these.
+        const bool irradiance = reader_->manifest().surface();
         pool_->arena.execute([&] {
             compensation_ = std::make_unique<Compensation>(buildCompensation(
                 *scene_, *tracer_, gbuffer.size(),
                 [&](size_t i, glm::vec3& p, glm::vec3& n, glm::vec3& a) {
                     const cache::GBufferSample& gs = gbuffer[i];
-                    p = load3(gs.positionWorld), n = load3(gs.normalWorld), a = load3(gs.albedo);
+                    p = load3(gs.positionWorld), n = load3(gs.normalWorld);
+                    a = irradiance ? glm::vec3(kPi) : load3(gs.albedo);
                     return (gs.flags & cache::kGBufferFlagHit) != 0;
                 },
                 static_cast<float>(settings.clampDistance), settings.compensationRays,

@@ -318,11 +318,21 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
     view_ = std::move(v);
 }
 
-const ImageRGB& SurfaceFrames::combinedAtlas(const std::vector<float>& weights,
+const ImageRGB& SurfaceFrames::combinedAtlas(const std::vector<PunctualLight>& lights,
+                                             const std::vector<float>& weights,
                                              FrameTiming* timing) {
-    // The same weights (the lights stay while the camera moves): the same atlas.
+    // The same weights (the lights stay while the camera moves): the same
+    // atlas. Weights equal for every tree come from the same lights (up to
+    // their names), so they key the lights' compensation part too.
     if (!atlas_ || atlasWeights_ != weights) {
-        atlas_ = std::make_shared<const ImageRGB>(player_.combine(weights, timing));
+        ImageRGB atlas = player_.combine(weights, timing);
+        if (player_.compensates()) {
+            // The compensation's near field, per texel (irradiance: the
+            // chains start with ρ_x = π).
+            const ImageRGB near = player_.compensation(lights);
+            for (size_t i = 0; i < atlas.pixels.size(); ++i) atlas.pixels[i] += near.pixels[i];
+        }
+        atlas_ = std::make_shared<const ImageRGB>(std::move(atlas));
         atlasWeights_ = weights;
     }
     return *atlas_;
@@ -330,7 +340,7 @@ const ImageRGB& SurfaceFrames::combinedAtlas(const std::vector<float>& weights,
 
 SurfaceFrames::LitAtlas SurfaceFrames::litAtlas(const std::vector<PunctualLight>& lights) {
     LitAtlas out;
-    out.indirect = combinedAtlas(player_.weights(lights), nullptr);
+    out.indirect = combinedAtlas(lights, player_.weights(lights), nullptr);
     out.direct = ImageRGB(atlasWidth_, atlasHeight_);
     out.radiance = ImageRGB(atlasWidth_, atlasHeight_);
     const auto gbuffer = player_.reader().gbuffer();
@@ -368,7 +378,7 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     const ViewSamples& v = *view_;
     f.weights = player_.weights(lights);
     f.timing.visibility = start.seconds();
-    const ImageRGB& atlas = combinedAtlas(f.weights, &f.timing);
+    const ImageRGB& atlas = combinedAtlas(lights, f.weights, &f.timing);
     const double afterCombine = start.seconds();
     f.timing.combine = afterCombine - f.timing.visibility;
     f.direct = ImageRGB(view.width, view.height);

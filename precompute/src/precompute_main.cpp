@@ -66,14 +66,10 @@ void chooseSurfaceAtlas(const cli::Args& args, const Scene& scene, const Quality
     if (!s.surface) {
         if (args.has("--spp") && s.samplesPerPixel != 1)
             throw UsageError("--spp", "a surface cache gathers one sample per texel");
-        if (args.has("--compensation") && s.compensationRays > 0)
-            throw UsageError("--compensation",
-                             "not with --surface: the compensation's chains start at camera "
-                             "samples");
-        if (s.compensationRays > 0)
+        if (s.samplesPerPixel > 1)
             log::info("--surface: the " + std::string(preset.name) +
-                      " preset's compensation is off (a surface cache takes none)");
-        s.compensationRays = 0;
+                      " preset's G-buffer samples do not apply (a surface cache gathers one "
+                      "sample per texel)");
         s.surface = true;
         if (args.has("--texel-size")) {
             s.texelSize = args.number("--texel-size", 0.0);

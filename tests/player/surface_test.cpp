@@ -142,6 +142,63 @@ TEST(SurfaceFrames, TheBakesOwnCameraPlaysTheScreenCachesFrameOfTheSameTrees) {
     EXPECT_LE(fineError, 0.15 * indirectMean);
 }
 
+// With bias compensation (a clamp of 5 % of the diagonal, 8 chains per
+// sample) the surface cache restores what the clamp removes as the screen
+// cache does: from the bake's own camera the indirect means agree to 3 % at
+// every key, the RMSE stays the atlas' resolution error (within 15 % of the
+// mean at 2 cm texels; measured 9.1 %), and the compensation adds light (at
+// least 1 % of the mean over the keys; measured 1.86 %), in both caches
+// alike (their gains within 0.5 % of the mean of each other; measured 1.86 %
+// and 1.78 %).
+TEST(SurfaceFrames, WithCompensationTheSurfaceCacheRestoresWhatTheClampRemovesAsTheScreenDoes) {
+    test::TempDir dir;
+    const std::string scenePath = dir.file("box.gltf");
+    defaultCornellScene(6).write(scenePath);
+    const Scene scene = loadGltf(scenePath);
+    const std::vector<Key> keys =
+        keysFromAnimation(scene.light(), scene.light().frameTimes(), kTreesPerKey);
+    PrecomputeSettings s = boxSettings(scene, 64, 64);
+    s.clampDistance = 0.05 * static_cast<double>(scene.bounds.diagonal());
+    PrecomputeSettings compensated = s;
+    compensated.compensationRays = 8;
+    auto bake = [&](const PrecomputeSettings& settings, bool surface, const std::string& name) {
+        const std::string path = dir.file(name);
+        if (surface)
+            bakeSurface(scene, keys, settings, 0.02, scenePath, path);
+        else
+            runPrecompute(scene, scene.camera(), keys, settings, path,
+                          recordedSettings(settings, keys, scenePath), false);
+        return path;
+    };
+    CachePlayer screen(bake(compensated, false, "screen"), {});
+    CachePlayer screenClamped(bake(s, false, "screen-clamped"), {});
+    CachePlayer surface(bake(compensated, true, "surface"), {});
+    CachePlayer surfaceClamped(bake(s, true, "surface-clamped"), {});
+    ASSERT_TRUE(surface.compensates());
+    SurfaceFrames frames(surface), clampedFrames(surfaceClamped);
+    SurfaceView view;
+    view.camera = surface.camera();
+    view.width = 64, view.height = 64, view.seed = 5;
+    double error = 0.0, total = 0.0, screenGain = 0.0, surfaceGain = 0.0;
+    for (size_t key = 0; key < screen.keys().size(); ++key) {
+        const std::vector<PunctualLight> lights = {screen.keyLights()[key]};
+        const double m = mean(screen.render(lights).indirect);
+        const Frame b = frames.render(lights, view);
+        EXPECT_NEAR(mean(b.indirect) / m, 1.0, 0.03) << "key " << key;
+        error += rmse(screen.render(lights).indirect, b.indirect);
+        total += m;
+        screenGain += m - mean(screenClamped.render(lights).indirect);
+        surfaceGain += mean(b.indirect) - mean(clampedFrames.render(lights, view).indirect);
+    }
+    std::printf(
+        "compensated: RMSE %.2f %% of the mean; the compensation adds %.2f %% (screen) and "
+        "%.2f %% (surface)\n",
+        100.0 * error / total, 100.0 * screenGain / total, 100.0 * surfaceGain / total);
+    EXPECT_LE(error, 0.15 * total);
+    EXPECT_GE(screenGain, 0.01 * total);
+    EXPECT_NEAR(surfaceGain / total, screenGain / total, 0.005);
+}
+
 // Two quads, a floor and a ceiling lit by a point light between them, whose
 // lightmap UVs (TEXCOORD_1) lie side by side with no gap: the floor's chart
 // in u ∈ [0, ½], the ceiling's in [½, 1] (tight packing, as a file may do).

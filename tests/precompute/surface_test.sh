@@ -1,19 +1,19 @@
 #!/usr/bin/env bash
 # surface_test.sh BIN_DIR SCENE WORKDIR: surface caches (relume-precompute
-# --surface) grow and shard like screen caches.
+# --surface, with bias compensation) grow and shard like screen caches.
 # 1. A surface cache of keys K1 grown by --append with keys K2 plays every
 #    frame (the keys' own and two other lights, from the cache's camera) exactly
 #    like one build of K1 + K2: maximum error 0 in every layer.
 # 2. Two shards (--shard I/2) merged by relume-merge play exactly like it too,
 #    and the merged cache verifies and says it is a surface cache.
 # 3. What --surface refuses, each in one line: --texel-size without --surface,
-#    --compensation, --spp above 1, a texel size of 0, an append with another
+#    --spp above 1, a texel size of 0, an append with another
 #    texel size or to a screen cache; relume-player --camera on a screen cache.
 set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAIL: $*"; exit 1; }
-common=(--surface --texel-size 0.05 --trees-per-key 6 --no-sync --quiet --segment-mb 1)
+common=(--surface --texel-size 0.05 --trees-per-key 6 --compensation 4 --no-sync --quiet --segment-mb 1)
 cat > "$work/k1.json" <<'JSON'
 {"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]}]}
 JSON
@@ -62,8 +62,6 @@ refused() {
 }
 refused "--texel-size: only applies with --surface" \
   "$pre" "$scene" -o "$work/x" --texel-size 0.05 --quiet
-refused "--compensation: not with --surface" \
-  "$pre" "$scene" -o "$work/x" --surface --compensation 4 --quiet
 refused "--spp: a surface cache gathers one sample per texel" \
   "$pre" "$scene" -o "$work/x" --surface --spp 4 --quiet
 refused "--texel-size: must be above 0" "$pre" "$scene" -o "$work/x" --surface --texel-size 0 --quiet

@@ -8,6 +8,7 @@
 
 #include "relume/cache_format/format.h"
 #include "relume/core/stopwatch.h"
+#include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
 
 namespace relume {
@@ -51,9 +52,6 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
     phases.denominators = t.lap();
 
     if (p.surface) {
-        if (p.compensationRays > 0)
-            throw std::invalid_argument(
-                "a surface build takes no bias compensation (its chains start at camera samples)");
         auto surface =
             std::make_shared<SurfaceTexels>(makeSurfaceTexels(scene, p.texelSize, p.texelBudget));
         if (surface->atlas.width != static_cast<uint32_t>(p.width) ||
@@ -87,7 +85,9 @@ GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::
                 scene, *in.tracer, g.samples.size(),
                 [&](size_t i, glm::vec3& x, glm::vec3& n, glm::vec3& a) {
                     const GBufferSample& gs = g.samples[i];
-                    x = gs.position, n = gs.normal, a = gs.albedo;
+                    // A texel's irradiance: ρ_x = π stands for its ρ_x/π left
+                    // out (the chains' T_j carry ρ_x as their first factor).
+                    x = gs.position, n = gs.normal, a = p.surface ? glm::vec3(kPi) : gs.albedo;
                     return gs.valid();
                 },
                 clampDistance, p.compensationRays, p.seed));

@@ -101,8 +101,11 @@ class SurfaceFrames {
     void findSplitTexels(const std::vector<uint8_t>& interior);
     struct ViewSamples;
     void prepareView(const SurfaceView& view);
-    // The combined atlas for these weights (kept while they stay).
-    const ImageRGB& combinedAtlas(const std::vector<float>& weights, FrameTiming* timing);
+    // The combined atlas for these lights and their weights, with the
+    // compensation's near field where the cache holds one (kept while the
+    // weights stay).
+    const ImageRGB& combinedAtlas(const std::vector<PunctualLight>& lights,
+                                  const std::vector<float>& weights, FrameTiming* timing);
 
     const CachePlayer& player_;
     int atlasWidth_ = 0, atlasHeight_ = 0;

@@ -70,9 +70,9 @@ bool prepareTiles(GatherInputs& in, int width, int height, int threads, size_t m
 // chains) on `threads` threads (0: all cores); their times and ray counts go
 // to `phases`. A surface build (parameters.surface) makes its atlas
 // (makeSurfaceTexels), whose size must be parameters' width × height, and
-// gathers irradiance at its texels; it takes no compensation
-// (std::invalid_argument). Shoots the trees of keys[firstKey..] only (an appended layer),
-// their D over every key.
+// gathers irradiance at its texels (its compensation chains start at the
+// texels, with ρ_x = π: the irradiance's share). Shoots the trees of keys[firstKey..] only (an
+// appended layer), their D over every key.
 GatherInputs prepareGather(const Scene& scene, const Camera& camera, const std::vector<Key>& keys,
                            const BuildParameters& parameters, int threads, PreparePhases& phases,
                            uint32_t firstKey = 0);

@@ -265,6 +265,99 @@ TEST(SurfaceFrames, ALookupNeverMixesTwoCharts) {
                 << "triangle " << t << " at (" << b.x << ", " << b.y << ")";
 }
 
+// A floor of two quads, x ∈ [0, 1] and [1, 2], each its own island of the
+// file's lightmap UVs (a seam at x = 1 on one flat surface), under a ceiling
+// and a back wall (islands of their own) that bounce a point light's light
+// onto it.
+std::string writeSeamedFloor(const test::TempDir& dir) {
+    GltfBuilder b;
+    const int white = b.addMaterial("White", glm::vec3(0.8f));
+    std::vector<glm::vec3> t;
+    std::vector<glm::vec2> uv;
+    // A quad a, b, c, d (counter-clockwise seen from its front) and its UV
+    // island: corner a at `origin`, b − a along u, d − a along v, `scale` UV
+    // units per scene unit.
+    auto quad = [&](glm::vec3 a, glm::vec3 bb, glm::vec3 c, glm::vec3 d, glm::vec2 origin,
+                    float scale) {
+        const glm::vec3 eu = glm::normalize(bb - a), ev = glm::normalize(d - a);
+        for (const glm::vec3& p : {a, bb, c, a, c, d}) {
+            t.push_back(p);
+            uv.push_back(origin + scale * glm::vec2(glm::dot(p - a, eu), glm::dot(p - a, ev)));
+        }
+    };
+    const float k = 0.44f;  // UV units per scene unit: each 1 × 1 quad a 0.44 island
+    quad({0, 0, 0}, {0, 0, 1}, {1, 0, 1}, {1, 0, 0}, {0.03f, 0.03f}, k);      // floor, left
+    quad({1, 0, 0}, {1, 0, 1}, {2, 0, 1}, {2, 0, 0}, {0.53f, 0.03f}, k);      // floor, right
+    quad({0, 1, 0}, {2, 1, 0}, {2, 1, 1}, {0, 1, 1}, {0.03f, 0.53f}, k / 2);  // ceiling
+    quad({0, 0, 1}, {0, 1, 1}, {2, 1, 1}, {2, 0, 1}, {0.53f, 0.53f}, k / 2);  // back wall z = 1
+    const int mesh = b.addMesh("Room", t, white);
+    b.addRootNode(b.addNode("Room", mesh));
+    const int light = b.addNode("Light", -1, glm::vec3(0.4f, 0.8f, 0.4f));
+    b.addPointLight(light, "Light", glm::vec3(1.0f), 60.0f);
+    b.addRootNode(light);
+    // Above the floor, looking down at the seam.
+    const int camera = b.addNode("Camera", -1, glm::vec3(1.0f, 0.95f, 0.5f),
+                                 glm::angleAxis(glm::radians(-90.0f), glm::vec3(1, 0, 0)));
+    b.addCamera(camera, "Camera", 1.3f, 1.0f);
+    b.addRootNode(camera);
+    const int accessor =
+        b.addAccessor(uv.data(), uv.size() * sizeof(glm::vec2), uv.size(), 5126, "VEC2");
+    b.json()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = accessor;
+    const std::string path = dir.file("seam.gltf");
+    b.write(path);
+    return path;
+}
+
+// No visible seam: along the split of one flat floor between two charts (the
+// floor within 2 texels of x = 1), the surface cache's indirect light
+// differs from the screen cache of the same trees no more than elsewhere on
+// the floor (RMSE relative to the mean: measured 3.45 % at the seam, 7.0 %
+// elsewhere; a lookup one texel off gives 15.9 % against 13.5 % and fails).
+// Both bakes deterministic.
+TEST(SurfaceFrames, NoSeamAlongAChartBoundaryOnAFlatFloor) {
+    test::TempDir dir;
+    const std::string scenePath = writeSeamedFloor(dir);
+    const Scene scene = loadGltf(scenePath);
+    const std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 48);
+    PrecomputeSettings s = boxSettings(scene, 64, 64);
+    const std::string screenDir = dir.file("screen"), surfaceDir = dir.file("surface");
+    runPrecompute(scene, scene.camera(), keys, s, screenDir, recordedSettings(s, keys, scenePath),
+                  false);
+    s.surface = true;
+    s.texelBudget = 4096;  // 64 × 64: the floor's 3.5 cm texels
+    runPrecompute(scene, scene.camera(), keys, s, surfaceDir, recordedSettings(s, keys, scenePath),
+                  false);
+    CachePlayer screen(screenDir, {}), surface(surfaceDir, {});
+    ASSERT_EQ(surface.reader().manifest().atlas->chartCount, 4u);
+    SurfaceFrames frames(surface);
+    SurfaceView view;
+    view.camera = surface.camera();
+    view.width = 64, view.height = 64, view.seed = 5;
+    const std::vector<PunctualLight> lights = surface.keyLights();
+    const Frame a = screen.render(lights), b = frames.render(lights, view);
+    const float texel = surface.reader().manifest().atlas->texelSizeWorld;
+    double seam[2] = {0, 0}, other[2] = {0, 0};
+    size_t seamCount = 0, otherCount = 0;
+    const auto gbuffer = screen.reader().gbuffer();
+    for (size_t i = 0; i < a.indirect.pixels.size(); ++i) {
+        const cache::GBufferSample& g = gbuffer[i];
+        if (!(g.flags & cache::kGBufferFlagHit) || g.positionWorld[1] > 1e-4f) continue;  // floor
+        const double d = glm::length(glm::dvec3(a.indirect.pixels[i] - b.indirect.pixels[i]));
+        const double m = glm::length(glm::dvec3(a.indirect.pixels[i]));
+        const bool atSeam = std::abs(g.positionWorld[0] - 1.0f) < 2.0f * texel;
+        (atSeam ? seam : other)[0] += d * d;
+        (atSeam ? seam : other)[1] += m;
+        ++(atSeam ? seamCount : otherCount);
+    }
+    ASSERT_GT(seamCount, 40u);
+    ASSERT_GT(otherCount, 400u);
+    const double seamError = std::sqrt(seam[0] / seamCount) / (seam[1] / seamCount);
+    const double otherError = std::sqrt(other[0] / otherCount) / (other[1] / otherCount);
+    std::printf("indirect RMSE / mean on the floor: at the seam %.2f %%, elsewhere %.2f %%\n",
+                100.0 * seamError, 100.0 * otherError);
+    EXPECT_LE(seamError, otherError);
+}
+
 // Two rooms side by side, x ∈ [0, 1] and [1.01, 2.01], parted by a wall 1 cm
 // thick; the floor, the ceiling and the long walls run on under the
 // partition, one surface each (as in a game level), so texels of 5 cm on the

@@ -50,8 +50,12 @@ bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& 
 
 struct SurfaceFrames::ViewSamples {
     SurfaceView view;
-    std::vector<SurfaceSample> samples;  // hits only, pixel-major
-    std::vector<Taps> taps;              // per sample
+    bool valid = false;
+    // Per image row: its hits, pixel-major, and each one's taps. Kept from
+    // view to view (the rows' capacity with them: a moving camera allocates
+    // nothing once the rows have grown).
+    std::vector<std::vector<SurfaceSample>> rows;
+    std::vector<std::vector<Taps>> rowTaps;
 };
 
 namespace {
@@ -237,22 +241,28 @@ glm::vec3 SurfaceFrames::lookup(const ImageRGB& atlas, uint32_t triangle, float 
 }
 
 void SurfaceFrames::prepareView(const SurfaceView& view) {
-    if (view_ && sameView(view_->view, view)) return;
+    if (view_ && view_->valid && sameView(view_->view, view)) return;
     if (view.width < 1 || view.height < 1 || view.samplesPerPixel < 1)
         throw std::invalid_argument(fmt::format("a {}x{} view at {} samples per pixel", view.width,
                                                 view.height, view.samplesPerPixel));
-    auto v = std::make_unique<ViewSamples>();
-    v->view = view;
+    if (!view_) view_ = std::make_unique<ViewSamples>();
+    ViewSamples& v = *view_;
+    v.valid = false;  // until every row is made (an exception leaves it so)
+    v.view = view;
     const Scene& scene = player_.scene();
     const RayTracer& tracer = player_.tracer();
     const auto spp = static_cast<uint32_t>(view.samplesPerPixel);
     const float invSpp = 1.0f / static_cast<float>(spp);
-    // Rows in parallel, each into its own list, joined in order: the same
-    // samples whatever the thread count.
-    std::vector<std::vector<SurfaceSample>> rows(static_cast<size_t>(view.height));
-    std::vector<std::vector<Taps>> rowTaps(rows.size());
+    // Rows in parallel, each into its own list: the same samples whatever
+    // the thread count.
+    v.rows.resize(static_cast<size_t>(view.height));
+    v.rowTaps.resize(v.rows.size());
+    auto& rows = v.rows;
+    auto& rowTaps = v.rowTaps;
     player_.runInPool([&] {
         tbb::parallel_for(0, view.height, [&](int y) {
+            rows[static_cast<size_t>(y)].clear();
+            rowTaps[static_cast<size_t>(y)].clear();
             std::vector<uint32_t> permutation(spp);
             // The row's camera rays in packets of 16 (coherent: one origin),
             // their hits taken in the order the rays were made.
@@ -311,11 +321,7 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
             if (lanes > 0) flush();
         });
     });
-    for (size_t y = 0; y < rows.size(); ++y) {
-        v->samples.insert(v->samples.end(), rows[y].begin(), rows[y].end());
-        v->taps.insert(v->taps.end(), rowTaps[y].begin(), rowTaps[y].end());
-    }
-    view_ = std::move(v);
+    v.valid = true;
 }
 
 const ImageRGB& SurfaceFrames::combinedAtlas(const std::vector<PunctualLight>& lights,
@@ -384,21 +390,15 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     f.direct = ImageRGB(view.width, view.height);
     f.indirect = ImageRGB(view.width, view.height);
     const RayTracer& tracer = player_.tracer();
-    // Sample ranges of whole pixels per task, so that no two tasks add into one pixel.
-    constexpr size_t kChunk = 4096;
-    std::vector<size_t> bounds{0};
-    for (size_t i = kChunk; i < v.samples.size(); i += kChunk) {
-        while (i < v.samples.size() && v.samples[i].pixel == v.samples[i - 1].pixel) ++i;
-        if (i < v.samples.size()) bounds.push_back(i);
-    }
-    bounds.push_back(v.samples.size());
+    // A row per task: no two tasks add into one pixel.
     player_.runInPool([&] {
-        tbb::parallel_for(size_t{0}, bounds.size() - 1, [&](size_t chunk) {
+        tbb::parallel_for(size_t{0}, v.rows.size(), [&](size_t row) {
             playerdetail::ShadowPackets packets(tracer, f.direct);
-            for (size_t i = bounds[chunk]; i < bounds[chunk + 1]; ++i) {
-                const SurfaceSample& s = v.samples[i];
+            const std::vector<SurfaceSample>& samples = v.rows[row];
+            for (size_t i = 0; i < samples.size(); ++i) {
+                const SurfaceSample& s = samples[i];
                 if (s.front) {
-                    const Taps& t = v.taps[i];
+                    const Taps& t = v.rowTaps[row][i];
                     glm::vec3 e(0.0f);
                     for (int k = 0; k < 4; ++k)
                         if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # surface_test.sh BIN_DIR SCENE WORKDIR: surface caches (relume-precompute
-# --surface, with bias compensation) grow and shard like screen caches.
+# --surface, with bias compensation and the discontinuity buffer) grow and
+# shard like screen caches.
 # 1. A surface cache of keys K1 grown by --append with keys K2 plays every
 #    frame (the keys' own and two other lights, from the cache's camera) exactly
 #    like one build of K1 + K2: maximum error 0 in every layer.
@@ -13,7 +14,7 @@ set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAIL: $*"; exit 1; }
-common=(--surface --texel-size 0.05 --trees-per-key 6 --compensation 4 --no-sync --quiet --segment-mb 1)
+common=(--surface --texel-size 0.05 --trees-per-key 6 --compensation 4 --discontinuity 2 --no-sync --quiet --segment-mb 1)
 cat > "$work/k1.json" <<'JSON'
 {"keys": [{"pos": [0.6, 1.5, 0.6]}, {"pos": [1.4, 1.5, 0.6]}, {"pos": [1.0, 1.5, 1.0]}]}
 JSON

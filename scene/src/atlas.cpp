@@ -226,6 +226,91 @@ double fitTexelSize(const std::vector<dvec2>& extent, uint32_t padding, uint64_t
 
 }  // namespace
 
+// Whether two triangles of a plane overlap with positive area: no separating
+// axis among their six edge normals, with a margin of `eps` (scene units) so
+// that triangles that only touch (a shared edge or vertex) do not count.
+bool interiorsOverlap(const dvec2 a[3], const dvec2 b[3], double eps) {
+    auto separatedBy = [eps](const dvec2 p[3], const dvec2 q[3]) {
+        for (int e = 0; e < 3; ++e) {
+            const dvec2 d = p[(e + 1) % 3] - p[e];
+            const dvec2 n(-d.y, d.x);
+            const double length = glm::length(n);
+            if (!(length > 0)) continue;
+            double pLo = 1e300, pHi = -1e300, qLo = 1e300, qHi = -1e300;
+            for (int k = 0; k < 3; ++k) {
+                const double x = glm::dot(n, p[k]) / length, y = glm::dot(n, q[k]) / length;
+                pLo = std::min(pLo, x), pHi = std::max(pHi, x);
+                qLo = std::min(qLo, y), qHi = std::max(qHi, y);
+            }
+            if (pHi <= qLo + eps || qHi <= pLo + eps) return true;
+        }
+        return false;
+    };
+    return !separatedBy(a, b) && !separatedBy(b, a);
+}
+
+// The triangles that give up their chart because their flattened image
+// overlaps an earlier (lower-index) triangle's of the same chart: found
+// through a grid of about one triangle per cell over each chart's rectangle.
+std::vector<uint32_t> selfOverlaps(const std::vector<uint32_t>& chartStart,
+                                   const std::vector<uint32_t>& chartTris,
+                                   const std::vector<dvec2>& local) {
+    std::vector<uint32_t> given;
+    std::vector<std::pair<uint64_t, uint32_t>> cells;  // (cell, position in the chart)
+    std::vector<uint8_t> out;
+    for (size_t c = 0; c + 1 < chartStart.size(); ++c) {
+        const uint32_t* tris = &chartTris[chartStart[c]];
+        const uint32_t count = chartStart[c + 1] - chartStart[c];
+        if (count < 2) continue;
+        dvec2 lo(1e300), hi(-1e300);
+        for (uint32_t i = 0; i < count; ++i)
+            for (int k = 0; k < 3; ++k) {
+                lo = glm::min(lo, local[3 * static_cast<size_t>(tris[i]) + k]);
+                hi = glm::max(hi, local[3 * static_cast<size_t>(tris[i]) + k]);
+            }
+        const double side = std::max(hi.x - lo.x, hi.y - lo.y);
+        if (!(side > 0)) continue;
+        const double eps = 1e-7 * side;
+        const auto n = static_cast<uint64_t>(std::ceil(std::sqrt(static_cast<double>(count))));
+        const double cell = side / static_cast<double>(n) * (1 + 1e-9);
+        cells.clear();
+        for (uint32_t i = 0; i < count; ++i) {
+            dvec2 a(1e300), b(-1e300);
+            for (int k = 0; k < 3; ++k) {
+                a = glm::min(a, local[3 * static_cast<size_t>(tris[i]) + k]);
+                b = glm::max(b, local[3 * static_cast<size_t>(tris[i]) + k]);
+            }
+            const auto x0 = static_cast<uint64_t>((a.x - lo.x) / cell),
+                       x1 = std::min(n - 1, static_cast<uint64_t>((b.x - lo.x) / cell));
+            const auto y0 = static_cast<uint64_t>((a.y - lo.y) / cell),
+                       y1 = std::min(n - 1, static_cast<uint64_t>((b.y - lo.y) / cell));
+            for (uint64_t y = y0; y <= y1; ++y)
+                for (uint64_t x = x0; x <= x1; ++x) cells.emplace_back(y * n + x, i);
+        }
+        std::sort(cells.begin(), cells.end());
+        out.assign(count, 0);
+        for (size_t begin = 0; begin < cells.size();) {
+            size_t end = begin;
+            while (end < cells.size() && cells[end].first == cells[begin].first) ++end;
+            for (size_t u = begin; u < end; ++u)
+                for (size_t w = u + 1; w < end; ++w) {
+                    const uint32_t i = cells[u].second, j = cells[w].second;  // i < j
+                    if (out[i] || out[j]) continue;
+                    dvec2 p[3], q[3];
+                    for (int k = 0; k < 3; ++k) {
+                        p[k] = local[3 * static_cast<size_t>(tris[i]) + k];
+                        q[k] = local[3 * static_cast<size_t>(tris[j]) + k];
+                    }
+                    if (interiorsOverlap(p, q, eps)) out[j] = 1;
+                }
+            begin = end;
+        }
+        for (uint32_t i = 0; i < count; ++i)
+            if (out[i]) given.push_back(tris[i]);
+    }
+    return given;
+}
+
 LightmapAtlas makeLightmapAtlas(const Scene& scene, const AtlasOptions& options) {
     const bool fromBudget = options.texelSize == 0.0f;
     if (!fromBudget && !(std::isfinite(options.texelSize) && options.texelSize > 0))
@@ -276,7 +361,10 @@ LightmapAtlas makeLightmapAtlas(const Scene& scene, const AtlasOptions& options)
 
     // Charts grown breadth-first from the lowest-index free triangle (the
     // seed) over shared edges: a neighbour joins when dot(n, n_seed) ≥
-    // cos(maxChartAngleDeg) (less a rounding allowance).
+    // cos(maxChartAngleDeg) (less a rounding allowance). Round by round: a
+    // chart whose flattened image overlaps itself (not a height field over
+    // its plane) gives up the triangles that overlap earlier ones, which grow
+    // charts of their own in the next round.
     LightmapAtlas atlas;
     atlas.chartOfTriangle.assign(triangles, kNone);
     std::vector<uint32_t>& chartOf = atlas.chartOfTriangle;
@@ -285,55 +373,41 @@ LightmapAtlas makeLightmapAtlas(const Scene& scene, const AtlasOptions& options)
         1e-9;
     uint32_t charts = 0;
     std::vector<uint32_t> queue;
-    for (uint32_t seed = 0; seed < triangles; ++seed) {
-        if (degenerate[seed] || chartOf[seed] != kNone) continue;
-        const uint32_t c = charts++;
-        chartOf[seed] = c;
-        queue.assign(1, seed);
-        for (size_t q = 0; q < queue.size(); ++q)
-            for (uint32_t i = adj.start[queue[q]]; i < adj.start[queue[q] + 1]; ++i) {
-                const uint32_t n = adj.tris[i];
-                if (degenerate[n] || chartOf[n] != kNone ||
-                    !(glm::dot(normal[n], normal[seed]) >= cosLimit))
-                    continue;
-                chartOf[n] = c;
-                queue.push_back(n);
-            }
-    }
-    // Degenerate triangles join a chart they share an edge with (breadth-first
-    // from every charted triangle); isolated ones get a chart each.
-    queue.clear();
-    for (uint32_t t = 0; t < triangles; ++t)
-        if (chartOf[t] != kNone) queue.push_back(t);
-    for (size_t q = 0; q < queue.size(); ++q)
-        for (uint32_t i = adj.start[queue[q]]; i < adj.start[queue[q] + 1]; ++i) {
-            const uint32_t n = adj.tris[i];
-            if (chartOf[n] != kNone) continue;
-            chartOf[n] = chartOf[queue[q]];
-            queue.push_back(n);
+    auto growCharts = [&] {
+        for (uint32_t seed = 0; seed < triangles; ++seed) {
+            if (degenerate[seed] || chartOf[seed] != kNone) continue;
+            const uint32_t c = charts++;
+            chartOf[seed] = c;
+            queue.assign(1, seed);
+            for (size_t q = 0; q < queue.size(); ++q)
+                for (uint32_t i = adj.start[queue[q]]; i < adj.start[queue[q] + 1]; ++i) {
+                    const uint32_t n = adj.tris[i];
+                    if (degenerate[n] || chartOf[n] != kNone ||
+                        !(glm::dot(normal[n], normal[seed]) >= cosLimit))
+                        continue;
+                    chartOf[n] = c;
+                    queue.push_back(n);
+                }
         }
-    const uint32_t projectedCharts = charts;
-    for (uint32_t t = 0; t < triangles; ++t)
-        if (chartOf[t] == kNone) chartOf[t] = charts++;
-    atlas.chartCount = charts;
-
-    // Each chart's triangles, as compressed rows.
-    std::vector<uint32_t> chartStart(static_cast<size_t>(charts) + 1, 0), chartTris(triangles);
-    for (uint32_t t = 0; t < triangles; ++t) ++chartStart[chartOf[t] + 1];
-    for (uint32_t c = 0; c < charts; ++c) chartStart[c + 1] += chartStart[c];
-    {
+    };
+    std::vector<uint32_t> chartStart, chartTris(triangles);
+    auto chartRows = [&] {
+        chartStart.assign(static_cast<size_t>(charts) + 1, 0);
+        for (uint32_t t = 0; t < triangles; ++t)
+            if (chartOf[t] != kNone) ++chartStart[chartOf[t] + 1];
+        for (uint32_t c = 0; c < charts; ++c) chartStart[c + 1] += chartStart[c];
         std::vector<uint32_t> fill(chartStart.begin(), chartStart.end() - 1);
-        for (uint32_t t = 0; t < triangles; ++t) chartTris[fill[chartOf[t]]++] = t;
-    }
-
+        for (uint32_t t = 0; t < triangles; ++t)
+            if (chartOf[t] != kNone) chartTris[fill[chartOf[t]]++] = t;
+    };
     // Flattening, in scene units: the projection onto the plane ⟂ the chart's
     // area-weighted mean normal m = normalize(Σ cross), rotated so that its
     // bounding rectangle (aligned with a hull edge) is smallest and no taller
     // than wide, moved so that its minimum corner is (0, 0).
     std::vector<dvec2> local(pos.size(), dvec2(0.0));
-    std::vector<dvec2> extent(charts, dvec2(0.0));
+    std::vector<dvec2> extent;
     std::vector<dvec2> points;
-    for (uint32_t c = 0; c < projectedCharts; ++c) {
+    auto flatten = [&](uint32_t c) {
         const uint32_t* tris = &chartTris[chartStart[c]];
         const uint32_t count = chartStart[c + 1] - chartStart[c];
         dvec3 m(0.0);
@@ -403,7 +477,47 @@ LightmapAtlas makeLightmapAtlas(const Scene& scene, const AtlasOptions& options)
                 l = glm::max(dvec2(glm::dot(l, u), glm::dot(l, w)) - lo, dvec2(0.0));
             }
         extent[c] = hi - lo;
+    };
+    constexpr int kOverlapRounds = 8;
+    for (int round = 0;; ++round) {
+        growCharts();
+        chartRows();
+        extent.assign(charts, dvec2(0.0));
+        for (uint32_t c = 0; c < charts; ++c) flatten(c);
+        if (round == kOverlapRounds) break;  // what still overlaps is counted by the rasteriser
+        const std::vector<uint32_t> given = selfOverlaps(chartStart, chartTris, local);
+        if (given.empty()) break;
+        for (uint32_t t : given) chartOf[t] = kNone;
+        // Chart numbers stay dense: those left empty are removed.
+        std::vector<uint32_t> renumber(charts, kNone);
+        uint32_t kept = 0;
+        for (uint32_t t = 0; t < triangles; ++t)
+            if (chartOf[t] != kNone && renumber[chartOf[t]] == kNone) renumber[chartOf[t]] = kept++;
+        for (uint32_t t = 0; t < triangles; ++t)
+            if (chartOf[t] != kNone) chartOf[t] = renumber[chartOf[t]];
+        charts = kept;
     }
+    // Degenerate triangles join a chart they share an edge with (breadth-first
+    // from every charted triangle); isolated ones get a chart each.
+    queue.clear();
+    for (uint32_t t = 0; t < triangles; ++t)
+        if (chartOf[t] != kNone) queue.push_back(t);
+    for (size_t q = 0; q < queue.size(); ++q)
+        for (uint32_t i = adj.start[queue[q]]; i < adj.start[queue[q] + 1]; ++i) {
+            const uint32_t n = adj.tris[i];
+            if (chartOf[n] != kNone) continue;
+            chartOf[n] = chartOf[queue[q]];
+            queue.push_back(n);
+        }
+    const uint32_t projectedCharts = charts;
+    for (uint32_t t = 0; t < triangles; ++t)
+        if (chartOf[t] == kNone) chartOf[t] = charts++;
+    atlas.chartCount = charts;
+    // The charts flattened again with their degenerate triangles (an
+    // isolated one has no plane: its footprint is placed below).
+    chartRows();
+    extent.assign(charts, dvec2(0.0));
+    for (uint32_t c = 0; c < projectedCharts; ++c) flatten(c);
 
     // The texel size, and the packing at it.
     double texelSize = static_cast<double>(options.texelSize);

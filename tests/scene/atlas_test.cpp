@@ -202,6 +202,41 @@ TEST(Atlas, ABoxGivesSixChartsMappedBySimilaritiesWithoutOverlap) {
     EXPECT_EQ(chartsOfTexcoords(s, a.texcoords), a.chartOfTriangle);
 }
 
+// A spiral ramp of two turns, gently sloped: every normal within a few
+// degrees of +y, one connected surface, so the cone rule alone makes one
+// chart, whose flattening lays the second turn over the first. The atlas
+// splits it until no two triangles of a chart overlap: rasterised, no texel
+// centre lies in two charts (one chart before the split: 3752 of them).
+TEST(Atlas, AChartThatOverlapsItselfIsSplit) {
+    std::vector<glm::vec3> v;
+    const int segments = 96;
+    auto at = [](double theta, double r) {
+        return glm::vec3(static_cast<float>(r * std::cos(theta)),
+                         static_cast<float>(0.15 * theta / (2 * kPi)),
+                         static_cast<float>(r * std::sin(theta)));
+    };
+    for (int i = 0; i < segments; ++i) {
+        const double a = 4 * kPi * i / segments, b = 4 * kPi * (i + 1) / segments;
+        const glm::vec3 p0 = at(a, 1.0), p1 = at(a, 2.0), p2 = at(b, 2.0), p3 = at(b, 1.0);
+        // Counter-clockwise seen from above (+y).
+        v.insert(v.end(), {p0, p3, p2, p0, p2, p1});
+    }
+    const Scene scene = soup(v);
+    AtlasOptions options;
+    options.texelSize = 0.05f;
+    const LightmapAtlas atlas = makeLightmapAtlas(scene, options);
+    EXPECT_GE(atlas.chartCount, 2u);
+    const LightmapTexels texels =
+        rasterizeLightmap(scene, atlas.texcoords, atlas.width, atlas.height, 2);
+    EXPECT_EQ(texels.overlapping, 0u);
+    EXPECT_GT(texels.covered, 1000u);
+    // Every chart owns texels, and the map is still a similarity per triangle.
+    std::vector<uint32_t> owned(atlas.chartCount, 0);
+    for (const LightmapTexel& t : texels.texels)
+        if (t.triangle != LightmapTexel::kNone) ++owned[atlas.chartOfTriangle[t.triangle]];
+    for (uint32_t c = 0; c < atlas.chartCount; ++c) EXPECT_GT(owned[c], 0u) << "chart " << c;
+}
+
 TEST(Atlas, ASphereIsSplitByTheConeRuleWithoutOverlap) {
     const Scene s = soup(sphereVertices(12, 24));  // 576 triangles, 48 of zero area
     for (const float angle : {40.0f, 20.0f}) {

@@ -9,7 +9,8 @@
 # 3.4 with numpy 1.24 needs import_shading="FLAT" (its default crashes on
 # numpy's removed np.bool). Cycles on the CPU, 8 samples, no denoiser (not
 # in Debian's build), the "Standard" view transform: the texture's sRGB
-# values come out as they are.
+# values come out as they are. Needs Debian's blender and python3-numpy,
+# which scripts/install-deps.sh does not install (this check is optional).
 import math
 import sys
 

@@ -33,13 +33,16 @@ struct SurfaceSample {
 namespace {
 
 // Whether two surface points see each other over their front sides: the
-// segment between the points pushed ε along their normals (RayTracer::visible
-// pushes towards the other point, which for two points of one plane is a
-// rounding's choice of side, and behind a wall lies the next room).
+// segment between the points lifted `lift` along their normals (scene units;
+// RayTracer::visible pushes towards the other point instead, which for two
+// points of one plane is a rounding's choice of side, and behind a wall lies
+// the next room). Lifted half a texel, a chord across a convex crease of a
+// chart (its normals within 40°) clears the surface it cuts under, while a
+// wall standing on the chart, taller than that, still blocks it.
 bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& na,
-                  const glm::vec3& b, const glm::vec3& nb) {
+                  const glm::vec3& b, const glm::vec3& nb, float lift) {
     const float eps = tracer.epsilon();
-    const glm::vec3 from = a + eps * na, to = b + eps * nb;
+    const glm::vec3 from = a + lift * na, to = b + lift * nb;
     const glm::vec3 d = to - from;
     const float length = glm::length(d);
     if (!(length > 2.0f * eps)) return true;
@@ -123,6 +126,9 @@ void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
     const RayTracer& tracer = player_.tracer();
     const auto w = static_cast<size_t>(atlasWidth_), h = static_cast<size_t>(atlasHeight_);
     std::vector<uint8_t> blockedRight(w * h, 0), blockedDown(w * h, 0);
+    splitLift_ =
+        std::max(tracer.epsilon(), 0.5f * player_.reader().manifest().atlas->texelSizeWorld);
+    const float lift = splitLift_;
     auto point = [&](size_t i, glm::vec3& p, glm::vec3& n) {
         const cache::GBufferSample& g = gbuffer[i];
         p = glm::vec3(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
@@ -138,7 +144,7 @@ void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
                 for (const size_t j : {x + 1 < w ? i + 1 : i, y + 1 < h ? i + w : i}) {
                     if (j == i || !interior[j] || texelChart_[j] != texelChart_[i]) continue;
                     point(j, q, m);
-                    if (!seeEachOther(tracer, p, n, q, m))
+                    if (!seeEachOther(tracer, p, n, q, m, lift))
                         (j == i + 1 ? blockedRight : blockedDown)[i] = 1;
                 }
             }
@@ -222,7 +228,8 @@ SurfaceFrames::Taps SurfaceFrames::visibleTapsAt(uint32_t triangle, float b1, fl
             const glm::vec3 q(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
             const glm::vec3 m(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
             checked = true;
-            if (!seeEachOther(player_.tracer(), position, normal, q, m)) taps.weight[i] = 0.0f;
+            if (!seeEachOther(player_.tracer(), position, normal, q, m, splitLift_))
+                taps.weight[i] = 0.0f;
         }
         total += taps.weight[i];
     }

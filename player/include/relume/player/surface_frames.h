@@ -81,9 +81,10 @@ class SurfaceFrames {
     static constexpr uint32_t kNoChart = 0xFFFFFFFFu;
     // Per texel (row-major): the chart whose surface it stands for, or kNoChart.
     const std::vector<uint32_t>& texelCharts() const { return texelChart_; }
-    // Texels that do not see a neighbour of their chart (2 rays per texel on
-    // opening): geometry stands between, as where a wall stands on a floor
-    // that runs on beneath it. A camera sample reads such a texel only when
+    // Texels that do not see a neighbour of their chart over a chord lifted
+    // half a texel off the surface (2 rays per texel on opening): geometry
+    // stands between, as where a wall stands on a floor that runs on beneath
+    // it. A camera sample reads such a texel only when
     // its point sees the texel's (one more ray per split tap, per view), so
     // light never leaks through a wall thinner than a texel.
     uint64_t splitTexels() const { return splitTexels_; }
@@ -114,6 +115,7 @@ class SurfaceFrames {
     std::vector<glm::vec2> uvOfVertex_;  // 3 per triangle, in texels
     std::vector<uint8_t> split_;         // per texel: geometry between it and a neighbour
     uint64_t splitTexels_ = 0;
+    float splitLift_ = 0.0f;  // the visibility tests' lift off the surface: half a texel
     std::unique_ptr<ViewSamples> view_;
     // The last frame's combined atlas and the weights it was combined with.
     std::shared_ptr<const ImageRGB> atlas_;

@@ -244,38 +244,52 @@ bool RayTracer::occluded(const glm::vec3& origin, const glm::vec3& dir, float tf
     return ray.tfar < 0.0f;
 }
 
+namespace {
+
+// What occluded16 and intersect16 share: the mask aligned like the packet
+// (64 bytes, as Embree requires; callers need not know that), the active
+// lanes checked before Embree sees them, and the inactive lanes made empty
+// for the call (Embree's stream filter, used where packets are not native,
+// ignores the mask: header comment) and their interval put back by restore().
+class PacketLanes {
+  public:
+    PacketLanes(const int* valid, RayPacket16& rays, const RayCallSite& caller, const char* query)
+        : rays_(rays) {
+        std::memcpy(mask, valid, sizeof mask);
+        if (kCheckRays) {
+            if (const unsigned bad = untraceableActiveLanes(mask, rays)) {
+                const int l = __builtin_ctz(bad);
+                untraceable(caller, query, l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
+                            rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
+            }
+        }
+        for (int l = 0; l < 16; ++l) {
+            savedTnear_[l] = rays.tnear[l], savedTfar_[l] = rays.tfar[l];
+            if (!active(l)) rays.tnear[l] = kEmptyRayTnear, rays.tfar[l] = kEmptyRayTfar;
+        }
+    }
+    bool active(int lane) const { return mask[lane] == -1; }
+    void restore() {
+        for (int l = 0; l < 16; ++l)
+            if (!active(l)) rays_.tnear[l] = savedTnear_[l], rays_.tfar[l] = savedTfar_[l];
+    }
+    alignas(64) int mask[16];
+
+  private:
+    RayPacket16& rays_;
+    alignas(64) float savedTnear_[16], savedTfar_[16];
+};
+
+}  // namespace
+
 void RayTracer::occluded16(const int* valid, RayPacket16& rays, bool coherent,
                            RayCallSite caller) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    // Embree requires the mask aligned like the packet (64 bytes); callers
-    // need not know that.
-    alignas(64) int mask[16];
-    std::memcpy(mask, valid, sizeof mask);
-    // Active lanes checked before Embree sees them; inactive lanes made empty
-    // for the call (Embree's stream filter, used where packets are not native,
-    // ignores the mask: header comment) and their interval put back after it.
-    if (kCheckRays) {
-        if (const unsigned bad = untraceableActiveLanes(mask, rays)) {
-            const int l = __builtin_ctz(bad);
-            untraceable(caller, "occluded16", l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
-                        rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
-        }
-    }
-    alignas(64) float savedTnear[16], savedTfar[16];
-    for (int l = 0; l < 16; ++l) {
-        const bool inactive = mask[l] != -1;
-        savedTnear[l] = rays.tnear[l], savedTfar[l] = rays.tfar[l];
-        rays.tnear[l] = inactive ? kEmptyRayTnear : rays.tnear[l];
-        rays.tfar[l] = inactive ? kEmptyRayTfar : rays.tfar[l];
-    }
-    rtcOccluded16(mask, impl_->scene, &context, reinterpret_cast<RTCRay16*>(&rays));
-    for (int l = 0; l < 16; ++l) {
-        const bool inactive = mask[l] != -1;
-        rays.tnear[l] = inactive ? savedTnear[l] : rays.tnear[l];
-        rays.tfar[l] = inactive ? savedTfar[l] : rays.tfar[l];
-    }
+    PacketLanes lanes(valid, rays, caller, "occluded16");
+    rtcOccluded16(lanes.mask, impl_->scene, &context, reinterpret_cast<RTCRay16*>(&rays));
+    lanes.restore();
 }
 
 void RayTracer::intersect16(const int* valid, HitPacket16& packet, bool coherent,
@@ -283,34 +297,12 @@ void RayTracer::intersect16(const int* valid, HitPacket16& packet, bool coherent
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) int mask[16];
-    std::memcpy(mask, valid, sizeof mask);
-    RayPacket16& rays = packet.ray;
-    if (kCheckRays) {
-        if (const unsigned bad = untraceableActiveLanes(mask, rays)) {
-            const int l = __builtin_ctz(bad);
-            untraceable(caller, "intersect16", l, rays.orgX[l], rays.orgY[l], rays.orgZ[l],
-                        rays.dirX[l], rays.dirY[l], rays.dirZ[l], rays.tnear[l], rays.tfar[l]);
-        }
-    }
-    // As occluded16: inactive lanes empty for the call (a stream filter
-    // ignores the mask), their interval put back after it.
-    alignas(64) float savedTnear[16], savedTfar[16];
-    for (int l = 0; l < 16; ++l) {
-        const bool inactive = mask[l] != -1;
-        savedTnear[l] = rays.tnear[l], savedTfar[l] = rays.tfar[l];
-        rays.tnear[l] = inactive ? kEmptyRayTnear : rays.tnear[l];
-        rays.tfar[l] = inactive ? kEmptyRayTfar : rays.tfar[l];
-        packet.geomID[l] = HitPacket16::kNoHit16;
-        packet.instID[l] = HitPacket16::kNoHit16;
-    }
-    rtcIntersect16(mask, impl_->scene, &context, reinterpret_cast<RTCRayHit16*>(&packet));
-    for (int l = 0; l < 16; ++l) {
-        if (mask[l] == -1) continue;
-        rays.tnear[l] = savedTnear[l];
-        rays.tfar[l] = savedTfar[l];
-        packet.geomID[l] = HitPacket16::kNoHit16;
-    }
+    PacketLanes lanes(valid, packet.ray, caller, "intersect16");
+    for (int l = 0; l < 16; ++l) packet.geomID[l] = packet.instID[l] = HitPacket16::kNoHit16;
+    rtcIntersect16(lanes.mask, impl_->scene, &context, reinterpret_cast<RTCRayHit16*>(&packet));
+    lanes.restore();
+    for (int l = 0; l < 16; ++l)
+        if (!lanes.active(l)) packet.geomID[l] = HitPacket16::kNoHit16;
 }
 
 void RayTracer::occludedStream(Ray* rays, size_t n, bool coherent, RayCallSite caller) const {

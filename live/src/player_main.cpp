@@ -1,13 +1,17 @@
 // relume-player: plays a cache for the keys' own animation, another
 // trajectory, or any set of lights, into multi-layer EXR (and PNG) frames;
 // with --online it grows the cache while it plays (relume/live/growth.h).
+#include <algorithm>
+#include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "relume/cache_format/errors.h"
 #include "relume/cache_format/reader.h"
 #include "relume/core/cli.h"
 #include "relume/core/error.h"
+#include "relume/core/file.h"
 #include "relume/core/frame_path.h"
 #include "relume/core/image.h"
 #include "relume/core/log.h"
@@ -22,8 +26,11 @@
 #include "relume/player/surface_frames.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/camera.h"
-#include "relume/scene/lit_glb.h"
+#include "relume/scene/error.h"
+#include "relume/scene/limits.h"
+#include "relume/scene/scene.h"
 #include "relume/scene/scene_options.h"
+#include "relume/transport/keys.h"
 
 #include <fmt/format.h>
 #include <glm/gtc/constants.hpp>
@@ -41,25 +48,183 @@ void exportLitAtlas(SurfaceFrames& frames, const CachePlayer& player,
         return hasFrameField(pattern) ? formatFramePath(pattern, static_cast<int>(f)) : pattern;
     };
     SurfaceFrames::LitAtlas atlas = frames.litAtlas(lights);
-    if (args.has("--lightmaps")) {
-        ImageRGB sum = atlas.direct;
-        for (size_t i = 0; i < sum.pixels.size(); ++i) sum.pixels[i] += atlas.indirect.pixels[i];
-        auto attributes = frameAttributes("relume-player --lightmaps", cacheDir, lights);
-        attributes["relume:quantity"] = "irradiance on the texels' front sides, W/m^2";
-        writeExr(pathOf("--lightmaps"),
-                 {ExrLayer{"", &sum}, ExrLayer{"direct", &atlas.direct},
-                  ExrLayer{"indirect", &atlas.indirect}},
-                 attributes, playback.exr);
+    if (args.has("--lightmaps"))
+        writeExr(pathOf("--lightmaps"), lightmapLayers(atlas),
+                 lightmapAttributes("relume-player --lightmaps", cacheDir, lights), playback.exr);
+    if (args.has("--gltf"))
+        writeFileAtomically(pathOf("--gltf"),
+                            litAtlasGlb(player, atlas, playback.exposure, "relume-player"));
+}
+
+}  // namespace
+
+namespace {
+
+// The most frames a followed camera's animation makes at --fps (with
+// --light): far more than any film, far less than memory.
+constexpr size_t kMaxCameraFrames = 1000000;
+
+// A scene's name (a camera's, a light's) for a one-line message: control
+// characters as '?', at most 80 characters (parse::quoted).
+std::string nameForMessage(const std::string& name) {
+    std::string out = parse::quoted(name);
+    for (char& c : out)
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) c = '?';
+    return out;
+}
+
+// Whether two cameras have the same pose and field of view to float rounding:
+// a cache keeps the floats of the camera it was built for.
+bool sameCamera(const Camera& a, const Camera& b) {
+    if (glm::length(a.eyeWorld - b.eyeWorld) > 1e-5f * (1.0f + glm::length(a.eyeWorld)))
+        return false;
+    for (int i = 0; i < 3; ++i)
+        if (glm::length(a.worldFromCamera[i] - b.worldFromCamera[i]) > 1e-5f) return false;
+    return std::abs(a.yfovRad - b.yfovRad) <= 1e-6f;
+}
+
+// The scene camera the cache was built for: the first whose rest pose is the
+// cache's own camera (relume-precompute's default, or its --camera NAME).
+std::optional<size_t> sceneCameraOfCache(const CachePlayer& player) {
+    const Scene& scene = player.scene();
+    for (size_t i = 0; i < scene.cameras.size(); ++i)
+        if (sameCamera(scene.cameras[i], player.camera())) return i;
+    return std::nullopt;
+}
+
+// The times (seconds) of the cache's keys on the scene light's animation when
+// relume-precompute took them along it (its default: the light's key times,
+// or --frames N evenly spaced), found by posing the light at either choice's
+// times and comparing with the key table; empty when the keys are not all
+// such keys (a box, a list, an --append of others). Names the light in `light`.
+std::vector<double> keyTimesOnTheLightAnimation(const CachePlayer& player,
+                                                const std::string& cacheDir, std::string& light) {
+    const BuildSettings built =
+        buildSettingsFromJson(player.reader().manifest().layerSettings(0), cacheDir);
+    const std::vector<Key>& keys = player.keys();
+    if (built.keys.kind != KeySource::Kind::Animation || keys.empty()) return {};
+    const Scene& scene = player.scene();
+    const auto named =
+        std::find_if(scene.lights.begin(), scene.lights.end(),
+                     [&](const SceneLight& l) { return l.atRest.name == built.keys.name; });
+    if (named == scene.lights.end()) return {};
+    light = nameForMessage(named->atRest.name);
+    // The key table holds floats of the same poses: a thousandth of a
+    // millimetre in a room of metres.
+    const float tolerance = 1e-5f * (1.0f + scene.bounds.diagonal());
+    for (const std::vector<Key>& candidate : {keysFromAnimation(*named, named->frameTimes(), 1),
+                                              keysAlongAnimation(*named, keys.size(), 1)}) {
+        if (candidate.size() != keys.size()) continue;
+        bool same = true;
+        for (size_t k = 0; k < keys.size() && same; ++k)
+            same = glm::length(candidate[k].light.positionWorld - keys[k].light.positionWorld) <=
+                       tolerance &&
+                   glm::length(candidate[k].light.directionWorld - keys[k].light.directionWorld) <=
+                       1e-5f;
+        if (!same) continue;
+        std::vector<double> times;
+        for (const Key& k : candidate) times.push_back(k.timeSeconds);
+        return times;
     }
-    if (args.has("--gltf")) {
-        const cache::ManifestView& m = player.reader().manifest();
-        std::vector<glm::vec2> uvs;
-        uvs.reserve(3 * m.atlasTriangles.size());
-        for (const cache::AtlasTriangleRecord& t : m.atlasTriangles)
-            for (int k = 0; k < 3; ++k) uvs.emplace_back(t.uv[k][0], t.uv[k][1]);
-        writeLitGlb(pathOf("--gltf"), player.scene(), uvs,
-                    encodePngPreview(atlas.radiance, playback.exposure, 6), "relume-player");
+    return {};
+}
+
+// A surface cache's frames following an animated scene camera.
+struct FollowedCamera {
+    SceneCamera camera;
+    std::vector<double> frameTimes;  // seconds on the scene's timeline, one per frame
+    std::string timing;              // where the times come from, for the log
+};
+
+// The animated scene camera whose animation a surface cache's frames follow
+// (docs/player.md, "Any camera"): --camera NAME's, or without --camera the
+// scene camera the cache was built for; none for --camera SPEC (a fixed
+// camera), for a static camera, and for a screen cache (which refuses
+// --fps itself). Frame f's time: with --fps F, the camera's first key time +
+// (f − 1)/F; else the frame's own time where it has one (a glTF trajectory's
+// key times, the keys' times on the light's animation); else as with F = 24.
+// With --light (one still set of lights) `frames` becomes one frame per
+// camera frame at F frames/s, first key to last. Throws UsageError for --fps
+// where no animated camera is followed.
+std::optional<FollowedCamera> followedCamera(const CachePlayer& player, const cli::Args& args,
+                                             const std::string& cacheDir,
+                                             std::vector<std::vector<PunctualLight>>& frames) {
+    if (!player.reader().manifest().surface()) return std::nullopt;
+    const Scene& scene = player.scene();
+    const std::string value = args.get("--camera");
+    std::string why;
+    std::optional<size_t> index;
+    if (!args.has("--camera")) {
+        index = sceneCameraOfCache(player);
+        if (!index) why = "the cache's camera is none of the scene's";
+    } else if (isCameraSpec(value)) {
+        why = "--camera SPEC is a fixed camera";
+    } else {
+        index = scene.cameraIndex(value);
     }
+    std::optional<FollowedCamera> followed;
+    if (index) {
+        SceneCamera camera = scene.sceneCamera(*index);
+        if (camera.animated())
+            followed = FollowedCamera{std::move(camera), {}, ""};
+        else
+            why = "camera '" + nameForMessage(camera.atRest.name) + "' is not animated";
+    }
+    if (!followed) {
+        if (args.has("--fps"))
+            throw UsageError(
+                "--fps",
+                "only applies when the frames follow an animated scene camera, and " + why);
+        return std::nullopt;
+    }
+    const double fps = args.number("--fps", 24.0, 1e-3, 1e4);
+    const std::vector<double> keys = followed->camera.animation.keyTimesSeconds();
+    const double t0 = keys.front();
+    if (args.has("--light")) {
+        const double count = std::floor((keys.back() - t0) * fps + 1e-3) + 1.0;
+        if (count > static_cast<double>(kMaxCameraFrames))
+            throw UsageError("--fps", fmt::format("{:g} frames/s over camera '{}''s {:g} s make "
+                                                  "{:g} frames, more than the {} relume plays",
+                                                  fps, nameForMessage(followed->camera.atRest.name),
+                                                  keys.back() - t0, count, kMaxCameraFrames));
+        followed->frameTimes = followed->camera.frameTimes(fps);
+        followed->timing = fmt::format("its animation at {:g} frames/s, under a still light", fps);
+        const std::vector<PunctualLight> still = frames.front();  // assign() must not alias
+        frames.assign(followed->frameTimes.size(), still);
+        return followed;
+    }
+    if (!args.has("--fps")) {
+        std::string light;
+        std::vector<double> own = args.has("--trajectory")
+                                      ? loadTrajectoryTimes(args.get("--trajectory"))
+                                      : keyTimesOnTheLightAnimation(player, cacheDir, light);
+        if (!own.empty() && own.size() == frames.size()) {
+            followed->frameTimes = std::move(own);
+            followed->timing = args.has("--trajectory")
+                                   ? "the trajectory's light animation's key times"
+                                   : "the keys' times on light '" + light + "''s animation";
+            return followed;
+        }
+    }
+    for (size_t f = 0; f < frames.size(); ++f)
+        followed->frameTimes.push_back(t0 + static_cast<double>(f) / fps);
+    followed->timing = fmt::format("{:g} frames/s from its first key at {:g} s", fps, t0);
+    return followed;
+}
+
+// Why `camera` cannot be played, or "" when it can: its eye outside the
+// scene's region, or its axes not finite unit vectors (a zero scale).
+std::string unusableCamera(const Camera& camera, const Scene& scene) {
+    for (int i = 0; i < 3; ++i) {
+        const float length = glm::length(camera.worldFromCamera[i]);
+        if (!(std::abs(length - 1.0f) < 1e-3f))
+            return "its world transform is singular (a zero scale) or not finite";
+    }
+    if (!std::isfinite(camera.eyeWorld.x) || !std::isfinite(camera.eyeWorld.y) ||
+        !std::isfinite(camera.eyeWorld.z))
+        return "its eye is not finite";
+    const std::string outside = outsideSceneRegion(scene, camera.eyeWorld);
+    return outside.empty() ? "" : "eye " + outside;
 }
 
 }  // namespace
@@ -129,10 +294,17 @@ int playerMain(int argc, const char* const* argv) {
                    "keys, balanced over those keys alone (1: no reuse)");
         args.value("--camera", "SPEC",
                    "a surface cache (relume-precompute --surface) only: the camera, \"eye=x,y,z "
-                   "target=x,y,z [up=x,y,z] fov=DEG\" or the name of one of the scene's "
-                   "(default: the cache's own)");
+                   "target=x,y,z [up=x,y,z] fov=DEG\" (fixed) or the name of one of the scene's "
+                   "(default: the cache's own); a scene camera whose glTF node is animated "
+                   "moves: frame f shows it at the frame's time (--fps), a JSON trajectory "
+                   "frame's \"camera\" winning");
         args.value("--resolution", "WxH",
                    "a surface cache only: the frames' size (default 640x360)");
+        args.value("--fps", "F",
+                   "a surface cache following an animated scene camera: frame f shows the camera "
+                   "at its first key time + (f-1)/F s (default: the frames' own times, a glTF "
+                   "trajectory's or the keys' on the light's animation, else F = 24); with "
+                   "--light, one frame per 1/F s of the camera's animation");
         args.value("--spp", "N",
                    "a surface cache only: camera samples per pixel, stratified (antialiased "
                    "edges; default: the cache's recorded --direct-spp, else 1)");
@@ -218,8 +390,12 @@ int playerMain(int argc, const char* const* argv) {
             onlinePlayback = std::make_unique<OnlinePlayback>(cacheDir, options, growthOptions,
                                                               live, window, player);
         }
-        const std::vector<std::vector<PunctualLight>> frames =
+        std::vector<std::vector<PunctualLight>> frames =
             framesToPlay(*player, args.all("--light"), args.get("--trajectory"), cacheDir);
+        // A surface cache's frames may follow an animated scene camera (with
+        // --light, it makes the frames).
+        const std::optional<FollowedCamera> followed =
+            followedCamera(*player, args, cacheDir, frames);
         playback.cacheDir = cacheDir;
         playback.output = args.get("-o");
         playback.last = frames.size();
@@ -249,16 +425,39 @@ int playerMain(int argc, const char* const* argv) {
                 args.integer("--spp", std::max(1, built.directSamplesPerPixel), 1,
                              static_cast<long>(cache::ReaderLimits{}.maxSamplesPerPixel)));
             view.seed = built.seed;
-            surfaceFrames = std::make_unique<SurfaceFrames>(*player);
-            playback.viewDescription = fmt::format(
-                "{}: a surface cache ({}x{} texels) seen from eye ({:.4g}, {:.4g}, {:.4g}), "
-                "{:.3g} degrees vertical field of view, {}x{} at {} samples per pixel",
-                cacheDir, surfaceFrames->atlasWidth(), surfaceFrames->atlasHeight(),
-                view.camera.eyeWorld.x, view.camera.eyeWorld.y, view.camera.eyeWorld.z,
-                glm::degrees(view.camera.yfovRad), view.width, view.height, view.samplesPerPixel);
             // A JSON trajectory's frames may each carry a camera (a walk-through).
             if (args.has("--trajectory"))
                 frameCameras = loadTrajectoryCameras(args.get("--trajectory"), frames.size());
+            // The followed camera's pose at every frame played that no trajectory
+            // camera replaces: checked as a --camera's before the first frame.
+            if (followed)
+                for (size_t f = playback.first; f <= playback.last; ++f) {
+                    if (f - 1 < frameCameras.size() && frameCameras[f - 1]) continue;
+                    const double t = followed->frameTimes[f - 1];
+                    const std::string why = unusableCamera(followed->camera.at(t), player->scene());
+                    if (!why.empty())
+                        throw SceneError(
+                            player->scene().sourcePath,
+                            fmt::format("camera '{}' at {:g} s (frame {})",
+                                        nameForMessage(followed->camera.atRest.name), t, f),
+                            why);
+                }
+            surfaceFrames = std::make_unique<SurfaceFrames>(*player);
+            const std::string seenFrom =
+                followed
+                    ? fmt::format(
+                          "seen from camera '{}' along its animation (frame {} at "
+                          "{:.4g} s to frame {} at {:.4g} s: {})",
+                          nameForMessage(followed->camera.atRest.name), playback.first,
+                          followed->frameTimes[playback.first - 1], playback.last,
+                          followed->frameTimes[playback.last - 1], followed->timing)
+                    : fmt::format("seen from eye ({:.4g}, {:.4g}, {:.4g})", view.camera.eyeWorld.x,
+                                  view.camera.eyeWorld.y, view.camera.eyeWorld.z);
+            playback.viewDescription = fmt::format(
+                "{}: a surface cache ({}x{} texels) {}, {:.3g} degrees vertical field of view, "
+                "{}x{} at {} samples per pixel",
+                cacheDir, surfaceFrames->atlasWidth(), surfaceFrames->atlasHeight(), seenFrom,
+                glm::degrees(view.camera.yfovRad), view.width, view.height, view.samplesPerPixel);
             const size_t playing = playback.last - playback.first + 1;
             for (const char* flag : {"--lightmaps", "--gltf"})
                 if (args.has(flag) && playing > 1 && !hasFrameField(args.get(flag)))
@@ -273,13 +472,15 @@ int playerMain(int argc, const char* const* argv) {
                 SurfaceView frameView = view;
                 if (f - 1 < frameCameras.size() && frameCameras[f - 1])
                     frameView.camera = *frameCameras[f - 1];
+                else if (followed)
+                    frameView.camera = followed->camera.at(followed->frameTimes[f - 1]);
                 Frame frame = surfaceFrames->render(lights, frameView);
                 if (args.has("--lightmaps") || args.has("--gltf"))
                     exportLitAtlas(*surfaceFrames, *player, lights, f, args, playback, cacheDir);
                 return frame;
             };
         } else {
-            for (const char* flag : {"--camera", "--resolution", "--spp"})
+            for (const char* flag : {"--camera", "--resolution", "--spp", "--fps"})
                 if (args.has(flag))
                     throw UsageError(flag, cacheDir +
                                                " is a screen cache: it plays the camera and "
@@ -296,6 +497,15 @@ int playerMain(int argc, const char* const* argv) {
                                             "built for (a cache for any camera is built with "
                                             "relume-precompute --surface)");
             }
+            // The scene camera it was built for may be animated: say that it stays still.
+            if (const std::optional<size_t> i = sceneCameraOfCache(*player);
+                i && player->scene().sceneCamera(*i).animated())
+                log::warn(fmt::format(
+                    "{}: camera '{}' is animated, but {} is a screen cache: it plays the camera "
+                    "it was built for, still (a cache for any camera is built with "
+                    "relume-precompute --surface)",
+                    player->scene().sourcePath, nameForMessage(player->scene().cameras[*i].name),
+                    cacheDir));
         }
         if (onlinePlayback)
             render = [&](size_t f, const std::vector<PunctualLight>& lights) {

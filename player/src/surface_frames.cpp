@@ -13,7 +13,9 @@
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
 #include "relume/core/stopwatch.h"
+#include "relume/player/playback.h"
 #include "relume/scene/lightmap.h"
+#include "relume/scene/lit_glb.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
@@ -381,7 +383,33 @@ SurfaceFrames::LitAtlas SurfaceFrames::litAtlas(const std::vector<PunctualLight>
         const glm::vec3 albedo(g.albedo[0], g.albedo[1], g.albedo[2]);
         out.radiance.pixels[i] = albedo * kInvPi * (out.direct.pixels[i] + out.indirect.pixels[i]);
     }
+    out.sum = out.direct;
+    for (size_t i = 0; i < out.sum.pixels.size(); ++i) out.sum.pixels[i] += out.indirect.pixels[i];
     return out;
+}
+
+std::vector<ExrLayer> lightmapLayers(const SurfaceFrames::LitAtlas& atlas) {
+    return {ExrLayer{"", &atlas.sum}, ExrLayer{"direct", &atlas.direct},
+            ExrLayer{"indirect", &atlas.indirect}};
+}
+
+std::map<std::string, std::string> lightmapAttributes(const std::string& renderer,
+                                                      const std::string& cacheDir,
+                                                      const std::vector<PunctualLight>& lights) {
+    std::map<std::string, std::string> attributes = frameAttributes(renderer, cacheDir, lights);
+    attributes["relume:quantity"] = "irradiance on the texels' front sides, W/m^2";
+    return attributes;
+}
+
+std::string litAtlasGlb(const CachePlayer& player, const SurfaceFrames::LitAtlas& atlas,
+                        float exposureStops, const std::string& generator) {
+    const cache::ManifestView& m = player.reader().manifest();
+    std::vector<glm::vec2> uvs;
+    uvs.reserve(3 * m.atlasTriangles.size());
+    for (const cache::AtlasTriangleRecord& t : m.atlasTriangles)
+        for (int k = 0; k < 3; ++k) uvs.emplace_back(t.uv[k][0], t.uv[k][1]);
+    return litGlbBytes(player.scene(), uvs, encodePngPreview(atlas.radiance, exposureStops, 6),
+                       generator);
 }
 
 Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const SurfaceView& view) {

@@ -169,6 +169,11 @@ std::vector<std::vector<PunctualLight>> loadTrajectoryFrames(const std::string& 
                     "unknown trajectory format (expected .csv, .json, .gltf or .glb)");
 }
 
+std::vector<double> loadTrajectoryTimes(const std::string& path, const std::string& lightName) {
+    if (!endsWith(path, ".gltf") && !endsWith(path, ".glb")) return {};
+    return loadGltf(path).light(lightName).frameTimes();
+}
+
 std::vector<PunctualLight> loadTrajectory(const std::string& path, const std::string& lightName) {
     std::vector<std::vector<PunctualLight>> frames = loadTrajectoryFrames(path, lightName);
     std::vector<PunctualLight> lights;

@@ -1,6 +1,6 @@
 // glTF 2.0 loading with tinygltf: geometry under the node hierarchy, Lambertian
-// materials with baseColor textures (decoded by OpenImageIO), cameras, and
-// KHR_lights_punctual lights with their node animation. The JSON's shape is
+// materials with baseColor textures (decoded by OpenImageIO), cameras and
+// KHR_lights_punctual lights, both with their node animation. The JSON's shape is
 // checked first (gltf_json_shape.h), accessors are read by gltf_accessors.h.
 //
 // Every size and index in the file is checked before it is used; a violation is
@@ -79,7 +79,7 @@ class GltfLoader {
     void addMesh(int meshIndex, const glm::mat4& worldFromMesh);
     void addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int primIndex,
                       const glm::mat4& world);
-    void addCamera(int nodeIndex, const glm::mat4& world);
+    void addCamera(int nodeIndex, const glm::mat4& world, const std::vector<int>& path);
     void addLight(int nodeIndex, int lightIndex, const std::vector<int>& path);
     void loadMaterials();
     int textureFor(int gltfTextureIndex, const std::string& element);
@@ -409,7 +409,7 @@ void GltfLoader::traverse(int nodeIndex, const glm::mat4& parentWorld, std::vect
     glm::mat4 world = parentWorld * nodeLocal(node, nodeIndex);
     path.push_back(nodeIndex);
     if (node.mesh >= 0) addMesh(node.mesh, world);
-    if (node.camera >= 0) addCamera(nodeIndex, world);
+    if (node.camera >= 0) addCamera(nodeIndex, world, path);
     auto ext = node.extensions.find("KHR_lights_punctual");
     if (ext != node.extensions.end() && ext->second.Has("light"))
         addLight(nodeIndex, ext->second.Get("light").GetNumberAsInt(), path);
@@ -555,7 +555,7 @@ void GltfLoader::addPrimitive(const tinygltf::Mesh& mesh, int meshIndex, int pri
     }
 }
 
-void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
+void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world, const std::vector<int>& path) {
     const auto& node = model_.nodes[static_cast<size_t>(nodeIndex)];
     if (static_cast<size_t>(node.camera) >= model_.cameras.size())
         fail("node " + std::to_string(nodeIndex) + quoted(node.name),
@@ -582,7 +582,26 @@ void GltfLoader::addCamera(int nodeIndex, const glm::mat4& world) {
     }
     c.worldFromCamera = axes;
     c.yfovRad = static_cast<float>(cam.perspective.yfov);
+    // Its node chain's animation (root first, the camera's node last), as a
+    // light's: the pose must be usable at every animation key (between keys
+    // the interpolation is not checked here; the player checks its frames).
+    NodeChainAnimation animation;
+    for (int n : path) animation.chainRootFirst.push_back(animatedNode(n, animation));
+    const std::string nodeElement =
+        "node " + std::to_string(nodeIndex) + quoted(node.name) + " (" + element + ")";
+    for (double t : animation.keyTimesSeconds()) {
+        const glm::mat4 keyed = animation.worldFromLocalAt(t);
+        const std::string when = "at animation key time " + num(t) + " s";
+        if (!finiteMatrix(keyed))
+            fail(nodeElement, "its world transform " + when + " is not finite");
+        for (int i = 0; i < 3; ++i)
+            if (!(glm::length(glm::vec3(keyed[i])) > 0.0f))
+                fail(nodeElement, "its world transform " + when +
+                                      " is singular (a zero scale), so the camera has no axes");
+    }
     scene_.cameras.push_back(c);
+    // Parallel to cameras (Scene::cameraAnimations).
+    scene_.cameraAnimations.push_back(std::move(animation));
 }
 
 int GltfLoader::trackFor(NodeChainAnimation& chain, int nodeIndex, const std::string& targetPath) {

@@ -24,9 +24,8 @@ void appendU32(std::string& out, uint32_t v) {
 
 }  // namespace
 
-void writeLitGlb(const std::string& path, const Scene& scene,
-                 const std::vector<glm::vec2>& lightmapUvs, const std::vector<unsigned char>& png,
-                 const std::string& generator) {
+std::string litGlbBytes(const Scene& scene, const std::vector<glm::vec2>& lightmapUvs,
+                        const std::vector<unsigned char>& png, const std::string& generator) {
     const size_t vertices = scene.positionsWorld.size();
     if (lightmapUvs.size() != vertices)
         throw std::invalid_argument("writeLitGlb: " + std::to_string(lightmapUvs.size()) +
@@ -105,7 +104,7 @@ void writeLitGlb(const std::string& path, const Scene& scene,
     while (text.size() % 4 != 0) text.push_back(' ');
     // GLB: a 12-byte header, the JSON chunk, the BIN chunk; lengths are u32.
     if (12 + 8 + uint64_t{text.size()} + 8 + uint64_t{bin.size()} > UINT32_MAX)
-        throw std::invalid_argument(path + ": a glb holds at most 4 GiB");
+        throw std::invalid_argument("a glb holds at most 4 GiB");
     std::string out;
     appendU32(out, 0x46546C67u);  // "glTF"
     appendU32(out, 2);
@@ -116,7 +115,19 @@ void writeLitGlb(const std::string& path, const Scene& scene,
     appendU32(out, static_cast<uint32_t>(bin.size()));
     appendU32(out, 0x004E4942u);  // "BIN\0"
     out.append(reinterpret_cast<const char*>(bin.data()), bin.size());
-    writeFileAtomically(path, out);
+    return out;
+}
+
+void writeLitGlb(const std::string& path, const Scene& scene,
+                 const std::vector<glm::vec2>& lightmapUvs, const std::vector<unsigned char>& png,
+                 const std::string& generator) {
+    std::string bytes;
+    try {
+        bytes = litGlbBytes(scene, lightmapUvs, png, generator);
+    } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(path + ": " + e.what());
+    }
+    writeFileAtomically(path, bytes);
 }
 
 }  // namespace relume

@@ -1,5 +1,5 @@
-// Scene's own members: a light posed at a time, a light's frame times, the
-// albedo at a point of a triangle, and cameras and lights by name.
+// Scene's own members: a light or a camera posed at a time, their frame
+// times, the albedo at a point of a triangle, and cameras and lights by name.
 #include "relume/scene/scene.h"
 
 #include <cmath>
@@ -22,7 +22,10 @@ PunctualLight SceneLight::at(double tSeconds) const {
     return p;
 }
 
-std::vector<double> SceneLight::frameTimes(double fps) const {
+namespace {
+
+// A node chain's frame times (SceneLight::frameTimes, SceneCamera::frameTimes).
+std::vector<double> chainFrameTimes(const NodeChainAnimation& animation, double fps) {
     std::vector<double> keys = animation.keyTimesSeconds();
     if (keys.empty()) return {0.0};
     if (fps <= 0.0) return keys;
@@ -32,6 +35,32 @@ std::vector<double> SceneLight::frameTimes(double fps) const {
     auto count = static_cast<size_t>(std::floor((t1 - t0) * fps + 1e-3)) + 1;
     for (size_t i = 0; i < count; ++i) times.push_back(t0 + static_cast<double>(i) / fps);
     return times;
+}
+
+}  // namespace
+
+std::vector<double> SceneLight::frameTimes(double fps) const {
+    return chainFrameTimes(animation, fps);
+}
+
+Camera SceneCamera::at(double tSeconds) const {
+    if (!animation.animated()) return atRest;
+    Camera c = atRest;
+    const glm::mat4 world = animation.worldFromLocalAt(tSeconds);
+    c.eyeWorld = glm::vec3(world[3]);
+    // As the loader poses a camera at rest: the node's axes, each normalised
+    // (a zero axis stays zero: the loader refuses it at the keys, and the
+    // player checks every frame's camera).
+    for (int i = 0; i < 3; ++i) {
+        const glm::vec3 axis(world[i]);
+        const float length = glm::length(axis);
+        c.worldFromCamera[i] = length > 0.0f ? axis / length : glm::vec3(0.0f);
+    }
+    return c;
+}
+
+std::vector<double> SceneCamera::frameTimes(double fps) const {
+    return chainFrameTimes(animation, fps);
 }
 
 glm::vec3 Scene::albedo(uint32_t tri, float b1, float b2) const {
@@ -46,17 +75,32 @@ glm::vec3 Scene::albedo(uint32_t tri, float b1, float b2) const {
 }
 
 const Camera& Scene::camera(const std::string& name) const {
+    return cameras[cameraIndex(name)];
+}
+
+size_t Scene::cameraIndex(const std::string& name) const {
     if (cameras.empty())
         throw SceneError(sourcePath, "cameras",
                          "the scene has no perspective camera; give one with --camera \"eye=x,y,z "
                          "target=x,y,z fov=DEG\"");
-    if (name.empty()) return cameras.front();
-    for (const auto& c : cameras)
-        if (c.name == name) return c;
+    if (name.empty()) return 0;
+    for (size_t i = 0; i < cameras.size(); ++i)
+        if (cameras[i].name == name) return i;
     std::string names;
     for (const auto& c : cameras) names += (names.empty() ? "'" : ", '") + clip(c.name) + "'";
     throw SceneError(sourcePath, "cameras",
                      "no camera named '" + name + "' (the scene has " + names + ")");
+}
+
+SceneCamera Scene::sceneCamera(size_t index) const {
+    SceneCamera c;
+    c.atRest = cameras.at(index);
+    if (index < cameraAnimations.size()) c.animation = cameraAnimations[index];
+    return c;
+}
+
+Camera Scene::cameraAt(const std::string& name, double tSeconds) const {
+    return sceneCamera(cameraIndex(name)).at(tSeconds);
 }
 
 const SceneLight& Scene::light(const std::string& name) const {

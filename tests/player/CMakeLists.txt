@@ -13,7 +13,8 @@ relume_set_warnings(relume_box_cache_support)
 # builds a compact part (relume::compact) for the player's frames.
 relume_add_test_binary(relume_player_tests
   SOURCES compact_kernel_test.cpp direct_test.cpp playback_test.cpp player_test.cpp
-    progressive_test.cpp surface_test.cpp trajectory_test.cpp
+    progressive_test.cpp surface_camera_test.cpp surface_test.cpp
+    trajectory_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::player relume::live relume::precompute
     relume::compact relume::scene relume::cache_format fmt::fmt TBB::tbb)
 target_include_directories(relume_player_tests PRIVATE ${PROJECT_SOURCE_DIR}/player/src)
@@ -80,17 +81,14 @@ set_tests_properties(cli.player.budget PROPERTIES DEPENDS cli.player.build_cache
 relume_player_error(bad_budget "--budget-ms: expected a number in \\[0.001, 3.6e\\+06\\], got 0" ${work}/cache -o ${work}/x.exr --budget-ms 0)
 relume_player_error(budget_no_reuse "--budget-ms: the progressive combine does not apply" ${work}/cache -o ${work}/x_%d.exr --no-reuse --budget-ms 5)
 
-# A surface cache plays any camera; relume-view refuses it (its camera does not move yet).
+# A surface cache plays any camera (relume-view's: tests/view).
 add_test(NAME cli.player.build_surface_cache
   COMMAND ${pre} ${RELUME_DEFAULT_SCENE} -o ${work}/surface --surface --texel-size 0.08 --quiet --force --no-sync)
 set_tests_properties(cli.player.build_surface_cache PROPERTIES LABELS cli)
 add_test(NAME cli.player.surface_any_camera
   COMMAND ${pl} ${work}/surface -o ${work}/surface-f.exr --frames 1:1 --quiet --resolution 64x36
     --camera "eye=1.7,1.2,0.3 target=0.4,0.6,1.6 fov=60")
-add_test(NAME cli.player.view_refuses_a_surface_cache
-  COMMAND ${expect} "surface: cache: is a surface cache \\(relume-precompute --surface\\): relume-view plays screen caches only"
-    $<TARGET_FILE:relume-view> ${work}/surface --port 0)
-set_tests_properties(cli.player.surface_any_camera cli.player.view_refuses_a_surface_cache
+set_tests_properties(cli.player.surface_any_camera
   PROPERTIES LABELS cli DEPENDS cli.player.build_surface_cache)
 
 # The cache and the helpers the view's and live's command-line tests use.

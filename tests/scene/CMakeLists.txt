@@ -2,6 +2,7 @@ relume_add_test_binary(relume_scene_tests
   SOURCES
     animation_test.cpp
     atlas_test.cpp
+    camera_animation_test.cpp
     gltf_test.cpp
     light_test.cpp
     lightmap_test.cpp

@@ -489,7 +489,10 @@ INSTANTIATE_TEST_SUITE_P(
                               "node 2 'Lamp': matrix's last row is 0 0 0 0, but must be 0 0 0 1"},
                       BadCase{"node-float-overflow.gltf",
                               "node 2 'Lamp': translation element 0 (1e+300) is beyond the range "
-                              "of float"}),
+                              "of float"},
+                      BadCase{"camera-animation-output-count.gltf",
+                              "accessor 2 (output of animation 0 'Fly' channel 0): has 1 values, "
+                              "expected 2 for 2 keys"}),
     [](const ::testing::TestParamInfo<BadCase>& p) {
         std::string n = p.param.file;
         n = n.substr(0, n.find('.'));

@@ -40,6 +40,7 @@ foreach(case
     "spot-zero-scale|node 2 'Lamp'.*zero scale"
     "light-zero-matrix|node 2 'Lamp': matrix's last row"
     "node-float-overflow|node 2 'Lamp': translation element 0 \\(1e\\+300\\) is beyond"
+    "camera-animation-output-count|accessor 2 \\(output of animation 0 'Fly' channel 0\\): has 1 values, expected 2 for 2 keys"
     "bufferview-minus-one|accessor 0: bufferView must be an index \\(a non-negative integer\\), but is -1"
     "mesh-index-wraps|node 0: mesh 4294967296 is out of range \\(the file has 1 meshes\\)"
     "scene-index-wraps|scene: scene 4294967296 is out of range \\(the file has 1 scenes\\)"

@@ -1,6 +1,7 @@
 relume_add_test_binary(relume_view_tests
-  SOURCES view_hostile_test.cpp view_stream_test.cpp view_test.cpp
-  LIBS relume_test_support relume_box_cache_support relume::view relume::player relume::scene
+  SOURCES view_hostile_test.cpp view_stream_test.cpp view_surface_test.cpp view_test.cpp
+  LIBS relume_test_support relume_box_cache_support relume::view relume::player relume::precompute
+    relume::scene
     relume::cache_format fmt::fmt PkgConfig::HTTPLIB TBB::tbb relume_beast)
 
 # The cache the player's command-line tests build (tests/player).
@@ -27,6 +28,14 @@ if(RELUME_NODE)
       $<TARGET_FILE_DIR:relume-view> ${work}/readme-cache ${work}/stream
       --build ${RELUME_DEFAULT_SCENE} --rate 60 --seconds 2)
   set_tests_properties(browser.stream PROPERTIES LABELS browser TIMEOUT 300 COST 20)
+  # A surface cache's page: orbit, pan, dolly and walk the camera, place a
+  # light from the moved camera, export the lightmap EXR and the lit glb, and
+  # a recorded walk that relume-player plays.
+  add_test(NAME browser.surface
+    COMMAND ${RELUME_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/surface.test.mjs
+      $<TARGET_FILE_DIR:relume-view> ${work}/surface ${work}/browser-surface)
+  set_tests_properties(browser.surface PROPERTIES DEPENDS cli.player.build_surface_cache
+    LABELS browser TIMEOUT 300 COST 10)
 else()
   message(WARNING "relume: node not found; the browser test of relume-view is left out "
     "(scripts/install-deps.sh installs it)")
@@ -64,6 +73,17 @@ relume_view_error(converge_without_grow "--converge-trees: only applies with --g
 relume_view_error(bad_window "--window: expected an integer in \\[1, 1048576\\]" ${work}/cache --port 0 --grow --window 0)
 relume_view_error(bad_moving_budget "--moving-budget: expected a number in \\[0, 1e\\+06\\], got -1" ${work}/cache --port 0 --moving-budget -1)
 relume_view_error(nan_moving_budget "--moving-budget: expected a finite number, got 'nan'" ${work}/cache --port 0 --moving-budget nan)
+# A surface cache: relume-view moves its camera, grows it not (relume-precompute
+# --append does); a screen cache refuses the flags of any camera.
+relume_view_error(surface_refuses_grow
+  "surface: --grow: is a surface cache \\(relume-precompute --surface\\): online growth gathers screen images"
+  ${work}/surface --port 0 --grow)
+relume_view_error(screen_refuses_resolution
+  "--resolution: .*cache is a screen cache: it plays the camera and image it was built for"
+  ${work}/cache --port 0 --resolution 64x36)
+relume_view_error(bad_surface_spp "--spp: expected an integer in \\[1, 64\\]" ${work}/surface --port 0 --spp 0)
+set_tests_properties(cli.view.surface_refuses_grow cli.view.bad_surface_spp PROPERTIES
+  DEPENDS "cli.player.build_surface_cache")
 # relume-view --grow killed with kill -9 mid-growth: the cache verifies and
 # plays; a new server finishes an interrupted layer, then grows where asked.
 add_test(NAME cli.view.grow_kill

@@ -25,6 +25,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             relume::loadGltfFromMemory(data, size, "/nonexistent-relume-fuzz/fuzz.gltf");
         // What the renderer asks of a scene next.
         if (!scene.cameras.empty()) (void)scene.camera();
+        for (size_t c = 0; c < scene.cameras.size(); ++c) {
+            const relume::SceneCamera camera = scene.sceneCamera(c);
+            for (double t : camera.frameTimes()) (void)camera.at(t);
+            (void)camera.frameTimes(24.0);  // as relume-player --fps 24 would
+        }
         for (const auto& light : scene.lights) {
             for (double t : light.frameTimes()) (void)light.at(t);
             (void)light.frameTimes(24.0);  // as relume-reference --fps 24 would

@@ -65,6 +65,12 @@ int viewMain(int argc, const char* const* argv) {
                    "than MS milliseconds (render and encode), the next ones render at half the "
                    "resolution on each axis (down to a quarter), scaled up by the page; the still "
                    "frame stays full (default 0: off, always full resolution)");
+        args.value("--resolution", "WxH",
+                   "a surface cache (relume-precompute --surface) only: the size of the frames "
+                   "seen from the page's camera (default 640x360)");
+        args.value("--spp", "N",
+                   "a surface cache only: camera samples per pixel of a still frame, stratified "
+                   "(default 4; a moving camera's frames take 1)");
         args.flag("--exact", "always the full combine, even where the cache has a compact part");
         args.flag("--grow",
                   "online mode: where a light is covered under --grow-coverage (or on POST "
@@ -94,6 +100,11 @@ int viewMain(int argc, const char* const* argv) {
         options.player.verifyChecksums = !args.has("--no-verify");
         options.player.useCompact = !args.has("--exact");
         options.movingBudgetMs = args.number("--moving-budget", 0.0, 0.0, 1e6);
+        if (args.has("--resolution"))
+            parseResolution(args.get("--resolution"), options.surfaceWidth, options.surfaceHeight);
+        if (static_cast<int64_t>(options.surfaceWidth) * options.surfaceHeight > 16384 * 16384)
+            throw UsageError("--resolution", "at most 16384 x 16384 pixels");
+        options.surfaceSpp = static_cast<int>(args.integer("--spp", 4, 1, 64));
         options.grow = growthAsked(args);
         options.growth = growthOptionsFromArgs(args, options.grow, "--grow");
         for (const char* flag : {"--window", "--converge-trees"})
@@ -108,6 +119,12 @@ int viewMain(int argc, const char* const* argv) {
         options.maxConnections =
             std::min(options.maxConnections, descriptors > 256 ? descriptors - 128 : 64);
         ViewServer server(cacheDir, options);
+        for (const char* flag : {"--resolution", "--spp"})
+            if (args.has(flag) && !server.surface())
+                throw UsageError(flag, cacheDir +
+                                           " is a screen cache: it plays the camera and image it "
+                                           "was built for (a cache for any camera is built with "
+                                           "relume-precompute --surface)");
         const int port = server.bind();
         const std::string host =
             options.bindAddress == "0.0.0.0" ? std::string("127.0.0.1") : options.bindAddress;
@@ -115,9 +132,11 @@ int viewMain(int argc, const char* const* argv) {
         std::printf("http://%s:%d/\n", host.c_str(), port);
         std::fflush(stdout);
         log::info(fmt::format(
-            "relume-view: serving {} ({}×{}, {} trees{}) on {}:{}; Ctrl-C stops", cacheDir,
-            server.player()->width(), server.player()->height(), server.player()->treeCount(),
-            server.player()->playsCompact() ? ", compact" : "", options.bindAddress, port));
+            "relume-view: serving {} ({}×{}{}, {} trees{}) on {}:{}; Ctrl-C stops", cacheDir,
+            server.frameWidth(), server.frameHeight(),
+            server.surface() ? fmt::format(" from any camera, {} spp", options.surfaceSpp) : "",
+            server.player()->treeCount(), server.player()->playsCompact() ? ", compact" : "",
+            options.bindAddress, port));
         std::signal(SIGINT, onSignal);
         std::signal(SIGTERM, onSignal);
         std::thread watcher([&] {

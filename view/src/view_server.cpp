@@ -28,6 +28,7 @@
 #include "relume/estimator/build_settings.h"
 #include "relume/live/error_estimate.h"
 #include "relume/player/playback.h"
+#include "relume/player/surface_frames.h"
 #include "relume/player/trajectory.h"
 #include "relume/scene/light_json.h"
 #include "relume/scene/limits.h"
@@ -265,13 +266,17 @@ ViewServer::ViewServer(const std::string& cacheDir, const ViewOptions& options)
             throw FileError(options_.exportDir, "--export-dir", "is not a directory");
     }
     player_ = std::make_shared<CachePlayer>(cacheDir, options_.player);
-    // A surface cache's frames come from a camera the viewer does not move yet.
-    if (player_->reader().manifest().surface())
-        throw FileError(cacheDir, "cache",
-                        "is a surface cache (relume-precompute --surface): relume-view plays "
-                        "screen caches only so far; play it with relume-player --camera");
+    if (player_->reader().manifest().surface()) {
+        // Growth shoots and gathers screen trees (relume/live): a surface
+        // cache grows with relume-precompute --append.
+        if (options_.grow)
+            throw FileError(cacheDir, "--grow",
+                            "is a surface cache (relume-precompute --surface): online growth "
+                            "gathers screen images; grow it with relume-precompute --append");
+        surface_ = std::make_unique<SurfaceFrames>(*player_);
+    }
     // What the reduced moving frames keep, made before the first drag needs it.
-    if (options_.movingBudgetMs > 0)
+    if (options_.movingBudgetMs > 0 && !surface_)
         for (const int factor : {2, 4}) player_->prepareReducedPreview(factor);
     if (options_.grow) {
         growth_->policy = std::make_unique<CacheGrowth>(options_.growth);
@@ -306,6 +311,32 @@ ViewServer::~ViewServer() {
     growth_->wake.notify_all();
     if (growth_->thread.joinable()) growth_->thread.join();
     growth_->engine.reset();  // writes what is queued
+}
+
+Camera ViewServer::cameraOf(const FrameRequest& request) const {
+    return request.camera ? *request.camera : player()->camera();
+}
+
+int ViewServer::frameWidth() const {
+    return surface_ ? options_.surfaceWidth : player()->width();
+}
+
+int ViewServer::frameHeight() const {
+    return surface_ ? options_.surfaceHeight : player()->height();
+}
+
+Frame ViewServer::renderSurface(const FrameRequest& request, int samplesPerPixel, int factor) {
+    SurfaceView view;
+    view.camera = cameraOf(request);
+    view.width = std::max(1, options_.surfaceWidth / factor);
+    view.height = std::max(1, options_.surfaceHeight / factor);
+    view.samplesPerPixel = samplesPerPixel;
+    Frame f = surface_->render(request.lights, view);
+    f.progress.final = true;
+    f.progress.weightFraction = 1.0;
+    f.progress.treesWeighted = player()->treeCount();
+    f.coverage = player()->coverages(request.lights);  // memoised per light set
+    return f;
 }
 
 std::shared_ptr<CachePlayer> ViewServer::player() const {
@@ -505,7 +536,7 @@ json ViewServer::info() const {
     const GrowthStatus g = growthStatus();
     json queue = json::array();
     for (const glm::vec3& q : g.queue) queue.push_back(vec3Json(q));
-    const Camera& cam = p.camera();
+    const Camera cam = p.camera();
     json keys = json::array();
     Bounds keyBounds;
     std::unique_lock<std::mutex> keysLock(keysMutex_);
@@ -523,8 +554,8 @@ json ViewServer::info() const {
     return json{
         {"cache", cacheDir_},
         {"scene", p.scene().sourcePath},
-        {"width", p.width()},
-        {"height", p.height()},
+        {"width", frameWidth()},
+        {"height", frameHeight()},
         {"trees", treeCount},
         {"keys", keys},
         {"keyLight", firstKey},
@@ -537,6 +568,11 @@ json ViewServer::info() const {
           {"worldFromCamera", worldFromCamera},
           {"yfovDeg", glm::degrees(cam.yfovRad)}}},
         {"layers", json::array({"combined", "direct", "indirect"})},
+        // A surface cache: any camera (requests' "camera"), its atlas.
+        {"surface", surface_ ? json{{"atlasWidth", surface_->atlasWidth()},
+                                    {"atlasHeight", surface_->atlasHeight()},
+                                    {"spp", options_.surfaceSpp}}
+                             : json()},
         {"compact", compactStateName(p.compactState())},
         {"playsCompact", p.playsCompact()},
         {"export", !options_.exportDir.empty()},
@@ -580,8 +616,9 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
         throw RequestError(400, std::string("body: malformed JSON: ") + e.what());
     }
     if (!body.is_object()) throw RequestError(400, "body: expected a JSON object");
-    static const char* const known[] = {"lights", "exposure", "layer", "progressive", "budgetMs",
-                                        "seed",   "session",  "name",  "mode"};
+    static const char* const known[] = {"lights",   "exposure", "layer",   "progressive",
+                                        "budgetMs", "seed",     "session", "name",
+                                        "mode",     "camera",   "what",    "spp"};
     for (const auto& item : body.items())
         if (std::find_if(std::begin(known), std::end(known),
                          [&](const char* k) { return item.key() == k; }) == std::end(known))
@@ -648,7 +685,48 @@ FrameRequest ViewServer::parseFrameRequest(const std::string& text) const {
             throw RequestError(403, "mode: \"online\": growth is off (" + growth_->lastError + ")");
         }
     }
+    r.camera = parseCameraField(body);
+    if (r.camera) r.cameraSpec = body["camera"].get<std::string>();
+    if (body.contains("spp")) {
+        if (!surface_)
+            throw RequestError(400, "spp: " + cacheDir_ +
+                                        " is a screen cache: its direct samples are the ones "
+                                        "it was built with");
+        const double spp = numberField(body, "spp", 1.0, 1.0, 64.0);
+        if (spp != std::floor(spp))
+            throw RequestError(400, fmt::format("spp: expected an integer, got {}", spp));
+        r.samplesPerPixel = static_cast<int>(spp);
+    }
+    using Export = FrameRequest::Export;
+    r.exportWhat = choiceField<Export>(
+        body, "what",
+        {{"frame", Export::Frame}, {"lightmaps", Export::Lightmaps}, {"glb", Export::Glb}},
+        Export::Frame);
+    if (r.exportWhat != Export::Frame && !surface_)
+        throw RequestError(400, "what: " + cacheDir_ +
+                                    " is a screen cache: lightmaps and glb come from a surface "
+                                    "cache (relume-precompute --surface)");
     return r;
+}
+
+std::optional<Camera> ViewServer::parseCameraField(const json& body) const {
+    if (!body.contains("camera")) return std::nullopt;
+    if (!surface_)
+        throw RequestError(400, "camera: " + cacheDir_ +
+                                    " is a screen cache: it plays the camera it was built for "
+                                    "(a cache for any camera is built with relume-precompute "
+                                    "--surface)");
+    const json& v = body["camera"];
+    if (!v.is_string())
+        throw RequestError(400,
+                           "camera: expected a camera spec string \"eye=x,y,z "
+                           "target=x,y,z [up=x,y,z] fov=DEG\", got " +
+                               shown(v));
+    try {
+        return parseCameraSpec(v.get<std::string>(), "camera");  // its coordinates checked
+    } catch (const UsageError& e) {
+        throw RequestError(400, e.what());
+    }
 }
 
 std::unique_lock<std::mutex> ViewServer::lockFrame() {
@@ -685,7 +763,12 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
         r.seconds = frameTime.seconds();
     };
     const bool online = request.mode == FrameRequest::Mode::Online && growth_->engine;
-    if (online) {
+    if (surface_) {
+        // One pass: the combine is kept while the lights stay, the camera
+        // samples while the camera does (SurfaceFrames).
+        out.frame = renderSurface(
+            request, request.samplesPerPixel > 0 ? request.samplesPerPixel : options_.surfaceSpp);
+    } else if (online) {
         std::vector<uint32_t> window;
         {
             std::lock_guard<std::mutex> live(growth_->mutex);
@@ -987,16 +1070,19 @@ int ViewServer::bind() {
         }
         if (!body.is_object()) throw RequestError(400, "body: expected a JSON object");
         for (const auto& item : body.items())
-            if (item.key() != "x" && item.key() != "y")
+            if (item.key() != "x" && item.key() != "y" && item.key() != "camera")
                 throw RequestError(400, "body: unknown field '" + parse::quoted(item.key()) + "'");
         const std::shared_ptr<CachePlayer> current = player();
-        const double x = numberField(body, "x", -1.0, 0.0, current->width());
-        const double y = numberField(body, "y", -1.0, 0.0, current->height());
+        // Pixels of the frames this camera makes (a surface cache's view size).
+        const int width = frameWidth(), height = frameHeight();
+        const double x = numberField(body, "x", -1.0, 0.0, width);
+        const double y = numberField(body, "y", -1.0, 0.0, height);
         if (!body.contains("x") || !body.contains("y"))
             throw RequestError(400, "x, y: the pixel position is required");
-        const Camera& cam = current->camera();
-        const glm::vec3 dir = cam.rayDirection(static_cast<float>(x), static_cast<float>(y),
-                                               current->width(), current->height());
+        const std::optional<Camera> asked = parseCameraField(body);
+        const Camera cam = asked ? *asked : current->camera();
+        const glm::vec3 dir =
+            cam.rayDirection(static_cast<float>(x), static_cast<float>(y), width, height);
         const Hit hit = current->tracer().intersect(cam.eyeWorld, dir);
         if (!hit.found) {
             sendJson(res, 200, json{{"hit", false}});
@@ -1017,32 +1103,72 @@ int ViewServer::bind() {
             throw RequestError(403, "export is off: start relume-view with --export-dir DIR");
         FrameRequest request = parseFrameRequest(req.body);
         request.progressive = false;  // the exact (or compact) frame, never an estimate
-        Rendered r = render(request);
-        std::map<std::string, std::string> attributes =
-            frameAttributes("relume-view", cacheDir_, request.lights);
-        attributes["relume:compact"] = r.frame.timing.compact ? "1" : "0";
-        const FrameImages images = frameImages(std::move(r.frame));
-        const std::vector<ExrLayer> layers = frameLayers(images);
+        using Export = FrameRequest::Export;
+        // The bytes and header of what is asked for, and the file's extension.
+        std::vector<ExrLayer> layers;
+        std::map<std::string, std::string> attributes;
+        FrameImages images;
+        SurfaceFrames::LitAtlas atlas;
+        std::string glb;
+        Rendered r;
+        std::string stem = "view", extension = ".exr";
+        if (request.exportWhat == Export::Frame) {
+            r = render(request);
+            attributes = frameAttributes("relume-view", cacheDir_, request.lights);
+            attributes["relume:compact"] = r.frame.timing.compact ? "1" : "0";
+            if (request.camera) attributes["relume:camera"] = request.cameraSpec;
+            images = frameImages(std::move(r.frame));
+            layers = frameLayers(images);
+        } else {
+            const Stopwatch t;
+            {
+                const std::unique_lock<std::mutex> lock = lockFrame();
+                atlas = surface_->litAtlas(request.lights);
+            }
+            if (request.exportWhat == Export::Lightmaps) {
+                stem = "view_lightmap";
+                attributes = lightmapAttributes("relume-view", cacheDir_, request.lights);
+                layers = lightmapLayers(atlas);
+            } else {
+                stem = "view_lit";
+                extension = ".glb";
+                glb = litAtlasGlb(*player(), atlas, request.exposure, "relume-view");
+            }
+            r.seconds = t.seconds();
+            r.frame.progress.final = true;
+        }
+        auto writeInto = [&](TemporaryFile& file) {
+            if (extension == ".glb") {
+                file.write(glb.data(), glb.size());
+                return;
+            }
+            writeExrInto(file, layers, attributes);
+        };
         namespace fs = std::filesystem;
         std::string file;
         if (request.name.empty()) {
-            // view_NNNN.exr, the first free number: never over an earlier
+            // STEM_NNNN.EXT, the first free number: never over an earlier
             // session's export (the commit checks and renames atomically).
-            TemporaryFile tmp((fs::path(options_.exportDir) / "view_export.exr").string());
-            writeExrInto(tmp, layers, attributes);
+            TemporaryFile tmp(
+                (fs::path(options_.exportDir) / (stem + "_export" + extension)).string());
+            writeInto(tmp);
             for (int tries = 0;; ++tries) {
                 if (tries == 10000)
-                    throw std::runtime_error(options_.exportDir +
-                                             ": no free view_NNNN.exr name after 10000 tries");
-                file = fmt::format("view_{:04d}.exr", ++http_->exports);
+                    throw std::runtime_error(options_.exportDir + ": no free " + stem + "_NNNN" +
+                                             extension + " name after 10000 tries");
+                file = fmt::format("{}_{:04d}{}", stem, ++http_->exports, extension);
                 if (tmp.commitNoReplace((fs::path(options_.exportDir) / file).string())) break;
             }
         } else {
             // A name the client chose replaces its own earlier export of that name.
             const std::string& name = request.name;
-            file = name.size() > 4 && name.compare(name.size() - 4, 4, ".exr") == 0 ? name
-                                                                                    : name + ".exr";
-            writeExr((fs::path(options_.exportDir) / file).string(), layers, attributes);
+            file = name.size() > extension.size() && name.compare(name.size() - extension.size(),
+                                                                  extension.size(), extension) == 0
+                       ? name
+                       : name + extension;
+            TemporaryFile tmp((fs::path(options_.exportDir) / file).string());
+            writeInto(tmp);
+            tmp.commit();
         }
         frameHeaders(res, r);
         sendJson(res, 200, json{{"file", file}, {"ms", 1e3 * r.seconds}});

@@ -78,7 +78,8 @@ StreamState ViewServer::parseStreamState(const std::string& text) const {
     StreamState s;
     for (const auto& item : body.items()) {
         const std::string& k = item.key();
-        if (k != "seq" && k != "still" && k != "lights" && k != "exposure" && k != "layer")
+        if (k != "seq" && k != "still" && k != "lights" && k != "exposure" && k != "layer" &&
+            k != "camera")
             throw RequestError(400, "message: unknown field '" + k + "'");
     }
     if (body.contains("seq")) {
@@ -108,6 +109,7 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
         // part where it plays one).
         // With a budget (ViewOptions::movingBudgetMs) at the resolution
         // factor the last moving frame chose.
+        // A surface cache's: one camera sample a pixel.
         Frame f;
         const Stopwatch t;
         std::shared_ptr<CachePlayer> p;
@@ -115,7 +117,8 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
         {
             std::unique_lock<std::mutex> lock = lockFrame();
             p = player();
-            f = p->renderPreview(r.lights, frameNumber, factor);
+            f = surface_ ? renderSurface(r, 1, factor)
+                         : p->renderPreview(r.lights, frameNumber, factor);
         }
         const double ms = t.milliseconds();
         json meta = passMeta(state, frameNumber, 0, "moving", ms, f, 1);
@@ -142,6 +145,17 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
     // combine's progressive passes.
     std::unique_lock<std::mutex> lock = lockFrame();
     const std::shared_ptr<CachePlayer> p = player();
+    if (surface_) {
+        // A surface cache's still frame is one pass: every camera sample.
+        const int spp = r.samplesPerPixel > 0 ? r.samplesPerPixel : options_.surfaceSpp;
+        const Stopwatch t;
+        const Frame f = renderSurface(r, spp);
+        lock.unlock();
+        emit(encodePass(*p, layerOf(f, r.layer), r.exposure, true, quality,
+                        passMeta(state, frameNumber, 1, "direct", t.milliseconds(), f,
+                                 static_cast<uint32_t>(spp))));
+        return;
+    }
     CachePlayer::DirectRefinement refinement;
     uint32_t passNumber = 1;
     for (uint32_t count = std::min(2u, p->directSamplesPerPixel());; count = refinement.samples) {

@@ -29,7 +29,9 @@ const state = {
 };
 
 // ---- camera: world ↔ image, as relume's Camera (x right, y down, looking along −Z)
-function camera() { return state.info.camera; }
+// A surface cache is seen from any camera (state.camera, moved on the page);
+// a screen cache from the one it was built for.
+function camera() { return state.camera || state.info.camera; }
 function column(m, c) { return [m[3 * c], m[3 * c + 1], m[3 * c + 2]]; }
 function dot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 function sub(a, b) { return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]; }
@@ -92,8 +94,15 @@ function frameJson(lights) {
   return lights.length === 1 ? lightJson(lights[0]) : { lights: lights.map(lightJson) };
 }
 function requestBody(lights, extra) {
-  return Object.assign({ lights: lights.map(lightJson), exposure: state.exposure,
-                         layer: state.layer, session: state.session, mode: state.mode }, extra || {});
+    const body = {
+        lights: lights.map(lightJson),
+        exposure: state.exposure,
+        layer: state.layer,
+        session: state.session,
+        mode: state.mode
+    };
+    if (state.camera) body.camera = cameraSpec();
+    return Object.assign(body, extra || {});
 }
 const modeLabels = { view: 'view', online: 'online (paper)', grow: 'grow' };
 
@@ -221,8 +230,15 @@ function sendState(changedAt) {
   stream.sent.push([seq, changedAt === null ? performance.now() : changedAt]);
   if (stream.sent.length > 4000) stream.sent.shift();
   const still = !dragging();
-  stream.socket.send(JSON.stringify({ seq, still, lights: state.lights.map(lightJson),
-                                      exposure: state.exposure, layer: state.layer }));
+  const message = {
+      seq,
+      still,
+      lights: state.lights.map(lightJson),
+      exposure: state.exposure,
+      layer: state.layer
+  };
+  if (state.camera) message.camera = cameraSpec();
+  stream.socket.send(JSON.stringify(message));
 }
 
 // A binary message: u32 little-endian length n, n bytes of JSON (the pass),
@@ -525,6 +541,14 @@ function drawPlan() {
   ctx.strokeStyle = '#666'; ctx.strokeRect(ax, az, bx - ax, bz - az);
   const eye = f.toPlan(camera().eye);
   ctx.fillStyle = '#aaa'; ctx.fillRect(eye[0] - 3, eye[1] - 3, 6, 6);
+  if (state.camera) {  // where a surface cache's camera looks
+      const ahead = f.toPlan(add(camera().eye, scale(forwardOf(camera()), 0.08 * sceneSize())));
+      ctx.strokeStyle = '#aaa';
+      ctx.beginPath();
+      ctx.moveTo(eye[0], eye[1]);
+      ctx.lineTo(ahead[0], ahead[1]);
+      ctx.stroke();
+  }
   ctx.fillStyle = 'rgba(120, 200, 255, 0.8)';
   for (const k of state.info.keys) { const p = f.toPlan(k); ctx.fillRect(p[0] - 1.5, p[1] - 1.5, 3, 3); }
   state.lights.forEach((l, i) => {
@@ -621,7 +645,7 @@ function lightUnder(x, y) {
 
 let drag = null;
 let planDragging = false;
-function dragging() { return drag !== null || planDragging; }
+function dragging() { return drag !== null || planDragging || walk.keys.size > 0; }
 function setupImageEvents() {
   const overlay = $('overlay');
   overlay.addEventListener('mousedown', async (e) => {
@@ -635,19 +659,55 @@ function setupImageEvents() {
       refresh(false);
       return;
     }
-    if ($('placeMode').checked) await place(x, y);
+    if ($('placeMode').checked) {
+        await place(x, y);
+        return;
+    }
+    // A surface cache: drag to orbit, shift-drag or the right button to pan.
+    if (state.camera) {
+        e.preventDefault();
+        drag = {camera: e.shiftKey || e.button === 2 ? 'pan' : 'orbit', x: e.clientX, y: e.clientY};
+    }
+  });
+  overlay.addEventListener('contextmenu', (e) => {
+      if (state.camera) e.preventDefault();
   });
   window.addEventListener('mousemove', (e) => {
     if (!drag) return;
     const [x, y] = imagePoint(e);
     if (drag.split) { $('split').value = Math.min(1, Math.max(0, x / state.info.width)); showCompare(); return; }
+    if (drag.camera) {
+        const r = $('overlay').getBoundingClientRect();
+        const dx = (e.clientX - drag.x) * state.info.width / r.width;
+        const dy = (e.clientY - drag.y) * state.info.height / r.height;
+        drag.x = e.clientX;
+        drag.y = e.clientY;
+        if (drag.camera === 'orbit')
+            orbitCamera(dx, dy);
+        else
+            panCamera(dx, dy);
+        cameraMoved();
+        return;
+    }
     state.lights[drag.light].pos = unproject(x, y, drag.depth);
     refresh(true);
   });
-  window.addEventListener('mouseup', () => { drag = null; });
+  window.addEventListener('mouseup', () => {
+      const wasCamera = drag && drag.camera;
+      drag = null;
+      if (wasCamera) cameraStopped();
+  });
   overlay.addEventListener('wheel', (e) => {
     const [x, y] = imagePoint(e);
     const i = lightUnder(x, y);
+    if (i < 0 && state.camera) {  // dolly toward the orbit's centre
+        e.preventDefault();
+        dollyCamera(Math.sign(e.deltaY));
+        cameraMoved();
+        clearTimeout(walk.wheelTimer);
+        walk.wheelTimer = setTimeout(cameraStopped, 150);
+        return;
+    }
     if (i < 0) return;
     e.preventDefault();
     const p = project(state.lights[i].pos);
@@ -673,10 +733,154 @@ function setupImageEvents() {
   window.addEventListener('mouseup', () => { planDrag = -1; planDragging = false; });
 }
 
+// ---- the camera of a surface cache: orbit, pan, dolly and walk (WASD).
+// The camera keeps the world's +Y up; its orbit centre lies `orbitDistance`
+// ahead of the eye (the surface seen at the image's centre, picked when the
+// camera stops). The lights stay where they are in the scene.
+const walk = {
+    keys: new Set(),
+    last: 0,
+    wheelTimer: null,
+    frame: 0
+};
+function forwardOf(c) { return scale(column(c.worldFromCamera, 2), -1); }
+function cross(a, b) {
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+}
+// A camera at `eye` looking along `forward`, +Y up (a vertical forward keeps the last right axis).
+function lookAlong(eye, forward, yfovDeg) {
+    const f = norm(forward);
+    let right = cross(f, [0, 1, 0]);
+    if (Math.hypot(...right) < 1e-6) right = column(camera().worldFromCamera, 0);
+    right = norm(right);
+    const up = cross(right, f);
+    return {eye, yfovDeg, worldFromCamera: [...right, ...up, ...scale(f, -1)]};
+}
+function cameraSpec() {
+    const c = camera(), f = forwardOf(c), up = column(c.worldFromCamera, 1);
+    const v = (a) => a.map((x) => Number(x.toPrecision(7))).join(',');
+    return `eye=${v(c.eye)} target=${v(add(c.eye, f))} up=${v(up)} fov=${
+        Number(c.yfovDeg.toPrecision(7))}`;
+}
+// Pixel motion → turns: a drag across the image's height turns the camera by 180°.
+function orbitCamera(dx, dy) {
+    const c = camera(), h = state.info.height;
+    const centre = add(c.eye, scale(forwardOf(c), state.orbitDistance));
+    const yaw = -Math.PI * dx / h, pitch = -Math.PI * dy / h;
+    let f = forwardOf(c);
+    // Yaw about +Y, then pitch about the camera's right axis, kept off the poles.
+    const cy = Math.cos(yaw), sy = Math.sin(yaw);
+    f = [cy * f[0] + sy * f[2], f[1], -sy * f[0] + cy * f[2]];
+    const elevation = Math.asin(Math.max(-1, Math.min(1, f[1])));
+    const target = Math.max(-1.5, Math.min(1.5, elevation + pitch));
+    const horizontal = norm([f[0], 0, f[2]]);
+    f = add(scale(horizontal, Math.cos(target)), [0, Math.sin(target), 0]);
+    state.camera = lookAlong(sub(centre, scale(f, state.orbitDistance)), f, c.yfovDeg);
+}
+// The point under the mouse moves with it (at the orbit centre's depth).
+function panCamera(dx, dy) {
+    const c = camera(), m = c.worldFromCamera;
+    const perPixel =
+        2 * state.orbitDistance * Math.tan(0.5 * c.yfovDeg * Math.PI / 180) / state.info.height;
+    const move = add(scale(column(m, 0), -dx * perPixel), scale(column(m, 1), dy * perPixel));
+    state.camera = Object.assign({}, c, {eye: add(c.eye, move)});
+}
+function dollyCamera(direction) {
+    const c = camera(), step = 0.15 * state.orbitDistance * -direction;
+    state.orbitDistance = Math.max(1e-3 * sceneSize(), state.orbitDistance - step);
+    state.camera = Object.assign({}, c, {eye: add(c.eye, scale(forwardOf(c), step))});
+}
+// WASD walks in the horizontal plane (Q down, E up), a quarter of the scene a second, Shift ×4.
+const walkKeys = {
+    KeyW: [0, 0, 1],
+    KeyS: [0, 0, -1],
+    KeyA: [-1, 0, 0],
+    KeyD: [1, 0, 0],
+    KeyQ: [0, -1, 0],
+    KeyE: [0, 1, 0]
+};
+function walkStep(now) {
+    walk.frame = 0;
+    if (!walk.keys.size || !state.camera) return;
+    const seconds = Math.min(0.1, (now - walk.last) / 1000);
+    walk.last = now;
+    const c = camera(), f = forwardOf(c);
+    const ahead = norm([f[0], 0, f[2]]), right = norm(cross(ahead, [0, 1, 0]));
+    let move = [0, 0, 0];
+    for (const k of walk.keys) {
+        const [r, u, a] = walkKeys[k];
+        move = add(move, add(add(scale(right, r), [0, u, 0]), scale(ahead, a)));
+    }
+    const speed = 0.25 * sceneSize() * (walk.fast ? 4 : 1);
+    state.camera = Object.assign({}, c, {eye: add(c.eye, scale(move, speed * seconds))});
+    cameraMoved();
+    walk.frame = requestAnimationFrame(walkStep);
+}
+function setupCameraEvents() {
+    const typing = (e) => e.target && ['INPUT', 'SELECT', 'TEXTAREA'].includes(e.target.tagName);
+    window.addEventListener('keydown', (e) => {
+        if (!state.camera || typing(e) || !(e.code in walkKeys) || e.ctrlKey || e.metaKey ||
+            e.altKey)
+            return;
+        e.preventDefault();
+        walk.fast = e.shiftKey;
+        if (!walk.keys.size) {
+            walk.last = performance.now();
+            walk.keys.add(e.code);
+            walk.frame = requestAnimationFrame(walkStep);
+        }
+        walk.keys.add(e.code);
+    });
+    window.addEventListener('keyup', (e) => {
+        if (!walk.keys.delete(e.code)) return;
+        if (!walk.keys.size) {
+            cancelAnimationFrame(walk.frame);
+            walk.frame = 0;
+            cameraStopped();
+        }
+    });
+    window.addEventListener('blur', () => {
+        if (walk.keys.size) {
+            walk.keys.clear();
+            cameraStopped();
+        }
+    });
+    $('resetCamera').addEventListener('click', () => {
+        state.camera = JSON.parse(JSON.stringify(state.info.camera));
+        cameraStopped();
+    });
+}
+function cameraMoved() {
+    $('cameraSpec').value = cameraSpec();
+    drawOverlay();
+    drawPlan();
+    requestFrame();
+}
+// The camera came to rest: its still frame, and the orbit centre on the surface it looks at.
+async function cameraStopped() {
+    cameraMoved();
+    const res = await fetch('api/pick', {
+        method: 'POST',
+        headers: {'Content-Type': 'application/json'},
+        body: JSON.stringify(
+            {x: 0.5 * state.info.width, y: 0.5 * state.info.height, camera: cameraSpec()})
+    });
+    if (!res.ok) return;
+    const hit = await res.json();
+    if (hit.hit && hit.distance > 0) state.orbitDistance = hit.distance;
+}
+
 async function place(x, y) {
-  const res = await fetch('api/pick', { method: 'POST', headers: { 'Content-Type': 'application/json' },
-                                        body: JSON.stringify({ x, y }) });
-  if (!res.ok) { showError(await apiError(res)); return; }
+    const body = {x, y};
+    if (state.camera) body.camera = cameraSpec();
+    const res = await fetch('api/pick', {
+        method: 'POST',
+        headers: {'Content-Type': 'application/json'},
+        body: JSON.stringify(body)
+    });
+    if (!res.ok) {
+        showError(await apiError(res));
+        return; }
   const hit = await res.json();
   if (!hit.hit) { setStatus('no surface there'); return; }
   const offset = Number($('placeOffset').value) || 0.2;
@@ -731,6 +935,7 @@ function safeName() {
 
 function recordFrame() {
   const f = frameJson(state.lights), last = state.recording[state.recording.length - 1];
+  if (state.camera) f.camera = cameraSpec();  // relume-player plays the walk too
   if (!last || JSON.stringify(last) !== JSON.stringify(f)) state.recording.push(f);
   $('recordInfo').textContent = `${state.recording.length} frames`;
 }
@@ -767,6 +972,27 @@ function setupPanelEvents() {
     if (!res.ok) { showError(await apiError(res)); return; }
     $('exportInfo').textContent = 'wrote ' + (await res.json()).file + ' in the export directory';
   });
+  // A surface cache: the lit atlas as a lightmap EXR, and the lit scene as binary glTF.
+  for (const [id, what] of [['exportLightmaps', 'lightmaps'], ['exportGlb', 'glb']])
+      $(id).addEventListener('click', async () => {
+          if (!state.info.export) {
+              showError('export is off: start relume-view with --export-dir DIR');
+              return;
+          }
+          setStatus('exporting…');
+          const res = await fetch('api/export', {
+              method: 'POST',
+              headers: {'Content-Type': 'application/json'},
+              body: JSON.stringify(requestBody(state.lights, {what}))
+          });
+          if (!res.ok) {
+              showError(await apiError(res));
+              return;
+          }
+          $('exportInfo').textContent =
+              'wrote ' + (await res.json()).file + ' in the export directory';
+          setStatus('ready');
+      });
   $('exportJson').addEventListener('click', () => {
     download(safeName() + '.json', JSON.stringify({ frames: [frameJson(state.lights)] }, null, 1));
   });
@@ -799,8 +1025,22 @@ async function start() {
     state.info = await res.json();
   } catch (e) { showError('cannot reach the server: ' + e.message); return; }
   const info = state.info;
-  $('cacheName').textContent = `${info.cache} — ${info.width}×${info.height}, ${info.keys.length} keys, ` +
-    `${info.trees} trees${info.playsCompact ? ', compact' : ''}`;
+  $('cacheName').textContent = `${info.cache} — ${info.width}×${info.height}` +
+      (info.surface ?
+           ` from any camera (atlas ${info.surface.atlasWidth}×${info.surface.atlasHeight})` :
+           '') +
+      `, ${info.keys.length} keys, ${info.trees} trees${info.playsCompact ? ', compact' : ''}`;
+  if (info.surface) {
+      state.camera = JSON.parse(JSON.stringify(info.camera));
+      state.orbitDistance = Math.max(
+          1e-3,
+          Math.hypot(...sub(
+              scale(add(info.sceneBounds.min, info.sceneBounds.max), 0.5), info.camera.eye)));
+      for (const id of ['cameraBox', 'exportLightmaps', 'exportGlb', 'cameraHint'])
+          $(id).hidden = false;
+      $('cameraSpec').value = cameraSpec();
+      setupCameraEvents();
+  }
   // Small caches are shown enlarged (whole pixels), large ones fit the window.
   const zoom = Math.max(1, Math.floor(640 / Math.max(info.width, info.height)));
   for (const id of ['image', 'imageB', 'overlay']) {

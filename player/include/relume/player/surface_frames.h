@@ -15,7 +15,9 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -73,6 +75,7 @@ class SurfaceFrames {
     // safety as render().
     struct LitAtlas {
         ImageRGB direct, indirect, radiance;
+        ImageRGB sum;  // direct + indirect, W/m²
     };
     LitAtlas litAtlas(const std::vector<PunctualLight>& lights);
 
@@ -121,5 +124,21 @@ class SurfaceFrames {
     std::shared_ptr<const ImageRGB> atlas_;
     std::vector<float> atlasWeights_;
 };
+
+// A lit atlas as the files a game engine or a glTF viewer reads
+// (relume-player --lightmaps and --gltf, relume-view's Export).
+// The lightmap's EXR layers: "" (direct + indirect), "direct" and
+// "indirect", W/m² on the texels' front sides (pointers into `atlas`, which
+// outlives them).
+std::vector<ExrLayer> lightmapLayers(const SurfaceFrames::LitAtlas& atlas);
+// frameAttributes (playback.h) and what the layers hold.
+std::map<std::string, std::string> lightmapAttributes(const std::string& renderer,
+                                                      const std::string& cacheDir,
+                                                      const std::vector<PunctualLight>& lights);
+// The scene lit by the atlas, as binary glTF bytes (writeLitGlb: the cache's
+// atlas UVs as TEXCOORD_1, the radiance tone-mapped by `exposureStops` as an
+// sRGB PNG).
+std::string litAtlasGlb(const CachePlayer& player, const SurfaceFrames::LitAtlas& atlas,
+                        float exposureStops, const std::string& generator);
 
 }  // namespace relume

@@ -31,6 +31,13 @@ std::vector<std::vector<PunctualLight>> loadTrajectoryFrames(const std::string& 
 std::vector<std::optional<Camera>> loadTrajectoryCameras(const std::string& path,
                                                          size_t frameCount);
 
+// The time of each frame of a trajectory, in seconds on its glTF's timeline,
+// where the file gives one: a glTF/GLB's frames are its (only, or
+// `lightName`) light's key times, as loadTrajectoryFrames plays them (the file
+// is loaded again). CSV and JSON frames have no time: empty. Throws as
+// loadTrajectoryFrames.
+std::vector<double> loadTrajectoryTimes(const std::string& path, const std::string& lightName = "");
+
 // The same for trajectories of one light per frame (FileError naming the
 // first frame with several).
 std::vector<PunctualLight> loadTrajectory(const std::string& path,

@@ -24,5 +24,8 @@ class Scene;
 void writeLitGlb(const std::string& path, const Scene& scene,
                  const std::vector<glm::vec2>& lightmapUvs, const std::vector<unsigned char>& png,
                  const std::string& generator);
+// The same file's bytes, in memory (std::invalid_argument as above).
+std::string litGlbBytes(const Scene& scene, const std::vector<glm::vec2>& lightmapUvs,
+                        const std::vector<unsigned char>& png, const std::string& generator);
 
 }  // namespace relume

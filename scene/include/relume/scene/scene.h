@@ -1,5 +1,5 @@
-// A static scene of Lambertian triangles, its cameras and its (possibly
-// animated) punctual lights, loaded from glTF 2.0.
+// A static scene of Lambertian triangles, its cameras and its punctual
+// lights (both possibly animated), loaded from glTF 2.0.
 //
 // Material model: every surface is Lambertian with albedo = baseColorFactor ×
 // baseColorTexture (sRGB decoded, TEXCOORD_0), whatever the metallic and
@@ -46,6 +46,27 @@ struct SceneLight {
     std::vector<double> frameTimes(double fps = 0.0) const;
 };
 
+// A camera of the scene with the animation of its node (constant when static).
+// A value type: copies share nothing; const members are thread-safe.
+struct SceneCamera {
+    // Name, pose and vertical field of view from the node's own transform
+    // (its static TRS or matrix through its ancestors): Scene::cameras' entry,
+    // the camera the programs use when they do not follow the animation.
+    Camera atRest;
+    NodeChainAnimation animation;  // the camera node's world transform over time
+    // The camera posed at time t (seconds; outside the key range the first or
+    // last key holds, as glTF clamps): eye = world origin of the node, axes =
+    // the node's world X, Y, Z normalised (it looks along −Z), yfov = atRest's
+    // (glTF core animates transforms, not camera properties). A static camera
+    // gives atRest.
+    Camera at(double tSeconds) const;
+    bool animated() const { return animation.animated(); }
+    // As SceneLight::frameTimes: every key time of the node chain's animation
+    // when fps == 0, otherwise the first key time + i / fps up to the last
+    // (seconds); a static camera has one frame at t = 0.
+    std::vector<double> frameTimes(double fps = 0.0) const;
+};
+
 struct Bounds {
     glm::vec3 min{1e30f};
     glm::vec3 max{-1e30f};
@@ -72,7 +93,11 @@ class Scene {
     std::vector<uint32_t> materialOfTriangle;  // index into materials
     std::vector<Material> materials;
     std::vector<Texture> textures;
-    std::vector<Camera> cameras;
+    std::vector<Camera> cameras;  // at rest (SceneCamera::atRest)
+    // The animation of each camera's node chain: entry i animates cameras[i].
+    // May be shorter than `cameras` (a Scene made in code): a camera without
+    // an entry is static.
+    std::vector<NodeChainAnimation> cameraAnimations;
     std::vector<SceneLight> lights;
     Bounds bounds;
 
@@ -84,6 +109,13 @@ class Scene {
 
     // The camera named `name` or, when empty, the first. Throws SceneError.
     const Camera& camera(const std::string& name = "") const;
+    // Its index into `cameras` (the first of that name). Throws SceneError as camera().
+    size_t cameraIndex(const std::string& name = "") const;
+    // Camera `index` (< cameras.size(), else std::out_of_range) with its animation.
+    SceneCamera sceneCamera(size_t index) const;
+    // The camera named `name` (or, when empty, the first) posed at time t
+    // (seconds): sceneCamera(cameraIndex(name)).at(t). Throws SceneError as camera().
+    Camera cameraAt(const std::string& name, double tSeconds) const;
     // The light named `name` or, when empty, the only one. Throws SceneError
     // when absent or ambiguous (the message lists the names).
     const SceneLight& light(const std::string& name = "") const;

@@ -6,8 +6,10 @@
 //                     the mode, its trees and the estimated error);
 //   POST /api/passes  the same, every progressive pass as it is combined;
 //   POST /api/pick    a pixel → the surface point and normal seen there;
-//   POST /api/export  the frame as the player's multi-layer EXR, written into
-//                     the directory given at start-up, never one from a request;
+//   POST /api/export  the frame as the player's multi-layer EXR (or, from a
+//                     surface cache, the lit lightmap atlas as EXR or the lit
+//                     scene as .glb), written into the directory given at
+//                     start-up, never one from a request;
 //   POST /api/grow    (--grow) trees from these lights' positions, appended to
 //                     the cache in the background (relume/live/growth.h);
 //   GET  /api/stream  upgraded to a WebSocket (the page's frame stream): light
@@ -19,6 +21,12 @@
 // a light is poorly covered and, once a light has stayed still, shoots trees at
 // it until the frame converges; "online" is the paper's online mode, a frame of
 // the trees shot at the lights' latest positions (ViewOptions::window).
+// A surface cache (relume-precompute --surface) is seen from any camera: a
+// frame request, a stream state and a pick may carry "camera" (the spec
+// string of relume-player --camera, "eye=x,y,z target=x,y,z [up=x,y,z]
+// fov=DEG"; default the cache's camera), its frames are
+// ViewOptions::surfaceWidth × surfaceHeight (SurfaceFrames). A screen cache
+// refuses a camera (400): it plays the one it was built for.
 // Every malformed request is answered 4xx with {"error": "..."}; the server
 // goes on. Frames are rendered one at a time (the player's own pool makes each
 // one parallel); a newer frame request cancels the progressive passes of an
@@ -32,6 +40,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -41,11 +50,13 @@
 #include "relume/live/growth.h"
 #include "relume/live/live_engine.h"
 #include "relume/player/player.h"
+#include "relume/scene/camera.h"
 
 namespace relume {
 
 struct StreamState;
 struct StreamPass;
+class SurfaceFrames;
 
 struct ViewOptions {
     std::string bindAddress = "127.0.0.1";  // loopback only unless asked
@@ -102,6 +113,11 @@ struct ViewOptions {
     uint32_t convergeTrees = 1024;
     double stillSeconds = 0.3;
     double liveIdleSeconds = 3.0;
+    // A surface cache's frames: their size, and the camera samples per pixel
+    // of a still frame (stratified, antialiased; a moving camera's stream
+    // frames take one).
+    int surfaceWidth = 640, surfaceHeight = 360;
+    int surfaceSpp = 4;
 };
 
 // A still light's frame counts as converged under this estimated relative
@@ -152,6 +168,16 @@ struct FrameRequest {
     std::string name;     // /api/export: the file's name, [A-Za-z0-9_.-]{1,64} without ".."
     // "mode": View without --grow; Grow by default with it.
     enum class Mode { View, Grow, Online } mode = Mode::View;
+    // "camera" (a surface cache only; none: the cache's camera).
+    std::optional<Camera> camera;
+    std::string cameraSpec;  // its spec, as sent
+    // /api/export's "what": the frame's layers (EXR), or from a surface cache
+    // the lit atlas (EXR, relume-player --lightmaps) or the lit scene (.glb,
+    // relume-player --gltf).
+    enum class Export { Frame, Lightmaps, Glb } exportWhat = Export::Frame;
+    // "spp" (a surface cache only): camera samples per pixel, 1..64
+    // (default ViewOptions::surfaceSpp).
+    int samplesPerPixel = 0;
 };
 
 // "view", "grow" or "online".
@@ -194,6 +220,15 @@ class ViewServer {
     Rendered render(const FrameRequest& request, const std::atomic<bool>* cancel = nullptr,
                     const std::function<bool(const Rendered&)>& onPass = {});
 
+    // Whether the cache is a surface cache, and the camera and size of a
+    // request's frames: its own camera or the cache's; a surface cache's
+    // frames are ViewOptions::surfaceWidth × surfaceHeight, a screen cache's
+    // its own resolution.
+    bool surface() const { return surface_ != nullptr; }
+    Camera cameraOf(const FrameRequest& request) const;
+    int frameWidth() const;
+    int frameHeight() const;
+
     // The player of the cache as it is now (a new one after each growth).
     // The shared pointer keeps it alive while the caller uses it.
     std::shared_ptr<CachePlayer> player() const;
@@ -212,6 +247,9 @@ class ViewServer {
     StreamState parseStreamState(const std::string& text) const;
     void renderStreamPasses(const StreamState& state, uint64_t frameNumber, bool refine,
                             const std::function<bool(StreamPass&&)>& emit);
+    // A body's "camera" (none when absent); RequestError 400 naming it, and
+    // for any camera of a screen cache.
+    std::optional<Camera> parseCameraField(const nlohmann::json& body) const;
     // The frame lock, taken through the gate as render() takes it.
     std::unique_lock<std::mutex> lockFrame();
     void growthLoop();
@@ -234,6 +272,11 @@ class ViewServer {
     std::atomic<int> movingFactor_{1};
     std::unique_ptr<Http> http_;
     std::unique_ptr<Growth> growth_;
+    // A surface cache's frames (null for a screen cache); used under the
+    // render lock.
+    std::unique_ptr<SurfaceFrames> surface_;
+    // A surface cache's frame of `request` at `samplesPerPixel` (render lock held).
+    Frame renderSurface(const FrameRequest& request, int samplesPerPixel, int factor = 1);
 };
 
 // The command-line program relume-view; returns the exit code.

@@ -146,21 +146,23 @@ stamp "sanitizer tests"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   ctest --test-dir build-asan -L relume_cache_format_tests --output-on-failure -j "$jobs"
-# Left to the Release passes: the two long statistical cases (45 s and 19 s
-# here; their code, gathering, compensation chains and the balance weights, is
+# Left to the Release passes: the three long statistical cases (45 s, 19 s and
+# about 15 s here; SurfaceReference.* reads the same lookups as SurfaceFrames.*,
+# which run here); their code, gathering, compensation chains and the balance weights, is
 # run under ASan by Transport.NoReuse*, Estimator.* and the player's cases);
 # the kill, lock and page cases of the native pass's list above but the
 # writers' own (WriterSafety.*, ViewHostile.*: the code they reach is run here
 # by the gtest cases: the live engine's writer by GrowthTest.*, the view's
-# growth by ViewGrowth.*; about 120 s of test time); and the shards' and the
+# growth by ViewGrowth.*; about 120 s of test time; browser.surface: its server
+# is SurfaceViewTest.*'s); and the shards' and the
 # append's bake-and-compare scripts (39 s and 21 s: the merge runs here in
 # RoundTrip.*Merge*, an append's layer in RoundTrip.Appending* and the live
 # engine's appended layers in GrowthTest.*; the scripts' bakes only in the
 # Release passes).
-asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.(shards_merge_to|append_equals)_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.(view|stream)$'
+asan_around='precompute\.stuck_cache\.(first-commit|first-commit-kill|two-writers)$|precompute\.resume_after_kill|precompute\.(shards_merge_to|append_equals)_one_build$|cli\.view\.grow_kill$|cli\.player\.online_kill$|browser\.(view|stream|surface)$'
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
   ctest --test-dir build-asan -LE relume_cache_format_tests --output-on-failure -j "$jobs" \
-    -E "^(Transport\\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\\.ReuseOffTheKeysIsUnbiased\$|$asan_around)"
+    -E "^(Transport\\.CompensatedIndirectMatchesTheReferenceInTheCornersToo|PlayerStatistics\\.ReuseOffTheKeysIsUnbiased\$|SurfaceReference\\.NewViewpointsMatchThePathTracer\$|$asan_around)"
 
 stamp "waiting for the thread sanitizer build"
 built tsan build-tsan/build.log

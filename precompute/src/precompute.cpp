@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <tbb/task_arena.h>
 
 #include "relume/cache_format/reader.h"
@@ -20,6 +21,7 @@
 #include "relume/scene/gbuffer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
+#include "relume/transport/surface.h"
 
 namespace relume {
 
@@ -269,6 +271,36 @@ void requireAppendable(const cache::CacheReader& existing, const Scene& scene, c
                             existing.manifest().layerSettings(0));
 }
 
+// An append gathers on the atlas and texels this relume makes of the scene:
+// they must be the cache's own, or the new trees' light would land on other
+// points (an atlas made by another relume: other padding, packing or
+// rasterising rules).
+void requireSameAtlas(const cache::ManifestView& m, const GatherInputs& in,
+                      const std::string& cacheDir) {
+    if (!in.surface) return;
+    const cache::SurfaceAtlasSetup mine = surfaceAtlasRecords(*in.surface);
+    const std::vector<cache::GBufferSample> texels = estimator::gbufferRecords(in.gbuffer);
+    if (!m.atlas) return;  // a screen cache: refused by its settings already
+    const cache::AtlasRecord& a = *m.atlas;
+    std::string what;
+    if (a.paddingTexels != mine.atlas.paddingTexels)
+        what = fmt::format("its padding is {} texels, this relume's {}", a.paddingTexels,
+                           mine.atlas.paddingTexels);
+    else if (a.chartCount != mine.atlas.chartCount || a.triangleCount != mine.atlas.triangleCount ||
+             m.atlasTriangles.size() != mine.triangles.size() ||
+             std::memcmp(m.atlasTriangles.data(), mine.triangles.data(),
+                         mine.triangles.size() * sizeof(cache::AtlasTriangleRecord)) != 0)
+        what = "its charts or UVs differ from this relume's";
+    else if (m.gbuffer.size() != texels.size() ||
+             std::memcmp(m.gbuffer.data(), texels.data(),
+                         texels.size() * sizeof(cache::GBufferSample)) != 0)
+        what = "its texels' points differ from this relume's";
+    if (!what.empty())
+        throw FileError(cacheDir, "ATLS",
+                        "the cache's atlas is not the one this relume makes of the scene (" + what +
+                            "): keys cannot be appended to it; rebuild it with --force");
+}
+
 }  // namespace
 
 PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
@@ -310,6 +342,11 @@ PrecomputeReport appendLayer(const Scene& scene, const Camera& camera,
         }
     }
     GatherInputs in = prepareGather(scene, camera, keys, s, report, firstNewKey);
+    {
+        cache::ReaderOptions quick;
+        quick.verifyChecksums = false;
+        requireSameAtlas(cache::CacheReader(cacheDir, quick).manifest(), in, cacheDir);
+    }
     in.forest.firstTree = firstNewTree;
     cache::WriterOptions wopt;
     wopt.maxSegmentBytes = s.segmentBytes;
@@ -362,6 +399,7 @@ PrecomputeReport appendShard(const Scene& scene, const Camera& camera,
     const auto firstNewTree = static_cast<uint32_t>(existingTrees.size());
     keys.insert(keys.end(), newKeys.begin(), newKeys.end());
     GatherInputs in = prepareGather(scene, camera, keys, s, report, firstNewKey);
+    requireSameAtlas(view, in, cacheDir);
     {
         // D_new(s) = D_old(s) + Σ_{added keys} n_k pl_k g_k for the cache's trees.
         const int threads = workerThreads(s.threads);

@@ -95,9 +95,10 @@ void chooseSurfaceAtlas(const cli::Args& args, const Scene& scene, const Quality
     s.samplesPerPixel = 1;
     log::info(fmt::format(
         "surface atlas {}x{} texels ({}), {} charts, {:g} scene units per texel; "
-        "{} texels on surfaces, {} padding",
+        "{} texels on surfaces, {} at their edges, {} padding",
         s.width, s.height, surface.uvsFromFile ? "the file's TEXCOORD_1" : "relume's charts",
-        surface.atlas.chartCount, surface.texelSizeWorld, surface.texels.covered,
+        surface.atlas.chartCount, surface.texelSizeWorld,
+        surface.texels.covered + surface.texels.smallClaimed, surface.texels.overlapClaimed,
         surface.texels.padded));
     if (surface.texels.overlapping > 0)
         log::warn(

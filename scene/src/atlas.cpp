@@ -134,11 +134,11 @@ struct Packing {
 };
 
 // Shelf packing of the charts' rectangles, ceil(extent / texelSize) (at least 1)
-// + 2 · (padding + 1) texels a side, tallest first, into the most compact of a
+// + 2 · padding texels a side, tallest first, into the most compact of a
 // few widths around √(total rectangle area): the atlas about square.
 Packing pack(const std::vector<dvec2>& extent, double texelSize, uint32_t padding) {
     const size_t charts = extent.size();
-    const double margin = 2.0 * (padding + 1.0);
+    const double margin = 2.0 * padding;
     constexpr double kHuge = 1e12;  // texels: far beyond any side, no overflow below
     std::vector<std::array<uint64_t, 2>> size(charts);
     double area = 0;  // texels²
@@ -550,7 +550,7 @@ LightmapAtlas makeLightmapAtlas(const Scene& scene, const AtlasOptions& options)
                                     std::to_string(kMaxLightmapSide) + "); " + fit);
     }
 
-    // UVs: texel position = rectangle origin + (padding + 1) + local / texelSize
+    // UVs: texel position = rectangle origin + padding + local / texelSize
     // (an isolated degenerate triangle: its 1-texel footprint's centre), over (W, H).
     atlas.width = static_cast<uint32_t>(packing.width);
     atlas.height = static_cast<uint32_t>(packing.height);
@@ -559,8 +559,7 @@ LightmapAtlas makeLightmapAtlas(const Scene& scene, const AtlasOptions& options)
     const dvec2 size(atlas.width, atlas.height);
     for (uint32_t t = 0; t < triangles; ++t) {
         const uint32_t c = chartOf[t];
-        const dvec2 corner =
-            dvec2(packing.origin[c][0], packing.origin[c][1]) + dvec2(padding + 1.0);
+        const dvec2 corner = dvec2(packing.origin[c][0], packing.origin[c][1]) + dvec2(padding);
         for (int k = 0; k < 3; ++k) {
             const size_t v = 3 * static_cast<size_t>(t) + k;
             const dvec2 texel =

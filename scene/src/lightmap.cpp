@@ -66,6 +66,37 @@ LightmapTexels rasterizeLightmap(const Scene& scene, uint32_t width, uint32_t he
     return rasterizeLightmap(scene, scene.lightmapTexcoords, width, height, paddingTexels);
 }
 
+namespace {
+
+// Whether triangle p (texel units) and texel (x, y)'s square, shrunk by a
+// billionth of a texel (touching is not overlapping), overlap: no separating
+// axis among the square's two and the triangle's three edge normals.
+bool overlapsTexel(const dvec2 p[3], uint32_t x, uint32_t y) {
+    constexpr double kShrink = 1e-9;
+    const dvec2 lo(x + kShrink, y + kShrink), hi(x + 1 - kShrink, y + 1 - kShrink);
+    if (std::max({p[0].x, p[1].x, p[2].x}) <= lo.x || std::min({p[0].x, p[1].x, p[2].x}) >= hi.x ||
+        std::max({p[0].y, p[1].y, p[2].y}) <= lo.y || std::min({p[0].y, p[1].y, p[2].y}) >= hi.y)
+        return false;
+    const dvec2 corners[4] = {lo, {hi.x, lo.y}, hi, {lo.x, hi.y}};
+    for (int e = 0; e < 3; ++e) {
+        const dvec2 d = p[(e + 1) % 3] - p[e];
+        const dvec2 n(-d.y, d.x);
+        double tMin = 1e300, tMax = -1e300, sMin = 1e300, sMax = -1e300;
+        for (int k = 0; k < 3; ++k) {
+            const double t = glm::dot(n, p[k]);
+            tMin = std::min(tMin, t), tMax = std::max(tMax, t);
+        }
+        for (const dvec2& q : corners) {
+            const double v = glm::dot(n, q);
+            sMin = std::min(sMin, v), sMax = std::max(sMax, v);
+        }
+        if (sMax <= tMin || sMin >= tMax) return false;
+    }
+    return true;
+}
+
+}  // namespace
+
 LightmapTexels rasterizeLightmap(const Scene& scene, const std::vector<glm::vec2>& texcoords,
                                  uint32_t width, uint32_t height, uint32_t paddingTexels) {
     if (texcoords.size() != scene.positionsWorld.size())
@@ -159,6 +190,36 @@ LightmapTexels rasterizeLightmap(const Scene& scene, const std::vector<glm::vec2
         if (out.texels[at].triangle != LightmapTexel::kNone) continue;
         fill(out.texels[at], tri, dvec2(1.0 / 3.0));
         ++out.smallClaimed;
+    }
+
+    // The overlap rule: a texel that a triangle's UV image overlaps (with
+    // positive area) but that nothing claimed yet is that triangle's (the
+    // lowest index), at its point nearest the texel's centre. So the texel
+    // under every point of a chart is the chart's, and a bilinear lookup there
+    // always finds one: a chart thinner than a texel (a trim, a sliver between
+    // centre rows) is the chart's along its whole length, not only at the
+    // texels of its centroids.
+    for (uint32_t tri = 0; tri < triangles; ++tri) {
+        dvec2 p[3];
+        const double area2 = uvOf(tri, p);
+        if (!(std::abs(area2) > 0)) continue;
+        const double x0 = std::min({p[0].x, p[1].x, p[2].x}),
+                     x1 = std::max({p[0].x, p[1].x, p[2].x});
+        const double y0 = std::min({p[0].y, p[1].y, p[2].y}),
+                     y1 = std::max({p[0].y, p[1].y, p[2].y});
+        const auto cell = [](double v, uint32_t n) {
+            return static_cast<uint32_t>(std::clamp(std::floor(v), 0.0, double(n - 1)));
+        };
+        for (uint32_t y = cell(y0, height); y <= cell(y1, height); ++y)
+            for (uint32_t x = cell(x0, width); x <= cell(x1, width); ++x) {
+                const size_t at = static_cast<size_t>(y) * width + x;
+                if (out.texels[at].triangle != LightmapTexel::kNone) continue;
+                if (!overlapsTexel(p, x, y)) continue;
+                const dvec2 c(x + 0.5, y + 0.5);
+                fill(out.texels[at], tri, nearestBarycentric(p, area2, c));
+                out.texels[at].padding = true;  // its centre lies outside the triangle
+                ++out.overlapClaimed;
+            }
     }
 
     // Dilation, ring by ring: an empty texel next to a filled one (8

@@ -19,6 +19,7 @@
 #include "relume/player/player.h"
 #include "relume/player/surface_frames.h"
 #include "relume/precompute/precompute.h"
+#include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
@@ -418,6 +419,63 @@ TEST(SurfaceFrames, NoLightLeaksThroughAThinWall) {
     SurfaceView lit = dark;  // the same view from the lit room
     lit.camera.eyeWorld.x = 0.95f;
     EXPECT_GT(mean(frames.render(surface.keyLights(), lit).indirect), 0.0);
+}
+
+// No black texels at chart edges: inside the bundled box every surface sees
+// many VPLs, so from four cameras inside it (every pixel on a surface's
+// front side) every pixel's indirect light is above zero; a zero there is a
+// lookup that found no texel of its chart (a sliver, a chart's very edge),
+// not darkness. The box has a trim on its back wall, a strip 1 cm tall and
+// 1.6 m long (a chart far thinner than a texel), which the fourth camera
+// sees 6 pixels tall. Relume's own atlas at 8 cm (coarse: many texels at
+// edges) and at 3 cm; 4 samples a pixel. (Checked: without the rasteriser's
+// overlap rule the trim's pixels are black away from the texels of its
+// triangles' centroids.)
+TEST(SurfaceFrames, NoBlackPixelsAtChartEdges) {
+    test::TempDir dir;
+    const std::string scenePath = dir.file("box.gltf");
+    {
+        GltfBuilder b = defaultCornellScene(4);
+        const glm::vec3 a(0.2f, 0.9f, 1.98f), up(0.0f, 0.01f, 0.0f), along(1.6f, 0.0f, 0.0f);
+        const int white = b.addMaterial("Trim", {0.7f, 0.7f, 0.7f});
+        b.addRootNode(b.addNode(
+            "Trim",
+            b.addMesh("Trim", {a, a + up, a + up + along, a, a + up + along, a + along}, white)));
+        b.write(scenePath);
+    }
+    const Scene scene = loadGltf(scenePath);
+    const std::vector<Key> keys = keysFromAnimation(scene.light(), scene.light().frameTimes(), 8);
+    const char* const cameras[] = {
+        "eye=1,1,0.4 target=1,1,2 fov=70", "eye=0.3,1.7,0.8 target=1.2,0.6,2.0 fov=50",
+        "eye=1.7,0.4,0.8 target=0.6,1.3,2.0 fov=50", "eye=1,0.905,1.7 target=1,0.905,2 fov=20"};
+    for (const double texelSize : {0.08, 0.03}) {
+        const std::string cacheDir = dir.file("cache" + std::to_string(texelSize));
+        bakeSurface(scene, keys, boxSettings(scene, 32, 32), texelSize, scenePath, cacheDir);
+        CachePlayer surface(cacheDir, {});
+        SurfaceFrames frames(surface);
+        for (const char* spec : cameras) {
+            SurfaceView view;
+            view.camera = parseCameraSpec(spec);
+            view.width = 96, view.height = 64, view.samplesPerPixel = 4;
+            // The camera sees surfaces alone (not out of the box's open front).
+            for (int y = 0; y < view.height; y += 4)
+                for (int x = 0; x < view.width; x += 4)
+                    for (const glm::vec2 corner : {glm::vec2(0.0f), glm::vec2(1.0f)})
+                        ASSERT_TRUE(surface.tracer()
+                                        .intersect(view.camera.eyeWorld,
+                                                   view.camera.rayDirection(
+                                                       static_cast<float>(x) + corner.x * 3.99f,
+                                                       static_cast<float>(y) + corner.y * 3.99f,
+                                                       view.width, view.height))
+                                        .found)
+                            << spec << " sees out of the box at pixel " << x << ", " << y;
+            const Frame f = frames.render({surface.keyLights()[0]}, view);
+            uint64_t black = 0;
+            for (const glm::vec3& p : f.indirect.pixels) black += p.x + p.y + p.z > 0.0f ? 0 : 1;
+            EXPECT_EQ(black, 0u) << texelSize << " m texels, camera " << spec;
+            EXPECT_GT(mean(f.indirect), 0.0);
+        }
+    }
 }
 
 int runPlayer(const std::vector<std::string>& args) {

@@ -141,7 +141,9 @@ uint64_t gapViolations(const LightmapAtlas& a, const LightmapTexels& t, int gap)
 }
 
 // The packing's spacing, on the UVs themselves: charts' texel bounding boxes
-// at least `gap` apart (along x or y), each at least `border` from the edges.
+// at least `gap` apart (along x or y), each at least `border` from the edges
+// (the atlas: 2 · padding and padding, so that each chart's dilation rings
+// stay in its own rectangle).
 void expectChartsApart(const LightmapAtlas& a, double gap, double border) {
     std::vector<glm::dvec2> lo(a.chartCount, glm::dvec2(1e300)),
         hi(a.chartCount, glm::dvec2(-1e300));
@@ -197,7 +199,7 @@ TEST(Atlas, ABoxGivesSixChartsMappedBySimilaritiesWithoutOverlap) {
     const double area = 2.0 * (1 * 2 + 1 * 3 + 2 * 3);  // 22 scene units²
     EXPECT_NEAR(static_cast<double>(t.covered), area / (ts * ts), 0.1 * area / (ts * ts));
     EXPECT_EQ(gapViolations(a, t, 2), 0u);
-    expectChartsApart(a, 2 * 2 + 2, 2 + 1);
+    expectChartsApart(a, 2 * 2, 2);
     // The atlas' charts are those chartsOfTexcoords finds in its UVs.
     EXPECT_EQ(chartsOfTexcoords(s, a.texcoords), a.chartOfTriangle);
 }
@@ -270,7 +272,7 @@ TEST(Atlas, ASphereIsSplitByTheConeRuleWithoutOverlap) {
         EXPECT_EQ(t.overlapping, 0u);
         for (const uint64_t owned : ownedPerChart(a, t)) EXPECT_GE(owned, 1u);
         EXPECT_EQ(gapViolations(a, t, 2), 0u);
-        expectChartsApart(a, 2 * 2 + 2, 2 + 1);
+        expectChartsApart(a, 2 * 2, 2);
         // Projection shortens tilted triangles only: covered ≤ area / ts², and
         // not by much within a 40° cone.
         const double full = 4 * kPi / (0.02 * 0.02);
@@ -427,7 +429,7 @@ TEST(Atlas, ZeroAreaTrianglesGetFiniteUvsAndNoTexels) {
         EXPECT_LT(a.chartOfTriangle[12], 6u);
         EXPECT_EQ(a.chartOfTriangle[13], 6u);
         EXPECT_EQ(a.chartOfTriangle[14], 7u);
-        expectChartsApart(a, 2 * 2 + 2, 2 + 1);
+        expectChartsApart(a, 2 * 2, 2);
         const LightmapTexels t = rasterizeLightmap(s, a.texcoords, a.width, a.height, 2);
         EXPECT_EQ(t.overlapping, 0u);
         const std::vector<uint64_t> owned = ownedPerChart(a, t);
@@ -465,10 +467,23 @@ TEST(LightmapSmallTriangle, ASliverBetweenCentresClaimsTheTexelOfItsCentroid) {
     EXPECT_NEAR(texel.positionWorld.x, (0.6 + 6.4 + 0.6) / 3, 1e-5);
     EXPECT_NEAR(texel.positionWorld.y, (1.52 + 1.58 + 1.56) / 3, 1e-5);
     EXPECT_FLOAT_EQ(std::abs(texel.normalWorld.z), 1.0f);
-    EXPECT_GT(t.padded, 0u);  // dilated from the claimed texel
+    EXPECT_GT(t.padded, 0u);  // dilated from the claimed texels
     uint64_t owned = 0;
     for (const LightmapTexel& x : t.texels) owned += x.triangle == 0 && !x.padding;
     EXPECT_EQ(owned, 1u);
+    // The overlap rule: every other texel under the sliver, x = 0 to 6 on row
+    // 1, is the sliver's too, at its point nearest the texel's centre.
+    EXPECT_EQ(t.overlapClaimed, 6u);
+    for (uint32_t x = 0; x <= 6; ++x) {
+        const LightmapTexel& under = t.at(x, 1);
+        EXPECT_EQ(under.triangle, 0u) << x;
+        EXPECT_EQ(under.padding, x != 2) << x;
+        EXPECT_NEAR(under.positionWorld.x, std::clamp(x + 0.5, 0.6, 6.4), 0.05) << x;
+        EXPECT_NEAR(under.positionWorld.y, 1.55, 0.04) << x;
+    }
+    // Around them the dilation's two rings, cut by the 8 × 8 atlas' edges:
+    // rows 0 to 3, columns 0 to 7, less the 7 claimed.
+    EXPECT_EQ(t.padded, uint64_t{8 * 4 - 7});
     // Without the scene's own UVs the first overload still refuses it.
     EXPECT_THROW(rasterizeLightmap(s, n, n, 2), std::invalid_argument);
     // UVs of the wrong count are refused.

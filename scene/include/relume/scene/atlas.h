@@ -12,9 +12,12 @@
 // within a chart, texel distance = projected world distance / texelSize, so
 // a planar chart is mapped by a similarity. Charts are shelf-packed (sorted by
 // height, the atlas about square), each in a rectangle of
-// ceil(extent) + 2 · (paddingTexels + 1) texels per side, so that two charts'
-// UV images lie at least 2 · paddingTexels + 2 texels apart and the
-// rasterizer's dilation rings of one never reach another.
+// ceil(extent) + 2 · paddingTexels texels per side, its UV image
+// paddingTexels in from every side: the texels whose centres the image holds
+// have indices within [padding, padding + ceil(extent) − 1], so the
+// rasterizer's dilation rings (paddingTexels around them) stay inside the
+// rectangle and two charts never share a texel (their rings may touch; a
+// lookup reads its own chart's texels alone).
 //
 // Zero-area triangles join a chart they share an edge with (zero UV area, so
 // they cover no texel) or, isolated, get a chart of their own of a 1-texel
@@ -38,8 +41,8 @@ class Scene;
 struct AtlasOptions {
     float texelSize = 0.0f;       // scene units per texel side; 0: chosen from texelBudget
     uint64_t texelBudget = 0;     // total texels wanted (width × height) when texelSize is 0
-    uint32_t paddingTexels = 2;   // the rasterizer's dilation rings; charts are packed
-                                  // 2 · padding + 2 texels apart (at most 64)
+    uint32_t paddingTexels = 2;   // the rasterizer's dilation rings; charts' UV images are
+                                  // packed 2 · padding texels apart (at most 64)
     float maxChartAngleDeg = 40;  // a triangle joins a chart when its normal is within this
                                   // of the chart's first triangle's normal; [0, 90)
 };

@@ -17,6 +17,11 @@
 // that texel (its point: the centroid, barycentrics (1/3, 1/3)), so that every
 // chart owns at least one texel. This runs after the covering pass and before
 // dilation; the lowest triangle index wins a texel two such triangles share.
+// Then every texel that a triangle's UV image overlaps (with positive area)
+// and nothing claimed yet is that triangle's, at its point nearest the
+// texel's centre (the overlap rule, before dilation): the texel under every
+// point of a chart is the chart's, so a chart thinner than a texel is the
+// chart's along its whole length.
 #pragma once
 
 #include <cstdint>
@@ -44,6 +49,7 @@ struct LightmapTexels {
     uint64_t padded = 0;                // texels filled by dilation
     uint64_t overlapping = 0;   // centres inside two or more triangles' UV images (charts overlap)
     uint64_t smallClaimed = 0;  // texels claimed by the small-triangle rule (not in `covered`)
+    uint64_t overlapClaimed = 0;  // texels claimed by the overlap rule (marked `padding`)
     const LightmapTexel& at(uint32_t x, uint32_t y) const {
         return texels[static_cast<size_t>(y) * width + x];
     }

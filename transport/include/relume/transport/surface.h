@@ -24,8 +24,13 @@ namespace relume {
 class Scene;
 
 // Dilation rings around every chart: a bilinear lookup at a chart's edge
-// reads texels that are the chart's own surface.
-inline constexpr uint32_t kSurfacePaddingTexels = 2;
+// reads texels that are the chart's own surface. One ring holds every tap of
+// a point in a chart's triangles next to a covered texel (the player's
+// lookup drops taps of other charts and falls back to the chart's nearest
+// texel within two), and a GPU's bilinear filter of an exported lightmap
+// reads no other chart's. (Two rings, with charts 6 texels apart, made
+// pandora's atlas at 10 cm 3.75 M texels instead of 2.68 M.)
+inline constexpr uint32_t kSurfacePaddingTexels = 1;
 
 // The atlas and its texels, with what the cache records of them.
 struct SurfaceTexels {

@@ -268,6 +268,7 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
     v.rowTaps.resize(v.rows.size());
     auto& rows = v.rows;
     auto& rowTaps = v.rowTaps;
+    const CameraRays rays(view.camera, view.width, view.height);
     player_.runInPool([&] {
         tbb::parallel_for(0, view.height, [&](int y) {
             rows[static_cast<size_t>(y)].clear();
@@ -316,9 +317,8 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
                 for (uint32_t k = 0; k < spp; ++k) {
                     const glm::vec2 o =
                         stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
-                    const glm::vec3 dir = view.camera.rayDirection(static_cast<float>(x) + o.x,
-                                                                   static_cast<float>(y) + o.y,
-                                                                   view.width, view.height);
+                    const glm::vec3 dir =
+                        rays.direction(static_cast<float>(x) + o.x, static_cast<float>(y) + o.y);
                     const glm::vec3& eye = view.camera.eyeWorld;
                     packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
                                               kInfinity, ~0u, 0u, 0u});

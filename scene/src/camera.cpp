@@ -11,13 +11,7 @@
 namespace relume {
 
 glm::vec3 Camera::rayDirection(float x, float y, int width, int height) const {
-    float tanHalf = std::tan(0.5f * yfovRad);
-    float aspect = static_cast<float>(width) / static_cast<float>(height);
-    // Normalised device coordinates in [−1, 1], y up.
-    float ndcX = 2.0f * x / static_cast<float>(width) - 1.0f;
-    float ndcY = 1.0f - 2.0f * y / static_cast<float>(height);
-    glm::vec3 dirCamera(ndcX * tanHalf * aspect, ndcY * tanHalf, -1.0f);
-    return glm::normalize(worldFromCamera * dirCamera);
+    return CameraRays(*this, width, height).direction(x, y);
 }
 
 glm::vec3 parseVec3(const std::string& text, const std::string& option) {

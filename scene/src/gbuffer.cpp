@@ -18,6 +18,7 @@ GBuffer renderGBuffer(const Scene& scene, const RayTracer& tracer, const Camera&
     const auto spp = static_cast<uint32_t>(samplesPerPixel);
     g.samples.resize(static_cast<size_t>(width) * static_cast<size_t>(height) * spp);
     std::vector<uint32_t> permutation(spp);
+    const CameraRays rays(camera, width, height);
     for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x) {
             const uint64_t pixel =
@@ -30,8 +31,8 @@ GBuffer renderGBuffer(const Scene& scene, const RayTracer& tracer, const Camera&
             for (uint32_t k = 0; k < spp; ++k) {
                 glm::vec2 o =
                     stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
-                glm::vec3 dir = camera.rayDirection(static_cast<float>(x) + o.x,
-                                                    static_cast<float>(y) + o.y, width, height);
+                glm::vec3 dir =
+                    rays.direction(static_cast<float>(x) + o.x, static_cast<float>(y) + o.y);
                 Hit h = tracer.intersect(camera.eyeWorld, dir);
                 if (!h.found) continue;
                 out[k].position = camera.eyeWorld + h.t * dir;

@@ -3,6 +3,7 @@
 // top left; a pixel covers [x, x+1) × [y, y+1).
 #pragma once
 
+#include <cmath>
 #include <string>
 
 #include <glm/glm.hpp>
@@ -20,6 +21,30 @@ struct Camera {
     // Unit direction through image position (x, y) in pixels, for an image of
     // width × height (aspect = width / height).
     glm::vec3 rayDirection(float x, float y, int width, int height) const;
+};
+
+// Camera::rayDirection for every ray of one image: the field of view's
+// tangent taken once (a per-ray tanf was a tenth of a surface cache's camera
+// pass), the same directions bit for bit. Keeps a copy of what it needs.
+class CameraRays {
+  public:
+    CameraRays(const Camera& camera, int width, int height)
+        : worldFromCamera_(camera.worldFromCamera),
+          tanHalf_(std::tan(0.5f * camera.yfovRad)),
+          aspect_(static_cast<float>(width) / static_cast<float>(height)),
+          width_(static_cast<float>(width)),
+          height_(static_cast<float>(height)) {}
+    glm::vec3 direction(float x, float y) const {
+        // Normalised device coordinates in [−1, 1], y up.
+        const float ndcX = 2.0f * x / width_ - 1.0f;
+        const float ndcY = 1.0f - 2.0f * y / height_;
+        const glm::vec3 dirCamera(ndcX * tanHalf_ * aspect_, ndcY * tanHalf_, -1.0f);
+        return glm::normalize(worldFromCamera_ * dirCamera);
+    }
+
+  private:
+    glm::mat3 worldFromCamera_;
+    float tanHalf_, aspect_, width_, height_;
 };
 
 // Parses "eye=x,y,z target=x,y,z [up=x,y,z] fov=DEG" (fov: vertical, degrees;

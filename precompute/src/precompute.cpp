@@ -277,10 +277,8 @@ void requireAppendable(const cache::CacheReader& existing, const Scene& scene, c
 // rasterising rules).
 void requireSameAtlas(const cache::ManifestView& m, const GatherInputs& in,
                       const std::string& cacheDir) {
-    if (!in.surface) return;
+    if (!in.surface || !m.atlas) return;  // a screen cache: refused by its settings already
     const cache::SurfaceAtlasSetup mine = surfaceAtlasRecords(*in.surface);
-    const std::vector<cache::GBufferSample> texels = estimator::gbufferRecords(in.gbuffer);
-    if (!m.atlas) return;  // a screen cache: refused by its settings already
     const cache::AtlasRecord& a = *m.atlas;
     std::string what;
     if (a.paddingTexels != mine.atlas.paddingTexels)
@@ -291,7 +289,8 @@ void requireSameAtlas(const cache::ManifestView& m, const GatherInputs& in,
              std::memcmp(m.atlasTriangles.data(), mine.triangles.data(),
                          mine.triangles.size() * sizeof(cache::AtlasTriangleRecord)) != 0)
         what = "its charts or UVs differ from this relume's";
-    else if (m.gbuffer.size() != texels.size() ||
+    else if (const std::vector<cache::GBufferSample> texels = estimator::gbufferRecords(in.gbuffer);
+             m.gbuffer.size() != texels.size() ||
              std::memcmp(m.gbuffer.data(), texels.data(),
                          texels.size() * sizeof(cache::GBufferSample)) != 0)
         what = "its texels' points differ from this relume's";

@@ -62,3 +62,24 @@ export async function openPage(browser, height) {
   const cdp = await page.createCDPSession();
   return { page, pageErrors, cdp };
 }
+
+// WORK emptied, with WORK/exports (relume-view --export-dir) and
+// WORK/downloads (the page's downloads) made.
+export function freshWorkDirs(work) {
+  fs.rmSync(work, { recursive: true, force: true });
+  const exportDir = path.join(work, 'exports'), downloads = path.join(work, 'downloads');
+  fs.mkdirSync(exportDir, { recursive: true });
+  fs.mkdirSync(downloads, { recursive: true });
+  return { exportDir, downloads };
+}
+
+// The sum of the page's #image canvas' RGB bytes (0: nothing drawn yet).
+export function imageSum(page) {
+  return page.evaluate(() => {
+    const c = document.getElementById('image');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let s = 0;
+    for (let i = 0; i < d.length; i += 4) s += d[i] + d[i + 1] + d[i + 2];
+    return s;
+  });
+}

@@ -12,7 +12,8 @@
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { check, launchBrowser, openPage, results, sleep, startServer, until } from './harness.mjs';
+import { check, freshWorkDirs, imageSum as pageImageSum, launchBrowser, openPage, results, sleep,
+         startServer, until } from './harness.mjs';
 
 const [binDir, cache, work, ...rest] = process.argv.slice(2);
 const option = (name, fallback) => { const i = rest.indexOf(name); return i >= 0 ? rest[i + 1] : fallback; };
@@ -23,10 +24,7 @@ if (!binDir || !cache || !work) {
   console.error('usage: node surface.test.mjs BIN_DIR SURFACE_CACHE WORK_DIR');
   process.exit(2);
 }
-fs.rmSync(work, { recursive: true, force: true });
-const exportDir = path.join(work, 'exports'), downloads = path.join(work, 'downloads');
-fs.mkdirSync(exportDir, { recursive: true });
-fs.mkdirSync(downloads, { recursive: true });
+const { exportDir, downloads } = freshWorkDirs(work);
 
 const [server, url] = await startServer(binDir, [cache, '--export-dir', exportDir,
                                                  '--resolution', resolution, '--spp', '2']);
@@ -40,13 +38,7 @@ try {
   const idle = () => page.evaluate(() => inflight === null && !dirty && walk.keys.size === 0 &&
     (!streamUsable() || (stream.sent.length === 0 && !stream.drawing && stream.next === null &&
                          stream.last !== null && stream.last.final && stream.last.seq === stream.seq)));
-  const imageSum = () => page.evaluate(() => {
-    const c = document.getElementById('image');
-    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-    let s = 0;
-    for (let i = 0; i < d.length; i += 4) s += d[i] + d[i + 1] + d[i + 2];
-    return s;
-  });
+  const imageSum = () => pageImageSum(page);
   await until(async () => (await page.$eval('#status', (e) => e.textContent)) === 'ready', 'the first frame');
   const info = await page.evaluate(() => state.info);
   check(info.surface && info.width === viewWidth && info.height === viewHeight,
@@ -76,8 +68,7 @@ try {
     c0.worldFromCamera[6] * c1.worldFromCamera[6] + c0.worldFromCamera[7] * c1.worldFromCamera[7] +
     c0.worldFromCamera[8] * c1.worldFromCamera[8]))) * 180 / Math.PI;
   check(turned > 5, `dragging the image orbits the camera (turned ${turned.toFixed(1)}°, eye moved ${distance(c0.eye, c1.eye).toFixed(3)})`);
-  check(Math.abs(c1.worldFromCamera[1]) < 1e-6 || Math.abs(c1.worldFromCamera[1]) < 1e-3,
-        'the orbit keeps the horizon level (the right axis has no Y)');
+  check(c1.worldFromCamera[1] === 0, 'the orbit keeps the horizon level (the right axis has no Y)');
   check(n1.jpeg > n0.jpeg, `moving frames came while orbiting (${n1.jpeg - n0.jpeg} JPEG)`);
   check(n1.finals > n0.finals, 'a final frame came when the camera stopped');
   check((await imageSum()) !== sum0, 'the image changed with the camera');

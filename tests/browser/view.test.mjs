@@ -11,17 +11,15 @@
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { check, launchBrowser, openPage, results, sleep, startServer, until } from './harness.mjs';
+import { check, freshWorkDirs, imageSum as pageImageSum, launchBrowser, openPage, results, sleep,
+         startServer, until } from './harness.mjs';
 
 const [binDir, cache, work] = process.argv.slice(2);
 if (!binDir || !cache || !work) {
   console.error('usage: node view.test.mjs BIN_DIR CACHE WORK_DIR');
   process.exit(2);
 }
-fs.rmSync(work, { recursive: true, force: true });
-const exportDir = path.join(work, 'exports'), downloads = path.join(work, 'downloads');
-fs.mkdirSync(exportDir, { recursive: true });
-fs.mkdirSync(downloads, { recursive: true });
+const { exportDir, downloads } = freshWorkDirs(work);
 
 const [server, url] = await startServer(binDir, [cache, '--export-dir', exportDir]);
 let grower = null;
@@ -35,13 +33,7 @@ try {
   await page.goto(url);
 
   // Frames: the canvas fills with the rendered image.
-  const imageSum = () => page.evaluate(() => {
-    const c = document.getElementById('image');
-    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-    let s = 0;
-    for (let i = 0; i < d.length; i += 4) s += d[i] + d[i + 1] + d[i + 2];
-    return s;
-  });
+  const imageSum = () => pageImageSum(page);
   // Frames come through the frame stream once its socket is open, else
   // through POST /api/frame and /api/passes (view.js): count and wait for both.
   const frameCount = () => page.evaluate(() => token + stream.counts.frames);

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "frame_measures.h"
 #include "relume/core/image.h"
 #include "relume/estimator/build_settings.h"
 #include "relume/live/player_main.h"
@@ -83,27 +84,6 @@ void makeAnimatedBox(AnimatedBox& box, bool screenToo = false) {
     if (screenToo) bake(box, false);
 }
 
-int runPlayer(const std::vector<std::string>& args) {
-    std::vector<const char*> argv = {"relume-player"};
-    for (const std::string& a : args) argv.push_back(a.c_str());
-    return playerMain(static_cast<int>(argv.size()), argv.data());
-}
-
-double mean(const ImageRGB& image) {
-    double sum = 0.0;
-    for (const glm::vec3& p : image.pixels) sum += double{p.x} + double{p.y} + double{p.z};
-    return sum / (3.0 * static_cast<double>(image.pixels.size()));
-}
-
-double rmse(const ImageRGB& a, const ImageRGB& b) {
-    double sum = 0.0;
-    for (size_t i = 0; i < a.pixels.size(); ++i) {
-        const glm::dvec3 d = glm::dvec3(a.pixels[i]) - glm::dvec3(b.pixels[i]);
-        sum += glm::dot(d, d);
-    }
-    return std::sqrt(sum / (3.0 * static_cast<double>(a.pixels.size())));
-}
-
 // The frame SurfaceFrames renders for `lights` from `camera`, at the player's
 // size, samples and seed (the cache's).
 Frame renderAt(SurfaceFrames& frames, const std::vector<PunctualLight>& lights,
@@ -143,8 +123,8 @@ TEST(SurfaceCameraAnimation, TheGltfCamerasAnimationDrivesTheKeysFrames) {
     AnimatedBox box;
     makeAnimatedBox(box);
     const std::string pattern = box.dir.file("a_%d.exr");
-    ASSERT_EQ(runPlayer({box.surfaceDir, "-o", pattern, "--quiet", "--resolution", "32x24", "--spp",
-                         "1"}),
+    ASSERT_EQ(test::runPlayer({box.surfaceDir, "-o", pattern, "--quiet", "--resolution", "32x24",
+                               "--spp", "1"}),
               0);
     CachePlayer player(box.surfaceDir, {});
     SurfaceFrames frames(player);
@@ -165,17 +145,17 @@ TEST(SurfaceCameraAnimation, TheGltfCamerasAnimationDrivesTheKeysFrames) {
     const ImageRGB still =
         combinedImage(renderAt(frames, {player.keyLights()[0]}, player.camera()));
     const ImageRGB first = readExr(box.dir.file("a_1.exr")).at("");
-    EXPECT_GT(rmse(first, still), 0.05 * mean(still)) << "the camera did not move";
+    EXPECT_GT(test::rmseOf(first, still), 0.05 * test::meanOf(still)) << "the camera did not move";
 
     const std::string walkPath = box.dir.file("walk.json");
     std::ofstream(walkPath) << walk.dump();
-    ASSERT_EQ(runPlayer({box.surfaceDir, "-o", box.dir.file("j_%d.exr"), "--quiet", "--trajectory",
-                         walkPath, "--resolution", "32x24", "--spp", "1"}),
+    ASSERT_EQ(test::runPlayer({box.surfaceDir, "-o", box.dir.file("j_%d.exr"), "--quiet",
+                               "--trajectory", walkPath, "--resolution", "32x24", "--spp", "1"}),
               0);
     for (int f = 1; f <= 3; ++f) {
         const ImageRGB a = readExr(box.dir.file(fmt::format("a_{}.exr", f))).at("");
         const ImageRGB j = readExr(box.dir.file(fmt::format("j_{}.exr", f))).at("");
-        EXPECT_LE(rmse(a, j), 1e-3 * mean(a)) << "frame " << f;
+        EXPECT_LE(test::rmseOf(a, j), 1e-3 * test::meanOf(a)) << "frame " << f;
     }
 }
 
@@ -197,25 +177,26 @@ TEST(SurfaceCameraAnimation, FpsJsonCamerasSpecsAndScreenCaches) {
     nlohmann::json walk = {{"frames", {lightToJson(light), lightToJson(light)}}};
     walk["frames"][0]["camera"] = "eye=1,1,-2 target=1,1,1 fov=50";
     std::ofstream(walkPath) << walk.dump();
-    ASSERT_EQ(runPlayer({box.surfaceDir, "-o", box.dir.file("w_%d.exr"), "--quiet", "--trajectory",
-                         walkPath, "--resolution", "32x24", "--spp", "1"}),
+    ASSERT_EQ(test::runPlayer({box.surfaceDir, "-o", box.dir.file("w_%d.exr"), "--quiet",
+                               "--trajectory", walkPath, "--resolution", "32x24", "--spp", "1"}),
               0);
     expectFileIsFrame(box.dir.file("w_1.exr"), renderAt(frames, {light}, fixed));
     expectFileIsFrame(box.dir.file("w_2.exr"), renderAt(frames, {light}, camera.at(1.0 / 24.0)));
 
     // A still light at 12 frames/s: the camera's 4/24 s make frames at 0, 1/12 and 2/12 s.
-    ASSERT_EQ(runPlayer({box.surfaceDir, "-o", box.dir.file("l_%d.exr"), "--quiet", "--light",
-                         "pos=1,1.5,1 intensity=2", "--fps", "12", "--resolution", "32x24", "--spp",
-                         "1"}),
+    ASSERT_EQ(test::runPlayer({box.surfaceDir, "-o", box.dir.file("l_%d.exr"), "--quiet", "--light",
+                               "pos=1,1.5,1 intensity=2", "--fps", "12", "--resolution", "32x24",
+                               "--spp", "1"}),
               0);
     EXPECT_FALSE(std::filesystem::exists(box.dir.file("l_4.exr")));
     expectFileIsFrame(box.dir.file("l_3.exr"), renderAt(frames, {light}, camera.at(2.0 / 12.0)));
 
     // --camera SPEC is a fixed camera: --fps does not apply.
     testing::internal::CaptureStderr();
-    EXPECT_EQ(runPlayer({box.surfaceDir, "-o", box.dir.file("x.exr"), "--light", "pos=1,1.5,1",
+    EXPECT_EQ(
+        test::runPlayer({box.surfaceDir, "-o", box.dir.file("x.exr"), "--light", "pos=1,1.5,1",
                          "--camera", "eye=1,1,-2 target=1,1,1 fov=50", "--fps", "12"}),
-              2);
+        2);
     std::string said = testing::internal::GetCapturedStderr();
     EXPECT_NE(said.find("--fps: only applies when the frames follow an animated scene camera, "
                         "and --camera SPEC is a fixed camera"),
@@ -224,8 +205,9 @@ TEST(SurfaceCameraAnimation, FpsJsonCamerasSpecsAndScreenCaches) {
 
     // A screen cache plays the camera it was built for, and says so.
     test::CapturedLog log;
-    ASSERT_EQ(runPlayer({box.screenDir, "-o", box.dir.file("s.exr"), "--frames", "1:1", "--quiet"}),
-              0);
+    ASSERT_EQ(
+        test::runPlayer({box.screenDir, "-o", box.dir.file("s.exr"), "--frames", "1:1", "--quiet"}),
+        0);
     EXPECT_TRUE(log.contains("camera 'Camera' is animated, but " + box.screenDir +
                              " is a screen cache: it plays the camera it was built for, still"))
         << (log.warnings().empty() ? std::string("no warning") : log.warnings().front());

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "frame_measures.h"
 #include "relume/cache_format/reader.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
@@ -77,21 +78,6 @@ void bakeBoth(TwoCaches& c, int width, int height, double texelSize) {
     bakeSurface(scene, keys, s, texelSize, c.scenePath, c.surfaceDir);
 }
 
-double mean(const ImageRGB& image) {
-    double sum = 0.0;
-    for (const glm::vec3& p : image.pixels) sum += double{p.x} + double{p.y} + double{p.z};
-    return sum / (3.0 * static_cast<double>(image.pixels.size()));
-}
-
-double rmse(const ImageRGB& a, const ImageRGB& b) {
-    double sum = 0.0;
-    for (size_t i = 0; i < a.pixels.size(); ++i) {
-        const glm::dvec3 d = glm::dvec3(a.pixels[i]) - glm::dvec3(b.pixels[i]);
-        sum += glm::dot(d, d);
-    }
-    return std::sqrt(sum / (3.0 * static_cast<double>(a.pixels.size())));
-}
-
 // From the bake's own camera, sampled exactly as the screen cache's G-buffer
 // (the same jitter), the surface frame differs from the screen frame of the
 // same trees only where the atlas' texels stand in for the pixels' points:
@@ -128,13 +114,13 @@ TEST(SurfaceFrames, TheBakesOwnCameraPlaysTheScreenCachesFrameOfTheSameTrees) {
         const Frame b = frames.render(lights, view);
         const Frame b4 = coarseFrames.render(lights, view);
         ASSERT_EQ(b.indirect.width, 64);
-        EXPECT_LE(rmse(a.direct, b.direct), 1e-5 * mean(a.direct)) << "key " << key;
-        const double m = mean(a.indirect);
+        EXPECT_LE(test::rmseOf(a.direct, b.direct), 1e-5 * test::meanOf(a.direct)) << "key " << key;
+        const double m = test::meanOf(a.indirect);
         ASSERT_GT(m, 0.0);
-        EXPECT_NEAR(mean(b.indirect) / m, 1.0, 0.03) << "key " << key;
-        EXPECT_NEAR(mean(b4.indirect) / m, 1.0, 0.03) << "key " << key;
-        fineError += rmse(a.indirect, b.indirect);
-        coarseError += rmse(a.indirect, b4.indirect);
+        EXPECT_NEAR(test::meanOf(b.indirect) / m, 1.0, 0.03) << "key " << key;
+        EXPECT_NEAR(test::meanOf(b4.indirect) / m, 1.0, 0.03) << "key " << key;
+        fineError += test::rmseOf(a.indirect, b.indirect);
+        coarseError += test::rmseOf(a.indirect, b4.indirect);
         indirectMean += m;
     }
     std::printf("indirect RMSE: 4 cm texels %.2f %%, 2 cm %.2f %% of the mean\n",
@@ -183,13 +169,14 @@ TEST(SurfaceFrames, WithCompensationTheSurfaceCacheRestoresWhatTheClampRemovesAs
     double error = 0.0, total = 0.0, screenGain = 0.0, surfaceGain = 0.0;
     for (size_t key = 0; key < screen.keys().size(); ++key) {
         const std::vector<PunctualLight> lights = {screen.keyLights()[key]};
-        const double m = mean(screen.render(lights).indirect);
+        const double m = test::meanOf(screen.render(lights).indirect);
         const Frame b = frames.render(lights, view);
-        EXPECT_NEAR(mean(b.indirect) / m, 1.0, 0.03) << "key " << key;
-        error += rmse(screen.render(lights).indirect, b.indirect);
+        EXPECT_NEAR(test::meanOf(b.indirect) / m, 1.0, 0.03) << "key " << key;
+        error += test::rmseOf(screen.render(lights).indirect, b.indirect);
         total += m;
-        screenGain += m - mean(screenClamped.render(lights).indirect);
-        surfaceGain += mean(b.indirect) - mean(clampedFrames.render(lights, view).indirect);
+        screenGain += m - test::meanOf(screenClamped.render(lights).indirect);
+        surfaceGain +=
+            test::meanOf(b.indirect) - test::meanOf(clampedFrames.render(lights, view).indirect);
     }
     std::printf(
         "compensated: RMSE %.2f %% of the mean; the compensation adds %.2f %% (screen) and "
@@ -415,10 +402,10 @@ TEST(SurfaceFrames, NoLightLeaksThroughAThinWall) {
     double darkest = 0.0;
     for (const glm::vec3& p : f.indirect.pixels) darkest = std::max(darkest, double{p.x});
     EXPECT_EQ(darkest, 0.0) << "light leaked into the dark room";
-    EXPECT_EQ(mean(f.direct), 0.0);
+    EXPECT_EQ(test::meanOf(f.direct), 0.0);
     SurfaceView lit = dark;  // the same view from the lit room
     lit.camera.eyeWorld.x = 0.95f;
-    EXPECT_GT(mean(frames.render(surface.keyLights(), lit).indirect), 0.0);
+    EXPECT_GT(test::meanOf(frames.render(surface.keyLights(), lit).indirect), 0.0);
 }
 
 // No black texels at chart edges: inside the bundled box every surface sees
@@ -473,15 +460,9 @@ TEST(SurfaceFrames, NoBlackPixelsAtChartEdges) {
             uint64_t black = 0;
             for (const glm::vec3& p : f.indirect.pixels) black += p.x + p.y + p.z > 0.0f ? 0 : 1;
             EXPECT_EQ(black, 0u) << texelSize << " m texels, camera " << spec;
-            EXPECT_GT(mean(f.indirect), 0.0);
+            EXPECT_GT(test::meanOf(f.indirect), 0.0);
         }
     }
-}
-
-int runPlayer(const std::vector<std::string>& args) {
-    std::vector<const char*> argv = {"relume-player"};
-    for (const std::string& a : args) argv.push_back(a.c_str());
-    return playerMain(static_cast<int>(argv.size()), argv.data());
 }
 
 // relume-player: a surface cache plays any camera (--camera, --resolution,
@@ -491,13 +472,14 @@ TEST(SurfaceFrames, ThePlayerTakesACameraForASurfaceCacheOnly) {
     TwoCaches c;
     bakeBoth(c, 32, 32, 0.05);
     const std::string out = c.dir.file("f.exr");
-    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--quiet", "--camera",
+    EXPECT_EQ(
+        test::runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--quiet", "--camera",
                          "eye=1,1,-2 target=1,1,1 fov=50", "--resolution", "48x32", "--spp", "2"}),
-              0);
+        0);
     EXPECT_TRUE(std::filesystem::exists(out));
     testing::internal::CaptureStderr();
-    EXPECT_EQ(runPlayer({c.screenDir, "-o", out, "--frames", "1:1", "--camera",
-                         "eye=1,1,-2 target=1,1,1 fov=50"}),
+    EXPECT_EQ(test::runPlayer({c.screenDir, "-o", out, "--frames", "1:1", "--camera",
+                               "eye=1,1,-2 target=1,1,1 fov=50"}),
               2);
     std::string said = testing::internal::GetCapturedStderr();
     EXPECT_NE(said.find("--camera: " + c.screenDir + " is a screen cache"), std::string::npos)
@@ -508,21 +490,21 @@ TEST(SurfaceFrames, ThePlayerTakesACameraForASurfaceCacheOnly) {
         {"pos": [1, 1.5, 1], "camera": "eye=1,1,-2 target=1,1,1 fov=50"},
         {"pos": [1, 1.5, 1], "camera": "eye=1.6,0.8,0.4 target=0.2,0.8,1.6 fov=70"}]})";
     const std::string pattern = c.dir.file("w_%d.exr");
-    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", pattern, "--trajectory", walk, "--quiet",
-                         "--resolution", "40x30"}),
+    EXPECT_EQ(test::runPlayer({c.surfaceDir, "-o", pattern, "--trajectory", walk, "--quiet",
+                               "--resolution", "40x30"}),
               0);
     const ImageRGB first = readExr(c.dir.file("w_1.exr")).at("");
     const ImageRGB second = readExr(c.dir.file("w_2.exr")).at("");
     ASSERT_EQ(first.width, 40);
-    EXPECT_GT(rmse(first, second), 0.1 * mean(first)) << "the camera did not move";
+    EXPECT_GT(test::rmseOf(first, second), 0.1 * test::meanOf(first)) << "the camera did not move";
     testing::internal::CaptureStderr();
-    EXPECT_EQ(runPlayer({c.screenDir, "-o", pattern, "--trajectory", walk}), 1);
+    EXPECT_EQ(test::runPlayer({c.screenDir, "-o", pattern, "--trajectory", walk}), 1);
     said = testing::internal::GetCapturedStderr();
     EXPECT_NE(said.find("walk.json: frames[0].camera: " + c.screenDir + " is a screen cache"),
               std::string::npos)
         << said;
     testing::internal::CaptureStderr();
-    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--no-reuse"}), 2);
+    EXPECT_EQ(test::runPlayer({c.surfaceDir, "-o", out, "--frames", "1:1", "--no-reuse"}), 2);
     said = testing::internal::GetCapturedStderr();
     EXPECT_NE(said.find("--no-reuse: does not apply to a surface cache"), std::string::npos)
         << said;
@@ -536,8 +518,8 @@ TEST(SurfaceFrames, TheLitAtlasExportsAsAnExrAndAGlb) {
     TwoCaches c;
     bakeBoth(c, 32, 32, 0.05);
     const std::string exr = c.dir.file("lm.exr"), glb = c.dir.file("lit.glb");
-    ASSERT_EQ(runPlayer({c.surfaceDir, "-o", c.dir.file("f.exr"), "--frames", "2:2", "--quiet",
-                         "--lightmaps", exr, "--gltf", glb}),
+    ASSERT_EQ(test::runPlayer({c.surfaceDir, "-o", c.dir.file("f.exr"), "--frames", "2:2",
+                               "--quiet", "--lightmaps", exr, "--gltf", glb}),
               0);
     CachePlayer surface(c.surfaceDir, {});
     SurfaceFrames frames(surface);
@@ -612,15 +594,15 @@ TEST(SurfaceFrames, TheLitAtlasExportsAsAnExrAndAGlb) {
     EXPECT_EQ(std::memcmp(bytes.data() + pngAt, "\x89PNG\r\n\x1a\n", 8), 0);
     // A pattern is needed for several frames; a glb name ends in .glb.
     testing::internal::CaptureStderr();
-    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", c.dir.file("f_%d.exr"), "--frames", "1:2",
-                         "--lightmaps", exr}),
+    EXPECT_EQ(test::runPlayer({c.surfaceDir, "-o", c.dir.file("f_%d.exr"), "--frames", "1:2",
+                               "--lightmaps", exr}),
               2);
     EXPECT_NE(
         testing::internal::GetCapturedStderr().find("--lightmaps: several frames need a pattern"),
         std::string::npos);
     testing::internal::CaptureStderr();
-    EXPECT_EQ(runPlayer({c.surfaceDir, "-o", c.dir.file("f.exr"), "--frames", "1:1", "--gltf",
-                         c.dir.file("lit.gltf")}),
+    EXPECT_EQ(test::runPlayer({c.surfaceDir, "-o", c.dir.file("f.exr"), "--frames", "1:1", "--gltf",
+                               c.dir.file("lit.gltf")}),
               2);
     EXPECT_NE(testing::internal::GetCapturedStderr().find("--gltf: writes binary glTF"),
               std::string::npos);

@@ -8,12 +8,15 @@
 
 #include <gtest/gtest.h>
 
+#include "built_scene.h"
 #include "relume/scene/error.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/scene.h"
 #include "test_support.h"
 
 using namespace relume;
+using relume::test::loadBuilt;
+using relume::test::loadError;
 using relume::test::TempDir;
 
 namespace {
@@ -34,21 +37,6 @@ GltfBuilder triangleScene() {
     b.addPointLight(lamp, "Lamp", glm::vec3(1.0f), 683.0f);
     b.addRootNode(lamp);
     return b;
-}
-
-Scene loadBuilt(const GltfBuilder& b, const TempDir& dir) {
-    b.write(dir.file("scene.gltf"));
-    return loadGltf(dir.file("scene.gltf"));
-}
-
-std::string loadError(const GltfBuilder& b) {
-    TempDir dir;
-    try {
-        loadBuilt(b, dir);
-    } catch (const SceneError& e) {
-        return e.what();
-    }
-    return "";
 }
 
 glm::vec4 xyzw(const glm::quat& q) {

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
+#include "built_scene.h"
 #include "relume/core/error.h"
 #include "relume/scene/error.h"
 #include "relume/scene/gltf_writer.h"
@@ -17,6 +18,8 @@
 
 using namespace relume;
 using relume::test::CapturedLog;
+using relume::test::loadBuilt;
+using relume::test::loadError;
 using relume::test::TempDir;
 
 namespace {
@@ -36,11 +39,6 @@ GltfBuilder triangleScene(int material = -1) {
     int mesh = b.addMesh("Tri", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, material);
     b.addRootNode(b.addNode("Tri", mesh));
     return b;
-}
-
-Scene loadBuilt(const GltfBuilder& b, const TempDir& dir, const std::string& name = "scene.gltf") {
-    b.write(dir.file(name));
-    return loadGltf(dir.file(name));
 }
 
 // The bundled Cornell box (4 keys) as dir/a.gltf and, converted by tinygltf, dir/a.glb.
@@ -600,16 +598,6 @@ INSTANTIATE_TEST_SUITE_P(
         HostileSize{"viewStride256", "bufferViews", "byteStride", 256, "bufferView 0"},
         HostileSize{"bufferLength2p64m1", "buffers", "byteLength", k2p64m1, "buffer 0"}),
     [](const ::testing::TestParamInfo<HostileSize>& p) { return std::string(p.param.name); });
-
-std::string loadError(const GltfBuilder& b) {
-    TempDir dir;
-    try {
-        loadBuilt(b, dir);
-    } catch (const SceneError& e) {
-        return e.what();
-    }
-    return "";
-}
 
 }  // namespace
 

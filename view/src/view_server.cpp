@@ -330,7 +330,7 @@ Frame ViewServer::renderSurface(const FrameRequest& request, int samplesPerPixel
     view.camera = cameraOf(request);
     view.width = std::max(1, options_.surfaceWidth / factor);
     view.height = std::max(1, options_.surfaceHeight / factor);
-    view.samplesPerPixel = samplesPerPixel;
+    view.samplesPerPixel = samplesPerPixel > 0 ? samplesPerPixel : surfaceSamples(request);
     Frame f = surface_->render(request.lights, view);
     f.progress.final = true;
     f.progress.weightFraction = 1.0;
@@ -766,8 +766,7 @@ ViewServer::Rendered ViewServer::render(const FrameRequest& request,
     if (surface_) {
         // One pass: the combine is kept while the lights stay, the camera
         // samples while the camera does (SurfaceFrames).
-        out.frame = renderSurface(
-            request, request.samplesPerPixel > 0 ? request.samplesPerPixel : options_.surfaceSpp);
+        out.frame = renderSurface(request);
     } else if (online) {
         std::vector<uint32_t> window;
         {

@@ -147,7 +147,7 @@ void ViewServer::renderStreamPasses(const StreamState& state, uint64_t frameNumb
     const std::shared_ptr<CachePlayer> p = player();
     if (surface_) {
         // A surface cache's still frame is one pass: every camera sample.
-        const int spp = r.samplesPerPixel > 0 ? r.samplesPerPixel : options_.surfaceSpp;
+        const int spp = surfaceSamples(r);
         const Stopwatch t;
         const Frame f = renderSurface(r, spp);
         lock.unlock();

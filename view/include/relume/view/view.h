@@ -275,8 +275,13 @@ class ViewServer {
     // A surface cache's frames (null for a screen cache); used under the
     // render lock.
     std::unique_ptr<SurfaceFrames> surface_;
-    // A surface cache's frame of `request` at `samplesPerPixel` (render lock held).
-    Frame renderSurface(const FrameRequest& request, int samplesPerPixel, int factor = 1);
+    // A surface cache's frame of `request` at `samplesPerPixel` (0: the
+    // request's "spp", else ViewOptions::surfaceSpp), its size divided by
+    // `factor` (render lock held).
+    Frame renderSurface(const FrameRequest& request, int samplesPerPixel = 0, int factor = 1);
+    int surfaceSamples(const FrameRequest& request) const {
+        return request.samplesPerPixel > 0 ? request.samplesPerPixel : options_.surfaceSpp;
+    }
 };
 
 // The command-line program relume-view; returns the exit code.

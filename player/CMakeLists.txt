@@ -7,7 +7,8 @@ add_library(relume_player
   src/playback.cpp
   src/player.cpp
   src/surface_frames.cpp
-  src/trajectory.cpp)
+  src/trajectory.cpp
+  src/visibility_raster.cpp)
 add_library(relume::player ALIAS relume_player)
 target_include_directories(relume_player PUBLIC include)
 target_link_libraries(relume_player PUBLIC relume::estimator PRIVATE TBB::tbb fmt::fmt)

@@ -1,6 +1,7 @@
 #include "relume/player/surface_frames.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
@@ -61,6 +62,9 @@ struct SurfaceFrames::ViewSamples {
     // nothing once the rows have grown).
     std::vector<std::vector<SurfaceSample>> rows;
     std::vector<std::vector<Taps>> rowTaps;
+    std::vector<std::vector<SplitCheck>> rowChecks;  // a row's split taps, until traced
+    std::vector<glm::vec2> offsets;                  // per sample: its position in its pixel
+    std::vector<uint32_t> triangles;                 // per sample: the raster's triangle
 };
 
 namespace {
@@ -69,7 +73,7 @@ bool sameView(const SurfaceView& a, const SurfaceView& b) {
     return a.width == b.width && a.height == b.height && a.samplesPerPixel == b.samplesPerPixel &&
            a.seed == b.seed && a.camera.eyeWorld == b.camera.eyeWorld &&
            a.camera.worldFromCamera == b.camera.worldFromCamera &&
-           a.camera.yfovRad == b.camera.yfovRad;
+           a.camera.yfovRad == b.camera.yfovRad && a.visibility == b.visibility;
 }
 
 }  // namespace
@@ -179,7 +183,9 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
     // Texel (x, y) stands for its centre (x + ½, y + ½).
     const glm::vec2 p = (1.0f - b1 - b2) * uv[0] + b1 * uv[1] + b2 * uv[2] - glm::vec2(0.5f);
     const uint32_t chart = chartOfTriangle_[triangle];
-    const int x0 = static_cast<int>(std::floor(p.x)), y0 = static_cast<int>(std::floor(p.y));
+    // floor without a libm call (p lies within a texel or two of the atlas).
+    int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
+    x0 -= p.x < static_cast<float>(x0), y0 -= p.y < static_cast<float>(y0);
     const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
     Taps taps{};
     float total = 0.0f;
@@ -195,7 +201,8 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
         total += taps.weight[i];
     }
     if (total > 0.0f) {
-        for (float& w : taps.weight) w /= total;
+        const float scale = 1.0f / total;
+        for (float& w : taps.weight) w *= scale;
         return taps;
     }
     // No tap of the chart (a sliver of a chart, a point on its very edge):
@@ -217,27 +224,62 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
     return taps;
 }
 
-SurfaceFrames::Taps SurfaceFrames::visibleTapsAt(uint32_t triangle, float b1, float b2,
-                                                 const glm::vec3& position,
-                                                 const glm::vec3& normal) const {
-    Taps taps = tapsAt(triangle, b1, b2);
-    bool checked = false;
-    float total = 0.0f;
+void SurfaceFrames::addSplitChecks(uint32_t sample, const Taps& taps, const glm::vec3& position,
+                                   const glm::vec3& normal, std::vector<SplitCheck>& out) const {
     const auto gbuffer = player_.reader().gbuffer();
-    for (int i = 0; i < 4; ++i) {
-        if (taps.weight[i] > 0.0f && split_[taps.texel[i]]) {
-            const cache::GBufferSample& g = gbuffer[taps.texel[i]];
-            const glm::vec3 q(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
-            const glm::vec3 m(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
-            checked = true;
-            if (!seeEachOther(player_.tracer(), position, normal, q, m, splitLift_))
-                taps.weight[i] = 0.0f;
-        }
-        total += taps.weight[i];
+    const float eps = player_.tracer().epsilon();
+    for (uint32_t k = 0; k < 4; ++k) {
+        if (!(taps.weight[k] > 0.0f) || !split_[taps.texel[k]]) continue;
+        const cache::GBufferSample& g = gbuffer[taps.texel[k]];
+        const glm::vec3 q(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
+        const glm::vec3 m(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
+        // seeEachOther's chord, to be traced with the row's others.
+        SplitCheck c;
+        c.sample = sample, c.tap = k;
+        const glm::vec3 from = position + splitLift_ * normal, to = q + splitLift_ * m;
+        const glm::vec3 d = to - from;
+        const float length = glm::length(d);
+        c.traced = length > 2.0f * eps;
+        const glm::vec3 dir = c.traced ? d / length : glm::vec3(0.0f, 0.0f, 1.0f);
+        c.ray = Ray{
+            from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, c.traced ? length - eps : 0.0f,
+            ~0u,    0u,     0u};
+        out.push_back(c);
     }
-    if (!checked || total == 0.0f) return taps;  // nothing dropped, or nothing seen: no light
-    for (float& w : taps.weight) w /= total;
-    return taps;
+}
+
+void SurfaceFrames::resolveSplitChecks(std::vector<SplitCheck>& checks, Taps* taps) const {
+    // The chords in packets of 16 (they start near one another: the row's
+    // points), a blocked one's tap dropped; then each checked sample's taps
+    // scaled to sum to 1 again (none seen: no indirect light).
+    const RayTracer& tracer = player_.tracer();
+    RayPacket16 packet;
+    packet.reset();
+    size_t lane[16];
+    int lanes = 0;
+    auto flush = [&] {
+        alignas(64) int valid[16];
+        for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
+        tracer.occluded16(valid, packet, false);
+        for (int l = 0; l < lanes; ++l)
+            if (packet.tfar[l] < 0.0f) taps[checks[lane[l]].sample].weight[checks[lane[l]].tap] = 0;
+        lanes = 0;
+    };
+    for (size_t i = 0; i < checks.size(); ++i) {
+        if (!checks[i].traced) continue;
+        packet.set(lanes, checks[i].ray);
+        lane[lanes] = i;
+        if (++lanes == 16) flush();
+    }
+    if (lanes > 0) flush();
+    for (size_t i = 0; i < checks.size(); ++i) {
+        if (i > 0 && checks[i].sample == checks[i - 1].sample) continue;
+        Taps& t = taps[checks[i].sample];
+        const float total = t.weight[0] + t.weight[1] + t.weight[2] + t.weight[3];
+        if (total > 0.0f)
+            for (float& w : t.weight) w /= total;
+    }
+    checks.clear();
 }
 
 glm::vec3 SurfaceFrames::lookup(const ImageRGB& atlas, uint32_t triangle, float b1,
@@ -262,18 +304,80 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
     const RayTracer& tracer = player_.tracer();
     const auto spp = static_cast<uint32_t>(view.samplesPerPixel);
     const float invSpp = 1.0f / static_cast<float>(spp);
+    const auto width = static_cast<size_t>(view.width);
+    const size_t sampleCount = width * static_cast<size_t>(view.height) * spp;
+    const bool raster =
+        view.visibility == PrimaryVisibility::Raster ||
+        (view.visibility == PrimaryVisibility::Automatic && scene.triangleCount() <= sampleCount);
     // Rows in parallel, each into its own list: the same samples whatever
     // the thread count.
     v.rows.resize(static_cast<size_t>(view.height));
     v.rowTaps.resize(v.rows.size());
+    v.offsets.resize(sampleCount);
     auto& rows = v.rows;
     auto& rowTaps = v.rowTaps;
+    auto& rowChecks = v.rowChecks;
+    rowChecks.resize(v.rows.size());
     const CameraRays rays(view.camera, view.width, view.height);
+    const glm::vec3& eye = view.camera.eyeWorld;
+    // A sample's hit: its point, side, albedo and taps.
+    auto keep = [&](size_t y, uint32_t pixel, const glm::vec3& dir, uint32_t triangle, float t,
+                    float b1, float b2, const glm::vec3& geometricNormal) {
+        SurfaceSample s;
+        s.position = eye + t * dir;
+        s.front = glm::dot(geometricNormal, dir) < 0.0f;
+        s.normal = s.front ? geometricNormal : -geometricNormal;
+        s.albedoOverPi = scene.albedo(triangle, b1, b2) * (kInvPi * invSpp);
+        s.pixel = pixel;
+        rows[y].push_back(s);
+        rowTaps[y].push_back(s.front ? tapsAt(triangle, b1, b2) : Taps{});
+        if (s.front)
+            addSplitChecks(static_cast<uint32_t>(rowTaps[y].size() - 1), rowTaps[y].back(),
+                           s.position, s.normal, rowChecks[y]);
+    };
+    glm::vec2* offsets = v.offsets.data();
     player_.runInPool([&] {
+        // The samples' positions in their pixels: renderGBuffer's stream
+        // ("gbuf"), so that the bake's own camera, size, samples and seed see
+        // its G-buffer's points.
         tbb::parallel_for(0, view.height, [&](int y) {
-            rows[static_cast<size_t>(y)].clear();
-            rowTaps[static_cast<size_t>(y)].clear();
             std::vector<uint32_t> permutation(spp);
+            for (size_t x = 0; x < width; ++x) {
+                const size_t pixel = static_cast<size_t>(y) * width + x;
+                Rng rng(view.seed ^ 0x67627566ull, pixel);
+                std::iota(permutation.begin(), permutation.end(), 0u);
+                for (uint32_t i = spp; i > 1; --i)
+                    std::swap(permutation[i - 1], permutation[rng.below(i)]);
+                for (uint32_t k = 0; k < spp; ++k)
+                    offsets[pixel * spp + k] =
+                        stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
+            }
+        });
+        if (raster) {
+            if (!raster_) raster_ = std::make_unique<VisibilityRaster>(scene);
+            v.triangles.resize(sampleCount);
+            raster_->render(view.camera, view.width, view.height, view.samplesPerPixel, offsets,
+                            v.triangles.data());
+        }
+        tbb::parallel_for(0, view.height, [&](int yi) {
+            const auto y = static_cast<size_t>(yi);
+            rows[y].clear();
+            rowTaps[y].clear();
+            if (raster) {
+                for (size_t x = 0; x < width; ++x)
+                    for (uint32_t k = 0; k < spp; ++k) {
+                        const size_t i = (y * width + x) * spp + k;
+                        if (v.triangles[i] == VisibilityRaster::kNone) continue;
+                        const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
+                                                             static_cast<float>(y) + offsets[i].y);
+                        const Hit hit = raster_->hitOn(v.triangles[i], eye, dir);
+                        if (hit.found)
+                            keep(y, static_cast<uint32_t>(y * width + x), dir, hit.triangle, hit.t,
+                                 hit.b1, hit.b2, hit.geometricNormal);
+                    }
+                resolveSplitChecks(rowChecks[y], rowTaps[y].data());
+                return;
+            }
             // The row's camera rays in packets of 16 (coherent: one origin),
             // their hits taken in the order the rays were made.
             HitPacket16 packet;
@@ -285,49 +389,27 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
                 alignas(64) int valid[16];
                 for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
                 tracer.intersect16(valid, packet, true);
-                for (int l = 0; l < lanes; ++l) {
-                    if (packet.geomID[l] == HitPacket16::kNoHit16) continue;
-                    const glm::vec3& dir = laneDir[l];
-                    const uint32_t triangle = packet.primID[l];
-                    const float b1 = packet.u[l], b2 = packet.v[l];
-                    const glm::vec3 geometricNormal =
-                        glm::normalize(glm::vec3(packet.ngX[l], packet.ngY[l], packet.ngZ[l]));
-                    SurfaceSample s;
-                    s.position = view.camera.eyeWorld + packet.ray.tfar[l] * dir;
-                    s.front = glm::dot(geometricNormal, dir) < 0.0f;
-                    s.normal = s.front ? geometricNormal : -geometricNormal;
-                    s.albedoOverPi = scene.albedo(triangle, b1, b2) * (kInvPi * invSpp);
-                    s.pixel = lanePixel[l];
-                    rows[static_cast<size_t>(y)].push_back(s);
-                    rowTaps[static_cast<size_t>(y)].push_back(
-                        s.front ? visibleTapsAt(triangle, b1, b2, s.position, s.normal) : Taps{});
-                }
+                for (int l = 0; l < lanes; ++l)
+                    if (packet.geomID[l] != HitPacket16::kNoHit16)
+                        keep(
+                            y, lanePixel[l], laneDir[l], packet.primID[l], packet.ray.tfar[l],
+                            packet.u[l], packet.v[l],
+                            glm::normalize(glm::vec3(packet.ngX[l], packet.ngY[l], packet.ngZ[l])));
                 lanes = 0;
             };
-            for (int x = 0; x < view.width; ++x) {
-                const uint64_t pixel =
-                    static_cast<uint64_t>(y) * static_cast<uint64_t>(view.width) +
-                    static_cast<uint64_t>(x);
-                // renderGBuffer's stream ("gbuf"): the bake's own camera, size,
-                // samples and seed see exactly its G-buffer's points.
-                Rng rng(view.seed ^ 0x67627566ull, pixel);
-                std::iota(permutation.begin(), permutation.end(), 0u);
-                for (uint32_t i = spp; i > 1; --i)
-                    std::swap(permutation[i - 1], permutation[rng.below(i)]);
+            for (size_t x = 0; x < width; ++x)
                 for (uint32_t k = 0; k < spp; ++k) {
-                    const glm::vec2 o =
-                        stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
-                    const glm::vec3 dir =
-                        rays.direction(static_cast<float>(x) + o.x, static_cast<float>(y) + o.y);
-                    const glm::vec3& eye = view.camera.eyeWorld;
+                    const size_t i = (y * width + x) * spp + k;
+                    const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
+                                                         static_cast<float>(y) + offsets[i].y);
                     packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
                                               kInfinity, ~0u, 0u, 0u});
-                    lanePixel[lanes] = static_cast<uint32_t>(pixel);
+                    lanePixel[lanes] = static_cast<uint32_t>(y * width + x);
                     laneDir[lanes] = dir;
                     if (++lanes == 16) flush();
                 }
-            }
             if (lanes > 0) flush();
+            resolveSplitChecks(rowChecks[y], rowTaps[y].data());
         });
     });
     v.valid = true;
@@ -426,36 +508,44 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     f.indirect = ImageRGB(view.width, view.height);
     const RayTracer& tracer = player_.tracer();
     // A row per task: no two tasks add into one pixel.
+    std::atomic<bool> finite{true};
     player_.runInPool([&] {
         tbb::parallel_for(size_t{0}, v.rows.size(), [&](size_t row) {
-            playerdetail::ShadowPackets packets(tracer, f.direct);
-            const std::vector<SurfaceSample>& samples = v.rows[row];
-            for (size_t i = 0; i < samples.size(); ++i) {
-                const SurfaceSample& s = samples[i];
-                if (s.front) {
-                    const Taps& t = v.rowTaps[row][i];
-                    glm::vec3 e(0.0f);
-                    for (int k = 0; k < 4; ++k)
-                        if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
-                    f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
+            {
+                playerdetail::ShadowPackets packets(tracer, f.direct);
+                const std::vector<SurfaceSample>& samples = v.rows[row];
+                for (size_t i = 0; i < samples.size(); ++i) {
+                    const SurfaceSample& s = samples[i];
+                    if (s.front) {
+                        const Taps& t = v.rowTaps[row][i];
+                        glm::vec3 e(0.0f);
+                        for (int k = 0; k < 4; ++k)
+                            if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
+                        f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
+                    }
+                    for (const PunctualLight& light : lights) {
+                        const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
+                        if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f))
+                            continue;
+                        packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld),
+                                    s.pixel, irradiance * s.albedoOverPi);
+                    }
                 }
-                for (const PunctualLight& light : lights) {
-                    const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
-                    if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f))
-                        continue;
-                    packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld),
-                                s.pixel, irradiance * s.albedoOverPi);
+            }  // the row's last packet traced
+            const size_t first = row * static_cast<size_t>(view.width);
+            for (const ImageRGB* image : {&f.direct, &f.indirect})
+                for (size_t i = first; i < first + static_cast<size_t>(view.width); ++i) {
+                    const glm::vec3& p = image->pixels[i];
+                    if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)))
+                        finite = false;
                 }
-            }
         });
     });
     f.timing.direct = start.seconds() - afterCombine;
-    for (const ImageRGB* image : {&f.direct, &f.indirect})
-        for (const glm::vec3& p : image->pixels)
-            if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)))
-                throw FileError(player_.reader().directory(), "frame",
-                                "a non-finite pixel (a chunk whose values overflow float once "
-                                "weighted)");
+    if (!finite)
+        throw FileError(player_.reader().directory(), "frame",
+                        "a non-finite pixel (a chunk whose values overflow float once "
+                        "weighted)");
     return f;
 }
 

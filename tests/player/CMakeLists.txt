@@ -16,7 +16,7 @@ relume_set_warnings(relume_box_cache_support)
 relume_add_test_binary(relume_player_tests
   SOURCES compact_kernel_test.cpp direct_test.cpp playback_test.cpp player_test.cpp
     progressive_test.cpp surface_camera_test.cpp surface_reference_test.cpp surface_test.cpp
-    trajectory_test.cpp
+    trajectory_test.cpp visibility_raster_test.cpp
   LIBS relume_test_support relume_box_cache_support relume::player relume::live relume::precompute
     relume::compact relume::scene relume::cache_format relume::tools fmt::fmt TBB::tbb)
 target_include_directories(relume_player_tests PRIVATE ${PROJECT_SOURCE_DIR}/player/src)

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -463,6 +464,43 @@ TEST(SurfaceFrames, NoBlackPixelsAtChartEdges) {
             EXPECT_GT(test::meanOf(f.indirect), 0.0);
         }
     }
+}
+
+// The camera pass finds its samples' hits by rasterisation or with Embree's
+// packets (PrimaryVisibility): the same frame either way, from inside and
+// outside the box, at 1 and 4 samples: every pixel within 1e-4 of the
+// other's (relative to the frame's largest; a sample within rounding of an
+// edge may see the other triangle: at most 1 pixel in 1000 beyond that).
+TEST(SurfaceFrames, TheRasterAndEmbreeGiveTheSameFrame) {
+    TwoCaches c;
+    bakeBoth(c, 32, 32, 0.05);
+    CachePlayer surface(c.surfaceDir, {});
+    SurfaceFrames raster(surface), embree(surface);
+    for (const char* spec :
+         {"eye=1,1,0.4 target=1,1,2 fov=70", "eye=0.3,1.7,0.8 target=1.2,0.6,2.0 fov=50",
+          "eye=1,1,-3 target=1,1,1 fov=40"})
+        for (const int spp : {1, 4}) {
+            SurfaceView view;
+            view.camera = parseCameraSpec(spec);
+            view.width = 80, view.height = 48, view.samplesPerPixel = spp;
+            view.visibility = PrimaryVisibility::Raster;
+            const Frame a = raster.render({surface.keyLights()[1]}, view);
+            view.visibility = PrimaryVisibility::RayTracer;
+            const Frame b = embree.render({surface.keyLights()[1]}, view);
+            for (const auto& [x, y, layer] : {std::tuple{&a.direct, &b.direct, "direct"},
+                                              std::tuple{&a.indirect, &b.indirect, "indirect"}}) {
+                float largest = 0.0f;
+                for (const glm::vec3& p : x->pixels) largest = std::max({largest, p.x, p.y, p.z});
+                ASSERT_GT(largest, 0.0f);
+                size_t differing = 0;
+                for (size_t i = 0; i < x->pixels.size(); ++i)
+                    differing += glm::length(x->pixels[i] - y->pixels[i]) > 1e-4f * largest;
+                EXPECT_LE(differing, x->pixels.size() / 1000)
+                    << spec << ", " << spp << " spp, " << layer;
+                EXPECT_NEAR(test::meanOf(*x) / test::meanOf(*y), 1.0, 1e-4)
+                    << spec << ", " << layer;
+            }
+        }
 }
 
 // relume-player: a surface cache plays any camera (--camera, --resolution,

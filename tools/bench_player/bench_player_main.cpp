@@ -11,6 +11,7 @@
 #include "relume/core/error.h"
 #include "relume/core/log.h"
 #include "relume/core/parse.h"
+#include "relume/scene/camera.h"
 #include "tables.h"
 
 int main(int argc, char** argv) {
@@ -41,7 +42,28 @@ int main(int argc, char** argv) {
                    "only the direct layer's shadow rays against bare Embree, on this prebuilt "
                    "cache (repeatable)",
                    true);
+        args.value("--walk", "NAME=CACHE",
+                   "only a walk-through on this prebuilt surface cache against bare Embree "
+                   "(repeatable; needs --trajectory)",
+                   true);
+        args.value("--trajectory", "FILE",
+                   "--walk's JSON trajectory, a camera in every frame (tools/walks/orbit_walk.py)");
+        args.value("--resolution", "WxH", "--walk's frame size (default 1280x720)");
+        args.value("--spp", "N", "--walk's camera samples per pixel (default 1)");
         if (!args.parse(argc, argv)) return 0;
+        if (args.has("--walk")) {
+            if (!args.has("--trajectory"))
+                throw UsageError("--walk", "needs --trajectory FILE (a camera in every frame)");
+            log::setVerbose(false);
+            int width = 1280, height = 720;
+            if (args.has("--resolution")) parseResolution(args.get("--resolution"), width, height);
+            bench_player::walkTable(
+                args.all("--walk"), args.get("--trajectory"), width, height,
+                static_cast<int>(args.integer("--spp", 1, 1, 64)),
+                static_cast<int>(
+                    args.integer("--threads", tbb::this_task_arena::max_concurrency(), 1, 1024)));
+            return 0;
+        }
         if (args.has("--direct")) {
             log::setVerbose(false);
             bench_player::directTable(

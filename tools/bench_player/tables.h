@@ -24,6 +24,11 @@
 //     on a prebuilt cache: direct(lights) and directPreview through the
 //     player, in Mrays/s, against the same rays replayed bare through
 //     occluded16 in packets of 16 (rows of 2 and the player's 4 × 4 blocks).
+//  8. --walk NAME=CACHE (repeatable; alone) with --trajectory: a walk-through
+//     on a surface cache (a JSON trajectory whose every frame has a camera),
+//     SurfaceFrames' camera pass and shadow rays per frame against the same
+//     frame's camera rays (intersect16) and shadow rays (occluded16) traced
+//     bare in packets of 16, a row per task.
 // Caches are built with relume-precompute's library into --scratch and deleted.
 // Not thread-safe (they print); each uses `threads` threads.
 #pragma once
@@ -41,6 +46,11 @@ void goalTable(const std::vector<std::string>& specs, const std::vector<double>&
 // 7: the direct layer's rays of each NAME=CACHE of `specs` (UsageError for a
 // spec without '=').
 void directTable(const std::vector<std::string>& specs, int threads);
+// 8: the walk of `trajectory` at width × height and `spp` on each NAME=CACHE
+// of `specs` (UsageError for a spec without '='; FileError for a frame
+// without a camera).
+void walkTable(const std::vector<std::string>& specs, const std::string& trajectory, int width,
+               int height, int spp, int threads);
 // 1, 4 and 2 on caches of the bundled scene built under `scratch` (the large
 // one with `largeTrees` trees per key), deleted after.
 void interactiveTables(const std::string& bundled, const std::string& scratch, int threads,

@@ -24,10 +24,19 @@
 
 #include "relume/core/image.h"
 #include "relume/player/player.h"
+#include "relume/player/visibility_raster.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/light.h"
 
 namespace relume {
+
+// How a view finds what its camera samples see: the same triangles (but
+// for samples within rounding of an edge) and the same hits either way.
+enum class PrimaryVisibility {
+    Automatic,  // the raster where the scene has no more triangles than the view has samples
+    Raster,     // VisibilityRaster: a depth buffer (a walk-through's frames)
+    RayTracer,  // Embree's packets of 16 (a scene of many more triangles than samples)
+};
 
 // A view of the scene: the camera and the image it makes.
 struct SurfaceView {
@@ -37,6 +46,7 @@ struct SurfaceView {
     // Their jitter: renderGBuffer's for the same seed, so that the bake's own
     // camera, size and samples see exactly its G-buffer's points.
     uint64_t seed = 1;
+    PrimaryVisibility visibility = PrimaryVisibility::Automatic;
 };
 
 class SurfaceFrames {
@@ -98,10 +108,19 @@ class SurfaceFrames {
         float weight[4];  // 0 for a dropped tap
     };
     Taps tapsAt(uint32_t triangle, float b1, float b2) const;
-    // tapsAt's, less the split texels the point (position, normal facing the
-    // camera) does not see: one shadow ray per split tap.
-    Taps visibleTapsAt(uint32_t triangle, float b1, float b2, const glm::vec3& position,
-                       const glm::vec3& normal) const;
+    // A split tap is read only where the sample's point (position, normal
+    // facing the camera) sees the texel's: seeEachOther's chord, a ray per
+    // split tap, traced for a whole row of samples in packets of 16.
+    struct SplitCheck {
+        uint32_t sample, tap;  // index into the row's taps, tap 0..3
+        bool traced;           // false: the points (nearly) coincide, seen
+        Ray ray;
+    };
+    void addSplitChecks(uint32_t sample, const Taps& taps, const glm::vec3& position,
+                        const glm::vec3& normal, std::vector<SplitCheck>& out) const;
+    // Drops the blocked taps of `taps` (the row's, indexed by SplitCheck::sample)
+    // and scales each checked sample's others to sum to 1; clears `checks`.
+    void resolveSplitChecks(std::vector<SplitCheck>& checks, Taps* taps) const;
     void findSplitTexels(const std::vector<uint8_t>& interior);
     struct ViewSamples;
     void prepareView(const SurfaceView& view);
@@ -120,6 +139,7 @@ class SurfaceFrames {
     uint64_t splitTexels_ = 0;
     float splitLift_ = 0.0f;  // the visibility tests' lift off the surface: half a texel
     std::unique_ptr<ViewSamples> view_;
+    std::unique_ptr<VisibilityRaster> raster_;  // made on the first raster view
     // The last frame's combined atlas and the weights it was combined with.
     std::shared_ptr<const ImageRGB> atlas_;
     std::vector<float> atlasWeights_;

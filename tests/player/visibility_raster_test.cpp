@@ -1,0 +1,178 @@
+// VisibilityRaster against Embree: the same triangle and the same hit for
+// every camera sample, on the box and (where ../shared is present) on
+// pandora's 60 694 triangles, from cameras inside, outside and against a
+// wall (triangles clipped at the near plane).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <vector>
+
+#include <tbb/task_arena.h>
+
+#include "relume/player/visibility_raster.h"
+#include "relume/scene/camera.h"
+#include "relume/scene/gltf_writer.h"
+#include "relume/scene/ray_tracer.h"
+#include "relume/scene/sampling.h"
+#include "relume/scene/scene.h"
+#include "test_support.h"
+
+using namespace relume;
+
+namespace {
+
+struct Agreement {
+    size_t samples = 0, hits = 0;
+    size_t otherTriangle = 0;  // both hit, different triangles
+    size_t onlyOne = 0;        // one of the two hits nothing
+    size_t apart = 0;          // different triangles whose points are not the same point
+    double worstPoint = 0.0;   // the largest |point difference| / diagonal, same triangle
+    double worstBary = 0.0;    // the largest barycentric difference, same triangle
+    size_t flippedNormal = 0;  // same triangle, normals not the same
+};
+
+// Every sample of `camera` at W × H × S (uniform jitter, seed 7) through the
+// raster and through RayTracer::intersect.
+Agreement compare(const Scene& scene, const RayTracer& tracer, const Camera& camera, int w, int h,
+                  int spp, int threads = 2) {
+    std::vector<glm::vec2> offsets(static_cast<size_t>(w * h * spp));
+    Rng rng(7, 0);
+    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    std::vector<uint32_t> triangles(offsets.size());
+    VisibilityRaster raster(scene);
+    tbb::task_arena arena(threads);
+    arena.execute([&] { raster.render(camera, w, h, spp, offsets.data(), triangles.data()); });
+    const CameraRays rays(camera, w, h);
+    const float diagonal = scene.bounds.diagonal();
+    Agreement a;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int k = 0; k < spp; ++k) {
+                const size_t i = (static_cast<size_t>(y * w + x)) * static_cast<size_t>(spp) +
+                                 static_cast<size_t>(k);
+                const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
+                                                     static_cast<float>(y) + offsets[i].y);
+                const Hit embree = tracer.intersect(camera.eyeWorld, dir);
+                Hit ours;
+                if (triangles[i] != VisibilityRaster::kNone)
+                    ours = raster.hitOn(triangles[i], camera.eyeWorld, dir);
+                ++a.samples;
+                if (embree.found != ours.found) {
+                    ++a.onlyOne;
+                    continue;
+                }
+                if (!embree.found) continue;
+                ++a.hits;
+                const glm::vec3 p = camera.eyeWorld + embree.t * dir;
+                const glm::vec3 q = camera.eyeWorld + ours.t * dir;
+                const double distance = glm::length(p - q) / diagonal;
+                if (embree.triangle != ours.triangle) {
+                    ++a.otherTriangle;
+                    a.apart += distance > 1e-5;
+                    continue;
+                }
+                a.worstPoint = std::max(a.worstPoint, distance);
+                a.worstBary = std::max(
+                    a.worstBary, static_cast<double>(std::max(std::fabs(embree.b1 - ours.b1),
+                                                              std::fabs(embree.b2 - ours.b2))));
+                a.flippedNormal += glm::dot(embree.geometricNormal, ours.geometricNormal) < 0.9999f;
+            }
+    return a;
+}
+
+void expectAgreement(const Agreement& a, const std::string& what) {
+    std::printf(
+        "%s: %zu samples, %zu hits; other triangle %zu (apart %zu), one side only %zu, "
+        "worst point %.2g of the diagonal, worst barycentric %.2g\n",
+        what.c_str(), a.samples, a.hits, a.otherTriangle, a.apart, a.onlyOne, a.worstPoint,
+        a.worstBary);
+    EXPECT_GT(a.hits, a.samples / 4) << what;
+    // A sample within rounding of an edge may go to either triangle, or
+    // (a silhouette) to either side: at most 1 in 10⁴ samples, and a triangle
+    // taken for another lies at the same point (the shared edge) or behind
+    // a coplanar twin.
+    EXPECT_LE(a.onlyOne, a.samples / 10000) << what;
+    EXPECT_LE(a.otherTriangle, a.samples / 10000 + 2) << what;
+    EXPECT_LE(a.apart, a.samples / 100000 + 1) << what;
+    EXPECT_LE(a.worstPoint, 1e-5) << what;
+    EXPECT_LE(a.worstBary, 1e-3) << what;
+    EXPECT_EQ(a.flippedNormal, 0u) << what;
+}
+
+class BoxRaster : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        defaultCornellScene(4).write(dir_.file("box.gltf"));
+        scene_ = loadGltf(dir_.file("box.gltf"));
+        tracer_ = std::make_unique<RayTracer>(scene_);
+    }
+    test::TempDir dir_;
+    Scene scene_;
+    std::unique_ptr<RayTracer> tracer_;
+};
+
+}  // namespace
+
+TEST_F(BoxRaster, SeesWhatEmbreeSeesFromAnyCamera) {
+    const char* specs[] = {
+        // the box's own camera, one inside looking into a corner, one outside
+        // looking at the box's back, one with its eye 1 mm from the left wall
+        // looking along it (the wall's triangles clipped at the near plane),
+        // and one looking straight down from under the ceiling.
+        nullptr,
+        "eye=0.5,0.5,0.5 target=1.9,1.9,1.9 fov=80",
+        "eye=1,1,-4 target=1,1,1 fov=30",
+        "eye=0.001,1,1 target=0.001,1,2 up=0,1,0 fov=90",
+        "eye=1,1.9,1 target=1,0,1.01 fov=100",
+    };
+    for (const char* spec : specs) {
+        const Camera camera = spec ? parseCameraSpec(spec) : scene_.camera();
+        for (const int spp : {1, 4})
+            expectAgreement(compare(scene_, *tracer_, camera, 96, 64, spp),
+                            std::string(spec ? spec : "the scene's camera") + " at " +
+                                std::to_string(spp) + " spp");
+    }
+}
+
+TEST_F(BoxRaster, TheSameTrianglesWhateverTheThreadCount) {
+    const Camera camera = parseCameraSpec("eye=0.4,0.6,0.3 target=1.5,1,1.8 fov=70");
+    std::vector<glm::vec2> offsets(static_cast<size_t>(80 * 60 * 2));
+    Rng rng(3, 0);
+    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    std::vector<uint32_t> one(offsets.size()), two(offsets.size());
+    VisibilityRaster raster(scene_);
+    tbb::task_arena a1(1), a2(2);
+    a1.execute([&] { raster.render(camera, 80, 60, 2, offsets.data(), one.data()); });
+    a2.execute([&] { raster.render(camera, 80, 60, 2, offsets.data(), two.data()); });
+    EXPECT_EQ(one, two);
+    // A second image reuses the raster's buffers and gives the same again.
+    a2.execute([&] { raster.render(camera, 80, 60, 2, offsets.data(), two.data()); });
+    EXPECT_EQ(one, two);
+}
+
+TEST_F(BoxRaster, BadSizesAndSingularCamerasAreRefused) {
+    VisibilityRaster raster(scene_);
+    std::vector<glm::vec2> offsets(4);
+    std::vector<uint32_t> triangles(4);
+    Camera camera = scene_.camera();
+    EXPECT_THROW(raster.render(camera, 0, 2, 1, offsets.data(), triangles.data()),
+                 std::invalid_argument);
+    EXPECT_THROW(raster.render(camera, 2, 2, 0, offsets.data(), triangles.data()),
+                 std::invalid_argument);
+    camera.worldFromCamera = glm::mat3(0.0f);
+    EXPECT_THROW(raster.render(camera, 2, 2, 1, offsets.data(), triangles.data()),
+                 std::invalid_argument);
+}
+
+// pandora: 60 694 triangles, slivers and many coplanar faces, seen from the
+// walk of docs/benchmarks.md and from inside a block's face.
+TEST(PandoraRaster, SeesWhatEmbreeSees) {
+    const std::string path = test::sharedScene("pandora-sauerbraten/pandora.gltf");
+    if (path.empty()) GTEST_SKIP() << "../shared/scenes is not present";
+    const Scene scene = loadGltf(path);
+    const RayTracer tracer(scene);
+    for (const char* spec : {"eye=15.7,16,-9.5 target=12.7,15.5,-9.5 fov=75",
+                             "eye=14,16,-12.5 target=14.5,15.5,0 fov=75",
+                             "eye=13.2,16.4,-8.1 target=16,15,-11 fov=100"})
+        expectAgreement(compare(scene, tracer, parseCameraSpec(spec), 160, 90, 1), spec);
+}

@@ -64,6 +64,8 @@ struct SurfaceFrames::ViewSamples {
     std::vector<std::vector<Taps>> rowTaps;
     std::vector<std::vector<SplitCheck>> rowChecks;  // a row's split taps, until traced
     std::vector<glm::vec2> offsets;                  // per sample: its position in its pixel
+    int offsetsWidth = -1, offsetsHeight = -1, offsetsSpp = -1;  // what they were made for
+    uint64_t offsetsSeed = 0;
     std::vector<uint32_t> triangles;                 // per sample: the raster's triangle
 };
 
@@ -339,20 +341,27 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
     player_.runInPool([&] {
         // The samples' positions in their pixels: renderGBuffer's stream
         // ("gbuf"), so that the bake's own camera, size, samples and seed see
-        // its G-buffer's points.
-        tbb::parallel_for(0, view.height, [&](int y) {
-            std::vector<uint32_t> permutation(spp);
-            for (size_t x = 0; x < width; ++x) {
-                const size_t pixel = static_cast<size_t>(y) * width + x;
-                Rng rng(view.seed ^ 0x67627566ull, pixel);
-                std::iota(permutation.begin(), permutation.end(), 0u);
-                for (uint32_t i = spp; i > 1; --i)
-                    std::swap(permutation[i - 1], permutation[rng.below(i)]);
-                for (uint32_t k = 0; k < spp; ++k)
-                    offsets[pixel * spp + k] =
-                        stratifiedSample2D(k, permutation[k], spp, rng.uniform(), rng.uniform());
-            }
-        });
+        // its G-buffer's points. They depend on the size, the samples and the
+        // seed only: a moving camera keeps them.
+        const bool sameOffsets = v.offsetsWidth == view.width && v.offsetsHeight == view.height &&
+                                 v.offsetsSpp == view.samplesPerPixel && v.offsetsSeed == view.seed;
+        v.offsetsWidth = -1;  // until they are made (an exception leaves them so)
+        if (!sameOffsets)
+            tbb::parallel_for(0, view.height, [&](int y) {
+                std::vector<uint32_t> permutation(spp);
+                for (size_t x = 0; x < width; ++x) {
+                    const size_t pixel = static_cast<size_t>(y) * width + x;
+                    Rng rng(view.seed ^ 0x67627566ull, pixel);
+                    std::iota(permutation.begin(), permutation.end(), 0u);
+                    for (uint32_t i = spp; i > 1; --i)
+                        std::swap(permutation[i - 1], permutation[rng.below(i)]);
+                    for (uint32_t k = 0; k < spp; ++k)
+                        offsets[pixel * spp + k] = stratifiedSample2D(k, permutation[k], spp,
+                                                                      rng.uniform(), rng.uniform());
+                }
+            });
+        v.offsetsWidth = view.width, v.offsetsHeight = view.height;
+        v.offsetsSpp = view.samplesPerPixel, v.offsetsSeed = view.seed;
         if (raster) {
             if (!raster_) raster_ = std::make_unique<VisibilityRaster>(scene);
             v.triangles.resize(sampleCount);

@@ -503,6 +503,35 @@ TEST(SurfaceFrames, TheRasterAndEmbreeGiveTheSameFrame) {
         }
 }
 
+// One SurfaceFrames playing a sequence of views (a moving camera keeps its
+// samples' positions in their pixels; a new size, sample count or seed makes
+// them again) gives each view's frame exactly as a fresh one does.
+TEST(SurfaceFrames, AViewsFrameIsTheSameWhateverCameBeforeIt) {
+    TwoCaches c;
+    bakeBoth(c, 32, 32, 0.05);
+    CachePlayer surface(c.surfaceDir, {});
+    SurfaceFrames playing(surface);
+    const std::vector<PunctualLight> lights = {surface.keyLights()[2]};
+    auto view = [](const char* spec, int w, int h, int spp, uint64_t seed) {
+        SurfaceView v;
+        v.camera = parseCameraSpec(spec);
+        v.width = w, v.height = h, v.samplesPerPixel = spp, v.seed = seed;
+        return v;
+    };
+    const char* a = "eye=1,1,0.4 target=1,1,2 fov=70";
+    const char* b = "eye=0.3,1.7,0.8 target=1.2,0.6,2.0 fov=50";
+    for (const SurfaceView& v :
+         {view(a, 48, 32, 1, 1), view(b, 48, 32, 1, 1), view(b, 48, 32, 1, 9),
+          view(b, 40, 32, 1, 9), view(b, 40, 32, 3, 9), view(a, 48, 32, 1, 1)}) {
+        SurfaceFrames fresh(surface);
+        const Frame x = playing.render(lights, v), y = fresh.render(lights, v);
+        EXPECT_EQ(x.direct.pixels, y.direct.pixels)
+            << v.width << "x" << v.height << " seed " << v.seed;
+        EXPECT_EQ(x.indirect.pixels, y.indirect.pixels)
+            << v.width << "x" << v.height << " seed " << v.seed;
+    }
+}
+
 // relume-player: a surface cache plays any camera (--camera, --resolution,
 // --spp); a screen cache refuses them in one line, and a surface cache
 // refuses what it does not do yet.

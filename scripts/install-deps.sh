@@ -27,6 +27,7 @@ packages=(
   libboost-dev         # Boost.Beast (header-only): relume-view's WebSocket frame stream
   libturbojpeg0-dev    # libjpeg-turbo: relume-view's moving frames as JPEG
   jq                   # JSON edits in tools/hostile/hostile-run.sh
+  python3              # tests/precompute/with_lightmap_uvs.py, tools/walks/*.py
   curl                 # relume-view from the shell (cli.view.grow_kill, hostile-run.sh)
   clang libclang-rt-14-dev  # libFuzzer and sanitizers
   chromium             # relume-view's browser test (tests/browser), headless

@@ -10,6 +10,10 @@
 # 3. What --surface refuses, each in one line: --texel-size without --surface,
 #    --spp above 1, a texel size of 0, an append with another
 #    texel size or to a screen cache; relume-player --camera on a screen cache.
+# 4. An append to a cache whose atlas is not the one this relume makes of the
+#    scene (here: the file's lightmap UVs moved since the bake, the scene and
+#    the atlas' size the same) is refused in one line, exit 1, and the cache
+#    keeps every byte.
 set -u
 bin=$1 scene=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
@@ -73,4 +77,20 @@ refused "--surface: the cache is a screen cache: an append keeps its kind" \
   "$pre" "$scene" -o "$work/screen" --keys-json "$work/k2.json" --append --surface --quiet
 refused "--camera: $work/screen is a screen cache" \
   "$bin/relume-player" "$work/screen" -o "$work/x.exr" --frames 1:1 --camera "eye=1,1,-2 target=1,1,1 fov=50"
+# 4. Another atlas.
+uvs="$(dirname "$0")/with_lightmap_uvs.py"
+python3 "$uvs" "$scene" "$work/uv.gltf" 0.8 0.05 || fail "with_lightmap_uvs.py failed"
+"$pre" "$work/uv.gltf" -o "$work/uv" --keys-json "$work/k1.json" "${common[@]}" \
+  || fail "the build on the file's UVs failed"
+before=$(cd "$work/uv" && md5sum ./*)
+python3 "$uvs" "$scene" "$work/uv.gltf" 0.8 0.1 || fail "with_lightmap_uvs.py failed"
+out=$("$pre" "$work/uv.gltf" -o "$work/uv" --keys-json "$work/k2.json" --append "${common[@]}" 2>&1)
+status=$?
+[ $status -eq 1 ] || fail "exit $status, not 1, for an append onto another atlas ($out)"
+[ "$(printf '%s\n' "$out" | wc -l)" -eq 1 ] || fail "more than one line: $out"
+printf '%s\n' "$out" | grep -q "ATLS: the cache's atlas is not the one this relume makes of the scene (its charts or UVs differ" \
+  || fail "the refusal does not name the atlas: $out"
+[ "$(cd "$work/uv" && md5sum ./*)" = "$before" ] || fail "the refused append changed the cache"
+"$bin/relume-inspect" "$work/uv" verify > /dev/null || fail "the refused cache does not verify"
+
 echo "surface caches: append and shards equal one build; refusals in one line"

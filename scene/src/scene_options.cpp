@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "gltf_text.h"
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 #include "relume/scene/error.h"
@@ -46,7 +47,8 @@ Camera cameraFromArgs(const Scene& scene, const cli::Args& args) {
     const std::string outside = outsideSceneRegion(scene, camera.eyeWorld);
     if (!outside.empty()) {
         if (spec) throw UsageError("--camera eye", outside);
-        throw SceneError(scene.sourcePath, "camera '" + camera.name + "'", "eye " + outside);
+        throw SceneError(scene.sourcePath, "camera '" + detail::clip(camera.name) + "'",
+                         "eye " + outside);
     }
     return camera;
 }

@@ -8,12 +8,14 @@
 #include <tiny_gltf.h>
 
 #include "built_scene.h"
+#include "relume/core/cli.h"
 #include "relume/core/error.h"
 #include "relume/scene/error.h"
 #include "relume/scene/gltf_writer.h"
 #include "relume/scene/light.h"
 #include "relume/scene/sampling.h"
 #include "relume/scene/scene.h"
+#include "relume/scene/scene_options.h"
 #include "test_support.h"
 
 using namespace relume;
@@ -916,4 +918,30 @@ TEST(LoadFromMemory, LoadsGltfAndGlbBytesAndNamesTheGivenFile) {
         EXPECT_EQ(std::string(e.what()).rfind("bytes.gltf: JSON: ", 0), 0u) << e.what();
     }
     EXPECT_THROW(loadGltfFromMemory(nullptr, 0, "empty.gltf"), SceneError);
+}
+
+// A scene camera whose eye lies far outside the scene is refused in one
+// line that names it clipped (80 characters, no control character), however
+// long and odd the file's name for it.
+TEST(SceneOptions, ACameraOutsideTheSceneIsNamedClippedInOneLine) {
+    GltfBuilder b = defaultCornellScene(4);
+    const std::string name = std::string(300, 'c') + "\nsecond line";
+    const int node = b.addNode(name, -1, glm::vec3(1e4f, 1.0f, 1.0f));
+    b.addCamera(node, name, 0.8f, 1.0f);
+    b.addRootNode(node);
+    test::TempDir dir;
+    const Scene scene = test::loadBuilt(b, dir);
+    cli::Args args("relume-test", "");
+    declareSceneOptions(args);
+    std::vector<const char*> argv = {"relume-test", "--camera", name.c_str()};
+    ASSERT_TRUE(args.parse(static_cast<int>(argv.size()), argv.data()));
+    try {
+        cameraFromArgs(scene, args);
+        FAIL() << "a camera 1e4 m out was accepted";
+    } catch (const SceneError& e) {
+        const std::string what = e.what();
+        EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+        EXPECT_NE(what.find("lies outside the scene's region"), std::string::npos) << what;
+        EXPECT_LT(what.size(), 400u) << what;
+    }
 }

@@ -104,7 +104,7 @@ for v in "${values[@]}"; do
     check "reference --light pos" "${ref[@]}" --light "pos=1,$v,1"
     check "reference --camera eye" "${ref[@]}" --camera "eye=1,1,$v target=1,1,1 fov=40"
     elif [ "$program" = player ]; then
-    for flag in --threads --exposure --coverage-probes --budget-ms --exr-threads --write-queue; do
+    for flag in --threads --exposure --coverage-probes --budget-ms --exr-threads --write-queue --fps; do
         check "player $flag $short" "${play[@]}" "$flag" "$v"
         check "player --half $flag $short" "${play[@]}" --half "$flag" "$v"
     done

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "relume/core/image.h"
 #include "relume/player/player.h"
 #include "relume/precompute/precompute.h"
 #include "relume/scene/camera.h"
@@ -12,6 +13,7 @@
 #include "relume/tools/compare.h"
 #include "relume/tools/reference.h"
 #include "relume/transport/keys.h"
+#include "run_main.h"
 #include "test_support.h"
 
 using namespace relume;
@@ -282,4 +284,54 @@ TEST(DirectSamples, MoreDirectSamplesThanTheGBufferAntialiasTheEdges) {
     EXPECT_NEAR(ma.meanRatio, 1.0, 0.03);
     RecordProperty("rmse_1spp", std::to_string(ma.rmse));
     RecordProperty("rmse_16spp", std::to_string(mb.rmse));
+}
+
+// relume-reference follows an animated scene camera: with --camera NAME (or
+// the scene's first camera animated), frame f is renderReference's image from
+// the camera's pose at the frame's time, bit for bit; --camera SPEC stays put.
+TEST(ReferenceCamera, FollowsTheSceneCamerasAnimation) {
+    test::TempDir dir;
+    GltfBuilder b = defaultCornellScene(3);  // light keys at 0, 1/24, 2/24 s
+    const int walker = b.addNode("Walker", -1, {1.0f, 1.0f, -2.0f},
+                                 glm::angleAxis(3.14159265f, glm::vec3(0, 1, 0)));
+    b.addCamera(walker, "Walker", 0.9f, 1.0f);
+    b.addRootNode(walker);
+    b.addAnimation("Walk", walker, "translation", {0.0f, 2.0f / 24.0f},
+                   {{1.0f, 1.0f, -2.0f, 0.0f}, {0.4f, 1.3f, 0.5f, 0.0f}});
+    const std::string path = dir.file("walk.gltf");
+    b.write(path);
+    const Scene scene = loadGltf(path);
+    ASSERT_TRUE(scene.sceneCamera(scene.cameraIndex("Walker")).animated());
+    const RayTracer tracer(scene);
+    ReferenceSettings settings;
+    settings.width = 24, settings.height = 16, settings.samplesPerPixel = 2, settings.quiet = true;
+    const std::string out = dir.file("f_%d.exr");
+    const auto [rc, printed] =
+        test::runMain(referenceMain, "relume-reference",
+                      {path, "-o", out, "--frames", "1:3", "--camera", "Walker", "--spp", "2",
+                       "--resolution", "24x16", "--quiet"});
+    ASSERT_EQ(rc, 0) << printed;
+    const SceneLight& light = scene.light();
+    const std::vector<double> times = light.frameTimes();
+    ASSERT_EQ(times.size(), 3u);
+    for (int f = 1; f <= 3; ++f) {
+        const double t = times[static_cast<size_t>(f - 1)];
+        const ReferenceImage expected =
+            renderReference(scene, tracer, scene.cameraAt("Walker", t), light.at(t), settings);
+        const auto layers = readExr(dir.file("f_" + std::to_string(f) + ".exr"));
+        EXPECT_EQ(layers.at("indirect").pixels, expected.indirect.pixels) << "frame " << f;
+        EXPECT_EQ(layers.at("direct").pixels, expected.direct.pixels) << "frame " << f;
+    }
+    // The first and last frames differ (the camera moved); a spec stays put.
+    EXPECT_NE(readExr(dir.file("f_1.exr")).at("direct").pixels,
+              readExr(dir.file("f_3.exr")).at("direct").pixels);
+    const auto [rc2, printed2] = test::runMain(
+        referenceMain, "relume-reference",
+        {path, "-o", dir.file("s_%d.exr"), "--frames", "1:2", "--camera",
+         "eye=1,1,-2 target=1,1,1 fov=50", "--spp", "2", "--resolution", "24x16", "--quiet"});
+    ASSERT_EQ(rc2, 0) << printed2;
+    const ReferenceImage still =
+        renderReference(scene, tracer, parseCameraSpec("eye=1,1,-2 target=1,1,1 fov=50"),
+                        light.at(times[1]), settings);
+    EXPECT_EQ(readExr(dir.file("s_2.exr")).at("direct").pixels, still.direct.pixels);
 }

@@ -1,6 +1,7 @@
 // relume-reference: renders frames of a scene's light animation with the
 // reference path tracer into multi-layer EXR files (and PNG previews).
 #include <filesystem>
+#include <optional>
 
 #include <fmt/format.h>
 #include <tbb/task_arena.h>
@@ -62,6 +63,15 @@ int referenceMain(int argc, const char* const* argv) {
 
         Scene scene = loadSceneFromArgs(args.positionals()[0], args);
         Camera camera = cameraFromArgs(scene, args);
+        // A scene camera (named, or the first) with an animation is followed:
+        // frame f sees from its pose at the frame's time, as relume-player
+        // plays a surface cache.
+        std::optional<SceneCamera> followed;
+        if (!(args.has("--camera") && isCameraSpec(args.get("--camera"))) &&
+            !scene.cameras.empty()) {
+            SceneCamera c = scene.sceneCamera(scene.cameraIndex(args.get("--camera")));
+            if (c.animated()) followed = std::move(c);
+        }
         LightTrack lights = lightTrackFromArgs(scene, args, fps);
         std::vector<int> frames = framesFromArgs(args, lights.frameTimes.size());
         const std::string output = args.get("-o");
@@ -70,6 +80,9 @@ int referenceMain(int argc, const char* const* argv) {
                 "-o", "several frames need a pattern with one %d field, e.g. out/frame_%04d.exr");
         createParentDirectory(hasFrameField(output) ? formatFramePath(output, 0) : output);
 
+        if (followed)
+            log::info("following camera '" + followed->atRest.name +
+                      "''s animation: each frame from its pose at the frame's time");
         RayTracer tracer(scene);
         log::info("scene " + scene.sourcePath + ": " + std::to_string(scene.triangleCount()) +
                   " triangles, " + std::to_string(lights.frameTimes.size()) +
@@ -83,7 +96,9 @@ int referenceMain(int argc, const char* const* argv) {
         uint64_t rays = 0, samples = 0;
         for (int frame : frames) {
             PunctualLight light = lights.at(static_cast<size_t>(frame - 1));
-            ReferenceImage image = renderReference(scene, tracer, camera, light, settings);
+            const double time = lights.frameTimes[static_cast<size_t>(frame - 1)];
+            const Camera frameCamera = followed ? followed->at(time) : camera;
+            ReferenceImage image = renderReference(scene, tracer, frameCamera, light, settings);
             seconds += image.seconds;
             rays += image.raysTraced;
             samples += image.cameraRays;
@@ -96,7 +111,7 @@ int referenceMain(int argc, const char* const* argv) {
                 {{"relume:renderer", "relume-reference (path tracer)"},
                  {"relume:scene", scene.sourcePath},
                  {"relume:frame", std::to_string(frame)},
-                 {"relume:time", std::to_string(lights.frameTimes[static_cast<size_t>(frame - 1)])},
+                 {"relume:time", std::to_string(time)},
                  {"relume:light", light.name + " pos=" + pos},
                  {"relume:spp", std::to_string(settings.samplesPerPixel)},
                  {"relume:seed", std::to_string(settings.seed)}});

@@ -25,7 +25,12 @@ class ShadowPackets {
     ShadowPackets(const ShadowPackets&) = delete;
     ShadowPackets& operator=(const ShadowPackets&) = delete;
     void add(const Ray& ray, size_t pixel, const glm::vec3& value) {
-        packet_.set(lanes_, ray);
+        // RayPacket16::set, inline (it runs once per shadow ray): the fields
+        // reset() leaves for every lane (time, mask, id, flags) stay.
+        const int l = lanes_;
+        packet_.orgX[l] = ray.orgX, packet_.orgY[l] = ray.orgY, packet_.orgZ[l] = ray.orgZ;
+        packet_.dirX[l] = ray.dirX, packet_.dirY[l] = ray.dirY, packet_.dirZ[l] = ray.dirZ;
+        packet_.tnear[l] = ray.tnear, packet_.tfar[l] = ray.tfar;
         pixel_[lanes_] = pixel;
         value_[lanes_] = value;
         if (++lanes_ == 16) flush();

@@ -28,7 +28,8 @@
 //     on a surface cache (a JSON trajectory whose every frame has a camera),
 //     SurfaceFrames' camera pass and shadow rays per frame against the same
 //     frame's camera rays (intersect16) and shadow rays (occluded16) traced
-//     bare in packets of 16, a row per task.
+//     bare in packets of 16, a row per task; once with the camera pass's
+//     raster, once with its Embree packets (PrimaryVisibility).
 // Caches are built with relume-precompute's library into --scratch and deleted.
 // Not thread-safe (they print); each uses `threads` threads.
 #pragma once

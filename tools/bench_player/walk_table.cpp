@@ -115,9 +115,9 @@ void walkTable(const std::vector<std::string>& specs, const std::string& traject
         "## A walk-through on a surface cache (%d threads; %zu frames of %s at %dx%d, %d "
         "sample(s) per pixel; the camera moves every frame; the first frame, which combines, "
         "left out)\n\n"
-        "| cache | camera pass | bare intersect16 | bare / camera pass | shadow rays | "
-        "bare occluded16 | bare / shadow rays | frame | frames/s |\n"
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        "| cache | camera samples by | camera pass | bare intersect16 | bare / camera pass | "
+        "shadow rays | bare occluded16 | bare / shadow rays | frame | frames/s |\n"
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
         threads, cameras.size(), trajectory.c_str(), width, height, spp);
     tbb::task_arena arena(threads);
     for (const std::string& spec : specs) {
@@ -127,31 +127,40 @@ void walkTable(const std::vector<std::string>& specs, const std::string& traject
         PlayerOptions options;
         options.threads = threads;
         const CachePlayer player(dir, options);
-        SurfaceFrames frames(player);
-        double camera = 0, shadow = 0, frame = 0, bareCamera = 0, bareShadow = 0;
-        uint64_t rays = 0;
-        for (size_t f = 0; f < cameras.size(); ++f) {
-            SurfaceView view;
-            view.camera = *cameras[f];
-            view.width = width, view.height = height, view.samplesPerPixel = spp;
-            Stopwatch t;
-            const Frame out = frames.render(lights[f], view);
-            const double seconds = t.seconds();
-            double c = 0, s = 0;
-            uint64_t r = 0;
-            bareFrame(player.tracer(), view.camera, width, height, spp, lights[f], arena, c, s, r);
-            if (f == 0) continue;  // the combine, and the cache's first read
-            camera += out.timing.visibility, shadow += out.timing.direct, frame += seconds;
-            bareCamera += c, bareShadow += s, rays += r;
+        // The walk with the raster (what the player does for such a scene),
+        // then with Embree's packets of 16 for the camera pass.
+        for (const PrimaryVisibility visibility :
+             {PrimaryVisibility::Raster, PrimaryVisibility::RayTracer}) {
+            SurfaceFrames frames(player);
+            double camera = 0, shadow = 0, frame = 0, bareCamera = 0, bareShadow = 0;
+            uint64_t rays = 0;
+            for (size_t f = 0; f < cameras.size(); ++f) {
+                SurfaceView view;
+                view.camera = *cameras[f];
+                view.width = width, view.height = height, view.samplesPerPixel = spp;
+                view.visibility = visibility;
+                Stopwatch t;
+                const Frame out = frames.render(lights[f], view);
+                const double seconds = t.seconds();
+                double c = 0, s = 0;
+                uint64_t r = 0;
+                bareFrame(player.tracer(), view.camera, width, height, spp, lights[f], arena, c, s,
+                          r);
+                if (f == 0) continue;  // the combine, and the cache's first read
+                camera += out.timing.visibility, shadow += out.timing.direct, frame += seconds;
+                bareCamera += c, bareShadow += s, rays += r;
+            }
+            const double n = static_cast<double>(std::max<size_t>(1, cameras.size() - 1));
+            std::printf(
+                "| %s | %s | %.1f ms | %.1f ms | %.0f %% | %.1f ms | %.1f ms (%.2f M rays) | %.0f "
+                "%% "
+                "| %.1f ms | %.1f |\n",
+                name.c_str(), visibility == PrimaryVisibility::Raster ? "raster" : "Embree packets",
+                1e3 * camera / n, 1e3 * bareCamera / n, 100.0 * bareCamera / camera,
+                1e3 * shadow / n, 1e3 * bareShadow / n, 1e-6 * static_cast<double>(rays) / n,
+                100.0 * bareShadow / shadow, 1e3 * frame / n, n / frame);
+            std::fflush(stdout);
         }
-        const double n = static_cast<double>(std::max<size_t>(1, cameras.size() - 1));
-        std::printf(
-            "| %s | %.1f ms | %.1f ms | %.0f %% | %.1f ms | %.1f ms (%.2f M rays) | %.0f %% | "
-            "%.1f ms | %.1f |\n",
-            name.c_str(), 1e3 * camera / n, 1e3 * bareCamera / n, 100.0 * bareCamera / camera,
-            1e3 * shadow / n, 1e3 * bareShadow / n, 1e-6 * static_cast<double>(rays) / n,
-            100.0 * bareShadow / shadow, 1e3 * frame / n, n / frame);
-        std::fflush(stdout);
     }
 }
 

@@ -42,14 +42,26 @@ namespace {
 // the next room). Lifted half a texel, a chord across a convex crease of a
 // chart (its normals within 40°) clears the surface it cuts under, while a
 // wall standing on the chart, taller than that, still blocks it.
-bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& na,
-                  const glm::vec3& b, const glm::vec3& nb, float lift) {
+// The chord's occlusion ray, stopping ε short of the other end; the empty
+// ray (nothing blocks it) when the points (nearly) coincide.
+Ray liftedChord(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& na,
+                const glm::vec3& b, const glm::vec3& nb, float lift) {
     const float eps = tracer.epsilon();
     const glm::vec3 from = a + lift * na, to = b + lift * nb;
     const glm::vec3 d = to - from;
     const float length = glm::length(d);
-    if (!(length > 2.0f * eps)) return true;
-    return !tracer.occluded(from, d / length, length - eps);
+    if (!(length > 2.0f * eps))
+        return Ray{from.x, from.y, from.z, kEmptyRayTnear, 0.0f, 0.0f, 1.0f, 0.0f, kEmptyRayTfar,
+                   ~0u,    0u,     0u};
+    const glm::vec3 dir = d / length;
+    return Ray{from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, length - eps, ~0u, 0u, 0u};
+}
+
+bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& na,
+                  const glm::vec3& b, const glm::vec3& nb, float lift) {
+    const Ray r = liftedChord(tracer, a, na, b, nb, lift);
+    if (!(r.tnear <= r.tfar)) return true;  // the empty ray
+    return !tracer.occluded({r.orgX, r.orgY, r.orgZ}, {r.dirX, r.dirY, r.dirZ}, r.tfar);
 }
 
 }  // namespace
@@ -229,24 +241,14 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
 void SurfaceFrames::addSplitChecks(uint32_t sample, const Taps& taps, const glm::vec3& position,
                                    const glm::vec3& normal, std::vector<SplitCheck>& out) const {
     const auto gbuffer = player_.reader().gbuffer();
-    const float eps = player_.tracer().epsilon();
     for (uint32_t k = 0; k < 4; ++k) {
         if (!(taps.weight[k] > 0.0f) || !split_[taps.texel[k]]) continue;
         const cache::GBufferSample& g = gbuffer[taps.texel[k]];
         const glm::vec3 q(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
         const glm::vec3 m(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
         // seeEachOther's chord, to be traced with the row's others.
-        SplitCheck c;
-        c.sample = sample, c.tap = k;
-        const glm::vec3 from = position + splitLift_ * normal, to = q + splitLift_ * m;
-        const glm::vec3 d = to - from;
-        const float length = glm::length(d);
-        c.traced = length > 2.0f * eps;
-        const glm::vec3 dir = c.traced ? d / length : glm::vec3(0.0f, 0.0f, 1.0f);
-        c.ray = Ray{
-            from.x, from.y, from.z, 0.0f, dir.x, dir.y, dir.z, 0.0f, c.traced ? length - eps : 0.0f,
-            ~0u,    0u,     0u};
-        out.push_back(c);
+        out.push_back(SplitCheck{
+            sample, k, liftedChord(player_.tracer(), position, normal, q, m, splitLift_)});
     }
 }
 
@@ -268,7 +270,7 @@ void SurfaceFrames::resolveSplitChecks(std::vector<SplitCheck>& checks, Taps* ta
         lanes = 0;
     };
     for (size_t i = 0; i < checks.size(); ++i) {
-        if (!checks[i].traced) continue;
+        if (!(checks[i].ray.tnear <= checks[i].ray.tfar)) continue;  // the empty ray: seen
         packet.set(lanes, checks[i].ray);
         lane[lanes] = i;
         if (++lanes == 16) flush();

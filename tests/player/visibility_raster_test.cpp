@@ -4,6 +4,7 @@
 // wall (triangles clipped at the near plane).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <vector>
 
@@ -144,6 +145,8 @@ TEST_F(BoxRaster, TheSameTrianglesWhateverTheThreadCount) {
     tbb::task_arena a1(1), a2(2);
     a1.execute([&] { raster.render(camera, 80, 60, 2, offsets.data(), one.data()); });
     a2.execute([&] { raster.render(camera, 80, 60, 2, offsets.data(), two.data()); });
+    // Inside the box every sample sees a wall.
+    EXPECT_EQ(std::count(one.begin(), one.end(), VisibilityRaster::kNone), 0);
     EXPECT_EQ(one, two);
     // A second image reuses the raster's buffers and gives the same again.
     a2.execute([&] { raster.render(camera, 80, 60, 2, offsets.data(), two.data()); });

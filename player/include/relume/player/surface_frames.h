@@ -113,8 +113,7 @@ class SurfaceFrames {
     // split tap, traced for a whole row of samples in packets of 16.
     struct SplitCheck {
         uint32_t sample, tap;  // index into the row's taps, tap 0..3
-        bool traced;           // false: the points (nearly) coincide, seen
-        Ray ray;
+        Ray ray;               // the empty ray where the points (nearly) coincide: seen
     };
     void addSplitChecks(uint32_t sample, const Taps& taps, const glm::vec3& position,
                         const glm::vec3& normal, std::vector<SplitCheck>& out) const;

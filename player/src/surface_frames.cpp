@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include "relume/cache_format/reader.h"
@@ -66,19 +67,28 @@ bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& 
 
 }  // namespace
 
+struct SurfaceFrames::RowSamples {
+    std::vector<SurfaceSample> samples;  // the row's hits, pixel-major
+    std::vector<Taps> taps;              // each one's taps
+    std::vector<SplitCheck> checks;      // the row's split taps, until traced
+};
+
 struct SurfaceFrames::ViewSamples {
-    SurfaceView view;
-    bool valid = false;
-    // Per image row: its hits, pixel-major, and each one's taps. Kept from
-    // view to view (the rows' capacity with them: a moving camera allocates
-    // nothing once the rows have grown).
-    std::vector<std::vector<SurfaceSample>> rows;
-    std::vector<std::vector<Taps>> rowTaps;
-    std::vector<std::vector<SplitCheck>> rowChecks;  // a row's split taps, until traced
-    std::vector<glm::vec2> offsets;                  // per sample: its position in its pixel
+    SurfaceView view;    // the view the samples below are made for
+    bool valid = false;  // its offsets and (for the raster) triangles made
+    bool raster = false;
+    // Per image row, once the view is shown a second time (a still camera):
+    // kept from view to view, the rows' capacity with them.
+    bool kept = false;
+    std::vector<RowSamples> rows;
+    // A view shown once (a moving camera) makes each row into its thread's
+    // scratch and shades it in the same task: the row's 76 bytes a sample
+    // stay in the core's cache instead of going to memory and back.
+    tbb::enumerable_thread_specific<RowSamples> scratch;
+    std::vector<glm::vec2> offsets;  // per sample: its position in its pixel
     int offsetsWidth = -1, offsetsHeight = -1, offsetsSpp = -1;  // what they were made for
     uint64_t offsetsSeed = 0;
-    std::vector<uint32_t> triangles;                 // per sample: the raster's triangle
+    std::vector<uint32_t> triangles;  // per sample: the raster's triangle
 };
 
 namespace {
@@ -137,7 +147,7 @@ void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
     // A texel and its right or lower neighbour of the same chart that do not
     // see each other have geometry between them (a wall standing on a floor
     // that runs on beneath it): both are split, and a lookup that reads
-    // either checks that its point sees the texel's (prepareView). Only
+    // either checks that its point sees the texel's (makeRow). Only
     // texels whose centre lies inside their triangle are compared: a padding
     // texel's point lies on its chart's edge, often where another surface
     // meets it (a corner), and a ray from there grazes that surface. Each row
@@ -172,8 +182,8 @@ void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
     });
     split_.assign(w * h, 0);
     for (size_t i = 0; i < w * h; ++i) {
-        if (blockedRight[i]) split_[i] = split_[i + 1] = 1;
-        if (blockedDown[i]) split_[i] = split_[i + w] = 1;
+        if (blockedRight[i]) split_[i] |= kSplit | kBlockedRight, split_[i + 1] |= kSplit;
+        if (blockedDown[i]) split_[i] |= kSplit | kBlockedDown, split_[i + w] |= kSplit;
     }
     // The padding around a split texel is split too (its point, on the
     // chart's edge, stands for the same side as the texel it was dilated
@@ -185,14 +195,16 @@ void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
             if (interior[i] || texelChart_[i] == kNoChart) continue;
             for (size_t v = y > 0 ? y - 1 : 0; v <= std::min(h - 1, y + 1); ++v)
                 for (size_t u = x > 0 ? x - 1 : 0; u <= std::min(w - 1, x + 1); ++u)
-                    if (interiorSplit[v * w + u]) split_[i] = 1;
+                    if (interiorSplit[v * w + u] & kSplit) split_[i] |= kSplit | kSplitPadding;
         }
-    splitTexels_ = static_cast<uint64_t>(std::count(split_.begin(), split_.end(), uint8_t{1}));
+    splitTexels_ = static_cast<uint64_t>(
+        std::count_if(split_.begin(), split_.end(), [](uint8_t f) { return (f & kSplit) != 0; }));
 }
 
 SurfaceFrames::~SurfaceFrames() = default;
 
-SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2) const {
+SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
+                                          uint32_t* splitTaps) const {
     const glm::vec2* uv = &uvOfVertex_[3 * static_cast<size_t>(triangle)];
     // Texel (x, y) stands for its centre (x + ½, y + ½).
     const glm::vec2 p = (1.0f - b1 - b2) * uv[0] + b1 * uv[1] + b2 * uv[2] - glm::vec2(0.5f);
@@ -217,6 +229,22 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
     if (total > 0.0f) {
         const float scale = 1.0f / total;
         for (float& w : taps.weight) w *= scale;
+        if (splitTaps) {
+            // The quad's taps a, b, c, d (0..3): a split padding tap is
+            // checked, an interior one where an edge of the quad at it is
+            // blocked (a–b, c–d: blocked right at a, c; a–c, b–d: blocked
+            // down at a, b). A tap whose blocked neighbour lies outside the
+            // quad stands on the sample's side of that geometry: no chord.
+            uint8_t f[4];
+            for (int i = 0; i < 4; ++i) f[i] = taps.weight[i] > 0.0f ? split_[taps.texel[i]] : 0;
+            const bool ab = f[0] & kBlockedRight, cd = f[2] & kBlockedRight;
+            const bool ac = f[0] & kBlockedDown, bd = f[1] & kBlockedDown;
+            const bool blockedEdge[4] = {ab || ac, ab || bd, ac || cd, cd || bd};
+            uint32_t mask = 0;
+            for (uint32_t i = 0; i < 4; ++i)
+                if ((f[i] & kSplitPadding) || ((f[i] & kSplit) && blockedEdge[i])) mask |= 1u << i;
+            *splitTaps = mask;
+        }
         return taps;
     }
     // No tap of the chart (a sliver of a chart, a point on its very edge):
@@ -235,14 +263,17 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2)
                 taps.weight[0] = 1.0f;
             }
         }
+    // One tap, of no quad: checked where it is split.
+    if (splitTaps) *splitTaps = taps.weight[0] > 0.0f && (split_[taps.texel[0]] & kSplit) ? 1u : 0u;
     return taps;
 }
 
-void SurfaceFrames::addSplitChecks(uint32_t sample, const Taps& taps, const glm::vec3& position,
-                                   const glm::vec3& normal, std::vector<SplitCheck>& out) const {
+void SurfaceFrames::addSplitChecks(uint32_t sample, const Taps& taps, uint32_t splitTaps,
+                                   const glm::vec3& position, const glm::vec3& normal,
+                                   std::vector<SplitCheck>& out) const {
     const auto gbuffer = player_.reader().gbuffer();
     for (uint32_t k = 0; k < 4; ++k) {
-        if (!(taps.weight[k] > 0.0f) || !split_[taps.texel[k]]) continue;
+        if (!(splitTaps & (1u << k))) continue;
         const cache::GBufferSample& g = gbuffer[taps.texel[k]];
         const glm::vec3 q(g.positionWorld[0], g.positionWorld[1], g.positionWorld[2]);
         const glm::vec3 m(g.normalWorld[0], g.normalWorld[1], g.normalWorld[2]);
@@ -295,50 +326,22 @@ glm::vec3 SurfaceFrames::lookup(const ImageRGB& atlas, uint32_t triangle, float 
     return sum;
 }
 
-void SurfaceFrames::prepareView(const SurfaceView& view) {
-    if (view_ && view_->valid && sameView(view_->view, view)) return;
+void SurfaceFrames::traceView(const SurfaceView& view) {
     if (view.width < 1 || view.height < 1 || view.samplesPerPixel < 1)
         throw std::invalid_argument(fmt::format("a {}x{} view at {} samples per pixel", view.width,
                                                 view.height, view.samplesPerPixel));
     if (!view_) view_ = std::make_unique<ViewSamples>();
     ViewSamples& v = *view_;
-    v.valid = false;  // until every row is made (an exception leaves it so)
+    v.valid = v.kept = false;  // until made (an exception leaves them so)
     v.view = view;
     const Scene& scene = player_.scene();
-    const RayTracer& tracer = player_.tracer();
     const auto spp = static_cast<uint32_t>(view.samplesPerPixel);
-    const float invSpp = 1.0f / static_cast<float>(spp);
     const auto width = static_cast<size_t>(view.width);
     const size_t sampleCount = width * static_cast<size_t>(view.height) * spp;
-    const bool raster =
+    v.raster =
         view.visibility == PrimaryVisibility::Raster ||
         (view.visibility == PrimaryVisibility::Automatic && scene.triangleCount() <= sampleCount);
-    // Rows in parallel, each into its own list: the same samples whatever
-    // the thread count.
-    v.rows.resize(static_cast<size_t>(view.height));
-    v.rowTaps.resize(v.rows.size());
     v.offsets.resize(sampleCount);
-    auto& rows = v.rows;
-    auto& rowTaps = v.rowTaps;
-    auto& rowChecks = v.rowChecks;
-    rowChecks.resize(v.rows.size());
-    const CameraRays rays(view.camera, view.width, view.height);
-    const glm::vec3& eye = view.camera.eyeWorld;
-    // A sample's hit: its point, side, albedo and taps.
-    auto keep = [&](size_t y, uint32_t pixel, const glm::vec3& dir, uint32_t triangle, float t,
-                    float b1, float b2, const glm::vec3& geometricNormal) {
-        SurfaceSample s;
-        s.position = eye + t * dir;
-        s.front = glm::dot(geometricNormal, dir) < 0.0f;
-        s.normal = s.front ? geometricNormal : -geometricNormal;
-        s.albedoOverPi = scene.albedo(triangle, b1, b2) * (kInvPi * invSpp);
-        s.pixel = pixel;
-        rows[y].push_back(s);
-        rowTaps[y].push_back(s.front ? tapsAt(triangle, b1, b2) : Taps{});
-        if (s.front)
-            addSplitChecks(static_cast<uint32_t>(rowTaps[y].size() - 1), rowTaps[y].back(),
-                           s.position, s.normal, rowChecks[y]);
-    };
     glm::vec2* offsets = v.offsets.data();
     player_.runInPool([&] {
         // The samples' positions in their pixels: renderGBuffer's stream
@@ -364,66 +367,137 @@ void SurfaceFrames::prepareView(const SurfaceView& view) {
             });
         v.offsetsWidth = view.width, v.offsetsHeight = view.height;
         v.offsetsSpp = view.samplesPerPixel, v.offsetsSeed = view.seed;
-        if (raster) {
+        if (v.raster) {
             if (!raster_) raster_ = std::make_unique<VisibilityRaster>(scene);
             v.triangles.resize(sampleCount);
             raster_->render(view.camera, view.width, view.height, view.samplesPerPixel, offsets,
                             v.triangles.data());
         }
-        tbb::parallel_for(0, view.height, [&](int yi) {
-            const auto y = static_cast<size_t>(yi);
-            rows[y].clear();
-            rowTaps[y].clear();
-            if (raster) {
-                for (size_t x = 0; x < width; ++x)
-                    for (uint32_t k = 0; k < spp; ++k) {
-                        const size_t i = (y * width + x) * spp + k;
-                        if (v.triangles[i] == VisibilityRaster::kNone) continue;
-                        const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
-                                                             static_cast<float>(y) + offsets[i].y);
-                        const Hit hit = raster_->hitOn(v.triangles[i], eye, dir);
-                        if (hit.found)
-                            keep(y, static_cast<uint32_t>(y * width + x), dir, hit.triangle, hit.t,
-                                 hit.b1, hit.b2, hit.geometricNormal);
-                    }
-                resolveSplitChecks(rowChecks[y], rowTaps[y].data());
-                return;
-            }
-            // The row's camera rays in packets of 16 (coherent: one origin),
-            // their hits taken in the order the rays were made.
-            HitPacket16 packet;
-            packet.ray.reset();
-            int lanes = 0;
-            uint32_t lanePixel[16];
-            glm::vec3 laneDir[16];
-            auto flush = [&] {
-                alignas(64) int valid[16];
-                for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
-                tracer.intersect16(valid, packet, true);
-                for (int l = 0; l < lanes; ++l)
-                    if (packet.geomID[l] != HitPacket16::kNoHit16)
-                        keep(
-                            y, lanePixel[l], laneDir[l], packet.primID[l], packet.ray.tfar[l],
-                            packet.u[l], packet.v[l],
-                            glm::normalize(glm::vec3(packet.ngX[l], packet.ngY[l], packet.ngZ[l])));
-                lanes = 0;
-            };
-            for (size_t x = 0; x < width; ++x)
-                for (uint32_t k = 0; k < spp; ++k) {
-                    const size_t i = (y * width + x) * spp + k;
-                    const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
-                                                         static_cast<float>(y) + offsets[i].y);
-                    packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
-                                              kInfinity, ~0u, 0u, 0u});
-                    lanePixel[lanes] = static_cast<uint32_t>(y * width + x);
-                    laneDir[lanes] = dir;
-                    if (++lanes == 16) flush();
-                }
-            if (lanes > 0) flush();
-            resolveSplitChecks(rowChecks[y], rowTaps[y].data());
-        });
     });
     v.valid = true;
+}
+
+void SurfaceFrames::makeRow(size_t y, RowSamples& out) const {
+    const ViewSamples& v = *view_;
+    const SurfaceView& view = v.view;
+    const Scene& scene = player_.scene();
+    const auto spp = static_cast<uint32_t>(view.samplesPerPixel);
+    const float invSpp = 1.0f / static_cast<float>(spp);
+    const auto width = static_cast<size_t>(view.width);
+    const CameraRays rays(view.camera, view.width, view.height);
+    const glm::vec3& eye = view.camera.eyeWorld;
+    const glm::vec2* offsets = v.offsets.data();
+    out.samples.clear();
+    out.taps.clear();
+    out.checks.clear();
+    // A sample's hit: its point, side, albedo and taps.
+    auto keep = [&](uint32_t pixel, const glm::vec3& dir, uint32_t triangle, float t, float b1,
+                    float b2, const glm::vec3& geometricNormal) {
+        SurfaceSample s;
+        s.position = eye + t * dir;
+        s.front = glm::dot(geometricNormal, dir) < 0.0f;
+        s.normal = s.front ? geometricNormal : -geometricNormal;
+        s.albedoOverPi = scene.albedo(triangle, b1, b2) * (kInvPi * invSpp);
+        s.pixel = pixel;
+        out.samples.push_back(s);
+        uint32_t splitTaps = 0;
+        out.taps.push_back(s.front ? tapsAt(triangle, b1, b2, &splitTaps) : Taps{});
+        if (splitTaps)
+            addSplitChecks(static_cast<uint32_t>(out.taps.size() - 1), out.taps.back(), splitTaps,
+                           s.position, s.normal, out.checks);
+    };
+    if (v.raster) {
+        for (size_t x = 0; x < width; ++x)
+            for (uint32_t k = 0; k < spp; ++k) {
+                const size_t i = (y * width + x) * spp + k;
+                if (v.triangles[i] == VisibilityRaster::kNone) continue;
+                const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
+                                                     static_cast<float>(y) + offsets[i].y);
+                const Hit hit = raster_->hitOn(v.triangles[i], eye, dir);
+                if (hit.found)
+                    keep(static_cast<uint32_t>(y * width + x), dir, hit.triangle, hit.t, hit.b1,
+                         hit.b2, hit.geometricNormal);
+            }
+        resolveSplitChecks(out.checks, out.taps.data());
+        return;
+    }
+    // The row's camera rays in packets of 16 (coherent: one origin), their
+    // hits taken in the order the rays were made.
+    const RayTracer& tracer = player_.tracer();
+    HitPacket16 packet;
+    packet.ray.reset();
+    int lanes = 0;
+    uint32_t lanePixel[16];
+    glm::vec3 laneDir[16];
+    auto flush = [&] {
+        alignas(64) int valid[16];
+        for (int l = 0; l < 16; ++l) valid[l] = l < lanes ? -1 : 0;
+        tracer.intersect16(valid, packet, true);
+        for (int l = 0; l < lanes; ++l)
+            if (packet.geomID[l] != HitPacket16::kNoHit16)
+                keep(lanePixel[l], laneDir[l], packet.primID[l], packet.ray.tfar[l], packet.u[l],
+                     packet.v[l],
+                     glm::normalize(glm::vec3(packet.ngX[l], packet.ngY[l], packet.ngZ[l])));
+        lanes = 0;
+    };
+    for (size_t x = 0; x < width; ++x)
+        for (uint32_t k = 0; k < spp; ++k) {
+            const size_t i = (y * width + x) * spp + k;
+            const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
+                                                 static_cast<float>(y) + offsets[i].y);
+            packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
+                                      kInfinity, ~0u, 0u, 0u});
+            lanePixel[lanes] = static_cast<uint32_t>(y * width + x);
+            laneDir[lanes] = dir;
+            if (++lanes == 16) flush();
+        }
+    if (lanes > 0) flush();
+    resolveSplitChecks(out.checks, out.taps.data());
+}
+
+void SurfaceFrames::keepRows() {
+    ViewSamples& v = *view_;
+    v.kept = false;  // until every row is made (an exception leaves it so)
+    v.rows.resize(static_cast<size_t>(v.view.height));
+    // Rows in parallel, each into its own list: the same samples whatever
+    // the thread count.
+    player_.runInPool([&] {
+        tbb::parallel_for(size_t{0}, v.rows.size(), [&](size_t y) { makeRow(y, v.rows[y]); });
+    });
+    v.kept = true;
+}
+
+bool SurfaceFrames::shadeRow(size_t y, const RowSamples& row,
+                             const std::vector<PunctualLight>& lights, const ImageRGB& atlas,
+                             Frame& f) const {
+    const RayTracer& tracer = player_.tracer();
+    {
+        playerdetail::ShadowPackets packets(tracer, f.direct);
+        for (size_t i = 0; i < row.samples.size(); ++i) {
+            const SurfaceSample& s = row.samples[i];
+            if (s.front) {
+                const Taps& t = row.taps[i];
+                glm::vec3 e(0.0f);
+                for (int k = 0; k < 4; ++k)
+                    if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
+                f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
+            }
+            for (const PunctualLight& light : lights) {
+                const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
+                if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f)) continue;
+                packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld), s.pixel,
+                            irradiance * s.albedoOverPi);
+            }
+        }
+    }  // the row's last packet traced
+    const size_t first = y * static_cast<size_t>(f.direct.width);
+    bool finite = true;
+    for (const ImageRGB* image : {&f.direct, &f.indirect})
+        for (size_t i = first; i < first + static_cast<size_t>(f.direct.width); ++i) {
+            const glm::vec3& p = image->pixels[i];
+            if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) finite = false;
+        }
+    return finite;
 }
 
 const ImageRGB& SurfaceFrames::combinedAtlas(const std::vector<PunctualLight>& lights,
@@ -508,7 +582,13 @@ std::string litAtlasGlb(const CachePlayer& player, const SurfaceFrames::LitAtlas
 Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const SurfaceView& view) {
     const Stopwatch start;
     Frame f;
-    prepareView(view);
+    // A new view: its samples' offsets and triangles, its rows made as they
+    // are shaded. The same view again (the camera stopped): its rows kept,
+    // so a still camera traces only shadow rays from then on.
+    if (!(view_ && view_->valid && sameView(view_->view, view)))
+        traceView(view);
+    else if (!view_->kept)
+        keepRows();
     const ViewSamples& v = *view_;
     f.weights = player_.weights(lights);
     f.timing.visibility = start.seconds();
@@ -517,42 +597,32 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     f.timing.combine = afterCombine - f.timing.visibility;
     f.direct = ImageRGB(view.width, view.height);
     f.indirect = ImageRGB(view.width, view.height);
-    const RayTracer& tracer = player_.tracer();
-    // A row per task: no two tasks add into one pixel.
+    // A row per task: no two tasks add into one pixel. A row made here
+    // counts its making to visibility and its shading to direct, in the
+    // proportion of the tasks' own time.
     std::atomic<bool> finite{true};
+    std::atomic<int64_t> makingNs{0}, shadingNs{0};
     player_.runInPool([&] {
-        tbb::parallel_for(size_t{0}, v.rows.size(), [&](size_t row) {
-            {
-                playerdetail::ShadowPackets packets(tracer, f.direct);
-                const std::vector<SurfaceSample>& samples = v.rows[row];
-                for (size_t i = 0; i < samples.size(); ++i) {
-                    const SurfaceSample& s = samples[i];
-                    if (s.front) {
-                        const Taps& t = v.rowTaps[row][i];
-                        glm::vec3 e(0.0f);
-                        for (int k = 0; k < 4; ++k)
-                            if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
-                        f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
-                    }
-                    for (const PunctualLight& light : lights) {
-                        const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
-                        if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f))
-                            continue;
-                        packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld),
-                                    s.pixel, irradiance * s.albedoOverPi);
-                    }
-                }
-            }  // the row's last packet traced
-            const size_t first = row * static_cast<size_t>(view.width);
-            for (const ImageRGB* image : {&f.direct, &f.indirect})
-                for (size_t i = first; i < first + static_cast<size_t>(view.width); ++i) {
-                    const glm::vec3& p = image->pixels[i];
-                    if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)))
-                        finite = false;
-                }
+        tbb::parallel_for(size_t{0}, static_cast<size_t>(view.height), [&](size_t y) {
+            if (v.kept) {
+                if (!shadeRow(y, v.rows[y], lights, atlas, f)) finite = false;
+                return;
+            }
+            const Stopwatch task;
+            RowSamples& row = view_->scratch.local();
+            makeRow(y, row);
+            const double made = task.seconds();
+            if (!shadeRow(y, row, lights, atlas, f)) finite = false;
+            makingNs += static_cast<int64_t>(1e9 * made);
+            shadingNs += static_cast<int64_t>(1e9 * (task.seconds() - made));
         });
     });
-    f.timing.direct = start.seconds() - afterCombine;
+    const double pass = start.seconds() - afterCombine;
+    const double making = static_cast<double>(makingNs.load()),
+                 shading = static_cast<double>(shadingNs.load());
+    const double madeShare = making + shading > 0.0 ? making / (making + shading) : 0.0;
+    f.timing.visibility += madeShare * pass;
+    f.timing.direct = (1.0 - madeShare) * pass;
     if (!finite)
         throw FileError(player_.reader().directory(), "frame",
                         "a non-finite pixel (a chunk whose values overflow float once "

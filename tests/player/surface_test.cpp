@@ -532,6 +532,34 @@ TEST(SurfaceFrames, AViewsFrameIsTheSameWhateverCameBeforeIt) {
     }
 }
 
+// A view shown once makes and shades each row in one task; shown again, its
+// rows are kept and every later frame shades them. The two ways give one
+// frame, bit for bit, through the raster and Embree's packets alike, and
+// under other lights on the kept rows.
+TEST(SurfaceFrames, AStillCamerasKeptRowsGiveTheMovingCamerasFrame) {
+    TwoCaches c;
+    bakeBoth(c, 32, 32, 0.05);
+    CachePlayer surface(c.surfaceDir, {});
+    const std::vector<PunctualLight> a = {surface.keyLights()[2]};
+    std::vector<PunctualLight> coloured = {surface.keyLights()[0], surface.keyLights()[3]};
+    coloured[1].intensityWattsPerSr *= glm::vec3(0.2f, 0.5f, 1.0f);
+    const std::vector<PunctualLight>& b = coloured;
+    for (const PrimaryVisibility visibility :
+         {PrimaryVisibility::Raster, PrimaryVisibility::RayTracer}) {
+        SurfaceView v;
+        v.camera = parseCameraSpec("eye=0.3,1.7,0.8 target=1.2,0.6,2.0 fov=50");
+        v.width = 40, v.height = 30, v.samplesPerPixel = 2, v.visibility = visibility;
+        SurfaceFrames still(surface);
+        for (const std::vector<PunctualLight>* lights : {&a, &a, &b, &a}) {
+            SurfaceFrames moving(surface);  // each frame the first of its view
+            const Frame x = still.render(*lights, v), y = moving.render(*lights, v);
+            EXPECT_EQ(x.direct.pixels, y.direct.pixels);
+            EXPECT_EQ(x.indirect.pixels, y.indirect.pixels);
+            EXPECT_GT(test::meanOf(x.indirect), 0.0);
+        }
+    }
+}
+
 // relume-player: a surface cache plays any camera (--camera, --resolution,
 // --spp); a screen cache refuses them in one line, and a surface cache
 // refuses what it does not do yet.

@@ -59,15 +59,17 @@ class SurfaceFrames {
     SurfaceFrames& operator=(const SurfaceFrames&) = delete;
 
     // The frame of `lights` seen by `view`: Frame::direct and ::indirect at
-    // the view's size, the timings, the weights. The view's camera samples
-    // (one ray each, their texel taps) are kept for the next frame of the
-    // same view: a still camera traces only shadow rays. The combined atlas
-    // is kept for the next frame of the same weights: a camera moving under
-    // still lights combines nothing (FrameTiming::combine then ~0). Timings:
-    // visibility holds the weights and a new view's camera rays, direct the
-    // shadow rays and the lookups. Errors as
-    // CachePlayer::render. Not thread-safe (one caller; it runs in the
-    // player's pool).
+    // the view's size, the timings, the weights. A view's first frame makes
+    // each row of camera samples (one ray each, their texel taps) and shades
+    // it at once; the view's second frame keeps its rows for the frames
+    // after: a still camera then traces only shadow rays. The same frame
+    // either way, bit for bit. The combined atlas is kept for the next frame
+    // of the same weights: a camera moving under still lights combines
+    // nothing (FrameTiming::combine then ~0). Timings: visibility holds the
+    // weights and a new view's camera samples, direct the shadow rays and
+    // the lookups (a first frame's row tasks split between the two by their
+    // own time). Errors as CachePlayer::render. Not thread-safe (one caller;
+    // it runs in the player's pool).
     Frame render(const std::vector<PunctualLight>& lights, const SurfaceView& view);
 
     // Ẽ at barycentrics (b1, b2) of `triangle` in `atlas` (the combine of a
@@ -97,9 +99,10 @@ class SurfaceFrames {
     // Texels that do not see a neighbour of their chart over a chord lifted
     // half a texel off the surface (2 rays per texel on opening): geometry
     // stands between, as where a wall stands on a floor that runs on beneath
-    // it. A camera sample reads such a texel only when
-    // its point sees the texel's (one more ray per split tap, per view), so
-    // light never leaks through a wall thinner than a texel.
+    // it. A camera sample whose bilinear quad holds such a pair (or a split
+    // padding texel) reads those taps only where its point sees the texel's
+    // (one more ray per such tap, per view), so light never leaks through a
+    // wall thinner than a texel.
     uint64_t splitTexels() const { return splitTexels_; }
 
   private:
@@ -107,7 +110,10 @@ class SurfaceFrames {
         uint32_t texel[4];
         float weight[4];  // 0 for a dropped tap
     };
-    Taps tapsAt(uint32_t triangle, float b1, float b2) const;
+    // The bilinear taps at barycentrics (b1, b2) of `triangle`, those of other
+    // charts dropped; `splitTaps`, where given, gets the taps (bits 0..3)
+    // whose visibility from the sample's point a frame checks.
+    Taps tapsAt(uint32_t triangle, float b1, float b2, uint32_t* splitTaps = nullptr) const;
     // A split tap is read only where the sample's point (position, normal
     // facing the camera) sees the texel's: seeEachOther's chord, a ray per
     // split tap, traced for a whole row of samples in packets of 16.
@@ -115,14 +121,26 @@ class SurfaceFrames {
         uint32_t sample, tap;  // index into the row's taps, tap 0..3
         Ray ray;               // the empty ray where the points (nearly) coincide: seen
     };
-    void addSplitChecks(uint32_t sample, const Taps& taps, const glm::vec3& position,
-                        const glm::vec3& normal, std::vector<SplitCheck>& out) const;
+    void addSplitChecks(uint32_t sample, const Taps& taps, uint32_t splitTaps,
+                        const glm::vec3& position, const glm::vec3& normal,
+                        std::vector<SplitCheck>& out) const;
     // Drops the blocked taps of `taps` (the row's, indexed by SplitCheck::sample)
     // and scales each checked sample's others to sum to 1; clears `checks`.
     void resolveSplitChecks(std::vector<SplitCheck>& checks, Taps* taps) const;
     void findSplitTexels(const std::vector<uint8_t>& interior);
+    struct RowSamples;
     struct ViewSamples;
-    void prepareView(const SurfaceView& view);
+    // The view's samples' positions in their pixels and, for the raster,
+    // their triangles (view_, its rows not kept).
+    void traceView(const SurfaceView& view);
+    // Image row y's samples of view_: hits, taps, split taps resolved.
+    void makeRow(size_t y, RowSamples& out) const;
+    // Every row of view_, kept for its next frames.
+    void keepRows();
+    // Adds row y's samples' light to f.direct and f.indirect; false where a
+    // pixel of the row is not finite.
+    bool shadeRow(size_t y, const RowSamples& row, const std::vector<PunctualLight>& lights,
+                  const ImageRGB& atlas, Frame& f) const;
     // The combined atlas for these lights and their weights, with the
     // compensation's near field where the cache holds one (kept while the
     // weights stay).
@@ -134,7 +152,11 @@ class SurfaceFrames {
     std::vector<uint32_t> texelChart_;
     std::vector<uint32_t> chartOfTriangle_;
     std::vector<glm::vec2> uvOfVertex_;  // 3 per triangle, in texels
-    std::vector<uint8_t> split_;         // per texel: geometry between it and a neighbour
+    // Per texel, flags: kSplit (geometry between it and a neighbour),
+    // kBlockedRight / kBlockedDown (between it and texel x + 1 / y + 1, both
+    // interior), kSplitPadding (a padding texel next to a split one).
+    static constexpr uint8_t kSplit = 1, kBlockedRight = 2, kBlockedDown = 4, kSplitPadding = 8;
+    std::vector<uint8_t> split_;
     uint64_t splitTexels_ = 0;
     float splitLift_ = 0.0f;  // the visibility tests' lift off the surface: half a texel
     std::unique_ptr<ViewSamples> view_;

@@ -7,6 +7,12 @@
 #include <fmt/format.h>
 #include <tbb/parallel_for.h>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+#include "relume/core/simd.h"
+
 namespace relume {
 namespace {
 
@@ -14,6 +20,93 @@ constexpr size_t kChunkTriangles = 4096;  // scene triangles set up per task
 constexpr int kBandRows = 16;             // image rows per depth-test task
 
 using dvec3 = glm::dvec3;
+
+// One triangle's depth test over a run of consecutive samples (one row's
+// span: px, py their image positions): where the triangle covers a sample
+// nearer than what it holds, it takes the sample. Branch-free, so that the
+// AVX2 kernel below does exactly these IEEE operations in this order (no
+// FMA) and the two agree bit for bit.
+struct SpanSetUp {
+    double a[3], b[3], c[3], da, db, dc;
+    bool tie[3];
+    uint32_t triangle;
+};
+
+inline void depthSpanScalar(const SpanSetUp& t, const double* px, const double* py, float* depth,
+                            uint32_t* triangles, size_t first, size_t end) {
+    for (size_t j = first; j < end; ++j) {
+        const double x = px[j], y = py[j];
+        const auto invDepth = static_cast<float>(t.da * x + t.db * y + t.dc);
+        const float nearest = depth[j];
+        const uint32_t current = triangles[j];
+        bool win = invDepth > nearest || (invDepth == nearest && t.triangle < current);
+        for (int i = 0; i < 3; ++i) {
+            const double e = t.a[i] * x + t.b[i] * y + t.c[i];
+            win = win && (t.tie[i] ? e >= 0.0 : e > 0.0);
+        }
+        depth[j] = win ? invDepth : nearest;
+        triangles[j] = win ? t.triangle : current;
+    }
+}
+
+#if defined(__x86_64__)
+// Four samples a step in double lanes; the float depth and the triangle
+// compared widened exactly to double (the order of floats, and of 32-bit
+// integers shifted by 2^31, survives the widening).
+__attribute__((target("avx2"))) void depthSpanAvx2(const SpanSetUp& t, const double* px,
+                                                   const double* py, float* depth,
+                                                   uint32_t* triangles, size_t first, size_t end) {
+    const __m256d da = _mm256_set1_pd(t.da), db = _mm256_set1_pd(t.db), dc = _mm256_set1_pd(t.dc);
+    __m256d a[3], b[3], c[3];
+    for (int i = 0; i < 3; ++i)
+        a[i] = _mm256_set1_pd(t.a[i]), b[i] = _mm256_set1_pd(t.b[i]), c[i] = _mm256_set1_pd(t.c[i]);
+    const __m128i sign = _mm_set1_epi32(static_cast<int>(0x80000000u));
+    const __m128i id = _mm_set1_epi32(static_cast<int>(t.triangle));
+    const __m256d idShifted = _mm256_cvtepi32_pd(_mm_xor_si128(id, sign));
+    const __m256i lowHalves = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
+    size_t j = first;
+    for (; j + 4 <= end; j += 4) {
+        const __m256d x = _mm256_loadu_pd(px + j), y = _mm256_loadu_pd(py + j);
+        const __m128 invDepth = _mm256_cvtpd_ps(
+            _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(da, x), _mm256_mul_pd(db, y)), dc));
+        const __m128 nearest = _mm_loadu_ps(depth + j);
+        const __m128i current = _mm_loadu_si128(reinterpret_cast<const __m128i*>(triangles + j));
+        const __m256d inv = _mm256_cvtps_pd(invDepth), near = _mm256_cvtps_pd(nearest);
+        const __m256d currentShifted = _mm256_cvtepi32_pd(_mm_xor_si128(current, sign));
+        __m256d win =
+            _mm256_or_pd(_mm256_cmp_pd(inv, near, _CMP_GT_OQ),
+                         _mm256_and_pd(_mm256_cmp_pd(inv, near, _CMP_EQ_OQ),
+                                       _mm256_cmp_pd(idShifted, currentShifted, _CMP_LT_OQ)));
+        for (int i = 0; i < 3; ++i) {
+            const __m256d e =
+                _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a[i], x), _mm256_mul_pd(b[i], y)), c[i]);
+            const __m256d zero = _mm256_setzero_pd();
+            win = _mm256_and_pd(win, t.tie[i] ? _mm256_cmp_pd(e, zero, _CMP_GE_OQ)
+                                              : _mm256_cmp_pd(e, zero, _CMP_GT_OQ));
+        }
+        // The four 64-bit lanes' masks as four 32-bit ones.
+        const __m128i win32 = _mm256_castsi256_si128(
+            _mm256_permutevar8x32_epi32(_mm256_castpd_si256(win), lowHalves));
+        _mm_storeu_ps(depth + j, _mm_blendv_ps(nearest, invDepth, _mm_castsi128_ps(win32)));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(triangles + j),
+                         _mm_blendv_epi8(current, id, win32));
+    }
+    depthSpanScalar(t, px, py, depth, triangles, j, end);
+}
+#endif
+
+bool useAvx2(SimdLimit limit) {
+#if defined(__x86_64__)
+    static const bool cpuHasAvx2 = [] {
+        __builtin_cpu_init();
+        return __builtin_cpu_supports("avx2") != 0;
+    }();
+    return limit != SimdLimit::Scalar && cpuHasAvx2;
+#else
+    (void)limit;
+    return false;
+#endif
+}
 
 }  // namespace
 
@@ -32,7 +125,7 @@ VisibilityRaster::VisibilityRaster(const Scene& scene)
 }
 
 void VisibilityRaster::render(const Camera& camera, int width, int height, int samplesPerPixel,
-                              const glm::vec2* offsets, uint32_t* triangles) {
+                              const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd) {
     if (width < 1 || height < 1 || samplesPerPixel < 1)
         throw std::invalid_argument(
             fmt::format("a {}x{} raster at {} samples per pixel", width, height, samplesPerPixel));
@@ -142,10 +235,14 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
             for (int b = t.y0 / kBandRows; b <= t.y1 / kBandRows; ++b)
                 bands_[static_cast<size_t>(b)].push_back(&t);
 
-    // 3. The depth test, per sample.
+    // 3. The depth test, per sample, over each row's span of each triangle.
     const auto spp = static_cast<size_t>(samplesPerPixel);
     const auto W = static_cast<size_t>(width);
-    depth_.resize(W * static_cast<size_t>(height) * spp);
+    const size_t sampleCount = W * static_cast<size_t>(height) * spp;
+    depth_.resize(sampleCount);
+    sampleX_.resize(sampleCount);
+    sampleY_.resize(sampleCount);
+    const bool avx2 = useAvx2(simd);
     tbb::parallel_for(0, bandCount, [&](int b) {
         const int y0 = b * kBandRows, y1 = std::min(height, y0 + kBandRows) - 1;
         const size_t first = static_cast<size_t>(y0) * W * spp;
@@ -153,15 +250,30 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
         std::fill(depth_.begin() + static_cast<std::ptrdiff_t>(first),
                   depth_.begin() + static_cast<std::ptrdiff_t>(last), 0.0f);
         std::fill(triangles + first, triangles + last, kNone);
+        // The band's samples' image positions, exact in double.
+        double* px = sampleX_.data();
+        double* py = sampleY_.data();
+        for (size_t i = first, y = static_cast<size_t>(y0); y <= static_cast<size_t>(y1); ++y)
+            for (size_t x = 0; x < W; ++x)
+                for (size_t k = 0; k < spp; ++k, ++i) {
+                    px[i] = static_cast<double>(x) + static_cast<double>(offsets[i].x);
+                    py[i] = static_cast<double>(y) + static_cast<double>(offsets[i].y);
+                }
         float* depth = depth_.data();
         // Front to back (the nearest corner first): a hidden sample then
-        // fails its depth test before its edge tests.
+        // keeps its nearer triangle.
         std::vector<const ScreenTriangle*>& list = bands_[static_cast<size_t>(b)];
         std::sort(list.begin(), list.end(), [](const ScreenTriangle* p, const ScreenTriangle* q) {
             return p->nearest != q->nearest ? p->nearest > q->nearest : p->triangle < q->triangle;
         });
         for (const ScreenTriangle* tp : list) {
             const ScreenTriangle& t = *tp;
+            SpanSetUp setUp;
+            for (int i = 0; i < 3; ++i)
+                setUp.a[i] = t.a[i], setUp.b[i] = t.b[i], setUp.c[i] = t.c[i],
+                setUp.tie[i] = t.tie[i];
+            setUp.da = t.da, setUp.db = t.db, setUp.dc = t.dc;
+            setUp.triangle = t.triangle;
             for (int y = std::max(t.y0, y0); y <= std::min(t.y1, y1); ++y) {
                 // The row's span: pixels whose square [x, x + 1) × [y, y + 1)
                 // reaches every edge's positive side (a pixel of margin each
@@ -179,27 +291,16 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
                         empty = true;
                 }
                 if (empty || from > to) continue;
-                for (int x = static_cast<int>(from); x <= static_cast<int>(to); ++x) {
-                    const size_t base = (static_cast<size_t>(y) * W + static_cast<size_t>(x)) * spp;
-                    for (size_t k = 0; k < spp; ++k) {
-                        const glm::vec2 o = offsets[base + k];
-                        const double px = x + static_cast<double>(o.x),
-                                     py = y + static_cast<double>(o.y);
-                        const auto invDepth = static_cast<float>(t.da * px + t.db * py + t.dc);
-                        const float nearest = depth[base + k];
-                        if (!(invDepth > nearest ||
-                              (invDepth == nearest && t.triangle < triangles[base + k])))
-                            continue;
-                        bool inside = true;
-                        for (int i = 0; i < 3; ++i) {
-                            const double e = t.a[i] * px + t.b[i] * py + t.c[i];
-                            inside &= e > 0.0 || (e == 0.0 && t.tie[i]);
-                        }
-                        if (!inside) continue;
-                        depth[base + k] = invDepth;
-                        triangles[base + k] = t.triangle;
-                    }
+                const size_t row = static_cast<size_t>(y) * W;
+                const size_t begin = (row + static_cast<size_t>(from)) * spp;
+                const size_t end = (row + static_cast<size_t>(to) + 1) * spp;
+#if defined(__x86_64__)
+                if (avx2) {
+                    depthSpanAvx2(setUp, px, py, depth, triangles, begin, end);
+                    continue;
                 }
+#endif
+                depthSpanScalar(setUp, px, py, depth, triangles, begin, end);
             }
         }
     });

@@ -10,6 +10,7 @@
 
 #include <tbb/task_arena.h>
 
+#include "relume/core/simd.h"
 #include "relume/player/visibility_raster.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
@@ -153,6 +154,84 @@ TEST_F(BoxRaster, TheSameTrianglesWhateverTheThreadCount) {
     EXPECT_EQ(one, two);
 }
 
+namespace {
+
+// The triangles of `camera` at W × H × S with the depth test held to
+// `limit` (core/simd.h).
+// `offsetX` ≥ 0 puts every sample at that x in its pixel (y jittered).
+std::vector<uint32_t> trianglesAt(const Scene& scene, const Camera& camera, int w, int h, int spp,
+                                  SimdLimit limit, float offsetX = -1.0f) {
+    std::vector<glm::vec2> offsets(static_cast<size_t>(w * h * spp));
+    Rng rng(11, 0);
+    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    if (offsetX >= 0.0f)
+        for (glm::vec2& o : offsets) o.x = offsetX;
+    std::vector<uint32_t> triangles(offsets.size());
+    VisibilityRaster raster(scene);
+    tbb::task_arena arena(2);
+    arena.execute(
+        [&] { raster.render(camera, w, h, spp, offsets.data(), triangles.data(), limit); });
+    return triangles;
+}
+
+bool cpuHasAvx2() {
+#if defined(__x86_64__)
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+#else
+    return false;
+#endif
+}
+
+}  // namespace
+
+// The depth test's AVX2 kernel and its portable loop: the same triangle for
+// every sample, bit for bit (ties at shared edges and equal depths included).
+TEST_F(BoxRaster, TheAvx2AndPortableDepthTestsGiveTheSameTriangles) {
+    if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2";
+    for (const char* spec :
+         {"eye=0.5,0.5,0.5 target=1.9,1.9,1.9 fov=80",
+          "eye=0.001,1,1 target=0.001,1,2 up=0,1,0 fov=90", "eye=1,1,-4 target=1,1,1 fov=30"})
+        for (const int spp : {1, 3}) {
+            const Camera camera = parseCameraSpec(spec);
+            const std::vector<uint32_t> portable =
+                trianglesAt(scene_, camera, 97, 61, spp, SimdLimit::Scalar);
+            EXPECT_EQ(portable, trianglesAt(scene_, camera, 97, 61, spp, SimdLimit::Avx2))
+                << spec << " at " << spp << " spp";
+            EXPECT_LT(std::count(portable.begin(), portable.end(), VisibilityRaster::kNone),
+                      static_cast<std::ptrdiff_t>(portable.size()))
+                << spec;
+        }
+}
+
+// The two ties, where the kernels could part: samples exactly on a shared
+// edge (x = 0 projects to the image's middle column boundary, and every
+// sample sits on its pixel's left edge), and a coplanar twin at exactly the
+// same depth (the lower index wins).
+TEST(Raster, BothDepthTestsBreakTiesAlike) {
+    if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2";
+    Scene scene;
+    const glm::vec3 left[3] = {{-1, -1, -2}, {0, -1, -2}, {0, 1, -2}};
+    const glm::vec3 right[3] = {{0, -1, -2}, {1, 0, -2}, {0, 1, -2}};
+    for (const glm::vec3* t : {left, right, left})
+        for (int k = 0; k < 3; ++k) {
+            scene.positionsWorld.push_back(t[k]);
+            scene.bounds.extend(t[k]);
+        }
+    scene.materialOfTriangle.assign(3, 0);
+    const Camera camera = parseCameraSpec("eye=0,0,0 target=0,0,-1 fov=90");
+    const std::vector<uint32_t> portable =
+        trianglesAt(scene, camera, 64, 48, 1, SimdLimit::Scalar, 0.0f);
+    EXPECT_EQ(portable, trianglesAt(scene, camera, 64, 48, 1, SimdLimit::Avx2, 0.0f));
+    // The middle column's samples lie on the shared edge: one triangle takes
+    // each; the twin never wins.
+    size_t onEdge = 0;
+    for (int y = 0; y < 48; ++y) onEdge += portable[static_cast<size_t>(y * 64 + 32)] <= 1u;
+    EXPECT_GT(onEdge, 20u);
+    EXPECT_EQ(std::count(portable.begin(), portable.end(), 2u), 0);
+    EXPECT_GT(std::count(portable.begin(), portable.end(), 0u), 100);
+}
+
 TEST_F(BoxRaster, BadSizesAndSingularCamerasAreRefused) {
     VisibilityRaster raster(scene_);
     std::vector<glm::vec2> offsets(4);
@@ -178,4 +257,10 @@ TEST(PandoraRaster, SeesWhatEmbreeSees) {
                              "eye=14,16,-12.5 target=14.5,15.5,0 fov=75",
                              "eye=13.2,16.4,-8.1 target=16,15,-11 fov=100"})
         expectAgreement(compare(scene, tracer, parseCameraSpec(spec), 160, 90, 1), spec);
+    if (cpuHasAvx2()) {
+        const Camera camera = parseCameraSpec("eye=15.7,16,-9.5 target=12.7,15.5,-9.5 fov=75");
+        EXPECT_EQ(trianglesAt(scene, camera, 321, 181, 1, SimdLimit::Scalar),
+                  trianglesAt(scene, camera, 321, 181, 1, SimdLimit::Avx2))
+            << "the AVX2 and portable depth tests";
+    }
 }

@@ -17,7 +17,9 @@
 // so the depth test compares it per sample. Both sides of a triangle are
 // drawn (a camera sees back faces too). Where two triangles cover a sample at
 // the same depth the lower index wins. Each band of rows draws its
-// triangles front to back, so most hidden samples fail the depth test first.
+// triangles front to back, each row's span of a triangle in one branch-free
+// loop (an AVX2 kernel, four samples a step, where the CPU has it: the same
+// IEEE operations, so the same triangles bit for bit).
 //
 // Agreement with RayTracer::intersect (tests/player/visibility_raster_test):
 // the same triangle for every sample but those within rounding of an edge,
@@ -29,6 +31,7 @@
 
 #include <glm/glm.hpp>
 
+#include "relume/core/simd.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
@@ -51,8 +54,11 @@ class VisibilityRaster {
     // buffer and triangle lists from image to image, so that a walk allocates
     // nothing once they have grown). Throws std::invalid_argument for a
     // non-positive size or a camera whose worldFromCamera is singular.
+    // The depth test runs an AVX2 kernel where the CPU has it and `simd`
+    // allows it (core/simd.h), the portable loop otherwise: the same
+    // triangles bit for bit.
     void render(const Camera& camera, int width, int height, int samplesPerPixel,
-                const glm::vec2* offsets, uint32_t* triangles);
+                const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd = simdLimit());
 
     // The hit of the ray from `origin` along unit `dir` on `triangle`, as
     // RayTracer::intersect reports it (t, barycentrics of vertices 1 and 2,
@@ -82,6 +88,7 @@ class VisibilityRaster {
     std::vector<std::vector<ScreenTriangle>> chunks_;  // per chunk of scene triangles
     std::vector<std::vector<const ScreenTriangle*>> bands_;
     std::vector<float> depth_;  // per sample: 1/d of the nearest triangle so far
+    std::vector<double> sampleX_, sampleY_;  // per sample: its image position
 };
 
 }  // namespace relume

@@ -18,44 +18,87 @@ namespace {
 
 constexpr size_t kChunkTriangles = 4096;  // scene triangles set up per task
 constexpr int kBandRows = 16;             // image rows per depth-test task
+constexpr int kNarrowPixels = 8;          // a triangle this wide tests its bounds' rows whole
 
 using dvec3 = glm::dvec3;
 
-// One triangle's depth test over a run of consecutive samples (one row's
-// span: px, py their image positions): where the triangle covers a sample
-// nearer than what it holds, it takes the sample. Branch-free, so that the
-// AVX2 kernel below does exactly these IEEE operations in this order (no
-// FMA) and the two agree bit for bit.
+// A triangle as the depth test draws it, a band's rows at a time.
 struct SpanSetUp {
-    double a[3], b[3], c[3], da, db, dc;
-    bool tie[3];
+    double a[3], b[3], c[3];  // edge i: a x + b y + c, positive inside
+    double inverseA[3];       // 1 / a (0 where a is 0)
+    double da, db, dc;        // 1/d = da x + db y + dc
+    bool tie[3];              // a sample exactly on edge i is inside
+    bool narrow;              // its rows test its bounds whole
+    int x0, x1;               // pixel bounds, inclusive
     uint32_t triangle;
 };
 
-inline void depthSpanScalar(const SpanSetUp& t, const double* px, const double* py, float* depth,
-                            uint32_t* triangles, size_t first, size_t end) {
-    for (size_t j = first; j < end; ++j) {
-        const double x = px[j], y = py[j];
-        const auto invDepth = static_cast<float>(t.da * x + t.db * y + t.dc);
-        const float nearest = depth[j];
-        const uint32_t current = triangles[j];
-        bool win = invDepth > nearest || (invDepth == nearest && t.triangle < current);
+// Row y's span [from, to] of pixels: those whose square [x, x + 1) ×
+// [y, y + 1) reaches every edge's positive side (a pixel of margin each way
+// for rounding); false when none does. A narrow triangle's rows take its
+// bounds whole (the depth test rejects what it does not cover): cheaper
+// than their spans. Only a bound: the depth test decides.
+inline bool spanOf(const SpanSetUp& t, int y, int& fromX, int& toX) {
+    double from = t.x0, to = t.x1;
+    if (!t.narrow)
         for (int i = 0; i < 3; ++i) {
-            const double e = t.a[i] * x + t.b[i] * y + t.c[i];
-            win = win && (t.tie[i] ? e >= 0.0 : e > 0.0);
+            const double yb = y + (t.b[i] > 0.0 ? 1.0 : 0.0);
+            const double rest = t.b[i] * yb + t.c[i];
+            if (t.a[i] > 0.0)
+                from = std::max(from, std::floor(-rest * t.inverseA[i] - 1.0));
+            else if (t.a[i] < 0.0)
+                to = std::min(to, std::ceil(-rest * t.inverseA[i]));
+            else if (rest < 0.0)
+                return false;
         }
-        depth[j] = win ? invDepth : nearest;
-        triangles[j] = win ? t.triangle : current;
+    if (from > to) return false;
+    fromX = static_cast<int>(from), toX = static_cast<int>(to);
+    return true;
+}
+
+// The depth test of triangle t over rows yFrom..yTo: where it covers a
+// sample nearer than what the sample holds, it takes the sample (px, py:
+// the samples' image positions, W pixels of S samples a row). Branch-free
+// per sample, so that the AVX2 kernel below does exactly these IEEE
+// operations in this order (no FMA) and the two agree bit for bit.
+struct DepthTarget {
+    const double* px;
+    const double* py;
+    float* depth;
+    uint32_t* triangles;
+    size_t width, spp;
+};
+
+void drawRowsPortable(const SpanSetUp& t, int yFrom, int yTo, const DepthTarget& d) {
+    for (int row = yFrom; row <= yTo; ++row) {
+        int fromX, toX;
+        if (!spanOf(t, row, fromX, toX)) continue;
+        const size_t rowStart = static_cast<size_t>(row) * d.width;
+        const size_t end = (rowStart + static_cast<size_t>(toX) + 1) * d.spp;
+        for (size_t j = (rowStart + static_cast<size_t>(fromX)) * d.spp; j < end; ++j) {
+            const double x = d.px[j], y = d.py[j];
+            const auto invDepth = static_cast<float>(t.da * x + t.db * y + t.dc);
+            const float nearest = d.depth[j];
+            const uint32_t current = d.triangles[j];
+            bool win = invDepth > nearest || (invDepth == nearest && t.triangle < current);
+            for (int i = 0; i < 3; ++i) {
+                const double e = t.a[i] * x + t.b[i] * y + t.c[i];
+                win = win && (t.tie[i] ? e >= 0.0 : e > 0.0);
+            }
+            d.depth[j] = win ? invDepth : nearest;
+            d.triangles[j] = win ? t.triangle : current;
+        }
     }
 }
 
 #if defined(__x86_64__)
 // Four samples a step in double lanes; the float depth and the triangle
 // compared widened exactly to double (the order of floats, and of 32-bit
-// integers shifted by 2^31, survives the widening).
-__attribute__((target("avx2"))) void depthSpanAvx2(const SpanSetUp& t, const double* px,
-                                                   const double* py, float* depth,
-                                                   uint32_t* triangles, size_t first, size_t end) {
+// integers shifted by 2^31, survives the widening). A step whose samples
+// all hold a nearer triangle (most, drawn front to back) skips the edges;
+// a span's last one to three samples are a masked step.
+__attribute__((target("avx2"))) void drawRowsAvx2(const SpanSetUp& t, int yFrom, int yTo,
+                                                  const DepthTarget& d) {
     const __m256d da = _mm256_set1_pd(t.da), db = _mm256_set1_pd(t.db), dc = _mm256_set1_pd(t.dc);
     __m256d a[3], b[3], c[3];
     for (int i = 0; i < 3; ++i)
@@ -64,34 +107,59 @@ __attribute__((target("avx2"))) void depthSpanAvx2(const SpanSetUp& t, const dou
     const __m128i id = _mm_set1_epi32(static_cast<int>(t.triangle));
     const __m256d idShifted = _mm256_cvtepi32_pd(_mm_xor_si128(id, sign));
     const __m256i lowHalves = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
-    size_t j = first;
-    for (; j + 4 <= end; j += 4) {
-        const __m256d x = _mm256_loadu_pd(px + j), y = _mm256_loadu_pd(py + j);
-        const __m128 invDepth = _mm256_cvtpd_ps(
-            _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(da, x), _mm256_mul_pd(db, y)), dc));
-        const __m128 nearest = _mm_loadu_ps(depth + j);
-        const __m128i current = _mm_loadu_si128(reinterpret_cast<const __m128i*>(triangles + j));
-        const __m256d inv = _mm256_cvtps_pd(invDepth), near = _mm256_cvtps_pd(nearest);
-        const __m256d currentShifted = _mm256_cvtepi32_pd(_mm_xor_si128(current, sign));
-        __m256d win =
-            _mm256_or_pd(_mm256_cmp_pd(inv, near, _CMP_GT_OQ),
-                         _mm256_and_pd(_mm256_cmp_pd(inv, near, _CMP_EQ_OQ),
-                                       _mm256_cmp_pd(idShifted, currentShifted, _CMP_LT_OQ)));
-        for (int i = 0; i < 3; ++i) {
-            const __m256d e =
-                _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a[i], x), _mm256_mul_pd(b[i], y)), c[i]);
-            const __m256d zero = _mm256_setzero_pd();
-            win = _mm256_and_pd(win, t.tie[i] ? _mm256_cmp_pd(e, zero, _CMP_GE_OQ)
-                                              : _mm256_cmp_pd(e, zero, _CMP_GT_OQ));
+    const __m256i laneIndex = _mm256_setr_epi64x(0, 1, 2, 3);
+    const __m256d zero = _mm256_setzero_pd();
+    for (int row = yFrom; row <= yTo; ++row) {
+        int fromX, toX;
+        if (!spanOf(t, row, fromX, toX)) continue;
+        const size_t rowStart = static_cast<size_t>(row) * d.width;
+        const size_t end = (rowStart + static_cast<size_t>(toX) + 1) * d.spp;
+        for (size_t j = (rowStart + static_cast<size_t>(fromX)) * d.spp; j < end; j += 4) {
+            const bool full = j + 4 <= end;
+            // Lane l takes part when j + l < end (64- and 32-bit masks).
+            const __m256i lane64 =
+                _mm256_cmpgt_epi64(_mm256_set1_epi64x(static_cast<int64_t>(end - j)), laneIndex);
+            const __m128i lane32 =
+                _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(lane64, lowHalves));
+            const __m256d x =
+                full ? _mm256_loadu_pd(d.px + j) : _mm256_maskload_pd(d.px + j, lane64);
+            const __m256d y =
+                full ? _mm256_loadu_pd(d.py + j) : _mm256_maskload_pd(d.py + j, lane64);
+            const __m128 invDepth = _mm256_cvtpd_ps(
+                _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(da, x), _mm256_mul_pd(db, y)), dc));
+            const __m128 nearest =
+                full ? _mm_loadu_ps(d.depth + j) : _mm_maskload_ps(d.depth + j, lane32);
+            const __m128i current =
+                full ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(d.triangles + j))
+                     : _mm_maskload_epi32(reinterpret_cast<const int*>(d.triangles + j), lane32);
+            const __m256d inv = _mm256_cvtps_pd(invDepth), near = _mm256_cvtps_pd(nearest);
+            const __m256d currentShifted = _mm256_cvtepi32_pd(_mm_xor_si128(current, sign));
+            __m256d win =
+                _mm256_or_pd(_mm256_cmp_pd(inv, near, _CMP_GT_OQ),
+                             _mm256_and_pd(_mm256_cmp_pd(inv, near, _CMP_EQ_OQ),
+                                           _mm256_cmp_pd(idShifted, currentShifted, _CMP_LT_OQ)));
+            win = _mm256_and_pd(win, _mm256_castsi256_pd(lane64));
+            if (_mm256_movemask_pd(win) == 0) continue;
+            for (int i = 0; i < 3; ++i) {
+                const __m256d e = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(a[i], x), _mm256_mul_pd(b[i], y)), c[i]);
+                win = _mm256_and_pd(win, t.tie[i] ? _mm256_cmp_pd(e, zero, _CMP_GE_OQ)
+                                                  : _mm256_cmp_pd(e, zero, _CMP_GT_OQ));
+            }
+            // The four 64-bit lanes' masks as four 32-bit ones.
+            const __m128i win32 = _mm256_castsi256_si128(
+                _mm256_permutevar8x32_epi32(_mm256_castpd_si256(win), lowHalves));
+            if (full) {
+                _mm_storeu_ps(d.depth + j,
+                              _mm_blendv_ps(nearest, invDepth, _mm_castsi128_ps(win32)));
+                _mm_storeu_si128(reinterpret_cast<__m128i*>(d.triangles + j),
+                                 _mm_blendv_epi8(current, id, win32));
+            } else {
+                _mm_maskstore_ps(d.depth + j, win32, invDepth);
+                _mm_maskstore_epi32(reinterpret_cast<int*>(d.triangles + j), win32, id);
+            }
         }
-        // The four 64-bit lanes' masks as four 32-bit ones.
-        const __m128i win32 = _mm256_castsi256_si128(
-            _mm256_permutevar8x32_epi32(_mm256_castpd_si256(win), lowHalves));
-        _mm_storeu_ps(depth + j, _mm_blendv_ps(nearest, invDepth, _mm_castsi128_ps(win32)));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(triangles + j),
-                         _mm_blendv_epi8(current, id, win32));
     }
-    depthSpanScalar(t, px, py, depth, triangles, j, end);
 }
 #endif
 
@@ -233,7 +301,7 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
     for (const std::vector<ScreenTriangle>& chunk : chunks_)
         for (const ScreenTriangle& t : chunk)
             for (int b = t.y0 / kBandRows; b <= t.y1 / kBandRows; ++b)
-                bands_[static_cast<size_t>(b)].push_back(&t);
+                bands_[static_cast<size_t>(b)].push_back(BandEntry{t.nearest, t.triangle, &t});
 
     // 3. The depth test, per sample, over each row's span of each triangle.
     const auto spp = static_cast<size_t>(samplesPerPixel);
@@ -259,49 +327,32 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
                     px[i] = static_cast<double>(x) + static_cast<double>(offsets[i].x);
                     py[i] = static_cast<double>(y) + static_cast<double>(offsets[i].y);
                 }
-        float* depth = depth_.data();
         // Front to back (the nearest corner first): a hidden sample then
         // keeps its nearer triangle.
-        std::vector<const ScreenTriangle*>& list = bands_[static_cast<size_t>(b)];
-        std::sort(list.begin(), list.end(), [](const ScreenTriangle* p, const ScreenTriangle* q) {
-            return p->nearest != q->nearest ? p->nearest > q->nearest : p->triangle < q->triangle;
+        std::vector<BandEntry>& list = bands_[static_cast<size_t>(b)];
+        std::sort(list.begin(), list.end(), [](const BandEntry& p, const BandEntry& q) {
+            return p.nearest != q.nearest ? p.nearest > q.nearest : p.triangle < q.triangle;
         });
-        for (const ScreenTriangle* tp : list) {
-            const ScreenTriangle& t = *tp;
+        const DepthTarget target{px, py, depth_.data(), triangles, W, spp};
+        for (const BandEntry& entry : list) {
+            const ScreenTriangle& t = *entry.screen;
             SpanSetUp setUp;
-            for (int i = 0; i < 3; ++i)
-                setUp.a[i] = t.a[i], setUp.b[i] = t.b[i], setUp.c[i] = t.c[i],
-                setUp.tie[i] = t.tie[i];
-            setUp.da = t.da, setUp.db = t.db, setUp.dc = t.dc;
-            setUp.triangle = t.triangle;
-            for (int y = std::max(t.y0, y0); y <= std::min(t.y1, y1); ++y) {
-                // The row's span: pixels whose square [x, x + 1) × [y, y + 1)
-                // reaches every edge's positive side (a pixel of margin each
-                // way for rounding).
-                double from = t.x0, to = t.x1;
-                bool empty = false;
-                for (int i = 0; i < 3; ++i) {
-                    const double yb = y + (t.b[i] > 0.0 ? 1.0 : 0.0);
-                    const double rest = t.b[i] * yb + t.c[i];
-                    if (t.a[i] > 0.0)
-                        from = std::max(from, std::floor(-rest * t.inverseA[i] - 1.0));
-                    else if (t.a[i] < 0.0)
-                        to = std::min(to, std::ceil(-rest * t.inverseA[i]));
-                    else if (rest < 0.0)
-                        empty = true;
-                }
-                if (empty || from > to) continue;
-                const size_t row = static_cast<size_t>(y) * W;
-                const size_t begin = (row + static_cast<size_t>(from)) * spp;
-                const size_t end = (row + static_cast<size_t>(to) + 1) * spp;
-#if defined(__x86_64__)
-                if (avx2) {
-                    depthSpanAvx2(setUp, px, py, depth, triangles, begin, end);
-                    continue;
-                }
-#endif
-                depthSpanScalar(setUp, px, py, depth, triangles, begin, end);
+            for (int i = 0; i < 3; ++i) {
+                setUp.a[i] = t.a[i], setUp.b[i] = t.b[i], setUp.c[i] = t.c[i];
+                setUp.inverseA[i] = t.inverseA[i], setUp.tie[i] = t.tie[i];
             }
+            setUp.da = t.da, setUp.db = t.db, setUp.dc = t.dc;
+            setUp.narrow = t.x1 - t.x0 < kNarrowPixels;
+            setUp.x0 = t.x0, setUp.x1 = t.x1;
+            setUp.triangle = t.triangle;
+            const int yFrom = std::max(t.y0, y0), yTo = std::min(t.y1, y1);
+#if defined(__x86_64__)
+            if (avx2) {
+                drawRowsAvx2(setUp, yFrom, yTo, target);
+                continue;
+            }
+#endif
+            drawRowsPortable(setUp, yFrom, yTo, target);
         }
     });
 }

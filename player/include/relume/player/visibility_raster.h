@@ -86,7 +86,12 @@ class VisibilityRaster {
     float near_;
     std::vector<Edges> edges_;                         // per triangle
     std::vector<std::vector<ScreenTriangle>> chunks_;  // per chunk of scene triangles
-    std::vector<std::vector<const ScreenTriangle*>> bands_;
+    struct BandEntry {                                 // a band's triangle and its sort key
+        double nearest;
+        uint32_t triangle;
+        const ScreenTriangle* screen;
+    };
+    std::vector<std::vector<BandEntry>> bands_;
     std::vector<float> depth_;  // per sample: 1/d of the nearest triangle so far
     std::vector<double> sampleX_, sampleY_;  // per sample: its image position
 };

@@ -205,6 +205,13 @@ SurfaceFrames::~SurfaceFrames() = default;
 
 SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
                                           uint32_t* splitTaps) const {
+    Taps taps;
+    tapsInto(triangle, b1, b2, taps, splitTaps);
+    return taps;
+}
+
+void SurfaceFrames::tapsInto(uint32_t triangle, float b1, float b2, Taps& taps,
+                             uint32_t* splitTaps) const {
     const glm::vec2* uv = &uvOfVertex_[3 * static_cast<size_t>(triangle)];
     // Texel (x, y) stands for its centre (x + ½, y + ½).
     const glm::vec2 p = (1.0f - b1 - b2) * uv[0] + b1 * uv[1] + b2 * uv[2] - glm::vec2(0.5f);
@@ -213,7 +220,10 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
     int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
     x0 -= p.x < static_cast<float>(x0), y0 -= p.y < static_cast<float>(y0);
     const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
-    Taps taps{};
+    // The weights and texels in registers until they are final (a Taps
+    // written lane by lane and read back whole stalls the store buffer).
+    uint32_t texels[4];
+    float weights[4];
     float total = 0.0f;
     for (int i = 0; i < 4; ++i) {
         const int x = x0 + (i & 1), y = y0 + (i >> 1);
@@ -222,13 +232,13 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
         const size_t texel = inside ? static_cast<size_t>(y) * static_cast<size_t>(atlasWidth_) +
                                           static_cast<size_t>(x)
                                     : 0;
-        taps.texel[i] = static_cast<uint32_t>(texel);
-        taps.weight[i] = inside && texelChart_[texel] == chart ? w : 0.0f;
-        total += taps.weight[i];
+        texels[i] = static_cast<uint32_t>(texel);
+        weights[i] = inside && texelChart_[texel] == chart ? w : 0.0f;
+        total += weights[i];
     }
     if (total > 0.0f) {
         const float scale = 1.0f / total;
-        for (float& w : taps.weight) w *= scale;
+        for (int i = 0; i < 4; ++i) weights[i] *= scale;
         if (splitTaps) {
             // The quad's taps a, b, c, d (0..3): a split padding tap is
             // checked, an interior one where an edge of the quad at it is
@@ -236,7 +246,7 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
             // down at a, b). A tap whose blocked neighbour lies outside the
             // quad stands on the sample's side of that geometry: no chord.
             uint8_t f[4];
-            for (int i = 0; i < 4; ++i) f[i] = taps.weight[i] > 0.0f ? split_[taps.texel[i]] : 0;
+            for (int i = 0; i < 4; ++i) f[i] = weights[i] > 0.0f ? split_[texels[i]] : 0;
             const bool ab = f[0] & kBlockedRight, cd = f[2] & kBlockedRight;
             const bool ac = f[0] & kBlockedDown, bd = f[1] & kBlockedDown;
             const bool blockedEdge[4] = {ab || ac, ab || bd, ac || cd, cd || bd};
@@ -245,8 +255,10 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
                 if ((f[i] & kSplitPadding) || ((f[i] & kSplit) && blockedEdge[i])) mask |= 1u << i;
             *splitTaps = mask;
         }
-        return taps;
+        for (int i = 0; i < 4; ++i) taps.texel[i] = texels[i], taps.weight[i] = weights[i];
+        return;
     }
+    taps = Taps{};
     // No tap of the chart (a sliver of a chart, a point on its very edge):
     // the nearest texel of the chart within two texels.
     float best = 1e30f;
@@ -265,7 +277,6 @@ SurfaceFrames::Taps SurfaceFrames::tapsAt(uint32_t triangle, float b1, float b2,
         }
     // One tap, of no quad: checked where it is split.
     if (splitTaps) *splitTaps = taps.weight[0] > 0.0f && (split_[taps.texel[0]] & kSplit) ? 1u : 0u;
-    return taps;
 }
 
 void SurfaceFrames::addSplitChecks(uint32_t sample, const Taps& taps, uint32_t splitTaps,
@@ -393,18 +404,20 @@ void SurfaceFrames::makeRow(size_t y, RowSamples& out) const {
     // A sample's hit: its point, side, albedo and taps.
     auto keep = [&](uint32_t pixel, const glm::vec3& dir, uint32_t triangle, float t, float b1,
                     float b2, const glm::vec3& geometricNormal) {
-        SurfaceSample s;
+        // Written in place: a sample made on the stack and copied whole is
+        // read back before its fields' stores have drained.
+        SurfaceSample& s = out.samples.emplace_back();
         s.position = eye + t * dir;
         s.front = glm::dot(geometricNormal, dir) < 0.0f;
         s.normal = s.front ? geometricNormal : -geometricNormal;
         s.albedoOverPi = scene.albedo(triangle, b1, b2) * (kInvPi * invSpp);
         s.pixel = pixel;
-        out.samples.push_back(s);
+        Taps& taps = out.taps.emplace_back();
         uint32_t splitTaps = 0;
-        out.taps.push_back(s.front ? tapsAt(triangle, b1, b2, &splitTaps) : Taps{});
+        if (s.front) tapsInto(triangle, b1, b2, taps, &splitTaps);
         if (splitTaps)
-            addSplitChecks(static_cast<uint32_t>(out.taps.size() - 1), out.taps.back(), splitTaps,
-                           s.position, s.normal, out.checks);
+            addSplitChecks(static_cast<uint32_t>(out.taps.size() - 1), taps, splitTaps, s.position,
+                           s.normal, out.checks);
     };
     if (v.raster) {
         for (size_t x = 0; x < width; ++x)

@@ -114,6 +114,7 @@ class SurfaceFrames {
     // charts dropped; `splitTaps`, where given, gets the taps (bits 0..3)
     // whose visibility from the sample's point a frame checks.
     Taps tapsAt(uint32_t triangle, float b1, float b2, uint32_t* splitTaps = nullptr) const;
+    void tapsInto(uint32_t triangle, float b1, float b2, Taps& taps, uint32_t* splitTaps) const;
     // A split tap is read only where the sample's point (position, normal
     // facing the camera) sees the texel's: seeEachOther's chord, a ray per
     // split tap, traced for a whole row of samples in packets of 16.

@@ -11,10 +11,26 @@
 #include <immintrin.h>
 #endif
 
+#include "relume/core/cpu.h"
 #include "relume/core/simd.h"
 
 namespace relume {
+
+// A triangle as the depth test draws it: set up once per image, in pixels.
+struct rasterdetail::ScreenTriangle {
+    double a[3], b[3], c[3];  // edge i: a x + b y + c, positive inside
+    double inverseA[3];       // 1 / a (0 where a is 0): the rows' spans
+    bool tie[3];              // a sample exactly on edge i is inside
+    bool narrow;              // under kNarrowPixels wide: its rows test its bounds whole
+    double da, db, dc;        // 1/d = da x + db y + dc
+    double nearest;           // the largest 1/d of its corners
+    int x0, y0, x1, y1;       // pixel bounds, inclusive, clamped to the image
+    uint32_t triangle;
+};
+
 namespace {
+
+using rasterdetail::ScreenTriangle;
 
 constexpr size_t kChunkTriangles = 4096;  // scene triangles set up per task
 constexpr int kBandRows = 16;             // image rows per depth-test task
@@ -22,23 +38,12 @@ constexpr int kNarrowPixels = 8;          // a triangle this wide tests its boun
 
 using dvec3 = glm::dvec3;
 
-// A triangle as the depth test draws it, a band's rows at a time.
-struct SpanSetUp {
-    double a[3], b[3], c[3];  // edge i: a x + b y + c, positive inside
-    double inverseA[3];       // 1 / a (0 where a is 0)
-    double da, db, dc;        // 1/d = da x + db y + dc
-    bool tie[3];              // a sample exactly on edge i is inside
-    bool narrow;              // its rows test its bounds whole
-    int x0, x1;               // pixel bounds, inclusive
-    uint32_t triangle;
-};
-
 // Row y's span [from, to] of pixels: those whose square [x, x + 1) ×
 // [y, y + 1) reaches every edge's positive side (a pixel of margin each way
 // for rounding); false when none does. A narrow triangle's rows take its
 // bounds whole (the depth test rejects what it does not cover): cheaper
 // than their spans. Only a bound: the depth test decides.
-inline bool spanOf(const SpanSetUp& t, int y, int& fromX, int& toX) {
+inline bool spanOf(const ScreenTriangle& t, int y, int& fromX, int& toX) {
     double from = t.x0, to = t.x1;
     if (!t.narrow)
         for (int i = 0; i < 3; ++i) {
@@ -69,7 +74,7 @@ struct DepthTarget {
     size_t width, spp;
 };
 
-void drawRowsPortable(const SpanSetUp& t, int yFrom, int yTo, const DepthTarget& d) {
+void drawRowsPortable(const ScreenTriangle& t, int yFrom, int yTo, const DepthTarget& d) {
     for (int row = yFrom; row <= yTo; ++row) {
         int fromX, toX;
         if (!spanOf(t, row, fromX, toX)) continue;
@@ -97,7 +102,7 @@ void drawRowsPortable(const SpanSetUp& t, int yFrom, int yTo, const DepthTarget&
 // integers shifted by 2^31, survives the widening). A step whose samples
 // all hold a nearer triangle (most, drawn front to back) skips the edges;
 // a span's last one to three samples are a masked step.
-__attribute__((target("avx2"))) void drawRowsAvx2(const SpanSetUp& t, int yFrom, int yTo,
+__attribute__((target("avx2"))) void drawRowsAvx2(const ScreenTriangle& t, int yFrom, int yTo,
                                                   const DepthTarget& d) {
     const __m256d da = _mm256_set1_pd(t.da), db = _mm256_set1_pd(t.db), dc = _mm256_set1_pd(t.dc);
     __m256d a[3], b[3], c[3];
@@ -163,19 +168,6 @@ __attribute__((target("avx2"))) void drawRowsAvx2(const SpanSetUp& t, int yFrom,
 }
 #endif
 
-bool useAvx2(SimdLimit limit) {
-#if defined(__x86_64__)
-    static const bool cpuHasAvx2 = [] {
-        __builtin_cpu_init();
-        return __builtin_cpu_supports("avx2") != 0;
-    }();
-    return limit != SimdLimit::Scalar && cpuHasAvx2;
-#else
-    (void)limit;
-    return false;
-#endif
-}
-
 }  // namespace
 
 VisibilityRaster::VisibilityRaster(const Scene& scene)
@@ -191,6 +183,8 @@ VisibilityRaster::VisibilityRaster(const Scene& scene)
         g.normal = length > 0.0 ? glm::vec3(n / length) : glm::vec3(0.0f, 0.0f, 1.0f);
     }
 }
+
+VisibilityRaster::~VisibilityRaster() = default;
 
 void VisibilityRaster::render(const Camera& camera, int width, int height, int samplesPerPixel,
                               const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd) {
@@ -234,6 +228,7 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
             t.x1 = static_cast<int>(std::floor(std::min(maxX, w - 1.0)));
             t.y0 = static_cast<int>(std::floor(std::max(minY, 0.0)));
             t.y1 = static_cast<int>(std::floor(std::min(maxY, h - 1.0)));
+            t.narrow = t.x1 - t.x0 < kNarrowPixels;
             // Edge i runs from corner i + 1 to corner i + 2: E_i(p) = e × (p − start).
             double area2 = 0.0;
             for (int i = 0; i < 3; ++i) {
@@ -310,7 +305,8 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
     depth_.resize(sampleCount);
     sampleX_.resize(sampleCount);
     sampleY_.resize(sampleCount);
-    const bool avx2 = useAvx2(simd);
+    // The AVX2 kernel (core/cpu.h's rule for relume's AVX2 kernels) unless capped.
+    [[maybe_unused]] const bool avx2 = simd != SimdLimit::Scalar && cpu::hasAvx2Fma();
     tbb::parallel_for(0, bandCount, [&](int b) {
         const int y0 = b * kBandRows, y1 = std::min(height, y0 + kBandRows) - 1;
         const size_t first = static_cast<size_t>(y0) * W * spp;
@@ -336,23 +332,14 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
         const DepthTarget target{px, py, depth_.data(), triangles, W, spp};
         for (const BandEntry& entry : list) {
             const ScreenTriangle& t = *entry.screen;
-            SpanSetUp setUp;
-            for (int i = 0; i < 3; ++i) {
-                setUp.a[i] = t.a[i], setUp.b[i] = t.b[i], setUp.c[i] = t.c[i];
-                setUp.inverseA[i] = t.inverseA[i], setUp.tie[i] = t.tie[i];
-            }
-            setUp.da = t.da, setUp.db = t.db, setUp.dc = t.dc;
-            setUp.narrow = t.x1 - t.x0 < kNarrowPixels;
-            setUp.x0 = t.x0, setUp.x1 = t.x1;
-            setUp.triangle = t.triangle;
             const int yFrom = std::max(t.y0, y0), yTo = std::min(t.y1, y1);
 #if defined(__x86_64__)
             if (avx2) {
-                drawRowsAvx2(setUp, yFrom, yTo, target);
+                drawRowsAvx2(t, yFrom, yTo, target);
                 continue;
             }
 #endif
-            drawRowsPortable(setUp, yFrom, yTo, target);
+            drawRowsPortable(t, yFrom, yTo, target);
         }
     });
 }

@@ -10,6 +10,7 @@
 
 #include <tbb/task_arena.h>
 
+#include "relume/core/cpu.h"
 #include "relume/core/simd.h"
 #include "relume/player/visibility_raster.h"
 #include "relume/scene/camera.h"
@@ -33,13 +34,19 @@ struct Agreement {
     size_t flippedNormal = 0;  // same triangle, normals not the same
 };
 
+// `count` sample positions in their pixels, uniform in [0, 1)².
+std::vector<glm::vec2> uniformOffsets(size_t count, uint64_t seed) {
+    std::vector<glm::vec2> offsets(count);
+    Rng rng(seed, 0);
+    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    return offsets;
+}
+
 // Every sample of `camera` at W × H × S (uniform jitter, seed 7) through the
 // raster and through RayTracer::intersect.
 Agreement compare(const Scene& scene, const RayTracer& tracer, const Camera& camera, int w, int h,
                   int spp, int threads = 2) {
-    std::vector<glm::vec2> offsets(static_cast<size_t>(w * h * spp));
-    Rng rng(7, 0);
-    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    const std::vector<glm::vec2> offsets = uniformOffsets(static_cast<size_t>(w * h * spp), 7);
     std::vector<uint32_t> triangles(offsets.size());
     VisibilityRaster raster(scene);
     tbb::task_arena arena(threads);
@@ -138,9 +145,7 @@ TEST_F(BoxRaster, SeesWhatEmbreeSeesFromAnyCamera) {
 
 TEST_F(BoxRaster, TheSameTrianglesWhateverTheThreadCount) {
     const Camera camera = parseCameraSpec("eye=0.4,0.6,0.3 target=1.5,1,1.8 fov=70");
-    std::vector<glm::vec2> offsets(static_cast<size_t>(80 * 60 * 2));
-    Rng rng(3, 0);
-    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    const std::vector<glm::vec2> offsets = uniformOffsets(80 * 60 * 2, 3);
     std::vector<uint32_t> one(offsets.size()), two(offsets.size());
     VisibilityRaster raster(scene_);
     tbb::task_arena a1(1), a2(2);
@@ -161,9 +166,7 @@ namespace {
 // `offsetX` ≥ 0 puts every sample at that x in its pixel (y jittered).
 std::vector<uint32_t> trianglesAt(const Scene& scene, const Camera& camera, int w, int h, int spp,
                                   SimdLimit limit, float offsetX = -1.0f) {
-    std::vector<glm::vec2> offsets(static_cast<size_t>(w * h * spp));
-    Rng rng(11, 0);
-    for (glm::vec2& o : offsets) o = glm::vec2(rng.uniform(), rng.uniform());
+    std::vector<glm::vec2> offsets = uniformOffsets(static_cast<size_t>(w * h * spp), 11);
     if (offsetX >= 0.0f)
         for (glm::vec2& o : offsets) o.x = offsetX;
     std::vector<uint32_t> triangles(offsets.size());
@@ -174,21 +177,13 @@ std::vector<uint32_t> trianglesAt(const Scene& scene, const Camera& camera, int 
     return triangles;
 }
 
-bool cpuHasAvx2() {
-#if defined(__x86_64__)
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") != 0;
-#else
-    return false;
-#endif
-}
-
 }  // namespace
 
 // The depth test's AVX2 kernel and its portable loop: the same triangle for
-// every sample, bit for bit (ties at shared edges and equal depths included).
+// every sample, bit for bit (the ties, which jittered samples rarely meet:
+// Raster.BothDepthTestsBreakTiesAlike).
 TEST_F(BoxRaster, TheAvx2AndPortableDepthTestsGiveTheSameTriangles) {
-    if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2";
+    if (!cpu::hasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA";
     for (const char* spec :
          {"eye=0.5,0.5,0.5 target=1.9,1.9,1.9 fov=80",
           "eye=0.001,1,1 target=0.001,1,2 up=0,1,0 fov=90", "eye=1,1,-4 target=1,1,1 fov=30"})
@@ -209,7 +204,7 @@ TEST_F(BoxRaster, TheAvx2AndPortableDepthTestsGiveTheSameTriangles) {
 // sample sits on its pixel's left edge), and a coplanar twin at exactly the
 // same depth (the lower index wins).
 TEST(Raster, BothDepthTestsBreakTiesAlike) {
-    if (!cpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2";
+    if (!cpu::hasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA";
     Scene scene;
     const glm::vec3 left[3] = {{-1, -1, -2}, {0, -1, -2}, {0, 1, -2}};
     const glm::vec3 right[3] = {{0, -1, -2}, {1, 0, -2}, {0, 1, -2}};
@@ -257,7 +252,7 @@ TEST(PandoraRaster, SeesWhatEmbreeSees) {
                              "eye=14,16,-12.5 target=14.5,15.5,0 fov=75",
                              "eye=13.2,16.4,-8.1 target=16,15,-11 fov=100"})
         expectAgreement(compare(scene, tracer, parseCameraSpec(spec), 160, 90, 1), spec);
-    if (cpuHasAvx2()) {
+    if (cpu::hasAvx2Fma()) {
         const Camera camera = parseCameraSpec("eye=15.7,16,-9.5 target=12.7,15.5,-9.5 fov=75");
         EXPECT_EQ(trianglesAt(scene, camera, 321, 181, 1, SimdLimit::Scalar),
                   trianglesAt(scene, camera, 321, 181, 1, SimdLimit::Avx2))

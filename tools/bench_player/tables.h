@@ -26,7 +26,9 @@
 //     occluded16 in packets of 16 (rows of 2 and the player's 4 × 4 blocks).
 //  8. --walk NAME=CACHE (repeatable; alone) with --trajectory: a walk-through
 //     on a surface cache (a JSON trajectory whose every frame has a camera),
-//     SurfaceFrames' camera pass and shadow rays per frame against the same
+//     SurfaceFrames' camera pass and shadow rays per frame (FrameTiming's
+//     visibility and direct: a walk's frames make and shade each row in one
+//     task, split between the two by the tasks' own time) against the same
 //     frame's camera rays (intersect16) and shadow rays (occluded16) traced
 //     bare in packets of 16, a row per task; once with the camera pass's
 //     raster, once with its Embree packets (PrimaryVisibility).

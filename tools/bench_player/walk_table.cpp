@@ -152,9 +152,8 @@ void walkTable(const std::vector<std::string>& specs, const std::string& traject
             }
             const double n = static_cast<double>(std::max<size_t>(1, cameras.size() - 1));
             std::printf(
-                "| %s | %s | %.1f ms | %.1f ms | %.0f %% | %.1f ms | %.1f ms (%.2f M rays) | %.0f "
-                "%% "
-                "| %.1f ms | %.1f |\n",
+                "| %s | %s | %.1f ms | %.1f ms | %.0f %% | %.1f ms | %.1f ms (%.2f M rays) | "
+                "%.0f %% | %.1f ms | %.1f |\n",
                 name.c_str(), visibility == PrimaryVisibility::Raster ? "raster" : "Embree packets",
                 1e3 * camera / n, 1e3 * bareCamera / n, 100.0 * bareCamera / camera,
                 1e3 * shadow / n, 1e3 * bareShadow / n, 1e-6 * static_cast<double>(rays) / n,

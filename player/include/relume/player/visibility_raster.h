@@ -38,6 +38,10 @@
 
 namespace relume {
 
+namespace rasterdetail {
+struct ScreenTriangle;  // a triangle set up for the depth test (visibility_raster.cpp)
+}
+
 class VisibilityRaster {
   public:
     static constexpr uint32_t kNone = 0xFFFFFFFFu;
@@ -45,6 +49,7 @@ class VisibilityRaster {
     // Keeps a reference to `scene` (its world positions, 3 per triangle),
     // which must outlive the raster.
     explicit VisibilityRaster(const Scene& scene);
+    ~VisibilityRaster();
 
     // triangles[(y W + x) S + k] := the nearest triangle that the ray through
     // (x + offsets[..].x, y + offsets[..].y) meets, or kNone; offsets in
@@ -69,15 +74,7 @@ class VisibilityRaster {
     Hit hitOn(uint32_t triangle, const glm::vec3& origin, const glm::vec3& dir) const;
 
   private:
-    struct ScreenTriangle {
-        double a[3], b[3], c[3];  // edge i: a x + b y + c, positive inside
-        double inverseA[3];       // 1 / a (0 where a is 0): the rows' spans
-        bool tie[3];              // a sample exactly on edge i is inside
-        double da, db, dc;        // 1/d = da x + db y + dc
-        double nearest;           // the largest 1/d of its corners
-        int x0, y0, x1, y1;       // pixel bounds, inclusive, clamped to the image
-        uint32_t triangle;
-    };
+    using ScreenTriangle = rasterdetail::ScreenTriangle;
     struct Edges {
         glm::vec3 p0, e1, e2;  // p1 − p0, p2 − p0
         glm::vec3 normal;      // unit e1 × e2
@@ -86,7 +83,7 @@ class VisibilityRaster {
     float near_;
     std::vector<Edges> edges_;                         // per triangle
     std::vector<std::vector<ScreenTriangle>> chunks_;  // per chunk of scene triangles
-    struct BandEntry {                                 // a band's triangle and its sort key
+    struct BandEntry {  // a band's triangle, its sort key held here (no pointer chased)
         double nearest;
         uint32_t triangle;
         const ScreenTriangle* screen;

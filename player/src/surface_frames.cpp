@@ -197,6 +197,22 @@ void SurfaceFrames::findSplitTexels(const std::vector<uint8_t>& interior) {
                 for (size_t u = x > 0 ? x - 1 : 0; u <= std::min(w - 1, x + 1); ++u)
                     if (interiorSplit[v * w + u] & kSplit) split_[i] |= kSplit | kSplitPadding;
         }
+    quadChart_.assign(w * h, kNoChart);
+    for (size_t y = 0; y + 1 < h; ++y)
+        for (size_t x = 0; x + 1 < w; ++x) {
+            const size_t i = y * w + x;
+            const uint32_t chart = texelChart_[i];
+            if (chart == kNoChart || texelChart_[i + 1] != chart || texelChart_[i + w] != chart ||
+                texelChart_[i + w + 1] != chart)
+                continue;
+            // tapsInto's checked taps: split padding, or a blocked edge of the quad.
+            const bool padding = ((split_[i] | split_[i + 1] | split_[i + w] | split_[i + w + 1]) &
+                                  kSplitPadding) != 0;
+            const bool blocked =
+                ((split_[i] & (kBlockedRight | kBlockedDown)) | (split_[i + w] & kBlockedRight) |
+                 (split_[i + 1] & kBlockedDown)) != 0;
+            if (!padding && !blocked) quadChart_[i] = chart;
+        }
     splitTexels_ = static_cast<uint64_t>(
         std::count_if(split_.begin(), split_.end(), [](uint8_t f) { return (f & kSplit) != 0; }));
 }
@@ -220,6 +236,27 @@ void SurfaceFrames::tapsInto(uint32_t triangle, float b1, float b2, Taps& taps,
     int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
     x0 -= p.x < static_cast<float>(x0), y0 -= p.y < static_cast<float>(y0);
     const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
+    const auto ux = static_cast<unsigned>(x0), uy = static_cast<unsigned>(y0);
+    // (Negative x0 or y0 wrap to large unsigned values: outside too.)
+    if (ux < static_cast<unsigned>(atlasWidth_ - 1) &&
+        uy < static_cast<unsigned>(atlasHeight_ - 1)) {
+        const size_t anchor = static_cast<size_t>(uy) * static_cast<size_t>(atlasWidth_) + ux;
+        if (quadChart_[anchor] == chart) {
+            // A whole quad of the chart, none of its taps checked: the same
+            // weights and order of operations as the general case below.
+            const auto w = static_cast<uint32_t>(atlasWidth_);
+            const uint32_t t0 = static_cast<uint32_t>(anchor);
+            const float w0 = (1.0f - fx) * (1.0f - fy), w1 = fx * (1.0f - fy),
+                        w2 = (1.0f - fx) * fy, w3 = fx * fy;
+            const float scale = 1.0f / (((0.0f + w0) + w1) + w2 + w3);
+            taps.texel[0] = t0, taps.texel[1] = t0 + 1, taps.texel[2] = t0 + w,
+            taps.texel[3] = t0 + w + 1;
+            taps.weight[0] = w0 * scale, taps.weight[1] = w1 * scale, taps.weight[2] = w2 * scale,
+            taps.weight[3] = w3 * scale;
+            if (splitTaps) *splitTaps = 0;
+            return;
+        }
+    }
     // The weights and texels in registers until they are final (a Taps
     // written lane by lane and read back whole stalls the store buffer).
     uint32_t texels[4];

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -22,6 +23,7 @@ struct rasterdetail::ScreenTriangle {
     double inverseA[3];       // 1 / a (0 where a is 0): the rows' spans
     bool tie[3];              // a sample exactly on edge i is inside
     bool narrow;              // under kNarrowPixels wide: its rows test its bounds whole
+    bool cullable;            // its 1/d well conditioned: a tile's depth floor may skip it
     double da, db, dc;        // 1/d = da x + db y + dc
     double nearest;           // the largest 1/d of its corners
     int x0, y0, x1, y1;       // pixel bounds, inclusive, clamped to the image
@@ -35,6 +37,10 @@ using rasterdetail::ScreenTriangle;
 constexpr size_t kChunkTriangles = 4096;  // scene triangles set up per task
 constexpr int kBandRows = 16;             // image rows per depth-test task
 constexpr int kNarrowPixels = 8;          // a triangle this wide tests its bounds' rows whole
+constexpr int kTilePixels = 16;           // a band's tiles, each with its depth floor
+// A triangle whose corners' largest 1/d, raised by this factor, lies below
+// every 1/d a tile holds wins none of its samples (see render, step 3).
+constexpr double kCullMargin = 1.0 + 0x1p-16;
 
 using dvec3 = glm::dvec3;
 
@@ -74,10 +80,13 @@ struct DepthTarget {
     size_t width, spp;
 };
 
-void drawRowsPortable(const ScreenTriangle& t, int yFrom, int yTo, const DepthTarget& d) {
+void drawRowsPortable(const ScreenTriangle& t, int yFrom, int yTo, int clipFrom, int clipTo,
+                      const DepthTarget& d) {
     for (int row = yFrom; row <= yTo; ++row) {
         int fromX, toX;
         if (!spanOf(t, row, fromX, toX)) continue;
+        fromX = std::max(fromX, clipFrom), toX = std::min(toX, clipTo);
+        if (fromX > toX) continue;
         const size_t rowStart = static_cast<size_t>(row) * d.width;
         const size_t end = (rowStart + static_cast<size_t>(toX) + 1) * d.spp;
         for (size_t j = (rowStart + static_cast<size_t>(fromX)) * d.spp; j < end; ++j) {
@@ -103,7 +112,7 @@ void drawRowsPortable(const ScreenTriangle& t, int yFrom, int yTo, const DepthTa
 // all hold a nearer triangle (most, drawn front to back) skips the edges;
 // a span's last one to three samples are a masked step.
 __attribute__((target("avx2"))) void drawRowsAvx2(const ScreenTriangle& t, int yFrom, int yTo,
-                                                  const DepthTarget& d) {
+                                                  int clipFrom, int clipTo, const DepthTarget& d) {
     const __m256d da = _mm256_set1_pd(t.da), db = _mm256_set1_pd(t.db), dc = _mm256_set1_pd(t.dc);
     __m256d a[3], b[3], c[3];
     for (int i = 0; i < 3; ++i)
@@ -117,6 +126,8 @@ __attribute__((target("avx2"))) void drawRowsAvx2(const ScreenTriangle& t, int y
     for (int row = yFrom; row <= yTo; ++row) {
         int fromX, toX;
         if (!spanOf(t, row, fromX, toX)) continue;
+        fromX = std::max(fromX, clipFrom), toX = std::min(toX, clipTo);
+        if (fromX > toX) continue;
         const size_t rowStart = static_cast<size_t>(row) * d.width;
         const size_t end = (rowStart + static_cast<size_t>(toX) + 1) * d.spp;
         for (size_t j = (rowStart + static_cast<size_t>(fromX)) * d.spp; j < end; j += 4) {
@@ -187,7 +198,8 @@ VisibilityRaster::VisibilityRaster(const Scene& scene)
 VisibilityRaster::~VisibilityRaster() = default;
 
 void VisibilityRaster::render(const Camera& camera, int width, int height, int samplesPerPixel,
-                              const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd) {
+                              const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd,
+                              HiddenTiles hiddenTiles) {
     if (width < 1 || height < 1 || samplesPerPixel < 1)
         throw std::invalid_argument(
             fmt::format("a {}x{} raster at {} samples per pixel", width, height, samplesPerPixel));
@@ -241,6 +253,12 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
             area2 = t.a[0] * sx[0] + t.b[0] * sy[0] + t.c[0];
             if (!(std::fabs(area2) > 1e-12 * std::max(1.0, (maxX - minX) * (maxY - minY))))
                 return;  // seen edge-on: it covers no sample
+            // Culled by a tile's floor only where 1/d's plane is well
+            // conditioned: at least a pixel across and not a sliver
+            // (|area2| ≥ 10⁻³ extent²), so that its value at any covered
+            // sample stays within 10⁻⁸ of its corners' (far below kCullMargin).
+            const double extent = std::max(maxX - minX, maxY - minY);
+            t.cullable = extent >= 1.0 && std::fabs(area2) >= 1e-3 * extent * extent;
             const double sign = area2 > 0.0 ? 1.0 : -1.0;
             t.da = t.db = t.dc = 0.0;
             for (int i = 0; i < 3; ++i) {
@@ -307,6 +325,11 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
     sampleY_.resize(sampleCount);
     // The AVX2 kernel (core/cpu.h's rule for relume's AVX2 kernels) unless capped.
     [[maybe_unused]] const bool avx2 = simd != SimdLimit::Scalar && cpu::hasAvx2Fma();
+    const size_t tilesPerRow = (W + kTilePixels - 1) / kTilePixels;
+    tileFloor_.resize(static_cast<size_t>(bandCount) * tilesPerRow);
+    tileStale_.resize(tileFloor_.size());
+    skippedPerBand_.resize(static_cast<size_t>(bandCount));
+    const bool skip = hiddenTiles == HiddenTiles::Skip;
     tbb::parallel_for(0, bandCount, [&](int b) {
         const int y0 = b * kBandRows, y1 = std::min(height, y0 + kBandRows) - 1;
         const size_t first = static_cast<size_t>(y0) * W * spp;
@@ -330,18 +353,70 @@ void VisibilityRaster::render(const Camera& camera, int width, int height, int s
             return p.nearest != q.nearest ? p.nearest > q.nearest : p.triangle < q.triangle;
         });
         const DepthTarget target{px, py, depth_.data(), triangles, W, spp};
+        // Each tile of the band (kTilePixels columns) keeps a floor: a lower
+        // bound of the 1/d its samples hold. 1/d only grows, so a floor once
+        // taken stays a bound; it is taken again, lazily, when a tile drawn
+        // into is next asked. A cullable triangle (1/d at a covered sample at
+        // most its corners' largest, within rounding) whose largest 1/d,
+        // raised by kCullMargin, lies below a tile's floor wins none of the
+        // tile's samples (no tie either): the tile is skipped, and the
+        // triangles come out the same as when every tile is drawn.
+        float* floor = tileFloor_.data() + static_cast<size_t>(b) * tilesPerRow;
+        uint8_t* stale = tileStale_.data() + static_cast<size_t>(b) * tilesPerRow;
+        std::fill(floor, floor + tilesPerRow, 0.0f);
+        std::fill(stale, stale + tilesPerRow, uint8_t{0});
+        uint64_t& skipped = skippedPerBand_[static_cast<size_t>(b)];
+        skipped = 0;
+        auto floorOf = [&](int tile) {
+            if (stale[tile]) {
+                const size_t from = static_cast<size_t>(tile) * kTilePixels;
+                const size_t to = std::min(W, from + kTilePixels);
+                float m = std::numeric_limits<float>::infinity();
+                for (int row = y0; row <= y1; ++row) {
+                    const float* depth = depth_.data() + (static_cast<size_t>(row) * W) * spp;
+                    for (size_t j = from * spp; j < to * spp; ++j) m = depth[j] < m ? depth[j] : m;
+                }
+                floor[tile] = m;
+                stale[tile] = 0;
+            }
+            return floor[tile];
+        };
+        auto draw = [&](const ScreenTriangle& t, int yFrom, int yTo, int clipFrom, int clipTo) {
+#if defined(__x86_64__)
+            if (avx2) {
+                drawRowsAvx2(t, yFrom, yTo, clipFrom, clipTo, target);
+                return;
+            }
+#endif
+            drawRowsPortable(t, yFrom, yTo, clipFrom, clipTo, target);
+        };
         for (const BandEntry& entry : list) {
             const ScreenTriangle& t = *entry.screen;
             const int yFrom = std::max(t.y0, y0), yTo = std::min(t.y1, y1);
-#if defined(__x86_64__)
-            if (avx2) {
-                drawRowsAvx2(t, yFrom, yTo, target);
-                continue;
+            const int firstTile = t.x0 / kTilePixels, lastTile = t.x1 / kTilePixels;
+            const bool cullable = skip && t.cullable;
+            const double reach = t.nearest * kCullMargin;
+            // Runs of tiles not culled, each drawn clipped to its columns.
+            int run = -1;
+            for (int tile = firstTile; tile <= lastTile + 1; ++tile) {
+                const bool hidden =
+                    tile <= lastTile && cullable && reach < static_cast<double>(floorOf(tile));
+                skipped += hidden;
+                const bool drawn = tile <= lastTile && !hidden;
+                if (drawn) {
+                    if (run < 0) run = tile;
+                    stale[tile] = 1;
+                    continue;
+                }
+                if (run >= 0)
+                    draw(t, yFrom, yTo, std::max(t.x0, run * kTilePixels),
+                         std::min(t.x1, tile * kTilePixels - 1));
+                run = -1;
             }
-#endif
-            drawRowsPortable(t, yFrom, yTo, target);
         }
     });
+    skippedTileDraws_ = 0;
+    for (const uint64_t n : skippedPerBand_) skippedTileDraws_ += n;
 }
 
 Hit VisibilityRaster::hitOn(uint32_t triangle, const glm::vec3& origin,

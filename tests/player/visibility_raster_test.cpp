@@ -164,17 +164,42 @@ namespace {
 // The triangles of `camera` at W × H × S with the depth test held to
 // `limit` (core/simd.h).
 // `offsetX` ≥ 0 puts every sample at that x in its pixel (y jittered).
-std::vector<uint32_t> trianglesAt(const Scene& scene, const Camera& camera, int w, int h, int spp,
-                                  SimdLimit limit, float offsetX = -1.0f) {
+std::vector<uint32_t> trianglesAt(
+    const Scene& scene, const Camera& camera, int w, int h, int spp, SimdLimit limit,
+    float offsetX = -1.0f,
+    VisibilityRaster::HiddenTiles hiddenTiles = VisibilityRaster::HiddenTiles::Skip,
+    uint64_t* skipped = nullptr) {
     std::vector<glm::vec2> offsets = uniformOffsets(static_cast<size_t>(w * h * spp), 11);
     if (offsetX >= 0.0f)
         for (glm::vec2& o : offsets) o.x = offsetX;
     std::vector<uint32_t> triangles(offsets.size());
     VisibilityRaster raster(scene);
     tbb::task_arena arena(2);
-    arena.execute(
-        [&] { raster.render(camera, w, h, spp, offsets.data(), triangles.data(), limit); });
+    arena.execute([&] {
+        raster.render(camera, w, h, spp, offsets.data(), triangles.data(), limit, hiddenTiles);
+    });
+    if (skipped) *skipped = raster.skippedTileDraws();
     return triangles;
+}
+
+// Skipping hidden tiles against drawing every one, with both depth tests:
+// the same triangles; `minSkipped`: the skipping must have skipped that many.
+void expectSkippingChangesNothing(const Scene& scene, const Camera& camera, int w, int h, int spp,
+                                  uint64_t minSkipped, const std::string& what) {
+    for (const SimdLimit limit : {SimdLimit::Scalar, SimdLimit::Avx2}) {
+        if (limit == SimdLimit::Avx2 && !cpu::hasAvx2Fma()) continue;
+        uint64_t skipped = 0;
+        const std::vector<uint32_t> skipping = trianglesAt(
+            scene, camera, w, h, spp, limit, -1.0f, VisibilityRaster::HiddenTiles::Skip, &skipped);
+        uint64_t none = 1;
+        const std::vector<uint32_t> drawing = trianglesAt(
+            scene, camera, w, h, spp, limit, -1.0f, VisibilityRaster::HiddenTiles::Draw, &none);
+        EXPECT_EQ(skipping, drawing) << what << " at " << spp << " spp";
+        EXPECT_GE(skipped, minSkipped) << what;
+        std::printf("%s at %d spp: %llu (triangle, tile) pairs skipped\n", what.c_str(), spp,
+                    static_cast<unsigned long long>(skipped));
+        EXPECT_EQ(none, 0u) << what;
+    }
 }
 
 }  // namespace
@@ -197,6 +222,49 @@ TEST_F(BoxRaster, TheAvx2AndPortableDepthTestsGiveTheSameTriangles) {
                       static_cast<std::ptrdiff_t>(portable.size()))
                 << spec;
         }
+}
+
+// A tile that nearer triangles hide is skipped for a triangle behind them;
+// the triangles are the same as when every tile is drawn: the box's blocks
+// hide parts of its walls from in front and from inside, and from outside
+// behind the back wall that wall hides the whole box.
+TEST_F(BoxRaster, SkippingHiddenTilesChangesNoTriangle) {
+    const std::pair<const char*, uint64_t> cameras[] = {
+        {"eye=1,1,-4 target=1,1,1 fov=30", 0},
+        {"eye=0.5,0.5,0.5 target=1.9,1.9,1.9 fov=80", 20},
+        {"eye=1,1,4 target=1,1,1 fov=40", 20}};  // most of the box's tiles hidden
+    for (const auto& [spec, minSkipped] : cameras)
+        for (const int spp : {1, 3})
+            expectSkippingChangesNothing(scene_, parseCameraSpec(spec), 97, 61, spp, minSkipped,
+                                         spec);
+}
+
+// A small triangle 10⁻⁵ in front of a wall that is drawn before it (the
+// wall's nearest corner, far outside the image, is nearer): the tiles it
+// stands in are full of the wall, whose depth there lies within 10⁻⁴ of the
+// triangle's, and still the triangle is not skipped (a margin below 1 −
+// 2⁻¹³ would skip it).
+TEST(Raster, ATriangleJustBeforeAWallIsNotSkipped) {
+    Scene scene;
+    // The wall: the plane z = −2 − 10⁻⁴ x; the triangle at z = −1.99995.
+    const glm::vec3 wall[3] = {{-1000, -1000, -1.9f}, {-1000, 1000, -1.9f}, {1000, 0, -2.1f}};
+    const glm::vec3 front[3] = {
+        {-0.4f, -0.4f, -1.99995f}, {0.4f, -0.4f, -1.99995f}, {0, 0.4f, -1.99995f}};
+    for (const glm::vec3* t : {wall, front})
+        for (int k = 0; k < 3; ++k) {
+            scene.positionsWorld.push_back(t[k]);
+            scene.bounds.extend(t[k]);
+        }
+    scene.materialOfTriangle.assign(2, 0);
+    const Camera camera = parseCameraSpec("eye=0,0,0 target=0,0,-1 fov=90");
+    for (const SimdLimit limit : {SimdLimit::Scalar, SimdLimit::Avx2}) {
+        if (limit == SimdLimit::Avx2 && !cpu::hasAvx2Fma()) continue;
+        const std::vector<uint32_t> drawing = trianglesAt(scene, camera, 64, 48, 1, limit, -1.0f,
+                                                          VisibilityRaster::HiddenTiles::Draw);
+        EXPECT_GT(std::count(drawing.begin(), drawing.end(), 1u), 4);
+        EXPECT_EQ(std::count(drawing.begin(), drawing.end(), VisibilityRaster::kNone), 0);
+        EXPECT_EQ(drawing, trianglesAt(scene, camera, 64, 48, 1, limit));
+    }
 }
 
 // The two ties, where the kernels could part: samples exactly on a shared
@@ -258,4 +326,9 @@ TEST(PandoraRaster, SeesWhatEmbreeSees) {
                   trianglesAt(scene, camera, 321, 181, 1, SimdLimit::Avx2))
             << "the AVX2 and portable depth tests";
     }
+    // Most of a walk's drawing is of hidden tiles: thousands skipped, the
+    // same triangles.
+    for (const char* spec : {"eye=15.7,16,-9.5 target=12.7,15.5,-9.5 fov=75",
+                             "eye=13.2,16.4,-8.1 target=16,15,-11 fov=100"})
+        expectSkippingChangesNothing(scene, parseCameraSpec(spec), 321, 181, 1, 1000, spec);
 }

@@ -158,6 +158,12 @@ class SurfaceFrames {
     // interior), kSplitPadding (a padding texel next to a split one).
     static constexpr uint8_t kSplit = 1, kBlockedRight = 2, kBlockedDown = 4, kSplitPadding = 8;
     std::vector<uint8_t> split_;
+    // Per texel (x, y): the chart of the bilinear quad it anchors (texels x..x
+    // + 1 by y..y + 1) where all four stand for that chart and no tap of it
+    // would be checked (no blocked pair in the quad, no split padding), else
+    // kNoChart. A sample inside such a quad of its own chart reads this one
+    // value instead of four charts and four flags (tapsInto's common case).
+    std::vector<uint32_t> quadChart_;
     uint64_t splitTexels_ = 0;
     float splitLift_ = 0.0f;  // the visibility tests' lift off the surface: half a texel
     std::unique_ptr<ViewSamples> view_;

@@ -19,7 +19,11 @@
 // the same depth the lower index wins. Each band of rows draws its
 // triangles front to back, each row's span of a triangle in one branch-free
 // loop (an AVX2 kernel, four samples a step, where the CPU has it: the same
-// IEEE operations, so the same triangles bit for bit).
+// IEEE operations, so the same triangles bit for bit). A band's tile of 16
+// columns whose samples all hold a triangle nearer than a triangle's
+// nearest corner is skipped for that triangle (most of a walk's drawing, a
+// scene's hidden rooms): it could win none of them, so the triangles are
+// the same as when every tile is drawn.
 //
 // Agreement with RayTracer::intersect (tests/player/visibility_raster_test):
 // the same triangle for every sample but those within rounding of an edge,
@@ -45,6 +49,10 @@ struct ScreenTriangle;  // a triangle set up for the depth test (visibility_rast
 class VisibilityRaster {
   public:
     static constexpr uint32_t kNone = 0xFFFFFFFFu;
+    // Whether the depth test skips a triangle's tiles that nearer triangles
+    // already hide (the same triangles either way: Draw is the reference
+    // the tests hold Skip to).
+    enum class HiddenTiles { Skip, Draw };
 
     // Keeps a reference to `scene` (its world positions, 3 per triangle),
     // which must outlive the raster.
@@ -63,7 +71,10 @@ class VisibilityRaster {
     // allows it (core/simd.h), the portable loop otherwise: the same
     // triangles bit for bit.
     void render(const Camera& camera, int width, int height, int samplesPerPixel,
-                const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd = simdLimit());
+                const glm::vec2* offsets, uint32_t* triangles, SimdLimit simd = simdLimit(),
+                HiddenTiles hiddenTiles = HiddenTiles::Skip);
+    // How many (triangle, tile) pairs the last render skipped as hidden.
+    uint64_t skippedTileDraws() const { return skippedTileDraws_; }
 
     // The hit of the ray from `origin` along unit `dir` on `triangle`, as
     // RayTracer::intersect reports it (t, barycentrics of vertices 1 and 2,
@@ -91,6 +102,12 @@ class VisibilityRaster {
     std::vector<std::vector<BandEntry>> bands_;
     std::vector<float> depth_;  // per sample: 1/d of the nearest triangle so far
     std::vector<double> sampleX_, sampleY_;  // per sample: its image position
+    // Per band and tile of kTilePixels columns: a lower bound of its samples'
+    // 1/d, and whether a triangle was drawn into it since the bound was taken.
+    std::vector<float> tileFloor_;
+    std::vector<uint8_t> tileStale_;
+    std::vector<uint64_t> skippedPerBand_;
+    uint64_t skippedTileDraws_ = 0;
 };
 
 }  // namespace relume

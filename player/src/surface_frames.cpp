@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <numeric>
 #include <stdexcept>
@@ -12,7 +13,12 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "relume/cache_format/reader.h"
+#include "relume/core/cpu.h"
 #include "relume/core/error.h"
 #include "relume/core/stopwatch.h"
 #include "relume/player/playback.h"
@@ -64,6 +70,85 @@ bool seeEachOther(const RayTracer& tracer, const glm::vec3& a, const glm::vec3& 
     if (!(r.tnear <= r.tfar)) return true;  // the empty ray
     return !tracer.occluded({r.orgX, r.orgY, r.orgZ}, {r.dirX, r.dirY, r.dirZ}, r.tfar);
 }
+
+#if defined(__x86_64__)
+constexpr size_t kBlockLights = 8;  // shadeRow's AVX2 path: at most this many point lights
+
+// Eight samples' irradiance from one point light and their shadow rays, as
+// PunctualLight::irradianceAt and RayTracer::shadowRay compute them: the
+// same IEEE operations in the same order (glm's dot: (x x + y y) + z z; no
+// FMA), so the same values bit for bit. Lanes from `count` on repeat the
+// block's last sample (the caller reads `count` lanes).
+struct LitBlock {
+    alignas(32) float irradiance[3][8];  // W/m², where lit
+    alignas(32) float org[3][8];
+    alignas(32) float dir[3][8];
+    alignas(32) float tnear[8];
+    alignas(32) float tfar[8];
+    alignas(32) int lit[8];  // non-zero: irradiance > 0 in a channel, a ray to trace
+};
+
+__attribute__((target("avx2"))) void lightBlockAvx2(const SurfaceSample* samples, int count,
+                                                    const PunctualLight& light, float epsilon,
+                                                    LitBlock& out) {
+    static_assert(sizeof(SurfaceSample) % sizeof(float) == 0);
+    constexpr int kStride = sizeof(SurfaceSample) / sizeof(float);
+    alignas(32) int index[8];
+    for (int l = 0; l < 8; ++l) index[l] = std::min(l, count - 1) * kStride;
+    const __m256i vindex = _mm256_load_si256(reinterpret_cast<const __m256i*>(index));
+    const auto* base = reinterpret_cast<const float*>(samples);
+    const float* position = base + offsetof(SurfaceSample, position) / sizeof(float);
+    const float* normal = base + offsetof(SurfaceSample, normal) / sizeof(float);
+    const __m256 px = _mm256_i32gather_ps(position, vindex, 4),
+                 py = _mm256_i32gather_ps(position + 1, vindex, 4),
+                 pz = _mm256_i32gather_ps(position + 2, vindex, 4);
+    const __m256 nx = _mm256_i32gather_ps(normal, vindex, 4),
+                 ny = _mm256_i32gather_ps(normal + 1, vindex, 4),
+                 nz = _mm256_i32gather_ps(normal + 2, vindex, 4);
+    const __m256 lx = _mm256_set1_ps(light.positionWorld.x),
+                 ly = _mm256_set1_ps(light.positionWorld.y),
+                 lz = _mm256_set1_ps(light.positionWorld.z);
+    const __m256 zero = _mm256_setzero_ps();
+    // irradianceAt: I (n·ω) / d², ω = (z − p) / d.
+    const __m256 tx = _mm256_sub_ps(lx, px), ty = _mm256_sub_ps(ly, py), tz = _mm256_sub_ps(lz, pz);
+    const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(tx, tx), _mm256_mul_ps(ty, ty)),
+                                    _mm256_mul_ps(tz, tz));
+    const __m256 dist = _mm256_sqrt_ps(d2);
+    const __m256 nDotT = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(nx, tx), _mm256_mul_ps(ny, ty)),
+                                       _mm256_mul_ps(nz, tz));
+    const __m256 cosTheta = _mm256_div_ps(nDotT, dist);
+    const __m256 facing = _mm256_and_ps(_mm256_cmp_ps(d2, zero, _CMP_GT_OQ),
+                                        _mm256_cmp_ps(cosTheta, zero, _CMP_GT_OQ));
+    const __m256 scale = _mm256_div_ps(cosTheta, d2);
+    __m256 anyChannel = zero;
+    for (int c = 0; c < 3; ++c) {
+        const __m256 e = _mm256_and_ps(
+            facing, _mm256_mul_ps(_mm256_set1_ps(light.intensityWattsPerSr[c]), scale));
+        _mm256_store_ps(out.irradiance[c], e);
+        anyChannel = _mm256_or_ps(anyChannel, _mm256_cmp_ps(e, zero, _CMP_GT_OQ));
+    }
+    // shadowRay: from p pushed ε to the side z lies on, towards z, ε short.
+    const __m256 side = _mm256_blendv_ps(_mm256_set1_ps(-epsilon), _mm256_set1_ps(epsilon),
+                                         _mm256_cmp_ps(nDotT, zero, _CMP_GE_OQ));
+    const __m256 ox = _mm256_add_ps(px, _mm256_mul_ps(side, nx)),
+                 oy = _mm256_add_ps(py, _mm256_mul_ps(side, ny)),
+                 oz = _mm256_add_ps(pz, _mm256_mul_ps(side, nz));
+    const __m256 sx = _mm256_sub_ps(lx, ox), sy = _mm256_sub_ps(ly, oy), sz = _mm256_sub_ps(lz, oz);
+    const __m256 length = _mm256_sqrt_ps(_mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(sx, sx), _mm256_mul_ps(sy, sy)), _mm256_mul_ps(sz, sz)));
+    const __m256 tfar = _mm256_sub_ps(length, _mm256_set1_ps(epsilon));
+    const __m256 traced = _mm256_cmp_ps(tfar, zero, _CMP_GT_OQ);  // else the empty ray
+    _mm256_store_ps(out.org[0], ox);
+    _mm256_store_ps(out.org[1], oy);
+    _mm256_store_ps(out.org[2], oz);
+    _mm256_store_ps(out.dir[0], _mm256_blendv_ps(sx, _mm256_div_ps(sx, length), traced));
+    _mm256_store_ps(out.dir[1], _mm256_blendv_ps(sy, _mm256_div_ps(sy, length), traced));
+    _mm256_store_ps(out.dir[2], _mm256_blendv_ps(sz, _mm256_div_ps(sz, length), traced));
+    _mm256_store_ps(out.tnear, _mm256_blendv_ps(_mm256_set1_ps(kEmptyRayTnear), zero, traced));
+    _mm256_store_ps(out.tfar, _mm256_blendv_ps(_mm256_set1_ps(kEmptyRayTfar), tfar, traced));
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.lit), _mm256_castps_si256(anyChannel));
+}
+#endif
 
 }  // namespace
 
@@ -419,7 +504,7 @@ void SurfaceFrames::traceView(const SurfaceView& view) {
             if (!raster_) raster_ = std::make_unique<VisibilityRaster>(scene);
             v.triangles.resize(sampleCount);
             raster_->render(view.camera, view.width, view.height, view.samplesPerPixel, offsets,
-                            v.triangles.data());
+                            v.triangles.data(), view.simd);
         }
     });
     v.valid = true;
@@ -519,26 +604,64 @@ void SurfaceFrames::keepRows() {
 
 bool SurfaceFrames::shadeRow(size_t y, const RowSamples& row,
                              const std::vector<PunctualLight>& lights, const ImageRGB& atlas,
-                             Frame& f) const {
+                             SimdLimit simd, Frame& f) const {
     const RayTracer& tracer = player_.tracer();
+    auto indirect = [&](size_t i) {
+        const SurfaceSample& s = row.samples[i];
+        if (!s.front) return;
+        const Taps& t = row.taps[i];
+        glm::vec3 e(0.0f);
+        for (int k = 0; k < 4; ++k)
+            if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
+        f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
+    };
     {
         playerdetail::ShadowPackets packets(tracer, f.direct);
-        for (size_t i = 0; i < row.samples.size(); ++i) {
-            const SurfaceSample& s = row.samples[i];
-            if (s.front) {
-                const Taps& t = row.taps[i];
-                glm::vec3 e(0.0f);
-                for (int k = 0; k < 4; ++k)
-                    if (t.weight[k] > 0.0f) e += t.weight[k] * atlas.pixels[t.texel[k]];
-                f.indirect.pixels[s.pixel] += e * s.albedoOverPi;
+#if defined(__x86_64__)
+        // Up to kBlockLights point lights: eight samples at a time.
+        const bool pointsOnly =
+            lights.size() <= kBlockLights &&
+            std::all_of(lights.begin(), lights.end(), [](const PunctualLight& l) {
+                return l.type == PunctualLight::Type::Point;
+            });
+        if (pointsOnly && simd != SimdLimit::Scalar && cpu::hasAvx2Fma()) {
+            LitBlock lit[kBlockLights];
+            const size_t n = row.samples.size();
+            for (size_t first = 0; first < n; first += 8) {
+                const int count = static_cast<int>(std::min<size_t>(8, n - first));
+                for (size_t l = 0; l < lights.size(); ++l)
+                    lightBlockAvx2(&row.samples[first], count, lights[l], tracer.epsilon(), lit[l]);
+                // In the portable loop's order: a sample's indirect light,
+                // then its lights' rays (the same sums into each pixel).
+                for (int lane = 0; lane < count; ++lane) {
+                    indirect(first + static_cast<size_t>(lane));
+                    const SurfaceSample& s = row.samples[first + static_cast<size_t>(lane)];
+                    for (size_t l = 0; l < lights.size(); ++l) {
+                        const LitBlock& b = lit[l];
+                        if (!b.lit[lane]) continue;
+                        packets.add(Ray{b.org[0][lane], b.org[1][lane], b.org[2][lane],
+                                        b.tnear[lane], b.dir[0][lane], b.dir[1][lane],
+                                        b.dir[2][lane], 0.0f, b.tfar[lane], ~0u, 0u, 0u},
+                                    s.pixel,
+                                    glm::vec3(b.irradiance[0][lane], b.irradiance[1][lane],
+                                              b.irradiance[2][lane]) *
+                                        s.albedoOverPi);
+                    }
+                }
             }
-            for (const PunctualLight& light : lights) {
-                const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
-                if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f)) continue;
-                packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld), s.pixel,
-                            irradiance * s.albedoOverPi);
+        } else
+#endif
+            for (size_t i = 0; i < row.samples.size(); ++i) {
+                indirect(i);
+                const SurfaceSample& s = row.samples[i];
+                for (const PunctualLight& light : lights) {
+                    const glm::vec3 irradiance = light.irradianceAt(s.position, s.normal);
+                    if (!(irradiance.x > 0.0f || irradiance.y > 0.0f || irradiance.z > 0.0f))
+                        continue;
+                    packets.add(tracer.shadowRay(s.position, s.normal, light.positionWorld),
+                                s.pixel, irradiance * s.albedoOverPi);
+                }
             }
-        }
     }  // the row's last packet traced
     const size_t first = y * static_cast<size_t>(f.direct.width);
     bool finite = true;
@@ -655,14 +778,14 @@ Frame SurfaceFrames::render(const std::vector<PunctualLight>& lights, const Surf
     player_.runInPool([&] {
         tbb::parallel_for(size_t{0}, static_cast<size_t>(view.height), [&](size_t y) {
             if (v.kept) {
-                if (!shadeRow(y, v.rows[y], lights, atlas, f)) finite = false;
+                if (!shadeRow(y, v.rows[y], lights, atlas, view.simd, f)) finite = false;
                 return;
             }
             const Stopwatch task;
             RowSamples& row = view_->scratch.local();
             makeRow(y, row);
             const double made = task.seconds();
-            if (!shadeRow(y, row, lights, atlas, f)) finite = false;
+            if (!shadeRow(y, row, lights, atlas, view.simd, f)) finite = false;
             makingNs += static_cast<int64_t>(1e9 * made);
             shadingNs += static_cast<int64_t>(1e9 * (task.seconds() - made));
         });

@@ -15,6 +15,7 @@
 
 #include "frame_measures.h"
 #include "relume/cache_format/reader.h"
+#include "relume/core/cpu.h"
 #include "relume/core/error.h"
 #include "relume/core/image.h"
 #include "relume/live/player_main.h"
@@ -23,6 +24,7 @@
 #include "relume/precompute/precompute.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/gltf_writer.h"
+#include "relume/scene/light.h"
 #include "relume/scene/ray_tracer.h"
 #include "relume/scene/scene.h"
 #include "relume/transport/keys.h"
@@ -557,6 +559,37 @@ TEST(SurfaceFrames, AStillCamerasKeptRowsGiveTheMovingCamerasFrame) {
             EXPECT_EQ(x.indirect.pixels, y.indirect.pixels);
             EXPECT_GT(test::meanOf(x.indirect), 0.0);
         }
+    }
+}
+
+// The direct light's AVX2 path (eight samples a step, point lights) and its
+// portable loop, with the raster's two depth tests: the same frame bit for
+// bit, for one light, two coloured ones over two samples a pixel (the sums
+// into a pixel in the same order), nine (more than the AVX2 path takes) and
+// a spot (the portable loop both times).
+TEST(SurfaceFrames, TheAvx2AndPortableDirectLightGiveTheSameFrame) {
+    if (!cpu::hasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA";
+    TwoCaches c;
+    bakeBoth(c, 32, 32, 0.05);
+    CachePlayer surface(c.surfaceDir, {});
+    std::vector<PunctualLight> coloured = {surface.keyLights()[0], surface.keyLights()[3]};
+    coloured[1].intensityWattsPerSr *= glm::vec3(0.2f, 0.5f, 1.0f);
+    std::vector<PunctualLight> nine;
+    for (int i = 0; i < 9; ++i) nine.push_back(surface.keyLights()[static_cast<size_t>(i % 4)]);
+    std::vector<PunctualLight> spot = {parseLightSpec("pos=1,1.9,1 spot=0,-1,0,20,40 intensity=2")};
+    for (const std::vector<PunctualLight>& lights :
+         {std::vector<PunctualLight>{surface.keyLights()[2]}, coloured, nine, spot}) {
+        SurfaceView v;
+        v.camera = parseCameraSpec("eye=0.3,1.7,0.8 target=1.2,0.6,2.0 fov=50");
+        v.width = 41, v.height = 30, v.samplesPerPixel = 2;
+        v.simd = SimdLimit::Scalar;
+        SurfaceFrames portable(surface), avx2(surface);
+        const Frame x = portable.render(lights, v);
+        v.simd = SimdLimit::Avx2;
+        const Frame y = avx2.render(lights, v);
+        EXPECT_EQ(x.direct.pixels, y.direct.pixels) << lights.size() << " lights";
+        EXPECT_EQ(x.indirect.pixels, y.indirect.pixels) << lights.size() << " lights";
+        EXPECT_GT(test::meanOf(x.direct), 0.0) << lights.size() << " lights";
     }
 }
 

@@ -47,6 +47,10 @@ struct SurfaceView {
     // camera, size and samples see exactly its G-buffer's points.
     uint64_t seed = 1;
     PrimaryVisibility visibility = PrimaryVisibility::Automatic;
+    // relume's kernels for this view (core/simd.h): the raster's depth test
+    // and the direct light's point lights, AVX2 where the CPU has it and this
+    // allows it; the same frame bit for bit either way.
+    SimdLimit simd = simdLimit();
 };
 
 class SurfaceFrames {
@@ -141,7 +145,7 @@ class SurfaceFrames {
     // Adds row y's samples' light to f.direct and f.indirect; false where a
     // pixel of the row is not finite.
     bool shadeRow(size_t y, const RowSamples& row, const std::vector<PunctualLight>& lights,
-                  const ImageRGB& atlas, Frame& f) const;
+                  const ImageRGB& atlas, SimdLimit simd, Frame& f) const;
     // The combined atlas for these lights and their weights, with the
     // compensation's near field where the cache holds one (kept while the
     // weights stay).

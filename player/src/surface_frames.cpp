@@ -153,6 +153,9 @@ __attribute__((target("avx2"))) void lightBlockAvx2(const SurfaceSample* samples
 }  // namespace
 
 struct SurfaceFrames::RowSamples {
+    // The row's samples' image positions and camera rays' directions.
+    std::vector<glm::vec2> positions;
+    std::vector<glm::vec3> directions;
     std::vector<SurfaceSample> samples;  // the row's hits, pixel-major
     std::vector<Taps> taps;              // each one's taps
     std::vector<SplitCheck> checks;      // the row's split taps, until traced
@@ -541,13 +544,23 @@ void SurfaceFrames::makeRow(size_t y, RowSamples& out) const {
             addSplitChecks(static_cast<uint32_t>(out.taps.size() - 1), taps, splitTaps, s.position,
                            s.normal, out.checks);
     };
+    // The row's directions, eight at a time where the CPU can.
+    const size_t rowFirst = y * width * spp, rowCount = width * spp;
+    out.positions.resize(rowCount);
+    out.directions.resize(rowCount);
+    for (size_t x = 0; x < width; ++x)
+        for (uint32_t k = 0; k < spp; ++k) {
+            const size_t j = x * spp + k;
+            out.positions[j] = glm::vec2(static_cast<float>(x) + offsets[rowFirst + j].x,
+                                         static_cast<float>(y) + offsets[rowFirst + j].y);
+        }
+    rays.directions(out.positions.data(), rowCount, out.directions.data(), view.simd);
     if (v.raster) {
         for (size_t x = 0; x < width; ++x)
             for (uint32_t k = 0; k < spp; ++k) {
                 const size_t i = (y * width + x) * spp + k;
                 if (v.triangles[i] == VisibilityRaster::kNone) continue;
-                const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
-                                                     static_cast<float>(y) + offsets[i].y);
+                const glm::vec3& dir = out.directions[i - rowFirst];
                 const Hit hit = raster_->hitOn(v.triangles[i], eye, dir);
                 if (hit.found)
                     keep(static_cast<uint32_t>(y * width + x), dir, hit.triangle, hit.t, hit.b1,
@@ -578,8 +591,7 @@ void SurfaceFrames::makeRow(size_t y, RowSamples& out) const {
     for (size_t x = 0; x < width; ++x)
         for (uint32_t k = 0; k < spp; ++k) {
             const size_t i = (y * width + x) * spp + k;
-            const glm::vec3 dir = rays.direction(static_cast<float>(x) + offsets[i].x,
-                                                 static_cast<float>(y) + offsets[i].y);
+            const glm::vec3& dir = out.directions[i - rowFirst];
             packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
                                       kInfinity, ~0u, 0u, 0u});
             lanePixel[lanes] = static_cast<uint32_t>(y * width + x);

@@ -4,6 +4,11 @@
 
 #include <fmt/format.h>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+#include "relume/core/cpu.h"
 #include "relume/core/error.h"
 #include "relume/core/parse.h"
 #include "relume/scene/limits.h"
@@ -12,6 +17,58 @@ namespace relume {
 
 glm::vec3 Camera::rayDirection(float x, float y, int width, int height) const {
     return CameraRays(*this, width, height).direction(x, y);
+}
+
+#if defined(__x86_64__)
+namespace {
+
+// CameraRays::direction for positions[0..8): glm's operations in glm's order
+// (mat3 × vec3 row by row as (a + b) + c, normalize as v · (1 / √(v·v))).
+__attribute__((target("avx2"))) void directionsAvx2(const glm::mat3& m, float tanHalf, float aspect,
+                                                    float width, float height,
+                                                    const glm::vec2* positions, glm::vec3* out) {
+    const __m256 a = _mm256_loadu_ps(&positions[0].x), b = _mm256_loadu_ps(&positions[4].x);
+    // [x0 y0 x1 y1 | x2 y2 x3 y3], [x4 y4 .. | ..] to x0..x7 and y0..y7.
+    const __m256 x = _mm256_castpd_ps(_mm256_permute4x64_pd(
+        _mm256_castps_pd(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0))), 0xD8));
+    const __m256 y = _mm256_castpd_ps(_mm256_permute4x64_pd(
+        _mm256_castps_pd(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1))), 0xD8));
+    const __m256 two = _mm256_set1_ps(2.0f), one = _mm256_set1_ps(1.0f);
+    const __m256 ndcX =
+        _mm256_sub_ps(_mm256_div_ps(_mm256_mul_ps(two, x), _mm256_set1_ps(width)), one);
+    const __m256 ndcY =
+        _mm256_sub_ps(one, _mm256_div_ps(_mm256_mul_ps(two, y), _mm256_set1_ps(height)));
+    const __m256 cx =
+        _mm256_mul_ps(_mm256_mul_ps(ndcX, _mm256_set1_ps(tanHalf)), _mm256_set1_ps(aspect));
+    const __m256 cy = _mm256_mul_ps(ndcY, _mm256_set1_ps(tanHalf));
+    const __m256 cz = _mm256_set1_ps(-1.0f);
+    __m256 w[3];
+    for (int r = 0; r < 3; ++r)
+        w[r] = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(m[0][r]), cx),
+                                           _mm256_mul_ps(_mm256_set1_ps(m[1][r]), cy)),
+                             _mm256_mul_ps(_mm256_set1_ps(m[2][r]), cz));
+    const __m256 lengthSquared =
+        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(w[0], w[0]), _mm256_mul_ps(w[1], w[1])),
+                      _mm256_mul_ps(w[2], w[2]));
+    const __m256 inverseLength = _mm256_div_ps(one, _mm256_sqrt_ps(lengthSquared));
+    alignas(32) float d[3][8];
+    for (int r = 0; r < 3; ++r) _mm256_store_ps(d[r], _mm256_mul_ps(w[r], inverseLength));
+    for (int l = 0; l < 8; ++l) out[l] = glm::vec3(d[0][l], d[1][l], d[2][l]);
+}
+
+}  // namespace
+#endif
+
+void CameraRays::directions(const glm::vec2* positions, size_t count, glm::vec3* out,
+                            SimdLimit simd) const {
+    size_t i = 0;
+#if defined(__x86_64__)
+    if (simd != SimdLimit::Scalar && cpu::hasAvx2Fma())
+        for (; i + 8 <= count; i += 8)
+            directionsAvx2(worldFromCamera_, tanHalf_, aspect_, width_, height_, positions + i,
+                           out + i);
+#endif
+    for (; i < count; ++i) out[i] = direction(positions[i].x, positions[i].y);
 }
 
 glm::vec3 parseVec3(const std::string& text, const std::string& option) {

@@ -1,6 +1,10 @@
 // Command-line values of the scene: light and camera specs, resolutions.
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <utility>
+#include <vector>
+
 #include "relume/core/error.h"
 #include "relume/scene/camera.h"
 #include "relume/scene/light.h"
@@ -55,6 +59,41 @@ TEST(CameraSpec, LooksAtTheTarget) {
     // Aspect from the resolution: the right edge of a 2:1 image.
     glm::vec3 right = c.rayDirection(200, 50, 200, 100);
     EXPECT_NEAR(right.x / -right.z, 2.0f * std::tan(0.392699f), 1e-5f);
+}
+
+// CameraRays::directions, eight a step with AVX2 and in its portable tail,
+// against direction() one position at a time: the same directions bit for
+// bit, for cameras turned every way, odd sizes, a count that is not a
+// multiple of eight, and positions on pixel edges, corners and the image's
+// far border.
+TEST(CameraRays, DirectionsInBulkAreDirectionOneByOne) {
+    std::vector<glm::vec2> positions;
+    uint32_t state = 12345u;  // a fixed LCG: the same positions every run
+    auto next = [&] {
+        state = state * 1664525u + 1013904223u;
+        return static_cast<float>(state >> 8) / 16777216.0f;
+    };
+    for (int i = 0; i < 1001; ++i) positions.emplace_back(next() * 1279.0f, next() * 719.0f);
+    for (const glm::vec2 p : {glm::vec2(0, 0), glm::vec2(1280, 720), glm::vec2(640, 360),
+                              glm::vec2(0.5f, 719.999f), glm::vec2(17, 3)})
+        positions.push_back(p);
+    for (const char* spec :
+         {"eye=0,1,3.5 target=0,1,0 fov=45", "eye=1.3,-2,0.7 target=-4,3,2.5 up=0.2,1,0.1 fov=100",
+          "eye=14,16,-12.5 target=14.5,15.5,0 fov=75", "eye=0,0,0 target=0,-1,0.001 fov=10"})
+        for (const auto& [w, h] : {std::pair{1280, 720}, std::pair{97, 61}}) {
+            const CameraRays rays(parseCameraSpec(spec), w, h);
+            for (const SimdLimit limit : {SimdLimit::Scalar, SimdLimit::Avx2}) {
+                std::vector<glm::vec3> bulk(positions.size());
+                rays.directions(positions.data(), positions.size(), bulk.data(), limit);
+                size_t differ = 0;
+                for (size_t i = 0; i < positions.size(); ++i) {
+                    const glm::vec3 one = rays.direction(positions[i].x, positions[i].y);
+                    differ += std::memcmp(&one, &bulk[i], sizeof one) != 0;
+                }
+                EXPECT_EQ(differ, 0u)
+                    << spec << " at " << w << "x" << h << ", limit " << static_cast<int>(limit);
+            }
+        }
 }
 
 TEST(CameraSpec, BadValuesAreUsageErrors) {

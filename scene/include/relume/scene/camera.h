@@ -4,9 +4,12 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <string>
 
 #include <glm/glm.hpp>
+
+#include "relume/core/simd.h"
 
 namespace relume {
 
@@ -41,6 +44,12 @@ class CameraRays {
         const glm::vec3 dirCamera(ndcX * tanHalf_ * aspect_, ndcY * tanHalf_, -1.0f);
         return glm::normalize(worldFromCamera_ * dirCamera);
     }
+    // direction(p.x, p.y) for each of `count` image positions, into `out`
+    // (both caller-owned): eight a step with AVX2 where the CPU has it and
+    // `simd` allows it (core/simd.h), the same IEEE operations in the same
+    // order (no FMA), so the same directions bit for bit. Thread-safe.
+    void directions(const glm::vec2* positions, size_t count, glm::vec3* out,
+                    SimdLimit simd = simdLimit()) const;
 
   private:
     glm::mat3 worldFromCamera_;

@@ -52,7 +52,10 @@ if "$bin/relume-inspect" "$dir" info | grep -q "^tiles .*incomplete" &&
    [ "$(ls "$dir" | grep -c '^segment-.*\.rlb$')" -ge 1 ]; then
   err=$("$merge" "$work/shard0" "$dir" "$work/shard2" -o "$work/early" --no-sync 2>&1) \
     && fail "an unfinished shard was merged"
-  printf '%s' "$err" | grep -q "the shard is unfinished" || fail "unfinished shard: '$err'"
+  # A segment file is created before its first tile commits: a kill in
+  # between leaves a shard with none built, which the merge refuses too.
+  printf '%s' "$err" | grep -qE "the shard is unfinished|the shard has no tile built yet" \
+    || fail "unfinished shard: '$err'"
   [ -e "$work/early" ] && fail "a refused merge left $work/early"
   echo "killed shard: verifies, the merge refuses it"
 else

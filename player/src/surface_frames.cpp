@@ -153,9 +153,6 @@ __attribute__((target("avx2"))) void lightBlockAvx2(const SurfaceSample* samples
 }  // namespace
 
 struct SurfaceFrames::RowSamples {
-    // The row's samples' image positions and camera rays' directions.
-    std::vector<glm::vec2> positions;
-    std::vector<glm::vec3> directions;
     std::vector<SurfaceSample> samples;  // the row's hits, pixel-major
     std::vector<Taps> taps;              // each one's taps
     std::vector<SplitCheck> checks;      // the row's split taps, until traced
@@ -173,6 +170,13 @@ struct SurfaceFrames::ViewSamples {
     // scratch and shades it in the same task: the row's 76 bytes a sample
     // stay in the core's cache instead of going to memory and back.
     tbb::enumerable_thread_specific<RowSamples> scratch;
+    // Per thread, the row being made: its samples' image positions and camera
+    // rays' directions (not kept with a kept row).
+    struct RowRays {
+        std::vector<glm::vec2> positions;
+        std::vector<glm::vec3> directions;
+    };
+    tbb::enumerable_thread_specific<RowRays> rowRays;
     std::vector<glm::vec2> offsets;  // per sample: its position in its pixel
     int offsetsWidth = -1, offsetsHeight = -1, offsetsSpp = -1;  // what they were made for
     uint64_t offsetsSeed = 0;
@@ -332,13 +336,13 @@ void SurfaceFrames::tapsInto(uint32_t triangle, float b1, float b2, Taps& taps,
         if (quadChart_[anchor] == chart) {
             // A whole quad of the chart, none of its taps checked: the same
             // weights and order of operations as the general case below.
-            const auto w = static_cast<uint32_t>(atlasWidth_);
+            const auto width = static_cast<uint32_t>(atlasWidth_);
             const uint32_t t0 = static_cast<uint32_t>(anchor);
             const float w0 = (1.0f - fx) * (1.0f - fy), w1 = fx * (1.0f - fy),
                         w2 = (1.0f - fx) * fy, w3 = fx * fy;
             const float scale = 1.0f / (((0.0f + w0) + w1) + w2 + w3);
-            taps.texel[0] = t0, taps.texel[1] = t0 + 1, taps.texel[2] = t0 + w,
-            taps.texel[3] = t0 + w + 1;
+            taps.texel[0] = t0, taps.texel[1] = t0 + 1, taps.texel[2] = t0 + width,
+            taps.texel[3] = t0 + width + 1;
             taps.weight[0] = w0 * scale, taps.weight[1] = w1 * scale, taps.weight[2] = w2 * scale,
             taps.weight[3] = w3 * scale;
             if (splitTaps) *splitTaps = 0;
@@ -546,21 +550,24 @@ void SurfaceFrames::makeRow(size_t y, RowSamples& out) const {
     };
     // The row's directions, eight at a time where the CPU can.
     const size_t rowFirst = y * width * spp, rowCount = width * spp;
-    out.positions.resize(rowCount);
-    out.directions.resize(rowCount);
+    ViewSamples::RowRays& rowRays = view_->rowRays.local();
+    std::vector<glm::vec2>& positions = rowRays.positions;
+    std::vector<glm::vec3>& directions = rowRays.directions;
+    positions.resize(rowCount);
+    directions.resize(rowCount);
     for (size_t x = 0; x < width; ++x)
         for (uint32_t k = 0; k < spp; ++k) {
             const size_t j = x * spp + k;
-            out.positions[j] = glm::vec2(static_cast<float>(x) + offsets[rowFirst + j].x,
-                                         static_cast<float>(y) + offsets[rowFirst + j].y);
+            positions[j] = glm::vec2(static_cast<float>(x) + offsets[rowFirst + j].x,
+                                     static_cast<float>(y) + offsets[rowFirst + j].y);
         }
-    rays.directions(out.positions.data(), rowCount, out.directions.data(), view.simd);
+    rays.directions(positions.data(), rowCount, directions.data(), view.simd);
     if (v.raster) {
         for (size_t x = 0; x < width; ++x)
             for (uint32_t k = 0; k < spp; ++k) {
                 const size_t i = (y * width + x) * spp + k;
                 if (v.triangles[i] == VisibilityRaster::kNone) continue;
-                const glm::vec3& dir = out.directions[i - rowFirst];
+                const glm::vec3& dir = directions[i - rowFirst];
                 const Hit hit = raster_->hitOn(v.triangles[i], eye, dir);
                 if (hit.found)
                     keep(static_cast<uint32_t>(y * width + x), dir, hit.triangle, hit.t, hit.b1,
@@ -591,7 +598,7 @@ void SurfaceFrames::makeRow(size_t y, RowSamples& out) const {
     for (size_t x = 0; x < width; ++x)
         for (uint32_t k = 0; k < spp; ++k) {
             const size_t i = (y * width + x) * spp + k;
-            const glm::vec3& dir = out.directions[i - rowFirst];
+            const glm::vec3& dir = directions[i - rowFirst];
             packet.ray.set(lanes, Ray{eye.x, eye.y, eye.z, 0.0f, dir.x, dir.y, dir.z, 0.0f,
                                       kInfinity, ~0u, 0u, 0u});
             lanePixel[lanes] = static_cast<uint32_t>(y * width + x);

@@ -328,27 +328,13 @@ void SurfaceFrames::tapsInto(uint32_t triangle, float b1, float b2, Taps& taps,
     int x0 = static_cast<int>(p.x), y0 = static_cast<int>(p.y);
     x0 -= p.x < static_cast<float>(x0), y0 -= p.y < static_cast<float>(y0);
     const float fx = p.x - static_cast<float>(x0), fy = p.y - static_cast<float>(y0);
+    // A whole quad of the chart with none of its taps checked (quadChart_)
+    // skips the four charts and the split flags. (Negative x0 or y0 wrap
+    // to large unsigned values: outside too.)
     const auto ux = static_cast<unsigned>(x0), uy = static_cast<unsigned>(y0);
-    // (Negative x0 or y0 wrap to large unsigned values: outside too.)
-    if (ux < static_cast<unsigned>(atlasWidth_ - 1) &&
-        uy < static_cast<unsigned>(atlasHeight_ - 1)) {
-        const size_t anchor = static_cast<size_t>(uy) * static_cast<size_t>(atlasWidth_) + ux;
-        if (quadChart_[anchor] == chart) {
-            // A whole quad of the chart, none of its taps checked: the same
-            // weights and order of operations as the general case below.
-            const auto width = static_cast<uint32_t>(atlasWidth_);
-            const uint32_t t0 = static_cast<uint32_t>(anchor);
-            const float w0 = (1.0f - fx) * (1.0f - fy), w1 = fx * (1.0f - fy),
-                        w2 = (1.0f - fx) * fy, w3 = fx * fy;
-            const float scale = 1.0f / (((0.0f + w0) + w1) + w2 + w3);
-            taps.texel[0] = t0, taps.texel[1] = t0 + 1, taps.texel[2] = t0 + width,
-            taps.texel[3] = t0 + width + 1;
-            taps.weight[0] = w0 * scale, taps.weight[1] = w1 * scale, taps.weight[2] = w2 * scale,
-            taps.weight[3] = w3 * scale;
-            if (splitTaps) *splitTaps = 0;
-            return;
-        }
-    }
+    const size_t anchor = static_cast<size_t>(uy) * static_cast<size_t>(atlasWidth_) + ux;
+    const bool whole = ux < static_cast<unsigned>(atlasWidth_ - 1) &&
+                       uy < static_cast<unsigned>(atlasHeight_ - 1) && quadChart_[anchor] == chart;
     // The weights and texels in registers until they are final (a Taps
     // written lane by lane and read back whole stalls the store buffer).
     uint32_t texels[4];
@@ -362,13 +348,15 @@ void SurfaceFrames::tapsInto(uint32_t triangle, float b1, float b2, Taps& taps,
                                           static_cast<size_t>(x)
                                     : 0;
         texels[i] = static_cast<uint32_t>(texel);
-        weights[i] = inside && texelChart_[texel] == chart ? w : 0.0f;
+        weights[i] = inside && (whole || texelChart_[texel] == chart) ? w : 0.0f;
         total += weights[i];
     }
     if (total > 0.0f) {
         const float scale = 1.0f / total;
         for (int i = 0; i < 4; ++i) weights[i] *= scale;
-        if (splitTaps) {
+        if (splitTaps && whole) {
+            *splitTaps = 0;
+        } else if (splitTaps) {
             // The quad's taps a, b, c, d (0..3): a split padding tap is
             // checked, an interior one where an edge of the quad at it is
             // blocked (a–b, c–d: blocked right at a, c; a–c, b–d: blocked
